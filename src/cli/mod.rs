@@ -1,0 +1,107 @@
+//! The command line: clap definitions and one module per subcommand.
+//!
+//! Each subcommand module holds its clap `Args`, checks them, turns them into
+//! a plain config of the library, runs the library and prints. Nothing below
+//! `cli/` is used by the core.
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+pub mod cep;
+pub mod completions;
+pub mod eval;
+pub mod fuse;
+pub mod inspect;
+pub mod man;
+pub mod plot;
+pub mod report;
+pub mod simulate;
+pub mod summarize;
+pub mod tune;
+
+/// Offline vehicle state estimation from IMU, wheel speeds, steering and GPS.
+#[derive(Debug, Parser)]
+#[command(name = "rcv-est", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    #[command(flatten)]
+    pub global: GlobalArgs,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Options every subcommand takes.
+#[derive(Debug, Clone, Args)]
+pub struct GlobalArgs {
+    /// Print nothing but errors; no progress bars.
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    /// More detail on stderr (repeat for more).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the estimator on one or more logs.
+    Fuse(fuse::FuseArgs),
+    /// Accuracy of trajectories against a reference (CEP, RMS, ...).
+    Cep(cep::CepArgs),
+    /// PNG figures of an estimate against a reference.
+    Plot(plot::PlotArgs),
+    /// Self-contained HTML/Markdown/JSON report of a run.
+    Report(report::ReportArgs),
+    /// Write a simulated log with its reference.
+    Simulate(simulate::SimulateArgs),
+    /// What is in a log: streams, rates, time span, gaps, bad rows.
+    Inspect(inspect::InspectArgs),
+    /// Accuracy evaluation: simulate → fuse → cep over manoeuvres and seeds.
+    Eval(eval::EvalArgs),
+    /// Fit the noise parameters of the config from a log.
+    Tune(tune::TuneArgs),
+    /// Merge the summary.json files of fuse output folders into one table.
+    Summarize(summarize::SummarizeArgs),
+    /// Print a shell completion script.
+    Completions(completions::CompletionsArgs),
+    /// Write the man pages (for packaging; committed under man/).
+    #[command(hide = true)]
+    Man(man::ManArgs),
+}
+
+/// How a command ended, mapped to the exit codes of SPEC section 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Exit 0.
+    Success,
+    /// Exit 1: at least one input of a batch failed (each was reported).
+    SomeFailed,
+    /// Exit 3: a threshold (`--max-cep`, ...) was exceeded.
+    ThresholdFailed,
+}
+
+impl Outcome {
+    pub fn exit_code(self) -> ExitCode {
+        match self {
+            Outcome::Success => ExitCode::SUCCESS,
+            Outcome::SomeFailed => ExitCode::from(1),
+            Outcome::ThresholdFailed => ExitCode::from(3),
+        }
+    }
+}
+
+/// Runs one parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
+    let g = &cli.global;
+    match cli.command {
+        Command::Fuse(a) => fuse::run(a, g),
+        Command::Cep(a) => cep::run(a, g),
+        Command::Plot(a) => plot::run(a, g),
+        Command::Report(a) => report::run(a, g),
+        Command::Simulate(a) => simulate::run(a, g),
+        Command::Inspect(a) => inspect::run(a, g),
+        Command::Eval(a) => eval::run(a, g),
+        Command::Tune(a) => tune::run(a, g),
+        Command::Summarize(a) => summarize::run(a, g),
+        Command::Completions(a) => completions::run(a, g),
+        Command::Man(a) => man::run(a, g),
+    }
+}

@@ -1,0 +1,1 @@
+//! Estimator configuration (TOML). Filled by the estimator issue.

@@ -1,0 +1,83 @@
+//! The library's typed errors.
+//!
+//! Every error that comes from a file names the file and, where it has one,
+//! the line (CSV, NMEA, VBO), the byte offset (MCAP) and the field. The
+//! binary wraps these with `anyhow` context and prints the whole chain.
+use std::path::PathBuf;
+
+/// Result alias of the library.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// What can go wrong when reading inputs or writing outputs.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The operating system refused a read or write.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A required file is not there.
+    #[error("{path}: file not found")]
+    MissingFile { path: PathBuf },
+    /// A required column (CSV) or field (JSON message) is absent.
+    #[error("{path}: missing column `{column}`")]
+    MissingColumn { path: PathBuf, column: String },
+    /// A cell that does not parse or holds a value that is not allowed.
+    #[error("{path}:{line}: column `{column}`: {message}")]
+    BadCell {
+        path: PathBuf,
+        line: u64,
+        column: String,
+        message: String,
+    },
+    /// A row with a structural problem (wrong number of fields, ...).
+    #[error("{path}:{line}: {message}")]
+    BadRow {
+        path: PathBuf,
+        line: u64,
+        message: String,
+    },
+    /// A file with no data rows.
+    #[error("{path}: no data rows")]
+    Empty { path: PathBuf },
+    /// Timestamps that go backwards.
+    #[error("{path}:{line}: column `t`: time goes backwards ({t} s after {previous} s)")]
+    TimeBackwards {
+        path: PathBuf,
+        line: u64,
+        previous: f64,
+        t: f64,
+    },
+    /// A mapping, vehicle or config file that does not parse.
+    #[error("{path}: {message}")]
+    BadConfig { path: PathBuf, message: String },
+    /// An MCAP file that cannot be read at some byte offset.
+    #[error("{path}: byte offset {offset}: {message}")]
+    Mcap {
+        path: PathBuf,
+        offset: u64,
+        message: String,
+    },
+    /// A log that is readable but cannot be used as a whole (streams that do
+    /// not overlap in time, a stream missing that the estimator needs, ...).
+    #[error("{path}: {message}")]
+    BadLog { path: PathBuf, message: String },
+    /// An output that exists and `--force` was not given.
+    #[error("{path}: exists already (use --force to overwrite)")]
+    OutputExists { path: PathBuf },
+    /// Anything else that is not about one file.
+    #[error("{0}")]
+    Other(String),
+}
+
+impl Error {
+    /// Wraps an `std::io::Error` with the path it happened on.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! The estimator pipeline. Filled by the estimator issue.

@@ -1,0 +1,1 @@
+//! Filters: generic UKF and linear KF. Filled by the estimator issue.

@@ -1,0 +1,1 @@
+//! nmea reader. Filled by the accuracy issue.

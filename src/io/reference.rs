@@ -1,0 +1,1 @@
+//! reference reader. Filled by the accuracy issue.

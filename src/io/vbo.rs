@@ -1,0 +1,1 @@
+//! vbo reader. Filled by the accuracy issue.

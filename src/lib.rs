@@ -1,0 +1,29 @@
+//! rcv-est: offline vehicle state estimation.
+//!
+//! The library behind the `rcv-est` binary. Data flows one way:
+//! files → [`io`] → [`log::Log`] → [`estimator`] (built from [`model`] and
+//! [`filter`]) → estimates → [`metrics`], [`plot`], [`report`].
+//! Only [`io`] and [`cli`] touch files; everything else is pure computation
+//! that cannot fail on a file. See `ARCHITECTURE.md` for the code map.
+#![forbid(unsafe_code)]
+#![allow(clippy::needless_range_loop)]
+#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+
+pub mod cli;
+pub mod config;
+pub mod error;
+pub mod estimator;
+pub mod filter;
+pub mod geo;
+pub mod io;
+pub mod log;
+pub mod metrics;
+pub mod model;
+pub mod plot;
+pub mod report;
+pub mod sim;
+pub mod vehicle;
+
+pub use error::{Error, Result};
+pub use log::Log;
+pub use vehicle::Vehicle;

@@ -1,0 +1,211 @@
+//! The one in-memory log type: time-stamped sensor streams.
+//!
+//! Every reader (CSV directory, MCAP file, simulator) produces a [`Log`];
+//! every consumer (estimator, `inspect`, plots) takes one. Values are in the
+//! canonical units and frames of SPEC section 2: SI units, angles in radians
+//! (except GPS/reference angles, kept in the degrees the SPEC files use),
+//! body frame x forward, y left, z up; wheels ordered fl, fr, rl, rr.
+//! Within each stream, samples are sorted by `t` with no exact repeats.
+use std::collections::BTreeMap;
+
+/// Stream names, as used in file names, topics, `inspect` and `summary.json`.
+pub mod stream {
+    pub const IMU: &str = "imu";
+    pub const WHEELS: &str = "wheels";
+    pub const STEERING: &str = "steering";
+    pub const GPS: &str = "gps";
+    pub const ROAD: &str = "road";
+    pub const TRUTH: &str = "truth";
+    /// All streams in their canonical order.
+    pub const ALL: [&str; 6] = [IMU, WHEELS, STEERING, GPS, ROAD, TRUTH];
+}
+
+/// One IMU sample (`imu.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuSample {
+    /// Time, s.
+    pub t: f64,
+    /// Specific force along body x, m/s² (optional in the files).
+    pub ax: Option<f64>,
+    /// Specific force along body y, m/s² (required).
+    pub ay: f64,
+    /// Specific force along body z, m/s² (optional).
+    pub az: Option<f64>,
+    /// Angular rate about body x, rad/s (optional).
+    pub gx: Option<f64>,
+    /// Angular rate about body y, rad/s (optional).
+    pub gy: Option<f64>,
+    /// Angular rate about body z (yaw rate), rad/s (required).
+    pub gz: f64,
+}
+
+/// The unit of a wheel-speed stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WheelUnit {
+    /// Wheel angular speed, rad/s (`w_*` columns); eq. 3.5 multiplies by the tyre radius.
+    #[default]
+    AngularRadPerS,
+    /// Wheel circumferential speed, m/s (`v_*` columns).
+    LinearMPerS,
+}
+
+/// One wheel-speed sample (`wheels.csv`); unit given by [`Log::wheel_unit`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelSample {
+    /// Time, s.
+    pub t: f64,
+    /// fl, fr, rl, rr (the thesis's wheels 1–4), rad/s or m/s.
+    pub speed: [f64; 4],
+}
+
+/// A steering measurement: road-wheel angles or a steering-wheel angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SteerAngle {
+    /// Road-wheel angles fl, fr, rl, rr, rad, + = left (`d_*` columns).
+    RoadWheels([f64; 4]),
+    /// Steering-wheel angle, rad, + = left (`sw` column); divided by the
+    /// vehicle's steering ratio, front axle only.
+    SteeringWheel(f64),
+}
+
+/// One steering sample (`steering.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteeringSample {
+    /// Time, s.
+    pub t: f64,
+    pub angle: SteerAngle,
+}
+
+/// One GPS fix (`gps.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpsFix {
+    /// Time stamp of the fix, s (the receiver's latency is not removed here).
+    pub t: f64,
+    /// WGS-84 latitude, degrees.
+    pub lat: f64,
+    /// WGS-84 longitude, degrees.
+    pub lon: f64,
+    /// Height above the ellipsoid, m.
+    pub alt: Option<f64>,
+    /// Course over ground, degrees clockwise from true north (NMEA).
+    pub course: Option<f64>,
+    /// Speed over ground, m/s.
+    pub speed: Option<f64>,
+    /// 1-σ horizontal accuracy, m.
+    pub hacc: Option<f64>,
+}
+
+/// One road-geometry sample (`road.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoadSample {
+    /// Time, s.
+    pub t: f64,
+    /// Road bank angle, rad (eq. 3.1), + = left side up.
+    pub bank: f64,
+    /// Road slope angle, rad, + = uphill.
+    pub slope: f64,
+}
+
+/// One reference (RTK/VBOX) sample (`truth.csv` or `--truth`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefSample {
+    /// Time, s.
+    pub t: f64,
+    /// WGS-84 latitude, degrees.
+    pub lat: f64,
+    /// WGS-84 longitude, degrees.
+    pub lon: f64,
+    /// Height, m.
+    pub alt: Option<f64>,
+    /// Body-frame longitudinal velocity, m/s.
+    pub vx: Option<f64>,
+    /// Body-frame lateral velocity, m/s.
+    pub vy: Option<f64>,
+    /// Yaw, degrees, ENU, counter-clockwise from east.
+    pub yaw: Option<f64>,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: Option<f64>,
+}
+
+/// A log: the sensor streams of one recording, whatever the file format.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Log {
+    /// Where it came from (a directory or a file), for messages.
+    pub source: String,
+    pub imu: Vec<ImuSample>,
+    /// Unit of [`Log::wheels`].
+    pub wheel_unit: WheelUnit,
+    pub wheels: Vec<WheelSample>,
+    pub steering: Vec<SteeringSample>,
+    pub gps: Vec<GpsFix>,
+    pub road: Vec<RoadSample>,
+    /// Reference trajectory carried inside the log (a `truth.csv` or a `/truth` topic).
+    pub truth: Vec<RefSample>,
+    /// Rows skipped (with the flag that allows it), per stream.
+    pub bad_rows: BTreeMap<String, u64>,
+    /// Exact repeats of a timestamp dropped, per stream.
+    pub duplicates: BTreeMap<String, u64>,
+    /// Human-readable warnings gathered while reading.
+    pub warnings: Vec<String>,
+}
+
+impl Log {
+    /// Timestamps of one stream by name (empty for an unknown name).
+    pub fn times(&self, stream: &str) -> Vec<f64> {
+        match stream {
+            stream::IMU => self.imu.iter().map(|s| s.t).collect(),
+            stream::WHEELS => self.wheels.iter().map(|s| s.t).collect(),
+            stream::STEERING => self.steering.iter().map(|s| s.t).collect(),
+            stream::GPS => self.gps.iter().map(|s| s.t).collect(),
+            stream::ROAD => self.road.iter().map(|s| s.t).collect(),
+            stream::TRUTH => self.truth.iter().map(|s| s.t).collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// Number of samples per non-empty stream, in canonical order.
+    pub fn sample_counts(&self) -> BTreeMap<String, usize> {
+        stream::ALL
+            .iter()
+            .map(|s| (s.to_string(), self.times(s).len()))
+            .filter(|(_, n)| *n > 0)
+            .collect()
+    }
+
+    /// Time span `(first, last)` over all sensor streams (not the truth), if any.
+    pub fn span(&self) -> Option<(f64, f64)> {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for s in [
+            stream::IMU,
+            stream::WHEELS,
+            stream::STEERING,
+            stream::GPS,
+            stream::ROAD,
+        ] {
+            let t = self.times(s);
+            if let (Some(a), Some(b)) = (t.first(), t.last()) {
+                lo = lo.min(*a);
+                hi = hi.max(*b);
+            }
+        }
+        (lo <= hi).then_some((lo, hi))
+    }
+
+    /// Median sample rate of a stream, Hz (None with fewer than two samples).
+    pub fn rate_hz(&self, stream: &str) -> Option<f64> {
+        let t = self.times(stream);
+        let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        if dt.is_empty() {
+            return None;
+        }
+        dt.sort_by(f64::total_cmp);
+        let m = dt.len() / 2;
+        let med = if dt.len() % 2 == 1 {
+            dt[m]
+        } else {
+            0.5 * (dt[m - 1] + dt[m])
+        };
+        (med > 0.0).then(|| 1.0 / med)
+    }
+}

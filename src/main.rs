@@ -1,0 +1,20 @@
+//! The `rcv-est` binary: parse, run, map to an exit code.
+#![forbid(unsafe_code)]
+use std::process::ExitCode;
+
+use clap::Parser;
+use rcv_est::cli::{self, Cli};
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli::run(cli) {
+        Ok(outcome) => outcome.exit_code(),
+        Err(err) => {
+            eprintln!("rcv-est: error: {err}");
+            for cause in err.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(1)
+        }
+    }
+}

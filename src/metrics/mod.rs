@@ -1,0 +1,1 @@
+//! Accuracy metrics. Filled by the accuracy issue.

@@ -1,0 +1,1 @@
+//! Reports. Filled by the accuracy issue.

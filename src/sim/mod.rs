@@ -1,0 +1,1 @@
+//! Simulated logs. Filled by the foundation issue.

@@ -1,0 +1,11 @@
+//! The one integration-test binary. Each module covers one user-facing area;
+//! `common` holds the small helpers they share.
+mod common;
+
+mod cep;
+mod cli;
+mod csv;
+mod fuse;
+mod mcap;
+mod plot;
+mod sim;
