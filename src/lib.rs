@@ -22,6 +22,7 @@ pub mod model;
 pub mod plot;
 pub mod report;
 pub mod sim;
+pub mod trajectory;
 pub mod vehicle;
 
 pub use error::{Error, Result};

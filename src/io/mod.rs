@@ -2,6 +2,7 @@
 //! (CSV directories, MCAP files), reference readers (truth CSV, NMEA, VBO),
 //! the column/topic mapping file, and atomic output writing.
 pub mod csv;
+pub mod estimates;
 pub mod mapping;
 pub mod mcap;
 pub mod nmea;

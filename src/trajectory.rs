@@ -1,0 +1,107 @@
+//! Estimated trajectories: the rows of `estimates.csv` (SPEC section 4).
+//!
+//! The contract between the estimator and everything downstream (`cep`,
+//! `plot`, `report`, the MCAP writer): one [`EstimateRow`] per estimator step.
+
+/// The columns of `estimates.csv`, in the order they are written.
+pub const ESTIMATE_COLUMNS: [&str; 16] = [
+    "t",
+    "x",
+    "y",
+    "lat",
+    "lon",
+    "yaw",
+    "vx",
+    "vy",
+    "yaw_rate",
+    "beta",
+    "sd_x",
+    "sd_y",
+    "sd_yaw",
+    "sd_vx",
+    "sd_vy",
+    "sd_yaw_rate",
+];
+
+/// One estimator step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EstimateRow {
+    /// Time, s (the log's clock).
+    pub t: f64,
+    /// Local-frame position (eq. 3.3), m.
+    pub x: f64,
+    /// Local-frame position, m.
+    pub y: f64,
+    /// WGS-84 latitude, degrees.
+    pub lat: f64,
+    /// WGS-84 longitude, degrees.
+    pub lon: f64,
+    /// Yaw, degrees, ENU, counter-clockwise from east (the reference's convention).
+    pub yaw: f64,
+    /// Body-frame longitudinal velocity, m/s.
+    pub vx: f64,
+    /// Body-frame lateral velocity, m/s.
+    pub vy: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Side-slip angle β = atan(vy / vx), rad.
+    pub beta: f64,
+    /// 1-σ of x, m.
+    pub sd_x: f64,
+    /// 1-σ of y, m.
+    pub sd_y: f64,
+    /// 1-σ of yaw, degrees.
+    pub sd_yaw: f64,
+    /// 1-σ of vx, m/s.
+    pub sd_vx: f64,
+    /// 1-σ of vy, m/s.
+    pub sd_vy: f64,
+    /// 1-σ of the yaw rate, rad/s.
+    pub sd_yaw_rate: f64,
+}
+
+impl EstimateRow {
+    /// The row as numbers in [`ESTIMATE_COLUMNS`] order.
+    pub fn values(&self) -> [f64; 16] {
+        [
+            self.t,
+            self.x,
+            self.y,
+            self.lat,
+            self.lon,
+            self.yaw,
+            self.vx,
+            self.vy,
+            self.yaw_rate,
+            self.beta,
+            self.sd_x,
+            self.sd_y,
+            self.sd_yaw,
+            self.sd_vx,
+            self.sd_vy,
+            self.sd_yaw_rate,
+        ]
+    }
+
+    /// A row from numbers in [`ESTIMATE_COLUMNS`] order.
+    pub fn from_values(v: [f64; 16]) -> Self {
+        EstimateRow {
+            t: v[0],
+            x: v[1],
+            y: v[2],
+            lat: v[3],
+            lon: v[4],
+            yaw: v[5],
+            vx: v[6],
+            vy: v[7],
+            yaw_rate: v[8],
+            beta: v[9],
+            sd_x: v[10],
+            sd_y: v[11],
+            sd_yaw: v[12],
+            sd_vx: v[13],
+            sd_vy: v[14],
+            sd_yaw_rate: v[15],
+        }
+    }
+}
