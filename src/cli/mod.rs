@@ -12,6 +12,7 @@ pub mod completions;
 pub mod eval;
 pub mod fuse;
 pub mod inspect;
+pub mod log_args;
 pub mod man;
 pub mod plot;
 pub mod report;

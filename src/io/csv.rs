@@ -237,3 +237,15 @@ pub fn write_log_dir(log: &Log, dir: &Path, force: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// Reads a reference CSV (SPEC section 2: `t, lat, lon` and optional `alt,
+/// vx, vy, yaw, yaw_rate`), with a mapping for other headers and units.
+pub fn read_truth_csv(
+    path: &Path,
+    _mapping: &crate::io::mapping::Mapping,
+) -> Result<Vec<crate::log::RefSample>> {
+    Err(Error::Other(format!(
+        "{}: truth CSV reader not built yet",
+        path.display()
+    )))
+}

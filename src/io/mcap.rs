@@ -12,3 +12,25 @@ pub fn read_log(path: &Path, _opts: &ReadOptions) -> Result<Log> {
         path.display()
     )))
 }
+
+/// Writes a log as MCAP (JSON channels; ROS 2 CDR for IMU and GPS with `ros2`).
+pub fn write_log(_log: &Log, path: &Path, _force: bool, _ros2: bool) -> Result<()> {
+    Err(Error::Other(format!(
+        "{}: MCAP writer not built yet",
+        path.display()
+    )))
+}
+
+/// Writes `estimates.mcap`: rows on `/estimate`, `foxglove.LocationFix` on
+/// `/estimate/fix` and the raw fixes on `/gps/raw`.
+pub fn write_estimates_mcap(
+    path: &Path,
+    _rows: &[crate::trajectory::EstimateRow],
+    _gps: &[crate::log::GpsFix],
+    _force: bool,
+) -> Result<()> {
+    Err(Error::Other(format!(
+        "{}: MCAP writer not built yet",
+        path.display()
+    )))
+}
