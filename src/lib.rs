@@ -21,6 +21,7 @@ pub mod metrics;
 pub mod model;
 pub mod plot;
 pub mod report;
+pub mod run;
 pub mod sim;
 pub mod trajectory;
 pub mod vehicle;

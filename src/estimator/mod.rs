@@ -1,1 +1,226 @@
-//! The estimator pipeline. Filled by the estimator issue.
+//! The estimation pipeline (thesis section 3.3), pure: a [`Log`], a
+//! [`Vehicle`] and a [`Config`] in, estimates out.
+//!
+//! 1. pre-processing (bank correction, frames, units) — [`preprocess`];
+//! 2. the dynamics UKF over the vehicle model — [`dynamics`];
+//! 3. the GPS latency, when not configured, from the innovations of the
+//!    navigation KF — [`latency`] (then step 2 again with it);
+//! 4. the navigation KF: dead reckoning corrected by GPS — [`nav`];
+//! 5. with smoothing, RTS backward passes in steps 2 and 4.
+pub mod dynamics;
+pub mod latency;
+pub mod nav;
+pub mod preprocess;
+pub mod vehicle_model;
+
+use crate::config::{Config, Method};
+use crate::error::{Error, Result};
+use crate::log::Log;
+use crate::trajectory::EstimateRow;
+use crate::vehicle::Vehicle;
+
+pub use dynamics::Innovation;
+
+/// Sensor errors and latency found in the log (SPEC section 4, `estimated`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Estimated {
+    /// s; None when configured rather than estimated.
+    pub gps_latency_s: Option<f64>,
+    /// Effective rolling radius over the nominal tyre radius.
+    pub wheel_scale: Option<f64>,
+    /// rad/s.
+    pub gyro_bias_rad_s: Option<f64>,
+    /// m/s².
+    pub ay_bias_m_s2: Option<f64>,
+}
+
+/// What the estimator produced.
+#[derive(Debug, Clone, Default)]
+pub struct Estimate {
+    /// One row per IMU sample.
+    pub rows: Vec<EstimateRow>,
+    /// GPS innovations of both blocks.
+    pub innovations: Vec<Innovation>,
+    pub estimated: Estimated,
+    /// Latency applied to the fixes, s (configured or estimated).
+    pub gps_latency_s: f64,
+    /// Rejected GPS fixes: (index in the log's GPS stream, its time stamp).
+    pub rejected_fixes: Vec<(usize, f64)>,
+    /// Human-readable notes (no GPS, repairs, ...).
+    pub warnings: Vec<String>,
+    /// Covariance repairs and numerically rejected steps of the dynamics UKF.
+    pub repairs: u64,
+    pub rejected_steps: u64,
+    /// Name of the filter, for the summary.
+    pub filter: String,
+}
+
+/// Runs the whole pipeline on one log.
+pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+    if log.imu.len() < 2 {
+        return Err(Error::BadLog {
+            path: log.source.clone().into(),
+            message:
+                "the estimator needs an IMU stream (imu.csv or /imu) with at least two samples"
+                    .into(),
+        });
+    }
+    let mut warnings = Vec::new();
+    if log.wheels.is_empty() {
+        warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
+    }
+    if log.steering.is_empty() {
+        warnings.push("no steering angles: straight-ahead steering assumed".to_string());
+    }
+    if log.gps.is_empty() {
+        warnings.push("no GPS: dead reckoning only, position from the start point".to_string());
+    }
+    let prep = preprocess::prepare(
+        log,
+        vehicle,
+        cfg.road.bank_rad,
+        cfg.measurement.min_speed_m_s,
+    );
+    let run = |latency: f64, smooth: bool| {
+        dynamics::run_method(
+            vehicle,
+            &prep,
+            &latency::shift(&prep.gps, latency),
+            cfg,
+            smooth,
+        )
+    };
+    let (latency, estimated_latency, dynrun) = match cfg.gps.latency_s {
+        Some(l) => (l, None, run(l, cfg.smooth)),
+        None => {
+            // The latency is estimated on smoothed dynamics (the forward
+            // filter's start-up transient would bias it), twice: the first
+            // pass took the GPS course and speed at their stamps.
+            let mut l = 0.0;
+            let mut found = None;
+            let mut pass = run(l, true);
+            for _ in 0..2 {
+                match latency::estimate(&pass.states, &prep.gps, cfg.gps.latency_max_s) {
+                    Some(new) => {
+                        found = Some(new);
+                        let changed = (new - l).abs() > 0.002;
+                        l = new;
+                        if !changed {
+                            break;
+                        }
+                        pass = run(l, true);
+                    }
+                    None => break,
+                }
+            }
+            if found.is_none() && !prep.gps.is_empty() {
+                warnings.push(
+                    "the log has too little motion to estimate the GPS latency: 0 s used".into(),
+                );
+            }
+            let final_pass = if cfg.smooth { pass } else { run(l, false) };
+            (l, found, final_pass)
+        }
+    };
+    let gps = latency::shift(&prep.gps, latency);
+    let navrun = nav::run(&dynrun.states, &gps, cfg, cfg.smooth);
+
+    let frame = prep.frame;
+    let (sh, ch) = frame.heading0.sin_cos();
+    let rows = dynrun
+        .states
+        .iter()
+        .zip(navrun.en.iter().zip(&navrun.cov))
+        .map(|(s, (en, cov))| {
+            let (x, y) = frame.enu_to_local(en[0], en[1]);
+            let (lat, lon) = frame.to_geodetic(x, y);
+            // Rotate the ENU covariance into the Local frame: R = [[c, s], [−s, c]].
+            let (cee, cen, cnn) = (cov[0], cov[1], cov[2]);
+            let vxx = ch * ch * cee + 2.0 * ch * sh * cen + sh * sh * cnn;
+            let vyy = sh * sh * cee - 2.0 * ch * sh * cen + ch * ch * cnn;
+            let speed = s.vx.hypot(s.vy);
+            EstimateRow {
+                t: s.t,
+                x,
+                y,
+                lat,
+                lon,
+                yaw: crate::geo::wrap_pi(s.psi).to_degrees(),
+                vx: s.vx,
+                vy: s.vy,
+                yaw_rate: s.r,
+                beta: if speed > 0.5 { s.vy.atan2(s.vx) } else { 0.0 },
+                sd_x: vxx.max(0.0).sqrt(),
+                sd_y: vyy.max(0.0).sqrt(),
+                sd_yaw: s.sd_psi.to_degrees(),
+                sd_vx: s.sd_vx,
+                sd_vy: s.sd_vy,
+                sd_yaw_rate: s.sd_r,
+            }
+        })
+        .collect();
+    let mut innovations = dynrun.innovations;
+    innovations.extend(navrun.innovations);
+    innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let last = dynrun.states.last().copied().unwrap_or_default();
+    let full = cfg.method == Method::RcvEst;
+    let estimated = Estimated {
+        gps_latency_s: estimated_latency,
+        wheel_scale: (full && cfg.states.wheel_scale).then_some(last.wheel_scale),
+        gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
+        ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
+    };
+    if dynrun.repairs > 0 {
+        warnings.push(format!(
+            "{} covariance repairs in the dynamics UKF",
+            dynrun.repairs
+        ));
+    }
+    if dynrun.rejected_steps > 0 {
+        warnings.push(format!(
+            "{} dynamics steps rejected for numerical reasons",
+            dynrun.rejected_steps
+        ));
+    }
+    let rejected_fixes = navrun
+        .rejected
+        .iter()
+        .map(|&i| (i, log.gps.get(i).map(|g| g.t).unwrap_or(f64::NAN)))
+        .collect();
+    Ok(Estimate {
+        rows,
+        innovations,
+        estimated,
+        gps_latency_s: latency,
+        rejected_fixes,
+        warnings,
+        repairs: dynrun.repairs,
+        rejected_steps: dynrun.rejected_steps,
+        filter: filter_name(cfg),
+    })
+}
+
+/// A short description of the filter configuration, for the summary.
+pub fn filter_name(cfg: &Config) -> String {
+    let method = match cfg.method {
+        Method::RcvEst => "rcv-est",
+        Method::Thesis => "thesis",
+    };
+    let model = match cfg.dynamics.model {
+        crate::config::BodyModel::DoubleTrack => "double-track",
+        crate::config::BodyModel::SingleTrack => "single-track",
+    };
+    let tyre = match cfg.dynamics.tyre {
+        crate::model::TyreModel::Linear => "linear",
+        crate::model::TyreModel::MagicFormula => "magic-formula",
+    };
+    format!(
+        "{method}: UKF ({model}, {tyre} tyres) + navigation KF{}{}",
+        if cfg.nav.gps_bias {
+            " with GPS bias"
+        } else {
+            ""
+        },
+        if cfg.smooth { ", RTS-smoothed" } else { "" }
+    )
+}

@@ -1,0 +1,221 @@
+//! Pre-processing (thesis section 3.3.1): sensor streams → filter inputs.
+//!
+//! - the lateral acceleration corrected for the road bank (eq. 3.1):
+//!   the accelerometer reads a_y + g sin φ on a road banked by φ, so
+//!   a_y = a_y,meas − g sin φ (φ from `road.csv`, else the configured constant);
+//! - wheel speeds in m/s (angular speeds times the tyre radius, eq. 3.5);
+//! - steering as road-wheel angles (steering-wheel angle / ratio, front only);
+//! - GPS fixes in a local East-North-Up plane at the first fix (exact WGS-84,
+//!   eq. 2.5–2.11), course converted from NMEA (clockwise from north, degrees)
+//!   to ENU yaw (counter-clockwise from east, radians), so that a log heading
+//!   east and one heading north give the same body-frame results;
+//! - the Local frame of eq. 3.3: origin at the first fix, x along the initial
+//!   heading.
+use crate::geo::{course_deg_to_enu_yaw, wrap_pi, Enu, LocalFrame};
+use crate::log::{Log, WheelUnit};
+use crate::vehicle::{Vehicle, G};
+
+/// One IMU step as the filters take it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuIn {
+    /// s.
+    pub t: f64,
+    /// Bank-corrected lateral specific force, m/s² (eq. 3.1).
+    pub ay: f64,
+    /// Yaw rate, rad/s.
+    pub gz: f64,
+}
+
+/// Wheel speeds in m/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelsIn {
+    /// s.
+    pub t: f64,
+    /// fl, fr, rl, rr circumferential speeds with the nominal radius, m/s.
+    pub v: [f64; 4],
+}
+
+/// Road-wheel angles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteerIn {
+    /// s.
+    pub t: f64,
+    /// fl, fr, rl, rr, rad.
+    pub delta: [f64; 4],
+}
+
+/// One GPS fix in the ENU plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpsIn {
+    /// Time the fix describes, s (stamp minus latency once a latency is applied).
+    pub t: f64,
+    /// Index of the fix in the log's GPS stream.
+    pub index: usize,
+    /// East, m.
+    pub e: f64,
+    /// North, m.
+    pub n: f64,
+    /// Course as ENU yaw of the velocity, rad.
+    pub course: Option<f64>,
+    /// Speed over ground, m/s.
+    pub speed: Option<f64>,
+    /// 1-σ horizontal accuracy, m.
+    pub hacc: Option<f64>,
+}
+
+/// The pre-processed log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prepared {
+    pub imu: Vec<ImuIn>,
+    pub wheels: Vec<WheelsIn>,
+    pub steer: Vec<SteerIn>,
+    /// Fixes at their own stamps (no latency applied).
+    pub gps: Vec<GpsIn>,
+    /// Local frame (eq. 3.3); for a log without GPS, an arbitrary frame at 0°N 0°E.
+    pub frame: LocalFrame,
+    /// Initial heading estimate, rad ENU (None without any usable GPS motion).
+    pub heading0: Option<f64>,
+}
+
+/// Linear interpolation of (t, v) samples at time t, clamped at the ends.
+pub fn interp(ts: &[f64], vs: &[f64], t: f64) -> f64 {
+    match ts.len() {
+        0 => 0.0,
+        1 => vs[0],
+        _ => {
+            let i = ts.partition_point(|&x| x <= t);
+            if i == 0 {
+                vs[0]
+            } else if i >= ts.len() {
+                vs[ts.len() - 1]
+            } else {
+                let (t0, t1) = (ts[i - 1], ts[i]);
+                let a = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+                vs[i - 1] + a * (vs[i] - vs[i - 1])
+            }
+        }
+    }
+}
+
+/// Pre-processes a log for one vehicle; `bank_rad` is used when the log has no road stream.
+pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> Prepared {
+    let road_t: Vec<f64> = log.road.iter().map(|r| r.t).collect();
+    let road_b: Vec<f64> = log.road.iter().map(|r| r.bank).collect();
+    let imu = log
+        .imu
+        .iter()
+        .map(|s| {
+            let bank = if road_t.is_empty() {
+                bank_rad
+            } else {
+                interp(&road_t, &road_b, s.t)
+            };
+            ImuIn {
+                t: s.t,
+                ay: s.ay - G * bank.sin(),
+                gz: s.gz,
+            }
+        })
+        .collect();
+    let scale = match log.wheel_unit {
+        WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
+        WheelUnit::LinearMPerS => 1.0,
+    };
+    let wheels = log
+        .wheels
+        .iter()
+        .map(|w| WheelsIn {
+            t: w.t,
+            v: w.speed.map(|x| x * scale),
+        })
+        .collect();
+    let steer = log
+        .steering
+        .iter()
+        .map(|s| SteerIn {
+            t: s.t,
+            delta: vehicle.road_wheel_angles(&s.angle),
+        })
+        .collect();
+    let (lat0, lon0, h0) = log
+        .gps
+        .first()
+        .map(|g| (g.lat, g.lon, g.alt.unwrap_or(0.0)))
+        .unwrap_or((0.0, 0.0, 0.0));
+    let enu = Enu::new(lat0, lon0, h0);
+    let gps: Vec<GpsIn> = log
+        .gps
+        .iter()
+        .enumerate()
+        .map(|(index, g)| {
+            let [e, n, _] = enu.to_enu(g.lat, g.lon, h0);
+            GpsIn {
+                t: g.t,
+                index,
+                e,
+                n,
+                course: g.course.map(course_deg_to_enu_yaw),
+                speed: g.speed,
+                hacc: g.hacc,
+            }
+        })
+        .collect();
+    let heading0 = initial_heading(&gps, min_speed);
+    Prepared {
+        imu,
+        wheels,
+        steer,
+        frame: LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0)),
+        heading0,
+        gps,
+    }
+}
+
+/// The initial heading: the first course reported at speed ≥ `min_speed`,
+/// else the direction of the first displacement of more than 5 m.
+pub fn initial_heading(gps: &[GpsIn], min_speed: f64) -> Option<f64> {
+    if let Some(c) = gps
+        .iter()
+        .find(|g| g.speed.is_some_and(|s| s >= min_speed) && g.course.is_some())
+        .and_then(|g| g.course)
+    {
+        return Some(c);
+    }
+    let first = gps.first()?;
+    gps.iter()
+        .find(|g| (g.e - first.e).hypot(g.n - first.n) > 5.0)
+        .map(|g| wrap_pi((g.n - first.n).atan2(g.e - first.e)))
+}
+
+/// Eq. 3.5: the mean of the four wheel speeds, m/s.
+pub fn wheel_mean(v: &[f64; 4]) -> f64 {
+    0.25 * (v[0] + v[1] + v[2] + v[3])
+}
+
+/// Eq. 3.4 as we apply it: vx = v̄ / (1 + k |r|), with v̄ from eq. 3.5, the
+/// yaw rate r in rad/s and the slope k in s/rad.
+pub fn regression_vx(v_mean: f64, yaw_rate: f64, k: f64) -> f64 {
+    v_mean / (1.0 + k * yaw_rate.abs())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq_3_5_and_3_4_by_hand() {
+        assert_eq!(wheel_mean(&[10.0, 11.0, 9.0, 10.0]), 10.0);
+        // 11 m/s at 0.6 rad/s with k = 1/6: divisor 1.10 → 10 m/s.
+        assert!((regression_vx(11.0, -0.6, 1.0 / 6.0) - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn interpolation_by_hand() {
+        let t = [0.0, 1.0, 3.0];
+        let v = [0.0, 10.0, 30.0];
+        assert_eq!(interp(&t, &v, 0.5), 5.0);
+        assert_eq!(interp(&t, &v, 2.0), 20.0);
+        assert_eq!(interp(&t, &v, -1.0), 0.0);
+        assert_eq!(interp(&t, &v, 9.0), 30.0);
+    }
+}

@@ -1,0 +1,193 @@
+//! The vehicle model as the dynamics UKF uses it: the double-track (or
+//! single-track) body of `model/`, blended with a kinematic model at low
+//! speed and integrated with sub-steps.
+//!
+//! Why: with linear tyres the lateral dynamics have a time constant of
+//! m·vx/ΣCα — milliseconds below a few m/s — and slip angles are singular at
+//! standstill, where real logs start and end. So:
+//! - below `v_kinematic_m_s` the model is kinematic: vy and r relax (time
+//!   constant `kinematic_tau_s`) to the values of a rolling bicycle with four-
+//!   wheel steering, vy = vx (lf tan δr + lr tan δf)/L, r = vx (tan δf − tan δr)/L,
+//!   which are exact at standstill (everything zero);
+//! - above `v_dynamic_m_s` it is the dynamic model (eq. 2.25–2.26);
+//! - in between the two derivatives are blended linearly in vx;
+//! - the integration (Heun, second order) takes sub-steps no longer than
+//!   `substep_fraction` × the lateral time constant, so it stays stable
+//!   whatever the IMU rate.
+use crate::config::{BodyModel, DynamicsConfig};
+use crate::model::{DoubleTrack, WheelInputs};
+use crate::vehicle::Vehicle;
+
+/// The blended, sub-stepped model of one vehicle.
+#[derive(Debug, Clone)]
+pub struct VehicleModel {
+    body: DoubleTrack,
+    cfg: DynamicsConfig,
+    lf: f64,
+    lr: f64,
+    wheelbase: f64,
+    pos: [(f64, f64); 4],
+}
+
+impl VehicleModel {
+    pub fn new(v: &Vehicle, cfg: &DynamicsConfig) -> Self {
+        let body = match cfg.model {
+            BodyModel::DoubleTrack => DoubleTrack::new(v, cfg.tyre, false),
+            BodyModel::SingleTrack => DoubleTrack::single_track(v, cfg.tyre),
+        };
+        VehicleModel {
+            body,
+            cfg: *cfg,
+            lf: v.lf(),
+            lr: v.lr(),
+            wheelbase: v.wheelbase_m,
+            pos: v.wheel_positions(),
+        }
+    }
+
+    /// Weight of the dynamic model at speed vx (0 = kinematic, 1 = dynamic).
+    #[inline]
+    pub fn blend(&self, vx: f64) -> f64 {
+        let (a, b) = (self.cfg.v_kinematic_m_s, self.cfg.v_dynamic_m_s);
+        ((vx.abs() - a) / (b - a)).clamp(0.0, 1.0)
+    }
+
+    /// Kinematic (vy, r) of a rolling four-wheel-steered bicycle at speed vx.
+    #[inline]
+    pub fn kinematic(&self, vx: f64, delta: &[f64; 4]) -> (f64, f64) {
+        let tf = (0.5 * (delta[0] + delta[1])).tan();
+        let tr = (0.5 * (delta[2] + delta[3])).tan();
+        (
+            vx * (self.lf * tr + self.lr * tf) / self.wheelbase,
+            vx * (tf - tr) / self.wheelbase,
+        )
+    }
+
+    /// (dvy/dt, dr/dt, lateral specific force) at (vx, vy, r).
+    #[inline]
+    pub fn derivatives(&self, vx: f64, vy: f64, r: f64, delta: &[f64; 4]) -> (f64, f64, f64) {
+        let l = self.blend(vx);
+        let (mut dvy, mut dr, mut ay) = (0.0, 0.0, 0.0);
+        if l > 0.0 {
+            let u = WheelInputs {
+                delta: *delta,
+                fx: [0.0; 4],
+            };
+            let d = self.body.derivatives(vx, vy, r, &u, (0.0, 0.0));
+            dvy += l * d.dvy;
+            dr += l * d.dr;
+            ay += l * d.ay;
+        }
+        if l < 1.0 {
+            let (vyk, rk) = self.kinematic(vx, delta);
+            let tau = self.cfg.kinematic_tau_s;
+            let dvyk = (vyk - vy) / tau;
+            dvy += (1.0 - l) * dvyk;
+            dr += (1.0 - l) * (rk - r) / tau;
+            ay += (1.0 - l) * (dvyk + r * vx);
+        }
+        (dvy, dr, ay)
+    }
+
+    /// Lateral specific force a_y the model predicts, m/s².
+    #[inline]
+    pub fn lateral_accel(&self, vx: f64, vy: f64, r: f64, delta: &[f64; 4]) -> f64 {
+        self.derivatives(vx, vy, r, delta).2
+    }
+
+    /// Integrates (vy, r, ψ) over dt at constant vx and steering; returns the new values.
+    pub fn integrate(
+        &self,
+        vx: f64,
+        vy: f64,
+        r: f64,
+        psi: f64,
+        delta: &[f64; 4],
+        dt: f64,
+    ) -> (f64, f64, f64) {
+        if dt <= 0.0 {
+            return (vy, r, psi);
+        }
+        let tau = self
+            .body
+            .lateral_time_constant(vx)
+            .min(self.cfg.kinematic_tau_s);
+        let hmax = (self.cfg.substep_fraction * tau).max(1e-5);
+        let n = ((dt / hmax).ceil() as usize).clamp(1, 10_000);
+        let h = dt / n as f64;
+        let (mut vy, mut r, mut psi) = (vy, r, psi);
+        for _ in 0..n {
+            let (a1, b1, _) = self.derivatives(vx, vy, r, delta);
+            let (vy1, r1) = (vy + h * a1, r + h * b1);
+            let (a2, b2, _) = self.derivatives(vx, vy1, r1, delta);
+            psi += 0.5 * h * (r + r1);
+            vy += 0.5 * h * (a1 + a2);
+            r += 0.5 * h * (b1 + b2);
+        }
+        (vy, r, psi)
+    }
+
+    /// Hub speed of each wheel along its own heading, m/s (fl, fr, rl, rr).
+    #[inline]
+    pub fn hub_speeds(&self, vx: f64, vy: f64, r: f64, delta: &[f64; 4]) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        for i in 0..4 {
+            let (xi, yi) = self.pos[i];
+            let (s, c) = delta[i].sin_cos();
+            out[i] = c * (vx - r * yi) + s * (vy + r * xi);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::TyreModel;
+
+    /// Steady-state cornering of the linear single-track model against the
+    /// closed form: r/δ = (vx/L) / (1 + K vx²), K = m (lr Cr − lf Cf) / (L² Cf Cr)
+    /// with axle stiffnesses Cf = 2 Cα,f, Cr = 2 Cα,r (understeer gradient).
+    #[test]
+    fn steady_state_yaw_rate_matches_the_understeer_gradient() {
+        let mut v = Vehicle::rav4();
+        v.cornering_stiffness_rear_n_per_rad = 80_000.0; // make it understeer
+        let cfg = DynamicsConfig {
+            tyre: TyreModel::Linear,
+            ..Default::default()
+        };
+        for model in [BodyModel::SingleTrack, BodyModel::DoubleTrack] {
+            let m = VehicleModel::new(&v, &DynamicsConfig { model, ..cfg });
+            let (vx, delta) = (20.0, 0.01);
+            let d = [delta, delta, 0.0, 0.0];
+            let (mut vy, mut r, mut psi) = (0.0, 0.0, 0.0);
+            for _ in 0..2000 {
+                (vy, r, psi) = m.integrate(vx, vy, r, psi, &d, 0.01);
+            }
+            let (cf, cr) = (2.0 * 60_000.0, 2.0 * 80_000.0);
+            let (lf, lr, l) = (v.lf(), v.lr(), v.wheelbase_m);
+            let k = v.mass_kg * (lr * cr - lf * cf) / (l * l * cf * cr);
+            let expected = vx / l / (1.0 + k * vx * vx) * delta;
+            let tol = if model == BodyModel::SingleTrack {
+                1e-6
+            } else {
+                5e-3
+            };
+            assert!(
+                (r - expected).abs() < tol * expected,
+                "{model:?}: {r} vs {expected}"
+            );
+            assert!(psi.is_finite());
+        }
+    }
+
+    #[test]
+    fn standstill_is_exact_and_finite() {
+        let m = VehicleModel::new(&Vehicle::rcv(), &DynamicsConfig::default());
+        let (vy, r, psi) = m.integrate(0.0, 0.0, 0.0, 1.0, &[0.2, 0.2, -0.1, -0.1], 0.01);
+        assert_eq!((vy, r, psi), (0.0, 0.0, 1.0));
+        // Slightly moving and stiff: must stay finite and bounded.
+        let (vy, r, _) = m.integrate(2.0, 0.5, 0.3, 0.0, &[0.2, 0.2, 0.0, 0.0], 0.01);
+        assert!(vy.is_finite() && r.is_finite() && vy.abs() < 1.0 && r.abs() < 1.0);
+    }
+}

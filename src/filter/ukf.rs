@@ -1,0 +1,396 @@
+//! The scaled unscented Kalman filter (eq. 2.29–2.30, Algorithm 2 of the thesis).
+//!
+//! Generic over the state dimension `N` and the measurement dimension `M`
+//! (const generics, no allocation per step). The model owns its state-space
+//! arithmetic through [`StateSpace`] (angle wrapping in `residual` / `add`);
+//! the filter only combines sigma points.
+//!
+//! Numerical soundness with the thesis's α = 0.001 (weights near ±10⁶):
+//! - means are formed relative to the central sigma point,
+//!   x̄ = χ₀ ⊕ Σᵢ≥₁ wᵢ (χᵢ ⊖ χ₀), so the huge negative w₀ never multiplies a
+//!   large number and nothing cancels catastrophically;
+//! - covariances are sums of `wᵢ dᵢ dᵢᵀ` with deviations dᵢ = χᵢ ⊖ x̄ of the
+//!   size α√(n+κ)σ, which the weights scale back to σ² exactly;
+//! - every kept covariance is symmetrised and, if its Cholesky fails,
+//!   repaired ([`crate::filter::linalg::repair`]); repairs are counted;
+//! - a non-finite prediction or update is rejected (state kept, counted).
+use nalgebra::{SMatrix, SVector};
+
+use crate::filter::linalg::{cholesky, repair, spd_inverse};
+
+/// Sigma-point parameters of the scaled unscented transform (eq. 2.29).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SigmaParams {
+    /// Spread α of the sigma points around the mean, dimensionless (thesis: 0.001).
+    pub alpha: f64,
+    /// Prior-knowledge parameter β, dimensionless (2 is optimal for Gaussians).
+    pub beta: f64,
+    /// Secondary scaling κ, dimensionless (thesis: 0).
+    pub kappa: f64,
+}
+
+impl Default for SigmaParams {
+    fn default() -> Self {
+        SigmaParams {
+            alpha: 1e-3,
+            beta: 2.0,
+            kappa: 0.0,
+        }
+    }
+}
+
+/// Weights of the 2N+1 sigma points (eq. 2.30).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// Mean weight of the central point W₀⁽ᵐ⁾ = λ/(n+λ).
+    pub wm0: f64,
+    /// Covariance weight of the central point W₀⁽ᶜ⁾ = λ/(n+λ) + 1 − α² + β.
+    pub wc0: f64,
+    /// Weight of every other point Wᵢ = 1/(2(n+λ)).
+    pub wi: f64,
+    /// √(n+λ): the sigma-point spread in units of the Cholesky factor.
+    pub gamma: f64,
+}
+
+impl Weights {
+    /// Weights for an n-dimensional state.
+    pub fn new(n: usize, s: &SigmaParams) -> Self {
+        let n = n as f64;
+        let lambda = s.alpha * s.alpha * (n + s.kappa) - n;
+        Weights {
+            wm0: lambda / (n + lambda),
+            wc0: lambda / (n + lambda) + 1.0 - s.alpha * s.alpha + s.beta,
+            wi: 1.0 / (2.0 * (n + lambda)),
+            gamma: (n + lambda).sqrt(),
+        }
+    }
+}
+
+/// State-space arithmetic a model provides (angles live on a circle).
+pub trait StateSpace<const N: usize> {
+    /// a ⊖ b: the difference of two states (angles wrapped to (−π, π]).
+    fn residual(&self, a: &SVector<f64, N>, b: &SVector<f64, N>) -> SVector<f64, N> {
+        a - b
+    }
+    /// x ⊕ dx: a state moved by a difference (angles wrapped).
+    fn add(&self, x: &SVector<f64, N>, dx: &SVector<f64, N>) -> SVector<f64, N> {
+        x + dx
+    }
+}
+
+/// What one prediction did, as the unscented RTS smoother needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PredictRecord<const N: usize> {
+    /// x_{k+1|k}.
+    pub x_pred: SVector<f64, N>,
+    /// P_{k+1|k}.
+    pub p_pred: SMatrix<f64, N, N>,
+    /// Cross-covariance C = Cov(x_k, x_{k+1} | k).
+    pub cross: SMatrix<f64, N, N>,
+}
+
+/// Result of a measurement update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateOutcome {
+    /// Normalised innovation squared νᵀ S⁻¹ ν (NaN when the update could not be formed).
+    pub nis: f64,
+    /// Whether the update was applied (false: gated out or numerically rejected).
+    pub accepted: bool,
+    /// True when the update was refused for numerical reasons (S not PD, NaN).
+    pub numerical_failure: bool,
+}
+
+/// An unscented Kalman filter with state x and covariance P.
+#[derive(Debug, Clone)]
+pub struct Ukf<const N: usize> {
+    /// State estimate x.
+    pub x: SVector<f64, N>,
+    /// State covariance P.
+    pub p: SMatrix<f64, N, N>,
+    /// Sigma-point weights.
+    pub w: Weights,
+    /// Covariance repairs so far.
+    pub repairs: u64,
+    /// Steps rejected for numerical reasons so far.
+    pub rejected: u64,
+    sigma: Vec<SVector<f64, N>>,
+    prop: Vec<SVector<f64, N>>,
+}
+
+impl<const N: usize> Ukf<N> {
+    /// Largest state dimension: 2N+1 sigma points must fit the fixed
+    /// measurement buffer of [`Ukf::update`].
+    pub const MAX_N: usize = 31;
+
+    /// A filter at x with covariance P.
+    pub fn new(x: SVector<f64, N>, p: SMatrix<f64, N, N>, params: &SigmaParams) -> Self {
+        assert!(
+            N <= Self::MAX_N,
+            "state dimension {N} above {}",
+            Self::MAX_N
+        );
+        Ukf {
+            x,
+            p,
+            w: Weights::new(N, params),
+            repairs: 0,
+            rejected: 0,
+            sigma: vec![SVector::zeros(); 2 * N + 1],
+            prop: vec![SVector::zeros(); 2 * N + 1],
+        }
+    }
+
+    /// Fills `self.sigma` with the 2N+1 sigma points of (x, P).
+    fn draw<S: StateSpace<N>>(&mut self, ss: &S) -> bool {
+        let l = match cholesky(&self.p) {
+            Some(l) => l,
+            None => {
+                if repair(&mut self.p) {
+                    self.repairs += 1;
+                }
+                match cholesky(&self.p) {
+                    Some(l) => l,
+                    None => return false,
+                }
+            }
+        };
+        self.sigma[0] = self.x;
+        for j in 0..N {
+            let col: SVector<f64, N> = l.column(j) * self.w.gamma;
+            self.sigma[1 + j] = ss.add(&self.x, &col);
+            self.sigma[1 + N + j] = ss.add(&self.x, &(-col));
+        }
+        true
+    }
+
+    /// Weighted mean of points, formed relative to the central point.
+    fn mean_of<const K: usize>(
+        &self,
+        pts: &[SVector<f64, K>],
+        residual: impl Fn(&SVector<f64, K>, &SVector<f64, K>) -> SVector<f64, K>,
+        add: impl Fn(&SVector<f64, K>, &SVector<f64, K>) -> SVector<f64, K>,
+    ) -> SVector<f64, K> {
+        let c = pts[0];
+        let mut acc = SVector::<f64, K>::zeros();
+        for p in &pts[1..] {
+            acc += residual(p, &c);
+        }
+        add(&c, &(acc * self.w.wi))
+    }
+
+    /// Time update: x ← f(x), P ← Σ W (χ⁺ − x̄)(χ⁺ − x̄)ᵀ + Q.
+    /// `f` maps a state to the predicted state. Returns the record for the
+    /// smoother, or None if the prediction was rejected (non-finite).
+    pub fn predict<S: StateSpace<N>>(
+        &mut self,
+        ss: &S,
+        q: &SMatrix<f64, N, N>,
+        mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+    ) -> Option<PredictRecord<N>> {
+        if !self.draw(ss) {
+            self.rejected += 1;
+            return None;
+        }
+        for i in 0..(2 * N + 1) {
+            self.prop[i] = f(&self.sigma[i]);
+        }
+        if !self.prop.iter().all(|v| v.iter().all(|x| x.is_finite())) {
+            self.rejected += 1;
+            return None;
+        }
+        let xm = self.mean_of(&self.prop, |a, b| ss.residual(a, b), |a, b| ss.add(a, b));
+        let mut p = *q;
+        let mut c = SMatrix::<f64, N, N>::zeros();
+        for i in 0..(2 * N + 1) {
+            let wc = if i == 0 { self.w.wc0 } else { self.w.wi };
+            let d = ss.residual(&self.prop[i], &xm);
+            let d0 = ss.residual(&self.sigma[i], &self.x);
+            p += d * d.transpose() * wc;
+            c += d0 * d.transpose() * wc;
+        }
+        if repair(&mut p) {
+            self.repairs += 1;
+        }
+        if !p.iter().all(|v| v.is_finite()) {
+            self.rejected += 1;
+            return None;
+        }
+        self.x = xm;
+        self.p = p;
+        Some(PredictRecord {
+            x_pred: xm,
+            p_pred: p,
+            cross: c,
+        })
+    }
+
+    /// Measurement update with z = h(x) + v, v ~ N(0, R).
+    ///
+    /// `zres(a, b)` is a ⊖ b in measurement space (angles wrapped). With
+    /// `gate = Some(g)`, the update is skipped when NIS > g (g in units of
+    /// χ² with M degrees of freedom).
+    pub fn update<S: StateSpace<N>, const M: usize>(
+        &mut self,
+        ss: &S,
+        z: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+        h: impl Fn(&SVector<f64, N>) -> SVector<f64, M>,
+        zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+        gate: Option<f64>,
+    ) -> UpdateOutcome {
+        let fail = UpdateOutcome {
+            nis: f64::NAN,
+            accepted: false,
+            numerical_failure: true,
+        };
+        if !self.draw(ss) {
+            self.rejected += 1;
+            return fail;
+        }
+        let mut zs = [SVector::<f64, M>::zeros(); 64];
+        let zs = &mut zs[..2 * N + 1];
+        for i in 0..(2 * N + 1) {
+            zs[i] = h(&self.sigma[i]);
+        }
+        // Mean relative to the central point (zres wraps angles).
+        let c = zs[0];
+        let mut acc = SVector::<f64, M>::zeros();
+        for zi in &zs[1..] {
+            acc += zres(zi, &c);
+        }
+        let zm = c + acc * self.w.wi;
+        let mut s = *r;
+        let mut pxz = SMatrix::<f64, N, M>::zeros();
+        for i in 0..(2 * N + 1) {
+            let wc = if i == 0 { self.w.wc0 } else { self.w.wi };
+            let dz = zres(&zs[i], &zm);
+            let dx = ss.residual(&self.sigma[i], &self.x);
+            s += dz * dz.transpose() * wc;
+            pxz += dx * dz.transpose() * wc;
+        }
+        let Some(s_inv) = spd_inverse(&s) else {
+            self.rejected += 1;
+            return fail;
+        };
+        let nu = zres(z, &zm);
+        let nis = (nu.transpose() * s_inv * nu)[0];
+        if !nis.is_finite() {
+            self.rejected += 1;
+            return fail;
+        }
+        if gate.is_some_and(|g| nis > g) {
+            return UpdateOutcome {
+                nis,
+                accepted: false,
+                numerical_failure: false,
+            };
+        }
+        let k = pxz * s_inv;
+        let x = ss.add(&self.x, &(k * nu));
+        let mut p = self.p - k * s * k.transpose();
+        if repair(&mut p) {
+            self.repairs += 1;
+        }
+        if !x.iter().all(|v| v.is_finite()) || !p.iter().all(|v| v.is_finite()) {
+            self.rejected += 1;
+            return fail;
+        }
+        self.x = x;
+        self.p = p;
+        UpdateOutcome {
+            nis,
+            accepted: true,
+            numerical_failure: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix1, Matrix2, Vector1, Vector2};
+
+    struct Plain;
+    impl StateSpace<2> for Plain {}
+
+    /// On a linear model the UKF must equal the linear KF exactly (up to rounding):
+    /// the unscented transform is exact for linear maps, whatever α.
+    #[test]
+    fn ukf_equals_kalman_on_a_linear_model() {
+        for alpha in [1e-3, 0.5, 1.0] {
+            let params = SigmaParams {
+                alpha,
+                beta: 2.0,
+                kappa: 0.0,
+            };
+            let f = Matrix2::new(1.0, 0.1, 0.0, 1.0);
+            let q = Matrix2::new(1e-3, 0.0, 0.0, 2e-3);
+            let h = nalgebra::Matrix1x2::new(1.0, 0.0);
+            let r = Matrix1::new(0.25);
+            let mut ukf = Ukf::new(
+                Vector2::new(1.0, 0.5),
+                Matrix2::new(2.0, 0.3, 0.3, 1.0),
+                &params,
+            );
+            let (mut x, mut p) = (ukf.x, ukf.p);
+            for k in 0..50 {
+                ukf.predict(&Plain, &q, |s| f * s);
+                x = f * x;
+                p = f * p * f.transpose() + q;
+                let z = Vector1::new((k as f64 * 0.37).sin() * 3.0);
+                ukf.update(&Plain, &z, &r, |s| h * s, |a, b| a - b, None);
+                let s = h * p * h.transpose() + r;
+                let kg = p * h.transpose() * s.try_inverse().unwrap();
+                x += kg * (z - h * x);
+                p -= kg * s * kg.transpose();
+            }
+            assert!(
+                (ukf.x - x).norm() < 1e-6 * x.norm().max(1.0),
+                "alpha {alpha}: {} vs {}",
+                ukf.x,
+                x
+            );
+            assert!((ukf.p - p).norm() < 1e-6 * p.norm(), "alpha {alpha}");
+        }
+    }
+
+    #[test]
+    fn weights_sum_to_one() {
+        let w = Weights::new(7, &SigmaParams::default());
+        assert!((w.wm0 + 14.0 * w.wi - 1.0).abs() < 1e-6);
+        // The thesis's parameters give the huge weights the field notes warn about.
+        assert!(w.wm0 < -1e5);
+    }
+
+    #[test]
+    fn gate_rejects_an_outlier_and_keeps_the_state() {
+        let mut ukf = Ukf::new(
+            Vector2::new(0.0, 0.0),
+            Matrix2::identity(),
+            &SigmaParams::default(),
+        );
+        let h = |s: &Vector2<f64>| Vector1::new(s[0]);
+        let out = ukf.update(
+            &Plain,
+            &Vector1::new(100.0),
+            &Matrix1::new(1.0),
+            h,
+            |a, b| a - b,
+            Some(9.0),
+        );
+        assert!(!out.accepted);
+        assert!((out.nis - 100.0 * 100.0 / 2.0).abs() < 1e-3);
+        assert_eq!(ukf.x, Vector2::zeros());
+        let out = ukf.update(
+            &Plain,
+            &Vector1::new(1.0),
+            &Matrix1::new(1.0),
+            h,
+            |a, b| a - b,
+            Some(9.0),
+        );
+        assert!(out.accepted);
+        assert!((ukf.x[0] - 0.5).abs() < 1e-6);
+    }
+}
