@@ -168,8 +168,9 @@ mod tests {
             let (lf, lr, l) = (v.lf(), v.lr(), v.wheelbase_m);
             let k = v.mass_kg * (lr * cr - lf * cf) / (l * l * cf * cr);
             let expected = vx / l / (1.0 + k * vx * vx) * delta;
+            // The closed form is linear in δ; the model keeps cos δ and atan: O(δ²) ≈ 1e-4.
             let tol = if model == BodyModel::SingleTrack {
-                1e-6
+                2e-4
             } else {
                 5e-3
             };
