@@ -1,22 +1,658 @@
-//! CSV log directories (SPEC section 2): one file per stream.
+//! CSV log directories (SPEC section 2): one file per stream, and the
+//! reference (`--truth`) CSV.
 //!
-//! Writing ([`write_log_dir`]) is used by `simulate`; reading
-//! ([`read_log_dir`]) by every command that takes a log.
+//! Reading ([`read_log_dir`], [`read_truth_csv`]) is used by every command
+//! that takes a log or a reference; writing ([`write_log_dir`]) by `simulate`.
+//!
+//! Reading is header-driven: column order is free, unknown columns are
+//! ignored, headers and cells are trimmed, header names match
+//! case-insensitively, lines starting with `#` are comments. A column is
+//! found, in this order, (1) under the header the mapping file gives it
+//! (with its scale and offset), (2) under its SPEC name, (3) for a radian
+//! column under `NAME_deg` (degrees, or deg/s for a rate), for a column the
+//! SPEC keeps in degrees (lat, lon, course, yaw) under `NAME_rad`.
+//!
+//! Files of a log directory (names can be changed by the mapping):
+//! `imu.csv`, `wheels.csv` and `steering.csv` are required (the estimator
+//! needs all three); `gps.csv` may be absent (dead reckoning only; a warning
+//! says so); `road.csv` and `truth.csv` are optional. A file that exists
+//! must have data rows.
+//!
+//! Cells are parsed from bytes without allocating (`csv::ByteRecord`): a
+//! 360 000-row IMU file parses in well under a second in release. Every
+//! problem is an [`Error`] naming the file, the line and the column: a
+//! missing file or column, a cell that is empty (required column), not a
+//! number, NaN or infinite, or out of range (latitude, longitude,
+//! accuracy), a row with the wrong number of fields, a file without data
+//! rows, time going backwards. With `skip_bad_rows` a bad row (including
+//! one whose time goes backwards) is skipped and counted in
+//! [`Log::bad_rows`] and [`Log::warnings`]. Exact repeats of a timestamp and
+//! the overlap of the streams are handled by [`crate::io::checks::finish_log`].
 use std::fmt::Write as _;
+use std::fs::File;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::io::mapping::{canonical, Mapping, Quantity};
 use crate::io::output::write_atomic;
 use crate::io::ReadOptions;
-use crate::log::{Log, SteerAngle, WheelUnit};
+use crate::log::{
+    stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
+    WheelUnit,
+};
 
-/// Reads a directory of per-stream CSV files into a [`Log`].
-pub fn read_log_dir(path: &Path, _opts: &ReadOptions) -> Result<Log> {
-    Err(Error::Other(format!(
-        "{}: CSV reader not built yet",
-        path.display()
-    )))
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// A canonical column resolved against a file's header: value = raw · scale + offset.
+#[derive(Debug, Clone, Copy)]
+struct Col {
+    idx: usize,
+    scale: f64,
+    offset: f64,
+}
+
+/// What is known about an open CSV file: its path, stream and header.
+struct Info {
+    path: PathBuf,
+    stream: &'static str,
+    /// Trimmed header names.
+    headers: Vec<String>,
+}
+
+/// An open CSV file whose header has been read.
+struct CsvInput {
+    info: Info,
+    reader: ::csv::Reader<File>,
+}
+
+/// The rows a file gave, and the rows it skipped.
+struct Rows<T> {
+    items: Vec<T>,
+    /// Rows skipped (only with `skip_bad_rows`).
+    bad: u64,
+    /// The first skipped row's error, for the warning.
+    first_bad: Option<String>,
+}
+
+fn csv_error(path: &Path, e: ::csv::Error) -> Error {
+    let line = e.position().map(|p| p.line()).unwrap_or(0);
+    match e.into_kind() {
+        ::csv::ErrorKind::Io(io) => Error::io(path, io),
+        other => Error::BadRow {
+            path: path.into(),
+            line,
+            message: format!("{other:?}"),
+        },
+    }
+}
+
+impl CsvInput {
+    /// Opens `path` and reads its header.
+    fn open(path: &Path, stream: &'static str) -> Result<Self> {
+        let file = File::open(path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                Error::MissingFile { path: path.into() }
+            } else {
+                Error::io(path, e)
+            }
+        })?;
+        let mut reader = ::csv::ReaderBuilder::new()
+            .has_headers(true)
+            .flexible(true)
+            .trim(::csv::Trim::All)
+            .comment(Some(b'#'))
+            .buffer_capacity(1 << 16)
+            .from_reader(file);
+        let raw = reader
+            .byte_headers()
+            .map_err(|e| csv_error(path, e))?
+            .clone();
+        if raw.is_empty() || raw.iter().all(|h| h.is_empty()) {
+            return Err(Error::Empty { path: path.into() });
+        }
+        let mut headers: Vec<String> = Vec::with_capacity(raw.len());
+        for h in raw.iter() {
+            let h = String::from_utf8_lossy(h).into_owned();
+            if !h.is_empty() && headers.iter().any(|o| o.eq_ignore_ascii_case(&h)) {
+                return Err(Error::BadRow {
+                    path: path.into(),
+                    line: 1,
+                    message: format!("column `{h}` appears twice in the header"),
+                });
+            }
+            headers.push(h);
+        }
+        Ok(CsvInput {
+            info: Info {
+                path: path.into(),
+                stream,
+                headers,
+            },
+            reader,
+        })
+    }
+
+    /// Finds canonical column `column`; Ok(None) when it is absent and not mapped.
+    fn find(&self, mapping: &Mapping, column: &str) -> Result<Option<Col>> {
+        let info = &self.info;
+        if let Some(spec) = mapping.mapped_column(info.stream, column) {
+            return match info.index(&spec.name) {
+                Some(idx) => Ok(Some(Col {
+                    idx,
+                    scale: spec.scale,
+                    offset: spec.offset,
+                })),
+                None => Err(Error::MissingColumn {
+                    path: info.path.clone(),
+                    column: format!("{}` (the mapping's name for `{column}", spec.name),
+                }),
+            };
+        }
+        let plain = |idx| Col {
+            idx,
+            scale: 1.0,
+            offset: 0.0,
+        };
+        if let Some(idx) = info.index(column) {
+            return Ok(Some(plain(idx)));
+        }
+        let Some(canon) = canonical(info.stream, column) else {
+            return Ok(None);
+        };
+        let alt = match canon.quantity {
+            Quantity::Angle | Quantity::AngularRate if canon.factor == 1.0 => {
+                [format!("{column}_deg"), format!("{column}_deg_s")]
+                    .into_iter()
+                    .find_map(|n| info.index(&n))
+                    .map(|idx| Col {
+                        idx,
+                        scale: DEG,
+                        offset: 0.0,
+                    })
+            }
+            Quantity::Angle => info.index(&format!("{column}_rad")).map(|idx| Col {
+                idx,
+                scale: 1.0 / DEG,
+                offset: 0.0,
+            }),
+            _ => None,
+        };
+        Ok(alt)
+    }
+
+    /// Finds a column the stream cannot do without.
+    fn require(&self, mapping: &Mapping, column: &str) -> Result<Col> {
+        self.find(mapping, column)?
+            .ok_or_else(|| Error::MissingColumn {
+                path: self.info.path.clone(),
+                column: column.to_string(),
+            })
+    }
+
+    /// Reads every data row with `parse`, checking the field count and that
+    /// time (`time_of` of a parsed row) does not go backwards.
+    fn rows<T>(
+        mut self,
+        skip_bad_rows: bool,
+        mut parse: impl FnMut(&Row) -> Result<T>,
+        time_of: impl Fn(&T) -> f64,
+    ) -> Result<Rows<T>> {
+        let info = &self.info;
+        let n = info.headers.len();
+        let size = self
+            .reader
+            .get_ref()
+            .metadata()
+            .map(|m| m.len())
+            .unwrap_or(0);
+        let mut out = Rows {
+            items: Vec::with_capacity((size / 48).min(1 << 24) as usize),
+            bad: 0,
+            first_bad: None,
+        };
+        let mut rec = ::csv::ByteRecord::new();
+        let mut previous = f64::NEG_INFINITY;
+        while self
+            .reader
+            .read_byte_record(&mut rec)
+            .map_err(|e| csv_error(&info.path, e))?
+        {
+            let line = rec.position().map(|p| p.line()).unwrap_or(0);
+            let result = if rec.len() != n {
+                Err(Error::BadRow {
+                    path: info.path.clone(),
+                    line,
+                    message: format!("{} fields, but the header has {n}", rec.len()),
+                })
+            } else {
+                parse(&Row {
+                    rec: &rec,
+                    line,
+                    info,
+                })
+                .and_then(|v| {
+                    let t = time_of(&v);
+                    if t < previous {
+                        Err(Error::TimeBackwards {
+                            path: info.path.clone(),
+                            line,
+                            previous,
+                            t,
+                        })
+                    } else {
+                        Ok(v)
+                    }
+                })
+            };
+            match result {
+                Ok(v) => {
+                    previous = time_of(&v);
+                    out.items.push(v);
+                }
+                Err(e) if skip_bad_rows => {
+                    out.bad += 1;
+                    if out.first_bad.is_none() {
+                        out.first_bad = Some(e.to_string());
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        if out.items.is_empty() {
+            return Err(match out.first_bad {
+                Some(first) => Error::BadLog {
+                    path: info.path.clone(),
+                    message: format!("every data row is bad (first: {first})"),
+                },
+                None => Error::Empty {
+                    path: info.path.clone(),
+                },
+            });
+        }
+        Ok(out)
+    }
+}
+
+impl Info {
+    fn index(&self, name: &str) -> Option<usize> {
+        self.headers
+            .iter()
+            .position(|h| h.eq_ignore_ascii_case(name))
+    }
+}
+
+/// One data row being parsed.
+struct Row<'a> {
+    rec: &'a ::csv::ByteRecord,
+    line: u64,
+    info: &'a Info,
+}
+
+impl Row<'_> {
+    fn bad(&self, col: Col, message: String) -> Error {
+        Error::BadCell {
+            path: self.info.path.clone(),
+            line: self.line,
+            column: self.info.headers[col.idx].clone(),
+            message,
+        }
+    }
+
+    /// The cell of `col`, converted; None when the cell is empty.
+    fn cell(&self, col: Col) -> Result<Option<f64>> {
+        let raw = self.rec.get(col.idx).unwrap_or(b"");
+        if raw.is_empty() {
+            return Ok(None);
+        }
+        let text = std::str::from_utf8(raw).map_err(|_| self.bad(col, "not valid UTF-8".into()))?;
+        let v: f64 = text
+            .parse()
+            .map_err(|_| self.bad(col, format!("`{text}` is not a number")))?;
+        if !v.is_finite() {
+            return Err(self.bad(col, format!("`{text}` is not a finite number")));
+        }
+        Ok(Some(v * col.scale + col.offset))
+    }
+
+    /// A required cell.
+    fn get(&self, col: Col) -> Result<f64> {
+        self.cell(col)?
+            .ok_or_else(|| self.bad(col, "empty cell".into()))
+    }
+
+    /// An optional cell: None when the column is absent or the cell empty.
+    fn opt(&self, col: Option<Col>) -> Result<Option<f64>> {
+        col.map_or(Ok(None), |c| self.cell(c))
+    }
+
+    /// A required cell whose value must lie in `[lo, hi]`.
+    fn get_in(&self, col: Col, lo: f64, hi: f64, what: &str) -> Result<f64> {
+        let v = self.get(col)?;
+        if !(lo..=hi).contains(&v) {
+            return Err(self.bad(col, format!("{what} {v} outside [{lo}, {hi}]")));
+        }
+        Ok(v)
+    }
+}
+
+/// Adds the skipped-row count of a stream to the log.
+fn note_bad<T>(log: &mut Log, name: &str, file: &str, rows: &Rows<T>) {
+    if rows.bad > 0 {
+        log.bad_rows.insert(name.to_string(), rows.bad);
+        log.warnings.push(format!(
+            "{file}: skipped {} bad row(s) (first: {})",
+            rows.bad,
+            rows.first_bad.as_deref().unwrap_or("?")
+        ));
+    }
+}
+
+fn read_imu(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<ImuSample>> {
+    let t = input.require(m, "t")?;
+    let ay = input.require(m, "ay")?;
+    let gz = input.require(m, "gz")?;
+    let ax = input.find(m, "ax")?;
+    let az = input.find(m, "az")?;
+    let gx = input.find(m, "gx")?;
+    let gy = input.find(m, "gy")?;
+    input.rows(
+        skip,
+        |r| {
+            Ok(ImuSample {
+                t: r.get(t)?,
+                ax: r.opt(ax)?,
+                ay: r.get(ay)?,
+                az: r.opt(az)?,
+                gx: r.opt(gx)?,
+                gy: r.opt(gy)?,
+                gz: r.get(gz)?,
+            })
+        },
+        |s| s.t,
+    )
+}
+
+const WHEEL_W: [&str; 4] = ["w_fl", "w_fr", "w_rl", "w_rr"];
+const WHEEL_V: [&str; 4] = ["v_fl", "v_fr", "v_rl", "v_rr"];
+
+fn all4(c: &[Option<Col>; 4]) -> Option<[Col; 4]> {
+    Some([c[0]?, c[1]?, c[2]?, c[3]?])
+}
+
+fn find4(input: &CsvInput, m: &Mapping, names: [&str; 4]) -> Result<[Option<Col>; 4]> {
+    Ok([
+        input.find(m, names[0])?,
+        input.find(m, names[1])?,
+        input.find(m, names[2])?,
+        input.find(m, names[3])?,
+    ])
+}
+
+fn read_wheels(
+    input: CsvInput,
+    m: &Mapping,
+    skip: bool,
+    warnings: &mut Vec<String>,
+) -> Result<(WheelUnit, Rows<WheelSample>)> {
+    let t = input.require(m, "t")?;
+    let w = find4(&input, m, WHEEL_W)?;
+    let v = find4(&input, m, WHEEL_V)?;
+    let (unit, cols) = match (all4(&w), all4(&v)) {
+        (Some(w), v) => {
+            if v.is_some() {
+                warnings.push(format!(
+                    "{}: both w_* and v_* columns; using w_* (rad/s)",
+                    input.info.path.display()
+                ));
+            }
+            (WheelUnit::AngularRadPerS, w)
+        }
+        (None, Some(v)) => (WheelUnit::LinearMPerS, v),
+        (None, None) => {
+            let nw = w.iter().flatten().count();
+            let nv = v.iter().flatten().count();
+            let column = if nw == 0 && nv == 0 {
+                "w_fl, w_fr, w_rl, w_rr` (or `v_fl, v_fr, v_rl, v_rr".to_string()
+            } else {
+                let (set, names) = if nw >= nv {
+                    (&w, WHEEL_W)
+                } else {
+                    (&v, WHEEL_V)
+                };
+                let i = set.iter().position(Option::is_none).unwrap_or(0);
+                names[i].to_string()
+            };
+            return Err(Error::MissingColumn {
+                path: input.info.path.clone(),
+                column,
+            });
+        }
+    };
+    let rows = input.rows(
+        skip,
+        |r| {
+            Ok(WheelSample {
+                t: r.get(t)?,
+                speed: [
+                    r.get(cols[0])?,
+                    r.get(cols[1])?,
+                    r.get(cols[2])?,
+                    r.get(cols[3])?,
+                ],
+            })
+        },
+        |s| s.t,
+    )?;
+    Ok((unit, rows))
+}
+
+fn read_steering(
+    input: CsvInput,
+    m: &Mapping,
+    skip: bool,
+    warnings: &mut Vec<String>,
+) -> Result<Rows<SteeringSample>> {
+    let t = input.require(m, "t")?;
+    let d = find4(&input, m, ["d_fl", "d_fr", "d_rl", "d_rr"])?;
+    let sw = input.find(m, "sw")?;
+    match (d[0], d[1], sw) {
+        (Some(fl), Some(fr), sw) => {
+            if sw.is_some() {
+                warnings.push(format!(
+                    "{}: both d_* and sw columns; using the road-wheel angles d_*",
+                    input.info.path.display()
+                ));
+            }
+            let (rl, rr) = (d[2], d[3]);
+            input.rows(
+                skip,
+                |r| {
+                    let rear = |c: Option<Col>| c.map_or(Ok(0.0), |c| r.get(c));
+                    Ok(SteeringSample {
+                        t: r.get(t)?,
+                        angle: SteerAngle::RoadWheels([
+                            r.get(fl)?,
+                            r.get(fr)?,
+                            rear(rl)?,
+                            rear(rr)?,
+                        ]),
+                    })
+                },
+                |s| s.t,
+            )
+        }
+        (_, _, Some(sw)) => input.rows(
+            skip,
+            |r| {
+                Ok(SteeringSample {
+                    t: r.get(t)?,
+                    angle: SteerAngle::SteeringWheel(r.get(sw)?),
+                })
+            },
+            |s| s.t,
+        ),
+        (fl, _, None) => Err(Error::MissingColumn {
+            path: input.info.path.clone(),
+            column: if fl.is_some() {
+                "d_fr".into()
+            } else if d[1].is_some() {
+                "d_fl".into()
+            } else {
+                "d_fl, d_fr, d_rl, d_rr` (or `sw".into()
+            },
+        }),
+    }
+}
+
+fn read_gps(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<GpsFix>> {
+    let t = input.require(m, "t")?;
+    let lat = input.require(m, "lat")?;
+    let lon = input.require(m, "lon")?;
+    let alt = input.find(m, "alt")?;
+    let course = input.find(m, "course")?;
+    let speed = input.find(m, "speed")?;
+    let hacc = input.find(m, "hacc")?;
+    input.rows(
+        skip,
+        |r| {
+            let hacc = match (hacc, r.opt(hacc)?) {
+                (Some(c), Some(h)) if h < 0.0 => {
+                    return Err(r.bad(c, format!("accuracy {h} is negative")))
+                }
+                (_, h) => h,
+            };
+            Ok(GpsFix {
+                t: r.get(t)?,
+                lat: r.get_in(lat, -90.0, 90.0, "latitude")?,
+                lon: r.get_in(lon, -180.0, 180.0, "longitude")?,
+                alt: r.opt(alt)?,
+                course: r.opt(course)?,
+                speed: r.opt(speed)?,
+                hacc,
+            })
+        },
+        |s| s.t,
+    )
+}
+
+fn read_road(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<RoadSample>> {
+    let t = input.require(m, "t")?;
+    let bank = input.require(m, "bank")?;
+    let slope = input.require(m, "slope")?;
+    input.rows(
+        skip,
+        |r| {
+            Ok(RoadSample {
+                t: r.get(t)?,
+                bank: r.get(bank)?,
+                slope: r.get(slope)?,
+            })
+        },
+        |s| s.t,
+    )
+}
+
+fn read_truth(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<RefSample>> {
+    let t = input.require(m, "t")?;
+    let lat = input.require(m, "lat")?;
+    let lon = input.require(m, "lon")?;
+    let alt = input.find(m, "alt")?;
+    let vx = input.find(m, "vx")?;
+    let vy = input.find(m, "vy")?;
+    let yaw = input.find(m, "yaw")?;
+    let yaw_rate = input.find(m, "yaw_rate")?;
+    input.rows(
+        skip,
+        |r| {
+            Ok(RefSample {
+                t: r.get(t)?,
+                lat: r.get_in(lat, -90.0, 90.0, "latitude")?,
+                lon: r.get_in(lon, -180.0, 180.0, "longitude")?,
+                alt: r.opt(alt)?,
+                vx: r.opt(vx)?,
+                vy: r.opt(vy)?,
+                yaw: r.opt(yaw)?,
+                yaw_rate: r.opt(yaw_rate)?,
+            })
+        },
+        |s| s.t,
+    )
+}
+
+/// Reads a directory of per-stream CSV files into a [`Log`] (SPEC section
+/// 2), then applies [`crate::io::checks::finish_log`].
+pub fn read_log_dir(dir: &Path, opts: &ReadOptions) -> Result<Log> {
+    if !dir.is_dir() {
+        return Err(Error::MissingFile { path: dir.into() });
+    }
+    let m = &opts.mapping;
+    let skip = opts.skip_bad_rows;
+    let mut log = Log {
+        source: dir.display().to_string(),
+        ..Log::default()
+    };
+    let open = |name: &'static str| CsvInput::open(&dir.join(m.file(name)), name);
+    let open_optional = |name: &'static str| -> Result<Option<CsvInput>> {
+        let path = dir.join(m.file(name));
+        if path.exists() {
+            CsvInput::open(&path, name).map(Some)
+        } else {
+            Ok(None)
+        }
+    };
+
+    let rows = read_imu(open(stream::IMU)?, m, skip)?;
+    note_bad(&mut log, stream::IMU, &m.file(stream::IMU), &rows);
+    log.imu = rows.items;
+
+    let mut warnings = Vec::new();
+    let (unit, rows) = read_wheels(open(stream::WHEELS)?, m, skip, &mut warnings)?;
+    note_bad(&mut log, stream::WHEELS, &m.file(stream::WHEELS), &rows);
+    log.wheel_unit = unit;
+    log.wheels = rows.items;
+
+    let rows = read_steering(open(stream::STEERING)?, m, skip, &mut warnings)?;
+    note_bad(&mut log, stream::STEERING, &m.file(stream::STEERING), &rows);
+    log.steering = rows.items;
+    log.warnings.append(&mut warnings);
+
+    match open_optional(stream::GPS)? {
+        Some(input) => {
+            let rows = read_gps(input, m, skip)?;
+            note_bad(&mut log, stream::GPS, &m.file(stream::GPS), &rows);
+            log.gps = rows.items;
+        }
+        None => log.warnings.push(format!(
+            "no {}: no GPS fixes, dead reckoning only",
+            m.file(stream::GPS)
+        )),
+    }
+    if let Some(input) = open_optional(stream::ROAD)? {
+        let rows = read_road(input, m, skip)?;
+        note_bad(&mut log, stream::ROAD, &m.file(stream::ROAD), &rows);
+        log.road = rows.items;
+    }
+    if let Some(input) = open_optional(stream::TRUTH)? {
+        let rows = read_truth(input, m, skip)?;
+        note_bad(&mut log, stream::TRUTH, &m.file(stream::TRUTH), &rows);
+        log.truth = rows.items;
+    }
+    crate::io::checks::finish_log(&mut log, dir)?;
+    Ok(log)
+}
+
+/// Reads a reference CSV (SPEC section 2: `t, lat, lon` and optional `alt,
+/// vx, vy, yaw, yaw_rate`; `yaw` degrees ENU counter-clockwise from east,
+/// `vx, vy` body m/s, `yaw_rate` rad/s), with the mapping's `truth` stream
+/// for other headers and units.
+///
+/// Strict: any bad row is an error (file, line, column). Exact repeats of a
+/// timestamp are dropped, keeping the first.
+pub fn read_truth_csv(path: &Path, mapping: &Mapping) -> Result<Vec<RefSample>> {
+    let mut items = read_truth(CsvInput::open(path, stream::TRUTH)?, mapping, false)?.items;
+    items.dedup_by(|b, a| a.t == b.t);
+    Ok(items)
 }
 
 /// A table to write: header and rows of already-formatted cells.
@@ -236,16 +872,4 @@ pub fn write_log_dir(log: &Log, dir: &Path, force: bool) -> Result<()> {
         write_table(&dir.join(name), table, force)?;
     }
     Ok(())
-}
-
-/// Reads a reference CSV (SPEC section 2: `t, lat, lon` and optional `alt,
-/// vx, vy, yaw, yaw_rate`), with a mapping for other headers and units.
-pub fn read_truth_csv(
-    path: &Path,
-    _mapping: &crate::io::mapping::Mapping,
-) -> Result<Vec<crate::log::RefSample>> {
-    Err(Error::Other(format!(
-        "{}: truth CSV reader not built yet",
-        path.display()
-    )))
 }
