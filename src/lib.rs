@@ -15,6 +15,7 @@ pub mod error;
 pub mod estimator;
 pub mod filter;
 pub mod geo;
+pub mod inspect;
 pub mod io;
 pub mod log;
 pub mod metrics;

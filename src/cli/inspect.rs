@@ -1,15 +1,148 @@
-//! `rcv-est inspect`: what is in a log. (Not built yet.)
+//! `rcv-est inspect LOG`: what is in a log — streams, sample counts, rates,
+//! time spans, gaps, bad rows, repeats and the reader's warnings.
+//!
+//! The statistics come from [`crate::inspect::inspect`]; this module only
+//! reads the log and prints them, as a table or (`--json`) as the JSON
+//! object documented in [`crate::inspect`].
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Context;
 use clap::Args;
 
+use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
+use crate::inspect::{inspect, LogStats, GAP_FACTOR};
 
 /// Options of `rcv-est inspect`.
 #[derive(Debug, Args)]
 pub struct InspectArgs {
     /// A log: directory of CSV files or .mcap file.
-    pub log: std::path::PathBuf,
+    pub log: PathBuf,
+    /// Print one JSON object (keys documented in the crate docs of `rcv_est::inspect`).
+    #[arg(long)]
+    pub json: bool,
+    /// How many gaps to list per stream in the table (all in JSON).
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub max_gaps: usize,
+    #[command(flatten)]
+    pub read: LogReadArgs,
 }
 
-pub fn run(_args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`rcv-est inspect` is not built yet")
+pub fn run(args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
+    let opts = args.read.to_read_options()?;
+    let log = crate::io::read_log(&args.log, &opts)
+        .with_context(|| format!("cannot inspect {}", args.log.display()))?;
+    let stats = inspect(&log);
+    let text = if args.json {
+        serde_json::to_string_pretty(&stats)? + "\n"
+    } else {
+        table(&stats, args.max_gaps)
+    };
+    print_stdout(&text)?;
+    Ok(Outcome::Success)
+}
+
+/// Writes `text` to stdout; a closed pipe (`inspect LOG | head`) is not an error.
+fn print_stdout(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(()),
+    }
+}
+
+fn opt(v: Option<f64>, scale: f64, decimals: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{:.decimals$}", x * scale))
+}
+
+/// The human-readable report.
+pub fn table(s: &LogStats, max_gaps: usize) -> String {
+    let mut o = String::new();
+    let _ = writeln!(o, "log:      {}", s.log);
+    if let (Some(a), Some(b), Some(d)) = (s.start_s, s.end_s, s.duration_s) {
+        let _ = writeln!(o, "span:     {a:.3} .. {b:.3} s ({d:.3} s)");
+    }
+    if let Some(u) = s.wheel_unit {
+        let _ = writeln!(o, "wheels:   {u}");
+    }
+    if let Some(k) = s.steering {
+        let k = if k == "road_wheels" {
+            "road-wheel angles"
+        } else {
+            "steering-wheel angle"
+        };
+        let _ = writeln!(o, "steering: {k}");
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "{:<9} {:>8} {:>9} {:>10} {:>10} {:>10} {:>13} {:>13} {:>9} {:>5} {:>5} {:>5}",
+        "stream",
+        "samples",
+        "rate_Hz",
+        "dt_min_ms",
+        "dt_med_ms",
+        "dt_max_ms",
+        "start_s",
+        "end_s",
+        "span_s",
+        "gaps",
+        "bad",
+        "dup"
+    );
+    for st in &s.streams {
+        let _ = writeln!(
+            o,
+            "{:<9} {:>8} {:>9} {:>10} {:>10} {:>10} {:>13} {:>13} {:>9.3} {:>5} {:>5} {:>5}",
+            st.stream,
+            st.samples,
+            opt(st.rate_hz, 1.0, 2),
+            opt(st.min_dt_s, 1e3, 2),
+            opt(st.median_dt_s, 1e3, 2),
+            opt(st.max_dt_s, 1e3, 2),
+            opt(st.start_s, 1.0, 3),
+            opt(st.end_s, 1.0, 3),
+            st.span_s,
+            st.gaps.len(),
+            st.bad_rows,
+            st.duplicates
+        );
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(o, "fields:");
+    for st in &s.streams {
+        let _ = writeln!(o, "  {:<9} {}", st.stream, st.fields.join(", "));
+    }
+    let with_gaps: Vec<_> = s.streams.iter().filter(|st| !st.gaps.is_empty()).collect();
+    if !with_gaps.is_empty() {
+        let _ = writeln!(o);
+        let _ = writeln!(o, "gaps (intervals > {GAP_FACTOR} median intervals):");
+        for st in with_gaps {
+            for g in st.gaps.iter().take(max_gaps) {
+                let _ = writeln!(
+                    o,
+                    "  {:<9} {:.3} .. {:.3} s ({:.3} s)",
+                    st.stream, g.start_s, g.end_s, g.length_s
+                );
+            }
+            if st.gaps.len() > max_gaps {
+                let _ = writeln!(
+                    o,
+                    "  {:<9} ... and {} more",
+                    st.stream,
+                    st.gaps.len() - max_gaps
+                );
+            }
+        }
+    }
+    if !s.warnings.is_empty() {
+        let _ = writeln!(o);
+        let _ = writeln!(o, "warnings:");
+        for w in &s.warnings {
+            let _ = writeln!(o, "  {w}");
+        }
+    }
+    o
 }

@@ -247,9 +247,15 @@ impl Mapping {
             path: path.into(),
             message,
         };
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| bad(format!("not valid TOML: {}", e.message())))?;
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            let at = e.span().map_or(String::new(), |sp| {
+                let before = &text[..sp.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!(" at line {line}, column {col}")
+            });
+            bad(format!("not valid TOML{at}: {}", e.message()))
+        })?;
         let mut streams = BTreeMap::new();
         for (name, value) in &table {
             if !stream::ALL.contains(&name.as_str()) {

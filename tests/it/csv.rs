@@ -7,7 +7,7 @@ use rcv_est::io::mapping::Mapping;
 use rcv_est::io::ReadOptions;
 use rcv_est::log::{SteerAngle, WheelUnit};
 
-use crate::common::{close, dir_with, sample};
+use crate::common::{close, dir_with, rcv_est, sample};
 
 const IMU: &str = "t,ax,ay,az,gx,gy,gz\n0.00,0,0.1,9.8,0,0,0.01\n0.01,0,0.1,9.8,0,0,0.01\n0.02,0,0.1,9.8,0,0,0.01\n";
 const WHEELS: &str = "t,w_fl,w_fr,w_rl,w_rr\n0.00,10,10,10,10\n0.02,10,10,10,10\n";
@@ -357,4 +357,213 @@ fn test_mapping_file_parses() {
         Mapping::from_file(&crate::common::root().join("tests/data/mapping-example.toml")).unwrap();
     assert_eq!(m.file("imu"), "inertial.csv");
     assert_eq!(m.topic("gps"), "/sensors/fix");
+}
+
+// ---- The same bad inputs through `rcv-est inspect`: exit 1, and stderr
+// names the file, the line and the column.
+
+/// Runs `rcv-est inspect DIR ARGS...`, expects exit 1; returns stderr.
+fn inspect_fails(d: &tempfile::TempDir, args: &[&str]) -> String {
+    let out = rcv_est()
+        .arg("inspect")
+        .arg(d.path())
+        .args(args)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+#[test]
+fn cli_missing_file() {
+    let e = inspect_fails(&log_with("wheels.csv", None), &[]);
+    assert!(e.contains("wheels.csv: file not found"), "{e}");
+}
+
+#[test]
+fn cli_missing_column() {
+    let e = inspect_fails(&log_with("gps.csv", Some("t,lat\n0,59\n")), &[]);
+    assert!(e.contains("gps.csv: missing column `lon`"), "{e}");
+}
+
+#[test]
+fn cli_non_numeric_cell() {
+    let e = inspect_fails(
+        &log_with("imu.csv", Some("t,ay,gz\n0,0,0\n0.01,0,fast\n")),
+        &[],
+    );
+    assert!(
+        e.contains("imu.csv:3: column `gz`: `fast` is not a number"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_nan_cell() {
+    let e = inspect_fails(
+        &log_with("imu.csv", Some("t,ay,gz\n0,0,0\n0.01,nan,0\n")),
+        &[],
+    );
+    assert!(
+        e.contains("imu.csv:3: column `ay`: `nan` is not a finite number"),
+        "{e}"
+    );
+    let e = inspect_fails(
+        &log_with("imu.csv", Some("t,ay,gz\n0,0,0\n0.01,0,inf\n")),
+        &[],
+    );
+    assert!(
+        e.contains("imu.csv:3: column `gz`: `inf` is not a finite number"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_truncated_row() {
+    let e = inspect_fails(&log_with("steering.csv", Some("t,sw\n0,0\n0.02\n")), &[]);
+    assert!(
+        e.contains("steering.csv:3: 1 fields, but the header has 2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_empty_files() {
+    let e = inspect_fails(&log_with("gps.csv", Some("t,lat,lon\n")), &[]);
+    assert!(e.contains("gps.csv: no data rows"), "{e}");
+    let e = inspect_fails(&log_with("gps.csv", Some("")), &[]);
+    assert!(e.contains("gps.csv: no data rows"), "{e}");
+}
+
+#[test]
+fn cli_time_backwards() {
+    let e = inspect_fails(
+        &log_with(
+            "wheels.csv",
+            Some("t,v_fl,v_fr,v_rl,v_rr\n0.02,1,1,1,1\n0.0,1,1,1,1\n"),
+        ),
+        &[],
+    );
+    assert!(
+        e.contains("wheels.csv:3: column `t`: time goes backwards"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_streams_do_not_overlap() {
+    let e = inspect_fails(&log_with("steering.csv", Some("t,sw\n5,0\n6,0\n")), &[]);
+    assert!(
+        e.contains("do not overlap in time") && e.contains("`steering` starts at 5.000"),
+        "{e}"
+    );
+}
+
+#[test]
+fn cli_bad_mapping_file() {
+    let d = log_with("gps.csv", Some(GPS));
+    std::fs::write(
+        d.path().join("map.toml"),
+        "[imu.columns]\ngz = { name = \"r\", unit = \"deg/s\"\n",
+    )
+    .unwrap();
+    let m = d.path().join("map.toml");
+    let e = inspect_fails(&d, &["--mapping", m.to_str().unwrap()]);
+    assert!(e.contains("map.toml: not valid TOML at line 2"), "{e}");
+    std::fs::write(&m, "[imu]\nfle = \"a.csv\"\n").unwrap();
+    let e = inspect_fails(&d, &["--mapping", m.to_str().unwrap()]);
+    assert!(e.contains("map.toml: unknown key `imu.fle`"), "{e}");
+}
+
+#[test]
+fn cli_skip_bad_rows() {
+    let d = log_with("imu.csv", Some("t,ay,gz\n0,0,0\n0.01,x,0\n0.02,0,0\n"));
+    inspect_fails(&d, &[]);
+    let out = rcv_est()
+        .args(["inspect", "--json", "--skip-bad-rows"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let imu = &v["streams"][0];
+    assert_eq!(imu["stream"], "imu");
+    assert_eq!(imu["samples"], 2);
+    assert_eq!(imu["bad_rows"], 1);
+    assert!(v["warnings"][0]
+        .as_str()
+        .unwrap()
+        .contains("imu.csv:3: column `ay`"));
+}
+
+#[test]
+fn cli_inspect_sample_rates() {
+    // Rates from the data's README (an independent source): IMU 104 Hz,
+    // wheels 89 Hz, GPS 10 Hz, truth 20 Hz.
+    let out = rcv_est()
+        .args(["inspect", "--json"])
+        .arg(sample("comma2k19-rav4"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rate = |name: &str| {
+        v["streams"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["stream"] == name)
+            .unwrap()["rate_hz"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(close(rate("imu"), 104.0, 0.01, 0.0), "{}", rate("imu"));
+    assert!(close(rate("wheels"), 89.0, 0.01, 0.0), "{}", rate("wheels"));
+    assert!(close(rate("gps"), 10.0, 0.01, 0.0), "{}", rate("gps"));
+    assert!(close(rate("truth"), 20.0, 0.01, 0.0), "{}", rate("truth"));
+    // About one minute (README: "one minute of highway").
+    assert!(close(v["duration_s"].as_f64().unwrap(), 60.0, 0.02, 0.0));
+    assert_eq!(v["wheel_unit"], "m/s");
+    // The table names the streams with the same rates.
+    let out = rcv_est()
+        .arg("inspect")
+        .arg(sample("comma2k19-rav4"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let imu_line = text.lines().find(|l| l.starts_with("imu ")).unwrap();
+    assert!(imu_line.contains(" 104."), "{imu_line}");
+}
+
+#[test]
+fn cli_inspect_lists_gaps() {
+    // 100 Hz IMU with a 0.5 s hole: one gap, 0.10 → 0.60 s.
+    let mut imu = String::from("t,ay,gz\n");
+    for i in (0..=100).filter(|i| !(11..60).contains(i)) {
+        imu.push_str(&format!("{:.2},0,0\n", i as f64 * 0.01));
+    }
+    let d = dir_with(&[
+        ("imu.csv", &imu),
+        ("wheels.csv", WHEELS),
+        ("steering.csv", STEER),
+        ("gps.csv", GPS),
+    ]);
+    let out = rcv_est()
+        .args(["inspect", "--json"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let gaps = v["streams"][0]["gaps"].as_array().unwrap();
+    assert_eq!(gaps.len(), 1);
+    assert!(close(gaps[0]["start_s"].as_f64().unwrap(), 0.10, 0.0, 1e-9));
+    assert!(close(gaps[0]["end_s"].as_f64().unwrap(), 0.60, 0.0, 1e-9));
+    let out = rcv_est().arg("inspect").arg(d.path()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("imu       0.100 .. 0.600 s (0.500 s)"),
+        "{text}"
+    );
 }
