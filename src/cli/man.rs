@@ -1,4 +1,6 @@
-//! `rcv-est man DIR` (hidden): writes one man page per subcommand.
+//! `rcv-est man DIR` (hidden): writes one man page per subcommand, for
+//! packaging. The pages are committed under `man/` and regenerated with
+//! `cargo run -- man man/`; a test fails when they are stale.
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -9,7 +11,7 @@ use crate::cli::{Cli, GlobalArgs, Outcome};
 /// Options of `rcv-est man`.
 #[derive(Debug, Args)]
 pub struct ManArgs {
-    /// Directory to write the pages into.
+    /// Directory to write the pages into (created if needed; pages there are replaced).
     pub dir: PathBuf,
 }
 

@@ -1,1 +1,105 @@
-//! Integration tests: cli.
+//! Integration tests: the command-line surface as a whole — clap's own
+//! consistency checks, `--help`/`--version` on every command, and the
+//! committed man pages and shell completions being up to date.
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use clap::CommandFactory;
+use rcv_est::cli::Cli;
+
+use crate::common::{rcv_est, root};
+
+#[test]
+fn clap_definition_is_consistent() {
+    Cli::command().debug_assert();
+}
+
+#[test]
+fn help_works_for_every_subcommand() {
+    let cmd = Cli::command();
+    let subs: Vec<String> = cmd
+        .get_subcommands()
+        .map(|s| s.get_name().to_string())
+        .collect();
+    assert!(subs.len() >= 6, "{subs:?}");
+    for sub in ["fuse", "cep", "plot", "report", "simulate", "inspect"] {
+        assert!(
+            subs.iter().any(|s| s == sub),
+            "SPEC command `{sub}` missing"
+        );
+    }
+    rcv_est().arg("--help").assert().success();
+    rcv_est().arg("--version").assert().success();
+    for sub in &subs {
+        let out = rcv_est().args([sub, "--help"]).output().unwrap();
+        assert!(out.status.success(), "`{sub} --help`: {out:?}");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("Usage: rcv-est"), "`{sub} --help`: {text}");
+    }
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    rcv_est().arg("no-such-command").assert().code(2);
+    rcv_est()
+        .args(["inspect", "--no-such-flag", "x"])
+        .assert()
+        .code(2);
+}
+
+/// File name → contents of every file in `dir`.
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Regenerates with `args` into a temp dir and compares with the committed `dir`.
+fn assert_up_to_date(committed: &str, args: &[&str], fix: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    rcv_est().args(args).arg(&out).assert().success();
+    let fresh = files(&out);
+    let old = files(&root().join(committed));
+    assert!(!fresh.is_empty());
+    let names = |m: &BTreeMap<String, Vec<u8>>| m.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(
+        names(&old),
+        names(&fresh),
+        "{committed}/ is stale: run `{fix}`"
+    );
+    for (name, text) in &fresh {
+        assert!(
+            old[name] == *text,
+            "{committed}/{name} is stale: run `{fix}`"
+        );
+    }
+}
+
+#[test]
+fn man_pages_are_up_to_date() {
+    assert_up_to_date("man", &["man"], "cargo run -- man man/");
+}
+
+#[test]
+fn completions_are_up_to_date() {
+    assert_up_to_date(
+        "completions",
+        &["completions", "--dir"],
+        "cargo run -- completions --dir completions/",
+    );
+}
+
+#[test]
+fn completion_script_to_stdout() {
+    let out = rcv_est().args(["completions", "fish"]).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("complete -c rcv-est"));
+}
