@@ -1,16 +1,264 @@
-//! `rcv-est fuse`: run the estimator. (Not built yet.)
-use clap::Args;
+//! `rcv-est fuse LOG... -o DIR`: run the estimator on one or more logs.
+//!
+//! Checks the options, builds a [`FuseSettings`], and runs
+//! [`crate::run::fuse_log`] on each log (in parallel with `--jobs`). One log
+//! writes into DIR; several write into DIR/<log name>/. A log that fails is
+//! reported and the others go on; the exit code is then 1.
+use std::path::{Path, PathBuf};
 
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use rayon::prelude::*;
+
+use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
+use crate::config::{Config, Method};
+use crate::run::{FuseSettings, Summary};
+use crate::vehicle::Vehicle;
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// estimates.csv (always written).
+    Csv,
+    /// estimates.mcap for Foxglove.
+    Mcap,
+    /// estimates.tum for evo.
+    Tum,
+}
+
+/// Estimation method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// rcv-est's pipeline (vx as a state, sensor errors estimated).
+    RcvEst,
+    /// The thesis as written (eq. 3.4–3.5 vx, course as heading).
+    Thesis,
+}
 
 /// Options of `rcv-est fuse`.
 #[derive(Debug, Args)]
 pub struct FuseArgs {
     /// Logs: directories of CSV files or .mcap files.
-    #[arg(required = true)]
-    pub logs: Vec<std::path::PathBuf>,
+    #[arg(required_unless_present = "print_config")]
+    pub logs: Vec<PathBuf>,
+    /// Output directory (one log: the files go here; several: one sub-folder per log).
+    #[arg(short, long, value_name = "DIR", default_value = "rcv-est-out")]
+    pub output: PathBuf,
+    /// Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "rcv")]
+    pub vehicle: String,
+    /// Estimator configuration (TOML); see `--print-config`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Print the effective configuration as TOML and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Estimation method (overrides the config's `method`).
+    #[arg(long, value_enum)]
+    pub method: Option<MethodArg>,
+    /// GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub gps_latency: Option<f64>,
+    /// Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json.
+    #[arg(long, value_name = "FILE")]
+    pub truth: Option<PathBuf>,
+    /// Run the RTS smoothers (the default).
+    #[arg(long, overrides_with = "no_smooth")]
+    pub smooth: bool,
+    /// Forward filters only.
+    #[arg(long, overrides_with = "smooth")]
+    pub no_smooth: bool,
+    /// Output formats, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "csv")]
+    pub format: Vec<Format>,
+    /// Logs processed in parallel.
+    #[arg(short, long, value_name = "N", default_value_t = 1)]
+    pub jobs: usize,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the summaries as JSON on stdout (one object, or an array for several logs).
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub read: LogReadArgs,
 }
 
-pub fn run(_args: FuseArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`rcv-est fuse` is not built yet")
+/// Checks the options and builds the library's settings.
+pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
+    let mut config = match &args.config {
+        Some(p) => Config::from_file(p).context("reading --config")?,
+        None => Config::default(),
+    };
+    if let Some(m) = args.method {
+        config.method = match m {
+            MethodArg::RcvEst => Method::RcvEst,
+            MethodArg::Thesis => Method::Thesis,
+        };
+    }
+    if let Some(l) = args.gps_latency {
+        config.gps.latency_s = Some(l);
+    }
+    if args.no_smooth {
+        config.smooth = false;
+    } else if args.smooth {
+        config.smooth = true;
+    }
+    config
+        .validate()
+        .map_err(|m| anyhow::anyhow!("invalid configuration: {m}"))?;
+    let vehicle = Vehicle::by_name_or_file(&args.vehicle).context("reading --vehicle")?;
+    let formats = crate::run::Formats {
+        csv: true,
+        mcap: args.format.contains(&Format::Mcap),
+        tum: args.format.contains(&Format::Tum),
+    };
+    if args.jobs == 0 {
+        anyhow::bail!("--jobs must be at least 1");
+    }
+    Ok(FuseSettings {
+        config,
+        vehicle,
+        read: args.read.to_read_options()?,
+        truth: args.truth.clone(),
+        formats,
+        force: args.force,
+    })
+}
+
+/// A folder name for a log: its file stem or directory name.
+fn log_name(p: &Path) -> String {
+    let canonical = p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    canonical
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "log".into())
+}
+
+/// Output folders for the logs (unique names; `-2`, `-3`... on a clash).
+pub fn output_dirs(logs: &[PathBuf], out: &Path) -> Vec<PathBuf> {
+    if logs.len() == 1 {
+        return vec![out.to_path_buf()];
+    }
+    let mut seen = std::collections::HashMap::<String, usize>::new();
+    logs.iter()
+        .map(|l| {
+            let base = log_name(l);
+            let n = seen.entry(base.clone()).or_insert(0);
+            *n += 1;
+            if *n == 1 {
+                out.join(base)
+            } else {
+                out.join(format!("{base}-{n}"))
+            }
+        })
+        .collect()
+}
+
+pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
+    let s = settings(&args)?;
+    if args.print_config {
+        print!("{}", s.config.to_toml());
+        return Ok(Outcome::Success);
+    }
+    let dirs = output_dirs(&args.logs, &args.output);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs)
+        .build()
+        .context("starting the worker threads")?;
+    let bar = crate::cli::progress::bar(
+        args.logs.len() as u64,
+        "fusing",
+        g.quiet || args.logs.len() < 2,
+    );
+    let results: Vec<(PathBuf, PathBuf, anyhow::Result<Summary>)> = pool.install(|| {
+        args.logs
+            .par_iter()
+            .zip(dirs.par_iter())
+            .map(|(log, dir)| {
+                let r = crate::run::fuse_log(log, dir, &s, &crate::cli::cep::score_for_fuse)
+                    .with_context(|| format!("fusing {}", log.display()));
+                bar.inc(1);
+                (log.clone(), dir.clone(), r)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let mut failed = 0;
+    let mut json = Vec::new();
+    for (log, dir, r) in results {
+        match r {
+            Ok(summary) => {
+                if args.json {
+                    json.push(serde_json::to_value(&summary)?);
+                } else if !g.quiet {
+                    println!("{}", one_line(&log, &dir, &summary));
+                    for w in &summary.warnings {
+                        if g.verbose > 0 {
+                            eprintln!("  warning: {w}");
+                        }
+                    }
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("rcv-est: error: {e}");
+                for cause in e.chain().skip(1) {
+                    eprintln!("  caused by: {cause}");
+                }
+            }
+        }
+    }
+    if args.json {
+        let v = if json.len() == 1 && args.logs.len() == 1 {
+            json.remove(0)
+        } else {
+            serde_json::Value::Array(json)
+        };
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    Ok(if failed > 0 {
+        Outcome::SomeFailed
+    } else {
+        Outcome::Success
+    })
+}
+
+/// One human-readable line per fused log.
+fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
+    let mut line = format!(
+        "{}: {} steps, {:.1} s of log in {:.2} s, GPS latency {:.3} s{}, {} fixes rejected → {}",
+        log.display(),
+        s.samples.get("imu").copied().unwrap_or(0),
+        s.duration_s,
+        s.runtime_s,
+        s.gps_latency_applied_s,
+        if s.estimated.gps_latency_s.is_some() {
+            " (estimated)"
+        } else {
+            ""
+        },
+        s.rejected_fixes,
+        dir.display()
+    );
+    if let Some(c) = &s.cep {
+        let f = |k: &str| c.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        line += &format!(
+            "\n  vs reference: CEP50 {:.3} m, CEP95 {:.3} m, RMS {:.3} m",
+            f("cep50_m"),
+            f("cep95_m"),
+            f("rms_m")
+        );
+        if let Some(r) = &s.cep_raw_gps {
+            let g = |k: &str| r.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+            line += &format!(
+                " (raw GPS: CEP50 {:.3} m, RMS {:.3} m)",
+                g("cep50_m"),
+                g("rms_m")
+            );
+        }
+    }
+    line
 }

@@ -15,6 +15,7 @@ pub mod inspect;
 pub mod log_args;
 pub mod man;
 pub mod plot;
+pub mod progress;
 pub mod report;
 pub mod simulate;
 pub mod summarize;
