@@ -249,7 +249,7 @@ impl Mapping {
         };
         let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
             let at = e.span().map_or(String::new(), |sp| {
-                let before = &text[..sp.start.min(text.len())];
+                let before = text.get(..sp.start).unwrap_or(text);
                 let line = before.matches('\n').count() + 1;
                 let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
                 format!(" at line {line}, column {col}")

@@ -567,3 +567,39 @@ fn cli_inspect_lists_gaps() {
         "{text}"
     );
 }
+
+#[test]
+fn bom_comments_and_empty_cells() {
+    // A UTF-8 byte-order mark before the header and `#` comment lines are fine.
+    let d = log_with(
+        "imu.csv",
+        Some("\u{feff}t,ay,gz,ax\n# a comment\n0,1,2,\n0.01,1,2,3\n"),
+    );
+    let log = read_log_dir(d.path(), &opts()).unwrap();
+    assert_eq!(log.imu.len(), 2);
+    // An empty optional cell is "not measured"; an empty required cell is an error.
+    assert_eq!((log.imu[0].ax, log.imu[1].ax), (None, Some(3.0)));
+    let e = err(&log_with("imu.csv", Some("t,ay,gz\n0,,2\n")), &opts());
+    assert!(e.contains("imu.csv:2: column `ay`: empty cell"), "{e}");
+}
+
+#[test]
+fn duplicate_header_is_an_error() {
+    let e = err(&log_with("imu.csv", Some("t,ay,gz,ay\n0,1,2,3\n")), &opts());
+    assert!(e.contains("imu.csv:1: column `ay` appears twice"), "{e}");
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+    /// Whatever bytes the IMU file holds, reading returns (never panics).
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(
+        proptest::sample::select(b"t,ay,gz,ax\n\r 0123456789.-eE+naNif#\"\xff".to_vec()), 0..300)) {
+        let d = log_with("imu.csv", None);
+        std::fs::write(d.path().join("imu.csv"), &bytes).unwrap();
+        for skip in [false, true] {
+            let o = ReadOptions { skip_bad_rows: skip, ..opts() };
+            let _ = read_log_dir(d.path(), &o);
+        }
+    }
+}
