@@ -603,3 +603,29 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn deg_and_rad_suffixes() {
+    let d = dir_with(&[
+        ("imu.csv", "t,ay,gz_deg\n0,0,180\n0.02,0,-90\n"),
+        ("wheels.csv", WHEELS),
+        ("steering.csv", "t,sw_deg\n0,45\n0.02,45\n"),
+        (
+            "gps.csv",
+            "t,lat,lon,course_rad\n0,59,18,3.141592653589793\n",
+        ),
+    ]);
+    let log = read_log_dir(d.path(), &opts()).unwrap();
+    assert!(close(log.imu[0].gz, std::f64::consts::PI, 1e-12, 0.0)); // 180 deg/s
+    assert!(close(
+        log.imu[1].gz,
+        -std::f64::consts::FRAC_PI_2,
+        1e-12,
+        0.0
+    ));
+    assert_eq!(
+        log.steering[0].angle,
+        SteerAngle::SteeringWheel(45f64.to_radians())
+    );
+    assert!(close(log.gps[0].course.unwrap(), 180.0, 1e-12, 0.0)); // course is kept in degrees
+}
