@@ -77,12 +77,13 @@ struct Rows<T> {
 
 fn csv_error(path: &Path, e: ::csv::Error) -> Error {
     let line = e.position().map(|p| p.line()).unwrap_or(0);
+    let message = e.to_string();
     match e.into_kind() {
         ::csv::ErrorKind::Io(io) => Error::io(path, io),
-        other => Error::BadRow {
+        _ => Error::BadRow {
             path: path.into(),
             line,
-            message: format!("{other:?}"),
+            message,
         },
     }
 }
