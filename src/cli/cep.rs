@@ -1,19 +1,303 @@
-//! `rcv-est cep`: accuracy of trajectories against a reference. (Not built yet.)
+//! `rcv-est cep`: accuracy of trajectories against a reference (SPEC section 5).
+//!
+//! Reads the reference ([`crate::io::reference::read_reference`]) and each
+//! EST ([`crate::io::track::read_track`]), scores them with
+//! [`crate::metrics::cep::evaluate`] and prints a table (one row per EST,
+//! side by side) or, with `--json`, SPEC section 5's object. With several
+//! ESTs `--json` prints an array of those objects in command-line order, each
+//! with a `"file"` key added (an EST that could not be scored gives
+//! `{"file", "error"}`). Exit 3 when `--max-cep` / `--max-rms` is exceeded,
+//! 1 when an input could not be read or scored (the others are still scored).
+use std::path::PathBuf;
+
+use anyhow::Context;
 use clap::Args;
 
 use crate::cli::{GlobalArgs, Outcome};
+use crate::io::mapping::Mapping;
+use crate::metrics::cep::{evaluate, Accuracy, CepOptions};
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("expected a finite number ≥ 0, got {s:?}")),
+    }
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("expected a finite number > 0, got {s:?}")),
+    }
+}
 
 /// Options of `rcv-est cep`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Errors are taken at the reference's timestamps, the trajectory \
+    linearly interpolated (no extrapolation), in the reference's Local frame (origin at its \
+    first point, x along its initial direction of travel). EST may be an estimates.csv, a \
+    log's gps.csv, a truth CSV, an NMEA or a VBO file."
+)]
 pub struct CepArgs {
-    /// Reference trajectory (truth CSV, NMEA, VBO).
+    /// Reference trajectory: truth CSV (t, lat, lon, ...), NMEA 0183 (GGA/RMC) or VBOX .vbo.
+    #[arg(long, value_name = "TRUTH")]
+    pub truth: PathBuf,
+    /// Trajectories to score: estimates.csv, gps.csv, or any reference format.
+    #[arg(required = true, value_name = "EST")]
+    pub est: Vec<PathBuf>,
+    /// Print SPEC section 5's JSON object (an array of them for several ESTs).
     #[arg(long)]
-    pub truth: std::path::PathBuf,
-    /// Trajectories to score (estimates.csv, gps.csv, MCAP).
-    #[arg(required = true)]
-    pub est: Vec<std::path::PathBuf>,
+    pub json: bool,
+    /// Exit 3 when the CEP of eq. 2.37 (`cep_m`) exceeds M metres.
+    #[arg(long, value_name = "M", value_parser = non_negative)]
+    pub max_cep: Option<f64>,
+    /// Exit 3 when the horizontal RMS (DRMS, `rms_m`) exceeds M metres.
+    #[arg(long, value_name = "M", value_parser = non_negative)]
+    pub max_rms: Option<f64>,
+    /// Also report the RMS of the body longitudinal velocity error (m/s).
+    #[arg(long)]
+    pub vx: bool,
+    /// Also report the RMS of the body lateral velocity error (m/s).
+    #[arg(long)]
+    pub vy: bool,
+    /// Also report the RMS of the yaw-rate error (rad/s).
+    #[arg(long)]
+    pub yaw_rate: bool,
+    /// Find the time shift of each EST (within ±--offset-range) that minimises
+    /// the position RMS; report it as time_offset_s and score after the shift.
+    #[arg(long)]
+    pub estimate_offset: bool,
+    /// Half-width of the --estimate-offset search, seconds.
+    #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = positive)]
+    pub offset_range: f64,
+    /// Skip reference epochs that fall in a gap of the EST longer than S seconds.
+    #[arg(long, value_name = "S", value_parser = positive)]
+    pub max_gap: Option<f64>,
+    /// Column mapping file (TOML) for the reference and GPS CSVs.
+    #[arg(long, value_name = "FILE")]
+    pub mapping: Option<PathBuf>,
 }
 
-pub fn run(_args: CepArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`rcv-est cep` is not built yet")
+impl CepArgs {
+    /// The library's options.
+    pub fn to_options(&self) -> CepOptions {
+        CepOptions {
+            vx: self.vx,
+            vy: self.vy,
+            yaw_rate: self.yaw_rate,
+            estimate_offset: self.estimate_offset,
+            offset_range_s: self.offset_range,
+            time_offset_s: 0.0,
+            max_gap_s: self.max_gap,
+        }
+    }
+}
+
+/// The result for one EST.
+struct Scored {
+    file: String,
+    result: Result<Accuracy, String>,
+}
+
+fn fmt_opt(v: Option<f64>, decimals: usize) -> String {
+    v.map_or("-".into(), |v| format!("{v:.decimals$}"))
+}
+
+/// The side-by-side table (one row per EST).
+fn table(rows: &[Scored], opts: &CepOptions) -> String {
+    let mut header: Vec<&str> = vec![
+        "EST",
+        "n",
+        "CEP50 m",
+        "CEP95 m",
+        "RMS m",
+        "CEP2.37 m",
+        "max m",
+        "bias x m",
+        "bias y m",
+        "σx m",
+        "σy m",
+        "along m",
+        "cross m",
+        "NEES",
+        "dt s",
+    ];
+    if opts.vx {
+        header.push("vx RMS m/s");
+    }
+    if opts.vy {
+        header.push("vy RMS m/s");
+    }
+    if opts.yaw_rate {
+        header.push("r RMS rad/s");
+    }
+    let mut cells: Vec<Vec<String>> = vec![header.iter().map(|s| s.to_string()).collect()];
+    for s in rows {
+        let mut c = vec![s.file.clone()];
+        match &s.result {
+            Ok(a) => {
+                c.push(a.n.to_string());
+                for v in [
+                    a.cep50_m,
+                    a.cep95_m,
+                    a.rms_m,
+                    a.cep_m,
+                    a.max_m,
+                    a.mean_x_m,
+                    a.mean_y_m,
+                    a.sigma_x_m,
+                    a.sigma_y_m,
+                    a.along_rms_m,
+                    a.cross_rms_m,
+                ] {
+                    c.push(format!("{v:.3}"));
+                }
+                c.push(fmt_opt(a.nees_mean, 2));
+                c.push(format!("{:.3}", a.time_offset_s));
+                for (on, v, d) in [
+                    (opts.vx, a.rms_vx, 3),
+                    (opts.vy, a.rms_vy, 3),
+                    (opts.yaw_rate, a.rms_yaw_rate, 4),
+                ] {
+                    if on {
+                        c.push(fmt_opt(v.flatten(), d));
+                    }
+                }
+            }
+            Err(_) => c.push("failed".into()),
+        }
+        cells.push(c);
+    }
+    let ncol = cells[0].len();
+    let width: Vec<usize> = (0..ncol)
+        .map(|k| {
+            cells
+                .iter()
+                .filter_map(|r| r.get(k))
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    for r in &cells {
+        let line: Vec<String> = r
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let pad = width[k].saturating_sub(s.chars().count());
+                if k == 0 {
+                    format!("{s}{}", " ".repeat(pad))
+                } else {
+                    format!("{}{s}", " ".repeat(pad))
+                }
+            })
+            .collect();
+        out.push_str(line.join("  ").trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
+    let mapping = match &args.mapping {
+        Some(p) => Mapping::from_file(p).with_context(|| "reading the --mapping file")?,
+        None => Mapping::default(),
+    };
+    let opts = args.to_options();
+    let reference = crate::io::reference::read_reference(&args.truth, &mapping)
+        .with_context(|| format!("reading the reference {}", args.truth.display()))?;
+    let mut scored = Vec::new();
+    let mut failed = false;
+    let mut over = false;
+    for est in &args.est {
+        let file = est.display().to_string();
+        let result = crate::io::track::read_track(est, &mapping)
+            .map_err(anyhow::Error::from)
+            .and_then(|track| {
+                evaluate(&track.points, &reference, &opts)
+                    .with_context(|| format!("{file}: scoring against {}", args.truth.display()))
+            });
+        let result = match result {
+            Ok(ev) => {
+                let a = ev.accuracy;
+                if g.verbose > 0 {
+                    eprintln!(
+                        "rcv-est: {file}: {} epochs, reference frame x-axis at {:.2}° from east",
+                        a.n,
+                        ev.frame.heading0.to_degrees()
+                    );
+                }
+                for (on, name, v) in [
+                    (opts.vx, "vx", a.rms_vx),
+                    (opts.vy, "vy", a.rms_vy),
+                    (opts.yaw_rate, "yaw rate", a.rms_yaw_rate),
+                ] {
+                    if on && v.flatten().is_none() && !g.quiet {
+                        eprintln!(
+                            "rcv-est: warning: {file}: no {name} in both the EST and the reference"
+                        );
+                    }
+                }
+                for (limit, name, v) in [
+                    (args.max_cep, "CEP (eq. 2.37)", a.cep_m),
+                    (args.max_rms, "RMS", a.rms_m),
+                ] {
+                    if let Some(m) = limit {
+                        if v > m {
+                            over = true;
+                            eprintln!("rcv-est: {file}: {name} {v:.3} m exceeds {m} m");
+                        }
+                    }
+                }
+                Ok(a)
+            }
+            Err(e) => {
+                failed = true;
+                eprintln!("rcv-est: error: {e:#}");
+                Err(format!("{e:#}"))
+            }
+        };
+        scored.push(Scored { file, result });
+    }
+    // A lone EST that failed prints only its error.
+    let single_failed = scored.len() == 1 && failed;
+    if args.json {
+        let value = if scored.len() == 1 && scored[0].result.is_ok() {
+            serde_json::to_value(scored[0].result.as_ref().ok())?
+        } else {
+            let items: Vec<serde_json::Value> = scored
+                .iter()
+                .map(|s| -> anyhow::Result<serde_json::Value> {
+                    let mut m = serde_json::Map::new();
+                    m.insert("file".into(), s.file.clone().into());
+                    match &s.result {
+                        Ok(a) => {
+                            if let serde_json::Value::Object(o) = serde_json::to_value(a)? {
+                                m.extend(o);
+                            }
+                        }
+                        Err(e) => {
+                            m.insert("error".into(), e.clone().into());
+                        }
+                    }
+                    Ok(serde_json::Value::Object(m))
+                })
+                .collect::<anyhow::Result<_>>()?;
+            serde_json::Value::Array(items)
+        };
+        if !single_failed {
+            println!("{}", serde_json::to_string_pretty(&value)?);
+        }
+    } else if !g.quiet && !single_failed {
+        print!("{}", table(&scored, &opts));
+    }
+    Ok(if failed {
+        Outcome::SomeFailed
+    } else if over {
+        Outcome::ThresholdFailed
+    } else {
+        Outcome::Success
+    })
 }

@@ -9,6 +9,8 @@ pub mod mcap;
 pub mod nmea;
 pub mod output;
 pub mod reference;
+pub mod track;
+pub mod tum;
 pub mod vbo;
 
 use std::path::Path;

@@ -1,1 +1,254 @@
-//! vbo reader. Filled by the accuracy issue.
+//! Racelogic VBOX `.vbo` reader → reference samples.
+//!
+//! Why: the thesis's reference is a VBOX; its native text format is read
+//! directly by `cep --truth` (and as a trajectory to score).
+//!
+//! Layout: sections headed `[header]`, `[channel units]`, `[comments]`,
+//! `[column names]`, `[data]`, ... The `[column names]` section holds one
+//! line of space-separated names; `[data]` holds one space-separated row
+//! per sample. Columns used (names matched case-insensitively):
+//!
+//! | column | unit in the file | becomes |
+//! |---|---|---|
+//! | `time` | UTC hhmmss.ss | `t`, seconds of the day (+86 400 s per midnight passed) |
+//! | `lat` | minutes, north positive | degrees |
+//! | `long` / `lon` | minutes, **west positive** | degrees **east** (sign flipped) |
+//! | `height` (optional) | m | `alt` |
+//! | `velocity` (optional) | km/h | `vx`, m/s (speed over ground taken as body vx) |
+//! | `heading` (optional) | degrees clockwise from north | `yaw`, degrees ENU counter-clockwise from east |
+//!
+//! Errors name the file, the line and the column.
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::log::RefSample;
+
+/// Reads a `.vbo` file.
+pub fn read_vbo(path: &Path) -> Result<Vec<RefSample>> {
+    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => Error::MissingFile { path: path.into() },
+        _ => Error::io(path, e),
+    })?;
+    parse_vbo(&String::from_utf8_lossy(&bytes), path)
+}
+
+/// hhmmss.ss → seconds of the day.
+fn hms(s: &str) -> Option<f64> {
+    let v: f64 = s
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite() && *v >= 0.0)?;
+    let hh = (v / 10_000.0).trunc();
+    let mm = ((v - hh * 10_000.0) / 100.0).trunc();
+    let ss = v - hh * 10_000.0 - mm * 100.0;
+    (hh < 24.0 && mm < 60.0 && ss < 61.0).then_some(hh * 3600.0 + mm * 60.0 + ss)
+}
+
+/// Parses `.vbo` text (`path` names it in errors).
+pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
+    let mut section = String::new();
+    let mut names: Option<Vec<String>> = None;
+    let mut cols: Option<[Option<usize>; 6]> = None;
+    let mut out: Vec<RefSample> = Vec::new();
+    let mut day = 0.0;
+    let mut prev_tod: Option<f64> = None;
+    for (i, raw) in text.lines().enumerate() {
+        let line = i as u64 + 1;
+        let l = raw.trim();
+        if l.is_empty() {
+            continue;
+        }
+        if l.starts_with('[') && l.ends_with(']') {
+            section = l[1..l.len() - 1].trim().to_ascii_lowercase();
+            if section == "data" {
+                let n = names.as_ref().ok_or_else(|| Error::BadRow {
+                    path: path.into(),
+                    line,
+                    message: "[data] before any [column names] section".into(),
+                })?;
+                let find = |alts: &[&str]| n.iter().position(|c| alts.contains(&c.as_str()));
+                let c = [
+                    find(&["time"]),
+                    find(&["lat", "latitude"]),
+                    find(&["long", "lon", "longitude"]),
+                    find(&["height", "alt", "altitude"]),
+                    find(&["velocity", "velocity_kmh", "speed"]),
+                    find(&["heading"]),
+                ];
+                for (k, name) in [(0, "time"), (1, "lat"), (2, "long")] {
+                    if c[k].is_none() {
+                        return Err(Error::MissingColumn {
+                            path: path.into(),
+                            column: name.into(),
+                        });
+                    }
+                }
+                cols = Some(c);
+            }
+            continue;
+        }
+        match section.as_str() {
+            "column names" => {
+                names = Some(
+                    l.split_whitespace()
+                        .map(|s| s.to_ascii_lowercase())
+                        .collect(),
+                );
+            }
+            "data" => {
+                let (Some(c), Some(n)) = (cols, names.as_ref()) else {
+                    continue;
+                };
+                let f: Vec<&str> = l.split_whitespace().collect();
+                if f.len() != n.len() {
+                    return Err(Error::BadRow {
+                        path: path.into(),
+                        line,
+                        message: format!(
+                            "{} fields, the [column names] section has {}",
+                            f.len(),
+                            n.len()
+                        ),
+                    });
+                }
+                let bad = |k: usize, msg: &str| Error::BadCell {
+                    path: path.into(),
+                    line,
+                    column: n[c[k].unwrap_or(0)].clone(),
+                    message: format!("{msg}: {:?}", f[c[k].unwrap_or(0)]),
+                };
+                let num = |k: usize| -> Result<Option<f64>> {
+                    match c[k] {
+                        None => Ok(None),
+                        Some(j) => f[j]
+                            .parse::<f64>()
+                            .ok()
+                            .filter(|v| v.is_finite())
+                            .map(Some)
+                            .ok_or_else(|| bad(k, "not a number")),
+                    }
+                };
+                let tod = c[0]
+                    .and_then(|j| hms(f[j]))
+                    .ok_or_else(|| bad(0, "not a time hhmmss.ss"))?;
+                let lat_min = num(1)?.unwrap_or(f64::NAN);
+                let lon_min_west = num(2)?.unwrap_or(f64::NAN);
+                let (lat, lon) = (lat_min / 60.0, -lon_min_west / 60.0);
+                if lat.abs() > 90.0 {
+                    return Err(bad(1, "latitude beyond ±90° (expected minutes)"));
+                }
+                if lon.abs() > 180.0 {
+                    return Err(bad(2, "longitude beyond ±180° (expected minutes)"));
+                }
+                if let Some(p) = prev_tod {
+                    if tod < p - 43_200.0 {
+                        day += 86_400.0;
+                    }
+                }
+                prev_tod = Some(tod);
+                let t = tod + day;
+                if let Some(last) = out.last() {
+                    if t < last.t {
+                        return Err(Error::TimeBackwards {
+                            path: path.into(),
+                            line,
+                            previous: last.t,
+                            t,
+                        });
+                    }
+                    if t == last.t {
+                        continue;
+                    }
+                }
+                out.push(RefSample {
+                    t,
+                    lat,
+                    lon,
+                    alt: num(3)?,
+                    vx: num(4)?.map(|v| v / 3.6),
+                    vy: None,
+                    yaw: num(5)?.map(|h| crate::geo::course_deg_to_enu_yaw(h).to_degrees()),
+                    yaw_rate: None,
+                });
+            }
+            _ => {}
+        }
+    }
+    if cols.is_none() {
+        return Err(Error::BadLog {
+            path: path.into(),
+            message: "not a VBO file: no [data] section".into(),
+        });
+    }
+    if out.is_empty() {
+        return Err(Error::Empty { path: path.into() });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const VBO: &str = "File created on 31/07/2006 @ 11:56:41
+
+[header]
+satellites
+time
+latitude
+longitude
+velocity kmh
+heading
+height
+
+[comments]
+test file
+
+[column names]
+sats time lat long velocity heading height
+
+[data]
+009 115641.20 +03574.81200 +00060.00000 036.000 090.00 +00012.50
+009 115641.30 +03574.81260 -00030.00000 036.000 000.00 +00012.60
+";
+
+    #[test]
+    fn west_positive_minutes_become_degrees_east() {
+        let r = parse_vbo(VBO, Path::new("a.vbo")).unwrap();
+        assert_eq!(r.len(), 2);
+        // 3574.812' / 60 = 59.5802°; +60' west = 1° W = −1°; −30' west = +0.5° E.
+        assert!((r[0].lat - 59.5802).abs() < 1e-12);
+        assert!((r[0].lon + 1.0).abs() < 1e-12);
+        assert!((r[1].lon - 0.5).abs() < 1e-12);
+        assert!((r[0].t - (11.0 * 3600.0 + 56.0 * 60.0 + 41.2)).abs() < 1e-6);
+        assert!((r[1].t - r[0].t - 0.1).abs() < 1e-6);
+        assert!((r[0].vx.unwrap() - 10.0).abs() < 1e-12); // 36 km/h
+        assert!(r[0].yaw.unwrap().abs() < 1e-9); // heading 90° (east) → yaw 0
+        assert!((r[1].yaw.unwrap() - 90.0).abs() < 1e-9); // north → 90° ENU
+        assert_eq!(r[0].alt, Some(12.5));
+    }
+
+    #[test]
+    fn bad_cell_names_line_and_column() {
+        let text = VBO.replace("+00012.60", "+0001x.60");
+        let err = parse_vbo(&text, Path::new("a.vbo"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a.vbo:20"), "{err}");
+        assert!(err.contains("`height`"), "{err}");
+        let text = VBO.replace("009 115641.30 ", "009 ");
+        let err = parse_vbo(&text, Path::new("a.vbo"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a.vbo:20"), "{err}");
+    }
+
+    #[test]
+    fn missing_lat_column() {
+        let text = VBO.replace("sats time lat long", "sats time latx long");
+        let err = parse_vbo(&text, Path::new("a.vbo"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("`lat`"), "{err}");
+    }
+}

@@ -1,0 +1,925 @@
+//! Horizontal accuracy of a trajectory against a reference (SPEC section 5).
+//!
+//! Why: the thesis judges its estimator by the CEP of its positions against
+//! an RTK/VBOX reference (eq. 2.36–2.37); `rcv-est cep`, `fuse --truth`,
+//! the figures and the report all need the same numbers, computed once here.
+//!
+//! Definitions (all pure computation, no I/O):
+//!
+//! - **Epochs**: the reference's timestamps. The trajectory is linearly
+//!   interpolated to each of them; reference epochs before the trajectory's
+//!   first or after its last sample are dropped (no extrapolation, no
+//!   nearest-neighbour matching). Interpolation is done in metres, in the
+//!   reference's East-North-Up plane (WGS-84, [`crate::geo`]), never in degrees.
+//! - **Frame**: the reference's Local frame (eq. 3.3): origin at the first
+//!   reference sample (at its height, or 0 m when it has none), x-axis along
+//!   the reference's *initial direction of travel*: the direction from the
+//!   first sample to the first sample more than [`FRAME_MIN_DISPLACEMENT_M`]
+//!   (3 m) away from it. A reference that never moves that far uses the yaw
+//!   of its first sample when it has one, else east.
+//! - **Error** e = trajectory − reference, metres, in that frame (no alignment).
+//! - `sigma_x_m`, `sigma_y_m`: eq. 2.36 with µ = the reference, i.e. the root
+//!   mean square of e per axis. `cep_m`: eq. 2.37, the RAND-234
+//!   approximation, implemented as `0.62·min(σx, σy) + 0.56·max(σx, σy)`
+//!   (the smaller σ on 0.62, as SPEC section 5 says; good to 0.5 % while
+//!   σmin/σmax ≥ 0.3). `cep50_m`, `cep95_m`: percentiles of |e| with linear
+//!   interpolation between order statistics (position p·(n−1) of the sorted
+//!   errors, numpy's default). `rms_m` = DRMS = √(mean |e|²), `drms2_m` = 2·DRMS.
+//! - `along_rms_m`, `cross_rms_m`: e projected on the reference's direction
+//!   of travel at each epoch and on its left normal. The direction is that of
+//!   the chord between the reference samples around the epoch, widened
+//!   symmetrically (up to [`TRAVEL_WINDOW`] samples each side) until it is at
+//!   least [`TRAVEL_MIN_CHORD_M`] (1 m) long; where the reference stands still
+//!   the last direction is kept (the frame's x-axis before any).
+//! - `nees_mean`: mean of eᵀP⁻¹e over the epochs where the trajectory has a
+//!   position covariance P (from `sd_x`, `sd_y`, diagonal in the trajectory's
+//!   own Local frame, rotated into the reference frame); null otherwise.
+//! - `rms_vx`, `rms_vy`, `rms_yaw_rate` (only when asked): RMS of trajectory −
+//!   reference over the epochs where both have the value; null when none.
+//! - `time_offset_s` = δ: the trajectory's timestamps were shifted by +δ
+//!   before scoring (the trajectory at reference time τ is the original at
+//!   τ − δ). A receiver whose fixes are stamped 0.1 s late gives δ ≈ −0.1.
+//!   With [`CepOptions::estimate_offset`], δ minimises the position RMS over
+//!   ±[`CepOptions::offset_range_s`]: a coarse scan in 20 ms steps, then a
+//!   golden-section search around the best step down to 10 µs.
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::geo::LocalFrame;
+use crate::log::{GpsFix, RefSample};
+use crate::trajectory::EstimateRow;
+
+/// Distance from the first reference sample that fixes the frame's x-axis, m.
+pub const FRAME_MIN_DISPLACEMENT_M: f64 = 3.0;
+/// Shortest chord that defines the direction of travel at an epoch, m.
+pub const TRAVEL_MIN_CHORD_M: f64 = 1.0;
+/// Largest half-width of the chord window, samples.
+pub const TRAVEL_WINDOW: usize = 50;
+/// Step of the coarse scan of the time offset, s.
+const OFFSET_COARSE_STEP_S: f64 = 0.02;
+/// Tolerance of the golden-section search of the time offset, s.
+const OFFSET_TOL_S: f64 = 1e-5;
+
+/// One point of a trajectory to score (an estimate row, a GPS fix, a
+/// reference sample), with what it carries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    /// Time, s.
+    pub t: f64,
+    /// WGS-84 latitude, degrees.
+    pub lat: f64,
+    /// WGS-84 longitude, degrees.
+    pub lon: f64,
+    /// Horizontal position covariance in East-North: `[σ_ee, σ_en, σ_nn]`, m².
+    pub cov_en: Option<[f64; 3]>,
+    /// Body-frame longitudinal velocity, m/s.
+    pub vx: Option<f64>,
+    /// Body-frame lateral velocity, m/s.
+    pub vy: Option<f64>,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: Option<f64>,
+}
+
+impl TrackPoint {
+    /// A point with a position only.
+    pub fn at(t: f64, lat: f64, lon: f64) -> Self {
+        TrackPoint {
+            t,
+            lat,
+            lon,
+            cov_en: None,
+            vx: None,
+            vy: None,
+            yaw_rate: None,
+        }
+    }
+
+    /// Points from estimator rows. `heading0` is the initial heading of the
+    /// rows' Local frame (rad, ENU, counter-clockwise from east), used to
+    /// rotate `sd_x`, `sd_y` into East-North; `None` fits it from the rows'
+    /// `x, y` against their `lat, lon` ([`estimate_frame_heading`]). A row
+    /// carries a covariance when `sd_x > 0` and `sd_y > 0`.
+    pub fn from_estimates(rows: &[EstimateRow], heading0: Option<f64>) -> Vec<TrackPoint> {
+        let h = heading0
+            .or_else(|| estimate_frame_heading(rows))
+            .unwrap_or(0.0);
+        let (s, c) = h.sin_cos();
+        rows.iter()
+            .map(|r| {
+                let cov_en = (r.sd_x > 0.0 && r.sd_y > 0.0).then(|| {
+                    // P_en = R diag(sx², sy²) Rᵀ with R = Local → ENU.
+                    let (a, b) = (r.sd_x * r.sd_x, r.sd_y * r.sd_y);
+                    [
+                        c * c * a + s * s * b,
+                        s * c * (a - b),
+                        s * s * a + c * c * b,
+                    ]
+                });
+                TrackPoint {
+                    t: r.t,
+                    lat: r.lat,
+                    lon: r.lon,
+                    cov_en,
+                    vx: Some(r.vx),
+                    vy: Some(r.vy),
+                    yaw_rate: Some(r.yaw_rate),
+                }
+            })
+            .collect()
+    }
+
+    /// Points from GPS fixes; `hacc` (1-σ, m) is taken as the σ of each
+    /// horizontal axis: P = hacc²·I.
+    pub fn from_gps(fixes: &[GpsFix]) -> Vec<TrackPoint> {
+        fixes
+            .iter()
+            .map(|f| TrackPoint {
+                cov_en: f.hacc.filter(|h| *h > 0.0).map(|h| [h * h, 0.0, h * h]),
+                ..TrackPoint::at(f.t, f.lat, f.lon)
+            })
+            .collect()
+    }
+
+    /// Points from reference samples (to score one reference against another).
+    pub fn from_reference(refs: &[RefSample]) -> Vec<TrackPoint> {
+        refs.iter()
+            .map(|r| TrackPoint {
+                vx: r.vx,
+                vy: r.vy,
+                yaw_rate: r.yaw_rate,
+                ..TrackPoint::at(r.t, r.lat, r.lon)
+            })
+            .collect()
+    }
+}
+
+/// The initial heading (rad, ENU, counter-clockwise from east) of the Local
+/// frame the rows' `x, y` are in, fitted from their `lat, lon`: the rotation
+/// that best maps the centred `(x, y)` onto the centred East-North positions
+/// (least squares). `None` when the rows do not move (spread under 1 m).
+pub fn estimate_frame_heading(rows: &[EstimateRow]) -> Option<f64> {
+    let first = rows.first()?;
+    let frame = LocalFrame::new(first.lat, first.lon, 0.0, 0.0);
+    let en: Vec<(f64, f64)> = rows.iter().map(|r| frame.to_local(r.lat, r.lon)).collect();
+    let n = rows.len() as f64;
+    let (mx, my) = rows
+        .iter()
+        .fold((0.0, 0.0), |(a, b), r| (a + r.x / n, b + r.y / n));
+    let (me, mn) = en
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let (mut dot, mut cross, mut spread) = (0.0, 0.0, 0.0);
+    for (r, p) in rows.iter().zip(&en) {
+        let (x, y) = (r.x - mx, r.y - my);
+        let (e, nn) = (p.0 - me, p.1 - mn);
+        dot += x * e + y * nn;
+        cross += x * nn - y * e;
+        spread += x * x + y * y;
+    }
+    (spread / n >= 1.0).then(|| cross.atan2(dot))
+}
+
+/// What to compute and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CepOptions {
+    /// Also report `rms_vx` (m/s).
+    pub vx: bool,
+    /// Also report `rms_vy` (m/s).
+    pub vy: bool,
+    /// Also report `rms_yaw_rate` (rad/s).
+    pub yaw_rate: bool,
+    /// Search the time shift of the trajectory that minimises the position RMS.
+    pub estimate_offset: bool,
+    /// Half-width of that search, s (default 1 s).
+    pub offset_range_s: f64,
+    /// Fixed time shift added to the trajectory's stamps when not estimated, s.
+    pub time_offset_s: f64,
+    /// Drop reference epochs that fall in a gap of the trajectory longer than
+    /// this, s (`None`: interpolate across any gap).
+    pub max_gap_s: Option<f64>,
+}
+
+impl Default for CepOptions {
+    fn default() -> Self {
+        CepOptions {
+            vx: false,
+            vy: false,
+            yaw_rate: false,
+            estimate_offset: false,
+            offset_range_s: 1.0,
+            time_offset_s: 0.0,
+            max_gap_s: None,
+        }
+    }
+}
+
+/// The object of SPEC section 5 (`cep --json`, `summary.json`'s `"cep"`).
+/// Lengths in metres; `rms_vx`, `rms_vy` in m/s, `rms_yaw_rate` in rad/s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Accuracy {
+    /// Number of epochs scored.
+    pub n: usize,
+    /// Eq. 2.37: 0.62·min(σx, σy) + 0.56·max(σx, σy), m.
+    pub cep_m: f64,
+    /// Median horizontal error, m.
+    pub cep50_m: f64,
+    /// 95th percentile of the horizontal error, m.
+    pub cep95_m: f64,
+    /// DRMS, m.
+    pub rms_m: f64,
+    /// 2 × DRMS, m.
+    pub drms2_m: f64,
+    /// Largest horizontal error, m.
+    pub max_m: f64,
+    /// Eq. 2.36 about the reference, x axis, m.
+    pub sigma_x_m: f64,
+    /// Eq. 2.36 about the reference, y axis, m.
+    pub sigma_y_m: f64,
+    /// Mean error (bias) along x, m.
+    pub mean_x_m: f64,
+    /// Mean error (bias) along y, m.
+    pub mean_y_m: f64,
+    /// RMS of the error along the reference's direction of travel, m.
+    pub along_rms_m: f64,
+    /// RMS of the error across it, m.
+    pub cross_rms_m: f64,
+    /// Mean eᵀP⁻¹e (about 2 for a consistent filter); null without covariances.
+    pub nees_mean: Option<f64>,
+    /// Time shift applied to the trajectory, s.
+    pub time_offset_s: f64,
+    /// RMS vx error, m/s (present when asked; null when no epoch has both).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_vx: Option<Option<f64>>,
+    /// RMS vy error, m/s (present when asked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_vy: Option<Option<f64>>,
+    /// RMS yaw-rate error, rad/s (present when asked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_yaw_rate: Option<Option<f64>>,
+}
+
+/// The error at one scored epoch, in the reference's Local frame (m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EpochError {
+    /// Reference time, s.
+    pub t: f64,
+    /// Error along the frame's x axis, m.
+    pub ex: f64,
+    /// Error along the frame's y axis, m.
+    pub ey: f64,
+    /// Horizontal error |e|, m.
+    pub h: f64,
+    /// Error along the reference's direction of travel, m.
+    pub along: f64,
+    /// Error across it (+ = left of the reference), m.
+    pub cross: f64,
+    /// The reference's position in the frame, m.
+    pub ref_x: f64,
+    /// See `ref_x`.
+    pub ref_y: f64,
+    /// eᵀP⁻¹e where the trajectory has a covariance.
+    pub nees: Option<f64>,
+}
+
+/// Everything [`evaluate`] found: the summary, the per-epoch errors (for the
+/// figures) and the frame they are in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub accuracy: Accuracy,
+    /// One entry per scored reference epoch, in time order.
+    pub errors: Vec<EpochError>,
+    /// The reference's Local frame.
+    pub frame: LocalFrame,
+}
+
+/// The reference's Local frame (see the module doc); `None` for an empty reference.
+pub fn reference_frame(reference: &[RefSample]) -> Option<LocalFrame> {
+    let r0 = reference.first()?;
+    let east = LocalFrame::new(r0.lat, r0.lon, r0.alt.unwrap_or(0.0), 0.0);
+    let moved = reference.iter().find_map(|r| {
+        let (e, n) = east.to_local(r.lat, r.lon);
+        (e.hypot(n) > FRAME_MIN_DISPLACEMENT_M).then(|| n.atan2(e))
+    });
+    let heading = moved.or_else(|| r0.yaw.map(f64::to_radians)).unwrap_or(0.0);
+    Some(LocalFrame {
+        heading0: heading,
+        ..east
+    })
+}
+
+/// The trajectory in the reference's plane: times and East-North positions.
+struct Prepared<'a> {
+    traj: &'a [TrackPoint],
+    e: Vec<f64>,
+    n: Vec<f64>,
+}
+
+/// The reference in its own frame.
+struct RefPrepared<'a> {
+    refs: &'a [RefSample],
+    frame: LocalFrame,
+    /// Local x, y, m.
+    x: Vec<f64>,
+    y: Vec<f64>,
+    /// Unit vector of the direction of travel in the Local frame.
+    travel: Vec<(f64, f64)>,
+}
+
+fn check_sorted(what: &str, t: impl Iterator<Item = f64>) -> Result<()> {
+    let mut prev = f64::NEG_INFINITY;
+    for (i, t) in t.enumerate() {
+        if !t.is_finite() || t < prev {
+            return Err(Error::Other(format!(
+                "{what}: sample {} has time {t} s after {prev} s (times must be finite and ascending)",
+                i + 1
+            )));
+        }
+        prev = t;
+    }
+    Ok(())
+}
+
+fn prepare_ref(reference: &[RefSample]) -> Result<RefPrepared<'_>> {
+    let frame = reference_frame(reference)
+        .ok_or_else(|| Error::Other("the reference has no samples".into()))?;
+    let (x, y): (Vec<f64>, Vec<f64>) = reference
+        .iter()
+        .map(|r| frame.to_local(r.lat, r.lon))
+        .unzip();
+    let n = x.len();
+    let mut travel = Vec::with_capacity(n);
+    let mut last = (1.0, 0.0);
+    for i in 0..n {
+        for k in 1..=TRAVEL_WINDOW {
+            let (a, b) = (i.saturating_sub(k), (i + k).min(n - 1));
+            let (dx, dy) = (x[b] - x[a], y[b] - y[a]);
+            let len = dx.hypot(dy);
+            if len >= TRAVEL_MIN_CHORD_M {
+                last = (dx / len, dy / len);
+                break;
+            }
+            if a == 0 && b == n - 1 {
+                break;
+            }
+        }
+        travel.push(last);
+    }
+    Ok(RefPrepared {
+        refs: reference,
+        frame,
+        x,
+        y,
+        travel,
+    })
+}
+
+fn prepare_traj<'a>(traj: &'a [TrackPoint], frame: &LocalFrame) -> Prepared<'a> {
+    let (e, n) = traj
+        .iter()
+        .map(|p| {
+            let [e, n, _] = frame.enu.to_enu(p.lat, p.lon, frame.enu.h0);
+            (e, n)
+        })
+        .unzip();
+    Prepared { traj, e, n }
+}
+
+/// The trajectory interpolated at one time.
+struct Interp {
+    e: f64,
+    n: f64,
+    cov: Option<[f64; 3]>,
+    vx: Option<f64>,
+    vy: Option<f64>,
+    yaw_rate: Option<f64>,
+}
+
+fn lerp_opt(a: Option<f64>, b: Option<f64>, w: f64) -> Option<f64> {
+    Some(a? + w * (b? - a?))
+}
+
+/// Linear interpolation of the trajectory at time `s` (its own clock);
+/// `None` outside its span or inside a gap longer than `max_gap`.
+fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
+    let tr = p.traj;
+    let (first, last) = (tr.first()?, tr.last()?);
+    if s < first.t || s > last.t {
+        return None;
+    }
+    let j = tr.partition_point(|q| q.t <= s);
+    if j == tr.len() {
+        // s == last.t
+        let k = tr.len() - 1;
+        return Some(Interp {
+            e: p.e[k],
+            n: p.n[k],
+            cov: last.cov_en,
+            vx: last.vx,
+            vy: last.vy,
+            yaw_rate: last.yaw_rate,
+        });
+    }
+    // tr[j-1].t <= s < tr[j].t, and j >= 1 since s >= first.t.
+    let (a, b) = (&tr[j - 1], &tr[j]);
+    let dt = b.t - a.t;
+    if s == a.t {
+        // On a sample: no interpolation, whatever the gap after it.
+        return Some(Interp {
+            e: p.e[j - 1],
+            n: p.n[j - 1],
+            cov: a.cov_en,
+            vx: a.vx,
+            vy: a.vy,
+            yaw_rate: a.yaw_rate,
+        });
+    }
+    if max_gap.is_some_and(|g| dt > g) {
+        return None;
+    }
+    let w = (s - a.t) / dt;
+    let cov = match (a.cov_en, b.cov_en) {
+        (Some(ca), Some(cb)) => Some([
+            ca[0] + w * (cb[0] - ca[0]),
+            ca[1] + w * (cb[1] - ca[1]),
+            ca[2] + w * (cb[2] - ca[2]),
+        ]),
+        _ => None,
+    };
+    Some(Interp {
+        e: p.e[j - 1] + w * (p.e[j] - p.e[j - 1]),
+        n: p.n[j - 1] + w * (p.n[j] - p.n[j - 1]),
+        cov,
+        vx: lerp_opt(a.vx, b.vx, w),
+        vy: lerp_opt(a.vy, b.vy, w),
+        yaw_rate: lerp_opt(a.yaw_rate, b.yaw_rate, w),
+    })
+}
+
+/// Position RMS at one time shift (∞ when no epoch overlaps).
+fn rms_at(p: &Prepared, r: &RefPrepared, delta: f64, max_gap: Option<f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (i, rs) in r.refs.iter().enumerate() {
+        if let Some(q) = interpolate(p, rs.t - delta, max_gap) {
+            let (x, y) = r.frame.enu_to_local(q.e, q.n);
+            sum += (x - r.x[i]).powi(2) + (y - r.y[i]).powi(2);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        f64::INFINITY
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// The time shift in ±`range` that minimises the position RMS.
+fn best_offset(p: &Prepared, r: &RefPrepared, range: f64, max_gap: Option<f64>) -> Option<f64> {
+    let steps = (range / OFFSET_COARSE_STEP_S).ceil().max(1.0) as i64;
+    let step = range / steps as f64;
+    let f = |d: f64| rms_at(p, r, d, max_gap);
+    let mut best: Option<(f64, f64)> = None;
+    for k in -steps..=steps {
+        let d = k as f64 * step;
+        let v = f(d);
+        if v.is_finite() && best.is_none_or(|(_, bv)| v < bv) {
+            best = Some((d, v));
+        }
+    }
+    let (d0, v0) = best?;
+    // Golden-section search on [d0 − step, d0 + step] ∩ [−range, range].
+    let (mut a, mut b) = ((d0 - step).max(-range), (d0 + step).min(range));
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > OFFSET_TOL_S {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    let m = 0.5 * (a + b);
+    let vm = f(m);
+    Some(if vm <= v0 { m } else { d0 })
+}
+
+/// Percentile `p` ∈ [0, 1] of sorted values, linear between order statistics.
+pub fn percentile_sorted(sorted: &[f64], p: f64) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        1 => sorted[0],
+        n => {
+            let h = p.clamp(0.0, 1.0) * (n - 1) as f64;
+            let lo = h.floor() as usize;
+            let hi = (lo + 1).min(n - 1);
+            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+        }
+    }
+}
+
+/// Eq. 2.37 with the smaller σ on 0.62 (see the module doc), m.
+pub fn cep_eq237(sigma_x: f64, sigma_y: f64) -> f64 {
+    0.62 * sigma_x.min(sigma_y) + 0.56 * sigma_x.max(sigma_y)
+}
+
+fn rms(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
+}
+
+/// Scores `traj` against `reference` (both in ascending time) as SPEC
+/// section 5 defines it; see the module doc for every definition.
+///
+/// Fails when either input is empty or not in time order, or when no
+/// reference epoch falls inside the trajectory's time span.
+pub fn evaluate(
+    traj: &[TrackPoint],
+    reference: &[RefSample],
+    opts: &CepOptions,
+) -> Result<Evaluation> {
+    if traj.is_empty() {
+        return Err(Error::Other("the trajectory has no samples".into()));
+    }
+    check_sorted("trajectory", traj.iter().map(|p| p.t))?;
+    check_sorted("reference", reference.iter().map(|r| r.t))?;
+    let r = prepare_ref(reference)?;
+    let p = prepare_traj(traj, &r.frame);
+    let delta = if opts.estimate_offset {
+        best_offset(&p, &r, opts.offset_range_s.abs(), opts.max_gap_s).ok_or_else(|| {
+            Error::Other(format!(
+                "no reference epoch within ±{} s of the trajectory's time span",
+                opts.offset_range_s
+            ))
+        })?
+    } else {
+        opts.time_offset_s
+    };
+
+    let (s, c) = r.frame.heading0.sin_cos();
+    let mut errors = Vec::new();
+    let (mut dvx, mut dvy, mut dyr) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, rs) in reference.iter().enumerate() {
+        let Some(q) = interpolate(&p, rs.t - delta, opts.max_gap_s) else {
+            continue;
+        };
+        let (x, y) = r.frame.enu_to_local(q.e, q.n);
+        let (ex, ey) = (x - r.x[i], y - r.y[i]);
+        let (ux, uy) = r.travel[i];
+        let nees = q.cov.and_then(|[a, b, d]| {
+            // P_local = R P_en Rᵀ, R = ENU → Local = [[c, s], [−s, c]].
+            let pxx = c * c * a + 2.0 * s * c * b + s * s * d;
+            let pxy = -s * c * a + (c * c - s * s) * b + s * c * d;
+            let pyy = s * s * a - 2.0 * s * c * b + c * c * d;
+            let det = pxx * pyy - pxy * pxy;
+            (det > 0.0 && det.is_finite())
+                .then(|| (pyy * ex * ex - 2.0 * pxy * ex * ey + pxx * ey * ey) / det)
+        });
+        errors.push(EpochError {
+            t: rs.t,
+            ex,
+            ey,
+            h: ex.hypot(ey),
+            along: ex * ux + ey * uy,
+            cross: -ex * uy + ey * ux,
+            ref_x: r.x[i],
+            ref_y: r.y[i],
+            nees,
+        });
+        if let (Some(a), Some(b)) = (q.vx, rs.vx) {
+            dvx.push(a - b);
+        }
+        if let (Some(a), Some(b)) = (q.vy, rs.vy) {
+            dvy.push(a - b);
+        }
+        if let (Some(a), Some(b)) = (q.yaw_rate, rs.yaw_rate) {
+            dyr.push(a - b);
+        }
+    }
+    if errors.is_empty() {
+        return Err(Error::Other(format!(
+            "no reference epoch inside the trajectory's time span ({} s to {} s, shifted by {delta} s)",
+            traj[0].t,
+            traj[traj.len() - 1].t
+        )));
+    }
+    let n = errors.len();
+    let nf = n as f64;
+    let mean = |f: fn(&EpochError) -> f64| errors.iter().map(f).sum::<f64>() / nf;
+    let ms = |f: fn(&EpochError) -> f64| errors.iter().map(|e| f(e).powi(2)).sum::<f64>() / nf;
+    let sigma_x = ms(|e| e.ex).sqrt();
+    let sigma_y = ms(|e| e.ey).sqrt();
+    let drms = (sigma_x * sigma_x + sigma_y * sigma_y).sqrt();
+    let mut h: Vec<f64> = errors.iter().map(|e| e.h).collect();
+    h.sort_by(f64::total_cmp);
+    let nees: Vec<f64> = errors.iter().filter_map(|e| e.nees).collect();
+    let accuracy = Accuracy {
+        n,
+        cep_m: cep_eq237(sigma_x, sigma_y),
+        cep50_m: percentile_sorted(&h, 0.50),
+        cep95_m: percentile_sorted(&h, 0.95),
+        rms_m: drms,
+        drms2_m: 2.0 * drms,
+        max_m: h[n - 1],
+        sigma_x_m: sigma_x,
+        sigma_y_m: sigma_y,
+        mean_x_m: mean(|e| e.ex),
+        mean_y_m: mean(|e| e.ey),
+        along_rms_m: ms(|e| e.along).sqrt(),
+        cross_rms_m: ms(|e| e.cross).sqrt(),
+        nees_mean: (!nees.is_empty()).then(|| nees.iter().sum::<f64>() / nees.len() as f64),
+        time_offset_s: delta,
+        rms_vx: opts.vx.then(|| rms(&dvx)),
+        rms_vy: opts.vy.then(|| rms(&dvy)),
+        rms_yaw_rate: opts.yaw_rate.then(|| rms(&dyr)),
+    };
+    Ok(Evaluation {
+        accuracy,
+        errors,
+        frame: r.frame,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LAT0: f64 = 59.65;
+    const LON0: f64 = 17.93;
+
+    /// A reference driving east at `v` m/s from (LAT0, LON0), sampled every `dt`.
+    fn east_reference(n: usize, dt: f64, v: f64) -> (LocalFrame, Vec<RefSample>) {
+        let f = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
+        let refs = (0..n)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let (lat, lon) = f.to_geodetic(v * t, 0.0);
+                RefSample {
+                    t,
+                    lat,
+                    lon,
+                    alt: None,
+                    vx: Some(v),
+                    vy: Some(0.0),
+                    yaw: Some(0.0),
+                    yaw_rate: Some(0.0),
+                }
+            })
+            .collect();
+        (f, refs)
+    }
+
+    fn pt(f: &LocalFrame, t: f64, x: f64, y: f64) -> TrackPoint {
+        let (lat, lon) = f.to_geodetic(x, y);
+        TrackPoint::at(t, lat, lon)
+    }
+
+    #[test]
+    fn percentile_linear_between_order_statistics() {
+        // numpy.percentile([1, 2, 3, 4], 50) = 2.5, 95 → 3.85.
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert!((percentile_sorted(&v, 0.5) - 2.5).abs() < 1e-12);
+        assert!((percentile_sorted(&v, 0.95) - 3.85).abs() < 1e-12);
+        assert_eq!(percentile_sorted(&[7.0], 0.95), 7.0);
+    }
+
+    #[test]
+    fn eq237_puts_the_smaller_sigma_on_062() {
+        assert!((cep_eq237(1.0, 3.0) - (0.62 + 1.68)).abs() < 1e-12);
+        assert!((cep_eq237(3.0, 1.0) - (0.62 + 1.68)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn interpolation_at_hand_computed_points() {
+        // Reference stands at x = 0..4 m (east, 1 m/s) at t = 0..4 s; the
+        // trajectory has samples at t = 0 (x=0, y=0) and t = 4 (x=4, y=2):
+        // at t = 1 it is at (1, 0.5) → error (0, 0.5); at t = 3 → (0, 1.5).
+        let (f, refs) = east_reference(5, 1.0, 1.0);
+        let traj = vec![pt(&f, 0.0, 0.0, 0.0), pt(&f, 4.0, 4.0, 2.0)];
+        let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
+        assert_eq!(ev.accuracy.n, 5);
+        for (k, e) in ev.errors.iter().enumerate() {
+            assert!(e.ex.abs() < 1e-6, "{e:?}");
+            assert!((e.ey - 0.5 * k as f64).abs() < 1e-6, "{e:?}");
+            // Travel is along +x: along = ex, cross = ey.
+            assert!((e.cross - e.ey).abs() < 1e-6 && (e.along - e.ex).abs() < 1e-6);
+        }
+        // mean_y = (0 + .5 + 1 + 1.5 + 2)/5 = 1; sigma_y = sqrt(7.5/5).
+        assert!((ev.accuracy.mean_y_m - 1.0).abs() < 1e-6);
+        assert!((ev.accuracy.sigma_y_m - (7.5f64 / 5.0).sqrt()).abs() < 1e-6);
+        assert!((ev.accuracy.max_m - 2.0).abs() < 1e-6);
+        assert!((ev.accuracy.cep50_m - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn no_extrapolation_past_the_ends() {
+        let (f, refs) = east_reference(11, 1.0, 1.0);
+        // Trajectory from t = 2.5 to t = 7.2: reference epochs 3..7 are inside.
+        let traj = vec![pt(&f, 2.5, 2.5, 1.0), pt(&f, 7.2, 7.2, 1.0)];
+        let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
+        assert_eq!(ev.accuracy.n, 5);
+        assert_eq!(ev.errors.first().unwrap().t, 3.0);
+        assert_eq!(ev.errors.last().unwrap().t, 7.0);
+        // No overlap at all is an error, not zeros.
+        let late = vec![pt(&f, 20.0, 0.0, 0.0), pt(&f, 21.0, 0.0, 0.0)];
+        assert!(evaluate(&late, &refs, &CepOptions::default()).is_err());
+    }
+
+    #[test]
+    fn max_gap_drops_epochs_in_long_gaps() {
+        let (f, refs) = east_reference(11, 1.0, 1.0);
+        let traj = vec![
+            pt(&f, 0.0, 0.0, 0.0),
+            pt(&f, 1.0, 1.0, 0.0),
+            pt(&f, 6.0, 6.0, 0.0),
+            pt(&f, 10.0, 10.0, 0.0),
+        ];
+        let opts = CepOptions {
+            max_gap_s: Some(4.5),
+            ..CepOptions::default()
+        };
+        let ev = evaluate(&traj, &refs, &opts).unwrap();
+        // Epochs 2..5 lie in the 5-s gap; 7..9 in the 4-s one (kept).
+        assert_eq!(ev.accuracy.n, 7);
+    }
+
+    #[test]
+    fn frame_x_axis_follows_initial_travel() {
+        // A reference driving north-east: x along the travel, so a trajectory
+        // offset 1 m to the left of the travel has ey = +1, ex = 0.
+        let east = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
+        let psi = 45f64.to_radians();
+        let (c, s) = (psi.cos(), psi.sin());
+        let refs: Vec<RefSample> = (0..20)
+            .map(|i| {
+                let d = i as f64;
+                let (lat, lon) = east.to_geodetic(d * c, d * s);
+                RefSample {
+                    t: d,
+                    lat,
+                    lon,
+                    alt: None,
+                    vx: None,
+                    vy: None,
+                    yaw: None,
+                    yaw_rate: None,
+                }
+            })
+            .collect();
+        let traj: Vec<TrackPoint> = (0..20)
+            .map(|i| {
+                let d = i as f64;
+                pt(&east, d, d * c - s, d * s + c)
+            })
+            .collect();
+        let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
+        assert!((ev.frame.heading0 - psi).abs() < 1e-6);
+        assert!((ev.accuracy.mean_y_m - 1.0).abs() < 1e-6);
+        assert!(ev.accuracy.mean_x_m.abs() < 1e-6);
+        assert!((ev.accuracy.cross_rms_m - 1.0).abs() < 1e-6);
+        assert!(ev.accuracy.along_rms_m < 1e-6);
+        assert!(ev.accuracy.nees_mean.is_none());
+    }
+
+    #[test]
+    fn nees_with_a_rotated_covariance() {
+        // Reference east; trajectory frame heading 90° (x north). sd_x = 2 m
+        // (north), sd_y = 1 m (west). Error 2 m north → eᵀP⁻¹e = 4/4 = 1;
+        // error 1 m north + 1 m east → 1/4 + 1/1 = 1.25.
+        let (f, refs) = east_reference(3, 1.0, 1.0);
+        let rows: Vec<EstimateRow> = [(0.0, 0.0, 2.0), (1.0, 2.0, 1.0), (2.0, 3.0, 1.0)]
+            .iter()
+            .map(|&(t, e, n)| {
+                let (lat, lon) = f.to_geodetic(e, n);
+                EstimateRow {
+                    t,
+                    lat,
+                    lon,
+                    sd_x: 2.0,
+                    sd_y: 1.0,
+                    ..EstimateRow::default()
+                }
+            })
+            .collect();
+        let traj = TrackPoint::from_estimates(&rows, Some(std::f64::consts::FRAC_PI_2));
+        let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
+        let nees: Vec<f64> = ev.errors.iter().map(|e| e.nees.unwrap()).collect();
+        assert!((nees[0] - 1.0).abs() < 1e-6, "{nees:?}");
+        assert!((nees[1] - 1.25).abs() < 1e-6, "{nees:?}");
+        assert!((nees[2] - 1.25).abs() < 1e-6, "{nees:?}");
+    }
+
+    #[test]
+    fn fitted_estimate_frame_heading() {
+        let f = LocalFrame::new(LAT0, LON0, 0.0, 0.7);
+        let rows: Vec<EstimateRow> = (0..10)
+            .map(|i| {
+                let (x, y) = (i as f64 * 3.0, (i as f64).powi(2) * 0.2);
+                let (lat, lon) = f.to_geodetic(x, y);
+                EstimateRow {
+                    t: i as f64,
+                    x,
+                    y,
+                    lat,
+                    lon,
+                    ..EstimateRow::default()
+                }
+            })
+            .collect();
+        assert!((estimate_frame_heading(&rows).unwrap() - 0.7).abs() < 1e-6);
+    }
+
+    #[test]
+    fn offset_search_finds_a_known_lag() {
+        // Reference on a circle (so the lag is observable in every direction);
+        // the trajectory is the same path stamped 0.13 s late.
+        let f = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
+        let (rad, w) = (50.0, 0.2);
+        let pos = |t: f64| (rad * (w * t).sin(), rad * (1.0 - (w * t).cos()));
+        let refs: Vec<RefSample> = (0..600)
+            .map(|i| {
+                let t = i as f64 * 0.05;
+                let (x, y) = pos(t);
+                let (lat, lon) = f.to_geodetic(x, y);
+                RefSample {
+                    t,
+                    lat,
+                    lon,
+                    alt: None,
+                    vx: None,
+                    vy: None,
+                    yaw: None,
+                    yaw_rate: None,
+                }
+            })
+            .collect();
+        let traj: Vec<TrackPoint> = (0..300)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let (x, y) = pos(t);
+                pt(&f, t + 0.13, x, y)
+            })
+            .collect();
+        let opts = CepOptions {
+            estimate_offset: true,
+            ..CepOptions::default()
+        };
+        let ev = evaluate(&traj, &refs, &opts).unwrap();
+        assert!(
+            (ev.accuracy.time_offset_s + 0.13).abs() < 1e-3,
+            "{:?}",
+            ev.accuracy
+        );
+        // Chord error of linear interpolation on a 50-m circle at 10 m/s,
+        // 0.1-s steps: at most the sagitta r(1 − cos(wΔt/2)) = 2.5 mm.
+        let sagitta = rad * (1.0 - (w * 0.1 / 2.0).cos());
+        assert!(ev.accuracy.max_m < sagitta + 1e-4, "{:?}", ev.accuracy);
+    }
+
+    #[test]
+    fn json_has_exactly_the_spec_keys() {
+        let (f, refs) = east_reference(5, 1.0, 1.0);
+        let traj = vec![pt(&f, 0.0, 0.0, 0.0), pt(&f, 4.0, 4.0, 2.0)];
+        let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
+        let v = serde_json::to_value(&ev.accuracy).unwrap();
+        let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        keys.sort();
+        let mut want = vec![
+            "n",
+            "cep_m",
+            "cep50_m",
+            "cep95_m",
+            "rms_m",
+            "drms2_m",
+            "max_m",
+            "sigma_x_m",
+            "sigma_y_m",
+            "mean_x_m",
+            "mean_y_m",
+            "along_rms_m",
+            "cross_rms_m",
+            "nees_mean",
+            "time_offset_s",
+        ];
+        want.sort();
+        assert_eq!(keys, want);
+        assert!(v["nees_mean"].is_null());
+        let opts = CepOptions {
+            vx: true,
+            yaw_rate: true,
+            ..CepOptions::default()
+        };
+        let ev = evaluate(&traj, &refs, &opts).unwrap();
+        let v = serde_json::to_value(&ev.accuracy).unwrap();
+        assert!(v["rms_vx"].is_null()); // trajectory has no vx: present, null
+        assert!(v.get("rms_vy").is_none());
+        assert!(v.as_object().unwrap().contains_key("rms_yaw_rate"));
+    }
+}
