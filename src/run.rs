@@ -17,6 +17,7 @@ use crate::estimator::{Estimate, Estimated};
 use crate::io::output::{check_writable, write_atomic};
 use crate::io::ReadOptions;
 use crate::log::{stream, Log};
+use crate::metrics::cep::Accuracy;
 use crate::vehicle::Vehicle;
 
 /// Output formats of `fuse --format`.
@@ -78,10 +79,10 @@ pub struct Summary {
     pub nis_mean: std::collections::BTreeMap<String, f64>,
     /// Accuracy against the reference (SPEC section 5), when one was given.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub cep: Option<serde_json::Value>,
+    pub cep: Option<Accuracy>,
     /// Accuracy of the raw GPS fixes against the same reference.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub cep_raw_gps: Option<serde_json::Value>,
+    pub cep_raw_gps: Option<Accuracy>,
     pub version: String,
 }
 
@@ -166,20 +167,41 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T, force: bool) -> Result<(
     crate::io::output::write_bytes_atomic(path, force, format!("{text}\n").as_bytes())
 }
 
-/// Scores an estimates file against a reference: (reference path, estimates
-/// path, log) → (accuracy of the estimate, accuracy of the raw GPS fixes).
-pub type Scorer<'a> =
-    &'a dyn Fn(&Path, &Path, &Log) -> Result<(serde_json::Value, Option<serde_json::Value>)>;
+/// Accuracy of the estimate and of the raw GPS fixes against a reference
+/// (SPEC section 5), with the velocity errors where the reference has them.
+pub fn score(
+    reference: &[crate::log::RefSample],
+    rows: &[crate::trajectory::EstimateRow],
+    heading0: f64,
+    log: &Log,
+) -> Result<(Accuracy, Option<Accuracy>)> {
+    use crate::metrics::cep::{evaluate, CepOptions, TrackPoint};
+    let opts = CepOptions {
+        vx: reference.iter().any(|r| r.vx.is_some()),
+        vy: reference.iter().any(|r| r.vy.is_some()),
+        yaw_rate: reference.iter().any(|r| r.yaw_rate.is_some()),
+        ..Default::default()
+    };
+    let est = evaluate(
+        &TrackPoint::from_estimates(rows, Some(heading0)),
+        reference,
+        &opts,
+    )?;
+    let raw = if log.gps.len() >= 2 {
+        let gps_opts = CepOptions::default();
+        evaluate(&TrackPoint::from_gps(&log.gps), reference, &gps_opts)
+            .ok()
+            .map(|e| e.accuracy)
+    } else {
+        None
+    };
+    Ok((est.accuracy, raw))
+}
 
 /// Reads one log, estimates, writes the outputs into `out_dir`; returns the summary.
 /// `score` adds the accuracy blocks when a reference is given (a hook for
 /// the metrics module: reference path, estimates, log → (estimate, raw GPS)).
-pub fn fuse_log(
-    log_path: &Path,
-    out_dir: &Path,
-    s: &FuseSettings,
-    score: Scorer<'_>,
-) -> Result<Summary> {
+pub fn fuse_log(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
     let start = Instant::now();
     let out = |name: &str| out_dir.join(name);
     // Refuse early, before any work, if an output exists.
@@ -197,11 +219,18 @@ pub fn fuse_log(
     for name in &planned {
         check_writable(&out(name), s.force)?;
     }
+    let reference = match &s.truth {
+        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
+        None => None,
+    };
     let log = crate::io::read_log(log_path, &s.read)?;
     let est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     crate::io::estimates::write_estimates_csv(&out(files::ESTIMATES_CSV), &est.rows, s.force)?;
     write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
+    if s.formats.tum {
+        crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), &est.rows, &est.frame, s.force)?;
+    }
     if s.formats.mcap {
         crate::io::mcap::write_estimates_mcap(
             &out(files::ESTIMATES_MCAP),
@@ -211,8 +240,8 @@ pub fn fuse_log(
         )?;
     }
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle);
-    if let Some(truth) = &s.truth {
-        let (c, raw) = score(truth, &out(files::ESTIMATES_CSV), &log)?;
+    if let Some(reference) = &reference {
+        let (c, raw) = score(reference, &est.rows, est.frame.heading0, &log)?;
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }

@@ -301,14 +301,3 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         Outcome::Success
     })
 }
-
-/// The accuracy blocks of `fuse --truth`: (estimate, raw GPS) against the reference.
-pub fn score_for_fuse(
-    _truth: &std::path::Path,
-    _estimates: &std::path::Path,
-    _log: &crate::log::Log,
-) -> crate::Result<(serde_json::Value, Option<serde_json::Value>)> {
-    Err(crate::Error::Other(
-        "`fuse --truth` needs the cep metrics, not built yet".into(),
-    ))
-}

@@ -178,7 +178,7 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             .par_iter()
             .zip(dirs.par_iter())
             .map(|(log, dir)| {
-                let r = crate::run::fuse_log(log, dir, &s, &crate::cli::cep::score_for_fuse)
+                let r = crate::run::fuse_log(log, dir, &s)
                     .with_context(|| format!("fusing {}", log.display()));
                 bar.inc(1);
                 (log.clone(), dir.clone(), r)
@@ -244,20 +244,12 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
         dir.display()
     );
     if let Some(c) = &s.cep {
-        let f = |k: &str| c.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
         line += &format!(
             "\n  vs reference: CEP50 {:.3} m, CEP95 {:.3} m, RMS {:.3} m",
-            f("cep50_m"),
-            f("cep95_m"),
-            f("rms_m")
+            c.cep50_m, c.cep95_m, c.rms_m
         );
         if let Some(r) = &s.cep_raw_gps {
-            let g = |k: &str| r.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
-            line += &format!(
-                " (raw GPS: CEP50 {:.3} m, RMS {:.3} m)",
-                g("cep50_m"),
-                g("rms_m")
-            );
+            line += &format!(" (raw GPS: CEP50 {:.3} m, RMS {:.3} m)", r.cep50_m, r.rms_m);
         }
     }
     line

@@ -35,7 +35,7 @@ pub struct Estimated {
 }
 
 /// What the estimator produced.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Estimate {
     /// One row per IMU sample.
     pub rows: Vec<EstimateRow>,
@@ -53,6 +53,8 @@ pub struct Estimate {
     pub rejected_steps: u64,
     /// Name of the filter, for the summary.
     pub filter: String,
+    /// The Local frame of the rows (eq. 3.3).
+    pub frame: crate::geo::LocalFrame,
 }
 
 /// Runs the whole pipeline on one log.
@@ -197,6 +199,7 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         repairs: dynrun.repairs,
         rejected_steps: dynrun.rejected_steps,
         filter: filter_name(cfg),
+        frame,
     })
 }
 
