@@ -1,19 +1,207 @@
-//! `rcv-est simulate`: simulated logs. (Not built yet.)
-use clap::Args;
+//! `rcv-est simulate`: write a synthetic log with its reference (SPEC section 7).
+//!
+//! Checks the options, turns them into a [`SimConfig`], runs the library's
+//! [`simulate`] and writes the log as a CSV directory (`imu.csv`,
+//! `wheels.csv`, `steering.csv`, `gps.csv`, `road.csv`, `truth.csv`) or as
+//! one MCAP file (`--format mcap`: `-o` ending in `.mcap` is the file,
+//! else the file is `DIR/log.mcap`).
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
 
 use crate::cli::{GlobalArgs, Outcome};
+use crate::sim::{simulate, Scenario, SimConfig, DEFAULT_SEED};
+use crate::vehicle::Vehicle;
+
+/// Manoeuvres (thesis section 3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ScenarioArg {
+    /// Straight, a U-turn, straight back (more U-turns with --duration).
+    StraightUturn,
+    /// Slalom through cones 24 m apart at 10 m/s (more passes with --duration).
+    Slalom,
+    /// Circle of 20 m radius at 8 m/s, 3 laps (more with --duration).
+    Circle,
+}
+
+impl From<ScenarioArg> for Scenario {
+    fn from(s: ScenarioArg) -> Self {
+        match s {
+            ScenarioArg::StraightUturn => Scenario::StraightUturn,
+            ScenarioArg::Slalom => Scenario::Slalom,
+            ScenarioArg::Circle => Scenario::Circle,
+        }
+    }
+}
+
+/// Output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SimFormat {
+    /// A directory of CSV files (SPEC section 2).
+    Csv,
+    /// One MCAP file (SPEC section 3).
+    Mcap,
+}
 
 /// Options of `rcv-est simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Manoeuvre: straight-uturn, slalom or circle.
-    #[arg(long)]
-    pub scenario: String,
-    /// Output directory.
+    /// Manoeuvre.
+    #[arg(long, value_enum)]
+    pub scenario: ScenarioArg,
+    /// Output directory (with --format mcap: a .mcap file, or a directory for log.mcap).
     #[arg(short, long)]
-    pub output: std::path::PathBuf,
+    pub output: PathBuf,
+    /// Seed of the random number generators (same seed, same files).
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    pub seed: u64,
+    /// Vehicle: rcv, rav4 or a TOML file.
+    #[arg(long, default_value = "rcv")]
+    pub vehicle: String,
+    /// Repeat the manoeuvre until the log lasts about this long, s (1–604800).
+    #[arg(long, value_name = "S", value_parser = parse_duration)]
+    pub duration: Option<f64>,
+    /// GPS latency: a fix stamped t reports the position at t − S, s (0–5).
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_latency)]
+    pub gps_latency: f64,
+    /// Fraction of GPS fixes that jump 20–50 m (0–1).
+    #[arg(long, value_name = "RATE", default_value_t = 0.0, value_parser = parse_fraction)]
+    pub gps_outliers: f64,
+    /// No GPS fixes stamped from FROM to TO seconds after the log's start (repeatable).
+    #[arg(long, value_name = "FROM:TO", value_parser = parse_outage)]
+    pub gps_outage: Vec<(f64, f64)>,
+    /// Effective rolling radius over the vehicle's tyre radius, minus 1 (−0.5–0.5).
+    #[arg(long, value_name = "F", default_value_t = 0.0, value_parser = parse_radius_error, allow_negative_numbers = true)]
+    pub wheel_radius_error: f64,
+    /// Constant bias of the yaw-rate gyro, rad/s (−0.1–0.1).
+    #[arg(long, value_name = "RAD_S", default_value_t = 0.0, value_parser = parse_gyro_bias, allow_negative_numbers = true)]
+    pub gyro_bias: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = SimFormat::Csv)]
+    pub format: SimFormat,
+    /// With --format mcap: IMU and GPS as ROS 2 CDR messages.
+    #[arg(long)]
+    pub ros2: bool,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
 }
 
-pub fn run(_args: SimulateArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
-    anyhow::bail!("`rcv-est simulate` is not built yet")
+fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
+    if !(v.is_finite() && (lo..=hi).contains(&v)) {
+        return Err(format!("{v} is not in [{lo}, {hi}]"));
+    }
+    Ok(v)
+}
+
+fn parse_duration(s: &str) -> Result<f64, String> {
+    parse_in(s, 1.0, 7.0 * 86400.0)
+}
+
+fn parse_latency(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.0, 5.0)
+}
+
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.0, 1.0)
+}
+
+fn parse_radius_error(s: &str) -> Result<f64, String> {
+    parse_in(s, -0.5, 0.5)
+}
+
+fn parse_gyro_bias(s: &str) -> Result<f64, String> {
+    parse_in(s, -0.1, 0.1)
+}
+
+/// `FROM:TO`, seconds, 0 ≤ FROM < TO.
+pub fn parse_outage(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once(':')
+        .ok_or_else(|| format!("`{s}`: expected FROM:TO (seconds)"))?;
+    let a = parse_in(a, 0.0, f64::MAX).map_err(|e| format!("FROM: {e}"))?;
+    let b = parse_in(b, 0.0, f64::MAX).map_err(|e| format!("TO: {e}"))?;
+    if a >= b {
+        return Err(format!("`{s}`: FROM must be before TO"));
+    }
+    Ok((a, b))
+}
+
+impl SimulateArgs {
+    /// The library configuration of these options.
+    pub fn to_config(&self) -> SimConfig {
+        let mut c = SimConfig::new(self.scenario.into());
+        c.seed = self.seed;
+        c.duration_s = self.duration;
+        c.gps.latency_s = self.gps_latency;
+        c.gps.outlier_rate = self.gps_outliers;
+        c.gps.outages = self.gps_outage.clone();
+        c.wheels.radius_error = self.wheel_radius_error;
+        c.imu.gyro_bias_rad_s = self.gyro_bias;
+        c
+    }
+}
+
+pub fn run(args: SimulateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
+    let vehicle = Vehicle::by_name_or_file(&args.vehicle)
+        .with_context(|| format!("reading vehicle `{}`", args.vehicle))?;
+    let cfg = args.to_config();
+    cfg.validate()
+        .map_err(|e| anyhow::anyhow!("simulation options: {e}"))?;
+    // Refuse early, before simulating, if the outputs exist.
+    let out = &args.output;
+    let mcap_path = if out.extension().is_some_and(|e| e == "mcap") {
+        out.clone()
+    } else {
+        out.join("log.mcap")
+    };
+    match args.format {
+        SimFormat::Csv => {
+            for name in ["imu.csv", "wheels.csv", "steering.csv", "gps.csv"] {
+                crate::io::output::check_writable(&out.join(name), args.force)?;
+            }
+        }
+        SimFormat::Mcap => crate::io::output::check_writable(&mcap_path, args.force)?,
+    }
+    let started = std::time::Instant::now();
+    let log = simulate(&cfg, &vehicle);
+    let written = match args.format {
+        SimFormat::Csv => {
+            crate::io::csv::write_log_dir(&log, out, args.force)
+                .with_context(|| format!("writing {}", out.display()))?;
+            out.clone()
+        }
+        SimFormat::Mcap => {
+            crate::io::mcap::write_log(&log, &mcap_path, args.force, args.ros2)
+                .with_context(|| format!("writing {}", mcap_path.display()))?;
+            mcap_path
+        }
+    };
+    if !g.quiet {
+        let span = log.span().map_or(0.0, |(a, b)| b - a);
+        eprintln!(
+            "rcv-est: wrote {} ({}, {} on the Arlanda track, seed {}): {:.1} s, {} IMU, {} wheel, {} steering, {} GPS, {} reference samples{}",
+            written.display(),
+            cfg.scenario.name(),
+            vehicle.name,
+            cfg.seed,
+            span,
+            log.imu.len(),
+            log.wheels.len(),
+            log.steering.len(),
+            log.gps.len(),
+            log.truth.len(),
+            if g.verbose > 0 {
+                format!(" in {:.2} s", started.elapsed().as_secs_f64())
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(Outcome::Success)
 }
