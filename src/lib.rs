@@ -13,6 +13,7 @@ pub mod cli;
 pub mod config;
 pub mod error;
 pub mod estimator;
+pub mod eval;
 pub mod filter;
 pub mod geo;
 pub mod inspect;

@@ -299,7 +299,7 @@ impl SimConfig {
             gps: GpsConfig {
                 rate_hz: 4.0,
                 cep50_m: 2.5,
-                bias_share: 0.7,
+                bias_share: 0.3,
                 bias_tau_s: 30.0,
                 velocity_noise_m_s: 0.05,
                 latency_s: 0.0,

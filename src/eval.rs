@@ -1,0 +1,232 @@
+//! Accuracy evaluation: simulate → fuse → score, over manoeuvres, seeds and
+//! variants of the configuration, plus logs with a reference (the bundled
+//! RAV4 log). The work behind `rcv-est eval`; the README's tables come from it.
+//!
+//! Every case is scored exactly as `cep` scores it (SPEC section 5): the
+//! estimate and the raw GPS fixes against the log's reference, at the
+//! reference's epochs.
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::estimator::estimate;
+use crate::log::Log;
+use crate::run::score;
+use crate::sim::{simulate, Scenario, SimConfig};
+use crate::vehicle::Vehicle;
+
+/// Faults and sensor errors to inject into the simulated logs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Injection {
+    /// GPS latency, s.
+    pub gps_latency_s: f64,
+    /// Fraction of GPS fixes that jump 20–50 m.
+    pub gps_outliers: f64,
+    /// Effective rolling radius error, fraction.
+    pub wheel_radius_error: f64,
+    /// Gyro z bias, rad/s.
+    pub gyro_bias_rad_s: f64,
+}
+
+/// A named configuration to evaluate.
+#[derive(Debug, Clone)]
+pub struct Variant {
+    pub name: String,
+    pub config: Config,
+}
+
+/// A log that carries its own reference (e.g. the RAV4 sample), with its vehicle.
+#[derive(Debug, Clone)]
+pub struct RealLog {
+    pub name: String,
+    pub log: Log,
+    pub vehicle: Vehicle,
+    /// Configuration overrides for this log (e.g. a known latency), applied to every variant.
+    pub latency_s: Option<f64>,
+}
+
+/// What to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalSettings {
+    pub scenarios: Vec<Scenario>,
+    pub seeds: Vec<u64>,
+    /// Vehicle simulated and estimated.
+    pub vehicle: Vehicle,
+    pub injection: Injection,
+    pub variants: Vec<Variant>,
+    pub real_logs: Vec<RealLog>,
+}
+
+/// One evaluated case.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalRow {
+    /// Scenario name or log name.
+    pub case: String,
+    /// Seed (None for a real log).
+    pub seed: Option<u64>,
+    pub variant: String,
+    /// Position RMS of the raw fixes, m.
+    pub raw_rms_m: f64,
+    /// Position RMS of the estimate, m.
+    pub rms_m: f64,
+    /// rms_m / raw_rms_m.
+    pub ratio: f64,
+    pub cep50_m: f64,
+    pub cep95_m: f64,
+    pub rms_vx: Option<f64>,
+    pub rms_vy: Option<f64>,
+    pub rms_yaw_rate: Option<f64>,
+    pub nees_mean: Option<f64>,
+    /// GPS latency applied (estimated or configured), s.
+    pub latency_s: f64,
+    /// True latency where known, s.
+    pub latency_true_s: Option<f64>,
+    pub wheel_scale: Option<f64>,
+    pub wheel_scale_true: Option<f64>,
+    pub gyro_bias_rad_s: Option<f64>,
+    pub gyro_bias_true_rad_s: Option<f64>,
+    pub rejected_fixes: usize,
+    pub runtime_s: f64,
+    /// Why the case failed, if it did.
+    pub error: Option<String>,
+}
+
+fn opt(v: &Option<Option<f64>>) -> Option<f64> {
+    v.flatten()
+}
+
+fn evaluate_case(
+    case: &str,
+    seed: Option<u64>,
+    log: &Log,
+    vehicle: &Vehicle,
+    variant: &Variant,
+    truth: (Option<f64>, Option<f64>, Option<f64>),
+) -> EvalRow {
+    let start = std::time::Instant::now();
+    let mut row = EvalRow {
+        case: case.to_string(),
+        seed,
+        variant: variant.name.clone(),
+        raw_rms_m: f64::NAN,
+        rms_m: f64::NAN,
+        ratio: f64::NAN,
+        cep50_m: f64::NAN,
+        cep95_m: f64::NAN,
+        rms_vx: None,
+        rms_vy: None,
+        rms_yaw_rate: None,
+        nees_mean: None,
+        latency_s: f64::NAN,
+        latency_true_s: truth.0,
+        wheel_scale: None,
+        wheel_scale_true: truth.1,
+        gyro_bias_rad_s: None,
+        gyro_bias_true_rad_s: truth.2,
+        rejected_fixes: 0,
+        runtime_s: 0.0,
+        error: None,
+    };
+    let result = estimate(log, vehicle, &variant.config).and_then(|est| {
+        let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0, log)?;
+        Ok((est, acc, raw))
+    });
+    row.runtime_s = start.elapsed().as_secs_f64();
+    match result {
+        Ok((est, acc, raw)) => {
+            row.rms_m = acc.rms_m;
+            row.cep50_m = acc.cep50_m;
+            row.cep95_m = acc.cep95_m;
+            row.rms_vx = opt(&acc.rms_vx);
+            row.rms_vy = opt(&acc.rms_vy);
+            row.rms_yaw_rate = opt(&acc.rms_yaw_rate);
+            row.nees_mean = acc.nees_mean;
+            if let Some(r) = raw {
+                row.raw_rms_m = r.rms_m;
+                row.ratio = acc.rms_m / r.rms_m;
+            }
+            row.latency_s = est.gps_latency_s;
+            row.wheel_scale = est.estimated.wheel_scale;
+            row.gyro_bias_rad_s = est.estimated.gyro_bias_rad_s;
+            row.rejected_fixes = est.rejected_fixes.len();
+        }
+        Err(e) => row.error = Some(e.to_string()),
+    }
+    row
+}
+
+/// Runs every case × variant (in parallel); rows in a stable order.
+pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
+    let mut jobs: Vec<(
+        String,
+        Option<u64>,
+        Log,
+        Vehicle,
+        (Option<f64>, Option<f64>, Option<f64>),
+        Option<f64>,
+    )> = Vec::new();
+    for &sc in &s.scenarios {
+        for &seed in &s.seeds {
+            let mut c = SimConfig::new(sc);
+            c.seed = seed;
+            c.gps.latency_s = s.injection.gps_latency_s;
+            c.gps.outlier_rate = s.injection.gps_outliers;
+            c.wheels.radius_error = s.injection.wheel_radius_error;
+            c.imu.gyro_bias_rad_s = s.injection.gyro_bias_rad_s;
+            let log = simulate(&c, &s.vehicle);
+            let truth = (
+                Some(s.injection.gps_latency_s),
+                Some(1.0 + s.injection.wheel_radius_error),
+                Some(s.injection.gyro_bias_rad_s),
+            );
+            jobs.push((
+                sc.name().to_string(),
+                Some(seed),
+                log,
+                s.vehicle.clone(),
+                truth,
+                None,
+            ));
+        }
+    }
+    for r in &s.real_logs {
+        jobs.push((
+            r.name.clone(),
+            None,
+            r.log.clone(),
+            r.vehicle.clone(),
+            (None, None, None),
+            r.latency_s,
+        ));
+    }
+    let cases: Vec<(usize, usize)> = (0..jobs.len())
+        .flat_map(|j| (0..s.variants.len()).map(move |v| (j, v)))
+        .collect();
+    cases
+        .par_iter()
+        .map(|&(j, v)| {
+            let (case, seed, log, vehicle, truth, latency) = &jobs[j];
+            let mut variant = s.variants[v].clone();
+            if latency.is_some() {
+                variant.config.gps.latency_s = *latency;
+            }
+            evaluate_case(case, *seed, log, vehicle, &variant, *truth)
+        })
+        .collect()
+}
+
+/// Mean and maximum of a field over rows.
+pub fn mean_max(rows: &[&EvalRow], f: impl Fn(&EvalRow) -> Option<f64>) -> (f64, f64) {
+    let v: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| f(r))
+        .filter(|x| x.is_finite())
+        .collect();
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    (
+        v.iter().sum::<f64>() / v.len() as f64,
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    )
+}
