@@ -155,16 +155,21 @@ fn evaluate_case(
     row
 }
 
+/// One log to evaluate.
+struct Job {
+    case: String,
+    seed: Option<u64>,
+    log: Log,
+    vehicle: Vehicle,
+    /// True (latency, wheel scale, gyro bias) where known.
+    truth: (Option<f64>, Option<f64>, Option<f64>),
+    /// Latency to configure instead of estimating it.
+    latency: Option<f64>,
+}
+
 /// Runs every case × variant (in parallel); rows in a stable order.
 pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
-    let mut jobs: Vec<(
-        String,
-        Option<u64>,
-        Log,
-        Vehicle,
-        (Option<f64>, Option<f64>, Option<f64>),
-        Option<f64>,
-    )> = Vec::new();
+    let mut jobs: Vec<Job> = Vec::new();
     for &sc in &s.scenarios {
         for &seed in &s.seeds {
             let mut c = SimConfig::new(sc);
@@ -205,12 +210,19 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
     cases
         .par_iter()
         .map(|&(j, v)| {
-            let (case, seed, log, vehicle, truth, latency) = &jobs[j];
+            let job = &jobs[j];
             let mut variant = s.variants[v].clone();
-            if latency.is_some() {
-                variant.config.gps.latency_s = *latency;
+            if job.latency.is_some() {
+                variant.config.gps.latency_s = job.latency;
             }
-            evaluate_case(case, *seed, log, vehicle, &variant, *truth)
+            evaluate_case(
+                &job.case,
+                job.seed,
+                &job.log,
+                &job.vehicle,
+                &variant,
+                job.truth,
+            )
         })
         .collect()
 }
