@@ -184,25 +184,25 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
                 Some(1.0 + s.injection.wheel_radius_error),
                 Some(s.injection.gyro_bias_rad_s),
             );
-            jobs.push((
-                sc.name().to_string(),
-                Some(seed),
+            jobs.push(Job {
+                case: sc.name().to_string(),
+                seed: Some(seed),
                 log,
-                s.vehicle.clone(),
+                vehicle: s.vehicle.clone(),
                 truth,
-                None,
-            ));
+                latency: None,
+            });
         }
     }
     for r in &s.real_logs {
-        jobs.push((
-            r.name.clone(),
-            None,
-            r.log.clone(),
-            r.vehicle.clone(),
-            (None, None, None),
-            r.latency_s,
-        ));
+        jobs.push(Job {
+            case: r.name.clone(),
+            seed: None,
+            log: r.log.clone(),
+            vehicle: r.vehicle.clone(),
+            truth: (None, None, None),
+            latency: r.latency_s,
+        });
     }
     let cases: Vec<(usize, usize)> = (0..jobs.len())
         .flat_map(|j| (0..s.variants.len()).map(move |v| (j, v)))
