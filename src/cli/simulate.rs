@@ -59,7 +59,7 @@ pub struct SimulateArgs {
     /// Vehicle: rcv, rav4 or a TOML file.
     #[arg(long, default_value = "rcv")]
     pub vehicle: String,
-    /// Repeat the manoeuvre until the log lasts about this long, s (1–604800).
+    /// Repeat the manoeuvre until the log lasts about this long, s (1–86400; memory grows with it, ~1 GB a day).
     #[arg(long, value_name = "S", value_parser = parse_duration)]
     pub duration: Option<f64>,
     /// GPS latency: a fix stamped t reports the position at t − S, s (0–5).
@@ -100,7 +100,7 @@ fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
 }
 
 fn parse_duration(s: &str) -> Result<f64, String> {
-    parse_in(s, 1.0, 7.0 * 86400.0)
+    parse_in(s, 1.0, 86400.0)
 }
 
 fn parse_latency(s: &str) -> Result<f64, String> {

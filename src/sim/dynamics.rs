@@ -155,6 +155,8 @@ pub struct Sim<'a> {
     /// Integral states: speed error, m/s·s; cross-track, m·m.
     int_v: f64,
     int_y: f64,
+    /// Derivatives at the current state and inputs, if already evaluated.
+    k1: Option<(State, f64, f64)>,
 }
 
 fn smoothstep(x: f64) -> f64 {
@@ -211,6 +213,7 @@ impl<'a> Sim<'a> {
             s: 0.0,
             int_v: 0.0,
             int_y: 0.0,
+            k1: None,
         }
     }
 
@@ -267,8 +270,10 @@ impl<'a> Sim<'a> {
 
     /// The snapshot at time `t` (evaluates the derivatives once).
     pub fn snapshot(&mut self, t: f64) -> Snapshot {
-        let (_, fx, fy) = self.deriv(&self.state);
+        let k1 = self.deriv(&self.state);
+        let (_, fx, fy) = k1;
         self.spec = (fx, fy);
+        self.k1 = Some(k1);
         Snapshot {
             t,
             state: self.state,
@@ -281,7 +286,7 @@ impl<'a> Sim<'a> {
     /// One RK4 step of `h` seconds.
     pub fn step(&mut self, h: f64) {
         let s0 = self.state;
-        let (k1, fx, fy) = self.deriv(&s0);
+        let (k1, fx, fy) = self.k1.take().unwrap_or_else(|| self.deriv(&s0));
         self.spec = (fx, fy);
         let (k2, ..) = self.deriv(&s0.add(&k1, 0.5 * h));
         let (k3, ..) = self.deriv(&s0.add(&k2, 0.5 * h));
@@ -307,6 +312,7 @@ impl<'a> Sim<'a> {
 
     /// The driver: one decision at time `t` (s), `park_s` seconds parked first.
     pub fn control(&mut self, t: f64, park_s: f64) {
+        self.k1 = None;
         let dt = 1.0 / CONTROL_HZ;
         let st = self.state;
         let (hint, s_arc, e_y) = self.path.project(st.x, st.y, self.hint);

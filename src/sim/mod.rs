@@ -345,8 +345,8 @@ impl SimConfig {
             return Err(format!("step_s: at most 0.01 s, got {}", self.step_s));
         }
         if let Some(d) = self.duration_s {
-            if !(d.is_finite() && d > 0.0 && d <= 7.0 * 86400.0) {
-                return Err(format!("duration_s: must be in (0, 604800] s, got {d}"));
+            if !(d.is_finite() && d > 0.0 && d <= 86400.0) {
+                return Err(format!("duration_s: must be in (0, 86400] s, got {d}"));
             }
         }
         if !(0.0..=5.0).contains(&self.gps.latency_s) {
