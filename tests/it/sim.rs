@@ -137,6 +137,11 @@ fn circle_yaw_rate_and_lateral_acceleration_match_the_closed_form() {
             .map(|s| s.ay - G * bank.sin()),
     );
     let rel = |a: f64, b: f64| (a - b).abs() / b;
+    eprintln!(
+        "circle: R_fit {r_fit:.4} m, v {v:.4} m/s, r {yaw_rate:.5} vs v/R {:.5} rad/s, ay {ay:.4} vs v²/R {:.4} m/s²",
+        v / r_fit,
+        v * v / r_fit
+    );
     assert!(rel(r_fit, radius) < 0.02, "radius {r_fit} vs {radius}");
     assert!(rel(v, speed) < 0.02, "speed {v} vs {speed}");
     assert!(
@@ -309,6 +314,7 @@ fn gps_error_process_has_the_configured_cep50() {
         })
         .collect();
     let m = median(errs);
+    eprintln!("GPS error process CEP50 over 100 h: {m:.4} m");
     assert!((m - 2.5).abs() < 0.1, "CEP50 {m}");
 }
 
@@ -323,6 +329,7 @@ fn simulated_gps_cep50_is_about_2_5_m() {
     let e = gps_errors(&log, &cfg, 0.0);
     assert!(e.len() > 200);
     let m = median(e);
+    eprintln!("simulated GPS CEP50 (white error only): {m:.3} m");
     assert!((m - 2.5).abs() < 0.45, "CEP50 {m}");
     // hacc is the per-axis 1 σ: CEP50 / 1.1774.
     let hacc = log.gps[0].hacc.unwrap();
