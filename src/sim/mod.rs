@@ -86,6 +86,14 @@ pub enum Scenario {
 }
 
 impl Scenario {
+    /// All scenarios, in the order of the thesis.
+    pub const ALL: [Scenario; 3] = [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle];
+
+    /// The scenario of a command-line name (`straight-uturn`, `slalom`, `circle`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -751,6 +759,14 @@ mod tests {
         let long = build_path(&c);
         assert!(long.length() > 4.0 * one);
         assert!(long.profile_time() + 2.0 * c.park_s >= 600.0 - 30.0);
+    }
+
+    #[test]
+    fn scenario_names_round_trip() {
+        for s in Scenario::ALL {
+            assert_eq!(Scenario::from_name(s.name()), Some(s));
+        }
+        assert_eq!(Scenario::from_name("figure-eight"), None);
     }
 
     #[test]
