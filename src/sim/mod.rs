@@ -86,6 +86,14 @@ pub enum Scenario {
 }
 
 impl Scenario {
+    /// All scenarios, in the order of the thesis.
+    pub const ALL: [Scenario; 3] = [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle];
+
+    /// The scenario of a command-line name (`straight-uturn`, `slalom`, `circle`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -345,8 +353,8 @@ impl SimConfig {
             return Err(format!("step_s: at most 0.01 s, got {}", self.step_s));
         }
         if let Some(d) = self.duration_s {
-            if !(d.is_finite() && d > 0.0 && d <= 7.0 * 86400.0) {
-                return Err(format!("duration_s: must be in (0, 604800] s, got {d}"));
+            if !(d.is_finite() && d > 0.0 && d <= 86400.0) {
+                return Err(format!("duration_s: must be in (0, 86400] s, got {d}"));
             }
         }
         if !(0.0..=5.0).contains(&self.gps.latency_s) {
@@ -751,6 +759,14 @@ mod tests {
         let long = build_path(&c);
         assert!(long.length() > 4.0 * one);
         assert!(long.profile_time() + 2.0 * c.park_s >= 600.0 - 30.0);
+    }
+
+    #[test]
+    fn scenario_names_round_trip() {
+        for s in Scenario::ALL {
+            assert_eq!(Scenario::from_name(s.name()), Some(s));
+        }
+        assert_eq!(Scenario::from_name("figure-eight"), None);
     }
 
     #[test]
