@@ -40,11 +40,39 @@ complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "summarize" -d 'Merg
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "completions" -d 'Print a shell completion script'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "man" -d 'Write the man pages (for packaging; committed under man/)'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s o -l output -d 'Output directory (one log: the files go here; several: one sub-folder per log)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l vehicle -d 'Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l config -d 'Estimator configuration (TOML); see `--print-config`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
+thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l gps-latency -d 'GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l format -d 'Output formats, comma-separated' -r -f -a "csv\t'estimates.csv (always written)'
+mcap\t'estimates.mcap for Foxglove'
+tum\t'estimates.tum for evo'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s j -l jobs -d 'Logs processed in parallel' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l print-config -d 'Print the effective configuration as TOML and exit'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l smooth -d 'Run the RTS smoothers (the default)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l no-smooth -d 'Forward filters only'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l force -d 'Overwrite existing outputs'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l json -d 'Print the summaries as JSON on stdout (one object, or an array for several logs)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s V -l version -d 'Print version'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth -d 'Reference trajectory: truth CSV (t, lat, lon, ...), NMEA 0183 (GGA/RMC) or VBOX .vbo' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-cep -d 'Exit 3 when the CEP of eq. 2.37 (`cep_m`) exceeds M metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-rms -d 'Exit 3 when the horizontal RMS (DRMS, `rms_m`) exceeds M metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l offset-range -d 'Half-width of the --estimate-offset search, seconds' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l mapping -d 'Column mapping file (TOML) for the reference and GPS CSVs' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l json -d 'Print SPEC section 5\'s JSON object (an array of them for several ESTs)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vx -d 'Also report the RMS of the body longitudinal velocity error (m/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vy -d 'Also report the RMS of the body lateral velocity error (m/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw-rate -d 'Also report the RMS of the yaw-rate error (rad/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l estimate-offset -d 'Find the time shift of each EST (within ±--offset-range) that minimises the position RMS; report it as time_offset_s and score after the shift'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s h -l help -d 'Print help'
@@ -58,11 +86,25 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s q -l quiet -d
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s V -l version -d 'Print version'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l scenario -d 'Manoeuvre: straight-uturn, slalom or circle' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s o -l output -d 'Output directory' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l scenario -d 'Manoeuvre' -r -f -a "straight-uturn\t'Straight, a U-turn, straight back (more U-turns with --duration)'
+slalom\t'Slalom through cones 24 m apart at 10 m/s (more passes with --duration)'
+circle\t'Circle of 20 m radius at 8 m/s, 3 laps (more with --duration)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s o -l output -d 'Output directory (with --format mcap: a .mcap file, or a directory for log.mcap)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l seed -d 'Seed of the random number generators (same seed, same files)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l vehicle -d 'Vehicle: rcv, rav4 or a TOML file' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l duration -d 'Repeat the manoeuvre until the log lasts about this long, s (1–86400; memory grows with it, ~1 GB a day)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-latency -d 'GPS latency: a fix stamped t reports the position at t − S, s (0–5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outliers -d 'Fraction of GPS fixes that jump 20–50 m (0–1)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outage -d 'No GPS fixes stamped from FROM to TO seconds after the log\'s start (repeatable)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l wheel-radius-error -d 'Effective rolling radius over the vehicle\'s tyre radius, minus 1 (−0.5–0.5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gyro-bias -d 'Constant bias of the yaw-rate gyro, rad/s (−0.1–0.1)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l format -d 'Output format' -r -f -a "csv\t'A directory of CSV files (SPEC section 2)'
+mcap\t'One MCAP file (SPEC section 3)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l ros2 -d 'With --format mcap: IMU and GPS as ROS 2 CDR messages'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l force -d 'Overwrite existing outputs'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l max-gaps -d 'How many gaps to list per stream in the table (all in JSON)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
@@ -72,9 +114,26 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s q -l quiet -
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l scenario -d 'Manoeuvres to simulate (default: all three)' -r -f -a "straight-uturn\t''
+slalom\t''
+circle\t''"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l seeds -d 'Seeds, e.g. `1-5` or `1,2,7`' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l variants -d 'Variants to compare, comma-separated' -r -f -a "default\t'The configuration as given (smoothing on by default)'
+forward\t'The same without the RTS smoothers'
+thesis\t'The thesis pipeline (`--method thesis`), forward only'
+no-gps-bias\t'The same without the GPS bias states'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l config -d 'Base configuration (TOML)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l vehicle -d 'Vehicle to simulate and estimate' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l real -d 'Logs with a reference (truth.csv inside) to evaluate too, as DIR or DIR:VEHICLE[:LATENCY_S] (default: sample-logs/comma2k19-rav4 with the RAV4 vehicle, latency estimated, when it exists)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l gps-latency -d 'Inject a GPS latency into the simulated logs, s' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l gps-outliers -d 'Inject GPS outliers (fraction of fixes)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l wheel-radius-error -d 'Inject an effective rolling-radius error (fraction)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l gyro-bias -d 'Inject a gyro bias, rad/s' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l no-real -d 'Do not evaluate any real log'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l json -d 'Print the rows as JSON'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s v -l verbose -d 'More detail on stderr (repeat for more)'
