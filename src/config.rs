@@ -288,6 +288,10 @@ pub struct GpsConfig {
     /// After this many rejected fixes in a row the filter re-acquires (accepts
     /// the next fix with an inflated covariance).
     pub max_consecutive_rejects: usize,
+    /// Use the fixes' course over ground in the dynamics UKF.
+    pub use_course: bool,
+    /// Use the fixes' speed over ground in the dynamics UKF.
+    pub use_speed: bool,
 }
 
 impl Default for GpsConfig {
@@ -298,6 +302,8 @@ impl Default for GpsConfig {
             sigma_m: 2.0,
             gate_nis_per_dof: 6.9,
             max_consecutive_rejects: 8,
+            use_course: true,
+            use_speed: true,
         }
     }
 }

@@ -483,7 +483,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
                 if speed < m.min_speed_m_s {
                     continue;
                 }
-                if let Some(c) = g.course {
+                if let Some(c) = g.course.filter(|_| cfg.gps.use_course) {
                     let sd = m.course_deg.to_radians().hypot(m.course_speed_m_s / speed);
                     let r = SMatrix::<f64, 1, 1>::new(sd * sd);
                     let o = ukf.update(
@@ -502,7 +502,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
                         accepted: o.accepted,
                     });
                 }
-                if model.h_speed(&ukf.x, &uu).is_some() {
+                if cfg.gps.use_speed && model.h_speed(&ukf.x, &uu).is_some() {
                     let o = ukf.update(
                         model,
                         &Vector1::new(speed),

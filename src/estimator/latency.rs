@@ -1,19 +1,24 @@
 //! GPS latency from the log itself.
 //!
 //! A fix stamped t describes the position at t − L. Dead reckoning (the
-//! dynamics block's vx, vy and ψ, integrated) gives the shape of the track
-//! independently of the fixes; the latency is the time shift that best aligns
-//! the fixes with it. Within windows of `WINDOW_S` (short enough for dead
-//! reckoning not to drift), the residual of each fix against dead reckoning
-//! is modelled as r_i = p_gps,i − p_dr(t_i − L₀) ≈ b_w − ΔL · v_dr(t_i − L₀),
+//! dynamics block's vx, vy and ψ, integrated; from a pass that does not use
+//! the GPS course) gives the shape of the track independently of the fixes;
+//! the latency is the time shift that best aligns the fixes with it.
+//!
+//! Within windows of `WINDOW_S` (short enough for dead reckoning not to
+//! drift), the residual of each fix against dead reckoning is modelled as
+//!   r_i = p_gps,i − p_dr(t_i − L₀) ≈ b_w + θ_w J (p_dr,i − p̄_w) − ΔL · v_dr,i,
 //! with b_w a constant 2-D offset per window (GPS bias, dead-reckoning start
-//! point) and v_dr the dead-reckoned velocity vector. ΔL follows in closed form
-//! by least squares pooled over the windows; L₀ is updated and the fit
-//! repeated until it settles. Both a changing speed (acceleration) and a
-//! changing direction (turns) make the shift visible; a constant offset
-//! cannot masquerade as one. Fixes whose residual is more than 4 robust
-//! standard deviations off are left out (outliers). None is returned when
-//! the log carries too little motion to tell (Σ|v − v̄|² too small).
+//! point), θ_w a small rotation per window (heading error of dead
+//! reckoning; J the 90° rotation) and v_dr the dead-reckoned velocity.
+//! b_w and θ_w are eliminated window by window (centering, then a Schur
+//! complement), ΔL follows in closed form by least squares pooled over the
+//! windows; L₀ is updated and the fit repeated until it settles. Both a
+//! changing speed (acceleration) and a changing direction (turns) make the
+//! shift visible; neither a constant offset nor a heading error can
+//! masquerade as one. Fixes whose residual is more than 4 robust standard
+//! deviations off are left out (outliers). None is returned when the log
+//! carries too little motion to tell.
 use crate::estimator::dynamics::DynState;
 use crate::estimator::preprocess::GpsIn;
 
@@ -75,62 +80,92 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64) -> Option<f64> {
     let dr = dead_reckon(states);
     let mut l = 0.0;
     let mut keep = vec![true; gps.len()];
-    for iter in 0..6 {
-        // Residuals and velocities at the shifted times, grouped by window.
-        let mut rows: Vec<(usize, [f64; 2], [f64; 2], usize)> = Vec::new();
+    for iter in 0..8 {
+        // Residuals, positions and velocities at the shifted times, by window.
         let t0 = gps[0].t;
+        let mut win: Vec<Vec<(usize, [f64; 2], [f64; 2], [f64; 2])>> = Vec::new();
         for (i, g) in gps.iter().enumerate() {
             if !keep[i] {
                 continue;
             }
             if let Some(d) = interp4(&ts, &dr, g.t - l) {
                 let w = ((g.t - t0) / WINDOW_S) as usize;
-                rows.push((w, [g.e - d[0], g.n - d[1]], [d[2], d[3]], i));
+                if win.len() <= w {
+                    win.resize(w + 1, Vec::new());
+                }
+                win[w].push((i, [g.e - d[0], g.n - d[1]], [d[0], d[1]], [d[2], d[3]]));
             }
-        }
-        let nw = rows.iter().map(|r| r.0).max()? + 1;
-        let mut mean = vec![[0.0; 5]; nw]; // Σr_e, Σr_n, Σv_e, Σv_n, count
-        for (w, r, v, _) in &rows {
-            let m = &mut mean[*w];
-            m[0] += r[0];
-            m[1] += r[1];
-            m[2] += v[0];
-            m[3] += v[1];
-            m[4] += 1.0;
         }
         let (mut num, mut den) = (0.0, 0.0);
-        for (w, r, v, _) in &rows {
-            let m = &mean[*w];
-            if m[4] < 5.0 {
+        let mut fits: Vec<(usize, f64)> = Vec::new(); // per window: index, θ
+        for (w, rows) in win.iter().enumerate() {
+            if rows.len() < 5 {
                 continue;
             }
-            let dv = [v[0] - m[2] / m[4], v[1] - m[3] / m[4]];
-            let dr = [r[0] - m[0] / m[4], r[1] - m[1] / m[4]];
-            num += dr[0] * dv[0] + dr[1] * dv[1];
-            den += dv[0] * dv[0] + dv[1] * dv[1];
+            let n = rows.len() as f64;
+            let mean = |f: &dyn Fn(&(usize, [f64; 2], [f64; 2], [f64; 2])) -> [f64; 2]| {
+                let s = rows.iter().fold([0.0, 0.0], |a, r| {
+                    let v = f(r);
+                    [a[0] + v[0], a[1] + v[1]]
+                });
+                [s[0] / n, s[1] / n]
+            };
+            let (rm, pm, vm) = (mean(&|r| r.1), mean(&|r| r.2), mean(&|r| r.3));
+            let (mut aa, mut ac, mut cc, mut ay, mut cy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for r in rows {
+                let y = [r.1[0] - rm[0], r.1[1] - rm[1]];
+                let a = [-(r.2[1] - pm[1]), r.2[0] - pm[0]]; // J (p − p̄)
+                let c = [-(r.3[0] - vm[0]), -(r.3[1] - vm[1])]; // −(v − v̄)
+                aa += a[0] * a[0] + a[1] * a[1];
+                ac += a[0] * c[0] + a[1] * c[1];
+                cc += c[0] * c[0] + c[1] * c[1];
+                ay += a[0] * y[0] + a[1] * y[1];
+                cy += c[0] * y[0] + c[1] * y[1];
+            }
+            if aa > 1e-9 {
+                den += cc - ac * ac / aa;
+                num += cy - ac * ay / aa;
+            } else {
+                den += cc;
+                num += cy;
+            }
+            fits.push((w, if aa > 1e-9 { ay / aa } else { 0.0 }));
         }
         if den < 1.0 {
-            return None; // less than 1 (m/s)² of velocity change in all: cannot tell
+            return None; // less than 1 (m/s)² of velocity change: cannot tell
         }
-        let dl = -num / den;
+        let dl = num / den;
         l = (l + dl).clamp(-0.2, max_s);
         // Outlier screening once the shift is roughly right.
         if iter == 2 {
-            let mut res: Vec<(usize, f64)> = rows
-                .iter()
-                .filter(|r| mean[r.0][4] >= 5.0)
-                .map(|(w, r, v, i)| {
-                    let m = &mean[*w];
-                    let e = r[0] - m[0] / m[4] + dl * (v[0] - m[2] / m[4]);
-                    let n = r[1] - m[1] / m[4] + dl * (v[1] - m[3] / m[4]);
-                    (*i, e.hypot(n))
-                })
-                .collect();
+            let mut res: Vec<(usize, f64)> = Vec::new();
+            for (w, theta) in &fits {
+                let rows = &win[*w];
+                let n = rows.len() as f64;
+                let s = rows.iter().fold([0.0; 6], |a, r| {
+                    [
+                        a[0] + r.1[0],
+                        a[1] + r.1[1],
+                        a[2] + r.2[0],
+                        a[3] + r.2[1],
+                        a[4] + r.3[0],
+                        a[5] + r.3[1],
+                    ]
+                });
+                for r in rows {
+                    let y = [r.1[0] - s[0] / n, r.1[1] - s[1] / n];
+                    let a = [-(r.2[1] - s[3] / n), r.2[0] - s[2] / n];
+                    let c = [-(r.3[0] - s[4] / n), -(r.3[1] - s[5] / n)];
+                    let e = y[0] - theta * a[0] - dl * c[0];
+                    let f = y[1] - theta * a[1] - dl * c[1];
+                    res.push((r.0, e.hypot(f)));
+                }
+            }
             let mut mags: Vec<f64> = res.iter().map(|r| r.1).collect();
             mags.sort_by(f64::total_cmp);
             let med = mags.get(mags.len() / 2).copied().unwrap_or(0.0);
             let lim = 4.0 * 1.4826 * med.max(1e-3);
-            for (i, m) in res.drain(..) {
+            for (i, m) in res {
                 if m > lim {
                     keep[i] = false;
                 }

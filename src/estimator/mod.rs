@@ -83,7 +83,7 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         cfg.road.bank_rad,
         cfg.measurement.min_speed_m_s,
     );
-    let run = |latency: f64, smooth: bool| {
+    let run = |latency: f64, smooth: bool, cfg: &Config| {
         dynamics::run_method(
             vehicle,
             &prep,
@@ -93,35 +93,23 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         )
     };
     let (latency, estimated_latency, dynrun) = match cfg.gps.latency_s {
-        Some(l) => (l, None, run(l, cfg.smooth)),
+        Some(l) => (l, None, run(l, cfg.smooth, cfg)),
         None => {
-            // The latency is estimated on smoothed dynamics (the forward
-            // filter's start-up transient would bias it), twice: the first
-            // pass took the GPS course and speed at their stamps.
-            let mut l = 0.0;
-            let mut found = None;
-            let mut pass = run(l, true);
-            for _ in 0..2 {
-                match latency::estimate(&pass.states, &prep.gps, cfg.gps.latency_max_s) {
-                    Some(new) => {
-                        found = Some(new);
-                        let changed = (new - l).abs() > 0.002;
-                        l = new;
-                        if !changed {
-                            break;
-                        }
-                        pass = run(l, true);
-                    }
-                    None => break,
-                }
-            }
+            // The latency is estimated on smoothed dynamics that do not use
+            // the GPS course: a course taken at the wrong time would lag the
+            // heading by r·L and make dead reckoning agree with the lagged
+            // fixes. The forward filter's start-up transient would bias it too.
+            let mut blind = cfg.clone();
+            blind.gps.use_course = false;
+            let pass = run(0.0, true, &blind);
+            let found = latency::estimate(&pass.states, &prep.gps, cfg.gps.latency_max_s);
             if found.is_none() && !prep.gps.is_empty() {
                 warnings.push(
                     "the log has too little motion to estimate the GPS latency: 0 s used".into(),
                 );
             }
-            let final_pass = if cfg.smooth { pass } else { run(l, false) };
-            (l, found, final_pass)
+            let l = found.unwrap_or(0.0);
+            (l, found, run(l, cfg.smooth, cfg))
         }
     };
     let gps = latency::shift(&prep.gps, latency);
