@@ -22,6 +22,9 @@
 use crate::estimator::dynamics::DynState;
 use crate::estimator::preprocess::GpsIn;
 
+/// One fix in a window: (index, residual, dead-reckoned position, dead-reckoned velocity).
+type FixRow = (usize, [f64; 2], [f64; 2], [f64; 2]);
+
 /// Window length, s.
 pub const WINDOW_S: f64 = 30.0;
 
@@ -83,7 +86,7 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64) -> Option<f64> {
     for iter in 0..8 {
         // Residuals, positions and velocities at the shifted times, by window.
         let t0 = gps[0].t;
-        let mut win: Vec<Vec<(usize, [f64; 2], [f64; 2], [f64; 2])>> = Vec::new();
+        let mut win: Vec<Vec<FixRow>> = Vec::new();
         for (i, g) in gps.iter().enumerate() {
             if !keep[i] {
                 continue;
@@ -103,7 +106,7 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64) -> Option<f64> {
                 continue;
             }
             let n = rows.len() as f64;
-            let mean = |f: &dyn Fn(&(usize, [f64; 2], [f64; 2], [f64; 2])) -> [f64; 2]| {
+            let mean = |f: &dyn Fn(&FixRow) -> [f64; 2]| {
                 let s = rows.iter().fold([0.0, 0.0], |a, r| {
                     let v = f(r);
                     [a[0] + v[0], a[1] + v[1]]
