@@ -1,1 +1,784 @@
-//! Integration tests: mcap.
+//! Integration tests: MCAP logs (SPEC section 3) and `estimates.mcap`.
+//!
+//! The interoperability fixtures in tests/fixtures/mcap/ were written by the
+//! PyPI `mcap` and `mcap-ros2-support` packages (make_fixtures.py) from the
+//! CSV files in tests/fixtures/mcap/rav4-10s/; here they are compared with
+//! those CSV files, parsed directly. Corrupt files are made by hand (bytes)
+//! or with the `mcap` crate's writer.
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use mcap::records::MessageHeader;
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rcv_est::error::Error;
+use rcv_est::io::mcap::{read_estimates_mcap, read_log, write_estimates_mcap, write_log};
+use rcv_est::io::ReadOptions;
+use rcv_est::log::{
+    GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
+    WheelUnit,
+};
+use rcv_est::trajectory::EstimateRow;
+
+use crate::common::{read_numeric_csv, root};
+
+fn fixture(name: &str) -> PathBuf {
+    root().join("tests/fixtures/mcap").join(name)
+}
+
+fn opts() -> ReadOptions {
+    ReadOptions::default()
+}
+
+/// A CSV file of the 10 s fixture as {column: values}.
+fn csv_columns(stream: &str) -> BTreeMap<String, Vec<f64>> {
+    let (header, rows) = read_numeric_csv(&fixture(&format!("rav4-10s/{stream}.csv")));
+    header
+        .iter()
+        .enumerate()
+        .map(|(i, h)| (h.clone(), rows.iter().map(|r| r[i]).collect()))
+        .collect()
+}
+
+/// Checks one fixture against the CSV files. `t_tol`: 0 where the time is
+/// the JSON `t`, 1e-9 s where it comes from integer nanoseconds; `ros2`:
+/// IMU and GPS came as CDR (no course/speed; exact values otherwise).
+fn check_fixture(log: &Log, t_tol: f64, ros2: bool) {
+    let close_t = |a: f64, b: f64| (a - b).abs() <= t_tol;
+    let imu = csv_columns("imu");
+    assert_eq!(log.imu.len(), imu["t"].len());
+    for (i, s) in log.imu.iter().enumerate() {
+        assert!(
+            close_t(s.t, imu["t"][i]),
+            "imu t {} vs {}",
+            s.t,
+            imu["t"][i]
+        );
+        assert_eq!(s.ax, Some(imu["ax"][i]));
+        assert_eq!(s.ay, imu["ay"][i]);
+        assert_eq!(s.az, Some(imu["az"][i]));
+        assert_eq!(s.gx, Some(imu["gx"][i]));
+        assert_eq!(s.gy, Some(imu["gy"][i]));
+        assert_eq!(s.gz, imu["gz"][i]);
+    }
+    let wh = csv_columns("wheels");
+    assert_eq!(log.wheel_unit, WheelUnit::LinearMPerS);
+    assert_eq!(log.wheels.len(), wh["t"].len());
+    for (i, s) in log.wheels.iter().enumerate() {
+        assert!(close_t(s.t, wh["t"][i]));
+        let want = [wh["v_fl"][i], wh["v_fr"][i], wh["v_rl"][i], wh["v_rr"][i]];
+        assert_eq!(s.speed, want);
+    }
+    let st = csv_columns("steering");
+    assert_eq!(log.steering.len(), st["t"].len());
+    for (i, s) in log.steering.iter().enumerate() {
+        assert!(close_t(s.t, st["t"][i]));
+        assert_eq!(s.angle, SteerAngle::SteeringWheel(st["sw"][i]));
+    }
+    let gps = csv_columns("gps");
+    assert_eq!(log.gps.len(), gps["t"].len());
+    for (i, s) in log.gps.iter().enumerate() {
+        assert!(close_t(s.t, gps["t"][i]));
+        assert_eq!(
+            (s.lat, s.lon, s.alt),
+            (gps["lat"][i], gps["lon"][i], Some(gps["alt"][i]))
+        );
+        if ros2 {
+            assert_eq!((s.speed, s.course, s.hacc), (None, None, None));
+        } else {
+            assert_eq!(s.speed, Some(gps["speed"][i]));
+            assert_eq!(s.course, Some(gps["course"][i]));
+            assert_eq!(s.hacc, None);
+        }
+    }
+    let tr = csv_columns("truth");
+    assert_eq!(log.truth.len(), tr["t"].len());
+    for (i, s) in log.truth.iter().enumerate() {
+        assert!(close_t(s.t, tr["t"][i]));
+        assert_eq!((s.lat, s.lon), (tr["lat"][i], tr["lon"][i]));
+        assert_eq!(s.yaw, Some(tr["yaw"][i]));
+        assert_eq!(s.yaw_rate, Some(tr["yaw_rate"][i]));
+    }
+    assert!(log.road.is_empty());
+}
+
+#[test]
+fn python_json_zstd_fixture_equals_csv() {
+    let log = read_log(&fixture("rav4-10s-json-zstd.mcap"), &opts()).unwrap();
+    check_fixture(&log, 0.0, false);
+    assert!(log.warnings.is_empty(), "{:?}", log.warnings);
+}
+
+#[test]
+fn python_json_lz4_without_summary_fixture_equals_csv() {
+    // No `t` fields: times are the log times (integer ns from the CSV text).
+    let log = read_log(&fixture("rav4-10s-json-lz4-noindex.mcap"), &opts()).unwrap();
+    check_fixture(&log, 1e-9, false);
+    assert!(log.warnings.is_empty(), "{:?}", log.warnings);
+}
+
+#[test]
+fn python_ros2_cdr_fixture_equals_csv_and_skips_no_fix() {
+    let log = read_log(&fixture("rav4-10s-ros2.mcap"), &opts()).unwrap();
+    check_fixture(&log, 1e-9, true);
+    assert_eq!(log.warnings.len(), 1, "{:?}", log.warnings);
+    assert!(
+        log.warnings[0].contains("1 NavSatFix"),
+        "{:?}",
+        log.warnings
+    );
+    assert!(log.warnings[0].contains("no fix"), "{:?}", log.warnings);
+}
+
+// ---------------------------------------------------------------- writing
+
+/// A log with awkward numbers (random mantissas over 16 decades) in every
+/// stream and optional column, times increasing with random steps.
+fn random_log(seed: u64, n: usize, unit: WheelUnit) -> Log {
+    let rng = std::cell::RefCell::new(rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+    let x = |scale: f64| -> f64 {
+        let mut r = rng.borrow_mut();
+        let m: f64 = r.random_range(-1.0..1.0);
+        let e: i32 = r.random_range(-12..4);
+        scale * m * 10f64.powi(e)
+    };
+    let jitter = || -> f64 { rng.borrow_mut().random_range(0.0..0.004) };
+    let mut log = Log {
+        wheel_unit: unit,
+        ..Log::default()
+    };
+    for i in 0..n {
+        let t = 1000.0 + i as f64 * 0.01 + jitter();
+        log.imu.push(ImuSample {
+            t,
+            ax: (i % 3 != 0).then(|| x(10.0)),
+            ay: x(10.0),
+            az: (i % 5 != 0).then(|| x(10.0)),
+            gx: Some(x(1.0)),
+            gy: (i % 7 != 0).then(|| x(1.0)),
+            gz: x(1.0),
+        });
+        if i % 3 == 0 {
+            log.wheels.push(WheelSample {
+                t: t + 0.001,
+                speed: [x(30.0), x(30.0), x(30.0), x(30.0)],
+            });
+            let angle = if i % 2 == 0 {
+                SteerAngle::RoadWheels([x(0.3), x(0.3), x(0.3), x(0.3)])
+            } else {
+                SteerAngle::SteeringWheel(x(5.0))
+            };
+            log.steering.push(SteeringSample {
+                t: t + 0.002,
+                angle,
+            });
+        }
+        if i % 25 == 0 {
+            log.gps.push(GpsFix {
+                t: t + 0.003,
+                lat: 59.65 + x(1e-3),
+                lon: 17.94 + x(1e-3),
+                alt: (i % 2 == 0).then(|| 40.0 + x(1.0)),
+                course: Some(x(180.0).abs()),
+                speed: (i % 3 != 0).then(|| x(30.0).abs()),
+                hacc: Some(x(3.0).abs() + 0.1),
+            });
+            log.road.push(RoadSample {
+                t: t + 0.004,
+                bank: x(0.1),
+                slope: x(0.1),
+            });
+        }
+        if i % 10 == 0 {
+            log.truth.push(RefSample {
+                t: t + 0.005,
+                lat: 59.65 + x(1e-3),
+                lon: 17.94 + x(1e-3),
+                alt: Some(x(50.0)),
+                vx: Some(x(30.0)),
+                vy: (i % 20 == 0).then(|| x(1.0)),
+                yaw: Some(x(180.0)),
+                yaw_rate: Some(x(1.0)),
+            });
+        }
+    }
+    log
+}
+
+#[test]
+fn write_log_json_round_trips_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    for (k, unit) in [WheelUnit::AngularRadPerS, WheelUnit::LinearMPerS]
+        .into_iter()
+        .enumerate()
+    {
+        let log = random_log(7 + k as u64, 600, unit);
+        let p = dir.path().join(format!("log{k}.mcap"));
+        write_log(&log, &p, false, false).unwrap();
+        let back = read_log(&p, &opts()).unwrap();
+        assert_eq!(back.imu, log.imu);
+        assert_eq!(back.wheel_unit, log.wheel_unit);
+        assert_eq!(back.wheels, log.wheels);
+        assert_eq!(back.steering, log.steering);
+        assert_eq!(back.gps, log.gps);
+        assert_eq!(back.road, log.road);
+        assert_eq!(back.truth, log.truth);
+        assert!(back.warnings.is_empty() && back.bad_rows.is_empty());
+    }
+}
+
+#[test]
+fn write_log_ros2_round_trips_imu_and_gps_through_cdr() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = random_log(11, 400, WheelUnit::AngularRadPerS);
+    let p = dir.path().join("ros2.mcap");
+    write_log(&log, &p, false, true).unwrap();
+    let back = read_log(&p, &opts()).unwrap();
+    // Stamps are whole nanoseconds: |Δt| ≤ 0.5 ns + rounding of t ≈ 1000 s.
+    let tol = 0.6e-9;
+    assert_eq!(back.imu.len(), log.imu.len());
+    for (a, b) in back.imu.iter().zip(&log.imu) {
+        assert!((a.t - b.t).abs() <= tol, "{} {}", a.t, b.t);
+        assert_eq!(ImuSample { t: b.t, ..*a }, *b);
+    }
+    assert_eq!(back.gps.len(), log.gps.len());
+    for (a, b) in back.gps.iter().zip(&log.gps) {
+        assert!((a.t - b.t).abs() <= tol);
+        assert_eq!((a.lat, a.lon, a.alt), (b.lat, b.lon, b.alt));
+        // hacc → covariance hacc² → sqrt((hacc² + hacc²)/2): exact in IEEE arithmetic.
+        assert_eq!(a.hacc, b.hacc);
+        assert_eq!((a.course, a.speed), (None, None));
+    }
+    assert_eq!(back.wheels, log.wheels);
+    assert_eq!(back.steering, log.steering);
+    assert_eq!(back.road, log.road);
+    assert_eq!(back.truth, log.truth);
+    // The channels are what ROS 2 tools expect.
+    let bytes = std::fs::read(&p).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let enc: BTreeMap<String, (String, String, String)> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let s = c.schema.as_ref().unwrap();
+            (
+                c.topic.clone(),
+                (
+                    c.message_encoding.clone(),
+                    s.name.clone(),
+                    s.encoding.clone(),
+                ),
+            )
+        })
+        .collect();
+    assert_eq!(
+        enc["/imu"],
+        ("cdr".into(), "sensor_msgs/msg/Imu".into(), "ros2msg".into())
+    );
+    assert_eq!(
+        enc["/gps"],
+        (
+            "cdr".into(),
+            "sensor_msgs/msg/NavSatFix".into(),
+            "ros2msg".into()
+        )
+    );
+    assert_eq!(enc["/wheels"].0, "json");
+}
+
+#[test]
+fn write_log_never_overwrites_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x.mcap");
+    std::fs::write(&p, b"keep").unwrap();
+    let log = random_log(1, 30, WheelUnit::AngularRadPerS);
+    let e = write_log(&log, &p, false, false).unwrap_err();
+    assert!(matches!(e, Error::OutputExists { .. }), "{e}");
+    assert_eq!(std::fs::read(&p).unwrap(), b"keep");
+    write_log(&log, &p, true, false).unwrap();
+    assert!(read_log(&p, &opts()).is_ok());
+}
+
+// ------------------------------------------------------------- bad input
+
+/// One channel to write: topic, message encoding, schema (name, encoding)
+/// or none, messages (log time ns, data).
+type Chan = (
+    &'static str,
+    &'static str,
+    Option<(&'static str, &'static str)>,
+    Vec<(u64, Vec<u8>)>,
+);
+
+/// Writes an MCAP with the `mcap` crate: (topic, message encoding, schema
+/// (name, encoding) or none, [(log time ns, data)]).
+fn make_mcap(channels: &[Chan], compression: Option<mcap::Compression>) -> Vec<u8> {
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .create(&mut buf)
+            .unwrap();
+        let mut msgs = Vec::new();
+        for (topic, enc, schema, data) in channels {
+            let sid = match schema {
+                Some((name, senc)) => w.add_schema(name, senc, b"{}").unwrap(),
+                None => 0,
+            };
+            let ch = w.add_channel(sid, topic, enc, &BTreeMap::new()).unwrap();
+            for (t, d) in data {
+                msgs.push((*t, ch, d.clone()));
+            }
+        }
+        msgs.sort_by_key(|m| (m.0, m.1));
+        for (t, ch, d) in msgs {
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: ch,
+                    sequence: 0,
+                    log_time: t,
+                    publish_time: t,
+                },
+                &d,
+            )
+            .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    buf.into_inner()
+}
+
+const JS: Option<(&str, &str)> = Some(("x", "jsonschema"));
+
+/// A minimal valid JSON log: 10 messages per required stream, 0.1 s apart;
+/// the IMU messages from `imu` (index → JSON text).
+fn json_log(imu: impl Fn(usize) -> String) -> Vec<Chan> {
+    let at = |i: usize| 1_000_000_000 + i as u64 * 100_000_000;
+    let series =
+        |f: &dyn Fn(usize) -> String| (0..10).map(|i| (at(i), f(i).into_bytes())).collect();
+    vec![
+        ("/imu", "json", JS, series(&imu)),
+        (
+            "/wheels",
+            "json",
+            JS,
+            series(&|_| r#"{"v_fl":1,"v_fr":1,"v_rl":1,"v_rr":1}"#.into()),
+        ),
+        (
+            "/steering",
+            "json",
+            None,
+            series(&|_| r#"{"sw":0.5}"#.into()),
+        ),
+        (
+            "/gps",
+            "json",
+            JS,
+            series(&|_| r#"{"lat":59.6,"lon":17.9}"#.into()),
+        ),
+    ]
+}
+
+fn good_imu(i: usize) -> String {
+    format!(r#"{{"ay":{i},"gz":0.25,"extra":[1,{{"a":"b"}}]}}"#)
+}
+
+fn write_tmp(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+fn mcap_error(e: Error) -> (u64, String) {
+    match e {
+        Error::Mcap {
+            offset, message, ..
+        } => (offset, message),
+        e => panic!("expected an MCAP error, got {e}"),
+    }
+}
+
+#[test]
+fn minimal_json_log_reads_with_log_time_and_ignores_unknown_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "a.mcap", &make_mcap(&json_log(good_imu), None));
+    let log = read_log(&p, &opts()).unwrap();
+    assert_eq!(log.imu.len(), 10);
+    assert_eq!(log.imu[3].t, 1.3);
+    assert_eq!(log.imu[3].ay, 3.0);
+    assert_eq!(log.imu[3].ax, None);
+    assert_eq!(log.steering[0].angle, SteerAngle::SteeringWheel(0.5));
+}
+
+#[test]
+fn truncated_file_keeps_whole_messages_and_warns_with_offset() {
+    let full_path = fixture("rav4-10s-json-zstd.mcap");
+    let bytes = std::fs::read(&full_path).unwrap();
+    let full = read_log(&full_path, &opts()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for frac in [0.35, 0.67, 0.999] {
+        let cut = (bytes.len() as f64 * frac) as usize;
+        let p = write_tmp(dir.path(), "cut.mcap", &bytes[..cut]);
+        let log = read_log(&p, &opts()).unwrap();
+        // The one chunk fills the first ~2/3 of the file; message indexes
+        // and the summary come after it.
+        if frac < 0.5 {
+            assert!(log.imu.len() < full.imu.len());
+        }
+        assert!(!log.imu.is_empty());
+        // What was read is exactly the start of each stream.
+        assert_eq!(log.imu[..], full.imu[..log.imu.len()]);
+        assert_eq!(log.gps[..], full.gps[..log.gps.len()]);
+        assert_eq!(log.wheels[..], full.wheels[..log.wheels.len()]);
+        let w = log.warnings.join("\n");
+        assert!(w.contains("truncated"), "{w}");
+        assert!(w.contains(&format!("byte offset {cut}")), "{w}");
+    }
+}
+
+#[test]
+fn crc_mismatch_is_an_error_with_offset() {
+    // Uncompressed chunks: change one digit of a JSON number, which still
+    // parses; only the chunk CRC can tell.
+    let mut bytes = make_mcap(&json_log(good_imu), None);
+    let pos = bytes.windows(5).position(|w| w == b"\"gz\":").unwrap() + 7; // the `2` of 0.25
+    assert_eq!(bytes[pos], b'2');
+    bytes[pos] = b'3';
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "crc.mcap", &bytes);
+    let (offset, message) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(message.contains("CRC"), "{message}");
+    assert!(
+        offset as usize > pos && offset as usize <= bytes.len(),
+        "{offset}"
+    );
+    // The same corruption in a zstd file.
+    let mut z = make_mcap(&json_log(good_imu), Some(mcap::Compression::Zstd));
+    let mid = z.len() / 3;
+    z[mid] ^= 0x55;
+    let p = write_tmp(dir.path(), "crc2.mcap", &z);
+    assert!(read_log(&p, &opts()).is_err());
+}
+
+#[test]
+fn unsupported_encoding_on_a_wanted_topic_names_topic_and_encoding() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(good_imu);
+    chans[0].1 = "protobuf";
+    chans[0].2 = Some(("pkg.Imu", "protobuf"));
+    let p = write_tmp(dir.path(), "pb.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(m.contains("`/imu`") && m.contains("protobuf"), "{m}");
+    // CDR, but not an IMU message.
+    let mut chans = json_log(good_imu);
+    chans[0].1 = "cdr";
+    chans[0].2 = Some(("geometry_msgs/msg/Twist", "ros2msg"));
+    let p = write_tmp(dir.path(), "twist.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(
+        m.contains("`/imu`") && m.contains("geometry_msgs/msg/Twist"),
+        "{m}"
+    );
+    // The same encodings on a topic that is not wanted are ignored.
+    let mut chans = json_log(good_imu);
+    chans.push((
+        "/camera",
+        "protobuf",
+        Some(("x", "protobuf")),
+        vec![(5, vec![1, 2])],
+    ));
+    let p = write_tmp(dir.path(), "ok.mcap", &make_mcap(&chans, None));
+    assert!(read_log(&p, &opts()).is_ok());
+}
+
+#[test]
+fn message_that_does_not_decode_names_topic_time_and_field_or_is_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_imu = |i: usize| {
+        if i == 4 {
+            r#"{"ay":"abc","gz":0.25}"#.to_string()
+        } else {
+            good_imu(i)
+        }
+    };
+    let p = write_tmp(dir.path(), "bad.mcap", &make_mcap(&json_log(bad_imu), None));
+    let (offset, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(m.contains("`/imu`"), "{m}");
+    assert!(m.contains("1.400000000 s"), "{m}");
+    assert!(m.contains("`ay`"), "{m}");
+    assert!(offset > 0);
+    let skip = ReadOptions {
+        skip_bad_rows: true,
+        ..ReadOptions::default()
+    };
+    let log = read_log(&p, &skip).unwrap();
+    assert_eq!(log.imu.len(), 9);
+    assert_eq!(log.bad_rows.get("imu"), Some(&1));
+    assert!(
+        log.warnings.iter().any(|w| w.contains("1 imu message")),
+        "{:?}",
+        log.warnings
+    );
+    // A required field missing, and a message that is not an object.
+    for text in [r#"{"ay":1}"#, "[1,2]", "{\"ay\":1,"] {
+        let f = |i: usize| {
+            if i == 2 {
+                text.to_string()
+            } else {
+                good_imu(i)
+            }
+        };
+        let p = write_tmp(dir.path(), "bad2.mcap", &make_mcap(&json_log(f), None));
+        let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+        assert!(m.contains("1.200000000 s"), "{text}: {m}");
+        if text == r#"{"ay":1}"# {
+            assert!(m.contains("`gz`: missing"), "{m}");
+        }
+    }
+}
+
+#[test]
+fn cdr_message_that_does_not_decode_names_the_field() {
+    use rcv_est::io::mcap::ros2;
+    let imu = ros2::Imu::default();
+    let good = ros2::encode(&imu).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(good_imu);
+    chans[0].1 = "cdr";
+    chans[0].2 = Some(("sensor_msgs/msg/Imu", "ros2msg"));
+    for (i, m) in chans[0].3.iter_mut().enumerate() {
+        m.1 = good.clone();
+        if i == 5 {
+            // Cut inside angular_velocity: header 4 + stamp 8 + frame_id 4+1 (pad 3)
+            // + orientation 32 + covariance 72 = 124, then 8 of 24 bytes.
+            m.1.truncate(4 + 132);
+        }
+    }
+    let p = write_tmp(dir.path(), "cdr.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(
+        m.contains("`angular_velocity`") && m.contains("1.500000000 s"),
+        "{m}"
+    );
+    // A frame_id claiming 4 GB is refused before anything is allocated.
+    let mut huge = good.clone();
+    huge[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
+    for m in chans[0].3.iter_mut() {
+        m.1 = huge.clone();
+    }
+    let p = write_tmp(dir.path(), "cdr2.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(m.contains("`header`") && m.contains("frame_id"), "{m}");
+}
+
+#[test]
+fn required_topic_missing_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(good_imu);
+    chans.remove(1);
+    let p = write_tmp(dir.path(), "nowheels.mcap", &make_mcap(&chans, None));
+    match read_log(&p, &opts()).unwrap_err() {
+        Error::BadLog { message, .. } => assert!(message.contains("`/wheels`"), "{message}"),
+        e => panic!("{e}"),
+    }
+}
+
+/// MCAP magic + a header record.
+fn magic_and_header() -> Vec<u8> {
+    let mut b = b"\x89MCAP0\r\n".to_vec();
+    b.push(0x01);
+    b.extend_from_slice(&8u64.to_le_bytes());
+    b.extend_from_slice(&0u32.to_le_bytes());
+    b.extend_from_slice(&0u32.to_le_bytes());
+    b
+}
+
+#[test]
+fn huge_record_length_is_an_error_not_an_allocation() {
+    let dir = tempfile::tempdir().unwrap();
+    for opcode in [0x05u8, 0x06, 0x03, 0x0F, 0x02] {
+        let mut b = magic_and_header();
+        b.push(opcode);
+        b.extend_from_slice(&(1u64 << 60).to_le_bytes());
+        b.extend_from_slice(&[0u8; 64]);
+        let p = write_tmp(dir.path(), "huge.mcap", &b);
+        let (offset, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+        assert!(offset <= b.len() as u64, "{opcode}: {offset} {m}");
+        assert!(!m.contains("decoder failed"), "{opcode}: {m}");
+    }
+}
+
+#[test]
+fn not_an_mcap_file() {
+    let dir = tempfile::tempdir().unwrap();
+    for bytes in [
+        &b""[..],
+        b"\x89MCA",
+        b"hello, this is not an mcap file at all",
+    ] {
+        let p = write_tmp(dir.path(), "x.mcap", bytes);
+        let (offset, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+        assert_eq!(offset, 0);
+        assert!(m.contains("not an MCAP file"), "{m}");
+    }
+}
+
+fn small_valid() -> Vec<u8> {
+    let mut chans = json_log(good_imu);
+    for c in chans.iter_mut() {
+        c.3.truncate(3);
+    }
+    make_mcap(&chans, Some(mcap::Compression::Lz4))
+}
+
+fn read_bytes_no_panic(bytes: &[u8]) -> Result<(), TestCaseError> {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "f.mcap", bytes);
+    if let Err(e) = read_log(&p, &opts()) {
+        prop_assert!(!e.to_string().contains("decoder failed"), "{}", e);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes_are_an_error_never_a_panic(
+        body in proptest::collection::vec(any::<u8>(), 0..600),
+        with_magic in any::<bool>(),
+    ) {
+        let mut b = if with_magic { magic_and_header() } else { Vec::new() };
+        b.extend_from_slice(&body);
+        read_bytes_no_panic(&b)?;
+    }
+
+    #[test]
+    fn mutated_files_are_an_error_never_a_panic(
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
+        cut in any::<prop::sample::Index>(),
+        do_cut in any::<bool>(),
+    ) {
+        let mut b = small_valid();
+        for (i, v) in edits {
+            let k = i.index(b.len());
+            b[k] = v;
+        }
+        if do_cut {
+            b.truncate(cut.index(b.len()));
+        }
+        read_bytes_no_panic(&b)?;
+    }
+}
+
+// ---------------------------------------------------------- estimates.mcap
+
+fn some_rows() -> (Vec<EstimateRow>, Vec<GpsFix>) {
+    let rows: Vec<EstimateRow> = (0..50)
+        .map(|i| {
+            let mut v = [0.0; 16];
+            for (k, x) in v.iter_mut().enumerate() {
+                *x = (i * 16 + k) as f64 * 0.37 + 0.1;
+            }
+            v[0] = 100.0 + i as f64 * 0.01;
+            v[3] = 59.65 + i as f64 * 1e-6;
+            v[4] = 17.94;
+            EstimateRow::from_values(v)
+        })
+        .collect();
+    let gps = (0..5)
+        .map(|i| GpsFix {
+            t: 100.0 + i as f64 * 0.1,
+            lat: 59.65,
+            lon: 17.94,
+            alt: Some(40.0),
+            course: None,
+            speed: None,
+            hacc: (i % 2 == 0).then_some(2.0),
+        })
+        .collect();
+    (rows, gps)
+}
+
+#[test]
+fn estimates_mcap_reads_back_with_our_reader() {
+    let (rows, gps) = some_rows();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("estimates.mcap");
+    write_estimates_mcap(&p, &rows, &gps, false).unwrap();
+    assert_eq!(read_estimates_mcap(&p).unwrap(), rows);
+    assert!(write_estimates_mcap(&p, &rows, &gps, false).is_err());
+}
+
+const PY_READER: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+out = {}
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    for schema, channel, message in r.iter_messages():
+        d = out.setdefault(channel.topic, {"n": 0, "schema": schema.name, "enc": schema.encoding, "msgs": []})
+        d["n"] += 1
+        if len(d["msgs"]) < 3:
+            d["msgs"].append({"log_time": message.log_time, "data": json.loads(message.data)})
+print(json.dumps(out))
+"#;
+
+#[test]
+fn estimates_mcap_reads_back_with_the_python_mcap_reader() {
+    let has_module = std::process::Command::new("python3")
+        .args(["-c", "import mcap.reader"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !has_module {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but python3 with the `mcap` module is missing (pip install mcap)"
+        );
+        eprintln!("skipped: python3 with the `mcap` module not found (pip install mcap)");
+        return;
+    }
+    let (rows, gps) = some_rows();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("estimates.mcap");
+    write_estimates_mcap(&p, &rows, &gps, false).unwrap();
+    let out = std::process::Command::new("python3")
+        .args(["-c", PY_READER])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["/estimate"]["n"], 50);
+    assert_eq!(v["/estimate"]["schema"], "rcv_est.Estimate");
+    assert_eq!(v["/estimate"]["enc"], "jsonschema");
+    let first = &v["/estimate"]["msgs"][0];
+    assert_eq!(first["log_time"], 100_000_000_000u64);
+    assert_eq!(first["data"]["x"].as_f64(), Some(rows[0].x));
+    assert_eq!(
+        first["data"]["sd_yaw_rate"].as_f64(),
+        Some(rows[0].sd_yaw_rate)
+    );
+    assert_eq!(v["/estimate/fix"]["n"], 50);
+    assert_eq!(v["/estimate/fix"]["schema"], "foxglove.LocationFix");
+    let fix = &v["/estimate/fix"]["msgs"][1]["data"];
+    assert_eq!(fix["timestamp"]["sec"], 100);
+    assert_eq!(fix["timestamp"]["nsec"], 10_000_000);
+    assert_eq!(fix["latitude"].as_f64(), Some(rows[1].lat));
+    assert_eq!(fix["position_covariance_type"], 2);
+    let var = 0.5 * (rows[1].sd_x.powi(2) + rows[1].sd_y.powi(2));
+    assert_eq!(fix["position_covariance"][0].as_f64(), Some(var));
+    assert_eq!(fix["position_covariance"][4].as_f64(), Some(var));
+    assert_eq!(fix["position_covariance"].as_array().unwrap().len(), 9);
+    assert_eq!(v["/gps/raw"]["n"], 5);
+    let raw = &v["/gps/raw"]["msgs"];
+    assert_eq!(raw[0]["data"]["position_covariance"][0].as_f64(), Some(4.0));
+    assert_eq!(raw[0]["data"]["position_covariance_type"], 2);
+    assert_eq!(raw[1]["data"]["position_covariance_type"], 0);
+}

@@ -1,0 +1,913 @@
+//! Reading an MCAP file into a [`Log`] (SPEC section 3), streaming.
+//!
+//! The file is read once, front to back, with the `mcap` crate's sans-io
+//! [`LinearReader`]: it decompresses zstd and lz4 chunks as a stream and
+//! checks chunk, data-section and summary CRCs, so memory is bounded by the
+//! reader's buffers (one record, a bounded slice of one chunk), not by the
+//! file. A summary or index is neither needed nor used, which makes files
+//! written without one (or cut before it) read the same way. Messages come in
+//! file order; each stream is sorted by time at the end.
+//!
+//! Schema, Channel and Message records are parsed here with bounds-checked
+//! slices (never trusting a length field); every other record is skipped
+//! unparsed. Only channels whose topic is one of the six streams' topics
+//! (`opts.mapping.topic(..)`) are decoded.
+//!
+//! Policies (all errors are [`Error::Mcap`] with the byte offset, or
+//! [`Error::BadLog`] for the log as a whole):
+//! - *Truncated file* (`UnexpectedEof`): the whole messages before the cut are
+//!   kept, and a warning in `log.warnings` names the byte offset of the cut.
+//! - *CRC mismatch* of a chunk or of the data section: an error (the data
+//!   cannot be trusted). A bad *summary* CRC is only a warning, since the
+//!   summary is not used.
+//! - *Record length beyond the limit* (e.g. a corrupt 2⁶⁰-byte length): an
+//!   error, never an allocation of that size. The limit is 4 × the file size,
+//!   clamped to 16 MiB … 256 MiB.
+//! - *Unknown encoding or schema on a wanted topic*: an error naming topic and
+//!   encoding, at the channel's first message.
+//! - *A message that does not decode*: an error naming topic, log time and
+//!   field; with `skip_bad_rows` it is skipped and counted in `log.bad_rows`.
+//! - *A required stream* (imu, wheels, steering, gps) *without messages*: an error.
+//!
+//! The offset in an error is how far the file had been read when the problem
+//! was found: the end of the faulty record for records outside chunks; for a
+//! message inside a compressed chunk, a position inside or at the end of that
+//! chunk (the chunk's compressed bytes read so far).
+use std::cell::{Cell, RefCell};
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::path::Path;
+
+use mcap::records::op;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::McapError;
+use serde::de::{DeserializeSeed, IgnoredAny, MapAccess, Visitor};
+
+use super::ros2;
+use crate::error::{Error, Result};
+use crate::io::ReadOptions;
+use crate::log::{
+    stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
+    WheelUnit,
+};
+use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
+
+/// The streams a log has, in [`stream::ALL`] order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stream {
+    Imu,
+    Wheels,
+    Steering,
+    Gps,
+    Road,
+    Truth,
+}
+
+const STREAMS: [Stream; 6] = [
+    Stream::Imu,
+    Stream::Wheels,
+    Stream::Steering,
+    Stream::Gps,
+    Stream::Road,
+    Stream::Truth,
+];
+
+/// Streams without which a log is not a log.
+const REQUIRED: [Stream; 4] = [Stream::Imu, Stream::Wheels, Stream::Steering, Stream::Gps];
+
+impl Stream {
+    fn name(self) -> &'static str {
+        match self {
+            Stream::Imu => stream::IMU,
+            Stream::Wheels => stream::WHEELS,
+            Stream::Steering => stream::STEERING,
+            Stream::Gps => stream::GPS,
+            Stream::Road => stream::ROAD,
+            Stream::Truth => stream::TRUTH,
+        }
+    }
+
+    /// The SPEC's CSV columns of the stream, which are the JSON fields.
+    fn columns(self) -> &'static [&'static str] {
+        match self {
+            Stream::Imu => &IMU_COLS,
+            Stream::Wheels => &WHEEL_COLS,
+            Stream::Steering => &STEER_COLS,
+            Stream::Gps => &GPS_COLS,
+            Stream::Road => &ROAD_COLS,
+            Stream::Truth => &TRUTH_COLS,
+        }
+    }
+}
+
+pub(super) const IMU_COLS: [&str; 7] = ["t", "ax", "ay", "az", "gx", "gy", "gz"];
+pub(super) const WHEEL_COLS: [&str; 9] = [
+    "t", "w_fl", "w_fr", "w_rl", "w_rr", "v_fl", "v_fr", "v_rl", "v_rr",
+];
+pub(super) const STEER_COLS: [&str; 6] = ["t", "d_fl", "d_fr", "d_rl", "d_rr", "sw"];
+pub(super) const GPS_COLS: [&str; 7] = ["t", "lat", "lon", "alt", "course", "speed", "hacc"];
+pub(super) const ROAD_COLS: [&str; 3] = ["t", "bank", "slope"];
+pub(super) const TRUTH_COLS: [&str; 8] = ["t", "lat", "lon", "alt", "vx", "vy", "yaw", "yaw_rate"];
+/// The most columns of any stream.
+const MAX_COLS: usize = 9;
+
+/// JSON field names and unit conversions of one stream, from the mapping.
+struct JsonCols {
+    /// Field name in the message for each canonical column.
+    names: Vec<String>,
+    /// (scale, offset) per column: SPEC value = raw · scale + offset.
+    convert: Vec<(f64, f64)>,
+}
+
+/// How the messages of one channel are decoded.
+#[derive(Debug, Clone, Copy)]
+enum Decoder {
+    Json,
+    CdrImu,
+    CdrNavSatFix,
+}
+
+/// A channel on one of the log's topics.
+struct ChannelState {
+    stream: Stream,
+    topic: String,
+    /// The decoder, or why there is none.
+    decoder: std::result::Result<Decoder, String>,
+}
+
+/// A message that did not decode: the field and why.
+struct BadMessage {
+    field: String,
+    message: String,
+}
+
+fn bad(field: impl Into<String>, message: impl Into<String>) -> BadMessage {
+    BadMessage {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// Everything gathered while streaming through the file.
+struct State<'a> {
+    path: &'a Path,
+    opts: &'a ReadOptions,
+    json: Vec<JsonCols>,
+    log: Log,
+    wheel_unit: Option<WheelUnit>,
+    /// Topics seen with messages (for the "missing topic" message).
+    seen_topics: BTreeMap<String, String>,
+    no_fix: u64,
+    first_bad: BTreeMap<&'static str, String>,
+    messages: u64,
+}
+
+/// One channel as declared in the file.
+pub(crate) struct ChannelInfo {
+    pub topic: String,
+    pub message_encoding: String,
+    /// Schema (name, encoding), `None` for schema id 0; `Err(id)` for an id
+    /// that has no schema record.
+    pub schema: std::result::Result<Option<(String, String)>, u16>,
+}
+
+/// How a scan of the file ended.
+pub(crate) struct ScanEnd {
+    /// Byte offset where a truncated file ends.
+    pub truncated_at: Option<u64>,
+    /// Whether the data end record was read (so a cut is in the summary).
+    pub seen_data_end: bool,
+    /// Problems that did not stop the scan (a bad summary CRC).
+    pub warnings: Vec<String>,
+}
+
+fn mcap_err(path: &Path, offset: u64, message: impl Into<String>) -> Error {
+    Error::Mcap {
+        path: path.into(),
+        offset,
+        message: message.into(),
+    }
+}
+
+/// Streams through an MCAP file front to back. `select` is asked once per
+/// channel and returns a handle for the channels to decode; `on_message`
+/// gets (handle, log_time ns, data, byte offset) for each of their messages.
+pub(crate) fn scan<H: Copy>(
+    path: &Path,
+    mut select: impl FnMut(&ChannelInfo) -> Option<H>,
+    mut on_message: impl FnMut(H, u64, &[u8], u64) -> Result<()>,
+) -> Result<ScanEnd> {
+    let fed = Cell::new(0u64);
+    // The mcap crate's reader is not expected to panic, but a panic on a
+    // hostile file must still end as an error, not an abort of a batch.
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        scan_inner(path, &fed, &mut select, &mut on_message)
+    })) {
+        Ok(r) => r,
+        Err(_) => Err(mcap_err(
+            path,
+            fed.get(),
+            "the MCAP decoder failed on malformed data",
+        )),
+    }
+}
+
+fn malformed(path: &Path, what: &str, offset: u64) -> Error {
+    mcap_err(path, offset, format!("malformed {what} record"))
+}
+
+/// Callback of [`scan`] for one message: (handle, log_time ns, data, byte offset).
+type OnMessage<'a, H> = dyn FnMut(H, u64, &[u8], u64) -> Result<()> + 'a;
+
+fn scan_inner<H: Copy>(
+    path: &Path,
+    fed: &Cell<u64>,
+    select: &mut dyn FnMut(&ChannelInfo) -> Option<H>,
+    on_message: &mut OnMessage<'_, H>,
+) -> Result<ScanEnd> {
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut src = BufReader::with_capacity(1 << 16, file);
+    let limit = file_len
+        .saturating_mul(4)
+        .clamp(16 << 20, 256 << 20)
+        .try_into()
+        .unwrap_or(usize::MAX);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_record_length_limit(limit),
+    );
+    let mut schemas: HashMap<u16, (String, String)> = HashMap::new();
+    let mut channels: HashMap<u16, Option<H>> = HashMap::new();
+    let mut end = ScanEnd {
+        truncated_at: None,
+        seen_data_end: false,
+        warnings: Vec::new(),
+    };
+    while let Some(event) = reader.next_event() {
+        match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let buf = reader.insert(need);
+                let n = loop {
+                    match src.read(buf) {
+                        Ok(n) => break n,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                        Err(e) => return Err(Error::io(path, e)),
+                    }
+                };
+                reader.notify_read(n);
+                fed.set(fed.get() + n as u64);
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                let offset = fed.get();
+                let mut c = Bytes(data);
+                match opcode {
+                    op::DATA_END => end.seen_data_end = true,
+                    op::SCHEMA => {
+                        let (Some(id), Some(name), Some(encoding)) =
+                            (c.u16(), c.string(), c.string())
+                        else {
+                            return Err(malformed(path, "schema", offset));
+                        };
+                        schemas.entry(id).or_insert((name, encoding));
+                    }
+                    op::CHANNEL => {
+                        let (Some(id), Some(schema_id), Some(topic), Some(message_encoding)) =
+                            (c.u16(), c.u16(), c.string(), c.string())
+                        else {
+                            return Err(malformed(path, "channel", offset));
+                        };
+                        if let std::collections::hash_map::Entry::Vacant(slot) = channels.entry(id)
+                        {
+                            let schema = match schema_id {
+                                0 => Ok(None),
+                                id => schemas.get(&id).cloned().map(Some).ok_or(id),
+                            };
+                            slot.insert(select(&ChannelInfo {
+                                topic,
+                                message_encoding,
+                                schema,
+                            }));
+                        }
+                    }
+                    op::MESSAGE => {
+                        let (Some(channel), Some(_sequence), Some(log_time), Some(_publish)) =
+                            (c.u16(), c.u32(), c.u64(), c.u64())
+                        else {
+                            return Err(malformed(path, "message", offset));
+                        };
+                        match channels.get(&channel) {
+                            Some(Some(h)) => on_message(*h, log_time, c.0, offset)?,
+                            Some(None) => {}
+                            None => {
+                                return Err(mcap_err(
+                                    path,
+                                    offset,
+                                    format!(
+                                        "message on channel id {channel}, which has no channel \
+                                         record before it"
+                                    ),
+                                ))
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Err(McapError::UnexpectedEof) => {
+                if fed.get() < 8 {
+                    return Err(mcap_err(
+                        path,
+                        0,
+                        format!("not an MCAP file: {} bytes long", fed.get()),
+                    ));
+                }
+                end.truncated_at = Some(fed.get());
+                break;
+            }
+            Err(McapError::BadMagic) if fed.get() <= 8 => {
+                return Err(mcap_err(path, 0, "not an MCAP file (bad magic)"));
+            }
+            Err(e @ McapError::BadSummaryCrc { .. }) => {
+                end.warnings.push(format!(
+                    "{}: summary section: {e} (ignored)",
+                    path.display()
+                ));
+                break;
+            }
+            Err(McapError::Io(e)) => return Err(Error::io(path, e)),
+            Err(e) => return Err(mcap_err(path, fed.get(), e.to_string())),
+        }
+    }
+    Ok(end)
+}
+
+/// Reads the `/estimate` rows of an `estimates.mcap` (JSON, the
+/// `estimates.csv` columns), in time order. A truncated file is an error.
+pub(super) fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
+    let names: Vec<String> = ESTIMATE_COLUMNS.iter().map(|c| c.to_string()).collect();
+    let mut rows = Vec::new();
+    let end = scan(
+        path,
+        |info| (info.topic == ESTIMATE_TOPIC && info.message_encoding == "json").then_some(()),
+        |(), log_time, data, offset| {
+            let mut v = [None; 16];
+            let mut failed = None;
+            let fields = JsonFields {
+                names: &names,
+                out: &mut v,
+                failed: &mut failed,
+            };
+            let mut de = serde_json::Deserializer::from_slice(data);
+            let res = fields.deserialize(&mut de).and_then(|_| de.end());
+            let t = log_time as f64 * 1e-9;
+            let fail = |field: &str, m: String| {
+                mcap_err(
+                    path,
+                    offset,
+                    format!("topic `{ESTIMATE_TOPIC}`, message at log time {t:.9} s: field `{field}`: {m}"),
+                )
+            };
+            if let Err(e) = res {
+                let field = failed.map_or("(message)", |i| ESTIMATE_COLUMNS[i]);
+                return Err(fail(field, e.to_string()));
+            }
+            let mut x = [0.0; 16];
+            for i in 0..16 {
+                x[i] = v[i].ok_or_else(|| fail(ESTIMATE_COLUMNS[i], "missing".into()))?;
+            }
+            rows.push(EstimateRow::from_values(x));
+            Ok(())
+        },
+    )?;
+    if let Some(at) = end.truncated_at {
+        return Err(mcap_err(path, at, "truncated MCAP file"));
+    }
+    rows.sort_by(|a: &EstimateRow, b| a.t.total_cmp(&b.t));
+    Ok(rows)
+}
+
+/// Topic of the estimate rows in `estimates.mcap`.
+pub(crate) const ESTIMATE_TOPIC: &str = "/estimate";
+
+/// Reads an MCAP file into a [`Log`] (see the module documentation).
+pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
+    let mut state = State::new(path, opts);
+    let topics: Vec<(String, Stream)> = STREAMS
+        .iter()
+        .map(|s| (opts.mapping.topic(s.name()), *s))
+        .collect();
+    let wanted: RefCell<Vec<ChannelState>> = RefCell::new(Vec::new());
+    let end = scan(
+        path,
+        |info| {
+            let c = channel_state(&topics, info)?;
+            let mut w = wanted.borrow_mut();
+            w.push(c);
+            Some(w.len() - 1)
+        },
+        |h, log_time, data, offset| {
+            let w = wanted.borrow();
+            state.on_message(&w[h], log_time, data, offset)
+        },
+    )?;
+    state.log.warnings.extend(end.warnings);
+    if let Some(at) = end.truncated_at {
+        let place = if end.seen_data_end {
+            "in the summary section, after all messages"
+        } else {
+            "inside a record"
+        };
+        state.log.warnings.push(format!(
+            "{}: truncated MCAP file: it ends at byte offset {at} {place}; \
+             kept the {} whole messages before the cut",
+            path.display(),
+            state.messages
+        ));
+    }
+    state.finish(end.truncated_at)
+}
+
+/// The state of a channel on one of the log's topics, `None` for others.
+fn channel_state(topics: &[(String, Stream)], info: &ChannelInfo) -> Option<ChannelState> {
+    let topic = &info.topic;
+    let stream = topics.iter().find(|(t, _)| t == topic).map(|(_, s)| *s)?;
+    let schema = match &info.schema {
+        Ok(s) => s.as_ref(),
+        Err(id) => {
+            return Some(ChannelState {
+                stream,
+                decoder: Err(format!(
+                    "channel on topic `{topic}` refers to schema id {id}, \
+                     which is not in the file"
+                )),
+                topic: topic.clone(),
+            })
+        }
+    };
+    let decoder = match (info.message_encoding.as_str(), schema) {
+        ("json", None) => Ok(Decoder::Json),
+        ("json", Some((_, enc))) if enc == "jsonschema" => Ok(Decoder::Json),
+        ("cdr", Some((name, enc))) if enc == "ros2msg" => match (stream, name.as_str()) {
+            (Stream::Imu, ros2::IMU_NAME) => Ok(Decoder::CdrImu),
+            (Stream::Gps, ros2::NAVSATFIX_NAME) => Ok(Decoder::CdrNavSatFix),
+            _ => Err(format!(
+                "topic `{topic}`: message encoding `cdr` with schema `{name}` is not \
+                 supported for the {} stream (supported: {} on the IMU topic, {} on \
+                 the GPS topic; JSON on any topic)",
+                stream.name(),
+                ros2::IMU_NAME,
+                ros2::NAVSATFIX_NAME
+            )),
+        },
+        (enc, schema) => Err(format!(
+            "topic `{topic}`: message encoding `{enc}`{} is not supported \
+             (supported: `json` with schema encoding `jsonschema` or none, \
+             `cdr` with `ros2msg` schemas)",
+            match schema {
+                Some((name, senc)) => format!(" with schema `{name}` (schema encoding `{senc}`)"),
+                None => " without a schema".into(),
+            }
+        )),
+    };
+    Some(ChannelState {
+        stream,
+        topic: topic.clone(),
+        decoder,
+    })
+}
+
+impl<'a> State<'a> {
+    fn new(path: &'a Path, opts: &'a ReadOptions) -> Self {
+        let json = STREAMS
+            .iter()
+            .map(|s| {
+                let specs: Vec<_> = s
+                    .columns()
+                    .iter()
+                    .map(|c| opts.mapping.column(s.name(), c))
+                    .collect();
+                JsonCols {
+                    names: specs.iter().map(|c| c.name.clone()).collect(),
+                    convert: specs.iter().map(|c| (c.scale, c.offset)).collect(),
+                }
+            })
+            .collect();
+        State {
+            path,
+            opts,
+            json,
+            log: Log {
+                source: path.display().to_string(),
+                ..Log::default()
+            },
+            wheel_unit: None,
+            seen_topics: BTreeMap::new(),
+            no_fix: 0,
+            first_bad: BTreeMap::new(),
+            messages: 0,
+        }
+    }
+
+    fn on_message(
+        &mut self,
+        channel: &ChannelState,
+        log_time: u64,
+        data: &[u8],
+        offset: u64,
+    ) -> Result<()> {
+        let (stream, topic) = (channel.stream, &channel.topic);
+        let decoder = match &channel.decoder {
+            Ok(d) => *d,
+            Err(message) => return Err(mcap_err(self.path, offset, message.clone())),
+        };
+        if !self.seen_topics.contains_key(topic) {
+            self.seen_topics
+                .insert(topic.clone(), format!("{decoder:?}").to_lowercase());
+        }
+        self.messages += 1;
+        let t_log = log_time as f64 * 1e-9;
+        let result = match decoder {
+            Decoder::Json => self.json_message(stream, data, t_log),
+            Decoder::CdrImu => self.cdr_imu(data, t_log),
+            Decoder::CdrNavSatFix => self.cdr_fix(data, t_log),
+        };
+        if let Err(b) = result {
+            let topic = topic.clone();
+            let what = format!(
+                "topic `{topic}`, message at log time {t_log:.9} s: field `{}`: {}",
+                b.field, b.message
+            );
+            if !self.opts.skip_bad_rows {
+                return Err(mcap_err(self.path, offset, what));
+            }
+            *self
+                .log
+                .bad_rows
+                .entry(stream.name().to_string())
+                .or_insert(0) += 1;
+            self.first_bad.entry(stream.name()).or_insert(what);
+        }
+        Ok(())
+    }
+
+    fn json_message(
+        &mut self,
+        stream: Stream,
+        data: &[u8],
+        t_log: f64,
+    ) -> std::result::Result<(), BadMessage> {
+        let cols = &self.json[stream as usize];
+        let mut v = [None; MAX_COLS];
+        let mut failed = None;
+        {
+            let seed = JsonFields {
+                names: &cols.names,
+                out: &mut v,
+                failed: &mut failed,
+            };
+            let mut de = serde_json::Deserializer::from_slice(data);
+            if let Err(e) = seed.deserialize(&mut de).and_then(|_| de.end()) {
+                let field = failed.map_or("(message)".to_string(), |i| cols.names[i].clone());
+                return Err(bad(field, e.to_string()));
+            }
+        }
+        for (i, x) in v.iter_mut().enumerate().take(cols.names.len()) {
+            if let Some(raw) = x {
+                let (scale, offset) = cols.convert[i];
+                if scale != 1.0 || offset != 0.0 {
+                    *raw = *raw * scale + offset;
+                }
+            }
+        }
+        let names = &cols.names;
+        let need = |i: usize| v[i].ok_or_else(|| bad(names[i].clone(), "missing"));
+        let t = v[0].unwrap_or(t_log);
+        match stream {
+            Stream::Imu => {
+                let s = ImuSample {
+                    t,
+                    ax: v[1],
+                    ay: need(2)?,
+                    az: v[3],
+                    gx: v[4],
+                    gy: v[5],
+                    gz: need(6)?,
+                };
+                self.log.imu.push(s);
+            }
+            Stream::Wheels => {
+                let has = |r: std::ops::Range<usize>| r.clone().all(|i| v[i].is_some());
+                let unit = match self.wheel_unit {
+                    Some(u) => u,
+                    None if has(1..5) => WheelUnit::AngularRadPerS,
+                    None if has(5..9) => WheelUnit::LinearMPerS,
+                    None => {
+                        let i = (1..5).find(|i| v[*i].is_none()).unwrap_or(1);
+                        return Err(bad(
+                            names[i].clone(),
+                            "missing (a wheels message has all of w_* or all of v_*)",
+                        ));
+                    }
+                };
+                let base = match unit {
+                    WheelUnit::AngularRadPerS => 1,
+                    WheelUnit::LinearMPerS => 5,
+                };
+                let speed = [
+                    need(base)?,
+                    need(base + 1)?,
+                    need(base + 2)?,
+                    need(base + 3)?,
+                ];
+                self.wheel_unit = Some(unit);
+                self.log.wheels.push(WheelSample { t, speed });
+            }
+            Stream::Steering => {
+                let angle = if (1..5).all(|i| v[i].is_some()) {
+                    SteerAngle::RoadWheels([need(1)?, need(2)?, need(3)?, need(4)?])
+                } else if let Some(sw) = v[5] {
+                    SteerAngle::SteeringWheel(sw)
+                } else {
+                    let any_d = (1..5).any(|i| v[i].is_some());
+                    let i = if any_d {
+                        (1..5).find(|i| v[*i].is_none()).unwrap_or(1)
+                    } else {
+                        5
+                    };
+                    return Err(bad(
+                        names[i].clone(),
+                        "missing (a steering message has d_fl, d_fr, d_rl, d_rr or sw)",
+                    ));
+                };
+                self.log.steering.push(SteeringSample { t, angle });
+            }
+            Stream::Gps => {
+                let (lat, lon) = (need(1)?, need(2)?);
+                check_lat_lon(lat, lon, &names[1], &names[2])?;
+                self.log.gps.push(GpsFix {
+                    t,
+                    lat,
+                    lon,
+                    alt: v[3],
+                    course: v[4],
+                    speed: v[5],
+                    hacc: v[6],
+                });
+            }
+            Stream::Road => {
+                self.log.road.push(RoadSample {
+                    t,
+                    bank: need(1)?,
+                    slope: need(2)?,
+                });
+            }
+            Stream::Truth => {
+                let (lat, lon) = (need(1)?, need(2)?);
+                check_lat_lon(lat, lon, &names[1], &names[2])?;
+                self.log.truth.push(RefSample {
+                    t,
+                    lat,
+                    lon,
+                    alt: v[3],
+                    vx: v[4],
+                    vy: v[5],
+                    yaw: v[6],
+                    yaw_rate: v[7],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn cdr_imu(&mut self, data: &[u8], t_log: f64) -> std::result::Result<(), BadMessage> {
+        let m = ros2::decode_imu(data).map_err(|e| bad(e.field, e.message))?;
+        let finite = |x: f64| x.is_finite().then_some(x);
+        let a = m.linear_acceleration;
+        let g = m.angular_velocity;
+        let ay = finite(a.y).ok_or_else(|| bad("linear_acceleration.y", "not a number"))?;
+        let gz = finite(g.z).ok_or_else(|| bad("angular_velocity.z", "not a number"))?;
+        self.log.imu.push(ImuSample {
+            t: m.header.stamp.seconds().unwrap_or(t_log),
+            ax: finite(a.x),
+            ay,
+            az: finite(a.z),
+            gx: finite(g.x),
+            gy: finite(g.y),
+            gz,
+        });
+        Ok(())
+    }
+
+    fn cdr_fix(&mut self, data: &[u8], t_log: f64) -> std::result::Result<(), BadMessage> {
+        let m = ros2::decode_navsatfix(data).map_err(|e| bad(e.field, e.message))?;
+        if m.status.status < 0 {
+            self.no_fix += 1;
+            return Ok(());
+        }
+        check_lat_lon(m.latitude, m.longitude, "latitude", "longitude")?;
+        let hacc = if m.position_covariance_type > 0 {
+            let c = m.position_covariance;
+            let h = (0.5 * (c[0] + c[4])).sqrt();
+            if !h.is_finite() {
+                return Err(bad(
+                    "position_covariance",
+                    format!("east/north variances {} and {} are not usable", c[0], c[4]),
+                ));
+            }
+            Some(h)
+        } else {
+            None
+        };
+        self.log.gps.push(GpsFix {
+            t: m.header.stamp.seconds().unwrap_or(t_log),
+            lat: m.latitude,
+            lon: m.longitude,
+            alt: m.altitude.is_finite().then_some(m.altitude),
+            course: None,
+            speed: None,
+            hacc,
+        });
+        Ok(())
+    }
+
+    fn finish(mut self, truncated: Option<u64>) -> Result<Log> {
+        let path = self.path;
+        for (stream, what) in &self.first_bad {
+            let n = self.log.bad_rows.get(*stream).copied().unwrap_or(0);
+            self.log.warnings.push(format!(
+                "{}: {n} {stream} message(s) skipped that did not decode; first: {what}",
+                path.display()
+            ));
+        }
+        if self.no_fix > 0 {
+            self.log.warnings.push(format!(
+                "{}: {} NavSatFix message(s) with status -1 (no fix) skipped",
+                path.display(),
+                self.no_fix
+            ));
+        }
+        let log = &mut self.log;
+        let by_t = |a: f64, b: f64| a.total_cmp(&b);
+        log.imu.sort_by(|a, b| by_t(a.t, b.t));
+        log.wheels.sort_by(|a, b| by_t(a.t, b.t));
+        log.steering.sort_by(|a, b| by_t(a.t, b.t));
+        log.gps.sort_by(|a, b| by_t(a.t, b.t));
+        log.road.sort_by(|a, b| by_t(a.t, b.t));
+        log.truth.sort_by(|a, b| by_t(a.t, b.t));
+        log.wheel_unit = self.wheel_unit.unwrap_or_default();
+        for s in REQUIRED {
+            if log.times(s.name()).is_empty() {
+                let topic = self.opts.mapping.topic(s.name());
+                let seen = if self.seen_topics.is_empty() {
+                    "none".to_string()
+                } else {
+                    self.seen_topics
+                        .keys()
+                        .map(|t| format!("`{t}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                let skipped = log.bad_rows.get(s.name()).copied().unwrap_or(0);
+                let mut message = if skipped > 0 {
+                    format!(
+                        "all {skipped} messages on topic `{topic}` (the required {} stream) \
+                         were skipped as bad",
+                        s.name()
+                    )
+                } else {
+                    format!(
+                        "no messages on topic `{topic}` (the {} stream, required); \
+                         log topics with messages: {seen}",
+                        s.name()
+                    )
+                };
+                if let Some(at) = truncated {
+                    message.push_str(&format!(" (the file is truncated at byte offset {at})"));
+                }
+                return Err(Error::BadLog {
+                    path: path.into(),
+                    message,
+                });
+            }
+        }
+        crate::io::checks::finish_log(&mut self.log, path)?;
+        Ok(self.log)
+    }
+}
+
+fn check_lat_lon(
+    lat: f64,
+    lon: f64,
+    lat_name: &str,
+    lon_name: &str,
+) -> std::result::Result<(), BadMessage> {
+    if !(-90.0..=90.0).contains(&lat) {
+        return Err(bad(lat_name, format!("{lat} is not a latitude in degrees")));
+    }
+    if !(-180.0..=360.0).contains(&lon) {
+        return Err(bad(
+            lon_name,
+            format!("{lon} is not a longitude in degrees"),
+        ));
+    }
+    Ok(())
+}
+
+/// A bounds-checked little-endian cursor over a record body.
+struct Bytes<'a>(&'a [u8]);
+
+impl<'a> Bytes<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        if self.0.len() < n {
+            return None;
+        }
+        let (a, b) = self.0.split_at(n);
+        self.0 = b;
+        Some(a)
+    }
+    fn u16(&mut self) -> Option<u16> {
+        self.take(2).map(|b| u16::from_le_bytes([b[0], b[1]]))
+    }
+    fn u32(&mut self) -> Option<u32> {
+        self.take(4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    fn u64(&mut self) -> Option<u64> {
+        let b = self.take(8)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(b);
+        Some(u64::from_le_bytes(a))
+    }
+    fn string(&mut self) -> Option<String> {
+        let n = self.u32()? as usize;
+        let b = self.take(n)?;
+        String::from_utf8(b.to_vec()).ok()
+    }
+}
+
+/// Decodes a JSON object's wanted fields into `out` without building a
+/// map: each key is looked up among `names`; other keys are skipped. Values
+/// must be numbers or null (null = absent). `failed` names the field whose
+/// value was being read if decoding fails.
+struct JsonFields<'a> {
+    names: &'a [String],
+    out: &'a mut [Option<f64>],
+    failed: &'a mut Option<usize>,
+}
+
+impl<'de> DeserializeSeed<'de> for JsonFields<'_> {
+    type Value = ();
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for JsonFields<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON object")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<(), A::Error> {
+        while let Some(key) = map.next_key_seed(KeyIndex(self.names))? {
+            match key {
+                Some(i) => {
+                    *self.failed = Some(i);
+                    self.out[i] = map.next_value::<Option<f64>>()?;
+                    *self.failed = None;
+                }
+                None => {
+                    map.next_value::<IgnoredAny>()?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A JSON key as its index among the wanted names.
+struct KeyIndex<'a>(&'a [String]);
+
+impl<'de> DeserializeSeed<'de> for KeyIndex<'_> {
+    type Value = Option<usize>;
+    fn deserialize<D: serde::Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<Option<usize>, D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for KeyIndex<'_> {
+    type Value = Option<usize>;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a field name")
+    }
+    fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Option<usize>, E> {
+        Ok(self.0.iter().position(|n| n == v))
+    }
+}
