@@ -782,3 +782,145 @@ fn estimates_mcap_reads_back_with_the_python_mcap_reader() {
     assert_eq!(raw[0]["data"]["position_covariance_type"], 2);
     assert_eq!(raw[1]["data"]["position_covariance_type"], 0);
 }
+
+// ------------------------------------------------------------ sample log
+
+/// The comma2k19 RAV4 CSV log as a [`Log`], parsed here directly.
+fn rav4_from_csv(dir: &Path) -> Log {
+    let cols = |s: &str| -> BTreeMap<String, Vec<f64>> {
+        let (header, rows) = read_numeric_csv(&dir.join(format!("{s}.csv")));
+        header
+            .iter()
+            .enumerate()
+            .map(|(i, h)| (h.clone(), rows.iter().map(|r| r[i]).collect()))
+            .collect()
+    };
+    let (imu, wh, st, gps, tr) = (
+        cols("imu"),
+        cols("wheels"),
+        cols("steering"),
+        cols("gps"),
+        cols("truth"),
+    );
+    Log {
+        imu: (0..imu["t"].len())
+            .map(|i| ImuSample {
+                t: imu["t"][i],
+                ax: Some(imu["ax"][i]),
+                ay: imu["ay"][i],
+                az: Some(imu["az"][i]),
+                gx: Some(imu["gx"][i]),
+                gy: Some(imu["gy"][i]),
+                gz: imu["gz"][i],
+            })
+            .collect(),
+        wheel_unit: WheelUnit::LinearMPerS,
+        wheels: (0..wh["t"].len())
+            .map(|i| WheelSample {
+                t: wh["t"][i],
+                speed: [wh["v_fl"][i], wh["v_fr"][i], wh["v_rl"][i], wh["v_rr"][i]],
+            })
+            .collect(),
+        steering: (0..st["t"].len())
+            .map(|i| SteeringSample {
+                t: st["t"][i],
+                angle: SteerAngle::SteeringWheel(st["sw"][i]),
+            })
+            .collect(),
+        gps: (0..gps["t"].len())
+            .map(|i| GpsFix {
+                t: gps["t"][i],
+                lat: gps["lat"][i],
+                lon: gps["lon"][i],
+                alt: Some(gps["alt"][i]),
+                course: Some(gps["course"][i]),
+                speed: Some(gps["speed"][i]),
+                hacc: None,
+            })
+            .collect(),
+        truth: (0..tr["t"].len())
+            .map(|i| RefSample {
+                t: tr["t"][i],
+                lat: tr["lat"][i],
+                lon: tr["lon"][i],
+                alt: Some(tr["alt"][i]),
+                vx: Some(tr["vx"][i]),
+                vy: Some(tr["vy"][i]),
+                yaw: Some(tr["yaw"][i]),
+                yaw_rate: Some(tr["yaw_rate"][i]),
+            })
+            .collect(),
+        ..Log::default()
+    }
+}
+
+/// Makes sample-logs/comma2k19-rav4.mcap with `write_log` (JSON channels,
+/// zstd) from the CSV log in sample-logs/comma2k19-rav4 or
+/// /work/shared/data/comma2k19-rav4. A generator, not a check.
+#[test]
+#[ignore = "writes sample-logs/comma2k19-rav4.mcap; run with --ignored"]
+fn convert_sample_log() {
+    let dir = [
+        root().join("sample-logs/comma2k19-rav4"),
+        PathBuf::from("/work/shared/data/comma2k19-rav4"),
+    ]
+    .into_iter()
+    .find(|d| d.join("imu.csv").is_file())
+    .expect("the RAV4 CSV log");
+    let log = rav4_from_csv(&dir);
+    write_log(
+        &log,
+        &root().join("sample-logs/comma2k19-rav4.mcap"),
+        true,
+        false,
+    )
+    .unwrap();
+}
+
+#[test]
+fn sample_log_mcap_has_the_rav4_log() {
+    let log = read_log(&root().join("sample-logs/comma2k19-rav4.mcap"), &opts()).unwrap();
+    // Row counts of the CSV files (wc -l minus the header).
+    assert_eq!(log.imu.len(), 6256);
+    assert_eq!(log.wheels.len(), 4974);
+    assert_eq!(log.steering.len(), 4974);
+    assert_eq!(log.gps.len(), 579);
+    assert_eq!(log.truth.len(), 1200);
+    // First rows of imu.csv and gps.csv, as text in the files.
+    assert_eq!(
+        log.imu[0],
+        ImuSample {
+            t: 46408.580034,
+            ax: Some(1.074371),
+            ay: 0.129211,
+            az: Some(9.544968),
+            gx: Some(-0.018326),
+            gy: Some(-0.005814),
+            gz: -0.003723,
+        }
+    );
+    let g = log.gps[0];
+    assert_eq!(
+        (g.t, g.lat, g.lon),
+        (46408.654976, 37.7209977, -122.4723053)
+    );
+    assert_eq!(
+        (g.alt, g.speed, g.course),
+        (Some(33.37), Some(7.823), Some(2.136))
+    );
+    assert_eq!(log.wheel_unit, WheelUnit::LinearMPerS);
+    if let Some(dir) = [
+        root().join("sample-logs/comma2k19-rav4"),
+        PathBuf::from("/work/shared/data/comma2k19-rav4"),
+    ]
+    .into_iter()
+    .find(|d| d.join("imu.csv").is_file())
+    {
+        let csv = rav4_from_csv(&dir);
+        assert_eq!(log.imu, csv.imu);
+        assert_eq!(log.wheels, csv.wheels);
+        assert_eq!(log.steering, csv.steering);
+        assert_eq!(log.gps, csv.gps);
+        assert_eq!(log.truth, csv.truth);
+    }
+}
