@@ -582,6 +582,54 @@ fn required_topic_missing_is_an_error_naming_it() {
         Error::BadLog { message, .. } => assert!(message.contains("`/wheels`"), "{message}"),
         e => panic!("{e}"),
     }
+    // Without GPS: dead reckoning, with a warning (as for CSV logs).
+    let mut chans = json_log(good_imu);
+    chans.remove(3);
+    let p = write_tmp(dir.path(), "nogps.mcap", &make_mcap(&chans, None));
+    let log = read_log(&p, &opts()).unwrap();
+    assert!(log.gps.is_empty());
+    assert!(log
+        .warnings
+        .iter()
+        .any(|w| w.contains("`/gps`") && w.contains("dead reckoning")));
+}
+
+#[test]
+fn json_fields_follow_the_csv_rules_for_degrees_and_steering() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(|_| r#"{"ay":1,"gz_deg_s":90}"#.to_string());
+    chans[2].3 = (0..10)
+        .map(|i| {
+            (
+                1_000_000_000 + i * 100_000_000,
+                br#"{"d_fl":0.1,"d_fr":0.2,"sw":3}"#.to_vec(),
+            )
+        })
+        .collect();
+    let p = write_tmp(dir.path(), "deg.mcap", &make_mcap(&chans, None));
+    let log = read_log(&p, &opts()).unwrap();
+    assert_eq!(log.imu[0].gz, std::f64::consts::FRAC_PI_2);
+    assert_eq!(
+        log.steering[0].angle,
+        SteerAngle::RoadWheels([0.1, 0.2, 0.0, 0.0])
+    );
+}
+
+#[test]
+fn out_of_order_messages_are_sorted_by_their_stamps() {
+    let dir = tempfile::tempdir().unwrap();
+    // IMU stamps (the `t` field) run backwards while log times run forwards.
+    let imu = |i: usize| format!(r#"{{"t":{},"ay":{i},"gz":0}}"#, 1.9 - i as f64 * 0.1);
+    let p = write_tmp(dir.path(), "order.mcap", &make_mcap(&json_log(imu), None));
+    let log = read_log(&p, &opts()).unwrap();
+    let t: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
+    assert!(t.windows(2).all(|w| w[0] < w[1]), "{t:?}");
+    assert_eq!(log.imu[0].ay, 9.0);
+    assert!(
+        log.warnings.iter().any(|w| w.contains("sorted")),
+        "{:?}",
+        log.warnings
+    );
 }
 
 /// MCAP magic + a header record.
@@ -922,5 +970,51 @@ fn sample_log_mcap_has_the_rav4_log() {
         assert_eq!(log.steering, csv.steering);
         assert_eq!(log.gps, csv.gps);
         assert_eq!(log.truth, csv.truth);
+    }
+}
+
+/// Each Python-made fixture read by the MCAP reader equals the same data
+/// read from CSV by the CSV reader (times within 1 ns where they come from
+/// integer nanoseconds; course/speed absent where GPS came as NavSatFix).
+#[test]
+fn python_fixtures_equal_the_csv_reader() {
+    let csv = rcv_est::io::csv::read_log_dir(&fixture("rav4-10s"), &opts()).unwrap();
+    for (name, exact_t, ros2) in [
+        ("rav4-10s-json-zstd.mcap", true, false),
+        ("rav4-10s-json-lz4-noindex.mcap", false, false),
+        ("rav4-10s-ros2.mcap", false, true),
+    ] {
+        let mut m = read_log(&fixture(name), &opts()).unwrap();
+        let snap = |t: &mut f64, want: f64| {
+            assert!((*t - want).abs() <= 1e-9, "{name}: t {t} vs {want}");
+            if !exact_t {
+                *t = want;
+            }
+        };
+        for (a, b) in m.imu.iter_mut().zip(&csv.imu) {
+            snap(&mut a.t, b.t);
+        }
+        for (a, b) in m.wheels.iter_mut().zip(&csv.wheels) {
+            snap(&mut a.t, b.t);
+        }
+        for (a, b) in m.steering.iter_mut().zip(&csv.steering) {
+            snap(&mut a.t, b.t);
+        }
+        for (a, b) in m.gps.iter_mut().zip(&csv.gps) {
+            snap(&mut a.t, b.t);
+            if ros2 {
+                (a.course, a.speed) = (b.course, b.speed);
+            }
+        }
+        for (a, b) in m.truth.iter_mut().zip(&csv.truth) {
+            snap(&mut a.t, b.t);
+        }
+        assert_eq!(m.imu, csv.imu, "{name}");
+        assert_eq!(m.wheel_unit, csv.wheel_unit, "{name}");
+        assert_eq!(m.wheels, csv.wheels, "{name}");
+        assert_eq!(m.steering, csv.steering, "{name}");
+        assert_eq!(m.gps, csv.gps, "{name}");
+        assert_eq!(m.road, csv.road, "{name}");
+        assert_eq!(m.truth, csv.truth, "{name}");
     }
 }

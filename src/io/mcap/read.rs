@@ -6,7 +6,8 @@
 //! reader's buffers (one record, a bounded slice of one chunk), not by the
 //! file. A summary or index is neither needed nor used, which makes files
 //! written without one (or cut before it) read the same way. Messages come in
-//! file order; each stream is sorted by time at the end.
+//! file order; streams out of time order are sorted (with a warning) by
+//! [`crate::io::checks::finish_log`].
 //!
 //! Schema, Channel and Message records are parsed here with bounds-checked
 //! slices (never trusting a length field); every other record is skipped
@@ -27,7 +28,8 @@
 //!   encoding, at the channel's first message.
 //! - *A message that does not decode*: an error naming topic, log time and
 //!   field; with `skip_bad_rows` it is skipped and counted in `log.bad_rows`.
-//! - *A required stream* (imu, wheels, steering, gps) *without messages*: an error.
+//! - *A required stream* (imu, wheels, steering) *without messages*: an
+//!   error; no GPS messages is a warning (dead reckoning only), as for CSV.
 //!
 //! The offset in an error is how far the file had been read when the problem
 //! was found: the end of the faulty record for records outside chunks; for a
@@ -46,6 +48,7 @@ use serde::de::{DeserializeSeed, IgnoredAny, MapAccess, Visitor};
 
 use super::ros2;
 use crate::error::{Error, Result};
+use crate::io::mapping::Quantity;
 use crate::io::ReadOptions;
 use crate::log::{
     stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
@@ -73,8 +76,9 @@ const STREAMS: [Stream; 6] = [
     Stream::Truth,
 ];
 
-/// Streams without which a log is not a log.
-const REQUIRED: [Stream; 4] = [Stream::Imu, Stream::Wheels, Stream::Steering, Stream::Gps];
+/// Streams without which a log is not a log (as for CSV logs: without GPS
+/// the estimator can still dead-reckon, with a warning).
+const REQUIRED: [Stream; 3] = [Stream::Imu, Stream::Wheels, Stream::Steering];
 
 impl Stream {
     fn name(self) -> &'static str {
@@ -113,12 +117,57 @@ pub(super) const TRUTH_COLS: [&str; 8] = ["t", "lat", "lon", "alt", "vx", "vy", 
 const MAX_COLS: usize = 9;
 
 /// JSON field names and unit conversions of one stream, from the mapping.
+///
+/// As in the CSV reader, a canonical column is found (1) under the name the
+/// mapping gives it (with its scale and offset), else (2) under its SPEC
+/// name, else (3) for a radian angle or rate under `NAME_deg` / `NAME_deg_s`
+/// (degrees, deg/s), for a column kept in degrees (lat, lon, course, yaw)
+/// under `NAME_rad`. JSON keys match exactly (case-sensitive).
 struct JsonCols {
-    /// Field name in the message for each canonical column.
+    /// Accepted field names, primaries (one per canonical column, in
+    /// canonical order) first, then the alternates.
     names: Vec<String>,
-    /// (scale, offset) per column: SPEC value = raw · scale + offset.
-    convert: Vec<(f64, f64)>,
+    /// Per name: (canonical column index, scale, offset); SPEC value =
+    /// raw · scale + offset.
+    convert: Vec<(usize, f64, f64)>,
 }
+
+impl JsonCols {
+    fn new(opts: &ReadOptions, s: Stream) -> Self {
+        let mut names = Vec::new();
+        let mut convert = Vec::new();
+        let mut alternates = Vec::new();
+        for (i, col) in s.columns().iter().enumerate() {
+            if let Some(spec) = opts.mapping.mapped_column(s.name(), col) {
+                names.push(spec.name.clone());
+                convert.push((i, spec.scale, spec.offset));
+                continue;
+            }
+            names.push(col.to_string());
+            convert.push((i, 1.0, 0.0));
+            let Some(canon) = crate::io::mapping::canonical(s.name(), col) else {
+                continue;
+            };
+            match canon.quantity {
+                Quantity::Angle | Quantity::AngularRate if canon.factor == 1.0 => {
+                    alternates.push((format!("{col}_deg"), (i, DEG, 0.0)));
+                    alternates.push((format!("{col}_deg_s"), (i, DEG, 0.0)));
+                }
+                Quantity::Angle => alternates.push((format!("{col}_rad"), (i, 1.0 / DEG, 0.0))),
+                _ => {}
+            }
+        }
+        for (n, c) in alternates {
+            names.push(n);
+            convert.push(c);
+        }
+        JsonCols { names, convert }
+    }
+}
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+/// Room for the accepted field names of any stream.
+const MAX_KEYS: usize = 32;
 
 /// How the messages of one channel are decoded.
 #[derive(Debug, Clone, Copy)]
@@ -483,20 +532,7 @@ fn channel_state(topics: &[(String, Stream)], info: &ChannelInfo) -> Option<Chan
 
 impl<'a> State<'a> {
     fn new(path: &'a Path, opts: &'a ReadOptions) -> Self {
-        let json = STREAMS
-            .iter()
-            .map(|s| {
-                let specs: Vec<_> = s
-                    .columns()
-                    .iter()
-                    .map(|c| opts.mapping.column(s.name(), c))
-                    .collect();
-                JsonCols {
-                    names: specs.iter().map(|c| c.name.clone()).collect(),
-                    convert: specs.iter().map(|c| (c.scale, c.offset)).collect(),
-                }
-            })
-            .collect();
+        let json = STREAMS.iter().map(|s| JsonCols::new(opts, *s)).collect();
         State {
             path,
             opts,
@@ -562,12 +598,12 @@ impl<'a> State<'a> {
         t_log: f64,
     ) -> std::result::Result<(), BadMessage> {
         let cols = &self.json[stream as usize];
-        let mut v = [None; MAX_COLS];
+        let mut raw = [None; MAX_KEYS];
         let mut failed = None;
         {
             let seed = JsonFields {
                 names: &cols.names,
-                out: &mut v,
+                out: &mut raw,
                 failed: &mut failed,
             };
             let mut de = serde_json::Deserializer::from_slice(data);
@@ -576,12 +612,16 @@ impl<'a> State<'a> {
                 return Err(bad(field, e.to_string()));
             }
         }
-        for (i, x) in v.iter_mut().enumerate().take(cols.names.len()) {
-            if let Some(raw) = x {
-                let (scale, offset) = cols.convert[i];
-                if scale != 1.0 || offset != 0.0 {
-                    *raw = *raw * scale + offset;
-                }
+        // Canonical values: the first accepted name present wins.
+        let mut v = [None; MAX_COLS];
+        for (k, x) in raw.iter().enumerate().take(cols.names.len()) {
+            let (i, scale, offset) = cols.convert[k];
+            if let (Some(x), None) = (x, v[i]) {
+                v[i] = Some(if scale != 1.0 || offset != 0.0 {
+                    x * scale + offset
+                } else {
+                    *x
+                });
             }
         }
         let names = &cols.names;
@@ -628,21 +668,24 @@ impl<'a> State<'a> {
                 self.log.wheels.push(WheelSample { t, speed });
             }
             Stream::Steering => {
-                let angle = if (1..5).all(|i| v[i].is_some()) {
-                    SteerAngle::RoadWheels([need(1)?, need(2)?, need(3)?, need(4)?])
-                } else if let Some(sw) = v[5] {
-                    SteerAngle::SteeringWheel(sw)
-                } else {
-                    let any_d = (1..5).any(|i| v[i].is_some());
-                    let i = if any_d {
-                        (1..5).find(|i| v[*i].is_none()).unwrap_or(1)
-                    } else {
-                        5
-                    };
-                    return Err(bad(
-                        names[i].clone(),
-                        "missing (a steering message has d_fl, d_fr, d_rl, d_rr or sw)",
-                    ));
+                // As the CSV reader: d_fl and d_fr (rear 0 when absent, a
+                // front-steered car) before sw.
+                let angle = match (v[1], v[2], v[5]) {
+                    (Some(fl), Some(fr), _) => {
+                        SteerAngle::RoadWheels([fl, fr, v[3].unwrap_or(0.0), v[4].unwrap_or(0.0)])
+                    }
+                    (_, _, Some(sw)) => SteerAngle::SteeringWheel(sw),
+                    (fl, fr, None) => {
+                        let i = match (fl, fr) {
+                            (Some(_), _) => 2,
+                            (_, Some(_)) => 1,
+                            _ => 5,
+                        };
+                        return Err(bad(
+                            names[i].clone(),
+                            "missing (a steering message has d_fl and d_fr, or sw)",
+                        ));
+                    }
                 };
                 self.log.steering.push(SteeringSample { t, angle });
             }
@@ -752,13 +795,6 @@ impl<'a> State<'a> {
             ));
         }
         let log = &mut self.log;
-        let by_t = |a: f64, b: f64| a.total_cmp(&b);
-        log.imu.sort_by(|a, b| by_t(a.t, b.t));
-        log.wheels.sort_by(|a, b| by_t(a.t, b.t));
-        log.steering.sort_by(|a, b| by_t(a.t, b.t));
-        log.gps.sort_by(|a, b| by_t(a.t, b.t));
-        log.road.sort_by(|a, b| by_t(a.t, b.t));
-        log.truth.sort_by(|a, b| by_t(a.t, b.t));
         log.wheel_unit = self.wheel_unit.unwrap_or_default();
         for s in REQUIRED {
             if log.times(s.name()).is_empty() {
@@ -795,6 +831,15 @@ impl<'a> State<'a> {
                 });
             }
         }
+        if self.log.gps.is_empty() {
+            self.log.warnings.push(format!(
+                "{}: no messages on topic `{}`: no GPS fixes, dead reckoning only",
+                path.display(),
+                self.opts.mapping.topic(stream::GPS)
+            ));
+        }
+        // Sorts streams that are not in time order (MCAP file order need not
+        // be the stamps' order), with a warning; drops exact repeats.
         crate::io::checks::finish_log(&mut self.log, path)?;
         Ok(self.log)
     }
