@@ -550,8 +550,9 @@ fn cdr_message_that_does_not_decode_names_the_field() {
     for (i, m) in chans[0].3.iter_mut().enumerate() {
         m.1 = good.clone();
         if i == 5 {
-            // Cut inside angular_velocity: header 4 + stamp 8 + frame_id 4+1 (pad 3)
-            // + orientation 32 + covariance 72 = 124, then 8 of 24 bytes.
+            // Cut inside angular_velocity, which starts after the 4-byte
+            // header at 8 (stamp) + 4 + 1 (frame_id "", padded to 16)
+            // + 32 (orientation) + 72 (covariance) = 120: 12 of its 24 bytes.
             m.1.truncate(4 + 132);
         }
     }
@@ -775,17 +776,7 @@ print(json.dumps(out))
 
 #[test]
 fn estimates_mcap_reads_back_with_the_python_mcap_reader() {
-    let has_module = std::process::Command::new("python3")
-        .args(["-c", "import mcap.reader"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !has_module {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but python3 with the `mcap` module is missing (pip install mcap)"
-        );
-        eprintln!("skipped: python3 with the `mcap` module not found (pip install mcap)");
+    if !python_has("mcap.reader") {
         return;
     }
     let (rows, gps) = some_rows();
@@ -1016,5 +1007,89 @@ fn python_fixtures_equal_the_csv_reader() {
         assert_eq!(m.gps, csv.gps, "{name}");
         assert_eq!(m.road, csv.road, "{name}");
         assert_eq!(m.truth, csv.truth, "{name}");
+    }
+}
+
+/// True if python3 can import `module`; with env CI set, a missing module
+/// fails the test instead of skipping it.
+fn python_has(module: &str) -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but python3 cannot import `{module}` (pip install mcap mcap-ros2-support)"
+        );
+        eprintln!("skipped: python3 cannot import `{module}` (pip install mcap mcap-ros2-support)");
+    }
+    ok
+}
+
+const PY_ROS2_DECODE: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+out = {"imu": [], "gps": []}
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, m in r.iter_decoded_messages(topics=["/imu", "/gps"]):
+        st = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if channel.topic == "/imu":
+            out["imu"].append([st, m.linear_acceleration.y, m.angular_velocity.z, m.orientation.w])
+        else:
+            out["gps"].append([st, m.latitude, m.longitude, m.status.status,
+                               m.position_covariance[0], m.position_covariance_type])
+print(json.dumps(out))
+"#;
+
+/// `write_log --ros2` output decoded by the independent Python ROS 2
+/// decoder (mcap-ros2-support parses our .msg schema text itself).
+#[test]
+fn ros2_output_decodes_with_python_mcap_ros2() {
+    if !python_has("mcap_ros2.decoder") {
+        return;
+    }
+    let log = random_log(5, 200, WheelUnit::AngularRadPerS);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("ros2.mcap");
+    write_log(&log, &p, false, true).unwrap();
+    let out = std::process::Command::new("python3")
+        .args(["-c", PY_ROS2_DECODE])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let imu = v["imu"].as_array().unwrap();
+    assert_eq!(imu.len(), log.imu.len());
+    for (row, s) in imu.iter().zip(&log.imu) {
+        let r: Vec<f64> = row
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!((r[0] - s.t).abs() < 1e-6);
+        assert_eq!((r[1], r[2], r[3]), (s.ay, s.gz, 1.0));
+    }
+    let gps = v["gps"].as_array().unwrap();
+    assert_eq!(gps.len(), log.gps.len());
+    for (row, g) in gps.iter().zip(&log.gps) {
+        let r: Vec<f64> = row
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!((r[1], r[2], r[3]), (g.lat, g.lon, 0.0));
+        assert_eq!(r[4], g.hacc.unwrap().powi(2));
+        assert_eq!(r[5], 1.0);
     }
 }

@@ -308,3 +308,117 @@ pub fn decode_navsatfix(data: &[u8]) -> Result<NavSatFix, FieldError> {
 pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
     cdr::serialize::<_, _, cdr::CdrLe>(msg, cdr::Infinite).map_err(|e| e.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn imu() -> Imu {
+        Imu {
+            header: Header {
+                stamp: Time {
+                    sec: 12,
+                    nanosec: 345,
+                },
+                frame_id: "imu".into(),
+            },
+            orientation: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            },
+            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            angular_velocity: Vector3 {
+                x: 0.1,
+                y: 0.2,
+                z: 0.3,
+            },
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: Vector3 {
+                x: 1.0,
+                y: 2.0,
+                z: 9.8,
+            },
+            linear_acceleration_covariance: [0.5; 9],
+        }
+    }
+
+    #[test]
+    fn layout_is_the_ros2_wire_layout() {
+        // Hand count, offsets from after the 4-byte header: stamp 0..8,
+        // frame_id length 8..12, "imu\0" 12..16 (already 8-aligned),
+        // orientation 16..48, covariance 48..120, angular_velocity 120..144,
+        // covariance ..216, linear_acceleration ..240, covariance ..312.
+        let b = encode(&imu()).unwrap();
+        assert_eq!(&b[..4], &[0, 1, 0, 0]);
+        assert_eq!(b.len(), 4 + 312);
+        assert_eq!(&b[4..8], &12i32.to_le_bytes());
+        assert_eq!(&b[8..12], &345u32.to_le_bytes());
+        assert_eq!(&b[12..16], &4u32.to_le_bytes());
+        assert_eq!(&b[16..20], b"imu\0");
+        assert_eq!(&b[4 + 40..4 + 48], &1.0f64.to_le_bytes());
+        assert_eq!(&b[4 + 48..4 + 56], &(-1.0f64).to_le_bytes());
+        assert_eq!(&b[4 + 136..4 + 144], &0.3f64.to_le_bytes());
+        assert_eq!(&b[4 + 232..4 + 240], &9.8f64.to_le_bytes());
+    }
+
+    #[test]
+    fn decodes_little_and_big_endian() {
+        let m = imu();
+        assert_eq!(decode_imu(&encode(&m).unwrap()).unwrap(), m);
+        let be = cdr::serialize::<_, _, cdr::CdrBe>(&m, cdr::Infinite).unwrap();
+        assert_eq!(&be[..2], &[0, 0]);
+        assert_eq!(decode_imu(&be).unwrap(), m);
+        let fix = NavSatFix {
+            status: NavSatStatus {
+                status: -1,
+                service: 1,
+            },
+            latitude: 59.3,
+            position_covariance_type: 2,
+            ..NavSatFix::default()
+        };
+        assert_eq!(decode_navsatfix(&encode(&fix).unwrap()).unwrap(), fix);
+    }
+
+    #[test]
+    fn refuses_other_encapsulations_and_short_messages() {
+        let mut b = encode(&imu()).unwrap();
+        b[1] = 0x07; // XCDR2
+        assert_eq!(decode_imu(&b).unwrap_err().field, "encapsulation");
+        assert_eq!(decode_imu(&[0, 1]).unwrap_err().field, "encapsulation");
+        let b = encode(&imu()).unwrap();
+        assert_eq!(
+            decode_imu(&b[..b.len() - 1]).unwrap_err().field,
+            "linear_acceleration_covariance"
+        );
+    }
+
+    #[test]
+    fn time_from_seconds_rounds_to_the_nanosecond() {
+        assert_eq!(
+            Time::from_seconds(46408.580034),
+            Time {
+                sec: 46408,
+                nanosec: 580_034_000
+            }
+        );
+        assert_eq!(
+            Time::from_seconds(-1.25),
+            Time {
+                sec: -2,
+                nanosec: 750_000_000
+            }
+        );
+        assert_eq!(Time::default().seconds(), None);
+        assert_eq!(
+            Time {
+                sec: 1,
+                nanosec: 500_000_000
+            }
+            .seconds(),
+            Some(1.5)
+        );
+    }
+}
