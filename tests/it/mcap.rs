@@ -1093,3 +1093,120 @@ fn ros2_output_decodes_with_python_mcap_ros2() {
         assert_eq!(r[5], 1.0);
     }
 }
+
+// ------------------------------------------------------------ benchmarks
+
+/// Writes a large MCAP for the read benchmark (not a check): env
+/// RCV_EST_BENCH_MCAP = path, RCV_EST_BENCH_MB = size in MB (default 1000),
+/// RCV_EST_BENCH_BLOB_KB = size of a 10 Hz `/camera` message of random
+/// (incompressible) bytes that the reader must skip (0 = none, all sensor
+/// JSON). Sensors at 100 Hz (IMU), 50 Hz (wheels, steering), 10 Hz (GPS).
+#[test]
+#[ignore = "benchmark input generator; run with --ignored and RCV_EST_BENCH_MCAP"]
+fn bench_generate_big_mcap() {
+    let Some(path) = std::env::var_os("RCV_EST_BENCH_MCAP") else {
+        return;
+    };
+    let env = |k: &str, d: u64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let target = env("RCV_EST_BENCH_MB", 1000) * 1_000_000;
+    let blob_kb = env("RCV_EST_BENCH_BLOB_KB", 0) as usize;
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .create(file)
+        .unwrap();
+    let none = BTreeMap::new();
+    let mut ch = BTreeMap::new();
+    for t in ["/imu", "/wheels", "/steering", "/gps", "/camera"] {
+        let s = w.add_schema(t, "jsonschema", b"{}").unwrap();
+        let enc = if t == "/camera" { "raw" } else { "json" };
+        ch.insert(t, w.add_channel(s, t, enc, &none).unwrap());
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut blob = vec![0u8; blob_kb * 1024];
+    let mut written: u64 = 0;
+    let mut i: u64 = 0;
+    while written < target {
+        let t = 1000.0 + i as f64 * 0.01;
+        let ns = (t * 1e9) as u64;
+        let mut put = |topic: &str, data: &[u8], written: &mut u64| {
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: ch[topic],
+                    sequence: i as u32,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                data,
+            )
+            .unwrap();
+            *written += data.len() as u64 + 31;
+        };
+        let mut r = || rng.random_range(-10.0..10.0f64);
+        let imu = format!(
+            r#"{{"t":{t},"ax":{},"ay":{},"az":{},"gx":{},"gy":{},"gz":{}}}"#,
+            r(),
+            r(),
+            r(),
+            r(),
+            r(),
+            r()
+        );
+        put("/imu", imu.as_bytes(), &mut written);
+        if i % 2 == 0 {
+            let wh = format!(
+                r#"{{"t":{t},"v_fl":{},"v_fr":{},"v_rl":{},"v_rr":{}}}"#,
+                r(),
+                r(),
+                r(),
+                r()
+            );
+            put("/wheels", wh.as_bytes(), &mut written);
+            let st = format!(r#"{{"t":{t},"sw":{}}}"#, r());
+            put("/steering", st.as_bytes(), &mut written);
+        }
+        if i % 10 == 0 {
+            let g = format!(
+                r#"{{"t":{t},"lat":{},"lon":{},"alt":{}}}"#,
+                59.0 + r() * 1e-3,
+                17.0 + r() * 1e-3,
+                r()
+            );
+            put("/gps", g.as_bytes(), &mut written);
+            if blob_kb > 0 {
+                rng.fill(&mut blob[..]);
+                put("/camera", &blob, &mut written);
+            }
+        }
+        i += 1;
+    }
+    w.finish().unwrap();
+}
+
+/// Reads RCV_EST_BENCH_MCAP with `read_log` and prints throughput (not a
+/// check: run in release under `/usr/bin/time -v` for the peak RSS).
+#[test]
+#[ignore = "benchmark; run with --ignored and RCV_EST_BENCH_MCAP"]
+fn bench_read_big_mcap() {
+    let Some(path) = std::env::var_os("RCV_EST_BENCH_MCAP") else {
+        return;
+    };
+    let path = PathBuf::from(path);
+    let size = std::fs::metadata(&path).unwrap().len() as f64;
+    let start = std::time::Instant::now();
+    let log = read_log(&path, &opts()).unwrap();
+    let s = start.elapsed().as_secs_f64();
+    let n: usize = log.sample_counts().values().sum();
+    eprintln!(
+        "BENCH {}: {:.0} MB in {s:.2} s = {:.0} MB/s; {n} samples decoded = {:.2} M samples/s",
+        path.display(),
+        size / 1e6,
+        size / 1e6 / s,
+        n as f64 / s / 1e6
+    );
+}
