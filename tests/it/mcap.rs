@@ -752,11 +752,15 @@ fn some_rows() -> (Vec<EstimateRow>, Vec<GpsFix>) {
 
 #[test]
 fn estimates_mcap_reads_back_with_our_reader() {
-    let (rows, gps) = some_rows();
+    let (mut rows, gps) = some_rows();
+    rows[3].sd_yaw = f64::NAN;
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("estimates.mcap");
     write_estimates_mcap(&p, &rows, &gps, false).unwrap();
-    assert_eq!(read_estimates_mcap(&p).unwrap(), rows);
+    let mut back = read_estimates_mcap(&p).unwrap();
+    assert!(back[3].sd_yaw.is_nan());
+    (back[3].sd_yaw, rows[3].sd_yaw) = (0.0, 0.0);
+    assert_eq!(back, rows);
     assert!(write_estimates_mcap(&p, &rows, &gps, false).is_err());
 }
 

@@ -396,7 +396,8 @@ fn scan_inner<H: Copy>(
 }
 
 /// Reads the `/estimate` rows of an `estimates.mcap` (JSON, the
-/// `estimates.csv` columns), in time order. A truncated file is an error.
+/// `estimates.csv` columns; null or absent = NaN, `t` required), in time
+/// order. A truncated file is an error.
 pub(super) fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
     let names: Vec<String> = ESTIMATE_COLUMNS.iter().map(|c| c.to_string()).collect();
     let mut rows = Vec::new();
@@ -425,10 +426,10 @@ pub(super) fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
                 let field = failed.map_or("(message)", |i| ESTIMATE_COLUMNS[i]);
                 return Err(fail(field, e.to_string()));
             }
-            let mut x = [0.0; 16];
-            for i in 0..16 {
-                x[i] = v[i].ok_or_else(|| fail(ESTIMATE_COLUMNS[i], "missing".into()))?;
-            }
+            // serde_json writes a NaN as null: read null (or absent) as NaN,
+            // except the time.
+            let mut x = v.map(|c| c.unwrap_or(f64::NAN));
+            x[0] = v[0].ok_or_else(|| fail("t", "missing".into()))?;
             rows.push(EstimateRow::from_values(x));
             Ok(())
         },
