@@ -1214,3 +1214,35 @@ fn bench_read_big_mcap() {
         n as f64 / s / 1e6
     );
 }
+
+#[test]
+fn cli_reports_a_corrupt_mcap_with_exit_1_and_the_byte_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = magic_and_header();
+    b.push(0x05);
+    b.extend_from_slice(&(1u64 << 60).to_le_bytes());
+    let p = write_tmp(dir.path(), "huge.mcap", &b);
+    crate::common::rcv_est()
+        .arg("inspect")
+        .arg(&p)
+        .assert()
+        .code(1)
+        .stderr(predicates::str::contains("huge.mcap: byte offset "));
+    // A truncated file is read, with the warning.
+    let bytes = std::fs::read(fixture("rav4-10s-json-zstd.mcap")).unwrap();
+    let p = write_tmp(dir.path(), "cut.mcap", &bytes[..bytes.len() / 3]);
+    let out = crate::common::rcv_est()
+        .arg("inspect")
+        .arg(&p)
+        .assert()
+        .code(0);
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.get_output().stdout),
+        String::from_utf8_lossy(&out.get_output().stderr)
+    );
+    assert!(
+        text.contains(&format!("byte offset {}", bytes.len() / 3)),
+        "{text}"
+    );
+}
