@@ -1246,3 +1246,34 @@ fn cli_reports_a_corrupt_mcap_with_exit_1_and_the_byte_offset() {
         "{text}"
     );
 }
+
+#[test]
+fn inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash() {
+    // An uncompressed chunk of 9 bytes whose one record claims 100 bytes.
+    let mut chunk = Vec::new();
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // start time
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // end time
+    chunk.extend_from_slice(&9u64.to_le_bytes()); // uncompressed size
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // CRC (none)
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // compression "" (none)
+    chunk.extend_from_slice(&9u64.to_le_bytes()); // compressed size
+    chunk.push(0x05);
+    chunk.extend_from_slice(&100u64.to_le_bytes());
+    let mut b = magic_and_header();
+    b.push(0x06);
+    b.extend_from_slice(&(chunk.len() as u64).to_le_bytes());
+    b.extend_from_slice(&chunk);
+    b.extend_from_slice(&[0u8; 200]);
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "inner.mcap", &b);
+    // mcap 0.26's LinearReader subtracts the record length from the chunk's
+    // remaining bytes without a check: with overflow checks (debug builds)
+    // that panics, which read_log turns into an error; in release it wraps
+    // and reading goes on into the bytes after the chunk. Either way: an
+    // error, no abort.
+    let e = read_log(&p, &opts()).unwrap_err();
+    assert!(
+        matches!(e, Error::Mcap { .. } | Error::BadLog { .. }),
+        "{e}"
+    );
+}

@@ -248,8 +248,11 @@ pub(crate) fn scan<H: Copy>(
     mut on_message: impl FnMut(H, u64, &[u8], u64) -> Result<()>,
 ) -> Result<ScanEnd> {
     let fed = Cell::new(0u64);
-    // The mcap crate's reader is not expected to panic, but a panic on a
-    // hostile file must still end as an error, not an abort of a batch.
+    // A panic on a hostile file must end as an error, not an abort of a
+    // batch. Known case: mcap 0.26's LinearReader subtracts an inner
+    // record's length from an uncompressed chunk's remaining size unchecked
+    // (a panic with overflow checks, a wrap without; see the test
+    // `inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash`).
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         scan_inner(path, &fed, &mut select, &mut on_message)
     })) {
