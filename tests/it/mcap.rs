@@ -421,8 +421,8 @@ fn truncated_file_keeps_whole_messages_and_warns_with_offset() {
         let cut = (bytes.len() as f64 * frac) as usize;
         let p = write_tmp(dir.path(), "cut.mcap", &bytes[..cut]);
         let log = read_log(&p, &opts()).unwrap();
-        // The one chunk fills the first ~2/3 of the file; message indexes
-        // and the summary come after it.
+        // The 11 chunks fill about the first 2/3 of the file; message
+        // indexes and the summary come after them.
         if frac < 0.5 {
             assert!(log.imu.len() < full.imu.len());
         }
