@@ -580,7 +580,10 @@ fn required_topic_missing_is_an_error_naming_it() {
     chans.remove(1);
     let p = write_tmp(dir.path(), "nowheels.mcap", &make_mcap(&chans, None));
     match read_log(&p, &opts()).unwrap_err() {
-        Error::BadLog { message, .. } => assert!(message.contains("`/wheels`"), "{message}"),
+        Error::BadLog { message, .. } => {
+            assert!(message.contains("`/wheels`"), "{message}");
+            assert!(message.contains("`/steering` (json)"), "{message}");
+        }
         e => panic!("{e}"),
     }
     // Without GPS: dead reckoning, with a warning (as for CSV logs).

@@ -205,8 +205,8 @@ struct State<'a> {
     json: Vec<JsonCols>,
     log: Log,
     wheel_unit: Option<WheelUnit>,
-    /// Topics seen with messages (for the "missing topic" message).
-    seen_topics: BTreeMap<String, String>,
+    /// Every channel's topic and message encoding (for the "missing topic" message).
+    all_topics: BTreeMap<String, String>,
     no_fix: u64,
     first_bad: BTreeMap<&'static str, String>,
     messages: u64,
@@ -455,9 +455,13 @@ pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
         .map(|s| (opts.mapping.topic(s.name()), *s))
         .collect();
     let wanted: RefCell<Vec<ChannelState>> = RefCell::new(Vec::new());
+    let all_topics = RefCell::new(BTreeMap::new());
     let end = scan(
         path,
         |info| {
+            all_topics
+                .borrow_mut()
+                .insert(info.topic.clone(), info.message_encoding.clone());
             let c = channel_state(&topics, info)?;
             let mut w = wanted.borrow_mut();
             w.push(c);
@@ -468,6 +472,7 @@ pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
             state.on_message(&w[h], log_time, data, offset)
         },
     )?;
+    state.all_topics = all_topics.into_inner();
     state.log.warnings.extend(end.warnings);
     if let Some(at) = end.truncated_at {
         let place = if end.seen_data_end {
@@ -477,7 +482,7 @@ pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
         };
         state.log.warnings.push(format!(
             "{}: truncated MCAP file: it ends at byte offset {at} {place}; \
-             kept the {} whole messages before the cut",
+             kept the {} whole messages on the log's topics before the cut",
             path.display(),
             state.messages
         ));
@@ -546,7 +551,7 @@ impl<'a> State<'a> {
                 ..Log::default()
             },
             wheel_unit: None,
-            seen_topics: BTreeMap::new(),
+            all_topics: BTreeMap::new(),
             no_fix: 0,
             first_bad: BTreeMap::new(),
             messages: 0,
@@ -565,10 +570,6 @@ impl<'a> State<'a> {
             Ok(d) => *d,
             Err(message) => return Err(mcap_err(self.path, offset, message.clone())),
         };
-        if !self.seen_topics.contains_key(topic) {
-            self.seen_topics
-                .insert(topic.clone(), format!("{decoder:?}").to_lowercase());
-        }
         self.messages += 1;
         let t_log = log_time as f64 * 1e-9;
         let result = match decoder {
@@ -803,12 +804,12 @@ impl<'a> State<'a> {
         for s in REQUIRED {
             if log.times(s.name()).is_empty() {
                 let topic = self.opts.mapping.topic(s.name());
-                let seen = if self.seen_topics.is_empty() {
+                let seen = if self.all_topics.is_empty() {
                     "none".to_string()
                 } else {
-                    self.seen_topics
-                        .keys()
-                        .map(|t| format!("`{t}`"))
+                    self.all_topics
+                        .iter()
+                        .map(|(t, e)| format!("`{t}` ({e})"))
                         .collect::<Vec<_>>()
                         .join(", ")
                 };
@@ -822,7 +823,7 @@ impl<'a> State<'a> {
                 } else {
                     format!(
                         "no messages on topic `{topic}` (the {} stream, required); \
-                         log topics with messages: {seen}",
+                         channels in the file: {seen} (a mapping file can name other topics)",
                         s.name()
                     )
                 };
