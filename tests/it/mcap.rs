@@ -1280,3 +1280,31 @@ fn inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash() {
         "{e}"
     );
 }
+
+#[test]
+fn mapping_renames_topics_and_fields_with_units() {
+    let toml = r#"
+[imu]
+topic = "/sensors/imu"
+[imu.columns]
+gz = { name = "yaw_rate", unit = "deg/s" }
+ay = "acc_y"
+"#;
+    let mapping =
+        rcv_est::io::mapping::Mapping::from_toml(toml, Path::new("mapping.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(|_| r#"{"acc_y":2.5,"yaw_rate":180,"gz":7}"#.to_string());
+    chans[0].0 = "/sensors/imu";
+    let p = write_tmp(dir.path(), "mapped.mcap", &make_mcap(&chans, None));
+    let o = ReadOptions {
+        mapping,
+        ..ReadOptions::default()
+    };
+    let log = read_log(&p, &o).unwrap();
+    assert_eq!(log.imu.len(), 10);
+    assert_eq!(log.imu[0].ay, 2.5);
+    // 180 deg/s = π rad/s; the mapped name wins over a field named `gz`.
+    assert!((log.imu[0].gz - std::f64::consts::PI).abs() < 1e-15);
+    // Without the mapping, /sensors/imu is not the IMU topic.
+    assert!(read_log(&p, &opts()).is_err());
+}
