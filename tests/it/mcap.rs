@@ -1,1 +1,1310 @@
-//! Integration tests: mcap.
+//! Integration tests: MCAP logs (SPEC section 3) and `estimates.mcap`.
+//!
+//! The interoperability fixtures in tests/fixtures/mcap/ were written by the
+//! PyPI `mcap` and `mcap-ros2-support` packages (make_fixtures.py) from the
+//! CSV files in tests/fixtures/mcap/rav4-10s/; here they are compared with
+//! those CSV files, parsed directly. Corrupt files are made by hand (bytes)
+//! or with the `mcap` crate's writer.
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use mcap::records::MessageHeader;
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rcv_est::error::Error;
+use rcv_est::io::mcap::{read_estimates_mcap, read_log, write_estimates_mcap, write_log};
+use rcv_est::io::ReadOptions;
+use rcv_est::log::{
+    GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
+    WheelUnit,
+};
+use rcv_est::trajectory::EstimateRow;
+
+use crate::common::{read_numeric_csv, root};
+
+fn fixture(name: &str) -> PathBuf {
+    root().join("tests/fixtures/mcap").join(name)
+}
+
+fn opts() -> ReadOptions {
+    ReadOptions::default()
+}
+
+/// A CSV file of the 10 s fixture as {column: values}.
+fn csv_columns(stream: &str) -> BTreeMap<String, Vec<f64>> {
+    let (header, rows) = read_numeric_csv(&fixture(&format!("rav4-10s/{stream}.csv")));
+    header
+        .iter()
+        .enumerate()
+        .map(|(i, h)| (h.clone(), rows.iter().map(|r| r[i]).collect()))
+        .collect()
+}
+
+/// Checks one fixture against the CSV files. `t_tol`: 0 where the time is
+/// the JSON `t`, 1e-9 s where it comes from integer nanoseconds; `ros2`:
+/// IMU and GPS came as CDR (no course/speed; exact values otherwise).
+fn check_fixture(log: &Log, t_tol: f64, ros2: bool) {
+    let close_t = |a: f64, b: f64| (a - b).abs() <= t_tol;
+    let imu = csv_columns("imu");
+    assert_eq!(log.imu.len(), imu["t"].len());
+    for (i, s) in log.imu.iter().enumerate() {
+        assert!(
+            close_t(s.t, imu["t"][i]),
+            "imu t {} vs {}",
+            s.t,
+            imu["t"][i]
+        );
+        assert_eq!(s.ax, Some(imu["ax"][i]));
+        assert_eq!(s.ay, imu["ay"][i]);
+        assert_eq!(s.az, Some(imu["az"][i]));
+        assert_eq!(s.gx, Some(imu["gx"][i]));
+        assert_eq!(s.gy, Some(imu["gy"][i]));
+        assert_eq!(s.gz, imu["gz"][i]);
+    }
+    let wh = csv_columns("wheels");
+    assert_eq!(log.wheel_unit, WheelUnit::LinearMPerS);
+    assert_eq!(log.wheels.len(), wh["t"].len());
+    for (i, s) in log.wheels.iter().enumerate() {
+        assert!(close_t(s.t, wh["t"][i]));
+        let want = [wh["v_fl"][i], wh["v_fr"][i], wh["v_rl"][i], wh["v_rr"][i]];
+        assert_eq!(s.speed, want);
+    }
+    let st = csv_columns("steering");
+    assert_eq!(log.steering.len(), st["t"].len());
+    for (i, s) in log.steering.iter().enumerate() {
+        assert!(close_t(s.t, st["t"][i]));
+        assert_eq!(s.angle, SteerAngle::SteeringWheel(st["sw"][i]));
+    }
+    let gps = csv_columns("gps");
+    assert_eq!(log.gps.len(), gps["t"].len());
+    for (i, s) in log.gps.iter().enumerate() {
+        assert!(close_t(s.t, gps["t"][i]));
+        assert_eq!(
+            (s.lat, s.lon, s.alt),
+            (gps["lat"][i], gps["lon"][i], Some(gps["alt"][i]))
+        );
+        if ros2 {
+            assert_eq!((s.speed, s.course, s.hacc), (None, None, None));
+        } else {
+            assert_eq!(s.speed, Some(gps["speed"][i]));
+            assert_eq!(s.course, Some(gps["course"][i]));
+            assert_eq!(s.hacc, None);
+        }
+    }
+    let tr = csv_columns("truth");
+    assert_eq!(log.truth.len(), tr["t"].len());
+    for (i, s) in log.truth.iter().enumerate() {
+        assert!(close_t(s.t, tr["t"][i]));
+        assert_eq!((s.lat, s.lon), (tr["lat"][i], tr["lon"][i]));
+        assert_eq!(s.yaw, Some(tr["yaw"][i]));
+        assert_eq!(s.yaw_rate, Some(tr["yaw_rate"][i]));
+    }
+    assert!(log.road.is_empty());
+}
+
+#[test]
+fn python_json_zstd_fixture_equals_csv() {
+    let log = read_log(&fixture("rav4-10s-json-zstd.mcap"), &opts()).unwrap();
+    check_fixture(&log, 0.0, false);
+    assert!(log.warnings.is_empty(), "{:?}", log.warnings);
+}
+
+#[test]
+fn python_json_lz4_without_summary_fixture_equals_csv() {
+    // No `t` fields: times are the log times (integer ns from the CSV text).
+    let log = read_log(&fixture("rav4-10s-json-lz4-noindex.mcap"), &opts()).unwrap();
+    check_fixture(&log, 1e-9, false);
+    assert!(log.warnings.is_empty(), "{:?}", log.warnings);
+}
+
+#[test]
+fn python_ros2_cdr_fixture_equals_csv_and_skips_no_fix() {
+    let log = read_log(&fixture("rav4-10s-ros2.mcap"), &opts()).unwrap();
+    check_fixture(&log, 1e-9, true);
+    assert_eq!(log.warnings.len(), 1, "{:?}", log.warnings);
+    assert!(
+        log.warnings[0].contains("1 NavSatFix"),
+        "{:?}",
+        log.warnings
+    );
+    assert!(log.warnings[0].contains("no fix"), "{:?}", log.warnings);
+}
+
+// ---------------------------------------------------------------- writing
+
+/// A log with awkward numbers (random mantissas over 16 decades) in every
+/// stream and optional column, times increasing with random steps.
+fn random_log(seed: u64, n: usize, unit: WheelUnit) -> Log {
+    let rng = std::cell::RefCell::new(rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+    let x = |scale: f64| -> f64 {
+        let mut r = rng.borrow_mut();
+        let m: f64 = r.random_range(-1.0..1.0);
+        let e: i32 = r.random_range(-12..4);
+        scale * m * 10f64.powi(e)
+    };
+    let jitter = || -> f64 { rng.borrow_mut().random_range(0.0..0.004) };
+    let mut log = Log {
+        wheel_unit: unit,
+        ..Log::default()
+    };
+    for i in 0..n {
+        let t = 1000.0 + i as f64 * 0.01 + jitter();
+        log.imu.push(ImuSample {
+            t,
+            ax: (i % 3 != 0).then(|| x(10.0)),
+            ay: x(10.0),
+            az: (i % 5 != 0).then(|| x(10.0)),
+            gx: Some(x(1.0)),
+            gy: (i % 7 != 0).then(|| x(1.0)),
+            gz: x(1.0),
+        });
+        if i % 3 == 0 {
+            log.wheels.push(WheelSample {
+                t: t + 0.001,
+                speed: [x(30.0), x(30.0), x(30.0), x(30.0)],
+            });
+            let angle = if i % 2 == 0 {
+                SteerAngle::RoadWheels([x(0.3), x(0.3), x(0.3), x(0.3)])
+            } else {
+                SteerAngle::SteeringWheel(x(5.0))
+            };
+            log.steering.push(SteeringSample {
+                t: t + 0.002,
+                angle,
+            });
+        }
+        if i % 25 == 0 {
+            log.gps.push(GpsFix {
+                t: t + 0.003,
+                lat: 59.65 + x(1e-3),
+                lon: 17.94 + x(1e-3),
+                alt: (i % 2 == 0).then(|| 40.0 + x(1.0)),
+                course: Some(x(180.0).abs()),
+                speed: (i % 3 != 0).then(|| x(30.0).abs()),
+                hacc: Some(x(3.0).abs() + 0.1),
+            });
+            log.road.push(RoadSample {
+                t: t + 0.004,
+                bank: x(0.1),
+                slope: x(0.1),
+            });
+        }
+        if i % 10 == 0 {
+            log.truth.push(RefSample {
+                t: t + 0.005,
+                lat: 59.65 + x(1e-3),
+                lon: 17.94 + x(1e-3),
+                alt: Some(x(50.0)),
+                vx: Some(x(30.0)),
+                vy: (i % 20 == 0).then(|| x(1.0)),
+                yaw: Some(x(180.0)),
+                yaw_rate: Some(x(1.0)),
+            });
+        }
+    }
+    log
+}
+
+#[test]
+fn write_log_json_round_trips_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    for (k, unit) in [WheelUnit::AngularRadPerS, WheelUnit::LinearMPerS]
+        .into_iter()
+        .enumerate()
+    {
+        let log = random_log(7 + k as u64, 600, unit);
+        let p = dir.path().join(format!("log{k}.mcap"));
+        write_log(&log, &p, false, false).unwrap();
+        let back = read_log(&p, &opts()).unwrap();
+        assert_eq!(back.imu, log.imu);
+        assert_eq!(back.wheel_unit, log.wheel_unit);
+        assert_eq!(back.wheels, log.wheels);
+        assert_eq!(back.steering, log.steering);
+        assert_eq!(back.gps, log.gps);
+        assert_eq!(back.road, log.road);
+        assert_eq!(back.truth, log.truth);
+        assert!(back.warnings.is_empty() && back.bad_rows.is_empty());
+    }
+}
+
+#[test]
+fn write_log_ros2_round_trips_imu_and_gps_through_cdr() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = random_log(11, 400, WheelUnit::AngularRadPerS);
+    let p = dir.path().join("ros2.mcap");
+    write_log(&log, &p, false, true).unwrap();
+    let back = read_log(&p, &opts()).unwrap();
+    // Stamps are whole nanoseconds: |Δt| ≤ 0.5 ns + rounding of t ≈ 1000 s.
+    let tol = 0.6e-9;
+    assert_eq!(back.imu.len(), log.imu.len());
+    for (a, b) in back.imu.iter().zip(&log.imu) {
+        assert!((a.t - b.t).abs() <= tol, "{} {}", a.t, b.t);
+        assert_eq!(ImuSample { t: b.t, ..*a }, *b);
+    }
+    assert_eq!(back.gps.len(), log.gps.len());
+    for (a, b) in back.gps.iter().zip(&log.gps) {
+        assert!((a.t - b.t).abs() <= tol);
+        assert_eq!((a.lat, a.lon, a.alt), (b.lat, b.lon, b.alt));
+        // hacc → covariance hacc² → sqrt((hacc² + hacc²)/2): exact in IEEE arithmetic.
+        assert_eq!(a.hacc, b.hacc);
+        assert_eq!((a.course, a.speed), (None, None));
+    }
+    assert_eq!(back.wheels, log.wheels);
+    assert_eq!(back.steering, log.steering);
+    assert_eq!(back.road, log.road);
+    assert_eq!(back.truth, log.truth);
+    // The channels are what ROS 2 tools expect.
+    let bytes = std::fs::read(&p).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let enc: BTreeMap<String, (String, String, String)> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let s = c.schema.as_ref().unwrap();
+            (
+                c.topic.clone(),
+                (
+                    c.message_encoding.clone(),
+                    s.name.clone(),
+                    s.encoding.clone(),
+                ),
+            )
+        })
+        .collect();
+    assert_eq!(
+        enc["/imu"],
+        ("cdr".into(), "sensor_msgs/msg/Imu".into(), "ros2msg".into())
+    );
+    assert_eq!(
+        enc["/gps"],
+        (
+            "cdr".into(),
+            "sensor_msgs/msg/NavSatFix".into(),
+            "ros2msg".into()
+        )
+    );
+    assert_eq!(enc["/wheels"].0, "json");
+}
+
+#[test]
+fn write_log_never_overwrites_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x.mcap");
+    std::fs::write(&p, b"keep").unwrap();
+    let log = random_log(1, 30, WheelUnit::AngularRadPerS);
+    let e = write_log(&log, &p, false, false).unwrap_err();
+    assert!(matches!(e, Error::OutputExists { .. }), "{e}");
+    assert_eq!(std::fs::read(&p).unwrap(), b"keep");
+    write_log(&log, &p, true, false).unwrap();
+    assert!(read_log(&p, &opts()).is_ok());
+}
+
+// ------------------------------------------------------------- bad input
+
+/// One channel to write: topic, message encoding, schema (name, encoding)
+/// or none, messages (log time ns, data).
+type Chan = (
+    &'static str,
+    &'static str,
+    Option<(&'static str, &'static str)>,
+    Vec<(u64, Vec<u8>)>,
+);
+
+/// Writes an MCAP with the `mcap` crate: (topic, message encoding, schema
+/// (name, encoding) or none, [(log time ns, data)]).
+fn make_mcap(channels: &[Chan], compression: Option<mcap::Compression>) -> Vec<u8> {
+    let mut buf = Cursor::new(Vec::new());
+    {
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .create(&mut buf)
+            .unwrap();
+        let mut msgs = Vec::new();
+        for (topic, enc, schema, data) in channels {
+            let sid = match schema {
+                Some((name, senc)) => w.add_schema(name, senc, b"{}").unwrap(),
+                None => 0,
+            };
+            let ch = w.add_channel(sid, topic, enc, &BTreeMap::new()).unwrap();
+            for (t, d) in data {
+                msgs.push((*t, ch, d.clone()));
+            }
+        }
+        msgs.sort_by_key(|m| (m.0, m.1));
+        for (t, ch, d) in msgs {
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: ch,
+                    sequence: 0,
+                    log_time: t,
+                    publish_time: t,
+                },
+                &d,
+            )
+            .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    buf.into_inner()
+}
+
+const JS: Option<(&str, &str)> = Some(("x", "jsonschema"));
+
+/// A minimal valid JSON log: 10 messages per required stream, 0.1 s apart;
+/// the IMU messages from `imu` (index → JSON text).
+fn json_log(imu: impl Fn(usize) -> String) -> Vec<Chan> {
+    let at = |i: usize| 1_000_000_000 + i as u64 * 100_000_000;
+    let series =
+        |f: &dyn Fn(usize) -> String| (0..10).map(|i| (at(i), f(i).into_bytes())).collect();
+    vec![
+        ("/imu", "json", JS, series(&imu)),
+        (
+            "/wheels",
+            "json",
+            JS,
+            series(&|_| r#"{"v_fl":1,"v_fr":1,"v_rl":1,"v_rr":1}"#.into()),
+        ),
+        (
+            "/steering",
+            "json",
+            None,
+            series(&|_| r#"{"sw":0.5}"#.into()),
+        ),
+        (
+            "/gps",
+            "json",
+            JS,
+            series(&|_| r#"{"lat":59.6,"lon":17.9}"#.into()),
+        ),
+    ]
+}
+
+fn good_imu(i: usize) -> String {
+    format!(r#"{{"ay":{i},"gz":0.25,"extra":[1,{{"a":"b"}}]}}"#)
+}
+
+fn write_tmp(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+fn mcap_error(e: Error) -> (u64, String) {
+    match e {
+        Error::Mcap {
+            offset, message, ..
+        } => (offset, message),
+        e => panic!("expected an MCAP error, got {e}"),
+    }
+}
+
+#[test]
+fn minimal_json_log_reads_with_log_time_and_ignores_unknown_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "a.mcap", &make_mcap(&json_log(good_imu), None));
+    let log = read_log(&p, &opts()).unwrap();
+    assert_eq!(log.imu.len(), 10);
+    assert_eq!(log.imu[3].t, 1.3);
+    assert_eq!(log.imu[3].ay, 3.0);
+    assert_eq!(log.imu[3].ax, None);
+    assert_eq!(log.steering[0].angle, SteerAngle::SteeringWheel(0.5));
+}
+
+#[test]
+fn truncated_file_keeps_whole_messages_and_warns_with_offset() {
+    let full_path = fixture("rav4-10s-json-zstd.mcap");
+    let bytes = std::fs::read(&full_path).unwrap();
+    let full = read_log(&full_path, &opts()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for frac in [0.35, 0.67, 0.999] {
+        let cut = (bytes.len() as f64 * frac) as usize;
+        let p = write_tmp(dir.path(), "cut.mcap", &bytes[..cut]);
+        let log = read_log(&p, &opts()).unwrap();
+        // The 11 chunks fill about the first 2/3 of the file; message
+        // indexes and the summary come after them.
+        if frac < 0.5 {
+            assert!(log.imu.len() < full.imu.len());
+        }
+        assert!(!log.imu.is_empty());
+        // What was read is exactly the start of each stream.
+        assert_eq!(log.imu[..], full.imu[..log.imu.len()]);
+        assert_eq!(log.gps[..], full.gps[..log.gps.len()]);
+        assert_eq!(log.wheels[..], full.wheels[..log.wheels.len()]);
+        let w = log.warnings.join("\n");
+        assert!(w.contains("truncated"), "{w}");
+        assert!(w.contains(&format!("byte offset {cut}")), "{w}");
+    }
+}
+
+#[test]
+fn crc_mismatch_is_an_error_with_offset() {
+    // Uncompressed chunks: change one digit of a JSON number, which still
+    // parses; only the chunk CRC can tell.
+    let mut bytes = make_mcap(&json_log(good_imu), None);
+    let pos = bytes.windows(5).position(|w| w == b"\"gz\":").unwrap() + 7; // the `2` of 0.25
+    assert_eq!(bytes[pos], b'2');
+    bytes[pos] = b'3';
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "crc.mcap", &bytes);
+    let (offset, message) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(message.contains("CRC"), "{message}");
+    assert!(
+        offset as usize > pos && offset as usize <= bytes.len(),
+        "{offset}"
+    );
+    // The same corruption in a zstd file.
+    let mut z = make_mcap(&json_log(good_imu), Some(mcap::Compression::Zstd));
+    let mid = z.len() / 3;
+    z[mid] ^= 0x55;
+    let p = write_tmp(dir.path(), "crc2.mcap", &z);
+    assert!(read_log(&p, &opts()).is_err());
+}
+
+#[test]
+fn unsupported_encoding_on_a_wanted_topic_names_topic_and_encoding() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(good_imu);
+    chans[0].1 = "protobuf";
+    chans[0].2 = Some(("pkg.Imu", "protobuf"));
+    let p = write_tmp(dir.path(), "pb.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(m.contains("`/imu`") && m.contains("protobuf"), "{m}");
+    // CDR, but not an IMU message.
+    let mut chans = json_log(good_imu);
+    chans[0].1 = "cdr";
+    chans[0].2 = Some(("geometry_msgs/msg/Twist", "ros2msg"));
+    let p = write_tmp(dir.path(), "twist.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(
+        m.contains("`/imu`") && m.contains("geometry_msgs/msg/Twist"),
+        "{m}"
+    );
+    // The same encodings on a topic that is not wanted are ignored.
+    let mut chans = json_log(good_imu);
+    chans.push((
+        "/camera",
+        "protobuf",
+        Some(("x", "protobuf")),
+        vec![(5, vec![1, 2])],
+    ));
+    let p = write_tmp(dir.path(), "ok.mcap", &make_mcap(&chans, None));
+    assert!(read_log(&p, &opts()).is_ok());
+}
+
+#[test]
+fn message_that_does_not_decode_names_topic_time_and_field_or_is_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_imu = |i: usize| {
+        if i == 4 {
+            r#"{"ay":"abc","gz":0.25}"#.to_string()
+        } else {
+            good_imu(i)
+        }
+    };
+    let p = write_tmp(dir.path(), "bad.mcap", &make_mcap(&json_log(bad_imu), None));
+    let (offset, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(m.contains("`/imu`"), "{m}");
+    assert!(m.contains("1.400000000 s"), "{m}");
+    assert!(m.contains("`ay`"), "{m}");
+    assert!(offset > 0);
+    let skip = ReadOptions {
+        skip_bad_rows: true,
+        ..ReadOptions::default()
+    };
+    let log = read_log(&p, &skip).unwrap();
+    assert_eq!(log.imu.len(), 9);
+    assert_eq!(log.bad_rows.get("imu"), Some(&1));
+    assert!(
+        log.warnings.iter().any(|w| w.contains("1 imu message")),
+        "{:?}",
+        log.warnings
+    );
+    // A required field missing, and a message that is not an object.
+    for text in [r#"{"ay":1}"#, "[1,2]", "{\"ay\":1,"] {
+        let f = |i: usize| {
+            if i == 2 {
+                text.to_string()
+            } else {
+                good_imu(i)
+            }
+        };
+        let p = write_tmp(dir.path(), "bad2.mcap", &make_mcap(&json_log(f), None));
+        let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+        assert!(m.contains("1.200000000 s"), "{text}: {m}");
+        if text == r#"{"ay":1}"# {
+            assert!(m.contains("`gz`: missing"), "{m}");
+        }
+    }
+}
+
+#[test]
+fn cdr_message_that_does_not_decode_names_the_field() {
+    use rcv_est::io::mcap::ros2;
+    let imu = ros2::Imu::default();
+    let good = ros2::encode(&imu).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(good_imu);
+    chans[0].1 = "cdr";
+    chans[0].2 = Some(("sensor_msgs/msg/Imu", "ros2msg"));
+    for (i, m) in chans[0].3.iter_mut().enumerate() {
+        m.1 = good.clone();
+        if i == 5 {
+            // Cut inside angular_velocity, which starts after the 4-byte
+            // header at 8 (stamp) + 4 + 1 (frame_id "", padded to 16)
+            // + 32 (orientation) + 72 (covariance) = 120: 12 of its 24 bytes.
+            m.1.truncate(4 + 132);
+        }
+    }
+    let p = write_tmp(dir.path(), "cdr.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(
+        m.contains("`angular_velocity`") && m.contains("1.500000000 s"),
+        "{m}"
+    );
+    // A frame_id claiming 4 GB is refused before anything is allocated.
+    let mut huge = good.clone();
+    huge[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
+    for m in chans[0].3.iter_mut() {
+        m.1 = huge.clone();
+    }
+    let p = write_tmp(dir.path(), "cdr2.mcap", &make_mcap(&chans, None));
+    let (_, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+    assert!(m.contains("`header`") && m.contains("frame_id"), "{m}");
+}
+
+#[test]
+fn required_topic_missing_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(good_imu);
+    chans.remove(1);
+    let p = write_tmp(dir.path(), "nowheels.mcap", &make_mcap(&chans, None));
+    match read_log(&p, &opts()).unwrap_err() {
+        Error::BadLog { message, .. } => {
+            assert!(message.contains("`/wheels`"), "{message}");
+            assert!(message.contains("`/steering` (json)"), "{message}");
+        }
+        e => panic!("{e}"),
+    }
+    // Without GPS: dead reckoning, with a warning (as for CSV logs).
+    let mut chans = json_log(good_imu);
+    chans.remove(3);
+    let p = write_tmp(dir.path(), "nogps.mcap", &make_mcap(&chans, None));
+    let log = read_log(&p, &opts()).unwrap();
+    assert!(log.gps.is_empty());
+    assert!(log
+        .warnings
+        .iter()
+        .any(|w| w.contains("`/gps`") && w.contains("dead reckoning")));
+}
+
+#[test]
+fn json_fields_follow_the_csv_rules_for_degrees_and_steering() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(|_| r#"{"ay":1,"gz_deg_s":90}"#.to_string());
+    chans[2].3 = (0..10)
+        .map(|i| {
+            (
+                1_000_000_000 + i * 100_000_000,
+                br#"{"d_fl":0.1,"d_fr":0.2,"sw":3}"#.to_vec(),
+            )
+        })
+        .collect();
+    let p = write_tmp(dir.path(), "deg.mcap", &make_mcap(&chans, None));
+    let log = read_log(&p, &opts()).unwrap();
+    assert_eq!(log.imu[0].gz, std::f64::consts::FRAC_PI_2);
+    assert_eq!(
+        log.steering[0].angle,
+        SteerAngle::RoadWheels([0.1, 0.2, 0.0, 0.0])
+    );
+}
+
+#[test]
+fn out_of_order_messages_are_sorted_by_their_stamps() {
+    let dir = tempfile::tempdir().unwrap();
+    // IMU stamps (the `t` field) run backwards while log times run forwards.
+    let imu = |i: usize| format!(r#"{{"t":{},"ay":{i},"gz":0}}"#, 1.9 - i as f64 * 0.1);
+    let p = write_tmp(dir.path(), "order.mcap", &make_mcap(&json_log(imu), None));
+    let log = read_log(&p, &opts()).unwrap();
+    let t: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
+    assert!(t.windows(2).all(|w| w[0] < w[1]), "{t:?}");
+    assert_eq!(log.imu[0].ay, 9.0);
+    assert!(
+        log.warnings.iter().any(|w| w.contains("sorted")),
+        "{:?}",
+        log.warnings
+    );
+}
+
+/// MCAP magic + a header record.
+fn magic_and_header() -> Vec<u8> {
+    let mut b = b"\x89MCAP0\r\n".to_vec();
+    b.push(0x01);
+    b.extend_from_slice(&8u64.to_le_bytes());
+    b.extend_from_slice(&0u32.to_le_bytes());
+    b.extend_from_slice(&0u32.to_le_bytes());
+    b
+}
+
+#[test]
+fn huge_record_length_is_an_error_not_an_allocation() {
+    let dir = tempfile::tempdir().unwrap();
+    for opcode in [0x05u8, 0x06, 0x03, 0x0F, 0x02] {
+        let mut b = magic_and_header();
+        b.push(opcode);
+        b.extend_from_slice(&(1u64 << 60).to_le_bytes());
+        b.extend_from_slice(&[0u8; 64]);
+        let p = write_tmp(dir.path(), "huge.mcap", &b);
+        let (offset, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+        assert!(offset <= b.len() as u64, "{opcode}: {offset} {m}");
+        assert!(!m.contains("decoder failed"), "{opcode}: {m}");
+    }
+}
+
+#[test]
+fn not_an_mcap_file() {
+    let dir = tempfile::tempdir().unwrap();
+    for bytes in [
+        &b""[..],
+        b"\x89MCA",
+        b"hello, this is not an mcap file at all",
+    ] {
+        let p = write_tmp(dir.path(), "x.mcap", bytes);
+        let (offset, m) = mcap_error(read_log(&p, &opts()).unwrap_err());
+        assert_eq!(offset, 0);
+        assert!(m.contains("not an MCAP file"), "{m}");
+    }
+}
+
+fn small_valid() -> Vec<u8> {
+    let mut chans = json_log(good_imu);
+    for c in chans.iter_mut() {
+        c.3.truncate(3);
+    }
+    make_mcap(&chans, Some(mcap::Compression::Lz4))
+}
+
+fn read_bytes_no_panic(bytes: &[u8]) -> Result<(), TestCaseError> {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "f.mcap", bytes);
+    if let Err(e) = read_log(&p, &opts()) {
+        prop_assert!(!e.to_string().contains("decoder failed"), "{}", e);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes_are_an_error_never_a_panic(
+        body in proptest::collection::vec(any::<u8>(), 0..600),
+        with_magic in any::<bool>(),
+    ) {
+        let mut b = if with_magic { magic_and_header() } else { Vec::new() };
+        b.extend_from_slice(&body);
+        read_bytes_no_panic(&b)?;
+    }
+
+    #[test]
+    fn mutated_files_are_an_error_never_a_panic(
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
+        cut in any::<prop::sample::Index>(),
+        do_cut in any::<bool>(),
+    ) {
+        let mut b = small_valid();
+        for (i, v) in edits {
+            let k = i.index(b.len());
+            b[k] = v;
+        }
+        if do_cut {
+            b.truncate(cut.index(b.len()));
+        }
+        read_bytes_no_panic(&b)?;
+    }
+}
+
+// ---------------------------------------------------------- estimates.mcap
+
+fn some_rows() -> (Vec<EstimateRow>, Vec<GpsFix>) {
+    let rows: Vec<EstimateRow> = (0..50)
+        .map(|i| {
+            let mut v = [0.0; 16];
+            for (k, x) in v.iter_mut().enumerate() {
+                *x = (i * 16 + k) as f64 * 0.37 + 0.1;
+            }
+            v[0] = 100.0 + i as f64 * 0.01;
+            v[3] = 59.65 + i as f64 * 1e-6;
+            v[4] = 17.94;
+            EstimateRow::from_values(v)
+        })
+        .collect();
+    let gps = (0..5)
+        .map(|i| GpsFix {
+            t: 100.0 + i as f64 * 0.1,
+            lat: 59.65,
+            lon: 17.94,
+            alt: Some(40.0),
+            course: None,
+            speed: None,
+            hacc: (i % 2 == 0).then_some(2.0),
+        })
+        .collect();
+    (rows, gps)
+}
+
+#[test]
+fn estimates_mcap_reads_back_with_our_reader() {
+    let (mut rows, gps) = some_rows();
+    rows[3].sd_yaw = f64::NAN;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("estimates.mcap");
+    write_estimates_mcap(&p, &rows, &gps, false).unwrap();
+    let mut back = read_estimates_mcap(&p).unwrap();
+    assert!(back[3].sd_yaw.is_nan());
+    (back[3].sd_yaw, rows[3].sd_yaw) = (0.0, 0.0);
+    assert_eq!(back, rows);
+    assert!(write_estimates_mcap(&p, &rows, &gps, false).is_err());
+}
+
+const PY_READER: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+out = {}
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    for schema, channel, message in r.iter_messages():
+        d = out.setdefault(channel.topic, {"n": 0, "schema": schema.name, "enc": schema.encoding, "msgs": []})
+        d["n"] += 1
+        if len(d["msgs"]) < 3:
+            d["msgs"].append({"log_time": message.log_time, "data": json.loads(message.data)})
+print(json.dumps(out))
+"#;
+
+#[test]
+fn estimates_mcap_reads_back_with_the_python_mcap_reader() {
+    if !python_has("mcap.reader") {
+        return;
+    }
+    let (rows, gps) = some_rows();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("estimates.mcap");
+    write_estimates_mcap(&p, &rows, &gps, false).unwrap();
+    let out = std::process::Command::new("python3")
+        .args(["-c", PY_READER])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["/estimate"]["n"], 50);
+    assert_eq!(v["/estimate"]["schema"], "rcv_est.Estimate");
+    assert_eq!(v["/estimate"]["enc"], "jsonschema");
+    let first = &v["/estimate"]["msgs"][0];
+    assert_eq!(first["log_time"], 100_000_000_000u64);
+    assert_eq!(first["data"]["x"].as_f64(), Some(rows[0].x));
+    assert_eq!(
+        first["data"]["sd_yaw_rate"].as_f64(),
+        Some(rows[0].sd_yaw_rate)
+    );
+    assert_eq!(v["/estimate/fix"]["n"], 50);
+    assert_eq!(v["/estimate/fix"]["schema"], "foxglove.LocationFix");
+    let fix = &v["/estimate/fix"]["msgs"][1]["data"];
+    assert_eq!(fix["timestamp"]["sec"], 100);
+    assert_eq!(fix["timestamp"]["nsec"], 10_000_000);
+    assert_eq!(fix["latitude"].as_f64(), Some(rows[1].lat));
+    assert_eq!(fix["position_covariance_type"], 2);
+    let var = 0.5 * (rows[1].sd_x.powi(2) + rows[1].sd_y.powi(2));
+    assert_eq!(fix["position_covariance"][0].as_f64(), Some(var));
+    assert_eq!(fix["position_covariance"][4].as_f64(), Some(var));
+    assert_eq!(fix["position_covariance"].as_array().unwrap().len(), 9);
+    assert_eq!(v["/gps/raw"]["n"], 5);
+    let raw = &v["/gps/raw"]["msgs"];
+    assert_eq!(raw[0]["data"]["position_covariance"][0].as_f64(), Some(4.0));
+    assert_eq!(raw[0]["data"]["position_covariance_type"], 2);
+    assert_eq!(raw[1]["data"]["position_covariance_type"], 0);
+}
+
+// ------------------------------------------------------------ sample log
+
+/// The comma2k19 RAV4 CSV log as a [`Log`], parsed here directly.
+fn rav4_from_csv(dir: &Path) -> Log {
+    let cols = |s: &str| -> BTreeMap<String, Vec<f64>> {
+        let (header, rows) = read_numeric_csv(&dir.join(format!("{s}.csv")));
+        header
+            .iter()
+            .enumerate()
+            .map(|(i, h)| (h.clone(), rows.iter().map(|r| r[i]).collect()))
+            .collect()
+    };
+    let (imu, wh, st, gps, tr) = (
+        cols("imu"),
+        cols("wheels"),
+        cols("steering"),
+        cols("gps"),
+        cols("truth"),
+    );
+    Log {
+        imu: (0..imu["t"].len())
+            .map(|i| ImuSample {
+                t: imu["t"][i],
+                ax: Some(imu["ax"][i]),
+                ay: imu["ay"][i],
+                az: Some(imu["az"][i]),
+                gx: Some(imu["gx"][i]),
+                gy: Some(imu["gy"][i]),
+                gz: imu["gz"][i],
+            })
+            .collect(),
+        wheel_unit: WheelUnit::LinearMPerS,
+        wheels: (0..wh["t"].len())
+            .map(|i| WheelSample {
+                t: wh["t"][i],
+                speed: [wh["v_fl"][i], wh["v_fr"][i], wh["v_rl"][i], wh["v_rr"][i]],
+            })
+            .collect(),
+        steering: (0..st["t"].len())
+            .map(|i| SteeringSample {
+                t: st["t"][i],
+                angle: SteerAngle::SteeringWheel(st["sw"][i]),
+            })
+            .collect(),
+        gps: (0..gps["t"].len())
+            .map(|i| GpsFix {
+                t: gps["t"][i],
+                lat: gps["lat"][i],
+                lon: gps["lon"][i],
+                alt: Some(gps["alt"][i]),
+                course: Some(gps["course"][i]),
+                speed: Some(gps["speed"][i]),
+                hacc: None,
+            })
+            .collect(),
+        truth: (0..tr["t"].len())
+            .map(|i| RefSample {
+                t: tr["t"][i],
+                lat: tr["lat"][i],
+                lon: tr["lon"][i],
+                alt: Some(tr["alt"][i]),
+                vx: Some(tr["vx"][i]),
+                vy: Some(tr["vy"][i]),
+                yaw: Some(tr["yaw"][i]),
+                yaw_rate: Some(tr["yaw_rate"][i]),
+            })
+            .collect(),
+        ..Log::default()
+    }
+}
+
+/// Makes sample-logs/comma2k19-rav4.mcap with `write_log` (JSON channels,
+/// zstd) from the CSV log in sample-logs/comma2k19-rav4 or
+/// /work/shared/data/comma2k19-rav4. A generator, not a check.
+#[test]
+#[ignore = "writes sample-logs/comma2k19-rav4.mcap; run with --ignored"]
+fn convert_sample_log() {
+    let dir = [
+        root().join("sample-logs/comma2k19-rav4"),
+        PathBuf::from("/work/shared/data/comma2k19-rav4"),
+    ]
+    .into_iter()
+    .find(|d| d.join("imu.csv").is_file())
+    .expect("the RAV4 CSV log");
+    let log = rav4_from_csv(&dir);
+    write_log(
+        &log,
+        &root().join("sample-logs/comma2k19-rav4.mcap"),
+        true,
+        false,
+    )
+    .unwrap();
+}
+
+#[test]
+fn sample_log_mcap_has_the_rav4_log() {
+    let log = read_log(&root().join("sample-logs/comma2k19-rav4.mcap"), &opts()).unwrap();
+    // Row counts of the CSV files (wc -l minus the header).
+    assert_eq!(log.imu.len(), 6256);
+    assert_eq!(log.wheels.len(), 4974);
+    assert_eq!(log.steering.len(), 4974);
+    assert_eq!(log.gps.len(), 579);
+    assert_eq!(log.truth.len(), 1200);
+    // First rows of imu.csv and gps.csv, as text in the files.
+    assert_eq!(
+        log.imu[0],
+        ImuSample {
+            t: 46408.580034,
+            ax: Some(1.074371),
+            ay: 0.129211,
+            az: Some(9.544968),
+            gx: Some(-0.018326),
+            gy: Some(-0.005814),
+            gz: -0.003723,
+        }
+    );
+    let g = log.gps[0];
+    assert_eq!(
+        (g.t, g.lat, g.lon),
+        (46408.654976, 37.7209977, -122.4723053)
+    );
+    assert_eq!(
+        (g.alt, g.speed, g.course),
+        (Some(33.37), Some(7.823), Some(2.136))
+    );
+    assert_eq!(log.wheel_unit, WheelUnit::LinearMPerS);
+    if let Some(dir) = [
+        root().join("sample-logs/comma2k19-rav4"),
+        PathBuf::from("/work/shared/data/comma2k19-rav4"),
+    ]
+    .into_iter()
+    .find(|d| d.join("imu.csv").is_file())
+    {
+        let csv = rav4_from_csv(&dir);
+        assert_eq!(log.imu, csv.imu);
+        assert_eq!(log.wheels, csv.wheels);
+        assert_eq!(log.steering, csv.steering);
+        assert_eq!(log.gps, csv.gps);
+        assert_eq!(log.truth, csv.truth);
+    }
+}
+
+/// Each Python-made fixture read by the MCAP reader equals the same data
+/// read from CSV by the CSV reader (times within 1 ns where they come from
+/// integer nanoseconds; course/speed absent where GPS came as NavSatFix).
+#[test]
+fn python_fixtures_equal_the_csv_reader() {
+    let csv = rcv_est::io::csv::read_log_dir(&fixture("rav4-10s"), &opts()).unwrap();
+    for (name, exact_t, ros2) in [
+        ("rav4-10s-json-zstd.mcap", true, false),
+        ("rav4-10s-json-lz4-noindex.mcap", false, false),
+        ("rav4-10s-ros2.mcap", false, true),
+    ] {
+        let mut m = read_log(&fixture(name), &opts()).unwrap();
+        let snap = |t: &mut f64, want: f64| {
+            assert!((*t - want).abs() <= 1e-9, "{name}: t {t} vs {want}");
+            if !exact_t {
+                *t = want;
+            }
+        };
+        for (a, b) in m.imu.iter_mut().zip(&csv.imu) {
+            snap(&mut a.t, b.t);
+        }
+        for (a, b) in m.wheels.iter_mut().zip(&csv.wheels) {
+            snap(&mut a.t, b.t);
+        }
+        for (a, b) in m.steering.iter_mut().zip(&csv.steering) {
+            snap(&mut a.t, b.t);
+        }
+        for (a, b) in m.gps.iter_mut().zip(&csv.gps) {
+            snap(&mut a.t, b.t);
+            if ros2 {
+                (a.course, a.speed) = (b.course, b.speed);
+            }
+        }
+        for (a, b) in m.truth.iter_mut().zip(&csv.truth) {
+            snap(&mut a.t, b.t);
+        }
+        assert_eq!(m.imu, csv.imu, "{name}");
+        assert_eq!(m.wheel_unit, csv.wheel_unit, "{name}");
+        assert_eq!(m.wheels, csv.wheels, "{name}");
+        assert_eq!(m.steering, csv.steering, "{name}");
+        assert_eq!(m.gps, csv.gps, "{name}");
+        assert_eq!(m.road, csv.road, "{name}");
+        assert_eq!(m.truth, csv.truth, "{name}");
+    }
+}
+
+/// True if python3 can import `module`; with env CI set, a missing module
+/// fails the test instead of skipping it.
+fn python_has(module: &str) -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but python3 cannot import `{module}` (pip install mcap mcap-ros2-support)"
+        );
+        eprintln!("skipped: python3 cannot import `{module}` (pip install mcap mcap-ros2-support)");
+    }
+    ok
+}
+
+const PY_ROS2_DECODE: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+out = {"imu": [], "gps": []}
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, m in r.iter_decoded_messages(topics=["/imu", "/gps"]):
+        st = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if channel.topic == "/imu":
+            out["imu"].append([st, m.linear_acceleration.y, m.angular_velocity.z, m.orientation.w])
+        else:
+            out["gps"].append([st, m.latitude, m.longitude, m.status.status,
+                               m.position_covariance[0], m.position_covariance_type])
+print(json.dumps(out))
+"#;
+
+/// `write_log --ros2` output decoded by the independent Python ROS 2
+/// decoder (mcap-ros2-support parses our .msg schema text itself).
+#[test]
+fn ros2_output_decodes_with_python_mcap_ros2() {
+    if !python_has("mcap_ros2.decoder") {
+        return;
+    }
+    let log = random_log(5, 200, WheelUnit::AngularRadPerS);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("ros2.mcap");
+    write_log(&log, &p, false, true).unwrap();
+    let out = std::process::Command::new("python3")
+        .args(["-c", PY_ROS2_DECODE])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let imu = v["imu"].as_array().unwrap();
+    assert_eq!(imu.len(), log.imu.len());
+    for (row, s) in imu.iter().zip(&log.imu) {
+        let r: Vec<f64> = row
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!((r[0] - s.t).abs() < 1e-6);
+        assert_eq!((r[1], r[2], r[3]), (s.ay, s.gz, 1.0));
+    }
+    let gps = v["gps"].as_array().unwrap();
+    assert_eq!(gps.len(), log.gps.len());
+    for (row, g) in gps.iter().zip(&log.gps) {
+        let r: Vec<f64> = row
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!((r[1], r[2], r[3]), (g.lat, g.lon, 0.0));
+        assert_eq!(r[4], g.hacc.unwrap().powi(2));
+        assert_eq!(r[5], 1.0);
+    }
+}
+
+// ------------------------------------------------------------ benchmarks
+
+/// Writes a large MCAP for the read benchmark (not a check): env
+/// RCV_EST_BENCH_MCAP = path, RCV_EST_BENCH_MB = size in MB (default 1000),
+/// RCV_EST_BENCH_BLOB_KB = size of a 10 Hz `/camera` message of random
+/// (incompressible) bytes that the reader must skip (0 = none, all sensor
+/// JSON). Sensors at 100 Hz (IMU), 50 Hz (wheels, steering), 10 Hz (GPS).
+#[test]
+#[ignore = "benchmark input generator; run with --ignored and RCV_EST_BENCH_MCAP"]
+fn bench_generate_big_mcap() {
+    let Some(path) = std::env::var_os("RCV_EST_BENCH_MCAP") else {
+        return;
+    };
+    let env = |k: &str, d: u64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let target = env("RCV_EST_BENCH_MB", 1000) * 1_000_000;
+    let blob_kb = env("RCV_EST_BENCH_BLOB_KB", 0) as usize;
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .create(file)
+        .unwrap();
+    let none = BTreeMap::new();
+    let mut ch = BTreeMap::new();
+    for t in ["/imu", "/wheels", "/steering", "/gps", "/camera"] {
+        let s = w.add_schema(t, "jsonschema", b"{}").unwrap();
+        let enc = if t == "/camera" { "raw" } else { "json" };
+        ch.insert(t, w.add_channel(s, t, enc, &none).unwrap());
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut blob = vec![0u8; blob_kb * 1024];
+    let mut written: u64 = 0;
+    let mut i: u64 = 0;
+    while written < target {
+        let t = 1000.0 + i as f64 * 0.01;
+        let ns = (t * 1e9) as u64;
+        let mut put = |topic: &str, data: &[u8], written: &mut u64| {
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: ch[topic],
+                    sequence: i as u32,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                data,
+            )
+            .unwrap();
+            *written += data.len() as u64 + 31;
+        };
+        let mut r = || rng.random_range(-10.0..10.0f64);
+        let imu = format!(
+            r#"{{"t":{t},"ax":{},"ay":{},"az":{},"gx":{},"gy":{},"gz":{}}}"#,
+            r(),
+            r(),
+            r(),
+            r(),
+            r(),
+            r()
+        );
+        put("/imu", imu.as_bytes(), &mut written);
+        if i % 2 == 0 {
+            let wh = format!(
+                r#"{{"t":{t},"v_fl":{},"v_fr":{},"v_rl":{},"v_rr":{}}}"#,
+                r(),
+                r(),
+                r(),
+                r()
+            );
+            put("/wheels", wh.as_bytes(), &mut written);
+            let st = format!(r#"{{"t":{t},"sw":{}}}"#, r());
+            put("/steering", st.as_bytes(), &mut written);
+        }
+        if i % 10 == 0 {
+            let g = format!(
+                r#"{{"t":{t},"lat":{},"lon":{},"alt":{}}}"#,
+                59.0 + r() * 1e-3,
+                17.0 + r() * 1e-3,
+                r()
+            );
+            put("/gps", g.as_bytes(), &mut written);
+            if blob_kb > 0 {
+                rng.fill(&mut blob[..]);
+                put("/camera", &blob, &mut written);
+            }
+        }
+        i += 1;
+    }
+    w.finish().unwrap();
+}
+
+/// Reads RCV_EST_BENCH_MCAP with `read_log` and prints throughput (not a
+/// check: run in release under `/usr/bin/time -v` for the peak RSS).
+#[test]
+#[ignore = "benchmark; run with --ignored and RCV_EST_BENCH_MCAP"]
+fn bench_read_big_mcap() {
+    let Some(path) = std::env::var_os("RCV_EST_BENCH_MCAP") else {
+        return;
+    };
+    let path = PathBuf::from(path);
+    let size = std::fs::metadata(&path).unwrap().len() as f64;
+    let start = std::time::Instant::now();
+    let log = read_log(&path, &opts()).unwrap();
+    let s = start.elapsed().as_secs_f64();
+    let n: usize = log.sample_counts().values().sum();
+    eprintln!(
+        "BENCH {}: {:.0} MB in {s:.2} s = {:.0} MB/s; {n} samples decoded = {:.2} M samples/s",
+        path.display(),
+        size / 1e6,
+        size / 1e6 / s,
+        n as f64 / s / 1e6
+    );
+}
+
+#[test]
+fn cli_reports_a_corrupt_mcap_with_exit_1_and_the_byte_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = magic_and_header();
+    b.push(0x05);
+    b.extend_from_slice(&(1u64 << 60).to_le_bytes());
+    let p = write_tmp(dir.path(), "huge.mcap", &b);
+    crate::common::rcv_est()
+        .arg("inspect")
+        .arg(&p)
+        .assert()
+        .code(1)
+        .stderr(predicates::str::contains("huge.mcap: byte offset "));
+    // A truncated file is read, with the warning.
+    let bytes = std::fs::read(fixture("rav4-10s-json-zstd.mcap")).unwrap();
+    let p = write_tmp(dir.path(), "cut.mcap", &bytes[..bytes.len() / 3]);
+    let out = crate::common::rcv_est()
+        .arg("inspect")
+        .arg(&p)
+        .assert()
+        .code(0);
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.get_output().stdout),
+        String::from_utf8_lossy(&out.get_output().stderr)
+    );
+    assert!(
+        text.contains(&format!("byte offset {}", bytes.len() / 3)),
+        "{text}"
+    );
+}
+
+#[test]
+fn inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash() {
+    // An uncompressed chunk of 9 bytes whose one record claims 100 bytes.
+    let mut chunk = Vec::new();
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // start time
+    chunk.extend_from_slice(&0u64.to_le_bytes()); // end time
+    chunk.extend_from_slice(&9u64.to_le_bytes()); // uncompressed size
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // CRC (none)
+    chunk.extend_from_slice(&0u32.to_le_bytes()); // compression "" (none)
+    chunk.extend_from_slice(&9u64.to_le_bytes()); // compressed size
+    chunk.push(0x05);
+    chunk.extend_from_slice(&100u64.to_le_bytes());
+    let mut b = magic_and_header();
+    b.push(0x06);
+    b.extend_from_slice(&(chunk.len() as u64).to_le_bytes());
+    b.extend_from_slice(&chunk);
+    b.extend_from_slice(&[0u8; 200]);
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_tmp(dir.path(), "inner.mcap", &b);
+    // mcap 0.26's LinearReader subtracts the record length from the chunk's
+    // remaining bytes without a check: with overflow checks (debug builds)
+    // that panics, which read_log turns into an error; in release it wraps
+    // and reading goes on into the bytes after the chunk. Either way: an
+    // error, no abort.
+    let e = read_log(&p, &opts()).unwrap_err();
+    assert!(
+        matches!(e, Error::Mcap { .. } | Error::BadLog { .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn mapping_renames_topics_and_fields_with_units() {
+    let toml = r#"
+[imu]
+topic = "/sensors/imu"
+[imu.columns]
+gz = { name = "yaw_rate", unit = "deg/s" }
+ay = "acc_y"
+"#;
+    let mapping =
+        rcv_est::io::mapping::Mapping::from_toml(toml, Path::new("mapping.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut chans = json_log(|_| r#"{"acc_y":2.5,"yaw_rate":180,"gz":7}"#.to_string());
+    chans[0].0 = "/sensors/imu";
+    let p = write_tmp(dir.path(), "mapped.mcap", &make_mcap(&chans, None));
+    let o = ReadOptions {
+        mapping,
+        ..ReadOptions::default()
+    };
+    let log = read_log(&p, &o).unwrap();
+    assert_eq!(log.imu.len(), 10);
+    assert_eq!(log.imu[0].ay, 2.5);
+    // 180 deg/s = π rad/s; the mapped name wins over a field named `gz`.
+    assert!((log.imu[0].gz - std::f64::consts::PI).abs() < 1e-15);
+    // Without the mapping, /sensors/imu is not the IMU topic.
+    assert!(read_log(&p, &opts()).is_err());
+}
