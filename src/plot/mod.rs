@@ -1,1 +1,283 @@
-//! PNG figures. Filled by the accuracy issue.
+//! PNG figures of an estimate against a reference (SPEC section 6).
+//!
+//! [`plot_all`] takes plain data ([`PlotData`]: the estimate rows, an
+//! optional reference, raw GPS fixes, the filter's innovations) and a plain
+//! [`PlotConfig`] and writes one PNG per figure ([`FigureKind`]). Each figure
+//! function is pure apart from writing its own file atomically; loading a
+//! run directory into a [`PlotData`] is in [`load`]. Fonts are embedded
+//! (DejaVu Sans, drawn with ab_glyph), so the figures look the same on every
+//! machine and never need a system font.
+pub mod chi2;
+mod draw;
+pub mod errors;
+mod figures;
+pub mod load;
+pub mod scale;
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::io::output::check_writable;
+use crate::log::{GpsFix, RefSample};
+use crate::trajectory::EstimateRow;
+
+/// One row of `innovations.csv` (`t,sensor,nis,dof,accepted`), written by the
+/// estimator beside `estimates.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Innovation {
+    /// Time of the update, s.
+    pub t: f64,
+    /// Sensor name, e.g. `gps`.
+    pub sensor: String,
+    /// Normalised innovation squared νᵀS⁻¹ν (dimensionless).
+    pub nis: f64,
+    /// Degrees of freedom (the measurement's dimension).
+    pub dof: f64,
+    /// Whether the update was applied (false: rejected by the gate).
+    pub accepted: bool,
+}
+
+/// Everything the figures are drawn from.
+#[derive(Debug, Clone, Default)]
+pub struct PlotData {
+    /// Name of the run, shown in titles (may be empty).
+    pub name: String,
+    /// The estimate (`estimates.csv`), ascending time.
+    pub est: Vec<EstimateRow>,
+    /// The reference (empty: figures that need one are not drawn).
+    pub truth: Vec<RefSample>,
+    /// Raw GPS fixes of the log (may be empty).
+    pub gps: Vec<GpsFix>,
+    /// The filter's innovations (may be empty).
+    pub innovations: Vec<Innovation>,
+}
+
+/// What to do when a figure's file exists already.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Existing {
+    /// Fail with [`Error::OutputExists`] before drawing anything.
+    #[default]
+    Fail,
+    /// Overwrite (`--force`).
+    Overwrite,
+    /// Keep the existing file and do not draw that figure (`report` uses this).
+    Keep,
+}
+
+/// Options of the figures (`rcv-est plot`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotConfig {
+    /// Directory the PNG files go to (created if missing).
+    pub out_dir: PathBuf,
+    /// What to do with existing files.
+    pub existing: Existing,
+    /// Figure width, px.
+    pub width: u32,
+    /// Figure height, px.
+    pub height: u32,
+    /// Resolution, dots per inch: written into the PNG and scaling text and
+    /// lines (96 dpi = the nominal sizes).
+    pub dpi: u32,
+    /// Fixed colour range of the horizontal error on the trajectory, m
+    /// (`--error-range MIN:MAX`); None: 0 to the 99th percentile.
+    pub error_range: Option<(f64, f64)>,
+}
+
+impl PlotConfig {
+    /// Defaults: 1280 × 800 px at 96 dpi, fail on existing files.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        PlotConfig {
+            out_dir: out_dir.into(),
+            existing: Existing::Fail,
+            width: 1280,
+            height: 800,
+            dpi: 96,
+            error_range: None,
+        }
+    }
+
+    /// Checks the numbers (sizes 200–10000 px, dpi 24–1200, error range MIN < MAX, MIN ≥ 0).
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Other(m));
+        if !(200..=10_000).contains(&self.width) || !(200..=10_000).contains(&self.height) {
+            return bad(format!(
+                "figure size {}x{} px: each side must be 200 to 10000 px",
+                self.width, self.height
+            ));
+        }
+        if !(24..=1200).contains(&self.dpi) {
+            return bad(format!("dpi {}: must be 24 to 1200", self.dpi));
+        }
+        if let Some((a, b)) = self.error_range {
+            if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
+                return bad(format!("error range {a}:{b}: need 0 <= MIN < MAX (metres)"));
+            }
+        }
+        // Text must fit: at high dpi on small figures the layout breaks down.
+        let s = self.dpi as f64 / 96.0;
+        if (self.width as f64) < 500.0 * s || (self.height as f64) < 400.0 * s {
+            return bad(format!(
+                "figure size {}x{} px is too small for {} dpi (need at least {}x{} px)",
+                self.width,
+                self.height,
+                self.dpi,
+                (500.0 * s).ceil(),
+                (400.0 * s).ceil()
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FigureKind {
+    /// XY trajectory, equal axes: reference, raw GPS, estimate coloured by its error.
+    Trajectory,
+    /// Horizontal error over time with CEP50/CEP95 and GPS outages.
+    ErrorTime,
+    /// Error scatter about the reference with the CEP circles and the bias.
+    ErrorScatter,
+    /// Empirical CDF of the horizontal error.
+    ErrorCdf,
+    /// vx, vy, yaw rate and side-slip over time with ±3σ and the reference.
+    States,
+    /// NIS of the GPS updates with its χ² 95 % band.
+    Nis,
+}
+
+impl FigureKind {
+    /// All figures, in report order.
+    pub const ALL: [FigureKind; 6] = [
+        FigureKind::Trajectory,
+        FigureKind::ErrorTime,
+        FigureKind::ErrorScatter,
+        FigureKind::ErrorCdf,
+        FigureKind::States,
+        FigureKind::Nis,
+    ];
+
+    /// File name of the figure.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            FigureKind::Trajectory => "trajectory.png",
+            FigureKind::ErrorTime => "error_time.png",
+            FigureKind::ErrorScatter => "error_scatter.png",
+            FigureKind::ErrorCdf => "error_cdf.png",
+            FigureKind::States => "states.png",
+            FigureKind::Nis => "nis.png",
+        }
+    }
+
+    /// A one-line caption (report figure captions).
+    pub fn caption(self) -> &'static str {
+        match self {
+            FigureKind::Trajectory => "Trajectory: reference, raw GPS and the estimate coloured by its horizontal error (equal axes)",
+            FigureKind::ErrorTime => "Horizontal error over time, with CEP50/CEP95 and GPS outages shaded",
+            FigureKind::ErrorScatter => "Error scatter about the reference with the CEP50 and CEP95 circles and the bias",
+            FigureKind::ErrorCdf => "Cumulative distribution of the horizontal error",
+            FigureKind::States => "Velocities, yaw rate and side-slip against the reference, with the filter's ±3σ band",
+            FigureKind::Nis => "NIS of the GPS updates with the χ² 95 % band",
+        }
+    }
+
+    /// Whether the figure needs a reference.
+    pub fn needs_truth(self) -> bool {
+        matches!(
+            self,
+            FigureKind::ErrorTime | FigureKind::ErrorScatter | FigureKind::ErrorCdf
+        )
+    }
+}
+
+/// One figure of [`plot_all`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    pub kind: FigureKind,
+    /// Where it is.
+    pub path: PathBuf,
+    /// False when an existing file was kept ([`Existing::Keep`]).
+    pub written: bool,
+}
+
+/// The figures `data` can give: the error figures need a reference that
+/// overlaps the estimate, the NIS figure GPS innovations.
+pub fn available(data: &PlotData) -> Vec<FigureKind> {
+    let prepared = figures::Prepared::new(data);
+    FigureKind::ALL
+        .into_iter()
+        .filter(|k| prepared.can_draw(*k))
+        .collect()
+}
+
+/// Draws every figure `data` can give into `cfg.out_dir` and returns them
+/// in [`FigureKind::ALL`] order. With [`Existing::Fail`], all target files
+/// are checked before anything is drawn.
+pub fn plot_all(data: &PlotData, cfg: &PlotConfig) -> Result<Vec<Figure>> {
+    cfg.validate()?;
+    if data.est.is_empty() {
+        return Err(Error::Other("no estimate rows to plot".into()));
+    }
+    let prepared = figures::Prepared::new(data);
+    let kinds: Vec<FigureKind> = FigureKind::ALL
+        .into_iter()
+        .filter(|k| prepared.can_draw(*k))
+        .collect();
+    let path_of = |k: FigureKind| cfg.out_dir.join(k.file_name());
+    if cfg.existing == Existing::Fail {
+        for k in &kinds {
+            check_writable(&path_of(*k), false)?;
+        }
+    }
+    std::fs::create_dir_all(&cfg.out_dir).map_err(|e| Error::io(&cfg.out_dir, e))?;
+    let mut out = Vec::new();
+    for k in kinds {
+        let path = path_of(k);
+        if cfg.existing == Existing::Keep && path.exists() {
+            out.push(Figure {
+                kind: k,
+                path,
+                written: false,
+            });
+            continue;
+        }
+        plot_one(&prepared, k, &path, cfg)?;
+        out.push(Figure {
+            kind: k,
+            path,
+            written: true,
+        });
+    }
+    Ok(out)
+}
+
+/// Draws one figure to `path` (it must be one [`available`] gives).
+pub fn plot_figure(data: &PlotData, kind: FigureKind, path: &Path, cfg: &PlotConfig) -> Result<()> {
+    cfg.validate()?;
+    let prepared = figures::Prepared::new(data);
+    if !prepared.can_draw(kind) {
+        return Err(Error::Other(format!(
+            "{}: this figure needs data the run does not have ({})",
+            path.display(),
+            if kind.needs_truth() {
+                "a reference overlapping the estimate"
+            } else {
+                "GPS innovations"
+            }
+        )));
+    }
+    plot_one(&prepared, kind, path, cfg)
+}
+
+fn plot_one(p: &figures::Prepared, kind: FigureKind, path: &Path, cfg: &PlotConfig) -> Result<()> {
+    let st = draw::Style::new(cfg.width, cfg.height, cfg.dpi);
+    let force = cfg.existing != Existing::Fail;
+    match kind {
+        FigureKind::Trajectory => figures::trajectory(p, &st, cfg.error_range, path, force),
+        FigureKind::ErrorTime => figures::error_time(p, &st, path, force),
+        FigureKind::ErrorScatter => figures::error_scatter(p, &st, path, force),
+        FigureKind::ErrorCdf => figures::error_cdf(p, &st, path, force),
+        FigureKind::States => figures::states(p, &st, path, force),
+        FigureKind::Nis => figures::nis(p, &st, path, force),
+    }
+}
