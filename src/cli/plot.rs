@@ -21,7 +21,7 @@ pub struct PlotArgs {
     #[arg(long, value_name = "T")]
     pub truth: Option<PathBuf>,
     /// The log the estimate came from, for its raw GPS fixes (and its own
-    /// reference when --truth is not given).
+    /// reference when --truth is not given); or just a gps.csv file.
     #[arg(long, value_name = "LOG")]
     pub log: Option<PathBuf>,
     /// Output directory.

@@ -1,13 +1,12 @@
-//! Horizontal errors for the figures: a trajectory against a reference, in
-//! the reference's Local frame (SPEC section 5), and the summary numbers the
-//! figures annotate (CEP50, CEP95, bias).
+//! Horizontal errors of raw GPS fixes for the figures, and the summary
+//! numbers the figures annotate (CEP50, CEP95, bias).
 //!
-//! Errors are taken at the reference's timestamps with the trajectory
-//! linearly interpolated (no extrapolation past its ends), measured from the
-//! reference without alignment. Raw GPS fixes are compared the other way
-//! round (the reference interpolated at each fix's time), so that each dot
-//! of the figures is one real fix.
-use crate::geo::{Enu, LocalFrame};
+//! The estimate's errors come from [`crate::metrics::cep::evaluate`] (SPEC
+//! section 5: at the reference's times, trajectory interpolated). Raw GPS
+//! fixes are compared the other way round here, the reference interpolated
+//! at each fix's time, so that each dot of the figures is one real fix; the
+//! frame is the same reference Local frame.
+use crate::geo::LocalFrame;
 use crate::log::{GpsFix, RefSample};
 use crate::plot::scale::{interp, percentile_sorted, sorted_finite};
 
@@ -63,54 +62,6 @@ impl ErrorStats {
             max: sorted.last().copied()?,
         })
     }
-}
-
-/// The reference's Local frame: origin at its first point, x along its
-/// initial direction of travel (eq. 3.3 with the initial heading): the first
-/// sample's `yaw` when it has one, else the direction to the first later
-/// point at least 1 m away. None for an empty reference.
-pub fn reference_frame(truth: &[RefSample]) -> Option<LocalFrame> {
-    let first = truth.first()?;
-    let enu = Enu::new(first.lat, first.lon, first.alt.unwrap_or(0.0));
-    let heading = match first.yaw {
-        Some(yaw_deg) => yaw_deg.to_radians(),
-        None => truth
-            .iter()
-            .map(|r| enu.to_enu(r.lat, r.lon, enu.h0))
-            .find(|p| p[0].hypot(p[1]) >= 1.0)
-            .map(|p| p[1].atan2(p[0]))
-            .unwrap_or(0.0),
-    };
-    Some(LocalFrame::new(
-        first.lat,
-        first.lon,
-        first.alt.unwrap_or(0.0),
-        heading,
-    ))
-}
-
-/// Errors of a trajectory given as `(t, lat, lon)` (ascending t) at the
-/// reference's times within the trajectory's span.
-pub fn trajectory_errors(
-    traj: &[(f64, f64, f64)],
-    truth: &[RefSample],
-    frame: &LocalFrame,
-) -> Vec<ErrorSample> {
-    let ts: Vec<f64> = traj.iter().map(|p| p.0).collect();
-    let (xs, ys): (Vec<f64>, Vec<f64>) = traj.iter().map(|p| frame.to_local(p.1, p.2)).unzip();
-    truth
-        .iter()
-        .filter_map(|r| {
-            let x = interp(&ts, &xs, r.t)?;
-            let y = interp(&ts, &ys, r.t)?;
-            let (rx, ry) = frame.to_local(r.lat, r.lon);
-            Some(ErrorSample {
-                t: r.t,
-                ex: x - rx,
-                ey: y - ry,
-            })
-        })
-        .collect()
 }
 
 /// Errors of raw GPS fixes, the reference interpolated at each fix's time
@@ -170,43 +121,34 @@ mod tests {
     }
 
     #[test]
-    fn offset_trajectory_has_constant_error() {
-        // Reference going north along a meridian; trajectory 1e-5° of
-        // longitude east of it (≈ 0.56 m at 59.65°N, computed below from the
-        // ellipsoid's prime-vertical radius).
-        let lat0: f64 = 59.65;
-        let truth: Vec<RefSample> = (0..20)
-            .map(|i| r(i as f64, lat0 + i as f64 * 1e-5, 17.9))
+    fn fix_errors_against_interpolated_reference() {
+        // Reference going east 1 m/s from t = 0 to 10; fixes at t = 2.5 and
+        // 7.5 placed 1 m north of where the reference is then → error (0, +1)
+        // in a frame whose x is east; a fix at t = 11 is outside → dropped.
+        let f = LocalFrame::new(59.65, 17.93, 0.0, 0.0);
+        let truth: Vec<RefSample> = (0..=10)
+            .map(|i| {
+                let (lat, lon) = f.to_geodetic(i as f64, 0.0);
+                r(i as f64, lat, lon)
+            })
             .collect();
-        let traj: Vec<(f64, f64, f64)> = (0..20)
-            .map(|i| (i as f64, lat0 + i as f64 * 1e-5, 17.9 + 1e-5))
-            .collect();
-        let f = reference_frame(&truth).unwrap();
-        // Heading: north = +90° ENU; so the eastward offset is −y (to the right).
-        assert!((f.heading0 - std::f64::consts::FRAC_PI_2).abs() < 1e-3);
-        let e = trajectory_errors(&traj, &truth, &f);
-        assert_eq!(e.len(), 20);
-        // Prime-vertical radius N = a / √(1 − e² sin² φ); east metres = N cos φ Δλ.
-        let a = 6_378_137.0;
-        let e2 = crate::geo::WGS84_E2;
-        let phi = lat0.to_radians();
-        let n = a / (1.0 - e2 * phi.sin().powi(2)).sqrt();
-        let east = n * phi.cos() * 1e-5_f64.to_radians();
+        let fix = |t: f64, x: f64, y: f64| {
+            let (lat, lon) = f.to_geodetic(x, y);
+            GpsFix {
+                t,
+                lat,
+                lon,
+                alt: None,
+                course: None,
+                speed: None,
+                hacc: None,
+            }
+        };
+        let gps = vec![fix(2.5, 2.5, 1.0), fix(7.5, 7.5, 1.0), fix(11.0, 11.0, 0.0)];
+        let e = fix_errors(&gps, &truth, &f);
+        assert_eq!(e.len(), 2);
         for s in &e {
-            assert!((s.ey + east).abs() < 1e-3, "{s:?} vs {east}");
-            assert!(s.ex.abs() < 1e-3);
+            assert!(s.ex.abs() < 1e-6 && (s.ey - 1.0).abs() < 1e-6, "{s:?}");
         }
-    }
-
-    #[test]
-    fn no_extrapolation_past_trajectory_ends() {
-        let truth: Vec<RefSample> = (0..10)
-            .map(|i| r(i as f64, 59.0 + i as f64 * 1e-5, 18.0))
-            .collect();
-        let traj = vec![(2.5, 59.0, 18.0), (5.5, 59.0001, 18.0)];
-        let f = reference_frame(&truth).unwrap();
-        let e = trajectory_errors(&traj, &truth, &f);
-        let ts: Vec<f64> = e.iter().map(|s| s.t).collect();
-        assert_eq!(ts, vec![3.0, 4.0, 5.0]);
     }
 }

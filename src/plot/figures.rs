@@ -12,13 +12,12 @@ use plotters::prelude::*;
 
 use crate::error::Result;
 use crate::geo::Enu;
+use crate::metrics::cep;
 use crate::plot::chi2::chi2_band95;
 use crate::plot::draw::{
     finite_runs, legend, palette, render, tick_label, title, Area, DrawResult, Mark, Style,
 };
-use crate::plot::errors::{
-    fix_errors, reference_frame, trajectory_errors, ErrorSample, ErrorStats,
-};
+use crate::plot::errors::{fix_errors, ErrorSample, ErrorStats};
 use crate::plot::scale::{
     equal_axes, finite_bounds, interp, outages, padded, percentile_sorted, sorted_finite, TimeAxis,
 };
@@ -67,16 +66,40 @@ impl<'a> Prepared<'a> {
         let est_en = d.est.iter().map(|r| en(r.lat, r.lon)).collect();
         let ref_en = d.truth.iter().map(|r| en(r.lat, r.lon)).collect();
         let gps_en = d.gps.iter().map(|g| en(g.lat, g.lon)).collect();
-        let (errors, gps_errors) = match reference_frame(&d.truth) {
-            Some(frame) => {
-                let traj: Vec<(f64, f64, f64)> =
-                    d.est.iter().map(|r| (r.t, r.lat, r.lon)).collect();
-                (
-                    trajectory_errors(&traj, &d.truth, &frame),
-                    fix_errors(&d.gps, &d.truth, &frame),
+        // The estimate is scored exactly as `rcv-est cep` scores it.
+        let evaluation = (!d.truth.is_empty() && !d.est.is_empty())
+            .then(|| {
+                cep::evaluate(
+                    &cep::TrackPoint::from_estimates(&d.est, None),
+                    &d.truth,
+                    &cep::CepOptions::default(),
                 )
+                .ok()
+            })
+            .flatten();
+        let (errors, stats, gps_errors) = match &evaluation {
+            Some(ev) => {
+                let errors: Vec<ErrorSample> = ev
+                    .errors
+                    .iter()
+                    .map(|e| ErrorSample {
+                        t: e.t,
+                        ex: e.ex,
+                        ey: e.ey,
+                    })
+                    .collect();
+                let a = &ev.accuracy;
+                let stats = ErrorStats {
+                    n: a.n,
+                    cep50: a.cep50_m,
+                    cep95: a.cep95_m,
+                    mean_x: a.mean_x_m,
+                    mean_y: a.mean_y_m,
+                    max: a.max_m,
+                };
+                (errors, Some(stats), fix_errors(&d.gps, &d.truth, &ev.frame))
             }
-            None => (Vec::new(), Vec::new()),
+            None => (Vec::new(), None, Vec::new()),
         };
         let et: Vec<f64> = errors.iter().map(|e| e.t).collect();
         let en_: Vec<f64> = errors.iter().map(ErrorSample::norm).collect();
@@ -102,7 +125,7 @@ impl<'a> Prepared<'a> {
             est_en,
             ref_en,
             gps_en,
-            stats: ErrorStats::of(&errors),
+            stats,
             gps_stats: ErrorStats::of(&gps_errors),
             errors,
             gps_errors,

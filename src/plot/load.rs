@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::io::estimates::read_estimates_csv;
+use crate::io::mapping::Mapping;
 use crate::io::ReadOptions;
-use crate::log::RefSample;
 use crate::plot::{Innovation, PlotData};
 
 /// Name of the innovations file beside `estimates.csv`.
@@ -21,7 +21,7 @@ pub struct PlotInputs {
     /// Reference file (`--truth`).
     pub truth: Option<PathBuf>,
     /// Log (directory or `.mcap`) for its raw GPS fixes and, when no
-    /// `truth` is given, its own reference.
+    /// `truth` is given, its own reference; or a lone `gps.csv`.
     pub log: Option<PathBuf>,
 }
 
@@ -52,12 +52,21 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
         ..PlotData::default()
     };
     if let Some(log_path) = &inputs.log {
-        let log = crate::io::read_log(log_path, &ReadOptions::default())?;
-        data.gps = log.gps;
-        data.truth = log.truth;
+        if log_path.is_file()
+            && log_path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+        {
+            // A lone gps.csv: just the raw fixes.
+            data.gps = crate::io::track::read_gps_csv(log_path, &Mapping::default())?;
+        } else {
+            let log = crate::io::read_log(log_path, &ReadOptions::default())?;
+            data.gps = log.gps;
+            data.truth = log.truth;
+        }
     }
     if let Some(t) = &inputs.truth {
-        data.truth = read_truth(t)?;
+        data.truth = crate::io::reference::read_reference(t, &Mapping::default())?;
     }
     Ok(data)
 }
@@ -115,66 +124,6 @@ pub fn read_innovations_csv(path: &Path) -> Result<Vec<Innovation>> {
             dof: num(idof, "dof")?,
             accepted,
         });
-    }
-    Ok(out)
-}
-
-/// Reads a reference CSV (SPEC section 2: `t, lat, lon` and optional `alt,
-/// vx, vy, yaw, yaw_rate`).
-pub fn read_truth(path: &Path) -> Result<Vec<RefSample>> {
-    let mut rdr = open_csv(path)?;
-    let headers = headers(&mut rdr, path)?;
-    let find = |name: &str| headers.iter().position(|h| h == name);
-    let need = |name: &str| {
-        find(name).ok_or_else(|| Error::MissingColumn {
-            path: path.into(),
-            column: name.to_string(),
-        })
-    };
-    let (it, ilat, ilon) = (need("t")?, need("lat")?, need("lon")?);
-    let opt = ["alt", "vx", "vy", "yaw", "yaw_rate"].map(|n| (n, find(n)));
-    let mut out: Vec<RefSample> = Vec::new();
-    for (i, rec) in rdr.records().enumerate() {
-        let line = i as u64 + 2;
-        let rec = rec.map_err(|e| Error::BadRow {
-            path: path.into(),
-            line,
-            message: e.to_string(),
-        })?;
-        let num = |k: usize, name: &str| number(path, line, name, rec.get(k).unwrap_or(""));
-        let mut o = [None; 5];
-        for (j, (name, idx)) in opt.iter().enumerate() {
-            if let Some(k) = idx {
-                let cell = rec.get(*k).unwrap_or("");
-                if !cell.is_empty() {
-                    o[j] = Some(number(path, line, name, cell)?);
-                }
-            }
-        }
-        let t = num(it, "t")?;
-        if let Some(prev) = out.last() {
-            if t < prev.t {
-                return Err(Error::TimeBackwards {
-                    path: path.into(),
-                    line,
-                    previous: prev.t,
-                    t,
-                });
-            }
-        }
-        out.push(RefSample {
-            t,
-            lat: num(ilat, "lat")?,
-            lon: num(ilon, "lon")?,
-            alt: o[0],
-            vx: o[1],
-            vy: o[2],
-            yaw: o[3],
-            yaw_rate: o[4],
-        });
-    }
-    if out.is_empty() {
-        return Err(Error::Empty { path: path.into() });
     }
     Ok(out)
 }
