@@ -120,6 +120,8 @@ pub(crate) enum Mark {
     Dashed(RGBAColor),
     /// A filled dot.
     Dot(RGBAColor),
+    /// A hollow circle.
+    Ring(RGBAColor),
     /// A diagonal cross.
     Cross(RGBAColor),
     /// A filled rectangle.
@@ -229,6 +231,13 @@ fn draw_mark(area: &Area, st: &Style, mark: Mark, x: i32, yc: i32, sample: i32) 
         }
         Mark::Dot(c) => {
             area.draw(&Circle::new((x + sample / 2, yc), st.px(4.5), c.filled()))?;
+        }
+        Mark::Ring(c) => {
+            area.draw(&Circle::new(
+                (x + sample / 2, yc),
+                st.px(4.5),
+                c.stroke_width(st.px(1.5)),
+            ))?;
         }
         Mark::Cross(c) => {
             let r = st.ipx(7.0);

@@ -229,7 +229,7 @@ pub(crate) fn trajectory(
         }
         if !p.gps_en.is_empty() {
             items.push((
-                Mark::Dot(rgba(palette::GPS)),
+                Mark::Ring(rgba(palette::GPS)),
                 format!("raw GPS ({} fixes)", p.gps_en.len()),
             ));
         }
@@ -782,8 +782,9 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
     let truth = &p.d.truth;
     let beta_sd = |r: &crate::trajectory::EstimateRow| {
         // σβ of β = atan(vy / vx) by first-order propagation, rad.
+        // Not drawn below 1 m/s, where β is ill-defined and σβ explodes.
         let v2 = r.vx * r.vx + r.vy * r.vy;
-        if v2 > 1e-6 {
+        if v2 > 1.0 {
             ((r.vx * r.sd_vy).powi(2) + (r.vy * r.sd_vx).powi(2)).sqrt() / v2
         } else {
             f64::NAN
@@ -1014,7 +1015,9 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
         let vals = sorted_finite(inn.iter().map(|i| i.nis.max(1e-6)));
         let blo = bands.iter().map(|b| b.1 .0).fold(f64::INFINITY, f64::min);
         let bhi = bands.iter().map(|b| b.1 .1).fold(0.0, f64::max);
-        let ymin = (vals.first().copied().unwrap_or(blo).min(blo) / 2.0).max(1e-5);
+        // Below the 1st percentile, points sit on the bottom edge (a NIS of
+        // ~0 must not stretch the axis over decades).
+        let ymin = (percentile_sorted(&vals, 0.01).unwrap_or(blo).min(blo) / 3.0).max(1e-4);
         let ymax = (vals.last().copied().unwrap_or(bhi).max(bhi) * 2.0).max(ymin * 10.0);
         let xr = p.t_range();
         let xs = xr.end - xr.start;
