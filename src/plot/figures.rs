@@ -280,6 +280,14 @@ pub(crate) fn trajectory(
                 palette::REFERENCE.mix(0.7).stroke_width(st.px(6.0)),
             ))?;
         }
+        // Raw GPS under the estimate: the estimate stays visible where fixes are dense.
+        chart.draw_series(p.gps_en.iter().map(|q| {
+            Circle::new(
+                *q,
+                st.px(3.0),
+                palette::GPS.mix(0.8).stroke_width(st.px(1.2)),
+            )
+        }))?;
         if has_err {
             let idx = decimate_idx(&p.est_en, m_per_px);
             chart.draw_series(idx.windows(2).map(|w| {
@@ -300,13 +308,6 @@ pub(crate) fn trajectory(
                 palette::ESTIMATE.stroke_width(st.px(2.5)),
             ))?;
         }
-        chart.draw_series(p.gps_en.iter().map(|q| {
-            Circle::new(
-                *q,
-                st.px(3.0),
-                palette::GPS.mix(0.8).stroke_width(st.px(1.2)),
-            )
-        }))?;
         if let Some(bar) = bar {
             colour_bar(&bar, st, margin, xl, lo, hi, "Horizontal error (m)")?;
         }

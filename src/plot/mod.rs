@@ -251,6 +251,14 @@ pub fn plot_all(data: &PlotData, cfg: &PlotConfig) -> Result<Vec<Figure>> {
     Ok(out)
 }
 
+/// Reads a run's inputs ([`load::load`]) and draws every figure it can
+/// give ([`plot_all`]): the one call behind `rcv-est plot`.
+pub fn plot_run(inputs: &load::PlotInputs, cfg: &PlotConfig) -> Result<Vec<Figure>> {
+    cfg.validate()?;
+    let data = load::load(inputs)?;
+    plot_all(&data, cfg)
+}
+
 /// Draws one figure to `path` (it must be one [`available`] gives).
 pub fn plot_figure(data: &PlotData, kind: FigureKind, path: &Path, cfg: &PlotConfig) -> Result<()> {
     cfg.validate()?;
