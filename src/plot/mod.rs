@@ -289,3 +289,61 @@ fn plot_one(p: &figures::Prepared, kind: FigureKind, path: &Path, cfg: &PlotConf
         FigureKind::Nis => figures::nis(p, &st, path, force),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64) -> EstimateRow {
+        EstimateRow {
+            t,
+            lat: 59.65,
+            lon: 17.93 + t * 1e-5,
+            vx: 10.0,
+            ..EstimateRow::default()
+        }
+    }
+
+    #[test]
+    fn validate_rejects_bad_numbers() {
+        let ok = PlotConfig::new("x");
+        assert!(ok.validate().is_ok());
+        let bad_range = PlotConfig {
+            error_range: Some((2.0, 1.0)),
+            ..ok.clone()
+        };
+        assert!(bad_range.validate().is_err());
+        let too_small_for_dpi = PlotConfig {
+            width: 600,
+            height: 400,
+            dpi: 192,
+            ..ok.clone()
+        };
+        assert!(too_small_for_dpi.validate().is_err());
+        let bad_dpi = PlotConfig { dpi: 5, ..ok };
+        assert!(bad_dpi.validate().is_err());
+    }
+
+    #[test]
+    fn figures_without_reference_or_innovations() {
+        let data = PlotData {
+            est: (0..10).map(|i| row(i as f64)).collect(),
+            ..PlotData::default()
+        };
+        assert_eq!(
+            available(&data),
+            vec![FigureKind::Trajectory, FigureKind::States]
+        );
+        let with_nis = PlotData {
+            innovations: vec![Innovation {
+                t: 1.0,
+                sensor: "gps".into(),
+                nis: 1.0,
+                dof: 2.0,
+                accepted: true,
+            }],
+            ..data
+        };
+        assert!(available(&with_nis).contains(&FigureKind::Nis));
+    }
+}
