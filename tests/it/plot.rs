@@ -347,3 +347,30 @@ fn chi2_quantiles_against_tables() {
     assert!((chi2_quantile(0.95, 6.0) - 12.592).abs() < 6e-4);
     assert!((chi2_quantile(0.95, 2.0) + 2.0 * 0.05f64.ln()).abs() < 1e-9);
 }
+
+#[test]
+fn report_takes_the_accuracy_table_from_summary_json() {
+    let d = tempfile::tempdir().unwrap();
+    write_run(d.path());
+    // No truth in the folder: the numbers can only come from the summary.
+    std::fs::remove_file(d.path().join("truth.csv")).unwrap();
+    std::fs::write(
+        d.path().join("summary.json"),
+        r#"{"log": "x", "vehicle": "rav4", "warnings": [], "rejected_fixes": 0,
+            "cep": {"n": 10, "cep50_m": 1.25, "cep95_m": 2.5},
+            "cep_raw_gps": {"n": 9, "cep50_m": 3.75, "cep95_m": 7.5}}"#,
+    )
+    .unwrap();
+    rcv_est().arg("report").arg(d.path()).assert().success();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(j["accuracy"]["estimate"]["cep50_m"], 1.25);
+    assert_eq!(j["accuracy"]["raw_gps"]["cep95_m"], 7.5);
+    // Without a reference only the figures that need none are made.
+    assert_eq!(j["figures"].as_array().unwrap().len(), 3);
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    assert!(md.contains("| CEP50 (m) | 3.750 | 1.250 |"), "{md}");
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    assert!(html.contains("<td>3.750</td><td>1.250</td>"));
+}
