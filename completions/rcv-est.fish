@@ -40,29 +40,83 @@ complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "summarize" -d 'Merg
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "completions" -d 'Print a shell completion script'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "man" -d 'Write the man pages (for packaging; committed under man/)'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s o -l output -d 'Output directory (one log: the files go here; several: one sub-folder per log)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l vehicle -d 'Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l config -d 'Estimator configuration (TOML); see `--print-config`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
+thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l gps-latency -d 'GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l format -d 'Output formats, comma-separated' -r -f -a "csv\t'estimates.csv (always written)'
+mcap\t'estimates.mcap for Foxglove'
+tum\t'estimates.tum for evo'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s j -l jobs -d 'Logs processed in parallel' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l print-config -d 'Print the effective configuration as TOML and exit'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l smooth -d 'Run the RTS smoothers (the default)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l no-smooth -d 'Forward filters only'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l force -d 'Overwrite existing outputs'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l json -d 'Print the summaries as JSON on stdout (one object, or an array for several logs)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s V -l version -d 'Print version'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth -d 'Reference trajectory: truth CSV (t, lat, lon, ...), NMEA 0183 (GGA/RMC) or VBOX .vbo' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-cep -d 'Exit 3 when the CEP of eq. 2.37 (`cep_m`) exceeds M metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-rms -d 'Exit 3 when the horizontal RMS (DRMS, `rms_m`) exceeds M metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l offset-range -d 'Half-width of the --estimate-offset search, seconds' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l mapping -d 'Column mapping file (TOML) for the reference and GPS CSVs' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l json -d 'Print SPEC section 5\'s JSON object (an array of them for several ESTs)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vx -d 'Also report the RMS of the body longitudinal velocity error (m/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vy -d 'Also report the RMS of the body lateral velocity error (m/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw-rate -d 'Also report the RMS of the yaw-rate error (rad/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l estimate-offset -d 'Find the time shift of each EST (within ±--offset-range) that minimises the position RMS; report it as time_offset_s and score after the shift'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l truth -d 'Reference trajectory CSV (t, lat, lon [, alt, vx, vy, yaw, yaw_rate]); without it, only the figures that need no reference are drawn' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l log -d 'The log the estimate came from, for its raw GPS fixes (and its own reference when --truth is not given); or just a gps.csv file' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s o -l output -d 'Output directory' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l dpi -d 'Resolution in dots per inch; text and lines scale with it (96 = nominal)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l size -d 'Figure size in pixels, WIDTHxHEIGHT' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres (default: 0 to the 99th percentile)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l force -d 'Overwrite existing figures'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l truth -d 'Reference trajectory for the accuracy table and the error figures (default: truth.csv in the folder, else the log\'s own reference)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l log -d 'The log, for the raw GPS fixes (default: summary.json\'s `log`)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l dpi -d 'Figure resolution in dots per inch' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l size -d 'Figure size in pixels, WIDTHxHEIGHT' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l force -d 'Overwrite an existing report and redraw the figures'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s V -l version -d 'Print version'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l scenario -d 'Manoeuvre: straight-uturn, slalom or circle' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s o -l output -d 'Output directory' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l scenario -d 'Manoeuvre' -r -f -a "straight-uturn\t'Straight, a U-turn, straight back (more U-turns with --duration)'
+slalom\t'Slalom through cones 24 m apart at 10 m/s (more passes with --duration)'
+circle\t'Circle of 20 m radius at 8 m/s, 3 laps (more with --duration)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s o -l output -d 'Output directory (with --format mcap: a .mcap file, or a directory for log.mcap)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l seed -d 'Seed of the random number generators (same seed, same files)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l vehicle -d 'Vehicle: rcv, rav4 or a TOML file' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l duration -d 'Repeat the manoeuvre until the log lasts about this long, s (1–604800)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-latency -d 'GPS latency: a fix stamped t reports the position at t − S, s (0–5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outliers -d 'Fraction of GPS fixes that jump 20–50 m (0–1)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outage -d 'No GPS fixes stamped from FROM to TO seconds after the log\'s start (repeatable)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l wheel-radius-error -d 'Effective rolling radius over the vehicle\'s tyre radius, minus 1 (−0.5–0.5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gyro-bias -d 'Constant bias of the yaw-rate gyro, rad/s (−0.1–0.1)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l format -d 'Output format' -r -f -a "csv\t'A directory of CSV files (SPEC section 2)'
+mcap\t'One MCAP file (SPEC section 3)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l ros2 -d 'With --format mcap: IMU and GPS as ROS 2 CDR messages'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l force -d 'Overwrite existing outputs'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l max-gaps -d 'How many gaps to list per stream in the table (all in JSON)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
