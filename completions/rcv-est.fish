@@ -104,7 +104,7 @@ circle\t'Circle of 20 m radius at 8 m/s, 3 laps (more with --duration)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s o -l output -d 'Output directory (with --format mcap: a .mcap file, or a directory for log.mcap)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l seed -d 'Seed of the random number generators (same seed, same files)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l vehicle -d 'Vehicle: rcv, rav4 or a TOML file' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l duration -d 'Repeat the manoeuvre until the log lasts about this long, s (1–604800)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l duration -d 'Repeat the manoeuvre until the log lasts about this long, s (1–86400; memory grows with it, ~1 GB a day)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-latency -d 'GPS latency: a fix stamped t reports the position at t − S, s (0–5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outliers -d 'Fraction of GPS fixes that jump 20–50 m (0–1)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outage -d 'No GPS fixes stamped from FROM to TO seconds after the log\'s start (repeatable)' -r
@@ -126,9 +126,26 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s q -l quiet -
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l scenario -d 'Manoeuvres to simulate (default: all three)' -r -f -a "straight-uturn\t''
+slalom\t''
+circle\t''"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l seeds -d 'Seeds, e.g. `1-5` or `1,2,7`' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l variants -d 'Variants to compare, comma-separated' -r -f -a "default\t'The configuration as given (smoothing on by default)'
+forward\t'The same without the RTS smoothers'
+thesis\t'The thesis pipeline (`--method thesis`), forward only'
+no-gps-bias\t'The same without the GPS bias states'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l config -d 'Base configuration (TOML)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l vehicle -d 'Vehicle to simulate and estimate' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l real -d 'Logs with a reference (truth.csv inside) to evaluate too, as DIR or DIR:VEHICLE[:LATENCY_S] (default: sample-logs/comma2k19-rav4 with the RAV4 vehicle, latency estimated, when it exists)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l gps-latency -d 'Inject a GPS latency into the simulated logs, s' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l gps-outliers -d 'Inject GPS outliers (fraction of fixes)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l wheel-radius-error -d 'Inject an effective rolling-radius error (fraction)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l gyro-bias -d 'Inject a gyro bias, rad/s' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l no-real -d 'Do not evaluate any real log'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l json -d 'Print the rows as JSON'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s v -l verbose -d 'More detail on stderr (repeat for more)'

@@ -134,9 +134,10 @@ fn numerically_sound_across_configurations() {
     let mut c = Config::default();
     c.dynamics.model = rcv_est::config::BodyModel::SingleTrack;
     variants.push(c);
-    let mut c = Config::default();
-    c.method = Method::Thesis;
-    variants.push(c);
+    variants.push(Config {
+        method: Method::Thesis,
+        ..Default::default()
+    });
     for c in variants {
         let est = estimate(&log, &Vehicle::rcv(), &c).unwrap();
         assert!(all_finite(&est.rows), "{c:?}");
