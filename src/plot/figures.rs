@@ -26,6 +26,9 @@ use crate::plot::{FigureKind, Innovation, PlotData};
 /// Gaps between GPS fixes longer than this many median intervals are outages.
 pub(crate) const OUTAGE_FACTOR: f64 = 3.0;
 
+/// At most this many sensors get a NIS panel.
+pub(crate) const MAX_NIS_PANELS: usize = 4;
+
 /// Data derived once for all figures.
 pub(crate) struct Prepared<'a> {
     pub d: &'a PlotData,
@@ -46,8 +49,8 @@ pub(crate) struct Prepared<'a> {
     pub row_err: Vec<f64>,
     /// Times of the GPS fixes (from the log, else from the GPS innovations).
     pub fix_times: Vec<f64>,
-    /// The GPS innovations.
-    pub gps_nis: Vec<&'a Innovation>,
+    /// The innovations per sensor (at most [`MAX_NIS_PANELS`]), `gps` first.
+    pub nis_by_sensor: Vec<(String, Vec<&'a Innovation>)>,
 }
 
 impl<'a> Prepared<'a> {
@@ -113,6 +116,18 @@ impl<'a> Prepared<'a> {
             .iter()
             .filter(|i| i.sensor.eq_ignore_ascii_case("gps") && i.nis.is_finite() && i.dof > 0.0)
             .collect();
+        let mut by: std::collections::BTreeMap<String, Vec<&Innovation>> = Default::default();
+        for i in d
+            .innovations
+            .iter()
+            .filter(|i| i.nis.is_finite() && i.dof > 0.0)
+        {
+            by.entry(i.sensor.clone()).or_default().push(i);
+        }
+        let mut nis_by_sensor: Vec<(String, Vec<&Innovation>)> = by.into_iter().collect();
+        // GPS position first, then the others by name.
+        nis_by_sensor.sort_by_key(|(name, _)| (!name.eq_ignore_ascii_case("gps"), name.clone()));
+        nis_by_sensor.truncate(MAX_NIS_PANELS);
         let fix_times = if d.gps.is_empty() {
             gps_nis.iter().map(|i| i.t).collect()
         } else {
@@ -131,7 +146,7 @@ impl<'a> Prepared<'a> {
             gps_errors,
             row_err,
             fix_times,
-            gps_nis,
+            nis_by_sensor,
         }
     }
 
@@ -142,7 +157,7 @@ impl<'a> Prepared<'a> {
             FigureKind::ErrorTime | FigureKind::ErrorScatter | FigureKind::ErrorCdf => {
                 self.errors.len() >= 2
             }
-            FigureKind::Nis => !self.gps_nis.is_empty(),
+            FigureKind::Nis => !self.nis_by_sensor.is_empty(),
         }
     }
 
@@ -967,28 +982,28 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
 
 /// NIS of the GPS updates (log scale) with the χ² 95 % band of each dof.
 pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<()> {
-    let inn = &p.gps_nis;
-    let mut dofs: Vec<f64> = inn.iter().map(|i| i.dof).collect();
+    let sensors = &p.nis_by_sensor;
+    let all: Vec<&Innovation> = sensors
+        .iter()
+        .flat_map(|(_, v)| v.iter().copied())
+        .collect();
+    let mut dofs: Vec<f64> = all.iter().map(|i| i.dof).collect();
     dofs.sort_by(f64::total_cmp);
     dofs.dedup();
-    let bands: Vec<(f64, (f64, f64))> = dofs.iter().map(|d| (*d, chi2_band95(*d))).collect();
-    let inside = inn
-        .iter()
-        .filter(|i| {
-            let (a, b) = chi2_band95(i.dof);
-            i.nis >= a && i.nis <= b
-        })
-        .count();
-    let rejected = inn.iter().filter(|i| !i.accepted).count();
-    let frac = 100.0 * inside as f64 / inn.len().max(1) as f64;
+    let band_colour = |d: f64| {
+        let k = dofs.iter().position(|x| *x == d).unwrap_or(0);
+        if k % 2 == 0 {
+            palette::BAND
+        } else {
+            palette::BAND2
+        }
+    };
+    let rejected = all.iter().filter(|i| !i.accepted).count();
     render(path, force, st, |root| {
         let rest = title(
             root,
             st,
-            &p.title(&format!(
-                "NIS of the GPS updates: {frac:.1} % inside the 95 % band (n = {})",
-                inn.len()
-            )),
+            &p.title("NIS of the filter's updates with the χ² 95 % band"),
         )?;
         let mut items = vec![(
             Mark::Dot(rgba(palette::ESTIMATE)),
@@ -1000,12 +1015,9 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
                 format!("rejected ({rejected})"),
             ));
         }
-        for (k, (d, (a, b))) in bands.iter().enumerate() {
-            let c = if k % 2 == 0 {
-                palette::BAND
-            } else {
-                palette::BAND2
-            };
+        for d in &dofs {
+            let (a, b) = chi2_band95(*d);
+            let c = band_colour(*d);
             items.push((
                 Mark::Patch(c.mix(0.3)),
                 format!("χ²({d}) 95 % band [{a:.3}, {b:.2}]"),
@@ -1013,62 +1025,100 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
             items.push((Mark::Dashed(rgba(c)), format!("E[NIS] = {d}")));
         }
         let rest = legend(&rest, st, &items)?;
-        let vals = sorted_finite(inn.iter().map(|i| i.nis.max(1e-6)));
-        let blo = bands.iter().map(|b| b.1 .0).fold(f64::INFINITY, f64::min);
-        let bhi = bands.iter().map(|b| b.1 .1).fold(0.0, f64::max);
-        // Below the 1st percentile, points sit on the bottom edge (a NIS of
-        // ~0 must not stretch the axis over decades).
-        let ymin = (percentile_sorted(&vals, 0.01).unwrap_or(blo).min(blo) / 3.0).max(1e-4);
-        let ymax = (vals.last().copied().unwrap_or(bhi).max(bhi) * 2.0).max(ymin * 10.0);
         let xr = p.t_range();
         let xs = xr.end - xr.start;
-        let margin = st.px(14.0);
-        let mut chart = ChartBuilder::on(&rest)
-            .margin(margin)
-            .margin_right(st.px(30.0))
-            .x_label_area_size(st.px(60.0))
-            .y_label_area_size(st.px(90.0))
-            .build_cartesian_2d(xr.clone(), (ymin..ymax).log_scale())?;
-        let tl = p.time.label.clone();
-        mesh!(
-            chart,
-            st,
-            tl,
-            "NIS (dimensionless, log scale)",
-            &|v: &f64| tick_label(*v, xs),
-            &|v: &f64| sci_label(*v)
-        );
-        for (k, (d, (a, b))) in bands.iter().enumerate() {
-            let c = if k % 2 == 0 {
-                palette::BAND
+        let (_, h) = rest.dim_in_pixel();
+        let n = sensors.len().max(1) as u32;
+        let bottom_extra = st.px(34.0);
+        let ph = h.saturating_sub(bottom_extra) / n;
+        let mut area = rest;
+        for (k, (name, inn)) in sensors.iter().enumerate() {
+            let last = k + 1 == sensors.len();
+            let (cell, below) = if last {
+                (area.clone(), area.clone())
             } else {
-                palette::BAND2
+                area.split_vertically(ph)
             };
-            chart.draw_series(std::iter::once(Rectangle::new(
-                [(xr.start, *a), (xr.end, *b)],
-                c.mix(0.18).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(DashedPathElement::new(
-                vec![(xr.start, *d), (xr.end, *d)],
-                st.px(10.0),
-                st.px(6.0),
-                c.stroke_width(st.px(2.0)),
-            )))?;
+            area = below;
+            let inside = inn
+                .iter()
+                .filter(|i| {
+                    let (a, b) = chi2_band95(i.dof);
+                    i.nis >= a && i.nis <= b
+                })
+                .count();
+            let frac = 100.0 * inside as f64 / inn.len().max(1) as f64;
+            let mean = inn.iter().map(|i| i.nis).sum::<f64>() / inn.len().max(1) as f64;
+            let mut pd: Vec<f64> = inn.iter().map(|i| i.dof).collect();
+            pd.sort_by(f64::total_cmp);
+            pd.dedup();
+            let bands: Vec<(f64, (f64, f64))> = pd.iter().map(|d| (*d, chi2_band95(*d))).collect();
+            let vals = sorted_finite(inn.iter().map(|i| i.nis.max(1e-6)));
+            let blo = bands.iter().map(|b| b.1 .0).fold(f64::INFINITY, f64::min);
+            let bhi = bands.iter().map(|b| b.1 .1).fold(0.0, f64::max);
+            // Below the 1st percentile, points sit on the bottom edge (a NIS of
+            // ~0 must not stretch the axis over decades).
+            let ymin = (percentile_sorted(&vals, 0.01).unwrap_or(blo).min(blo) / 3.0).max(1e-4);
+            let ymax = (vals.last().copied().unwrap_or(bhi).max(bhi) * 2.0).max(ymin * 10.0);
+            let xl = if last {
+                st.px(30.0) + bottom_extra
+            } else {
+                st.px(30.0)
+            };
+            let mut chart = ChartBuilder::on(&cell)
+                .margin(st.px(6.0))
+                .margin_right(st.px(30.0))
+                .caption(
+                    format!(
+                        "{name}: n = {}, mean {mean:.2}, {frac:.1} % inside the 95 % band",
+                        inn.len()
+                    ),
+                    st.legend_font(),
+                )
+                .x_label_area_size(xl)
+                .y_label_area_size(st.px(90.0))
+                .build_cartesian_2d(xr.clone(), (ymin..ymax).log_scale())?;
+            let xdesc = if last {
+                p.time.label.clone()
+            } else {
+                String::new()
+            };
+            mesh!(
+                chart,
+                st,
+                xdesc,
+                "NIS (log scale)",
+                &|v: &f64| tick_label(*v, xs),
+                &|v: &f64| sci_label(*v)
+            );
+            for (d, (a, b)) in &bands {
+                let c = band_colour(*d);
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(xr.start, *a), (xr.end, *b)],
+                    c.mix(0.18).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(DashedPathElement::new(
+                    vec![(xr.start, *d), (xr.end, *d)],
+                    st.px(10.0),
+                    st.px(6.0),
+                    c.stroke_width(st.px(2.0)),
+                )))?;
+            }
+            chart.draw_series(inn.iter().filter(|i| i.accepted).map(|i| {
+                Circle::new(
+                    (p.time.at(i.t), i.nis.clamp(ymin, ymax)),
+                    st.px(2.5),
+                    palette::ESTIMATE.mix(0.7).filled(),
+                )
+            }))?;
+            chart.draw_series(inn.iter().filter(|i| !i.accepted).map(|i| {
+                Cross::new(
+                    (p.time.at(i.t), i.nis.clamp(ymin, ymax)),
+                    st.px(5.0),
+                    palette::GPS.stroke_width(st.px(2.0)),
+                )
+            }))?;
         }
-        chart.draw_series(inn.iter().filter(|i| i.accepted).map(|i| {
-            Circle::new(
-                (p.time.at(i.t), i.nis.max(ymin)),
-                st.px(2.5),
-                palette::ESTIMATE.mix(0.7).filled(),
-            )
-        }))?;
-        chart.draw_series(inn.iter().filter(|i| !i.accepted).map(|i| {
-            Cross::new(
-                (p.time.at(i.t), i.nis.clamp(ymin, ymax)),
-                st.px(5.0),
-                palette::GPS.stroke_width(st.px(2.0)),
-            )
-        }))?;
         Ok(())
     })
 }

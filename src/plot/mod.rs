@@ -142,7 +142,7 @@ pub enum FigureKind {
     ErrorCdf,
     /// vx, vy, yaw rate and side-slip over time with ±3σ and the reference.
     States,
-    /// NIS of the GPS updates with its χ² 95 % band.
+    /// NIS of the updates per sensor (GPS first) with the χ² 95 % band.
     Nis,
 }
 
@@ -177,7 +177,7 @@ impl FigureKind {
             FigureKind::ErrorScatter => "Error scatter about the reference with the CEP50 and CEP95 circles and the bias",
             FigureKind::ErrorCdf => "Cumulative distribution of the horizontal error",
             FigureKind::States => "Velocities, yaw rate and side-slip against the reference, with the filter's ±3σ band",
-            FigureKind::Nis => "NIS of the GPS updates with the χ² 95 % band",
+            FigureKind::Nis => "NIS of the filter's updates per sensor (GPS first) with the χ² 95 % band of their degrees of freedom",
         }
     }
 
