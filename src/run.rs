@@ -67,6 +67,8 @@ pub struct Summary {
     pub rates_hz: std::collections::BTreeMap<String, f64>,
     pub filter: String,
     pub vehicle: String,
+    /// The full estimator configuration used.
+    pub config: Config,
     pub runtime_s: f64,
     pub warnings: Vec<String>,
     pub rejected_fixes: usize,
@@ -96,7 +98,13 @@ pub mod files {
 }
 
 /// The summary of an estimate on a log.
-pub fn summarize(log: &Log, est: &Estimate, runtime_s: f64, vehicle: &Vehicle) -> Summary {
+pub fn summarize(
+    log: &Log,
+    est: &Estimate,
+    runtime_s: f64,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Summary {
     let samples = log.sample_counts();
     let rates_hz = stream::ALL
         .iter()
@@ -122,6 +130,7 @@ pub fn summarize(log: &Log, est: &Estimate, runtime_s: f64, vehicle: &Vehicle) -
         rates_hz,
         filter: est.filter.clone(),
         vehicle: vehicle.name.clone(),
+        config: cfg.clone(),
         runtime_s,
         warnings,
         rejected_fixes: est.rejected_fixes.len(),
@@ -239,7 +248,7 @@ pub fn fuse_log(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Sum
             s.force,
         )?;
     }
-    let mut summary = summarize(&log, &est, 0.0, &s.vehicle);
+    let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
     if let Some(reference) = &reference {
         let (c, raw) = score(reference, &est.rows, est.frame.heading0, &log)?;
         summary.cep = Some(c);

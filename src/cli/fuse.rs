@@ -81,6 +81,9 @@ pub struct FuseArgs {
     /// Print the summaries as JSON on stdout (one object, or an array for several logs).
     #[arg(long)]
     pub json: bool,
+    /// Also write the report (report.html, report.md, report.json) into each output folder.
+    #[arg(long)]
+    pub report: bool,
     #[command(flatten)]
     pub read: LogReadArgs,
 }
@@ -179,7 +182,21 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             .zip(dirs.par_iter())
             .map(|(log, dir)| {
                 let r = crate::run::fuse_log(log, dir, &s)
-                    .with_context(|| format!("fusing {}", log.display()));
+                    .with_context(|| format!("fusing {}", log.display()))
+                    .and_then(|summary| {
+                        if args.report {
+                            let rc = crate::report::ReportConfig {
+                                truth: args.truth.clone(),
+                                log: Some(log.clone()),
+                                force: args.force,
+                                ..Default::default()
+                            };
+                            crate::report::write_report(dir, &rc).with_context(|| {
+                                format!("writing the report of {}", dir.display())
+                            })?;
+                        }
+                        Ok(summary)
+                    });
                 bar.inc(1);
                 (log.clone(), dir.clone(), r)
             })

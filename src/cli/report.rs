@@ -1,4 +1,5 @@
-//! `rcv-est report`: HTML/Markdown/JSON report of a `fuse` output folder.
+//! `rcv-est report RUN_DIR` or `rcv-est report LOG`: HTML/Markdown/JSON
+//! report of a `fuse` output folder; given a log, `fuse` runs first.
 //!
 //! Checks the arguments, turns them into a [`ReportConfig`] and runs
 //! [`crate::report::write_report`].
@@ -35,6 +36,26 @@ pub struct ReportArgs {
     /// Fixed colour range of the horizontal error on the trajectory, metres.
     #[arg(long, value_name = "MIN:MAX", value_parser = parse_range)]
     pub error_range: Option<(f64, f64)>,
+    /// With a LOG: where `fuse` writes its outputs and the report.
+    #[arg(short, long, value_name = "DIR", default_value = "rcv-est-out")]
+    pub output: PathBuf,
+    /// With a LOG: the vehicle (`rcv`, `rav4` or a TOML file).
+    #[arg(long, value_name = "NAME|FILE", default_value = "rcv")]
+    pub vehicle: String,
+    /// With a LOG: the estimator configuration (TOML).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// With a LOG: the estimation method.
+    #[arg(long, value_enum)]
+    pub method: Option<crate::cli::fuse::MethodArg>,
+    /// With a LOG: the GPS latency, s (default: estimated).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub gps_latency: Option<f64>,
+    /// With a LOG: forward filters only.
+    #[arg(long)]
+    pub no_smooth: bool,
+    #[command(flatten)]
+    pub read: crate::cli::log_args::LogReadArgs,
 }
 
 impl ReportArgs {
@@ -52,9 +73,48 @@ impl ReportArgs {
     }
 }
 
+/// True when `p` is a log (a directory of CSV streams or an .mcap file)
+/// rather than a `fuse` output folder.
+fn is_log(p: &std::path::Path) -> bool {
+    if p.join(crate::run::files::SUMMARY_JSON).exists() {
+        return false;
+    }
+    p.join("imu.csv").exists()
+        || p.extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+}
+
 pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
-    let cfg = args.to_config();
-    let out = write_report(&args.input, &cfg)
+    let mut cfg = args.to_config();
+    let run_dir = if is_log(&args.input) {
+        // `report LOG`: fuse first, with the fuse options given here.
+        let fuse = crate::cli::fuse::FuseArgs {
+            logs: vec![args.input.clone()],
+            output: args.output.clone(),
+            vehicle: args.vehicle.clone(),
+            config: args.config.clone(),
+            print_config: false,
+            method: args.method,
+            gps_latency: args.gps_latency,
+            truth: args.truth.clone(),
+            smooth: false,
+            no_smooth: args.no_smooth,
+            format: vec![crate::cli::fuse::Format::Csv],
+            jobs: 1,
+            force: args.force,
+            json: false,
+            report: false,
+            read: args.read.clone(),
+        };
+        let s = crate::cli::fuse::settings(&fuse)?;
+        crate::run::fuse_log(&args.input, &args.output, &s)
+            .with_context(|| format!("fusing {}", args.input.display()))?;
+        cfg.log = Some(args.input.clone());
+        args.output.clone()
+    } else {
+        args.input.clone()
+    };
+    let out = write_report(&run_dir, &cfg)
         .with_context(|| format!("writing the report of {}", args.input.display()))?;
     if !g.quiet {
         for n in &out.notes {
