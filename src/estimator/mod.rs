@@ -3,8 +3,9 @@
 //!
 //! 1. pre-processing (bank correction, frames, units) — [`preprocess`];
 //! 2. the dynamics UKF over the vehicle model — [`dynamics`];
-//! 3. the GPS latency, when not configured, from the innovations of the
-//!    navigation KF — [`latency`] (then step 2 again with it);
+//! 3. the GPS latency, when not configured: the fixes aligned with the dead
+//!    reckoning of a course-blind smoothed pass — [`latency`] (then step 2
+//!    again with it);
 //! 4. the navigation KF: dead reckoning corrected by GPS — [`nav`];
 //! 5. with smoothing, RTS backward passes in steps 2 and 4.
 pub mod dynamics;
