@@ -325,6 +325,13 @@ pub struct ThesisConfig {
     /// Slope k of eq. 3.4, vx = v̄ / (1 + k |r|), s/rad: 1/6 makes the divisor
     /// 1.10 at |r| = 0.6 rad/s, the RCV's fit.
     pub regression_k_s: f64,
+    /// Relative 1-σ of the wheel-derived vx given to the navigation KF
+    /// (rolling-radius uncertainty), dimensionless: σ_vx = √(σ_wheel² + (f·vx)²).
+    pub vx_sd_fraction: f64,
+    /// Position random walk of the navigation KF in the thesis pipeline,
+    /// m /√s (replaces `nav.position_noise`: dead reckoning without an
+    /// estimated wheel scale drifts more).
+    pub position_noise: f64,
 }
 
 impl Default for ThesisConfig {
@@ -332,6 +339,8 @@ impl Default for ThesisConfig {
         ThesisConfig {
             vx: VxMethod::Regression,
             regression_k_s: 1.0 / 6.0,
+            vx_sd_fraction: 0.02,
+            position_noise: 1.0,
         }
     }
 }

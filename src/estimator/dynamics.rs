@@ -220,8 +220,9 @@ pub struct ThesisModel {
     q_diag: [f64; 3],
     vx_method: VxMethod,
     k: f64,
-    /// 1-σ assumed for the wheel-derived vx input, m/s (the wheel noise).
+    /// 1-σ of the wheel noise, m/s, and the relative 1-σ of the wheel-derived vx.
     sd_vx: f64,
+    sd_vx_fraction: f64,
 }
 
 impl ThesisModel {
@@ -233,6 +234,7 @@ impl ThesisModel {
             vx_method: cfg.thesis.vx,
             k: cfg.thesis.regression_k_s,
             sd_vx: cfg.measurement.wheel_m_s,
+            sd_vx_fraction: cfg.thesis.vx_sd_fraction,
         }
     }
 
@@ -293,7 +295,7 @@ impl DynModel<3> for ThesisModel {
             vy: x[0],
             r: x[1],
             psi: x[2],
-            sd_vx: self.sd_vx,
+            sd_vx: self.sd_vx.hypot(self.sd_vx_fraction * u.vx),
             sd_vy: p[(0, 0)].max(0.0).sqrt(),
             sd_r: p[(1, 1)].max(0.0).sqrt(),
             sd_psi: p[(2, 2)].max(0.0).sqrt(),

@@ -114,7 +114,15 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         }
     };
     let gps = latency::shift(&prep.gps, latency);
-    let navrun = nav::run(&dynrun.states, &gps, cfg, cfg.smooth);
+    let nav_cfg = match cfg.method {
+        Method::RcvEst => cfg.clone(),
+        Method::Thesis => {
+            let mut c = cfg.clone();
+            c.nav.position_noise = cfg.thesis.position_noise;
+            c
+        }
+    };
+    let navrun = nav::run(&dynrun.states, &gps, &nav_cfg, cfg.smooth);
 
     let frame = prep.frame;
     let (sh, ch) = frame.heading0.sin_cos();
