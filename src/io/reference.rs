@@ -134,12 +134,24 @@ pub fn read_reference(path: &Path, mapping: &Mapping) -> Result<Vec<RefSample>> 
                 crate::io::csv::read_truth_csv(path, mapping)
             }
         }
-        Format::Mcap => Err(Error::BadLog {
-            path: path.into(),
-            message: "an MCAP file as a reference is not supported yet: export its /truth \
-                      topic to a truth CSV"
-                .into(),
-        }),
+        Format::Mcap => {
+            // The /truth topic of an MCAP log.
+            let opts = crate::io::ReadOptions {
+                mapping: mapping.clone(),
+                ..Default::default()
+            };
+            let log = crate::io::mcap::read_log(path, &opts)?;
+            if log.truth.is_empty() {
+                return Err(Error::BadLog {
+                    path: path.into(),
+                    message: format!(
+                        "no reference samples on the {} topic",
+                        mapping.topic("truth")
+                    ),
+                });
+            }
+            Ok(log.truth)
+        }
         Format::Tum => Err(Error::BadLog {
             path: path.into(),
             message: "a TUM file has no geodetic origin and cannot be a reference; use a \

@@ -82,12 +82,42 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
                 estimates: None,
             })
         }
-        Format::Mcap => Err(Error::BadLog {
-            path: path.into(),
-            message: "scoring an MCAP file is not supported yet: score its estimates.csv \
-                      (or the log's gps.csv) instead"
-                .into(),
-        }),
+        Format::Mcap => {
+            // An estimates.mcap (its /estimate rows), else a log's raw fixes.
+            match crate::io::mcap::read_estimates_mcap(path) {
+                Ok(rows) if !rows.is_empty() => Ok(Track {
+                    kind: TrackKind::Estimates,
+                    points: TrackPoint::from_estimates(&rows, None),
+                    estimates: Some(rows),
+                }),
+                first => {
+                    let opts = crate::io::ReadOptions {
+                        mapping: mapping.clone(),
+                        ..Default::default()
+                    };
+                    match crate::io::mcap::read_log(path, &opts) {
+                        Ok(log) if !log.gps.is_empty() => Ok(Track {
+                            kind: TrackKind::Gps,
+                            points: TrackPoint::from_gps(&log.gps),
+                            estimates: None,
+                        }),
+                        Ok(_) => Err(Error::BadLog {
+                            path: path.into(),
+                            message: "neither /estimate rows nor GPS fixes to score".into(),
+                        }),
+                        Err(e) => Err(match first {
+                            Err(first) => Error::BadLog {
+                                path: path.into(),
+                                message: format!(
+                                    "not an estimates.mcap ({first}) nor a log with GPS ({e})"
+                                ),
+                            },
+                            Ok(_) => e,
+                        }),
+                    }
+                }
+            }
+        }
         Format::Tum => Err(Error::BadLog {
             path: path.into(),
             message: "a TUM file has no geodetic origin; score the estimates.csv it was \

@@ -921,6 +921,15 @@ fn convert_sample_log() {
         false,
     )
     .unwrap();
+    // The simulated slalom, from its CSV files (so both hold the same numbers).
+    let slalom = rcv_est::io::read_log(&root().join("sample-logs/slalom"), &opts()).unwrap();
+    write_log(
+        &slalom,
+        &root().join("sample-logs/slalom.mcap"),
+        true,
+        false,
+    )
+    .unwrap();
 }
 
 #[test]
@@ -1307,4 +1316,61 @@ ay = "acc_y"
     assert!((log.imu[0].gz - std::f64::consts::PI).abs() < 1e-15);
     // Without the mapping, /sensors/imu is not the IMU topic.
     assert!(read_log(&p, &opts()).is_err());
+}
+
+/// `fuse` on an MCAP log gives the same estimates (within 1e-9) as on the
+/// same log in CSV: the bundled RAV4 log and simulated slalom, and the
+/// fixtures written by the independent Python tools.
+#[test]
+fn fuse_on_mcap_equals_fuse_on_csv() {
+    use crate::common::sample;
+    use rcv_est::config::Config;
+    use rcv_est::vehicle::Vehicle;
+    let cases = [
+        (
+            sample("comma2k19-rav4.mcap"),
+            sample("comma2k19-rav4"),
+            Vehicle::rav4(),
+        ),
+        (sample("slalom.mcap"), sample("slalom"), Vehicle::rcv()),
+        (
+            fixture("rav4-10s-json-zstd.mcap"),
+            fixture("rav4-10s"),
+            Vehicle::rav4(),
+        ),
+        (
+            fixture("rav4-10s-ros2.mcap"),
+            fixture("rav4-10s"),
+            Vehicle::rav4(),
+        ),
+        (
+            fixture("rav4-10s-json-lz4-noindex.mcap"),
+            fixture("rav4-10s"),
+            Vehicle::rav4(),
+        ),
+    ];
+    for (mcap, csv, vehicle) in cases {
+        let a = rcv_est::io::read_log(&mcap, &Default::default()).unwrap();
+        let mut b = rcv_est::io::read_log(&csv, &Default::default()).unwrap();
+        if mcap.to_string_lossy().contains("ros2") {
+            // sensor_msgs/NavSatFix carries no course or speed over ground.
+            for g in &mut b.gps {
+                g.course = None;
+                g.speed = None;
+            }
+        }
+        let cfg = Config::default();
+        let ea = rcv_est::estimator::estimate(&a, &vehicle, &cfg).unwrap();
+        let eb = rcv_est::estimator::estimate(&b, &vehicle, &cfg).unwrap();
+        assert_eq!(ea.rows.len(), eb.rows.len(), "{}", mcap.display());
+        for (ra, rb) in ea.rows.iter().zip(&eb.rows) {
+            for (x, y) in ra.values().iter().zip(rb.values()) {
+                assert!(
+                    (x - y).abs() <= 1e-9 * x.abs().max(1.0),
+                    "{}: {x} vs {y}",
+                    mcap.display()
+                );
+            }
+        }
+    }
 }

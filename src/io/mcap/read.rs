@@ -417,7 +417,7 @@ pub(super) fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
             };
             let mut de = serde_json::Deserializer::from_slice(data);
             let res = fields.deserialize(&mut de).and_then(|_| de.end());
-            let t = log_time as f64 * 1e-9;
+            let t = log_time as f64 / 1e9;
             let fail = |field: &str, m: String| {
                 mcap_err(
                     path,
@@ -571,7 +571,7 @@ impl<'a> State<'a> {
             Err(message) => return Err(mcap_err(self.path, offset, message.clone())),
         };
         self.messages += 1;
-        let t_log = log_time as f64 * 1e-9;
+        let t_log = log_time as f64 / 1e9;
         let result = match decoder {
             Decoder::Json => self.json_message(stream, data, t_log),
             Decoder::CdrImu => self.cdr_imu(data, t_log),

@@ -90,7 +90,7 @@ impl Time {
     /// write when they did not fill it in.
     pub fn seconds(&self) -> Option<f64> {
         (self.sec != 0 || self.nanosec != 0)
-            .then(|| f64::from(self.sec) + f64::from(self.nanosec) * 1e-9)
+            .then(|| f64::from(self.sec) + f64::from(self.nanosec) / 1e9)
     }
 
     /// A stamp from seconds, rounded to the nanosecond (clamped to the i32 range).
