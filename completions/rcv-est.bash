@@ -219,7 +219,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -537,7 +537,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__report)
-            opts="-q -v -h -V --truth --log --force --dpi --size --error-range --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --config --method --gps-latency --no-smooth --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -560,6 +560,34 @@ _rcv__est() {
                     return 0
                     ;;
                 --error-range)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --vehicle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --config)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --method)
+                    COMPREPLY=($(compgen -W "rcv-est thesis" -- "${cur}"))
+                    return 0
+                    ;;
+                --gps-latency)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mapping)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -57,6 +57,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l smooth -d 'Run 
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l no-smooth -d 'Forward filters only'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l force -d 'Overwrite existing outputs'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l json -d 'Print the summaries as JSON on stdout (one object, or an array for several logs)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l report -d 'Also write the report (report.html, report.md, report.json) into each output folder'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s v -l verbose -d 'More detail on stderr (repeat for more)'
@@ -93,10 +94,19 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l log -d 'The l
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l dpi -d 'Figure resolution in dots per inch' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l size -d 'Figure size in pixels, WIDTHxHEIGHT' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s o -l output -d 'With a LOG: where `fuse` writes its outputs and the report' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l vehicle -d 'With a LOG: the vehicle (`rcv`, `rav4` or a TOML file)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l config -d 'With a LOG: the estimator configuration (TOML)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l method -d 'With a LOG: the estimation method' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
+thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l gps-latency -d 'With a LOG: the GPS latency, s (default: estimated)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l force -d 'Overwrite an existing report and redraw the figures'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l no-smooth -d 'With a LOG: forward filters only'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l scenario -d 'Manoeuvre' -r -f -a "straight-uturn\t'Straight, a U-turn, straight back (more U-turns with --duration)'
 slalom\t'Slalom through cones 24 m apart at 10 m/s (more passes with --duration)'

@@ -112,8 +112,10 @@ pub fn run(args: PlotArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     if inputs.truth.is_none() && data.truth.is_empty() && !g.quiet {
         eprintln!("no reference (--truth): drawing only the figures that need none");
     }
+    let spin = crate::cli::progress::spinner("drawing the figures", g.quiet);
     let figures = plot_all(&data, &cfg)
         .with_context(|| format!("plotting into {}", cfg.out_dir.display()))?;
+    spin.finish_and_clear();
     if !g.quiet {
         for f in &figures {
             println!("{}", f.path.display());

@@ -107,15 +107,20 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             read: args.read.clone(),
         };
         let s = crate::cli::fuse::settings(&fuse)?;
+        let spin =
+            crate::cli::progress::spinner(&format!("fusing {}", args.input.display()), g.quiet);
         crate::run::fuse_log(&args.input, &args.output, &s)
             .with_context(|| format!("fusing {}", args.input.display()))?;
+        spin.finish_and_clear();
         cfg.log = Some(args.input.clone());
         args.output.clone()
     } else {
         args.input.clone()
     };
+    let spin = crate::cli::progress::spinner("writing the report", g.quiet);
     let out = write_report(&run_dir, &cfg)
         .with_context(|| format!("writing the report of {}", args.input.display()))?;
+    spin.finish_and_clear();
     if !g.quiet {
         for n in &out.notes {
             eprintln!("note: {n}");
