@@ -86,6 +86,15 @@ pub struct EvalRow {
     pub gyro_bias_rad_s: Option<f64>,
     pub gyro_bias_true_rad_s: Option<f64>,
     pub rejected_fixes: usize,
+    /// Injected GPS outliers in the log (None without injection).
+    pub outliers: Option<usize>,
+    /// Fraction of the injected outliers the gate rejected.
+    pub outliers_rejected: Option<f64>,
+    /// Fraction of the good fixes the gate rejected.
+    pub good_rejected: Option<f64>,
+    /// Largest distance, m, between the estimate and the estimate of the same
+    /// log without outliers, within ±0.5 s of an outlier.
+    pub outlier_shift_m: Option<f64>,
     pub runtime_s: f64,
     /// Why the case failed, if it did.
     pub error: Option<String>,
@@ -95,14 +104,15 @@ fn opt(v: &Option<Option<f64>>) -> Option<f64> {
     v.flatten()
 }
 
-fn evaluate_case(
-    case: &str,
-    seed: Option<u64>,
-    log: &Log,
-    vehicle: &Vehicle,
-    variant: &Variant,
-    truth: (Option<f64>, Option<f64>, Option<f64>),
-) -> EvalRow {
+fn evaluate_case(job: &Job, variant: &Variant) -> EvalRow {
+    let (case, seed, log, vehicle, truth, clean) = (
+        &job.case,
+        job.seed,
+        &job.log,
+        &job.vehicle,
+        job.truth,
+        job.clean.as_ref(),
+    );
     let start = std::time::Instant::now();
     let mut row = EvalRow {
         case: case.to_string(),
@@ -124,6 +134,10 @@ fn evaluate_case(
         gyro_bias_rad_s: None,
         gyro_bias_true_rad_s: truth.2,
         rejected_fixes: 0,
+        outliers: None,
+        outliers_rejected: None,
+        good_rejected: None,
+        outlier_shift_m: None,
         runtime_s: 0.0,
         error: None,
     };
@@ -149,10 +163,59 @@ fn evaluate_case(
             row.wheel_scale = est.estimated.wheel_scale;
             row.gyro_bias_rad_s = est.estimated.gyro_bias_rad_s;
             row.rejected_fixes = est.rejected_fixes.len();
+            if let Some(clean) = clean {
+                outlier_stats(&mut row, log, clean, vehicle, variant, &est);
+            }
         }
         Err(e) => row.error = Some(e.to_string()),
     }
     row
+}
+
+/// Gate statistics against the same log simulated without outliers (the
+/// simulator draws outliers from their own random stream, so the two logs
+/// differ only in the jumped fixes).
+fn outlier_stats(
+    row: &mut EvalRow,
+    log: &Log,
+    clean: &Log,
+    vehicle: &Vehicle,
+    variant: &Variant,
+    est: &crate::estimator::Estimate,
+) {
+    if clean.gps.len() != log.gps.len() {
+        return;
+    }
+    let outlier: Vec<bool> = log
+        .gps
+        .iter()
+        .zip(&clean.gps)
+        .map(|(a, b)| a.lat != b.lat || a.lon != b.lon)
+        .collect();
+    let n_out = outlier.iter().filter(|o| **o).count();
+    let rejected: std::collections::HashSet<usize> =
+        est.rejected_fixes.iter().map(|r| r.0).collect();
+    let rej_out = (0..outlier.len())
+        .filter(|&i| outlier[i] && rejected.contains(&i))
+        .count();
+    let rej_good = (0..outlier.len())
+        .filter(|&i| !outlier[i] && rejected.contains(&i))
+        .count();
+    row.outliers = Some(n_out);
+    row.outliers_rejected = (n_out > 0).then(|| rej_out as f64 / n_out as f64);
+    row.good_rejected = Some(rej_good as f64 / (outlier.len() - n_out).max(1) as f64);
+    if let Ok(base) = estimate(clean, vehicle, &variant.config) {
+        let mut worst: f64 = 0.0;
+        for (i, g) in log.gps.iter().enumerate().filter(|(i, _)| outlier[*i]) {
+            let _ = i;
+            for (a, b) in est.rows.iter().zip(&base.rows) {
+                if (a.t - g.t).abs() <= 0.5 {
+                    worst = worst.max((a.x - b.x).hypot(a.y - b.y));
+                }
+            }
+        }
+        row.outlier_shift_m = Some(worst);
+    }
 }
 
 /// One log to evaluate.
@@ -165,6 +228,8 @@ struct Job {
     truth: (Option<f64>, Option<f64>, Option<f64>),
     /// Latency to configure instead of estimating it.
     latency: Option<f64>,
+    /// The same log without the injected GPS outliers.
+    clean: Option<Log>,
 }
 
 /// Runs every case × variant (in parallel); rows in a stable order.
@@ -179,6 +244,11 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
             c.wheels.radius_error = s.injection.wheel_radius_error;
             c.imu.gyro_bias_rad_s = s.injection.gyro_bias_rad_s;
             let log = simulate(&c, &s.vehicle);
+            let clean = (c.gps.outlier_rate > 0.0).then(|| {
+                let mut c0 = c.clone();
+                c0.gps.outlier_rate = 0.0;
+                simulate(&c0, &s.vehicle)
+            });
             let truth = (
                 Some(s.injection.gps_latency_s),
                 Some(1.0 + s.injection.wheel_radius_error),
@@ -191,6 +261,7 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
                 vehicle: s.vehicle.clone(),
                 truth,
                 latency: None,
+                clean,
             });
         }
     }
@@ -202,6 +273,7 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
             vehicle: r.vehicle.clone(),
             truth: (None, None, None),
             latency: r.latency_s,
+            clean: None,
         });
     }
     let cases: Vec<(usize, usize)> = (0..jobs.len())
@@ -215,14 +287,7 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
             if job.latency.is_some() {
                 variant.config.gps.latency_s = job.latency;
             }
-            evaluate_case(
-                &job.case,
-                job.seed,
-                &job.log,
-                &job.vehicle,
-                &variant,
-                job.truth,
-            )
+            evaluate_case(job, &variant)
         })
         .collect()
 }

@@ -243,7 +243,7 @@ pub fn table(rows: &[EvalRow]) -> String {
             continue;
         }
         out += &format!(
-            "{:<16} {:>4} {:<12} {:>7.3} {:>7.3} {:>5.2} {:>6} {:>6} {:>7} {:>6} {:>6} {:>7}\n",
+            "{:<16} {:>4} {:<12} {:>7.3} {:>7.3} {:>5.2} {:>6} {:>6} {:>7} {:>6} {:>6} {:>7} {:>8}\n",
             r.case,
             r.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
             r.variant,
@@ -256,12 +256,37 @@ pub fn table(rows: &[EvalRow]) -> String {
             f(r.nees_mean, 2),
             f(Some(r.latency_s), 3),
             f(r.wheel_scale, 4),
+            f(r.gyro_bias_rad_s, 5),
         );
+    }
+    if rows.iter().any(|r| r.outliers.is_some()) {
+        out += "\nGPS outliers: case seed variant outliers rejected% good-rejected% max-shift-m\n";
+        for r in rows.iter().filter(|r| r.outliers.is_some()) {
+            out += &format!(
+                "{:<16} {:>4} {:<12} {:>5} {:>7} {:>7} {:>7}\n",
+                r.case,
+                r.seed.map(|s| s.to_string()).unwrap_or_else(|| "-".into()),
+                r.variant,
+                r.outliers.unwrap_or(0),
+                f(r.outliers_rejected.map(|x| 100.0 * x), 1),
+                f(r.good_rejected.map(|x| 100.0 * x), 2),
+                f(r.outlier_shift_m, 3),
+            );
+        }
     }
     out += "\nsummary (mean / worst over seeds)\n";
     out += &format!(
-        "{:<16} {:<12} {:>13} {:>13} {:>13} {:>13} {:>15} {:>13}\n",
-        "case", "variant", "rms_m", "ratio", "vx", "vy", "yaw_rate", "|lat err| s"
+        "{:<16} {:<12} {:>13} {:>13} {:>13} {:>13} {:>15} {:>13} {:>15} {:>17}\n",
+        "case",
+        "variant",
+        "rms_m",
+        "ratio",
+        "vx",
+        "vy",
+        "yaw_rate",
+        "|lat err| s",
+        "|scale err|",
+        "|gyro b err| rad/s"
     );
     let mut keys: Vec<(String, String)> = Vec::new();
     for r in rows {
@@ -280,7 +305,7 @@ pub fn table(rows: &[EvalRow]) -> String {
             format!("{} / {}", f(Some(m), d), f(Some(x), d))
         };
         out += &format!(
-            "{:<16} {:<12} {:>13} {:>13} {:>13} {:>13} {:>15} {:>13}\n",
+            "{:<16} {:<12} {:>13} {:>13} {:>13} {:>13} {:>15} {:>13} {:>15} {:>17}\n",
             case,
             variant,
             mm(&|r| Some(r.rms_m), 3),
@@ -289,6 +314,20 @@ pub fn table(rows: &[EvalRow]) -> String {
             mm(&|r| r.rms_vy, 3),
             mm(&|r| r.rms_yaw_rate, 4),
             mm(&|r| r.latency_true_s.map(|t| (r.latency_s - t).abs()), 3),
+            mm(
+                &|r| r
+                    .wheel_scale
+                    .zip(r.wheel_scale_true)
+                    .map(|(a, b)| (a - b).abs()),
+                4
+            ),
+            mm(
+                &|r| r
+                    .gyro_bias_rad_s
+                    .zip(r.gyro_bias_true_rad_s)
+                    .map(|(a, b)| (a - b).abs()),
+                5
+            ),
         );
     }
     out
