@@ -15,6 +15,7 @@ pub mod error;
 pub mod estimator;
 pub mod eval;
 pub mod filter;
+pub mod fleet;
 pub mod geo;
 pub mod inspect;
 pub mod io;
