@@ -1,0 +1,179 @@
+#!/usr/bin/env bash
+# bench/run.sh: whole-run benchmark of the release binary.
+#
+# What it measures, each on this machine in one run (docs/benchmarks.md
+# explains the numbers and holds the last measured table):
+#   1. a 1-hour simulated log (circle, 100 Hz IMU) as CSV (and MCAP when
+#      `simulate --format mcap` works; skipped otherwise) through
+#        inspect                         (parse only),
+#        fuse --no-smooth --gps-latency 0 (forward filters only),
+#        fuse --no-smooth                 (forward output; the latency is
+#                                          estimated, on smoothed passes),
+#        fuse                             (default: smoothed),
+#      IMU steps per second end to end (reading and writing included), by
+#      wall time and by CPU (user + sys) time, and peak resident memory;
+#   2. where the time of the forward run goes (perf, when installed):
+#      parse / dynamics UKF / nav KF / write;
+#   3. peak memory for a 10-hour log, forward and smoothed, and the bytes
+#      per step they cost beyond the 1-hour runs;
+#   4. a batch of N small logs (slalom, 41 s, seeds 1..N) with --jobs 1 and
+#      --jobs 2: wall time ratio.
+#
+# Usage: bench/run.sh [--no-10h] [--no-batch] [--no-perf] [--batch N]
+# Env:   RCV_EST (binary; default target/release/rcv-est, built if missing),
+#        BENCH_DIR (work folder; default $TMPDIR/rcv-est-bench; logs are kept
+#        there between runs and regenerated only when missing).
+# Output: the results table on stdout and in $BENCH_DIR/results.md.
+# Needs: GNU time (/usr/bin/time; apt-get install -y time), optionally perf.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BIN=${RCV_EST:-$ROOT/target/release/rcv-est}
+WORK=${BENCH_DIR:-${TMPDIR:-/tmp}/rcv-est-bench}
+LONG=1 BATCH=1 PERF=1 BATCH_N=200
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-10h) LONG=0 ;;
+    --no-batch) BATCH=0 ;;
+    --no-perf) PERF=0 ;;
+    --batch) shift; BATCH_N=$1 ;;
+    -h|--help) sed -n '2,30p' "$0"; exit 0 ;;
+    *) echo "bench/run.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+if [ ! -x /usr/bin/time ]; then
+  echo "bench/run.sh: GNU time missing; installing it (apt-get install -y time)" >&2
+  apt-get install -y time >/dev/null
+fi
+if [ ! -x "$BIN" ]; then
+  (cd "$ROOT" && cargo build --release)
+fi
+mkdir -p "$WORK"
+RES="$WORK/results.md"
+: >"$RES"
+say() { echo "$@" | tee -a "$RES"; }
+
+# measure NAME STEPS CMD...: runs CMD under GNU time, appends a table row.
+measure() {
+  local name=$1 steps=$2
+  shift 2
+  local tf="$WORK/time.txt"
+  if ! /usr/bin/time -f "%e %U %S %M" -o "$tf" "$@" >/dev/null 2>"$WORK/stderr.txt"; then
+    say "| $name | failed: $(tail -1 "$WORK/stderr.txt") | | | | | |"
+    return 0
+  fi
+  read -r wall user sys rss_kb <"$tf"
+  awk -v n="$name" -v s="$steps" -v w="$wall" -v u="$user" -v y="$sys" -v k="$rss_kb" 'BEGIN {
+    cpu = u + y; if (w < 0.001) w = 0.001; if (cpu < 0.001) cpu = 0.001;
+    printf "| %s | %d | %.2f | %.2f | %.0f | %.0f | %.1f | %.0f |\n", n, s, w, cpu, s / w, s / cpu, k / 1024, k * 1024 / s
+  }' | tee -a "$RES"
+  echo "$rss_kb" >"$WORK/last_rss_kb"
+}
+
+steps_of() { echo $(($(wc -l <"$1/imu.csv") - 1)); }
+
+gen() { # gen DIR DURATION [extra args]
+  local dir=$1 dur=$2
+  shift 2
+  if [ ! -f "$dir/imu.csv" ] && [ ! -f "$dir" ]; then
+    "$BIN" -q simulate --scenario circle --duration "$dur" -o "$dir" "$@" >/dev/null
+  fi
+}
+
+H1="$WORK/circle-1h"
+gen "$H1" 3600
+S1=$(steps_of "$H1")
+MCAP="$WORK/circle-1h.mcap"
+MCAP_OK=0
+if [ -f "$MCAP" ] || "$BIN" -q simulate --scenario circle --duration 3600 --format mcap -o "$MCAP" >/dev/null 2>"$WORK/mcap.err"; then
+  MCAP_OK=1
+fi
+
+say "## rcv-est whole-run benchmark"
+say ""
+say "$(date -u '+%Y-%m-%d %H:%M UTC'), $("$BIN" --version), $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), load average $(cut -d' ' -f1-3 /proc/loadavg)"
+say ""
+say "| run | IMU steps | wall s | CPU s | steps/s (wall) | steps/s (CPU) | peak RSS MB | peak bytes/step |"
+say "|---|---:|---:|---:|---:|---:|---:|---:|"
+O="$WORK/out"
+measure "1 h CSV: inspect (parse only)" "$S1" "$BIN" inspect "$H1"
+measure "1 h CSV: fuse --no-smooth --gps-latency 0" "$S1" "$BIN" -q fuse "$H1" --no-smooth --gps-latency 0 -o "$O/fwd" --force
+RSS_FWD_1H=$(cat "$WORK/last_rss_kb")
+measure "1 h CSV: fuse --no-smooth (latency estimated)" "$S1" "$BIN" -q fuse "$H1" --no-smooth -o "$O/fwd-lat" --force
+measure "1 h CSV: fuse (smoothed, latency estimated)" "$S1" "$BIN" -q fuse "$H1" -o "$O/smooth" --force
+RSS_SM_1H=$(cat "$WORK/last_rss_kb")
+measure "1 h CSV: fuse --gps-latency 0 (smoothed)" "$S1" "$BIN" -q fuse "$H1" --gps-latency 0 -o "$O/smooth0" --force
+if [ "$MCAP_OK" = 1 ]; then
+  measure "1 h MCAP: inspect (parse only)" "$S1" "$BIN" inspect "$MCAP"
+  measure "1 h MCAP: fuse --no-smooth --gps-latency 0" "$S1" "$BIN" -q fuse "$MCAP" --no-smooth --gps-latency 0 -o "$O/mcap-fwd" --force
+  measure "1 h MCAP: fuse (smoothed, latency estimated)" "$S1" "$BIN" -q fuse "$MCAP" -o "$O/mcap-smooth" --force
+else
+  say "| 1 h MCAP | skipped: $(tail -1 "$WORK/mcap.err" | sed 's/|/\//g') | | | | | | |"
+fi
+
+if [ "$LONG" = 1 ]; then
+  H10="$WORK/circle-10h"
+  gen "$H10" 36000
+  S10=$(steps_of "$H10")
+  measure "10 h CSV: fuse --no-smooth --gps-latency 0" "$S10" "$BIN" -q fuse "$H10" --no-smooth --gps-latency 0 -o "$O/fwd10" --force
+  RSS_FWD_10H=$(cat "$WORK/last_rss_kb")
+  measure "10 h CSV: fuse (smoothed, latency estimated)" "$S10" "$BIN" -q fuse "$H10" -o "$O/smooth10" --force
+  RSS_SM_10H=$(cat "$WORK/last_rss_kb")
+  say ""
+  awk -v a="$RSS_FWD_1H" -v b="$RSS_FWD_10H" -v c="$RSS_SM_1H" -v d="$RSS_SM_10H" -v s1="$S1" -v s10="$S10" 'BEGIN {
+    printf "Marginal memory per IMU step (10 h minus 1 h): forward %.0f bytes/step, smoothed %.0f bytes/step.\n",
+      (b - a) * 1024 / (s10 - s1), (d - c) * 1024 / (s10 - s1) }' | tee -a "$RES"
+fi
+
+if [ "$PERF" = 1 ] && command -v perf >/dev/null && perf record -o /dev/null true >/dev/null 2>&1; then
+  say ""
+  say "Where the time of \`fuse --no-smooth --gps-latency 0\` (1 h CSV) goes (perf, inclusive %):"
+  say ""
+  perf record -q -F 499 --call-graph dwarf,16384 -o "$WORK/perf.data" \
+    "$BIN" -q fuse "$H1" --no-smooth --gps-latency 0 -o "$O/perf" --force >/dev/null 2>&1
+  perf report -i "$WORK/perf.data" --children --stdio -g none --percent-limit 0.5 2>/dev/null >"$WORK/perf.txt"
+  pct() { grep -F "] $1" "$WORK/perf.txt" | head -1 | awk '{print $1}'; }
+  say "| stage | function | time % |"
+  say "|---|---|---:|"
+  say "| parse | rcv_est::io::read_log | $(pct 'rcv_est::io::read_log') |"
+  say "| preprocess | rcv_est::estimator::preprocess::prepare | $(pct 'rcv_est::estimator::preprocess::prepare') |"
+  say "| dynamics UKF | rcv_est::estimator::dynamics::run_method | $(pct 'rcv_est::estimator::dynamics::run_method') |"
+  say "| nav KF | rcv_est::estimator::nav::run | $(pct 'rcv_est::estimator::nav::run') |"
+  say "| write estimates.csv | rcv_est::io::estimates::write_estimates_csv | $(pct 'rcv_est::io::estimates::write_estimates_csv') |"
+  say "| write innovations.csv | rcv_est::run::write_innovations | $(pct 'rcv_est::run::write_innovations') |"
+  say ""
+  say "Top self-time functions:"
+  say ""
+  perf report -i "$WORK/perf.data" --no-children --stdio -g none --percent-limit 2 2>/dev/null |
+    grep -v '^#' | grep -v '^$' | awk '{ $2=""; $3=""; $4=""; print "    " $0 }' | head -15 | tee -a "$RES"
+fi
+
+if [ "$BATCH" = 1 ]; then
+  B="$WORK/batch-$BATCH_N"
+  mkdir -p "$B/logs"
+  for i in $(seq 1 "$BATCH_N"); do
+    d=$(printf '%s/logs/s%03d' "$B" "$i")
+    [ -f "$d/imu.csv" ] || "$BIN" -q simulate --scenario slalom --seed "$i" -o "$d" >/dev/null
+  done
+  SB=0
+  for d in "$B"/logs/*; do SB=$((SB + $(steps_of "$d"))); done
+  say ""
+  say "Batch: $BATCH_N slalom logs (41 s each), \`fuse logs/* -o out --jobs N\` (default: smoothed, latency estimated):"
+  say ""
+  say "| run | IMU steps | wall s | CPU s | steps/s (wall) | steps/s (CPU) | peak RSS MB | peak bytes/step |"
+  say "|---|---:|---:|---:|---:|---:|---:|---:|"
+  measure "batch --jobs 1" "$SB" "$BIN" -q fuse "$B"/logs/* -o "$B/out1" --jobs 1 --force
+  w1=$(cut -d' ' -f1 "$WORK/time.txt")
+  measure "batch --jobs 2" "$SB" "$BIN" -q fuse "$B"/logs/* -o "$B/out2" --jobs 2 --force
+  w2=$(cut -d' ' -f1 "$WORK/time.txt")
+  say ""
+  awk -v a="$w1" -v b="$w2" 'BEGIN { printf "Wall time --jobs 1 / --jobs 2 = %.2f (ideal on 2 idle cores: 2.00).\n", a / b }' | tee -a "$RES"
+  if cmp -s "$B/out1/s001/estimates.csv" "$B/out2/s001/estimates.csv"; then
+    say "estimates.csv of --jobs 1 and --jobs 2 are byte-identical."
+  else
+    say "estimates.csv of --jobs 1 and --jobs 2 DIFFER."
+  fi
+fi
+echo "results: $RES" >&2
