@@ -134,7 +134,11 @@ if [ "$PERF" = 1 ] && command -v perf >/dev/null && perf record -o /dev/null tru
   perf record -q -F 499 --call-graph dwarf,16384 -o "$WORK/perf.data" \
     "$BIN" -q fuse "$H1" --no-smooth --gps-latency 0 -o "$O/perf" --force >/dev/null 2>&1
   perf report -i "$WORK/perf.data" --children --stdio -g none --percent-limit 0.5 2>/dev/null >"$WORK/perf.txt"
-  pct() { grep -F "] $1" "$WORK/perf.txt" | head -1 | awk '{print $1}'; }
+  pct() { # inclusive % of a function; "< 0.5%" when inlined away or below the report's limit
+    local p
+    p=$(grep -F "] $1" "$WORK/perf.txt" | head -1 | awk '{print $1}')
+    echo "${p:-< 0.5%}"
+  }
   say "| stage | function | time % |"
   say "|---|---|---:|"
   say "| parse | rcv_est::io::read_log | $(pct 'rcv_est::io::read_log') |"
