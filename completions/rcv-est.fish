@@ -139,9 +139,14 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s q -l quiet -d '
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s o -l output -d 'Write the table to FILE instead of stdout' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -l format -d 'Table format' -r -f -a "csv\t'Comma-separated, a header line then one line per log'
+json\t'`{"totals": {..}, "rows": [..]}`'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -l html -d 'Also write the table as a self-contained HTML page' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -l force -d 'Overwrite existing output files'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand completions" -l dir -d 'Write the bash, zsh and fish scripts into DIR instead (for packaging)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand completions" -s q -l quiet -d 'Print nothing but errors; no progress bars'
