@@ -327,15 +327,51 @@ fn report_is_self_contained_and_machine_readable() {
 }
 
 #[test]
-fn report_of_a_log_says_to_fuse_first() {
+fn report_of_a_folder_that_is_neither_says_to_fuse_first() {
     let d = tempfile::tempdir().unwrap();
-    std::fs::write(d.path().join("imu.csv"), "t,ay,gz\n0,0,0\n").unwrap();
+    std::fs::write(d.path().join("notes.txt"), "not a log\n").unwrap();
     rcv_est()
         .arg("report")
         .arg(d.path())
         .assert()
         .code(1)
         .stderr(predicates::str::contains("rcv-est fuse"));
+}
+
+/// `report LOG` runs `fuse` first, then writes the report into `-o DIR`.
+#[test]
+fn report_of_a_log_fuses_first() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run");
+    let log = crate::common::sample("circle");
+    rcv_est()
+        .arg("report")
+        .arg(&log)
+        .arg("--truth")
+        .arg(log.join("truth.csv"))
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .success();
+    for f in [
+        "estimates.csv",
+        "summary.json",
+        "report.html",
+        "report.md",
+        "report.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // A log that cannot be fused is exit 1 naming the missing file.
+    std::fs::write(d.path().join("imu.csv"), "t,ay,gz\n0,0,0\n").unwrap();
+    rcv_est()
+        .arg("report")
+        .arg(d.path())
+        .arg("-o")
+        .arg(d.path().join("run2"))
+        .assert()
+        .code(1)
+        .stderr(predicates::str::contains("wheels.csv"));
 }
 
 #[test]
