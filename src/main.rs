@@ -7,6 +7,9 @@ use rcv_est::cli::{self, Cli};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(err) = cli::signals::install() {
+        eprintln!("rcv-est: warning: {err:#}");
+    }
     match cli::run(cli) {
         Ok(outcome) => outcome.exit_code(),
         Err(err) => {

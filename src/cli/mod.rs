@@ -17,6 +17,7 @@ pub mod man;
 pub mod plot;
 pub mod progress;
 pub mod report;
+pub mod signals;
 pub mod simulate;
 pub mod summarize;
 pub mod tune;

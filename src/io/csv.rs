@@ -30,7 +30,7 @@
 //! the overlap of the streams are handled by [`crate::io::checks::finish_log`].
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
@@ -60,10 +60,12 @@ struct Info {
     headers: Vec<String>,
 }
 
-/// An open CSV file whose header has been read.
+/// An open CSV file (or in-memory bytes) whose header has been read.
 struct CsvInput {
     info: Info,
-    reader: ::csv::Reader<File>,
+    reader: ::csv::Reader<Box<dyn Read>>,
+    /// Size of the input in bytes (0 if unknown): a capacity hint only.
+    size: u64,
 }
 
 /// The rows a file gave, and the rows it skipped.
@@ -98,13 +100,24 @@ impl CsvInput {
                 Error::io(path, e)
             }
         })?;
+        let size = file.metadata().map(|m| m.len()).unwrap_or(0);
+        Self::from_reader(Box::new(file), size, path, stream)
+    }
+
+    /// Reads the header of CSV text coming from `input`; `path` names it in errors.
+    fn from_reader(
+        input: Box<dyn Read>,
+        size: u64,
+        path: &Path,
+        stream: &'static str,
+    ) -> Result<Self> {
         let mut reader = ::csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(true)
             .trim(::csv::Trim::All)
             .comment(Some(b'#'))
             .buffer_capacity(1 << 16)
-            .from_reader(file);
+            .from_reader(input);
         let raw = reader
             .byte_headers()
             .map_err(|e| csv_error(path, e))?
@@ -131,6 +144,7 @@ impl CsvInput {
                 headers,
             },
             reader,
+            size,
         })
     }
 
@@ -201,12 +215,7 @@ impl CsvInput {
     ) -> Result<Rows<T>> {
         let info = &self.info;
         let n = info.headers.len();
-        let size = self
-            .reader
-            .get_ref()
-            .metadata()
-            .map(|m| m.len())
-            .unwrap_or(0);
+        let size = self.size;
         let mut out = Rows {
             items: Vec::with_capacity((size / 48).min(1 << 24) as usize),
             bad: 0,
@@ -588,20 +597,55 @@ pub fn read_log_dir(dir: &Path, opts: &ReadOptions) -> Result<Log> {
         return Err(Error::MissingFile { path: dir.into() });
     }
     let m = &opts.mapping;
+    read_log_with(dir, opts, |name, required| {
+        let path = dir.join(m.file(name));
+        if required || path.exists() {
+            CsvInput::open(&path, name).map(Some)
+        } else {
+            Ok(None)
+        }
+    })
+}
+
+/// Reads a log from in-memory CSV files, exactly as [`read_log_dir`] reads
+/// a directory holding them: `files` are (file name, contents) pairs, the
+/// names as the mapping gives them (`imu.csv`, ...); `dir` only names the
+/// log in messages. For fuzzing and tests; nothing touches the disk.
+pub fn read_log_from_bytes(dir: &Path, files: &[(&str, &[u8])], opts: &ReadOptions) -> Result<Log> {
+    let m = &opts.mapping;
+    read_log_with(dir, opts, |name, required| {
+        let file = m.file(name);
+        let path = dir.join(&file);
+        match files.iter().find(|(n, _)| *n == file) {
+            Some((_, bytes)) => {
+                let owned: Box<dyn Read> = Box::new(std::io::Cursor::new(bytes.to_vec()));
+                CsvInput::from_reader(owned, bytes.len() as u64, &path, name).map(Some)
+            }
+            None if required => Err(Error::MissingFile { path }),
+            None => Ok(None),
+        }
+    })
+}
+
+/// The body of [`read_log_dir`]: `open(stream, required)` gives the
+/// stream's input, None for an optional stream that is absent.
+fn read_log_with(
+    dir: &Path,
+    opts: &ReadOptions,
+    open_input: impl Fn(&'static str, bool) -> Result<Option<CsvInput>>,
+) -> Result<Log> {
+    let m = &opts.mapping;
     let skip = opts.skip_bad_rows;
     let mut log = Log {
         source: dir.display().to_string(),
         ..Log::default()
     };
-    let open = |name: &'static str| CsvInput::open(&dir.join(m.file(name)), name);
-    let open_optional = |name: &'static str| -> Result<Option<CsvInput>> {
-        let path = dir.join(m.file(name));
-        if path.exists() {
-            CsvInput::open(&path, name).map(Some)
-        } else {
-            Ok(None)
-        }
+    let open = |name: &'static str| -> Result<CsvInput> {
+        open_input(name, true)?.ok_or_else(|| Error::MissingFile {
+            path: dir.join(m.file(name)),
+        })
     };
+    let open_optional = |name: &'static str| open_input(name, false);
 
     let rows = read_imu(open(stream::IMU)?, m, skip)?;
     note_bad(&mut log, stream::IMU, &m.file(stream::IMU), &rows);
@@ -652,6 +696,20 @@ pub fn read_log_dir(dir: &Path, opts: &ReadOptions) -> Result<Log> {
 /// timestamp are dropped, keeping the first.
 pub fn read_truth_csv(path: &Path, mapping: &Mapping) -> Result<Vec<RefSample>> {
     let mut items = read_truth(CsvInput::open(path, stream::TRUTH)?, mapping, false)?.items;
+    items.dedup_by(|b, a| a.t == b.t);
+    Ok(items)
+}
+
+/// [`read_truth_csv`] on in-memory CSV text; `path` only names it in
+/// messages. For fuzzing and tests.
+pub fn read_truth_csv_from_bytes(
+    bytes: &[u8],
+    path: &Path,
+    mapping: &Mapping,
+) -> Result<Vec<RefSample>> {
+    let owned: Box<dyn Read> = Box::new(std::io::Cursor::new(bytes.to_vec()));
+    let input = CsvInput::from_reader(owned, bytes.len() as u64, path, stream::TRUTH)?;
+    let mut items = read_truth(input, mapping, false)?.items;
     items.dedup_by(|b, a| a.t == b.t);
     Ok(items)
 }

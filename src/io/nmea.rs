@@ -187,7 +187,9 @@ impl Ctx<'_> {
             return Ok(None);
         }
         let bad = || self.bad("time", format!("not hhmmss.ss: {s:?}"));
-        if s.len() < 6 || !s.is_char_boundary(6) {
+        // ASCII in the first six bytes, so that the slices below fall on
+        // char boundaries (fuzzing found `123é...`: a panic at byte 4).
+        if s.len() < 6 || !s.as_bytes()[..6].is_ascii() {
             return Err(bad());
         }
         let hh: u32 = s[0..2].parse().map_err(|_| bad())?;

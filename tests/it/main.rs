@@ -5,6 +5,7 @@ mod common;
 mod cep;
 mod cli;
 mod csv;
+mod faults;
 mod fuse;
 mod mcap;
 mod plot;

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Reruns rcv-est's fuzz targets (cargo-fuzz / libFuzzer), each for N seconds.
+#
+#   fuzz/run.sh [SECONDS] [TARGET...]     default: 60 s, every target below
+#   JOBS=2 fuzz/run.sh 600 csv_log nmea   two targets at a time
+#
+# Needs `cargo install cargo-fuzz`. On a stable toolchain the nightly-only
+# flags are unlocked with RUSTC_BOOTSTRAP=1 (set here). Built without a
+# sanitizer (the library is `#![forbid(unsafe_code)]`) and with debug
+# assertions (overflow checks). Seeds and the inputs libFuzzer finds go to
+# fuzz/corpus/TARGET (minimised afterwards with `cargo fuzz cmin`); crashes
+# to fuzz/artifacts/TARGET/ (copy each into tests/data/fuzz-crashes/ for the
+# regression test tests/it/badinput.rs). Logs: fuzz/target/logs/TARGET.log.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECS=${1:-60}
+shift || true
+TARGETS=("$@")
+if [ ${#TARGETS[@]} -eq 0 ]; then
+    # Add `mcap` here once fuzz_targets/mcap.rs exists.
+    TARGETS=(csv_log truth_csv mapping nmea vbo)
+fi
+JOBS=${JOBS:-1}
+export RUSTC_BOOTSTRAP=1
+FLAGS=(-s none -a)
+cargo fuzz build "${FLAGS[@]}"
+mkdir -p fuzz/target/logs
+run_one() {
+    local t=$1
+    mkdir -p "fuzz/corpus/$t"
+    echo "fuzzing $t for $SECS s (log: fuzz/target/logs/$t.log)"
+    local rc=0
+    cargo fuzz run "${FLAGS[@]}" "$t" "fuzz/corpus/$t" -- \
+        -max_total_time="$SECS" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
+        -print_final_stats=1 >"fuzz/target/logs/$t.log" 2>&1 || rc=$?
+    grep -E "^(stat::number_of_executed_units|stat::new_units_added)" "fuzz/target/logs/$t.log" | sed "s/^/  $t: /" || true
+    if [ $rc -ne 0 ]; then
+        echo "  $t: FAILED (exit $rc): see fuzz/target/logs/$t.log and fuzz/artifacts/$t/"
+        return $rc
+    fi
+    cargo fuzz cmin "${FLAGS[@]}" "$t" "fuzz/corpus/$t" >>"fuzz/target/logs/$t.log" 2>&1 || true
+}
+status=0
+if [ "$JOBS" -le 1 ]; then
+    for t in "${TARGETS[@]}"; do run_one "$t" || status=1; done
+else
+    pids=()
+    for t in "${TARGETS[@]}"; do
+        run_one "$t" & pids+=($!)
+        while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do sleep 1; done
+    done
+    for p in "${pids[@]}"; do wait "$p" || status=1; done
+fi
+exit $status
