@@ -2,6 +2,7 @@
 //! `common` holds the small helpers they share.
 mod common;
 
+mod badinput;
 mod cep;
 mod cli;
 mod csv;
