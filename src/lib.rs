@@ -7,7 +7,7 @@
 //! that cannot fail on a file. See `ARCHITECTURE.md` for the code map.
 #![forbid(unsafe_code)]
 #![allow(clippy::needless_range_loop)]
-#![cfg_attr(not(test), warn(clippy::unwrap_used, clippy::expect_used))]
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod cli;
 pub mod config;
