@@ -10,7 +10,8 @@
 # assertions (overflow checks). Seeds and the inputs libFuzzer finds go to
 # fuzz/corpus/TARGET (minimised afterwards with `cargo fuzz cmin`); crashes
 # to fuzz/artifacts/TARGET/ (copy each into tests/data/fuzz-crashes/ for the
-# regression test tests/it/badinput.rs). Logs: fuzz/target/logs/TARGET.log.
+# regression test tests/it/badinput.rs). Logs: fuzz/target/logs/TARGET.log,
+# one line per run in fuzz/target/logs/history.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECS=${1:-60}
@@ -34,6 +35,10 @@ run_one() {
         -max_total_time="$SECS" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
         -print_final_stats=1 >"fuzz/target/logs/$t.log" 2>&1 || rc=$?
     grep -E "^(stat::number_of_executed_units|stat::new_units_added)" "fuzz/target/logs/$t.log" | sed "s/^/  $t: /" || true
+    # One line per run in fuzz/target/logs/history.txt (for docs/reliability.md).
+    local execs
+    execs=$(grep -E "^stat::number_of_executed_units" "fuzz/target/logs/$t.log" | awk '{print $2}' || true)
+    echo "$(date -u +%FT%TZ) $t ${SECS}s execs=${execs:-?} exit=$rc" >>fuzz/target/logs/history.txt
     if [ $rc -ne 0 ]; then
         echo "  $t: FAILED (exit $rc): see fuzz/target/logs/$t.log and fuzz/artifacts/$t/"
         return $rc
