@@ -2,9 +2,11 @@
 //! `common` holds the small helpers they share.
 mod common;
 
+mod badinput;
 mod cep;
 mod cli;
 mod csv;
+mod faults;
 mod fleet;
 mod fuse;
 mod mcap;
