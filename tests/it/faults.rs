@@ -386,7 +386,7 @@ fn steering_drops_out_for_10_s() {
 }
 
 #[test]
-#[ignore = "estimator: after a +2 s jump of the IMU clock the estimate diverges from the fixes (max error ~92 m with 4 Hz GPS present) and no warning names the 2 s gap in imu.csv"]
+#[ignore = "estimator: after a +2 s jump of the IMU clock the estimate leaves the fixes by up to 92 m, the nav-KF gate rejects 25 fixes (28.1-36.6 s) and it takes ~20 s to come back; no warning names the 2 s gap in imu.csv"]
 fn imu_clock_jump_of_2_s() {
     // Every imu.csv time from 20 s on is 2 s late: a 2 s hole in the IMU
     // stream and, after it, IMU samples stamped 2 s after the motion they
