@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::filter::ukf::SigmaParams;
 use crate::model::TyreModel;
 
@@ -348,27 +348,12 @@ impl Default for ThesisConfig {
 impl Config {
     /// Reads a config TOML file; missing fields keep their defaults.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
-                Error::MissingFile { path: path.into() }
-            } else {
-                Error::io(path, e)
-            }
-        })?;
-        Self::from_toml_str(&text, path)
+        Self::from_toml_str(&crate::io::read_text(path)?, path)
     }
 
     /// Parses and validates TOML text; `path` is for messages.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self> {
-        let c: Config = toml::from_str(text).map_err(|e| Error::BadConfig {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
-        c.validate().map_err(|message| Error::BadConfig {
-            path: path.into(),
-            message,
-        })?;
-        Ok(c)
+        crate::io::parse_toml(text, path, |x: &Config| x.validate())
     }
 
     /// The configuration as TOML text.

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::log::SteerAngle;
 
 /// Standard gravity, m/s².
@@ -97,27 +97,12 @@ impl Vehicle {
 
     /// Reads a vehicle TOML file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
-                Error::MissingFile { path: path.into() }
-            } else {
-                Error::io(path, e)
-            }
-        })?;
-        Self::from_toml_str(&text, path)
+        Self::from_toml_str(&crate::io::read_text(path)?, path)
     }
 
     /// Parses and validates a vehicle from TOML text; `path` is for messages.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self> {
-        let v: Vehicle = toml::from_str(text).map_err(|e| Error::BadConfig {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
-        v.validate().map_err(|message| Error::BadConfig {
-            path: path.into(),
-            message,
-        })?;
-        Ok(v)
+        crate::io::parse_toml(text, path, |x: &Vehicle| x.validate())
     }
 
     fn validate(&self) -> std::result::Result<(), String> {

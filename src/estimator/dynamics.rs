@@ -150,16 +150,34 @@ impl FullModel {
     }
 }
 
+/// a ⊖ b for a state whose component `angle` is an angle.
+fn residual_wrapped<const N: usize>(
+    a: &SVector<f64, N>,
+    b: &SVector<f64, N>,
+    angle: usize,
+) -> SVector<f64, N> {
+    let mut d = a - b;
+    d[angle] = wrap_pi(d[angle]);
+    d
+}
+
+/// x ⊕ dx for a state whose component `angle` is an angle.
+fn add_wrapped<const N: usize>(
+    x: &SVector<f64, N>,
+    dx: &SVector<f64, N>,
+    angle: usize,
+) -> SVector<f64, N> {
+    let mut s = x + dx;
+    s[angle] = wrap_pi(s[angle]);
+    s
+}
+
 impl StateSpace<7> for FullModel {
     fn residual(&self, a: &SVector<f64, 7>, b: &SVector<f64, 7>) -> SVector<f64, 7> {
-        let mut d = a - b;
-        d[3] = wrap_pi(d[3]);
-        d
+        residual_wrapped(a, b, 3)
     }
     fn add(&self, x: &SVector<f64, 7>, dx: &SVector<f64, 7>) -> SVector<f64, 7> {
-        let mut s = x + dx;
-        s[3] = wrap_pi(s[3]);
-        s
+        add_wrapped(x, dx, 3)
     }
 }
 
@@ -253,14 +271,10 @@ impl ThesisModel {
 
 impl StateSpace<3> for ThesisModel {
     fn residual(&self, a: &SVector<f64, 3>, b: &SVector<f64, 3>) -> SVector<f64, 3> {
-        let mut d = a - b;
-        d[2] = wrap_pi(d[2]);
-        d
+        residual_wrapped(a, b, 2)
     }
     fn add(&self, x: &SVector<f64, 3>, dx: &SVector<f64, 3>) -> SVector<f64, 3> {
-        let mut s = x + dx;
-        s[2] = wrap_pi(s[2]);
-        s
+        add_wrapped(x, dx, 2)
     }
 }
 

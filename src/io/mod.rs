@@ -18,6 +18,35 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::log::Log;
 
+/// Reads a whole text file; a missing file is [`Error::MissingFile`].
+pub fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            Error::MissingFile { path: path.into() }
+        } else {
+            Error::io(path, e)
+        }
+    })
+}
+
+/// Parses TOML text into `T` and validates it; errors are
+/// [`Error::BadConfig`] naming `path` (and the key or field).
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+    validate: impl FnOnce(&T) -> std::result::Result<(), String>,
+) -> Result<T> {
+    let v: T = toml::from_str(text).map_err(|e| Error::BadConfig {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
+    validate(&v).map_err(|message| Error::BadConfig {
+        path: path.into(),
+        message,
+    })?;
+    Ok(v)
+}
+
 /// Options that govern how strictly a log is read.
 #[derive(Debug, Clone, Default)]
 pub struct ReadOptions {
