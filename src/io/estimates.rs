@@ -29,24 +29,8 @@ pub fn write_estimates_csv(path: &Path, rows: &[EstimateRow], force: bool) -> Re
 /// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
 /// free; every column of [`ESTIMATE_COLUMNS`] required).
 pub fn read_estimates_csv(path: &Path) -> Result<Vec<EstimateRow>> {
-    let mut rdr = ::csv::ReaderBuilder::new()
-        .trim(::csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| match e.into_kind() {
-            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                Error::MissingFile { path: path.into() }
-            }
-            ::csv::ErrorKind::Io(io) => Error::io(path, io),
-            other => Error::Other(format!("{}: {other:?}", path.display())),
-        })?;
-    let headers = rdr
-        .headers()
-        .map_err(|e| Error::BadRow {
-            path: path.into(),
-            line: 1,
-            message: e.to_string(),
-        })?
-        .clone();
+    let mut rdr = crate::io::open_csv(path)?;
+    let headers = crate::io::csv_header(&mut rdr, path)?;
     let mut idx = [0usize; 16];
     for (k, name) in ESTIMATE_COLUMNS.iter().enumerate() {
         idx[k] = headers

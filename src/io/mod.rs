@@ -47,6 +47,34 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     Ok(v)
 }
 
+/// Opens a CSV file with a header row, cells trimmed; a missing file is
+/// [`Error::MissingFile`].
+pub fn open_csv(path: &Path) -> Result<::csv::Reader<std::fs::File>> {
+    ::csv::ReaderBuilder::new()
+        .trim(::csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| match e.into_kind() {
+            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
+                Error::MissingFile { path: path.into() }
+            }
+            ::csv::ErrorKind::Io(io) => Error::io(path, io),
+            other => Error::Other(format!("{}: {other:?}", path.display())),
+        })
+}
+
+/// The header row of a CSV opened with [`open_csv`]; an unreadable header is
+/// a [`Error::BadRow`] at line 1.
+pub fn csv_header(
+    rdr: &mut ::csv::Reader<std::fs::File>,
+    path: &Path,
+) -> Result<::csv::StringRecord> {
+    rdr.headers().cloned().map_err(|e| Error::BadRow {
+        path: path.into(),
+        line: 1,
+        message: e.to_string(),
+    })
+}
+
 /// Options that govern how strictly a log is read.
 #[derive(Debug, Clone, Default)]
 pub struct ReadOptions {

@@ -132,24 +132,8 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
 /// (value = raw · scale + offset). Empty optional cells are absent values;
 /// an exact repeat of a timestamp is dropped.
 pub fn read_gps_csv(path: &Path, mapping: &Mapping) -> Result<Vec<GpsFix>> {
-    let mut rdr = ::csv::ReaderBuilder::new()
-        .trim(::csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| match e.into_kind() {
-            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                Error::MissingFile { path: path.into() }
-            }
-            ::csv::ErrorKind::Io(io) => Error::io(path, io),
-            other => Error::Other(format!("{}: {other:?}", path.display())),
-        })?;
-    let headers = rdr
-        .headers()
-        .map_err(|e| Error::BadRow {
-            path: path.into(),
-            line: 1,
-            message: e.to_string(),
-        })?
-        .clone();
+    let mut rdr = crate::io::open_csv(path)?;
+    let headers = crate::io::csv_header(&mut rdr, path)?;
     const COLS: [&str; 7] = ["t", "lat", "lon", "alt", "course", "speed", "hacc"];
     let specs: Vec<_> = COLS
         .iter()

@@ -74,7 +74,7 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
 /// Reads `innovations.csv`: columns `t, sensor, nis, dof, accepted` (any
 /// order, others ignored); `accepted` is 0/1 (or true/false).
 pub fn read_innovations_csv(path: &Path) -> Result<Vec<Innovation>> {
-    let mut rdr = open_csv(path)?;
+    let mut rdr = crate::io::open_csv(path)?;
     let headers = headers(&mut rdr, path)?;
     let col = |name: &str| {
         headers
@@ -128,27 +128,8 @@ pub fn read_innovations_csv(path: &Path) -> Result<Vec<Innovation>> {
     Ok(out)
 }
 
-fn open_csv(path: &Path) -> Result<::csv::Reader<std::fs::File>> {
-    ::csv::ReaderBuilder::new()
-        .trim(::csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| match e.into_kind() {
-            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                Error::MissingFile { path: path.into() }
-            }
-            ::csv::ErrorKind::Io(io) => Error::io(path, io),
-            other => Error::Other(format!("{}: {other:?}", path.display())),
-        })
-}
-
 fn headers(rdr: &mut ::csv::Reader<std::fs::File>, path: &Path) -> Result<Vec<String>> {
-    Ok(rdr
-        .headers()
-        .map_err(|e| Error::BadRow {
-            path: path.into(),
-            line: 1,
-            message: e.to_string(),
-        })?
+    Ok(crate::io::csv_header(rdr, path)?
         .iter()
         .map(str::to_string)
         .collect())
