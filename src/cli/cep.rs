@@ -236,7 +236,7 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                 ] {
                     if on && v.flatten().is_none() && !g.quiet {
                         eprintln!(
-                            "rcv-est: warning: {file}: no {name} in both the EST and the reference"
+                            "rcv-est: warning: {file}: no epoch where both the EST and the reference have {name}"
                         );
                     }
                 }
