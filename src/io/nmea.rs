@@ -107,10 +107,14 @@ pub fn checksum_ok(sentence: &str) -> bool {
     let Some((data, sum)) = body.rsplit_once('*') else {
         return false;
     };
-    let Ok(want) = u8::from_str_radix(sum.trim(), 16) else {
+    let sum = sum.trim();
+    if sum.len() != 2 || !sum.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return false;
+    }
+    let Ok(want) = u8::from_str_radix(sum, 16) else {
         return false;
     };
-    sum.trim().len() == 2 && data.bytes().fold(0u8, |a, b| a ^ b) == want
+    data.bytes().fold(0u8, |a, b| a ^ b) == want
 }
 
 /// One parsed sentence, before pairing.
@@ -187,7 +191,7 @@ impl Ctx<'_> {
             return Ok(None);
         }
         let bad = || self.bad("time", format!("not hhmmss.ss: {s:?}"));
-        if s.len() < 6 || !s.is_char_boundary(6) {
+        if s.len() < 6 || !s.as_bytes()[..6].iter().all(u8::is_ascii_digit) {
             return Err(bad());
         }
         let hh: u32 = s[0..2].parse().map_err(|_| bad())?;
@@ -376,6 +380,15 @@ mod tests {
             .to_string();
         assert!(err.contains("f.nmea:2"), "{err}");
         assert!(err.contains("longitude hemisphere"), "{err}");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn never_panics(body in "[$GPNAMC,0-9.A-Z*é\\n-]{0,120}") {
+            let _ = parse_nmea(&body, Path::new("p"));
+            let _ = parse_nmea(&format!("$GPGGA,{body}"), Path::new("p"));
+            let _ = parse_nmea(&with_sum(&format!("GPRMC,{body}")), Path::new("p"));
+        }
     }
 
     #[test]

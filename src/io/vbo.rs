@@ -243,6 +243,14 @@ sats time lat long velocity heading height
         assert!(err.contains("a.vbo:20"), "{err}");
     }
 
+    proptest::proptest! {
+        #[test]
+        fn never_panics(body in "[\\[\\] a-z0-9.+\\-é\\n]{0,200}") {
+            let _ = parse_vbo(&body, Path::new("p"));
+            let _ = parse_vbo(&format!("[column names]\ntime lat long\n[data]\n{body}"), Path::new("p"));
+        }
+    }
+
     #[test]
     fn missing_lat_column() {
         let text = VBO.replace("sats time lat long", "sats time latx long");

@@ -647,6 +647,18 @@ pub fn evaluate(
     })
 }
 
+/// [`evaluate`] for estimator rows: `frame` is the Local frame their `x, y`
+/// and `sd_x, sd_y` are in (`None`: its heading is fitted from the rows).
+pub fn evaluate_estimates(
+    rows: &[EstimateRow],
+    frame: Option<&LocalFrame>,
+    reference: &[RefSample],
+    opts: &CepOptions,
+) -> Result<Evaluation> {
+    let points = TrackPoint::from_estimates(rows, frame.map(|f| f.heading0));
+    evaluate(&points, reference, opts)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

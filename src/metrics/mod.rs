@@ -6,4 +6,7 @@
 //! Used by `rcv-est cep`, `fuse --truth`, `plot` and `report`.
 pub mod cep;
 
-pub use cep::{evaluate, Accuracy, CepOptions, EpochError, Evaluation, TrackPoint};
+pub use cep::{
+    evaluate, evaluate_estimates, reference_frame, Accuracy, CepOptions, EpochError, Evaluation,
+    TrackPoint,
+};

@@ -369,6 +369,19 @@ fn rav4_cli_json_and_thresholds() {
         .stdout(predicates::str::contains("gps.csv"));
 }
 
+#[test]
+fn rav4_cli_estimate_offset() {
+    let out = rcv_est()
+        .args(["cep", "--json", "--estimate-offset", "--truth"])
+        .arg(rav4("truth.csv"))
+        .arg(rav4("gps.csv"))
+        .assert()
+        .success();
+    let j: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    let dt = j["time_offset_s"].as_f64().unwrap();
+    assert!((dt + 0.083).abs() < 0.005, "{j}");
+}
+
 /// A truth CSV and an estimates.csv offset by (0, 2) m with sd (1, 2) m.
 fn estimate_files(dir: &Path) -> (PathBuf, PathBuf) {
     let f = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
