@@ -94,6 +94,21 @@ impl CepArgs {
     }
 }
 
+/// One element of the `--json` array (several ESTs), keys in SPEC order.
+#[derive(serde::Serialize)]
+#[serde(untagged)]
+enum JsonItem<'a> {
+    Scored {
+        file: &'a str,
+        #[serde(flatten)]
+        accuracy: &'a Accuracy,
+    },
+    Failed {
+        file: &'a str,
+        error: &'a str,
+    },
+}
+
 /// The result for one EST.
 struct Scored {
     file: String,
@@ -263,33 +278,29 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     }
     // A lone EST that failed prints only its error.
     let single_failed = scored.len() == 1 && failed;
-    if args.json {
-        let value = if scored.len() == 1 && scored[0].result.is_ok() {
-            serde_json::to_value(scored[0].result.as_ref().ok())?
+    if args.json && !single_failed {
+        let text = if scored.len() == 1 {
+            match &scored[0].result {
+                Ok(a) => serde_json::to_string_pretty(a)?,
+                Err(_) => String::new(),
+            }
         } else {
-            let items: Vec<serde_json::Value> = scored
+            let items: Vec<JsonItem> = scored
                 .iter()
-                .map(|s| -> anyhow::Result<serde_json::Value> {
-                    let mut m = serde_json::Map::new();
-                    m.insert("file".into(), s.file.clone().into());
-                    match &s.result {
-                        Ok(a) => {
-                            if let serde_json::Value::Object(o) = serde_json::to_value(a)? {
-                                m.extend(o);
-                            }
-                        }
-                        Err(e) => {
-                            m.insert("error".into(), e.clone().into());
-                        }
-                    }
-                    Ok(serde_json::Value::Object(m))
+                .map(|s| match &s.result {
+                    Ok(a) => JsonItem::Scored {
+                        file: &s.file,
+                        accuracy: a,
+                    },
+                    Err(e) => JsonItem::Failed {
+                        file: &s.file,
+                        error: e,
+                    },
                 })
-                .collect::<anyhow::Result<_>>()?;
-            serde_json::Value::Array(items)
+                .collect();
+            serde_json::to_string_pretty(&items)?
         };
-        if !single_failed {
-            println!("{}", serde_json::to_string_pretty(&value)?);
-        }
+        println!("{text}");
     } else if !g.quiet && !single_failed {
         print!("{}", table(&scored, &opts));
     }
