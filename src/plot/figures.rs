@@ -7,6 +7,7 @@
 use std::ops::Range;
 use std::path::Path;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
@@ -195,6 +196,53 @@ fn plot_dims(area: &Area, margin: u32, xl: u32, yl: u32, right: u32) -> (u32, u3
     )
 }
 
+/// The layout of one chart: outer margin, label areas and an optional extra
+/// right margin (room for the last x tick label), all in px.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    margin: u32,
+    /// Height of the x label area.
+    xl: u32,
+    /// Width of the y label area.
+    yl: u32,
+    right: Option<u32>,
+}
+
+impl Frame {
+    /// The layout of a whole-figure chart.
+    fn full(st: &Style, right: bool) -> Frame {
+        Frame {
+            margin: st.px(14.0),
+            xl: st.px(60.0),
+            yl: st.px(90.0),
+            right: right.then(|| st.px(30.0)),
+        }
+    }
+
+    /// Width and height of the plotting area inside `area`, px.
+    fn dims(&self, area: &Area) -> (u32, u32) {
+        plot_dims(area, self.margin, self.xl, self.yl, 0)
+    }
+
+    /// A linear chart over `xr` × `yr` on `area`.
+    fn chart<'a, 'b>(
+        &self,
+        area: &'a Area<'b>,
+        xr: Range<f64>,
+        yr: Range<f64>,
+    ) -> DrawResult<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+    {
+        let mut b = ChartBuilder::on(area);
+        b.margin(self.margin);
+        if let Some(r) = self.right {
+            b.margin_right(r);
+        }
+        Ok(b.x_label_area_size(self.xl)
+            .y_label_area_size(self.yl)
+            .build_cartesian_2d(xr, yr)?)
+    }
+}
+
 /// Styles a mesh: light grid, embedded fonts, units in the descriptions.
 macro_rules! mesh {
     ($chart:expr, $st:expr, $xdesc:expr, $ydesc:expr, $xfmt:expr, $yfmt:expr) => {
@@ -265,10 +313,8 @@ pub(crate) fn trajectory(
         } else {
             (rest, None)
         };
-        let margin = st.px(14.0);
-        let xl = st.px(60.0);
-        let yl = st.px(90.0);
-        let (pw, ph) = plot_dims(&main, margin, xl, yl, 0);
+        let fr = Frame::full(st, false);
+        let (pw, ph) = fr.dims(&main);
         let bx =
             finite_bounds(p.est_en.iter().chain(&p.ref_en).map(|q| q.0)).unwrap_or((-1.0, 1.0));
         let by =
@@ -276,11 +322,7 @@ pub(crate) fn trajectory(
         let (xr, yr) = equal_axes(bx, by, pw, ph, 0.03, 10.0);
         let (xs, ys) = (xr.end - xr.start, yr.end - yr.start);
         let m_per_px = xs / pw as f64;
-        let mut chart = ChartBuilder::on(&main)
-            .margin(margin)
-            .x_label_area_size(xl)
-            .y_label_area_size(yl)
-            .build_cartesian_2d(xr, yr)?;
+        let mut chart = fr.chart(&main, xr, yr)?;
         mesh!(
             chart,
             st,
@@ -324,7 +366,7 @@ pub(crate) fn trajectory(
             ))?;
         }
         if let Some(bar) = bar {
-            colour_bar(&bar, st, margin, xl, lo, hi, "Horizontal error (m)")?;
+            colour_bar(&bar, st, fr.margin, fr.xl, lo, hi, "Horizontal error (m)")?;
         }
         Ok(())
     })
@@ -531,16 +573,9 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
             .max(stats.map(|s| s.cep95 * 1.2).unwrap_or(0.0))
             .max(1e-3);
         let (xs, ys) = (xr.end - xr.start, ymax);
-        let margin = st.px(14.0);
-        let xl = st.px(60.0);
-        let yl = st.px(90.0);
-        let (pw, _) = plot_dims(&rest, margin, xl, yl, 0);
-        let mut chart = ChartBuilder::on(&rest)
-            .margin(margin)
-            .margin_right(st.px(30.0))
-            .x_label_area_size(xl)
-            .y_label_area_size(yl)
-            .build_cartesian_2d(xr.clone(), 0.0..ymax)?;
+        let fr = Frame::full(st, true);
+        let (pw, _) = fr.dims(&rest);
+        let mut chart = fr.chart(&rest, xr.clone(), 0.0..ymax)?;
         let tl = p.time.label.clone();
         mesh!(
             chart,
@@ -617,17 +652,11 @@ pub(crate) fn error_scatter(p: &Prepared, st: &Style, path: &Path, force: bool) 
             .max(s.cep95 * 1.15)
             .max(s.mean_x.hypot(s.mean_y) * 1.2)
             .max(1e-3);
-        let margin = st.px(14.0);
-        let xl = st.px(60.0);
-        let yl = st.px(90.0);
-        let (pw, ph) = plot_dims(&rest, margin, xl, yl, 0);
+        let fr = Frame::full(st, false);
+        let (pw, ph) = fr.dims(&rest);
         let (xr, yr) = equal_axes((-r, r), (-r, r), pw, ph, 0.03, 1e-3);
         let (xs, ys) = (xr.end - xr.start, yr.end - yr.start);
-        let mut chart = ChartBuilder::on(&rest)
-            .margin(margin)
-            .x_label_area_size(xl)
-            .y_label_area_size(yl)
-            .build_cartesian_2d(xr.clone(), yr.clone())?;
+        let mut chart = fr.chart(&rest, xr.clone(), yr.clone())?;
         mesh!(
             chart,
             st,
@@ -712,15 +741,7 @@ pub(crate) fn error_cdf(p: &Prepared, st: &Style, path: &Path, force: bool) -> R
         let e99 = percentile_sorted(&est, 0.995).unwrap_or(1.0);
         let g99 = percentile_sorted(&gps, 0.995).unwrap_or(0.0);
         let xmax = (e99.max(g99) * 1.1).max(1e-3);
-        let margin = st.px(14.0);
-        let xl = st.px(60.0);
-        let yl = st.px(90.0);
-        let mut chart = ChartBuilder::on(&rest)
-            .margin(margin)
-            .margin_right(st.px(30.0))
-            .x_label_area_size(xl)
-            .y_label_area_size(yl)
-            .build_cartesian_2d(0.0..xmax, 0.0..100.0)?;
+        let mut chart = Frame::full(st, true).chart(&rest, 0.0..xmax, 0.0..100.0)?;
         mesh!(
             chart,
             st,
@@ -892,9 +913,13 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
             } else {
                 st.px(30.0)
             };
-            let margin = st.px(6.0);
-            let yl = st.px(90.0);
-            let (pw, _) = plot_dims(&cell, margin, xl, yl, 0);
+            let fr = Frame {
+                margin: st.px(6.0),
+                xl,
+                yl: st.px(90.0),
+                right: Some(st.px(30.0)),
+            };
+            let (pw, _) = fr.dims(&cell);
             // y range from the estimate and the reference; the band only
             // within its 1–99 % quantiles (a large initial σ must not squash the plot).
             let mut vals: Vec<f64> = pn
@@ -910,12 +935,7 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
             let b = finite_bounds(vals).unwrap_or((-1.0, 1.0));
             let yr = padded(b, 0.06, 0.05);
             let ys = yr.end - yr.start;
-            let mut chart = ChartBuilder::on(&cell)
-                .margin(margin)
-                .margin_right(st.px(30.0))
-                .x_label_area_size(xl)
-                .y_label_area_size(yl)
-                .build_cartesian_2d(xr.clone(), yr.clone())?;
+            let mut chart = fr.chart(&cell, xr.clone(), yr.clone())?;
             let xdesc = if last {
                 p.time.label.clone()
             } else {

@@ -497,7 +497,7 @@ fn bad_reference_names_file_line_field() {
 }
 
 #[test]
-fn mcap_est_is_refused_clearly() {
+fn truncated_mcap_est_is_refused_with_its_offset() {
     let d = tempfile::tempdir().unwrap();
     let m = d.path().join("est.mcap");
     std::fs::write(&m, b"\x89MCAP0\r\n").unwrap();
@@ -507,7 +507,8 @@ fn mcap_est_is_refused_clearly() {
         .arg(&m)
         .assert()
         .code(1)
-        .stderr(predicates::str::contains("not supported yet"));
+        .stderr(predicates::str::contains("est.mcap"))
+        .stderr(predicates::str::contains("byte offset 8"));
 }
 
 /// Runs `evo_ape`, if installed; `None` when it is not (and CI is not set).
