@@ -157,7 +157,7 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
                 push_step(&mut steps, &f.kf);
                 t = g.t;
                 let sd = g.hacc.unwrap_or(cfg.gps.sigma_m).max(0.01);
-                let r = Matrix2::identity() * sd * sd;
+                let r = Matrix2::identity() * white_var(sd, nav);
                 let z = Vector2::new(g.e, g.n);
                 let mut o = f.kf.update(&z, &f.h, &r, Some(gate));
                 if !o.accepted && !o.numerical_failure {
@@ -216,6 +216,18 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
         }
     }
     out
+}
+
+/// Variance of the white part of a fix's error per axis, m²: `sd` (hacc or
+/// `gps.sigma_m`) is the fix's whole 1-σ error, and the part the Gauss–Markov
+/// bias states carry (σ_b²) is not counted twice; at least (0.2 sd)².
+fn white_var(sd: f64, nav: &crate::config::NavConfig) -> f64 {
+    let sb2 = if nav.gps_bias {
+        nav.gps_bias_sd_m.powi(2)
+    } else {
+        0.0
+    };
+    (sd * sd - sb2).max(0.04 * sd * sd)
 }
 
 /// Completes the last smoother step with the prediction just made from it
