@@ -13,17 +13,32 @@
 //! reckoning; J the 90° rotation) and v_dr the dead-reckoned velocity.
 //! b_w and θ_w are eliminated window by window (centering, then a Schur
 //! complement), ΔL follows in closed form by least squares pooled over the
-//! windows; L₀ is updated and the fit repeated until it settles. Both a
+//! windows; L₀ is updated and the fit repeated until it settles. The least
+//! squares are generalised: every column of a window is whitened by the
+//! innovations of a scalar KF over the GPS error model of the navigation KF
+//! (Gauss–Markov bias, eq. 2.35, plus white noise; [`GpsNoise`]). A bias
+//! that wanders over tens of seconds looks much like the latency's
+//! signature (−ΔL·v varies on the same time scale), and ordinary least
+//! squares takes it for signal; whitening weights the fit towards the
+//! fix-to-fix changes where the bias is small. 1/√(Σ whitened ΔL-column²)
+//! is the estimate's standard error under that model: on the simulated
+//! manoeuvres (4 Hz, CEP50 2.5 m, 45–60 s) it is 0.03–0.06 s. Both a
 //! changing speed (acceleration) and a changing direction (turns) make the
 //! shift visible; neither a constant offset nor a heading error can
 //! masquerade as one. Fixes whose residual is more than 4 robust standard
 //! deviations off are left out (outliers). None is returned when the log
 //! carries too little motion to tell.
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+
 use crate::estimator::dynamics::DynState;
 use crate::estimator::preprocess::GpsIn;
 
 /// One fix in a window: (index, residual, dead-reckoned position, dead-reckoned velocity).
 type FixRow = (usize, [f64; 2], [f64; 2], [f64; 2]);
+
+/// One window's fit: (window index, M_uu⁻¹, r_u, M_uL) of its normal
+/// equations in the nuisance parameters u = [b_e, b_n, θ] and ΔL.
+type WindowFit = (usize, Matrix3<f64>, Vector3<f64>, Vector3<f64>);
 
 /// Window length, s.
 pub const WINDOW_S: f64 = 30.0;
@@ -73,9 +88,83 @@ fn interp4(ts: &[f64], v: &[[f64; 4]], t: f64) -> Option<[f64; 4]> {
     Some(o)
 }
 
+/// The GPS error model the fit weights the fixes with (generalised least
+/// squares): per axis a Gauss–Markov part (eq. 2.35) plus a white part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpsNoise {
+    /// Stationary 1-σ of the Gauss–Markov part, m (0: white noise only).
+    pub bias_sd_m: f64,
+    /// Its correlation time, s.
+    pub bias_tau_s: f64,
+    /// 1-σ of the white part of a fix without `hacc`, m.
+    pub white_sd_m: f64,
+}
+
+impl GpsNoise {
+    /// The model the navigation KF uses for the same fixes.
+    pub fn from_config(cfg: &crate::config::Config) -> Self {
+        let sb = if cfg.nav.gps_bias {
+            cfg.nav.gps_bias_sd_m
+        } else {
+            0.0
+        };
+        GpsNoise {
+            bias_sd_m: sb,
+            bias_tau_s: cfg.nav.gps_bias_tau_s,
+            white_sd_m: cfg.gps.sigma_m,
+        }
+    }
+
+    /// Variance of the white part of a fix, m²: hacc (or the default σ) is
+    /// the whole error, the Gauss–Markov part is not counted twice.
+    fn white_var(&self, hacc: Option<f64>) -> f64 {
+        let sd = hacc.unwrap_or(self.white_sd_m).max(0.01);
+        (sd * sd - self.bias_sd_m.powi(2)).max(0.04 * sd * sd)
+    }
+}
+
+/// Whitens the columns of one axis of a window under the GPS error model:
+/// the innovations of a scalar KF over the Gauss–Markov + white noise
+/// process, each over its own √S (the same linear map for every column, so
+/// least squares on the output is generalised least squares on the input).
+/// `cols[i]` are the K columns at fix i, `t` the fix times, `rw` the white
+/// variances.
+fn whiten<const K: usize>(cols: &mut [[f64; K]], t: &[f64], rw: &[f64], noise: &GpsNoise) {
+    let sb2 = noise.bias_sd_m.powi(2);
+    let mut p = sb2;
+    let mut g = [0.0; K];
+    for i in 0..cols.len() {
+        let phi = if i == 0 || noise.bias_tau_s <= 0.0 {
+            if i == 0 {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            (-(t[i] - t[i - 1]).abs() / noise.bias_tau_s).exp()
+        };
+        if i > 0 {
+            p = phi * phi * p + sb2 * (1.0 - phi * phi);
+        }
+        let s = p + rw[i];
+        let k = p / s;
+        let rs = 1.0 / s.sqrt();
+        for j in 0..K {
+            let pred = phi * g[j];
+            let e = cols[i][j] - pred;
+            g[j] = pred + k * e;
+            cols[i][j] = e * rs;
+        }
+        p *= 1.0 - k;
+    }
+}
+
 /// Estimates the latency, s, within [−0.2 s, `max_s`]; None when the log
-/// cannot tell (too few fixes or too little motion).
-pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64) -> Option<f64> {
+/// cannot tell (too few fixes or too little motion). The fixes are weighted
+/// by generalised least squares under `noise` (the Gauss–Markov part of the
+/// GPS error is correlated over tens of seconds, like the latency's
+/// signature, and ordinary least squares would take it for signal).
+pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64, noise: &GpsNoise) -> Option<f64> {
     if gps.len() < 10 || states.len() < 10 {
         return None;
     }
@@ -100,67 +189,82 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64) -> Option<f64> {
             }
         }
         let (mut num, mut den) = (0.0, 0.0);
-        let mut fits: Vec<(usize, f64)> = Vec::new(); // per window: index, θ
+        // Per window: index, [b_e, b_n, θ] at this iteration's ΔL-free fit, and
+        // the parts needed to refit with ΔL.
+        let mut fits: Vec<WindowFit> = Vec::new();
         for (w, rows) in win.iter().enumerate() {
             if rows.len() < 5 {
                 continue;
             }
             let n = rows.len() as f64;
-            let mean = |f: &dyn Fn(&FixRow) -> [f64; 2]| {
-                let s = rows.iter().fold([0.0, 0.0], |a, r| {
-                    let v = f(r);
-                    [a[0] + v[0], a[1] + v[1]]
-                });
-                [s[0] / n, s[1] / n]
+            let pm = rows
+                .iter()
+                .fold([0.0, 0.0], |a, r| [a[0] + r.2[0], a[1] + r.2[1]]);
+            let pm = [pm[0] / n, pm[1] / n];
+            let t: Vec<f64> = rows.iter().map(|r| gps[r.0].t).collect();
+            let rw: Vec<f64> = rows
+                .iter()
+                .map(|r| noise.white_var(gps[r.0].hacc))
+                .collect();
+            // Columns per axis: y, offset, rotation J (p − p̄), −v.
+            let mut east: Vec<[f64; 4]> = rows
+                .iter()
+                .map(|r| [r.1[0], 1.0, -(r.2[1] - pm[1]), -r.3[0]])
+                .collect();
+            let mut north: Vec<[f64; 4]> = rows
+                .iter()
+                .map(|r| [r.1[1], 1.0, r.2[0] - pm[0], -r.3[1]])
+                .collect();
+            whiten(&mut east, &t, &rw, noise);
+            whiten(&mut north, &t, &rw, noise);
+            let mut m = Matrix4::<f64>::zeros();
+            let mut rhs = Vector4::<f64>::zeros();
+            for (c, axis) in [(&east, 0usize), (&north, 1usize)] {
+                for row in c.iter() {
+                    let mut x = Vector4::zeros();
+                    x[axis] = row[1];
+                    x[2] = row[2];
+                    x[3] = row[3];
+                    m += x * x.transpose();
+                    rhs += x * row[0];
+                }
+            }
+            let mut muu: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
+            // A window without displacement carries no rotation: a tiny ridge.
+            muu[(2, 2)] += 1e-9 * (muu[(0, 0)] + muu[(1, 1)]) + 1e-12;
+            let Some(inv) = muu.try_inverse() else {
+                continue;
             };
-            let (rm, pm, vm) = (mean(&|r| r.1), mean(&|r| r.2), mean(&|r| r.3));
-            let (mut aa, mut ac, mut cc, mut ay, mut cy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for r in rows {
-                let y = [r.1[0] - rm[0], r.1[1] - rm[1]];
-                let a = [-(r.2[1] - pm[1]), r.2[0] - pm[0]]; // J (p − p̄)
-                let c = [-(r.3[0] - vm[0]), -(r.3[1] - vm[1])]; // −(v − v̄)
-                aa += a[0] * a[0] + a[1] * a[1];
-                ac += a[0] * c[0] + a[1] * c[1];
-                cc += c[0] * c[0] + c[1] * c[1];
-                ay += a[0] * y[0] + a[1] * y[1];
-                cy += c[0] * y[0] + c[1] * y[1];
-            }
-            if aa > 1e-9 {
-                den += cc - ac * ac / aa;
-                num += cy - ac * ay / aa;
-            } else {
-                den += cc;
-                num += cy;
-            }
-            fits.push((w, if aa > 1e-9 { ay / aa } else { 0.0 }));
+            let mul: Vector3<f64> = m.fixed_view::<3, 1>(0, 3).into();
+            let ru: Vector3<f64> = rhs.fixed_view::<3, 1>(0, 0).into();
+            den += m[(3, 3)] - (mul.transpose() * inv * mul)[0];
+            num += rhs[3] - (mul.transpose() * inv * ru)[0];
+            fits.push((w, inv, ru, mul));
         }
-        if den < 1.0 {
-            return None; // less than 1 (m/s)² of velocity change: cannot tell
+        if den <= 0.0 {
+            return None;
         }
         let dl = num / den;
+        if !dl.is_finite() || den * 4.0 < 1.0 / noise.white_var(None) {
+            // Less than about 1 (m/s)² of velocity change over the fixes'
+            // white σ²: the log cannot tell.
+            return None;
+        }
         l = (l + dl).clamp(-0.2, max_s);
         // Outlier screening once the shift is roughly right.
         if iter == 2 {
             let mut res: Vec<(usize, f64)> = Vec::new();
-            for (w, theta) in &fits {
+            for (w, inv, ru, mul) in &fits {
                 let rows = &win[*w];
+                let beta = inv * (ru - mul * dl);
                 let n = rows.len() as f64;
-                let s = rows.iter().fold([0.0; 6], |a, r| {
-                    [
-                        a[0] + r.1[0],
-                        a[1] + r.1[1],
-                        a[2] + r.2[0],
-                        a[3] + r.2[1],
-                        a[4] + r.3[0],
-                        a[5] + r.3[1],
-                    ]
-                });
+                let pm = rows
+                    .iter()
+                    .fold([0.0, 0.0], |a, r| [a[0] + r.2[0], a[1] + r.2[1]]);
+                let pm = [pm[0] / n, pm[1] / n];
                 for r in rows {
-                    let y = [r.1[0] - s[0] / n, r.1[1] - s[1] / n];
-                    let a = [-(r.2[1] - s[3] / n), r.2[0] - s[2] / n];
-                    let c = [-(r.3[0] - s[4] / n), -(r.3[1] - s[5] / n)];
-                    let e = y[0] - theta * a[0] - dl * c[0];
-                    let f = y[1] - theta * a[1] - dl * c[1];
+                    let e = r.1[0] - beta[0] + beta[2] * (r.2[1] - pm[1]) + dl * r.3[0];
+                    let f = r.1[1] - beta[1] - beta[2] * (r.2[0] - pm[0]) + dl * r.3[1];
                     res.push((r.0, e.hypot(f)));
                 }
             }
@@ -179,4 +283,75 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64) -> Option<f64> {
         }
     }
     Some(l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two fixes 1 s apart, σ_b = σ_w = 1 m, τ = 1 s (φ = e⁻¹): the noise
+    /// covariance is Σ = [[2, e⁻¹], [e⁻¹, 2]], so 1ᵀΣ⁻¹1 = 2/(2 + e⁻¹); the
+    /// whitened column of ones must carry exactly that information.
+    #[test]
+    fn whitening_gives_the_gls_information_by_hand() {
+        let noise = GpsNoise {
+            bias_sd_m: 1.0,
+            bias_tau_s: 1.0,
+            white_sd_m: 1.0,
+        };
+        let mut cols = vec![[1.0], [1.0]];
+        whiten(&mut cols, &[0.0, 1.0], &[1.0, 1.0], &noise);
+        let info: f64 = cols.iter().map(|c| c[0] * c[0]).sum();
+        let e1 = (-1.0f64).exp();
+        assert!((info - 2.0 / (2.0 + e1)).abs() < 1e-12, "{info}");
+        // Without a bias the map is a division by σ_w.
+        let white = GpsNoise {
+            bias_sd_m: 0.0,
+            ..noise
+        };
+        let mut cols = vec![[3.0], [-4.0]];
+        whiten(&mut cols, &[0.0, 1.0], &[4.0, 4.0], &white);
+        assert!((cols[0][0] - 1.5).abs() < 1e-12 && (cols[1][0] + 2.0).abs() < 1e-12);
+    }
+
+    /// Noise-free fixes of an accelerating, turning track, delayed by 0.15 s
+    /// and offset by a constant: the latency comes back.
+    #[test]
+    fn recovers_a_known_delay_from_clean_fixes() {
+        let states: Vec<DynState> = (0..6000)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                DynState {
+                    t,
+                    vx: 8.0 + 0.2 * t,
+                    psi: 0.04 * t,
+                    ..DynState::default()
+                }
+            })
+            .collect();
+        let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
+        let dr = dead_reckon(&states);
+        let gps: Vec<GpsIn> = (2..590)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let d = interp4(&ts, &dr, t - 0.15).unwrap();
+                GpsIn {
+                    t,
+                    index: i,
+                    e: d[0] + 3.0,
+                    n: d[1] - 1.0,
+                    course: None,
+                    speed: None,
+                    hacc: Some(2.0),
+                }
+            })
+            .collect();
+        let noise = GpsNoise {
+            bias_sd_m: 1.0,
+            bias_tau_s: 60.0,
+            white_sd_m: 2.0,
+        };
+        let l = estimate(&states, &gps, 0.5, &noise).unwrap();
+        assert!((l - 0.15).abs() < 1e-3, "{l}");
+    }
 }

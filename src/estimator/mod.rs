@@ -103,7 +103,12 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
             let mut blind = cfg.clone();
             blind.gps.use_course = false;
             let pass = run(0.0, true, &blind);
-            let found = latency::estimate(&pass.states, &prep.gps, cfg.gps.latency_max_s);
+            let found = latency::estimate(
+                &pass.states,
+                &prep.gps,
+                cfg.gps.latency_max_s,
+                &latency::GpsNoise::from_config(cfg),
+            );
             if found.is_none() && !prep.gps.is_empty() {
                 warnings.push(
                     "the log has too little motion to estimate the GPS latency: 0 s used".into(),
