@@ -143,7 +143,10 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l seeds -d 'Seeds
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l variants -d 'Variants to compare, comma-separated' -r -f -a "default\t'The configuration as given (smoothing on by default)'
 forward\t'The same without the RTS smoothers'
 thesis\t'The thesis pipeline (`--method thesis`), forward only'
-no-gps-bias\t'The same without the GPS bias states'"
+no-gps-bias\t'The same without the GPS bias states'
+no-latency\t'The same with the GPS latency fixed at 0 s instead of estimated'
+no-gating\t'The same without GPS gating (every fix accepted, in both blocks)'
+no-sensor-bias\t'The same without the sensor-error states (gyro bias, lateral accelerometer bias, wheel scale)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l config -d 'Base configuration (TOML)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l vehicle -d 'Vehicle to simulate and estimate' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l real -d 'Logs with a reference (truth.csv inside) to evaluate too, as DIR or DIR:VEHICLE[:LATENCY_S] (default: sample-logs/comma2k19-rav4 with the RAV4 vehicle, latency estimated, when it exists)' -r

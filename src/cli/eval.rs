@@ -25,6 +25,13 @@ pub enum VariantArg {
     Thesis,
     /// The same without the GPS bias states.
     NoGpsBias,
+    /// The same with the GPS latency fixed at 0 s instead of estimated.
+    NoLatency,
+    /// The same without GPS gating (every fix accepted, in both blocks).
+    NoGating,
+    /// The same without the sensor-error states (gyro bias, lateral
+    /// accelerometer bias, wheel scale).
+    NoSensorBias,
 }
 
 /// Manoeuvres.
@@ -114,6 +121,20 @@ fn variant(v: VariantArg, base: &Config) -> Variant {
         VariantArg::NoGpsBias => {
             c.nav.gps_bias = false;
             "no-gps-bias"
+        }
+        VariantArg::NoLatency => {
+            c.gps.latency_s = Some(0.0);
+            "no-latency"
+        }
+        VariantArg::NoGating => {
+            c.gps.gate_nis_per_dof = f64::MAX;
+            "no-gating"
+        }
+        VariantArg::NoSensorBias => {
+            c.states.gyro_bias = false;
+            c.states.ay_bias = false;
+            c.states.wheel_scale = false;
+            "no-sensor-bias"
         }
     };
     Variant {
