@@ -245,9 +245,9 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64, noise: &GpsNoise
             return None;
         }
         let dl = num / den;
-        if !dl.is_finite() || den * 4.0 < 1.0 / noise.white_var(None) {
-            // Less than about 1 (m/s)² of velocity change over the fixes'
-            // white σ²: the log cannot tell.
+        if !dl.is_finite() || den * noise.white_var(None) < 1.0 {
+            // Less than about 1 (m/s)² of (whitened) velocity change: the
+            // log cannot tell.
             return None;
         }
         l = (l + dl).clamp(-0.2, max_s);

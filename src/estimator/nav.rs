@@ -8,7 +8,8 @@
 //! p ← p + R(ψ) [vx, vy]ᵀ dt, b ← e^{−dt/τ} b, with
 //! Q_p = dt² (R diag(σ_vx², σ_vy²) Rᵀ + σ_ψ² (R' v)(R' v)ᵀ) + q² dt I from the
 //! dynamics block's own uncertainty. Update: z = p + b + v with
-//! R = hacc² (or the configured σ) per axis, gated on NIS per degree of
+//! R = hacc² (or the configured σ²) minus the bias variance σ_b² per axis
+//! (the fix's error is counted once), gated on NIS per degree of
 //! freedom; after `max_consecutive_rejects` rejections in a row the next fix
 //! is taken with the position covariance inflated (re-acquisition after an
 //! outage or a jump of the vehicle's own estimate).
