@@ -353,3 +353,68 @@ pub fn table(rows: &[EvalRow]) -> String {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each feature variant switches off exactly its feature.
+    #[test]
+    fn variants_switch_off_their_feature_only() {
+        let base = Config::default();
+        let c = variant(VariantArg::NoLatency, &base).config;
+        assert_eq!(c.gps.latency_s, Some(0.0));
+        assert_eq!(
+            Config {
+                gps: base.gps,
+                ..c.clone()
+            },
+            base
+        );
+        let c = variant(VariantArg::NoGating, &base).config;
+        assert!(c.gps.gate_nis_per_dof > 1e300);
+        assert_eq!(
+            Config {
+                gps: base.gps,
+                ..c.clone()
+            },
+            base
+        );
+        let c = variant(VariantArg::NoSensorBias, &base).config;
+        assert!(!c.states.gyro_bias && !c.states.ay_bias && !c.states.wheel_scale);
+        assert_eq!(
+            Config {
+                states: base.states,
+                ..c.clone()
+            },
+            base
+        );
+    }
+
+    /// With 20–50 m jumps in the fixes, the gated filter rejects them and the
+    /// ungated one rejects nothing.
+    #[test]
+    fn no_gating_accepts_the_outliers_the_gate_rejects() {
+        let base = Config::default();
+        let s = EvalSettings {
+            scenarios: vec![Scenario::Circle],
+            seeds: vec![3],
+            vehicle: Vehicle::rcv(),
+            injection: Injection {
+                gps_outliers: 0.03,
+                ..Injection::default()
+            },
+            variants: vec![
+                variant(VariantArg::Default, &base),
+                variant(VariantArg::NoGating, &base),
+            ],
+            real_logs: Vec::new(),
+        };
+        let rows = crate::eval::run(&s);
+        assert_eq!(rows.len(), 2);
+        assert!(rows[0].outliers.unwrap_or(0) > 0);
+        assert_eq!(rows[0].outliers_rejected, Some(1.0));
+        assert_eq!(rows[1].rejected_fixes, 0);
+        assert_eq!(rows[1].outliers_rejected, Some(0.0));
+    }
+}
