@@ -25,7 +25,8 @@ pub enum VariantArg {
     Thesis,
     /// The same without the GPS bias states.
     NoGpsBias,
-    /// The same with the GPS latency fixed at 0 s instead of estimated.
+    /// The same with the GPS latency fixed at 0 s instead of estimated (a
+    /// latency given in `--real` still applies to that log).
     NoLatency,
     /// The same without GPS gating (every fix accepted, in both blocks).
     NoGating,
