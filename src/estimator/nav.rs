@@ -251,3 +251,24 @@ fn close_step(
         last.cross = before.1 * fm.transpose();
     }
 }
+
+#[cfg(test)]
+mod white_var_tests {
+    use super::*;
+
+    /// hacc is the whole error: with a 1 m bias modelled, a 2.5 m fix keeps
+    /// 6.25 − 1 = 5.25 m² of white noise; never less than (0.2 hacc)²; without
+    /// bias states, all of it.
+    #[test]
+    fn the_bias_variance_is_not_counted_twice() {
+        let mut nav = crate::config::NavConfig {
+            gps_bias: true,
+            gps_bias_sd_m: 1.0,
+            ..Default::default()
+        };
+        assert!((white_var(2.5, &nav) - 5.25).abs() < 1e-12);
+        assert!((white_var(0.5, &nav) - 0.01).abs() < 1e-12);
+        nav.gps_bias = false;
+        assert!((white_var(2.5, &nav) - 6.25).abs() < 1e-12);
+    }
+}
