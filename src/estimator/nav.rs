@@ -8,7 +8,8 @@
 //! p ← p + R(ψ) [vx, vy]ᵀ dt, b ← e^{−dt/τ} b, with
 //! Q_p = dt² (R diag(σ_vx², σ_vy²) Rᵀ + σ_ψ² (R' v)(R' v)ᵀ) + q² dt I from the
 //! dynamics block's own uncertainty. Update: z = p + b + v with
-//! R = hacc² (or the configured σ) per axis, gated on NIS per degree of
+//! R = hacc² (or the configured σ²) minus the bias variance σ_b² per axis
+//! (the fix's error is counted once), gated on NIS per degree of
 //! freedom; after `max_consecutive_rejects` rejections in a row the next fix
 //! is taken with the position covariance inflated (re-acquisition after an
 //! outage or a jump of the vehicle's own estimate).
@@ -157,7 +158,7 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
                 push_step(&mut steps, &f.kf);
                 t = g.t;
                 let sd = g.hacc.unwrap_or(cfg.gps.sigma_m).max(0.01);
-                let r = Matrix2::identity() * sd * sd;
+                let r = Matrix2::identity() * white_var(sd, nav);
                 let z = Vector2::new(g.e, g.n);
                 let mut o = f.kf.update(&z, &f.h, &r, Some(gate));
                 if !o.accepted && !o.numerical_failure {
@@ -218,6 +219,18 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
     out
 }
 
+/// Variance of the white part of a fix's error per axis, m²: `sd` (hacc or
+/// `gps.sigma_m`) is the fix's whole 1-σ error, and the part the Gauss–Markov
+/// bias states carry (σ_b²) is not counted twice; at least (0.2 sd)².
+fn white_var(sd: f64, nav: &crate::config::NavConfig) -> f64 {
+    let sb2 = if nav.gps_bias {
+        nav.gps_bias_sd_m.powi(2)
+    } else {
+        0.0
+    };
+    (sd * sd - sb2).max(0.04 * sd * sd)
+}
+
 /// Completes the last smoother step with the prediction just made from it
 /// (linear KF: the cross-covariance is C = P_k Fᵀ).
 fn close_step(
@@ -236,5 +249,26 @@ fn close_step(
         last.x_pred = kf.x;
         last.p_pred = kf.p;
         last.cross = before.1 * fm.transpose();
+    }
+}
+
+#[cfg(test)]
+mod white_var_tests {
+    use super::*;
+
+    /// hacc is the whole error: with a 1 m bias modelled, a 2.5 m fix keeps
+    /// 6.25 − 1 = 5.25 m² of white noise; never less than (0.2 hacc)²; without
+    /// bias states, all of it.
+    #[test]
+    fn the_bias_variance_is_not_counted_twice() {
+        let mut nav = crate::config::NavConfig {
+            gps_bias: true,
+            gps_bias_sd_m: 1.0,
+            ..Default::default()
+        };
+        assert!((white_var(2.5, &nav) - 5.25).abs() < 1e-12);
+        assert!((white_var(0.5, &nav) - 0.01).abs() < 1e-12);
+        nav.gps_bias = false;
+        assert!((white_var(2.5, &nav) - 6.25).abs() < 1e-12);
     }
 }
