@@ -27,6 +27,7 @@ pub mod report;
 pub mod run;
 pub mod sim;
 pub mod trajectory;
+pub mod tune;
 pub mod vehicle;
 
 pub use error::{Error, Result};

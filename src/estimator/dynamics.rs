@@ -68,6 +68,10 @@ pub struct Innovation {
     pub nis: f64,
     pub dof: usize,
     pub accepted: bool,
+    /// ln det S of the innovation covariance before the update (NaN when it
+    /// could not be formed): with `nis`, the innovation's Gaussian
+    /// log-likelihood −½ (nis + ln det S + dof ln 2π) (used by `tune`).
+    pub ln_det_s: f64,
 }
 
 /// What a state layout provides to the event loop.
@@ -516,6 +520,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
                         nis: o.nis,
                         dof: 1,
                         accepted: o.accepted,
+                        ln_det_s: o.ln_det_s,
                     });
                 }
                 if cfg.gps.use_speed && model.h_speed(&ukf.x, &uu).is_some() {
@@ -533,6 +538,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
                         nis: o.nis,
                         dof: 1,
                         accepted: o.accepted,
+                        ln_det_s: o.ln_det_s,
                     });
                 }
             }

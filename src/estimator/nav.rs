@@ -188,6 +188,7 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
                     nis: o.nis,
                     dof: 2,
                     accepted: o.accepted,
+                    ln_det_s: o.ln_det_s,
                 });
                 if smooth {
                     let last = steps.len() - 1;

@@ -46,15 +46,18 @@ impl<const N: usize> Kf<N> {
                 nis: f64::NAN,
                 accepted: false,
                 numerical_failure: true,
+                ln_det_s: f64::NAN,
             };
         };
         let nu = z - h * self.x;
         let nis = (nu.transpose() * s_inv * nu)[0];
+        let ln_det_s = crate::filter::ukf::ln_det_spd(&s);
         if !nis.is_finite() || gate.is_some_and(|g| nis > g) {
             return UpdateOutcome {
                 nis,
                 accepted: false,
                 numerical_failure: !nis.is_finite(),
+                ln_det_s,
             };
         }
         let k = self.p * h.transpose() * s_inv;
@@ -68,6 +71,7 @@ impl<const N: usize> Kf<N> {
             nis,
             accepted: true,
             numerical_failure: false,
+            ln_det_s,
         }
     }
 }

@@ -99,6 +99,18 @@ pub struct UpdateOutcome {
     pub accepted: bool,
     /// True when the update was refused for numerical reasons (S not PD, NaN).
     pub numerical_failure: bool,
+    /// ln det S of the innovation covariance S (NaN when S could not be
+    /// formed); with `nis`, the Gaussian log-likelihood of the innovation is
+    /// −½ (nis + ln det S + M ln 2π).
+    pub ln_det_s: f64,
+}
+
+/// ln det S of a symmetric positive-definite S (2 Σ ln Lᵢᵢ of its Cholesky
+/// factor); NaN when S is not positive-definite.
+pub(crate) fn ln_det_spd<const M: usize>(s: &SMatrix<f64, M, M>) -> f64 {
+    cholesky(s)
+        .map(|l| 2.0 * (0..M).map(|i| l[(i, i)].ln()).sum::<f64>())
+        .unwrap_or(f64::NAN)
 }
 
 /// An unscented Kalman filter with state x and covariance P.
@@ -243,6 +255,7 @@ impl<const N: usize> Ukf<N> {
             nis: f64::NAN,
             accepted: false,
             numerical_failure: true,
+            ln_det_s: f64::NAN,
         };
         if !self.draw(ss) {
             self.rejected += 1;
@@ -279,11 +292,13 @@ impl<const N: usize> Ukf<N> {
             self.rejected += 1;
             return fail;
         }
+        let ln_det_s = ln_det_spd(&s);
         if gate.is_some_and(|g| nis > g) {
             return UpdateOutcome {
                 nis,
                 accepted: false,
                 numerical_failure: false,
+                ln_det_s,
             };
         }
         let k = pxz * s_inv;
@@ -302,6 +317,7 @@ impl<const N: usize> Ukf<N> {
             nis,
             accepted: true,
             numerical_failure: false,
+            ln_det_s,
         }
     }
 }
