@@ -37,7 +37,8 @@
 //! A deterministic compass (pattern) search on u = log₁₀ θ of each chosen
 //! parameter, within its bounds ([`PARAMS`]): starting with a step of
 //! `initial_step_decades`, each parameter in turn is moved up, then down, by
-//! the step, and a move is kept when it lowers the score; after a sweep with
+//! the step, and a move is kept when it lowers the score (and then repeated
+//! in the same direction while it keeps lowering it); after a sweep with
 //! no improvement the step is halved, down to `min_step_decades`. The search
 //! stops there or after `max_evals` evaluations of the estimator, whichever
 //! comes first. The same inputs always give the same result.
@@ -210,7 +211,7 @@ pub const PARAMS: &[Param] = &[
 ];
 
 /// The parameters tuned when none are named: the GPS and navigation noises
-/// and the main dynamics noises (ten at most; those the configured method
+/// and the main dynamics noises (eleven at most; those the configured method
 /// does not use are left out, see [`applicable`]).
 pub const DEFAULT_PARAMS: &[&str] = &[
     "gps.sigma_m",
@@ -219,6 +220,7 @@ pub const DEFAULT_PARAMS: &[&str] = &[
     "nav.gps_bias_sd_m",
     "nav.gps_bias_tau_s",
     "measurement.course_deg",
+    "measurement.course_speed_m_s",
     "measurement.speed_m_s",
     "measurement.wheel_m_s",
     "process.vx",
@@ -269,6 +271,11 @@ pub fn applicable(p: &Param, log: &Log, cfg: &Config) -> Option<&'static str> {
     }
 }
 
+/// Default bound on the estimator runs of the search: the eleven default
+/// parameters converge on the 60 s RAV4 sample in about 300 (≈ 0.1 s each
+/// in a release build).
+pub const DEFAULT_MAX_EVALS: usize = 300;
+
 /// How to search (the clap-free form of the `tune` options).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TuneSettings {
@@ -283,7 +290,7 @@ pub struct TuneSettings {
     pub max_evals: usize,
     /// First step of the search, decades of the parameter (0.5 = ×3.16).
     pub initial_step_decades: f64,
-    /// The search ends when the step falls below this, decades (0.02 = ×1.047).
+    /// The search ends when the step falls below this, decades (0.04 = ×1.1).
     pub min_step_decades: f64,
 }
 
@@ -292,9 +299,9 @@ impl Default for TuneSettings {
         TuneSettings {
             objective: Objective::Innovations,
             params: Vec::new(),
-            max_evals: 150,
+            max_evals: DEFAULT_MAX_EVALS,
             initial_step_decades: 0.5,
-            min_step_decades: 0.02,
+            min_step_decades: 0.04,
         }
     }
 }
@@ -553,6 +560,26 @@ pub fn tune(
                     best = f;
                     u = trial;
                     improved = true;
+                    // Keep going the same way while it pays.
+                    loop {
+                        let next = (u[i] + dir * step).clamp(bounds[i].0, bounds[i].1);
+                        if (next - u[i]).abs() < 1e-12 {
+                            break;
+                        }
+                        if evals >= s.max_evals {
+                            break 'search;
+                        }
+                        let mut trial = u.clone();
+                        trial[i] = next;
+                        let f = ctx.objective(s.objective, &config_at(&trial));
+                        evals += 1;
+                        if f < best - 1e-9 * best.abs().max(1.0) {
+                            best = f;
+                            u = trial;
+                        } else {
+                            break;
+                        }
+                    }
                     break;
                 }
             }

@@ -61,7 +61,7 @@ pub struct TuneArgs {
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub params: Vec<String>,
     /// Most estimator runs of the search.
-    #[arg(long, value_name = "N", default_value_t = 150)]
+    #[arg(long, value_name = "N", default_value_t = crate::tune::DEFAULT_MAX_EVALS)]
     pub max_evals: usize,
     /// Run the RTS smoothers for the truth objective (the default).
     #[arg(long, overrides_with = "no_smooth")]

@@ -12,3 +12,4 @@ mod fuse;
 mod mcap;
 mod plot;
 mod sim;
+mod tune;
