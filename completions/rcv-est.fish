@@ -157,9 +157,26 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s q -l quiet -d '
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s o -l output -d 'The tuned config (TOML), for `fuse --config`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l vehicle -d 'Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l config -d 'Base configuration (TOML) to start from; parameters not fitted keep its values' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
+thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l gps-latency -d 'GPS latency, s (else estimated once from the log and held during the search)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): the truth objective, and the accuracy in the report' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l objective -d 'What to minimise [default: truth with --truth, else innovations]' -r -f -a "innovations\t'Negative log-likelihood of the forward filters\' GPS innovations (no reference needed)'
+truth\t'Position RMS against --truth'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l params -d 'Parameters to fit, comma-separated dotted config names (default: the GPS, navigation and main dynamics noises; see the README)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l max-evals -d 'Most estimator runs of the search' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l smooth -d 'Run the RTS smoothers for the truth objective (the default)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l no-smooth -d 'Forward filters only for the truth objective'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l force -d 'Overwrite an existing output file'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l json -d 'Print the report as JSON on stdout'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s v -l verbose -d 'More detail on stderr (repeat for more)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s o -l output -d 'Write the table to FILE instead of stdout' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -l format -d 'Table format' -r -f -a "csv\t'Comma-separated, a header line then one line per log'

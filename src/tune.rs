@@ -45,8 +45,12 @@
 //!
 //! When the base config leaves the GPS latency to be estimated, it is
 //! estimated once with the base config and held at that value during the
-//! search (the latency search costs an extra filter pass per evaluation);
-//! the tuned config keeps the base's latency setting.
+//! search (the latency search costs an extra filter pass per evaluation).
+//! The tuned config fixes `gps.latency_s` at that value: the fitted noises
+//! belong to it, and re-estimating the latency with them can move it (on
+//! the RAV4 sample from 0.103 s to 0.040 s, which took the position RMS of
+//! the tuned config from 0.49 m to 0.89 m). `fuse --config` with the tuned
+//! file then reproduces the scores of the report exactly.
 use std::collections::BTreeMap;
 
 use serde::Serialize;
@@ -356,7 +360,7 @@ pub struct TuneReport {
     /// True when the search ended because the step became small, false when
     /// `max_evals` ran out.
     pub converged: bool,
-    /// GPS latency held during the search, s.
+    /// GPS latency held during the search and written into the tuned config, s.
     pub gps_latency_s: f64,
 }
 
@@ -450,7 +454,8 @@ impl Ctx<'_> {
 }
 
 /// Fits the noise parameters of `base` to the log; returns the tuned config
-/// (the base with the fitted values) and the report. `reference` is needed
+/// (the base with the fitted values and `gps.latency_s` fixed at the
+/// latency of the fit) and the report. `reference` is needed
 /// for [`Objective::Truth`] and, when given, adds the accuracy to the
 /// report's scores for either objective.
 pub fn tune(
@@ -596,6 +601,7 @@ pub fn tune(
     let tuned_work = config_at(&u);
     let after = ctx.scores(&tuned_work)?;
     let mut tuned = base.clone();
+    tuned.gps.latency_s = Some(latency);
     let mut params = Vec::new();
     for ((p, ui), (lo, hi)) in chosen.iter().zip(&u).zip(&bounds) {
         let v = p.get(&tuned_work);
@@ -676,7 +682,7 @@ pub fn to_toml_with_header(cfg: &Config, report: &TuneReport, made_from: &[Strin
         ));
     }
     h.push_str(&format!(
-        "# GPS latency during the search: {:.4} s (this file keeps the base config's setting)\n\n",
+        "# gps.latency_s fixed at the {:.4} s the noises were fitted with\n\n",
         report.gps_latency_s
     ));
     h + &cfg.to_toml()

@@ -158,14 +158,19 @@ fn truth_objective_needs_a_reference_and_names_unknown_params() {
 
 /// A short run on the slalom sample (its fixes have hacc, so `gps.sigma_m`
 /// is skipped): the file has its comment header, `fuse --config` accepts it
-/// as it is, and the fused run used exactly the tuned values.
+/// as it is, the fused run used exactly the tuned values, and it reproduces
+/// the accuracy the report gives for the tuned config.
 #[test]
 fn tuned_config_round_trips_through_fuse() {
     let d = tempfile::tempdir().unwrap();
     let toml = d.path().join("tuned.toml");
+    let truth = sample("slalom").join("truth.csv");
     let out = rcv_est()
         .arg("tune")
         .arg(sample("slalom"))
+        .arg("--truth")
+        .arg(&truth)
+        .args(["--objective", "innovations"])
         .args([
             "--params",
             "gps.sigma_m,nav.position_noise,measurement.course_deg",
@@ -207,6 +212,11 @@ fn tuned_config_round_trips_through_fuse() {
     };
     assert_eq!(cfg.nav.position_noise, after("nav.position_noise"));
     assert_eq!(cfg.measurement.course_deg, after("measurement.course_deg"));
+    // The latency of the fit is written into the file.
+    assert_eq!(
+        cfg.gps.latency_s,
+        Some(report["gps_latency_s"].as_f64().unwrap())
+    );
 
     let run = d.path().join("run");
     rcv_est()
@@ -214,6 +224,8 @@ fn tuned_config_round_trips_through_fuse() {
         .arg(sample("slalom"))
         .arg("--config")
         .arg(&toml)
+        .arg("--truth")
+        .arg(&truth)
         .arg("-o")
         .arg(&run)
         .assert()
@@ -222,6 +234,9 @@ fn tuned_config_round_trips_through_fuse() {
         serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
     let used: Config = serde_json::from_value(summary["config"].clone()).unwrap();
     assert_eq!(used, cfg);
+    let fused = summary["cep"]["rms_m"].as_f64().unwrap();
+    let reported = report["after"]["rms_m"].as_f64().unwrap();
+    assert!((fused - reported).abs() < 1e-9, "{fused} vs {reported}");
 }
 
 #[test]
