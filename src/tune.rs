@@ -341,6 +341,14 @@ pub struct Scores {
     pub nees_mean: Option<f64>,
 }
 
+/// A named parameter that was not fitted.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    pub name: String,
+    /// Why it has no effect here.
+    pub reason: String,
+}
+
 /// What the fit did.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TuneReport {
@@ -354,7 +362,7 @@ pub struct TuneReport {
     /// The fitted parameters, in search order.
     pub params: Vec<ParamFit>,
     /// Named parameters not fitted, with the reason.
-    pub skipped: Vec<(String, String)>,
+    pub skipped: Vec<Skipped>,
     /// Estimator runs of the search.
     pub evaluations: usize,
     /// True when the search ended because the step became small, false when
@@ -505,7 +513,10 @@ pub fn tune(
             continue;
         }
         match applicable(p, log, base) {
-            Some(why) => skipped.push((n.clone(), why.to_string())),
+            Some(why) => skipped.push(Skipped {
+                name: n.clone(),
+                reason: why.to_string(),
+            }),
             None => chosen.push(p),
         }
     }

@@ -217,8 +217,8 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         print!("{}", table(&report, &p, runtime_s));
     }
     if g.verbose > 0 {
-        for (n, why) in &report.skipped {
-            eprintln!("rcv-est: {n} not tuned: {why}");
+        for k in &report.skipped {
+            eprintln!("rcv-est: {} not tuned: {}", k.name, k.reason);
         }
     }
     Ok(Outcome::Success)
@@ -260,8 +260,8 @@ fn table(r: &TuneReport, p: &TunePlan, runtime_s: f64) -> String {
             if x.at_bound { " (at bound)" } else { "" }
         );
     }
-    for (n, why) in &r.skipped {
-        s += &format!("  {n:w$}  not tuned: {why}\n");
+    for k in &r.skipped {
+        s += &format!("  {:w$}  not tuned: {}\n", k.name, k.reason);
     }
     s += &format!(
         "  objective ({}): {:.4} → {:.4}\n",

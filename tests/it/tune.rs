@@ -193,7 +193,11 @@ fn tuned_config_round_trips_through_fuse() {
         .map(|p| p["name"].as_str().unwrap())
         .collect();
     assert_eq!(fitted, ["nav.position_noise", "measurement.course_deg"]);
-    assert_eq!(report["skipped"][0][0], "gps.sigma_m");
+    assert_eq!(report["skipped"][0]["name"], "gps.sigma_m");
+    assert!(report["skipped"][0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("hacc"));
 
     let text = std::fs::read_to_string(&toml).unwrap();
     assert!(text.starts_with("# rcv-est"), "{text}");
