@@ -57,7 +57,7 @@ use serde::Serialize;
 
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
-use crate::estimator::{estimate, Estimate};
+use crate::estimator::{estimate, Innovation};
 use crate::log::{Log, RefSample};
 use crate::metrics::cep::{evaluate, CepOptions, TrackPoint};
 use crate::vehicle::Vehicle;
@@ -382,14 +382,17 @@ fn robust(q: f64, c: f64) -> f64 {
     }
 }
 
-/// Negative log-likelihood of the GPS innovations (sum, count) and the mean
-/// NIS per dof per sensor.
-fn innovation_score(est: &Estimate, gate_per_dof: f64) -> (f64, usize, BTreeMap<String, f64>) {
+/// Negative log-likelihood of innovations (sum, count) and the mean NIS per
+/// dof per sensor; innovations without a finite NIS or ln det S are left out.
+pub fn innovation_score(
+    innovations: &[Innovation],
+    gate_per_dof: f64,
+) -> (f64, usize, BTreeMap<String, f64>) {
     let ln2pi = (2.0 * std::f64::consts::PI).ln();
     let mut sum = 0.0;
     let mut n = 0;
     let mut nis: BTreeMap<String, (f64, usize)> = BTreeMap::new();
-    for i in &est.innovations {
+    for i in innovations {
         if !(i.nis.is_finite() && i.ln_det_s.is_finite()) || i.dof == 0 {
             continue;
         }
@@ -435,7 +438,7 @@ impl Ctx<'_> {
         let mut fwd = cfg.clone();
         fwd.smooth = false;
         let est = estimate(self.log, self.vehicle, &fwd)?;
-        Ok(innovation_score(&est, cfg.gps.gate_nis_per_dof))
+        Ok(innovation_score(&est.innovations, cfg.gps.gate_nis_per_dof))
     }
 
     /// The objective's value (lower is better); +∞ when the run fails.
@@ -742,6 +745,37 @@ mod tests {
         for n in DEFAULT_PARAMS {
             assert!(param(n).is_some(), "{n}");
         }
+    }
+
+    #[test]
+    fn innovation_score_by_hand() {
+        let inn = |sensor, nis, dof, ln_det_s| Innovation {
+            t: 0.0,
+            sensor,
+            nis,
+            dof,
+            accepted: true,
+            ln_det_s,
+        };
+        let l2p = (2.0 * std::f64::consts::PI).ln();
+        // 1 dof, ν = 1, S = 1: ½(1 + 0 + ln 2π). 2 dof, NIS 4 (≤ c = 6.9·2),
+        // S = 2·I: ½(4 + 2 ln 2 + 2 ln 2π). 2 dof, NIS 4c: ρ = 3c.
+        // NaN NIS: left out.
+        let c = 13.8;
+        let v = [
+            inn("gps_speed", 1.0, 1, 0.0),
+            inn("gps", 4.0, 2, 2.0 * 2f64.ln()),
+            inn("gps", 4.0 * c, 2, 0.0),
+            inn("gps", f64::NAN, 2, 0.0),
+        ];
+        let (sum, n, nis) = innovation_score(&v, 6.9);
+        let want = 0.5 * (1.0 + l2p)
+            + 0.5 * (4.0 + 2.0 * 2f64.ln() + 2.0 * l2p)
+            + 0.5 * (3.0 * c + 2.0 * l2p);
+        assert_eq!(n, 3);
+        assert!((sum - want).abs() < 1e-9, "{sum} vs {want}");
+        assert!((nis["gps"] - 0.5 * (4.0 + 4.0 * c) / 2.0).abs() < 1e-9);
+        assert!((nis["gps_speed"] - 1.0).abs() < 1e-12);
     }
 
     #[test]

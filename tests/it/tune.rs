@@ -350,3 +350,43 @@ fn bad_inputs_exit_1_naming_the_file() {
     }
     assert!(!toml.exists());
 }
+
+/// The filters' ln det S is that of the innovation covariance before the
+/// update, S = H P Hᵀ + R: with P = I₂, H = I₂, R = I₂, S = 2 I₂, ln det S =
+/// 2 ln 2, and NIS = |ν|²/2. The UKF on the same linear model gives the same
+/// (the unscented transform is exact for linear maps).
+#[test]
+fn filters_report_ln_det_s_of_the_prior_innovation_covariance() {
+    use nalgebra::{Matrix2, Vector2};
+    use rcv_est::filter::kf::Kf;
+    use rcv_est::filter::ukf::{SigmaParams, StateSpace, Ukf};
+    let z = Vector2::new(1.0, 2.0);
+    let mut kf = Kf::<2>::new(Vector2::zeros(), Matrix2::identity());
+    let o = kf.update(&z, &Matrix2::identity(), &Matrix2::identity(), None);
+    assert!(
+        (o.ln_det_s - 2.0 * 2f64.ln()).abs() < 1e-12,
+        "{}",
+        o.ln_det_s
+    );
+    assert!((o.nis - 2.5).abs() < 1e-12);
+    // Gated out: still reported.
+    let mut kf = Kf::<2>::new(Vector2::zeros(), Matrix2::identity());
+    let o = kf.update(&z, &Matrix2::identity(), &Matrix2::identity(), Some(1.0));
+    assert!(!o.accepted);
+    assert!((o.ln_det_s - 2.0 * 2f64.ln()).abs() < 1e-12);
+
+    struct Plain;
+    impl StateSpace<2> for Plain {}
+    let mut ukf = Ukf::<2>::new(
+        Vector2::zeros(),
+        Matrix2::identity(),
+        &SigmaParams::default(),
+    );
+    let o = ukf.update(&Plain, &z, &Matrix2::identity(), |x| *x, |a, b| a - b, None);
+    assert!(
+        (o.ln_det_s - 2.0 * 2f64.ln()).abs() < 1e-9,
+        "{}",
+        o.ln_det_s
+    );
+    assert!((o.nis - 2.5).abs() < 1e-9);
+}
