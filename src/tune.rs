@@ -664,7 +664,7 @@ pub fn to_toml_with_header(cfg: &Config, report: &TuneReport, made_from: &[Strin
         h.push_str(&format!("# {line}\n"));
     }
     h.push_str(&format!(
-        "# objective: {} ({}): {:.6} before → {:.6} after, {} evaluations{}\n",
+        "# objective: {}, {}: {:.6} before → {:.6} after, {} evaluations{}\n",
         report.objective.name(),
         report.score_name,
         report.score_before,

@@ -264,7 +264,7 @@ fn table(r: &TuneReport, p: &TunePlan, runtime_s: f64) -> String {
         s += &format!("  {:w$}  not tuned: {}\n", k.name, k.reason);
     }
     s += &format!(
-        "  objective ({}): {:.4} → {:.4}\n",
+        "  objective, {}: {:.4} → {:.4}\n",
         r.score_name, r.score_before, r.score_after
     );
     if r.objective == Objective::Truth {
