@@ -18,8 +18,7 @@ SECS=${1:-60}
 shift || true
 TARGETS=("$@")
 if [ ${#TARGETS[@]} -eq 0 ]; then
-    # Add `mcap` here once fuzz_targets/mcap.rs exists.
-    TARGETS=(csv_log truth_csv mapping nmea vbo)
+    TARGETS=(csv_log truth_csv mapping nmea vbo mcap)
 fi
 JOBS=${JOBS:-1}
 export RUSTC_BOOTSTRAP=1
@@ -31,8 +30,11 @@ run_one() {
     mkdir -p "fuzz/corpus/$t"
     echo "fuzzing $t for $SECS s (log: fuzz/target/logs/$t.log)"
     local rc=0
+    # MCAP inputs carry schemas and chunk headers: the seeds are 3-14 KiB.
+    local max_len=4096
+    [ "$t" = mcap ] && max_len=16384
     cargo fuzz run "${FLAGS[@]}" "$t" "fuzz/corpus/$t" -- \
-        -max_total_time="$SECS" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
+        -max_total_time="$SECS" -max_len=$max_len -timeout=10 -rss_limit_mb=2048 \
         -print_final_stats=1 >"fuzz/target/logs/$t.log" 2>&1 || rc=$?
     grep -E "^(stat::number_of_executed_units|stat::new_units_added)" "fuzz/target/logs/$t.log" | sed "s/^/  $t: /" || true
     # One line per run in fuzz/target/logs/history.txt (for docs/reliability.md).

@@ -151,7 +151,7 @@ fn csv_log_parts(data: &[u8]) -> Vec<(&'static str, &[u8])> {
 fn every_fuzz_crash_is_read_without_a_panic() {
     // One file per crash the fuzzers found, named after the target (see
     // docs/reliability.md): `nmea-*`, `vbo-*`, `mapping-*`, `truth_csv-*`,
-    // `csv_log-*`. Each must now give Ok or a typed error, never a panic.
+    // `csv_log-*`, `mcap-*`. Each must now give Ok or a typed error, never a panic.
     let dir = root().join("tests/data/fuzz-crashes");
     let mut n = 0;
     for e in std::fs::read_dir(&dir).expect("tests/data/fuzz-crashes") {
@@ -189,6 +189,16 @@ fn every_fuzz_crash_is_read_without_a_panic() {
                         ..ReadOptions::default()
                     };
                     let _ = read_log_from_bytes(&p, &csv_log_parts(&bytes), &opts);
+                }
+            }
+            "mcap" => {
+                for skip_bad_rows in [false, true] {
+                    let opts = ReadOptions {
+                        skip_bad_rows,
+                        ..ReadOptions::default()
+                    };
+                    let _ = rcv_est::io::mcap::read_log_from_bytes(&p, &bytes, &opts);
+                    let _ = rcv_est::io::read_log(&p, &opts);
                 }
             }
             other => panic!("{name}: unknown fuzz target `{other}`"),

@@ -1374,3 +1374,34 @@ fn fuse_on_mcap_equals_fuse_on_csv() {
         }
     }
 }
+
+#[test]
+fn reading_from_bytes_is_reading_the_file() {
+    // `read_log_from_bytes` (the fuzz target's entry point) is the code of
+    // `read_log` without the disk: the same Log for every fixture (JSON zstd,
+    // JSON lz4 without index, ROS 2 CDR), and for a file cut short the same
+    // truncation warning, naming the given name and the cut's offset.
+    for name in [
+        "rav4-10s-json-zstd.mcap",
+        "rav4-10s-json-lz4-noindex.mcap",
+        "rav4-10s-ros2.mcap",
+    ] {
+        let p = fixture(name);
+        let bytes = std::fs::read(&p).unwrap();
+        let from_file = read_log(&p, &opts()).unwrap();
+        let from_bytes = rcv_est::io::mcap::read_log_from_bytes(&p, &bytes, &opts()).unwrap();
+        assert_eq!(from_file, from_bytes, "{name}");
+        assert!(!from_bytes.imu.is_empty() && !from_bytes.gps.is_empty());
+        let cut = bytes.len() / 2;
+        let half =
+            rcv_est::io::mcap::read_log_from_bytes(Path::new("half.mcap"), &bytes[..cut], &opts())
+                .unwrap();
+        assert!(
+            half.warnings
+                .iter()
+                .any(|w| w.contains("half.mcap") && w.contains(&format!("byte offset {cut}"))),
+            "{name}: {:?}",
+            half.warnings
+        );
+    }
+}

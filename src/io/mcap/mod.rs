@@ -33,6 +33,13 @@ pub fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
     read::read_log(path, opts)
 }
 
+/// [`read_log`] over an MCAP file's bytes held in memory (the same code,
+/// without the disk; used by the fuzz target `fuzz/fuzz_targets/mcap.rs`).
+/// `name` stands for the file in errors and warnings.
+pub fn read_log_from_bytes(name: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Log> {
+    read::read_log_from_bytes(name, bytes, opts)
+}
+
 /// Writes a log as MCAP, atomically (never over an existing file unless
 /// `force`): zstd chunks with message indexes and a summary; one channel per
 /// non-empty stream on the default topics. Messages are JSON objects with the

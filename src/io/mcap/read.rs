@@ -244,6 +244,17 @@ fn mcap_err(path: &Path, offset: u64, message: impl Into<String>) -> Error {
 /// gets (handle, log_time ns, data, byte offset) for each of their messages.
 pub(crate) fn scan<H: Copy>(
     path: &Path,
+    select: impl FnMut(&ChannelInfo) -> Option<H>,
+    on_message: impl FnMut(H, u64, &[u8], u64) -> Result<()>,
+) -> Result<ScanEnd> {
+    scan_source(path, None, select, on_message)
+}
+
+/// [`scan`] over `bytes` when given (then `path` only names them in
+/// errors), else over the file at `path`.
+fn scan_source<H: Copy>(
+    path: &Path,
+    bytes: Option<&[u8]>,
     mut select: impl FnMut(&ChannelInfo) -> Option<H>,
     mut on_message: impl FnMut(H, u64, &[u8], u64) -> Result<()>,
 ) -> Result<ScanEnd> {
@@ -254,7 +265,7 @@ pub(crate) fn scan<H: Copy>(
     // (a panic with overflow checks, a wrap without; see the test
     // `inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash`).
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        scan_inner(path, &fed, &mut select, &mut on_message)
+        scan_inner(path, bytes, &fed, &mut select, &mut on_message)
     })) {
         Ok(r) => r,
         Err(_) => Err(mcap_err(
@@ -274,13 +285,19 @@ type OnMessage<'a, H> = dyn FnMut(H, u64, &[u8], u64) -> Result<()> + 'a;
 
 fn scan_inner<H: Copy>(
     path: &Path,
+    bytes: Option<&[u8]>,
     fed: &Cell<u64>,
     select: &mut dyn FnMut(&ChannelInfo) -> Option<H>,
     on_message: &mut OnMessage<'_, H>,
 ) -> Result<ScanEnd> {
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let file_len = file.metadata().map_err(|e| Error::io(path, e))?.len();
-    let mut src = BufReader::with_capacity(1 << 16, file);
+    let (mut src, file_len): (Box<dyn Read + '_>, u64) = match bytes {
+        Some(b) => (Box::new(b), b.len() as u64),
+        None => {
+            let file = File::open(path).map_err(|e| Error::io(path, e))?;
+            let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+            (Box::new(BufReader::with_capacity(1 << 16, file)), len)
+        }
+    };
     let limit = file_len
         .saturating_mul(4)
         .clamp(16 << 20, 256 << 20)
@@ -449,6 +466,16 @@ pub(crate) const ESTIMATE_TOPIC: &str = "/estimate";
 
 /// Reads an MCAP file into a [`Log`] (see the module documentation).
 pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
+    read_log_source(path, None, opts)
+}
+
+/// [`read_log`] over the bytes of an MCAP file held in memory; `name` only
+/// names them in errors and warnings.
+pub(super) fn read_log_from_bytes(name: &Path, bytes: &[u8], opts: &ReadOptions) -> Result<Log> {
+    read_log_source(name, Some(bytes), opts)
+}
+
+fn read_log_source(path: &Path, bytes: Option<&[u8]>, opts: &ReadOptions) -> Result<Log> {
     let mut state = State::new(path, opts);
     let topics: Vec<(String, Stream)> = STREAMS
         .iter()
@@ -456,8 +483,9 @@ pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
         .collect();
     let wanted: RefCell<Vec<ChannelState>> = RefCell::new(Vec::new());
     let all_topics = RefCell::new(BTreeMap::new());
-    let end = scan(
+    let end = scan_source(
         path,
+        bytes,
         |info| {
             all_topics
                 .borrow_mut()
