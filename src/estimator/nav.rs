@@ -2,17 +2,34 @@
 //! the position from the body velocities and heading and corrects it with
 //! GPS positions.
 //!
-//! State x = [e, n, b_e, b_n] in the ENU plane at the first fix: position, m,
-//! and the GPS bias of eq. 2.35 as a first-order Gauss–Markov process
-//! (correlation time τ, stationary σ_b), selectable. Prediction over dt:
-//! p ← p + R(ψ) [vx, vy]ᵀ dt, b ← e^{−dt/τ} b, with
-//! Q_p = dt² (R diag(σ_vx², σ_vy²) Rᵀ + σ_ψ² (R' v)(R' v)ᵀ) + q² dt I from the
-//! dynamics block's own uncertainty. Update: z = p + b + v with
-//! R = hacc² (or the configured σ) per axis, gated on NIS per degree of
-//! freedom; after `max_consecutive_rejects` rejections in a row the next fix
-//! is taken with the position covariance inflated (re-acquisition after an
-//! outage or a jump of the vehicle's own estimate).
-use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector4};
+//! State x = [e, n, b_e, b_n, δψ] in the ENU plane at the first fix:
+//! position, m; the GPS bias of eq. 2.35 as a first-order Gauss–Markov
+//! process (correlation time τ, stationary σ_b), selectable; and δψ, rad, the
+//! error of the dynamics block's heading ψ (true heading = ψ + δψ).
+//! Prediction over dt (eq. 3.21 of the thesis, p ← p + R(ψ) v dt, linearised
+//! in δψ): p ← p + R(ψ) [vx, vy]ᵀ dt + (R'(ψ) v dt) δψ, b ← e^{−dt/τ} b,
+//! δψ ← e^{−dt/τ_ψ} δψ, with
+//! Q_p = dt² R diag(σ_vx², σ_vy²) Rᵀ + q² dt I from the dynamics block's own
+//! uncertainty.
+//!
+//! Why the δψ state: the heading error of dead reckoning is not white. It is
+//! the dynamics UKF's ψ error, which changes slowly (gyro bias and noise
+//! integrated between GPS course updates), so over a distance D the position
+//! error grows like D · δψ. Treated as white noise per step (Q ∝ dt² σ_ψ²),
+//! it would vanish as dt → 0: through a 30 s GPS outage the position σ grew
+//! by 0.04 m over 260 m while the true drift was metres. δψ is a
+//! Gauss–Markov process whose stationary σ is the dynamics' own σ_ψ(t)
+//! (`sd_psi`): Q_ψ = (1 − φ_ψ²) σ_ψ(t_k)² + max(0, σ_ψ(t_k)² − σ_ψ(t_{k−1})²),
+//! φ_ψ = e^{−dt/τ_ψ}; the second term follows the dynamics' σ_ψ when it grows
+//! (no course updates, e.g. in a GPS outage), fully correlated in time.
+//! Position fixes observe δψ through the cross-covariance, as a track does.
+//!
+//! Update: z = p + b + v with R = hacc² (or the configured σ) per axis,
+//! gated on NIS per degree of freedom; after `max_consecutive_rejects`
+//! rejections in a row the next fix is taken with the position covariance
+//! inflated (re-acquisition after an outage or a jump of the vehicle's own
+//! estimate). A larger P after an outage widens the gate by itself.
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
 use crate::config::Config;
 use crate::estimator::dynamics::{DynState, Innovation};
@@ -38,17 +55,35 @@ pub struct NavRun {
     pub used: usize,
 }
 
+/// Number of states: e, n, b_e, b_n, δψ.
+const NS: usize = 5;
+type Vs = SVector<f64, NS>;
+type Ms = SMatrix<f64, NS, NS>;
+
+/// Index of δψ in the state.
+const PSI: usize = 4;
+
+/// Correlation time of the dynamics heading error δψ while the dynamics
+/// block has GPS courses, s. The dynamics UKF pulls ψ towards the GPS course
+/// at every fix (4–10 Hz) when moving, so its error decorrelates within
+/// seconds; without courses (an outage) the growth of its σ_ψ enters Q_ψ as
+/// a random walk, fully correlated, whatever τ_ψ. (5 s against 30 s: the
+/// same outage consistency, and RAV4 forward position RMS 0.368 m against
+/// 0.452 m; a consider-state variant that never learns δψ kept σ 3–5 times
+/// the true error in a 30 s outage.)
+const HEADING_ERROR_TAU_S: f64 = 5.0;
+
 struct Nav<'a> {
-    kf: Kf<4>,
+    kf: Kf<NS>,
     cfg: &'a Config,
-    h: Matrix2x4<f64>,
+    h: SMatrix<f64, 2, NS>,
 }
 
 impl Nav<'_> {
     /// Predicts over dt; returns the transition matrix F used.
-    fn predict(&mut self, a: &DynState, b: &DynState, dt: f64) -> Matrix4<f64> {
+    fn predict(&mut self, a: &DynState, b: &DynState, dt: f64) -> Ms {
         if dt <= 0.0 {
-            return Matrix4::identity();
+            return Ms::identity();
         }
         // Mid-interval velocity and heading.
         let psi = a.psi + 0.5 * crate::geo::wrap_pi(b.psi - a.psi);
@@ -60,9 +95,7 @@ impl Nav<'_> {
         let dpsi = Matrix2::new(-s, -c, c, -s) * v * dt;
         let sv = Matrix2::new(a.sd_vx.powi(2), 0.0, 0.0, a.sd_vy.powi(2));
         let qn = self.cfg.nav.position_noise.powi(2) * dt;
-        let qp = rot * sv * rot.transpose() * dt * dt
-            + dpsi * dpsi.transpose() * a.sd_psi.powi(2)
-            + Matrix2::identity() * qn;
+        let qp = rot * sv * rot.transpose() * dt * dt + Matrix2::identity() * qn;
         let nav = &self.cfg.nav;
         let phi = (-dt / nav.gps_bias_tau_s).exp();
         let qb = if nav.gps_bias {
@@ -70,14 +103,25 @@ impl Nav<'_> {
         } else {
             0.0
         };
-        let mut f = Matrix4::identity();
+        // δψ: Gauss–Markov with the dynamics' σ_ψ as its stationary σ.
+        let phi_psi = (-dt / HEADING_ERROR_TAU_S).exp();
+        let (va, vb) = (a.sd_psi.powi(2), b.sd_psi.powi(2));
+        let q_psi = (1.0 - phi_psi * phi_psi) * vb + (vb - va).max(0.0);
+        let mut f = Ms::identity();
         f[(2, 2)] = phi;
         f[(3, 3)] = phi;
-        let mut q = Matrix4::zeros();
+        f[(0, PSI)] = dpsi[0];
+        f[(1, PSI)] = dpsi[1];
+        f[(PSI, PSI)] = phi_psi;
+        let mut q = Ms::zeros();
         q.fixed_view_mut::<2, 2>(0, 0).copy_from(&qp);
         q[(2, 2)] = qb;
         q[(3, 3)] = qb;
-        self.kf.predict(&f, &Vector4::new(d[0], d[1], 0.0, 0.0), &q);
+        q[(PSI, PSI)] = q_psi;
+        let mut u = Vs::zeros();
+        u[0] = d[0];
+        u[1] = d[1];
+        self.kf.predict(&f, &u, &q);
         f
     }
 }
@@ -103,13 +147,14 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
     } else {
         1e-6
     };
-    let p0 = Matrix4::from_diagonal(&Vector4::new(
+    let p0 = Ms::from_diagonal(&Vs::from([
         sd0 * sd0 + 1e-6,
         sd0 * sd0 + 1e-6,
         bias_var,
         bias_var,
-    ));
-    let mut h = Matrix2x4::zeros();
+        states[0].sd_psi.powi(2),
+    ]));
+    let mut h = SMatrix::<f64, 2, NS>::zeros();
     h[(0, 0)] = 1.0;
     h[(1, 1)] = 1.0;
     if nav.gps_bias {
@@ -117,14 +162,14 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
         h[(1, 3)] = 1.0;
     }
     let mut f = Nav {
-        kf: Kf::new(Vector4::new(e0, n0, 0.0, 0.0), p0),
+        kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0]), p0),
         cfg,
         h,
     };
     let gate = cfg.gps.gate_nis_per_dof * 2.0;
-    let mut steps: Vec<SmootherStep<4>> = Vec::new();
+    let mut steps: Vec<SmootherStep<NS>> = Vec::new();
     let mut row_step: Vec<usize> = Vec::with_capacity(states.len());
-    let push_step = |steps: &mut Vec<SmootherStep<4>>, kf: &Kf<4>| {
+    let push_step = |steps: &mut Vec<SmootherStep<NS>>, kf: &Kf<NS>| {
         if smooth {
             steps.push(SmootherStep {
                 x: kf.x,
@@ -138,7 +183,7 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
     let mut consecutive = 0usize;
     let mut gi = gps.partition_point(|g| g.t < states[0].t);
     push_step(&mut steps, &f.kf);
-    let record = |out: &mut NavRun, kf: &Kf<4>| {
+    let record = |out: &mut NavRun, kf: &Kf<NS>| {
         out.en.push([kf.x[0], kf.x[1]]);
         out.cov.push([kf.p[(0, 0)], kf.p[(0, 1)], kf.p[(1, 1)]]);
         out.bias.push([kf.x[2], kf.x[3]]);
@@ -221,11 +266,11 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
 /// Completes the last smoother step with the prediction just made from it
 /// (linear KF: the cross-covariance is C = P_k Fᵀ).
 fn close_step(
-    steps: &mut [SmootherStep<4>],
+    steps: &mut [SmootherStep<NS>],
     smooth: bool,
-    before: (Vector4<f64>, Matrix4<f64>),
-    fm: &Matrix4<f64>,
-    kf: &Kf<4>,
+    before: (Vs, Ms),
+    fm: &Ms,
+    kf: &Kf<NS>,
 ) {
     if !smooth {
         return;

@@ -1,7 +1,8 @@
 //! Checks every reader applies to a finished [`Log`], whatever the format
 //! (CSV directory, MCAP file), so that the rest of the program can rely on
 //! the invariants of [`Log`]: each stream sorted by time, no exact repeats,
-//! finite times, and sensor streams that share some stretch of time.
+//! finite times, and sensor streams that share some stretch of time; gaps
+//! in a stream far longer than its period are named in a warning.
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -67,6 +68,19 @@ pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
         }
     }
 
+    for name in [
+        stream::IMU,
+        stream::WHEELS,
+        stream::STEERING,
+        stream::GPS,
+        stream::ROAD,
+    ] {
+        if let Some(w) = gap_warning(name, &log.times(name)) {
+            log.warnings.push(w);
+        }
+    }
+    undo_imu_clock_jumps(log);
+
     // Overlap of the sensor streams.
     let spans: Vec<(&str, f64, f64)> = [
         stream::IMU,
@@ -112,6 +126,188 @@ pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A gap is a step between two samples longer than this many median periods
+/// (and than [`GAP_MIN_S`]): a dropped sample or two is not a gap, a sensor
+/// that stops or a clock that jumps is.
+pub const GAP_PERIODS: f64 = 10.0;
+/// The shortest step reported as a gap, s.
+pub const GAP_MIN_S: f64 = 0.1;
+/// At most this many gaps are listed per stream in the warning.
+const GAPS_LISTED: usize = 3;
+
+/// The median step of sorted times, s (None for fewer than two samples).
+pub fn median_period(t: &[f64]) -> Option<f64> {
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return None;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    Some(*m)
+}
+
+/// The gaps of a stream (sorted times): (start time, length), both s, of the
+/// steps longer than [`GAP_PERIODS`] median periods and [`GAP_MIN_S`].
+pub fn gaps(t: &[f64]) -> Vec<(f64, f64)> {
+    let Some(period) = median_period(t) else {
+        return Vec::new();
+    };
+    let limit = (GAP_PERIODS * period).max(GAP_MIN_S);
+    t.windows(2)
+        .filter(|w| w[1] - w[0] > limit)
+        .map(|w| (w[0], w[1] - w[0]))
+        .collect()
+}
+
+/// The warning for the gaps of one stream, if it has any.
+fn gap_warning(name: &str, t: &[f64]) -> Option<String> {
+    let g = gaps(t);
+    if g.is_empty() {
+        return None;
+    }
+    let period = median_period(t).unwrap_or(0.0);
+    let listed: Vec<String> = g
+        .iter()
+        .take(GAPS_LISTED)
+        .map(|(at, len)| format!("{len:.3} s from {at:.3} s"))
+        .collect();
+    let more = if g.len() > GAPS_LISTED {
+        format!(", and {} more", g.len() - GAPS_LISTED)
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "{name}: {} gap(s) longer than {GAP_PERIODS} × the median period of {period:.4} s: {}{more}",
+        g.len(),
+        listed.join(", ")
+    ))
+}
+
+/// Longest stretch after an IMU gap compared with the wheel speeds, s.
+const JUMP_WINDOW_S: f64 = 30.0;
+/// Correlation the shifted gyro must reach.
+const JUMP_MIN_CORR: f64 = 0.7;
+/// How many times less of the gyro's variance the shift must leave
+/// unexplained (1 − c²) than the times as stamped.
+const JUMP_MIN_GAIN: f64 = 4.0;
+/// Least spread of the gyro's yaw rate in the window, rad/s: without turns
+/// there is nothing to align.
+const JUMP_MIN_GZ_SD: f64 = 0.02;
+
+/// An IMU clock jump: after a gap of length L at t_g the IMU stamps may be
+/// late by up to L (the clock jumped forward) rather than the samples missing.
+/// The wheel speeds measure the yaw rate too: (v_fr + v_rr − v_fl − v_rl) is
+/// proportional to r whatever the unit, tyre radius or track width. For
+/// each IMU gap, the Pearson correlation of the gyro's `gz` with that signal
+/// is computed over up to [`JUMP_WINDOW_S`] after the gap, for the IMU
+/// times taken back by lags 0 … L − one period; if the best lag is more
+/// than 5 periods, reaches [`JUMP_MIN_CORR`] and leaves [`JUMP_MIN_GAIN`] times
+/// less of the gyro's variance unexplained than lag 0, the IMU times from the gap on are shifted back by it
+/// (a warning says so). A real drop-out keeps lag 0. Returns the jumps
+/// undone: (gap start, lag), s.
+pub fn undo_imu_clock_jumps(log: &mut Log) -> Vec<(f64, f64)> {
+    let mut done = Vec::new();
+    if log.wheels.len() < 10 {
+        return done;
+    }
+    let t: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
+    let Some(period) = median_period(&t) else {
+        return done;
+    };
+    let wt: Vec<f64> = log.wheels.iter().map(|w| w.t).collect();
+    let wr: Vec<f64> = log
+        .wheels
+        .iter()
+        .map(|w| w.speed[1] + w.speed[3] - w.speed[0] - w.speed[2])
+        .collect();
+    let interp = |x: f64| -> Option<f64> {
+        let i = wt.partition_point(|&a| a <= x);
+        if i == 0 || i >= wt.len() {
+            return None;
+        }
+        let (t0, t1) = (wt[i - 1], wt[i]);
+        let f = if t1 > t0 { (x - t0) / (t1 - t0) } else { 0.0 };
+        let v = wr[i - 1] + f * (wr[i] - wr[i - 1]);
+        v.is_finite().then_some(v)
+    };
+    for (at, len) in gaps(&t) {
+        let first = log.imu.partition_point(|s| s.t <= at);
+        let window: Vec<(f64, f64)> = log.imu[first..]
+            .iter()
+            .take_while(|s| s.t <= log.imu[first].t + JUMP_WINDOW_S)
+            .step_by(5)
+            .map(|s| (s.t, s.gz))
+            .filter(|(_, g)| g.is_finite())
+            .collect();
+        if window.len() < 20 || sd(window.iter().map(|w| w.1)) < JUMP_MIN_GZ_SD {
+            continue;
+        }
+        let corr = |lag: f64| -> f64 {
+            let pairs: Vec<(f64, f64)> = window
+                .iter()
+                .filter_map(|&(ti, g)| interp(ti - lag).map(|w| (g, w)))
+                .collect();
+            if pairs.len() < window.len() / 2 {
+                return f64::NAN;
+            }
+            pearson(&pairs)
+        };
+        let steps = ((len - period) / period).floor().clamp(0.0, 400.0) as usize;
+        let step = if steps > 0 {
+            (len - period) / steps as f64
+        } else {
+            0.0
+        };
+        let c0 = corr(0.0);
+        let (best, cb) = (1..=steps)
+            .map(|k| (k as f64 * step, corr(k as f64 * step)))
+            .filter(|(_, c)| c.is_finite())
+            .fold((0.0, c0), |a, b| if b.1 > a.1 { b } else { a });
+        // The lag must explain most of what lag 0 leaves unexplained.
+        let c0v = if c0.is_finite() { c0 } else { 0.0 };
+        let clear = 1.0 - c0v * c0v >= JUMP_MIN_GAIN * (1.0 - cb * cb);
+        if best > 5.0 * period && cb >= JUMP_MIN_CORR && clear {
+            for smp in &mut log.imu[first..] {
+                smp.t -= best;
+            }
+            log.warnings.push(format!(
+                "imu: clock jump of +{best:.3} s at {at:.3} s: the gyro's yaw rate matches the \
+                 wheel speeds' {best:.3} s earlier (correlation {cb:.2}, against {:.2} as \
+                 stamped); IMU times from there on shifted by −{best:.3} s",
+                if c0.is_finite() { c0 } else { 0.0 }
+            ));
+            done.push((at, best));
+        }
+    }
+    done
+}
+
+fn sd(v: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = v.collect();
+    let n = v.len() as f64;
+    if n < 2.0 {
+        return 0.0;
+    }
+    let m = v.iter().sum::<f64>() / n;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
+/// Pearson correlation of pairs (NaN when either side is constant).
+fn pearson(p: &[(f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (ma, mb) = (
+        p.iter().map(|x| x.0).sum::<f64>() / n,
+        p.iter().map(|x| x.1).sum::<f64>() / n,
+    );
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (a, b) in p {
+        sab += (a - ma) * (b - mb);
+        saa += (a - ma).powi(2);
+        sbb += (b - mb).powi(2);
+    }
+    sab / (saa * sbb).sqrt()
 }
 
 #[cfg(test)]
@@ -177,6 +373,30 @@ mod tests {
         };
         finish_log(&mut log, Path::new("x")).unwrap();
         assert!(log.warnings.iter().any(|w| w.contains("overlap for only")));
+    }
+
+    #[test]
+    fn gaps_are_named_with_time_and_length() {
+        // 100 Hz with one 2.01 s hole after 1.00 s.
+        let mut t: Vec<f64> = (0..=100).map(|i| i as f64 * 0.01).collect();
+        t.extend((0..100).map(|i| 3.01 + i as f64 * 0.01));
+        let g = gaps(&t);
+        assert_eq!(g.len(), 1);
+        assert!((g[0].0 - 1.0).abs() < 1e-12 && (g[0].1 - 2.01).abs() < 1e-9);
+        let mut log = Log {
+            imu: t.iter().map(|&t| imu(t)).collect(),
+            ..Log::default()
+        };
+        finish_log(&mut log, Path::new("x")).unwrap();
+        assert!(
+            log.warnings
+                .iter()
+                .any(|w| w.starts_with("imu: 1 gap(s)") && w.contains("2.010 s from 1.000 s")),
+            "{:?}",
+            log.warnings
+        );
+        // Two dropped samples (a 0.03 s step) are not a gap.
+        assert!(gaps(&[0.0, 0.01, 0.04, 0.05]).is_empty());
     }
 
     #[test]

@@ -203,21 +203,25 @@ fn gps_outage_of_30_s_dead_reckons_and_recovers() {
     assert!(inside.windows(2).all(|w| w[1].t - w[0].t < 0.021));
 
     // 2. Its covariance grows: without fixes the navigation KF only
-    //    predicts, so the position σ (hypot of sd_x, sd_y) never shrinks
-    //    (tolerance: the 4 decimals of estimates.csv) and ends above its
-    //    value at the start of the outage.
+    //    predicts, so the position σ (hypot of sd_x, sd_y) ends above its
+    //    value at the start of the outage. (It need not grow monotonically:
+    //    the heading error is a state correlated over time, and driving
+    //    back along the same road after the U-turn undoes part of the
+    //    cross-track error a constant heading error made on the way out.)
     let sd = |r: &EstimateRow| r.sd_x.hypot(r.sd_y);
-    for w in inside.windows(2) {
-        assert!(
-            sd(w[1]) >= sd(w[0]) - 2e-4,
-            "σ shrinks at t = {} s without fixes: {} → {}",
-            w[1].t,
-            sd(w[0]),
-            sd(w[1])
-        );
-    }
     let (sd0, sd1) = (sd(inside[0]), sd(inside[inside.len() - 1]));
     assert!(sd1 > sd0, "σ did not grow: {sd0} → {sd1}");
+    let sd_after = rows
+        .iter()
+        .find(|r| r.t >= to + 5.0)
+        .map(sd)
+        .expect("row 5 s after");
+    // 2b. ... and converges back once the fixes return: 5 s after the
+    //     outage σ is no more than 10 % above its value before it.
+    assert!(
+        sd_after <= 1.1 * sd0,
+        "σ 5 s after the outage {sd_after} m, before it {sd0} m"
+    );
 
     // 3. Error during the outage: dead reckoning from wheel speeds and the
     //    yaw-rate gyro drifts by a fraction of the distance driven; 5 % of
@@ -234,7 +238,7 @@ fn gps_outage_of_30_s_dead_reckons_and_recovers() {
     //    on, the bound with GPS holds again.
     let after = max_error(&errs, to + 5.0, 115.0);
     println!(
-        "gps outage 30 s: {travelled:.0} m driven; σ {sd0:.3} → {sd1:.3} m; max error before {before:.2} m, during {during:.2} m (bound {bound:.1}), after +5 s {after:.2} m (bound {WITH_GPS_MAX_M})"
+        "gps outage 30 s: {travelled:.0} m driven; σ {sd0:.3} → {sd1:.3} m (+5 s: {sd_after:.3} m); max error before {before:.2} m, during {during:.2} m (bound {bound:.1}), after +5 s {after:.2} m (bound {WITH_GPS_MAX_M})"
     );
     assert!(before <= WITH_GPS_MAX_M, "before the outage: {before} m");
     assert!(during <= bound, "during the outage: {during} m > {bound} m");
@@ -242,14 +246,22 @@ fn gps_outage_of_30_s_dead_reckons_and_recovers() {
 }
 
 #[test]
-#[ignore = "estimator: over a 30 s GPS outage the forward nav-KF position σ grows by only ~0.04 m per 260 m of dead reckoning (needs ≥ 0.5 % of distance); the covariance does not represent dead-reckoning drift (src/estimator/nav.rs process noise)"]
 fn gps_outage_covariance_reflects_dead_reckoning_drift() {
-    // Consistency of the covariance through the outage: dead reckoning from
-    // wheel speeds (noise and a rolling radius known to ~0.5 %) and a gyro
-    // (heading known to ~0.5° from the GPS course) cannot be better than
-    // 0.5 % of the distance driven in position (1σ), so over 30 s at
-    // ≈ 8 m/s (≈ 250 m) the 1-σ position uncertainty must grow by at least
-    // 0.005 × 250 m ≈ 1.2 m.
+    // Consistency of the covariance through a 30 s outage, forward filter.
+    // (a) The true error stays inside the 3-σ circle of the reported
+    //     position uncertainty (hypot of sd_x, sd_y) at every epoch of the
+    //     outage and in the 5 s after it.
+    // (b) The σ grows at least as much as the dynamics block's own heading
+    //     uncertainty implies: a heading error δψ, constant over the first
+    //     straight leg (≈ 46–57 s, out of the U-turn at 40 s), displaces
+    //     the position across track by δψ · d, d the straight-line distance
+    //     from the outage's start; with δψ of 1-σ sd_yaw (at the outage's
+    //     start, the smallest it is through the outage) the 1-σ position
+    //     variance must grow by at least (sd_yaw · d)² / 2 (a factor 2 for
+    //     what the fixes before the outage may have told about δψ). A
+    //     white heading error (Q ∝ dt² σ_ψ²) gives a growth of ~0.04 m here.
+    // (c) After the outage it converges back within 5 s: σ at +5 s within
+    //     10 % of σ before the outage, and the error within WITH_GPS_MAX_M.
     let (from, to) = (40.0, 70.0);
     let (_d, log, out) = setup(
         "straight-uturn",
@@ -258,22 +270,46 @@ fn gps_outage_covariance_reflects_dead_reckoning_drift() {
     let run = fuse(&log, &out, &["--no-smooth"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let rows = run.rows();
-    let sd = |t: f64| {
-        rows.iter()
-            .find(|r| r.t >= t)
-            .map(|r| r.sd_x.hypot(r.sd_y) / std::f64::consts::SQRT_2)
-            .expect("row")
-    };
-    let travelled = distance(&log.join("truth.csv"), from, to);
-    let growth = sd(to) - sd(from);
+    let truth = log.join("truth.csv");
+    let errs = errors(&rows, &truth);
+    let row_at = |t: f64| *rows.iter().find(|r| r.t >= t).expect("row");
+    let sd = |r: &EstimateRow| r.sd_x.hypot(r.sd_y);
+    // (a)
+    let mut worst: f64 = 0.0;
+    for e in errs.iter().filter(|e| e.t >= from && e.t <= to + 5.0) {
+        let r = row_at(e.t);
+        worst = worst.max(e.h / sd(&r));
+        assert!(
+            e.h <= 3.0 * sd(&r),
+            "t = {} s: error {} m outside 3 σ = {} m",
+            e.t,
+            e.h,
+            3.0 * sd(&r)
+        );
+    }
+    // (b) on the first straight leg out of the outage.
+    let start = row_at(from);
+    let end_leg = row_at(56.0);
+    let d = (end_leg.x - start.x).hypot(end_leg.y - start.y);
+    let sd_psi = start.sd_yaw.to_radians();
+    let need = (sd_psi * d).powi(2) / 2.0;
+    let grown =
+        end_leg.sd_x.powi(2) + end_leg.sd_y.powi(2) - start.sd_x.powi(2) - start.sd_y.powi(2);
+    // (c)
+    let after = row_at(to + 5.0);
+    let late = max_error(&errs, to + 5.0, 115.0);
+    let travelled = distance(&truth, from, to);
     println!(
-        "outage σ growth {growth:.3} m over {travelled:.0} m (needs ≥ {:.2})",
-        0.005 * travelled
+        "outage covariance: {travelled:.0} m driven; σ {:.3} → {:.3} m at 56 s (d = {d:.0} m, sd_yaw {:.3}°: variance growth {grown:.3} m² ≥ {need:.3}), {:.3} m at 70 s, {:.3} m at 75 s; worst error / σ {worst:.2}; max error from 75 s {late:.2} m",
+        sd(&start),
+        sd(&end_leg),
+        start.sd_yaw,
+        sd(&row_at(to)),
+        sd(&after)
     );
-    assert!(
-        growth >= 0.005 * travelled,
-        "σ grows by {growth} m over {travelled} m of dead reckoning"
-    );
+    assert!(grown >= need, "σ² grows by {grown} m² < {need} m²");
+    assert!(sd(&after) <= 1.1 * sd(&start), "σ does not converge back");
+    assert!(late <= WITH_GPS_MAX_M, "error {late} m after the outage");
 }
 
 #[test]
@@ -386,7 +422,6 @@ fn steering_drops_out_for_10_s() {
 }
 
 #[test]
-#[ignore = "estimator: after a +2 s jump of the IMU clock the estimate leaves the fixes by up to 92 m, the nav-KF gate rejects 25 fixes (28.1-36.6 s) and it takes ~20 s to come back; no warning names the 2 s gap in imu.csv"]
 fn imu_clock_jump_of_2_s() {
     // Every imu.csv time from 20 s on is 2 s late: a 2 s hole in the IMU
     // stream and, after it, IMU samples stamped 2 s after the motion they
@@ -418,11 +453,47 @@ fn imu_clock_jump_of_2_s() {
         "imu clock jump: max error {max:.2} m at t = {worst:.2} s (after 30 s: {late:.2} m); warnings {:?}",
         run.warnings()
     );
-    // Yaw rates 2 s late during a U-turn (r ≈ v/R = 10/12 = 0.8 rad/s)
-    // turn the dead-reckoned heading wrong by up to ~1.6 rad between fixes
-    // 0.25 s apart: at 10 m/s that is ≤ 0.25 s × 10 m/s × 2 ≈ 5 m between
-    // fixes, on top of the GPS-grade error: bound 10 m + 5 m.
-    assert!(max <= WITH_GPS_MAX_M + 5.0, "max error {max} m");
+    // The summary names the gap (time and length) and the jump undone:
+    // the gyro's yaw rate lines up with the wheel speeds' 2 s earlier
+    // (found on a 10 ms grid, so 1.99–2.00 s).
+    let w = run.warnings();
+    assert!(
+        w.iter()
+            .any(|w| w.starts_with("imu: 1 gap(s)") && w.contains("2.010 s from 19.99")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("imu: clock jump of +1.99")
+                || w.contains("imu: clock jump of +2.00")),
+        "{w:?}"
+    );
+    // With the IMU times put back, the only loss is the 10 ms left of the
+    // jump: the bound with GPS holds (without the correction, yaw rates
+    // 2 s late through the U-turns gave 92 m).
+    assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
+}
+
+#[test]
+fn imu_drops_out_for_2_s() {
+    // imu.csv loses every row from 20 s to 22 s (a real drop-out, stamps
+    // right): the gap is named, no clock jump is "undone" (the gyro lines
+    // up with the wheel speeds as stamped), and the estimate goes through
+    // the 2 s on the wheel speeds and the fixes: the bound with GPS holds.
+    let (_d, log, out) = setup("straight-uturn", &[]);
+    edit_csv(&log.join("imu.csv"), |_, rows| {
+        rows.retain(|r| !(20.0..22.0).contains(&t_of(r)));
+    });
+    let run = fuse(&log, &out, &[]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_all_finite(&out);
+    let w = run.warnings();
+    assert!(w.iter().any(|w| w.starts_with("imu: 1 gap(s)")), "{w:?}");
+    assert!(!w.iter().any(|w| w.contains("clock jump")), "{w:?}");
+    let errs = errors(&run.rows(), &log.join("truth.csv"));
+    let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
+    println!("imu drop-out 2 s: max error {max:.2} m; warnings {w:?}");
+    assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
 }
 
 #[test]
