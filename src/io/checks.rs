@@ -232,8 +232,15 @@ pub fn undo_imu_clock_jumps(log: &mut Log) -> Vec<(f64, f64)> {
         let v = wr[i - 1] + f * (wr[i] - wr[i - 1]);
         v.is_finite().then_some(v)
     };
+    // Times after an undone jump are shifted: a later gap starts `shift`
+    // earlier than in `t`.
+    let mut shift = 0.0;
     for (at, len) in gaps(&t) {
+        let at = at - shift;
         let first = log.imu.partition_point(|s| s.t <= at);
+        if first >= log.imu.len() {
+            break;
+        }
         let window: Vec<(f64, f64)> = log.imu[first..]
             .iter()
             .take_while(|s| s.t <= log.imu[first].t + JUMP_WINDOW_S)
@@ -279,6 +286,7 @@ pub fn undo_imu_clock_jumps(log: &mut Log) -> Vec<(f64, f64)> {
                 if c0.is_finite() { c0 } else { 0.0 }
             ));
             done.push((at, best));
+            shift += best;
         }
     }
     done
@@ -397,6 +405,65 @@ mod tests {
         );
         // Two dropped samples (a 0.03 s step) are not a gap.
         assert!(gaps(&[0.0, 0.01, 0.04, 0.05]).is_empty());
+    }
+
+    /// 100 Hz IMU and 50 Hz wheels over 0–`end` s, yaw rate r(t) for the
+    /// true time; IMU stamps after each (time, jump) late by the jumps so far.
+    fn jumped_log(end: f64, jumps: &[(f64, f64)]) -> Log {
+        let r = |t: f64| (0.7 * t).sin() + 0.5 * (1.9 * t).sin();
+        let late = |t: f64| -> f64 { jumps.iter().filter(|j| t >= j.0).map(|j| j.1).sum() };
+        let n = (end * 100.0) as usize;
+        let imu_s = (0..n)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                ImuSample {
+                    gz: r(t),
+                    ..imu(t + late(t))
+                }
+            })
+            .collect();
+        let wheels = (0..(end * 50.0) as usize)
+            .map(|i| {
+                let t = i as f64 * 0.02 + 0.005;
+                let d = 0.8 * r(t);
+                crate::log::WheelSample {
+                    t,
+                    speed: [10.0 - d, 10.0 + d, 10.0 - d, 10.0 + d],
+                }
+            })
+            .collect();
+        Log {
+            imu: imu_s,
+            wheels,
+            ..Log::default()
+        }
+    }
+
+    #[test]
+    fn imu_clock_jumps_are_undone_and_drop_outs_kept() {
+        // Two jumps, +2 s at 20 s and +1 s at 50 s: both found (10 ms grid)
+        // and undone, times still increasing, with a warning each.
+        let mut log = jumped_log(80.0, &[(20.0, 2.0), (50.0, 1.0)]);
+        finish_log(&mut log, Path::new("x")).unwrap();
+        let found = log
+            .warnings
+            .iter()
+            .filter(|w| w.contains("clock jump"))
+            .count();
+        assert_eq!(found, 2, "{:?}", log.warnings);
+        assert!(log.imu.windows(2).all(|w| w[1].t > w[0].t));
+        // After the correction, every IMU sample is within 10 ms of its
+        // true time (i × 10 ms).
+        for (i, s) in log.imu.iter().enumerate() {
+            assert!((s.t - i as f64 * 0.01).abs() <= 0.0100001, "{i}: {}", s.t);
+        }
+        // A drop-out (samples missing, stamps right) is left alone.
+        let mut log = jumped_log(40.0, &[]);
+        log.imu.retain(|s| !(20.0..22.0).contains(&s.t));
+        let before: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
+        finish_log(&mut log, Path::new("x")).unwrap();
+        assert!(!log.warnings.iter().any(|w| w.contains("clock jump")));
+        assert!(log.imu.iter().map(|s| s.t).eq(before));
     }
 
     #[test]
