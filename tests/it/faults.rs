@@ -532,31 +532,57 @@ fn out_of_order_timestamps_fail_or_are_skipped() {
         rows.swap(i, i + 1);
         line = i + 3; // header is line 1, rows[i] line i + 2, the late one i + 3
     });
-    let run = fuse(&log, &out, &[]);
-    println!("out of order, strict: {}", run.stderr.trim());
+    let run = strict_fails_skipping_bounds(
+        &log,
+        &out,
+        "out of order",
+        "wheels.csv",
+        line,
+        "backwards",
+        1,
+    );
+    let s = run.summary.as_ref().expect("summary");
+    assert!(s["samples"]["wheels"].as_u64().is_some());
+}
+
+/// A log with bad rows in `file` from line `line` on (`count` of them):
+/// strict, `fuse` exits 1 naming `file:line` and `what`, and writes no
+/// estimate; with `--skip-bad-rows` it exits 0, warns that it skipped the
+/// `count` rows of `file`, writes only finite cells, and the error stays
+/// within the bound with GPS (the rows lost are bridged by the model).
+fn strict_fails_skipping_bounds(
+    log: &Path,
+    out: &Path,
+    label: &str,
+    file: &str,
+    line: usize,
+    what: &str,
+    count: usize,
+) -> Run {
+    let run = fuse(log, out, &[]);
+    println!("{label}, strict: {}", run.stderr.trim());
     assert_eq!(run.code, 1);
     assert!(
-        run.stderr.contains(&format!("wheels.csv:{line}")) && run.stderr.contains("backwards"),
+        run.stderr.contains(&format!("{file}:{line}")) && run.stderr.contains(what),
         "{}",
         run.stderr
     );
     assert!(!out.join("estimates.csv").exists());
 
-    let run = fuse(&log, &out, &["--skip-bad-rows"]);
+    let run = fuse(log, out, &["--skip-bad-rows"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    assert_all_finite(&out);
+    assert_all_finite(out);
     let w = run.warnings();
-    println!("out of order, --skip-bad-rows: {w:?}");
+    println!("{label}, --skip-bad-rows: {w:?}");
     assert!(
         w.iter()
-            .any(|w| w.contains("wheels.csv") && w.contains("skipped 1 bad row")),
+            .any(|w| w.contains(file) && w.contains(&format!("skipped {count} bad row"))),
         "{w:?}"
     );
-    let s = run.summary.as_ref().expect("summary");
     let errs = errors(&run.rows(), &log.join("truth.csv"));
     let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
-    assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
-    assert!(s["samples"]["wheels"].as_u64().is_some());
+    assert!(max <= WITH_GPS_MAX_M, "{label}: max error {max} m");
+    run
 }
 
 #[test]
@@ -640,30 +666,8 @@ fn nan_bursts_fail_or_are_skipped() {
             *r = cells.join(",");
         }
     });
-    let run = fuse(&log, &out, &[]);
-    println!("NaN burst, strict: {}", run.stderr.trim());
-    assert_eq!(run.code, 1);
-    assert!(
-        run.stderr.contains(&format!("imu.csv:{first_line}")) && run.stderr.contains("`gz`"),
-        "{}",
-        run.stderr
-    );
-    assert!(!out.join("estimates.csv").exists());
-
-    let run = fuse(&log, &out, &["--skip-bad-rows"]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    assert_all_finite(&out);
-    let w = run.warnings();
-    println!("NaN burst, --skip-bad-rows: {w:?}");
-    assert!(
-        w.iter()
-            .any(|w| w.contains("imu.csv") && w.contains("skipped 10 bad row")),
-        "{w:?}"
-    );
     // 0.1 s of missing IMU is bridged by the model; the GPS bound holds.
-    let errs = errors(&run.rows(), &log.join("truth.csv"));
-    let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
-    assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
+    strict_fails_skipping_bounds(&log, &out, "NaN burst", "imu.csv", first_line, "`gz`", 10);
 }
 
 // ---------------------------------------------------------------- nothing lost

@@ -790,17 +790,7 @@ fn estimates_mcap_reads_back_with_the_python_mcap_reader() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("estimates.mcap");
     write_estimates_mcap(&p, &rows, &gps, false).unwrap();
-    let out = std::process::Command::new("python3")
-        .args(["-c", PY_READER])
-        .arg(&p)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = python_json(PY_READER, &p);
     assert_eq!(v["/estimate"]["n"], 50);
     assert_eq!(v["/estimate"]["schema"], "rcv_est.Estimate");
     assert_eq!(v["/estimate"]["enc"], "jsonschema");
@@ -1028,6 +1018,22 @@ fn python_fixtures_equal_the_csv_reader() {
 
 /// True if python3 can import `module`; with env CI set, a missing module
 /// fails the test instead of skipping it.
+/// Runs `python3 -c SCRIPT FILE`, which must succeed, and parses what it
+/// prints as JSON.
+fn python_json(script: &str, file: &Path) -> serde_json::Value {
+    let out = std::process::Command::new("python3")
+        .args(["-c", script])
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 fn python_has(module: &str) -> bool {
     let ok = std::process::Command::new("python3")
         .args(["-c", &format!("import {module}")])
@@ -1072,17 +1078,7 @@ fn ros2_output_decodes_with_python_mcap_ros2() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("ros2.mcap");
     write_log(&log, &p, false, true).unwrap();
-    let out = std::process::Command::new("python3")
-        .args(["-c", PY_ROS2_DECODE])
-        .arg(&p)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = python_json(PY_ROS2_DECODE, &p);
     let imu = v["imu"].as_array().unwrap();
     assert_eq!(imu.len(), log.imu.len());
     for (row, s) in imu.iter().zip(&log.imu) {
