@@ -172,6 +172,22 @@ fn t_of(row: &str) -> f64 {
 }
 
 /// A fresh simulated log and an output folder beside it.
+/// `fuse` of `log` (defaults), which must succeed with only finite cells;
+/// returns the run and the largest horizontal error over the whole log
+/// against `truth.csv`, m (printed with the warnings, labelled).
+fn fuse_max_error(log: &Path, out: &Path, label: &str) -> (Run, f64) {
+    let run = fuse(log, out, &[]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_all_finite(out);
+    let errs = errors(&run.rows(), &log.join("truth.csv"));
+    let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
+    println!(
+        "{label}: max error {max:.2} m; warnings {:?}",
+        run.warnings()
+    );
+    (run, max)
+}
+
 fn setup(scenario: &str, extra: &[&str]) -> (tempfile::TempDir, PathBuf, PathBuf) {
     let d = tempfile::tempdir().expect("tempdir");
     let log = d.path().join("log");
@@ -180,20 +196,29 @@ fn setup(scenario: &str, extra: &[&str]) -> (tempfile::TempDir, PathBuf, PathBuf
     (d, log, out)
 }
 
-#[test]
-fn gps_outage_of_30_s_dead_reckons_and_recovers() {
-    // A 120 s oval (straight legs and U-turns at ≤ 10 m/s); no fixes from
-    // 40 s to 70 s. The forward filter (--no-smooth) so that the covariance
-    // is the filter's own: it can only grow without fixes.
-    let (from, to) = (40.0, 70.0);
-    let (_d, log, out) = setup(
+/// The GPS outage of the outage tests, s.
+const OUTAGE: (f64, f64) = (40.0, 70.0);
+
+/// A 120 s oval (straight legs and U-turns at ≤ 10 m/s) without fixes
+/// during [`OUTAGE`], fused with the forward filter (`--no-smooth`, so that
+/// the covariance is the filter's own); must succeed with finite cells.
+/// Returns the temporary directory, the log and the estimate rows.
+fn outage_run() -> (tempfile::TempDir, PathBuf, Vec<EstimateRow>) {
+    let outage = format!("{}:{}", OUTAGE.0, OUTAGE.1);
+    let (d, log, out) = setup(
         "straight-uturn",
-        &["--duration", "120", "--gps-outage", "40:70"],
+        &["--duration", "120", "--gps-outage", &outage],
     );
     let run = fuse(&log, &out, &["--no-smooth"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_all_finite(&out);
-    let rows = run.rows();
+    (d, log, run.rows())
+}
+
+#[test]
+fn gps_outage_of_30_s_dead_reckons_and_recovers() {
+    let (from, to) = OUTAGE;
+    let (_d, log, rows) = outage_run();
     let truth = log.join("truth.csv");
 
     // 1. The estimate goes on through the outage at the IMU rate (100 Hz):
@@ -262,14 +287,8 @@ fn gps_outage_covariance_reflects_dead_reckoning_drift() {
     //     white heading error (Q ∝ dt² σ_ψ²) gives a growth of ~0.04 m here.
     // (c) After the outage it converges back within 5 s: σ at +5 s within
     //     10 % of σ before the outage, and the error within WITH_GPS_MAX_M.
-    let (from, to) = (40.0, 70.0);
-    let (_d, log, out) = setup(
-        "straight-uturn",
-        &["--duration", "120", "--gps-outage", "40:70"],
-    );
-    let run = fuse(&log, &out, &["--no-smooth"]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let rows = run.rows();
+    let (from, to) = OUTAGE;
+    let (_d, log, rows) = outage_run();
     let truth = log.join("truth.csv");
     let errs = errors(&rows, &truth);
     let row_at = |t: f64| *rows.iter().find(|r| r.t >= t).expect("row");
@@ -388,15 +407,7 @@ fn frozen_wheel_speeds_for_10_s() {
         }
     });
     assert!(frozen > 300, "froze {frozen} rows"); // 33 Hz × 10 s
-    let run = fuse(&log, &out, &[]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    assert_all_finite(&out);
-    let errs = errors(&run.rows(), &log.join("truth.csv"));
-    let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
-    println!(
-        "frozen wheels: max error {max:.2} m; warnings {:?}",
-        run.warnings()
-    );
+    let (_run, max) = fuse_max_error(&log, &out, "frozen wheels");
     assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
 }
 
@@ -407,15 +418,7 @@ fn steering_drops_out_for_10_s() {
     edit_csv(&log.join("steering.csv"), |_, rows| {
         rows.retain(|r| !(15.0..=25.0).contains(&t_of(r)));
     });
-    let run = fuse(&log, &out, &[]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    assert_all_finite(&out);
-    let errs = errors(&run.rows(), &log.join("truth.csv"));
-    let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
-    println!(
-        "steering dropout: max error {max:.2} m; warnings {:?}",
-        run.warnings()
-    );
+    let (_run, max) = fuse_max_error(&log, &out, "steering dropout");
     // Steering only feeds the dynamics model; the position rests on wheel
     // speeds, gyro and GPS, which are all there: the GPS bound holds.
     assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
