@@ -6,7 +6,7 @@
 //! position, m; the GPS bias of eq. 2.35 as a first-order Gauss–Markov
 //! process (correlation time τ, stationary σ_b), selectable; and δψ, rad, the
 //! error of the dynamics block's heading ψ (true heading = ψ + δψ).
-//! Prediction over dt (eq. 3.21 of the thesis, p ← p + R(ψ) v dt, linearised
+//! Prediction over dt (the thesis's dead reckoning p ← p + R(ψ) v dt, linearised
 //! in δψ): p ← p + R(ψ) [vx, vy]ᵀ dt + (R'(ψ) v dt) δψ, b ← e^{−dt/τ} b,
 //! δψ ← e^{−dt/τ_ψ} δψ, with
 //! Q_p = dt² R diag(σ_vx², σ_vy²) Rᵀ + q² dt I from the dynamics block's own
@@ -17,7 +17,10 @@
 //! integrated between GPS course updates), so over a distance D the position
 //! error grows like D · δψ. Treated as white noise per step (Q ∝ dt² σ_ψ²),
 //! it would vanish as dt → 0: through a 30 s GPS outage the position σ grew
-//! by 0.04 m over 260 m while the true drift was metres. δψ is a
+//! by 0.04 m over 260 m, where the dynamics' own heading σ (0.39°) alone
+//! implies ~0.9 m across track on a 129 m straight leg (test
+//! `faults::gps_outage_covariance_reflects_dead_reckoning_drift`). The δψ
+//! state is this crate's addition to the thesis's filter. δψ is a
 //! Gauss–Markov process whose stationary σ is the dynamics' own σ_ψ(t)
 //! (`sd_psi`): Q_ψ = (1 − φ_ψ²) σ_ψ(t_k)² + max(0, σ_ψ(t_k)² − σ_ψ(t_{k−1})²),
 //! φ_ψ = e^{−dt/τ_ψ}; the second term follows the dynamics' σ_ψ when it grows

@@ -2,7 +2,9 @@
 //! (CSV directory, MCAP file), so that the rest of the program can rely on
 //! the invariants of [`Log`]: each stream sorted by time, no exact repeats,
 //! finite times, and sensor streams that share some stretch of time; gaps
-//! in a stream far longer than its period are named in a warning.
+//! in a stream far longer than its period are named in a warning, and an
+//! IMU clock jump (stamps late after a gap) is found against the wheel
+//! speeds and undone ([`undo_imu_clock_jumps`]).
 use std::path::Path;
 
 use crate::error::{Error, Result};
