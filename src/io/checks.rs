@@ -188,15 +188,15 @@ fn gap_warning(name: &str, t: &[f64]) -> Option<String> {
 }
 
 /// Longest stretch after an IMU gap compared with the wheel speeds, s.
-const JUMP_WINDOW_S: f64 = 30.0;
+pub const JUMP_WINDOW_S: f64 = 30.0;
 /// Correlation the shifted gyro must reach.
-const JUMP_MIN_CORR: f64 = 0.7;
+pub const JUMP_MIN_CORR: f64 = 0.7;
 /// How many times less of the gyro's variance the shift must leave
 /// unexplained (1 − c²) than the times as stamped.
-const JUMP_MIN_GAIN: f64 = 4.0;
+pub const JUMP_MIN_GAIN: f64 = 4.0;
 /// Least spread of the gyro's yaw rate in the window, rad/s: without turns
 /// there is nothing to align.
-const JUMP_MIN_GZ_SD: f64 = 0.02;
+pub const JUMP_MIN_GZ_SD: f64 = 0.02;
 
 /// An IMU clock jump: after a gap of length L at t_g the IMU stamps may be
 /// late by up to L (the clock jumped forward) rather than the samples missing.
