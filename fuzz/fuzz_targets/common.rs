@@ -21,3 +21,25 @@ fn check_times(times: impl Iterator<Item = f64>) {
         previous = t;
     }
 }
+
+/// What a log reader promises of a `Log` it returns: every stream's times
+/// finite and in order, GPS latitudes and longitudes in range, the
+/// required IMU and wheel values finite.
+#[allow(dead_code)]
+fn check_log(log: &rcv_est::log::Log) {
+    check_times(log.imu.iter().map(|s| s.t));
+    check_times(log.wheels.iter().map(|s| s.t));
+    check_times(log.steering.iter().map(|s| s.t));
+    check_times(log.gps.iter().map(|s| s.t));
+    check_times(log.road.iter().map(|s| s.t));
+    check_times(log.truth.iter().map(|s| s.t));
+    for g in &log.gps {
+        assert!((-90.0..=90.0).contains(&g.lat) && (-180.0..=180.0).contains(&g.lon));
+    }
+    for s in &log.imu {
+        assert!(s.ay.is_finite() && s.gz.is_finite());
+    }
+    for s in &log.wheels {
+        assert!(s.speed.iter().all(|v| v.is_finite()));
+    }
+}

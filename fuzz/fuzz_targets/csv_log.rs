@@ -32,23 +32,7 @@ fuzz_target!(|data: &[u8]| {
             ..ReadOptions::default()
         };
         match read_log_from_bytes(Path::new("fuzzlog"), &files, &opts) {
-            Ok(log) => {
-                check_times(log.imu.iter().map(|s| s.t));
-                check_times(log.wheels.iter().map(|s| s.t));
-                check_times(log.steering.iter().map(|s| s.t));
-                check_times(log.gps.iter().map(|s| s.t));
-                check_times(log.road.iter().map(|s| s.t));
-                check_times(log.truth.iter().map(|s| s.t));
-                for g in &log.gps {
-                    assert!((-90.0..=90.0).contains(&g.lat) && (-180.0..=180.0).contains(&g.lon));
-                }
-                for s in &log.imu {
-                    assert!(s.ay.is_finite() && s.gz.is_finite());
-                }
-                for s in &log.wheels {
-                    assert!(s.speed.iter().all(|v| v.is_finite()));
-                }
-            }
+            Ok(log) => check_log(&log),
             Err(e) => check_error_names(&e, "fuzzlog"),
         }
     }
