@@ -28,6 +28,7 @@ use rcv_est::config::Config;
 use rcv_est::estimator::dynamics::{DynModel, DynState, FullModel, Input};
 use rcv_est::estimator::nav;
 use rcv_est::estimator::preprocess::GpsIn;
+use rcv_est::estimator::vehicle_model::Steer;
 use rcv_est::filter::kf::Kf;
 use rcv_est::filter::ukf::Ukf;
 use rcv_est::vehicle::Vehicle;
@@ -57,10 +58,7 @@ fn setup() -> Setup {
     let model = FullModel::new(&Vehicle::rcv(), &cfg);
     let (x0, p0) = FullModel::init(&cfg, VX, R, 0.0);
     let mut ukf = Ukf::new(x0, p0, &cfg.ukf);
-    let u = Input {
-        delta: DELTA,
-        vx: VX,
-    };
+    let u = Input::new(&DELTA, VX);
     let gz = R;
     let ay = model.h_ay(&x0, &u);
     let wheels = model.h_wheels(&x0, &u).unwrap_or([VX; 4]);
@@ -137,7 +135,7 @@ fn model_benches(c: &mut Criterion) {
                 black_box(VX),
                 black_box(0.1),
                 black_box(R),
-                black_box(&DELTA),
+                black_box(&Steer::new(&DELTA)),
             )
         })
     });
@@ -148,7 +146,7 @@ fn model_benches(c: &mut Criterion) {
                 black_box(0.1),
                 black_box(R),
                 black_box(0.3),
-                black_box(&DELTA),
+                black_box(&Steer::new(&DELTA)),
                 black_box(0.01),
             )
         })
@@ -159,7 +157,7 @@ fn model_benches(c: &mut Criterion) {
                 black_box(VX),
                 black_box(0.1),
                 black_box(R),
-                black_box(&DELTA),
+                black_box(&Steer::new(&DELTA)),
             )
         })
     });

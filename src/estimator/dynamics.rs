@@ -10,15 +10,28 @@
 //! - [`ThesisModel`], x = [vy, r, ψ]: vx is an input from the wheel speeds
 //!   (eq. 3.5, optionally 3.4); the GPS course is taken as the heading ψ.
 //!
-//! The loop is multi-rate (lecture notes 9-1): it predicts to each
-//! measurement's own time stamp and updates with that measurement only.
+//! The loop is multi-rate (lecture notes 9-1): it predicts to each IMU
+//! sample's and each GPS fix's own time stamp and updates with that
+//! measurement only. Wheel and steering samples do not get a prediction of
+//! their own when the next IMU sample (or fix) follows within
+//! [`HOLD_MAX_S`]: a steering change inside an interval enters that
+//! interval's prediction as the time average of the held angles (the same
+//! ∫δ dt as the piecewise-constant input, one prediction instead of two),
+//! and a wheel sample is applied as an update at the nearer of the last and
+//! the next prediction's stamps (a time offset of at most half an IMU
+//! period, 5 ms at 100 Hz, zero on average; applying every sample at the next
+//! stamp instead, a 0–10 ms delay, made the RAV4 log's forward position RMS
+//! 16 % worse, the nearer stamp 5 %). Across a longer gap they are processed
+//! at their own stamps, as before. This halves the predictions per IMU step
+//! (1.87 → 1.04 on a 100 Hz log with 33 Hz wheels and 50 Hz steering).
+//!
 //! A sensor error that is not selected is frozen (its variance kept at
 //! 1e-12, no process noise), so it stays at its nominal value.
 use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 
 use crate::config::{Config, Method, VxMethod};
 use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, Prepared};
-use crate::estimator::vehicle_model::VehicleModel;
+use crate::estimator::vehicle_model::{Steer, VehicleModel};
 use crate::filter::smoother::{rts_smooth, SmootherStep};
 use crate::filter::ukf::{StateSpace, Ukf};
 use crate::geo::wrap_pi;
@@ -27,13 +40,27 @@ use crate::vehicle::Vehicle;
 /// Variance given to a frozen state.
 const FROZEN_VAR: f64 = 1e-12;
 
+/// Longest time, s, by which a wheel or steering sample is held for the
+/// next IMU/GPS prediction instead of getting a prediction of its own.
+pub const HOLD_MAX_S: f64 = 0.02;
+
 /// Inputs held between events (zero-order hold).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Input {
-    /// Road-wheel angles, rad.
-    pub delta: [f64; 4],
+    /// Road-wheel angles (rad) with their trigonometry.
+    pub steer: Steer,
     /// Longitudinal velocity input (thesis layout only), m/s.
     pub vx: f64,
+}
+
+impl Input {
+    /// Inputs from road-wheel angles `delta` (rad) and vx (m/s).
+    pub fn new(delta: &[f64; 4], vx: f64) -> Self {
+        Input {
+            steer: Steer::new(delta),
+            vx,
+        }
+    }
 }
 
 /// The dynamics estimate at one instant, whatever the layout.
@@ -78,6 +105,8 @@ pub trait DynModel<const N: usize>: StateSpace<N> {
     fn q(&self, dt: f64) -> SMatrix<f64, N, N>;
     /// Gyro z prediction.
     fn h_gyro(&self, x: &SVector<f64, N>) -> f64;
+    /// The gyro model as a row H (it is linear: h_gyro(x) = H x).
+    fn gyro_row(&self) -> SMatrix<f64, 1, N>;
     /// Lateral accelerometer prediction.
     fn h_ay(&self, x: &SVector<f64, N>, u: &Input) -> f64;
     /// Wheel speed predictions (None: wheels are an input of this layout).
@@ -86,7 +115,7 @@ pub trait DynModel<const N: usize>: StateSpace<N> {
     fn h_course(&self, x: &SVector<f64, N>, u: &Input) -> f64;
     /// GPS speed prediction (None: not used by this layout).
     fn h_speed(&self, x: &SVector<f64, N>, u: &Input) -> Option<f64>;
-    /// The estimate in layout-free form.
+    /// The estimate in layout-free form (of the input, only `u.vx` is read).
     fn read(&self, t: f64, x: &SVector<f64, N>, p: &SMatrix<f64, N, N>, u: &Input) -> DynState;
     /// Sets the input fed by a wheel sample (thesis layout); no-op otherwise.
     fn wheel_input(&self, _u: &mut Input, _v: &[f64; 4], _x: &SVector<f64, N>) {}
@@ -183,7 +212,7 @@ impl StateSpace<7> for FullModel {
 
 impl DynModel<7> for FullModel {
     fn f(&self, x: &SVector<f64, 7>, u: &Input, dt: f64) -> SVector<f64, 7> {
-        let (vy, r, psi) = self.vm.integrate(x[0], x[1], x[2], x[3], &u.delta, dt);
+        let (vy, r, psi) = self.vm.integrate(x[0], x[1], x[2], x[3], &u.steer, dt);
         let mut out = *x;
         out[1] = vy;
         out[2] = r;
@@ -197,14 +226,17 @@ impl DynModel<7> for FullModel {
     fn h_gyro(&self, x: &SVector<f64, 7>) -> f64 {
         x[2] + x[4]
     }
+    fn gyro_row(&self) -> SMatrix<f64, 1, 7> {
+        SMatrix::<f64, 1, 7>::from_row_slice(&[0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0])
+    }
     fn h_ay(&self, x: &SVector<f64, 7>, u: &Input) -> f64 {
-        self.vm.lateral_accel(x[0], x[1], x[2], &u.delta) + x[5]
+        self.vm.lateral_accel(x[0], x[1], x[2], &u.steer) + x[5]
     }
     fn h_wheels(&self, x: &SVector<f64, 7>, u: &Input) -> Option<[f64; 4]> {
         let k = x[6].max(0.5);
         Some(
             self.vm
-                .hub_speeds(x[0], x[1], x[2], &u.delta)
+                .hub_speeds(x[0], x[1], x[2], &u.steer)
                 .map(|v| v / k),
         )
     }
@@ -280,7 +312,7 @@ impl StateSpace<3> for ThesisModel {
 
 impl DynModel<3> for ThesisModel {
     fn f(&self, x: &SVector<f64, 3>, u: &Input, dt: f64) -> SVector<f64, 3> {
-        let (vy, r, psi) = self.vm.integrate(u.vx, x[0], x[1], x[2], &u.delta, dt);
+        let (vy, r, psi) = self.vm.integrate(u.vx, x[0], x[1], x[2], &u.steer, dt);
         SVector::<f64, 3>::new(vy, r, wrap_pi(psi))
     }
     fn q(&self, dt: f64) -> SMatrix<f64, 3, 3> {
@@ -290,8 +322,11 @@ impl DynModel<3> for ThesisModel {
     fn h_gyro(&self, x: &SVector<f64, 3>) -> f64 {
         x[1]
     }
+    fn gyro_row(&self) -> SMatrix<f64, 1, 3> {
+        SMatrix::<f64, 1, 3>::new(0.0, 1.0, 0.0)
+    }
     fn h_ay(&self, x: &SVector<f64, 3>, u: &Input) -> f64 {
-        self.vm.lateral_accel(u.vx, x[0], x[1], &u.delta)
+        self.vm.lateral_accel(u.vx, x[0], x[1], &u.steer)
     }
     fn h_wheels(&self, _x: &SVector<f64, 3>, _u: &Input) -> Option<[f64; 4]> {
         None
@@ -344,32 +379,116 @@ enum Ev {
     Gps(usize),
 }
 
-/// Merges the streams into one time-ordered event list (ties: steering,
-/// wheels, IMU, GPS).
-fn events(prep: &Prepared, gps: &[GpsIn]) -> Vec<(f64, Ev)> {
-    let mut ev: Vec<(f64, u8, Ev)> =
-        Vec::with_capacity(prep.imu.len() + prep.wheels.len() + prep.steer.len() + gps.len());
-    ev.extend(
-        prep.steer
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (s.t, 0, Ev::Steer(i))),
-    );
-    ev.extend(
-        prep.wheels
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (s.t, 1, Ev::Wheels(i))),
-    );
-    ev.extend(
-        prep.imu
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (s.t, 2, Ev::Imu(i))),
-    );
-    ev.extend(gps.iter().enumerate().map(|(i, s)| (s.t, 3, Ev::Gps(i))));
-    ev.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    ev.into_iter().map(|(t, _, e)| (t, e)).collect()
+/// The streams merged into one time-ordered sequence of events, on the fly
+/// (ties: steering, wheels, IMU, GPS). Each stream is time-sorted (an
+/// invariant of [`crate::log::Log`] that `preprocess` and `latency::shift`
+/// keep), so no event list is built.
+struct Merge<'a> {
+    prep: &'a Prepared,
+    gps: &'a [GpsIn],
+    /// Next index into steering, wheels, IMU, GPS.
+    next: [usize; 4],
+}
+
+impl<'a> Merge<'a> {
+    fn new(prep: &'a Prepared, gps: &'a [GpsIn]) -> Self {
+        Merge {
+            prep,
+            gps,
+            next: [0; 4],
+        }
+    }
+
+    /// Time stamp of the next sample of stream k (∞ when exhausted).
+    fn peek_t(&self, k: usize) -> f64 {
+        let i = self.next[k];
+        let t = match k {
+            0 => self.prep.steer.get(i).map(|s| s.t),
+            1 => self.prep.wheels.get(i).map(|s| s.t),
+            2 => self.prep.imu.get(i).map(|s| s.t),
+            _ => self.gps.get(i).map(|s| s.t),
+        };
+        t.unwrap_or(f64::INFINITY)
+    }
+
+    /// Time of the next IMU sample or fix: the next prediction point.
+    fn next_predict_t(&self) -> f64 {
+        self.peek_t(2).min(self.peek_t(3))
+    }
+}
+
+impl Iterator for Merge<'_> {
+    type Item = (f64, Ev);
+    fn next(&mut self) -> Option<(f64, Ev)> {
+        let mut best = None;
+        let mut bt = f64::INFINITY;
+        for k in 0..4 {
+            let t = self.peek_t(k);
+            // Strictly earlier wins, so ties go to the lower stream index.
+            if t < bt {
+                bt = t;
+                best = Some(k);
+            }
+        }
+        let k = best?;
+        let i = self.next[k];
+        self.next[k] += 1;
+        let ev = match k {
+            0 => Ev::Steer(i),
+            1 => Ev::Wheels(i),
+            2 => Ev::Imu(i),
+            _ => Ev::Gps(i),
+        };
+        Some((bt, ev))
+    }
+}
+
+/// The steering input over the interval being predicted: the angles held
+/// now, and ∫δ dt since the interval began when they changed inside it.
+struct HeldSteer {
+    /// ∫δ dt from the interval start to `since`, rad s.
+    integral: [f64; 4],
+    /// Start of the current angles' stretch, s.
+    since: f64,
+    /// Whether the angles changed inside the interval.
+    changed: bool,
+}
+
+impl HeldSteer {
+    fn new(t: f64) -> Self {
+        HeldSteer {
+            integral: [0.0; 4],
+            since: t,
+            changed: false,
+        }
+    }
+
+    /// The angles change from `cur` to others at time t.
+    fn change(&mut self, cur: &Steer, t: f64) {
+        let dt = t - self.since;
+        for i in 0..4 {
+            self.integral[i] += cur.delta[i] * dt;
+        }
+        self.since = t;
+        self.changed = true;
+    }
+
+    /// The input to predict with from t0 to t1 (current angles `cur`);
+    /// restarts the integral at t1.
+    fn take(&mut self, cur: &Steer, t0: f64, t1: f64) -> Steer {
+        let out = if self.changed && t1 > t0 {
+            let dt = t1 - self.since;
+            let mut d = [0.0; 4];
+            for i in 0..4 {
+                d[i] = (self.integral[i] + cur.delta[i] * dt) / (t1 - t0);
+            }
+            Steer::new(&d)
+        } else {
+            *cur
+        };
+        *self = HeldSteer::new(t1);
+        out
+    }
 }
 
 /// Runs one dynamics pass (forward UKF, then the unscented RTS smoother when
@@ -383,17 +502,18 @@ pub fn run<M: DynModel<N>, const N: usize>(
     cfg: &Config,
     smooth: bool,
 ) -> DynRun {
-    let evs = events(prep, gps);
+    let mut evs = Merge::new(prep, gps);
     let mut ukf = Ukf::new(x0, p0, &cfg.ukf);
     let mut u = Input::default();
     if let Some(w) = prep.wheels.first() {
         model.wheel_input(&mut u, &w.v, &ukf.x);
     }
     if let Some(s) = prep.steer.first() {
-        u.delta = s.delta;
+        u.steer = Steer::new(&s.delta);
     }
     let m = &cfg.measurement;
     let r_gyro = SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2));
+    let h_gyro = model.gyro_row();
     let r_ay = SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2));
     let r_wheel = SMatrix::<f64, 4, 4>::identity() * m.wheel_m_s.powi(2);
     let r_speed = SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2));
@@ -402,10 +522,26 @@ pub fn run<M: DynModel<N>, const N: usize>(
 
     let mut out = DynRun::default();
     out.states.reserve(prep.imu.len());
-    // Smoother bookkeeping: one step per prediction; each IMU row points at one.
+    // Smoother bookkeeping: one step per prediction; each IMU row points at
+    // one, with the vx input of the row (all that `read` takes from the input).
     let mut steps: Vec<SmootherStep<N>> = Vec::new();
-    let mut row_step: Vec<(usize, Input)> = Vec::new();
-    let mut t = evs.first().map(|e| e.0).unwrap_or(0.0);
+    let mut row_step: Vec<(u32, f64)> = Vec::new();
+    if smooth {
+        steps.reserve(prep.imu.len() + gps.len() + 1);
+        row_step.reserve(prep.imu.len());
+    }
+    let mut t = [
+        prep.steer.first().map(|s| s.t),
+        prep.wheels.first().map(|s| s.t),
+        prep.imu.first().map(|s| s.t),
+        gps.first().map(|s| s.t),
+    ]
+    .into_iter()
+    .flatten()
+    .fold(f64::INFINITY, f64::min);
+    if !t.is_finite() {
+        t = 0.0;
+    }
     if smooth {
         steps.push(SmootherStep {
             x: ukf.x,
@@ -415,28 +551,43 @@ pub fn run<M: DynModel<N>, const N: usize>(
             cross: ukf.p,
         });
     }
-    for (te, ev) in evs {
-        let dt = te - t;
+    let mut held = HeldSteer::new(t);
+    // Wheel samples waiting for the next prediction.
+    let mut pending: Vec<usize> = Vec::new();
+    // Predicts from t to te with the held inputs, then applies the pending
+    // wheel samples.
+    let advance = |ukf: &mut Ukf<N>,
+                   steps: &mut Vec<SmootherStep<N>>,
+                   t: &mut f64,
+                   te: f64,
+                   u: &Input,
+                   held: &mut HeldSteer,
+                   pending: &mut Vec<usize>| {
+        let dt = te - *t;
         if dt > 0.0 {
             let q = model.q(dt);
-            let uu = u;
-            let before = (ukf.x, ukf.p);
-            let rec = ukf.predict(model, &q, |x| model.f(x, &uu, dt));
+            let up = Input {
+                steer: held.take(&u.steer, *t, te),
+                vx: u.vx,
+            };
             if smooth {
+                let before = (ukf.x, ukf.p);
+                let rec = ukf.predict(model, &q, |x| model.f(x, &up, dt));
                 let last = steps.len() - 1;
-                steps[last].x = before.0;
-                steps[last].p = before.1;
+                let st = &mut steps[last];
+                st.x = before.0;
+                st.p = before.1;
                 match rec {
                     Some(r) => {
-                        steps[last].x_pred = r.x_pred;
-                        steps[last].p_pred = r.p_pred;
-                        steps[last].cross = r.cross;
+                        st.x_pred = r.x_pred;
+                        st.p_pred = r.p_pred;
+                        st.cross = r.cross;
                     }
                     None => {
                         // Rejected prediction: the state carries over unchanged.
-                        steps[last].x_pred = before.0;
-                        steps[last].p_pred = before.1;
-                        steps[last].cross = before.1;
+                        st.x_pred = before.0;
+                        st.p_pred = before.1;
+                        st.cross = before.1;
                     }
                 }
                 steps.push(SmootherStep {
@@ -446,38 +597,88 @@ pub fn run<M: DynModel<N>, const N: usize>(
                     p_pred: ukf.p,
                     cross: ukf.p,
                 });
+            } else {
+                ukf.predict_only(model, &q, |x| model.f(x, &up, dt));
             }
-            t = te;
+            *t = te;
         }
+        for i in pending.drain(..) {
+            let v = prep.wheels[i].v;
+            let uu = *u;
+            if model.h_wheels(&ukf.x, &uu).is_some() {
+                let z = Vector4::from_column_slice(&v);
+                ukf.update(
+                    model,
+                    &z,
+                    &r_wheel,
+                    |x| Vector4::from_column_slice(&model.h_wheels(x, &uu).unwrap_or([0.0; 4])),
+                    |a, b| a - b,
+                    None,
+                );
+            }
+        }
+    };
+    while let Some((te, ev)) = evs.next() {
         match ev {
-            Ev::Steer(i) => u.delta = prep.steer[i].delta,
+            Ev::Steer(i) => {
+                if evs.next_predict_t() - te > HOLD_MAX_S {
+                    // A gap: predict to this sample's own stamp first.
+                    advance(
+                        &mut ukf,
+                        &mut steps,
+                        &mut t,
+                        te,
+                        &u,
+                        &mut held,
+                        &mut pending,
+                    );
+                }
+                if te > t {
+                    held.change(&u.steer, te);
+                }
+                u.steer = Steer::new(&prep.steer[i].delta);
+            }
             Ev::Wheels(i) => {
                 let v = prep.wheels[i].v;
+                if evs.next_predict_t() - te > HOLD_MAX_S {
+                    advance(
+                        &mut ukf,
+                        &mut steps,
+                        &mut t,
+                        te,
+                        &u,
+                        &mut held,
+                        &mut pending,
+                    );
+                }
                 model.wheel_input(&mut u, &v, &ukf.x);
-                let uu = u;
-                if model.h_wheels(&ukf.x, &uu).is_some() {
-                    let z = Vector4::from_column_slice(&v);
-                    ukf.update(
-                        model,
-                        &z,
-                        &r_wheel,
-                        |x| Vector4::from_column_slice(&model.h_wheels(x, &uu).unwrap_or([0.0; 4])),
-                        |a, b| a - b,
-                        None,
+                pending.push(i);
+                if te - t <= evs.next_predict_t() - te {
+                    // Nearer the last prediction than the next: update now.
+                    advance(
+                        &mut ukf,
+                        &mut steps,
+                        &mut t,
+                        te,
+                        &u,
+                        &mut held,
+                        &mut pending,
                     );
                 }
             }
             Ev::Imu(i) => {
+                advance(
+                    &mut ukf,
+                    &mut steps,
+                    &mut t,
+                    te,
+                    &u,
+                    &mut held,
+                    &mut pending,
+                );
                 let s = prep.imu[i];
                 let uu = u;
-                ukf.update(
-                    model,
-                    &Vector1::new(s.gz),
-                    &r_gyro,
-                    |x| Vector1::new(model.h_gyro(x)),
-                    scalar,
-                    None,
-                );
+                ukf.update_linear(model, &Vector1::new(s.gz), &h_gyro, &r_gyro, scalar, None);
                 ukf.update(
                     model,
                     &Vector1::new(s.ay),
@@ -487,12 +688,21 @@ pub fn run<M: DynModel<N>, const N: usize>(
                     None,
                 );
                 if smooth {
-                    row_step.push((steps.len() - 1, u));
+                    row_step.push(((steps.len() - 1) as u32, u.vx));
                 } else {
                     out.states.push(model.read(s.t, &ukf.x, &ukf.p, &u));
                 }
             }
             Ev::Gps(i) => {
+                advance(
+                    &mut ukf,
+                    &mut steps,
+                    &mut t,
+                    te,
+                    &u,
+                    &mut held,
+                    &mut pending,
+                );
                 let g = gps[i];
                 let uu = u;
                 let Some(speed) = g.speed else { continue };
@@ -538,6 +748,19 @@ pub fn run<M: DynModel<N>, const N: usize>(
             }
         }
     }
+    // Wheel samples after the last IMU sample and fix.
+    if !pending.is_empty() {
+        let te = t.max(pending.last().map(|&i| prep.wheels[i].t).unwrap_or(t));
+        advance(
+            &mut ukf,
+            &mut steps,
+            &mut t,
+            te,
+            &u,
+            &mut held,
+            &mut pending,
+        );
+    }
     if smooth {
         let last = steps.len() - 1;
         steps[last].x = ukf.x;
@@ -547,10 +770,13 @@ pub fn run<M: DynModel<N>, const N: usize>(
             |a, b| model.residual(a, b),
             |a, b| model.add(a, b),
         );
-        for (k, ((si, uu), imu)) in row_step.iter().zip(&prep.imu).enumerate() {
-            let _ = k;
-            out.states
-                .push(model.read(imu.t, &steps[*si].x, &steps[*si].p, uu));
+        for (&(si, vx), imu) in row_step.iter().zip(&prep.imu) {
+            let st = &steps[si as usize];
+            let uu = Input {
+                steer: Steer::default(),
+                vx,
+            };
+            out.states.push(model.read(imu.t, &st.x, &st.p, &uu));
         }
     }
     out.repairs = ukf.repairs;

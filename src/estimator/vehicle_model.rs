@@ -14,9 +14,45 @@
 //! - the integration (Heun, second order) takes sub-steps no longer than
 //!   `substep_fraction` × the lateral time constant, so it stays stable
 //!   whatever the IMU rate.
+//!
+//! Speed: the UKF evaluates the model at 15 sigma points and two Heun
+//! stages per sub-step, all at the same steering. Everything that depends on
+//! the road-wheel angles only (their sines and cosines, the tangents of the
+//! kinematic model) is computed once per step in a [`Steer`], not per call.
 use crate::config::{BodyModel, DynamicsConfig};
-use crate::model::{DoubleTrack, WheelInputs};
+use crate::model::DoubleTrack;
 use crate::vehicle::Vehicle;
+
+/// Road-wheel angles with the trigonometry the model needs of them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Steer {
+    /// Road-wheel angles fl, fr, rl, rr, rad.
+    pub delta: [f64; 4],
+    /// sin δᵢ.
+    pub sin: [f64; 4],
+    /// cos δᵢ.
+    pub cos: [f64; 4],
+    /// tan of the mean front angle, tan((δ_fl + δ_fr)/2).
+    pub tan_front: f64,
+    /// tan of the mean rear angle.
+    pub tan_rear: f64,
+}
+
+impl Steer {
+    /// The trigonometry of road-wheel angles `delta` (rad).
+    pub fn new(delta: &[f64; 4]) -> Self {
+        let mut s = Steer {
+            delta: *delta,
+            tan_front: (0.5 * (delta[0] + delta[1])).tan(),
+            tan_rear: (0.5 * (delta[2] + delta[3])).tan(),
+            ..Default::default()
+        };
+        for i in 0..4 {
+            (s.sin[i], s.cos[i]) = delta[i].sin_cos();
+        }
+        s
+    }
+}
 
 /// The blended, sub-stepped model of one vehicle.
 #[derive(Debug, Clone)]
@@ -54,9 +90,8 @@ impl VehicleModel {
 
     /// Kinematic (vy, r) of a rolling four-wheel-steered bicycle at speed vx.
     #[inline]
-    pub fn kinematic(&self, vx: f64, delta: &[f64; 4]) -> (f64, f64) {
-        let tf = (0.5 * (delta[0] + delta[1])).tan();
-        let tr = (0.5 * (delta[2] + delta[3])).tan();
+    pub fn kinematic(&self, vx: f64, st: &Steer) -> (f64, f64) {
+        let (tf, tr) = (st.tan_front, st.tan_rear);
         (
             vx * (self.lf * tr + self.lr * tf) / self.wheelbase,
             vx * (tf - tr) / self.wheelbase,
@@ -65,21 +100,19 @@ impl VehicleModel {
 
     /// (dvy/dt, dr/dt, lateral specific force) at (vx, vy, r).
     #[inline]
-    pub fn derivatives(&self, vx: f64, vy: f64, r: f64, delta: &[f64; 4]) -> (f64, f64, f64) {
+    pub fn derivatives(&self, vx: f64, vy: f64, r: f64, st: &Steer) -> (f64, f64, f64) {
         let l = self.blend(vx);
         let (mut dvy, mut dr, mut ay) = (0.0, 0.0, 0.0);
         if l > 0.0 {
-            let u = WheelInputs {
-                delta: *delta,
-                fx: [0.0; 4],
-            };
-            let d = self.body.derivatives(vx, vy, r, &u, (0.0, 0.0));
-            dvy += l * d.dvy;
-            dr += l * d.dr;
-            ay += l * d.ay;
+            let (a, b, c) = self
+                .body
+                .lateral_derivatives_trig(vx, vy, r, &st.sin, &st.cos);
+            dvy += l * a;
+            dr += l * b;
+            ay += l * c;
         }
         if l < 1.0 {
-            let (vyk, rk) = self.kinematic(vx, delta);
+            let (vyk, rk) = self.kinematic(vx, st);
             let tau = self.cfg.kinematic_tau_s;
             let dvyk = (vyk - vy) / tau;
             dvy += (1.0 - l) * dvyk;
@@ -91,8 +124,8 @@ impl VehicleModel {
 
     /// Lateral specific force a_y the model predicts, m/s².
     #[inline]
-    pub fn lateral_accel(&self, vx: f64, vy: f64, r: f64, delta: &[f64; 4]) -> f64 {
-        self.derivatives(vx, vy, r, delta).2
+    pub fn lateral_accel(&self, vx: f64, vy: f64, r: f64, st: &Steer) -> f64 {
+        self.derivatives(vx, vy, r, st).2
     }
 
     /// Integrates (vy, r, ψ) over dt at constant vx and steering; returns the new values.
@@ -102,7 +135,7 @@ impl VehicleModel {
         vy: f64,
         r: f64,
         psi: f64,
-        delta: &[f64; 4],
+        st: &Steer,
         dt: f64,
     ) -> (f64, f64, f64) {
         if dt <= 0.0 {
@@ -117,9 +150,9 @@ impl VehicleModel {
         let h = dt / n as f64;
         let (mut vy, mut r, mut psi) = (vy, r, psi);
         for _ in 0..n {
-            let (a1, b1, _) = self.derivatives(vx, vy, r, delta);
+            let (a1, b1, _) = self.derivatives(vx, vy, r, st);
             let (vy1, r1) = (vy + h * a1, r + h * b1);
-            let (a2, b2, _) = self.derivatives(vx, vy1, r1, delta);
+            let (a2, b2, _) = self.derivatives(vx, vy1, r1, st);
             psi += 0.5 * h * (r + r1);
             vy += 0.5 * h * (a1 + a2);
             r += 0.5 * h * (b1 + b2);
@@ -129,11 +162,11 @@ impl VehicleModel {
 
     /// Hub speed of each wheel along its own heading, m/s (fl, fr, rl, rr).
     #[inline]
-    pub fn hub_speeds(&self, vx: f64, vy: f64, r: f64, delta: &[f64; 4]) -> [f64; 4] {
+    pub fn hub_speeds(&self, vx: f64, vy: f64, r: f64, st: &Steer) -> [f64; 4] {
         let mut out = [0.0; 4];
         for i in 0..4 {
             let (xi, yi) = self.pos[i];
-            let (s, c) = delta[i].sin_cos();
+            let (s, c) = (st.sin[i], st.cos[i]);
             out[i] = c * (vx - r * yi) + s * (vy + r * xi);
         }
         out
@@ -162,7 +195,7 @@ mod tests {
             let d = [delta, delta, 0.0, 0.0];
             let (mut vy, mut r, mut psi) = (0.0, 0.0, 0.0);
             for _ in 0..2000 {
-                (vy, r, psi) = m.integrate(vx, vy, r, psi, &d, 0.01);
+                (vy, r, psi) = m.integrate(vx, vy, r, psi, &Steer::new(&d), 0.01);
             }
             let (cf, cr) = (2.0 * 60_000.0, 2.0 * 80_000.0);
             let (lf, lr, l) = (v.lf(), v.lr(), v.wheelbase_m);
@@ -185,10 +218,17 @@ mod tests {
     #[test]
     fn standstill_is_exact_and_finite() {
         let m = VehicleModel::new(&Vehicle::rcv(), &DynamicsConfig::default());
-        let (vy, r, psi) = m.integrate(0.0, 0.0, 0.0, 1.0, &[0.2, 0.2, -0.1, -0.1], 0.01);
+        let (vy, r, psi) = m.integrate(
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            &Steer::new(&[0.2, 0.2, -0.1, -0.1]),
+            0.01,
+        );
         assert_eq!((vy, r, psi), (0.0, 0.0, 1.0));
         // Slightly moving and stiff: must stay finite and bounded.
-        let (vy, r, _) = m.integrate(2.0, 0.5, 0.3, 0.0, &[0.2, 0.2, 0.0, 0.0], 0.01);
+        let (vy, r, _) = m.integrate(2.0, 0.5, 0.3, 0.0, &Steer::new(&[0.2, 0.2, 0.0, 0.0]), 0.01);
         assert!(vy.is_finite() && r.is_finite() && vy.abs() < 1.0 && r.abs() < 1.0);
     }
 }

@@ -34,12 +34,22 @@ pub fn cholesky<const N: usize>(p: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N
 /// Returns false and leaves P alone if it contains non-finite values — the
 /// caller must then reject the step.
 pub fn repair<const N: usize>(p: &mut SMatrix<f64, N, N>) -> bool {
+    repair_factor(p).0
+}
+
+/// [`repair`], also returning the Cholesky factor L of the final P (None if
+/// P holds non-finite values or stays indefinite). The check already
+/// factorises P; a filter keeps L so that its next sigma-point draw need not
+/// factorise the same matrix again.
+pub fn repair_factor<const N: usize>(
+    p: &mut SMatrix<f64, N, N>,
+) -> (bool, Option<SMatrix<f64, N, N>>) {
     symmetrize(p);
-    if cholesky(p).is_some() {
-        return false;
+    if let Some(l) = cholesky(p) {
+        return (false, Some(l));
     }
     if !p.iter().all(|v| v.is_finite()) {
-        return false;
+        return (false, None);
     }
     let mean_diag = (p.trace() / N as f64).abs().max(1e-300);
     let floor = EIG_FLOOR_REL * mean_diag;
@@ -55,7 +65,7 @@ pub fn repair<const N: usize>(p: &mut SMatrix<f64, N, N>) -> bool {
         }
     }
     symmetrize(p);
-    true
+    (true, cholesky(p))
 }
 
 /// True when every entry of a vector is finite.

@@ -14,9 +14,17 @@
 //! - every kept covariance is symmetrised and, if its Cholesky fails,
 //!   repaired ([`crate::filter::linalg::repair`]); repairs are counted;
 //! - a non-finite prediction or update is rejected (state kept, counted).
+//!
+//! Speed: the Cholesky factor that `repair`'s check computes for a kept
+//! covariance is cached and reused by the next sigma-point draw (one
+//! factorisation per step instead of two); measurements that are linear in
+//! the state go through [`Ukf::update_linear`] (no sigma points; the
+//! unscented transform of a linear map is exact, so the result is the same
+//! up to rounding); [`Ukf::predict_only`] skips the cross-covariance that
+//! only the smoother needs.
 use nalgebra::{SMatrix, SVector};
 
-use crate::filter::linalg::{cholesky, repair, spd_inverse};
+use crate::filter::linalg::{cholesky, repair, repair_factor, spd_inverse};
 
 /// Sigma-point parameters of the scaled unscented transform (eq. 2.29).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -116,6 +124,10 @@ pub struct Ukf<const N: usize> {
     pub rejected: u64,
     sigma: Vec<SVector<f64, N>>,
     prop: Vec<SVector<f64, N>>,
+    /// A covariance and its Cholesky factor, from the last `repair` check;
+    /// used by `draw` only while `p` still equals the stored matrix (so a
+    /// caller assigning `p` directly can never get a stale factor).
+    factor: Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)>,
 }
 
 impl<const N: usize> Ukf<N> {
@@ -138,12 +150,24 @@ impl<const N: usize> Ukf<N> {
             rejected: 0,
             sigma: vec![SVector::zeros(); 2 * N + 1],
             prop: vec![SVector::zeros(); 2 * N + 1],
+            factor: None,
         }
+    }
+
+    /// Keeps a new covariance (already repaired) with its factor.
+    fn keep(&mut self, x: SVector<f64, N>, p: SMatrix<f64, N, N>, l: Option<SMatrix<f64, N, N>>) {
+        self.x = x;
+        self.p = p;
+        self.factor = l.map(|l| (p, l));
     }
 
     /// Fills `self.sigma` with the 2N+1 sigma points of (x, P).
     fn draw<S: StateSpace<N>>(&mut self, ss: &S) -> bool {
-        let l = match cholesky(&self.p) {
+        let cached = match &self.factor {
+            Some((p, l)) if *p == self.p => Some(*l),
+            _ => None,
+        };
+        let l = match cached.or_else(|| cholesky(&self.p)) {
             Some(l) => l,
             None => {
                 if repair(&mut self.p) {
@@ -186,7 +210,28 @@ impl<const N: usize> Ukf<N> {
         &mut self,
         ss: &S,
         q: &SMatrix<f64, N, N>,
+        f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+    ) -> Option<PredictRecord<N>> {
+        self.predict_inner(ss, q, f, true)
+    }
+
+    /// [`Ukf::predict`] without the cross-covariance (for a forward-only
+    /// filter); returns false if the prediction was rejected.
+    pub fn predict_only<S: StateSpace<N>>(
+        &mut self,
+        ss: &S,
+        q: &SMatrix<f64, N, N>,
+        f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+    ) -> bool {
+        self.predict_inner(ss, q, f, false).is_some()
+    }
+
+    fn predict_inner<S: StateSpace<N>>(
+        &mut self,
+        ss: &S,
+        q: &SMatrix<f64, N, N>,
         mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+        cross: bool,
     ) -> Option<PredictRecord<N>> {
         if !self.draw(ss) {
             self.rejected += 1;
@@ -205,24 +250,98 @@ impl<const N: usize> Ukf<N> {
         for i in 0..(2 * N + 1) {
             let wc = if i == 0 { self.w.wc0 } else { self.w.wi };
             let d = ss.residual(&self.prop[i], &xm);
-            let d0 = ss.residual(&self.sigma[i], &self.x);
-            p += d * d.transpose() * wc;
-            c += d0 * d.transpose() * wc;
+            p.ger(wc, &d, &d, 1.0);
+            if cross {
+                let d0 = ss.residual(&self.sigma[i], &self.x);
+                c.ger(wc, &d0, &d, 1.0);
+            }
         }
-        if repair(&mut p) {
+        let (repaired, l) = repair_factor(&mut p);
+        if repaired {
             self.repairs += 1;
         }
         if !p.iter().all(|v| v.is_finite()) {
             self.rejected += 1;
             return None;
         }
-        self.x = xm;
-        self.p = p;
+        self.keep(xm, p, l);
         Some(PredictRecord {
             x_pred: xm,
             p_pred: p,
             cross: c,
         })
+    }
+
+    /// Update with a measurement linear in the state, z = H x + v,
+    /// v ~ N(0, R): the Kalman update, which is what the unscented update
+    /// computes for a linear h (up to rounding), without drawing sigma
+    /// points. `zres` and `gate` as in [`Ukf::update`].
+    pub fn update_linear<S: StateSpace<N>, const M: usize>(
+        &mut self,
+        ss: &S,
+        z: &SVector<f64, M>,
+        h: &SMatrix<f64, M, N>,
+        r: &SMatrix<f64, M, M>,
+        zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+        gate: Option<f64>,
+    ) -> UpdateOutcome {
+        let zm = h * self.x;
+        let pxz = self.p * h.transpose();
+        let s = h * pxz + r;
+        self.correct(ss, z, &zm, &s, &pxz, zres, gate)
+    }
+
+    /// The common end of an update: gate, gain, state and covariance.
+    #[allow(clippy::too_many_arguments)]
+    fn correct<S: StateSpace<N>, const M: usize>(
+        &mut self,
+        ss: &S,
+        z: &SVector<f64, M>,
+        zm: &SVector<f64, M>,
+        s: &SMatrix<f64, M, M>,
+        pxz: &SMatrix<f64, N, M>,
+        zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+        gate: Option<f64>,
+    ) -> UpdateOutcome {
+        let fail = UpdateOutcome {
+            nis: f64::NAN,
+            accepted: false,
+            numerical_failure: true,
+        };
+        let Some(s_inv) = spd_inverse(s) else {
+            self.rejected += 1;
+            return fail;
+        };
+        let nu = zres(z, zm);
+        let nis = (nu.transpose() * s_inv * nu)[0];
+        if !nis.is_finite() {
+            self.rejected += 1;
+            return fail;
+        }
+        if gate.is_some_and(|g| nis > g) {
+            return UpdateOutcome {
+                nis,
+                accepted: false,
+                numerical_failure: false,
+            };
+        }
+        let k = pxz * s_inv;
+        let x = ss.add(&self.x, &(k * nu));
+        let mut p = self.p - k * s * k.transpose();
+        let (repaired, l) = repair_factor(&mut p);
+        if repaired {
+            self.repairs += 1;
+        }
+        if !x.iter().all(|v| v.is_finite()) || !p.iter().all(|v| v.is_finite()) {
+            self.rejected += 1;
+            return fail;
+        }
+        self.keep(x, p, l);
+        UpdateOutcome {
+            nis,
+            accepted: true,
+            numerical_failure: false,
+        }
     }
 
     /// Measurement update with z = h(x) + v, v ~ N(0, R).
@@ -266,43 +385,10 @@ impl<const N: usize> Ukf<N> {
             let wc = if i == 0 { self.w.wc0 } else { self.w.wi };
             let dz = zres(&zs[i], &zm);
             let dx = ss.residual(&self.sigma[i], &self.x);
-            s += dz * dz.transpose() * wc;
-            pxz += dx * dz.transpose() * wc;
+            s.ger(wc, &dz, &dz, 1.0);
+            pxz.ger(wc, &dx, &dz, 1.0);
         }
-        let Some(s_inv) = spd_inverse(&s) else {
-            self.rejected += 1;
-            return fail;
-        };
-        let nu = zres(z, &zm);
-        let nis = (nu.transpose() * s_inv * nu)[0];
-        if !nis.is_finite() {
-            self.rejected += 1;
-            return fail;
-        }
-        if gate.is_some_and(|g| nis > g) {
-            return UpdateOutcome {
-                nis,
-                accepted: false,
-                numerical_failure: false,
-            };
-        }
-        let k = pxz * s_inv;
-        let x = ss.add(&self.x, &(k * nu));
-        let mut p = self.p - k * s * k.transpose();
-        if repair(&mut p) {
-            self.repairs += 1;
-        }
-        if !x.iter().all(|v| v.is_finite()) || !p.iter().all(|v| v.is_finite()) {
-            self.rejected += 1;
-            return fail;
-        }
-        self.x = x;
-        self.p = p;
-        UpdateOutcome {
-            nis,
-            accepted: true,
-            numerical_failure: false,
-        }
+        self.correct(ss, z, &zm, &s, &pxz, zres, gate)
     }
 }
 

@@ -75,6 +75,9 @@ pub struct DoubleTrack {
     wheelbase: f64,
     track: [f64; 2],
     mf: crate::vehicle::MagicFormula,
+    /// Σ Cα, N/rad, and Σ Cα (x² + y²), N m²/rad (for the time constant).
+    c_sum: f64,
+    cx2_sum: f64,
 }
 
 impl DoubleTrack {
@@ -97,7 +100,22 @@ impl DoubleTrack {
             wheelbase: v.wheelbase_m,
             track: [v.track_front_m, v.track_rear_m],
             mf: v.magic_formula,
+            c_sum: 0.0,
+            cx2_sum: 0.0,
         }
+        .with_sums()
+    }
+
+    /// Fills the stiffness sums of [`DoubleTrack::lateral_time_constant`].
+    fn with_sums(mut self) -> Self {
+        self.c_sum = self.c_alpha.iter().sum();
+        self.cx2_sum = self
+            .c_alpha
+            .iter()
+            .zip(&self.pos)
+            .map(|(c, p)| c * (p.0 * p.0 + p.1 * p.1))
+            .sum();
+        self
     }
 
     /// The single-track model of eq. 2.24: the same vehicle with zero track,
@@ -107,7 +125,7 @@ impl DoubleTrack {
         for p in &mut m.pos {
             p.1 = 0.0;
         }
-        m
+        m.with_sums()
     }
 
     /// Mass m, kg.
@@ -143,6 +161,29 @@ impl DoubleTrack {
 
     /// Tyre and body forces at state (vx, vy, r); `acc` = (ax, ay) for load transfer.
     pub fn forces(&self, vx: f64, vy: f64, r: f64, u: &WheelInputs, acc: (f64, f64)) -> BodyForces {
+        let mut sin = [0.0; 4];
+        let mut cos = [0.0; 4];
+        for i in 0..4 {
+            (sin[i], cos[i]) = u.delta[i].sin_cos();
+        }
+        self.forces_trig(vx, vy, r, &sin, &cos, &u.fx, acc)
+    }
+
+    /// [`DoubleTrack::forces`] with the road-wheel angles given by their
+    /// sines and cosines, so that a caller evaluating the model many times
+    /// at the same steering (the UKF's sigma points) computes them once.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn forces_trig(
+        &self,
+        vx: f64,
+        vy: f64,
+        r: f64,
+        sin: &[f64; 4],
+        cos: &[f64; 4],
+        fx: &[f64; 4],
+        acc: (f64, f64),
+    ) -> BodyForces {
         let fz = self.vertical_loads(acc.0, acc.1);
         let mut out = BodyForces {
             fz,
@@ -152,7 +193,7 @@ impl DoubleTrack {
             let (xi, yi) = self.pos[i];
             let vxi = vx - r * yi;
             let vyi = vy + r * xi;
-            let (s, c) = u.delta[i].sin_cos();
+            let (s, c) = (sin[i], cos[i]);
             // Wheel-frame velocity; slip from the wheel's own heading.
             let vlong = c * vxi + s * vyi;
             let vlat = -s * vxi + c * vyi;
@@ -160,7 +201,7 @@ impl DoubleTrack {
             let fy = self
                 .tyre
                 .lateral_force(alpha, self.c_alpha[i], fz[i], &self.mf);
-            let fxw = u.fx[i];
+            let fxw = fx[i];
             let fxb = fxw * c - fy * s;
             let fyb = fxw * s + fy * c;
             out.fx += fxb;
@@ -170,6 +211,23 @@ impl DoubleTrack {
             out.alpha[i] = alpha;
         }
         out
+    }
+
+    /// (dvy/dt, dr/dt, a_y) of eq. 2.25–2.26 without longitudinal tyre
+    /// forces, from the sines and cosines of the road-wheel angles: the
+    /// lateral part of [`DoubleTrack::derivatives`] that the estimator uses.
+    #[inline]
+    pub fn lateral_derivatives_trig(
+        &self,
+        vx: f64,
+        vy: f64,
+        r: f64,
+        sin: &[f64; 4],
+        cos: &[f64; 4],
+    ) -> (f64, f64, f64) {
+        let f = self.forces_trig(vx, vy, r, sin, cos, &[0.0; 4], (0.0, 0.0));
+        let ay = f.fy / self.m;
+        (ay - r * vx, f.mz / self.jz, ay)
     }
 
     /// State derivatives (eq. 2.25–2.26) at (vx, vy, r).
@@ -195,15 +253,9 @@ impl DoubleTrack {
 
     /// Shortest time constant of the lateral dynamics at speed `vx`, s
     /// (m·vx/ΣCα and Jz·vx/Σ Cα x²): sets the integration step.
+    #[inline]
     pub fn lateral_time_constant(&self, vx: f64) -> f64 {
-        let c: f64 = self.c_alpha.iter().sum();
-        let cx2: f64 = self
-            .c_alpha
-            .iter()
-            .zip(&self.pos)
-            .map(|(c, p)| c * (p.0 * p.0 + p.1 * p.1))
-            .sum();
         let v = vx.abs().max(V_MIN);
-        (self.m * v / c).min(self.jz * v / cx2)
+        (self.m * v / self.c_sum).min(self.jz * v / self.cx2_sum)
     }
 }
