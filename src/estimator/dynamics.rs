@@ -32,7 +32,7 @@ use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 use crate::config::{Config, Method, VxMethod};
 use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, Prepared};
 use crate::estimator::vehicle_model::{Steer, VehicleModel};
-use crate::filter::smoother::{rts_smooth, SmootherStep};
+use crate::filter::smoother::{rts_smooth_gain, GainStep};
 use crate::filter::ukf::{StateSpace, Ukf};
 use crate::geo::wrap_pi;
 use crate::vehicle::Vehicle;
@@ -522,12 +522,14 @@ pub fn run<M: DynModel<N>, const N: usize>(
 
     let mut out = DynRun::default();
     out.states.reserve(prep.imu.len());
-    // Smoother bookkeeping: one step per prediction; each IMU row points at
-    // one, with the vx input of the row (all that `read` takes from the input).
-    let mut steps: Vec<SmootherStep<N>> = Vec::new();
+    // Smoother bookkeeping: one gain-form step per prediction (closed when
+    // the prediction from it is made; the open one is the current state);
+    // each IMU row points at one, with the vx input of the row (all that
+    // `read` takes from the input).
+    let mut steps: Vec<GainStep<N>> = Vec::new();
     let mut row_step: Vec<(u32, f64)> = Vec::new();
     if smooth {
-        steps.reserve(prep.imu.len() + gps.len() + 1);
+        steps.reserve(prep.imu.len() + gps.len() + 2);
         row_step.reserve(prep.imu.len());
     }
     let mut t = [
@@ -542,22 +544,13 @@ pub fn run<M: DynModel<N>, const N: usize>(
     if !t.is_finite() {
         t = 0.0;
     }
-    if smooth {
-        steps.push(SmootherStep {
-            x: ukf.x,
-            p: ukf.p,
-            x_pred: ukf.x,
-            p_pred: ukf.p,
-            cross: ukf.p,
-        });
-    }
     let mut held = HeldSteer::new(t);
     // Wheel samples waiting for the next prediction.
     let mut pending: Vec<usize> = Vec::new();
     // Predicts from t to te with the held inputs, then applies the pending
     // wheel samples.
     let advance = |ukf: &mut Ukf<N>,
-                   steps: &mut Vec<SmootherStep<N>>,
+                   steps: &mut Vec<GainStep<N>>,
                    t: &mut f64,
                    te: f64,
                    u: &Input,
@@ -573,29 +566,10 @@ pub fn run<M: DynModel<N>, const N: usize>(
             if smooth {
                 let before = (ukf.x, ukf.p);
                 let rec = ukf.predict(model, &q, |x| model.f(x, &up, dt));
-                let last = steps.len() - 1;
-                let st = &mut steps[last];
-                st.x = before.0;
-                st.p = before.1;
-                match rec {
-                    Some(r) => {
-                        st.x_pred = r.x_pred;
-                        st.p_pred = r.p_pred;
-                        st.cross = r.cross;
-                    }
-                    None => {
-                        // Rejected prediction: the state carries over unchanged.
-                        st.x_pred = before.0;
-                        st.p_pred = before.1;
-                        st.cross = before.1;
-                    }
-                }
-                steps.push(SmootherStep {
-                    x: ukf.x,
-                    p: ukf.p,
-                    x_pred: ukf.x,
-                    p_pred: ukf.p,
-                    cross: ukf.p,
+                steps.push(match rec {
+                    Some(r) => GainStep::new(&before.0, &before.1, &r.x_pred, &r.p_pred, &r.cross),
+                    // Rejected prediction: the state carries over unchanged.
+                    None => GainStep::carried(&before.0),
                 });
             } else {
                 ukf.predict_only(model, &q, |x| model.f(x, &up, dt));
@@ -688,7 +662,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
                     None,
                 );
                 if smooth {
-                    row_step.push(((steps.len() - 1) as u32, u.vx));
+                    row_step.push((steps.len() as u32, u.vx));
                 } else {
                     out.states.push(model.read(s.t, &ukf.x, &ukf.p, &u));
                 }
@@ -762,10 +736,8 @@ pub fn run<M: DynModel<N>, const N: usize>(
         );
     }
     if smooth {
-        let last = steps.len() - 1;
-        steps[last].x = ukf.x;
-        steps[last].p = ukf.p;
-        rts_smooth(
+        steps.push(GainStep::last(&ukf.x, &ukf.p));
+        rts_smooth_gain(
             &mut steps,
             |a, b| model.residual(a, b),
             |a, b| model.add(a, b),
@@ -776,7 +748,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
                 steer: Steer::default(),
                 vx,
             };
-            out.states.push(model.read(imu.t, &st.x, &st.p, &uu));
+            out.states.push(model.read(imu.t, &st.x, &st.a, &uu));
         }
     }
     out.repairs = ukf.repairs;
@@ -806,5 +778,30 @@ pub fn run_method(
             let (x0, p0) = ThesisModel::init(cfg, r0, psi0);
             run(&m, x0, p0, prep, gps, cfg, smooth)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A steering change inside a predicted interval enters it as the time
+    /// average of the held angles: 0 rad for 3 ms, then 0.1 rad for 7 ms
+    /// → 0.07 rad over the 10 ms interval; without a change, the angles as held.
+    #[test]
+    fn held_steering_is_the_time_average_over_the_interval() {
+        let mut h = HeldSteer::new(1.0);
+        let zero = Steer::new(&[0.0; 4]);
+        h.change(&zero, 1.003);
+        let cur = Steer::new(&[0.1, 0.1, -0.1, 0.0]);
+        let avg = h.take(&cur, 1.0, 1.010);
+        let want = [0.07, 0.07, -0.07, 0.0];
+        for i in 0..4 {
+            assert!((avg.delta[i] - want[i]).abs() < 1e-12, "{:?}", avg.delta);
+            assert!((avg.sin[i] - want[i].sin()).abs() < 1e-12);
+        }
+        assert!((avg.tan_front - 0.07f64.tan()).abs() < 1e-12);
+        // The next interval starts fresh: no change, the current angles.
+        assert_eq!(h.take(&cur, 1.010, 1.020), cur);
     }
 }

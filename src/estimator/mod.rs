@@ -114,6 +114,9 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         }
     };
     let gps = latency::shift(&prep.gps, latency);
+    // The pre-processed streams are not needed past the dynamics passes.
+    let frame = prep.frame;
+    drop(prep);
     let nav_cfg = match cfg.method {
         Method::RcvEst => cfg.clone(),
         Method::Thesis => {
@@ -124,7 +127,6 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     };
     let navrun = nav::run(&dynrun.states, &gps, &nav_cfg, cfg.smooth);
 
-    let frame = prep.frame;
     let (sh, ch) = frame.heading0.sin_cos();
     let rows = dynrun
         .states

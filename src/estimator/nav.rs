@@ -89,6 +89,9 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
     if states.is_empty() {
         return out;
     }
+    out.en.reserve_exact(states.len());
+    out.cov.reserve_exact(states.len());
+    out.bias.reserve_exact(states.len());
     let mut gps: Vec<GpsIn> = gps.to_vec();
     gps.sort_by(|a, b| a.t.total_cmp(&b.t));
     let nav = &cfg.nav;

@@ -8,6 +8,12 @@
 //!   G_k = C_{k+1} P_{k+1|k}⁻¹,
 //!   x_k^s = x_k + G_k (x_{k+1}^s ⊖ x_{k+1|k}),
 //!   P_k^s = P_k + G_k (P_{k+1}^s − P_{k+1|k}) G_kᵀ.
+//!
+//! [`GainStep`] and [`rts_smooth_gain`] are the same recursion with G_k and
+//! A_k = P_k − G_k P_{k+1|k} G_kᵀ formed in the forward pass, so that a step
+//! stores x_k, x_{k+1|k}, G_k and A_k (2N + 2N² numbers) instead of the five
+//! blocks of [`SmootherStep`] (2N + 3N²): P_k^s = A_k + G_k P_{k+1}^s G_kᵀ.
+//! For the 7-state dynamics UKF that is 896 instead of 1 288 bytes a step.
 use nalgebra::{SMatrix, SVector};
 
 use crate::filter::linalg::{repair, spd_inverse};
@@ -56,6 +62,91 @@ pub fn rts_smooth<const N: usize>(
     }
 }
 
+/// One forward step in gain form (see the module header).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainStep<const N: usize> {
+    /// Filtered x_k; smoothed x_k^s after [`rts_smooth_gain`].
+    pub x: SVector<f64, N>,
+    /// Predicted x_{k+1|k}.
+    pub x_pred: SVector<f64, N>,
+    /// Smoother gain G_k = C_{k+1} P_{k+1|k}⁻¹.
+    pub g: SMatrix<f64, N, N>,
+    /// A_k = P_k − G_k P_{k+1|k} G_kᵀ; smoothed P_k^s after [`rts_smooth_gain`].
+    pub a: SMatrix<f64, N, N>,
+}
+
+impl<const N: usize> GainStep<N> {
+    /// The step from filtered (x, P), predicted (x_pred, P_pred) and the
+    /// cross-covariance C. A degenerate P_pred (no inverse) gives G = 0, so
+    /// the smoother keeps the filtered estimate there, as [`rts_smooth`] does.
+    pub fn new(
+        x: &SVector<f64, N>,
+        p: &SMatrix<f64, N, N>,
+        x_pred: &SVector<f64, N>,
+        p_pred: &SMatrix<f64, N, N>,
+        cross: &SMatrix<f64, N, N>,
+    ) -> Self {
+        match spd_inverse(p_pred) {
+            Some(pinv) => {
+                let g = cross * pinv;
+                GainStep {
+                    x: *x,
+                    x_pred: *x_pred,
+                    g,
+                    a: p - g * p_pred * g.transpose(),
+                }
+            }
+            None => Self::last(x, p),
+        }
+    }
+
+    /// A step without a successor (the last one) or where the smoother must
+    /// keep the filtered estimate: G = 0, A = P.
+    pub fn last(x: &SVector<f64, N>, p: &SMatrix<f64, N, N>) -> Self {
+        GainStep {
+            x: *x,
+            x_pred: *x,
+            g: SMatrix::zeros(),
+            a: *p,
+        }
+    }
+
+    /// A step whose prediction was rejected (the state carried over
+    /// unchanged: x_{k+1|k} = x_k, P_{k+1|k} = C = P_k): G = I, A = 0.
+    pub fn carried(x: &SVector<f64, N>) -> Self {
+        GainStep {
+            x: *x,
+            x_pred: *x,
+            g: SMatrix::identity(),
+            a: SMatrix::zeros(),
+        }
+    }
+}
+
+/// The backward pass over gain-form steps, in place: on return `steps[k].x`
+/// and `steps[k].a` hold the smoothed x_k^s and P_k^s.
+pub fn rts_smooth_gain<const N: usize>(
+    steps: &mut [GainStep<N>],
+    residual: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    add: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+) {
+    if steps.len() < 2 {
+        return;
+    }
+    for k in (0..steps.len() - 1).rev() {
+        let next_x = steps[k + 1].x;
+        let next_p = steps[k + 1].a;
+        let s = &mut steps[k];
+        let x = add(&s.x, &(s.g * residual(&next_x, &s.x_pred)));
+        let mut p = s.a + s.g * next_p * s.g.transpose();
+        repair(&mut p);
+        if x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite()) {
+            s.x = x;
+            s.a = p;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -85,8 +176,23 @@ mod tests {
                 cross: Matrix1::zeros(),
             },
         ];
+        let mut gain: Vec<GainStep<1>> = vec![
+            GainStep::new(
+                &steps[0].x,
+                &steps[0].p,
+                &steps[0].x_pred,
+                &steps[0].p_pred,
+                &steps[0].cross,
+            ),
+            GainStep::last(&steps[1].x, &steps[1].p),
+        ];
         rts_smooth(&mut steps, |a, b| a - b, |a, b| a + b);
         assert!((steps[0].x[0] - 1.0).abs() < 1e-12);
         assert!((steps[0].p[(0, 0)] - 0.4).abs() < 1e-12);
+        // The gain form gives the same hand values.
+        rts_smooth_gain(&mut gain, |a, b| a - b, |a, b| a + b);
+        assert!((gain[0].x[0] - 1.0).abs() < 1e-12);
+        assert!((gain[0].a[(0, 0)] - 0.4).abs() < 1e-12);
+        assert!((gain[1].x[0] - 2.0).abs() < 1e-12);
     }
 }

@@ -441,6 +441,47 @@ mod tests {
         }
     }
 
+    /// The linear update is the Kalman update: equal to the unscented one on
+    /// a linear h (whatever α), and to the closed form.
+    #[test]
+    fn update_linear_equals_the_unscented_update_on_a_linear_h() {
+        let x0 = Vector2::new(1.0, -0.5);
+        let p0 = Matrix2::new(2.0, 0.3, 0.3, 1.0);
+        let h = nalgebra::Matrix1x2::new(1.0, 1.0);
+        let r = Matrix1::new(0.5);
+        let z = Vector1::new(2.0);
+        let mut a = Ukf::new(x0, p0, &SigmaParams::default());
+        let mut b = a.clone();
+        let oa = a.update_linear(&Plain, &z, &h, &r, |u, v| u - v, None);
+        let ob = b.update(&Plain, &z, &r, |s| h * s, |u, v| u - v, None);
+        assert!(oa.accepted && ob.accepted);
+        // By hand: S = 2 + 1 + 2·0.3 + 0.5 = 4.1, ν = 2 − 0.5 = 1.5,
+        // K = P Hᵀ / S = (2.3, 1.3) / 4.1.
+        assert!((oa.nis - 1.5 * 1.5 / 4.1).abs() < 1e-12);
+        assert!((a.x[0] - (1.0 + 2.3 / 4.1 * 1.5)).abs() < 1e-12);
+        assert!((a.x[1] - (-0.5 + 1.3 / 4.1 * 1.5)).abs() < 1e-12);
+        assert!((a.x - b.x).norm() < 1e-6);
+        assert!((a.p - b.p).norm() < 1e-6);
+        assert!((oa.nis - ob.nis).abs() < 1e-6);
+    }
+
+    /// The cached Cholesky factor must never outlive its covariance: a
+    /// prediction after `p` is assigned directly uses the new `p`.
+    #[test]
+    fn assigning_p_invalidates_the_cached_factor() {
+        let mut ukf = Ukf::new(
+            Vector2::new(0.0, 0.0),
+            Matrix2::identity(),
+            &SigmaParams::default(),
+        );
+        let q = Matrix2::zeros();
+        assert!(ukf.predict_only(&Plain, &q, |s| *s)); // caches the factor of I
+        let p_new = Matrix2::new(4.0, 1.0, 1.0, 3.0);
+        ukf.p = p_new;
+        assert!(ukf.predict_only(&Plain, &q, |s| *s));
+        assert!((ukf.p - p_new).norm() < 1e-6, "{}", ukf.p);
+    }
+
     #[test]
     fn weights_sum_to_one() {
         let w = Weights::new(7, &SigmaParams::default());
