@@ -19,11 +19,15 @@
 //! ∫δ dt as the piecewise-constant input, one prediction instead of two),
 //! and a wheel sample is applied as an update at the nearer of the last and
 //! the next prediction's stamps (a time offset of at most half an IMU
-//! period, 5 ms at 100 Hz, zero on average; applying every sample at the next
-//! stamp instead, a 0–10 ms delay, made the RAV4 log's forward position RMS
-//! 16 % worse, the nearer stamp 5 %). Across a longer gap they are processed
-//! at their own stamps, as before. This halves the predictions per IMU step
-//! (1.87 → 1.04 on a 100 Hz log with 33 Hz wheels and 50 Hz steering).
+//! period, 5 ms at 100 Hz, zero on average). On the bundled RAV4 log
+//! (89 Hz wheels) this moved the position RMS from 0.383 to 0.411 m forward
+//! and from 0.568 to 0.587 m smoothed; applying every sample at the next
+//! stamp instead (a 0–10 ms delay) gave 0.444 m forward. The simulated
+//! scenarios (`eval --seeds 1-3`) did not change beyond ±0.5 %. Across a
+//! longer gap (no IMU sample or fix within [`HOLD_MAX_S`]) wheel and
+//! steering samples are processed at their own stamps, as before. This
+//! halves the predictions per IMU step (1.87 → 1.04 on a 100 Hz log with
+//! 33 Hz wheels and 50 Hz steering).
 //!
 //! A sensor error that is not selected is frozen (its variance kept at
 //! 1e-12, no process noise), so it stays at its nominal value.
@@ -628,12 +632,14 @@ pub fn run<M: DynModel<N>, const N: usize>(
                 model.wheel_input(&mut u, &v, &ukf.x);
                 pending.push(i);
                 if te - t <= evs.next_predict_t() - te {
-                    // Nearer the last prediction than the next: update now.
+                    // Nearer the last prediction than the next: update now,
+                    // at the last prediction's stamp (no prediction of its own).
+                    let now = t;
                     advance(
                         &mut ukf,
                         &mut steps,
                         &mut t,
-                        te,
+                        now,
                         &u,
                         &mut held,
                         &mut pending,
