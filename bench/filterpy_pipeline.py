@@ -15,9 +15,12 @@ not replicate; in short:
   double-track linear-tyre model blended with the kinematic model at low
   speed, Heun sub-steps, the measurement models (gyro, lateral
   accelerometer, four wheel hub speeds / k_w, GPS course and speed with NIS
-  gates); the multi-rate event loop (predict to each event's stamp, update
-  with that sensor only; sigma points redrawn for every update as rcv-est
-  does); the 4-state navigation KF (position + Gauss-Markov GPS bias, the
+  gates); the multi-rate event loop as src/estimator/dynamics.rs runs it
+  (predict to each IMU sample's and fix's stamp; a steering change inside
+  an interval enters its prediction as the time average of the held
+  angles; a wheel sample is an update at the nearer of the last and next
+  prediction stamps; within HOLD_MAX_S, else at its own stamp; sigma points
+  redrawn for every update as rcv-est does); the 4-state navigation KF (position + Gauss-Markov GPS bias, the
   same Q and gate, re-acquisition after consecutive rejections);
 - not replicated: the GPS latency estimation (run rcv-est with
   --gps-latency 0 to compare), the RTS smoothers, covariance repair by
@@ -46,6 +49,7 @@ from filterpy.kalman import KalmanFilter, MerweScaledSigmaPoints, UnscentedKalma
 G = 9.80665
 V_MIN = 0.1
 FROZEN_VAR = 1e-12
+HOLD_MAX_S = 0.02  # src/estimator/dynamics.rs
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -249,8 +253,10 @@ def main():
 
     u = {"d": sd[0].copy()}
 
+    u["dp"] = u["d"]  # the steering of the interval being predicted
+
     def fx(x, dt):
-        vy, r, psi = vm.integrate(x[0], x[1], x[2], x[3], u["d"], dt)
+        vy, r, psi = vm.integrate(x[0], x[1], x[2], x[3], u["dp"], dt)
         out = x.copy()
         out[1], out[2], out[3] = vy, r, wrap_pi(psi)
         return out
@@ -344,22 +350,51 @@ def main():
     events += [(t, 2, i) for i, t in enumerate(imu["t"])]
     events += [(t, 3, i) for i, t in enumerate(gps["t"])]
     events.sort(key=lambda e: (e[0], e[1]))
+    # Time of the next IMU sample or fix after each event (the next prediction).
+    nxt = [math.inf] * len(events)
+    cur = math.inf
+    for k in range(len(events) - 1, -1, -1):
+        nxt[k] = cur
+        if events[k][1] >= 2:
+            cur = events[k][0]
     n_imu = len(imu["t"])
     dyn = np.zeros((n_imu, 9))  # t, vx, vy, r, psi, sd_vx, sd_vy, sd_r, sd_psi
     k_imu = 0
-    t = events[0][0]
-    for te, kind, i in events:
-        dt = te - t
+    st_ = {"t": events[0][0], "int": np.zeros(4), "since": events[0][0], "changed": False}
+    pending = []
+
+    def advance(te):
+        dt = te - st_["t"]
         if dt > 0.0:
+            if st_["changed"]:
+                u["dp"] = (st_["int"] + u["d"] * (te - st_["since"])) / dt
+            else:
+                u["dp"] = u["d"]
+            st_["int"], st_["since"], st_["changed"] = np.zeros(4), te, False
             ukf.Q = np.diag(qd * dt)
             ukf.predict(dt=dt)
             fresh["v"] = True
-            t = te
+            st_["t"] = te
+        for j in pending:
+            update(wv[j], r_wheel, h_wheels)
+        pending.clear()
+
+    for k, (te, kind, i) in enumerate(events):
         if kind == 0:
+            if nxt[k] - te > HOLD_MAX_S:
+                advance(te)
+            if te > st_["t"]:
+                st_["int"] = st_["int"] + u["d"] * (te - st_["since"])
+                st_["since"], st_["changed"] = te, True
             u["d"] = sd[i]
         elif kind == 1:
-            update(wv[i], r_wheel, h_wheels)
+            if nxt[k] - te > HOLD_MAX_S:
+                advance(te)
+            pending.append(i)
+            if te - st_["t"] <= nxt[k] - te:
+                advance(st_["t"])
         elif kind == 2:
+            advance(te)
             update(np.array([imu["gz"][i]]), r_gyro, lambda x: np.array([x[2] + x[4]]))
             update(np.array([imu_ay[i]]), r_ay, h_ay)
             x, p = ukf.x, ukf.P
@@ -368,6 +403,7 @@ def main():
                           math.sqrt(max(p[2, 2], 0)), math.sqrt(max(p[3, 3], 0))]
             k_imu += 1
         else:
+            advance(te)
             if gspeed is None or gspeed[i] < meas["min_speed_m_s"]:
                 continue
             sp = gspeed[i]

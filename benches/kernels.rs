@@ -38,9 +38,10 @@ use rcv_est::vehicle::Vehicle;
 const VX: f64 = 8.0;
 const R: f64 = 0.4;
 const DELTA: [f64; 4] = [0.06, 0.06, -0.04, -0.04];
-/// Mean spacing of the events of a simulated log (IMU 100 Hz + wheels 33 Hz +
-/// steering 50 Hz + GPS 4 Hz = 187 events/s), s.
-const DT_EVENT: f64 = 1.0 / 187.0;
+/// Mean spacing of the predictions of a simulated log (one per IMU sample,
+/// 100 Hz, and per GPS fix, 4 Hz; wheel and steering samples are held for
+/// the next one, see `dynamics.rs`), s.
+const DT_EVENT: f64 = 1.0 / 104.0;
 
 struct Setup {
     model: FullModel,
@@ -84,7 +85,7 @@ fn setup() -> Setup {
 
 fn predict(model: &FullModel, ukf: &mut Ukf<7>, u: &Input, dt: f64) {
     let q = model.q(dt);
-    let _ = ukf.predict(model, &q, |x| model.f(x, u, dt));
+    let _ = ukf.predict_only(model, &q, |x| model.f(x, u, dt));
 }
 
 fn imu_updates(s: &Setup, ukf: &mut Ukf<7>) {
@@ -93,11 +94,11 @@ fn imu_updates(s: &Setup, ukf: &mut Ukf<7>) {
     let r_ay = SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2));
     let model = &s.model;
     let u = s.u;
-    ukf.update(
+    ukf.update_linear(
         model,
         &Vector1::new(s.gz),
+        &model.gyro_row(),
         &r_gyro,
-        |x| Vector1::new(model.h_gyro(x)),
         |a, b| a - b,
         None,
     );
@@ -128,6 +129,8 @@ fn wheel_update(s: &Setup, ukf: &mut Ukf<7>) {
 fn model_benches(c: &mut Criterion) {
     let s = setup();
     let vm = &s.model.vm;
+    // The steering trigonometry is formed once per prediction, not per call.
+    let st = Steer::new(&DELTA);
     let mut g = c.benchmark_group("model");
     g.bench_function("derivatives", |b| {
         b.iter(|| {
@@ -135,7 +138,7 @@ fn model_benches(c: &mut Criterion) {
                 black_box(VX),
                 black_box(0.1),
                 black_box(R),
-                black_box(&Steer::new(&DELTA)),
+                black_box(&st),
             )
         })
     });
@@ -146,7 +149,7 @@ fn model_benches(c: &mut Criterion) {
                 black_box(0.1),
                 black_box(R),
                 black_box(0.3),
-                black_box(&Steer::new(&DELTA)),
+                black_box(&st),
                 black_box(0.01),
             )
         })
@@ -157,7 +160,7 @@ fn model_benches(c: &mut Criterion) {
                 black_box(VX),
                 black_box(0.1),
                 black_box(R),
-                black_box(&Steer::new(&DELTA)),
+                black_box(&st),
             )
         })
     });
@@ -180,11 +183,11 @@ fn ukf_benches(c: &mut Criterion) {
         b.iter_batched_ref(
             || s.ukf.clone(),
             |ukf| {
-                ukf.update(
+                ukf.update_linear(
                     &s.model,
                     &Vector1::new(black_box(s.gz)),
+                    &s.model.gyro_row(),
                     &r,
-                    |x| Vector1::new(s.model.h_gyro(x)),
                     |a, b| a - b,
                     None,
                 )
