@@ -183,6 +183,19 @@ impl FullModel {
     }
 }
 
+/// [`wrap_pi`] with a fast path: an angle already in (−π, π] is returned as
+/// it is (`wrap_pi` would send a negative one through `rem_euclid`, an
+/// `fmod` call, and back, changing at most its last bit). The sigma-point
+/// arithmetic wraps ≈ 100 angles per IMU step, almost all in range.
+#[inline]
+fn wrap(a: f64) -> f64 {
+    if a > -std::f64::consts::PI && a <= std::f64::consts::PI {
+        a
+    } else {
+        wrap_pi(a)
+    }
+}
+
 /// a ⊖ b for a state whose component `angle` is an angle.
 fn residual_wrapped<const N: usize>(
     a: &SVector<f64, N>,
@@ -190,7 +203,7 @@ fn residual_wrapped<const N: usize>(
     angle: usize,
 ) -> SVector<f64, N> {
     let mut d = a - b;
-    d[angle] = wrap_pi(d[angle]);
+    d[angle] = wrap(d[angle]);
     d
 }
 
@@ -201,7 +214,7 @@ fn add_wrapped<const N: usize>(
     angle: usize,
 ) -> SVector<f64, N> {
     let mut s = x + dx;
-    s[angle] = wrap_pi(s[angle]);
+    s[angle] = wrap(s[angle]);
     s
 }
 
@@ -220,7 +233,7 @@ impl DynModel<7> for FullModel {
         let mut out = *x;
         out[1] = vy;
         out[2] = r;
-        out[3] = wrap_pi(psi);
+        out[3] = wrap(psi);
         out
     }
     fn q(&self, dt: f64) -> SMatrix<f64, 7, 7> {
@@ -245,7 +258,7 @@ impl DynModel<7> for FullModel {
         )
     }
     fn h_course(&self, x: &SVector<f64, 7>, _u: &Input) -> f64 {
-        wrap_pi(x[3] + x[1].atan2(x[0].abs().max(0.1)))
+        wrap(x[3] + x[1].atan2(x[0].abs().max(0.1)))
     }
     fn h_speed(&self, x: &SVector<f64, 7>, _u: &Input) -> Option<f64> {
         Some(x[0].hypot(x[1]))
@@ -317,7 +330,7 @@ impl StateSpace<3> for ThesisModel {
 impl DynModel<3> for ThesisModel {
     fn f(&self, x: &SVector<f64, 3>, u: &Input, dt: f64) -> SVector<f64, 3> {
         let (vy, r, psi) = self.vm.integrate(u.vx, x[0], x[1], x[2], &u.steer, dt);
-        SVector::<f64, 3>::new(vy, r, wrap_pi(psi))
+        SVector::<f64, 3>::new(vy, r, wrap(psi))
     }
     fn q(&self, dt: f64) -> SMatrix<f64, 3, 3> {
         SMatrix::<f64, 3, 3>::from_diagonal(&SVector::<f64, 3>::from_column_slice(&self.q_diag))
@@ -522,7 +535,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
     let r_wheel = SMatrix::<f64, 4, 4>::identity() * m.wheel_m_s.powi(2);
     let r_speed = SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2));
     let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
-    let angle = |a: &Vector1<f64>, b: &Vector1<f64>| Vector1::new(wrap_pi(a[0] - b[0]));
+    let angle = |a: &Vector1<f64>, b: &Vector1<f64>| Vector1::new(wrap(a[0] - b[0]));
 
     let mut out = DynRun::default();
     out.states.reserve(prep.imu.len());
