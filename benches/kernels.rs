@@ -133,14 +133,7 @@ fn model_benches(c: &mut Criterion) {
     let st = Steer::new(&DELTA);
     let mut g = c.benchmark_group("model");
     g.bench_function("derivatives", |b| {
-        b.iter(|| {
-            vm.derivatives(
-                black_box(VX),
-                black_box(0.1),
-                black_box(R),
-                black_box(&st),
-            )
-        })
+        b.iter(|| vm.derivatives(black_box(VX), black_box(0.1), black_box(R), black_box(&st)))
     });
     g.bench_function("integrate_10ms", |b| {
         b.iter(|| {
@@ -155,14 +148,7 @@ fn model_benches(c: &mut Criterion) {
         })
     });
     g.bench_function("hub_speeds", |b| {
-        b.iter(|| {
-            vm.hub_speeds(
-                black_box(VX),
-                black_box(0.1),
-                black_box(R),
-                black_box(&st),
-            )
-        })
+        b.iter(|| vm.hub_speeds(black_box(VX), black_box(0.1), black_box(R), black_box(&st)))
     });
     g.finish();
 }
