@@ -28,6 +28,7 @@ use rcv_est::config::Config;
 use rcv_est::estimator::dynamics::{DynModel, DynState, FullModel, Input};
 use rcv_est::estimator::nav;
 use rcv_est::estimator::preprocess::GpsIn;
+use rcv_est::estimator::vehicle_model::Steer;
 use rcv_est::filter::kf::Kf;
 use rcv_est::filter::ukf::Ukf;
 use rcv_est::vehicle::Vehicle;
@@ -37,9 +38,10 @@ use rcv_est::vehicle::Vehicle;
 const VX: f64 = 8.0;
 const R: f64 = 0.4;
 const DELTA: [f64; 4] = [0.06, 0.06, -0.04, -0.04];
-/// Mean spacing of the events of a simulated log (IMU 100 Hz + wheels 33 Hz +
-/// steering 50 Hz + GPS 4 Hz = 187 events/s), s.
-const DT_EVENT: f64 = 1.0 / 187.0;
+/// Mean spacing of the predictions of a simulated log (one per IMU sample,
+/// 100 Hz, and per GPS fix, 4 Hz; wheel and steering samples are held for
+/// the next one, see `dynamics.rs`), s.
+const DT_EVENT: f64 = 1.0 / 104.0;
 
 struct Setup {
     model: FullModel,
@@ -57,10 +59,7 @@ fn setup() -> Setup {
     let model = FullModel::new(&Vehicle::rcv(), &cfg);
     let (x0, p0) = FullModel::init(&cfg, VX, R, 0.0);
     let mut ukf = Ukf::new(x0, p0, &cfg.ukf);
-    let u = Input {
-        delta: DELTA,
-        vx: VX,
-    };
+    let u = Input::new(&DELTA, VX);
     let gz = R;
     let ay = model.h_ay(&x0, &u);
     let wheels = model.h_wheels(&x0, &u).unwrap_or([VX; 4]);
@@ -86,7 +85,7 @@ fn setup() -> Setup {
 
 fn predict(model: &FullModel, ukf: &mut Ukf<7>, u: &Input, dt: f64) {
     let q = model.q(dt);
-    let _ = ukf.predict(model, &q, |x| model.f(x, u, dt));
+    let _ = ukf.predict_only(model, &q, |x| model.f(x, u, dt));
 }
 
 fn imu_updates(s: &Setup, ukf: &mut Ukf<7>) {
@@ -95,11 +94,11 @@ fn imu_updates(s: &Setup, ukf: &mut Ukf<7>) {
     let r_ay = SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2));
     let model = &s.model;
     let u = s.u;
-    ukf.update(
+    ukf.update_linear(
         model,
         &Vector1::new(s.gz),
+        &model.gyro_row(),
         &r_gyro,
-        |x| Vector1::new(model.h_gyro(x)),
         |a, b| a - b,
         None,
     );
@@ -130,16 +129,11 @@ fn wheel_update(s: &Setup, ukf: &mut Ukf<7>) {
 fn model_benches(c: &mut Criterion) {
     let s = setup();
     let vm = &s.model.vm;
+    // The steering trigonometry is formed once per prediction, not per call.
+    let st = Steer::new(&DELTA);
     let mut g = c.benchmark_group("model");
     g.bench_function("derivatives", |b| {
-        b.iter(|| {
-            vm.derivatives(
-                black_box(VX),
-                black_box(0.1),
-                black_box(R),
-                black_box(&DELTA),
-            )
-        })
+        b.iter(|| vm.derivatives(black_box(VX), black_box(0.1), black_box(R), black_box(&st)))
     });
     g.bench_function("integrate_10ms", |b| {
         b.iter(|| {
@@ -148,20 +142,13 @@ fn model_benches(c: &mut Criterion) {
                 black_box(0.1),
                 black_box(R),
                 black_box(0.3),
-                black_box(&DELTA),
+                black_box(&st),
                 black_box(0.01),
             )
         })
     });
     g.bench_function("hub_speeds", |b| {
-        b.iter(|| {
-            vm.hub_speeds(
-                black_box(VX),
-                black_box(0.1),
-                black_box(R),
-                black_box(&DELTA),
-            )
-        })
+        b.iter(|| vm.hub_speeds(black_box(VX), black_box(0.1), black_box(R), black_box(&st)))
     });
     g.finish();
 }
@@ -182,11 +169,11 @@ fn ukf_benches(c: &mut Criterion) {
         b.iter_batched_ref(
             || s.ukf.clone(),
             |ukf| {
-                ukf.update(
+                ukf.update_linear(
                     &s.model,
                     &Vector1::new(black_box(s.gz)),
+                    &s.model.gyro_row(),
                     &r,
-                    |x| Vector1::new(s.model.h_gyro(x)),
                     |a, b| a - b,
                     None,
                 )
