@@ -252,10 +252,10 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
         s.duration_s,
         s.runtime_s,
         s.gps_latency_applied_s,
-        if s.estimated.gps_latency_s.is_some() {
-            " (estimated)"
-        } else {
-            ""
+        match s.estimated.gps_latency_sd_s {
+            Some(sd) => format!(" (estimated, ± {sd:.3} s)"),
+            None if s.estimated.gps_latency_s.is_some() => " (estimated)".to_string(),
+            None => String::new(),
         },
         s.rejected_fixes,
         dir.display()

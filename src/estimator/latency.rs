@@ -159,18 +159,34 @@ fn whiten<const K: usize>(cols: &mut [[f64; K]], t: &[f64], rw: &[f64], noise: &
     }
 }
 
+/// A latency fitted to a log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatencyFit {
+    /// The latency, s.
+    pub latency_s: f64,
+    /// Its standard error under the GPS error model, s: 1/√(information of
+    /// the whitened ΔL column) at the last iteration.
+    pub sd_s: f64,
+}
+
 /// Estimates the latency, s, within [−0.2 s, `max_s`]; None when the log
 /// cannot tell (too few fixes or too little motion). The fixes are weighted
 /// by generalised least squares under `noise` (the Gauss–Markov part of the
 /// GPS error is correlated over tens of seconds, like the latency's
 /// signature, and ordinary least squares would take it for signal).
-pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64, noise: &GpsNoise) -> Option<f64> {
+pub fn estimate(
+    states: &[DynState],
+    gps: &[GpsIn],
+    max_s: f64,
+    noise: &GpsNoise,
+) -> Option<LatencyFit> {
     if gps.len() < 10 || states.len() < 10 {
         return None;
     }
     let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
     let dr = dead_reckon(states);
     let mut l = 0.0;
+    let mut info = 0.0;
     let mut keep = vec![true; gps.len()];
     for iter in 0..8 {
         // Residuals, positions and velocities at the shifted times, by window.
@@ -251,6 +267,7 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64, noise: &GpsNoise
             return None;
         }
         l = (l + dl).clamp(-0.2, max_s);
+        info = den;
         // Outlier screening once the shift is roughly right.
         if iter == 2 {
             let mut res: Vec<(usize, f64)> = Vec::new();
@@ -282,7 +299,10 @@ pub fn estimate(states: &[DynState], gps: &[GpsIn], max_s: f64, noise: &GpsNoise
             break;
         }
     }
-    Some(l)
+    Some(LatencyFit {
+        latency_s: l,
+        sd_s: 1.0 / info.sqrt(),
+    })
 }
 
 #[cfg(test)]
@@ -351,7 +371,63 @@ mod tests {
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
         };
-        let l = estimate(&states, &gps, 0.5, &noise).unwrap();
+        let l = estimate(&states, &gps, 0.5, &noise).unwrap().latency_s;
         assert!((l - 0.15).abs() < 1e-3, "{l}");
+    }
+
+    /// Straight east at vx = 5 + 0.5 t, white fixes of σ = 2 m, no bias:
+    /// per 30 s window the offset takes the mean and the rotation column
+    /// lives on the north axis only, so the information on ΔL is
+    /// Σ_w Σ_i (v_i − v̄_w)² / σ² and the standard error its −½ power.
+    #[test]
+    fn standard_error_is_the_gls_information_by_hand() {
+        let states: Vec<DynState> = (0..6000)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                DynState {
+                    t,
+                    vx: 5.0 + 0.5 * t,
+                    ..DynState::default()
+                }
+            })
+            .collect();
+        let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
+        let dr = dead_reckon(&states);
+        let times: Vec<f64> = (2..590).map(|i| i as f64 * 0.1).collect();
+        let gps: Vec<GpsIn> = times
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                let d = interp4(&ts, &dr, t).unwrap();
+                GpsIn {
+                    t,
+                    index: i,
+                    e: d[0],
+                    n: d[1],
+                    course: None,
+                    speed: None,
+                    hacc: Some(2.0),
+                }
+            })
+            .collect();
+        let noise = GpsNoise {
+            bias_sd_m: 0.0,
+            bias_tau_s: 60.0,
+            white_sd_m: 2.0,
+        };
+        let fit = estimate(&states, &gps, 0.5, &noise).unwrap();
+        assert!(fit.latency_s.abs() < 1e-3, "{fit:?}");
+        let mut info = 0.0;
+        for w in 0..2 {
+            let v: Vec<f64> = times
+                .iter()
+                .filter(|&&t| ((t - times[0]) / WINDOW_S) as usize == w)
+                .map(|&t| 5.0 + 0.5 * t)
+                .collect();
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            info += v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 4.0;
+        }
+        let sd = 1.0 / f64::sqrt(info);
+        assert!((fit.sd_s / sd - 1.0).abs() < 1e-3, "{} vs {sd}", fit.sd_s);
     }
 }

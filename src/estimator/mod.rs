@@ -22,11 +22,17 @@ use crate::vehicle::Vehicle;
 
 pub use dynamics::Innovation;
 
+/// Standard error above which an estimated GPS latency is reported as
+/// poorly determined, s (a 0.1 s error is 2 m along track at 20 m/s).
+pub const LATENCY_SD_WARN_S: f64 = 0.1;
+
 /// Sensor errors and latency found in the log (SPEC section 4, `estimated`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Estimated {
     /// s; None when configured rather than estimated.
     pub gps_latency_s: Option<f64>,
+    /// Standard error of `gps_latency_s` under the GPS error model, s.
+    pub gps_latency_sd_s: Option<f64>,
     /// Effective rolling radius over the nominal tyre radius.
     pub wheel_scale: Option<f64>,
     /// rad/s.
@@ -114,7 +120,14 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
                     "the log has too little motion to estimate the GPS latency: 0 s used".into(),
                 );
             }
-            let l = found.unwrap_or(0.0);
+            if let Some(f) = found.filter(|f| f.sd_s > LATENCY_SD_WARN_S) {
+                warnings.push(format!(
+                    "the GPS latency is poorly determined by this log: {:.3} s ± {:.3} s (1σ); \
+                     set gps.latency_s (--gps-latency) if it is known",
+                    f.latency_s, f.sd_s
+                ));
+            }
+            let l = found.map_or(0.0, |f| f.latency_s);
             (l, found, run(l, cfg.smooth, cfg))
         }
     };
@@ -171,7 +184,8 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     let last = dynrun.states.last().copied().unwrap_or_default();
     let full = cfg.method == Method::RcvEst;
     let estimated = Estimated {
-        gps_latency_s: estimated_latency,
+        gps_latency_s: estimated_latency.map(|f| f.latency_s),
+        gps_latency_sd_s: estimated_latency.map(|f| f.sd_s),
         wheel_scale: (full && cfg.states.wheel_scale).then_some(last.wheel_scale),
         gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
         ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),

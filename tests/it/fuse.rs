@@ -88,6 +88,26 @@ fn rav4_meets_the_accuracy_targets_with_the_known_latency() {
     assert!(acc.rms_vx.flatten().unwrap() <= 0.1, "{:?}", acc.rms_vx);
 }
 
+/// The RAV4 log with the latency left to the estimator: the data README
+/// puts the u-blox lag at about 0.1 s; issue 6 asks for 0.10 ± 0.03 s and a
+/// position RMS of at most 0.5 m. The fit's standard error must cover its
+/// distance from 0.1 s (within 3σ) and mark the latency as determined.
+#[test]
+fn rav4_estimated_latency_meets_the_offline_targets() {
+    let log = read(&sample("comma2k19-rav4"));
+    let est = estimate(&log, &Vehicle::rav4(), &Config::default()).unwrap();
+    let l = est.estimated.gps_latency_s.unwrap();
+    let sd = est.estimated.gps_latency_sd_s.unwrap();
+    assert!((l - 0.10).abs() <= 0.03, "latency {l}");
+    assert!(
+        sd > 0.0 && sd < rcv_est::estimator::LATENCY_SD_WARN_S,
+        "sd {sd}"
+    );
+    assert!((l - 0.10).abs() < 3.0 * sd, "latency {l} ± {sd}");
+    let (acc, _) = score(&log.truth, &est.rows, est.frame.heading0, &log).unwrap();
+    assert!(acc.rms_m <= 0.5, "position RMS {}", acc.rms_m);
+}
+
 /// On every bundled manoeuvre the fused track beats the raw fixes and the
 /// velocities are within the issue's bounds (vy 0.05 m/s, r 0.005 rad/s, vx 0.10 m/s).
 #[test]
@@ -255,6 +275,7 @@ fn fuse_writes_estimates_and_summary() {
     }
     for k in [
         "gps_latency_s",
+        "gps_latency_sd_s",
         "wheel_scale",
         "gyro_bias_rad_s",
         "ay_bias_m_s2",
