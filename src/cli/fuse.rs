@@ -88,29 +88,49 @@ pub struct FuseArgs {
     pub read: LogReadArgs,
 }
 
-/// Checks the options and builds the library's settings.
-pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
-    let mut config = match &args.config {
+/// The estimator configuration of `fuse` and `tune`: the `--config` file (or
+/// the defaults) with `--method`, `--gps-latency` and `--[no-]smooth` on top,
+/// validated.
+pub(crate) fn estimator_config(
+    file: Option<&std::path::Path>,
+    method: Option<MethodArg>,
+    gps_latency: Option<f64>,
+    smooth: bool,
+    no_smooth: bool,
+) -> anyhow::Result<Config> {
+    let mut config = match file {
         Some(p) => Config::from_file(p).context("reading --config")?,
         None => Config::default(),
     };
-    if let Some(m) = args.method {
+    if let Some(m) = method {
         config.method = match m {
             MethodArg::RcvEst => Method::RcvEst,
             MethodArg::Thesis => Method::Thesis,
         };
     }
-    if let Some(l) = args.gps_latency {
+    if let Some(l) = gps_latency {
         config.gps.latency_s = Some(l);
     }
-    if args.no_smooth {
+    if no_smooth {
         config.smooth = false;
-    } else if args.smooth {
+    } else if smooth {
         config.smooth = true;
     }
     config
         .validate()
         .map_err(|m| anyhow::anyhow!("invalid configuration: {m}"))?;
+    Ok(config)
+}
+
+/// Checks the options and builds the library's settings.
+pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
+    let config = estimator_config(
+        args.config.as_deref(),
+        args.method,
+        args.gps_latency,
+        args.smooth,
+        args.no_smooth,
+    )?;
     let vehicle = Vehicle::by_name_or_file(&args.vehicle).context("reading --vehicle")?;
     let formats = crate::run::Formats {
         csv: true,

@@ -17,7 +17,7 @@ use clap::{Args, ValueEnum};
 use crate::cli::fuse::MethodArg;
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::config::{Config, Method};
+use crate::config::Config;
 use crate::io::ReadOptions;
 use crate::tune::{fmt_value, Objective, TuneReport, TuneSettings, PARAMS};
 use crate::vehicle::Vehicle;
@@ -104,26 +104,13 @@ pub struct TunePlan {
 
 /// Checks the options and builds the plan.
 pub fn plan(args: &TuneArgs) -> anyhow::Result<TunePlan> {
-    let mut base = match &args.config {
-        Some(p) => Config::from_file(p).context("reading --config")?,
-        None => Config::default(),
-    };
-    if let Some(m) = args.method {
-        base.method = match m {
-            MethodArg::RcvEst => Method::RcvEst,
-            MethodArg::Thesis => Method::Thesis,
-        };
-    }
-    if let Some(l) = args.gps_latency {
-        base.gps.latency_s = Some(l);
-    }
-    if args.no_smooth {
-        base.smooth = false;
-    } else if args.smooth {
-        base.smooth = true;
-    }
-    base.validate()
-        .map_err(|m| anyhow::anyhow!("invalid configuration: {m}"))?;
+    let base = crate::cli::fuse::estimator_config(
+        args.config.as_deref(),
+        args.method,
+        args.gps_latency,
+        args.smooth,
+        args.no_smooth,
+    )?;
     let vehicle = Vehicle::by_name_or_file(&args.vehicle).context("reading --vehicle")?;
     let objective = match (args.objective, &args.truth) {
         (Some(ObjectiveArg::Truth), None) => {
