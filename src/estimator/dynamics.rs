@@ -34,7 +34,7 @@
 use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 
 use crate::config::{Config, Method, VxMethod};
-use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, Prepared};
+use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, ImuIn, Prepared};
 use crate::estimator::vehicle_model::{Steer, VehicleModel};
 use crate::filter::smoother::{rts_smooth_gain, GainStep};
 use crate::filter::ukf::{StateSpace, Ukf};
@@ -512,8 +512,304 @@ impl HeldSteer {
     }
 }
 
+/// The dynamics UKF driven one sample at a time: the event loop of [`run`]
+/// as an online filter. Feed it the merged streams in time order (ties:
+/// steering, wheels, IMU, GPS) with, for wheel and steering samples, the
+/// stamp of the next IMU sample or fix (∞ when none follows), which decides
+/// whether the sample is held for the next prediction ([`HOLD_MAX_S`]).
+/// [`run`] is a loop over it, so the batch pass and a streamed one give the
+/// same numbers for the same samples. Without smoothing, [`DynFilter::imu`]
+/// returns the state of each IMU sample as it is processed; the GPS
+/// innovations gather in [`DynFilter::innovations`] (a streaming caller
+/// drains them).
+pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
+    model: &'a M,
+    cfg: &'a Config,
+    smooth: bool,
+    ukf: Ukf<N>,
+    u: Input,
+    /// Stamp of the last prediction, s.
+    t: f64,
+    held: HeldSteer,
+    /// Wheel samples (stamp, speeds in m/s) waiting for the next prediction.
+    pending: Vec<(f64, [f64; 4])>,
+    // Smoother bookkeeping: one gain-form step per prediction (closed when
+    // the prediction from it is made; the open one is the current state);
+    // each IMU row points at one, with the vx input of the row (all that
+    // `read` takes from the input).
+    steps: Vec<GainStep<N>>,
+    row_step: Vec<(u32, f64)>,
+    r_gyro: SMatrix<f64, 1, 1>,
+    h_gyro: SMatrix<f64, 1, N>,
+    r_ay: SMatrix<f64, 1, 1>,
+    r_wheel: SMatrix<f64, 4, 4>,
+    r_speed: SMatrix<f64, 1, 1>,
+    /// GPS course and speed innovations so far (in time order).
+    pub innovations: Vec<Innovation>,
+}
+
+impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
+    /// A filter at state and covariance `(x0, p0)`, starting at `t0` (s, the earliest stamp
+    /// of any stream), with the first wheel speeds (m/s) and first road-wheel
+    /// angles (rad) of the log as the initial inputs. `smooth` keeps what the
+    /// RTS pass needs; `capacity` (IMU samples, fixes) reserves it exactly.
+    pub fn new(
+        model: &'a M,
+        (x0, p0): (SVector<f64, N>, SMatrix<f64, N, N>),
+        cfg: &'a Config,
+        smooth: bool,
+        first: (Option<[f64; 4]>, Option<[f64; 4]>),
+        t0: f64,
+        capacity: (usize, usize),
+    ) -> Self {
+        let ukf = Ukf::new(x0, p0, &cfg.ukf);
+        let mut u = Input::default();
+        if let Some(w) = first.0 {
+            model.wheel_input(&mut u, &w, &ukf.x);
+        }
+        if let Some(d) = first.1 {
+            u.steer = Steer::new(&d);
+        }
+        let m = &cfg.measurement;
+        let mut steps = Vec::new();
+        let mut row_step = Vec::new();
+        if smooth {
+            steps.reserve(capacity.0 + capacity.1 + 2);
+            row_step.reserve(capacity.0);
+        }
+        DynFilter {
+            model,
+            cfg,
+            smooth,
+            ukf,
+            u,
+            t: t0,
+            held: HeldSteer::new(t0),
+            pending: Vec::new(),
+            steps,
+            row_step,
+            r_gyro: SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2)),
+            h_gyro: model.gyro_row(),
+            r_ay: SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2)),
+            r_wheel: SMatrix::<f64, 4, 4>::identity() * m.wheel_m_s.powi(2),
+            r_speed: SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2)),
+            innovations: Vec::new(),
+        }
+    }
+
+    /// Predicts from the last stamp to `te` with the held inputs, then
+    /// applies the pending wheel samples.
+    fn advance(&mut self, te: f64) {
+        let model = self.model;
+        let dt = te - self.t;
+        if dt > 0.0 {
+            let q = model.q(dt);
+            let up = Input {
+                steer: self.held.take(&self.u.steer, self.t, te),
+                vx: self.u.vx,
+            };
+            if self.smooth {
+                let before = (self.ukf.x, self.ukf.p);
+                let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
+                self.steps.push(match rec {
+                    Some(r) => GainStep::new(&before.0, &before.1, &r.x_pred, &r.p_pred, &r.cross),
+                    // Rejected prediction: the state carries over unchanged.
+                    None => GainStep::carried(&before.0),
+                });
+            } else {
+                self.ukf.predict_only(model, &q, |x| model.f(x, &up, dt));
+            }
+            self.t = te;
+        }
+        let uu = self.u;
+        for (_, v) in self.pending.drain(..) {
+            if model.h_wheels(&self.ukf.x, &uu).is_some() {
+                let z = Vector4::from_column_slice(&v);
+                self.ukf.update(
+                    model,
+                    &z,
+                    &self.r_wheel,
+                    |x| Vector4::from_column_slice(&model.h_wheels(x, &uu).unwrap_or([0.0; 4])),
+                    |a, b| a - b,
+                    None,
+                );
+            }
+        }
+    }
+
+    /// A steering sample at `te` (road-wheel angles, rad); `next_predict_t`:
+    /// stamp of the next IMU sample or fix, s.
+    pub fn steer(&mut self, te: f64, delta: &[f64; 4], next_predict_t: f64) {
+        if next_predict_t - te > HOLD_MAX_S {
+            // A gap: predict to this sample's own stamp first.
+            self.advance(te);
+        }
+        if te > self.t {
+            self.held.change(&self.u.steer, te);
+        }
+        self.u.steer = Steer::new(delta);
+    }
+
+    /// A wheel sample at `te` (speeds, m/s); `next_predict_t` as for [`Self::steer`].
+    pub fn wheels(&mut self, te: f64, v: &[f64; 4], next_predict_t: f64) {
+        if next_predict_t - te > HOLD_MAX_S {
+            self.advance(te);
+        }
+        self.model.wheel_input(&mut self.u, v, &self.ukf.x);
+        self.pending.push((te, *v));
+        if te - self.t <= next_predict_t - te {
+            // Nearer the last prediction than the next: update now,
+            // at the last prediction's stamp (no prediction of its own).
+            let now = self.t;
+            self.advance(now);
+        }
+    }
+
+    /// An IMU sample: predict to its stamp, update with gyro and lateral
+    /// accelerometer. Returns the state (forward filter only; None when smoothing).
+    pub fn imu(&mut self, s: &ImuIn) -> Option<DynState> {
+        self.advance(s.t);
+        let model = self.model;
+        let uu = self.u;
+        let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        self.ukf.update_linear(
+            model,
+            &Vector1::new(s.gz),
+            &self.h_gyro,
+            &self.r_gyro,
+            scalar,
+            None,
+        );
+        self.ukf.update(
+            model,
+            &Vector1::new(s.ay),
+            &self.r_ay,
+            |x| Vector1::new(model.h_ay(x, &uu)),
+            scalar,
+            None,
+        );
+        if self.smooth {
+            self.row_step.push((self.steps.len() as u32, self.u.vx));
+            None
+        } else {
+            Some(model.read(s.t, &self.ukf.x, &self.ukf.p, &self.u))
+        }
+    }
+
+    /// A GPS fix (already shifted by the latency): predict to its stamp,
+    /// update with course and speed above `min_speed_m_s`.
+    pub fn gps(&mut self, g: &GpsIn) {
+        self.advance(g.t);
+        let model = self.model;
+        let cfg = self.cfg;
+        let m = &cfg.measurement;
+        let uu = self.u;
+        let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        let angle = |a: &Vector1<f64>, b: &Vector1<f64>| Vector1::new(wrap(a[0] - b[0]));
+        let Some(speed) = g.speed else { return };
+        if speed < m.min_speed_m_s {
+            return;
+        }
+        if let Some(c) = g.course.filter(|_| cfg.gps.use_course) {
+            let sd = m.course_deg.to_radians().hypot(m.course_speed_m_s / speed);
+            let r = SMatrix::<f64, 1, 1>::new(sd * sd);
+            let o = self.ukf.update(
+                model,
+                &Vector1::new(c),
+                &r,
+                |x| Vector1::new(model.h_course(x, &uu)),
+                angle,
+                Some(cfg.gps.gate_nis_per_dof * 2.0),
+            );
+            self.innovations.push(Innovation {
+                t: g.t,
+                sensor: "gps_course",
+                nis: o.nis,
+                dof: 1,
+                accepted: o.accepted,
+                ln_det_s: o.ln_det_s,
+            });
+        }
+        if cfg.gps.use_speed && model.h_speed(&self.ukf.x, &uu).is_some() {
+            let o = self.ukf.update(
+                model,
+                &Vector1::new(speed),
+                &self.r_speed,
+                |x| Vector1::new(model.h_speed(x, &uu).unwrap_or(0.0)),
+                scalar,
+                Some(cfg.gps.gate_nis_per_dof * 2.0),
+            );
+            self.innovations.push(Innovation {
+                t: g.t,
+                sensor: "gps_speed",
+                nis: o.nis,
+                dof: 1,
+                accepted: o.accepted,
+                ln_det_s: o.ln_det_s,
+            });
+        }
+    }
+
+    /// The filter's counters: (covariance repairs, numerically rejected steps).
+    pub fn counters(&self) -> (u64, u64) {
+        (self.ukf.repairs, self.ukf.rejected)
+    }
+
+    /// Ends the pass: applies wheel samples after the last IMU sample and
+    /// fix, runs the RTS pass when smoothing (`imu_t`: the IMU stamps, s, in
+    /// order; unused without smoothing), and returns the counters, the
+    /// innovations not drained and, when smoothing, the smoothed states.
+    pub fn finish(mut self, imu_t: impl IntoIterator<Item = f64>) -> DynRun {
+        if !self.pending.is_empty() {
+            let te = self
+                .t
+                .max(self.pending.last().map(|p| p.0).unwrap_or(self.t));
+            self.advance(te);
+        }
+        let mut out = DynRun::default();
+        if self.smooth {
+            let model = self.model;
+            self.steps.push(GainStep::last(&self.ukf.x, &self.ukf.p));
+            rts_smooth_gain(
+                &mut self.steps,
+                |a, b| model.residual(a, b),
+                |a, b| model.add(a, b),
+            );
+            out.states.reserve_exact(self.row_step.len());
+            for (&(si, vx), t) in self.row_step.iter().zip(imu_t) {
+                let st = &self.steps[si as usize];
+                let uu = Input {
+                    steer: Steer::default(),
+                    vx,
+                };
+                out.states.push(model.read(t, &st.x, &st.a, &uu));
+            }
+        }
+        out.innovations = std::mem::take(&mut self.innovations);
+        out.repairs = self.ukf.repairs;
+        out.rejected_steps = self.ukf.rejected;
+        out
+    }
+
+    /// The current (filtered) state in layout-free form, at the last stamp.
+    pub fn state(&self) -> DynState {
+        self.model.read(self.t, &self.ukf.x, &self.ukf.p, &self.u)
+    }
+}
+
+/// The earliest stamp of the four streams, s (0 when all are empty).
+pub fn first_stamp(stamps: [Option<f64>; 4]) -> f64 {
+    let t = stamps.into_iter().flatten().fold(f64::INFINITY, f64::min);
+    if t.is_finite() {
+        t
+    } else {
+        0.0
+    }
+}
+
 /// Runs one dynamics pass (forward UKF, then the unscented RTS smoother when
-/// `smooth`), with GPS fixes already shifted by the latency.
+/// `smooth`), with GPS fixes already shifted by the latency: a loop of
+/// [`DynFilter`] over the merged streams.
 pub fn run<M: DynModel<N>, const N: usize>(
     model: &M,
     x0: SVector<f64, N>,
@@ -524,260 +820,44 @@ pub fn run<M: DynModel<N>, const N: usize>(
     smooth: bool,
 ) -> DynRun {
     let mut evs = Merge::new(prep, gps);
-    let mut ukf = Ukf::new(x0, p0, &cfg.ukf);
-    let mut u = Input::default();
-    if let Some(w) = prep.wheels.first() {
-        model.wheel_input(&mut u, &w.v, &ukf.x);
-    }
-    if let Some(s) = prep.steer.first() {
-        u.steer = Steer::new(&s.delta);
-    }
-    let m = &cfg.measurement;
-    let r_gyro = SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2));
-    let h_gyro = model.gyro_row();
-    let r_ay = SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2));
-    let r_wheel = SMatrix::<f64, 4, 4>::identity() * m.wheel_m_s.powi(2);
-    let r_speed = SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2));
-    let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
-    let angle = |a: &Vector1<f64>, b: &Vector1<f64>| Vector1::new(wrap(a[0] - b[0]));
-
-    let mut out = DynRun::default();
-    out.states.reserve(prep.imu.len());
-    // Smoother bookkeeping: one gain-form step per prediction (closed when
-    // the prediction from it is made; the open one is the current state);
-    // each IMU row points at one, with the vx input of the row (all that
-    // `read` takes from the input).
-    let mut steps: Vec<GainStep<N>> = Vec::new();
-    let mut row_step: Vec<(u32, f64)> = Vec::new();
-    if smooth {
-        steps.reserve(prep.imu.len() + gps.len() + 2);
-        row_step.reserve(prep.imu.len());
-    }
-    let mut t = [
+    let t0 = first_stamp([
         prep.steer.first().map(|s| s.t),
         prep.wheels.first().map(|s| s.t),
         prep.imu.first().map(|s| s.t),
         gps.first().map(|s| s.t),
-    ]
-    .into_iter()
-    .flatten()
-    .fold(f64::INFINITY, f64::min);
-    if !t.is_finite() {
-        t = 0.0;
+    ]);
+    let mut f = DynFilter::new(
+        model,
+        (x0, p0),
+        cfg,
+        smooth,
+        (
+            prep.wheels.first().map(|w| w.v),
+            prep.steer.first().map(|s| s.delta),
+        ),
+        t0,
+        (prep.imu.len(), gps.len()),
+    );
+    let mut states = Vec::new();
+    if !smooth {
+        states.reserve(prep.imu.len());
     }
-    let mut held = HeldSteer::new(t);
-    // Wheel samples waiting for the next prediction.
-    let mut pending: Vec<usize> = Vec::new();
-    // Predicts from t to te with the held inputs, then applies the pending
-    // wheel samples.
-    let advance = |ukf: &mut Ukf<N>,
-                   steps: &mut Vec<GainStep<N>>,
-                   t: &mut f64,
-                   te: f64,
-                   u: &Input,
-                   held: &mut HeldSteer,
-                   pending: &mut Vec<usize>| {
-        let dt = te - *t;
-        if dt > 0.0 {
-            let q = model.q(dt);
-            let up = Input {
-                steer: held.take(&u.steer, *t, te),
-                vx: u.vx,
-            };
-            if smooth {
-                let before = (ukf.x, ukf.p);
-                let rec = ukf.predict(model, &q, |x| model.f(x, &up, dt));
-                steps.push(match rec {
-                    Some(r) => GainStep::new(&before.0, &before.1, &r.x_pred, &r.p_pred, &r.cross),
-                    // Rejected prediction: the state carries over unchanged.
-                    None => GainStep::carried(&before.0),
-                });
-            } else {
-                ukf.predict_only(model, &q, |x| model.f(x, &up, dt));
-            }
-            *t = te;
-        }
-        for i in pending.drain(..) {
-            let v = prep.wheels[i].v;
-            let uu = *u;
-            if model.h_wheels(&ukf.x, &uu).is_some() {
-                let z = Vector4::from_column_slice(&v);
-                ukf.update(
-                    model,
-                    &z,
-                    &r_wheel,
-                    |x| Vector4::from_column_slice(&model.h_wheels(x, &uu).unwrap_or([0.0; 4])),
-                    |a, b| a - b,
-                    None,
-                );
-            }
-        }
-    };
     while let Some((te, ev)) = evs.next() {
         match ev {
-            Ev::Steer(i) => {
-                if evs.next_predict_t() - te > HOLD_MAX_S {
-                    // A gap: predict to this sample's own stamp first.
-                    advance(
-                        &mut ukf,
-                        &mut steps,
-                        &mut t,
-                        te,
-                        &u,
-                        &mut held,
-                        &mut pending,
-                    );
-                }
-                if te > t {
-                    held.change(&u.steer, te);
-                }
-                u.steer = Steer::new(&prep.steer[i].delta);
-            }
-            Ev::Wheels(i) => {
-                let v = prep.wheels[i].v;
-                if evs.next_predict_t() - te > HOLD_MAX_S {
-                    advance(
-                        &mut ukf,
-                        &mut steps,
-                        &mut t,
-                        te,
-                        &u,
-                        &mut held,
-                        &mut pending,
-                    );
-                }
-                model.wheel_input(&mut u, &v, &ukf.x);
-                pending.push(i);
-                if te - t <= evs.next_predict_t() - te {
-                    // Nearer the last prediction than the next: update now,
-                    // at the last prediction's stamp (no prediction of its own).
-                    let now = t;
-                    advance(
-                        &mut ukf,
-                        &mut steps,
-                        &mut t,
-                        now,
-                        &u,
-                        &mut held,
-                        &mut pending,
-                    );
-                }
-            }
+            Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
+            Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
             Ev::Imu(i) => {
-                advance(
-                    &mut ukf,
-                    &mut steps,
-                    &mut t,
-                    te,
-                    &u,
-                    &mut held,
-                    &mut pending,
-                );
-                let s = prep.imu[i];
-                let uu = u;
-                ukf.update_linear(model, &Vector1::new(s.gz), &h_gyro, &r_gyro, scalar, None);
-                ukf.update(
-                    model,
-                    &Vector1::new(s.ay),
-                    &r_ay,
-                    |x| Vector1::new(model.h_ay(x, &uu)),
-                    scalar,
-                    None,
-                );
-                if smooth {
-                    row_step.push((steps.len() as u32, u.vx));
-                } else {
-                    out.states.push(model.read(s.t, &ukf.x, &ukf.p, &u));
+                if let Some(s) = f.imu(&prep.imu[i]) {
+                    states.push(s);
                 }
             }
-            Ev::Gps(i) => {
-                advance(
-                    &mut ukf,
-                    &mut steps,
-                    &mut t,
-                    te,
-                    &u,
-                    &mut held,
-                    &mut pending,
-                );
-                let g = gps[i];
-                let uu = u;
-                let Some(speed) = g.speed else { continue };
-                if speed < m.min_speed_m_s {
-                    continue;
-                }
-                if let Some(c) = g.course.filter(|_| cfg.gps.use_course) {
-                    let sd = m.course_deg.to_radians().hypot(m.course_speed_m_s / speed);
-                    let r = SMatrix::<f64, 1, 1>::new(sd * sd);
-                    let o = ukf.update(
-                        model,
-                        &Vector1::new(c),
-                        &r,
-                        |x| Vector1::new(model.h_course(x, &uu)),
-                        angle,
-                        Some(cfg.gps.gate_nis_per_dof * 2.0),
-                    );
-                    out.innovations.push(Innovation {
-                        t: g.t,
-                        sensor: "gps_course",
-                        nis: o.nis,
-                        dof: 1,
-                        accepted: o.accepted,
-                        ln_det_s: o.ln_det_s,
-                    });
-                }
-                if cfg.gps.use_speed && model.h_speed(&ukf.x, &uu).is_some() {
-                    let o = ukf.update(
-                        model,
-                        &Vector1::new(speed),
-                        &r_speed,
-                        |x| Vector1::new(model.h_speed(x, &uu).unwrap_or(0.0)),
-                        scalar,
-                        Some(cfg.gps.gate_nis_per_dof * 2.0),
-                    );
-                    out.innovations.push(Innovation {
-                        t: g.t,
-                        sensor: "gps_speed",
-                        nis: o.nis,
-                        dof: 1,
-                        accepted: o.accepted,
-                        ln_det_s: o.ln_det_s,
-                    });
-                }
-            }
+            Ev::Gps(i) => f.gps(&gps[i]),
         }
     }
-    // Wheel samples after the last IMU sample and fix.
-    if !pending.is_empty() {
-        let te = t.max(pending.last().map(|&i| prep.wheels[i].t).unwrap_or(t));
-        advance(
-            &mut ukf,
-            &mut steps,
-            &mut t,
-            te,
-            &u,
-            &mut held,
-            &mut pending,
-        );
+    let mut out = f.finish(prep.imu.iter().map(|s| s.t));
+    if !smooth {
+        out.states = states;
     }
-    if smooth {
-        steps.push(GainStep::last(&ukf.x, &ukf.p));
-        rts_smooth_gain(
-            &mut steps,
-            |a, b| model.residual(a, b),
-            |a, b| model.add(a, b),
-        );
-        for (&(si, vx), imu) in row_step.iter().zip(&prep.imu) {
-            let st = &steps[si as usize];
-            let uu = Input {
-                steer: Steer::default(),
-                vx,
-            };
-            out.states.push(model.read(imu.t, &st.x, &st.a, &uu));
-        }
-    }
-    out.repairs = ukf.repairs;
-    out.rejected_steps = ukf.rejected;
     out
 }
 

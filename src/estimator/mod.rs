@@ -132,38 +132,11 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     };
     let navrun = nav::run(&dynrun.states, &gps, &nav_cfg, cfg.smooth);
 
-    let (sh, ch) = frame.heading0.sin_cos();
     let rows = dynrun
         .states
         .iter()
         .zip(navrun.en.iter().zip(&navrun.cov))
-        .map(|(s, (en, cov))| {
-            let (x, y) = frame.enu_to_local(en[0], en[1]);
-            let (lat, lon) = frame.to_geodetic(x, y);
-            // Rotate the ENU covariance into the Local frame: R = [[c, s], [−s, c]].
-            let (cee, cen, cnn) = (cov[0], cov[1], cov[2]);
-            let vxx = ch * ch * cee + 2.0 * ch * sh * cen + sh * sh * cnn;
-            let vyy = sh * sh * cee - 2.0 * ch * sh * cen + ch * ch * cnn;
-            let speed = s.vx.hypot(s.vy);
-            EstimateRow {
-                t: s.t,
-                x,
-                y,
-                lat,
-                lon,
-                yaw: crate::geo::wrap_pi(s.psi).to_degrees(),
-                vx: s.vx,
-                vy: s.vy,
-                yaw_rate: s.r,
-                beta: if speed > 0.5 { s.vy.atan2(s.vx) } else { 0.0 },
-                sd_x: vxx.max(0.0).sqrt(),
-                sd_y: vyy.max(0.0).sqrt(),
-                sd_yaw: s.sd_psi.to_degrees(),
-                sd_vx: s.sd_vx,
-                sd_vy: s.sd_vy,
-                sd_yaw_rate: s.sd_r,
-            }
-        })
+        .map(|(s, (en, cov))| estimate_row(&frame, s, en, cov))
         .collect();
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
@@ -205,6 +178,42 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         filter: filter_name(cfg),
         frame,
     })
+}
+
+/// The output row of one dynamics state `s` with its navigation position
+/// `en` (ENU, m) and covariance `cov` ([ee, en, nn], m²), in the Local frame.
+pub fn estimate_row(
+    frame: &crate::geo::LocalFrame,
+    s: &dynamics::DynState,
+    en: &[f64; 2],
+    cov: &[f64; 3],
+) -> EstimateRow {
+    let (sh, ch) = frame.heading0.sin_cos();
+    let (x, y) = frame.enu_to_local(en[0], en[1]);
+    let (lat, lon) = frame.to_geodetic(x, y);
+    // Rotate the ENU covariance into the Local frame: R = [[c, s], [−s, c]].
+    let (cee, cen, cnn) = (cov[0], cov[1], cov[2]);
+    let vxx = ch * ch * cee + 2.0 * ch * sh * cen + sh * sh * cnn;
+    let vyy = sh * sh * cee - 2.0 * ch * sh * cen + ch * ch * cnn;
+    let speed = s.vx.hypot(s.vy);
+    EstimateRow {
+        t: s.t,
+        x,
+        y,
+        lat,
+        lon,
+        yaw: crate::geo::wrap_pi(s.psi).to_degrees(),
+        vx: s.vx,
+        vy: s.vy,
+        yaw_rate: s.r,
+        beta: if speed > 0.5 { s.vy.atan2(s.vx) } else { 0.0 },
+        sd_x: vxx.max(0.0).sqrt(),
+        sd_y: vyy.max(0.0).sqrt(),
+        sd_yaw: s.sd_psi.to_degrees(),
+        sd_vx: s.sd_vx,
+        sd_vy: s.sd_vy,
+        sd_yaw_rate: s.sd_r,
+    }
 }
 
 /// A short description of the filter configuration, for the summary.

@@ -130,55 +130,102 @@ impl Nav<'_> {
     }
 }
 
-/// Runs the navigation KF over the dynamics states with GPS fixes already
-/// shifted by the latency; with `smooth`, the RTS backward pass follows.
-pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> NavRun {
-    let mut out = NavRun::default();
-    if states.is_empty() {
-        return out;
-    }
-    out.en.reserve_exact(states.len());
-    out.cov.reserve_exact(states.len());
-    out.bias.reserve_exact(states.len());
-    let mut gps: Vec<GpsIn> = gps.to_vec();
-    gps.sort_by(|a, b| a.t.total_cmp(&b.t));
-    let nav = &cfg.nav;
-    let (e0, n0) = gps.first().map(|g| (g.e, g.n)).unwrap_or((0.0, 0.0));
-    let sd0 = if gps.is_empty() {
-        0.0
-    } else {
-        nav.initial_sd_m
-    };
-    let bias_var = if nav.gps_bias {
-        nav.gps_bias_sd_m.powi(2)
-    } else {
-        1e-6
-    };
-    let p0 = Ms::from_diagonal(&Vs::from([
-        sd0 * sd0 + 1e-6,
-        sd0 * sd0 + 1e-6,
-        bias_var,
-        bias_var,
-        states[0].sd_psi.powi(2),
-    ]));
-    let mut h = SMatrix::<f64, 2, NS>::zeros();
-    h[(0, 0)] = 1.0;
-    h[(1, 1)] = 1.0;
-    if nav.gps_bias {
-        h[(0, 2)] = 1.0;
-        h[(1, 3)] = 1.0;
-    }
-    let mut f = Nav {
-        kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0]), p0),
-        cfg,
-        h,
-    };
-    let gate = cfg.gps.gate_nis_per_dof * 2.0;
-    let mut steps: Vec<SmootherStep<NS>> = Vec::new();
-    let mut row_step: Vec<usize> = Vec::with_capacity(states.len());
-    let push_step = |steps: &mut Vec<SmootherStep<NS>>, kf: &Kf<NS>| {
+/// The navigation KF's output at one dynamics state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavPoint {
+    /// ENU east, north, m.
+    pub en: [f64; 2],
+    /// Position covariance [ee, en, nn], m².
+    pub cov: [f64; 3],
+    /// GPS bias, m.
+    pub bias: [f64; 2],
+}
+
+/// The navigation KF driven one dynamics state at a time: the loop of
+/// [`run`] as an online filter ([`run`] is a loop over it, so both give the
+/// same numbers). [`NavFilter::step`] takes the next dynamics state with the
+/// fixes not yet used whose stamps are ≤ its own; the forward point comes
+/// back at once. Innovations and rejected fixes gather in [`NavFilter::out`]
+/// (a streaming caller drains `innovations`).
+pub struct NavFilter<'a> {
+    f: Nav<'a>,
+    smooth: bool,
+    gate: f64,
+    consecutive: usize,
+    /// The previous dynamics state (None before the first).
+    prev: Option<DynState>,
+    steps: Vec<SmootherStep<NS>>,
+    row_step: Vec<usize>,
+    /// Innovations, rejected fixes, log-likelihood, fixes used (and, after
+    /// [`NavFilter::finish`] with smoothing, the smoothed positions).
+    pub out: NavRun,
+}
+
+impl<'a> NavFilter<'a> {
+    /// A filter starting at the first fix's position `first_fix` (ENU, m;
+    /// None: no GPS in the log, start at 0 with σ 0) with the first dynamics
+    /// state's heading σ; `capacity`: dynamics states, for the smoother.
+    pub fn new(
+        cfg: &'a Config,
+        smooth: bool,
+        first_fix: Option<(f64, f64)>,
+        first_sd_psi: f64,
+        capacity: usize,
+    ) -> Self {
+        let nav = &cfg.nav;
+        let (e0, n0) = first_fix.unwrap_or((0.0, 0.0));
+        let sd0 = if first_fix.is_none() {
+            0.0
+        } else {
+            nav.initial_sd_m
+        };
+        let bias_var = if nav.gps_bias {
+            nav.gps_bias_sd_m.powi(2)
+        } else {
+            1e-6
+        };
+        let p0 = Ms::from_diagonal(&Vs::from([
+            sd0 * sd0 + 1e-6,
+            sd0 * sd0 + 1e-6,
+            bias_var,
+            bias_var,
+            first_sd_psi.powi(2),
+        ]));
+        let mut h = SMatrix::<f64, 2, NS>::zeros();
+        h[(0, 0)] = 1.0;
+        h[(1, 1)] = 1.0;
+        if nav.gps_bias {
+            h[(0, 2)] = 1.0;
+            h[(1, 3)] = 1.0;
+        }
+        let mut nf = NavFilter {
+            f: Nav {
+                kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0]), p0),
+                cfg,
+                h,
+            },
+            smooth,
+            gate: cfg.gps.gate_nis_per_dof * 2.0,
+            consecutive: 0,
+            prev: None,
+            steps: Vec::new(),
+            row_step: Vec::new(),
+            out: NavRun::default(),
+        };
         if smooth {
-            steps.push(SmootherStep {
+            nf.row_step.reserve_exact(capacity);
+            nf.out.en.reserve_exact(capacity);
+            nf.out.cov.reserve_exact(capacity);
+            nf.out.bias.reserve_exact(capacity);
+        }
+        nf.push_step();
+        nf
+    }
+
+    fn push_step(&mut self) {
+        if self.smooth {
+            let kf = &self.f.kf;
+            self.steps.push(SmootherStep {
                 x: kf.x,
                 p: kf.p,
                 x_pred: kf.x,
@@ -186,47 +233,52 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
                 cross: kf.p,
             });
         }
-    };
-    let mut consecutive = 0usize;
-    let mut gi = gps.partition_point(|g| g.t < states[0].t);
-    push_step(&mut steps, &f.kf);
-    let record = |out: &mut NavRun, kf: &Kf<NS>| {
-        out.en.push([kf.x[0], kf.x[1]]);
-        out.cov.push([kf.p[(0, 0)], kf.p[(0, 1)], kf.p[(1, 1)]]);
-        out.bias.push([kf.x[2], kf.x[3]]);
-    };
-    for k in 0..states.len() {
-        if k > 0 {
-            let (a, b) = (&states[k - 1], &states[k]);
+    }
+
+    /// The next dynamics state `b` with the fixes (shifted by the latency, in
+    /// time order) not yet used whose stamps are ≤ `b.t`; for the first
+    /// state, fixes are ignored (the batch [`run`] skips fixes before it).
+    /// Returns the filtered point at `b` (None when smoothing).
+    pub fn step<'g>(
+        &mut self,
+        b: &DynState,
+        fixes: impl IntoIterator<Item = &'g GpsIn>,
+    ) -> Option<NavPoint> {
+        let cfg = self.f.cfg;
+        let nav = &cfg.nav;
+        let gate = self.gate;
+        let smooth = self.smooth;
+        if let Some(a) = self.prev {
+            let a = &a;
             let mut t = a.t;
             // Fixes inside (t_{k-1}, t_k]: predict to each, update.
-            while gi < gps.len() && gps[gi].t <= b.t {
-                let g = gps[gi];
-                gi += 1;
-                let before = (f.kf.x, f.kf.p);
-                let fm = f.predict(a, b, g.t - t);
-                close_step(&mut steps, smooth, before, &fm, &f.kf);
-                push_step(&mut steps, &f.kf);
+            for g in fixes {
+                let before = (self.f.kf.x, self.f.kf.p);
+                let fm = self.f.predict(a, b, g.t - t);
+                close_step(&mut self.steps, smooth, before, &fm, &self.f.kf);
+                self.push_step();
                 t = g.t;
+                let f = &mut self.f;
+                let out = &mut self.out;
                 let sd = g.hacc.unwrap_or(cfg.gps.sigma_m).max(0.01);
                 let r = Matrix2::identity() * white_var(sd, nav);
                 let z = Vector2::new(g.e, g.n);
                 let mut o = f.kf.update(&z, &f.h, &r, Some(gate));
                 if !o.accepted && !o.numerical_failure {
-                    consecutive += 1;
-                    if consecutive > cfg.gps.max_consecutive_rejects {
+                    self.consecutive += 1;
+                    if self.consecutive > cfg.gps.max_consecutive_rejects {
                         // Re-acquire: the estimate, not the fixes, is off.
                         let nu = z - f.h * f.kf.x;
                         let extra = nu.norm_squared() + 4.0 * sd * sd;
                         f.kf.p[(0, 0)] += extra;
                         f.kf.p[(1, 1)] += extra;
                         o = f.kf.update(&z, &f.h, &r, None);
-                        consecutive = 0;
+                        self.consecutive = 0;
                     } else {
                         out.rejected.push(g.index);
                     }
                 } else if o.accepted {
-                    consecutive = 0;
+                    self.consecutive = 0;
                 }
                 let s = f.h * f.kf.p * f.h.transpose() + r;
                 let ld = s.determinant().max(1e-300).ln();
@@ -243,30 +295,89 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
                     ln_det_s: o.ln_det_s,
                 });
                 if smooth {
-                    let last = steps.len() - 1;
-                    steps[last].x = f.kf.x;
-                    steps[last].p = f.kf.p;
+                    let last = self.steps.len() - 1;
+                    self.steps[last].x = f.kf.x;
+                    self.steps[last].p = f.kf.p;
                 }
             }
-            let before = (f.kf.x, f.kf.p);
-            let fm = f.predict(a, b, b.t - t);
-            close_step(&mut steps, smooth, before, &fm, &f.kf);
-            push_step(&mut steps, &f.kf);
+            let before = (self.f.kf.x, self.f.kf.p);
+            let fm = self.f.predict(a, b, b.t - t);
+            close_step(&mut self.steps, smooth, before, &fm, &self.f.kf);
+            self.push_step();
         }
+        self.prev = Some(*b);
         if smooth {
-            row_step.push(steps.len() - 1);
+            self.row_step.push(self.steps.len() - 1);
+            None
         } else {
-            record(&mut out, &f.kf);
+            let kf = &self.f.kf;
+            Some(NavPoint {
+                en: [kf.x[0], kf.x[1]],
+                cov: [kf.p[(0, 0)], kf.p[(0, 1)], kf.p[(1, 1)]],
+                bias: [kf.x[2], kf.x[3]],
+            })
         }
     }
-    if smooth {
-        rts_smooth(&mut steps, |a, b| a - b, |a, b| a + b);
-        for &s in &row_step {
-            let st = &steps[s];
-            out.en.push([st.x[0], st.x[1]]);
-            out.cov.push([st.p[(0, 0)], st.p[(0, 1)], st.p[(1, 1)]]);
-            out.bias.push([st.x[2], st.x[3]]);
+
+    /// Ends the pass: with smoothing, runs the RTS pass and fills the
+    /// positions of [`NavRun`]; returns it.
+    pub fn finish(mut self) -> NavRun {
+        if self.smooth {
+            rts_smooth(&mut self.steps, |a, b| a - b, |a, b| a + b);
+            for &s in &self.row_step {
+                let st = &self.steps[s];
+                self.out.en.push([st.x[0], st.x[1]]);
+                self.out
+                    .cov
+                    .push([st.p[(0, 0)], st.p[(0, 1)], st.p[(1, 1)]]);
+                self.out.bias.push([st.x[2], st.x[3]]);
+            }
         }
+        self.out
+    }
+}
+
+/// Runs the navigation KF over the dynamics states with GPS fixes already
+/// shifted by the latency; with `smooth`, the RTS backward pass follows.
+/// A loop of [`NavFilter`].
+pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> NavRun {
+    if states.is_empty() {
+        return NavRun::default();
+    }
+    let mut gps: Vec<GpsIn> = gps.to_vec();
+    gps.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let mut f = NavFilter::new(
+        cfg,
+        smooth,
+        gps.first().map(|g| (g.e, g.n)),
+        states[0].sd_psi,
+        states.len(),
+    );
+    let (mut en, mut cov, mut bias) = (Vec::new(), Vec::new(), Vec::new());
+    if !smooth {
+        en.reserve_exact(states.len());
+        cov.reserve_exact(states.len());
+        bias.reserve_exact(states.len());
+    }
+    let mut gi = gps.partition_point(|g| g.t < states[0].t);
+    for (k, b) in states.iter().enumerate() {
+        let lo = gi;
+        if k > 0 {
+            while gi < gps.len() && gps[gi].t <= b.t {
+                gi += 1;
+            }
+        }
+        if let Some(p) = f.step(b, &gps[lo..gi]) {
+            en.push(p.en);
+            cov.push(p.cov);
+            bias.push(p.bias);
+        }
+    }
+    let mut out = f.finish();
+    if !smooth {
+        out.en = en;
+        out.cov = cov;
+        out.bias = bias;
     }
     out
 }
