@@ -85,6 +85,10 @@ pub struct Summary {
     /// Accuracy of the raw GPS fixes against the same reference.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cep_raw_gps: Option<Accuracy>,
+    /// How the run was made, when not the in-memory path: the streaming
+    /// forward path and what it does differently.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pipeline: Option<String>,
     pub version: String,
 }
 
@@ -143,6 +147,7 @@ pub fn summarize(
             .collect(),
         cep: None,
         cep_raw_gps: None,
+        pipeline: None,
         version: env!("CARGO_PKG_VERSION").to_string(),
     }
 }
@@ -207,10 +212,16 @@ pub fn score(
     Ok((est.accuracy, raw))
 }
 
-/// Reads one log, estimates, writes the outputs into `out_dir`; returns the summary.
-/// `score` adds the accuracy blocks when a reference is given (a hook for
-/// the metrics module: reference path, estimates, log → (estimate, raw GPS)).
+/// Reads one log, estimates, writes the outputs into `out_dir`; returns the
+/// summary. Streams ([`fuse_stream`]) when [`can_stream`], else reads the
+/// whole log into memory ([`fuse_log_in_memory`]).
 pub fn fuse_log(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
+    fuse_log_with(log_path, out_dir, s, Pipeline::Auto)
+}
+
+/// The in-memory `fuse`: reads the whole log, estimates, writes the outputs.
+/// `score` adds the accuracy blocks when a reference is given.
+pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
     let start = Instant::now();
     let out = |name: &str| out_dir.join(name);
     // Refuse early, before any work, if an output exists.
@@ -251,6 +262,814 @@ pub fn fuse_log(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Sum
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
     if let Some(reference) = &reference {
         let (c, raw) = score(reference, &est.rows, est.frame.heading0, &log)?;
+        summary.cep = Some(c);
+        summary.cep_raw_gps = raw;
+    }
+    summary.runtime_s = start.elapsed().as_secs_f64();
+    write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
+    Ok(summary)
+}
+
+// ---------------------------------------------------------------------------
+// The streaming forward path.
+
+/// Which pipeline [`fuse_log_with`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pipeline {
+    /// Stream when possible ([`can_stream`]), else in memory.
+    Auto,
+    /// Always read the whole log into memory (the batch path).
+    InMemory,
+}
+
+/// Length of the log prefix, s (from the first IMU sample), on which the
+/// streaming path estimates the GPS latency when it is not configured.
+pub const LATENCY_PREFIX_S: f64 = 300.0;
+
+/// Whether `fuse` streams this run: smoothing off, a CSV directory, and only
+/// `estimates.csv` asked for (MCAP/TUM outputs and the RTS smoothers need
+/// every row in memory, MCAP logs are read whole).
+pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
+    !s.config.smooth && log_path.is_dir() && !s.formats.mcap && !s.formats.tum
+}
+
+/// [`fuse_log`] with the pipeline chosen by the caller.
+pub fn fuse_log_with(
+    log_path: &Path,
+    out_dir: &Path,
+    s: &FuseSettings,
+    pipeline: Pipeline,
+) -> Result<Summary> {
+    if pipeline == Pipeline::Auto && can_stream(log_path, s) {
+        fuse_stream(log_path, out_dir, s)
+    } else {
+        fuse_log_in_memory(log_path, out_dir, s)
+    }
+}
+
+/// Time stamps of one stream seen one at a time: count, span, the exact
+/// median step (a count per distinct step, so the same value as sorting
+/// them all) and the steps longer than [`crate::io::checks::GAP_MIN_S`]
+/// (candidate gaps).
+#[derive(Default)]
+struct StampStats {
+    n: usize,
+    first: Option<f64>,
+    last: f64,
+    /// Step (its f64 bits: steps are ≥ 0, so the bits sort as the values) → count.
+    steps: std::collections::BTreeMap<u64, u64>,
+    /// (start, length) of the steps longer than GAP_MIN_S, s.
+    long: Vec<(f64, f64)>,
+}
+
+impl StampStats {
+    fn push(&mut self, t: f64) {
+        if self.first.is_some() {
+            let d = t - self.last;
+            *self.steps.entry(d.to_bits()).or_insert(0) += 1;
+            if d > crate::io::checks::GAP_MIN_S {
+                self.long.push((self.last, d));
+            }
+        } else {
+            self.first = Some(t);
+        }
+        self.last = t;
+        self.n += 1;
+    }
+
+    /// The k-th smallest step (0-based).
+    fn nth(&self, k: u64) -> f64 {
+        let mut seen = 0;
+        for (&bits, &c) in &self.steps {
+            seen += c;
+            if seen > k {
+                return f64::from_bits(bits);
+            }
+        }
+        0.0
+    }
+
+    /// As [`crate::io::checks::median_period`]: the upper median step.
+    fn median_period(&self) -> Option<f64> {
+        let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
+        Some(self.nth(m / 2))
+    }
+
+    /// As [`Log::rate_hz`].
+    fn rate_hz(&self) -> Option<f64> {
+        let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
+        let med = if m % 2 == 1 {
+            self.nth(m / 2)
+        } else {
+            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
+        };
+        (med > 0.0).then(|| 1.0 / med)
+    }
+
+    /// The gap warning of `finish_log` for this stream (same text).
+    fn gap_warning(&self, name: &str) -> Option<String> {
+        use crate::io::checks::{GAP_MIN_S, GAP_PERIODS};
+        let period = self.median_period()?;
+        let limit = (GAP_PERIODS * period).max(GAP_MIN_S);
+        let g: Vec<&(f64, f64)> = self.long.iter().filter(|(_, d)| *d > limit).collect();
+        if g.is_empty() {
+            return None;
+        }
+        let listed: Vec<String> = g
+            .iter()
+            .take(3)
+            .map(|(at, len)| format!("{len:.3} s from {at:.3} s"))
+            .collect();
+        let more = if g.len() > 3 {
+            format!(", and {} more", g.len() - 3)
+        } else {
+            String::new()
+        };
+        Some(format!(
+            "{name}: {} gap(s) longer than {GAP_PERIODS} × the median period of {period:.4} s: {}{more}",
+            g.len(),
+            listed.join(", ")
+        ))
+    }
+}
+
+/// Reads the first `LATENCY_PREFIX_S` of a CSV log directory (from its first
+/// IMU sample) into an ordinary [`Log`] (then `finish_log`).
+fn read_prefix(dir: &Path, s: &FuseSettings) -> Result<Log> {
+    let mut st = crate::io::csv::open_log_streams(dir, &s.read)?;
+    let t0 = st.imu.peek()?.map(|x| x.t).unwrap_or(0.0);
+    let end = t0 + LATENCY_PREFIX_S;
+    let mut log = Log {
+        source: dir.display().to_string(),
+        wheel_unit: st.wheel_unit,
+        ..Log::default()
+    };
+    macro_rules! take {
+        ($stream:expr, $into:expr) => {
+            while let Some(x) = $stream.peek()? {
+                if x.t > end {
+                    break;
+                }
+                if let Some(x) = $stream.next()? {
+                    $into.push(x);
+                }
+            }
+        };
+    }
+    take!(st.imu, log.imu);
+    take!(st.wheels, log.wheels);
+    take!(st.steering, log.steering);
+    if let Some(g) = st.gps.as_mut() {
+        take!(g, log.gps);
+    }
+    if let Some(r) = st.road.as_mut() {
+        take!(r, log.road);
+    }
+    crate::io::checks::finish_log(&mut log, dir)?;
+    Ok(log)
+}
+
+/// A fix in the ENU plane at the first fix (as `preprocess::prepare`).
+fn gps_in(
+    enu: &crate::geo::Enu,
+    h0: f64,
+    index: usize,
+    g: &crate::log::GpsFix,
+) -> crate::estimator::preprocess::GpsIn {
+    let [e, n, _] = enu.to_enu(g.lat, g.lon, h0);
+    crate::estimator::preprocess::GpsIn {
+        t: g.t,
+        index,
+        e,
+        n,
+        course: g.course.map(crate::geo::course_deg_to_enu_yaw),
+        speed: g.speed,
+        hacc: g.hacc,
+    }
+}
+
+/// The frame of the log: the first fix (ENU origin: lat, lon, h) and the
+/// initial heading, found by reading `gps.csv` once ahead (as
+/// `preprocess::initial_heading`: the first course at speed ≥ `min_speed`,
+/// else the first displacement beyond 5 m); stops at the first course.
+#[allow(clippy::type_complexity)]
+fn scan_gps(
+    dir: &Path,
+    s: &FuseSettings,
+) -> Result<
+    Option<(
+        (f64, f64, f64),
+        Option<f64>,
+        crate::estimator::preprocess::GpsIn,
+    )>,
+> {
+    let Some(mut g) = crate::io::csv::open_gps_stream(dir, &s.read)? else {
+        return Ok(None);
+    };
+    let min_speed = s.config.measurement.min_speed_m_s;
+    let Some(first) = g.next()? else {
+        return Ok(None);
+    };
+    let (lat0, lon0, h0) = (first.lat, first.lon, first.alt.unwrap_or(0.0));
+    let enu = crate::geo::Enu::new(lat0, lon0, h0);
+    let f0 = gps_in(&enu, h0, 0, &first);
+    let mut disp = None;
+    let mut fix = Some(first);
+    let mut i = 0;
+    while let Some(x) = fix {
+        let gi = gps_in(&enu, h0, i, &x);
+        if gi.speed.is_some_and(|v| v >= min_speed) && gi.course.is_some() {
+            return Ok(Some(((lat0, lon0, h0), gi.course, f0)));
+        }
+        if disp.is_none() && (gi.e - f0.e).hypot(gi.n - f0.n) > 5.0 {
+            disp = Some(crate::geo::wrap_pi((gi.n - f0.n).atan2(gi.e - f0.e)));
+        }
+        i += 1;
+        fix = g.next()?;
+    }
+    Ok(Some(((lat0, lon0, h0), disp, f0)))
+}
+
+/// Everything the streamed pass hands back for the summary.
+struct StreamOut {
+    last: crate::estimator::dynamics::DynState,
+    repairs: u64,
+    rejected_steps: u64,
+    rejected: Vec<(usize, f64)>,
+    nis: std::collections::BTreeMap<String, (f64, usize)>,
+    stats: [StampStats; 6],
+    bad: [(u64, Option<String>); 6],
+    dups: [u64; 6],
+}
+
+/// The streamed forward pass: reads the streams, runs [`DynFilter`] and
+/// [`NavFilter`] sample by sample, writes each row and innovation as it is
+/// produced.
+///
+/// [`DynFilter`]: crate::estimator::dynamics::DynFilter
+/// [`NavFilter`]: crate::estimator::nav::NavFilter
+#[allow(clippy::too_many_arguments)]
+fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
+    model: &M,
+    init: (nalgebra::SVector<f64, N>, nalgebra::SMatrix<f64, N, N>),
+    st: &mut crate::io::csv::LogStreams,
+    s: &FuseSettings,
+    frame: &crate::geo::LocalFrame,
+    origin: (
+        crate::geo::Enu,
+        f64,
+        Option<crate::estimator::preprocess::GpsIn>,
+    ),
+    latency: f64,
+    est_w: &mut dyn Write,
+    inn_w: &mut dyn Write,
+    paths: (&Path, &Path),
+) -> Result<StreamOut> {
+    use crate::estimator::dynamics::{first_stamp, DynFilter, DynState, Innovation};
+    use crate::estimator::nav::NavFilter;
+    use crate::estimator::preprocess::{ImuIn, SteerIn, WheelsIn};
+    use crate::log::WheelUnit;
+    let cfg = &s.config;
+    let vehicle = &s.vehicle;
+    let (enu, h0, first_fix) = origin;
+    let scale = match st.wheel_unit {
+        WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
+        WheelUnit::LinearMPerS => 1.0,
+    };
+    let mut stats: [StampStats; 6] = Default::default();
+    // Road bank window: the last sample at or before t and the next after.
+    let mut road_prev: Option<crate::log::RoadSample> = None;
+    let has_road = st.road.is_some();
+    let bank_at = |st: &mut crate::io::csv::LogStreams,
+                   prev: &mut Option<crate::log::RoadSample>,
+                   stats: &mut StampStats,
+                   t: f64|
+     -> Result<f64> {
+        let Some(road) = st.road.as_mut() else {
+            return Ok(cfg.road.bank_rad);
+        };
+        while let Some(r) = road.peek()? {
+            if r.t > t {
+                break;
+            }
+            if let Some(r) = road.next()? {
+                stats.push(r.t);
+                *prev = Some(r);
+            }
+        }
+        let next = road.peek()?.copied();
+        Ok(match (*prev, next) {
+            (Some(a), Some(b)) => {
+                let w = if b.t > a.t {
+                    (t - a.t) / (b.t - a.t)
+                } else {
+                    0.0
+                };
+                a.bank + w * (b.bank - a.bank)
+            }
+            (Some(a), None) => a.bank,
+            (None, Some(b)) => b.bank,
+            (None, None) => cfg.road.bank_rad,
+        })
+    };
+    let _ = has_road;
+    let gps_t = |st: &mut crate::io::csv::LogStreams| -> Result<f64> {
+        Ok(match st.gps.as_mut() {
+            Some(g) => g.peek()?.map(|x| x.t - latency).unwrap_or(f64::INFINITY),
+            None => f64::INFINITY,
+        })
+    };
+    let peek_t = |st: &mut crate::io::csv::LogStreams| -> Result<[f64; 4]> {
+        let inf = f64::INFINITY;
+        Ok([
+            st.steering.peek()?.map(|x| x.t).unwrap_or(inf),
+            st.wheels.peek()?.map(|x| x.t).unwrap_or(inf),
+            st.imu.peek()?.map(|x| x.t).unwrap_or(inf),
+            gps_t(st)?,
+        ])
+    };
+    let first_w = st.wheels.peek()?.map(|w| w.speed.map(|x| x * scale));
+    let first_s = st
+        .steering
+        .peek()?
+        .map(|x| vehicle.road_wheel_angles(&x.angle));
+    let p0 = peek_t(st)?;
+    let fin = |x: f64| x.is_finite().then_some(x);
+    let t0 = first_stamp([fin(p0[0]), fin(p0[1]), fin(p0[2]), fin(p0[3])]);
+    let mut dynf = DynFilter::new(model, init, cfg, false, (first_w, first_s), t0, (0, 0));
+    let nav_cfg = match cfg.method {
+        crate::config::Method::RcvEst => cfg.clone(),
+        crate::config::Method::Thesis => {
+            let mut c = cfg.clone();
+            c.nav.position_noise = cfg.thesis.position_noise;
+            c
+        }
+    };
+    let mut nav: Option<NavFilter> = None;
+    let mut pending: Option<DynState> = None;
+    let mut last = DynState::default();
+    let mut fixes: std::collections::VecDeque<crate::estimator::preprocess::GpsIn> =
+        Default::default();
+    let mut dyn_q: std::collections::VecDeque<Innovation> = Default::default();
+    let mut fix_t: Vec<f64> = Vec::new();
+    let mut rejected: Vec<(usize, f64)> = Vec::new();
+    let mut nis: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+    let mut line: Vec<u8> = Vec::with_capacity(256);
+    let (est_path, inn_path) = paths;
+    let mut emit = |i: &Innovation,
+                    nis: &mut std::collections::BTreeMap<String, (f64, usize)>|
+     -> Result<()> {
+        if i.nis.is_finite() {
+            writeln!(
+                inn_w,
+                "{:.6},{},{:.6},{},{}",
+                i.t,
+                i.sensor,
+                i.nis,
+                i.dof,
+                u8::from(i.accepted)
+            )
+            .map_err(|e| Error::io(inn_path, e))?;
+            if i.accepted {
+                let e = nis.entry(i.sensor.to_string()).or_default();
+                e.0 += i.nis;
+                e.1 += 1;
+            }
+        }
+        Ok(())
+    };
+    let first_en = first_fix.map(|g| (g.e, g.n));
+    // The navigation step of a dynamics state, once every fix up to its
+    // stamp is known; the row is written and the innovations up to its stamp.
+    let mut flush =
+        |b: DynState,
+         fixes: &mut std::collections::VecDeque<crate::estimator::preprocess::GpsIn>,
+         dyn_q: &mut std::collections::VecDeque<Innovation>,
+         nis: &mut std::collections::BTreeMap<String, (f64, usize)>,
+         rejected: &mut Vec<(usize, f64)>,
+         fix_t: &[f64]|
+         -> Result<()> {
+            let p = match &mut nav {
+                None => {
+                    let mut f = NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, 0);
+                    let p = f.step(&b, std::iter::empty());
+                    nav = Some(f);
+                    p
+                }
+                Some(f) => {
+                    let used: Vec<_> = fixes.drain(..).collect();
+                    f.step(&b, &used)
+                }
+            };
+            let Some(f) = nav.as_mut() else {
+                return Ok(());
+            };
+            for &i in &f.out.rejected {
+                rejected.push((i, fix_t.get(i).copied().unwrap_or(f64::NAN)));
+            }
+            f.out.rejected.clear();
+            let navi = std::mem::take(&mut f.out.innovations);
+            // Merge by time, the dynamics' first on ties (the batch path's stable sort).
+            let mut j = 0;
+            while let Some(d) = dyn_q.front() {
+                if d.t > b.t {
+                    break;
+                }
+                while j < navi.len() && navi[j].t < d.t {
+                    emit(&navi[j], nis)?;
+                    j += 1;
+                }
+                if let Some(d) = dyn_q.pop_front() {
+                    emit(&d, nis)?;
+                }
+            }
+            for n in &navi[j..] {
+                emit(n, nis)?;
+            }
+            if let Some(p) = p {
+                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov);
+                line.clear();
+                crate::io::estimates::push_row(&mut line, &row);
+                est_w.write_all(&line).map_err(|e| Error::io(est_path, e))?;
+            }
+            Ok(())
+        };
+    let mut gi = 0usize;
+    let mut seen_state = false;
+    loop {
+        let ts = peek_t(st)?;
+        let mut k = None;
+        let mut te = f64::INFINITY;
+        for (j, &t) in ts.iter().enumerate() {
+            if t < te {
+                te = t;
+                k = Some(j);
+            }
+        }
+        let Some(k) = k else { break };
+        if let Some(b) = pending {
+            if te > b.t {
+                pending = None;
+                flush(b, &mut fixes, &mut dyn_q, &mut nis, &mut rejected, &fix_t)?;
+            }
+        }
+        match k {
+            0 => {
+                let Some(x) = st.steering.next()? else { break };
+                stats[2].push(x.t);
+                let sx = SteerIn {
+                    t: x.t,
+                    delta: vehicle.road_wheel_angles(&x.angle),
+                };
+                let n = peek_t(st)?;
+                dynf.steer(sx.t, &sx.delta, n[2].min(n[3]));
+            }
+            1 => {
+                let Some(x) = st.wheels.next()? else { break };
+                stats[1].push(x.t);
+                let w = WheelsIn {
+                    t: x.t,
+                    v: x.speed.map(|v| v * scale),
+                };
+                let n = peek_t(st)?;
+                dynf.wheels(w.t, &w.v, n[2].min(n[3]));
+            }
+            2 => {
+                let Some(x) = st.imu.next()? else { break };
+                stats[0].push(x.t);
+                let bank = bank_at(st, &mut road_prev, &mut stats[4], x.t)?;
+                let imu = ImuIn {
+                    t: x.t,
+                    ay: x.ay - crate::vehicle::G * bank.sin(),
+                    gz: x.gz,
+                };
+                if let Some(b) = dynf.imu(&imu) {
+                    seen_state = true;
+                    last = b;
+                    pending = Some(b);
+                }
+            }
+            _ => {
+                let Some(g) = st.gps.as_mut() else { break };
+                let Some(x) = g.next()? else { break };
+                stats[3].push(x.t);
+                fix_t.push(x.t);
+                let mut gin = gps_in(&enu, h0, gi, &x);
+                gi += 1;
+                gin.t -= latency;
+                dynf.gps(&gin);
+                dyn_q.extend(dynf.innovations.drain(..));
+                // The batch navigation KF skips fixes before the first state.
+                if seen_state {
+                    fixes.push_back(gin);
+                }
+            }
+        }
+    }
+    if let Some(b) = pending.take() {
+        flush(b, &mut fixes, &mut dyn_q, &mut nis, &mut rejected, &fix_t)?;
+    }
+    while let Some(d) = dyn_q.pop_front() {
+        emit(&d, &mut nis)?;
+    }
+    // Road samples after the last IMU sample.
+    if let Some(road) = st.road.as_mut() {
+        while let Some(r) = road.next()? {
+            stats[4].push(r.t);
+        }
+    }
+    if let Some(tr) = st.truth.as_mut() {
+        while let Some(r) = tr.next()? {
+            stats[5].push(r.t);
+        }
+    }
+    let run = dynf.finish(std::iter::empty());
+    let bad = |b: u64, w: Option<String>| (b, w);
+    let file = |n: &str| s.read.mapping.file(n);
+    let mut badv: [(u64, Option<String>); 6] = Default::default();
+    badv[0] = bad(st.imu.bad, st.imu.bad_row_warning(&file(stream::IMU)));
+    badv[1] = bad(
+        st.wheels.bad,
+        st.wheels.bad_row_warning(&file(stream::WHEELS)),
+    );
+    badv[2] = bad(
+        st.steering.bad,
+        st.steering.bad_row_warning(&file(stream::STEERING)),
+    );
+    let mut dups = [
+        st.imu.duplicates,
+        st.wheels.duplicates,
+        st.steering.duplicates,
+        0,
+        0,
+        0,
+    ];
+    if let Some(g) = &st.gps {
+        badv[3] = bad(g.bad, g.bad_row_warning(&file(stream::GPS)));
+        dups[3] = g.duplicates;
+    }
+    if let Some(r) = &st.road {
+        badv[4] = bad(r.bad, r.bad_row_warning(&file(stream::ROAD)));
+        dups[4] = r.duplicates;
+    }
+    if let Some(r) = &st.truth {
+        badv[5] = bad(r.bad, r.bad_row_warning(&file(stream::TRUTH)));
+        dups[5] = r.duplicates;
+    }
+    Ok(StreamOut {
+        last,
+        repairs: run.repairs,
+        rejected_steps: run.rejected_steps,
+        rejected,
+        nis,
+        stats,
+        bad: badv,
+        dups,
+    })
+}
+
+/// The streaming `fuse` (smoothing off, CSV directory, `estimates.csv`
+/// only): rows and innovations are written as they are produced, so the
+/// memory does not grow with the log. Differences from the in-memory path,
+/// stated in `summary.json`'s `pipeline`: an unset GPS latency is estimated
+/// on the first [`LATENCY_PREFIX_S`] of the log; IMU clock jumps are not
+/// undone (that needs look-ahead); the overlap of the streams is checked at
+/// the end. With `--truth`, the accuracy is computed afterwards from
+/// `estimates.csv` read back (and `gps.csv` for the raw GPS): not streamed.
+pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
+    use crate::config::Method;
+    use crate::estimator::dynamics::{FullModel, ThesisModel};
+    let start = Instant::now();
+    let out = |name: &str| out_dir.join(name);
+    for name in [
+        files::ESTIMATES_CSV,
+        files::INNOVATIONS_CSV,
+        files::SUMMARY_JSON,
+    ] {
+        check_writable(&out(name), s.force)?;
+    }
+    let reference = match &s.truth {
+        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
+        None => None,
+    };
+    let cfg = &s.config;
+    let mut est_warnings: Vec<String> = Vec::new();
+    let mut pipeline =
+        String::from("streaming forward filter (CSV read row by row; IMU clock jumps not undone)");
+    let (latency, estimated_latency) = match cfg.gps.latency_s {
+        Some(l) => (l, None),
+        None => {
+            let prefix = read_prefix(log_path, s)?;
+            let mut c = cfg.clone();
+            c.smooth = false;
+            let e = crate::estimator::estimate(&prefix, &s.vehicle, &c)?;
+            if e.estimated.gps_latency_s.is_none() && !prefix.gps.is_empty() {
+                est_warnings.push(
+                    "the log has too little motion to estimate the GPS latency: 0 s used".into(),
+                );
+            }
+            pipeline.push_str(&format!(
+                "; GPS latency estimated on the first {LATENCY_PREFIX_S} s of the log"
+            ));
+            (e.gps_latency_s, e.estimated.gps_latency_s)
+        }
+    };
+    let scan = scan_gps(log_path, s)?;
+    let ((lat0, lon0, h0), heading0, first_fix) = match scan {
+        Some((o, h, f)) => (o, h, Some(f)),
+        None => ((0.0, 0.0, 0.0), None, None),
+    };
+    let frame = crate::geo::LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0));
+    let enu = crate::geo::Enu::new(lat0, lon0, h0);
+    let mut st = crate::io::csv::open_log_streams(log_path, &s.read)?;
+    let scale = match st.wheel_unit {
+        crate::log::WheelUnit::AngularRadPerS => s.vehicle.tyre_radius_m,
+        crate::log::WheelUnit::LinearMPerS => 1.0,
+    };
+    let vx0 = st
+        .wheels
+        .peek()?
+        .map(|w| crate::estimator::preprocess::wheel_mean(&w.speed.map(|x| x * scale)))
+        .unwrap_or(0.0);
+    let r0 = st.imu.peek()?.map(|x| x.gz).unwrap_or(0.0);
+    let psi0 = heading0.unwrap_or(0.0);
+    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
+    let (est_path, inn_path) = (out(files::ESTIMATES_CSV), out(files::INNOVATIONS_CSV));
+    let mut result: Option<StreamOut> = None;
+    crate::io::output::write_atomic(&est_path, s.force, |ew| {
+        writeln!(ew, "{}", crate::trajectory::ESTIMATE_COLUMNS.join(","))
+            .map_err(|e| Error::io(&est_path, e))?;
+        write_atomic(&inn_path, s.force, |iw| {
+            writeln!(iw, "t,sensor,nis,dof,accepted").map_err(|e| Error::io(&inn_path, e))?;
+            let origin = (enu, h0, first_fix);
+            let paths = (est_path.as_path(), inn_path.as_path());
+            let r = match cfg.method {
+                Method::RcvEst => {
+                    let m = FullModel::new(&s.vehicle, cfg);
+                    let init = FullModel::init(cfg, vx0, r0, psi0);
+                    stream_pass(&m, init, &mut st, s, &frame, origin, latency, ew, iw, paths)?
+                }
+                Method::Thesis => {
+                    let m = ThesisModel::new(&s.vehicle, cfg);
+                    let init = ThesisModel::init(cfg, r0, psi0);
+                    stream_pass(&m, init, &mut st, s, &frame, origin, latency, ew, iw, paths)?
+                }
+            };
+            if r.stats[0].n < 2 {
+                return Err(Error::BadLog {
+                    path: log_path.into(),
+                    message: "the estimator needs an IMU stream (imu.csv or /imu) with at least two samples".into(),
+                });
+            }
+            result = Some(r);
+            Ok(())
+        })
+    })?;
+    let Some(r) = result else {
+        return Err(Error::Other("the streamed pass gave no result".into()));
+    };
+    // Warnings in the in-memory path's order: reading, finish_log, estimator.
+    let names = stream::ALL;
+    let mut warnings = Vec::new();
+    for k in 0..3 {
+        if let Some(w) = &r.bad[k].1 {
+            warnings.push(w.clone());
+        }
+    }
+    warnings.extend(st.header_warnings.iter().cloned());
+    if st.gps.is_none() {
+        warnings.push(format!(
+            "no {}: no GPS fixes, dead reckoning only",
+            s.read.mapping.file(stream::GPS)
+        ));
+    }
+    for k in 3..6 {
+        if let Some(w) = &r.bad[k].1 {
+            warnings.push(w.clone());
+        }
+    }
+    for k in 0..6 {
+        if r.dups[k] > 0 {
+            warnings.push(format!(
+                "{}: dropped {} sample(s) repeating the previous timestamp exactly (kept the first)",
+                names[k], r.dups[k]
+            ));
+        }
+    }
+    for k in 0..5 {
+        if let Some(w) = r.stats[k].gap_warning(names[k]) {
+            warnings.push(w);
+        }
+    }
+    // Overlap of the sensor streams (finish_log's check, at the end here).
+    let spans: Vec<(&str, f64, f64)> = (0..5)
+        .filter_map(|k| Some((names[k], r.stats[k].first?, r.stats[k].last)))
+        .collect();
+    let late = spans.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
+    let early = spans.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2));
+    let lo = spans.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+    let hi = spans.iter().map(|x| x.2).fold(f64::NEG_INFINITY, f64::max);
+    if let (Some(ls), Some(ee)) = (late, early) {
+        if ls.1 > ee.2 {
+            let _ = std::fs::remove_file(&est_path);
+            let _ = std::fs::remove_file(&inn_path);
+            return Err(Error::BadLog {
+                path: log_path.into(),
+                message: format!(
+                    "streams do not overlap in time: `{}` starts at {:.3} s, after `{}` ends at {:.3} s",
+                    ls.0, ls.1, ee.0, ee.2
+                ),
+            });
+        }
+        let overlap = ee.2 - ls.1;
+        if hi > lo && overlap < 0.5 * (hi - lo) {
+            warnings.push(format!(
+                "the streams overlap for only {overlap:.3} s of the log's {:.3} s",
+                hi - lo
+            ));
+        }
+        if let Some(a) = r.stats[5].first {
+            let b = r.stats[5].last;
+            if b < lo || a > hi {
+                warnings.push(format!(
+                    "truth ({a:.3}–{b:.3} s) does not overlap the sensor streams ({lo:.3}–{hi:.3} s)"
+                ));
+            }
+        }
+    }
+    if r.stats[3].n == 0 {
+        est_warnings.insert(
+            0,
+            "no GPS: dead reckoning only, position from the start point".to_string(),
+        );
+    }
+    warnings.extend(est_warnings);
+    if r.repairs > 0 {
+        warnings.push(format!(
+            "{} covariance repairs in the dynamics UKF",
+            r.repairs
+        ));
+    }
+    if r.rejected_steps > 0 {
+        warnings.push(format!(
+            "{} dynamics steps rejected for numerical reasons",
+            r.rejected_steps
+        ));
+    }
+    let full = cfg.method == Method::RcvEst;
+    let estimated = Estimated {
+        gps_latency_s: estimated_latency,
+        wheel_scale: (full && cfg.states.wheel_scale).then_some(r.last.wheel_scale),
+        gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(r.last.gyro_bias),
+        ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(r.last.ay_bias),
+    };
+    let mut summary = Summary {
+        log: log_path.display().to_string(),
+        duration_s: if lo <= hi { hi - lo } else { 0.0 },
+        samples: (0..6)
+            .filter(|&k| r.stats[k].n > 0)
+            .map(|k| (names[k].to_string(), r.stats[k].n))
+            .collect(),
+        rates_hz: (0..6)
+            .filter_map(|k| {
+                r.stats[k]
+                    .rate_hz()
+                    .map(|x| (names[k].to_string(), (x * 1000.0).round() / 1000.0))
+            })
+            .collect(),
+        filter: crate::estimator::filter_name(cfg),
+        vehicle: s.vehicle.name.clone(),
+        config: cfg.clone(),
+        runtime_s: 0.0,
+        warnings,
+        rejected_fixes: r.rejected.len(),
+        rejected_fix_times_s: r.rejected.iter().map(|f| f.1).collect(),
+        estimated,
+        gps_latency_applied_s: latency,
+        nis_mean: r
+            .nis
+            .into_iter()
+            .map(|(k, (s, n))| (k, s / n.max(1) as f64))
+            .collect(),
+        cep: None,
+        cep_raw_gps: None,
+        pipeline: Some(pipeline),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    if let Some(reference) = &reference {
+        // Not streamed: the rows are read back, and the raw fixes.
+        let rows = crate::io::estimates::read_estimates_csv(&est_path)?;
+        let mut log = Log::default();
+        if let Some(mut g) = crate::io::csv::open_gps_stream(log_path, &s.read)? {
+            let mut prev = f64::NEG_INFINITY;
+            while let Some(x) = g.next()? {
+                if x.t != prev {
+                    log.gps.push(x);
+                }
+                prev = x.t;
+            }
+        }
+        let (c, raw) = score(reference, &rows, frame.heading0, &log)?;
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }

@@ -205,27 +205,27 @@ impl CsvInput {
             })
     }
 
-    /// Reads every data row with `parse`, checking the field count and that
-    /// time (`time_of` of a parsed row) does not go backwards.
-    fn rows<T>(
-        mut self,
+    /// Reads the next data row that parses (skipping bad ones with
+    /// `skip_bad_rows`, counted in `bad`), checking the field count and that
+    /// time (`time_of` of a parsed row) does not go below `previous`; None
+    /// at the end of the file. The one row step of [`CsvInput::rows`] and
+    /// [`CsvStream`].
+    #[allow(clippy::too_many_arguments)]
+    fn next_item<T>(
+        &mut self,
+        rec: &mut ::csv::ByteRecord,
         skip_bad_rows: bool,
-        mut parse: impl FnMut(&Row) -> Result<T>,
-        time_of: impl Fn(&T) -> f64,
-    ) -> Result<Rows<T>> {
+        parse: &mut impl FnMut(&Row) -> Result<T>,
+        time_of: &impl Fn(&T) -> f64,
+        previous: &mut f64,
+        bad: &mut u64,
+        first_bad: &mut Option<String>,
+    ) -> Result<Option<T>> {
         let info = &self.info;
         let n = info.headers.len();
-        let size = self.size;
-        let mut out = Rows {
-            items: Vec::with_capacity((size / 48).min(1 << 24) as usize),
-            bad: 0,
-            first_bad: None,
-        };
-        let mut rec = ::csv::ByteRecord::new();
-        let mut previous = f64::NEG_INFINITY;
         while self
             .reader
-            .read_byte_record(&mut rec)
+            .read_byte_record(rec)
             .map_err(|e| csv_error(&info.path, e))?
         {
             let line = rec.position().map(|p| p.line()).unwrap_or(0);
@@ -236,18 +236,13 @@ impl CsvInput {
                     message: format!("{} fields, but the header has {n}", rec.len()),
                 })
             } else {
-                parse(&Row {
-                    rec: &rec,
-                    line,
-                    info,
-                })
-                .and_then(|v| {
+                parse(&Row { rec, line, info }).and_then(|v| {
                     let t = time_of(&v);
-                    if t < previous {
+                    if t < *previous {
                         Err(Error::TimeBackwards {
                             path: info.path.clone(),
                             line,
-                            previous,
+                            previous: *previous,
                             t,
                         })
                     } else {
@@ -257,31 +252,276 @@ impl CsvInput {
             };
             match result {
                 Ok(v) => {
-                    previous = time_of(&v);
-                    out.items.push(v);
+                    *previous = time_of(&v);
+                    return Ok(Some(v));
                 }
                 Err(e) if skip_bad_rows => {
-                    out.bad += 1;
-                    if out.first_bad.is_none() {
-                        out.first_bad = Some(e.to_string());
+                    *bad += 1;
+                    if first_bad.is_none() {
+                        *first_bad = Some(e.to_string());
                     }
                 }
                 Err(e) => return Err(e),
             }
         }
+        Ok(None)
+    }
+
+    /// Reads every data row with `parse`, checking the field count and that
+    /// time (`time_of` of a parsed row) does not go backwards.
+    fn rows<T>(
+        mut self,
+        skip_bad_rows: bool,
+        mut parse: impl FnMut(&Row) -> Result<T>,
+        time_of: impl Fn(&T) -> f64,
+    ) -> Result<Rows<T>> {
+        let size = self.size;
+        let mut out = Rows {
+            items: Vec::with_capacity((size / 48).min(1 << 24) as usize),
+            bad: 0,
+            first_bad: None,
+        };
+        let mut rec = ::csv::ByteRecord::new();
+        let mut previous = f64::NEG_INFINITY;
+        while let Some(v) = self.next_item(
+            &mut rec,
+            skip_bad_rows,
+            &mut parse,
+            &time_of,
+            &mut previous,
+            &mut out.bad,
+            &mut out.first_bad,
+        )? {
+            out.items.push(v);
+        }
         if out.items.is_empty() {
-            return Err(match out.first_bad {
-                Some(first) => Error::BadLog {
-                    path: info.path.clone(),
-                    message: format!("every data row is bad (first: {first})"),
-                },
-                None => Error::Empty {
-                    path: info.path.clone(),
-                },
-            });
+            return Err(no_rows(&self.info.path, out.first_bad));
         }
         Ok(out)
     }
+}
+
+/// The error of a file without (good) data rows.
+fn no_rows(path: &Path, first_bad: Option<String>) -> Error {
+    match first_bad {
+        Some(first) => Error::BadLog {
+            path: path.into(),
+            message: format!("every data row is bad (first: {first})"),
+        },
+        None => Error::Empty { path: path.into() },
+    }
+}
+
+/// A row parser of one stream.
+type Parser<T> = Box<dyn FnMut(&Row) -> Result<T>>;
+
+/// One CSV stream read a row at a time (for the streaming `fuse` path):
+/// the same header-driven parsing, units, mapping, `skip_bad_rows` and
+/// errors as [`read_log_dir`], and of [`crate::io::checks::finish_log`] the
+/// local checks: exact repeats of the previous kept stamp are dropped and
+/// counted ([`CsvStream::duplicates`]). A file without good rows is the
+/// same error as in [`read_log_dir`], raised at its end.
+pub struct CsvStream<T> {
+    input: CsvInput,
+    parse: Parser<T>,
+    time_of: fn(&T) -> f64,
+    skip: bool,
+    rec: ::csv::ByteRecord,
+    previous: f64,
+    /// Rows skipped (with `skip_bad_rows`).
+    pub bad: u64,
+    first_bad: Option<String>,
+    /// Exact repeats of the previous stamp dropped.
+    pub duplicates: u64,
+    /// Samples given out.
+    pub count: u64,
+    peeked: Option<T>,
+    done: bool,
+}
+
+impl<T: Copy> CsvStream<T> {
+    fn new(input: CsvInput, parse: Parser<T>, time_of: fn(&T) -> f64, skip: bool) -> Self {
+        CsvStream {
+            input,
+            parse,
+            time_of,
+            skip,
+            rec: ::csv::ByteRecord::new(),
+            previous: f64::NEG_INFINITY,
+            bad: 0,
+            first_bad: None,
+            duplicates: 0,
+            count: 0,
+            peeked: None,
+            done: false,
+        }
+    }
+
+    fn read(&mut self) -> Result<Option<T>> {
+        if self.done {
+            return Ok(None);
+        }
+        loop {
+            let last = self.previous;
+            let had = self.count > 0 || self.peeked.is_some();
+            let item = self.input.next_item(
+                &mut self.rec,
+                self.skip,
+                &mut self.parse,
+                &self.time_of,
+                &mut self.previous,
+                &mut self.bad,
+                &mut self.first_bad,
+            )?;
+            match item {
+                Some(v) if had && (self.time_of)(&v) == last => self.duplicates += 1,
+                Some(v) => return Ok(Some(v)),
+                None => {
+                    self.done = true;
+                    if !had {
+                        return Err(no_rows(&self.input.info.path, self.first_bad.take()));
+                    }
+                    return Ok(None);
+                }
+            }
+        }
+    }
+
+    /// The next sample without taking it.
+    pub fn peek(&mut self) -> Result<Option<&T>> {
+        if self.peeked.is_none() {
+            self.peeked = self.read()?;
+        }
+        Ok(self.peeked.as_ref())
+    }
+
+    /// Takes the next sample.
+    #[allow(clippy::should_implement_trait)]
+    pub fn next(&mut self) -> Result<Option<T>> {
+        let v = match self.peeked.take() {
+            Some(v) => Some(v),
+            None => self.read()?,
+        };
+        if v.is_some() {
+            self.count += 1;
+        }
+        Ok(v)
+    }
+
+    /// The skipped-row warning of this stream (as [`read_log_dir`] gives it), if any.
+    pub fn bad_row_warning(&self, file: &str) -> Option<String> {
+        (self.bad > 0).then(|| {
+            format!(
+                "{file}: skipped {} bad row(s) (first: {})",
+                self.bad,
+                self.first_bad.as_deref().unwrap_or("?")
+            )
+        })
+    }
+}
+
+/// The streams of a CSV log directory, opened for reading a row at a time.
+pub struct LogStreams {
+    pub imu: CsvStream<ImuSample>,
+    pub wheel_unit: WheelUnit,
+    pub wheels: CsvStream<WheelSample>,
+    pub steering: CsvStream<SteeringSample>,
+    pub gps: Option<CsvStream<GpsFix>>,
+    pub road: Option<CsvStream<RoadSample>>,
+    pub truth: Option<CsvStream<RefSample>>,
+    /// Warnings of the headers (both unit columns, ...), in [`read_log_dir`]'s order.
+    pub header_warnings: Vec<String>,
+}
+
+/// Opens the streams of a CSV log directory (headers read and checked, no
+/// data row yet), as [`read_log_dir`] would read them.
+pub fn open_log_streams(dir: &Path, opts: &ReadOptions) -> Result<LogStreams> {
+    if !dir.is_dir() {
+        return Err(Error::MissingFile { path: dir.into() });
+    }
+    let m = &opts.mapping;
+    let skip = opts.skip_bad_rows;
+    let open = |name: &'static str, required: bool| -> Result<Option<CsvInput>> {
+        let path = dir.join(m.file(name));
+        if required || path.exists() {
+            CsvInput::open(&path, name).map(Some)
+        } else {
+            Ok(None)
+        }
+    };
+    let need = |name: &'static str| -> Result<CsvInput> {
+        open(name, true)?.ok_or_else(|| Error::MissingFile {
+            path: dir.join(m.file(name)),
+        })
+    };
+    let input = need(stream::IMU)?;
+    let p = imu_parser(&input, m)?;
+    let imu = CsvStream::new(input, Box::new(p), |s: &ImuSample| s.t, skip);
+    let mut header_warnings = Vec::new();
+    let input = need(stream::WHEELS)?;
+    let (wheel_unit, p) = wheels_parser(&input, m, &mut header_warnings)?;
+    let wheels = CsvStream::new(input, Box::new(p), |s: &WheelSample| s.t, skip);
+    let input = need(stream::STEERING)?;
+    let p = steering_parser(&input, m, &mut header_warnings)?;
+    let steering = CsvStream::new(input, p, |s: &SteeringSample| s.t, skip);
+    let gps = match open(stream::GPS, false)? {
+        Some(input) => {
+            let p = gps_parser(&input, m)?;
+            Some(CsvStream::new(input, Box::new(p), |s: &GpsFix| s.t, skip))
+        }
+        None => None,
+    };
+    let road = match open(stream::ROAD, false)? {
+        Some(input) => {
+            let p = road_parser(&input, m)?;
+            Some(CsvStream::new(
+                input,
+                Box::new(p),
+                |s: &RoadSample| s.t,
+                skip,
+            ))
+        }
+        None => None,
+    };
+    let truth = match open(stream::TRUTH, false)? {
+        Some(input) => {
+            let p = truth_parser(&input, m)?;
+            Some(CsvStream::new(
+                input,
+                Box::new(p),
+                |s: &RefSample| s.t,
+                skip,
+            ))
+        }
+        None => None,
+    };
+    Ok(LogStreams {
+        imu,
+        wheel_unit,
+        wheels,
+        steering,
+        gps,
+        road,
+        truth,
+        header_warnings,
+    })
+}
+
+/// Opens only the GPS stream of a CSV log directory (None when absent).
+pub fn open_gps_stream(dir: &Path, opts: &ReadOptions) -> Result<Option<CsvStream<GpsFix>>> {
+    let m = &opts.mapping;
+    let path = dir.join(m.file(stream::GPS));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let input = CsvInput::open(&path, stream::GPS)?;
+    let p = gps_parser(&input, m)?;
+    Ok(Some(CsvStream::new(
+        input,
+        Box::new(p),
+        |s: &GpsFix| s.t,
+        opts.skip_bad_rows,
+    )))
 }
 
 impl Info {
@@ -359,6 +599,14 @@ fn note_bad<T>(log: &mut Log, name: &str, file: &str, rows: &Rows<T>) {
 }
 
 fn read_imu(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<ImuSample>> {
+    let p = imu_parser(&input, m)?;
+    input.rows(skip, p, |s| s.t)
+}
+
+fn imu_parser(
+    input: &CsvInput,
+    m: &Mapping,
+) -> Result<impl FnMut(&Row) -> Result<ImuSample> + 'static> {
     let t = input.require(m, "t")?;
     let ay = input.require(m, "ay")?;
     let gz = input.require(m, "gz")?;
@@ -366,21 +614,17 @@ fn read_imu(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<ImuSample>>
     let az = input.find(m, "az")?;
     let gx = input.find(m, "gx")?;
     let gy = input.find(m, "gy")?;
-    input.rows(
-        skip,
-        |r| {
-            Ok(ImuSample {
-                t: r.get(t)?,
-                ax: r.opt(ax)?,
-                ay: r.get(ay)?,
-                az: r.opt(az)?,
-                gx: r.opt(gx)?,
-                gy: r.opt(gy)?,
-                gz: r.get(gz)?,
-            })
-        },
-        |s| s.t,
-    )
+    Ok(move |r: &Row| {
+        Ok(ImuSample {
+            t: r.get(t)?,
+            ax: r.opt(ax)?,
+            ay: r.get(ay)?,
+            az: r.opt(az)?,
+            gx: r.opt(gx)?,
+            gy: r.opt(gy)?,
+            gz: r.get(gz)?,
+        })
+    })
 }
 
 const WHEEL_W: [&str; 4] = ["w_fl", "w_fr", "w_rl", "w_rr"];
@@ -405,9 +649,21 @@ fn read_wheels(
     skip: bool,
     warnings: &mut Vec<String>,
 ) -> Result<(WheelUnit, Rows<WheelSample>)> {
+    let (unit, p) = wheels_parser(&input, m, warnings)?;
+    let rows = input.rows(skip, p, |s| s.t)?;
+    Ok((unit, rows))
+}
+
+type WheelsParser = (WheelUnit, Box<dyn FnMut(&Row) -> Result<WheelSample>>);
+
+fn wheels_parser(
+    input: &CsvInput,
+    m: &Mapping,
+    warnings: &mut Vec<String>,
+) -> Result<WheelsParser> {
     let t = input.require(m, "t")?;
-    let w = find4(&input, m, WHEEL_W)?;
-    let v = find4(&input, m, WHEEL_V)?;
+    let w = find4(input, m, WHEEL_W)?;
+    let v = find4(input, m, WHEEL_V)?;
     let (unit, cols) = match (all4(&w), all4(&v)) {
         (Some(w), v) => {
             if v.is_some() {
@@ -439,9 +695,9 @@ fn read_wheels(
             });
         }
     };
-    let rows = input.rows(
-        skip,
-        |r| {
+    Ok((
+        unit,
+        Box::new(move |r: &Row| {
             Ok(WheelSample {
                 t: r.get(t)?,
                 speed: [
@@ -451,10 +707,8 @@ fn read_wheels(
                     r.get(cols[3])?,
                 ],
             })
-        },
-        |s| s.t,
-    )?;
-    Ok((unit, rows))
+        }),
+    ))
 }
 
 fn read_steering(
@@ -463,8 +717,17 @@ fn read_steering(
     skip: bool,
     warnings: &mut Vec<String>,
 ) -> Result<Rows<SteeringSample>> {
+    let p = steering_parser(&input, m, warnings)?;
+    input.rows(skip, p, |s| s.t)
+}
+
+fn steering_parser(
+    input: &CsvInput,
+    m: &Mapping,
+    warnings: &mut Vec<String>,
+) -> Result<Parser<SteeringSample>> {
     let t = input.require(m, "t")?;
-    let d = find4(&input, m, ["d_fl", "d_fr", "d_rl", "d_rr"])?;
+    let d = find4(input, m, ["d_fl", "d_fr", "d_rl", "d_rr"])?;
     let sw = input.find(m, "sw")?;
     match (d[0], d[1], sw) {
         (Some(fl), Some(fr), sw) => {
@@ -475,33 +738,20 @@ fn read_steering(
                 ));
             }
             let (rl, rr) = (d[2], d[3]);
-            input.rows(
-                skip,
-                |r| {
-                    let rear = |c: Option<Col>| c.map_or(Ok(0.0), |c| r.get(c));
-                    Ok(SteeringSample {
-                        t: r.get(t)?,
-                        angle: SteerAngle::RoadWheels([
-                            r.get(fl)?,
-                            r.get(fr)?,
-                            rear(rl)?,
-                            rear(rr)?,
-                        ]),
-                    })
-                },
-                |s| s.t,
-            )
-        }
-        (_, _, Some(sw)) => input.rows(
-            skip,
-            |r| {
+            Ok(Box::new(move |r: &Row| {
+                let rear = |c: Option<Col>| c.map_or(Ok(0.0), |c| r.get(c));
                 Ok(SteeringSample {
                     t: r.get(t)?,
-                    angle: SteerAngle::SteeringWheel(r.get(sw)?),
+                    angle: SteerAngle::RoadWheels([r.get(fl)?, r.get(fr)?, rear(rl)?, rear(rr)?]),
                 })
-            },
-            |s| s.t,
-        ),
+            }))
+        }
+        (_, _, Some(sw)) => Ok(Box::new(move |r: &Row| {
+            Ok(SteeringSample {
+                t: r.get(t)?,
+                angle: SteerAngle::SteeringWheel(r.get(sw)?),
+            })
+        })),
         (fl, _, None) => Err(Error::MissingColumn {
             path: input.info.path.clone(),
             column: if fl.is_some() {
@@ -516,6 +766,14 @@ fn read_steering(
 }
 
 fn read_gps(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<GpsFix>> {
+    let p = gps_parser(&input, m)?;
+    input.rows(skip, p, |s| s.t)
+}
+
+fn gps_parser(
+    input: &CsvInput,
+    m: &Mapping,
+) -> Result<impl FnMut(&Row) -> Result<GpsFix> + 'static> {
     let t = input.require(m, "t")?;
     let lat = input.require(m, "lat")?;
     let lon = input.require(m, "lon")?;
@@ -523,47 +781,55 @@ fn read_gps(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<GpsFix>> {
     let course = input.find(m, "course")?;
     let speed = input.find(m, "speed")?;
     let hacc = input.find(m, "hacc")?;
-    input.rows(
-        skip,
-        |r| {
-            let hacc = match (hacc, r.opt(hacc)?) {
-                (Some(c), Some(h)) if h < 0.0 => {
-                    return Err(r.bad(c, format!("accuracy {h} is negative")))
-                }
-                (_, h) => h,
-            };
-            Ok(GpsFix {
-                t: r.get(t)?,
-                lat: r.get_in(lat, -90.0, 90.0, "latitude")?,
-                lon: r.get_in(lon, -180.0, 180.0, "longitude")?,
-                alt: r.opt(alt)?,
-                course: r.opt(course)?,
-                speed: r.opt(speed)?,
-                hacc,
-            })
-        },
-        |s| s.t,
-    )
+    Ok(move |r: &Row| {
+        let hacc = match (hacc, r.opt(hacc)?) {
+            (Some(c), Some(h)) if h < 0.0 => {
+                return Err(r.bad(c, format!("accuracy {h} is negative")))
+            }
+            (_, h) => h,
+        };
+        Ok(GpsFix {
+            t: r.get(t)?,
+            lat: r.get_in(lat, -90.0, 90.0, "latitude")?,
+            lon: r.get_in(lon, -180.0, 180.0, "longitude")?,
+            alt: r.opt(alt)?,
+            course: r.opt(course)?,
+            speed: r.opt(speed)?,
+            hacc,
+        })
+    })
 }
 
 fn read_road(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<RoadSample>> {
+    let p = road_parser(&input, m)?;
+    input.rows(skip, p, |s| s.t)
+}
+
+fn road_parser(
+    input: &CsvInput,
+    m: &Mapping,
+) -> Result<impl FnMut(&Row) -> Result<RoadSample> + 'static> {
     let t = input.require(m, "t")?;
     let bank = input.require(m, "bank")?;
     let slope = input.require(m, "slope")?;
-    input.rows(
-        skip,
-        |r| {
-            Ok(RoadSample {
-                t: r.get(t)?,
-                bank: r.get(bank)?,
-                slope: r.get(slope)?,
-            })
-        },
-        |s| s.t,
-    )
+    Ok(move |r: &Row| {
+        Ok(RoadSample {
+            t: r.get(t)?,
+            bank: r.get(bank)?,
+            slope: r.get(slope)?,
+        })
+    })
 }
 
 fn read_truth(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<RefSample>> {
+    let p = truth_parser(&input, m)?;
+    input.rows(skip, p, |s| s.t)
+}
+
+fn truth_parser(
+    input: &CsvInput,
+    m: &Mapping,
+) -> Result<impl FnMut(&Row) -> Result<RefSample> + 'static> {
     let t = input.require(m, "t")?;
     let lat = input.require(m, "lat")?;
     let lon = input.require(m, "lon")?;
@@ -572,22 +838,18 @@ fn read_truth(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<RefSample
     let vy = input.find(m, "vy")?;
     let yaw = input.find(m, "yaw")?;
     let yaw_rate = input.find(m, "yaw_rate")?;
-    input.rows(
-        skip,
-        |r| {
-            Ok(RefSample {
-                t: r.get(t)?,
-                lat: r.get_in(lat, -90.0, 90.0, "latitude")?,
-                lon: r.get_in(lon, -180.0, 180.0, "longitude")?,
-                alt: r.opt(alt)?,
-                vx: r.opt(vx)?,
-                vy: r.opt(vy)?,
-                yaw: r.opt(yaw)?,
-                yaw_rate: r.opt(yaw_rate)?,
-            })
-        },
-        |s| s.t,
-    )
+    Ok(move |r: &Row| {
+        Ok(RefSample {
+            t: r.get(t)?,
+            lat: r.get_in(lat, -90.0, 90.0, "latitude")?,
+            lon: r.get_in(lon, -180.0, 180.0, "longitude")?,
+            alt: r.opt(alt)?,
+            vx: r.opt(vx)?,
+            vy: r.opt(vy)?,
+            yaw: r.opt(yaw)?,
+            yaw_rate: r.opt(yaw_rate)?,
+        })
+    })
 }
 
 /// Reads a directory of per-stream CSV files into a [`Log`] (SPEC section

@@ -12,4 +12,5 @@ mod fuse;
 mod mcap;
 mod plot;
 mod sim;
+mod stream;
 mod tune;

@@ -1,0 +1,165 @@
+//! The streaming forward path of `fuse` (`run::fuse_stream`, used for
+//! `--no-smooth` on a CSV directory) against the in-memory path: the same
+//! rows, innovations and summary on the sample logs, the same errors for a
+//! bad row, and no `estimates.csv` left by a run that fails mid-stream.
+use std::path::Path;
+
+use rcv_est::config::Config;
+use rcv_est::io::ReadOptions;
+use rcv_est::run::{fuse_log_with, FuseSettings, Pipeline, Summary};
+use rcv_est::vehicle::Vehicle;
+
+use crate::common::sample;
+
+fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
+    let mut config = Config {
+        smooth: false,
+        ..Default::default()
+    };
+    config.gps.latency_s = latency;
+    FuseSettings {
+        config,
+        vehicle: Vehicle::by_name_or_file(vehicle).unwrap(),
+        read: ReadOptions {
+            skip_bad_rows: skip,
+            ..Default::default()
+        },
+        truth: None,
+        formats: Default::default(),
+        force: true,
+    }
+}
+
+/// Runs both pipelines on `log`; returns (in-memory, streamed) summaries
+/// and checks that the two output folders hold the same bytes.
+fn both(log: &Path, s: &FuseSettings) -> (Summary, Summary) {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = fuse_log_with(log, a.path(), s, Pipeline::InMemory).unwrap();
+    let sb = fuse_log_with(log, b.path(), s, Pipeline::Auto).unwrap();
+    for f in ["estimates.csv", "innovations.csv"] {
+        let x = std::fs::read(a.path().join(f)).unwrap();
+        let y = std::fs::read(b.path().join(f)).unwrap();
+        assert!(x.len() > 100, "{f} is almost empty");
+        assert!(
+            x == y,
+            "{}: {f} differs between the pipelines",
+            log.display()
+        );
+    }
+    assert!(sa.pipeline.is_none());
+    assert!(sb.pipeline.as_deref().unwrap().contains("streaming"));
+    assert_eq!(sa.warnings, sb.warnings);
+    assert_eq!(sa.samples, sb.samples);
+    assert_eq!(sa.rates_hz, sb.rates_hz);
+    assert_eq!(sa.rejected_fix_times_s, sb.rejected_fix_times_s);
+    assert_eq!(sa.nis_mean, sb.nis_mean);
+    assert_eq!(sa.duration_s, sb.duration_s);
+    assert_eq!(sa.estimated, sb.estimated);
+    assert_eq!(sa.gps_latency_applied_s, sb.gps_latency_applied_s);
+    (sa, sb)
+}
+
+#[test]
+fn streamed_forward_output_is_byte_identical_on_the_simulated_samples() {
+    for log in ["straight-uturn", "slalom", "circle"] {
+        both(&sample(log), &settings("rcv", Some(0.1), false));
+    }
+}
+
+#[test]
+fn streamed_forward_output_is_byte_identical_on_the_rav4_log() {
+    let log = sample("comma2k19-rav4");
+    both(&log, &settings("rav4", Some(0.05), false));
+    // The 60 s log lies inside the latency prefix: the same estimate.
+    let (_, sb) = both(&log, &settings("rav4", None, false));
+    assert!(sb.pipeline.unwrap().contains("first 300 s"));
+}
+
+#[test]
+fn the_thesis_method_streams_identically() {
+    let mut s = settings("rcv", Some(0.0), false);
+    s.config.method = rcv_est::config::Method::Thesis;
+    both(&sample("slalom"), &s);
+}
+
+/// A copy of a sample log with `edit` applied to the lines of one file.
+fn edited(log: &str, file: &str, edit: impl Fn(Vec<String>) -> Vec<String>) -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    for e in std::fs::read_dir(sample(log)).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "csv") {
+            std::fs::copy(&p, d.path().join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    let p = d.path().join(file);
+    let text = std::fs::read_to_string(&p).unwrap();
+    let lines = edit(text.lines().map(String::from).collect());
+    std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+    d
+}
+
+#[test]
+fn a_bad_row_is_the_same_error_and_leaves_no_estimates() {
+    // Line 3001 of imu.csv (30 s into the log, after rows were written).
+    let log = edited("straight-uturn", "imu.csv", |mut l| {
+        l[3000] = l[3000].replacen(',', ",x", 1);
+        l
+    });
+    let s = settings("rcv", Some(0.0), false);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let ea = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap_err();
+    let eb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap_err();
+    assert_eq!(ea.to_string(), eb.to_string());
+    let msg = eb.to_string();
+    assert!(msg.contains("imu.csv") && msg.contains("3001"), "{msg}");
+    // Nothing left behind: no final file, no temporary one.
+    let left: Vec<_> = std::fs::read_dir(b.path()).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+    // With --skip-bad-rows both skip it, with the same warning and output.
+    let (_, sb) = both(log.path(), &settings("rcv", Some(0.0), true));
+    assert!(sb.warnings.iter().any(|w| w.contains("skipped 1 bad row")));
+}
+
+#[test]
+fn time_going_backwards_is_the_same_error() {
+    let log = edited("slalom", "wheels.csv", |mut l| {
+        l.swap(500, 501);
+        l
+    });
+    let s = settings("rcv", Some(0.0), false);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let ea = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap_err();
+    let eb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap_err();
+    assert_eq!(ea.to_string(), eb.to_string());
+    assert!(!b.path().join("estimates.csv").exists());
+}
+
+#[test]
+fn repeated_stamps_and_gaps_are_handled_as_in_memory() {
+    // Two exact repeats in the wheels, and 5 s of IMU removed (a gap).
+    let log = edited("circle", "wheels.csv", |mut l| {
+        let r = l[200].clone();
+        l.insert(200, r);
+        let r = l[900].clone();
+        l.insert(900, r);
+        l
+    });
+    let imu = log.path().join("imu.csv");
+    let text = std::fs::read_to_string(&imu).unwrap();
+    let kept: Vec<&str> = text
+        .lines()
+        .enumerate()
+        .filter(|(i, _)| !(2000..2500).contains(i))
+        .map(|(_, l)| l)
+        .collect();
+    std::fs::write(&imu, kept.join("\n") + "\n").unwrap();
+    let (_, sb) = both(log.path(), &settings("rcv", Some(0.0), false));
+    assert!(sb
+        .warnings
+        .iter()
+        .any(|w| w.contains("dropped 2 sample(s)")));
+    assert!(sb.warnings.iter().any(|w| w.starts_with("imu: 1 gap(s)")));
+}
