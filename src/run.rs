@@ -5,6 +5,15 @@
 //! [`fuse_log`] reads one log, runs [`crate::estimator::estimate`], and writes
 //! `estimates.csv` (+ `.mcap`, `.tum`), `innovations.csv` and `summary.json`
 //! into one folder, every file atomically.
+//!
+//! With smoothing off, a CSV log directory and only `estimates.csv` asked
+//! for ([`can_stream`]), [`fuse_log`] streams instead ([`fuse_stream`]): the
+//! files are read a row at a time, the online filters
+//! ([`crate::estimator::dynamics::DynFilter`],
+//! [`crate::estimator::nav::NavFilter`]) run sample by sample and each row is
+//! written as it is produced, so memory does not grow with the log.
+//! [`fuse_log_in_memory`] is the in-memory path (MCAP, smoothing, MCAP/TUM
+//! outputs).
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -3,7 +3,9 @@
 //! Checks the options, builds a [`FuseSettings`], and runs
 //! [`crate::run::fuse_log`] on each log (in parallel with `--jobs`). One log
 //! writes into DIR; several write into DIR/<log name>/. A log that fails is
-//! reported and the others go on; the exit code is then 1.
+//! reported and the others go on; the exit code is then 1. With
+//! `--no-smooth` on a CSV directory (and `--format csv`), the log is
+//! streamed ([`crate::run::fuse_stream`]).
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;

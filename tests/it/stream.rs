@@ -163,3 +163,25 @@ fn repeated_stamps_and_gaps_are_handled_as_in_memory() {
         .any(|w| w.contains("dropped 2 sample(s)")));
     assert!(sb.warnings.iter().any(|w| w.starts_with("imu: 1 gap(s)")));
 }
+
+/// With a reference, the accuracy is computed from `estimates.csv` read
+/// back (6 decimals): the in-memory value within that rounding.
+#[test]
+fn the_accuracy_after_the_stream_matches_the_in_memory_one() {
+    let log = sample("straight-uturn");
+    let mut s = settings("rcv", Some(0.0), false);
+    s.truth = Some(log.join("truth.csv"));
+    let (sa, sb) = both(&log, &s);
+    let (ca, cb) = (sa.cep.unwrap(), sb.cep.unwrap());
+    assert!(
+        (ca.cep_m - cb.cep_m).abs() < 1e-4,
+        "{} {}",
+        ca.cep_m,
+        cb.cep_m
+    );
+    assert!((ca.rms_m - cb.rms_m).abs() < 1e-4);
+    assert_eq!(
+        sa.cep_raw_gps.map(|c| c.cep_m),
+        sb.cep_raw_gps.map(|c| c.cep_m)
+    );
+}
