@@ -837,6 +837,85 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     })
 }
 
+/// The log's warnings in the in-memory path's order (reading, then
+/// `finish_log`'s checks) and its span (lo, hi), s; the overlap check of
+/// `finish_log` (an error when the sensor streams do not overlap).
+fn stream_checks(
+    r: &StreamOut,
+    st: &crate::io::csv::LogStreams,
+    s: &FuseSettings,
+    log_path: &Path,
+) -> Result<(Vec<String>, f64, f64)> {
+    // Warnings in the in-memory path's order: reading, finish_log, estimator.
+    let names = stream::ALL;
+    let mut warnings = Vec::new();
+    for k in 0..3 {
+        if let Some(w) = &r.bad[k].1 {
+            warnings.push(w.clone());
+        }
+    }
+    warnings.extend(st.header_warnings.iter().cloned());
+    if st.gps.is_none() {
+        warnings.push(format!(
+            "no {}: no GPS fixes, dead reckoning only",
+            s.read.mapping.file(stream::GPS)
+        ));
+    }
+    for k in 3..6 {
+        if let Some(w) = &r.bad[k].1 {
+            warnings.push(w.clone());
+        }
+    }
+    for k in 0..6 {
+        if r.dups[k] > 0 {
+            warnings.push(format!(
+                "{}: dropped {} sample(s) repeating the previous timestamp exactly (kept the first)",
+                names[k], r.dups[k]
+            ));
+        }
+    }
+    for k in 0..5 {
+        if let Some(w) = r.stats[k].gap_warning(names[k]) {
+            warnings.push(w);
+        }
+    }
+    // Overlap of the sensor streams (finish_log's check, at the end here).
+    let spans: Vec<(&str, f64, f64)> = (0..5)
+        .filter_map(|k| Some((names[k], r.stats[k].first?, r.stats[k].last)))
+        .collect();
+    let late = spans.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
+    let early = spans.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2));
+    let lo = spans.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+    let hi = spans.iter().map(|x| x.2).fold(f64::NEG_INFINITY, f64::max);
+    if let (Some(ls), Some(ee)) = (late, early) {
+        if ls.1 > ee.2 {
+            return Err(Error::BadLog {
+                path: log_path.into(),
+                message: format!(
+                    "streams do not overlap in time: `{}` starts at {:.3} s, after `{}` ends at {:.3} s",
+                    ls.0, ls.1, ee.0, ee.2
+                ),
+            });
+        }
+        let overlap = ee.2 - ls.1;
+        if hi > lo && overlap < 0.5 * (hi - lo) {
+            warnings.push(format!(
+                "the streams overlap for only {overlap:.3} s of the log's {:.3} s",
+                hi - lo
+            ));
+        }
+        if let Some(a) = r.stats[5].first {
+            let b = r.stats[5].last;
+            if b < lo || a > hi {
+                warnings.push(format!(
+                    "truth ({a:.3}–{b:.3} s) does not overlap the sensor streams ({lo:.3}–{hi:.3} s)"
+                ));
+            }
+        }
+    }
+    Ok((warnings, lo, hi))
+}
+
 /// The streaming `fuse` (smoothing off, CSV directory, `estimates.csv`
 /// only): rows and innovations are written as they are produced, so the
 /// memory does not grow with the log. Differences from the in-memory path,
@@ -904,7 +983,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let psi0 = heading0.unwrap_or(0.0);
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let (est_path, inn_path) = (out(files::ESTIMATES_CSV), out(files::INNOVATIONS_CSV));
-    let mut result: Option<StreamOut> = None;
+    type Checked = (Vec<String>, f64, f64);
+    let mut result: Option<(StreamOut, Checked)> = None;
     crate::io::output::write_atomic(&est_path, s.force, |ew| {
         writeln!(ew, "{}", crate::trajectory::ESTIMATE_COLUMNS.join(","))
             .map_err(|e| Error::io(&est_path, e))?;
@@ -930,82 +1010,18 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
                     message: "the estimator needs an IMU stream (imu.csv or /imu) with at least two samples".into(),
                 });
             }
-            result = Some(r);
+            // Checked before the files are published: a log that fails
+            // them leaves no output.
+            let checked = stream_checks(&r, &st, s, log_path)?;
+            result = Some((r, checked));
             Ok(())
         })
     })?;
-    let Some(r) = result else {
+    let Some((r, checked)) = result else {
         return Err(Error::Other("the streamed pass gave no result".into()));
     };
-    // Warnings in the in-memory path's order: reading, finish_log, estimator.
+    let (mut warnings, lo, hi) = checked;
     let names = stream::ALL;
-    let mut warnings = Vec::new();
-    for k in 0..3 {
-        if let Some(w) = &r.bad[k].1 {
-            warnings.push(w.clone());
-        }
-    }
-    warnings.extend(st.header_warnings.iter().cloned());
-    if st.gps.is_none() {
-        warnings.push(format!(
-            "no {}: no GPS fixes, dead reckoning only",
-            s.read.mapping.file(stream::GPS)
-        ));
-    }
-    for k in 3..6 {
-        if let Some(w) = &r.bad[k].1 {
-            warnings.push(w.clone());
-        }
-    }
-    for k in 0..6 {
-        if r.dups[k] > 0 {
-            warnings.push(format!(
-                "{}: dropped {} sample(s) repeating the previous timestamp exactly (kept the first)",
-                names[k], r.dups[k]
-            ));
-        }
-    }
-    for k in 0..5 {
-        if let Some(w) = r.stats[k].gap_warning(names[k]) {
-            warnings.push(w);
-        }
-    }
-    // Overlap of the sensor streams (finish_log's check, at the end here).
-    let spans: Vec<(&str, f64, f64)> = (0..5)
-        .filter_map(|k| Some((names[k], r.stats[k].first?, r.stats[k].last)))
-        .collect();
-    let late = spans.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
-    let early = spans.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2));
-    let lo = spans.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
-    let hi = spans.iter().map(|x| x.2).fold(f64::NEG_INFINITY, f64::max);
-    if let (Some(ls), Some(ee)) = (late, early) {
-        if ls.1 > ee.2 {
-            let _ = std::fs::remove_file(&est_path);
-            let _ = std::fs::remove_file(&inn_path);
-            return Err(Error::BadLog {
-                path: log_path.into(),
-                message: format!(
-                    "streams do not overlap in time: `{}` starts at {:.3} s, after `{}` ends at {:.3} s",
-                    ls.0, ls.1, ee.0, ee.2
-                ),
-            });
-        }
-        let overlap = ee.2 - ls.1;
-        if hi > lo && overlap < 0.5 * (hi - lo) {
-            warnings.push(format!(
-                "the streams overlap for only {overlap:.3} s of the log's {:.3} s",
-                hi - lo
-            ));
-        }
-        if let Some(a) = r.stats[5].first {
-            let b = r.stats[5].last;
-            if b < lo || a > hi {
-                warnings.push(format!(
-                    "truth ({a:.3}–{b:.3} s) does not overlap the sensor streams ({lo:.3}–{hi:.3} s)"
-                ));
-            }
-        }
-    }
     if r.stats[3].n == 0 {
         est_warnings.insert(
             0,

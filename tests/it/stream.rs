@@ -185,3 +185,90 @@ fn the_accuracy_after_the_stream_matches_the_in_memory_one() {
         sb.cep_raw_gps.map(|c| c.cep_m)
     );
 }
+
+/// The files of `dir` (none when it does not exist).
+fn listing(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// SIGTERM while the streamed rows are being written: exit 143, the
+/// temporary files removed, nothing under a final name.
+#[test]
+fn an_interrupted_stream_leaves_no_estimates() {
+    let d = tempfile::tempdir().unwrap();
+    let log = d.path().join("long");
+    crate::common::rcv_est()
+        .args([
+            "-q",
+            "simulate",
+            "--scenario",
+            "circle",
+            "--duration",
+            "1800",
+            "-o",
+        ])
+        .arg(&log)
+        .assert()
+        .success();
+    let out = d.path().join("out");
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("rcv-est"))
+        .args(["-q", "fuse", "--no-smooth", "--gps-latency", "0"])
+        .arg(&log)
+        .arg("-o")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until both temporary files exist (rows are being streamed).
+    while listing(&out)
+        .iter()
+        .filter(|n| n.contains(".part-"))
+        .count()
+        < 2
+    {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("fuse ended ({status}) before the signal could be sent");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let kill = std::process::Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(143));
+    assert!(listing(&out).is_empty(), "{:?}", listing(&out));
+}
+
+/// Streams that do not overlap are found at the end of the pass: the same
+/// error as in memory, and nothing published.
+#[test]
+fn streams_that_do_not_overlap_fail_without_output() {
+    let log = edited("slalom", "gps.csv", |l| {
+        // Shift every fix 10 000 s later.
+        let mut out = vec![l[0].clone()];
+        for line in &l[1..] {
+            let (t, rest) = line.split_once(',').unwrap();
+            let t: f64 = t.parse().unwrap();
+            out.push(format!("{:.6},{rest}", t + 10_000.0));
+        }
+        out
+    });
+    let s = settings("rcv", Some(0.0), false);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let ea = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap_err();
+    let eb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap_err();
+    assert_eq!(ea.to_string(), eb.to_string());
+    assert!(eb.to_string().contains("do not overlap"), "{eb}");
+    assert!(listing(b.path()).is_empty(), "{:?}", listing(b.path()));
+}
