@@ -548,7 +548,6 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     let mut stats: [StampStats; 6] = Default::default();
     // Road bank window: the last sample at or before t and the next after.
     let mut road_prev: Option<crate::log::RoadSample> = None;
-    let has_road = st.road.is_some();
     let bank_at = |st: &mut crate::io::csv::LogStreams,
                    prev: &mut Option<crate::log::RoadSample>,
                    stats: &mut StampStats,
@@ -581,7 +580,6 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
             (None, None) => cfg.road.bank_rad,
         })
     };
-    let _ = has_road;
     let gps_t = |st: &mut crate::io::csv::LogStreams| -> Result<f64> {
         Ok(match st.gps.as_mut() {
             Some(g) => g.peek()?.map(|x| x.t - latency).unwrap_or(f64::INFINITY),
