@@ -954,10 +954,21 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
                     "the log has too little motion to estimate the GPS latency: 0 s used".into(),
                 );
             }
+            est_warnings.extend(
+                e.warnings
+                    .iter()
+                    .filter(|w| w.starts_with("the GPS latency is poorly determined"))
+                    .cloned(),
+            );
             pipeline.push_str(&format!(
                 "; GPS latency estimated on the first {LATENCY_PREFIX_S} s of the log"
             ));
-            (e.gps_latency_s, e.estimated.gps_latency_s)
+            (
+                e.gps_latency_s,
+                e.estimated
+                    .gps_latency_s
+                    .map(|l| (l, e.estimated.gps_latency_sd_s)),
+            )
         }
     };
     let scan = scan_gps(log_path, s)?;
@@ -1041,7 +1052,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     let full = cfg.method == Method::RcvEst;
     let estimated = Estimated {
-        gps_latency_s: estimated_latency,
+        gps_latency_s: estimated_latency.map(|e| e.0),
+        gps_latency_sd_s: estimated_latency.and_then(|e| e.1),
         wheel_scale: (full && cfg.states.wheel_scale).then_some(r.last.wheel_scale),
         gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(r.last.gyro_bias),
         ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(r.last.ay_bias),
