@@ -297,7 +297,9 @@ pub const LATENCY_PREFIX_S: f64 = 300.0;
 
 /// Whether `fuse` streams this run: smoothing off, a CSV directory, and only
 /// `estimates.csv` asked for (MCAP/TUM outputs and the RTS smoothers need
-/// every row in memory, MCAP logs are read whole).
+/// every row in memory, MCAP logs are read whole). A streamed pass that
+/// finds a gap in the IMU stream publishes nothing and falls back to the
+/// in-memory path, which can undo an IMU clock jump.
 pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
     !s.config.smooth && log_path.is_dir() && !s.formats.mcap && !s.formats.tum
 }
@@ -918,9 +920,10 @@ fn stream_checks(
 /// only): rows and innovations are written as they are produced, so the
 /// memory does not grow with the log. Differences from the in-memory path,
 /// stated in `summary.json`'s `pipeline`: an unset GPS latency is estimated
-/// on the first [`LATENCY_PREFIX_S`] of the log; IMU clock jumps are not
-/// undone (that needs look-ahead); the overlap of the streams is checked at
-/// the end. With `--truth`, the accuracy is computed afterwards from
+/// on the first [`LATENCY_PREFIX_S`] of the log; a log with a gap in its IMU
+/// stream (perhaps a clock jump, whose repair needs look-ahead) is handed to
+/// the in-memory path, nothing published; the overlap of the streams is
+/// checked at the end. With `--truth`, the accuracy is computed afterwards from
 /// `estimates.csv` read back (and `gps.csv` for the raw GPS): not streamed.
 pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
     use crate::config::Method;
@@ -940,8 +943,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     };
     let cfg = &s.config;
     let mut est_warnings: Vec<String> = Vec::new();
-    let mut pipeline =
-        String::from("streaming forward filter (CSV read row by row; IMU clock jumps not undone)");
+    let mut pipeline = String::from("streaming forward filter (CSV read row by row; no IMU gap)");
     let (latency, estimated_latency) = match cfg.gps.latency_s {
         Some(l) => (l, None),
         None => {
@@ -994,7 +996,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let (est_path, inn_path) = (out(files::ESTIMATES_CSV), out(files::INNOVATIONS_CSV));
     type Checked = (Vec<String>, f64, f64);
     let mut result: Option<(StreamOut, Checked)> = None;
-    crate::io::output::write_atomic(&est_path, s.force, |ew| {
+    let mut imu_gap = false;
+    let written = crate::io::output::write_atomic(&est_path, s.force, |ew| {
         writeln!(ew, "{}", crate::trajectory::ESTIMATE_COLUMNS.join(","))
             .map_err(|e| Error::io(&est_path, e))?;
         write_atomic(&inn_path, s.force, |iw| {
@@ -1022,10 +1025,21 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             // Checked before the files are published: a log that fails
             // them leaves no output.
             let checked = stream_checks(&r, &st, s, log_path)?;
+            // A gap in the IMU stream may be a clock jump, which only the
+            // in-memory path can find and undo (it needs the samples after
+            // the gap): nothing is published, and the log is read whole.
+            if r.stats[0].gap_warning(stream::IMU).is_some() {
+                imu_gap = true;
+                return Err(Error::Other("an IMU gap: read in memory".into()));
+            }
             result = Some((r, checked));
             Ok(())
         })
-    })?;
+    });
+    if imu_gap {
+        return fuse_log_in_memory(log_path, out_dir, s);
+    }
+    written?;
     let Some((r, checked)) = result else {
         return Err(Error::Other("the streamed pass gave no result".into()));
     };

@@ -475,6 +475,20 @@ fn imu_clock_jump_of_2_s() {
     // jump: the bound with GPS holds (without the correction, yaw rates
     // 2 s late through the U-turns gave 92 m).
     assert!(max <= WITH_GPS_MAX_M, "max error {max} m");
+    // The forward filter alone would stream; the IMU gap sends it to the
+    // in-memory path, which undoes the jump too.
+    let run = fuse(&log, &out, &["--no-smooth", "--force"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.warnings()
+            .iter()
+            .any(|w| w.contains("imu: clock jump of +")),
+        "{:?}",
+        run.warnings()
+    );
+    let errs = errors(&run.rows(), &log.join("truth.csv"));
+    let max = max_error(&errs, f64::NEG_INFINITY, f64::INFINITY);
+    assert!(max <= WITH_GPS_MAX_M, "forward: max error {max} m");
 }
 
 #[test]

@@ -139,29 +139,57 @@ fn time_going_backwards_is_the_same_error() {
 
 #[test]
 fn repeated_stamps_and_gaps_are_handled_as_in_memory() {
-    // Two exact repeats in the wheels, and 5 s of IMU removed (a gap).
+    // Two exact repeats in the wheels, and 200 wheel rows (6 s) removed (a gap).
     let log = edited("circle", "wheels.csv", |mut l| {
         let r = l[200].clone();
         l.insert(200, r);
         let r = l[900].clone();
         l.insert(900, r);
+        l.drain(1000..1200);
         l
     });
-    let imu = log.path().join("imu.csv");
-    let text = std::fs::read_to_string(&imu).unwrap();
-    let kept: Vec<&str> = text
-        .lines()
-        .enumerate()
-        .filter(|(i, _)| !(2000..2500).contains(i))
-        .map(|(_, l)| l)
-        .collect();
-    std::fs::write(&imu, kept.join("\n") + "\n").unwrap();
     let (_, sb) = both(log.path(), &settings("rcv", Some(0.0), false));
     assert!(sb
         .warnings
         .iter()
         .any(|w| w.contains("dropped 2 sample(s)")));
+    assert!(sb
+        .warnings
+        .iter()
+        .any(|w| w.starts_with("wheels: 1 gap(s)")));
+}
+
+/// A gap in the IMU stream may hide a clock jump, whose repair needs the
+/// samples after it: the streamed pass publishes nothing and the log is
+/// fused in memory (same files, no `pipeline` field).
+#[test]
+fn an_imu_gap_sends_the_log_to_the_in_memory_path() {
+    let log = edited("circle", "imu.csv", |l| {
+        l.into_iter()
+            .enumerate()
+            .filter(|(i, _)| !(2000..2500).contains(i))
+            .map(|(_, r)| r)
+            .collect()
+    });
+    let s = settings("rcv", Some(0.0), false);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap();
+    let sb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap();
+    assert!(sb.pipeline.is_none(), "{:?}", sb.pipeline);
+    assert_eq!(sa.warnings, sb.warnings);
     assert!(sb.warnings.iter().any(|w| w.starts_with("imu: 1 gap(s)")));
+    for f in ["estimates.csv", "innovations.csv"] {
+        assert_eq!(
+            std::fs::read(a.path().join(f)).unwrap(),
+            std::fs::read(b.path().join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let (mut la, mut lb) = (listing(a.path()), listing(b.path()));
+    la.sort();
+    lb.sort();
+    assert_eq!(la, lb, "no left-over temporary file");
 }
 
 /// With a reference, the accuracy is computed from `estimates.csv` read
