@@ -42,12 +42,7 @@ impl<const N: usize> Kf<N> {
     ) -> UpdateOutcome {
         let s = h * self.p * h.transpose() + r;
         let Some(s_inv) = spd_inverse(&s) else {
-            return UpdateOutcome {
-                nis: f64::NAN,
-                accepted: false,
-                numerical_failure: true,
-                ln_det_s: f64::NAN,
-            };
+            return UpdateOutcome::FAILED;
         };
         let nu = z - h * self.x;
         let nis = (nu.transpose() * s_inv * nu)[0];

@@ -113,6 +113,16 @@ pub struct UpdateOutcome {
     pub ln_det_s: f64,
 }
 
+impl UpdateOutcome {
+    /// An update refused for numerical reasons (S not positive-definite, NaN).
+    pub const FAILED: UpdateOutcome = UpdateOutcome {
+        nis: f64::NAN,
+        accepted: false,
+        numerical_failure: true,
+        ln_det_s: f64::NAN,
+    };
+}
+
 /// ln det S of a symmetric positive-definite S (2 Σ ln Lᵢᵢ of its Cholesky
 /// factor); NaN when S is not positive-definite.
 pub(crate) fn ln_det_spd<const M: usize>(s: &SMatrix<f64, M, M>) -> f64 {
@@ -315,12 +325,7 @@ impl<const N: usize> Ukf<N> {
         zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
         gate: Option<f64>,
     ) -> UpdateOutcome {
-        let fail = UpdateOutcome {
-            nis: f64::NAN,
-            accepted: false,
-            numerical_failure: true,
-            ln_det_s: f64::NAN,
-        };
+        let fail = UpdateOutcome::FAILED;
         let Some(s_inv) = spd_inverse(s) else {
             self.rejected += 1;
             return fail;
@@ -374,12 +379,7 @@ impl<const N: usize> Ukf<N> {
         zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
         gate: Option<f64>,
     ) -> UpdateOutcome {
-        let fail = UpdateOutcome {
-            nis: f64::NAN,
-            accepted: false,
-            numerical_failure: true,
-            ln_det_s: f64::NAN,
-        };
+        let fail = UpdateOutcome::FAILED;
         if !self.draw(ss) {
             self.rejected += 1;
             return fail;

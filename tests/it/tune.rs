@@ -279,73 +279,56 @@ fn existing_output_is_kept_without_force() {
     Config::from_file(&toml).unwrap();
 }
 
+/// Runs `rcv-est tune LOG ARGS... -o OUT`, expects exit 1, returns stderr.
+fn tune_fails(log: &std::path::Path, args: &[&std::ffi::OsStr], out: &std::path::Path) -> String {
+    let o = rcv_est()
+        .arg("tune")
+        .arg(log)
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .assert()
+        .code(1)
+        .get_output()
+        .clone();
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 #[test]
 fn bad_inputs_exit_1_naming_the_file() {
     let d = tempfile::tempdir().unwrap();
     let toml = d.path().join("t.toml");
     let missing = d.path().join("no-such-truth.csv");
-    let out = rcv_est()
-        .arg("tune")
-        .arg(sample("slalom"))
-        .arg("--truth")
-        .arg(&missing)
-        .arg("-o")
-        .arg(&toml)
-        .assert()
-        .code(1)
-        .get_output()
-        .clone();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = tune_fails(
+        &sample("slalom"),
+        &["--truth".as_ref(), missing.as_os_str()],
+        &toml,
+    );
     assert!(err.contains("no-such-truth.csv"), "{err}");
     assert!(!toml.exists());
 
-    let out = rcv_est()
-        .arg("tune")
-        .arg(d.path().join("no-such-log"))
-        .arg("-o")
-        .arg(&toml)
-        .assert()
-        .code(1)
-        .get_output()
-        .clone();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = tune_fails(&d.path().join("no-such-log"), &[], &toml);
     assert!(err.contains("no-such-log"), "{err}");
 
     let bad_cfg = d.path().join("bad.toml");
     std::fs::write(&bad_cfg, "[gps]\nsigma_m = -1.0\n").unwrap();
-    let out = rcv_est()
-        .arg("tune")
-        .arg(sample("slalom"))
-        .arg("--config")
-        .arg(&bad_cfg)
-        .arg("-o")
-        .arg(&toml)
-        .assert()
-        .code(1)
-        .get_output()
-        .clone();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = tune_fails(
+        &sample("slalom"),
+        &["--config".as_ref(), bad_cfg.as_os_str()],
+        &toml,
+    );
     assert!(
         err.contains("bad.toml") && err.contains("gps.sigma_m"),
         "{err}"
     );
 
     for (args, needle) in [
-        (vec!["--objective", "truth"], "--truth"),
-        (vec!["--params", "gps.sigma"], "gps.sigma"),
-        (vec!["--max-evals", "0"], "--max-evals"),
+        (["--objective", "truth"], "--truth"),
+        (["--params", "gps.sigma"], "gps.sigma"),
+        (["--max-evals", "0"], "--max-evals"),
     ] {
-        let out = rcv_est()
-            .arg("tune")
-            .arg(sample("slalom"))
-            .args(&args)
-            .arg("-o")
-            .arg(&toml)
-            .assert()
-            .code(1)
-            .get_output()
-            .clone();
-        let err = String::from_utf8_lossy(&out.stderr);
+        let a: Vec<&std::ffi::OsStr> = args.iter().map(|x| x.as_ref()).collect();
+        let err = tune_fails(&sample("slalom"), &a, &toml);
         assert!(err.contains(needle), "{args:?}: {err}");
     }
     assert!(!toml.exists());
