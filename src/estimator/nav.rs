@@ -53,10 +53,6 @@ pub struct NavRun {
     pub innovations: Vec<Innovation>,
     /// Indices (in the log's GPS stream) of the rejected fixes.
     pub rejected: Vec<usize>,
-    /// Σ log-likelihood of the GPS innovations (robust: NIS capped at the gate).
-    pub loglik: f64,
-    /// Number of fixes used.
-    pub used: usize,
 }
 
 /// Number of states: e, n, b_e, b_n, δψ.
@@ -280,12 +276,6 @@ impl<'a> NavFilter<'a> {
                 } else if o.accepted {
                     self.consecutive = 0;
                 }
-                let s = f.h * f.kf.p * f.h.transpose() + r;
-                let ld = s.determinant().max(1e-300).ln();
-                out.loglik -= 0.5 * (o.nis.min(gate) + ld);
-                if o.accepted {
-                    out.used += 1;
-                }
                 out.innovations.push(Innovation {
                     t: g.t,
                     sensor: "gps",
@@ -294,11 +284,6 @@ impl<'a> NavFilter<'a> {
                     accepted: o.accepted,
                     ln_det_s: o.ln_det_s,
                 });
-                if smooth {
-                    let last = self.steps.len() - 1;
-                    self.steps[last].x = f.kf.x;
-                    self.steps[last].p = f.kf.p;
-                }
             }
             let before = (self.f.kf.x, self.f.kf.p);
             let fm = self.f.predict(a, b, b.t - t);
