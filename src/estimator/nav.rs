@@ -39,7 +39,7 @@ use crate::config::Config;
 use crate::estimator::dynamics::{DynState, Innovation};
 use crate::estimator::preprocess::GpsIn;
 use crate::filter::kf::Kf;
-use crate::filter::smoother::{rts_smooth, SmootherStep};
+use crate::filter::smoother::{rts_smooth_gain, GainStep};
 
 /// Positions per dynamics state, with what the GPS updates did.
 #[derive(Debug, Clone, Default)]
@@ -150,7 +150,7 @@ pub struct NavFilter<'a> {
     consecutive: usize,
     /// The previous dynamics state (None before the first).
     prev: Option<DynState>,
-    steps: Vec<SmootherStep<NS>>,
+    steps: Vec<GainStep<NS>>,
     row_step: Vec<usize>,
     /// Innovations, rejected fixes, log-likelihood, fixes used (and, after
     /// [`NavFilter::finish`] with smoothing, the smoothed positions).
@@ -221,13 +221,7 @@ impl<'a> NavFilter<'a> {
     fn push_step(&mut self) {
         if self.smooth {
             let kf = &self.f.kf;
-            self.steps.push(SmootherStep {
-                x: kf.x,
-                p: kf.p,
-                x_pred: kf.x,
-                p_pred: kf.p,
-                cross: kf.p,
-            });
+            self.steps.push(GainStep::last(&kf.x, &kf.p));
         }
     }
 
@@ -308,13 +302,13 @@ impl<'a> NavFilter<'a> {
     /// positions of [`NavRun`]; returns it.
     pub fn finish(mut self) -> NavRun {
         if self.smooth {
-            rts_smooth(&mut self.steps, |a, b| a - b, |a, b| a + b);
+            rts_smooth_gain(&mut self.steps, |a, b| a - b, |a, b| a + b);
             for &s in &self.row_step {
                 let st = &self.steps[s];
                 self.out.en.push([st.x[0], st.x[1]]);
                 self.out
                     .cov
-                    .push([st.p[(0, 0)], st.p[(0, 1)], st.p[(1, 1)]]);
+                    .push([st.a[(0, 0)], st.a[(0, 1)], st.a[(1, 1)]]);
                 self.out.bias.push([st.x[2], st.x[3]]);
             }
         }
@@ -381,22 +375,18 @@ fn white_var(sd: f64, nav: &crate::config::NavConfig) -> f64 {
 
 /// Completes the last smoother step with the prediction just made from it
 /// (linear KF: the cross-covariance is C = P_k Fᵀ).
-fn close_step(
-    steps: &mut [SmootherStep<NS>],
-    smooth: bool,
-    before: (Vs, Ms),
-    fm: &Ms,
-    kf: &Kf<NS>,
-) {
+fn close_step(steps: &mut [GainStep<NS>], smooth: bool, before: (Vs, Ms), fm: &Ms, kf: &Kf<NS>) {
     if !smooth {
         return;
     }
     if let Some(last) = steps.last_mut() {
-        last.x = before.0;
-        last.p = before.1;
-        last.x_pred = kf.x;
-        last.p_pred = kf.p;
-        last.cross = before.1 * fm.transpose();
+        *last = GainStep::new(
+            &before.0,
+            &before.1,
+            &kf.x,
+            &kf.p,
+            &(before.1 * fm.transpose()),
+        );
     }
 }
 

@@ -1,66 +1,22 @@
-//! Rauch–Tung–Striebel backward passes.
+//! The Rauch–Tung–Striebel backward pass.
 //!
 //! One routine serves both the linear KF and the UKF: the unscented RTS
 //! smoother (Särkkä 2008) has the same form as the linear one once the
-//! forward pass stores, per step k, the filtered (x_k, P_k), the predicted
+//! forward pass has, per step k, the filtered (x_k, P_k), the predicted
 //! (x_{k+1|k}, P_{k+1|k}) and the cross-covariance C_{k+1} = Cov(x_k, x_{k+1}|k)
 //! (for the linear KF, C = P_k Fᵀ):
 //!   G_k = C_{k+1} P_{k+1|k}⁻¹,
 //!   x_k^s = x_k + G_k (x_{k+1}^s ⊖ x_{k+1|k}),
 //!   P_k^s = P_k + G_k (P_{k+1}^s − P_{k+1|k}) G_kᵀ.
 //!
-//! [`GainStep`] and [`rts_smooth_gain`] are the same recursion with G_k and
-//! A_k = P_k − G_k P_{k+1|k} G_kᵀ formed in the forward pass, so that a step
-//! stores x_k, x_{k+1|k}, G_k and A_k (2N + 2N² numbers) instead of the five
-//! blocks of [`SmootherStep`] (2N + 3N²): P_k^s = A_k + G_k P_{k+1}^s G_kᵀ.
-//! For the 7-state dynamics UKF that is 896 instead of 1 288 bytes a step.
+//! [`GainStep`] forms G_k and A_k = P_k − G_k P_{k+1|k} G_kᵀ in the forward
+//! pass, so that a step stores x_k, x_{k+1|k}, G_k and A_k (2N + 2N²
+//! numbers) instead of the five blocks (2N + 3N²), and [`rts_smooth_gain`]
+//! runs P_k^s = A_k + G_k P_{k+1}^s G_kᵀ. For the 7-state dynamics UKF that
+//! is 896 instead of 1 288 bytes a step; the navigation KF uses it too.
 use nalgebra::{SMatrix, SVector};
 
 use crate::filter::linalg::{repair, spd_inverse};
-
-/// One forward step as the smoother needs it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SmootherStep<const N: usize> {
-    /// Filtered x_k (after the updates at step k).
-    pub x: SVector<f64, N>,
-    /// Filtered P_k.
-    pub p: SMatrix<f64, N, N>,
-    /// Predicted x_{k+1|k} (the prediction from step k to k+1).
-    pub x_pred: SVector<f64, N>,
-    /// Predicted P_{k+1|k}.
-    pub p_pred: SMatrix<f64, N, N>,
-    /// Cross-covariance C_{k+1}.
-    pub cross: SMatrix<f64, N, N>,
-}
-
-/// Runs the backward pass in place: on return `steps[k].x`, `steps[k].p`
-/// hold the smoothed estimates. `residual(a, b)` is the state difference a ⊖ b,
-/// `add(x, d)` is x ⊕ d. The last step's prediction fields are unused.
-pub fn rts_smooth<const N: usize>(
-    steps: &mut [SmootherStep<N>],
-    residual: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
-    add: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
-) {
-    if steps.len() < 2 {
-        return;
-    }
-    for k in (0..steps.len() - 1).rev() {
-        let next_x = steps[k + 1].x;
-        let next_p = steps[k + 1].p;
-        let s = &mut steps[k];
-        let Some(pinv) = spd_inverse(&s.p_pred) else {
-            continue; // keep the filtered estimate at a degenerate step
-        };
-        let g = s.cross * pinv;
-        let x = add(&s.x, &(g * residual(&next_x, &s.x_pred)));
-        let mut p = s.p + g * (next_p - s.p_pred) * g.transpose();
-        repair(&mut p);
-        if x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite()) {
-            s.x = x;
-            s.p = p;
-        }
-    }
-}
 
 /// One forward step in gain form (see the module header).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,7 +34,7 @@ pub struct GainStep<const N: usize> {
 impl<const N: usize> GainStep<N> {
     /// The step from filtered (x, P), predicted (x_pred, P_pred) and the
     /// cross-covariance C. A degenerate P_pred (no inverse) gives G = 0, so
-    /// the smoother keeps the filtered estimate there, as [`rts_smooth`] does.
+    /// the smoother keeps the filtered estimate there.
     pub fn new(
         x: &SVector<f64, N>,
         p: &SMatrix<f64, N, N>,
@@ -160,36 +116,16 @@ mod tests {
     /// smoothed x₀ = 0.5 + (2.0 − 0.5)/3 = 1.0, P₀ˢ = 0.5 + (0.6 − 1.5)/9 = 0.4.
     #[test]
     fn two_step_random_walk_by_hand() {
-        let mut steps = vec![
-            SmootherStep {
-                x: Vector1::new(0.5),
-                p: Matrix1::new(0.5),
-                x_pred: Vector1::new(0.5),
-                p_pred: Matrix1::new(1.5),
-                cross: Matrix1::new(0.5),
-            },
-            SmootherStep {
-                x: Vector1::new(2.0),
-                p: Matrix1::new(0.6),
-                x_pred: Vector1::zeros(),
-                p_pred: Matrix1::identity(),
-                cross: Matrix1::zeros(),
-            },
-        ];
         let mut gain: Vec<GainStep<1>> = vec![
             GainStep::new(
-                &steps[0].x,
-                &steps[0].p,
-                &steps[0].x_pred,
-                &steps[0].p_pred,
-                &steps[0].cross,
+                &Vector1::new(0.5),
+                &Matrix1::new(0.5),
+                &Vector1::new(0.5),
+                &Matrix1::new(1.5),
+                &Matrix1::new(0.5),
             ),
-            GainStep::last(&steps[1].x, &steps[1].p),
+            GainStep::last(&Vector1::new(2.0), &Matrix1::new(0.6)),
         ];
-        rts_smooth(&mut steps, |a, b| a - b, |a, b| a + b);
-        assert!((steps[0].x[0] - 1.0).abs() < 1e-12);
-        assert!((steps[0].p[(0, 0)] - 0.4).abs() < 1e-12);
-        // The gain form gives the same hand values.
         rts_smooth_gain(&mut gain, |a, b| a - b, |a, b| a + b);
         assert!((gain[0].x[0] - 1.0).abs() < 1e-12);
         assert!((gain[0].a[(0, 0)] - 0.4).abs() < 1e-12);
