@@ -127,6 +127,22 @@ pub struct RefSample {
     pub yaw_rate: Option<f64>,
 }
 
+impl RefSample {
+    /// A sample with a position only (as `metrics::cep::TrackPoint::at`).
+    pub fn at(t: f64, lat: f64, lon: f64) -> Self {
+        RefSample {
+            t,
+            lat,
+            lon,
+            alt: None,
+            vx: None,
+            vy: None,
+            yaw: None,
+            yaw_rate: None,
+        }
+    }
+}
+
 /// A log: the sensor streams of one recording, whatever the file format.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Log {

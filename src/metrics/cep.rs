@@ -773,16 +773,7 @@ mod tests {
             .map(|i| {
                 let d = i as f64;
                 let (lat, lon) = east.to_geodetic(d * c, d * s);
-                RefSample {
-                    t: d,
-                    lat,
-                    lon,
-                    alt: None,
-                    vx: None,
-                    vy: None,
-                    yaw: None,
-                    yaw_rate: None,
-                }
+                RefSample::at(d, lat, lon)
             })
             .collect();
         let traj: Vec<TrackPoint> = (0..20)
@@ -860,16 +851,7 @@ mod tests {
                 let t = i as f64 * 0.05;
                 let (x, y) = pos(t);
                 let (lat, lon) = f.to_geodetic(x, y);
-                RefSample {
-                    t,
-                    lat,
-                    lon,
-                    alt: None,
-                    vx: None,
-                    vy: None,
-                    yaw: None,
-                    yaw_rate: None,
-                }
+                RefSample::at(t, lat, lon)
             })
             .collect();
         let traj: Vec<TrackPoint> = (0..300)

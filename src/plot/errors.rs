@@ -88,16 +88,7 @@ mod tests {
     use super::*;
 
     fn r(t: f64, lat: f64, lon: f64) -> RefSample {
-        RefSample {
-            t,
-            lat,
-            lon,
-            alt: None,
-            vx: None,
-            vy: None,
-            yaw: None,
-            yaw_rate: None,
-        }
+        RefSample::at(t, lat, lon)
     }
 
     #[test]

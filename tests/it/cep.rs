@@ -26,25 +26,12 @@ fn rav4(file: &str) -> PathBuf {
     sample("comma2k19-rav4").join(file)
 }
 
-fn ref_sample(t: f64, lat: f64, lon: f64) -> RefSample {
-    RefSample {
-        t,
-        lat,
-        lon,
-        alt: None,
-        vx: None,
-        vy: None,
-        yaw: None,
-        yaw_rate: None,
-    }
-}
-
 /// A reference driving along the frame's x at 1 m/s, one sample a second.
 fn straight_reference(f: &LocalFrame, n: usize) -> Vec<RefSample> {
     (0..n)
         .map(|i| {
             let (lat, lon) = f.to_geodetic(i as f64, 0.0);
-            ref_sample(i as f64, lat, lon)
+            RefSample::at(i as f64, lat, lon)
         })
         .collect()
 }
@@ -189,7 +176,7 @@ fn interpolation_between_hand_computed_points() {
         .iter()
         .map(|&t| {
             let (lat, lon) = f.to_geodetic(t * 1.0, 0.0);
-            ref_sample(t, lat, lon)
+            RefSample::at(t, lat, lon)
         })
         .collect();
     let p = |t: f64, x: f64, y: f64| {
@@ -391,7 +378,7 @@ fn estimate_files(dir: &Path) -> (PathBuf, PathBuf) {
             RefSample {
                 vx: Some(1.0),
                 yaw_rate: Some(0.0),
-                ..ref_sample(i as f64, lat, lon)
+                ..RefSample::at(i as f64, lat, lon)
             }
         })
         .collect();
@@ -557,7 +544,7 @@ fn evo_ape_agrees_with_rms() {
         let (lat, lon) = frame.to_geodetic(x, y);
         refs.push(RefSample {
             yaw: Some(20.0),
-            ..ref_sample(t, lat, lon)
+            ..RefSample::at(t, lat, lon)
         });
         let (ex, ey) = (x + noise.sample(&mut rng), y + noise.sample(&mut rng));
         let (elat, elon) = frame.to_geodetic(ex, ey);
