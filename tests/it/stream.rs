@@ -99,6 +99,18 @@ fn edited(log: &str, file: &str, edit: impl Fn(Vec<String>) -> Vec<String>) -> t
     d
 }
 
+/// Fuses `log` (forward, latency 0) both ways, expecting both to fail with
+/// the same message; returns it and the streamed run's output folder.
+fn both_fail(log: &Path) -> (String, tempfile::TempDir) {
+    let s = settings("rcv", Some(0.0), false);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let ea = fuse_log_with(log, a.path(), &s, Pipeline::InMemory).unwrap_err();
+    let eb = fuse_log_with(log, b.path(), &s, Pipeline::Auto).unwrap_err();
+    assert_eq!(ea.to_string(), eb.to_string());
+    (eb.to_string(), b)
+}
+
 #[test]
 fn a_bad_row_is_the_same_error_and_leaves_no_estimates() {
     // Line 3001 of imu.csv (30 s into the log, after rows were written).
@@ -106,14 +118,8 @@ fn a_bad_row_is_the_same_error_and_leaves_no_estimates() {
         l[3000] = l[3000].replacen(',', ",x", 1);
         l
     });
-    let s = settings("rcv", Some(0.0), false);
-    let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
-    let ea = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap_err();
-    let eb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap_err();
-    assert_eq!(ea.to_string(), eb.to_string());
-    let msg = eb.to_string();
-    assert!(msg.contains("imu.csv") && msg.contains("3001"), "{msg}");
+    let (eb, b) = both_fail(log.path());
+    assert!(eb.contains("imu.csv") && eb.contains("3001"), "{eb}");
     // Nothing left behind: no final file, no temporary one.
     let left: Vec<_> = std::fs::read_dir(b.path()).unwrap().collect();
     assert!(left.is_empty(), "{left:?}");
@@ -128,12 +134,7 @@ fn time_going_backwards_is_the_same_error() {
         l.swap(500, 501);
         l
     });
-    let s = settings("rcv", Some(0.0), false);
-    let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
-    let ea = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap_err();
-    let eb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap_err();
-    assert_eq!(ea.to_string(), eb.to_string());
+    let (_, b) = both_fail(log.path());
     assert!(!b.path().join("estimates.csv").exists());
 }
 
@@ -291,12 +292,7 @@ fn streams_that_do_not_overlap_fail_without_output() {
         }
         out
     });
-    let s = settings("rcv", Some(0.0), false);
-    let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
-    let ea = fuse_log_with(log.path(), a.path(), &s, Pipeline::InMemory).unwrap_err();
-    let eb = fuse_log_with(log.path(), b.path(), &s, Pipeline::Auto).unwrap_err();
-    assert_eq!(ea.to_string(), eb.to_string());
-    assert!(eb.to_string().contains("do not overlap"), "{eb}");
+    let (eb, b) = both_fail(log.path());
+    assert!(eb.contains("do not overlap"), "{eb}");
     assert!(listing(b.path()).is_empty(), "{:?}", listing(b.path()));
 }
