@@ -99,7 +99,11 @@ impl VehicleModel {
     }
 
     /// (dvy/dt, dr/dt, lateral specific force) at (vx, vy, r).
-    #[inline]
+    ///
+    /// Always inlined into `integrate`: left to LLVM's heuristics it was
+    /// outlined after an unrelated change elsewhere in the crate, +18 %
+    /// instructions on the forward run (callgrind, bench/check_regression.sh).
+    #[inline(always)]
     pub fn derivatives(&self, vx: f64, vy: f64, r: f64, st: &Steer) -> (f64, f64, f64) {
         let l = self.blend(vx);
         let (mut dvy, mut dr, mut ay) = (0.0, 0.0, 0.0);
