@@ -280,6 +280,14 @@ pub struct GpsConfig {
     pub latency_s: Option<f64>,
     /// Range searched when the latency is estimated, s.
     pub latency_max_s: f64,
+    /// Fit the latency to the fixes' speed over ground as well as to their
+    /// positions. Only for receivers that stamp speed and position at the
+    /// same epoch (a simulator, some RTK units): a u-blox's Doppler speed
+    /// can lag more than its position (the bundled RAV4 log: 0.17 s against
+    /// 0.08 s), and a joint fit would then take the speed's delay for the
+    /// fixes'. When it holds, a change of speed dates the fixes far more
+    /// sharply than their positions do.
+    pub latency_from_speed: bool,
     /// 1-σ horizontal error per axis when a fix has no `hacc`, m.
     pub sigma_m: f64,
     /// Gate on the GPS position innovation: NIS per degree of freedom above
@@ -299,6 +307,7 @@ impl Default for GpsConfig {
         GpsConfig {
             latency_s: None,
             latency_max_s: 0.5,
+            latency_from_speed: false,
             sigma_m: 2.0,
             gate_nis_per_dof: 6.9,
             max_consecutive_rejects: 8,

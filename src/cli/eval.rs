@@ -28,6 +28,10 @@ pub enum VariantArg {
     /// The same with the GPS latency fixed at 0 s instead of estimated (a
     /// latency given in `--real` still applies to that log).
     NoLatency,
+    /// The same with the latency also fitted to the fixes' speed over
+    /// ground (`gps.latency_from_speed`; the simulator stamps speed and
+    /// position at the same epoch).
+    LatencySpeed,
     /// The same without GPS gating (every fix accepted, in both blocks).
     NoGating,
     /// The same without the sensor-error states (gyro bias, lateral
@@ -126,6 +130,10 @@ fn variant(v: VariantArg, base: &Config) -> Variant {
         VariantArg::NoLatency => {
             c.gps.latency_s = Some(0.0);
             "no-latency"
+        }
+        VariantArg::LatencySpeed => {
+            c.gps.latency_from_speed = true;
+            "latency-speed"
         }
         VariantArg::NoGating => {
             c.gps.gate_nis_per_dof = f64::MAX;
@@ -374,6 +382,15 @@ mod tests {
         );
         let c = variant(VariantArg::NoGating, &base).config;
         assert!(c.gps.gate_nis_per_dof > 1e300);
+        assert_eq!(
+            Config {
+                gps: base.gps,
+                ..c.clone()
+            },
+            base
+        );
+        let c = variant(VariantArg::LatencySpeed, &base).config;
+        assert!(c.gps.latency_from_speed);
         assert_eq!(
             Config {
                 gps: base.gps,

@@ -28,6 +28,18 @@
 //! masquerade as one. Fixes whose residual is more than 4 robust standard
 //! deviations off are left out (outliers). None is returned when the log
 //! carries too little motion to tell.
+//!
+//! With `gps.latency_from_speed`, the fixes' speed over ground joins the
+//! fit ([`speed_evidence`]): s_gps,i − |v_dr(t_i − L₀)| ≈ k_w·|v_dr| −
+//! ΔL·a_i, with a_i the along-track acceleration and a wheel-scale error
+//! k_w per window. A 2 m/s² change of speed against 0.05 m/s of speed
+//! noise dates a fix to 0.025 s, where its position (2 m of noise) needs
+//! many fixes and turns to reach 0.05 s: on the simulated manoeuvres the
+//! error falls from 0.026–0.035 s to 0.002–0.005 s (mean). It is off by
+//! default because it assumes the speed is as late as the position, and a
+//! receiver's Doppler speed need not be: on the bundled RAV4 log the speed
+//! alone says 0.17 ± 0.004 s, the positions 0.08 ± 0.05 s, and the
+//! reference is matched best at 0.083 s.
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 use crate::estimator::dynamics::DynState;
@@ -159,6 +171,102 @@ fn whiten<const K: usize>(cols: &mut [[f64; K]], t: &[f64], rw: &[f64], noise: &
     }
 }
 
+/// Slowest fix (GPS and dead-reckoned speed), m/s, whose speed enters the
+/// fit: below it the speed over ground is biased by its own noise (a
+/// Rayleigh floor) and the along-track direction is ill-defined.
+pub const SPEED_MIN_M_S: f64 = 3.0;
+
+/// Along-track acceleration d|v|/dt of the dead-reckoned track at the state
+/// times, m/s², by central differences over about ±0.1 s.
+fn along_track_acceleration(ts: &[f64], dr: &[[f64; 4]]) -> Vec<f64> {
+    let n = ts.len();
+    let speed: Vec<f64> = dr.iter().map(|d| d[2].hypot(d[3])).collect();
+    let mut lo = 0;
+    let mut hi = 0;
+    (0..n)
+        .map(|k| {
+            while lo < k && ts[k] - ts[lo] > 0.1 {
+                lo += 1;
+            }
+            hi = hi.max(k);
+            while hi + 1 < n && ts[hi + 1] - ts[k] <= 0.1 {
+                hi += 1;
+            }
+            let dt = ts[hi] - ts[lo];
+            if hi > lo && dt > 0.0 {
+                (speed[hi] - speed[lo]) / dt
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// One fix's speed over ground in the fit (see [`speed_evidence`]).
+struct SpeedRow {
+    /// Index of the fix.
+    i: usize,
+    /// Window.
+    w: usize,
+    /// Residual s_gps − |v_dr|, m/s.
+    r: f64,
+    /// Dead-reckoned speed, m/s.
+    v: f64,
+    /// Its ΔL column: minus the along-track acceleration, m/s².
+    c: f64,
+}
+
+/// The speed-over-ground part of the fit. A fix stamped t reports the
+/// speed at t − L, so against dead reckoning
+///   s_gps,i − |v_dr(t_i − L₀)| ≈ k_w·|v_dr,i| − ΔL · a_i + noise,
+/// with a_i the along-track acceleration and k_w a wheel-scale error per
+/// window (nuisance, eliminated). The speed's white noise σ_s is not
+/// known from the file; it is the robust spread (1.4826 · median |e|) of
+/// the residuals of the speed-only fit, so a log's own noise sets the
+/// weight. Returns the normal-equation parts (num, den) on ΔL, divided by
+/// σ_s², or None when too few fixes carry a usable speed; with `screen`,
+/// marks fixes more than 4 σ_s off in `keep`.
+fn speed_evidence(rows: &[SpeedRow], keep: &mut [bool], screen: bool) -> Option<(f64, f64)> {
+    let nw = rows.iter().map(|r| r.w + 1).max().unwrap_or(0);
+    // Per window sums: Σv², Σvc, Σvr, Σc², Σcr.
+    let mut sums = vec![[0.0f64; 5]; nw];
+    for r in rows {
+        let s = &mut sums[r.w];
+        s[0] += r.v * r.v;
+        s[1] += r.v * r.c;
+        s[2] += r.v * r.r;
+        s[3] += r.c * r.c;
+        s[4] += r.c * r.r;
+    }
+    let (mut num, mut den) = (0.0, 0.0);
+    for s in &sums {
+        if s[0] > 0.0 {
+            den += s[3] - s[1] * s[1] / s[0];
+            num += s[4] - s[1] * s[2] / s[0];
+        }
+    }
+    if rows.len() < 10 || den <= 0.0 {
+        return None;
+    }
+    let dl = num / den;
+    let resid = |r: &SpeedRow| {
+        let s = &sums[r.w];
+        let k = (s[2] - dl * s[1]) / s[0];
+        r.r - k * r.v - dl * r.c
+    };
+    let mut mags: Vec<f64> = rows.iter().map(|r| resid(r).abs()).collect();
+    mags.sort_by(f64::total_cmp);
+    let sd = (1.4826 * mags[mags.len() / 2]).max(0.01);
+    if screen {
+        for r in rows {
+            if resid(r).abs() > 4.0 * sd {
+                keep[r.i] = false;
+            }
+        }
+    }
+    Some((num / (sd * sd), den / (sd * sd)))
+}
+
 /// A latency fitted to a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatencyFit {
@@ -173,21 +281,25 @@ pub struct LatencyFit {
 /// cannot tell (too few fixes or too little motion). The fixes are weighted
 /// by generalised least squares under `noise` (the Gauss–Markov part of the
 /// GPS error is correlated over tens of seconds, like the latency's
-/// signature, and ordinary least squares would take it for signal).
+/// signature, and ordinary least squares would take it for signal). With
+/// `use_speed`, fixes that carry a speed add its evidence (module docs).
 pub fn estimate(
     states: &[DynState],
     gps: &[GpsIn],
     max_s: f64,
     noise: &GpsNoise,
+    use_speed: bool,
 ) -> Option<LatencyFit> {
     if gps.len() < 10 || states.len() < 10 {
         return None;
     }
     let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
     let dr = dead_reckon(states);
+    let acc = along_track_acceleration(&ts, &dr);
     let mut l = 0.0;
     let mut info = 0.0;
     let mut keep = vec![true; gps.len()];
+    let mut keep_speed = vec![true; gps.len()];
     for iter in 0..8 {
         // Residuals, positions and velocities at the shifted times, by window.
         let t0 = gps[0].t;
@@ -256,6 +368,34 @@ pub fn estimate(
             den += m[(3, 3)] - (mul.transpose() * inv * mul)[0];
             num += rhs[3] - (mul.transpose() * inv * ru)[0];
             fits.push((w, inv, ru, mul));
+        }
+        if use_speed {
+            let t0 = gps[0].t;
+            let rows: Vec<SpeedRow> = gps
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| keep[*i] && keep_speed[*i])
+                .filter_map(|(i, g)| {
+                    let s = g.speed?;
+                    let d = interp4(&ts, &dr, g.t - l)?;
+                    let v = d[2].hypot(d[3]);
+                    if s < SPEED_MIN_M_S || v < SPEED_MIN_M_S {
+                        return None;
+                    }
+                    let k = ts.partition_point(|&x| x <= g.t - l).min(ts.len() - 1);
+                    Some(SpeedRow {
+                        i,
+                        w: ((g.t - t0) / WINDOW_S) as usize,
+                        r: s - v,
+                        v,
+                        c: -acc[k],
+                    })
+                })
+                .collect();
+            if let Some((n, d)) = speed_evidence(&rows, &mut keep_speed, iter == 2) {
+                num += n;
+                den += d;
+            }
         }
         if den <= 0.0 {
             return None;
@@ -371,8 +511,58 @@ mod tests {
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
         };
-        let l = estimate(&states, &gps, 0.5, &noise).unwrap().latency_s;
+        let l = estimate(&states, &gps, 0.5, &noise, false)
+            .unwrap()
+            .latency_s;
         assert!((l - 0.15).abs() < 1e-3, "{l}");
+    }
+
+    /// Straight east with a speed that rises and falls (8 ± 2 m/s, period
+    /// 20 s). Fixes delayed by 0.15 s whose positions carry a ±3 m
+    /// alternating error (no help in dating them), and whose speed is the
+    /// delayed speed times 1.02 (a wheel-scale error of dead reckoning):
+    /// the speed evidence eliminates the scale and dates the fixes; the
+    /// positions alone cannot.
+    #[test]
+    fn speed_over_ground_dates_the_fixes_despite_a_scale_error() {
+        let v = |t: f64| 8.0 + 2.0 * (std::f64::consts::TAU * t / 20.0).sin();
+        let states: Vec<DynState> = (0..6000)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                DynState {
+                    t,
+                    vx: v(t),
+                    ..DynState::default()
+                }
+            })
+            .collect();
+        let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
+        let dr = dead_reckon(&states);
+        let gps: Vec<GpsIn> = (20..590)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let d = interp4(&ts, &dr, t - 0.15).unwrap();
+                let err = if i % 2 == 0 { 3.0 } else { -3.0 };
+                GpsIn {
+                    t,
+                    index: i,
+                    e: d[0] + err,
+                    n: d[1] - err,
+                    course: None,
+                    speed: Some(1.02 * v(t - 0.15)),
+                    hacc: Some(3.0),
+                }
+            })
+            .collect();
+        let noise = GpsNoise {
+            bias_sd_m: 0.0,
+            bias_tau_s: 60.0,
+            white_sd_m: 3.0,
+        };
+        let with = estimate(&states, &gps, 0.5, &noise, true).unwrap();
+        assert!((with.latency_s - 0.15).abs() < 2e-3, "{with:?}");
+        let without = estimate(&states, &gps, 0.5, &noise, false).unwrap();
+        assert!(without.sd_s > 20.0 * with.sd_s, "{without:?} vs {with:?}");
     }
 
     /// Straight east at vx = 5 + 0.5 t, white fixes of σ = 2 m, no bias:
@@ -415,7 +605,7 @@ mod tests {
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
         };
-        let fit = estimate(&states, &gps, 0.5, &noise).unwrap();
+        let fit = estimate(&states, &gps, 0.5, &noise, false).unwrap();
         assert!(fit.latency_s.abs() < 1e-3, "{fit:?}");
         let mut info = 0.0;
         for w in 0..2 {

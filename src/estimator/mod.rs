@@ -114,6 +114,7 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
                 &prep.gps,
                 cfg.gps.latency_max_s,
                 &latency::GpsNoise::from_config(cfg),
+                cfg.gps.latency_from_speed,
             );
             if found.is_none() && !prep.gps.is_empty() {
                 warnings.push(

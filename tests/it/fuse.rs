@@ -337,3 +337,31 @@ fn print_config_round_trips() {
     let c = Config::from_toml_str(&text, Path::new("printed.toml")).unwrap();
     assert_eq!(c, Config::default());
 }
+
+/// The latency issue's simulated target: on each manoeuvre with 0.2 s of
+/// GPS latency injected, the estimate is within 0.02 s of it when the fit
+/// may use the fixes' speed (the simulator stamps speed and position at the
+/// same epoch), and within its own 3σ either way.
+#[test]
+fn simulated_latency_is_found_within_0_02_s_from_the_fixes_speed() {
+    for scenario in [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle] {
+        let mut sim = SimConfig::new(scenario);
+        sim.seed = 2;
+        sim.gps.latency_s = 0.2;
+        let log = simulate(&sim, &Vehicle::rcv());
+        for from_speed in [false, true] {
+            let mut cfg = Config::default();
+            cfg.gps.latency_from_speed = from_speed;
+            let est = estimate(&log, &Vehicle::rcv(), &cfg).unwrap();
+            let l = est.estimated.gps_latency_s.unwrap();
+            let sd = est.estimated.gps_latency_sd_s.unwrap();
+            assert!(
+                (l - 0.2).abs() < 3.0 * sd,
+                "{scenario:?} {from_speed}: {l} ± {sd}"
+            );
+            if from_speed {
+                assert!((l - 0.2).abs() <= 0.02, "{scenario:?}: {l} ± {sd}");
+            }
+        }
+    }
+}
