@@ -90,49 +90,15 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         cfg.road.bank_rad,
         cfg.measurement.min_speed_m_s,
     );
-    let run = |latency: f64, smooth: bool, cfg: &Config| {
-        dynamics::run_method(
-            vehicle,
-            &prep,
-            &latency::shift(&prep.gps, latency),
-            cfg,
-            smooth,
-        )
-    };
-    let (latency, estimated_latency, dynrun) = match cfg.gps.latency_s {
-        Some(l) => (l, None, run(l, cfg.smooth, cfg)),
+    let (latency, estimated_latency) = match cfg.gps.latency_s {
+        Some(l) => (l, None),
         None => {
-            // The latency is estimated on smoothed dynamics that do not use
-            // the GPS course: a course taken at the wrong time would lag the
-            // heading by r·L and make dead reckoning agree with the lagged
-            // fixes. The forward filter's start-up transient would bias it too.
-            let mut blind = cfg.clone();
-            blind.gps.use_course = false;
-            let pass = run(0.0, true, &blind);
-            let found = latency::estimate(
-                &pass.states,
-                &prep.gps,
-                cfg.gps.latency_max_s,
-                &latency::GpsNoise::from_config(cfg),
-                cfg.gps.latency_from_speed,
-            );
-            if found.is_none() && !prep.gps.is_empty() {
-                warnings.push(
-                    "the log has too little motion to estimate the GPS latency: 0 s used".into(),
-                );
-            }
-            if let Some(f) = found.filter(|f| f.sd_s > LATENCY_SD_WARN_S) {
-                warnings.push(format!(
-                    "the GPS latency is poorly determined by this log: {:.3} s ± {:.3} s (1σ); \
-                     set gps.latency_s (--gps-latency) if it is known",
-                    f.latency_s, f.sd_s
-                ));
-            }
-            let l = found.map_or(0.0, |f| f.latency_s);
-            (l, found, run(l, cfg.smooth, cfg))
+            let found = fit_latency(vehicle, &prep, cfg, &mut warnings);
+            (found.map_or(0.0, |f| f.latency_s), found)
         }
     };
     let gps = latency::shift(&prep.gps, latency);
+    let dynrun = dynamics::run_method(vehicle, &prep, &gps, cfg, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
@@ -193,6 +159,65 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         filter: filter_name(cfg),
         frame,
     })
+}
+
+/// The GPS latency of a log, estimated as [`estimate`] does when
+/// `gps.latency_s` is not configured (`cfg.gps.latency_s` is ignored), with
+/// the warnings that go with it: for callers that need the latency alone
+/// (the streaming forward pass fits it on a prefix of the log). None when
+/// the log cannot tell (0 s is then used).
+pub fn estimate_latency(
+    log: &Log,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> (Option<latency::LatencyFit>, Vec<String>) {
+    let mut warnings = Vec::new();
+    if log.imu.len() < 2 {
+        return (None, warnings);
+    }
+    let prep = preprocess::prepare(
+        log,
+        vehicle,
+        cfg.road.bank_rad,
+        cfg.measurement.min_speed_m_s,
+    );
+    let found = fit_latency(vehicle, &prep, cfg, &mut warnings);
+    (found, warnings)
+}
+
+/// Step 3 of the pipeline on pre-processed streams; pushes the warnings of
+/// a log that cannot tell or tells poorly.
+fn fit_latency(
+    vehicle: &Vehicle,
+    prep: &preprocess::Prepared,
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> Option<latency::LatencyFit> {
+    // The latency is estimated on smoothed dynamics that do not use the
+    // GPS course: a course taken at the wrong time would lag the heading by
+    // r·L and make dead reckoning agree with the lagged fixes. The forward
+    // filter's start-up transient would bias it too.
+    let mut blind = cfg.clone();
+    blind.gps.use_course = false;
+    let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
+    let found = latency::estimate(
+        &pass.states,
+        &prep.gps,
+        cfg.gps.latency_max_s,
+        &latency::GpsNoise::from_config(cfg),
+        cfg.gps.latency_from_speed,
+    );
+    if found.is_none() && !prep.gps.is_empty() {
+        warnings.push("the log has too little motion to estimate the GPS latency: 0 s used".into());
+    }
+    if let Some(f) = found.filter(|f| f.sd_s > LATENCY_SD_WARN_S) {
+        warnings.push(format!(
+            "the GPS latency is poorly determined by this log: {:.3} s ± {:.3} s (1σ); \
+             set gps.latency_s (--gps-latency) if it is known",
+            f.latency_s, f.sd_s
+        ));
+    }
+    found
 }
 
 /// The output row of one dynamics state `s` with its navigation position
