@@ -13,8 +13,9 @@ import sys
 
 EXE = sys.argv[1] if len(sys.argv) > 1 else "target/release/rcv-est"
 CMDS = {
-    "A": ["--variants", "default,forward,thesis,no-latency,no-gps-bias,no-sensor-bias"],
-    "B": ["--no-real", "--variants", "default,no-latency", "--gps-latency", "0.2"],
+    "A": ["--variants",
+          "default,forward,thesis,no-latency,latency-speed,no-gps-bias,no-sensor-bias"],
+    "B": ["--no-real", "--variants", "default,no-latency,latency-speed", "--gps-latency", "0.2"],
     "C": ["--no-real", "--variants", "default,no-sensor-bias",
           "--wheel-radius-error", "0.02", "--gyro-bias", "0.005"],
     "D": ["--no-real", "--variants", "default,forward,no-gating", "--gps-outliers", "0.02"],
@@ -57,10 +58,14 @@ def main():
     for key in ["B", "A"]:
         for c in CASES + (["comma2k19-rav4"] if key == "A" else []):
             d, n = pick(r[key], c, "default"), pick(r[key], c, "no-latency")
-            err = (abs(x["latency_s"] - (x["latency_true_s"] or 0.0)) for x in d) \
-                if c != "comma2k19-rav4" else None
-            print(f"| {c}, {key} | {mw(x['rms_m'] for x in d)} | "
-                  f"{mw(err) if err else 'estimate %.3f s' % d[0]['latency_s']} | "
+            sp = pick(r[key], c, "latency-speed")
+
+            def err(rows):
+                if c == "comma2k19-rav4":
+                    return "estimate %.3f s" % rows[0]["latency_s"]
+                return mw(abs(x["latency_s"] - (x["latency_true_s"] or 0.0)) for x in rows)
+            print(f"| {c}, {key} | {mw(x['rms_m'] for x in d)} | {err(d)} | "
+                  f"{mw(x['rms_m'] for x in sp)} | {err(sp)} | "
                   f"{mw(x['rms_m'] for x in n)} |")
     print("## Sensor-error states (C, RAV4 from A)")
     for key, cases in [("C", CASES), ("A", ["comma2k19-rav4"])]:
