@@ -1071,6 +1071,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         wheel_scale: (full && cfg.states.wheel_scale).then_some(r.last.wheel_scale),
         gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(r.last.gyro_bias),
         ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(r.last.ay_bias),
+        ..Estimated::default()
     };
     let mut summary = Summary {
         log: log_path.display().to_string(),

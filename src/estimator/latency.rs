@@ -267,6 +267,17 @@ fn speed_evidence(rows: &[SpeedRow], keep: &mut [bool], screen: bool) -> Option<
     Some((num / (sd * sd), den / (sd * sd)))
 }
 
+/// What of the fixes the latency is fitted to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Evidence {
+    /// Their positions (the default).
+    Positions,
+    /// Their speed over ground alone (the speed's own delay, a diagnostic).
+    Speed,
+    /// Both, as one delay (`gps.latency_from_speed`).
+    Both,
+}
+
 /// A latency fitted to a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LatencyFit {
@@ -281,14 +292,14 @@ pub struct LatencyFit {
 /// cannot tell (too few fixes or too little motion). The fixes are weighted
 /// by generalised least squares under `noise` (the Gauss–Markov part of the
 /// GPS error is correlated over tens of seconds, like the latency's
-/// signature, and ordinary least squares would take it for signal). With
-/// `use_speed`, fixes that carry a speed add its evidence (module docs).
+/// signature, and ordinary least squares would take it for signal).
+/// `evidence` says which parts of the fixes are fitted (module docs).
 pub fn estimate(
     states: &[DynState],
     gps: &[GpsIn],
     max_s: f64,
     noise: &GpsNoise,
-    use_speed: bool,
+    evidence: Evidence,
 ) -> Option<LatencyFit> {
     if gps.len() < 10 || states.len() < 10 {
         return None;
@@ -369,7 +380,10 @@ pub fn estimate(
             num += rhs[3] - (mul.transpose() * inv * ru)[0];
             fits.push((w, inv, ru, mul));
         }
-        if use_speed {
+        if evidence == Evidence::Speed {
+            (num, den) = (0.0, 0.0);
+        }
+        if evidence != Evidence::Positions {
             let t0 = gps[0].t;
             let rows: Vec<SpeedRow> = gps
                 .iter()
@@ -401,9 +415,14 @@ pub fn estimate(
             return None;
         }
         let dl = num / den;
-        if !dl.is_finite() || den * noise.white_var(None) < 1.0 {
+        let tells = match evidence {
             // Less than about 1 (m/s)² of (whitened) velocity change: the
             // log cannot tell.
+            Evidence::Positions | Evidence::Both => den * noise.white_var(None) >= 1.0,
+            // A standard error above 1 s.
+            Evidence::Speed => den >= 1.0,
+        };
+        if !dl.is_finite() || !tells {
             return None;
         }
         l = (l + dl).clamp(-0.2, max_s);
@@ -511,7 +530,7 @@ mod tests {
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
         };
-        let l = estimate(&states, &gps, 0.5, &noise, false)
+        let l = estimate(&states, &gps, 0.5, &noise, Evidence::Positions)
             .unwrap()
             .latency_s;
         assert!((l - 0.15).abs() < 1e-3, "{l}");
@@ -559,10 +578,15 @@ mod tests {
             bias_tau_s: 60.0,
             white_sd_m: 3.0,
         };
-        let with = estimate(&states, &gps, 0.5, &noise, true).unwrap();
+        let with = estimate(&states, &gps, 0.5, &noise, Evidence::Both).unwrap();
         assert!((with.latency_s - 0.15).abs() < 2e-3, "{with:?}");
-        let without = estimate(&states, &gps, 0.5, &noise, false).unwrap();
+        let without = estimate(&states, &gps, 0.5, &noise, Evidence::Positions).unwrap();
         assert!(without.sd_s > 20.0 * with.sd_s, "{without:?} vs {with:?}");
+        // The speed alone says the same, and a position-free fit is no
+        // less sure than the joint one.
+        let speed = estimate(&states, &gps, 0.5, &noise, Evidence::Speed).unwrap();
+        assert!((speed.latency_s - 0.15).abs() < 2e-3, "{speed:?}");
+        assert!(speed.sd_s >= with.sd_s, "{speed:?} vs {with:?}");
     }
 
     /// Straight east at vx = 5 + 0.5 t, white fixes of σ = 2 m, no bias:
@@ -605,7 +629,7 @@ mod tests {
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
         };
-        let fit = estimate(&states, &gps, 0.5, &noise, false).unwrap();
+        let fit = estimate(&states, &gps, 0.5, &noise, Evidence::Positions).unwrap();
         assert!(fit.latency_s.abs() < 1e-3, "{fit:?}");
         let mut info = 0.0;
         for w in 0..2 {

@@ -33,6 +33,12 @@ pub struct Estimated {
     pub gps_latency_s: Option<f64>,
     /// Standard error of `gps_latency_s` under the GPS error model, s.
     pub gps_latency_sd_s: Option<f64>,
+    /// The delay of the fixes' speed over ground alone, s, with its
+    /// standard error: a diagnostic for `gps.latency_from_speed` (which
+    /// assumes it equals the positions' delay). None when the latency is
+    /// configured or the fixes carry no speed.
+    pub gps_speed_latency_s: Option<f64>,
+    pub gps_speed_latency_sd_s: Option<f64>,
     /// Effective rolling radius over the nominal tyre radius.
     pub wheel_scale: Option<f64>,
     /// rad/s.
@@ -90,13 +96,14 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         cfg.road.bank_rad,
         cfg.measurement.min_speed_m_s,
     );
-    let (latency, estimated_latency) = match cfg.gps.latency_s {
-        Some(l) => (l, None),
-        None => {
-            let found = fit_latency(vehicle, &prep, cfg, &mut warnings);
-            (found.map_or(0.0, |f| f.latency_s), found)
-        }
+    let fits = match cfg.gps.latency_s {
+        Some(_) => LatencyFits::default(),
+        None => fit_latency(vehicle, &prep, cfg, &mut warnings),
     };
+    let latency = cfg
+        .gps
+        .latency_s
+        .unwrap_or(fits.fixes.map_or(0.0, |f| f.latency_s));
     let gps = latency::shift(&prep.gps, latency);
     let dynrun = dynamics::run_method(vehicle, &prep, &gps, cfg, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
@@ -124,8 +131,10 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     let last = dynrun.states.last().copied().unwrap_or_default();
     let full = cfg.method == Method::RcvEst;
     let estimated = Estimated {
-        gps_latency_s: estimated_latency.map(|f| f.latency_s),
-        gps_latency_sd_s: estimated_latency.map(|f| f.sd_s),
+        gps_latency_s: fits.fixes.map(|f| f.latency_s),
+        gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
+        gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
+        gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
         wheel_scale: (full && cfg.states.wheel_scale).then_some(last.wheel_scale),
         gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
         ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
@@ -161,19 +170,25 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     })
 }
 
+/// The latency fits of a log (step 3).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LatencyFits {
+    /// The fixes' delay, applied to them (positions, or positions and speed
+    /// with `gps.latency_from_speed`); None when the log cannot tell (0 s is
+    /// then used).
+    pub fixes: Option<latency::LatencyFit>,
+    /// The speed over ground's delay alone (diagnostic).
+    pub speed: Option<latency::LatencyFit>,
+}
+
 /// The GPS latency of a log, estimated as [`estimate`] does when
 /// `gps.latency_s` is not configured (`cfg.gps.latency_s` is ignored), with
 /// the warnings that go with it: for callers that need the latency alone
-/// (the streaming forward pass fits it on a prefix of the log). None when
-/// the log cannot tell (0 s is then used).
-pub fn estimate_latency(
-    log: &Log,
-    vehicle: &Vehicle,
-    cfg: &Config,
-) -> (Option<latency::LatencyFit>, Vec<String>) {
+/// (the streaming forward pass fits it on a prefix of the log).
+pub fn estimate_latency(log: &Log, vehicle: &Vehicle, cfg: &Config) -> (LatencyFits, Vec<String>) {
     let mut warnings = Vec::new();
     if log.imu.len() < 2 {
-        return (None, warnings);
+        return (LatencyFits::default(), warnings);
     }
     let prep = preprocess::prepare(
         log,
@@ -192,7 +207,7 @@ fn fit_latency(
     prep: &preprocess::Prepared,
     cfg: &Config,
     warnings: &mut Vec<String>,
-) -> Option<latency::LatencyFit> {
+) -> LatencyFits {
     // The latency is estimated on smoothed dynamics that do not use the
     // GPS course: a course taken at the wrong time would lag the heading by
     // r·L and make dead reckoning agree with the lagged fixes. The forward
@@ -200,13 +215,25 @@ fn fit_latency(
     let mut blind = cfg.clone();
     blind.gps.use_course = false;
     let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
-    let found = latency::estimate(
-        &pass.states,
-        &prep.gps,
-        cfg.gps.latency_max_s,
-        &latency::GpsNoise::from_config(cfg),
-        cfg.gps.latency_from_speed,
-    );
+    let fit = |evidence| {
+        latency::estimate(
+            &pass.states,
+            &prep.gps,
+            cfg.gps.latency_max_s,
+            &latency::GpsNoise::from_config(cfg),
+            evidence,
+        )
+    };
+    let found = fit(if cfg.gps.latency_from_speed {
+        latency::Evidence::Both
+    } else {
+        latency::Evidence::Positions
+    });
+    let speed = if prep.gps.iter().any(|g| g.speed.is_some()) {
+        fit(latency::Evidence::Speed)
+    } else {
+        None
+    };
     if found.is_none() && !prep.gps.is_empty() {
         warnings.push("the log has too little motion to estimate the GPS latency: 0 s used".into());
     }
@@ -217,7 +244,10 @@ fn fit_latency(
             f.latency_s, f.sd_s
         ));
     }
-    found
+    LatencyFits {
+        fixes: found,
+        speed,
+    }
 }
 
 /// The output row of one dynamics state `s` with its navigation position

@@ -341,7 +341,8 @@ fn print_config_round_trips() {
 /// The latency issue's simulated target: on each manoeuvre with 0.2 s of
 /// GPS latency injected, the estimate is within 0.02 s of it when the fit
 /// may use the fixes' speed (the simulator stamps speed and position at the
-/// same epoch), and within its own 3σ either way.
+/// same epoch), and within its own 3σ either way; the speed's own delay,
+/// a diagnostic in `estimated`, is 0.2 s too.
 #[test]
 fn simulated_latency_is_found_within_0_02_s_from_the_fixes_speed() {
     for scenario in [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle] {
@@ -362,6 +363,9 @@ fn simulated_latency_is_found_within_0_02_s_from_the_fixes_speed() {
             if from_speed {
                 assert!((l - 0.2).abs() <= 0.02, "{scenario:?}: {l} ± {sd}");
             }
+            // The speed's own delay, reported either way, is the same 0.2 s.
+            let ls = est.estimated.gps_speed_latency_s.unwrap();
+            assert!((ls - 0.2).abs() <= 0.02, "{scenario:?}: speed {ls}");
         }
     }
 }
