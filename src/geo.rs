@@ -32,12 +32,19 @@ pub fn ecef_to_geodetic(p: [f64; 3]) -> (f64, f64, f64) {
     let r = x.hypot(y);
     let b = WGS84_A * (1.0 - WGS84_F);
     let ep2 = (WGS84_A * WGS84_A - b * b) / (b * b);
-    // Bowring's initial parametric latitude, then fixed-point refinement.
+    // Bowring's initial parametric latitude, then fixed-point refinement
+    // (cubic convergence: on the Earth's surface two or three rounds reach
+    // the fixed point, after which every further round repeats it bit for
+    // bit, so stopping there changes no digit of the five-round result).
     let mut beta = (WGS84_A * z).atan2(b * r);
-    let mut lat = 0.0;
+    let mut lat = f64::NAN;
     for _ in 0..5 {
         let (sb, cb) = beta.sin_cos();
-        lat = (z + ep2 * b * sb.powi(3)).atan2(r - WGS84_E2 * WGS84_A * cb.powi(3));
+        let next = (z + ep2 * b * sb.powi(3)).atan2(r - WGS84_E2 * WGS84_A * cb.powi(3));
+        if next == lat {
+            break;
+        }
+        lat = next;
         beta = ((1.0 - WGS84_F) * lat.sin()).atan2(lat.cos());
     }
     let (sl, cl) = lat.sin_cos();

@@ -114,7 +114,9 @@ impl CsvInput {
         let mut reader = ::csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(true)
-            .trim(::csv::Trim::All)
+            // Cells are trimmed in `Row::cell`: `Trim::All` builds a new
+            // record per row (an allocation and a copy per IMU sample).
+            .trim(::csv::Trim::Headers)
             .comment(Some(b'#'))
             .buffer_capacity(1 << 16)
             .from_reader(input);
@@ -551,7 +553,7 @@ impl Row<'_> {
 
     /// The cell of `col`, converted; None when the cell is empty.
     fn cell(&self, col: Col) -> Result<Option<f64>> {
-        let raw = self.rec.get(col.idx).unwrap_or(b"");
+        let raw = self.rec.get(col.idx).unwrap_or(b"").trim_ascii();
         if raw.is_empty() {
             return Ok(None);
         }

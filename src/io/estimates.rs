@@ -90,8 +90,12 @@ pub fn push_fixed(out: &mut Vec<u8>, v: f64, decimals: usize) {
     if bits >> 63 == 1 {
         out.push(b'-');
     }
-    let int = (q / u128::from(p)) as u64;
-    let fr = (q % u128::from(p)) as u64;
+    // 64-bit division when the scaled value fits (every |v| < 1.8e10 at
+    // 9 decimals): the 128-bit one is a library call.
+    let (int, fr) = match u64::try_from(q) {
+        Ok(q) => (q / p, q % p),
+        Err(_) => ((q / u128::from(p)) as u64, (q % u128::from(p)) as u64),
+    };
     push_u64(out, int);
     if decimals > 0 {
         out.push(b'.');
