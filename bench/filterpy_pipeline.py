@@ -20,8 +20,15 @@ not replicate; in short:
   an interval enters its prediction as the time average of the held
   angles; a wheel sample is an update at the nearer of the last and next
   prediction stamps; within HOLD_MAX_S, else at its own stamp; sigma points
-  redrawn for every update as rcv-est does); the 4-state navigation KF (position + Gauss-Markov GPS bias, the
-  same Q and gate, re-acquisition after consecutive rejections);
+  redrawn for every update as rcv-est does); the 5-state navigation KF of
+  src/estimator/nav.rs, x = [e, n, b_e, b_n, dpsi]: position, Gauss-Markov
+  GPS bias, and the dynamics heading error dpsi as a Gauss-Markov state
+  (tau 5 s) whose stationary sd is the UKF's own sd_psi, entering the
+  position through F = R'(psi) v dt; the same Q, R = max(hacc^2 - sd_b^2,
+  0.04 hacc^2) (the fix's white error only), NIS gate, re-acquisition
+  after consecutive rejections, and the same predict/update order (to each
+  fix, then to each dynamics state); the position covariance rotated into
+  the Local frame with its east-north term;
 - not replicated: the GPS latency estimation (run rcv-est with
   --gps-latency 0 to compare), the RTS smoothers, covariance repair by
   eigenvalue clamping (here: symmetrisation only), innovations.csv,
@@ -31,7 +38,7 @@ Parameters come from `rcv-est fuse --print-config` (TOML) and the vehicle
 TOML (vehicles/rcv.toml by default), so both programs run the same numbers.
 
 Usage: filterpy_pipeline.py LOG_DIR [-o estimates.csv] [--config FILE]
-       [--vehicle FILE] [--rcv-est BIN] [--json]
+       [--vehicle FILE] [--rcv-est BIN] [--json] [--compare]
 Needs: pip install filterpy numpy
 """
 import argparse
@@ -50,6 +57,7 @@ G = 9.80665
 V_MIN = 0.1
 FROZEN_VAR = 1e-12
 HOLD_MAX_S = 0.02  # src/estimator/dynamics.rs
+HEADING_ERROR_TAU_S = 5.0  # correlation time of the nav KF's dpsi, s (src/estimator/nav.rs)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -416,14 +424,24 @@ def main():
     t_dyn = time.perf_counter()
 
     # ---- navigation KF (src/estimator/nav.rs) -------------------------------
+    # x = [e, n, b_e, b_n, dpsi]: position, Gauss-Markov GPS bias, and the
+    # error of the dynamics heading (true heading = psi + dpsi), a
+    # Gauss-Markov state whose stationary sd is the UKF's own sd_psi.
     nav = cfg["nav"]
-    kf = KalmanFilter(dim_x=4, dim_z=2, dim_u=4)
+    kf = KalmanFilter(dim_x=5, dim_z=2, dim_u=5)
     sd0 = nav["initial_sd_m"]
     bias_var = nav["gps_bias_sd_m"] ** 2 if nav["gps_bias"] else 1e-6
-    kf.x = np.array([ge[0], gn[0], 0.0, 0.0])
-    kf.P = np.diag([sd0 * sd0 + 1e-6, sd0 * sd0 + 1e-6, bias_var, bias_var])
-    kf.H = np.array([[1.0, 0, 1.0, 0], [0, 1.0, 0, 1.0]]) if nav["gps_bias"] else np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
-    kf.B = np.eye(4)
+    kf.x = np.array([ge[0], gn[0], 0.0, 0.0, 0.0])
+    kf.P = np.diag([sd0 * sd0 + 1e-6, sd0 * sd0 + 1e-6, bias_var, bias_var, dyn[0, 8] ** 2])
+    kf.H = np.zeros((2, 5))
+    kf.H[0, 0] = kf.H[1, 1] = 1.0
+    if nav["gps_bias"]:
+        kf.H[0, 2] = kf.H[1, 3] = 1.0
+    kf.B = np.eye(5)
+    # R: the fix's white error only (hacc^2 minus the bias variance the
+    # Gauss-Markov states carry), at least (0.2 hacc)^2.
+    sb2 = nav["gps_bias_sd_m"] ** 2 if nav["gps_bias"] else 0.0
+    tau_psi = HEADING_ERROR_TAU_S
 
     def nav_predict(a, b, dt):
         if dt <= 0.0:
@@ -434,23 +452,29 @@ def main():
         rot = np.array([[c, -s], [s, c]])
         v = np.array([vx, vy])
         d = rot @ v * dt
-        dpsi = np.array([[-s, -c], [c, -s]]) @ v * dt
+        dpsi = np.array([[-s, -c], [c, -s]]) @ v * dt  # d(position)/d(dpsi)
         sv = np.diag([a[5] ** 2, a[6] ** 2])
-        qp = rot @ sv @ rot.T * dt * dt + np.outer(dpsi, dpsi) * a[8] ** 2 + np.eye(2) * nav["position_noise"] ** 2 * dt
+        qp = rot @ sv @ rot.T * dt * dt + np.eye(2) * nav["position_noise"] ** 2 * dt
         phi = math.exp(-dt / nav["gps_bias_tau_s"])
         qb = nav["gps_bias_sd_m"] ** 2 * (1 - phi * phi) if nav["gps_bias"] else 0.0
-        kf.F = np.diag([1.0, 1.0, phi, phi])
-        q = np.zeros((4, 4))
+        phi_psi = math.exp(-dt / tau_psi)
+        va, vb = a[8] ** 2, b[8] ** 2
+        q_psi = (1.0 - phi_psi * phi_psi) * vb + max(vb - va, 0.0)
+        F = np.diag([1.0, 1.0, phi, phi, phi_psi])
+        F[0, 4], F[1, 4] = dpsi
+        kf.F = F
+        q = np.zeros((5, 5))
         q[:2, :2] = qp
         q[2, 2] = q[3, 3] = qb
+        q[4, 4] = q_psi
         kf.Q = q
-        kf.predict(u=np.array([d[0], d[1], 0.0, 0.0]))
+        kf.predict(u=np.array([d[0], d[1], 0.0, 0.0, 0.0]))
         kf.P = 0.5 * (kf.P + kf.P.T)
 
-    en = np.zeros((n_imu, 4))  # e, n, var_e, var_n
+    en = np.zeros((n_imu, 5))  # e, n, var_e, cov_en, var_n
     gi = int(np.searchsorted(gps["t"], dyn[0, 0], side="left"))
     consecutive = 0
-    en[0] = [kf.x[0], kf.x[1], kf.P[0, 0], kf.P[1, 1]]
+    en[0] = [kf.x[0], kf.x[1], kf.P[0, 0], kf.P[0, 1], kf.P[1, 1]]
     for k in range(1, n_imu):
         a, b = dyn[k - 1], dyn[k]
         tt = a[0]
@@ -459,25 +483,28 @@ def main():
             nav_predict(a, b, tg - tt)
             tt = tg
             sdg = max(ghacc[gi] if ghacc is not None else cfg["gps"]["sigma_m"], 0.01)
-            R = np.eye(2) * sdg * sdg
+            R = np.eye(2) * max(sdg * sdg - sb2, 0.04 * sdg * sdg)
             z = np.array([ge[gi], gn[gi]])
             gi += 1
             S = kf.H @ kf.P @ kf.H.T + R
             nu = z - kf.H @ kf.x
             nis = float(nu @ np.linalg.solve(S, nu))
+            if not math.isfinite(nis):
+                continue  # a numerical failure: neither used nor counted as a rejection
             if nis <= gate:
                 kf.update(z, R=R)
                 consecutive = 0
             else:
                 consecutive += 1
                 if consecutive > cfg["gps"]["max_consecutive_rejects"]:
+                    # Re-acquire: the estimate, not the fixes, is off.
                     extra = float(nu @ nu) + 4.0 * sdg * sdg
                     kf.P[0, 0] += extra
                     kf.P[1, 1] += extra
                     kf.update(z, R=R)
                     consecutive = 0
         nav_predict(a, b, b[0] - tt)
-        en[k] = [kf.x[0], kf.x[1], kf.P[0, 0], kf.P[1, 1]]
+        en[k] = [kf.x[0], kf.x[1], kf.P[0, 0], kf.P[0, 1], kf.P[1, 1]]
     t_nav = time.perf_counter()
 
     # ---- write ---------------------------------------------------------------
@@ -488,8 +515,11 @@ def main():
     speed = np.hypot(dyn[:, 1], dyn[:, 2])
     beta = np.where(speed > 0.5, np.arctan2(dyn[:, 2], dyn[:, 1]), 0.0)
     yaw_enu = np.degrees([wrap_pi(p) for p in dyn[:, 4]])  # ENU, as rcv-est's yaw column
+    # The ENU position covariance rotated into the Local frame.
+    var_x = ch * ch * en[:, 2] + 2.0 * ch * sh * en[:, 3] + sh * sh * en[:, 4]
+    var_y = sh * sh * en[:, 2] - 2.0 * ch * sh * en[:, 3] + ch * ch * en[:, 4]
     table = np.column_stack([dyn[:, 0], x_loc, y_loc, yaw_enu, dyn[:, 1], dyn[:, 2], dyn[:, 3], beta,
-                             np.sqrt(en[:, 2]), np.sqrt(en[:, 3]), np.degrees(dyn[:, 8]), dyn[:, 5], dyn[:, 6], dyn[:, 7]])
+                             np.sqrt(np.maximum(var_x, 0.0)), np.sqrt(np.maximum(var_y, 0.0)), np.degrees(dyn[:, 8]), dyn[:, 5], dyn[:, 6], dyn[:, 7]])
     np.savetxt(out, table, delimiter=",", fmt="%.6f",
                header="t,x,y,yaw,vx,vy,yaw_rate,beta,sd_x,sd_y,sd_yaw,sd_vx,sd_vy,sd_yaw_rate", comments="")
     t_end = time.perf_counter()
@@ -535,7 +565,8 @@ def compare(args, fp_out, steps, fp_total, fp_cpu):
         ours = np.genfromtxt(os.path.join(d, "estimates.csv"), delimiter=",", names=True)
     theirs = np.genfromtxt(fp_out, delimiter=",", names=True)
     diffs = {}
-    for k in ("x", "y", "yaw", "vx", "vy", "yaw_rate", "sd_x", "sd_y", "sd_vx"):
+    for k in ("x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "sd_x", "sd_y", "sd_yaw", "sd_vx", "sd_vy",
+              "sd_yaw_rate"):
         dd = ours[k] - theirs[k]
         if k == "yaw":
             dd = (dd + 180.0) % 360.0 - 180.0
