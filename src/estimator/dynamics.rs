@@ -222,7 +222,14 @@ fn add_wrapped<const N: usize>(
     s
 }
 
+/// Active states vx, vy, r (D = 3): [`VehicleModel::integrate`] reads vx,
+/// vy, r and the steering only (vx held constant over the step, the
+/// sub-step count from vx), ψ is advanced by ∫r dt and wrapped, and b_g,
+/// b_ay, k_w are random walks that `f` copies. So f(x ⊕ d) = f(x) ⊕ d for
+/// any d that moves only ψ, b_g, b_ay, k_w: 8 of the 15 sigma points need
+/// no integration.
 impl StateSpace<7> for FullModel {
+    const ACTIVE: usize = 3;
     fn residual(&self, a: &SVector<f64, 7>, b: &SVector<f64, 7>) -> SVector<f64, 7> {
         residual_wrapped(a, b, 3)
     }
@@ -322,7 +329,11 @@ impl ThesisModel {
     }
 }
 
+/// Active states vy, r (D = 2; vx is an input): ψ is advanced by ∫r dt and
+/// wrapped, and not read, so 2 of the 7 sigma points need no integration
+/// (see the [`FullModel`] impl).
 impl StateSpace<3> for ThesisModel {
+    const ACTIVE: usize = 2;
     fn residual(&self, a: &SVector<f64, 3>, b: &SVector<f64, 3>) -> SVector<f64, 3> {
         residual_wrapped(a, b, 2)
     }
@@ -889,6 +900,122 @@ pub fn run_method(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A layout's state space without its passive-state declaration
+    /// ([`StateSpace::ACTIVE`] left at N): the UKF then integrates every
+    /// sigma point, the reference for the reduced prediction.
+    struct AllActive<'a, M>(&'a M);
+    impl<M: StateSpace<N>, const N: usize> StateSpace<N> for AllActive<'_, M> {
+        fn residual(&self, a: &SVector<f64, N>, b: &SVector<f64, N>) -> SVector<f64, N> {
+            self.0.residual(a, b)
+        }
+        fn add(&self, x: &SVector<f64, N>, dx: &SVector<f64, N>) -> SVector<f64, N> {
+            self.0.add(x, dx)
+        }
+    }
+
+    /// A fully correlated covariance: A Aᵀ, A = diag(sd) (I + 0.3 M) with M
+    /// a fixed dense pattern (entries in [−1, 1]).
+    fn correlated<const N: usize>(sd: &[f64; N]) -> SMatrix<f64, N, N> {
+        let a = SMatrix::<f64, N, N>::from_fn(|i, j| {
+            let m = ((7 * i + 3 * j + 1) as f64).sin();
+            sd[i] * (if i == j { 1.0 } else { 0.0 } + 0.3 * m)
+        });
+        a * a.transpose()
+    }
+
+    /// The reduced prediction (passive sigma points shifted, not integrated)
+    /// against the full one, from (x, P) and with input `u`, for the
+    /// thesis's α and a wide α = 1 (sigma points far out, ψ wrapping past π).
+    /// Returns the largest difference, relative to the state's 1-σ for x
+    /// and to √(Pᵢᵢ Pⱼⱼ) for P and the cross-covariance.
+    fn reduced_vs_full<M: DynModel<N>, const N: usize>(
+        model: &M,
+        x: SVector<f64, N>,
+        p: SMatrix<f64, N, N>,
+        u: &Input,
+    ) -> f64 {
+        let mut worst: f64 = 0.0;
+        for alpha in [1e-3, 1.0] {
+            let params = crate::filter::ukf::SigmaParams {
+                alpha,
+                ..Default::default()
+            };
+            for dt in [0.01, 0.25] {
+                let q = model.q(dt);
+                let mut a = Ukf::new(x, p, &params);
+                let mut b = a.clone();
+                let (mut na, mut nb) = (0, 0);
+                let ra = a.predict(model, &q, |s| {
+                    na += 1;
+                    model.f(s, u, dt)
+                });
+                let rb = b.predict(&AllActive(model), &q, |s| {
+                    nb += 1;
+                    model.f(s, u, dt)
+                });
+                assert_eq!((na, nb), (1 + 2 * M::ACTIVE, 1 + 2 * N));
+                let (ra, rb) = (ra.expect("finite"), rb.expect("finite"));
+                let pn = rb.p_pred;
+                let dx = model.residual(&ra.x_pred, &rb.x_pred);
+                for i in 0..N {
+                    worst = worst.max(dx[i].abs() / pn[(i, i)].sqrt());
+                    for j in 0..N {
+                        let s = (pn[(i, i)] * pn[(j, j)]).sqrt();
+                        let sc = (p[(i, i)] * pn[(j, j)]).sqrt();
+                        worst = worst.max((ra.p_pred[(i, j)] - pn[(i, j)]).abs() / s);
+                        worst = worst.max((ra.cross[(i, j)] - rb.cross[(i, j)]).abs() / sc);
+                    }
+                }
+                // The forward-only path takes the same points.
+                let mut c = Ukf::new(x, p, &params);
+                assert!(c.predict_only(model, &q, |s| model.f(s, u, dt)));
+                assert_eq!((c.x, c.p), (a.x, a.p));
+            }
+        }
+        worst
+    }
+
+    /// The transition promise behind [`StateSpace::ACTIVE`] (f(x ⊕ d) =
+    /// f(x) ⊕ d for d in the passive states) holds for both layouts, and the
+    /// reduced prediction equals the full one to rounding, from a fully
+    /// correlated covariance, in the dynamic and the kinematic-blend regime.
+    #[test]
+    fn passive_sigma_points_give_the_full_prediction() {
+        let cfg = Config::default();
+        let veh = Vehicle::rcv();
+        let full = FullModel::new(&veh, &cfg);
+        let thesis = ThesisModel::new(&veh, &cfg);
+        let sd7 = [0.3, 0.1, 0.05, 0.05, 0.004, 0.08, 0.02];
+        let p7 = correlated(&sd7);
+        let p3 = correlated(&[0.1, 0.05, 0.05]);
+        for vx in [8.0, 1.5] {
+            let u = Input::new(&[0.06, 0.07, -0.04, -0.03], vx);
+            for psi in [0.7, std::f64::consts::PI - 3e-5] {
+                let x7 = SVector::<f64, 7>::from_column_slice(&[
+                    vx, -0.15, 0.4, psi, 0.003, -0.05, 1.01,
+                ]);
+                let d =
+                    SVector::<f64, 7>::from_column_slice(&[0.0, 0.0, 0.0, 0.3, 0.01, 0.2, -0.02]);
+                let e = full.residual(
+                    &full.f(&full.add(&x7, &d), &u, 0.1),
+                    &full.add(&full.f(&x7, &u, 0.1), &d),
+                );
+                assert!(e.norm() < 1e-14, "{e}");
+                let w = reduced_vs_full(&full, x7, p7, &u);
+                assert!(w < 1e-12, "full, vx {vx}, psi {psi}: {w:e}");
+                let x3 = SVector::<f64, 3>::new(-0.15, 0.4, psi);
+                let d = SVector::<f64, 3>::new(0.0, 0.0, 0.3);
+                let e = thesis.residual(
+                    &thesis.f(&thesis.add(&x3, &d), &u, 0.1),
+                    &thesis.add(&thesis.f(&x3, &u, 0.1), &d),
+                );
+                assert!(e.norm() < 1e-14, "{e}");
+                let w = reduced_vs_full(&thesis, x3, p3, &u);
+                assert!(w < 1e-12, "thesis, vx {vx}, psi {psi}: {w:e}");
+            }
+        }
+    }
 
     /// A steering change inside a predicted interval enters it as the time
     /// average of the held angles: 0 rad for 3 ms, then 0.1 rad for 7 ms

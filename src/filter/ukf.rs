@@ -21,7 +21,11 @@
 //! the state go through [`Ukf::update_linear`] (no sigma points; the
 //! unscented transform of a linear map is exact, so the result is the same
 //! up to rounding); [`Ukf::predict_only`] skips the cross-covariance that
-//! only the smoother needs.
+//! only the smoother needs; a model that declares trailing passive states
+//! ([`StateSpace::ACTIVE`]: states its transition shifts but does not read,
+//! like a heading or a random-walk bias) has the 2(N − D) sigma points that
+//! perturb only those taken from the central point, f(x ⊕ d) = f(x) ⊕ d,
+//! instead of integrated (exact: the same prediction up to rounding).
 use nalgebra::{SMatrix, SVector};
 
 use crate::filter::linalg::{cholesky, repair, repair_factor, spd_inverse};
@@ -75,8 +79,35 @@ impl Weights {
     }
 }
 
-/// State-space arithmetic a model provides (angles live on a circle).
+/// State-space arithmetic a model provides (angles live on a circle), and
+/// what its transition promises about the states it does not read.
 pub trait StateSpace<const N: usize> {
+    /// D, the number of leading "active" states: the model promises that
+    /// every transition f it passes to [`Ukf::predict`] / [`Ukf::predict_only`]
+    /// with this state space shifts the trailing N − D ("passive") states
+    /// through unchanged and does not read them,
+    ///
+    /// f(x ⊕ d) = f(x) ⊕ d  for every d with d₀ = … = d_{D−1} = 0
+    ///
+    /// (a state whose derivative depends on the active states only, like a
+    /// heading ψ̇ = r, and a random-walk state, like a sensor bias, are
+    /// passive; their process noise enters through Q, not f).
+    ///
+    /// Why it saves model evaluations exactly: the sigma points are
+    /// x ⊕ ±γ Lⱼ with L the lower-triangular Cholesky factor of P, so for a
+    /// column j ≥ D the perturbation γ Lⱼ is zero in every active component,
+    /// and f(x ⊕ ±γ Lⱼ) = f(x) ⊕ ±γ Lⱼ: the prediction takes those 2(N − D)
+    /// points from the central one without calling f. The result is the
+    /// same as evaluating f at every point, up to rounding (the passive
+    /// components are added in another order). The filter checks that the
+    /// active components of such a column are exactly zero and calls f
+    /// otherwise, so a wrong factor shape can never make it inexact.
+    ///
+    /// Default N: no passive states, f is evaluated at all 2N + 1 points.
+    /// A layout whose passive states are not trailing must order its state
+    /// so that they are (or keep the default).
+    const ACTIVE: usize = N;
+
     /// a ⊖ b: the difference of two states (angles wrapped to (−π, π]).
     fn residual(&self, a: &SVector<f64, N>, b: &SVector<f64, N>) -> SVector<f64, N> {
         a - b
@@ -146,6 +177,9 @@ pub struct Ukf<const N: usize> {
     pub rejected: u64,
     sigma: Vec<SVector<f64, N>>,
     prop: Vec<SVector<f64, N>>,
+    /// γ L of the last draw: column j is the spread of sigma points 1 + j
+    /// (⊕ the column) and 1 + N + j (⊕ its negative).
+    spread: SMatrix<f64, N, N>,
     /// A covariance and its Cholesky factor, from the last `repair` check;
     /// used by `draw` only while `p` still equals the stored matrix (so a
     /// caller assigning `p` directly can never get a stale factor).
@@ -172,6 +206,7 @@ impl<const N: usize> Ukf<N> {
             rejected: 0,
             sigma: vec![SVector::zeros(); 2 * N + 1],
             prop: vec![SVector::zeros(); 2 * N + 1],
+            spread: SMatrix::zeros(),
             factor: None,
         }
     }
@@ -201,13 +236,38 @@ impl<const N: usize> Ukf<N> {
                 }
             }
         };
+        self.spread = l * self.w.gamma;
         self.sigma[0] = self.x;
         for j in 0..N {
-            let col: SVector<f64, N> = l.column(j) * self.w.gamma;
+            let col: SVector<f64, N> = self.spread.column(j).into_owned();
             self.sigma[1 + j] = ss.add(&self.x, &col);
             self.sigma[1 + N + j] = ss.add(&self.x, &(-col));
         }
         true
+    }
+
+    /// Propagates the sigma points through f into `self.prop`, taking the
+    /// points of the passive columns (see [`StateSpace::ACTIVE`]) from the
+    /// central one: f(x ⊕ ±γLⱼ) = f(x) ⊕ ±γLⱼ.
+    fn propagate<S: StateSpace<N>>(
+        &mut self,
+        ss: &S,
+        mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+    ) {
+        let active = S::ACTIVE.min(N);
+        self.prop[0] = f(&self.sigma[0]);
+        for j in 0..N {
+            // Lower-triangular L: column j ≥ D is zero in rows 0..D; checked,
+            // so that a full factor could only cost evaluations, never exactness.
+            if j >= active && (0..active).all(|i| self.spread[(i, j)] == 0.0) {
+                let col: SVector<f64, N> = self.spread.column(j).into_owned();
+                self.prop[1 + j] = ss.add(&self.prop[0], &col);
+                self.prop[1 + N + j] = ss.add(&self.prop[0], &(-col));
+            } else {
+                self.prop[1 + j] = f(&self.sigma[1 + j]);
+                self.prop[1 + N + j] = f(&self.sigma[1 + N + j]);
+            }
+        }
     }
 
     /// Weighted mean of points, formed relative to the central point.
@@ -226,8 +286,11 @@ impl<const N: usize> Ukf<N> {
     }
 
     /// Time update: x ← f(x), P ← Σ W (χ⁺ − x̄)(χ⁺ − x̄)ᵀ + Q.
-    /// `f` maps a state to the predicted state. Returns the record for the
-    /// smoother, or None if the prediction was rejected (non-finite).
+    /// `f` maps a state to the predicted state; it is called at the central
+    /// point and at the 2D points of the active columns only
+    /// ([`StateSpace::ACTIVE`] = D), the others are shifts of the central one.
+    /// Returns the record for the smoother, or None if the prediction was
+    /// rejected (non-finite).
     pub fn predict<S: StateSpace<N>>(
         &mut self,
         ss: &S,
@@ -252,16 +315,14 @@ impl<const N: usize> Ukf<N> {
         &mut self,
         ss: &S,
         q: &SMatrix<f64, N, N>,
-        mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+        f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
         cross: bool,
     ) -> Option<PredictRecord<N>> {
         if !self.draw(ss) {
             self.rejected += 1;
             return None;
         }
-        for i in 0..(2 * N + 1) {
-            self.prop[i] = f(&self.sigma[i]);
-        }
+        self.propagate(ss, f);
         if !self.prop.iter().all(|v| v.iter().all(|x| x.is_finite())) {
             self.rejected += 1;
             return None;
@@ -497,6 +558,62 @@ mod tests {
         ukf.p = p_new;
         assert!(ukf.predict_only(&Plain, &q, |s| *s));
         assert!((ukf.p - p_new).norm() < 1e-6, "{}", ukf.p);
+    }
+
+    /// x = [a, b] with b passive (D = 1): the transition f = F x below
+    /// shifts b by dt·a, never reads b.
+    struct OnePassive;
+    impl StateSpace<2> for OnePassive {
+        const ACTIVE: usize = 1;
+    }
+
+    /// With a passive state the prediction calls f at 3 points instead of
+    /// 5 and still equals the Kalman prediction of the linear model
+    /// (closed form: x = F x₀, P = F P₀ Fᵀ + Q, C = P₀ Fᵀ), whatever α.
+    #[test]
+    fn passive_states_are_shifted_not_evaluated() {
+        let f = Matrix2::new(0.9, 0.0, 0.1, 1.0);
+        let q = Matrix2::new(1e-3, 0.0, 0.0, 2e-3);
+        let (x0, p0) = (Vector2::new(1.0, -2.0), Matrix2::new(2.0, 0.7, 0.7, 1.0));
+        for alpha in [1e-3, 0.5, 1.0] {
+            let params = SigmaParams {
+                alpha,
+                beta: 2.0,
+                kappa: 0.0,
+            };
+            let mut calls = 0;
+            let mut ukf = Ukf::new(x0, p0, &params);
+            let rec = ukf
+                .predict(&OnePassive, &q, |s| {
+                    calls += 1;
+                    f * s
+                })
+                .expect("finite prediction");
+            assert_eq!(calls, 3, "alpha {alpha}");
+            let (x, p, c) = (f * x0, f * p0 * f.transpose() + q, p0 * f.transpose());
+            assert!(
+                (rec.x_pred - x).norm() < 1e-9,
+                "alpha {alpha}: {}",
+                rec.x_pred
+            );
+            assert!(
+                (rec.p_pred - p).norm() < 1e-9,
+                "alpha {alpha}: {}",
+                rec.p_pred
+            );
+            assert!(
+                (rec.cross - c).norm() < 1e-9,
+                "alpha {alpha}: {}",
+                rec.cross
+            );
+            // Without the declaration: every point is evaluated.
+            let mut calls = 0;
+            Ukf::new(x0, p0, &params).predict(&Plain, &q, |s| {
+                calls += 1;
+                f * s
+            });
+            assert_eq!(calls, 5);
+        }
     }
 
     #[test]
