@@ -25,7 +25,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, SMatrix, Vector1, Vector2, Vector4};
 
 use rcv_est::config::Config;
-use rcv_est::estimator::dynamics::{DynModel, DynState, FullModel, Input};
+use rcv_est::estimator::dynamics::{AyMemo, DynModel, DynState, FullModel, Input};
 use rcv_est::estimator::nav;
 use rcv_est::estimator::preprocess::GpsIn;
 use rcv_est::estimator::vehicle_model::Steer;
@@ -94,6 +94,7 @@ fn imu_updates(s: &Setup, ukf: &mut Ukf<7>) {
     let r_ay = SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2));
     let model = &s.model;
     let u = s.u;
+    let ay = AyMemo::new();
     ukf.update_linear(
         model,
         &Vector1::new(s.gz),
@@ -106,7 +107,7 @@ fn imu_updates(s: &Setup, ukf: &mut Ukf<7>) {
         model,
         &Vector1::new(s.ay),
         &r_ay,
-        |x| Vector1::new(model.h_ay(x, &u)),
+        |x| Vector1::new(ay.h_ay(model, x, &u)),
         |a, b| a - b,
         None,
     );

@@ -31,6 +31,8 @@
 //!
 //! A sensor error that is not selected is frozen (its variance kept at
 //! 1e-12, no process noise), so it stays at its nominal value.
+use std::cell::Cell;
+
 use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 
 use crate::config::{Config, Method, VxMethod};
@@ -115,8 +117,19 @@ pub trait DynModel<const N: usize>: StateSpace<N> {
     fn h_gyro(&self, x: &SVector<f64, N>) -> f64;
     /// The gyro model as a row H (it is linear: h_gyro(x) = H x).
     fn gyro_row(&self) -> SMatrix<f64, 1, N>;
-    /// Lateral accelerometer prediction.
-    fn h_ay(&self, x: &SVector<f64, N>, u: &Input) -> f64;
+    /// The vehicle model's lateral specific force at x, m/s²: a function of
+    /// the active states x[..ACTIVE] ([`StateSpace::ACTIVE`]) and the input
+    /// only (what [`AyMemo`] relies on).
+    fn ay_body(&self, x: &SVector<f64, N>, u: &Input) -> f64;
+    /// The accelerometer reading given `a` = [`DynModel::ay_body`] at x
+    /// (adds the layout's sensor terms, e.g. a bias state), m/s².
+    fn ay_sensor(&self, a: f64, _x: &SVector<f64, N>) -> f64 {
+        a
+    }
+    /// Lateral accelerometer prediction, m/s².
+    fn h_ay(&self, x: &SVector<f64, N>, u: &Input) -> f64 {
+        self.ay_sensor(self.ay_body(x, u), x)
+    }
     /// Wheel speed predictions (None: wheels are an input of this layout).
     fn h_wheels(&self, x: &SVector<f64, N>, u: &Input) -> Option<[f64; 4]>;
     /// GPS course prediction, rad ENU.
@@ -127,6 +140,45 @@ pub trait DynModel<const N: usize>: StateSpace<N> {
     fn read(&self, t: f64, x: &SVector<f64, N>, p: &SMatrix<f64, N, N>, u: &Input) -> DynState;
     /// Sets the input fed by a wheel sample (thesis layout); no-op otherwise.
     fn wheel_input(&self, _u: &mut Input, _v: &[f64; 4], _x: &SVector<f64, N>) {}
+}
+
+/// [`DynModel::h_ay`] over the sigma points of one lateral-accelerometer
+/// update (one input), with the vehicle model evaluated once for all the
+/// points that share the active states with the first point it is called
+/// at, bit for bit.
+///
+/// Why it is exact: [`DynModel::ay_body`] reads only the active states
+/// (and the input), and the sigma points of a passive column (j ≥
+/// [`StateSpace::ACTIVE`], see there) carry the central point's active
+/// states unchanged (x + 0); [`crate::filter::ukf::Ukf::update`] evaluates
+/// the central point first. So the reused value is the very number a new
+/// evaluation would give: 7 instead of 15 model evaluations per update for
+/// [`FullModel`], 5 instead of 7 for [`ThesisModel`], outputs bit-identical.
+#[derive(Debug, Default)]
+pub struct AyMemo<const N: usize>(Cell<Option<(SVector<f64, N>, f64)>>);
+
+impl<const N: usize> AyMemo<N> {
+    /// An empty memo (for one update).
+    pub fn new() -> Self {
+        AyMemo(Cell::new(None))
+    }
+
+    /// `model.h_ay(x, u)`, m/s², the vehicle-model part reused when x's
+    /// active states are those of the first call (compared bit for bit).
+    pub fn h_ay<M: DynModel<N>>(&self, model: &M, x: &SVector<f64, N>, u: &Input) -> f64 {
+        let d = M::ACTIVE.min(N);
+        let a = match self.0.get() {
+            Some((k, a)) if (0..d).all(|i| k[i].to_bits() == x[i].to_bits()) => a,
+            first => {
+                let a = model.ay_body(x, u);
+                if first.is_none() {
+                    self.0.set(Some((*x, a)));
+                }
+                a
+            }
+        };
+        model.ay_sensor(a, x)
+    }
 }
 
 /// x = [vx, vy, r, ψ, b_g, b_ay, k_w].
@@ -257,8 +309,11 @@ impl DynModel<7> for FullModel {
     fn gyro_row(&self) -> SMatrix<f64, 1, 7> {
         SMatrix::<f64, 1, 7>::from_row_slice(&[0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0])
     }
-    fn h_ay(&self, x: &SVector<f64, 7>, u: &Input) -> f64 {
-        self.vm.lateral_accel(x[0], x[1], x[2], &u.steer) + x[5]
+    fn ay_body(&self, x: &SVector<f64, 7>, u: &Input) -> f64 {
+        self.vm.lateral_accel(x[0], x[1], x[2], &u.steer)
+    }
+    fn ay_sensor(&self, a: f64, x: &SVector<f64, 7>) -> f64 {
+        a + x[5]
     }
     fn h_wheels(&self, x: &SVector<f64, 7>, u: &Input) -> Option<[f64; 4]> {
         let k = x[6].max(0.5);
@@ -357,7 +412,7 @@ impl DynModel<3> for ThesisModel {
     fn gyro_row(&self) -> SMatrix<f64, 1, 3> {
         SMatrix::<f64, 1, 3>::new(0.0, 1.0, 0.0)
     }
-    fn h_ay(&self, x: &SVector<f64, 3>, u: &Input) -> f64 {
+    fn ay_body(&self, x: &SVector<f64, 3>, u: &Input) -> f64 {
         self.vm.lateral_accel(u.vx, x[0], x[1], &u.steer)
     }
     fn h_wheels(&self, _x: &SVector<f64, 3>, _u: &Input) -> Option<[f64; 4]> {
@@ -683,6 +738,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         let model = self.model;
         let uu = self.u;
         let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        let ay = AyMemo::new();
         self.ukf.update_linear(
             model,
             &Vector1::new(s.gz),
@@ -695,7 +751,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             model,
             &Vector1::new(s.ay),
             &self.r_ay,
-            |x| Vector1::new(model.h_ay(x, &uu)),
+            |x| Vector1::new(ay.h_ay(model, x, &uu)),
             scalar,
             None,
         );
@@ -1015,6 +1071,43 @@ mod tests {
                 assert!(w < 1e-12, "thesis, vx {vx}, psi {psi}: {w:e}");
             }
         }
+    }
+
+    /// The memoised a_y update gives bit for bit the state and covariance of
+    /// the plain one (every sigma point evaluated), for both layouts.
+    #[test]
+    fn ay_memo_gives_the_plain_update() {
+        fn check<M: DynModel<N>, const N: usize>(m: &M, x: SVector<f64, N>, p: SMatrix<f64, N, N>) {
+            let u = Input::new(&[0.06, 0.07, -0.04, -0.03], 8.0);
+            let r = SMatrix::<f64, 1, 1>::new(0.05);
+            let z = Vector1::new(m.h_ay(&x, &u) + 0.3);
+            let mut a = Ukf::new(x, p, &Config::default().ukf);
+            let mut b = a.clone();
+            let memo = AyMemo::new();
+            let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+            let oa = a.update(
+                m,
+                &z,
+                &r,
+                |s| Vector1::new(memo.h_ay(m, s, &u)),
+                scalar,
+                None,
+            );
+            let ob = b.update(m, &z, &r, |s| Vector1::new(m.h_ay(s, &u)), scalar, None);
+            assert!(oa.accepted && ob.accepted);
+            assert_eq!((a.x, a.p, oa.nis), (b.x, b.p, ob.nis));
+            assert!(a.x != x, "the update moved the state");
+        }
+        let (cfg, veh) = (Config::default(), Vehicle::rcv());
+        let x7 = SVector::<f64, 7>::from_column_slice(&[8.0, -0.15, 0.4, 0.7, 0.003, -0.05, 1.01]);
+        let p7 = correlated(&[0.3, 0.1, 0.05, 0.05, 0.004, 0.08, 0.02]);
+        check(&FullModel::new(&veh, &cfg), x7, p7);
+        let x3 = SVector::<f64, 3>::new(-0.15, 0.4, 0.7);
+        check(
+            &ThesisModel::new(&veh, &cfg),
+            x3,
+            correlated(&[0.1, 0.05, 0.05]),
+        );
     }
 
     /// A steering change inside a predicted interval enters it as the time
