@@ -162,6 +162,16 @@ pub(crate) fn ln_det_spd<const M: usize>(s: &SMatrix<f64, M, M>) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// Whether every number is finite. On the matrix's storage slice, not
+/// nalgebra's element iterator: that one steps through rows and columns
+/// (≈ 20 instructions per element), this one is a plain loop the compiler
+/// vectorises (the checks and the cached-factor comparison of [`Ukf::draw`]
+/// were ≈ 10 % of the forward run's instructions; callgrind).
+#[inline]
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
 /// An unscented Kalman filter with state x and covariance P.
 #[derive(Debug, Clone)]
 pub struct Ukf<const N: usize> {
@@ -221,7 +231,7 @@ impl<const N: usize> Ukf<N> {
     /// Fills `self.sigma` with the 2N+1 sigma points of (x, P).
     fn draw<S: StateSpace<N>>(&mut self, ss: &S) -> bool {
         let cached = match &self.factor {
-            Some((p, l)) if *p == self.p => Some(*l),
+            Some((p, l)) if p.as_slice() == self.p.as_slice() => Some(*l),
             _ => None,
         };
         let l = match cached.or_else(|| cholesky(&self.p)) {
@@ -323,7 +333,7 @@ impl<const N: usize> Ukf<N> {
             return None;
         }
         self.propagate(ss, f);
-        if !self.prop.iter().all(|v| v.iter().all(|x| x.is_finite())) {
+        if !self.prop.iter().all(|v| finite(v.as_slice())) {
             self.rejected += 1;
             return None;
         }
@@ -343,7 +353,7 @@ impl<const N: usize> Ukf<N> {
         if repaired {
             self.repairs += 1;
         }
-        if !p.iter().all(|v| v.is_finite()) {
+        if !finite(p.as_slice()) {
             self.rejected += 1;
             return None;
         }
@@ -413,7 +423,7 @@ impl<const N: usize> Ukf<N> {
         if repaired {
             self.repairs += 1;
         }
-        if !x.iter().all(|v| v.is_finite()) || !p.iter().all(|v| v.is_finite()) {
+        if !finite(x.as_slice()) || !finite(p.as_slice()) {
             self.rejected += 1;
             return fail;
         }
