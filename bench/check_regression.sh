@@ -53,7 +53,7 @@ count() {
     tail -5 "$TMP/$name.err" >&2
     exit 1
   }
-  cat "$TMP/$name".[0-9]* | awk '/^(summary|totals):/ { s += $2 } END { printf "%.0f\n", s }'
+  cat "$TMP/$name".[0-9]* | awk '/^totals:/ { s += $2 } END { printf "%.0f\n", s }'
 }
 
 declare -A NOW
