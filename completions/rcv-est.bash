@@ -180,7 +180,7 @@ _rcv__est() {
                     return 0
                     ;;
                 --variants)
-                    COMPREPLY=($(compgen -W "default forward thesis no-gps-bias no-latency no-gating no-sensor-bias" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "default forward thesis no-gps-bias no-latency latency-speed no-gating no-sensor-bias" -- "${cur}"))
                     return 0
                     ;;
                 --config)

@@ -145,6 +145,7 @@ forward\t'The same without the RTS smoothers'
 thesis\t'The thesis pipeline (`--method thesis`), forward only'
 no-gps-bias\t'The same without the GPS bias states'
 no-latency\t'The same with the GPS latency fixed at 0 s instead of estimated (a latency given in `--real` still applies to that log)'
+latency-speed\t'The same with the latency also fitted to the fixes\' speed over ground (`gps.latency_from_speed`; the simulator stamps speed and position at the same epoch)'
 no-gating\t'The same without GPS gating (every fix accepted, in both blocks)'
 no-sensor-bias\t'The same without the sensor-error states (gyro bias, lateral accelerometer bias, wheel scale)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -l config -d 'Base configuration (TOML)' -r -F
