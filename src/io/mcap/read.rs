@@ -35,7 +35,7 @@
 //! was found: the end of the faulty record for records outside chunks; for a
 //! message inside a compressed chunk, a position inside or at the end of that
 //! chunk (the chunk's compressed bytes read so far).
-use std::cell::{Cell, RefCell};
+use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufReader, Read};
@@ -258,22 +258,9 @@ fn scan_source<H: Copy>(
     mut select: impl FnMut(&ChannelInfo) -> Option<H>,
     mut on_message: impl FnMut(H, u64, &[u8], u64) -> Result<()>,
 ) -> Result<ScanEnd> {
-    let fed = Cell::new(0u64);
-    // A panic on a hostile file must end as an error, not an abort of a
-    // batch. Known case: mcap 0.26's LinearReader subtracts an inner
-    // record's length from an uncompressed chunk's remaining size unchecked
-    // (a panic with overflow checks, a wrap without; see the test
-    // `inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash`).
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        scan_inner(path, bytes, &fed, &mut select, &mut on_message)
-    })) {
-        Ok(r) => r,
-        Err(_) => Err(mcap_err(
-            path,
-            fed.get(),
-            "the MCAP decoder failed on malformed data",
-        )),
-    }
+    let mut scanner = Scanner::open(path, bytes)?;
+    while scanner.pump(&mut select, &mut on_message)? {}
+    Ok(scanner.end)
 }
 
 fn malformed(path: &Path, what: &str, offset: u64) -> Error {
@@ -283,136 +270,212 @@ fn malformed(path: &Path, what: &str, offset: u64) -> Error {
 /// Callback of [`scan`] for one message: (handle, log_time ns, data, byte offset).
 type OnMessage<'a, H> = dyn FnMut(H, u64, &[u8], u64) -> Result<()> + 'a;
 
-fn scan_inner<H: Copy>(
-    path: &Path,
-    bytes: Option<&[u8]>,
-    fed: &Cell<u64>,
-    select: &mut dyn FnMut(&ChannelInfo) -> Option<H>,
-    on_message: &mut OnMessage<'_, H>,
-) -> Result<ScanEnd> {
-    let (mut src, file_len): (Box<dyn Read + '_>, u64) = match bytes {
-        Some(b) => (Box::new(b), b.len() as u64),
-        None => {
-            let file = File::open(path).map_err(|e| Error::io(path, e))?;
-            let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
-            (Box::new(BufReader::with_capacity(1 << 16, file)), len)
+/// The front-to-back scan of one MCAP file, pulled a message at a time
+/// ([`Scanner::pump`]): the one reading loop of [`scan`] (the in-memory
+/// reader) and of [`McapStreams`] (the streamed one), so both see the same
+/// records, errors and byte offsets.
+pub(crate) struct Scanner<'a, H> {
+    path: std::path::PathBuf,
+    src: Box<dyn Read + 'a>,
+    reader: LinearReader,
+    schemas: HashMap<u16, (String, String)>,
+    channels: HashMap<u16, Option<H>>,
+    /// How the scan ended (filled as it goes).
+    pub end: ScanEnd,
+    /// Bytes handed to the reader so far.
+    fed: u64,
+    done: bool,
+}
+
+impl<'a, H: Copy> Scanner<'a, H> {
+    /// Opens `bytes` when given (then `path` only names them in errors),
+    /// else the file at `path` (read through a 64 KiB buffer).
+    pub(crate) fn open(path: &Path, bytes: Option<&'a [u8]>) -> Result<Self> {
+        let (src, file_len): (Box<dyn Read + 'a>, u64) = match bytes {
+            Some(b) => (Box::new(b), b.len() as u64),
+            None => {
+                let file = File::open(path).map_err(|e| Error::io(path, e))?;
+                let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+                (Box::new(BufReader::with_capacity(1 << 16, file)), len)
+            }
+        };
+        let limit = file_len
+            .saturating_mul(4)
+            .clamp(16 << 20, 256 << 20)
+            .try_into()
+            .unwrap_or(usize::MAX);
+        let reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_validate_chunk_crcs(true)
+                .with_validate_data_section_crc(true)
+                .with_validate_summary_section_crc(true)
+                .with_record_length_limit(limit),
+        );
+        Ok(Scanner {
+            path: path.into(),
+            src,
+            reader,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            end: ScanEnd {
+                truncated_at: None,
+                seen_data_end: false,
+                warnings: Vec::new(),
+            },
+            fed: 0,
+            done: false,
+        })
+    }
+
+    /// Reads records until one message of a selected channel has been
+    /// handed to `on_message` (true) or the scan has ended (false; then
+    /// [`Scanner::end`] says how). `select` is asked once per channel.
+    pub(crate) fn pump(
+        &mut self,
+        select: &mut dyn FnMut(&ChannelInfo) -> Option<H>,
+        on_message: &mut OnMessage<'_, H>,
+    ) -> Result<bool> {
+        if self.done {
+            return Ok(false);
         }
-    };
-    let limit = file_len
-        .saturating_mul(4)
-        .clamp(16 << 20, 256 << 20)
-        .try_into()
-        .unwrap_or(usize::MAX);
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_validate_chunk_crcs(true)
-            .with_validate_data_section_crc(true)
-            .with_validate_summary_section_crc(true)
-            .with_record_length_limit(limit),
-    );
-    let mut schemas: HashMap<u16, (String, String)> = HashMap::new();
-    let mut channels: HashMap<u16, Option<H>> = HashMap::new();
-    let mut end = ScanEnd {
-        truncated_at: None,
-        seen_data_end: false,
-        warnings: Vec::new(),
-    };
-    while let Some(event) = reader.next_event() {
-        match event {
-            Ok(LinearReadEvent::ReadRequest(need)) => {
-                let buf = reader.insert(need);
-                let n = loop {
-                    match src.read(buf) {
-                        Ok(n) => break n,
-                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                        Err(e) => return Err(Error::io(path, e)),
-                    }
-                };
-                reader.notify_read(n);
-                fed.set(fed.get() + n as u64);
+        // A panic on a hostile file must end as an error, not an abort of a
+        // batch. Known case: mcap 0.26's LinearReader subtracts an inner
+        // record's length from an uncompressed chunk's remaining size unchecked
+        // (a panic with overflow checks, a wrap without; see the test
+        // `inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash`).
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            self.pump_inner(select, on_message)
+        }));
+        match r {
+            Ok(Ok(true)) => Ok(true),
+            Ok(other) => {
+                self.done = true;
+                other
             }
-            Ok(LinearReadEvent::Record { opcode, data }) => {
-                let offset = fed.get();
-                let mut c = Bytes(data);
-                match opcode {
-                    op::DATA_END => end.seen_data_end = true,
-                    op::SCHEMA => {
-                        let (Some(id), Some(name), Some(encoding)) =
-                            (c.u16(), c.string(), c.string())
-                        else {
-                            return Err(malformed(path, "schema", offset));
-                        };
-                        schemas.entry(id).or_insert((name, encoding));
-                    }
-                    op::CHANNEL => {
-                        let (Some(id), Some(schema_id), Some(topic), Some(message_encoding)) =
-                            (c.u16(), c.u16(), c.string(), c.string())
-                        else {
-                            return Err(malformed(path, "channel", offset));
-                        };
-                        if let std::collections::hash_map::Entry::Vacant(slot) = channels.entry(id)
-                        {
-                            let schema = match schema_id {
-                                0 => Ok(None),
-                                id => schemas.get(&id).cloned().map(Some).ok_or(id),
-                            };
-                            slot.insert(select(&ChannelInfo {
-                                topic,
-                                message_encoding,
-                                schema,
-                            }));
-                        }
-                    }
-                    op::MESSAGE => {
-                        let (Some(channel), Some(_sequence), Some(log_time), Some(_publish)) =
-                            (c.u16(), c.u32(), c.u64(), c.u64())
-                        else {
-                            return Err(malformed(path, "message", offset));
-                        };
-                        match channels.get(&channel) {
-                            Some(Some(h)) => on_message(*h, log_time, c.0, offset)?,
-                            Some(None) => {}
-                            None => {
-                                return Err(mcap_err(
-                                    path,
-                                    offset,
-                                    format!(
-                                        "message on channel id {channel}, which has no channel \
-                                         record before it"
-                                    ),
-                                ))
-                            }
-                        }
-                    }
-                    _ => {}
-                }
+            Err(_) => {
+                self.done = true;
+                Err(mcap_err(
+                    &self.path,
+                    self.fed,
+                    "the MCAP decoder failed on malformed data",
+                ))
             }
-            Err(McapError::UnexpectedEof) => {
-                if fed.get() < 8 {
-                    return Err(mcap_err(
-                        path,
-                        0,
-                        format!("not an MCAP file: {} bytes long", fed.get()),
-                    ));
-                }
-                end.truncated_at = Some(fed.get());
-                break;
-            }
-            Err(McapError::BadMagic) if fed.get() <= 8 => {
-                return Err(mcap_err(path, 0, "not an MCAP file (bad magic)"));
-            }
-            Err(e @ McapError::BadSummaryCrc { .. }) => {
-                end.warnings.push(format!(
-                    "{}: summary section: {e} (ignored)",
-                    path.display()
-                ));
-                break;
-            }
-            Err(McapError::Io(e)) => return Err(Error::io(path, e)),
-            Err(e) => return Err(mcap_err(path, fed.get(), e.to_string())),
         }
     }
-    Ok(end)
+
+    fn pump_inner(
+        &mut self,
+        select: &mut dyn FnMut(&ChannelInfo) -> Option<H>,
+        on_message: &mut OnMessage<'_, H>,
+    ) -> Result<bool> {
+        let path = self.path.as_path();
+        let reader = &mut self.reader;
+        let src = &mut self.src;
+        let fed = &mut self.fed;
+        let schemas = &mut self.schemas;
+        let channels = &mut self.channels;
+        let end = &mut self.end;
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let buf = reader.insert(need);
+                    let n = loop {
+                        match src.read(buf) {
+                            Ok(n) => break n,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => return Err(Error::io(path, e)),
+                        }
+                    };
+                    reader.notify_read(n);
+                    *fed += n as u64;
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => {
+                    let offset = *fed;
+                    let mut c = Bytes(data);
+                    match opcode {
+                        op::DATA_END => end.seen_data_end = true,
+                        op::SCHEMA => {
+                            let (Some(id), Some(name), Some(encoding)) =
+                                (c.u16(), c.string(), c.string())
+                            else {
+                                return Err(malformed(path, "schema", offset));
+                            };
+                            schemas.entry(id).or_insert((name, encoding));
+                        }
+                        op::CHANNEL => {
+                            let (Some(id), Some(schema_id), Some(topic), Some(message_encoding)) =
+                                (c.u16(), c.u16(), c.string(), c.string())
+                            else {
+                                return Err(malformed(path, "channel", offset));
+                            };
+                            if let std::collections::hash_map::Entry::Vacant(slot) =
+                                channels.entry(id)
+                            {
+                                let schema = match schema_id {
+                                    0 => Ok(None),
+                                    id => schemas.get(&id).cloned().map(Some).ok_or(id),
+                                };
+                                slot.insert(select(&ChannelInfo {
+                                    topic,
+                                    message_encoding,
+                                    schema,
+                                }));
+                            }
+                        }
+                        op::MESSAGE => {
+                            let (Some(channel), Some(_sequence), Some(log_time), Some(_publish)) =
+                                (c.u16(), c.u32(), c.u64(), c.u64())
+                            else {
+                                return Err(malformed(path, "message", offset));
+                            };
+                            match channels.get(&channel) {
+                                Some(Some(h)) => {
+                                    on_message(*h, log_time, c.0, offset)?;
+                                    return Ok(true);
+                                }
+                                Some(None) => {}
+                                None => {
+                                    return Err(mcap_err(
+                                        path,
+                                        offset,
+                                        format!(
+                                            "message on channel id {channel}, which has no channel \
+                                             record before it"
+                                        ),
+                                    ))
+                                }
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                Err(McapError::UnexpectedEof) => {
+                    if *fed < 8 {
+                        return Err(mcap_err(
+                            path,
+                            0,
+                            format!("not an MCAP file: {} bytes long", *fed),
+                        ));
+                    }
+                    end.truncated_at = Some(*fed);
+                    return Ok(false);
+                }
+                Err(McapError::BadMagic) if *fed <= 8 => {
+                    return Err(mcap_err(path, 0, "not an MCAP file (bad magic)"));
+                }
+                Err(e @ McapError::BadSummaryCrc { .. }) => {
+                    end.warnings.push(format!(
+                        "{}: summary section: {e} (ignored)",
+                        path.display()
+                    ));
+                    return Ok(false);
+                }
+                Err(McapError::Io(e)) => return Err(Error::io(path, e)),
+                Err(e) => return Err(mcap_err(path, *fed, e.to_string())),
+            }
+        }
+        Ok(false)
+    }
 }
 
 /// Reads the `/estimate` rows of an `estimates.mcap` (JSON, the
@@ -497,23 +560,16 @@ fn read_log_source(path: &Path, bytes: Option<&[u8]>, opts: &ReadOptions) -> Res
         },
         |h, log_time, data, offset| {
             let w = wanted.borrow();
-            state.on_message(&w[h], log_time, data, offset)
+            if let Some(x) = state.on_message(&w[h], log_time, data, offset)? {
+                x.push_to(&mut state.log);
+            }
+            Ok(())
         },
     )?;
     state.all_topics = all_topics.into_inner();
-    state.log.warnings.extend(end.warnings);
-    if let Some(at) = end.truncated_at {
-        let place = if end.seen_data_end {
-            "in the summary section, after all messages"
-        } else {
-            "inside a record"
-        };
-        state.log.warnings.push(format!(
-            "{}: truncated MCAP file: it ends at byte offset {at} {place}; \
-             kept the {} whole messages on the log's topics before the cut",
-            path.display(),
-            state.messages
-        ));
+    state.log.warnings.extend(end.warnings.iter().cloned());
+    if let Some(w) = truncation_warning(path, &end, state.messages) {
+        state.log.warnings.push(w);
     }
     state.finish(end.truncated_at)
 }
@@ -586,13 +642,16 @@ impl<'a> State<'a> {
         }
     }
 
+    /// Decodes one message of a wanted channel: its sample, None when it
+    /// gives none (a no-fix GPS message, or a bad message skipped with
+    /// `skip_bad_rows`, counted in `log.bad_rows`).
     fn on_message(
         &mut self,
         channel: &ChannelState,
         log_time: u64,
         data: &[u8],
         offset: u64,
-    ) -> Result<()> {
+    ) -> Result<Option<Sample>> {
         let (stream, topic) = (channel.stream, &channel.topic);
         let decoder = match &channel.decoder {
             Ok(d) => *d,
@@ -605,23 +664,24 @@ impl<'a> State<'a> {
             Decoder::CdrImu => self.cdr_imu(data, t_log),
             Decoder::CdrNavSatFix => self.cdr_fix(data, t_log),
         };
-        if let Err(b) = result {
-            let topic = topic.clone();
-            let what = format!(
-                "topic `{topic}`, message at log time {t_log:.9} s: field `{}`: {}",
-                b.field, b.message
-            );
-            if !self.opts.skip_bad_rows {
-                return Err(mcap_err(self.path, offset, what));
-            }
-            *self
-                .log
-                .bad_rows
-                .entry(stream.name().to_string())
-                .or_insert(0) += 1;
-            self.first_bad.entry(stream.name()).or_insert(what);
+        let b = match result {
+            Ok(sample) => return Ok(sample),
+            Err(b) => b,
+        };
+        let what = format!(
+            "topic `{topic}`, message at log time {t_log:.9} s: field `{}`: {}",
+            b.field, b.message
+        );
+        if !self.opts.skip_bad_rows {
+            return Err(mcap_err(self.path, offset, what));
         }
-        Ok(())
+        *self
+            .log
+            .bad_rows
+            .entry(stream.name().to_string())
+            .or_insert(0) += 1;
+        self.first_bad.entry(stream.name()).or_insert(what);
+        Ok(None)
     }
 
     fn json_message(
@@ -629,7 +689,7 @@ impl<'a> State<'a> {
         stream: Stream,
         data: &[u8],
         t_log: f64,
-    ) -> std::result::Result<(), BadMessage> {
+    ) -> std::result::Result<Option<Sample>, BadMessage> {
         let cols = &self.json[stream as usize];
         let mut raw = [None; MAX_KEYS];
         let mut failed = None;
@@ -660,7 +720,7 @@ impl<'a> State<'a> {
         let names = &cols.names;
         let need = |i: usize| v[i].ok_or_else(|| bad(names[i].clone(), "missing"));
         let t = v[0].unwrap_or(t_log);
-        match stream {
+        Ok(Some(match stream {
             Stream::Imu => {
                 let s = ImuSample {
                     t,
@@ -671,7 +731,7 @@ impl<'a> State<'a> {
                     gy: v[5],
                     gz: need(6)?,
                 };
-                self.log.imu.push(s);
+                Sample::Imu(s)
             }
             Stream::Wheels => {
                 let has = |r: std::ops::Range<usize>| r.clone().all(|i| v[i].is_some());
@@ -698,7 +758,7 @@ impl<'a> State<'a> {
                     need(base + 3)?,
                 ];
                 self.wheel_unit = Some(unit);
-                self.log.wheels.push(WheelSample { t, speed });
+                Sample::Wheels(WheelSample { t, speed })
             }
             Stream::Steering => {
                 // As the CSV reader: d_fl and d_fr (rear 0 when absent, a
@@ -720,12 +780,12 @@ impl<'a> State<'a> {
                         ));
                     }
                 };
-                self.log.steering.push(SteeringSample { t, angle });
+                Sample::Steering(SteeringSample { t, angle })
             }
             Stream::Gps => {
                 let (lat, lon) = (need(1)?, need(2)?);
                 check_lat_lon(lat, lon, &names[1], &names[2])?;
-                self.log.gps.push(GpsFix {
+                Sample::Gps(GpsFix {
                     t,
                     lat,
                     lon,
@@ -733,19 +793,17 @@ impl<'a> State<'a> {
                     course: v[4],
                     speed: v[5],
                     hacc: v[6],
-                });
+                })
             }
-            Stream::Road => {
-                self.log.road.push(RoadSample {
-                    t,
-                    bank: need(1)?,
-                    slope: need(2)?,
-                });
-            }
+            Stream::Road => Sample::Road(RoadSample {
+                t,
+                bank: need(1)?,
+                slope: need(2)?,
+            }),
             Stream::Truth => {
                 let (lat, lon) = (need(1)?, need(2)?);
                 check_lat_lon(lat, lon, &names[1], &names[2])?;
-                self.log.truth.push(RefSample {
+                Sample::Truth(RefSample {
                     t,
                     lat,
                     lon,
@@ -754,20 +812,23 @@ impl<'a> State<'a> {
                     vy: v[5],
                     yaw: v[6],
                     yaw_rate: v[7],
-                });
+                })
             }
-        }
-        Ok(())
+        }))
     }
 
-    fn cdr_imu(&mut self, data: &[u8], t_log: f64) -> std::result::Result<(), BadMessage> {
+    fn cdr_imu(
+        &mut self,
+        data: &[u8],
+        t_log: f64,
+    ) -> std::result::Result<Option<Sample>, BadMessage> {
         let m = ros2::decode_imu(data).map_err(|e| bad(e.field, e.message))?;
         let finite = |x: f64| x.is_finite().then_some(x);
         let a = m.linear_acceleration;
         let g = m.angular_velocity;
         let ay = finite(a.y).ok_or_else(|| bad("linear_acceleration.y", "not a number"))?;
         let gz = finite(g.z).ok_or_else(|| bad("angular_velocity.z", "not a number"))?;
-        self.log.imu.push(ImuSample {
+        Ok(Some(Sample::Imu(ImuSample {
             t: m.header.stamp.seconds().unwrap_or(t_log),
             ax: finite(a.x),
             ay,
@@ -775,15 +836,18 @@ impl<'a> State<'a> {
             gx: finite(g.x),
             gy: finite(g.y),
             gz,
-        });
-        Ok(())
+        })))
     }
 
-    fn cdr_fix(&mut self, data: &[u8], t_log: f64) -> std::result::Result<(), BadMessage> {
+    fn cdr_fix(
+        &mut self,
+        data: &[u8],
+        t_log: f64,
+    ) -> std::result::Result<Option<Sample>, BadMessage> {
         let m = ros2::decode_navsatfix(data).map_err(|e| bad(e.field, e.message))?;
         if m.status.status < 0 {
             self.no_fix += 1;
-            return Ok(());
+            return Ok(None);
         }
         check_lat_lon(m.latitude, m.longitude, "latitude", "longitude")?;
         let hacc = if m.position_covariance_type > 0 {
@@ -799,7 +863,7 @@ impl<'a> State<'a> {
         } else {
             None
         };
-        self.log.gps.push(GpsFix {
+        Ok(Some(Sample::Gps(GpsFix {
             t: m.header.stamp.seconds().unwrap_or(t_log),
             lat: m.latitude,
             lon: m.longitude,
@@ -807,30 +871,64 @@ impl<'a> State<'a> {
             course: None,
             speed: None,
             hacc,
-        });
-        Ok(())
+        })))
     }
 
     fn finish(mut self, truncated: Option<u64>) -> Result<Log> {
         let path = self.path;
+        let mut w = self.decode_warnings();
+        self.log.warnings.append(&mut w);
+        self.log.wheel_unit = self.wheel_unit.unwrap_or_default();
+        let counts = STREAMS.map(|s| self.log.times(s.name()).len() as u64);
+        self.check_required(&counts, truncated)?;
+        if let Some(w) = self.no_gps_warning(counts[3]) {
+            self.log.warnings.push(w);
+        }
+        // Sorts streams that are not in time order (MCAP file order need not
+        // be the stamps' order), with a warning; drops exact repeats.
+        crate::io::checks::finish_log(&mut self.log, path)?;
+        Ok(self.log)
+    }
+
+    /// The warnings of the decoding, in order: the skipped bad messages
+    /// per stream, the skipped no-fix GPS messages.
+    fn decode_warnings(&self) -> Vec<String> {
+        let path = self.path;
+        let mut out = Vec::new();
         for (stream, what) in &self.first_bad {
             let n = self.log.bad_rows.get(*stream).copied().unwrap_or(0);
-            self.log.warnings.push(format!(
+            out.push(format!(
                 "{}: {n} {stream} message(s) skipped that did not decode; first: {what}",
                 path.display()
             ));
         }
         if self.no_fix > 0 {
-            self.log.warnings.push(format!(
+            out.push(format!(
                 "{}: {} NavSatFix message(s) with status -1 (no fix) skipped",
                 path.display(),
                 self.no_fix
             ));
         }
-        let log = &mut self.log;
-        log.wheel_unit = self.wheel_unit.unwrap_or_default();
+        out
+    }
+
+    /// The warning of a log without GPS fixes (`gps`: fixes decoded).
+    fn no_gps_warning(&self, gps: u64) -> Option<String> {
+        (gps == 0).then(|| {
+            format!(
+                "{}: no messages on topic `{}`: no GPS fixes, dead reckoning only",
+                self.path.display(),
+                self.opts.mapping.topic(stream::GPS)
+            )
+        })
+    }
+
+    /// The error of a required stream without samples (`counts`: samples
+    /// decoded per stream, in [`STREAMS`] order).
+    fn check_required(&self, counts: &[u64; 6], truncated: Option<u64>) -> Result<()> {
+        let log = &self.log;
         for s in REQUIRED {
-            if log.times(s.name()).is_empty() {
+            if counts[s as usize] == 0 {
                 let topic = self.opts.mapping.topic(s.name());
                 let seen = if self.all_topics.is_empty() {
                     "none".to_string()
@@ -859,23 +957,29 @@ impl<'a> State<'a> {
                     message.push_str(&format!(" (the file is truncated at byte offset {at})"));
                 }
                 return Err(Error::BadLog {
-                    path: path.into(),
+                    path: self.path.into(),
                     message,
                 });
             }
         }
-        if self.log.gps.is_empty() {
-            self.log.warnings.push(format!(
-                "{}: no messages on topic `{}`: no GPS fixes, dead reckoning only",
-                path.display(),
-                self.opts.mapping.topic(stream::GPS)
-            ));
-        }
-        // Sorts streams that are not in time order (MCAP file order need not
-        // be the stamps' order), with a warning; drops exact repeats.
-        crate::io::checks::finish_log(&mut self.log, path)?;
-        Ok(self.log)
+        Ok(())
     }
+}
+
+/// The warning of a truncated file (`messages`: messages on the log's
+/// topics read before the cut).
+fn truncation_warning(path: &Path, end: &ScanEnd, messages: u64) -> Option<String> {
+    let at = end.truncated_at?;
+    let place = if end.seen_data_end {
+        "in the summary section, after all messages"
+    } else {
+        "inside a record"
+    };
+    Some(format!(
+        "{}: truncated MCAP file: it ends at byte offset {at} {place}; \
+         kept the {messages} whole messages on the log's topics before the cut",
+        path.display()
+    ))
 }
 
 fn check_lat_lon(
@@ -894,6 +998,435 @@ fn check_lat_lon(
         ));
     }
     Ok(())
+}
+
+/// One decoded sample of any stream.
+#[derive(Debug, Clone, Copy)]
+pub enum Sample {
+    Imu(ImuSample),
+    Wheels(WheelSample),
+    Steering(SteeringSample),
+    Gps(GpsFix),
+    Road(RoadSample),
+    Truth(RefSample),
+}
+
+impl Sample {
+    /// Its time, s.
+    pub fn t(&self) -> f64 {
+        match self {
+            Sample::Imu(x) => x.t,
+            Sample::Wheels(x) => x.t,
+            Sample::Steering(x) => x.t,
+            Sample::Gps(x) => x.t,
+            Sample::Road(x) => x.t,
+            Sample::Truth(x) => x.t,
+        }
+    }
+
+    /// Its stream's index in [`stream::ALL`].
+    fn index(&self) -> usize {
+        match self {
+            Sample::Imu(_) => 0,
+            Sample::Wheels(_) => 1,
+            Sample::Steering(_) => 2,
+            Sample::Gps(_) => 3,
+            Sample::Road(_) => 4,
+            Sample::Truth(_) => 5,
+        }
+    }
+
+    fn push_to(self, log: &mut Log) {
+        match self {
+            Sample::Imu(x) => log.imu.push(x),
+            Sample::Wheels(x) => log.wheels.push(x),
+            Sample::Steering(x) => log.steering.push(x),
+            Sample::Gps(x) => log.gps.push(x),
+            Sample::Road(x) => log.road.push(x),
+            Sample::Truth(x) => log.truth.push(x),
+        }
+    }
+}
+
+/// A sample type of one stream, taken out of a [`Sample`].
+pub trait StreamSample: Copy {
+    /// The stream's index in [`stream::ALL`].
+    const INDEX: usize;
+    /// The sample, if `s` is one of this stream.
+    fn from_sample(s: Sample) -> Option<Self>;
+}
+
+macro_rules! stream_sample {
+    ($t:ty, $v:ident, $i:expr) => {
+        impl StreamSample for $t {
+            const INDEX: usize = $i;
+            fn from_sample(s: Sample) -> Option<Self> {
+                match s {
+                    Sample::$v(x) => Some(x),
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+stream_sample!(ImuSample, Imu, 0);
+stream_sample!(WheelSample, Wheels, 1);
+stream_sample!(SteeringSample, Steering, 2);
+stream_sample!(GpsFix, Gps, 3);
+stream_sample!(RoadSample, Road, 4);
+stream_sample!(RefSample, Truth, 5);
+
+// ---------------------------------------------------------------------------
+// Streamed reading.
+
+/// How many samples of one stream are held back to restore their time
+/// order: a message may come up to this many places late among its own
+/// stream's messages (in file order) and still be put in its place.
+pub const REORDER_WINDOW: usize = 32;
+/// The most samples held across all streams (≈ 100 bytes each) while one
+/// stream is waited for (a stream that pauses, or a file not written in
+/// time order across channels); beyond it, [`McapStreams`] gives up
+/// ([`McapStreams::fallback`]).
+pub const MAX_BUFFERED: usize = 300_000;
+
+/// A sample held for reordering: ordered by (t, file order), smallest first
+/// out of a max-heap (so the order of a stable sort by time).
+struct Held {
+    t: f64,
+    seq: u64,
+    sample: Sample,
+}
+
+impl PartialEq for Held {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Held {}
+impl PartialOrd for Held {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Held {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        // Reversed: BinaryHeap is a max-heap.
+        o.t.total_cmp(&self.t).then(o.seq.cmp(&self.seq))
+    }
+}
+
+/// Per stream counts of a whole file: messages on the stream's topic
+/// (decoded or not), from a first pass ([`McapStreams::drain`]).
+pub type MessageCounts = [u64; 6];
+
+/// An MCAP log read a sample at a time, for the streaming `fuse` path,
+/// with the same decoding (the shared [`Scanner`] and per-message decoder
+/// of [`read_log`]), `skip_bad_rows`, warnings and errors (byte offsets
+/// included) as the in-memory reader, and of
+/// [`crate::io::checks::finish_log`] the per-stream tidying: each stream
+/// comes out in time order (a stable sort by time, as in memory) and
+/// exact repeats of the previous stamp are dropped and counted.
+///
+/// Memory is bounded: the file is read once front to back; per stream at
+/// most [`REORDER_WINDOW`] samples are held to sort them, and the other
+/// streams' samples are queued while one stream is waited for. When that
+/// cannot give the in-memory result, the reader stops with
+/// [`McapStreams::fallback`] set (and an error) instead of guessing: a
+/// sample later than [`REORDER_WINDOW`] places in its stream, more than
+/// [`MAX_BUFFERED`] samples queued, a time that is not finite, or a count
+/// of messages that differs from the first pass. The caller then reads
+/// the log in memory.
+///
+/// With `counts` (from a first pass), a stream whose messages have all
+/// been read is known to be finished without reading to the end of the
+/// file (a stream that stops early, or one that is absent, costs no
+/// queueing of the others).
+pub struct McapStreams<'a> {
+    scanner: Scanner<'static, usize>,
+    state: State<'a>,
+    topics: Vec<(String, Stream)>,
+    chans: RefCell<Vec<ChannelState>>,
+    /// Every channel's topic and message encoding.
+    all_topics: RefCell<BTreeMap<String, String>>,
+    /// Streams whose messages are decoded and given out (the others are only counted).
+    decode: [bool; 6],
+    held: [std::collections::BinaryHeap<Held>; 6],
+    /// Samples held in all streams.
+    queued: usize,
+    seq: u64,
+    /// Messages read per stream.
+    read: [u64; 6],
+    /// Samples decoded per stream.
+    decoded: [u64; 6],
+    /// Last decoded time per stream (for the "not in time order" warning).
+    last_in: [f64; 6],
+    /// Whether a stream's samples came out of time order.
+    pub unsorted: [bool; 6],
+    /// Last time given out per stream.
+    last_out: [Option<f64>; 6],
+    /// Exact repeats of the previous stamp dropped, per stream.
+    pub duplicates: [u64; 6],
+    counts: Option<MessageCounts>,
+    eof: bool,
+    /// Why the streamed reading gave up (the log must be read in memory).
+    pub fallback: Option<String>,
+    /// The first error, repeated to later calls.
+    failed: Option<String>,
+}
+
+impl<'a> McapStreams<'a> {
+    /// Opens `path`; `decode` says which streams (in [`stream::ALL`]
+    /// order) are decoded and given out; `counts`, the whole file's message
+    /// counts from a first pass, if known.
+    pub fn open(
+        path: &'a Path,
+        opts: &'a ReadOptions,
+        decode: [bool; 6],
+        counts: Option<MessageCounts>,
+    ) -> Result<Self> {
+        let topics = STREAMS
+            .iter()
+            .map(|s| (opts.mapping.topic(s.name()), *s))
+            .collect();
+        Ok(McapStreams {
+            scanner: Scanner::open(path, None)?,
+            state: State::new(path, opts),
+            topics,
+            chans: RefCell::new(Vec::new()),
+            all_topics: RefCell::new(BTreeMap::new()),
+            decode,
+            held: Default::default(),
+            queued: 0,
+            seq: 0,
+            read: [0; 6],
+            decoded: [0; 6],
+            last_in: [f64::NEG_INFINITY; 6],
+            unsorted: [false; 6],
+            last_out: [None; 6],
+            duplicates: [0; 6],
+            counts,
+            eof: false,
+            fallback: None,
+            failed: None,
+        })
+    }
+
+    fn give_up(&mut self, why: String) -> Error {
+        let e = Error::Other(format!(
+            "{}: streamed reading stopped: {why}",
+            self.state.path.display()
+        ));
+        self.fallback = Some(why);
+        e
+    }
+
+    /// Reads one more message of the log's topics (false at the end).
+    fn fill(&mut self) -> Result<bool> {
+        let McapStreams {
+            scanner,
+            state,
+            topics,
+            chans,
+            all_topics,
+            decode,
+            read,
+            ..
+        } = self;
+        let mut got: Option<Sample> = None;
+        let more = scanner.pump(
+            &mut |info| {
+                all_topics
+                    .borrow_mut()
+                    .insert(info.topic.clone(), info.message_encoding.clone());
+                let c = channel_state(topics, info)?;
+                let mut w = chans.borrow_mut();
+                w.push(c);
+                Some(w.len() - 1)
+            },
+            &mut |h, log_time, data, offset| {
+                let w = chans.borrow();
+                let c = &w[h];
+                let k = c.stream as usize;
+                read[k] += 1;
+                if decode[k] {
+                    got = state.on_message(c, log_time, data, offset)?;
+                }
+                Ok(())
+            },
+        )?;
+        if let Some(x) = got {
+            let k = x.index();
+            let t = x.t();
+            if !t.is_finite() {
+                return Err(self.give_up(format!(
+                    "a time that is not finite ({t}) in `{}`",
+                    stream::ALL[k]
+                )));
+            }
+            if t < self.last_in[k] {
+                self.unsorted[k] = true;
+            }
+            self.last_in[k] = t;
+            if self.last_out[k].is_some_and(|o| t < o) {
+                return Err(self.give_up(format!(
+                    "a `{}` sample at {t:.6} s came more than {REORDER_WINDOW} samples late \
+                     (byte offset {})",
+                    stream::ALL[k],
+                    self.scanner.fed
+                )));
+            }
+            self.decoded[k] += 1;
+            self.seq += 1;
+            self.held[k].push(Held {
+                t,
+                seq: self.seq,
+                sample: x,
+            });
+            self.queued += 1;
+        }
+        if let Some(c) = self.counts {
+            if let Some(k) = (0..6).find(|&k| self.read[k] > c[k]) {
+                return Err(self.give_up(format!(
+                    "more `{}` messages than the first pass counted",
+                    stream::ALL[k]
+                )));
+            }
+        }
+        if !more {
+            self.eof = true;
+            if let Some(c) = self.counts {
+                if c != self.read {
+                    return Err(self.give_up("fewer messages than the first pass counted".into()));
+                }
+            }
+            if self.decode.iter().all(|d| *d) {
+                self.state.all_topics = self.all_topics.borrow().clone();
+                self.state
+                    .check_required(&self.decoded, self.scanner.end.truncated_at)?;
+            }
+        }
+        Ok(more)
+    }
+
+    /// The next sample of stream `k` in time order (None at its end).
+    fn pop(&mut self, k: usize) -> Result<Option<Sample>> {
+        if let Some(e) = &self.failed {
+            return Err(Error::Other(e.clone()));
+        }
+        let r = self.pop_inner(k);
+        if let Err(e) = &r {
+            self.failed = Some(e.to_string());
+        }
+        r
+    }
+
+    fn pop_inner(&mut self, k: usize) -> Result<Option<Sample>> {
+        loop {
+            let done = self.eof || self.counts.is_some_and(|c| self.read[k] >= c[k]);
+            let n = self.held[k].len();
+            if n > REORDER_WINDOW || (done && n > 0) {
+                let Some(h) = self.held[k].pop() else {
+                    continue;
+                };
+                self.queued -= 1;
+                if self.last_out[k] == Some(h.t) {
+                    self.duplicates[k] += 1;
+                    continue;
+                }
+                self.last_out[k] = Some(h.t);
+                return Ok(Some(h.sample));
+            }
+            if done {
+                return Ok(None);
+            }
+            if self.queued > MAX_BUFFERED {
+                return Err(self.give_up(format!(
+                    "more than {MAX_BUFFERED} samples queued while waiting for `{}` \
+                     (the file is not in time order across topics)",
+                    stream::ALL[k]
+                )));
+            }
+            self.fill()?;
+        }
+    }
+
+    /// Reads the rest of the file (decoding nothing more); the message
+    /// counts per stream of the whole file.
+    pub fn drain(&mut self) -> Result<MessageCounts> {
+        self.decode = [false; 6];
+        while !self.eof {
+            self.fill()?;
+        }
+        Ok(self.read)
+    }
+
+    /// The wheel speeds' unit (known once a wheels sample has been decoded).
+    pub fn wheel_unit(&self) -> WheelUnit {
+        self.state.wheel_unit.unwrap_or_default()
+    }
+
+    /// The reading warnings, in [`read_log`]'s order (before
+    /// [`crate::io::checks::finish_log`]'s): a bad summary CRC, the
+    /// truncation, skipped bad and no-fix messages, no GPS fixes. Complete
+    /// once every stream has been read to its end.
+    pub fn warnings(&self) -> Vec<String> {
+        let end = &self.scanner.end;
+        let mut w = end.warnings.clone();
+        w.extend(truncation_warning(
+            self.state.path,
+            end,
+            self.state.messages,
+        ));
+        w.extend(self.state.decode_warnings());
+        w.extend(self.state.no_gps_warning(self.decoded[3]));
+        w
+    }
+}
+
+/// One stream of a shared [`McapStreams`], with the `peek` / `next` of
+/// [`crate::io::csv::CsvStream`].
+pub struct McapStream<'a, T> {
+    shared: std::rc::Rc<RefCell<McapStreams<'a>>>,
+    peeked: Option<T>,
+    /// Samples given out.
+    pub count: u64,
+}
+
+impl<'a, T: StreamSample> McapStream<'a, T> {
+    /// The stream `T` of `shared`.
+    pub fn new(shared: std::rc::Rc<RefCell<McapStreams<'a>>>) -> Self {
+        McapStream {
+            shared,
+            peeked: None,
+            count: 0,
+        }
+    }
+
+    fn read(&mut self) -> Result<Option<T>> {
+        let s = self.shared.borrow_mut().pop(T::INDEX)?;
+        Ok(s.and_then(T::from_sample))
+    }
+
+    /// The next sample without taking it.
+    pub fn peek(&mut self) -> Result<Option<&T>> {
+        if self.peeked.is_none() {
+            self.peeked = self.read()?;
+        }
+        Ok(self.peeked.as_ref())
+    }
+
+    /// Takes the next sample.
+    #[allow(clippy::should_implement_trait)]
+    pub fn next(&mut self) -> Result<Option<T>> {
+        let v = match self.peeked.take() {
+            Some(v) => Some(v),
+            None => self.read()?,
+        };
+        if v.is_some() {
+            self.count += 1;
+        }
+        Ok(v)
+    }
 }
 
 /// A bounds-checked little-endian cursor over a record body.
