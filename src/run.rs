@@ -20,12 +20,18 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use std::cell::RefCell;
+use std::rc::Rc;
+
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimator::{Estimate, Estimated};
+use crate::io::mcap::read::{McapStream, McapStreams, MessageCounts, StreamSample};
 use crate::io::output::{check_writable, write_atomic};
 use crate::io::ReadOptions;
-use crate::log::{stream, Log};
+use crate::log::{
+    stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteeringSample, WheelSample, WheelUnit,
+};
 use crate::metrics::cep::Accuracy;
 use crate::vehicle::Vehicle;
 
@@ -295,13 +301,26 @@ pub enum Pipeline {
 /// streaming path estimates the GPS latency when it is not configured.
 pub const LATENCY_PREFIX_S: f64 = 300.0;
 
-/// Whether `fuse` streams this run: smoothing off, a CSV directory, and only
-/// `estimates.csv` asked for (MCAP/TUM outputs and the RTS smoothers need
-/// every row in memory, MCAP logs are read whole). A streamed pass that
-/// finds a gap in the IMU stream publishes nothing and falls back to the
-/// in-memory path, which can undo an IMU clock jump.
+/// Whether `fuse` streams this run: smoothing off, a CSV directory or an
+/// `.mcap` file, and only `estimates.csv` asked for (MCAP/TUM outputs and
+/// the RTS smoothers need every row in memory). A streamed pass that finds
+/// a gap in the IMU stream publishes nothing and falls back to the
+/// in-memory path, which can undo an IMU clock jump; so does one on an
+/// MCAP file that the bounded reordering cannot put in time order
+/// ([`crate::io::mcap::read::McapStreams`]).
 pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
-    !s.config.smooth && log_path.is_dir() && !s.formats.mcap && !s.formats.tum
+    !s.config.smooth
+        && !s.formats.mcap
+        && !s.formats.tum
+        && (log_path.is_dir() || is_mcap(log_path))
+}
+
+/// An existing `.mcap` file (the in-memory reader's test).
+fn is_mcap(path: &Path) -> bool {
+    path.is_file()
+        && path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
 }
 
 /// [`fuse_log`] with the pipeline chosen by the caller.
@@ -404,10 +423,174 @@ impl StampStats {
     }
 }
 
-/// Reads the first `LATENCY_PREFIX_S` of a CSV log directory (from its first
-/// IMU sample) into an ordinary [`Log`] (then `finish_log`).
-fn read_prefix(dir: &Path, s: &FuseSettings) -> Result<Log> {
-    let mut st = crate::io::csv::open_log_streams(dir, &s.read)?;
+/// One stream of a log read a sample at a time: a CSV file
+/// ([`crate::io::csv::CsvStream`]) or one topic of an MCAP file
+/// ([`McapStream`]).
+trait Source<T> {
+    /// The next sample without taking it.
+    fn peek(&mut self) -> Result<Option<&T>>;
+    /// Takes the next sample.
+    fn next(&mut self) -> Result<Option<T>>;
+    /// Rows skipped as bad (CSV; MCAP counts them for the whole file).
+    fn bad(&self) -> u64 {
+        0
+    }
+    /// The skipped-row warning (CSV).
+    fn bad_row_warning(&self, _file: &str) -> Option<String> {
+        None
+    }
+    /// Exact repeats of the previous stamp dropped.
+    fn duplicates(&self) -> u64;
+}
+
+impl<T: Copy> Source<T> for crate::io::csv::CsvStream<T> {
+    fn peek(&mut self) -> Result<Option<&T>> {
+        crate::io::csv::CsvStream::peek(self)
+    }
+    fn next(&mut self) -> Result<Option<T>> {
+        crate::io::csv::CsvStream::next(self)
+    }
+    fn bad(&self) -> u64 {
+        self.bad
+    }
+    fn bad_row_warning(&self, file: &str) -> Option<String> {
+        crate::io::csv::CsvStream::bad_row_warning(self, file)
+    }
+    fn duplicates(&self) -> u64 {
+        self.duplicates
+    }
+}
+
+impl<T: StreamSample> Source<T> for McapStream<'_, T> {
+    fn peek(&mut self) -> Result<Option<&T>> {
+        McapStream::peek(self)
+    }
+    fn next(&mut self) -> Result<Option<T>> {
+        McapStream::next(self)
+    }
+    fn duplicates(&self) -> u64 {
+        self.duplicates()
+    }
+}
+
+/// A stream of the streamed pass.
+type Src<'a, T> = Box<dyn Source<T> + 'a>;
+
+/// The streams of a log (CSV directory or MCAP file), opened for the
+/// streamed pass: the common form of [`crate::io::csv::LogStreams`] and of
+/// the topics of a [`McapStreams`].
+struct Streams<'a> {
+    imu: Src<'a, ImuSample>,
+    wheel_unit: WheelUnit,
+    wheels: Src<'a, WheelSample>,
+    steering: Src<'a, SteeringSample>,
+    gps: Option<Src<'a, GpsFix>>,
+    road: Option<Src<'a, RoadSample>>,
+    truth: Option<Src<'a, RefSample>>,
+    /// CSV: the header warnings ([`crate::io::csv::LogStreams::header_warnings`]).
+    header_warnings: Vec<String>,
+    /// MCAP: the shared reader.
+    mcap: Option<Rc<RefCell<McapStreams<'a>>>>,
+}
+
+impl<'a> Streams<'a> {
+    /// Opens the streams of `log_path`: a CSV directory, or an MCAP file
+    /// with its message counts from a first pass ([`mcap_first_pass`]).
+    fn open(
+        log_path: &'a Path,
+        s: &'a FuseSettings,
+        counts: Option<MessageCounts>,
+    ) -> Result<Self> {
+        if log_path.is_dir() {
+            let st = crate::io::csv::open_log_streams(log_path, &s.read)?;
+            return Ok(Streams {
+                imu: Box::new(st.imu),
+                wheel_unit: st.wheel_unit,
+                wheels: Box::new(st.wheels),
+                steering: Box::new(st.steering),
+                gps: st.gps.map(|x| Box::new(x) as Src<'a, GpsFix>),
+                road: st.road.map(|x| Box::new(x) as Src<'a, RoadSample>),
+                truth: st.truth.map(|x| Box::new(x) as Src<'a, RefSample>),
+                header_warnings: st.header_warnings,
+                mcap: None,
+            });
+        }
+        let m = Rc::new(RefCell::new(McapStreams::open(
+            log_path, &s.read, [true; 6], counts,
+        )?));
+        // Without counts, every stream is taken to be there.
+        let n = |k: usize| counts.map_or(1, |c| c[k]);
+        let mut wheels = McapStream::<WheelSample>::new(m.clone());
+        // The unit is fixed by the first wheels message decoded.
+        wheels.peek()?;
+        let wheel_unit = m.borrow().wheel_unit();
+        fn opt<'a, T: StreamSample + 'a>(
+            m: &Rc<RefCell<McapStreams<'a>>>,
+            n: u64,
+        ) -> Option<Src<'a, T>>
+        where
+            McapStream<'a, T>: Source<T>,
+        {
+            (n > 0).then(|| Box::new(McapStream::<T>::new(m.clone())) as Src<'a, T>)
+        }
+        Ok(Streams {
+            imu: Box::new(McapStream::<ImuSample>::new(m.clone())),
+            wheel_unit,
+            wheels: Box::new(wheels),
+            steering: Box::new(McapStream::<SteeringSample>::new(m.clone())),
+            gps: opt(&m, n(3)),
+            road: opt(&m, n(4)),
+            truth: opt(&m, n(5)),
+            header_warnings: Vec::new(),
+            mcap: Some(m),
+        })
+    }
+
+    /// Whether the MCAP reader gave up on streaming (the log must be read in memory).
+    fn fell_back(&self) -> bool {
+        self.mcap
+            .as_ref()
+            .is_some_and(|m| m.borrow().fallback.is_some())
+    }
+
+    /// MCAP: reads the file to its end (its trailing records: a truncation,
+    /// the summary), with the in-memory reader's end-of-file checks.
+    fn finish_reading(&mut self) -> Result<()> {
+        if let Some(m) = &self.mcap {
+            m.borrow_mut().drain()?;
+        }
+        Ok(())
+    }
+}
+
+/// The first pass over an MCAP log for the streamed run: the GPS frame and
+/// initial heading ([`scan_gps`]) from the GPS topic alone, then the rest
+/// of the file read (nothing decoded) for its message counts per stream.
+#[allow(clippy::type_complexity)]
+fn mcap_first_pass(path: &Path, s: &FuseSettings) -> Result<(Option<GpsScan>, MessageCounts)> {
+    let mut decode = [false; 6];
+    decode[3] = true;
+    let m = Rc::new(RefCell::new(McapStreams::open(
+        path, &s.read, decode, None,
+    )?));
+    let mut g = McapStream::<GpsFix>::new(m.clone());
+    let found = scan_gps_in(&mut g, s)?;
+    let counts = m.borrow_mut().drain()?;
+    Ok((found, counts))
+}
+
+/// What [`scan_gps`] finds: the first fix (lat, lon, h), the initial
+/// heading, the first fix in the ENU plane.
+type GpsScan = (
+    (f64, f64, f64),
+    Option<f64>,
+    crate::estimator::preprocess::GpsIn,
+);
+
+/// Reads the first `LATENCY_PREFIX_S` of a log (from its first IMU sample)
+/// into an ordinary [`Log`] (then `finish_log`).
+fn read_prefix(dir: &Path, s: &FuseSettings, counts: Option<MessageCounts>) -> Result<Log> {
+    let mut st = Streams::open(dir, s, counts)?;
     let t0 = st.imu.peek()?.map(|x| x.t).unwrap_or(0.0);
     let end = t0 + LATENCY_PREFIX_S;
     let mut log = Log {
@@ -463,20 +646,15 @@ fn gps_in(
 /// initial heading, found by reading `gps.csv` once ahead (as
 /// `preprocess::initial_heading`: the first course at speed ≥ `min_speed`,
 /// else the first displacement beyond 5 m); stops at the first course.
-#[allow(clippy::type_complexity)]
-fn scan_gps(
-    dir: &Path,
-    s: &FuseSettings,
-) -> Result<
-    Option<(
-        (f64, f64, f64),
-        Option<f64>,
-        crate::estimator::preprocess::GpsIn,
-    )>,
-> {
+fn scan_gps(dir: &Path, s: &FuseSettings) -> Result<Option<GpsScan>> {
     let Some(mut g) = crate::io::csv::open_gps_stream(dir, &s.read)? else {
         return Ok(None);
     };
+    scan_gps_in(&mut g, s)
+}
+
+/// [`scan_gps`] on an open GPS stream.
+fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<GpsScan>> {
     let min_speed = s.config.measurement.min_speed_m_s;
     let Some(first) = g.next()? else {
         return Ok(None);
@@ -523,7 +701,7 @@ struct StreamOut {
 fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     model: &M,
     init: (nalgebra::SVector<f64, N>, nalgebra::SMatrix<f64, N, N>),
-    st: &mut crate::io::csv::LogStreams,
+    st: &mut Streams,
     s: &FuseSettings,
     frame: &crate::geo::LocalFrame,
     origin: (
@@ -550,7 +728,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     let mut stats: [StampStats; 6] = Default::default();
     // Road bank window: the last sample at or before t and the next after.
     let mut road_prev: Option<crate::log::RoadSample> = None;
-    let bank_at = |st: &mut crate::io::csv::LogStreams,
+    let bank_at = |st: &mut Streams,
                    prev: &mut Option<crate::log::RoadSample>,
                    stats: &mut StampStats,
                    t: f64|
@@ -582,13 +760,13 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
             (None, None) => cfg.road.bank_rad,
         })
     };
-    let gps_t = |st: &mut crate::io::csv::LogStreams| -> Result<f64> {
+    let gps_t = |st: &mut Streams| -> Result<f64> {
         Ok(match st.gps.as_mut() {
             Some(g) => g.peek()?.map(|x| x.t - latency).unwrap_or(f64::INFINITY),
             None => f64::INFINITY,
         })
     };
-    let peek_t = |st: &mut crate::io::csv::LogStreams| -> Result<[f64; 4]> {
+    let peek_t = |st: &mut Streams| -> Result<[f64; 4]> {
         let inf = f64::INFINITY;
         Ok([
             st.steering.peek()?.map(|x| x.t).unwrap_or(inf),
@@ -757,6 +935,18 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                     last = b;
                     pending = Some(b);
                 }
+                // The truth stream is only counted: taken along with the
+                // IMU (an MCAP file interleaves it with the others).
+                if let Some(tr) = st.truth.as_mut() {
+                    while let Some(r) = tr.peek()? {
+                        if r.t > x.t {
+                            break;
+                        }
+                        if let Some(r) = tr.next()? {
+                            stats[5].push(r.t);
+                        }
+                    }
+                }
             }
             _ => {
                 let Some(g) = st.gps.as_mut() else { break };
@@ -796,34 +986,34 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     let bad = |b: u64, w: Option<String>| (b, w);
     let file = |n: &str| s.read.mapping.file(n);
     let mut badv: [(u64, Option<String>); 6] = Default::default();
-    badv[0] = bad(st.imu.bad, st.imu.bad_row_warning(&file(stream::IMU)));
+    badv[0] = bad(st.imu.bad(), st.imu.bad_row_warning(&file(stream::IMU)));
     badv[1] = bad(
-        st.wheels.bad,
+        st.wheels.bad(),
         st.wheels.bad_row_warning(&file(stream::WHEELS)),
     );
     badv[2] = bad(
-        st.steering.bad,
+        st.steering.bad(),
         st.steering.bad_row_warning(&file(stream::STEERING)),
     );
     let mut dups = [
-        st.imu.duplicates,
-        st.wheels.duplicates,
-        st.steering.duplicates,
+        st.imu.duplicates(),
+        st.wheels.duplicates(),
+        st.steering.duplicates(),
         0,
         0,
         0,
     ];
     if let Some(g) = &st.gps {
-        badv[3] = bad(g.bad, g.bad_row_warning(&file(stream::GPS)));
-        dups[3] = g.duplicates;
+        badv[3] = bad(g.bad(), g.bad_row_warning(&file(stream::GPS)));
+        dups[3] = g.duplicates();
     }
     if let Some(r) = &st.road {
-        badv[4] = bad(r.bad, r.bad_row_warning(&file(stream::ROAD)));
-        dups[4] = r.duplicates;
+        badv[4] = bad(r.bad(), r.bad_row_warning(&file(stream::ROAD)));
+        dups[4] = r.duplicates();
     }
     if let Some(r) = &st.truth {
-        badv[5] = bad(r.bad, r.bad_row_warning(&file(stream::TRUTH)));
-        dups[5] = r.duplicates;
+        badv[5] = bad(r.bad(), r.bad_row_warning(&file(stream::TRUTH)));
+        dups[5] = r.duplicates();
     }
     Ok(StreamOut {
         last,
@@ -842,31 +1032,44 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
 /// `finish_log` (an error when the sensor streams do not overlap).
 fn stream_checks(
     r: &StreamOut,
-    st: &crate::io::csv::LogStreams,
+    st: &Streams,
     s: &FuseSettings,
     log_path: &Path,
 ) -> Result<(Vec<String>, f64, f64)> {
     // Warnings in the in-memory path's order: reading, finish_log, estimator.
     let names = stream::ALL;
     let mut warnings = Vec::new();
-    for k in 0..3 {
-        if let Some(w) = &r.bad[k].1 {
-            warnings.push(w.clone());
+    let mut unsorted = [false; 6];
+    if let Some(m) = &st.mcap {
+        let m = m.borrow();
+        warnings = m.warnings();
+        unsorted = m.unsorted;
+    } else {
+        for k in 0..3 {
+            if let Some(w) = &r.bad[k].1 {
+                warnings.push(w.clone());
+            }
         }
-    }
-    warnings.extend(st.header_warnings.iter().cloned());
-    if st.gps.is_none() {
-        warnings.push(format!(
-            "no {}: no GPS fixes, dead reckoning only",
-            s.read.mapping.file(stream::GPS)
-        ));
-    }
-    for k in 3..6 {
-        if let Some(w) = &r.bad[k].1 {
-            warnings.push(w.clone());
+        warnings.extend(st.header_warnings.iter().cloned());
+        if st.gps.is_none() {
+            warnings.push(format!(
+                "no {}: no GPS fixes, dead reckoning only",
+                s.read.mapping.file(stream::GPS)
+            ));
+        }
+        for k in 3..6 {
+            if let Some(w) = &r.bad[k].1 {
+                warnings.push(w.clone());
+            }
         }
     }
     for k in 0..6 {
+        if unsorted[k] {
+            warnings.push(format!(
+                "{}: samples were not in time order; sorted by time",
+                names[k]
+            ));
+        }
         if r.dups[k] > 0 {
             warnings.push(format!(
                 "{}: dropped {} sample(s) repeating the previous timestamp exactly (kept the first)",
@@ -943,11 +1146,31 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     };
     let cfg = &s.config;
     let mut est_warnings: Vec<String> = Vec::new();
-    let mut pipeline = String::from("streaming forward filter (CSV read row by row; no IMU gap)");
+    // MCAP: a first pass (GPS frame, message counts). A problem in it or in
+    // the latency prefix is left to the in-memory path, which reports it
+    // as a whole-file read does.
+    let is_mcap = !log_path.is_dir();
+    let (first_scan, counts) = if is_mcap {
+        match mcap_first_pass(log_path, s) {
+            Ok((g, c)) => (Some(g), Some(c)),
+            Err(_) => return fuse_log_in_memory(log_path, out_dir, s),
+        }
+    } else {
+        (None, None)
+    };
+    let mut pipeline = String::from(if is_mcap {
+        "streaming forward filter (MCAP read message by message; no IMU gap)"
+    } else {
+        "streaming forward filter (CSV read row by row; no IMU gap)"
+    });
     let (latency, estimated_latency) = match cfg.gps.latency_s {
         Some(l) => (l, None),
         None => {
-            let prefix = read_prefix(log_path, s)?;
+            let prefix = match read_prefix(log_path, s, counts) {
+                Ok(p) => p,
+                Err(_) if is_mcap => return fuse_log_in_memory(log_path, out_dir, s),
+                Err(e) => return Err(e),
+            };
             let mut c = cfg.clone();
             c.smooth = false;
             let e = crate::estimator::estimate(&prefix, &s.vehicle, &c)?;
@@ -973,24 +1196,39 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             )
         }
     };
-    let scan = scan_gps(log_path, s)?;
+    let scan = match first_scan {
+        Some(g) => g,
+        None => scan_gps(log_path, s)?,
+    };
     let ((lat0, lon0, h0), heading0, first_fix) = match scan {
         Some((o, h, f)) => (o, h, Some(f)),
         None => ((0.0, 0.0, 0.0), None, None),
     };
     let frame = crate::geo::LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0));
     let enu = crate::geo::Enu::new(lat0, lon0, h0);
-    let mut st = crate::io::csv::open_log_streams(log_path, &s.read)?;
+    let mut st = match Streams::open(log_path, s, counts) {
+        Ok(st) => st,
+        Err(_) if is_mcap => return fuse_log_in_memory(log_path, out_dir, s),
+        Err(e) => return Err(e),
+    };
     let scale = match st.wheel_unit {
         crate::log::WheelUnit::AngularRadPerS => s.vehicle.tyre_radius_m,
         crate::log::WheelUnit::LinearMPerS => 1.0,
     };
-    let vx0 = st
-        .wheels
-        .peek()?
-        .map(|w| crate::estimator::preprocess::wheel_mean(&w.speed.map(|x| x * scale)))
-        .unwrap_or(0.0);
-    let r0 = st.imu.peek()?.map(|x| x.gz).unwrap_or(0.0);
+    let first = |st: &mut Streams| -> Result<(f64, f64)> {
+        let vx0 = st
+            .wheels
+            .peek()?
+            .map(|w| crate::estimator::preprocess::wheel_mean(&w.speed.map(|x| x * scale)))
+            .unwrap_or(0.0);
+        let r0 = st.imu.peek()?.map(|x| x.gz).unwrap_or(0.0);
+        Ok((vx0, r0))
+    };
+    let (vx0, r0) = match first(&mut st) {
+        Ok(x) => x,
+        Err(_) if st.fell_back() => return fuse_log_in_memory(log_path, out_dir, s),
+        Err(e) => return Err(e),
+    };
     let psi0 = heading0.unwrap_or(0.0);
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let (est_path, inn_path) = (out(files::ESTIMATES_CSV), out(files::INNOVATIONS_CSV));
@@ -1016,7 +1254,14 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
                     stream_pass(&m, init, &mut st, s, &frame, origin, latency, ew, iw, paths)?
                 }
             };
+            // MCAP: the rest of the file (its end-of-file checks).
+            st.finish_reading()?;
             if r.stats[0].n < 2 {
+                if st.mcap.is_some() {
+                    // Left to the in-memory path's checks and message.
+                    imu_gap = true;
+                    return Err(Error::Other("too few IMU samples: read in memory".into()));
+                }
                 return Err(Error::BadLog {
                     path: log_path.into(),
                     message: "the estimator needs an IMU stream (imu.csv or /imu) with at least two samples".into(),
@@ -1036,7 +1281,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             Ok(())
         })
     });
-    if imu_gap {
+    if imu_gap || st.fell_back() {
         return fuse_log_in_memory(log_path, out_dir, s);
     }
     written?;
@@ -1109,7 +1354,17 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         // Not streamed: the rows are read back, and the raw fixes.
         let rows = crate::io::estimates::read_estimates_csv(&est_path)?;
         let mut log = Log::default();
-        if let Some(mut g) = crate::io::csv::open_gps_stream(log_path, &s.read)? {
+        if is_mcap {
+            let mut decode = [false; 6];
+            decode[3] = true;
+            let m = Rc::new(RefCell::new(McapStreams::open(
+                log_path, &s.read, decode, counts,
+            )?));
+            let mut g = McapStream::<GpsFix>::new(m);
+            while let Some(x) = g.next()? {
+                log.gps.push(x);
+            }
+        } else if let Some(mut g) = crate::io::csv::open_gps_stream(log_path, &s.read)? {
             let mut prev = f64::NEG_INFINITY;
             while let Some(x) = g.next()? {
                 if x.t != prev {

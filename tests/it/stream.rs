@@ -1,8 +1,10 @@
 //! The streaming forward path of `fuse` (`run::fuse_stream`, used for
-//! `--no-smooth` on a CSV directory) against the in-memory path: the same
-//! rows, innovations and summary on the sample logs, the same errors for a
-//! bad row, and no `estimates.csv` left by a run that fails mid-stream.
-use std::path::Path;
+//! `--no-smooth` on a CSV directory or an MCAP file) against the in-memory
+//! path: the same rows, innovations and summary on the sample logs (CSV,
+//! and MCAP: JSON and ROS 2 CDR, zstd, lz4 and uncompressed, out of order
+//! within and beyond the reorder window), the same errors for a bad row or
+//! message, and no `estimates.csv` left by a run that fails mid-stream.
+use std::path::{Path, PathBuf};
 
 use rcv_est::config::Config;
 use rcv_est::io::ReadOptions;
@@ -295,4 +297,231 @@ fn streams_that_do_not_overlap_fail_without_output() {
     let (eb, b) = both_fail(log.path());
     assert!(eb.contains("do not overlap"), "{eb}");
     assert!(listing(b.path()).is_empty(), "{:?}", listing(b.path()));
+}
+
+// ------------------------------------------------------------------ MCAP
+
+/// A sample log (CSV) written as MCAP with `rcv_est::io::mcap::write_log`
+/// (zstd chunks; IMU and GPS as ROS 2 CDR with `ros2`).
+fn mcap_of(log: &str, ros2: bool) -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::tempdir().unwrap();
+    let l = rcv_est::io::csv::read_log_dir(&sample(log), &ReadOptions::default()).unwrap();
+    let p = d.path().join(format!("{log}.mcap"));
+    rcv_est::io::mcap::write_log(&l, &p, false, ros2).unwrap();
+    (d, p)
+}
+
+/// The messages of an MCAP file, in file order.
+fn messages(path: &Path) -> Vec<mcap::Message<'static>> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            mcap::Message {
+                channel: m.channel.clone(),
+                sequence: m.sequence,
+                log_time: m.log_time,
+                publish_time: m.publish_time,
+                data: std::borrow::Cow::Owned(m.data.into_owned()),
+            }
+        })
+        .collect()
+}
+
+/// Writes `msgs` in this order to `path` (chunk compression `c`, small
+/// chunks so that a log spans many).
+fn write_messages(path: &Path, msgs: &[mcap::Message<'static>], c: Option<mcap::Compression>) {
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .compression(c)
+        .chunk_size(Some(64 * 1024))
+        .create(f)
+        .unwrap();
+    for m in msgs {
+        w.write(m).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+/// Index of the `n`-th message (0-based) on `topic`.
+fn nth_on(msgs: &[mcap::Message<'static>], topic: &str, n: usize) -> usize {
+    msgs.iter()
+        .enumerate()
+        .filter(|(_, m)| m.channel.topic == topic)
+        .nth(n)
+        .unwrap()
+        .0
+}
+
+#[test]
+fn streamed_mcap_output_is_byte_identical_json_and_ros2() {
+    for (log, ros2) in [
+        ("straight-uturn", false),
+        ("slalom", true),
+        ("circle", false),
+        ("circle", true),
+    ] {
+        let (_d, p) = mcap_of(log, ros2);
+        let (_, sb) = both(&p, &settings("rcv", Some(0.1), false));
+        assert!(sb.pipeline.unwrap().contains("MCAP"));
+    }
+}
+
+#[test]
+fn streamed_mcap_rav4_and_python_fixtures_are_byte_identical() {
+    let rav4 = crate::common::root().join("sample-logs/comma2k19-rav4.mcap");
+    both(&rav4, &settings("rav4", Some(0.05), false));
+    // The latency estimated on the prefix (the whole 60 s log).
+    let (_, sb) = both(&rav4, &settings("rav4", None, false));
+    assert!(sb.pipeline.unwrap().contains("first 300 s"));
+    // Written by the Python `mcap` packages: zstd; lz4 without summary or
+    // index; ROS 2 CDR with no-fix messages skipped (a warning).
+    let fx = crate::common::root().join("tests/fixtures/mcap");
+    for f in [
+        "rav4-10s-json-zstd.mcap",
+        "rav4-10s-json-lz4-noindex.mcap",
+        "rav4-10s-ros2.mcap",
+    ] {
+        both(&fx.join(f), &settings("rav4", Some(0.05), false));
+    }
+}
+
+#[test]
+fn streamed_mcap_uncompressed_and_lz4_are_byte_identical() {
+    let (d, p) = mcap_of("slalom", false);
+    let msgs = messages(&p);
+    for (name, c) in [
+        ("none.mcap", None),
+        ("lz4.mcap", Some(mcap::Compression::Lz4)),
+    ] {
+        let q = d.path().join(name);
+        write_messages(&q, &msgs, c);
+        both(&q, &settings("rcv", Some(0.0), false));
+    }
+}
+
+/// IMU messages a few places out of order (within the reorder window):
+/// sorted as in memory, with the same warning, still streamed. Moved
+/// beyond the window: the stream gives up and the log is fused in memory
+/// (same files, no `pipeline`).
+#[test]
+fn out_of_order_mcap_messages_are_sorted_or_sent_to_memory() {
+    let (d, p) = mcap_of("circle", false);
+    let msgs = messages(&p);
+    // Within the window: swap IMU messages 1000 and 1003.
+    let mut m = msgs.clone();
+    let (a, b) = (nth_on(&m, "/imu", 1000), nth_on(&m, "/imu", 1003));
+    m.swap(a, b);
+    let q = d.path().join("swapped.mcap");
+    write_messages(&q, &m, Some(mcap::Compression::Zstd));
+    let (_, sb) = both(&q, &settings("rcv", Some(0.0), false));
+    assert!(
+        sb.warnings
+            .iter()
+            .any(|w| w == "imu: samples were not in time order; sorted by time"),
+        "{:?}",
+        sb.warnings
+    );
+    // Beyond it (the window is 32 samples, more while another stream is
+    // waited for: the 4 Hz GPS holds back ≈ 8 s of IMU samples): IMU
+    // message 1000 moved 40 s later, after IMU message 5000.
+    let mut m = msgs.clone();
+    let a = nth_on(&m, "/imu", 1000);
+    let x = m.remove(a);
+    let b = nth_on(&m, "/imu", 5000);
+    m.insert(b, x);
+    let q = d.path().join("late.mcap");
+    write_messages(&q, &m, Some(mcap::Compression::Zstd));
+    let s = settings("rcv", Some(0.0), false);
+    let (oa, ob) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let sa = fuse_log_with(&q, oa.path(), &s, Pipeline::InMemory).unwrap();
+    let sb = fuse_log_with(&q, ob.path(), &s, Pipeline::Auto).unwrap();
+    assert!(sb.pipeline.is_none(), "{:?}", sb.pipeline);
+    assert_eq!(sa.warnings, sb.warnings);
+    assert!(sb
+        .warnings
+        .iter()
+        .any(|w| w.starts_with("imu: samples were not")));
+    for f in ["estimates.csv", "innovations.csv"] {
+        assert_eq!(
+            std::fs::read(oa.path().join(f)).unwrap(),
+            std::fs::read(ob.path().join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let (mut la, mut lb) = (listing(oa.path()), listing(ob.path()));
+    la.sort();
+    lb.sort();
+    assert_eq!(la, lb, "no left-over temporary file");
+}
+
+/// A file written topic by topic (not interleaved in time): every other
+/// stream is queued while the first is read; within the bound it still
+/// streams, with the same output.
+#[test]
+fn an_mcap_file_written_topic_by_topic_streams_identically() {
+    let (d, p) = mcap_of("slalom", true);
+    let mut m = messages(&p);
+    m.sort_by_key(|x| x.channel.topic != "/imu");
+    let q = d.path().join("by-topic.mcap");
+    write_messages(&q, &m, None);
+    let (_, sb) = both(&q, &settings("rcv", Some(0.0), false));
+    assert!(sb.pipeline.is_some());
+}
+
+/// A message that does not decode, 30 s into the log (after rows were
+/// written): the same error (file, byte offset, topic, field) as in memory,
+/// nothing left; with `--skip-bad-rows` the same output and warning.
+#[test]
+fn a_bad_mcap_message_is_the_same_error_and_leaves_no_estimates() {
+    let (d, p) = mcap_of("straight-uturn", false);
+    let mut m = messages(&p);
+    let i = nth_on(&m, "/imu", 3000);
+    let text = String::from_utf8(m[i].data.to_vec()).unwrap();
+    let bad = text.replacen("\"ay\":", "\"ay\":\"x\",\"_\":", 1);
+    assert_ne!(bad, text);
+    m[i].data = std::borrow::Cow::Owned(bad.into_bytes());
+    let q = d.path().join("bad.mcap");
+    write_messages(&q, &m, Some(mcap::Compression::Zstd));
+    let (eb, b) = both_fail(&q);
+    assert!(
+        eb.contains("bad.mcap") && eb.contains("byte offset") && eb.contains("field `ay`"),
+        "{eb}"
+    );
+    assert!(listing(b.path()).is_empty(), "{:?}", listing(b.path()));
+    let (_, sb) = both(&q, &settings("rcv", Some(0.0), true));
+    assert!(
+        sb.warnings
+            .iter()
+            .any(|w| w.contains("1 imu message(s) skipped")),
+        "{:?}",
+        sb.warnings
+    );
+}
+
+/// A required topic missing, and a file cut short: as in memory.
+#[test]
+fn a_missing_topic_and_a_truncated_mcap_are_handled_as_in_memory() {
+    let (d, p) = mcap_of("slalom", false);
+    let m: Vec<_> = messages(&p)
+        .into_iter()
+        .filter(|x| x.channel.topic != "/steering")
+        .collect();
+    let q = d.path().join("nosteer.mcap");
+    write_messages(&q, &m, Some(mcap::Compression::Zstd));
+    let (eb, _) = both_fail(&q);
+    assert!(eb.contains("/steering"), "{eb}");
+    // Cut at 70 %: the whole messages before the cut, a warning.
+    let bytes = std::fs::read(&p).unwrap();
+    let q = d.path().join("cut.mcap");
+    std::fs::write(&q, &bytes[..bytes.len() * 7 / 10]).unwrap();
+    let (_, sb) = both(&q, &settings("rcv", Some(0.0), false));
+    assert!(
+        sb.warnings
+            .iter()
+            .any(|w| w.contains("truncated MCAP file")),
+        "{:?}",
+        sb.warnings
+    );
 }

@@ -1150,6 +1150,9 @@ pub struct McapStreams<'a> {
     all_topics: RefCell<BTreeMap<String, String>>,
     /// Streams whose messages are decoded and given out (the others are only counted).
     decode: [bool; 6],
+    /// Whether every stream was asked for (then the end-of-file checks of
+    /// the in-memory reader apply).
+    full: bool,
     held: [std::collections::BinaryHeap<Held>; 6],
     /// Samples held in all streams.
     queued: usize,
@@ -1195,6 +1198,7 @@ impl<'a> McapStreams<'a> {
             chans: RefCell::new(Vec::new()),
             all_topics: RefCell::new(BTreeMap::new()),
             decode,
+            full: decode.iter().all(|d| *d),
             held: Default::default(),
             queued: 0,
             seq: 0,
@@ -1299,7 +1303,7 @@ impl<'a> McapStreams<'a> {
                     return Err(self.give_up("fewer messages than the first pass counted".into()));
                 }
             }
-            if self.decode.iter().all(|d| *d) {
+            if self.full {
                 self.state.all_topics = self.all_topics.borrow().clone();
                 self.state
                     .check_required(&self.decoded, self.scanner.end.truncated_at)?;
@@ -1405,6 +1409,11 @@ impl<'a, T: StreamSample> McapStream<'a, T> {
     fn read(&mut self) -> Result<Option<T>> {
         let s = self.shared.borrow_mut().pop(T::INDEX)?;
         Ok(s.and_then(T::from_sample))
+    }
+
+    /// Exact repeats of the previous stamp dropped so far.
+    pub fn duplicates(&self) -> u64 {
+        self.shared.borrow().duplicates[T::INDEX]
     }
 
     /// The next sample without taking it.
