@@ -6,14 +6,16 @@
 //! `estimates.csv` (+ `.mcap`, `.tum`), `innovations.csv` and `summary.json`
 //! into one folder, every file atomically.
 //!
-//! With smoothing off, a CSV log directory and only `estimates.csv` asked
-//! for ([`can_stream`]), [`fuse_log`] streams instead ([`fuse_stream`]): the
-//! files are read a row at a time, the online filters
+//! With smoothing off, a CSV log directory or an MCAP file, and only
+//! `estimates.csv` asked for ([`can_stream`]), [`fuse_log`] streams instead
+//! ([`fuse_stream`]): the CSV files are read a row at a time, an MCAP file
+//! a message at a time ([`crate::io::mcap::read::McapStreams`]), the online filters
 //! ([`crate::estimator::dynamics::DynFilter`],
 //! [`crate::estimator::nav::NavFilter`]) run sample by sample and each row is
 //! written as it is produced, so memory does not grow with the log.
-//! [`fuse_log_in_memory`] is the in-memory path (MCAP, smoothing, MCAP/TUM
-//! outputs).
+//! [`fuse_log_in_memory`] is the in-memory path (smoothing, MCAP/TUM
+//! outputs, and the fallback of a streamed run that cannot give its result:
+//! an IMU gap, an MCAP file too far out of time order).
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -564,18 +566,25 @@ impl<'a> Streams<'a> {
 }
 
 /// The first pass over an MCAP log for the streamed run: the GPS frame and
-/// initial heading ([`scan_gps`]) from the GPS topic alone, then the rest
-/// of the file read (nothing decoded) for its message counts per stream.
+/// initial heading ([`scan_gps`]) from the GPS topic alone, and the message
+/// counts per stream: from the file's summary when it has one (then the
+/// pass stops at the GPS scan's end), else by reading the rest of the file
+/// (nothing decoded).
 #[allow(clippy::type_complexity)]
 fn mcap_first_pass(path: &Path, s: &FuseSettings) -> Result<(Option<GpsScan>, MessageCounts)> {
     let mut decode = [false; 6];
     decode[3] = true;
+    let stated = crate::io::mcap::read::summary_counts(path, &s.read);
     let m = Rc::new(RefCell::new(McapStreams::open(
-        path, &s.read, decode, None,
+        path, &s.read, decode, stated,
     )?));
     let mut g = McapStream::<GpsFix>::new(m.clone());
     let found = scan_gps_in(&mut g, s)?;
-    let counts = m.borrow_mut().drain()?;
+    let counts = match stated {
+        // As the summary states them (checked while the log is read).
+        Some(c) => c,
+        None => m.borrow_mut().drain()?,
+    };
     Ok((found, counts))
 }
 
@@ -1119,9 +1128,18 @@ fn stream_checks(
     Ok((warnings, lo, hi))
 }
 
-/// The streaming `fuse` (smoothing off, CSV directory, `estimates.csv`
-/// only): rows and innovations are written as they are produced, so the
-/// memory does not grow with the log. Differences from the in-memory path,
+/// The streaming `fuse` (smoothing off, CSV directory or MCAP file,
+/// `estimates.csv` only): rows and innovations are written as they are
+/// produced, so the memory does not grow with the log.
+///
+/// An MCAP file is read twice: a first pass over the GPS topic (frame,
+/// initial heading; and the message counts per stream, from the summary
+/// when the file has one, else from reading the file through), then the
+/// streamed pass. Whatever goes wrong in the first pass (or in reading the
+/// latency prefix) is left to the in-memory path, so that a bad file fails
+/// with the in-memory reader's error; a streamed pass whose reader gives up
+/// ([`crate::io::mcap::read::McapStreams::fallback`]) publishes nothing and
+/// the log is fused in memory. Differences from the in-memory path,
 /// stated in `summary.json`'s `pipeline`: an unset GPS latency is estimated
 /// on the first [`LATENCY_PREFIX_S`] of the log; a log with a gap in its IMU
 /// stream (perhaps a clock jump, whose repair needs look-ahead) is handed to

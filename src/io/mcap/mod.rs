@@ -10,6 +10,8 @@
 //!   messages whose fields are the SPEC's CSV columns, or ROS 2 `cdr`
 //!   `sensor_msgs/msg/Imu` and `NavSatFix`. Streaming, memory bounded; see
 //!   [`read`] for the policies on truncated and corrupt files.
+//! - [`read::McapStreams`]: the same log a sample at a time, for the
+//!   streamed forward `fuse` (`run::fuse_stream`).
 //! - [`write_log`]: a [`Log`] as MCAP (JSON channels; IMU and GPS as ROS 2 CDR
 //!   with `ros2`), so that `read_log` gives the same log back.
 //! - [`write_estimates_mcap`]: `estimates.mcap` for Foxglove.

@@ -31,6 +31,12 @@
 //! - *A required stream* (imu, wheels, steering) *without messages*: an
 //!   error; no GPS messages is a warning (dead reckoning only), as for CSV.
 //!
+//! Streamed reading for the forward `fuse` ([`McapStreams`], one
+//! [`McapStream`] per topic) uses the same `Scanner` and per-message
+//! decoder, so the two readers give the same samples, warnings and errors;
+//! it restores each stream's time order within a bounded window and gives
+//! up (the caller then reads in memory) rather than guess beyond it.
+//!
 //! The offset in an error is how far the file had been read when the problem
 //! was found: the end of the faulty record for records outside chunks; for a
 //! message inside a compressed chunk, a position inside or at the end of that
@@ -1120,8 +1126,8 @@ impl Ord for Held {
 pub type MessageCounts = [u64; 6];
 
 /// An MCAP log read a sample at a time, for the streaming `fuse` path,
-/// with the same decoding (the shared [`Scanner`] and per-message decoder
-/// of [`read_log`]), `skip_bad_rows`, warnings and errors (byte offsets
+/// with the same decoding (the shared `Scanner` and per-message decoder
+/// of `read_log`), `skip_bad_rows`, warnings and errors (byte offsets
 /// included) as the in-memory reader, and of
 /// [`crate::io::checks::finish_log`] the per-stream tidying: each stream
 /// comes out in time order (a stable sort by time, as in memory) and
@@ -1369,7 +1375,7 @@ impl<'a> McapStreams<'a> {
         self.state.wheel_unit.unwrap_or_default()
     }
 
-    /// The reading warnings, in [`read_log`]'s order (before
+    /// The reading warnings, in `read_log`'s order (before
     /// [`crate::io::checks::finish_log`]'s): a bad summary CRC, the
     /// truncation, skipped bad and no-fix messages, no GPS fixes. Complete
     /// once every stream has been read to its end.
@@ -1385,6 +1391,47 @@ impl<'a> McapStreams<'a> {
         w.extend(self.state.no_gps_warning(self.decoded[3]));
         w
     }
+}
+
+/// The message counts per stream of an MCAP file as its summary section
+/// states them (the Statistics record's per-channel counts, channels
+/// mapped to the streams' topics), read from the end of the file without
+/// reading its data; None when the file has no summary or statistics, or
+/// any problem reading them. Only a hint: [`McapStreams`] checks the counts
+/// against the messages it reads and gives up on a mismatch.
+pub fn summary_counts(path: &Path, opts: &ReadOptions) -> Option<MessageCounts> {
+    use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+    use std::io::Seek;
+    let mut file = File::open(path).ok()?;
+    let len = file.metadata().ok()?.len();
+    let mut reader = SummaryReader::new_with_options(
+        SummaryReaderOptions::default()
+            .with_file_size(len)
+            .with_record_length_limit(64 << 20),
+    );
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            SummaryReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need)).ok()?;
+                reader.notify_read(n);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                reader.notify_seeked(file.seek(to).ok()?);
+            }
+        }
+    }
+    let summary = reader.finish()?;
+    let stats = summary.stats.as_ref()?;
+    let mut counts = [0u64; 6];
+    for (id, ch) in &summary.channels {
+        if let Some(k) = STREAMS
+            .iter()
+            .position(|s| opts.mapping.topic(s.name()) == ch.topic)
+        {
+            counts[k] += stats.channel_message_counts.get(id).copied().unwrap_or(0);
+        }
+    }
+    Some(counts)
 }
 
 /// One stream of a shared [`McapStreams`], with the `peek` / `next` of
@@ -1529,5 +1576,137 @@ impl<'de> Visitor<'de> for KeyIndex<'_> {
     }
     fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Option<usize>, E> {
         Ok(self.0.iter().position(|n| n == v))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The slalom sample log written as MCAP (zstd, with a summary).
+    fn slalom_mcap(dir: &Path) -> std::path::PathBuf {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample-logs/slalom");
+        let log = crate::io::csv::read_log_dir(&src, &ReadOptions::default()).unwrap();
+        let p = dir.join("slalom.mcap");
+        super::super::write::write_log(&log, &p, false, false).unwrap();
+        p
+    }
+
+    /// Every sample of stream `T`, streamed.
+    fn all<T: StreamSample>(m: &std::rc::Rc<RefCell<McapStreams<'_>>>) -> Result<Vec<T>> {
+        let mut s = McapStream::<T>::new(m.clone());
+        let mut out = Vec::new();
+        while let Some(x) = s.next()? {
+            out.push(x);
+        }
+        Ok(out)
+    }
+
+    #[test]
+    fn streamed_samples_equal_the_in_memory_log_and_the_summary_counts_the_messages() {
+        let d = tempfile::tempdir().unwrap();
+        let p = slalom_mcap(d.path());
+        let opts = ReadOptions::default();
+        let log = read_log(&p, &opts).unwrap();
+        // Counts by reading the file, and as the summary states them: the
+        // sample counts of the log (no repeats, no bad messages).
+        let m = McapStreams::open(&p, &opts, [false; 6], None).unwrap();
+        let counted = std::cell::RefCell::new(m).borrow_mut().drain().unwrap();
+        let n = |v: usize| v as u64;
+        let expect = [
+            n(log.imu.len()),
+            n(log.wheels.len()),
+            n(log.steering.len()),
+            n(log.gps.len()),
+            n(log.road.len()),
+            n(log.truth.len()),
+        ];
+        assert_eq!(counted, expect);
+        assert_eq!(summary_counts(&p, &opts), Some(expect));
+        let m = std::rc::Rc::new(RefCell::new(
+            McapStreams::open(&p, &opts, [true; 6], Some(expect)).unwrap(),
+        ));
+        // Read one stream after the other: the others are queued meanwhile.
+        assert_eq!(all::<ImuSample>(&m).unwrap(), log.imu);
+        assert_eq!(all::<WheelSample>(&m).unwrap(), log.wheels);
+        assert_eq!(all::<SteeringSample>(&m).unwrap(), log.steering);
+        assert_eq!(all::<GpsFix>(&m).unwrap(), log.gps);
+        assert_eq!(all::<RefSample>(&m).unwrap(), log.truth);
+        m.borrow_mut().drain().unwrap();
+        assert_eq!(m.borrow().fallback, None);
+        assert_eq!(m.borrow().warnings(), log.warnings);
+    }
+
+    #[test]
+    fn counts_that_do_not_match_the_file_stop_the_stream() {
+        let d = tempfile::tempdir().unwrap();
+        let p = slalom_mcap(d.path());
+        let opts = ReadOptions::default();
+        let c = summary_counts(&p, &opts).unwrap();
+        // One IMU message fewer stated than there are: found on the extra one.
+        let mut fewer = c;
+        fewer[0] -= 1;
+        let m = std::rc::Rc::new(RefCell::new(
+            McapStreams::open(&p, &opts, [true; 6], Some(fewer)).unwrap(),
+        ));
+        // The IMU stream ends one short; reading on finds the extra one.
+        assert_eq!(all::<ImuSample>(&m).unwrap().len() as u64, fewer[0]);
+        assert!(m.borrow_mut().drain().is_err());
+        let why = m.borrow().fallback.clone().unwrap();
+        assert!(why.contains("more `imu` messages"), "{why}");
+        // One more stated than there are: found at the end of the file.
+        let mut more = c;
+        more[0] += 1;
+        let m = std::rc::Rc::new(RefCell::new(
+            McapStreams::open(&p, &opts, [true; 6], Some(more)).unwrap(),
+        ));
+        assert!(all::<ImuSample>(&m).is_err());
+        let why = m.borrow().fallback.clone().unwrap();
+        assert!(why.contains("fewer messages"), "{why}");
+    }
+
+    #[test]
+    fn a_sample_later_than_the_window_stops_the_stream() {
+        // One JSON IMU topic, 100 messages 10 ms apart, written in this
+        // order: the 10th after the 80th (70 places late), or after the
+        // 30th (20 places late, within the window).
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, to: usize| {
+            let mut order: Vec<usize> = (0..100).collect();
+            let x = order.remove(10);
+            order.insert(to, x);
+            let p = dir.path().join(name);
+            let f = std::io::BufWriter::new(File::create(&p).unwrap());
+            let mut w = mcap::WriteOptions::new().create(f).unwrap();
+            let ch = w.add_channel(0, "/imu", "json", &BTreeMap::new()).unwrap();
+            for i in order {
+                let t = 1_000_000_000 + i as u64 * 10_000_000;
+                let header = mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: 0,
+                    log_time: t,
+                    publish_time: t,
+                };
+                let data = format!(r#"{{"ay":{i},"gz":0}}"#);
+                w.write_to_known_channel(&header, data.as_bytes()).unwrap();
+            }
+            w.finish().unwrap();
+            p
+        };
+        let opts = ReadOptions::default();
+        let p = write("within.mcap", 30);
+        let m = std::rc::Rc::new(RefCell::new(
+            McapStreams::open(&p, &opts, [true; 6], summary_counts(&p, &opts)).unwrap(),
+        ));
+        let v = all::<ImuSample>(&m).unwrap();
+        assert!(v.iter().enumerate().all(|(i, s)| s.ay == i as f64));
+        assert!(m.borrow().unsorted[0]);
+        let p = write("late.mcap", 80);
+        let m = std::rc::Rc::new(RefCell::new(
+            McapStreams::open(&p, &opts, [true; 6], summary_counts(&p, &opts)).unwrap(),
+        ));
+        let e = all::<ImuSample>(&m).unwrap_err().to_string();
+        assert!(e.contains("more than 32 samples late"), "{e}");
+        assert!(m.borrow().fallback.is_some());
     }
 }
