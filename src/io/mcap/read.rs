@@ -1095,30 +1095,10 @@ pub const REORDER_WINDOW: usize = 32;
 /// ([`McapStreams::fallback`]).
 pub const MAX_BUFFERED: usize = 300_000;
 
-/// A sample held for reordering: ordered by (t, file order), smallest first
-/// out of a max-heap (so the order of a stable sort by time).
+/// A sample held for reordering, with its time (finite), s.
 struct Held {
     t: f64,
-    seq: u64,
     sample: Sample,
-}
-
-impl PartialEq for Held {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == std::cmp::Ordering::Equal
-    }
-}
-impl Eq for Held {}
-impl PartialOrd for Held {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Held {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        // Reversed: BinaryHeap is a max-heap.
-        o.t.total_cmp(&self.t).then(o.seq.cmp(&self.seq))
-    }
 }
 
 /// Per stream counts of a whole file: messages on the stream's topic
@@ -1159,10 +1139,12 @@ pub struct McapStreams<'a> {
     /// Whether every stream was asked for (then the end-of-file checks of
     /// the in-memory reader apply).
     full: bool,
-    held: [std::collections::BinaryHeap<Held>; 6],
+    /// Per stream, the samples held, sorted by (time, file order): a
+    /// sample in order is pushed at the back, a late one inserted after
+    /// those not later than it (the order of a stable sort by time).
+    held: [std::collections::VecDeque<Held>; 6],
     /// Samples held in all streams.
     queued: usize,
-    seq: u64,
     /// Messages read per stream.
     read: [u64; 6],
     /// Samples decoded per stream.
@@ -1207,7 +1189,6 @@ impl<'a> McapStreams<'a> {
             full: decode.iter().all(|d| *d),
             held: Default::default(),
             queued: 0,
-            seq: 0,
             read: [0; 6],
             decoded: [0; 6],
             last_in: [f64::NEG_INFINITY; 6],
@@ -1286,12 +1267,14 @@ impl<'a> McapStreams<'a> {
                 )));
             }
             self.decoded[k] += 1;
-            self.seq += 1;
-            self.held[k].push(Held {
-                t,
-                seq: self.seq,
-                sample: x,
-            });
+            let q = &mut self.held[k];
+            let h = Held { t, sample: x };
+            if q.back().is_none_or(|b| b.t <= t) {
+                q.push_back(h);
+            } else {
+                let at = q.partition_point(|b| b.t <= t);
+                q.insert(at, h);
+            }
             self.queued += 1;
         }
         if let Some(c) = self.counts {
@@ -1335,7 +1318,7 @@ impl<'a> McapStreams<'a> {
             let done = self.eof || self.counts.is_some_and(|c| self.read[k] >= c[k]);
             let n = self.held[k].len();
             if n > REORDER_WINDOW || (done && n > 0) {
-                let Some(h) = self.held[k].pop() else {
+                let Some(h) = self.held[k].pop_front() else {
                     continue;
                 };
                 self.queued -= 1;
