@@ -945,8 +945,9 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                     pending = Some(b);
                 }
                 // The truth stream is only counted: taken along with the
-                // IMU (an MCAP file interleaves it with the others).
-                if let Some(tr) = st.truth.as_mut() {
+                // IMU from an MCAP file, which interleaves it with the
+                // others (a CSV file is read at the end).
+                if let (Some(tr), true) = (st.truth.as_mut(), st.mcap.is_some()) {
                     while let Some(r) = tr.peek()? {
                         if r.t > x.t {
                             break;
