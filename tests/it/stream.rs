@@ -525,3 +525,25 @@ fn a_missing_topic_and_a_truncated_mcap_are_handled_as_in_memory() {
         sb.warnings
     );
 }
+
+/// With a reference, the streamed MCAP run reads the raw fixes back from
+/// the file (GPS topic only): the accuracy as in memory, within the 6
+/// decimals of `estimates.csv`, and the same raw-GPS accuracy.
+#[test]
+fn the_accuracy_after_an_mcap_stream_matches_the_in_memory_one() {
+    let rav4 = crate::common::root().join("sample-logs/comma2k19-rav4.mcap");
+    let mut s = settings("rav4", Some(0.05), false);
+    s.truth = Some(rav4.clone());
+    let (sa, sb) = both(&rav4, &s);
+    let (ca, cb) = (sa.cep.unwrap(), sb.cep.unwrap());
+    assert!(
+        (ca.cep_m - cb.cep_m).abs() < 1e-4,
+        "{} {}",
+        ca.cep_m,
+        cb.cep_m
+    );
+    assert!((ca.rms_m - cb.rms_m).abs() < 1e-4);
+    let raw = sa.cep_raw_gps.map(|c| c.cep_m);
+    assert!(raw.is_some());
+    assert_eq!(raw, sb.cep_raw_gps.map(|c| c.cep_m));
+}
