@@ -570,7 +570,6 @@ impl<'a> Streams<'a> {
 /// counts per stream: from the file's summary when it has one (then the
 /// pass stops at the GPS scan's end), else by reading the rest of the file
 /// (nothing decoded).
-#[allow(clippy::type_complexity)]
 fn mcap_first_pass(path: &Path, s: &FuseSettings) -> Result<(Option<GpsScan>, MessageCounts)> {
     let mut decode = [false; 6];
     decode[3] = true;
