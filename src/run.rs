@@ -1181,37 +1181,20 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     } else {
         "streaming forward filter (CSV read row by row; no IMU gap)"
     });
-    let (latency, estimated_latency) = match cfg.gps.latency_s {
-        Some(l) => (l, None),
+    let (latency, fits) = match cfg.gps.latency_s {
+        Some(l) => (l, crate::estimator::LatencyFits::default()),
         None => {
             let prefix = match read_prefix(log_path, s, counts) {
                 Ok(p) => p,
                 Err(_) if is_mcap => return fuse_log_in_memory(log_path, out_dir, s),
                 Err(e) => return Err(e),
             };
-            let mut c = cfg.clone();
-            c.smooth = false;
-            let e = crate::estimator::estimate(&prefix, &s.vehicle, &c)?;
-            if e.estimated.gps_latency_s.is_none() && !prefix.gps.is_empty() {
-                est_warnings.push(
-                    "the log has too little motion to estimate the GPS latency: 0 s used".into(),
-                );
-            }
-            est_warnings.extend(
-                e.warnings
-                    .iter()
-                    .filter(|w| w.starts_with("the GPS latency is poorly determined"))
-                    .cloned(),
-            );
+            let (fits, warnings) = crate::estimator::estimate_latency(&prefix, &s.vehicle, cfg);
+            est_warnings.extend(warnings);
             pipeline.push_str(&format!(
                 "; GPS latency estimated on the first {LATENCY_PREFIX_S} s of the log"
             ));
-            (
-                e.gps_latency_s,
-                e.estimated
-                    .gps_latency_s
-                    .map(|l| (l, e.estimated.gps_latency_sd_s)),
-            )
+            (fits.fixes.map_or(0.0, |f| f.latency_s), fits)
         }
     };
     let scan = match first_scan {
@@ -1329,12 +1312,13 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     let full = cfg.method == Method::RcvEst;
     let estimated = Estimated {
-        gps_latency_s: estimated_latency.map(|e| e.0),
-        gps_latency_sd_s: estimated_latency.and_then(|e| e.1),
+        gps_latency_s: fits.fixes.map(|f| f.latency_s),
+        gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
+        gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
+        gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
         wheel_scale: (full && cfg.states.wheel_scale).then_some(r.last.wheel_scale),
         gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(r.last.gyro_bias),
         ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(r.last.ay_bias),
-        ..Estimated::default()
     };
     let mut summary = Summary {
         log: log_path.display().to_string(),
