@@ -534,6 +534,57 @@ impl Info {
     }
 }
 
+/// Powers of ten that are exact in an f64 (10²² < 2⁵³·2²²).
+const EXACT_POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// The common case of a cell, `[+-]digits[.digits]` with at most 15
+/// significant digits, parsed without going through `str` (Clinger's fast
+/// path: the digits m < 10¹⁵ < 2⁵³ and 10^k, k ≤ 22, are exact doubles, so
+/// the one IEEE division m / 10^k is the correctly rounded value, the same
+/// as `str::parse` gives). None for anything else (exponents, more digits,
+/// `inf`, bad text): the caller then takes the standard parser, which also
+/// words the error. A third of the forward run's CSV time went to UTF-8
+/// checks and the general parser before.
+fn parse_decimal(b: &[u8]) -> Option<f64> {
+    let (neg, digits) = match b.first()? {
+        b'-' => (true, &b[1..]),
+        b'+' => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let mut m: u64 = 0;
+    let mut significant = 0usize;
+    let mut any_digit = false;
+    let mut frac: Option<usize> = None;
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                any_digit = true;
+                if m != 0 || c != b'0' {
+                    significant += 1;
+                    if significant > 15 {
+                        return None;
+                    }
+                }
+                m = m * 10 + u64::from(c - b'0');
+                if let Some(f) = frac.as_mut() {
+                    *f += 1;
+                }
+            }
+            b'.' if frac.is_none() => frac = Some(0),
+            _ => return None,
+        }
+    }
+    let k = frac.unwrap_or(0);
+    if !any_digit || k >= EXACT_POW10.len() {
+        return None;
+    }
+    let v = m as f64 / EXACT_POW10[k];
+    Some(if neg { -v } else { v })
+}
+
 /// One data row being parsed.
 struct Row<'a> {
     rec: &'a ::csv::ByteRecord,
@@ -557,13 +608,20 @@ impl Row<'_> {
         if raw.is_empty() {
             return Ok(None);
         }
-        let text = std::str::from_utf8(raw).map_err(|_| self.bad(col, "not valid UTF-8".into()))?;
-        let v: f64 = text
-            .parse()
-            .map_err(|_| self.bad(col, format!("`{text}` is not a number")))?;
-        if !v.is_finite() {
-            return Err(self.bad(col, format!("`{text}` is not a finite number")));
-        }
+        let v = match parse_decimal(raw) {
+            Some(v) => v,
+            None => {
+                let text = std::str::from_utf8(raw)
+                    .map_err(|_| self.bad(col, "not valid UTF-8".into()))?;
+                let v: f64 = text
+                    .parse()
+                    .map_err(|_| self.bad(col, format!("`{text}` is not a number")))?;
+                if !v.is_finite() {
+                    return Err(self.bad(col, format!("`{text}` is not a finite number")));
+                }
+                v
+            }
+        };
         Ok(Some(v * col.scale + col.offset))
     }
 
@@ -1195,4 +1253,82 @@ pub fn write_log_dir(log: &Log, dir: &Path, force: bool) -> Result<()> {
         write_table(&dir.join(name), table, force)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_decimal;
+    use proptest::prelude::*;
+
+    /// The reference is the standard library's correctly rounded parser.
+    fn std_parse(s: &str) -> Option<f64> {
+        s.parse().ok()
+    }
+
+    #[test]
+    fn fast_path_cases_by_hand() {
+        for s in [
+            "0",
+            "-0",
+            "+0",
+            "0.0",
+            "-0.0",
+            "1",
+            "1.",
+            ".5",
+            "-.5",
+            "46408.580034",
+            "0.1",
+            "0.000123",
+            "123456789012345",
+            "-12345.6789012345",
+            "9.99999999999999",
+            "0.0000000000000000000001",
+        ] {
+            let fast = parse_decimal(s.as_bytes()).unwrap_or_else(|| panic!("{s} not taken"));
+            let std = std_parse(s).unwrap();
+            assert_eq!(fast.to_bits(), std.to_bits(), "{s}");
+        }
+        // Outside the fast path: left to the standard parser.
+        for s in [
+            "",
+            "-",
+            "+",
+            ".",
+            "1e3",
+            "1.5E-3",
+            "inf",
+            "NaN",
+            "1..2",
+            "1,5",
+            "0x10",
+            " 1",
+            "1234567890123456",
+            "0.00000000000000000000001",
+            "1.0000000000000000",
+        ] {
+            assert!(parse_decimal(s.as_bytes()).is_none(), "{s}");
+        }
+    }
+
+    proptest! {
+        /// Any `[+-]digits[.digits]` string: the fast path either declines
+        /// or gives the standard parser's value bit for bit.
+        #[test]
+        fn fast_path_equals_std_parse(
+            sign in prop::sample::select(vec!["", "-", "+"]),
+            int in "[0-9]{0,18}",
+            frac in prop::option::of("[0-9]{0,24}"),
+        ) {
+            let s = match &frac {
+                Some(f) => format!("{sign}{int}.{f}"),
+                None => format!("{sign}{int}"),
+            };
+            match (parse_decimal(s.as_bytes()), std_parse(&s)) {
+                (Some(a), Some(b)) => prop_assert_eq!(a.to_bits(), b.to_bits(), "{}", s),
+                (Some(a), None) => prop_assert!(false, "{} gave {} but std rejects it", s, a),
+                (None, _) => {}
+            }
+        }
+    }
 }
