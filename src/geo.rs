@@ -32,22 +32,34 @@ pub fn ecef_to_geodetic(p: [f64; 3]) -> (f64, f64, f64) {
     let r = x.hypot(y);
     let b = WGS84_A * (1.0 - WGS84_F);
     let ep2 = (WGS84_A * WGS84_A - b * b) / (b * b);
-    // Bowring's initial parametric latitude, then fixed-point refinement
-    // (cubic convergence: on the Earth's surface two or three rounds reach
-    // the fixed point, after which every further round repeats it bit for
-    // bit, so stopping there changes no digit of the five-round result).
-    let mut beta = (WGS84_A * z).atan2(b * r);
-    let mut lat = f64::NAN;
+    // (sin, cos) of the angle whose tangent is u / v.
+    let unit = |u: f64, v: f64| {
+        let h = (u * u + v * v).sqrt();
+        if h > 0.0 {
+            (u / h, v / h)
+        } else {
+            (0.0, 1.0)
+        }
+    };
+    // Bowring's initial parametric latitude β (tan β = a z / (b r)), then
+    // fixed-point refinement of the latitude φ and of β (tan β = (1 − f)
+    // tan φ), carried as (sin, cos) pairs so that a round costs one square
+    // root instead of two arctangents and three sines; cubic convergence:
+    // on the Earth's surface two or three rounds reach the fixed point.
+    let (mut sb, mut cb) = unit(WGS84_A * z, b * r);
+    let (mut sl, mut cl) = (f64::NAN, f64::NAN);
     for _ in 0..5 {
-        let (sb, cb) = beta.sin_cos();
-        let next = (z + ep2 * b * sb.powi(3)).atan2(r - WGS84_E2 * WGS84_A * cb.powi(3));
-        if next == lat {
+        let (s, c) = unit(
+            z + ep2 * b * sb.powi(3),
+            r - WGS84_E2 * WGS84_A * cb.powi(3),
+        );
+        if s == sl && c == cl {
             break;
         }
-        lat = next;
-        beta = ((1.0 - WGS84_F) * lat.sin()).atan2(lat.cos());
+        (sl, cl) = (s, c);
+        (sb, cb) = unit((1.0 - WGS84_F) * sl, cl);
     }
-    let (sl, cl) = lat.sin_cos();
+    let lat = sl.atan2(cl);
     let n = WGS84_A / (1.0 - WGS84_E2 * sl * sl).sqrt();
     let h = if cl.abs() > 1e-10 {
         r / cl - n
