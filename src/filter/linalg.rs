@@ -23,7 +23,7 @@ pub fn symmetrize<const N: usize>(p: &mut SMatrix<f64, N, N>) {
 /// Lower Cholesky factor L (P = L Lᵀ), or None if P is not positive-definite
 /// or holds a non-finite entry.
 pub fn cholesky<const N: usize>(p: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-    if !p.iter().all(|v| v.is_finite()) {
+    if !finite(p.as_slice()) {
         return None;
     }
     nalgebra::linalg::Cholesky::new(*p).map(|c| c.l())
@@ -48,7 +48,7 @@ pub fn repair_factor<const N: usize>(
     if let Some(l) = cholesky(p) {
         return (false, Some(l));
     }
-    if !p.iter().all(|v| v.is_finite()) {
+    if !finite(p.as_slice()) {
         return (false, None);
     }
     let mean_diag = (p.trace() / N as f64).abs().max(1e-300);
@@ -70,12 +70,22 @@ pub fn repair_factor<const N: usize>(
 
 /// True when every entry of a vector is finite.
 pub fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
+    finite(v.as_slice())
+}
+
+/// Whether every number of a slice is finite. The finiteness checks run on
+/// a matrix's storage slice (`as_slice`, column-major, every element once),
+/// not on nalgebra's element iterator: that one steps through rows and
+/// columns (≈ 20 instructions per element), this one is a plain loop the
+/// compiler vectorises. Same answer, element for element.
+#[inline]
+fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
 /// Inverse of a small symmetric positive-definite matrix via Cholesky.
 pub fn spd_inverse<const M: usize>(s: &SMatrix<f64, M, M>) -> Option<SMatrix<f64, M, M>> {
-    if !s.iter().all(|v| v.is_finite()) {
+    if !finite(s.as_slice()) {
         return None;
     }
     nalgebra::linalg::Cholesky::new(*s).map(|c| c.inverse())
