@@ -26,7 +26,51 @@ pub fn cholesky<const N: usize>(p: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N
     if !finite(p.as_slice()) {
         return None;
     }
-    nalgebra::linalg::Cholesky::new(*p).map(|c| c.l())
+    factor(p)
+}
+
+/// The Cholesky factorisation itself (no finiteness check): nalgebra's
+/// left-looking column algorithm (`Cholesky::new`), so that every entry of
+/// L is computed by the same operations in the same order and the factor
+/// is nalgebra's bit for bit (a test checks it). Column j: for k < j,
+/// L[j.., j] += (−L[j, k]) · L[j.., k]; the pivot d = L[j, j] must be > 0
+/// (nalgebra: not zero and ≥ 0; a NaN fails both); L[j, j] = √d and
+/// L[j+1.., j] /= √d. Why by hand: the loops here run over whole columns
+/// (a fixed trip count N, which the compiler unrolls and vectorises; the
+/// entries above the diagonal are scratch, never read for L, and zeroed at
+/// the end), where nalgebra's generic views run variable-length strided
+/// loops.
+fn factor<const N: usize>(p: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    // Column-major: a[j][i] = P[(i, j)].
+    let mut a = p.data.0;
+    for j in 0..N {
+        for k in 0..j {
+            let f = -a[k][j];
+            let ck = a[k];
+            let cj = &mut a[j];
+            for i in 0..N {
+                cj[i] += f * ck[i];
+            }
+        }
+        let d = a[j][j];
+        // Not `d <= 0.0`: a NaN pivot must fail as well.
+        if d <= 0.0 || d.is_nan() {
+            return None;
+        }
+        let s = d.sqrt();
+        for v in a[j].iter_mut() {
+            *v /= s;
+        }
+        a[j][j] = s;
+    }
+    for (j, col) in a.iter_mut().enumerate() {
+        for (i, v) in col.iter_mut().enumerate() {
+            if i < j {
+                *v = 0.0;
+            }
+        }
+    }
+    Some(SMatrix::from_data(nalgebra::ArrayStorage(a)))
 }
 
 /// Makes P symmetric positive-definite in place; returns true if it had to
@@ -85,10 +129,20 @@ fn finite(v: &[f64]) -> bool {
 
 /// Inverse of a small symmetric positive-definite matrix via Cholesky.
 pub fn spd_inverse<const M: usize>(s: &SMatrix<f64, M, M>) -> Option<SMatrix<f64, M, M>> {
-    if !finite(s.as_slice()) {
-        return None;
+    cholesky(s).map(|l| spd_inverse_from_factor(&l))
+}
+
+/// S⁻¹ from the Cholesky factor L of S ([`cholesky`]): nalgebra's
+/// `Cholesky::inverse` on that factor (the same numbers as
+/// `Cholesky::new(S).inverse()`, as the factor is nalgebra's bit for bit).
+/// A scalar S (M = 1, every scalar update) is done inline: nalgebra's two
+/// triangular solves of the identity are then 1/l and (1/l)/l.
+pub fn spd_inverse_from_factor<const M: usize>(l: &SMatrix<f64, M, M>) -> SMatrix<f64, M, M> {
+    if M == 1 {
+        let d = l[(0, 0)];
+        return SMatrix::from_element((1.0 / d) / d);
     }
-    nalgebra::linalg::Cholesky::new(*s).map(|c| c.inverse())
+    nalgebra::linalg::Cholesky::pack_dirty(*l).inverse()
 }
 
 #[cfg(test)]
@@ -104,6 +158,56 @@ mod tests {
         // The positive eigen-direction is kept: (1,1)/√2 with eigenvalue 3.
         let v = nalgebra::Vector2::new(1.0, 1.0) / 2f64.sqrt();
         assert!(((v.transpose() * p * v)[0] - 3.0).abs() < 1e-9);
+    }
+
+    /// S⁻¹ from the factor: by hand, S = [[4, 2], [2, 3]] has det 8 and
+    /// S⁻¹ = [[3, −2], [−2, 4]] / 8.
+    #[test]
+    fn inverse_from_the_factor() {
+        let s = Matrix2::new(4.0, 2.0, 2.0, 3.0);
+        let inv = spd_inverse_from_factor(&cholesky(&s).expect("positive-definite"));
+        let want = Matrix2::new(3.0, -2.0, -2.0, 4.0) / 8.0;
+        assert!((inv - want).abs().max() < 1e-15, "{inv}");
+        assert_eq!(spd_inverse(&s), Some(inv));
+        assert_eq!(spd_inverse(&Matrix2::new(1.0, 2.0, 2.0, 1.0)), None);
+    }
+
+    /// The hand-written factor is nalgebra's bit for bit, and fails where
+    /// nalgebra's fails (indefinite, singular, NaN pivot), on matrices
+    /// from a fixed pseudo-random sequence.
+    #[test]
+    fn factor_is_nalgebras_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for case in 0..200 {
+            let b = nalgebra::SMatrix::<f64, 7, 7>::from_fn(|_, _| rnd());
+            let mut p = b * b.transpose();
+            if case % 4 == 1 {
+                p[(3, 3)] = -p[(3, 3)]; // indefinite
+            }
+            if case % 4 == 2 {
+                let c = b.fixed_view::<7, 3>(0, 0);
+                p = c * c.transpose(); // rank 3
+            }
+            let want = nalgebra::linalg::Cholesky::new(p).map(|c| c.l());
+            assert_eq!(factor(&p), want, "case {case}");
+            if let Some(l) = want {
+                let inv = nalgebra::linalg::Cholesky::new(p).map(|c| c.inverse());
+                assert_eq!(Some(spd_inverse_from_factor(&l)), inv, "case {case}");
+            }
+            let s = nalgebra::Matrix1::new(p[(0, 0)] * (1.0 + case as f64));
+            let inv = nalgebra::linalg::Cholesky::new(s).map(|c| c.inverse());
+            assert_eq!(spd_inverse(&s), inv, "case {case}");
+        }
+        let mut p = Matrix2::new(1.0, 0.0, 0.0, f64::NAN);
+        assert_eq!(factor(&p), None);
+        p[(1, 1)] = 0.0;
+        assert_eq!(factor(&p), None);
     }
 
     #[test]

@@ -28,7 +28,23 @@
 //! instead of integrated (exact: the same prediction up to rounding).
 use nalgebra::{SMatrix, SVector};
 
-use crate::filter::linalg::{cholesky, repair, repair_factor, spd_inverse};
+use crate::filter::linalg::{cholesky, repair, repair_factor, spd_inverse_from_factor, symmetrize};
+
+/// The result of an update before it is applied (see `Ukf::corrected`).
+enum Corrected<const N: usize> {
+    /// Refused for numerical reasons; `repaired`: P⁺ had been repaired.
+    Failed { repaired: bool },
+    /// Gated out (state kept).
+    Gated(UpdateOutcome),
+    /// Accepted: the new state and repaired covariance with its factor.
+    Keep {
+        outcome: UpdateOutcome,
+        x: SVector<f64, N>,
+        p: SMatrix<f64, N, N>,
+        l: Option<SMatrix<f64, N, N>>,
+        repaired: bool,
+    },
+}
 
 /// Sigma-point parameters of the scaled unscented transform (eq. 2.29).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -157,9 +173,12 @@ impl UpdateOutcome {
 /// ln det S of a symmetric positive-definite S (2 Σ ln Lᵢᵢ of its Cholesky
 /// factor); NaN when S is not positive-definite.
 pub(crate) fn ln_det_spd<const M: usize>(s: &SMatrix<f64, M, M>) -> f64 {
-    cholesky(s)
-        .map(|l| 2.0 * (0..M).map(|i| l[(i, i)].ln()).sum::<f64>())
-        .unwrap_or(f64::NAN)
+    cholesky(s).map(|l| ln_det_factor(&l)).unwrap_or(f64::NAN)
+}
+
+/// ln det S = 2 Σ ln Lᵢᵢ from the Cholesky factor L of S.
+fn ln_det_factor<const M: usize>(l: &SMatrix<f64, M, M>) -> f64 {
+    2.0 * (0..M).map(|i| l[(i, i)].ln()).sum::<f64>()
 }
 
 /// Whether every number is finite. On the matrix's storage slice, not
@@ -328,6 +347,25 @@ impl<const N: usize> Ukf<N> {
         f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
         cross: bool,
     ) -> Option<PredictRecord<N>> {
+        let (xm, p, c) = self.predict_raw(ss, q, f, cross)?;
+        let p = self.check_prediction(xm, p)?;
+        Some(PredictRecord {
+            x_pred: xm,
+            p_pred: p,
+            cross: c,
+        })
+    }
+
+    /// The unscented prediction before its covariance check: x̄, the
+    /// unsymmetrised P and (with `cross`) C; None (counted) if the draw
+    /// failed or a propagated point is not finite.
+    fn predict_raw<S: StateSpace<N>>(
+        &mut self,
+        ss: &S,
+        q: &SMatrix<f64, N, N>,
+        f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+        cross: bool,
+    ) -> Option<(SVector<f64, N>, SMatrix<f64, N, N>, SMatrix<f64, N, N>)> {
         if !self.draw(ss) {
             self.rejected += 1;
             return None;
@@ -349,6 +387,16 @@ impl<const N: usize> Ukf<N> {
                 c.ger(wc, &d0, &d, 1.0);
             }
         }
+        Some((xm, p, c))
+    }
+
+    /// The covariance check of a prediction: repairs P (counted), rejects
+    /// a non-finite one (counted, state kept), keeps (x̄, P) with its factor.
+    fn check_prediction(
+        &mut self,
+        xm: SVector<f64, N>,
+        mut p: SMatrix<f64, N, N>,
+    ) -> Option<SMatrix<f64, N, N>> {
         let (repaired, l) = repair_factor(&mut p);
         if repaired {
             self.repairs += 1;
@@ -358,11 +406,60 @@ impl<const N: usize> Ukf<N> {
             return None;
         }
         self.keep(xm, p, l);
-        Some(PredictRecord {
-            x_pred: xm,
-            p_pred: p,
-            cross: c,
-        })
+        Some(p)
+    }
+
+    /// [`Ukf::predict_only`] followed by [`Ukf::update_linear`], with one
+    /// Cholesky factorisation fewer: returns (prediction accepted, update
+    /// outcome), the same as the two calls in a row.
+    ///
+    /// Where the covariance check goes: the predicted P is not kept
+    /// (nothing reads or draws from it), only updated, so its check is
+    /// folded into the updated one's. When the update is accepted and the
+    /// updated P⁺ = P − K S Kᵀ passes its own Cholesky check unrepaired,
+    /// P⁺ is kept with that factor and P itself is never factorised:
+    /// S ≻ 0 (its factor exists) and P⁺ ≻ 0 give P = P⁺ + K S Kᵀ ≻ 0, so
+    /// P's check would have passed without a repair, and the two calls
+    /// compute the same numbers from the same (symmetrised) P, bit for bit.
+    /// In every other case (update gated, refused, P⁺ repaired or not
+    /// finite, or P not finite) the prediction's check runs exactly as in
+    /// [`Ukf::predict_only`] and then [`Ukf::update_linear`] runs on its
+    /// result. (Only a P whose factorisation fails by rounding while P⁺'s
+    /// and S's succeed would be repaired by the two calls and not here.)
+    #[allow(clippy::too_many_arguments)]
+    pub fn predict_update_linear<S: StateSpace<N>, const M: usize>(
+        &mut self,
+        ss: &S,
+        q: &SMatrix<f64, N, N>,
+        f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+        z: &SVector<f64, M>,
+        h: &SMatrix<f64, M, N>,
+        r: &SMatrix<f64, M, M>,
+        zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+        gate: Option<f64>,
+    ) -> (bool, UpdateOutcome) {
+        let Some((xm, mut p, _)) = self.predict_raw(ss, q, f, false) else {
+            return (false, self.update_linear(ss, z, h, r, zres, gate));
+        };
+        symmetrize(&mut p);
+        if finite(p.as_slice()) {
+            let zm = h * xm;
+            let pxz = p * h.transpose();
+            let s = h * pxz + r;
+            if let Corrected::Keep {
+                outcome,
+                x,
+                p: pn,
+                l: Some(l),
+                repaired: false,
+            } = Self::corrected(ss, &xm, &p, z, &zm, &s, &pxz, &zres, gate)
+            {
+                self.keep(x, pn, Some(l));
+                return (true, outcome);
+            }
+        }
+        let ok = self.check_prediction(xm, p).is_some();
+        (ok, self.update_linear(ss, z, h, r, zres, gate))
     }
 
     /// Update with a measurement linear in the state, z = H x + v,
@@ -396,43 +493,83 @@ impl<const N: usize> Ukf<N> {
         zres: impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
         gate: Option<f64>,
     ) -> UpdateOutcome {
-        let fail = UpdateOutcome::FAILED;
-        let Some(s_inv) = spd_inverse(s) else {
-            self.rejected += 1;
+        match Self::corrected(ss, &self.x, &self.p, z, zm, s, pxz, &zres, gate) {
+            Corrected::Failed { repaired } => {
+                if repaired {
+                    self.repairs += 1;
+                }
+                self.rejected += 1;
+                UpdateOutcome::FAILED
+            }
+            Corrected::Gated(o) => o,
+            Corrected::Keep {
+                outcome,
+                x,
+                p,
+                l,
+                repaired,
+            } => {
+                if repaired {
+                    self.repairs += 1;
+                }
+                self.keep(x, p, l);
+                outcome
+            }
+        }
+    }
+
+    /// What an update of (x, P) gives (no counter or state touched):
+    /// gate, gain, state and repaired covariance.
+    #[allow(clippy::too_many_arguments)]
+    fn corrected<S: StateSpace<N>, const M: usize>(
+        ss: &S,
+        x0: &SVector<f64, N>,
+        p0: &SMatrix<f64, N, N>,
+        z: &SVector<f64, M>,
+        zm: &SVector<f64, M>,
+        s: &SMatrix<f64, M, M>,
+        pxz: &SMatrix<f64, N, M>,
+        zres: &impl Fn(&SVector<f64, M>, &SVector<f64, M>) -> SVector<f64, M>,
+        gate: Option<f64>,
+    ) -> Corrected<N> {
+        let fail = Corrected::Failed { repaired: false };
+        // One factor of S for both S⁻¹ and ln det S.
+        let Some(ls) = cholesky(s) else {
             return fail;
         };
+        let s_inv = spd_inverse_from_factor(&ls);
         let nu = zres(z, zm);
         let nis = (nu.transpose() * s_inv * nu)[0];
         if !nis.is_finite() {
-            self.rejected += 1;
             return fail;
         }
-        let ln_det_s = ln_det_spd(s);
+        let ln_det_s = ln_det_factor(&ls);
         if gate.is_some_and(|g| nis > g) {
-            return UpdateOutcome {
+            return Corrected::Gated(UpdateOutcome {
                 nis,
                 accepted: false,
                 numerical_failure: false,
                 ln_det_s,
-            };
+            });
         }
         let k = pxz * s_inv;
-        let x = ss.add(&self.x, &(k * nu));
-        let mut p = self.p - k * s * k.transpose();
+        let x = ss.add(x0, &(k * nu));
+        let mut p = p0 - k * s * k.transpose();
         let (repaired, l) = repair_factor(&mut p);
-        if repaired {
-            self.repairs += 1;
-        }
         if !finite(x.as_slice()) || !finite(p.as_slice()) {
-            self.rejected += 1;
-            return fail;
+            return Corrected::Failed { repaired };
         }
-        self.keep(x, p, l);
-        UpdateOutcome {
-            nis,
-            accepted: true,
-            numerical_failure: false,
-            ln_det_s,
+        Corrected::Keep {
+            outcome: UpdateOutcome {
+                nis,
+                accepted: true,
+                numerical_failure: false,
+                ln_det_s,
+            },
+            x,
+            p,
+            l,
+            repaired,
         }
     }
 
