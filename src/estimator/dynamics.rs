@@ -666,6 +666,20 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     /// Predicts from the last stamp to `te` with the held inputs, then
     /// applies the pending wheel samples.
     fn advance(&mut self, te: f64) {
+        self.advance_gyro(te, None);
+    }
+
+    /// [`Self::advance`], then the linear gyro update with `gz` (rad/s)
+    /// when given. Without smoothing and without pending wheel samples, the
+    /// prediction and the gyro update are one
+    /// [`Ukf::predict_update_linear`]: the same numbers as the two steps,
+    /// one covariance factorisation fewer (the predicted covariance is
+    /// only updated, never drawn from; its check is folded into the
+    /// updated one's, see there). With smoothing the prediction is checked
+    /// and factorised on its own, as its P enters the smoother's step.
+    fn advance_gyro(&mut self, te: f64, gz: Option<f64>) {
+        let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        let mut gyro_done = false;
         let model = self.model;
         let dt = te - self.t;
         if dt > 0.0 {
@@ -682,6 +696,18 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                     // Rejected prediction: the state carries over unchanged.
                     None => GainStep::carried(&before.0),
                 });
+            } else if let Some(gz) = gz.filter(|_| self.pending.is_empty()) {
+                self.ukf.predict_update_linear(
+                    model,
+                    &q,
+                    |x| model.f(x, &up, dt),
+                    &Vector1::new(gz),
+                    &self.h_gyro,
+                    &self.r_gyro,
+                    scalar,
+                    None,
+                );
+                gyro_done = true;
             } else {
                 self.ukf.predict_only(model, &q, |x| model.f(x, &up, dt));
             }
@@ -700,6 +726,16 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                     None,
                 );
             }
+        }
+        if let Some(gz) = gz.filter(|_| !gyro_done) {
+            self.ukf.update_linear(
+                model,
+                &Vector1::new(gz),
+                &self.h_gyro,
+                &self.r_gyro,
+                scalar,
+                None,
+            );
         }
     }
 
@@ -734,19 +770,11 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     /// An IMU sample: predict to its stamp, update with gyro and lateral
     /// accelerometer. Returns the state (forward filter only; None when smoothing).
     pub fn imu(&mut self, s: &ImuIn) -> Option<DynState> {
-        self.advance(s.t);
+        self.advance_gyro(s.t, Some(s.gz));
         let model = self.model;
         let uu = self.u;
         let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
         let ay = AyMemo::new();
-        self.ukf.update_linear(
-            model,
-            &Vector1::new(s.gz),
-            &self.h_gyro,
-            &self.r_gyro,
-            scalar,
-            None,
-        );
         self.ukf.update(
             model,
             &Vector1::new(s.ay),
