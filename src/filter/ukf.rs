@@ -707,6 +707,48 @@ mod tests {
         assert!((ukf.p - p_new).norm() < 1e-6, "{}", ukf.p);
     }
 
+    /// The fused prediction + linear update gives bit for bit what the two
+    /// calls give (accepted update: the folded check; gated update: the
+    /// fallback), with the same counters.
+    #[test]
+    fn predict_update_linear_equals_the_two_calls() {
+        let f = Matrix2::new(1.0, 0.1, -0.2, 0.95);
+        let q = Matrix2::new(1e-3, 2e-4, 2e-4, 2e-3);
+        let h = nalgebra::Matrix1x2::new(0.3, 1.0);
+        let r = Matrix1::new(0.25);
+        for (z, gate) in [(0.7, None), (0.7, Some(9.0)), (40.0, Some(9.0))] {
+            let mut a = Ukf::new(
+                Vector2::new(1.0, 0.5),
+                Matrix2::new(2.0, 0.3, 0.3, 1.0),
+                &SigmaParams::default(),
+            );
+            let mut b = a.clone();
+            let mut gated = false;
+            for _ in 0..5 {
+                let pa = a.predict_only(&Plain, &q, |s| f * s);
+                let oa = a.update_linear(&Plain, &Vector1::new(z), &h, &r, |u, v| u - v, gate);
+                let (pb, ob) = b.predict_update_linear(
+                    &Plain,
+                    &q,
+                    |s| f * s,
+                    &Vector1::new(z),
+                    &h,
+                    &r,
+                    |u, v| u - v,
+                    gate,
+                );
+                assert!(pa && pb);
+                assert_eq!(oa.accepted, ob.accepted, "z {z}");
+                gated |= !ob.accepted;
+                assert_eq!(oa.nis.to_bits(), ob.nis.to_bits());
+                assert_eq!((a.x, a.p), (b.x, b.p), "z {z}");
+                assert_eq!((a.repairs, a.rejected), (b.repairs, b.rejected));
+            }
+            // The outlier was gated (the fallback ran), the others not.
+            assert_eq!(gated, z > 10.0, "z {z}");
+        }
+    }
+
     /// x = [a, b] with b passive (D = 1): the transition f = F x below
     /// shifts b by dt·a, never reads b.
     struct OnePassive;
