@@ -244,28 +244,42 @@ impl<const N: usize> Ukf<N> {
     fn keep(&mut self, x: SVector<f64, N>, p: SMatrix<f64, N, N>, l: Option<SMatrix<f64, N, N>>) {
         self.x = x;
         self.p = p;
-        self.factor = l.map(|l| (p, l));
+        // In place when a factor is cached (no temporary pair to move in).
+        match (l, &mut self.factor) {
+            (Some(l), Some((fp, fl))) => {
+                *fp = p;
+                *fl = l;
+            }
+            (l, f) => *f = l.map(|l| (p, l)),
+        }
     }
 
     /// Fills `self.sigma` with the 2N+1 sigma points of (x, P).
     fn draw<S: StateSpace<N>>(&mut self, ss: &S) -> bool {
+        // γ L straight from the cached factor (no copy of L first).
+        let gamma = self.w.gamma;
         let cached = match &self.factor {
-            Some((p, l)) if p.as_slice() == self.p.as_slice() => Some(*l),
-            _ => None,
-        };
-        let l = match cached.or_else(|| cholesky(&self.p)) {
-            Some(l) => l,
-            None => {
-                if repair(&mut self.p) {
-                    self.repairs += 1;
-                }
-                match cholesky(&self.p) {
-                    Some(l) => l,
-                    None => return false,
-                }
+            Some((p, l)) if p.as_slice() == self.p.as_slice() => {
+                self.spread = l * gamma;
+                true
             }
+            _ => false,
         };
-        self.spread = l * self.w.gamma;
+        if !cached {
+            let l = match cholesky(&self.p) {
+                Some(l) => l,
+                None => {
+                    if repair(&mut self.p) {
+                        self.repairs += 1;
+                    }
+                    match cholesky(&self.p) {
+                        Some(l) => l,
+                        None => return false,
+                    }
+                }
+            };
+            self.spread = l * gamma;
+        }
         self.sigma[0] = self.x;
         for j in 0..N {
             let col: SVector<f64, N> = self.spread.column(j).into_owned();
