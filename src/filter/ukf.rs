@@ -17,7 +17,10 @@
 //!
 //! Speed: the Cholesky factor that `repair`'s check computes for a kept
 //! covariance is cached and reused by the next sigma-point draw (one
-//! factorisation per step instead of two); measurements that are linear in
+//! factorisation per step instead of two), and a prediction followed by a
+//! linear update ([`Ukf::predict_update_linear`]) folds the predicted
+//! covariance's check into the updated one's (one more fewer, same
+//! numbers); measurements that are linear in
 //! the state go through [`Ukf::update_linear`] (no sigma points; the
 //! unscented transform of a linear map is exact, so the result is the same
 //! up to rounding); [`Ukf::predict_only`] skips the cross-covariance that
