@@ -98,16 +98,30 @@ pub fn push_fixed(out: &mut Vec<u8>, v: f64, decimals: usize) {
     };
     push_u64(out, int);
     if decimals > 0 {
-        out.push(b'.');
-        let mut digits = [b'0'; 9];
+        // The fraction as `decimals` digits, zero-padded: two digits per
+        // division, from a table of "00".."99".
+        let mut digits = [b'.', b'0', b'0', b'0', b'0', b'0', b'0', b'0', b'0', b'0'];
         let mut f = fr;
-        for k in (0..decimals).rev() {
-            digits[k] = b'0' + (f % 10) as u8;
-            f /= 10;
+        let mut k = decimals;
+        while k >= 2 {
+            let pair = (f % 100) as usize * 2;
+            digits[k - 1..=k].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
+            f /= 100;
+            k -= 2;
         }
-        out.extend_from_slice(&digits[..decimals]);
+        if k == 1 {
+            digits[1] = b'0' + (f % 10) as u8;
+        }
+        out.extend_from_slice(&digits[..=decimals]);
     }
 }
+
+/// "00", "01", …, "99", concatenated.
+const DIGIT_PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
+2021222324252627282930313233343536373839\
+4041424344454647484950515253545556575859\
+6061626364656667686970717273747576777879\
+8081828384858687888990919293949596979899";
 
 /// Appends the decimal digits of n.
 fn push_u64(out: &mut Vec<u8>, mut n: u64) {
