@@ -134,19 +134,17 @@ if [ "$PERF" = 1 ] && command -v perf >/dev/null && perf record -o /dev/null tru
   perf record -q -F 499 --call-graph dwarf,16384 -o "$WORK/perf.data" \
     "$BIN" -q fuse "$H1" --no-smooth --gps-latency 0 -o "$O/perf" --force >/dev/null 2>&1
   perf report -i "$WORK/perf.data" --children --stdio -g none --percent-limit 0.5 2>/dev/null >"$WORK/perf.txt"
-  pct() { # inclusive % of a function; "< 0.5%" when inlined away or below the report's limit
-    local p
-    p=$(grep -F "] $1" "$WORK/perf.txt" | head -1 | awk '{print $1}')
-    echo "${p:-< 0.5%}"
+  pct() { # summed inclusive % of the functions matching an extended regex; "< 0.5%" when inlined away or below the report's limit
+    grep -E "\] ($1)( |$)" "$WORK/perf.txt" | awk '{ s += $1 } END { if (s > 0) printf "%.1f%%\n", s; else print "< 0.5%" }'
   }
-  say "| stage | function | time % |"
+  # The streamed forward path: each stage's entry points (they do not call each other).
+  say "| stage | functions | time % |"
   say "|---|---|---:|"
-  say "| parse | rcv_est::io::read_log | $(pct 'rcv_est::io::read_log') |"
-  say "| preprocess | rcv_est::estimator::preprocess::prepare | $(pct 'rcv_est::estimator::preprocess::prepare') |"
-  say "| dynamics UKF | rcv_est::estimator::dynamics::run_method | $(pct 'rcv_est::estimator::dynamics::run_method') |"
-  say "| nav KF | rcv_est::estimator::nav::run | $(pct 'rcv_est::estimator::nav::run') |"
-  say "| write estimates.csv | rcv_est::io::estimates::write_estimates_csv | $(pct 'rcv_est::io::estimates::write_estimates_csv') |"
-  say "| write innovations.csv | rcv_est::run::write_innovations | $(pct 'rcv_est::run::write_innovations') |"
+  say "| parse | \`CsvStream::read\` | $(pct 'rcv_est::io::csv::CsvStream<.*>::read') |"
+  say "| dynamics UKF | \`DynFilter::{imu, gps, wheels, steer}\` | $(pct 'rcv_est::estimator::dynamics::DynFilter<.*>::(imu|gps|wheels|steer)') |"
+  say "| nav KF | \`NavFilter\` methods | $(pct 'rcv_est::estimator::nav::NavFilter::[a-z_]+') |"
+  say "| rows (WGS-84 lat/lon per row) | \`estimator::estimate_row\` | $(pct 'rcv_est::estimator::estimate_row') |"
+  say "| write estimates.csv | \`io::estimates::push_row\` | $(pct 'rcv_est::io::estimates::push_row') |"
   say ""
   say "Top self-time functions:"
   say ""
