@@ -182,17 +182,7 @@ fn an_imu_gap_sends_the_log_to_the_in_memory_path() {
     assert!(sb.pipeline.is_none(), "{:?}", sb.pipeline);
     assert_eq!(sa.warnings, sb.warnings);
     assert!(sb.warnings.iter().any(|w| w.starts_with("imu: 1 gap(s)")));
-    for f in ["estimates.csv", "innovations.csv"] {
-        assert_eq!(
-            std::fs::read(a.path().join(f)).unwrap(),
-            std::fs::read(b.path().join(f)).unwrap(),
-            "{f}"
-        );
-    }
-    let (mut la, mut lb) = (listing(a.path()), listing(b.path()));
-    la.sort();
-    lb.sort();
-    assert_eq!(la, lb, "no left-over temporary file");
+    same_outputs(a.path(), b.path());
 }
 
 /// With a reference, the accuracy is computed from `estimates.csv` read
@@ -218,6 +208,22 @@ fn the_accuracy_after_the_stream_matches_the_in_memory_one() {
 }
 
 /// The files of `dir` (none when it does not exist).
+/// The two output folders hold the same estimates and innovations, byte
+/// for byte, and the same files (no temporary file left in either).
+fn same_outputs(a: &Path, b: &Path) {
+    for f in ["estimates.csv", "innovations.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let (mut la, mut lb) = (listing(a), listing(b));
+    la.sort();
+    lb.sort();
+    assert_eq!(la, lb, "no left-over temporary file");
+}
+
 fn listing(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .map(|rd| {
@@ -443,17 +449,7 @@ fn out_of_order_mcap_messages_are_sorted_or_sent_to_memory() {
         .warnings
         .iter()
         .any(|w| w.starts_with("imu: samples were not")));
-    for f in ["estimates.csv", "innovations.csv"] {
-        assert_eq!(
-            std::fs::read(oa.path().join(f)).unwrap(),
-            std::fs::read(ob.path().join(f)).unwrap(),
-            "{f}"
-        );
-    }
-    let (mut la, mut lb) = (listing(oa.path()), listing(ob.path()));
-    la.sort();
-    lb.sort();
-    assert_eq!(la, lb, "no left-over temporary file");
+    same_outputs(oa.path(), ob.path());
 }
 
 /// A file written topic by topic (not interleaved in time): every other
