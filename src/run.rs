@@ -792,14 +792,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     let fin = |x: f64| x.is_finite().then_some(x);
     let t0 = first_stamp([fin(p0[0]), fin(p0[1]), fin(p0[2]), fin(p0[3])]);
     let mut dynf = DynFilter::new(model, init, cfg, false, (first_w, first_s), t0, (0, 0));
-    let nav_cfg = match cfg.method {
-        crate::config::Method::RcvEst => cfg.clone(),
-        crate::config::Method::Thesis => {
-            let mut c = cfg.clone();
-            c.nav.position_noise = cfg.thesis.position_noise;
-            c
-        }
-    };
+    let nav_cfg = crate::estimator::nav_config(cfg);
     let mut nav: Option<NavFilter> = None;
     let mut pending: Option<DynState> = None;
     let mut last = DynState::default();
@@ -1298,28 +1291,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         );
     }
     warnings.extend(est_warnings);
-    if r.repairs > 0 {
-        warnings.push(format!(
-            "{} covariance repairs in the dynamics UKF",
-            r.repairs
-        ));
-    }
-    if r.rejected_steps > 0 {
-        warnings.push(format!(
-            "{} dynamics steps rejected for numerical reasons",
-            r.rejected_steps
-        ));
-    }
-    let full = cfg.method == Method::RcvEst;
-    let estimated = Estimated {
-        gps_latency_s: fits.fixes.map(|f| f.latency_s),
-        gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
-        gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
-        gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
-        wheel_scale: (full && cfg.states.wheel_scale).then_some(r.last.wheel_scale),
-        gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(r.last.gyro_bias),
-        ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(r.last.ay_bias),
-    };
+    crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
+    let estimated = Estimated::of_run(cfg, &fits, &r.last);
     let mut summary = Summary {
         log: log_path.display().to_string(),
         duration_s: if lo <= hi { hi - lo } else { 0.0 },

@@ -47,6 +47,47 @@ pub struct Estimated {
     pub ay_bias_m_s2: Option<f64>,
 }
 
+impl Estimated {
+    /// The `estimated` entries of a run with `cfg`: the latency fits, and
+    /// the sensor errors of the last dynamics state `last` where the
+    /// configuration estimates them (the full model only).
+    pub fn of_run(cfg: &Config, fits: &LatencyFits, last: &dynamics::DynState) -> Self {
+        let full = cfg.method == Method::RcvEst;
+        Estimated {
+            gps_latency_s: fits.fixes.map(|f| f.latency_s),
+            gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
+            gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
+            gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
+            wheel_scale: (full && cfg.states.wheel_scale).then_some(last.wheel_scale),
+            gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
+            ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
+        }
+    }
+}
+
+/// The configuration the navigation KF runs with: `cfg`, with the thesis
+/// pipeline's own position noise for `--method thesis`.
+pub fn nav_config(cfg: &Config) -> Config {
+    let mut c = cfg.clone();
+    if cfg.method == Method::Thesis {
+        c.nav.position_noise = cfg.thesis.position_noise;
+    }
+    c
+}
+
+/// The warnings for the dynamics UKF's covariance repairs and numerically
+/// rejected steps, when there were any.
+pub fn push_dynamics_warnings(warnings: &mut Vec<String>, repairs: u64, rejected_steps: u64) {
+    if repairs > 0 {
+        warnings.push(format!("{repairs} covariance repairs in the dynamics UKF"));
+    }
+    if rejected_steps > 0 {
+        warnings.push(format!(
+            "{rejected_steps} dynamics steps rejected for numerical reasons"
+        ));
+    }
+}
+
 /// What the estimator produced.
 #[derive(Debug, Clone)]
 pub struct Estimate {
@@ -109,15 +150,7 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
-    let nav_cfg = match cfg.method {
-        Method::RcvEst => cfg.clone(),
-        Method::Thesis => {
-            let mut c = cfg.clone();
-            c.nav.position_noise = cfg.thesis.position_noise;
-            c
-        }
-    };
-    let navrun = nav::run(&dynrun.states, &gps, &nav_cfg, cfg.smooth);
+    let navrun = nav::run(&dynrun.states, &gps, &nav_config(cfg), cfg.smooth);
 
     let rows = dynrun
         .states
@@ -129,28 +162,8 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
     let last = dynrun.states.last().copied().unwrap_or_default();
-    let full = cfg.method == Method::RcvEst;
-    let estimated = Estimated {
-        gps_latency_s: fits.fixes.map(|f| f.latency_s),
-        gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
-        gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
-        gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
-        wheel_scale: (full && cfg.states.wheel_scale).then_some(last.wheel_scale),
-        gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
-        ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
-    };
-    if dynrun.repairs > 0 {
-        warnings.push(format!(
-            "{} covariance repairs in the dynamics UKF",
-            dynrun.repairs
-        ));
-    }
-    if dynrun.rejected_steps > 0 {
-        warnings.push(format!(
-            "{} dynamics steps rejected for numerical reasons",
-            dynrun.rejected_steps
-        ));
-    }
+    let estimated = Estimated::of_run(cfg, &fits, &last);
+    push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun
         .rejected
         .iter()
