@@ -400,28 +400,16 @@ impl StampStats {
 
     /// The gap warning of `finish_log` for this stream (same text).
     fn gap_warning(&self, name: &str) -> Option<String> {
-        use crate::io::checks::{GAP_MIN_S, GAP_PERIODS};
+        use crate::io::checks::{gap_message, GAP_MIN_S, GAP_PERIODS};
         let period = self.median_period()?;
         let limit = (GAP_PERIODS * period).max(GAP_MIN_S);
-        let g: Vec<&(f64, f64)> = self.long.iter().filter(|(_, d)| *d > limit).collect();
-        if g.is_empty() {
-            return None;
-        }
-        let listed: Vec<String> = g
+        let g: Vec<(f64, f64)> = self
+            .long
             .iter()
-            .take(3)
-            .map(|(at, len)| format!("{len:.3} s from {at:.3} s"))
+            .copied()
+            .filter(|(_, d)| *d > limit)
             .collect();
-        let more = if g.len() > 3 {
-            format!(", and {} more", g.len() - 3)
-        } else {
-            String::new()
-        };
-        Some(format!(
-            "{name}: {} gap(s) longer than {GAP_PERIODS} × the median period of {period:.4} s: {}{more}",
-            g.len(),
-            listed.join(", ")
-        ))
+        gap_message(name, &g, period)
     }
 }
 

@@ -165,24 +165,29 @@ pub fn gaps(t: &[f64]) -> Vec<(f64, f64)> {
 
 /// The warning for the gaps of one stream, if it has any.
 fn gap_warning(name: &str, t: &[f64]) -> Option<String> {
-    let g = gaps(t);
-    if g.is_empty() {
+    gap_message(name, &gaps(t), median_period(t).unwrap_or(0.0))
+}
+
+/// The text of the gap warning: `gaps` as (start, length) in s, `period` the
+/// stream's median period, s; None without gaps. The streamed pass words its
+/// warning with it too.
+pub fn gap_message(name: &str, gaps: &[(f64, f64)], period: f64) -> Option<String> {
+    if gaps.is_empty() {
         return None;
     }
-    let period = median_period(t).unwrap_or(0.0);
-    let listed: Vec<String> = g
+    let listed: Vec<String> = gaps
         .iter()
         .take(GAPS_LISTED)
         .map(|(at, len)| format!("{len:.3} s from {at:.3} s"))
         .collect();
-    let more = if g.len() > GAPS_LISTED {
-        format!(", and {} more", g.len() - GAPS_LISTED)
+    let more = if gaps.len() > GAPS_LISTED {
+        format!(", and {} more", gaps.len() - GAPS_LISTED)
     } else {
         String::new()
     };
     Some(format!(
         "{name}: {} gap(s) longer than {GAP_PERIODS} × the median period of {period:.4} s: {}{more}",
-        g.len(),
+        gaps.len(),
         listed.join(", ")
     ))
 }
