@@ -169,24 +169,37 @@ pub fn summarize(
     }
 }
 
+/// The header of `innovations.csv`.
+const INNOVATIONS_HEADER: &str = "t,sensor,nis,dof,accepted";
+
+/// One row of `innovations.csv`; nothing for an update whose NIS is not
+/// finite (a numerically failed one). Returns whether it wrote the row.
+fn write_innovation(
+    w: &mut (impl Write + ?Sized),
+    i: &crate::estimator::Innovation,
+) -> std::io::Result<bool> {
+    if !i.nis.is_finite() {
+        return Ok(false);
+    }
+    writeln!(
+        w,
+        "{:.6},{},{:.6},{},{}",
+        i.t,
+        i.sensor,
+        i.nis,
+        i.dof,
+        u8::from(i.accepted)
+    )?;
+    Ok(true)
+}
+
 /// Writes `innovations.csv`: `t,sensor,nis,dof,accepted`.
 pub fn write_innovations(path: &Path, est: &Estimate, force: bool) -> Result<()> {
     write_atomic(path, force, |w| {
         let e = |err: std::io::Error| Error::io(path, err);
-        writeln!(w, "t,sensor,nis,dof,accepted").map_err(e)?;
+        writeln!(w, "{INNOVATIONS_HEADER}").map_err(e)?;
         for i in &est.innovations {
-            if i.nis.is_finite() {
-                writeln!(
-                    w,
-                    "{:.6},{},{:.6},{},{}",
-                    i.t,
-                    i.sensor,
-                    i.nis,
-                    i.dof,
-                    u8::from(i.accepted)
-                )
-                .map_err(e)?;
-            }
+            write_innovation(w, i).map_err(e)?;
         }
         Ok(())
     })
@@ -795,22 +808,11 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     let mut emit = |i: &Innovation,
                     nis: &mut std::collections::BTreeMap<String, (f64, usize)>|
      -> Result<()> {
-        if i.nis.is_finite() {
-            writeln!(
-                inn_w,
-                "{:.6},{},{:.6},{},{}",
-                i.t,
-                i.sensor,
-                i.nis,
-                i.dof,
-                u8::from(i.accepted)
-            )
-            .map_err(|e| Error::io(inn_path, e))?;
-            if i.accepted {
-                let e = nis.entry(i.sensor.to_string()).or_default();
-                e.0 += i.nis;
-                e.1 += 1;
-            }
+        // The row is written first; a written, accepted update joins the NIS mean.
+        if write_innovation(inn_w, i).map_err(|e| Error::io(inn_path, e))? && i.accepted {
+            let e = nis.entry(i.sensor.to_string()).or_default();
+            e.0 += i.nis;
+            e.1 += 1;
         }
         Ok(())
     };
@@ -1221,7 +1223,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         writeln!(ew, "{}", crate::trajectory::ESTIMATE_COLUMNS.join(","))
             .map_err(|e| Error::io(&est_path, e))?;
         write_atomic(&inn_path, s.force, |iw| {
-            writeln!(iw, "t,sensor,nis,dof,accepted").map_err(|e| Error::io(&inn_path, e))?;
+            writeln!(iw, "{INNOVATIONS_HEADER}").map_err(|e| Error::io(&inn_path, e))?;
             let origin = (enu, h0, first_fix);
             let paths = (est_path.as_path(), inn_path.as_path());
             let r = match cfg.method {
