@@ -1056,18 +1056,11 @@ fn stream_checks(
         }
     }
     for k in 0..6 {
-        if unsorted[k] {
-            warnings.push(format!(
-                "{}: samples were not in time order; sorted by time",
-                names[k]
-            ));
-        }
-        if r.dups[k] > 0 {
-            warnings.push(format!(
-                "{}: dropped {} sample(s) repeating the previous timestamp exactly (kept the first)",
-                names[k], r.dups[k]
-            ));
-        }
+        warnings.extend(crate::io::checks::order_warnings(
+            names[k],
+            unsorted[k],
+            r.dups[k],
+        ));
     }
     for k in 0..5 {
         if let Some(w) = r.stats[k].gap_warning(names[k]) {
@@ -1078,36 +1071,8 @@ fn stream_checks(
     let spans: Vec<(&str, f64, f64)> = (0..5)
         .filter_map(|k| Some((names[k], r.stats[k].first?, r.stats[k].last)))
         .collect();
-    let late = spans.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
-    let early = spans.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2));
-    let lo = spans.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
-    let hi = spans.iter().map(|x| x.2).fold(f64::NEG_INFINITY, f64::max);
-    if let (Some(ls), Some(ee)) = (late, early) {
-        if ls.1 > ee.2 {
-            return Err(Error::BadLog {
-                path: log_path.into(),
-                message: format!(
-                    "streams do not overlap in time: `{}` starts at {:.3} s, after `{}` ends at {:.3} s",
-                    ls.0, ls.1, ee.0, ee.2
-                ),
-            });
-        }
-        let overlap = ee.2 - ls.1;
-        if hi > lo && overlap < 0.5 * (hi - lo) {
-            warnings.push(format!(
-                "the streams overlap for only {overlap:.3} s of the log's {:.3} s",
-                hi - lo
-            ));
-        }
-        if let Some(a) = r.stats[5].first {
-            let b = r.stats[5].last;
-            if b < lo || a > hi {
-                warnings.push(format!(
-                    "truth ({a:.3}–{b:.3} s) does not overlap the sensor streams ({lo:.3}–{hi:.3} s)"
-                ));
-            }
-        }
-    }
+    let truth = r.stats[5].first.map(|a| (a, r.stats[5].last));
+    let (lo, hi) = crate::io::checks::check_overlap(log_path, &spans, truth, &mut warnings)?;
     Ok((warnings, lo, hi))
 }
 

@@ -55,17 +55,10 @@ pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
                 })
             }
             Ok((unsorted, dups)) => {
-                if unsorted {
-                    log.warnings.push(format!(
-                        "{name}: samples were not in time order; sorted by time"
-                    ));
-                }
                 if dups > 0 {
                     *log.duplicates.entry(name.to_string()).or_insert(0) += dups;
-                    log.warnings.push(format!(
-                        "{name}: dropped {dups} sample(s) repeating the previous timestamp exactly (kept the first)"
-                    ));
                 }
+                log.warnings.extend(order_warnings(name, unsorted, dups));
             }
         }
     }
@@ -97,6 +90,46 @@ pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
         Some((*s, *t.first()?, *t.last()?))
     })
     .collect();
+    let truth = log
+        .truth
+        .first()
+        .zip(log.truth.last())
+        .map(|(a, b)| (a.t, b.t));
+    check_overlap(path, &spans, truth, &mut log.warnings)?;
+    Ok(())
+}
+
+/// The warnings of a stream that had to be sorted (`unsorted`) or had `dups`
+/// exact repeats of a stamp dropped.
+pub fn order_warnings(name: &str, unsorted: bool, dups: u64) -> Vec<String> {
+    let mut w = Vec::new();
+    if unsorted {
+        w.push(format!(
+            "{name}: samples were not in time order; sorted by time"
+        ));
+    }
+    if dups > 0 {
+        w.push(format!(
+            "{name}: dropped {dups} sample(s) repeating the previous timestamp exactly (kept the first)"
+        ));
+    }
+    w
+}
+
+/// The overlap check of the sensor streams, given as (name, first, last
+/// time) of each non-empty one, and of the reference's (first, last) time:
+/// an error naming the streams when one starts after another ends; a
+/// warning when they overlap for less than half the log, or when the
+/// reference misses the sensor streams. Returns the log's span (lo, hi),
+/// s (lo > hi without streams).
+pub fn check_overlap(
+    path: &Path,
+    spans: &[(&str, f64, f64)],
+    truth: Option<(f64, f64)>,
+    warnings: &mut Vec<String>,
+) -> Result<(f64, f64)> {
+    let lo = spans.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+    let hi = spans.iter().map(|x| x.2).fold(f64::NEG_INFINITY, f64::max);
     let late_start = spans.iter().copied().max_by(|a, b| a.1.total_cmp(&b.1));
     let early_end = spans.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2));
     if let (Some(ls), Some(ee)) = (late_start, early_end) {
@@ -109,25 +142,22 @@ pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
                 ),
             });
         }
-        if let Some((lo, hi)) = log.span() {
-            let overlap = ee.2 - ls.1;
-            if hi > lo && overlap < 0.5 * (hi - lo) {
-                log.warnings.push(format!(
-                    "the streams overlap for only {overlap:.3} s of the log's {:.3} s",
-                    hi - lo
+        let overlap = ee.2 - ls.1;
+        if hi > lo && overlap < 0.5 * (hi - lo) {
+            warnings.push(format!(
+                "the streams overlap for only {overlap:.3} s of the log's {:.3} s",
+                hi - lo
+            ));
+        }
+        if let Some((a, b)) = truth {
+            if b < lo || a > hi {
+                warnings.push(format!(
+                    "truth ({a:.3}–{b:.3} s) does not overlap the sensor streams ({lo:.3}–{hi:.3} s)"
                 ));
-            }
-            if let (Some(a), Some(b)) = (log.truth.first(), log.truth.last()) {
-                if b.t < lo || a.t > hi {
-                    log.warnings.push(format!(
-                        "truth ({:.3}–{:.3} s) does not overlap the sensor streams ({lo:.3}–{hi:.3} s)",
-                        a.t, b.t
-                    ));
-                }
             }
         }
     }
-    Ok(())
+    Ok((lo, hi))
 }
 
 /// A gap is a step between two samples longer than this many median periods
