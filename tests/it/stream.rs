@@ -193,14 +193,7 @@ fn the_accuracy_after_the_stream_matches_the_in_memory_one() {
     let mut s = settings("rcv", Some(0.0), false);
     s.truth = Some(log.join("truth.csv"));
     let (sa, sb) = both(&log, &s);
-    let (ca, cb) = (sa.cep.unwrap(), sb.cep.unwrap());
-    assert!(
-        (ca.cep_m - cb.cep_m).abs() < 1e-4,
-        "{} {}",
-        ca.cep_m,
-        cb.cep_m
-    );
-    assert!((ca.rms_m - cb.rms_m).abs() < 1e-4);
+    same_accuracy(&sa, &sb);
     assert_eq!(
         sa.cep_raw_gps.map(|c| c.cep_m),
         sb.cep_raw_gps.map(|c| c.cep_m)
@@ -208,6 +201,19 @@ fn the_accuracy_after_the_stream_matches_the_in_memory_one() {
 }
 
 /// The files of `dir` (none when it does not exist).
+/// The streamed accuracy (from `estimates.csv` read back, 6 decimals) is
+/// the in-memory one within 1e-4 m in CEP and RMS.
+fn same_accuracy(sa: &rcv_est::run::Summary, sb: &rcv_est::run::Summary) {
+    let (ca, cb) = (sa.cep.as_ref().unwrap(), sb.cep.as_ref().unwrap());
+    assert!(
+        (ca.cep_m - cb.cep_m).abs() < 1e-4,
+        "{} {}",
+        ca.cep_m,
+        cb.cep_m
+    );
+    assert!((ca.rms_m - cb.rms_m).abs() < 1e-4);
+}
+
 /// The two output folders hold the same estimates and innovations, byte
 /// for byte, and the same files (no temporary file left in either).
 fn same_outputs(a: &Path, b: &Path) {
@@ -531,14 +537,7 @@ fn the_accuracy_after_an_mcap_stream_matches_the_in_memory_one() {
     let mut s = settings("rav4", Some(0.05), false);
     s.truth = Some(rav4.clone());
     let (sa, sb) = both(&rav4, &s);
-    let (ca, cb) = (sa.cep.unwrap(), sb.cep.unwrap());
-    assert!(
-        (ca.cep_m - cb.cep_m).abs() < 1e-4,
-        "{} {}",
-        ca.cep_m,
-        cb.cep_m
-    );
-    assert!((ca.rms_m - cb.rms_m).abs() < 1e-4);
+    same_accuracy(&sa, &sb);
     let raw = sa.cep_raw_gps.map(|c| c.cep_m);
     assert!(raw.is_some());
     assert_eq!(raw, sb.cep_raw_gps.map(|c| c.cep_m));
