@@ -12,11 +12,10 @@
 //! At very low speed the slip angles are singular (v → 0); callers switch to a
 //! kinematic model there (see `estimator/` and `sim/`). Here wheel velocities
 //! below `V_MIN` are clamped so that no NaN can come out.
+use crate::model::slip::slip_angles;
+pub use crate::model::slip::V_MIN;
 use crate::model::tyre::TyreModel;
 use crate::vehicle::{Vehicle, G};
-
-/// Wheel speeds below this (m/s) are clamped when forming slip angles.
-pub const V_MIN: f64 = 0.1;
 
 /// Per-wheel inputs of the model.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -214,8 +213,16 @@ impl DoubleTrack {
     }
 
     /// (dvy/dt, dr/dt, a_y) of eq. 2.25–2.26 without longitudinal tyre
-    /// forces, from the sines and cosines of the road-wheel angles: the
-    /// lateral part of [`DoubleTrack::derivatives`] that the estimator uses.
+    /// forces and at static loads, from the sines and cosines of the
+    /// road-wheel angles: the lateral part of [`DoubleTrack::derivatives`]
+    /// that the estimator evaluates at every sigma point.
+    ///
+    /// The same sums as [`DoubleTrack::forces_trig`] with Fx = 0 and the
+    /// loads at zero acceleration (which load transfer leaves static), term
+    /// for term, but written for this case alone: no force record is
+    /// filled, and the slip angle takes [`slip_angle`]'s inlined arctangent
+    /// (within 2.2·10⁻¹⁶ relative of the C library's, see `model::slip`).
+    /// Together, 516 → ≈ 150 instructions per call (callgrind).
     #[inline]
     pub fn lateral_derivatives_trig(
         &self,
@@ -225,9 +232,42 @@ impl DoubleTrack {
         sin: &[f64; 4],
         cos: &[f64; 4],
     ) -> (f64, f64, f64) {
-        let f = self.forces_trig(vx, vy, r, sin, cos, &[0.0; 4], (0.0, 0.0));
-        let ay = f.fy / self.m;
-        (ay - r * vx, f.mz / self.jz, ay)
+        // Lane by lane (the four wheels side by side, which the compiler
+        // can keep in vector registers): wheel velocities, slip angles,
+        // lateral forces, then the sums in wheel order.
+        let (mut v_lat, mut v_long) = ([0.0; 4], [0.0; 4]);
+        for i in 0..4 {
+            let (xi, yi) = self.pos[i];
+            let vxi = vx - r * yi;
+            let vyi = vy + r * xi;
+            let (s, c) = (sin[i], cos[i]);
+            v_long[i] = c * vxi + s * vyi;
+            v_lat[i] = -s * vxi + c * vyi;
+        }
+        let alpha = slip_angles(&v_lat, &v_long);
+        let mut fy = [0.0; 4];
+        match self.tyre {
+            TyreModel::Linear => {
+                for i in 0..4 {
+                    fy[i] = self.c_alpha[i] * alpha[i];
+                }
+            }
+            tyre => {
+                for i in 0..4 {
+                    fy[i] = tyre.lateral_force(alpha[i], self.c_alpha[i], self.fz0[i], &self.mf);
+                }
+            }
+        }
+        let (mut fy_sum, mut mz) = (0.0, 0.0);
+        for i in 0..4 {
+            let (xi, yi) = self.pos[i];
+            // Body-frame components of the wheel's lateral force (eq. 2.25).
+            let (fxb, fyb) = (-(fy[i] * sin[i]), fy[i] * cos[i]);
+            fy_sum += fyb;
+            mz += xi * fyb - yi * fxb;
+        }
+        let ay = fy_sum / self.m;
+        (ay - r * vx, mz / self.jz, ay)
     }
 
     /// State derivatives (eq. 2.25–2.26) at (vx, vy, r).

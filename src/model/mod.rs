@@ -3,6 +3,7 @@
 //! Pure functions of a [`crate::Vehicle`]: no state, no I/O. The estimator
 //! (`estimator/`) and the simulator (`sim/`) both drive them.
 pub mod double_track;
+pub mod slip;
 pub mod tyre;
 
 pub use double_track::{BodyForces, DoubleTrack, WheelInputs};
