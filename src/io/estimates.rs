@@ -59,7 +59,30 @@ const POW10: [u64; 10] = [
 /// m < 2⁵³, so m·10^d < 2⁸³ fits a u128 and is shifted right by −e with
 /// the rounding done on the remainder. Falls back to `format!` for
 /// |v| ≥ 2⁵², non-finite values and more than 9 decimals.
+///
+/// Speed (one call per cell of every row, 16 per IMU step): `decimals`
+/// becomes a constant of [`push_fixed_d`] (so dividing by 10^d is a
+/// multiplication, not a hardware division), and the text is written in
+/// place into 32 bytes the line has grown by and then cut to length (no
+/// temporary buffers and no `memcpy` calls).
 pub fn push_fixed(out: &mut Vec<u8>, v: f64, decimals: usize) {
+    match decimals {
+        0 => push_fixed_d::<0>(out, v),
+        1 => push_fixed_d::<1>(out, v),
+        2 => push_fixed_d::<2>(out, v),
+        3 => push_fixed_d::<3>(out, v),
+        4 => push_fixed_d::<4>(out, v),
+        5 => push_fixed_d::<5>(out, v),
+        6 => push_fixed_d::<6>(out, v),
+        7 => push_fixed_d::<7>(out, v),
+        8 => push_fixed_d::<8>(out, v),
+        9 => push_fixed_d::<9>(out, v),
+        _ => out.extend_from_slice(format!("{v:.decimals$}").as_bytes()),
+    }
+}
+
+/// [`push_fixed`] with `D` ≤ 9 decimals.
+fn push_fixed_d<const D: usize>(out: &mut Vec<u8>, v: f64) {
     let bits = v.to_bits();
     let biased = ((bits >> 52) & 0x7ff) as i32;
     let frac = bits & ((1u64 << 52) - 1);
@@ -68,11 +91,11 @@ pub fn push_fixed(out: &mut Vec<u8>, v: f64, decimals: usize) {
     } else {
         (frac | (1u64 << 52), biased - 1075)
     };
-    if biased == 0x7ff || e >= 0 || decimals >= POW10.len() {
-        out.extend_from_slice(format!("{v:.decimals$}").as_bytes());
+    if biased == 0x7ff || e >= 0 {
+        out.extend_from_slice(format!("{v:.D$}").as_bytes());
         return;
     }
-    let p = POW10[decimals];
+    let p = POW10[D];
     let n = u128::from(m) * u128::from(p);
     let shift = (-e) as u32;
     let q = if shift >= 128 {
@@ -87,33 +110,44 @@ pub fn push_fixed(out: &mut Vec<u8>, v: f64, decimals: usize) {
             q
         }
     };
+    // |v| < 2⁵²: at most 16 integer digits, a sign, a point and 9
+    // decimals, 27 bytes.
+    let start = out.len();
+    out.resize(start + 32, 0);
+    let buf: &mut [u8; 32] = (&mut out[start..start + 32])
+        .try_into()
+        .expect("32 bytes were added");
+    let mut len = 0;
     if bits >> 63 == 1 {
-        out.push(b'-');
+        buf[0] = b'-';
+        len = 1;
     }
-    // 64-bit division when the scaled value fits (every |v| < 1.8e10 at
-    // 9 decimals): the 128-bit one is a library call.
+    // 64-bit arithmetic when the scaled value fits (every |v| < 1.8e10 at
+    // 9 decimals): the 128-bit division is a library call.
     let (int, fr) = match u64::try_from(q) {
         Ok(q) => (q / p, q % p),
         Err(_) => ((q / u128::from(p)) as u64, (q % u128::from(p)) as u64),
     };
-    push_u64(out, int);
-    if decimals > 0 {
-        // The fraction as `decimals` digits, zero-padded: two digits per
+    len += write_u64(&mut buf[len..len + 17], int);
+    if D > 0 {
+        // The fraction as D digits, zero-padded: two digits per
         // division, from a table of "00".."99".
-        let mut digits = [b'.', b'0', b'0', b'0', b'0', b'0', b'0', b'0', b'0', b'0'];
+        buf[len] = b'.';
+        let digits = &mut buf[len + 1..len + 1 + D];
         let mut f = fr;
-        let mut k = decimals;
+        let mut k = D;
         while k >= 2 {
             let pair = (f % 100) as usize * 2;
-            digits[k - 1..=k].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
+            digits[k - 2..k].copy_from_slice(&DIGIT_PAIRS[pair..pair + 2]);
             f /= 100;
             k -= 2;
         }
         if k == 1 {
-            digits[1] = b'0' + (f % 10) as u8;
+            digits[0] = b'0' + (f % 10) as u8;
         }
-        out.extend_from_slice(&digits[..=decimals]);
+        len += 1 + D;
     }
+    out.truncate(start + len);
 }
 
 /// "00", "01", …, "99", concatenated.
@@ -123,19 +157,16 @@ const DIGIT_PAIRS: &[u8; 200] = b"0001020304050607080910111213141516171819\
 6061626364656667686970717273747576777879\
 8081828384858687888990919293949596979899";
 
-/// Appends the decimal digits of n.
-fn push_u64(out: &mut Vec<u8>, mut n: u64) {
-    let mut buf = [0u8; 20];
-    let mut i = buf.len();
-    loop {
-        i -= 1;
+/// Writes the decimal digits of `n` (< 10¹⁷) at the start of `buf`;
+/// returns how many.
+fn write_u64(buf: &mut [u8], n: u64) -> usize {
+    let digits = n.checked_ilog10().unwrap_or(0) as usize + 1;
+    let mut n = n;
+    for i in (0..digits).rev() {
         buf[i] = b'0' + (n % 10) as u8;
         n /= 10;
-        if n == 0 {
-            break;
-        }
     }
-    out.extend_from_slice(&buf[i..]);
+    digits
 }
 
 /// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
@@ -259,5 +290,10 @@ mod tests {
                 assert_eq!(fixed(v, d), format!("{v:.d$}"), "{v:e} with {d} decimals");
             }
         }
+        // Appending keeps what the line holds.
+        let mut b = b"x,".to_vec();
+        push_fixed(&mut b, -1.5, 2);
+        push_fixed(&mut b, 4_503_599_627_370_495.5, 9);
+        assert_eq!(b, b"x,-1.504503599627370495.500000000");
     }
 }
