@@ -114,9 +114,7 @@ fn push_fixed_d<const D: usize>(out: &mut Vec<u8>, v: f64) {
     // decimals, 27 bytes.
     let start = out.len();
     out.resize(start + 32, 0);
-    let buf: &mut [u8; 32] = (&mut out[start..start + 32])
-        .try_into()
-        .expect("32 bytes were added");
+    let buf = &mut out[start..];
     let mut len = 0;
     if bits >> 63 == 1 {
         buf[0] = b'-';
