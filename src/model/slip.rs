@@ -90,12 +90,17 @@ pub fn atan_ratio(y: f64, x: f64) -> f64 {
     } else {
         0.0
     };
-    let t = num / den;
+    let r = base + (atan_reduced(num / den) + lo);
+    r.copysign(y)
+}
+
+/// atan t for |t| ≤ 0.66: t + t·z·P(z)/Q(z), z = t².
+#[inline(always)]
+fn atan_reduced(t: f64) -> f64 {
     let z = t * t;
     let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
     let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
-    let r = base + (t * (z * p / q) + t + lo);
-    r.copysign(y)
+    t * (z * p / q) + t
 }
 
 /// Slip angle α of a wheel, rad, from its velocity along (`v_long`) and
@@ -120,11 +125,7 @@ pub fn slip_angles(v_lat: &[f64; 4], v_long: &[f64; 4]) -> [f64; 4] {
     let mut out = [0.0; 4];
     if (0..4).all(|i| v_lat[i].abs() <= REDUCE_BELOW * x[i]) {
         for i in 0..4 {
-            let t = v_lat[i] / x[i];
-            let z = t * t;
-            let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
-            let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
-            out[i] = -(t * (z * p / q) + t);
+            out[i] = -atan_reduced(v_lat[i] / x[i]);
         }
     } else {
         for i in 0..4 {
