@@ -692,7 +692,14 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 let before = (self.ukf.x, self.ukf.p);
                 let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
                 self.steps.push(match rec {
-                    Some(r) => GainStep::new(&before.0, &before.1, &r.x_pred, &r.p_pred, &r.cross),
+                    Some(r) => GainStep::with_factor(
+                        &before.0,
+                        &before.1,
+                        &r.x_pred,
+                        &r.p_pred,
+                        r.p_pred_factor.as_ref(),
+                        &r.cross,
+                    ),
                     // Rejected prediction: the state carries over unchanged.
                     None => GainStep::carried(&before.0),
                 });

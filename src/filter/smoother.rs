@@ -16,7 +16,7 @@
 //! is 896 instead of 1 288 bytes a step; the navigation KF uses it too.
 use nalgebra::{SMatrix, SVector};
 
-use crate::filter::linalg::{repair, spd_inverse};
+use crate::filter::linalg::{repair, spd_inverse, spd_inverse_from_factor};
 
 /// One forward step in gain form (see the module header).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,7 +42,26 @@ impl<const N: usize> GainStep<N> {
         p_pred: &SMatrix<f64, N, N>,
         cross: &SMatrix<f64, N, N>,
     ) -> Self {
-        match spd_inverse(p_pred) {
+        Self::with_factor(x, p, x_pred, p_pred, None, cross)
+    }
+
+    /// [`GainStep::new`] given the Cholesky factor of P_{k+1|k} when the
+    /// filter has it (its covariance check computed it): the same numbers
+    /// (P⁻¹ from that factor is what [`spd_inverse`] computes), one 7 × 7
+    /// factorisation fewer per prediction.
+    pub fn with_factor(
+        x: &SVector<f64, N>,
+        p: &SMatrix<f64, N, N>,
+        x_pred: &SVector<f64, N>,
+        p_pred: &SMatrix<f64, N, N>,
+        p_pred_factor: Option<&SMatrix<f64, N, N>>,
+        cross: &SMatrix<f64, N, N>,
+    ) -> Self {
+        let pinv = match p_pred_factor {
+            Some(l) => Some(spd_inverse_from_factor(l)),
+            None => spd_inverse(p_pred),
+        };
+        match pinv {
             Some(pinv) => {
                 let g = cross * pinv;
                 GainStep {

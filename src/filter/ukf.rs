@@ -146,6 +146,10 @@ pub struct PredictRecord<const N: usize> {
     pub p_pred: SMatrix<f64, N, N>,
     /// Cross-covariance C = Cov(x_k, x_{k+1} | k).
     pub cross: SMatrix<f64, N, N>,
+    /// The Cholesky factor of `p_pred` that the prediction's covariance
+    /// check computed (None if it had none): the smoother's gain inverts
+    /// P_{k+1|k} with it instead of factorising it again.
+    pub p_pred_factor: Option<SMatrix<f64, N, N>>,
 }
 
 /// Result of a measurement update.
@@ -365,11 +369,16 @@ impl<const N: usize> Ukf<N> {
         cross: bool,
     ) -> Option<PredictRecord<N>> {
         let (xm, p, c) = self.predict_raw(ss, q, f, cross)?;
-        let p = self.check_prediction(xm, p)?;
+        self.check_prediction(xm, p)?;
+        let (p, l) = match &self.factor {
+            Some((fp, l)) => (*fp, Some(*l)),
+            None => (self.p, None),
+        };
         Some(PredictRecord {
             x_pred: xm,
             p_pred: p,
             cross: c,
+            p_pred_factor: l,
         })
     }
 
