@@ -117,14 +117,22 @@ pub fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
     finite(v.as_slice())
 }
 
-/// Whether every number of a slice is finite. The finiteness checks run on
-/// a matrix's storage slice (`as_slice`, column-major, every element once),
-/// not on nalgebra's element iterator: that one steps through rows and
-/// columns (≈ 20 instructions per element), this one is a plain loop the
-/// compiler vectorises. Same answer, element for element.
+/// Whether every number of a slice is finite: the check of every kept
+/// state and covariance, of every propagated sigma point and of every
+/// matrix before its factorisation (about 10 slices per IMU step).
+///
+/// It runs on a matrix's storage slice (`as_slice`, column-major, every
+/// element once), not on nalgebra's element iterator (that one steps
+/// through rows and columns, ≈ 20 instructions per element), and without
+/// an early exit: x · 0 is ±0 for a finite x and NaN for ±∞ or NaN, and
+/// the comparisons are and-ed over the whole slice, so the loop is
+/// branch-free and the compiler vectorises it. (`iter().all(is_finite)`
+/// stops at the first bad element, which keeps it a scalar loop: ≈ 5
+/// instructions per element, 270 per 7 × 7 matrix, 5 % of the forward
+/// run; callgrind.) Same answer, element for element.
 #[inline]
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
+pub(crate) fn finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & (x * 0.0 == 0.0))
 }
 
 /// Inverse of a small symmetric positive-definite matrix via Cholesky.
@@ -208,6 +216,37 @@ mod tests {
         assert_eq!(factor(&p), None);
         p[(1, 1)] = 0.0;
         assert_eq!(factor(&p), None);
+    }
+
+    #[test]
+    fn finite_agrees_with_is_finite_element_for_element() {
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for (i, &a) in special.iter().enumerate() {
+            for &b in &special[i..] {
+                // Every position in slices of several lengths.
+                for len in [1, 2, 7, 49] {
+                    for at in 0..len {
+                        let mut v = vec![0.5; len];
+                        v[at] = a;
+                        v[len - 1 - at] = b;
+                        let want = v.iter().all(|x| x.is_finite());
+                        assert_eq!(finite(&v), want, "{a} {b} len {len} at {at}");
+                    }
+                }
+            }
+        }
+        assert!(finite(&[]));
     }
 
     #[test]

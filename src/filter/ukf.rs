@@ -31,7 +31,9 @@
 //! instead of integrated (exact: the same prediction up to rounding).
 use nalgebra::{SMatrix, SVector};
 
-use crate::filter::linalg::{cholesky, repair, repair_factor, spd_inverse_from_factor, symmetrize};
+use crate::filter::linalg::{
+    cholesky, finite, repair, repair_factor, spd_inverse_from_factor, symmetrize,
+};
 
 /// The result of an update before it is applied (see `Ukf::corrected`).
 enum Corrected<const N: usize> {
@@ -186,16 +188,6 @@ pub(crate) fn ln_det_spd<const M: usize>(s: &SMatrix<f64, M, M>) -> f64 {
 /// ln det S = 2 Σ ln Lᵢᵢ from the Cholesky factor L of S.
 fn ln_det_factor<const M: usize>(l: &SMatrix<f64, M, M>) -> f64 {
     2.0 * (0..M).map(|i| l[(i, i)].ln()).sum::<f64>()
-}
-
-/// Whether every number is finite. On the matrix's storage slice, not
-/// nalgebra's element iterator: that one steps through rows and columns
-/// (≈ 20 instructions per element), this one is a plain loop the compiler
-/// vectorises (the checks and the cached-factor comparison of [`Ukf::draw`]
-/// were ≈ 10 % of the forward run's instructions; callgrind).
-#[inline]
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
 }
 
 /// An unscented Kalman filter with state x and covariance P.
