@@ -190,6 +190,18 @@ fn ln_det_factor<const M: usize>(l: &SMatrix<f64, M, M>) -> f64 {
     2.0 * (0..M).map(|i| l[(i, i)].ln()).sum::<f64>()
 }
 
+/// Whether two slices hold the same bits, without an early exit (so the
+/// compiler vectorises it; the slice `==` of the cached-factor check was a
+/// scalar loop). Stricter than `==` only for ±0 (a miss, so the factor is
+/// recomputed) and NaN (never cached: a factor exists only for a finite P).
+#[inline]
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(true, |ok, (x, y)| ok & (x.to_bits() == y.to_bits()))
+}
+
 /// An unscented Kalman filter with state x and covariance P.
 #[derive(Debug, Clone)]
 pub struct Ukf<const N: usize> {
@@ -258,7 +270,7 @@ impl<const N: usize> Ukf<N> {
         // γ L straight from the cached factor (no copy of L first).
         let gamma = self.w.gamma;
         let cached = match &self.factor {
-            Some((p, l)) if p.as_slice() == self.p.as_slice() => {
+            Some((p, l)) if same_bits(p.as_slice(), self.p.as_slice()) => {
                 self.spread = l * gamma;
                 true
             }
