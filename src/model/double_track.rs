@@ -158,31 +158,17 @@ impl DoubleTrack {
         z.map(|f| f.clamp(0.0, mg))
     }
 
-    /// Tyre and body forces at state (vx, vy, r); `acc` = (ax, ay) for load transfer.
+    /// Tyre and body forces at state (vx, vy, r); `acc` = (ax, ay) for load
+    /// transfer. The simulator's model: slip angles with the C library's
+    /// `atan` (the estimator's [`DoubleTrack::lateral_derivatives_trig`] has
+    /// its own, see there).
     pub fn forces(&self, vx: f64, vy: f64, r: f64, u: &WheelInputs, acc: (f64, f64)) -> BodyForces {
         let mut sin = [0.0; 4];
         let mut cos = [0.0; 4];
         for i in 0..4 {
             (sin[i], cos[i]) = u.delta[i].sin_cos();
         }
-        self.forces_trig(vx, vy, r, &sin, &cos, &u.fx, acc)
-    }
-
-    /// [`DoubleTrack::forces`] with the road-wheel angles given by their
-    /// sines and cosines, so that a caller evaluating the model many times
-    /// at the same steering (the UKF's sigma points) computes them once.
-    #[allow(clippy::too_many_arguments)]
-    #[inline]
-    pub fn forces_trig(
-        &self,
-        vx: f64,
-        vy: f64,
-        r: f64,
-        sin: &[f64; 4],
-        cos: &[f64; 4],
-        fx: &[f64; 4],
-        acc: (f64, f64),
-    ) -> BodyForces {
+        let fx = &u.fx;
         let fz = self.vertical_loads(acc.0, acc.1);
         let mut out = BodyForces {
             fz,
@@ -217,12 +203,14 @@ impl DoubleTrack {
     /// road-wheel angles: the lateral part of [`DoubleTrack::derivatives`]
     /// that the estimator evaluates at every sigma point.
     ///
-    /// The same sums as [`DoubleTrack::forces_trig`] with Fx = 0 and the
-    /// loads at zero acceleration (which load transfer leaves static), term
-    /// for term, but written for this case alone: no force record is
-    /// filled, and the slip angle takes [`slip_angle`]'s inlined arctangent
-    /// (within 2.2·10⁻¹⁶ relative of the C library's, see `model::slip`).
-    /// Together, 516 → ≈ 150 instructions per call (callgrind).
+    /// The same sums as [`DoubleTrack::forces`] with Fx = 0 and the loads
+    /// at zero acceleration (which load transfer leaves static), term for
+    /// term, but written for this case alone: no force record is filled,
+    /// the four wheels are computed side by side, and the slip angles take
+    /// [`slip_angles`]'s inlined arctangent (within 2.2·10⁻¹⁶ relative of
+    /// the C library's, see `model::slip`). Together: 516 → 247
+    /// instructions per call (callgrind, 1 h forward run), the forward run
+    /// 13 % fewer instructions.
     #[inline]
     pub fn lateral_derivatives_trig(
         &self,
@@ -297,5 +285,49 @@ impl DoubleTrack {
     pub fn lateral_time_constant(&self, vx: f64) -> f64 {
         let v = vx.abs().max(V_MIN);
         (self.m * v / self.c_sum).min(self.jz * v / self.cx2_sum)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The estimator's lean lateral derivatives are the full model's
+    /// (`derivatives` on `forces`, C library `atan`) at Fx = 0, to rounding,
+    /// for both tyre models, both bodies, skids included.
+    #[test]
+    fn lateral_derivatives_equal_the_full_model_at_zero_fx() {
+        let v = Vehicle::rcv();
+        let models = [
+            DoubleTrack::new(&v, TyreModel::Linear, false),
+            DoubleTrack::new(&v, TyreModel::MagicFormula, false),
+            DoubleTrack::new(&v, TyreModel::Linear, true),
+            DoubleTrack::single_track(&v, TyreModel::Linear),
+        ];
+        let states = [
+            (10.0, 0.3, 0.2),
+            (25.0, -0.8, -0.4),
+            (2.0, 1.5, 1.0), // |v_lat| > 0.66 |v_long|: the reduced arctangent
+            (0.05, 0.0, 0.0),
+            (-3.0, 0.2, 0.1),
+        ];
+        let steer = [[0.05, 0.052, -0.01, -0.01], [0.4, 0.38, 0.1, 0.1], [0.0; 4]];
+        for m in &models {
+            for &(vx, vy, r) in &states {
+                for delta in &steer {
+                    let u = WheelInputs {
+                        delta: *delta,
+                        fx: [0.0; 4],
+                    };
+                    let full = m.derivatives(vx, vy, r, &u, (0.0, 0.0));
+                    let (sin, cos) = (delta.map(f64::sin), delta.map(f64::cos));
+                    let (dvy, dr, ay) = m.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                    for (got, want) in [(dvy, full.dvy), (dr, full.dr), (ay, full.ay)] {
+                        let tol = 1e-12 * (1.0 + want.abs());
+                        assert!((got - want).abs() < tol, "{got} vs {want} at {vx} {vy} {r}");
+                    }
+                }
+            }
+        }
     }
 }
