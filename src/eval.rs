@@ -142,7 +142,7 @@ fn evaluate_case(job: &Job, variant: &Variant) -> EvalRow {
         error: None,
     };
     let result = estimate(log, vehicle, &variant.config).and_then(|est| {
-        let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0, log)?;
+        let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0(), log)?;
         Ok((est, acc, raw))
     });
     row.runtime_s = start.elapsed().as_secs_f64();

@@ -134,7 +134,9 @@ impl Enu {
 pub struct LocalFrame {
     pub enu: Enu,
     /// Initial heading ψ0, rad, ENU counter-clockwise from east.
-    pub heading0: f64,
+    heading0: f64,
+    /// (sin ψ0, cos ψ0): every estimate row is rotated with them.
+    sin_cos0: (f64, f64),
 }
 
 impl LocalFrame {
@@ -143,7 +145,27 @@ impl LocalFrame {
         LocalFrame {
             enu: Enu::new(lat_deg, lon_deg, h),
             heading0,
+            sin_cos0: heading0.sin_cos(),
         }
+    }
+
+    /// The same origin with initial heading ψ0 (rad).
+    pub fn with_heading(self, heading0: f64) -> Self {
+        LocalFrame {
+            heading0,
+            sin_cos0: heading0.sin_cos(),
+            ..self
+        }
+    }
+
+    /// Initial heading ψ0, rad, ENU counter-clockwise from east.
+    pub fn heading0(&self) -> f64 {
+        self.heading0
+    }
+
+    /// (sin ψ0, cos ψ0).
+    pub fn heading0_sin_cos(&self) -> (f64, f64) {
+        self.sin_cos0
     }
 
     /// Geodetic → Local (x, y), m; the height is taken as the origin's.
@@ -161,13 +183,13 @@ impl LocalFrame {
 
     /// ENU (e, n) → Local (x, y).
     pub fn enu_to_local(&self, e: f64, n: f64) -> (f64, f64) {
-        let (s, c) = self.heading0.sin_cos();
+        let (s, c) = self.sin_cos0;
         (c * e + s * n, -s * e + c * n)
     }
 
     /// Local (x, y) → ENU (e, n).
     pub fn local_to_enu(&self, x: f64, y: f64) -> (f64, f64) {
-        let (s, c) = self.heading0.sin_cos();
+        let (s, c) = self.sin_cos0;
         (c * x - s * y, s * x + c * y)
     }
 }

@@ -291,7 +291,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     }
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
     if let Some(reference) = &reference {
-        let (c, raw) = score(reference, &est.rows, est.frame.heading0, &log)?;
+        let (c, raw) = score(reference, &est.rows, est.frame.heading0(), &log)?;
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
@@ -1304,7 +1304,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
                 prev = x.t;
             }
         }
-        let (c, raw) = score(reference, &rows, frame.heading0, &log)?;
+        let (c, raw) = score(reference, &rows, frame.heading0(), &log)?;
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }

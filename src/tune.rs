@@ -425,7 +425,7 @@ impl Ctx<'_> {
         };
         let est = estimate(self.log, self.vehicle, cfg)?;
         let ev = evaluate(
-            &TrackPoint::from_estimates(&est.rows, Some(est.frame.heading0)),
+            &TrackPoint::from_estimates(&est.rows, Some(est.frame.heading0())),
             reference,
             &CepOptions::default(),
         )?;

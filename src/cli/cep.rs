@@ -241,7 +241,7 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                     eprintln!(
                         "rcv-est: {file}: {} epochs, reference frame x-axis at {:.2}° from east",
                         a.n,
-                        ev.frame.heading0.to_degrees()
+                        ev.frame.heading0().to_degrees()
                     );
                 }
                 for (on, name, v) in [

@@ -271,7 +271,7 @@ pub fn estimate_row(
     en: &[f64; 2],
     cov: &[f64; 3],
 ) -> EstimateRow {
-    let (sh, ch) = frame.heading0.sin_cos();
+    let (sh, ch) = frame.heading0_sin_cos();
     let (x, y) = frame.enu_to_local(en[0], en[1]);
     let (lat, lon) = frame.to_geodetic(x, y);
     // Rotate the ENU covariance into the Local frame: R = [[c, s], [−s, c]].

@@ -77,6 +77,10 @@ struct Nav<'a> {
     kf: Kf<NS>,
     cfg: &'a Config,
     h: SMatrix<f64, 2, NS>,
+    /// The last dt (s) and its two Gauss–Markov decays (GPS bias, heading
+    /// error): dt repeats from one IMU interval to the next, so the two
+    /// `exp` calls run only when it changes (same numbers).
+    decay: (f64, f64, f64),
 }
 
 impl Nav<'_> {
@@ -97,14 +101,20 @@ impl Nav<'_> {
         let qn = self.cfg.nav.position_noise.powi(2) * dt;
         let qp = rot * sv * rot.transpose() * dt * dt + Matrix2::identity() * qn;
         let nav = &self.cfg.nav;
-        let phi = (-dt / nav.gps_bias_tau_s).exp();
+        if self.decay.0.to_bits() != dt.to_bits() {
+            self.decay = (
+                dt,
+                (-dt / nav.gps_bias_tau_s).exp(),
+                (-dt / HEADING_ERROR_TAU_S).exp(),
+            );
+        }
+        let (_, phi, phi_psi) = self.decay;
         let qb = if nav.gps_bias {
             nav.gps_bias_sd_m.powi(2) * (1.0 - phi * phi)
         } else {
             0.0
         };
         // δψ: Gauss–Markov with the dynamics' σ_ψ as its stationary σ.
-        let phi_psi = (-dt / HEADING_ERROR_TAU_S).exp();
         let (va, vb) = (a.sd_psi.powi(2), b.sd_psi.powi(2));
         let q_psi = (1.0 - phi_psi * phi_psi) * vb + (vb - va).max(0.0);
         let mut f = Ms::identity();
@@ -199,6 +209,7 @@ impl<'a> NavFilter<'a> {
                 kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0]), p0),
                 cfg,
                 h,
+                decay: (f64::NAN, 1.0, 1.0),
             },
             smooth,
             gate: cfg.gps.gate_nis_per_dof * 2.0,

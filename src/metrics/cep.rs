@@ -301,10 +301,7 @@ pub fn reference_frame(reference: &[RefSample]) -> Option<LocalFrame> {
         (e.hypot(n) > FRAME_MIN_DISPLACEMENT_M).then(|| n.atan2(e))
     });
     let heading = moved.or_else(|| r0.yaw.map(f64::to_radians)).unwrap_or(0.0);
-    Some(LocalFrame {
-        heading0: heading,
-        ..east
-    })
+    Some(east.with_heading(heading))
 }
 
 /// The trajectory in the reference's plane: times and East-North positions.
@@ -563,7 +560,7 @@ pub fn evaluate(
         opts.time_offset_s
     };
 
-    let (s, c) = r.frame.heading0.sin_cos();
+    let (s, c) = r.frame.heading0_sin_cos();
     let mut errors = Vec::new();
     let (mut dvx, mut dvy, mut dyr) = (Vec::new(), Vec::new(), Vec::new());
     for (i, rs) in reference.iter().enumerate() {
@@ -655,7 +652,7 @@ pub fn evaluate_estimates(
     reference: &[RefSample],
     opts: &CepOptions,
 ) -> Result<Evaluation> {
-    let points = TrackPoint::from_estimates(rows, frame.map(|f| f.heading0));
+    let points = TrackPoint::from_estimates(rows, frame.map(|f| f.heading0()));
     evaluate(&points, reference, opts)
 }
 
@@ -783,7 +780,7 @@ mod tests {
             })
             .collect();
         let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
-        assert!((ev.frame.heading0 - psi).abs() < 1e-6);
+        assert!((ev.frame.heading0() - psi).abs() < 1e-6);
         assert!((ev.accuracy.mean_y_m - 1.0).abs() < 1e-6);
         assert!(ev.accuracy.mean_x_m.abs() < 1e-6);
         assert!((ev.accuracy.cross_rms_m - 1.0).abs() < 1e-6);

@@ -76,7 +76,7 @@ fn rav4_meets_the_accuracy_targets_with_the_known_latency() {
     cfg.gps.latency_s = Some(0.1);
     let est = estimate(&log, &Vehicle::rav4(), &cfg).unwrap();
     assert!(all_finite(&est.rows));
-    let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0, &log).unwrap();
+    let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
     let raw = raw.unwrap();
     assert!((raw.rms_m - 1.47).abs() < 0.05, "raw {}", raw.rms_m);
     assert!(acc.rms_m <= 0.6, "position RMS {}", acc.rms_m);
@@ -104,7 +104,7 @@ fn rav4_estimated_latency_meets_the_offline_targets() {
         "sd {sd}"
     );
     assert!((l - 0.10).abs() < 3.0 * sd, "latency {l} ± {sd}");
-    let (acc, _) = score(&log.truth, &est.rows, est.frame.heading0, &log).unwrap();
+    let (acc, _) = score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
     assert!(acc.rms_m <= 0.5, "position RMS {}", acc.rms_m);
 }
 
@@ -116,7 +116,7 @@ fn simulated_manoeuvres_beat_raw_gps() {
         let log = read(&sample(name));
         let est = estimate(&log, &Vehicle::rcv(), &Config::default()).unwrap();
         assert!(all_finite(&est.rows), "{name}");
-        let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0, &log).unwrap();
+        let (acc, raw) = score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
         let raw = raw.unwrap();
         assert!(
             acc.rms_m < 0.8 * raw.rms_m,

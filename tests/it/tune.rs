@@ -113,7 +113,7 @@ fn truth_objective_is_as_good_as_the_true_sigma() {
     let reference = log.truth.clone();
     let rms = |c: &Config| {
         let est = estimate(&log, &v, c).unwrap();
-        let pts = TrackPoint::from_estimates(&est.rows, Some(est.frame.heading0));
+        let pts = TrackPoint::from_estimates(&est.rows, Some(est.frame.heading0()));
         evaluate(&pts, &reference, &CepOptions::default())
             .unwrap()
             .accuracy
