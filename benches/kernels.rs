@@ -278,12 +278,25 @@ fn nav_benches(c: &mut Criterion) {
     g.finish();
 }
 
-/// The cost of the libm calls the model makes per wheel (for the flop
-/// budget of docs/benchmarks.md): one `atan` and one `sin_cos`.
+/// The cost of the libm calls the model made per wheel (for the flop
+/// budget of docs/benchmarks.md): one `atan` and one `sin_cos`, against
+/// the estimator's own arctangent (`model::slip`, inlined) and its
+/// four-wheel slip-angle block.
 fn libm_benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("libm");
     g.bench_function("atan", |b| b.iter(|| black_box(0.123f64).atan()));
     g.bench_function("sin_cos", |b| b.iter(|| black_box(0.06f64).sin_cos()));
+    g.bench_function("slip_atan", |b| {
+        b.iter(|| rcv_est::model::slip::atan(black_box(0.123f64)))
+    });
+    g.bench_function("slip_angles_4", |b| {
+        b.iter(|| {
+            rcv_est::model::slip::slip_angles(
+                black_box(&[0.3, 0.31, -0.05, -0.04]),
+                black_box(&[8.0, 8.1, 7.9, 8.0]),
+            )
+        })
+    });
     g.finish();
 }
 
