@@ -18,8 +18,14 @@
 //! says so); `road.csv` and `truth.csv` are optional. A file that exists
 //! must have data rows.
 //!
-//! Cells are parsed from bytes without allocating (`csv::ByteRecord`): a
-//! 360 000-row IMU file parses in well under a second in release. Every
+//! The header is read by the csv crate. Data records are read by
+//! [`Records`], which gives exactly what the csv crate's reader gives (the
+//! same cells, the same line numbers in errors) at a fraction of its cost:
+//! machine-written logs are plain `a,b,c` lines, whose cells are the bytes
+//! between the commas, found with `memchr` and parsed in place without
+//! allocating; a record holding a `"` (quoted commas, line ends, quotes)
+//! goes to `csv_core`, the csv crate's own parser. A proptest compares
+//! both on generated texts. Every
 //! problem is an [`Error`] naming the file, the line and the column: a
 //! missing file or column, a cell that is empty (required column), not a
 //! number, NaN or infinite, or out of range (latitude, longitude,
@@ -63,9 +69,337 @@ struct Info {
 /// An open CSV file (or in-memory bytes) whose header has been read.
 struct CsvInput {
     info: Info,
-    reader: ::csv::Reader<Box<dyn Read>>,
+    records: Engine,
     /// Size of the input in bytes (0 if unknown): a capacity hint only.
     size: u64,
+}
+
+/// Where the data records of a [`CsvInput`] come from: the fast line
+/// reader, or (tests only) the csv crate's reader it must agree with.
+// Outside the tests `Fast` is the only variant: boxing it would only add
+// an indirection.
+#[allow(clippy::large_enum_variant)]
+enum Engine {
+    Fast(Records),
+    #[cfg(test)]
+    Csv(Box<CsvRecords>),
+}
+
+impl Engine {
+    /// The next data record: `Some(line)` (the line csv reports for it),
+    /// None at the end of the input.
+    fn next(&mut self, path: &Path) -> Result<Option<u64>> {
+        match self {
+            Engine::Fast(r) => r.next().map_err(|e| Error::io(path, e)),
+            #[cfg(test)]
+            Engine::Csv(r) => r.next(path),
+        }
+    }
+
+    /// The bytes and cell ranges of the record [`Engine::next`] gave.
+    fn record(&self) -> (&[u8], &[(usize, usize)]) {
+        match self {
+            Engine::Fast(r) => r.record(),
+            #[cfg(test)]
+            Engine::Csv(r) => (r.rec.as_slice(), &r.cells),
+        }
+    }
+}
+
+/// The csv crate's reader of data records, as the reading was done before
+/// [`Records`]: the reference the tests compare the fast path against.
+#[cfg(test)]
+struct CsvRecords {
+    reader: ::csv::Reader<Box<dyn Read>>,
+    rec: ::csv::ByteRecord,
+    cells: Vec<(usize, usize)>,
+}
+
+#[cfg(test)]
+impl CsvRecords {
+    fn next(&mut self, path: &Path) -> Result<Option<u64>> {
+        if !self
+            .reader
+            .read_byte_record(&mut self.rec)
+            .map_err(|e| csv_error(path, e))?
+        {
+            return Ok(None);
+        }
+        self.cells.clear();
+        for i in 0..self.rec.len() {
+            let r = self.rec.range(i).unwrap_or(0..0);
+            self.cells.push((r.start, r.end));
+        }
+        Ok(Some(self.rec.position().map(|p| p.line()).unwrap_or(0)))
+    }
+}
+
+/// Passes the bytes of a reader through and keeps a copy of them: the csv
+/// crate reads the header through it, and [`Records`] takes over the bytes
+/// after the header from the copy.
+struct Recorder {
+    src: Box<dyn Read>,
+    seen: Vec<u8>,
+}
+
+impl Read for Recorder {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.src.read(out)?;
+        self.seen.extend_from_slice(&out[..n]);
+        Ok(n)
+    }
+}
+
+/// Buffer size of [`Records`] (and of the csv reader of the header).
+const BUFFER: usize = 1 << 16;
+
+/// The data records of a CSV file after its header, read the way the csv
+/// crate (`csv-core`, configured as in [`csv_builder`]) reads them, with
+/// a fast path for plain lines.
+///
+/// Between records csv-core is in its start-of-record state, where it
+/// drops `\n` and `\r` bytes (empty lines, and the `\n` of a `\r\n`: its
+/// `CRLF` state treats the next byte exactly as the start state does) and
+/// a line starting with `#` up to and including the next `\n`. A record
+/// then runs to the first `\r` or `\n` (consumed) or the end of the input,
+/// and as long as it holds no `"`, its fields are exactly the bytes between
+/// the commas (no other byte is special inside an unquoted field). That is
+/// the fast path. A record holding a `"` (which may quote commas, line
+/// ends and doubled quotes) is handed whole to a `csv_core::Reader` with
+/// the same configuration, started at the same line count, from its first
+/// byte; after it the reader is again at the start of a record. A record
+/// longer than the buffer grows the buffer (csv also holds a whole record
+/// in memory), so memory stays bounded by the longest record.
+///
+/// One quirk is kept too: a comment line that the end of the input cuts
+/// off before its `\n` is, for csv, a record of one empty field.
+///
+/// Line numbers are csv's `Position::line` of a record: 1 plus the number
+/// of `\n` bytes consumed before the call that read the record started,
+/// i.e. up to the end of the previous record; comment and empty lines
+/// before a record are thus not counted in its line, and neither is the
+/// `\n` of a `\r\n` ending the previous record. Kept exactly as csv gives
+/// them, since error messages and tests name them.
+struct Records {
+    src: Box<dyn Read>,
+    buf: Vec<u8>,
+    /// Next unread byte of `buf`.
+    pos: usize,
+    /// End of the bytes read into `buf`.
+    end: usize,
+    /// The source has reported its end.
+    eof: bool,
+    /// Every record has been given out.
+    done: bool,
+    /// 1 plus the number of `\n` bytes consumed (csv-core's `line()`).
+    line: u64,
+    /// The parser of quoted records.
+    core: ::csv_core::Reader,
+    /// Field bytes of a record `core` parsed, and their end offsets.
+    out: Vec<u8>,
+    ends: Vec<usize>,
+    /// Cell ranges of the current record, into `buf` or (`in_out`) `out`.
+    cells: Vec<(usize, usize)>,
+    in_out: bool,
+}
+
+impl Records {
+    /// Takes over after the header: `rec` holds every byte read so far, of
+    /// which the first `byte` were the header; `line` is csv's line count
+    /// after it.
+    fn new(rec: Recorder, byte: u64, line: u64) -> Records {
+        let mut core = ::csv_core::ReaderBuilder::new().comment(Some(b'#')).build();
+        // A csv-core reader strips a UTF-8 BOM at the start of the first
+        // input it sees; csv did that on the header. An empty input only
+        // marks it as having read (it stays in the start-of-record state).
+        let _ = core.read_record(&[], &mut [], &mut []);
+        let end = rec.seen.len();
+        Records {
+            src: rec.src,
+            buf: rec.seen,
+            pos: (byte as usize).min(end),
+            end,
+            eof: false,
+            done: false,
+            line,
+            core,
+            out: vec![0; 1024],
+            ends: vec![0; 32],
+            cells: Vec::with_capacity(16),
+            in_out: false,
+        }
+    }
+
+    /// Reads more of the source into the buffer, keeping `buf[pos..end]`
+    /// (moved to the front); false at the end of the source.
+    fn fill(&mut self) -> std::io::Result<bool> {
+        if self.eof {
+            return Ok(false);
+        }
+        if self.pos > 0 {
+            self.buf.copy_within(self.pos..self.end, 0);
+            self.end -= self.pos;
+            self.pos = 0;
+        }
+        if self.end == self.buf.len() {
+            let len = (2 * self.buf.len()).max(BUFFER);
+            self.buf.resize(len, 0);
+        }
+        loop {
+            match self.src.read(&mut self.buf[self.end..]) {
+                Ok(0) => {
+                    self.eof = true;
+                    return Ok(false);
+                }
+                Ok(n) => {
+                    self.end += n;
+                    return Ok(true);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// The next record (cells in [`Records::record`]): `Some(line)`, None
+    /// at the end.
+    fn next(&mut self) -> std::io::Result<Option<u64>> {
+        if self.done {
+            return Ok(None);
+        }
+        let line = self.line;
+        // What csv-core drops at the start of a record.
+        loop {
+            if self.pos == self.end && !self.fill()? {
+                self.done = true;
+                return Ok(None);
+            }
+            match self.buf[self.pos] {
+                b'\n' => {
+                    self.line += 1;
+                    self.pos += 1;
+                }
+                b'\r' => self.pos += 1,
+                b'#' => {
+                    self.pos += 1;
+                    loop {
+                        if let Some(i) = memchr::memchr(b'\n', &self.buf[self.pos..self.end]) {
+                            self.pos += i + 1;
+                            self.line += 1;
+                            break;
+                        }
+                        self.pos = self.end;
+                        if !self.fill()? {
+                            // csv-core's DFA ends a comment cut off by the
+                            // end of the input as a record of one empty field.
+                            self.done = true;
+                            self.cells.clear();
+                            self.cells.push((0, 0));
+                            self.in_out = false;
+                            return Ok(Some(line));
+                        }
+                    }
+                }
+                _ => break,
+            }
+        }
+        // The record: to the first line end, unless a quote comes first.
+        let mut scan = self.pos;
+        loop {
+            match memchr::memchr3(b'\n', b'\r', b'"', &self.buf[scan..self.end]) {
+                Some(i) => {
+                    let t = scan + i;
+                    let term = self.buf[t];
+                    if term == b'"' {
+                        if !self.quoted()? {
+                            return Ok(None);
+                        }
+                    } else {
+                        self.split(t);
+                        self.pos = t + 1;
+                        self.line += u64::from(term == b'\n');
+                    }
+                    return Ok(Some(line));
+                }
+                None => {
+                    let searched = self.end - self.pos;
+                    if !self.fill()? {
+                        // The last record, without a line end.
+                        self.split(self.end);
+                        self.pos = self.end;
+                        return Ok(Some(line));
+                    }
+                    scan = self.pos + searched;
+                }
+            }
+        }
+    }
+
+    /// Cells of the unquoted record `buf[pos..t]`: the bytes between commas.
+    fn split(&mut self, t: usize) {
+        let a = self.pos;
+        self.cells.clear();
+        let mut s = a;
+        for i in memchr::memchr_iter(b',', &self.buf[a..t]) {
+            self.cells.push((s, a + i));
+            s = a + i + 1;
+        }
+        self.cells.push((s, t));
+        self.in_out = false;
+    }
+
+    /// Reads the record starting at `pos` with csv-core (it holds a `"`);
+    /// false if csv-core found no record (not reached: the record has a byte).
+    fn quoted(&mut self) -> std::io::Result<bool> {
+        use ::csv_core::ReadRecordResult as R;
+        self.core.set_line(self.line);
+        let (mut nout, mut nend) = (0, 0);
+        loop {
+            if self.pos == self.end {
+                // Nothing more to read: csv-core takes the empty input as the end.
+                self.fill()?;
+            }
+            let (res, nin, o, e) = self.core.read_record(
+                &self.buf[self.pos..self.end],
+                &mut self.out[nout..],
+                &mut self.ends[nend..],
+            );
+            self.pos += nin;
+            nout += o;
+            nend += e;
+            match res {
+                R::InputEmpty => {}
+                R::OutputFull => {
+                    let len = 2 * self.out.len();
+                    self.out.resize(len, 0);
+                }
+                R::OutputEndsFull => {
+                    let len = 2 * self.ends.len();
+                    self.ends.resize(len, 0);
+                }
+                R::Record => break,
+                R::End => {
+                    self.done = true;
+                    return Ok(false);
+                }
+            }
+        }
+        self.line = self.core.line();
+        self.cells.clear();
+        let mut s = 0;
+        for &e in &self.ends[..nend] {
+            self.cells.push((s, e));
+            s = e;
+        }
+        self.in_out = true;
+        Ok(true)
+    }
+
+    /// The bytes and cell ranges of the current record.
+    fn record(&self) -> (&[u8], &[(usize, usize)]) {
+        let data = if self.in_out { &self.out } else { &self.buf };
+        (data, &self.cells)
+    }
 }
 
 /// The rows a file gave, and the rows it skipped.
@@ -105,47 +439,55 @@ impl CsvInput {
     }
 
     /// Reads the header of CSV text coming from `input`; `path` names it in errors.
+    ///
+    /// The csv crate reads the header (BOM, quoting, trimming as it does
+    /// them); [`Records`] reads the data records from the byte after it.
     fn from_reader(
         input: Box<dyn Read>,
         size: u64,
         path: &Path,
         stream: &'static str,
     ) -> Result<Self> {
-        let mut reader = ::csv::ReaderBuilder::new()
-            .has_headers(true)
-            .flexible(true)
-            // Cells are trimmed in `Row::cell`: `Trim::All` builds a new
-            // record per row (an allocation and a copy per IMU sample).
-            .trim(::csv::Trim::Headers)
-            .comment(Some(b'#'))
-            .buffer_capacity(1 << 16)
-            .from_reader(input);
+        let mut rec = Recorder {
+            src: input,
+            seen: Vec::new(),
+        };
+        let (raw, pos) = {
+            let mut reader = csv_builder().from_reader(&mut rec);
+            let raw = reader
+                .byte_headers()
+                .map_err(|e| csv_error(path, e))?
+                .clone();
+            (raw, reader.position().clone())
+        };
+        Ok(CsvInput {
+            info: Info::of_header(&raw, path, stream)?,
+            records: Engine::Fast(Records::new(rec, pos.byte(), pos.line())),
+            size,
+        })
+    }
+
+    /// [`CsvInput::from_reader`] reading the data records with the csv
+    /// crate, as before the fast path: the tests' reference.
+    #[cfg(test)]
+    fn from_reader_csv_crate(
+        input: Box<dyn Read>,
+        size: u64,
+        path: &Path,
+        stream: &'static str,
+    ) -> Result<Self> {
+        let mut reader = csv_builder().from_reader(input);
         let raw = reader
             .byte_headers()
             .map_err(|e| csv_error(path, e))?
             .clone();
-        if raw.is_empty() || raw.iter().all(|h| h.is_empty()) {
-            return Err(Error::Empty { path: path.into() });
-        }
-        let mut headers: Vec<String> = Vec::with_capacity(raw.len());
-        for h in raw.iter() {
-            let h = String::from_utf8_lossy(h).into_owned();
-            if !h.is_empty() && headers.iter().any(|o| o.eq_ignore_ascii_case(&h)) {
-                return Err(Error::BadRow {
-                    path: path.into(),
-                    line: 1,
-                    message: format!("column `{h}` appears twice in the header"),
-                });
-            }
-            headers.push(h);
-        }
         Ok(CsvInput {
-            info: Info {
-                path: path.into(),
-                stream,
-                headers,
-            },
-            reader,
+            info: Info::of_header(&raw, path, stream)?,
+            records: Engine::Csv(Box::new(CsvRecords {
+                reader,
+                rec: ::csv::ByteRecord::new(),
+                cells: Vec::new(),
+            })),
             size,
         })
     }
@@ -212,10 +554,8 @@ impl CsvInput {
     /// time (`time_of` of a parsed row) does not go below `previous`; None
     /// at the end of the file. The one row step of [`CsvInput::rows`] and
     /// [`CsvStream`].
-    #[allow(clippy::too_many_arguments)]
     fn next_item<T>(
         &mut self,
-        rec: &mut ::csv::ByteRecord,
         skip_bad_rows: bool,
         parse: &mut impl FnMut(&Row) -> Result<T>,
         time_of: &impl Fn(&T) -> f64,
@@ -225,20 +565,22 @@ impl CsvInput {
     ) -> Result<Option<T>> {
         let info = &self.info;
         let n = info.headers.len();
-        while self
-            .reader
-            .read_byte_record(rec)
-            .map_err(|e| csv_error(&info.path, e))?
-        {
-            let line = rec.position().map(|p| p.line()).unwrap_or(0);
-            let result = if rec.len() != n {
+        while let Some(line) = self.records.next(&info.path)? {
+            let (data, cells) = self.records.record();
+            let result = if cells.len() != n {
                 Err(Error::BadRow {
                     path: info.path.clone(),
                     line,
-                    message: format!("{} fields, but the header has {n}", rec.len()),
+                    message: format!("{} fields, but the header has {n}", cells.len()),
                 })
             } else {
-                parse(&Row { rec, line, info }).and_then(|v| {
+                parse(&Row {
+                    data,
+                    cells,
+                    line,
+                    info,
+                })
+                .and_then(|v| {
                     let t = time_of(&v);
                     if t < *previous {
                         Err(Error::TimeBackwards {
@@ -283,10 +625,8 @@ impl CsvInput {
             bad: 0,
             first_bad: None,
         };
-        let mut rec = ::csv::ByteRecord::new();
         let mut previous = f64::NEG_INFINITY;
         while let Some(v) = self.next_item(
-            &mut rec,
             skip_bad_rows,
             &mut parse,
             &time_of,
@@ -328,7 +668,6 @@ pub struct CsvStream<T> {
     parse: Parser<T>,
     time_of: fn(&T) -> f64,
     skip: bool,
-    rec: ::csv::ByteRecord,
     previous: f64,
     /// Rows skipped (with `skip_bad_rows`).
     pub bad: u64,
@@ -348,7 +687,6 @@ impl<T: Copy> CsvStream<T> {
             parse,
             time_of,
             skip,
-            rec: ::csv::ByteRecord::new(),
             previous: f64::NEG_INFINITY,
             bad: 0,
             first_bad: None,
@@ -367,7 +705,6 @@ impl<T: Copy> CsvStream<T> {
             let last = self.previous;
             let had = self.count > 0 || self.peeked.is_some();
             let item = self.input.next_item(
-                &mut self.rec,
                 self.skip,
                 &mut self.parse,
                 &self.time_of,
@@ -526,7 +863,45 @@ pub fn open_gps_stream(dir: &Path, opts: &ReadOptions) -> Result<Option<CsvStrea
     )))
 }
 
+/// The csv reader configuration of every CSV file read.
+fn csv_builder() -> ::csv::ReaderBuilder {
+    let mut b = ::csv::ReaderBuilder::new();
+    b.has_headers(true)
+        .flexible(true)
+        // Cells are trimmed in `Row::cell`: `Trim::All` builds a new
+        // record per row (an allocation and a copy per IMU sample).
+        .trim(::csv::Trim::Headers)
+        .comment(Some(b'#'))
+        .buffer_capacity(BUFFER);
+    b
+}
+
 impl Info {
+    /// The header `raw` (as csv read and trimmed it) of file `path`;
+    /// an empty header or a name given twice is an error.
+    fn of_header(raw: &::csv::ByteRecord, path: &Path, stream: &'static str) -> Result<Info> {
+        if raw.is_empty() || raw.iter().all(|h| h.is_empty()) {
+            return Err(Error::Empty { path: path.into() });
+        }
+        let mut headers: Vec<String> = Vec::with_capacity(raw.len());
+        for h in raw.iter() {
+            let h = String::from_utf8_lossy(h).into_owned();
+            if !h.is_empty() && headers.iter().any(|o| o.eq_ignore_ascii_case(&h)) {
+                return Err(Error::BadRow {
+                    path: path.into(),
+                    line: 1,
+                    message: format!("column `{h}` appears twice in the header"),
+                });
+            }
+            headers.push(h);
+        }
+        Ok(Info {
+            path: path.into(),
+            stream,
+            headers,
+        })
+    }
+
     fn index(&self, name: &str) -> Option<usize> {
         self.headers
             .iter()
@@ -585,9 +960,10 @@ fn parse_decimal(b: &[u8]) -> Option<f64> {
     Some(if neg { -v } else { v })
 }
 
-/// One data row being parsed.
+/// One data row being parsed: cell `i` is `data[cells[i].0..cells[i].1]`.
 struct Row<'a> {
-    rec: &'a ::csv::ByteRecord,
+    data: &'a [u8],
+    cells: &'a [(usize, usize)],
     line: u64,
     info: &'a Info,
 }
@@ -604,7 +980,10 @@ impl Row<'_> {
 
     /// The cell of `col`, converted; None when the cell is empty.
     fn cell(&self, col: Col) -> Result<Option<f64>> {
-        let raw = self.rec.get(col.idx).unwrap_or(b"").trim_ascii();
+        let raw = match self.cells.get(col.idx) {
+            Some(&(a, b)) => self.data.get(a..b).unwrap_or(b"").trim_ascii(),
+            None => b"",
+        };
         if raw.is_empty() {
             return Ok(None);
         }
@@ -934,6 +1313,19 @@ pub fn read_log_dir(dir: &Path, opts: &ReadOptions) -> Result<Log> {
 /// names as the mapping gives them (`imu.csv`, ...); `dir` only names the
 /// log in messages. For fuzzing and tests; nothing touches the disk.
 pub fn read_log_from_bytes(dir: &Path, files: &[(&str, &[u8])], opts: &ReadOptions) -> Result<Log> {
+    read_log_from_bytes_with(dir, files, opts, CsvInput::from_reader)
+}
+
+/// A reader of CSV text: [`CsvInput::from_reader`] (or, in tests, its reference).
+type FromReader = fn(Box<dyn Read>, u64, &Path, &'static str) -> Result<CsvInput>;
+
+/// [`read_log_from_bytes`] opening the files with `from_reader`.
+fn read_log_from_bytes_with(
+    dir: &Path,
+    files: &[(&str, &[u8])],
+    opts: &ReadOptions,
+    from_reader: FromReader,
+) -> Result<Log> {
     let m = &opts.mapping;
     read_log_with(dir, opts, |name, required| {
         let file = m.file(name);
@@ -941,7 +1333,7 @@ pub fn read_log_from_bytes(dir: &Path, files: &[(&str, &[u8])], opts: &ReadOptio
         match files.iter().find(|(n, _)| *n == file) {
             Some((_, bytes)) => {
                 let owned: Box<dyn Read> = Box::new(std::io::Cursor::new(bytes.to_vec()));
-                CsvInput::from_reader(owned, bytes.len() as u64, &path, name).map(Some)
+                from_reader(owned, bytes.len() as u64, &path, name).map(Some)
             }
             None if required => Err(Error::MissingFile { path }),
             None => Ok(None),
@@ -1328,6 +1720,397 @@ mod tests {
                 (Some(a), Some(b)) => prop_assert_eq!(a.to_bits(), b.to_bits(), "{}", s),
                 (Some(a), None) => prop_assert!(false, "{} gave {} but std rejects it", s, a),
                 (None, _) => {}
+            }
+        }
+    }
+}
+
+/// The fast record path ([`Records`]) against the csv crate's reader it
+/// replaced ([`CsvRecords`]): same samples, same skipped rows, same error
+/// texts, whole-file and streamed, on generated CSV texts.
+#[cfg(test)]
+mod fast_path_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A reader giving at most `first` bytes on the first read and `k`
+    /// afterwards, so that records and the header straddle buffer refills.
+    /// `first` must exceed 3: csv-core strips a BOM only when its first
+    /// input holds more than the BOM (a file's first read does).
+    struct Chunked {
+        data: Vec<u8>,
+        at: usize,
+        first: usize,
+        k: usize,
+    }
+
+    impl Read for Chunked {
+        fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+            let max = if self.at == 0 { self.first } else { self.k };
+            let n = max.min(out.len()).min(self.data.len() - self.at);
+            out[..n].copy_from_slice(&self.data[self.at..self.at + n]);
+            self.at += n;
+            Ok(n)
+        }
+    }
+
+    /// How a test opens a CSV text.
+    #[derive(Debug, Clone, Copy)]
+    enum Open {
+        /// The csv crate reads the records (the reference).
+        Reference,
+        /// The fast path, the text given in reads of (first, k) bytes.
+        Fast(usize, usize),
+    }
+
+    fn input(text: &[u8], how: Open, stream: &'static str) -> Result<CsvInput> {
+        let path = Path::new("log/x.csv");
+        let size = text.len() as u64;
+        match how {
+            Open::Reference => CsvInput::from_reader_csv_crate(
+                Box::new(std::io::Cursor::new(text.to_vec())),
+                size,
+                path,
+                stream,
+            ),
+            Open::Fast(first, k) => CsvInput::from_reader(
+                Box::new(Chunked {
+                    data: text.to_vec(),
+                    at: 0,
+                    first,
+                    k,
+                }),
+                size,
+                path,
+                stream,
+            ),
+        }
+    }
+
+    fn show<T: std::fmt::Debug>(r: Result<Rows<T>>) -> String {
+        match r {
+            Ok(r) => format!("ok {:?} bad {} first {:?}", r.items, r.bad, r.first_bad),
+            Err(e) => format!("error {e}"),
+        }
+    }
+
+    /// Everything the whole-file reader of `stream` gives for `text`.
+    fn whole(stream: &'static str, text: &[u8], how: Open, skip: bool) -> String {
+        let m = Mapping::default();
+        let mut w = Vec::new();
+        let r = (|| -> Result<String> {
+            let inp = input(text, how, stream)?;
+            Ok(match stream {
+                stream::IMU => show(read_imu(inp, &m, skip)),
+                stream::WHEELS => match read_wheels(inp, &m, skip, &mut w) {
+                    Ok((u, r)) => format!("{u:?} {}", show(Ok(r))),
+                    Err(e) => show::<()>(Err(e)),
+                },
+                stream::STEERING => show(read_steering(inp, &m, skip, &mut w)),
+                stream::GPS => show(read_gps(inp, &m, skip)),
+                stream::ROAD => show(read_road(inp, &m, skip)),
+                _ => show(read_truth(inp, &m, skip)),
+            })
+        })();
+        match r {
+            Ok(s) => format!("{s} warnings {w:?}"),
+            Err(e) => format!("error {e}"),
+        }
+    }
+
+    fn drain<T: Copy + std::fmt::Debug>(mut s: CsvStream<T>) -> String {
+        let mut out = String::new();
+        loop {
+            match s.next() {
+                Ok(Some(v)) => {
+                    let _ = write!(out, "{v:?};");
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    let _ = write!(out, "error {e}");
+                    break;
+                }
+            }
+        }
+        let _ = write!(
+            out,
+            " bad {} dup {} count {} {:?}",
+            s.bad,
+            s.duplicates,
+            s.count,
+            s.bad_row_warning("x.csv")
+        );
+        out
+    }
+
+    /// Everything the streaming reader of `stream` gives for `text`.
+    fn streamed(stream: &'static str, text: &[u8], how: Open, skip: bool) -> String {
+        let m = Mapping::default();
+        let mut w = Vec::new();
+        let r = (|| -> Result<String> {
+            let inp = input(text, how, stream)?;
+            Ok(match stream {
+                stream::IMU => {
+                    let p = imu_parser(&inp, &m)?;
+                    drain(CsvStream::new(inp, Box::new(p), |s| s.t, skip))
+                }
+                stream::WHEELS => {
+                    let (u, p) = wheels_parser(&inp, &m, &mut w)?;
+                    format!("{u:?} {}", drain(CsvStream::new(inp, p, |s| s.t, skip)))
+                }
+                stream::STEERING => {
+                    let p = steering_parser(&inp, &m, &mut w)?;
+                    drain(CsvStream::new(inp, p, |s| s.t, skip))
+                }
+                stream::GPS => {
+                    let p = gps_parser(&inp, &m)?;
+                    drain(CsvStream::new(inp, Box::new(p), |s| s.t, skip))
+                }
+                stream::ROAD => {
+                    let p = road_parser(&inp, &m)?;
+                    drain(CsvStream::new(inp, Box::new(p), |s| s.t, skip))
+                }
+                _ => {
+                    let p = truth_parser(&inp, &m)?;
+                    drain(CsvStream::new(inp, Box::new(p), |s| s.t, skip))
+                }
+            })
+        })();
+        match r {
+            Ok(s) => format!("{s} warnings {w:?}"),
+            Err(e) => format!("error {e}"),
+        }
+    }
+
+    /// (stream, required columns, optional and unknown columns).
+    const STREAMS: [(&str, &[&str], &[&str]); 6] = [
+        (
+            stream::IMU,
+            &["t", "ay", "gz"],
+            &["ax", "az", "gx", "gy", "AX", "gz_deg", "extra"],
+        ),
+        (
+            stream::WHEELS,
+            &["t", "w_fl", "w_fr", "w_rl", "w_rr"],
+            &["v_fl", "v_fr", "v_rl", "v_rr", "x"],
+        ),
+        (
+            stream::STEERING,
+            &["t"],
+            &["d_fl", "d_fr", "d_rl", "d_rr", "sw", "sw_deg", "note"],
+        ),
+        (
+            stream::GPS,
+            &["t", "lat", "lon"],
+            &["alt", "course", "speed", "hacc", "lat_rad", "sats"],
+        ),
+        (stream::ROAD, &["t", "bank", "slope"], &["q"]),
+        (
+            stream::TRUTH,
+            &["t", "lat", "lon"],
+            &["alt", "vx", "vy", "yaw", "yaw_rate", "z"],
+        ),
+    ];
+
+    /// A cell: numbers in many spellings, and (weight `odd` against 70)
+    /// what csv and the parser treat specially.
+    fn cell(odd: u32) -> impl Strategy<Value = String> {
+        prop_oneof![
+            60 => (-99_999i64..99_999, 0usize..7).prop_map(|(v, d)| {
+                let s = format!("{:.*}", d, v as f64 / 10f64.powi(d as i32));
+                s
+            }),
+            10 => (0u64..u64::MAX, 0usize..25).prop_map(|(v, d)| format!("{v}.{:0>d$}", 7)),
+            odd => prop::sample::select(vec![
+                "", " ", "  1.5 ", "\t2", "1e3", "-2.5E-2", ".5", "5.", "-.25", "+7", "-0",
+                "0.1000000000000000055511151231257827", "abc", "NaN", "inf", "-inf", "1.2.3",
+                "0x10", "\"1.5\"", "\"1,5\"", "\"2\n\"", "\"\"", "\" 4 \"", "\"3\"\"\"",
+                "1\"2", "\"a\"b", "\u{feff}1", "#5", "1#", "95", "-200", "200", "-1", "\u{e9}",
+                "\"\r\n7\"", "\"#\"", "1,",
+            ])
+            .prop_map(String::from),
+        ]
+    }
+
+    /// What may come before a line: nothing, comments, empty lines.
+    fn before() -> impl Strategy<Value = &'static str> {
+        prop::sample::select(vec![
+            "",
+            "",
+            "",
+            "",
+            "",
+            "# c\n",
+            "#\"x,\"y\r\n",
+            "\n",
+            "\r\n",
+            "\r",
+            "#\n",
+            "  \n",
+            "#",
+        ])
+    }
+
+    fn eol() -> impl Strategy<Value = &'static str> {
+        prop::sample::select(vec!["\n", "\n", "\n", "\n", "\r\n", "\r", "\n\r"])
+    }
+
+    /// A CSV text for stream `STREAMS[which]`; `odd` weighs odd cells (see [`cell`]).
+    fn text(which: usize, odd: u32) -> impl Strategy<Value = String> {
+        let (_, req, opt) = STREAMS[which];
+        let header = (
+            prop::sample::subsequence(opt.to_vec(), 0..=opt.len()),
+            0u8..10,
+        )
+            .prop_flat_map(move |(extra, drop)| {
+                let mut names: Vec<&str> = req.to_vec();
+                if drop == 0 {
+                    names.remove(names.len() - 1);
+                }
+                names.extend(extra);
+                Just(names).prop_shuffle()
+            });
+        (
+            header,
+            prop::collection::vec(any::<u8>(), 16),
+            prop::collection::vec(
+                (
+                    prop::collection::vec(cell(odd), 12),
+                    0u8..40,
+                    before(),
+                    eol(),
+                    0usize..4,
+                ),
+                0..14,
+            ),
+            before(),
+            eol(),
+            any::<bool>(),
+            any::<bool>(),
+        )
+            .prop_map(move |(names, pads, rows, pre, heol, bom, last_eol)| {
+                let mut s = String::new();
+                if bom {
+                    s.push('\u{feff}');
+                }
+                s.push_str(pre);
+                let cells: Vec<String> = names
+                    .iter()
+                    .zip(&pads)
+                    .map(|(n, p)| match p % 8 {
+                        0 => format!(" {n} "),
+                        1 => n.to_uppercase(),
+                        2 => format!("\"{n}\""),
+                        _ => n.to_string(),
+                    })
+                    .collect();
+                s.push_str(&cells.join(","));
+                s.push_str(heol);
+                let ti = names.iter().position(|n| *n == "t");
+                let nrows = rows.len();
+                for (i, (mut cells, fault, pre, eol, tsp)) in rows.into_iter().enumerate() {
+                    cells.truncate(names.len());
+                    if let Some(ti) = ti {
+                        let t = if fault == 2 { i as f64 - 3.0 } else { i as f64 };
+                        cells[ti] = match (fault, tsp) {
+                            (3, _) => cells[ti].clone(),
+                            (4, _) if i > 0 => format!("{}", i - 1),
+                            (_, 0) => format!("{t}"),
+                            (_, 1) => format!("{:.6}", t / 100.0),
+                            (_, 2) => format!(" {:.3} ", t * 0.01),
+                            _ => format!("{:e}", t * 0.01),
+                        };
+                    }
+                    match fault {
+                        0 => {
+                            cells.pop();
+                        }
+                        1 => cells.push("1".into()),
+                        _ => {}
+                    }
+                    s.push_str(pre);
+                    s.push_str(&cells.join(","));
+                    if i + 1 < nrows || last_eol {
+                        s.push_str(eol);
+                    }
+                }
+                s
+            })
+    }
+
+    /// A stream, its text, and the read sizes of [`Open::Fast`].
+    fn case() -> impl Strategy<Value = (usize, String, usize, usize)> {
+        (0..STREAMS.len(), prop::sample::select(vec![1u32, 30]))
+            .prop_flat_map(|(w, odd)| (Just(w), text(w, odd), 1usize..80, 1usize..12))
+    }
+
+    /// The texts of a log directory (imu, wheels, steering, maybe gps).
+    fn log_texts() -> impl Strategy<Value = Vec<(&'static str, String)>> {
+        let odd = prop::sample::select(vec![1u32, 30]);
+        (odd, any::<bool>()).prop_flat_map(|(odd, gps)| {
+            let mut v = vec![
+                text(0, odd).prop_map(|t| ("imu.csv", t)).boxed(),
+                text(1, odd).prop_map(|t| ("wheels.csv", t)).boxed(),
+                text(2, odd).prop_map(|t| ("steering.csv", t)).boxed(),
+            ];
+            if gps {
+                v.push(text(3, odd).prop_map(|t| ("gps.csv", t)).boxed());
+            }
+            v
+        })
+    }
+
+    fn read_log_text(
+        files: &[(&'static str, String)],
+        skip: bool,
+        from_reader: FromReader,
+    ) -> String {
+        let files: Vec<(&str, &[u8])> = files.iter().map(|(n, t)| (*n, t.as_bytes())).collect();
+        let opts = ReadOptions {
+            skip_bad_rows: skip,
+            ..ReadOptions::default()
+        };
+        match read_log_from_bytes_with(Path::new("log"), &files, &opts, from_reader) {
+            Ok(log) => format!("{log:?}"),
+            Err(e) => format!("error {e}"),
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// One stream's file: the same result (or error text), strict and
+        /// skipping bad rows, whole-file and streamed, read in small chunks.
+        #[test]
+        fn fast_path_reads_as_the_csv_crate((which, text, first, k) in case()) {
+            let stream = STREAMS[which].0;
+            let bytes = text.as_bytes();
+            for skip in [false, true] {
+                let want = whole(stream, bytes, Open::Reference, skip);
+                let want_streamed = streamed(stream, bytes, Open::Reference, skip);
+                for fast in [Open::Fast(first.max(4), k), Open::Fast(1 << 20, 1 << 20)] {
+                    prop_assert_eq!(
+                        &whole(stream, bytes, fast, skip), &want,
+                        "whole, skip {}, {:?}", skip, fast
+                    );
+                    prop_assert_eq!(
+                        &streamed(stream, bytes, fast, skip), &want_streamed,
+                        "streamed, skip {}, {:?}", skip, fast
+                    );
+                }
+            }
+        }
+
+        /// A whole log directory read from memory: the same [`Log`] (or
+        /// error text), strict and skipping bad rows.
+        #[test]
+        fn fast_path_reads_logs_as_the_csv_crate(files in log_texts()) {
+            for skip in [false, true] {
+                prop_assert_eq!(
+                    read_log_text(&files, skip, CsvInput::from_reader),
+                    read_log_text(&files, skip, CsvInput::from_reader_csv_crate),
+                    "skip {}", skip
+                );
             }
         }
     }
