@@ -22,7 +22,7 @@
 //! [`Records`], which gives exactly what the csv crate's reader gives (the
 //! same cells, the same line numbers in errors) at a fraction of its cost:
 //! machine-written logs are plain `a,b,c` lines, whose cells are the bytes
-//! between the commas, found with `memchr` and parsed in place without
+//! between the commas, found in one pass and parsed in place without
 //! allocating; a record holding a `"` (quoted commas, line ends, quotes)
 //! goes to `csv_core`, the csv crate's own parser. A proptest compares
 //! both on generated texts. Every
@@ -193,13 +193,16 @@ struct Records {
     done: bool,
     /// 1 plus the number of `\n` bytes consumed (csv-core's `line()`).
     line: u64,
-    /// The parser of quoted records.
-    core: ::csv_core::Reader,
+    /// The parser of quoted records, made at the first one (building its
+    /// tables costs as much as reading a few thousand plain lines).
+    core: Option<::csv_core::Reader>,
     /// Field bytes of a record `core` parsed, and their end offsets.
     out: Vec<u8>,
     ends: Vec<usize>,
-    /// Cell ranges of the current record, into `buf` or (`in_out`) `out`.
+    /// Cell ranges of the current record, into `buf[rec_start..]` or
+    /// (`in_out`) into `out`.
     cells: Vec<(usize, usize)>,
+    rec_start: usize,
     in_out: bool,
 }
 
@@ -208,11 +211,6 @@ impl Records {
     /// which the first `byte` were the header; `line` is csv's line count
     /// after it.
     fn new(rec: Recorder, byte: u64, line: u64) -> Records {
-        let mut core = ::csv_core::ReaderBuilder::new().comment(Some(b'#')).build();
-        // A csv-core reader strips a UTF-8 BOM at the start of the first
-        // input it sees; csv did that on the header. An empty input only
-        // marks it as having read (it stays in the start-of-record state).
-        let _ = core.read_record(&[], &mut [], &mut []);
         let end = rec.seen.len();
         Records {
             src: rec.src,
@@ -222,10 +220,11 @@ impl Records {
             eof: false,
             done: false,
             line,
-            core,
+            core: None,
             out: vec![0; 1024],
             ends: vec![0; 32],
             cells: Vec::with_capacity(16),
+            rec_start: 0,
             in_out: false,
         }
     }
@@ -283,7 +282,8 @@ impl Records {
                 b'#' => {
                     self.pos += 1;
                     loop {
-                        if let Some(i) = memchr::memchr(b'\n', &self.buf[self.pos..self.end]) {
+                        let rest = &self.buf[self.pos..self.end];
+                        if let Some(i) = rest.iter().position(|&c| c == b'\n') {
                             self.pos += i + 1;
                             self.line += 1;
                             break;
@@ -295,6 +295,7 @@ impl Records {
                             self.done = true;
                             self.cells.clear();
                             self.cells.push((0, 0));
+                            self.rec_start = self.pos;
                             self.in_out = false;
                             return Ok(Some(line));
                         }
@@ -304,62 +305,81 @@ impl Records {
             }
         }
         // The record: to the first line end, unless a quote comes first.
-        let mut scan = self.pos;
+        // One pass finds the commas and the end; every byte that matters
+        // (`,` `\n` `\r` `"`) is below 45 (`-`), which digits, `.`, `-`
+        // and letters are not, so eight bytes at a time are tested for
+        // such a byte and only those are looked at.
+        self.cells.clear();
+        let (mut s, mut i) = (0, 0); // cell start and scan offset, from `pos`
         loop {
-            match memchr::memchr3(b'\n', b'\r', b'"', &self.buf[scan..self.end]) {
-                Some(i) => {
-                    let t = scan + i;
-                    let term = self.buf[t];
-                    if term == b'"' {
-                        if !self.quoted()? {
-                            return Ok(None);
+            let bytes = &self.buf[self.pos..self.end];
+            while i < bytes.len() {
+                let w = match bytes[i..].first_chunk::<8>() {
+                    Some(w) => *w,
+                    None => {
+                        // The end of the buffer: padded with bytes ≥ 45.
+                        let mut w = [0xff; 8];
+                        w[..bytes.len() - i].copy_from_slice(&bytes[i..]);
+                        w
+                    }
+                };
+                let mut low = below_45(u64::from_le_bytes(w));
+                while low != 0 {
+                    let j = i + (low.trailing_zeros() / 8) as usize;
+                    low &= low - 1;
+                    let c = bytes[j];
+                    match c {
+                        b',' => {
+                            self.cells.push((s, j));
+                            s = j + 1;
                         }
-                    } else {
-                        self.split(t);
-                        self.pos = t + 1;
-                        self.line += u64::from(term == b'\n');
+                        b'\n' | b'\r' => {
+                            self.cells.push((s, j));
+                            self.rec_start = self.pos;
+                            self.in_out = false;
+                            self.pos += j + 1;
+                            self.line += u64::from(c == b'\n');
+                            return Ok(Some(line));
+                        }
+                        b'"' => return Ok(self.quoted()?.then_some(line)),
+                        _ => {}
                     }
-                    return Ok(Some(line));
                 }
-                None => {
-                    let searched = self.end - self.pos;
-                    if !self.fill()? {
-                        // The last record, without a line end.
-                        self.split(self.end);
-                        self.pos = self.end;
-                        return Ok(Some(line));
-                    }
-                    scan = self.pos + searched;
-                }
+                i += 8;
+            }
+            i = bytes.len();
+            if !self.fill()? {
+                // The last record, without a line end.
+                self.cells.push((s, i));
+                self.rec_start = self.pos;
+                self.in_out = false;
+                self.pos = self.end;
+                return Ok(Some(line));
             }
         }
-    }
-
-    /// Cells of the unquoted record `buf[pos..t]`: the bytes between commas.
-    fn split(&mut self, t: usize) {
-        let a = self.pos;
-        self.cells.clear();
-        let mut s = a;
-        for i in memchr::memchr_iter(b',', &self.buf[a..t]) {
-            self.cells.push((s, a + i));
-            s = a + i + 1;
-        }
-        self.cells.push((s, t));
-        self.in_out = false;
     }
 
     /// Reads the record starting at `pos` with csv-core (it holds a `"`);
     /// false if csv-core found no record (not reached: the record has a byte).
     fn quoted(&mut self) -> std::io::Result<bool> {
         use ::csv_core::ReadRecordResult as R;
-        self.core.set_line(self.line);
+        let mut core = self.core.take().unwrap_or_else(|| {
+            let mut core = ::csv_core::ReaderBuilder::new().comment(Some(b'#')).build();
+            // A csv-core reader strips a UTF-8 BOM at the start of the
+            // first input it sees; csv did that on the header. An empty
+            // input only marks it as having read (it stays at the start
+            // of a record).
+            let _ = core.read_record(&[], &mut [], &mut []);
+            core
+        });
+        core.set_line(self.line);
         let (mut nout, mut nend) = (0, 0);
         loop {
             if self.pos == self.end {
                 // Nothing more to read: csv-core takes the empty input as the end.
                 self.fill()?;
             }
-            let (res, nin, o, e) = self.core.read_record(
+            let (res, nin, o, e) = core.read_record(
                 &self.buf[self.pos..self.end],
                 &mut self.out[nout..],
                 &mut self.ends[nend..],
@@ -384,7 +404,8 @@ impl Records {
                 }
             }
         }
-        self.line = self.core.line();
+        self.line = core.line();
+        self.core = Some(core);
         self.cells.clear();
         let mut s = 0;
         for &e in &self.ends[..nend] {
@@ -397,7 +418,11 @@ impl Records {
 
     /// The bytes and cell ranges of the current record.
     fn record(&self) -> (&[u8], &[(usize, usize)]) {
-        let data = if self.in_out { &self.out } else { &self.buf };
+        let data = if self.in_out {
+            &self.out[..]
+        } else {
+            &self.buf[self.rec_start..]
+        };
         (data, &self.cells)
     }
 }
@@ -909,6 +934,16 @@ impl Info {
     }
 }
 
+/// The bytes of `w` (eight bytes, the first in the low bits) below 45:
+/// their high bits set, every other bit clear. Exact per byte: `(b & 0x7f)
+/// + 83` never carries into the next byte and reaches 128 exactly when
+/// `b & 0x7f` ≥ 45; or-ing `w` excludes the bytes ≥ 128.
+fn below_45(w: u64) -> u64 {
+    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    !(((w & LOW7) + 0x5353_5353_5353_5353) | w) & HIGH
+}
+
 /// Powers of ten that are exact in an f64 (10²² < 2⁵³·2²²).
 const EXACT_POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
@@ -924,40 +959,112 @@ const EXACT_POW10: [f64; 23] = [
 /// words the error. A third of the forward run's CSV time went to UTF-8
 /// checks and the general parser before.
 fn parse_decimal(b: &[u8]) -> Option<f64> {
-    let (neg, digits) = match b.first()? {
-        b'-' => (true, &b[1..]),
-        b'+' => (false, &b[1..]),
-        _ => (false, b),
+    parse_decimal_in(b, b.len())
+}
+
+/// m ≥ 10¹⁵ exactly when the digits read into m hold more than 15
+/// significant ones (leading zeros add nothing to m).
+const LIMIT: u64 = 1_000_000_000_000_000;
+
+/// 10^k as integers, k = 0..=8.
+const POW10_U64: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
+
+/// [`parse_decimal`] of the cell `b[..n]`; `b` may go on past the cell
+/// (the rest of the record), which lets the digits be read eight bytes at
+/// a time; bytes past `n` never count.
+#[inline]
+fn parse_decimal_in(b: &[u8], n: usize) -> Option<f64> {
+    let n = n.min(b.len());
+    let start = match *b.get(..n)?.first()? {
+        b'-' | b'+' => 1,
+        _ => 0,
     };
     let mut m: u64 = 0;
-    let mut significant = 0usize;
-    let mut any_digit = false;
-    let mut frac: Option<usize> = None;
-    for &c in digits {
-        match c {
-            b'0'..=b'9' => {
-                any_digit = true;
-                if m != 0 || c != b'0' {
-                    significant += 1;
-                    if significant > 15 {
-                        return None;
-                    }
-                }
-                m = m * 10 + u64::from(c - b'0');
-                if let Some(f) = frac.as_mut() {
-                    *f += 1;
-                }
-            }
-            b'.' if frac.is_none() => frac = Some(0),
-            _ => return None,
-        }
+    let mut i = digit_run(b, start, n, &mut m)?;
+    let int_digits = i - start;
+    let mut k = 0;
+    if i < n && b[i] == b'.' {
+        let frac = i + 1;
+        i = digit_run(b, frac, n, &mut m)?;
+        k = i - frac;
     }
-    let k = frac.unwrap_or(0);
-    if !any_digit || k >= EXACT_POW10.len() {
+    if i != n || int_digits + k == 0 {
         return None;
     }
-    let v = m as f64 / EXACT_POW10[k];
-    Some(if neg { -v } else { v })
+    let v = m as f64 / *EXACT_POW10.get(k)?;
+    Some(if b[0] == b'-' { -v } else { v })
+}
+
+/// Reads the ASCII digits of `b[i..n]` from `i` up to the first other
+/// byte into `m` (m·10 + digit for each); the index after them, or None
+/// once m reaches [`LIMIT`] (more than 15 significant digits). Eight bytes
+/// are tested and added at a time where `b` holds them.
+#[inline(always)]
+fn digit_run(b: &[u8], mut i: usize, n: usize, m: &mut u64) -> Option<usize> {
+    while i < n {
+        let Some(w) = b.get(i..).and_then(|r| r.first_chunk::<8>()) else {
+            // Fewer than eight bytes left in `b`: one at a time.
+            while i < n {
+                let d = b[i].wrapping_sub(b'0');
+                if d > 9 {
+                    break;
+                }
+                *m = *m * 10 + u64::from(d);
+                if *m >= LIMIT {
+                    return None;
+                }
+                i += 1;
+            }
+            return Some(i);
+        };
+        // Byte values minus '0'; a digit byte is then 0..=9 (no borrow
+        // reaches it from the digits before it).
+        let v = u64::from_le_bytes(*w).wrapping_sub(0x3030_3030_3030_3030);
+        // High bit set in the first byte > 9 (and maybe in later ones).
+        let other = (v | v.wrapping_add(0x7676_7676_7676_7676)) & 0x8080_8080_8080_8080;
+        let run = ((other.trailing_zeros() / 8) as usize).min(n - i);
+        if run == 0 {
+            return Some(i);
+        }
+        // The `run` digits moved to the top; the zero bytes below are
+        // leading zeros.
+        let digits = v << (64 - 8 * run);
+        *m = m
+            .checked_mul(POW10_U64[run])?
+            .checked_add(eight_digits(digits))?;
+        if *m >= LIMIT {
+            return None;
+        }
+        i += run;
+        if run < 8 {
+            break;
+        }
+    }
+    Some(i)
+}
+
+/// The number written by eight digit values 0..=9 in the bytes of `v`,
+/// the most significant in the low byte (the SWAR step of simdjson and
+/// fast-float: pairs, then quadruples, then all eight).
+#[inline(always)]
+fn eight_digits(v: u64) -> u64 {
+    const MASK: u64 = 0x0000_00ff_0000_00ff;
+    const MUL1: u64 = 0x000f_4240_0000_0064; // 10⁶ << 32 | 100
+    const MUL2: u64 = 0x0000_2710_0000_0001; // 10⁴ << 32 | 1
+    let v = v * 10 + (v >> 8);
+    let v1 = (v & MASK).wrapping_mul(MUL1);
+    let v2 = ((v >> 16) & MASK).wrapping_mul(MUL2);
+    u64::from((v1.wrapping_add(v2) >> 32) as u32)
 }
 
 /// One data row being parsed: cell `i` is `data[cells[i].0..cells[i].1]`.
@@ -979,11 +1086,25 @@ impl Row<'_> {
     }
 
     /// The cell of `col`, converted; None when the cell is empty.
+    #[inline]
     fn cell(&self, col: Col) -> Result<Option<f64>> {
-        let raw = match self.cells.get(col.idx) {
-            Some(&(a, b)) => self.data.get(a..b).unwrap_or(b"").trim_ascii(),
-            None => b"",
+        // The cell and the rest of the record after it.
+        let (rest, n) = match self.cells.get(col.idx) {
+            Some(&(a, b)) => (self.data.get(a..).unwrap_or(b""), b.saturating_sub(a)),
+            None => (&b""[..], 0),
         };
+        // A cell the fast path takes has no spaces to trim.
+        match parse_decimal_in(rest, n) {
+            Some(v) => Ok(Some(v * col.scale + col.offset)),
+            None => self.cell_slow(col, rest.get(..n).unwrap_or(b"")),
+        }
+    }
+
+    /// [`Row::cell`] of a cell with spaces, empty, or not a plain decimal.
+    #[cold]
+    #[inline(never)]
+    fn cell_slow(&self, col: Col, raw: &[u8]) -> Result<Option<f64>> {
+        let raw = raw.trim_ascii();
         if raw.is_empty() {
             return Ok(None);
         }
@@ -1005,12 +1126,14 @@ impl Row<'_> {
     }
 
     /// A required cell.
+    #[inline]
     fn get(&self, col: Col) -> Result<f64> {
         self.cell(col)?
             .ok_or_else(|| self.bad(col, "empty cell".into()))
     }
 
     /// An optional cell: None when the column is absent or the cell empty.
+    #[inline]
     fn opt(&self, col: Option<Col>) -> Result<Option<f64>> {
         col.map_or(Ok(None), |c| self.cell(c))
     }
@@ -1649,7 +1772,7 @@ pub fn write_log_dir(log: &Log, dir: &Path, force: bool) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::parse_decimal;
+    use super::{parse_decimal, parse_decimal_in};
     use proptest::prelude::*;
 
     /// The reference is the standard library's correctly rounded parser.
@@ -1721,6 +1844,27 @@ mod tests {
                 (Some(a), None) => prop_assert!(false, "{} gave {} but std rejects it", s, a),
                 (None, _) => {}
             }
+        }
+
+        /// The bytes after a cell (read eight at a time with it) never
+        /// change what the fast path gives for the cell.
+        #[test]
+        fn fast_path_ignores_what_follows_the_cell(
+            sign in prop::sample::select(vec!["", "-", "+"]),
+            int in "[0-9]{0,18}",
+            frac in prop::option::of("[0-9]{0,24}"),
+            tail in "[0-9.,+-]{0,12}",
+        ) {
+            let s = match &frac {
+                Some(f) => format!("{sign}{int}.{f}"),
+                None => format!("{sign}{int}"),
+            };
+            let full = format!("{s}{tail}");
+            prop_assert_eq!(
+                parse_decimal_in(full.as_bytes(), s.len()).map(f64::to_bits),
+                parse_decimal(s.as_bytes()).map(f64::to_bits),
+                "{} then {}", s, tail
+            );
         }
     }
 }
