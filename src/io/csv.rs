@@ -958,113 +958,81 @@ const EXACT_POW10: [f64; 23] = [
 /// `inf`, bad text): the caller then takes the standard parser, which also
 /// words the error. A third of the forward run's CSV time went to UTF-8
 /// checks and the general parser before.
+#[inline(always)]
 fn parse_decimal(b: &[u8]) -> Option<f64> {
-    parse_decimal_in(b, b.len())
-}
-
-/// m ≥ 10¹⁵ exactly when the digits read into m hold more than 15
-/// significant ones (leading zeros add nothing to m).
-const LIMIT: u64 = 1_000_000_000_000_000;
-
-/// 10^k as integers, k = 0..=8.
-const POW10_U64: [u64; 9] = [
-    1,
-    10,
-    100,
-    1_000,
-    10_000,
-    100_000,
-    1_000_000,
-    10_000_000,
-    100_000_000,
-];
-
-/// [`parse_decimal`] of the cell `b[..n]`; `b` may go on past the cell
-/// (the rest of the record), which lets the digits be read eight bytes at
-/// a time; bytes past `n` never count.
-#[inline]
-fn parse_decimal_in(b: &[u8], n: usize) -> Option<f64> {
-    let n = n.min(b.len());
-    let start = match *b.get(..n)?.first()? {
-        b'-' | b'+' => 1,
-        _ => 0,
+    let (neg, digits) = match b.first()? {
+        b'-' => (true, &b[1..]),
+        b'+' => (false, &b[1..]),
+        _ => (false, b),
     };
+    // No overflow check per digit: up to 19 digits cannot overflow (10¹⁹
+    // < 2⁶⁴); longer ones (leading zeros can make them valid) take the
+    // careful loop below.
     let mut m: u64 = 0;
-    let mut i = digit_run(b, start, n, &mut m)?;
-    let int_digits = i - start;
+    let mut i = 0;
+    while let Some(&c) = digits.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
+    }
+    let int_digits = i;
     let mut k = 0;
-    if i < n && b[i] == b'.' {
-        let frac = i + 1;
-        i = digit_run(b, frac, n, &mut m)?;
+    if digits.get(i) == Some(&b'.') {
+        i += 1;
+        let frac = i;
+        while let Some(&c) = digits.get(i) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+            i += 1;
+        }
         k = i - frac;
     }
-    if i != n || int_digits + k == 0 {
+    if i != digits.len() || int_digits + k == 0 {
+        return None;
+    }
+    if int_digits + k > 19 {
+        return parse_decimal_long(neg, digits);
+    }
+    // m ≥ 10¹⁵ exactly when there are more than 15 significant digits.
+    if m >= 1_000_000_000_000_000 {
         return None;
     }
     let v = m as f64 / *EXACT_POW10.get(k)?;
-    Some(if b[0] == b'-' { -v } else { v })
+    Some(if neg { -v } else { v })
 }
 
-/// Reads the ASCII digits of `b[i..n]` from `i` up to the first other
-/// byte into `m` (m·10 + digit for each); the index after them, or None
-/// once m reaches [`LIMIT`] (more than 15 significant digits). Eight bytes
-/// are tested and added at a time where `b` holds them.
-#[inline(always)]
-fn digit_run(b: &[u8], mut i: usize, n: usize, m: &mut u64) -> Option<usize> {
-    while i < n {
-        let Some(w) = b.get(i..).and_then(|r| r.first_chunk::<8>()) else {
-            // Fewer than eight bytes left in `b`: one at a time.
-            while i < n {
-                let d = b[i].wrapping_sub(b'0');
-                if d > 9 {
-                    break;
-                }
-                *m = *m * 10 + u64::from(d);
-                if *m >= LIMIT {
-                    return None;
-                }
-                i += 1;
+/// [`parse_decimal`] of well-formed `digits[.digits]` with more than 19
+/// digits: counts significant digits as it goes, so m cannot overflow.
+#[cold]
+#[inline(never)]
+fn parse_decimal_long(neg: bool, digits: &[u8]) -> Option<f64> {
+    let mut m: u64 = 0;
+    let mut significant = 0usize;
+    let mut frac: Option<usize> = None;
+    for &c in digits {
+        if c == b'.' {
+            frac = Some(0);
+            continue;
+        }
+        if m != 0 || c != b'0' {
+            significant += 1;
+            if significant > 15 {
+                return None;
             }
-            return Some(i);
-        };
-        // Byte values minus '0'; a digit byte is then 0..=9 (no borrow
-        // reaches it from the digits before it).
-        let v = u64::from_le_bytes(*w).wrapping_sub(0x3030_3030_3030_3030);
-        // High bit set in the first byte > 9 (and maybe in later ones).
-        let other = (v | v.wrapping_add(0x7676_7676_7676_7676)) & 0x8080_8080_8080_8080;
-        let run = ((other.trailing_zeros() / 8) as usize).min(n - i);
-        if run == 0 {
-            return Some(i);
         }
-        // The `run` digits moved to the top; the zero bytes below are
-        // leading zeros.
-        let digits = v << (64 - 8 * run);
-        *m = m
-            .checked_mul(POW10_U64[run])?
-            .checked_add(eight_digits(digits))?;
-        if *m >= LIMIT {
-            return None;
-        }
-        i += run;
-        if run < 8 {
-            break;
+        m = m * 10 + u64::from(c - b'0');
+        if let Some(f) = frac.as_mut() {
+            *f += 1;
         }
     }
-    Some(i)
-}
-
-/// The number written by eight digit values 0..=9 in the bytes of `v`,
-/// the most significant in the low byte (the SWAR step of simdjson and
-/// fast-float: pairs, then quadruples, then all eight).
-#[inline(always)]
-fn eight_digits(v: u64) -> u64 {
-    const MASK: u64 = 0x0000_00ff_0000_00ff;
-    const MUL1: u64 = 0x000f_4240_0000_0064; // 10⁶ << 32 | 100
-    const MUL2: u64 = 0x0000_2710_0000_0001; // 10⁴ << 32 | 1
-    let v = v * 10 + (v >> 8);
-    let v1 = (v & MASK).wrapping_mul(MUL1);
-    let v2 = ((v >> 16) & MASK).wrapping_mul(MUL2);
-    u64::from((v1.wrapping_add(v2) >> 32) as u32)
+    let v = m as f64 / *EXACT_POW10.get(frac.unwrap_or(0))?;
+    Some(if neg { -v } else { v })
 }
 
 /// One data row being parsed: cell `i` is `data[cells[i].0..cells[i].1]`.
@@ -1085,25 +1053,26 @@ impl Row<'_> {
         }
     }
 
-    /// The cell of `col`, converted; None when the cell is empty.
-    #[inline]
-    fn cell(&self, col: Col) -> Result<Option<f64>> {
-        // The cell and the rest of the record after it.
-        let (rest, n) = match self.cells.get(col.idx) {
-            Some(&(a, b)) => (self.data.get(a..).unwrap_or(b""), b.saturating_sub(a)),
-            None => (&b""[..], 0),
-        };
-        // A cell the fast path takes has no spaces to trim.
-        match parse_decimal_in(rest, n) {
-            Some(v) => Ok(Some(v * col.scale + col.offset)),
-            None => self.cell_slow(col, rest.get(..n).unwrap_or(b"")),
-        }
+    /// The cell of `col` converted, if it is a plain decimal that
+    /// [`parse_decimal`] takes (so it has no spaces to trim); None sends
+    /// it to [`Row::cell_slow`]. Inlined into every parser: the
+    /// `Result`s of the other paths cost more than the parsing.
+    #[inline(always)]
+    fn fast(&self, col: Col) -> Option<f64> {
+        let &(a, b) = self.cells.get(col.idx)?;
+        let v = parse_decimal(self.data.get(a..b)?)?;
+        Some(v * col.scale + col.offset)
     }
 
-    /// [`Row::cell`] of a cell with spaces, empty, or not a plain decimal.
+    /// The cell of `col` when [`Row::fast`] declines it (spaces, empty,
+    /// not a plain decimal), converted; None when the cell is empty.
     #[cold]
     #[inline(never)]
-    fn cell_slow(&self, col: Col, raw: &[u8]) -> Result<Option<f64>> {
+    fn cell_slow(&self, col: Col) -> Result<Option<f64>> {
+        let raw = match self.cells.get(col.idx) {
+            Some(&(a, b)) => self.data.get(a..b).unwrap_or(b""),
+            None => b"",
+        };
         let raw = raw.trim_ascii();
         if raw.is_empty() {
             return Ok(None);
@@ -1126,16 +1095,32 @@ impl Row<'_> {
     }
 
     /// A required cell.
-    #[inline]
+    #[inline(always)]
     fn get(&self, col: Col) -> Result<f64> {
-        self.cell(col)?
+        match self.fast(col) {
+            Some(v) => Ok(v),
+            None => self.get_slow(col),
+        }
+    }
+
+    /// [`Row::get`] off the fast path.
+    #[cold]
+    #[inline(never)]
+    fn get_slow(&self, col: Col) -> Result<f64> {
+        self.cell_slow(col)?
             .ok_or_else(|| self.bad(col, "empty cell".into()))
     }
 
     /// An optional cell: None when the column is absent or the cell empty.
-    #[inline]
+    #[inline(always)]
     fn opt(&self, col: Option<Col>) -> Result<Option<f64>> {
-        col.map_or(Ok(None), |c| self.cell(c))
+        match col {
+            None => Ok(None),
+            Some(c) => match self.fast(c) {
+                Some(v) => Ok(Some(v)),
+                None => self.cell_slow(c),
+            },
+        }
     }
 
     /// A required cell whose value must lie in `[lo, hi]`.
@@ -1772,7 +1757,7 @@ pub fn write_log_dir(log: &Log, dir: &Path, force: bool) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::{parse_decimal, parse_decimal_in};
+    use super::parse_decimal;
     use proptest::prelude::*;
 
     /// The reference is the standard library's correctly rounded parser.
@@ -1846,25 +1831,25 @@ mod tests {
             }
         }
 
-        /// The bytes after a cell (read eight at a time with it) never
-        /// change what the fast path gives for the cell.
+        /// Leading zeros (more than 19 digits in all take the careful
+        /// loop): the same as the standard parser, and taken up to 15
+        /// significant digits and 22 decimals.
         #[test]
-        fn fast_path_ignores_what_follows_the_cell(
-            sign in prop::sample::select(vec!["", "-", "+"]),
-            int in "[0-9]{0,18}",
-            frac in prop::option::of("[0-9]{0,24}"),
-            tail in "[0-9.,+-]{0,12}",
+        fn fast_path_with_leading_zeros(
+            sign in prop::sample::select(vec!["", "-"]),
+            lead in "0{0,22}",
+            int in "[1-9]?[0-9]{0,3}",
+            frac_lead in "0{0,22}",
+            frac in "[1-9]?[0-9]{0,4}",
         ) {
-            let s = match &frac {
-                Some(f) => format!("{sign}{int}.{f}"),
-                None => format!("{sign}{int}"),
-            };
-            let full = format!("{s}{tail}");
-            prop_assert_eq!(
-                parse_decimal_in(full.as_bytes(), s.len()).map(f64::to_bits),
-                parse_decimal(s.as_bytes()).map(f64::to_bits),
-                "{} then {}", s, tail
-            );
+            let s = format!("{sign}{lead}{int}.{frac_lead}{frac}");
+            let k = frac_lead.len() + frac.len();
+            let significant = format!("{int}{frac_lead}{frac}").trim_start_matches('0').len();
+            match (parse_decimal(s.as_bytes()), std_parse(&s)) {
+                (Some(a), Some(b)) => prop_assert_eq!(a.to_bits(), b.to_bits(), "{}", s),
+                (Some(a), None) => prop_assert!(false, "{} gave {} but std rejects it", s, a),
+                (None, _) => prop_assert!(k > 22 || significant > 15, "{} not taken", s),
+            }
         }
     }
 }
