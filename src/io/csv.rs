@@ -18,14 +18,19 @@
 //! says so); `road.csv` and `truth.csv` are optional. A file that exists
 //! must have data rows.
 //!
-//! The header is read by the csv crate. Data records are read by
-//! [`Records`], which gives exactly what the csv crate's reader gives (the
-//! same cells, the same line numbers in errors) at a fraction of its cost:
-//! machine-written logs are plain `a,b,c` lines, whose cells are the bytes
-//! between the commas, found in one pass and parsed in place without
-//! allocating; a record holding a `"` (quoted commas, line ends, quotes)
-//! goes to `csv_core`, the csv crate's own parser. A proptest compares
-//! both on generated texts. Every
+//! Reading gives exactly what the csv crate's reader gives, at a fraction
+//! of its cost (a forward run spent ~13 % of its instructions in it). The
+//! header is read by the csv crate; the data records by `Records`: a
+//! plain line (no `"`) is split at its commas, tested eight bytes at a
+//! time, and its cells are parsed in place without allocating
+//! (`parse_decimal`, Clinger's fast path, else `str::parse`); a record
+//! holding a `"` goes to `csv_core`, the csv crate's own parser, so quoted
+//! commas, line ends and doubled quotes read as csv reads them. Comment
+//! and empty lines, `\r\n` and lone `\r` are dropped as csv-core drops
+//! them, and line numbers are csv's (1 plus the `\n`s up to the end of the
+//! previous record: comment and empty lines before a row, and the `\n` of
+//! a `\r\n`, do not count in its line). A proptest in this file compares
+//! both readers on generated texts, whole-file and streamed. Every
 //! problem is an [`Error`] naming the file, the line and the column: a
 //! missing file or column, a cell that is empty (required column), not a
 //! number, NaN or infinite, or out of range (latitude, longitude,
