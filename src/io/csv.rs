@@ -18,8 +18,8 @@
 //! says so); `road.csv` and `truth.csv` are optional. A file that exists
 //! must have data rows.
 //!
-//! Reading gives exactly what the csv crate's reader gives, at a fraction
-//! of its cost (a forward run spent ~13 % of its instructions in it). The
+//! Reading gives exactly what the csv crate's reader gives, for about half
+//! its instructions (a forward run spent ~13 % of all in it). The
 //! header is read by the csv crate; the data records by `Records`: a
 //! plain line (no `"`) is split at its commas, tested eight bytes at a
 //! time, and its cells are parsed in place without allocating
