@@ -975,27 +975,13 @@ fn parse_decimal(b: &[u8]) -> Option<f64> {
     // careful loop below.
     let mut m: u64 = 0;
     let mut i = 0;
-    while let Some(&c) = digits.get(i) {
-        let d = c.wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        m = m.wrapping_mul(10).wrapping_add(u64::from(d));
-        i += 1;
-    }
+    digit_run(digits, &mut i, &mut m);
     let int_digits = i;
     let mut k = 0;
     if digits.get(i) == Some(&b'.') {
         i += 1;
         let frac = i;
-        while let Some(&c) = digits.get(i) {
-            let d = c.wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            m = m.wrapping_mul(10).wrapping_add(u64::from(d));
-            i += 1;
-        }
+        digit_run(digits, &mut i, &mut m);
         k = i - frac;
     }
     if i != digits.len() || int_digits + k == 0 {
@@ -1010,6 +996,20 @@ fn parse_decimal(b: &[u8]) -> Option<f64> {
     }
     let v = m as f64 / *EXACT_POW10.get(k)?;
     Some(if neg { -v } else { v })
+}
+
+/// Appends the decimal digits of `b` from `*i` on to `m` (m ← 10 m + d,
+/// wrapping), stopping at the first non-digit; `*i` ends there.
+#[inline(always)]
+fn digit_run(b: &[u8], i: &mut usize, m: &mut u64) {
+    while let Some(&c) = b.get(*i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        *m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+        *i += 1;
+    }
 }
 
 /// [`parse_decimal`] of well-formed `digits[.digits]` with more than 19
