@@ -211,7 +211,7 @@ impl DoubleTrack {
     /// the C library's, see `model::slip`). Together: 516 → 247
     /// instructions per call (callgrind, 1 h forward run), the forward run
     /// 13 % fewer instructions.
-    #[inline]
+    #[inline(always)]
     pub fn lateral_derivatives_trig(
         &self,
         vx: f64,
