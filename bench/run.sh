@@ -19,7 +19,13 @@
 #   4. a batch of N small logs (slalom, 41 s, seeds 1..N) with --jobs 1 and
 #      --jobs 2: wall time ratio.
 #
-# Usage: bench/run.sh [--no-10h] [--no-batch] [--no-perf] [--batch N]
+# Every row is the best (least CPU time) of REPEAT runs (default 3).
+#
+# With --filterpy, also runs bench/filterpy_pipeline.py --compare on the
+# 1-hour log (≈ 5 min; needs `pip install filterpy numpy`): the same forward
+# pipeline in FilterPy, the speed ratio and the largest differences.
+#
+# Usage: bench/run.sh [--no-10h] [--no-batch] [--no-perf] [--batch N] [--repeat K] [--filterpy]
 # Env:   RCV_EST (binary; default target/release/rcv-est, built if missing),
 #        BENCH_DIR (work folder; default $TMPDIR/rcv-est-bench; logs are kept
 #        there between runs and regenerated only when missing).
@@ -30,13 +36,15 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${RCV_EST:-$ROOT/target/release/rcv-est}
 WORK=${BENCH_DIR:-${TMPDIR:-/tmp}/rcv-est-bench}
-LONG=1 BATCH=1 PERF=1 BATCH_N=200
+LONG=1 BATCH=1 PERF=1 BATCH_N=200 REPEAT=3 FILTERPY=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-10h) LONG=0 ;;
     --no-batch) BATCH=0 ;;
     --no-perf) PERF=0 ;;
     --batch) shift; BATCH_N=$1 ;;
+    --repeat) shift; REPEAT=$1 ;;
+    --filterpy) FILTERPY=1 ;;
     -h|--help) sed -n '2,30p' "$0"; exit 0 ;;
     *) echo "bench/run.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -55,15 +63,25 @@ RES="$WORK/results.md"
 : >"$RES"
 say() { echo "$@" | tee -a "$RES"; }
 
-# measure NAME STEPS CMD...: runs CMD under GNU time, appends a table row.
+# measure NAME STEPS CMD...: runs CMD under GNU time REPEAT times, appends
+# a table row for the run with the least CPU time (the VM's steal time makes
+# single runs vary by up to 1.5x; the least is the closest to what the
+# program itself costs). $WORK/time.txt keeps that run's numbers.
 measure() {
   local name=$1 steps=$2
   shift 2
-  local tf="$WORK/time.txt"
-  if ! /usr/bin/time -f "%e %U %S %M" -o "$tf" "$@" >/dev/null 2>"$WORK/stderr.txt"; then
-    say "| $name | failed: $(tail -1 "$WORK/stderr.txt") | | | | | |"
-    return 0
-  fi
+  local tf="$WORK/time.txt" best="" k
+  for k in $(seq 1 "$REPEAT"); do
+    if ! /usr/bin/time -f "%e %U %S %M" -o "$WORK/time.try" "$@" >/dev/null 2>"$WORK/stderr.txt"; then
+      say "| $name | failed: $(tail -1 "$WORK/stderr.txt") | | | | | |"
+      return 0
+    fi
+    if [ -z "$best" ] || awk -v a="$(cat "$WORK/time.try")" -v b="$best" 'BEGIN {
+        split(a, x, " "); split(b, y, " "); exit !(x[2] + x[3] < y[2] + y[3]) }'; then
+      best=$(cat "$WORK/time.try")
+    fi
+  done
+  echo "$best" >"$tf"
   read -r wall user sys rss_kb <"$tf"
   awk -v n="$name" -v s="$steps" -v w="$wall" -v u="$user" -v y="$sys" -v k="$rss_kb" 'BEGIN {
     cpu = u + y; if (w < 0.001) w = 0.001; if (cpu < 0.001) cpu = 0.001;
@@ -177,5 +195,12 @@ if [ "$BATCH" = 1 ]; then
   else
     say "estimates.csv of --jobs 1 and --jobs 2 DIFFER."
   fi
+fi
+if [ "$FILTERPY" = 1 ]; then
+  say ""
+  say "FilterPy, the same forward pipeline on the 1 h CSV log (\`bench/filterpy_pipeline.py --compare\`):"
+  say ""
+  python3 "$ROOT/bench/filterpy_pipeline.py" "$H1" -o "$WORK/filterpy.csv" --rcv-est "$BIN" --compare 2>&1 |
+    sed 's/^/    /' | tee -a "$RES"
 fi
 echo "results: $RES" >&2
