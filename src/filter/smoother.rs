@@ -9,14 +9,15 @@
 //!   x_k^s = x_k + G_k (x_{k+1}^s ⊖ x_{k+1|k}),
 //!   P_k^s = P_k + G_k (P_{k+1}^s − P_{k+1|k}) G_kᵀ.
 //!
-//! [`GainStep`] forms G_k and A_k = P_k − G_k P_{k+1|k} G_kᵀ in the forward
-//! pass, so that a step stores x_k, x_{k+1|k}, G_k and A_k (2N + 2N²
+//! [`GainStep`] forms G_k (from two triangular solves with the Cholesky
+//! factor of P_{k+1|k}) and A_k = P_k − G_k P_{k+1|k} G_kᵀ = P_k − G_k C_{k+1}ᵀ
+//! (computed in the second form) in the forward pass, so that a step stores x_k, x_{k+1|k}, G_k and A_k (2N + 2N²
 //! numbers) instead of the five blocks (2N + 3N²), and [`rts_smooth_gain`]
 //! runs P_k^s = A_k + G_k P_{k+1}^s G_kᵀ. For the 7-state dynamics UKF that
 //! is 896 instead of 1 288 bytes a step; the navigation KF uses it too.
 use nalgebra::{SMatrix, SVector};
 
-use crate::filter::linalg::{repair, spd_inverse, spd_inverse_from_factor};
+use crate::filter::linalg::{cholesky, finite, repair};
 
 /// One forward step in gain form (see the module header).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,7 +48,7 @@ impl<const N: usize> GainStep<N> {
 
     /// [`GainStep::new`] given the Cholesky factor of P_{k+1|k} when the
     /// filter has it (its covariance check computed it): the same numbers
-    /// (P⁻¹ from that factor is what [`spd_inverse`] computes), one 7 × 7
+    /// (it is the factor [`GainStep::new`] would compute), one 7 × 7
     /// factorisation fewer per prediction.
     pub fn with_factor(
         x: &SVector<f64, N>,
@@ -57,18 +58,24 @@ impl<const N: usize> GainStep<N> {
         p_pred_factor: Option<&SMatrix<f64, N, N>>,
         cross: &SMatrix<f64, N, N>,
     ) -> Self {
-        let pinv = match p_pred_factor {
-            Some(l) => Some(spd_inverse_from_factor(l)),
-            None => spd_inverse(p_pred),
+        let l = match p_pred_factor {
+            Some(l) => Some(*l),
+            None => cholesky(p_pred),
         };
-        match pinv {
-            Some(pinv) => {
-                let g = cross * pinv;
+        match l {
+            Some(l) => {
+                // G = C P⁻¹, as Gᵀ = P⁻¹ Cᵀ (P symmetric): two triangular
+                // solves with the factor instead of forming P⁻¹ and a
+                // product; and A = P − G P_{k+1|k} Gᵀ = P − G Cᵀ
+                // (G P_{k+1|k} = C), one product instead of two.
+                let g = nalgebra::linalg::Cholesky::pack_dirty(l)
+                    .solve(&cross.transpose())
+                    .transpose();
                 GainStep {
                     x: *x,
                     x_pred: *x_pred,
                     g,
-                    a: p - g * p_pred * g.transpose(),
+                    a: p - g * cross.transpose(),
                 }
             }
             None => Self::last(x, p),
@@ -115,7 +122,7 @@ pub fn rts_smooth_gain<const N: usize>(
         let x = add(&s.x, &(s.g * residual(&next_x, &s.x_pred)));
         let mut p = s.a + s.g * next_p * s.g.transpose();
         repair(&mut p);
-        if x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite()) {
+        if finite(x.as_slice()) && finite(p.as_slice()) {
             s.x = x;
             s.a = p;
         }
@@ -149,5 +156,36 @@ mod tests {
         assert!((gain[0].x[0] - 1.0).abs() < 1e-12);
         assert!((gain[0].a[(0, 0)] - 0.4).abs() < 1e-12);
         assert!((gain[1].x[0] - 2.0).abs() < 1e-12);
+    }
+
+    /// The gain step of a linear model x_{k+1} = F x_k + w against the
+    /// textbook formulas with an explicit inverse: C = P Fᵀ,
+    /// P_{k+1|k} = F P Fᵀ + Q, G = C P_{k+1|k}⁻¹, A = P − G P_{k+1|k} Gᵀ.
+    #[test]
+    fn gain_step_equals_the_explicit_inverse_formulas() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..50 {
+            let b = SMatrix::<f64, 7, 7>::from_fn(|_, _| rnd());
+            let p = b * b.transpose() + SMatrix::identity() * 0.1;
+            let f = SMatrix::<f64, 7, 7>::identity() + SMatrix::from_fn(|_, _| 0.1 * rnd());
+            let q = SMatrix::<f64, 7, 7>::identity() * 0.01;
+            let (c, pp) = (p * f.transpose(), f * p * f.transpose() + q);
+            let x = SVector::<f64, 7>::from_fn(|_, _| rnd());
+            let step = GainStep::new(&x, &p, &(f * x), &pp, &c);
+            let g = c * pp.try_inverse().unwrap_or_default();
+            let a = p - g * pp * g.transpose();
+            assert!(
+                (step.g - g).norm() < 1e-12 * g.norm().max(1.0),
+                "{}",
+                step.g - g
+            );
+            assert!((step.a - a).norm() < 1e-12 * p.norm(), "{}", step.a - a);
+        }
     }
 }
