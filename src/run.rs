@@ -454,13 +454,13 @@ impl<T: Copy> Source<T> for crate::io::csv::CsvStream<T> {
         crate::io::csv::CsvStream::next(self)
     }
     fn bad(&self) -> u64 {
-        self.bad
+        crate::io::csv::CsvStream::bad(self)
     }
     fn bad_row_warning(&self, file: &str) -> Option<String> {
         crate::io::csv::CsvStream::bad_row_warning(self, file)
     }
     fn duplicates(&self) -> u64 {
-        self.duplicates
+        crate::io::csv::CsvStream::duplicates(self)
     }
 }
 

@@ -694,46 +694,33 @@ type Parser<T> = Box<dyn FnMut(&Row) -> Result<T>>;
 /// counted ([`CsvStream::duplicates`]). A file without good rows is the
 /// same error as in [`read_log_dir`], raised at its end.
 pub struct CsvStream<T> {
+    rows: StreamRows<T>,
+    ahead: crate::io::Lookahead<T>,
+}
+
+/// The rows of a [`CsvStream`], pulled one at a time.
+struct StreamRows<T> {
     input: CsvInput,
     parse: Parser<T>,
     time_of: fn(&T) -> f64,
     skip: bool,
     previous: f64,
     /// Rows skipped (with `skip_bad_rows`).
-    pub bad: u64,
+    bad: u64,
     first_bad: Option<String>,
     /// Exact repeats of the previous stamp dropped.
-    pub duplicates: u64,
-    /// Samples given out.
-    pub count: u64,
-    peeked: Option<T>,
+    duplicates: u64,
     done: bool,
 }
 
-impl<T: Copy> CsvStream<T> {
-    fn new(input: CsvInput, parse: Parser<T>, time_of: fn(&T) -> f64, skip: bool) -> Self {
-        CsvStream {
-            input,
-            parse,
-            time_of,
-            skip,
-            previous: f64::NEG_INFINITY,
-            bad: 0,
-            first_bad: None,
-            duplicates: 0,
-            count: 0,
-            peeked: None,
-            done: false,
-        }
-    }
-
-    fn read(&mut self) -> Result<Option<T>> {
+impl<T> StreamRows<T> {
+    /// The next sample; `had`: whether one was given out or held before.
+    fn read(&mut self, had: bool) -> Result<Option<T>> {
         if self.done {
             return Ok(None);
         }
         loop {
             let last = self.previous;
-            let had = self.count > 0 || self.peeked.is_some();
             let item = self.input.next_item(
                 self.skip,
                 &mut self.parse,
@@ -755,35 +742,60 @@ impl<T: Copy> CsvStream<T> {
             }
         }
     }
+}
+
+impl<T: Copy> CsvStream<T> {
+    fn new(input: CsvInput, parse: Parser<T>, time_of: fn(&T) -> f64, skip: bool) -> Self {
+        CsvStream {
+            rows: StreamRows {
+                input,
+                parse,
+                time_of,
+                skip,
+                previous: f64::NEG_INFINITY,
+                bad: 0,
+                first_bad: None,
+                duplicates: 0,
+                done: false,
+            },
+            ahead: Default::default(),
+        }
+    }
 
     /// The next sample without taking it.
     pub fn peek(&mut self) -> Result<Option<&T>> {
-        if self.peeked.is_none() {
-            self.peeked = self.read()?;
-        }
-        Ok(self.peeked.as_ref())
+        self.ahead.peek(|had| self.rows.read(had))
     }
 
     /// Takes the next sample.
     #[allow(clippy::should_implement_trait)]
     pub fn next(&mut self) -> Result<Option<T>> {
-        let v = match self.peeked.take() {
-            Some(v) => Some(v),
-            None => self.read()?,
-        };
-        if v.is_some() {
-            self.count += 1;
-        }
-        Ok(v)
+        self.ahead.next(|had| self.rows.read(had))
+    }
+
+    /// Rows skipped so far (with `skip_bad_rows`).
+    pub fn bad(&self) -> u64 {
+        self.rows.bad
+    }
+
+    /// Exact repeats of the previous stamp dropped so far.
+    pub fn duplicates(&self) -> u64 {
+        self.rows.duplicates
+    }
+
+    /// Samples given out.
+    pub fn count(&self) -> u64 {
+        self.ahead.count()
     }
 
     /// The skipped-row warning of this stream (as [`read_log_dir`] gives it), if any.
     pub fn bad_row_warning(&self, file: &str) -> Option<String> {
-        (self.bad > 0).then(|| {
+        let r = &self.rows;
+        (r.bad > 0).then(|| {
             format!(
                 "{file}: skipped {} bad row(s) (first: {})",
-                self.bad,
-                self.first_bad.as_deref().unwrap_or("?")
+                r.bad,
+                r.first_bad.as_deref().unwrap_or("?")
             )
         })
     }
@@ -1969,9 +1981,9 @@ mod fast_path_tests {
         let _ = write!(
             out,
             " bad {} dup {} count {} {:?}",
-            s.bad,
-            s.duplicates,
-            s.count,
+            s.bad(),
+            s.duplicates(),
+            s.count(),
             s.bad_row_warning("x.csv")
         );
         out

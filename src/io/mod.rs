@@ -18,6 +18,57 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::log::Log;
 
+/// One sample of look-ahead over a stream read a sample at a time: the
+/// `peek` / `next` that [`csv::CsvStream`] and [`mcap::read::McapStream`]
+/// share. The stream itself is the `pull` closure each call is given; it is
+/// told whether any sample was given out or held before (`had`), which the
+/// CSV stream needs to drop repeated stamps and to word an empty file.
+#[derive(Debug)]
+pub struct Lookahead<T> {
+    peeked: Option<T>,
+    count: u64,
+}
+
+impl<T> Default for Lookahead<T> {
+    fn default() -> Self {
+        Lookahead {
+            peeked: None,
+            count: 0,
+        }
+    }
+}
+
+impl<T> Lookahead<T> {
+    /// Samples given out by [`Lookahead::next`].
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    fn had(&self) -> bool {
+        self.count > 0 || self.peeked.is_some()
+    }
+
+    /// The next sample without taking it.
+    pub fn peek(&mut self, pull: impl FnOnce(bool) -> Result<Option<T>>) -> Result<Option<&T>> {
+        if self.peeked.is_none() {
+            self.peeked = pull(self.had())?;
+        }
+        Ok(self.peeked.as_ref())
+    }
+
+    /// Takes the next sample.
+    pub fn next(&mut self, pull: impl FnOnce(bool) -> Result<Option<T>>) -> Result<Option<T>> {
+        let v = match self.peeked.take() {
+            Some(v) => Some(v),
+            None => pull(self.had())?,
+        };
+        if v.is_some() {
+            self.count += 1;
+        }
+        Ok(v)
+    }
+}
+
 /// Reads a whole text file; a missing file is [`Error::MissingFile`].
 pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| {

@@ -1421,9 +1421,7 @@ pub fn summary_counts(path: &Path, opts: &ReadOptions) -> Option<MessageCounts> 
 /// [`crate::io::csv::CsvStream`].
 pub struct McapStream<'a, T> {
     shared: std::rc::Rc<RefCell<McapStreams<'a>>>,
-    peeked: Option<T>,
-    /// Samples given out.
-    pub count: u64,
+    ahead: crate::io::Lookahead<T>,
 }
 
 impl<'a, T: StreamSample> McapStream<'a, T> {
@@ -1431,13 +1429,13 @@ impl<'a, T: StreamSample> McapStream<'a, T> {
     pub fn new(shared: std::rc::Rc<RefCell<McapStreams<'a>>>) -> Self {
         McapStream {
             shared,
-            peeked: None,
-            count: 0,
+            ahead: Default::default(),
         }
     }
 
-    fn read(&mut self) -> Result<Option<T>> {
-        let s = self.shared.borrow_mut().pop(T::INDEX)?;
+    /// The next sample of stream `T` from the shared reader.
+    fn read(shared: &RefCell<McapStreams<'a>>) -> Result<Option<T>> {
+        let s = shared.borrow_mut().pop(T::INDEX)?;
         Ok(s.and_then(T::from_sample))
     }
 
@@ -1446,25 +1444,20 @@ impl<'a, T: StreamSample> McapStream<'a, T> {
         self.shared.borrow().duplicates[T::INDEX]
     }
 
+    /// Samples given out.
+    pub fn count(&self) -> u64 {
+        self.ahead.count()
+    }
+
     /// The next sample without taking it.
     pub fn peek(&mut self) -> Result<Option<&T>> {
-        if self.peeked.is_none() {
-            self.peeked = self.read()?;
-        }
-        Ok(self.peeked.as_ref())
+        self.ahead.peek(|_| Self::read(&self.shared))
     }
 
     /// Takes the next sample.
     #[allow(clippy::should_implement_trait)]
     pub fn next(&mut self) -> Result<Option<T>> {
-        let v = match self.peeked.take() {
-            Some(v) => Some(v),
-            None => self.read()?,
-        };
-        if v.is_some() {
-            self.count += 1;
-        }
-        Ok(v)
+        self.ahead.next(|_| Self::read(&self.shared))
     }
 }
 
