@@ -351,7 +351,16 @@ impl<const N: usize> Ukf<N> {
         q: &SMatrix<f64, N, N>,
         f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
     ) -> Option<PredictRecord<N>> {
-        self.predict_inner(ss, q, f, true)
+        let (xm, p, c) = self.predict_raw(ss, q, f, true)?;
+        let p = self.check_prediction(xm, p)?;
+        // The kept factor, when the check found one, is that of `p`.
+        let l = self.factor.as_ref().map(|(_, l)| *l);
+        Some(PredictRecord {
+            x_pred: xm,
+            p_pred: p,
+            cross: c,
+            p_pred_factor: l,
+        })
     }
 
     /// [`Ukf::predict`] without the cross-covariance (for a forward-only
@@ -362,28 +371,9 @@ impl<const N: usize> Ukf<N> {
         q: &SMatrix<f64, N, N>,
         f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
     ) -> bool {
-        self.predict_inner(ss, q, f, false).is_some()
-    }
-
-    fn predict_inner<S: StateSpace<N>>(
-        &mut self,
-        ss: &S,
-        q: &SMatrix<f64, N, N>,
-        f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
-        cross: bool,
-    ) -> Option<PredictRecord<N>> {
-        let (xm, p, c) = self.predict_raw(ss, q, f, cross)?;
-        self.check_prediction(xm, p)?;
-        let (p, l) = match &self.factor {
-            Some((fp, l)) => (*fp, Some(*l)),
-            None => (self.p, None),
-        };
-        Some(PredictRecord {
-            x_pred: xm,
-            p_pred: p,
-            cross: c,
-            p_pred_factor: l,
-        })
+        self.predict_raw(ss, q, f, false)
+            .and_then(|(xm, p, _)| self.check_prediction(xm, p))
+            .is_some()
     }
 
     /// The unscented prediction before its covariance check: x̄, the
