@@ -4,7 +4,7 @@
 //! then leave a covariance slightly indefinite. Every covariance that a filter
 //! keeps goes through [`repair`]: symmetrised, and if its Cholesky factor
 //! fails, its eigenvalues are clamped to a floor relative to its trace.
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 
 /// Relative eigenvalue floor of a repaired covariance (times the mean diagonal).
 pub const EIG_FLOOR_REL: f64 = 1e-12;
@@ -112,11 +112,6 @@ pub fn repair_factor<const N: usize>(
     (true, cholesky(p))
 }
 
-/// True when every entry of a vector is finite.
-pub fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
-    finite(v.as_slice())
-}
-
 /// Whether every number of a slice is finite: the check of every kept
 /// state and covariance, of every propagated sigma point and of every
 /// matrix before its factorisation (about 10 slices per IMU step).
@@ -153,6 +148,16 @@ pub fn spd_inverse_from_factor<const M: usize>(l: &SMatrix<f64, M, M>) -> SMatri
     nalgebra::linalg::Cholesky::pack_dirty(*l).inverse()
 }
 
+/// A fixed pseudo-random sequence for the tests of `filter/` (xorshift64):
+/// the next number, uniform in [−0.5, 0.5).
+#[cfg(test)]
+pub(crate) fn test_uniform(seed: &mut u64) -> f64 {
+    *seed ^= *seed << 13;
+    *seed ^= *seed >> 7;
+    *seed ^= *seed << 17;
+    (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,12 +191,7 @@ mod tests {
     #[test]
     fn factor_is_nalgebras_bit_for_bit() {
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = || test_uniform(&mut seed);
         for case in 0..200 {
             let b = nalgebra::SMatrix::<f64, 7, 7>::from_fn(|_, _| rnd());
             let mut p = b * b.transpose();

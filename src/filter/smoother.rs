@@ -58,11 +58,7 @@ impl<const N: usize> GainStep<N> {
         p_pred_factor: Option<&SMatrix<f64, N, N>>,
         cross: &SMatrix<f64, N, N>,
     ) -> Self {
-        let l = match p_pred_factor {
-            Some(l) => Some(*l),
-            None => cholesky(p_pred),
-        };
-        match l {
+        match p_pred_factor.copied().or_else(|| cholesky(p_pred)) {
             Some(l) => {
                 // G = C P⁻¹, as Gᵀ = P⁻¹ Cᵀ (P symmetric): two triangular
                 // solves with the factor instead of forming P⁻¹ and a
@@ -164,12 +160,7 @@ mod tests {
     #[test]
     fn gain_step_equals_the_explicit_inverse_formulas() {
         let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = || crate::filter::linalg::test_uniform(&mut seed);
         for _ in 0..50 {
             let b = SMatrix::<f64, 7, 7>::from_fn(|_, _| rnd());
             let p = b * b.transpose() + SMatrix::identity() * 0.1;
