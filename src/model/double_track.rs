@@ -176,12 +176,9 @@ impl DoubleTrack {
         };
         for i in 0..4 {
             let (xi, yi) = self.pos[i];
-            let vxi = vx - r * yi;
-            let vyi = vy + r * xi;
             let (s, c) = (sin[i], cos[i]);
             // Wheel-frame velocity; slip from the wheel's own heading.
-            let vlong = c * vxi + s * vyi;
-            let vlat = -s * vxi + c * vyi;
+            let (vlong, vlat) = self.wheel_velocity(i, vx, vy, r, s, c);
             let alpha = -(vlat / vlong.abs().max(V_MIN)).atan();
             let fy = self
                 .tyre
@@ -225,26 +222,14 @@ impl DoubleTrack {
         // lateral forces, then the sums in wheel order.
         let (mut v_lat, mut v_long) = ([0.0; 4], [0.0; 4]);
         for i in 0..4 {
-            let (xi, yi) = self.pos[i];
-            let vxi = vx - r * yi;
-            let vyi = vy + r * xi;
-            let (s, c) = (sin[i], cos[i]);
-            v_long[i] = c * vxi + s * vyi;
-            v_lat[i] = -s * vxi + c * vyi;
+            (v_long[i], v_lat[i]) = self.wheel_velocity(i, vx, vy, r, sin[i], cos[i]);
         }
         let alpha = slip_angles(&v_lat, &v_long);
         let mut fy = [0.0; 4];
-        match self.tyre {
-            TyreModel::Linear => {
-                for i in 0..4 {
-                    fy[i] = self.c_alpha[i] * alpha[i];
-                }
-            }
-            tyre => {
-                for i in 0..4 {
-                    fy[i] = tyre.lateral_force(alpha[i], self.c_alpha[i], self.fz0[i], &self.mf);
-                }
-            }
+        for i in 0..4 {
+            fy[i] = self
+                .tyre
+                .lateral_force(alpha[i], self.c_alpha[i], self.fz0[i], &self.mf);
         }
         let (mut fy_sum, mut mz) = (0.0, 0.0);
         for i in 0..4 {
@@ -256,6 +241,17 @@ impl DoubleTrack {
         }
         let ay = fy_sum / self.m;
         (ay - r * vx, mz / self.jz, ay)
+    }
+
+    /// Velocity of wheel `i` along and across its own heading (sin δᵢ = `s`,
+    /// cos δᵢ = `c`), m/s, at body state (vx, vy, r): the wheel point's
+    /// velocity rotated into the wheel frame.
+    #[inline(always)]
+    fn wheel_velocity(&self, i: usize, vx: f64, vy: f64, r: f64, s: f64, c: f64) -> (f64, f64) {
+        let (xi, yi) = self.pos[i];
+        let vxi = vx - r * yi;
+        let vyi = vy + r * xi;
+        (c * vxi + s * vyi, -s * vxi + c * vyi)
     }
 
     /// State derivatives (eq. 2.25–2.26) at (vx, vy, r).
