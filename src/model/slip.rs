@@ -55,40 +55,16 @@ pub fn atan(x: f64) -> f64 {
 /// atan(y / x), rad, for x > 0, with one division: the range reduction is
 /// done on the ratio's parts, (|y| − x)/(|y| + x) and −x/|y| in place of
 /// (a − 1)/(a + 1) and −1/a for a = |y|/x (which also skips the rounding
-/// of a). The branches are written as selects so that the four wheels of
-/// [`slip_angles`] can be computed side by side in vector registers.
+/// of a).
 #[inline(always)]
 pub fn atan_ratio(y: f64, x: f64) -> f64 {
     let a = y.abs();
-    let big = a > TAN_3PI_8 * x;
-    let mid = a > REDUCE_BELOW * x;
-    let num = if big {
-        -x
-    } else if mid {
-        a - x
+    let (num, den, base, lo) = if a > TAN_3PI_8 * x {
+        (-x, a, std::f64::consts::FRAC_PI_2, PI_2_LO)
+    } else if a > REDUCE_BELOW * x {
+        (a - x, a + x, std::f64::consts::FRAC_PI_4, 0.5 * PI_2_LO)
     } else {
-        a
-    };
-    let den = if big {
-        a
-    } else if mid {
-        a + x
-    } else {
-        x
-    };
-    let base = if big {
-        std::f64::consts::FRAC_PI_2
-    } else if mid {
-        std::f64::consts::FRAC_PI_4
-    } else {
-        0.0
-    };
-    let lo = if big {
-        PI_2_LO
-    } else if mid {
-        0.5 * PI_2_LO
-    } else {
-        0.0
+        (a, x, 0.0, 0.0)
     };
     let r = base + (atan_reduced(num / den) + lo);
     r.copysign(y)
@@ -116,9 +92,10 @@ pub fn slip_angle(v_lat: f64, v_long: f64) -> f64 {
 /// When every wheel's |v_lat| ≤ 0.66 |v_long| (slip angles below 33°: all
 /// but a skid) no range reduction is needed and the four arctangents are
 /// one branch-free block that the compiler keeps in vector registers;
-/// otherwise each wheel takes [`atan_ratio`]'s reduction. Both give the
-/// numbers of [`slip_angle`] (atan is odd and the unreduced steps are
-/// exact under negation; only the sign of a zero angle may differ).
+/// otherwise each wheel is [`slip_angle`], with [`atan_ratio`]'s
+/// reduction. Both give the numbers of [`slip_angle`] (atan is odd and
+/// the unreduced steps are exact under negation; only the sign of a zero
+/// angle may differ).
 #[inline(always)]
 pub fn slip_angles(v_lat: &[f64; 4], v_long: &[f64; 4]) -> [f64; 4] {
     let x = v_long.map(|v| v.abs().max(V_MIN));
@@ -129,7 +106,7 @@ pub fn slip_angles(v_lat: &[f64; 4], v_long: &[f64; 4]) -> [f64; 4] {
         }
     } else {
         for i in 0..4 {
-            out[i] = -atan_ratio(v_lat[i], x[i]);
+            out[i] = slip_angle(v_lat[i], v_long[i]);
         }
     }
     out
