@@ -1444,11 +1444,6 @@ impl<'a, T: StreamSample> McapStream<'a, T> {
         self.shared.borrow().duplicates[T::INDEX]
     }
 
-    /// Samples given out.
-    pub fn count(&self) -> u64 {
-        self.ahead.count()
-    }
-
     /// The next sample without taking it.
     pub fn peek(&mut self) -> Result<Option<&T>> {
         self.ahead.peek(|_| Self::read(&self.shared))
