@@ -273,7 +273,7 @@ fn nav_benches(c: &mut Criterion) {
         .collect();
     g.throughput(Throughput::Elements(n as u64));
     g.bench_function("run_1000_states", |b| {
-        b.iter(|| nav::run(black_box(&states), black_box(&gps), &cfg, false))
+        b.iter(|| nav::run(black_box(&states), black_box(&gps), &cfg, 0.01, false))
     });
     g.finish();
 }

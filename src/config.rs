@@ -290,6 +290,10 @@ pub struct GpsConfig {
     pub latency_from_speed: bool,
     /// 1-σ horizontal error per axis when a fix has no `hacc`, m.
     pub sigma_m: f64,
+    /// Factor on each fix's `hacc` to make it a 1-σ per axis,
+    /// dimensionless: a receiver's accuracy figure is often not one (a
+    /// phone's is a radius at a higher confidence).
+    pub hacc_scale: f64,
     /// Gate on the GPS position innovation: NIS per degree of freedom above
     /// which a fix is rejected (χ²/dof, dimensionless; 6.9 ≈ 99.9 % for 2 dof).
     pub gate_nis_per_dof: f64,
@@ -300,6 +304,11 @@ pub struct GpsConfig {
     pub use_course: bool,
     /// Use the fixes' speed over ground in the dynamics UKF.
     pub use_speed: bool,
+    /// When a run disagrees with its own fixes (position NIS per dof outside
+    /// [0.3, 3], or more than 10 % of them rejected), re-run with the GPS
+    /// course and speed off and the fixes' σ scaled, and keep the variant
+    /// that predicts the fixes best (said in a warning).
+    pub auto_repair: bool,
 }
 
 impl Default for GpsConfig {
@@ -309,10 +318,12 @@ impl Default for GpsConfig {
             latency_max_s: 0.5,
             latency_from_speed: false,
             sigma_m: 2.0,
+            hacc_scale: 1.0,
             gate_nis_per_dof: 6.9,
             max_consecutive_rejects: 8,
             use_course: true,
             use_speed: true,
+            auto_repair: true,
         }
     }
 }
@@ -382,6 +393,7 @@ impl Config {
             ("measurement.course_deg", self.measurement.course_deg),
             ("measurement.speed_m_s", self.measurement.speed_m_s),
             ("gps.sigma_m", self.gps.sigma_m),
+            ("gps.hacc_scale", self.gps.hacc_scale),
             ("gps.gate_nis_per_dof", self.gps.gate_nis_per_dof),
             ("nav.gps_bias_tau_s", self.nav.gps_bias_tau_s),
             ("nav.initial_sd_m", self.nav.initial_sd_m),

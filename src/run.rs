@@ -691,6 +691,8 @@ fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<Gp
 /// Everything the streamed pass hands back for the summary.
 struct StreamOut {
     last: crate::estimator::dynamics::DynState,
+    /// The navigation KF's last speed-scale error δs.
+    nav_scale: f64,
     repairs: u64,
     rejected_steps: u64,
     rejected: Vec<(usize, f64)>,
@@ -718,7 +720,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         f64,
         Option<crate::estimator::preprocess::GpsIn>,
     ),
-    latency: f64,
+    (latency, scale_sd): (f64, f64),
     est_w: &mut dyn Write,
     inn_w: &mut dyn Write,
     paths: (&Path, &Path),
@@ -817,6 +819,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         Ok(())
     };
     let first_en = first_fix.map(|g| (g.e, g.n));
+    let mut nav_scale = 0.0;
     // The navigation step of a dynamics state, once every fix up to its
     // stamp is known; the row is written and the innovations up to its stamp.
     let mut flush =
@@ -829,7 +832,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
          -> Result<()> {
             let p = match &mut nav {
                 None => {
-                    let mut f = NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, 0);
+                    let mut f = NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, 0);
                     let p = f.step(&b, std::iter::empty());
                     nav = Some(f);
                     p
@@ -865,7 +868,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                 emit(n, nis)?;
             }
             if let Some(p) = p {
-                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov);
+                nav_scale = p.scale;
+                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, p.scale);
                 line.clear();
                 crate::io::estimates::push_row(&mut line, &row);
                 est_w.write_all(&line).map_err(|e| Error::io(est_path, e))?;
@@ -1009,6 +1013,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     }
     Ok(StreamOut {
         last,
+        nav_scale,
         repairs: run.repairs,
         rejected_steps: run.rejected_steps,
         rejected,
@@ -1191,16 +1196,24 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             writeln!(iw, "{INNOVATIONS_HEADER}").map_err(|e| Error::io(&inn_path, e))?;
             let origin = (enu, h0, first_fix);
             let paths = (est_path.as_path(), inn_path.as_path());
+            // Whether the fixes carry a speed: a column is there or not, so
+            // the first fix tells.
+            let (dyn_cfg, scale_sd) = crate::estimator::speed_scale_plan(
+                cfg,
+                first_fix.is_some_and(|g| g.speed.is_some()),
+            );
             let r = match cfg.method {
                 Method::RcvEst => {
-                    let m = FullModel::new(&s.vehicle, cfg);
-                    let init = FullModel::init(cfg, vx0, r0, psi0);
-                    stream_pass(&m, init, &mut st, s, &frame, origin, latency, ew, iw, paths)?
+                    let m = FullModel::new(&s.vehicle, &dyn_cfg);
+                    let init = FullModel::init(&dyn_cfg, vx0, r0, psi0);
+                    let sc = (latency, scale_sd);
+                    stream_pass(&m, init, &mut st, s, &frame, origin, sc, ew, iw, paths)?
                 }
                 Method::Thesis => {
-                    let m = ThesisModel::new(&s.vehicle, cfg);
-                    let init = ThesisModel::init(cfg, r0, psi0);
-                    stream_pass(&m, init, &mut st, s, &frame, origin, latency, ew, iw, paths)?
+                    let m = ThesisModel::new(&s.vehicle, &dyn_cfg);
+                    let init = ThesisModel::init(&dyn_cfg, r0, psi0);
+                    let sc = (latency, scale_sd);
+                    stream_pass(&m, init, &mut st, s, &frame, origin, sc, ew, iw, paths)?
                 }
             };
             // MCAP: the rest of the file (its end-of-file checks).
@@ -1247,7 +1260,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     warnings.extend(est_warnings);
     crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
-    let estimated = Estimated::of_run(cfg, &fits, &r.last);
+    let estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale);
     let mut summary = Summary {
         log: log_path.display().to_string(),
         duration_s: if lo <= hi { hi - lo } else { 0.0 },

@@ -57,7 +57,7 @@ use serde::Serialize;
 
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
-use crate::estimator::{estimate, Innovation};
+use crate::estimator::{estimate_as_configured, Innovation};
 use crate::log::{Log, RefSample};
 use crate::metrics::cep::{evaluate, CepOptions, TrackPoint};
 use crate::vehicle::Vehicle;
@@ -423,7 +423,7 @@ impl Ctx<'_> {
         let Some(reference) = self.reference else {
             return Ok(None);
         };
-        let est = estimate(self.log, self.vehicle, cfg)?;
+        let est = estimate_as_configured(self.log, self.vehicle, cfg)?;
         let ev = evaluate(
             &TrackPoint::from_estimates(&est.rows, Some(est.frame.heading0())),
             reference,
@@ -437,7 +437,7 @@ impl Ctx<'_> {
     fn innovations(&self, cfg: &Config) -> Result<(f64, usize, BTreeMap<String, f64>)> {
         let mut fwd = cfg.clone();
         fwd.smooth = false;
-        let est = estimate(self.log, self.vehicle, &fwd)?;
+        let est = estimate_as_configured(self.log, self.vehicle, &fwd)?;
         Ok(innovation_score(&est.innovations, cfg.gps.gate_nis_per_dof))
     }
 
@@ -533,7 +533,7 @@ pub fn tune(
     let mut work = base.clone();
     let latency = match base.gps.latency_s {
         Some(l) => l,
-        None => estimate(log, vehicle, base)?.gps_latency_s,
+        None => estimate_as_configured(log, vehicle, base)?.gps_latency_s,
     };
     work.gps.latency_s = Some(latency);
 

@@ -808,7 +808,14 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         let uu = self.u;
         let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
         let angle = |a: &Vector1<f64>, b: &Vector1<f64>| Vector1::new(wrap(a[0] - b[0]));
-        let Some(speed) = g.speed else { return };
+        // The fix's own speed decides whether its course means anything;
+        // a receiver that writes no speed (GGA-only logs, many exports)
+        // still has a course worth using when the filter's own speed says
+        // the car moves.
+        let speed = match g.speed {
+            Some(s) => s,
+            None => model.h_speed(&self.ukf.x, &uu).unwrap_or(uu.vx.abs()),
+        };
         if speed < m.min_speed_m_s {
             return;
         }
@@ -832,6 +839,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 ln_det_s: o.ln_det_s,
             });
         }
+        let Some(speed) = g.speed else { return };
         if cfg.gps.use_speed && model.h_speed(&self.ukf.x, &uu).is_some() {
             let o = self.ukf.update(
                 model,

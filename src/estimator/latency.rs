@@ -7,11 +7,16 @@
 //!
 //! Within windows of `WINDOW_S` (short enough for dead reckoning not to
 //! drift), the residual of each fix against dead reckoning is modelled as
-//!   r_i = p_gps,i − p_dr(t_i − L₀) ≈ b_w + θ_w J (p_dr,i − p̄_w) − ΔL · v_dr,i,
+//!   r_i = p_gps,i − p_dr(t_i − L₀)
+//!       ≈ b_w + θ_w J (p_dr,i − p̄_w) + s_w (p_dr,i − p̄_w) − ΔL · v_dr,i,
 //! with b_w a constant 2-D offset per window (GPS bias, dead-reckoning start
 //! point), θ_w a small rotation per window (heading error of dead
-//! reckoning; J the 90° rotation) and v_dr the dead-reckoned velocity.
-//! b_w and θ_w are eliminated window by window (centering, then a Schur
+//! reckoning; J the 90° rotation), s_w a small scale per window (the error
+//! of the dead reckoning's speed scale: the pass's wheel scale is held at
+//! its prior when the fixes carry no speed, and a 1 % error is 6 m over a
+//! window at 20 m/s, far more than the latency's signature) and v_dr the
+//! dead-reckoned velocity.
+//! b_w, θ_w and s_w are eliminated window by window (centering, then a Schur
 //! complement), ΔL follows in closed form by least squares pooled over the
 //! windows; L₀ is updated and the fit repeated until it settles. The least
 //! squares are generalised: every column of a window is whitened by the
@@ -40,7 +45,7 @@
 //! receiver's Doppler speed need not be: on the bundled RAV4 log the speed
 //! alone says 0.17 ± 0.004 s, the positions 0.08 ± 0.05 s, and the
 //! reference is matched best at 0.083 s.
-use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use nalgebra::{Matrix4, Matrix5, Vector4, Vector5};
 
 use crate::estimator::dynamics::DynState;
 use crate::estimator::preprocess::GpsIn;
@@ -49,11 +54,19 @@ use crate::estimator::preprocess::GpsIn;
 type FixRow = (usize, [f64; 2], [f64; 2], [f64; 2]);
 
 /// One window's fit: (window index, M_uu⁻¹, r_u, M_uL) of its normal
-/// equations in the nuisance parameters u = [b_e, b_n, θ] and ΔL.
-type WindowFit = (usize, Matrix3<f64>, Vector3<f64>, Vector3<f64>);
+/// equations in the nuisance parameters u = [b_e, b_n, θ, s] and ΔL.
+type WindowFit = (usize, Matrix4<f64>, Vector4<f64>, Vector4<f64>);
 
 /// Window length, s.
 pub const WINDOW_S: f64 = 30.0;
+
+/// 1-σ of the prior on the latency, s, centred on 0: receivers stamp their
+/// fixes 0–0.2 s late. It joins the normal equations as one more
+/// observation of L, so a log that tells the latency well (the RAV4's
+/// u-blox: ± 0.05 s) is barely moved, and one that tells it poorly (0.5 Hz
+/// fixes: ± 0.36 s) is not shifted by its noise (an error of 0.1 s is 2 m
+/// along track at 20 m/s). The reported σ is the posterior's.
+pub const LATENCY_PRIOR_SD_S: f64 = 0.2;
 
 /// Fixes with their times moved to t − latency.
 pub fn shift(gps: &[GpsIn], latency: f64) -> Vec<GpsIn> {
@@ -110,6 +123,8 @@ pub struct GpsNoise {
     pub bias_tau_s: f64,
     /// 1-σ of the white part of a fix without `hacc`, m.
     pub white_sd_m: f64,
+    /// Factor on a fix's `hacc` (`gps.hacc_scale`).
+    pub hacc_scale: f64,
 }
 
 impl GpsNoise {
@@ -124,13 +139,16 @@ impl GpsNoise {
             bias_sd_m: sb,
             bias_tau_s: cfg.nav.gps_bias_tau_s,
             white_sd_m: cfg.gps.sigma_m,
+            hacc_scale: cfg.gps.hacc_scale,
         }
     }
 
     /// Variance of the white part of a fix, m²: hacc (or the default σ) is
     /// the whole error, the Gauss–Markov part is not counted twice.
     fn white_var(&self, hacc: Option<f64>) -> f64 {
-        let sd = hacc.unwrap_or(self.white_sd_m).max(0.01);
+        let sd = hacc
+            .map_or(self.white_sd_m, |h| h * self.hacc_scale)
+            .max(0.01);
         (sd * sd - self.bias_sd_m.powi(2)).max(0.04 * sd * sd)
     }
 }
@@ -345,39 +363,43 @@ pub fn estimate(
                 .iter()
                 .map(|r| noise.white_var(gps[r.0].hacc))
                 .collect();
-            // Columns per axis: y, offset, rotation J (p − p̄), −v.
-            let mut east: Vec<[f64; 4]> = rows
+            // Columns per axis: y, offset, rotation J (p − p̄), scale p − p̄, −v.
+            let mut east: Vec<[f64; 5]> = rows
                 .iter()
-                .map(|r| [r.1[0], 1.0, -(r.2[1] - pm[1]), -r.3[0]])
+                .map(|r| [r.1[0], 1.0, -(r.2[1] - pm[1]), r.2[0] - pm[0], -r.3[0]])
                 .collect();
-            let mut north: Vec<[f64; 4]> = rows
+            let mut north: Vec<[f64; 5]> = rows
                 .iter()
-                .map(|r| [r.1[1], 1.0, r.2[0] - pm[0], -r.3[1]])
+                .map(|r| [r.1[1], 1.0, r.2[0] - pm[0], r.2[1] - pm[1], -r.3[1]])
                 .collect();
             whiten(&mut east, &t, &rw, noise);
             whiten(&mut north, &t, &rw, noise);
-            let mut m = Matrix4::<f64>::zeros();
-            let mut rhs = Vector4::<f64>::zeros();
+            let mut m = Matrix5::<f64>::zeros();
+            let mut rhs = Vector5::<f64>::zeros();
             for (c, axis) in [(&east, 0usize), (&north, 1usize)] {
                 for row in c.iter() {
-                    let mut x = Vector4::zeros();
+                    let mut x = Vector5::zeros();
                     x[axis] = row[1];
                     x[2] = row[2];
                     x[3] = row[3];
+                    x[4] = row[4];
                     m += x * x.transpose();
                     rhs += x * row[0];
                 }
             }
-            let mut muu: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into();
-            // A window without displacement carries no rotation: a tiny ridge.
-            muu[(2, 2)] += 1e-9 * (muu[(0, 0)] + muu[(1, 1)]) + 1e-12;
+            let mut muu: Matrix4<f64> = m.fixed_view::<4, 4>(0, 0).into();
+            // A window without displacement carries no rotation or scale: a
+            // tiny ridge.
+            let ridge = 1e-9 * (muu[(0, 0)] + muu[(1, 1)]) + 1e-12;
+            muu[(2, 2)] += ridge;
+            muu[(3, 3)] += ridge;
             let Some(inv) = muu.try_inverse() else {
                 continue;
             };
-            let mul: Vector3<f64> = m.fixed_view::<3, 1>(0, 3).into();
-            let ru: Vector3<f64> = rhs.fixed_view::<3, 1>(0, 0).into();
-            den += m[(3, 3)] - (mul.transpose() * inv * mul)[0];
-            num += rhs[3] - (mul.transpose() * inv * ru)[0];
+            let mul: Vector4<f64> = m.fixed_view::<4, 1>(0, 4).into();
+            let ru: Vector4<f64> = rhs.fixed_view::<4, 1>(0, 0).into();
+            den += m[(4, 4)] - (mul.transpose() * inv * mul)[0];
+            num += rhs[4] - (mul.transpose() * inv * ru)[0];
             fits.push((w, inv, ru, mul));
         }
         if evidence == Evidence::Speed {
@@ -414,7 +436,8 @@ pub fn estimate(
         if den <= 0.0 {
             return None;
         }
-        let dl = num / den;
+        let prior_info = LATENCY_PRIOR_SD_S.powi(-2);
+        let dl = (num - l * prior_info) / (den + prior_info);
         let tells = match evidence {
             // Less than about 1 (m/s)² of (whitened) velocity change: the
             // log cannot tell.
@@ -426,7 +449,7 @@ pub fn estimate(
             return None;
         }
         l = (l + dl).clamp(-0.2, max_s);
-        info = den;
+        info = den + prior_info;
         // Outlier screening once the shift is roughly right.
         if iter == 2 {
             let mut res: Vec<(usize, f64)> = Vec::new();
@@ -439,8 +462,9 @@ pub fn estimate(
                     .fold([0.0, 0.0], |a, r| [a[0] + r.2[0], a[1] + r.2[1]]);
                 let pm = [pm[0] / n, pm[1] / n];
                 for r in rows {
-                    let e = r.1[0] - beta[0] + beta[2] * (r.2[1] - pm[1]) + dl * r.3[0];
-                    let f = r.1[1] - beta[1] - beta[2] * (r.2[0] - pm[0]) + dl * r.3[1];
+                    let (de, dn) = (r.2[0] - pm[0], r.2[1] - pm[1]);
+                    let e = r.1[0] - beta[0] + beta[2] * dn - beta[3] * de + dl * r.3[0];
+                    let f = r.1[1] - beta[1] - beta[2] * de - beta[3] * dn + dl * r.3[1];
                     res.push((r.0, e.hypot(f)));
                 }
             }
@@ -477,6 +501,7 @@ mod tests {
             bias_sd_m: 1.0,
             bias_tau_s: 1.0,
             white_sd_m: 1.0,
+            hacc_scale: 1.0,
         };
         let mut cols = vec![[1.0], [1.0]];
         whiten(&mut cols, &[0.0, 1.0], &[1.0, 1.0], &noise);
@@ -529,6 +554,7 @@ mod tests {
             bias_sd_m: 1.0,
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
+            hacc_scale: 1.0,
         };
         let l = estimate(&states, &gps, 0.5, &noise, Evidence::Positions)
             .unwrap()
@@ -577,6 +603,7 @@ mod tests {
             bias_sd_m: 0.0,
             bias_tau_s: 60.0,
             white_sd_m: 3.0,
+            hacc_scale: 1.0,
         };
         let with = estimate(&states, &gps, 0.5, &noise, Evidence::Both).unwrap();
         assert!((with.latency_s - 0.15).abs() < 2e-3, "{with:?}");
@@ -628,6 +655,7 @@ mod tests {
             bias_sd_m: 0.0,
             bias_tau_s: 60.0,
             white_sd_m: 2.0,
+            hacc_scale: 1.0,
         };
         let fit = estimate(&states, &gps, 0.5, &noise, Evidence::Positions).unwrap();
         assert!(fit.latency_s.abs() < 1e-3, "{fit:?}");

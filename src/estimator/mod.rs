@@ -12,6 +12,7 @@ pub mod dynamics;
 pub mod latency;
 pub mod nav;
 pub mod preprocess;
+pub mod repair;
 pub mod vehicle_model;
 
 use crate::config::{Config, Method};
@@ -51,14 +52,23 @@ impl Estimated {
     /// The `estimated` entries of a run with `cfg`: the latency fits, and
     /// the sensor errors of the last dynamics state `last` where the
     /// configuration estimates them (the full model only).
-    pub fn of_run(cfg: &Config, fits: &LatencyFits, last: &dynamics::DynState) -> Self {
+    /// `nav_scale` is the navigation KF's speed-scale error δs at the end
+    /// (true velocity = (1 + δs) × the dynamics block's), which the
+    /// reported wheel scale includes.
+    pub fn of_run(
+        cfg: &Config,
+        fits: &LatencyFits,
+        last: &dynamics::DynState,
+        nav_scale: f64,
+    ) -> Self {
         let full = cfg.method == Method::RcvEst;
         Estimated {
             gps_latency_s: fits.fixes.map(|f| f.latency_s),
             gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
             gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
             gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
-            wheel_scale: (full && cfg.states.wheel_scale).then_some(last.wheel_scale),
+            wheel_scale: (full && cfg.states.wheel_scale)
+                .then_some(last.wheel_scale * (1.0 + nav_scale)),
             gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
             ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
         }
@@ -73,6 +83,44 @@ pub fn nav_config(cfg: &Config) -> Config {
         c.nav.position_noise = cfg.thesis.position_noise;
     }
     c
+}
+
+/// Prior σ of the navigation KF's speed-scale error δs when the dynamics
+/// block has speed evidence of its own (the GPS speed over ground): what
+/// is left is that speed's own scale error and lag, dimensionless.
+pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.01;
+
+/// Where the speed scale is estimated, given whether the fixes carry a
+/// speed over ground (`has_speed`): returns the configuration the dynamics
+/// block runs with and the prior σ of the navigation KF's speed-scale error
+/// (see [`nav`]).
+///
+/// With a GPS speed (and `gps.use_speed`) the dynamics UKF estimates the
+/// wheel scale from it, and δs only takes up what is left. Without one,
+/// the UKF's wheel scale is observable only through the lateral
+/// accelerometer (a_y ≈ v_x r), which a mounting offset, a roll or a
+/// vehicle file that does not fit the car pull by tens of percent (the
+/// RAV4 log without its speed column drifted to 0.83): it is held at its
+/// prior, and the fixes' positions estimate the scale through δs, with the
+/// wheel scale's prior σ.
+pub fn speed_scale_plan(cfg: &Config, has_speed: bool) -> (Config, f64) {
+    let mut dyn_cfg = cfg.clone();
+    if has_speed && cfg.gps.use_speed {
+        return (dyn_cfg, NAV_SCALE_SD_WITH_SPEED);
+    }
+    let sd = if cfg.method == Method::RcvEst && !cfg.states.wheel_scale {
+        // Told the wheel scale is known: δs keeps only the small remainder.
+        NAV_SCALE_SD_WITH_SPEED
+    } else {
+        cfg.initial.wheel_scale
+    };
+    dyn_cfg.states.wheel_scale = false;
+    (dyn_cfg, sd)
+}
+
+/// Whether any fix carries a speed over ground.
+fn has_gps_speed(gps: &[preprocess::GpsIn]) -> bool {
+    gps.iter().any(|g| g.speed.is_some())
 }
 
 /// The warnings for the dynamics UKF's covariance repairs and numerically
@@ -109,10 +157,20 @@ pub struct Estimate {
     pub filter: String,
     /// The Local frame of the rows (eq. 3.3).
     pub frame: crate::geo::LocalFrame,
+    /// What the self-repair changed from the configuration
+    /// ([`repair::estimate_repaired`]); None when the configured run stood.
+    pub repair: Option<String>,
 }
 
-/// Runs the whole pipeline on one log.
+/// Runs the whole pipeline on one log: [`estimate_as_configured`], and,
+/// when that run disagrees with its own fixes, the self-repair of
+/// [`repair`] (unless `gps.auto_repair` is off).
 pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+    repair::estimate_repaired(log, vehicle, cfg)
+}
+
+/// Runs the whole pipeline on one log with `cfg` as it is.
+pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
     if log.imu.len() < 2 {
         return Err(Error::BadLog {
             path: log.source.clone().into(),
@@ -146,23 +204,29 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         .latency_s
         .unwrap_or(fits.fixes.map_or(0.0, |f| f.latency_s));
     let gps = latency::shift(&prep.gps, latency);
-    let dynrun = dynamics::run_method(vehicle, &prep, &gps, cfg, cfg.smooth);
+    let (dyn_cfg, scale_sd) = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
+    let dynrun = dynamics::run_method(vehicle, &prep, &gps, &dyn_cfg, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
-    let navrun = nav::run(&dynrun.states, &gps, &nav_config(cfg), cfg.smooth);
+    let navrun = nav::run(&dynrun.states, &gps, &nav_config(cfg), scale_sd, cfg.smooth);
 
     let rows = dynrun
         .states
         .iter()
-        .zip(navrun.en.iter().zip(&navrun.cov))
-        .map(|(s, (en, cov))| estimate_row(&frame, s, en, cov))
+        .zip(navrun.en.iter().zip(&navrun.cov).zip(&navrun.scale))
+        .map(|(s, ((en, cov), &k))| estimate_row(&frame, s, en, cov, k))
         .collect();
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
     let last = dynrun.states.last().copied().unwrap_or_default();
-    let estimated = Estimated::of_run(cfg, &fits, &last);
+    let estimated = Estimated::of_run(
+        cfg,
+        &fits,
+        &last,
+        navrun.scale.last().copied().unwrap_or(0.0),
+    );
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun
         .rejected
@@ -180,6 +244,7 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
         rejected_steps: dynrun.rejected_steps,
         filter: filter_name(cfg),
         frame,
+        repair: None,
     })
 }
 
@@ -225,7 +290,7 @@ fn fit_latency(
     // GPS course: a course taken at the wrong time would lag the heading by
     // r·L and make dead reckoning agree with the lagged fixes. The forward
     // filter's start-up transient would bias it too.
-    let mut blind = cfg.clone();
+    let (mut blind, _) = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
     blind.gps.use_course = false;
     let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
     let fit = |evidence| {
@@ -264,13 +329,17 @@ fn fit_latency(
 }
 
 /// The output row of one dynamics state `s` with its navigation position
-/// `en` (ENU, m) and covariance `cov` ([ee, en, nn], m²), in the Local frame.
+/// `en` (ENU, m), covariance `cov` ([ee, en, nn], m²) and speed-scale error
+/// `scale` (the velocities are (1 + scale) × the dynamics block's), in the
+/// Local frame.
 pub fn estimate_row(
     frame: &crate::geo::LocalFrame,
     s: &dynamics::DynState,
     en: &[f64; 2],
     cov: &[f64; 3],
+    scale: f64,
 ) -> EstimateRow {
+    let k = 1.0 + scale;
     let (sh, ch) = frame.heading0_sin_cos();
     let (x, y) = frame.enu_to_local(en[0], en[1]);
     let (lat, lon) = frame.to_geodetic(x, y);
@@ -286,15 +355,15 @@ pub fn estimate_row(
         lat,
         lon,
         yaw: crate::geo::wrap_pi(s.psi).to_degrees(),
-        vx: s.vx,
-        vy: s.vy,
+        vx: k * s.vx,
+        vy: k * s.vy,
         yaw_rate: s.r,
         beta: if speed > 0.5 { s.vy.atan2(s.vx) } else { 0.0 },
         sd_x: vxx.max(0.0).sqrt(),
         sd_y: vyy.max(0.0).sqrt(),
         sd_yaw: s.sd_psi.to_degrees(),
-        sd_vx: s.sd_vx,
-        sd_vy: s.sd_vy,
+        sd_vx: k * s.sd_vx,
+        sd_vy: k * s.sd_vy,
         sd_yaw_rate: s.sd_r,
     }
 }

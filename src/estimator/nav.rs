@@ -2,13 +2,15 @@
 //! the position from the body velocities and heading and corrects it with
 //! GPS positions.
 //!
-//! State x = [e, n, b_e, b_n, δψ] in the ENU plane at the first fix:
+//! State x = [e, n, b_e, b_n, δψ, δs] in the ENU plane at the first fix:
 //! position, m; the GPS bias of eq. 2.35 as a first-order Gauss–Markov
-//! process (correlation time τ, stationary σ_b), selectable; and δψ, rad, the
-//! error of the dynamics block's heading ψ (true heading = ψ + δψ).
+//! process (correlation time τ, stationary σ_b), selectable; δψ, rad, the
+//! error of the dynamics block's heading ψ (true heading = ψ + δψ); and δs,
+//! dimensionless, the error of its speed scale (true velocity = (1 + δs) v).
 //! Prediction over dt (the thesis's dead reckoning p ← p + R(ψ) v dt, linearised
-//! in δψ): p ← p + R(ψ) [vx, vy]ᵀ dt + (R'(ψ) v dt) δψ, b ← e^{−dt/τ} b,
-//! δψ ← e^{−dt/τ_ψ} δψ, with
+//! in δψ and δs): p ← p + R(ψ) [vx, vy]ᵀ dt + (R'(ψ) v dt) δψ + (R(ψ) v dt) δs,
+//! b ← e^{−dt/τ} b, δψ ← e^{−dt/τ_ψ} δψ, δs ← δs + w (a random walk of
+//! `process.wheel_scale`², the dynamics' own wheel-scale walk), with
 //! Q_p = dt² R diag(σ_vx², σ_vy²) Rᵀ + q² dt I from the dynamics block's own
 //! uncertainty.
 //!
@@ -26,6 +28,16 @@
 //! φ_ψ = e^{−dt/τ_ψ}; the second term follows the dynamics' σ_ψ when it grows
 //! (no course updates, e.g. in a GPS outage), fully correlated in time.
 //! Position fixes observe δψ through the cross-covariance, as a track does.
+//!
+//! Why the δs state: in the thesis's cascade the fixes' positions never
+//! reach the dynamics block, whose wheel scale is held only by the GPS
+//! speed. A receiver without a speed (GGA-only logs, many CSV exports) or
+//! with a poor one (phones: lagging by a second) leaves a scale error that
+//! dead reckoning turns into a growing along-track error; between fixes 1–2
+//! s apart this is metres. The positions see it as distance travelled,
+//! fix to fix, so δs makes the scale observable where the fixes are. Its
+//! prior σ is [`NavFilter::new`]'s `scale_sd`: small when the dynamics
+//! block has its own speed evidence, the wheel scale's prior when not.
 //!
 //! Update: z = p + b + v with R = hacc² (or the configured σ²) minus the
 //! bias variance σ_b² per axis (the fix's error is counted once), gated on
@@ -50,18 +62,22 @@ pub struct NavRun {
     pub cov: Vec<[f64; 3]>,
     /// GPS bias per state, m.
     pub bias: Vec<[f64; 2]>,
+    /// Speed-scale error δs per state (true velocity = (1 + δs) v).
+    pub scale: Vec<f64>,
     pub innovations: Vec<Innovation>,
     /// Indices (in the log's GPS stream) of the rejected fixes.
     pub rejected: Vec<usize>,
 }
 
-/// Number of states: e, n, b_e, b_n, δψ.
-const NS: usize = 5;
+/// Number of states: e, n, b_e, b_n, δψ, δs.
+const NS: usize = 6;
 type Vs = SVector<f64, NS>;
 type Ms = SMatrix<f64, NS, NS>;
 
 /// Index of δψ in the state.
 const PSI: usize = 4;
+/// Index of δs in the state.
+const SCALE: usize = 5;
 
 /// Correlation time of the dynamics heading error δψ while the dynamics
 /// block has GPS courses, s. The dynamics UKF pulls ψ towards the GPS course
@@ -123,11 +139,14 @@ impl Nav<'_> {
         f[(0, PSI)] = dpsi[0];
         f[(1, PSI)] = dpsi[1];
         f[(PSI, PSI)] = phi_psi;
+        f[(0, SCALE)] = d[0];
+        f[(1, SCALE)] = d[1];
         let mut q = Ms::zeros();
         q.fixed_view_mut::<2, 2>(0, 0).copy_from(&qp);
         q[(2, 2)] = qb;
         q[(3, 3)] = qb;
         q[(PSI, PSI)] = q_psi;
+        q[(SCALE, SCALE)] = self.cfg.process.wheel_scale.powi(2) * dt;
         let mut u = Vs::zeros();
         u[0] = d[0];
         u[1] = d[1];
@@ -145,6 +164,8 @@ pub struct NavPoint {
     pub cov: [f64; 3],
     /// GPS bias, m.
     pub bias: [f64; 2],
+    /// Speed-scale error δs (true velocity = (1 + δs) v).
+    pub scale: f64,
 }
 
 /// The navigation KF driven one dynamics state at a time: the loop of
@@ -170,12 +191,15 @@ pub struct NavFilter<'a> {
 impl<'a> NavFilter<'a> {
     /// A filter starting at the first fix's position `first_fix` (ENU, m;
     /// None: no GPS in the log, start at 0 with σ 0) with the first dynamics
-    /// state's heading σ; `capacity`: dynamics states, for the smoother.
+    /// state's heading σ, the prior σ of the speed-scale error `scale_sd`
+    /// (dimensionless; 0 without fixes); `capacity`: dynamics states, for
+    /// the smoother.
     pub fn new(
         cfg: &'a Config,
         smooth: bool,
         first_fix: Option<(f64, f64)>,
         first_sd_psi: f64,
+        scale_sd: f64,
         capacity: usize,
     ) -> Self {
         let nav = &cfg.nav;
@@ -196,6 +220,11 @@ impl<'a> NavFilter<'a> {
             bias_var,
             bias_var,
             first_sd_psi.powi(2),
+            if first_fix.is_none() {
+                0.0
+            } else {
+                scale_sd * scale_sd
+            },
         ]));
         let mut h = SMatrix::<f64, 2, NS>::zeros();
         h[(0, 0)] = 1.0;
@@ -206,7 +235,7 @@ impl<'a> NavFilter<'a> {
         }
         let mut nf = NavFilter {
             f: Nav {
-                kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0]), p0),
+                kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0, 0.0]), p0),
                 cfg,
                 h,
                 decay: (f64::NAN, 1.0, 1.0),
@@ -224,6 +253,7 @@ impl<'a> NavFilter<'a> {
             nf.out.en.reserve_exact(capacity);
             nf.out.cov.reserve_exact(capacity);
             nf.out.bias.reserve_exact(capacity);
+            nf.out.scale.reserve_exact(capacity);
         }
         nf.push_step();
         nf
@@ -261,7 +291,7 @@ impl<'a> NavFilter<'a> {
                 t = g.t;
                 let f = &mut self.f;
                 let out = &mut self.out;
-                let sd = g.hacc.unwrap_or(cfg.gps.sigma_m).max(0.01);
+                let sd = fix_sd(g.hacc, &cfg.gps);
                 let r = Matrix2::identity() * white_var(sd, nav);
                 let z = Vector2::new(g.e, g.n);
                 let mut o = f.kf.update(&z, &f.h, &r, Some(gate));
@@ -305,6 +335,7 @@ impl<'a> NavFilter<'a> {
                 en: [kf.x[0], kf.x[1]],
                 cov: [kf.p[(0, 0)], kf.p[(0, 1)], kf.p[(1, 1)]],
                 bias: [kf.x[2], kf.x[3]],
+                scale: kf.x[SCALE],
             })
         }
     }
@@ -321,6 +352,7 @@ impl<'a> NavFilter<'a> {
                     .cov
                     .push([st.a[(0, 0)], st.a[(0, 1)], st.a[(1, 1)]]);
                 self.out.bias.push([st.x[2], st.x[3]]);
+                self.out.scale.push(st.x[SCALE]);
             }
         }
         self.out
@@ -328,9 +360,16 @@ impl<'a> NavFilter<'a> {
 }
 
 /// Runs the navigation KF over the dynamics states with GPS fixes already
-/// shifted by the latency; with `smooth`, the RTS backward pass follows.
-/// A loop of [`NavFilter`].
-pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> NavRun {
+/// shifted by the latency, with the prior σ `scale_sd` of the speed-scale
+/// error (see [`NavFilter::new`]); with `smooth`, the RTS backward pass
+/// follows. A loop of [`NavFilter`].
+pub fn run(
+    states: &[DynState],
+    gps: &[GpsIn],
+    cfg: &Config,
+    scale_sd: f64,
+    smooth: bool,
+) -> NavRun {
     if states.is_empty() {
         return NavRun::default();
     }
@@ -341,13 +380,15 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
         smooth,
         gps.first().map(|g| (g.e, g.n)),
         states[0].sd_psi,
+        scale_sd,
         states.len(),
     );
-    let (mut en, mut cov, mut bias) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut en, mut cov, mut bias, mut scale) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     if !smooth {
         en.reserve_exact(states.len());
         cov.reserve_exact(states.len());
         bias.reserve_exact(states.len());
+        scale.reserve_exact(states.len());
     }
     let mut gi = gps.partition_point(|g| g.t < states[0].t);
     for (k, b) in states.iter().enumerate() {
@@ -361,6 +402,7 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
             en.push(p.en);
             cov.push(p.cov);
             bias.push(p.bias);
+            scale.push(p.scale);
         }
     }
     let mut out = f.finish();
@@ -368,8 +410,15 @@ pub fn run(states: &[DynState], gps: &[GpsIn], cfg: &Config, smooth: bool) -> Na
         out.en = en;
         out.cov = cov;
         out.bias = bias;
+        out.scale = scale;
     }
     out
+}
+
+/// A fix's whole 1-σ error per axis, m: its `hacc` times `gps.hacc_scale`,
+/// else `gps.sigma_m`; at least 1 cm.
+pub fn fix_sd(hacc: Option<f64>, gps: &crate::config::GpsConfig) -> f64 {
+    hacc.map_or(gps.sigma_m, |h| h * gps.hacc_scale).max(0.01)
 }
 
 /// Variance of the white part of a fix's error per axis, m²: `sd` (hacc or

@@ -1,0 +1,303 @@
+//! A run that disagrees with its own fixes, and a better one chosen by the
+//! fixes' own likelihood.
+//!
+//! The cascade trusts the GPS course and speed in the dynamics block at
+//! their configured σ (1°, 0.15 m/s), and the fixes' positions at `hacc` or
+//! `gps.sigma_m`. Real receivers break both: a phone's course and speed lag
+//! the car by a second, a chipset's course is degrees off, a phone's `hacc`
+//! is not a 1-σ and a receiver without `hacc` gets the default σ. The
+//! dead reckoning between fixes is then wrong by metres, the χ² gate
+//! rejects good fixes and the track ends up worse than the fixes it was
+//! given, while the course's own innovations look fine (the filter follows
+//! the course it is told to trust).
+//!
+//! The arbiter is the fixes' positions: the one-step-ahead prediction of
+//! every fix by the forward navigation KF, rejected ones included, scored
+//! as a negative Gaussian log-likelihood (a Huber-type loss beyond the gate,
+//! as `tune` scores; ln det S penalises an inflated σ, so a wider σ does not
+//! win by itself). When the configured run fails a self-check
+//! ([`Symptoms`]), the variants are scored: the GPS course off, course and
+//! speed off (the speed scale then comes from the positions, see
+//! [`super::nav`]), each with the fixes' σ scaled by a factor searched on a
+//! ×2 grid. The best variant is run as the estimate when it beats the
+//! configured run, and a warning says what was changed and how to make it
+//! the configured run.
+use crate::config::Config;
+use crate::error::Result;
+use crate::estimator::{estimate_as_configured, Estimate, Innovation};
+use crate::log::Log;
+use crate::vehicle::Vehicle;
+
+/// Mean position NIS per degree of freedom outside [`NIS_LOW`, `NIS_HIGH`]
+/// is a self-check failure (a 2-dof χ² mean of 1; the band of issue-level
+/// checks, wide enough for a short log's scatter).
+pub const NIS_LOW: f64 = 0.3;
+/// See [`NIS_LOW`].
+pub const NIS_HIGH: f64 = 3.0;
+/// Share of fixes rejected above which a run fails its self-check.
+pub const REJECTED_SHARE_MAX: f64 = 0.10;
+
+/// The σ factors searched, on a ×2 grid around 1.
+const SIGMA_FACTORS: [f64; 7] = [0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
+
+/// How a run disagrees with its fixes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Symptoms {
+    /// Mean NIS per dof of the position fixes (all, rejected included).
+    pub position_nis_per_dof: f64,
+    /// Share of fixes the gate rejected.
+    pub rejected_share: f64,
+    /// Fixes scored.
+    pub fixes: usize,
+}
+
+impl Symptoms {
+    /// The symptoms of an estimate; None without fixes.
+    pub fn of(est: &Estimate) -> Option<Self> {
+        let pos: Vec<&Innovation> = position_innovations(&est.innovations).collect();
+        if pos.is_empty() {
+            return None;
+        }
+        let n = pos.len() as f64;
+        let nis = pos.iter().map(|i| i.nis / i.dof as f64).sum::<f64>() / n;
+        Some(Symptoms {
+            position_nis_per_dof: nis,
+            rejected_share: est.rejected_fixes.len() as f64 / n,
+            fixes: pos.len(),
+        })
+    }
+
+    /// True when the run fails a self-check.
+    pub fn failing(&self) -> bool {
+        !(NIS_LOW..=NIS_HIGH).contains(&self.position_nis_per_dof)
+            || self.rejected_share > REJECTED_SHARE_MAX
+    }
+}
+
+fn position_innovations(inn: &[Innovation]) -> impl Iterator<Item = &Innovation> {
+    inn.iter()
+        .filter(|i| i.sensor == "gps" && i.nis.is_finite() && i.ln_det_s.is_finite())
+}
+
+/// Huber-type loss on a Mahalanobis distance q with knee c (as `tune`'s).
+fn robust(q: f64, c: f64) -> f64 {
+    if q <= c {
+        q
+    } else {
+        2.0 * (c * q).sqrt() - c
+    }
+}
+
+/// Mean negative log-likelihood of the forward position innovations (lower
+/// is better), with the gate as the loss's knee.
+pub fn position_score(inn: &[Innovation], gate_per_dof: f64) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for i in position_innovations(inn) {
+        let m = i.dof as f64;
+        sum += 0.5 * (robust(i.nis, gate_per_dof * m) + i.ln_det_s);
+        n += 1;
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// One variant of the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Variant {
+    course: bool,
+    speed: bool,
+    sigma_factor: f64,
+}
+
+impl Variant {
+    fn apply(&self, base: &Config) -> Config {
+        let mut c = base.clone();
+        c.gps.use_course = self.course;
+        c.gps.use_speed = self.speed;
+        c.gps.sigma_m *= self.sigma_factor;
+        c.gps.hacc_scale *= self.sigma_factor;
+        c
+    }
+
+    fn describe(&self, base: &Config) -> String {
+        let mut parts = Vec::new();
+        if base.gps.use_course && !self.course {
+            parts.push("the GPS course off".to_string());
+        }
+        if base.gps.use_speed && !self.speed {
+            parts.push("the GPS speed off".to_string());
+        }
+        if self.sigma_factor != 1.0 {
+            parts.push(format!("the fixes' σ × {}", self.sigma_factor));
+        }
+        parts.join(", ")
+    }
+
+    fn config_hint(&self, base: &Config) -> String {
+        let mut parts = Vec::new();
+        if base.gps.use_course && !self.course {
+            parts.push("gps.use_course = false".to_string());
+        }
+        if base.gps.use_speed && !self.speed {
+            parts.push("gps.use_speed = false".to_string());
+        }
+        if self.sigma_factor != 1.0 {
+            parts.push(format!(
+                "gps.sigma_m = {}, gps.hacc_scale = {}",
+                base.gps.sigma_m * self.sigma_factor,
+                base.gps.hacc_scale * self.sigma_factor
+            ));
+        }
+        parts.join(", ")
+    }
+}
+
+/// The estimate of `cfg` on the log; when it fails its self-check and
+/// `gps.auto_repair` is on, the best variant by [`position_score`]
+/// instead, with a warning that says so.
+pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+    let first = estimate_as_configured(log, vehicle, cfg)?;
+    let Some(sym) = Symptoms::of(&first) else {
+        return Ok(first);
+    };
+    if !cfg.gps.auto_repair || !sym.failing() {
+        return Ok(first);
+    }
+    // The variants are scored forward only, at the configured run's
+    // latency (the latency fit does not use the course).
+    let mut probe = cfg.clone();
+    probe.smooth = false;
+    probe.gps.latency_s = Some(first.gps_latency_s);
+    let gate = cfg.gps.gate_nis_per_dof;
+    let score = |v: &Variant| -> f64 {
+        estimate_as_configured(log, vehicle, &v.apply(&probe))
+            .ok()
+            .and_then(|e| position_score(&e.innovations, gate))
+            .filter(|s| s.is_finite())
+            .unwrap_or(f64::INFINITY)
+    };
+    let has_course = log.gps.iter().any(|g| g.course.is_some());
+    let has_speed = log.gps.iter().any(|g| g.speed.is_some());
+    let mut structures = vec![(cfg.gps.use_course, cfg.gps.use_speed)];
+    if cfg.gps.use_course && has_course {
+        structures.push((false, cfg.gps.use_speed));
+    }
+    if cfg.gps.use_speed && has_speed {
+        structures.push((false, false));
+    }
+    structures.dedup();
+    let configured = Variant {
+        course: cfg.gps.use_course,
+        speed: cfg.gps.use_speed,
+        sigma_factor: 1.0,
+    };
+    let base_score = score(&configured);
+    let mut best = (configured, base_score);
+    for (course, speed) in structures {
+        let (v, s) = best_sigma(course, speed, &score);
+        if s < best.1 {
+            best = (v, s);
+        }
+    }
+    let mut first = first;
+    let what = format!(
+        "position NIS per dof {:.2}, {} of {} fixes rejected",
+        sym.position_nis_per_dof,
+        first.rejected_fixes.len(),
+        sym.fixes
+    );
+    if best.0 == configured {
+        first.warnings.push(format!(
+            "the estimate disagrees with its fixes ({what}) and no variant (GPS course or \
+             speed off, the fixes' σ scaled) predicts them better: check the inputs' units, \
+             the GPS latency and the vehicle file"
+        ));
+        return Ok(first);
+    }
+    let chosen = best.0.apply(cfg);
+    let mut est = estimate_as_configured(log, vehicle, &chosen)?;
+    est.warnings.push(format!(
+        "the configured run disagreed with its fixes ({what}); re-ran with {} \
+         (mean position-innovation log-likelihood {:.2} → {:.2}, forward): to make this \
+         the configured run, set {}",
+        best.0.describe(cfg),
+        -base_score,
+        -best.1,
+        best.0.config_hint(cfg)
+    ));
+    est.repair = Some(best.0.describe(cfg));
+    Ok(est)
+}
+
+/// The best σ factor for one structure: from 1 along the grid in the
+/// direction that improves, while it improves.
+fn best_sigma(course: bool, speed: bool, score: &dyn Fn(&Variant) -> f64) -> (Variant, f64) {
+    let at = |k: usize| Variant {
+        course,
+        speed,
+        sigma_factor: SIGMA_FACTORS[k],
+    };
+    let one = SIGMA_FACTORS.iter().position(|&f| f == 1.0).unwrap_or(0);
+    let mut best = (one, score(&at(one)));
+    for dir in [1isize, -1] {
+        let mut k = one as isize + dir;
+        let mut moved = false;
+        while (0..SIGMA_FACTORS.len() as isize).contains(&k) {
+            let s = score(&at(k as usize));
+            if s < best.1 {
+                best = (k as usize, s);
+                moved = true;
+                k += dir;
+            } else {
+                break;
+            }
+        }
+        if moved {
+            break;
+        }
+    }
+    (at(best.0), best.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inn(nis: f64, ln_det_s: f64) -> Innovation {
+        Innovation {
+            t: 0.0,
+            sensor: "gps",
+            nis,
+            dof: 2,
+            accepted: true,
+            ln_det_s,
+        }
+    }
+
+    /// By hand: two fixes, NIS 1 and 4 (below the knee 13.8), ln det S 0
+    /// and 2: (0.5 (1 + 0) + 0.5 (4 + 2)) / 2 = 1.75; one beyond the knee
+    /// (NIS 55.2 = 4 × 13.8) counts 2√(13.8 · 55.2) − 13.8 = 13.8.
+    #[test]
+    fn position_score_by_hand() {
+        let s = position_score(&[inn(1.0, 0.0), inn(4.0, 2.0)], 6.9).unwrap();
+        assert!((s - 1.75).abs() < 1e-12, "{s}");
+        let s = position_score(&[inn(55.2, 0.0)], 6.9).unwrap();
+        assert!((s - 0.5 * 27.6).abs() < 1e-9, "{s}");
+        let mut other = inn(1.0, 0.0);
+        other.sensor = "gps_course";
+        assert_eq!(position_score(&[other], 6.9), None);
+    }
+
+    /// A wider σ is not free: for a residual of fixed size the score
+    /// ½(ν²/σ² + ln σ⁴) per 2-dof fix is least at σ² = ν²/2, the
+    /// maximum-likelihood σ.
+    #[test]
+    fn the_score_is_least_at_the_likelihood_sigma() {
+        let nu2 = 8.0;
+        let sc = |s2: f64| position_score(&[inn(nu2 / s2, 2.0 * s2.ln())], 1e9).unwrap();
+        let best = [1.0, 2.0, 4.0, 8.0, 16.0]
+            .into_iter()
+            .min_by(|a, b| sc(*a).total_cmp(&sc(*b)))
+            .unwrap();
+        assert_eq!(best, 4.0);
+    }
+}
