@@ -609,6 +609,9 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     h_gyro: SMatrix<f64, 1, N>,
     r_ay: SMatrix<f64, 1, 1>,
     r_wheel: SMatrix<f64, 4, 4>,
+    /// One vehicle speed for four wheels: the rear pair's mean, with the
+    /// noise of one wheel.
+    r_single: SMatrix<f64, 1, 1>,
     r_speed: SMatrix<f64, 1, 1>,
     /// GPS course and speed innovations so far (in time order).
     pub innovations: Vec<Innovation>,
@@ -658,6 +661,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             h_gyro: model.gyro_row(),
             r_ay: SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2)),
             r_wheel: SMatrix::<f64, 4, 4>::identity() * m.wheel_m_s.powi(2),
+            r_single: SMatrix::<f64, 1, 1>::new(m.wheel_m_s.powi(2)),
             r_speed: SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2)),
             innovations: Vec::new(),
         }
@@ -722,6 +726,29 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         }
         let uu = self.u;
         for (_, v) in self.pending.drain(..) {
+            if v[1] == v[0] && v[2] == v[0] && v[3] == v[0] {
+                // One vehicle speed in all four columns (phone, OBD and many
+                // CAN logs): four equal speeds in a turn would contradict
+                // the yaw rate, so it is taken as what such a speed is, the
+                // mean of the rear hub speeds (= vx at the rear axle).
+                // Four equal speeds of a real four-wheel log (standstill,
+                // straight ahead) say the same.
+                if model.h_wheels(&self.ukf.x, &uu).is_some() {
+                    let rear = |x: &SVector<f64, N>| {
+                        let h = model.h_wheels(x, &uu).unwrap_or([0.0; 4]);
+                        Vector1::new(0.5 * (h[2] + h[3]))
+                    };
+                    self.ukf.update(
+                        model,
+                        &Vector1::new(v[0]),
+                        &self.r_single,
+                        rear,
+                        |a, b| a - b,
+                        None,
+                    );
+                }
+                continue;
+            }
             if model.h_wheels(&self.ukf.x, &uu).is_some() {
                 let z = Vector4::from_column_slice(&v);
                 self.ukf.update(

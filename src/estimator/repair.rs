@@ -37,6 +37,12 @@ pub const NIS_HIGH: f64 = 3.0;
 /// Share of fixes rejected above which a run fails its self-check.
 pub const REJECTED_SHARE_MAX: f64 = 0.10;
 
+/// How much better (mean negative log-likelihood per fix) the course-blind
+/// probe of a run that passes its self-check must predict the fixes for the
+/// variants to be searched: a tenth of a nat per fix, far above the
+/// scatter between two runs that differ in nothing that matters.
+const PROBE_MARGIN: f64 = 0.1;
+
 /// The σ factors searched, on a ×2 grid around 1.
 const SIGMA_FACTORS: [f64; 7] = [0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
 
@@ -159,11 +165,12 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     let Some(sym) = Symptoms::of(&first) else {
         return Ok(first);
     };
-    if !cfg.gps.auto_repair || !sym.failing() {
+    if !cfg.gps.auto_repair {
         return Ok(first);
     }
     // The variants are scored forward only, at the configured run's
-    // latency (the latency fit does not use the course).
+    // latency (the latency fit does not use the course); the configured
+    // run's own forward innovations score it.
     let mut probe = cfg.clone();
     probe.smooth = false;
     probe.gps.latency_s = Some(first.gps_latency_s);
@@ -177,6 +184,26 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     };
     let has_course = log.gps.iter().any(|g| g.course.is_some());
     let has_speed = log.gps.iter().any(|g| g.speed.is_some());
+    let configured = Variant {
+        course: cfg.gps.use_course,
+        speed: cfg.gps.use_speed,
+        sigma_factor: 1.0,
+    };
+    let base_score = position_score(&first.innovations, gate).unwrap_or(f64::INFINITY);
+    if !sym.failing() {
+        // A course that lags (phones: a second) steers the dead reckoning
+        // off between fixes while the run still looks consistent when the
+        // fixes' σ is generous: one probe without it decides.
+        let course_off = Variant {
+            course: false,
+            ..configured
+        };
+        if !(cfg.gps.use_course && has_course)
+            || score(&course_off) >= base_score - PROBE_MARGIN
+        {
+            return Ok(first);
+        }
+    }
     let mut structures = vec![(cfg.gps.use_course, cfg.gps.use_speed)];
     if cfg.gps.use_course && has_course {
         structures.push((false, cfg.gps.use_speed));
@@ -185,12 +212,6 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         structures.push((false, false));
     }
     structures.dedup();
-    let configured = Variant {
-        course: cfg.gps.use_course,
-        speed: cfg.gps.use_speed,
-        sigma_factor: 1.0,
-    };
-    let base_score = score(&configured);
     let mut best = (configured, base_score);
     for (course, speed) in structures {
         let (v, s) = best_sigma(course, speed, &score);
