@@ -11,7 +11,9 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use crate::cli::{GlobalArgs, Outcome};
-use crate::sim::{simulate, Scenario, SimConfig, DEFAULT_SEED};
+use crate::sim::{
+    simulate, Scenario, SimConfig, DEFAULT_GPS_RATE_HZ, DEFAULT_IMU_RATE_HZ, DEFAULT_SEED,
+};
 use crate::vehicle::Vehicle;
 
 /// Manoeuvres (thesis section 3).
@@ -77,6 +79,27 @@ pub struct SimulateArgs {
     /// Constant bias of the yaw-rate gyro, rad/s (−0.1–0.1).
     #[arg(long, value_name = "RAD_S", default_value_t = 0.0, value_parser = parse_gyro_bias, allow_negative_numbers = true)]
     pub gyro_bias: f64,
+    /// IMU sample rate, Hz (1–1000; phones: 10).
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_IMU_RATE_HZ, value_parser = parse_imu_rate)]
+    pub imu_rate: f64,
+    /// GPS fix rate, Hz (0.1–50; phones: 1).
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_GPS_RATE_HZ, value_parser = parse_gps_rate)]
+    pub gps_rate: f64,
+    /// GPS course and speed lag the position by S: a fix stamped t reports the position at t − latency and course and speed at t − latency − S, s (0–5).
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_latency)]
+    pub gps_course_lag: f64,
+    /// One vehicle speed (the rear wheels' mean, rad/s) in all four wheel columns, as phone and OBD logs have.
+    #[arg(long)]
+    pub single_speed: bool,
+    /// The `hacc` written is F × the true 1-σ horizontal error per axis (0.1–10; phones report ~2–3×).
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_hacc_scale, conflicts_with = "no_hacc")]
+    pub hacc_scale: f64,
+    /// Write no `hacc` column in gps.csv (nor accuracy in MCAP).
+    #[arg(long)]
+    pub no_hacc: bool,
+    /// The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10).
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_start_offset)]
+    pub gps_start_offset: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = SimFormat::Csv)]
     pub format: SimFormat,
@@ -119,6 +142,22 @@ fn parse_gyro_bias(s: &str) -> Result<f64, String> {
     parse_in(s, -0.1, 0.1)
 }
 
+fn parse_imu_rate(s: &str) -> Result<f64, String> {
+    parse_in(s, 1.0, 1000.0)
+}
+
+fn parse_gps_rate(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.1, 50.0)
+}
+
+fn parse_hacc_scale(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.1, 10.0)
+}
+
+fn parse_start_offset(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.0, 10.0)
+}
+
 /// `FROM:TO`, seconds, 0 ≤ FROM < TO.
 pub fn parse_outage(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
@@ -143,6 +182,12 @@ impl SimulateArgs {
         c.gps.outages = self.gps_outage.clone();
         c.wheels.radius_error = self.wheel_radius_error;
         c.imu.gyro_bias_rad_s = self.gyro_bias;
+        c.imu.rate_hz = self.imu_rate;
+        c.gps.rate_hz = self.gps_rate;
+        c.gps.course_lag_s = self.gps_course_lag;
+        c.wheels.single_speed = self.single_speed;
+        c.gps.hacc_scale = (!self.no_hacc).then_some(self.hacc_scale);
+        c.gps.start_offset_s = self.gps_start_offset;
         c
     }
 }

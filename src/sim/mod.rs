@@ -30,12 +30,16 @@
 //!   rolling radius (eq. 2.31), effective radius = (1 + `radius_error`) ×
 //!   `tyre_radius_m`, so an estimator's `wheel_scale` should come out as
 //!   1 + `radius_error`. White noise, then quantised; exactly 0 at standstill.
+//!   `single_speed`: one speed (the rear wheels' mean) in all four columns.
 //! - Steering 50 Hz: the four road-wheel angles + white noise (rear angles
 //!   exactly 0 on a two-wheel-steered vehicle).
 //! - GPS 4 Hz: position error = Gauss–Markov bias (eq. 2.35) + white, scaled
 //!   to the configured horizontal CEP50; course and speed from the true
 //!   velocity plus white noise on each velocity axis; `hacc` = the per-axis
-//!   1 σ. Latency: a fix stamped t reports the state at t − latency.
+//!   1 σ (× `hacc_scale`, or none). Latency: a fix stamped t reports the
+//!   state at t − latency; course and speed lag a further `course_lag_s`.
+//!   `start_offset_s`: the GPS stream starts that long before IMU, wheels
+//!   and steering (their earlier samples are dropped).
 //!   Outliers jump 20–50 m in a random direction. Outages drop every fix
 //!   stamped inside them (the error process still runs through them).
 //! - Reference 20 Hz: RTK position with white error (σ 2 cm horizontal,
@@ -45,6 +49,8 @@
 pub mod dynamics;
 pub mod path;
 pub mod sensors;
+
+use std::collections::VecDeque;
 
 use crate::geo::Enu;
 use crate::log::{
@@ -71,6 +77,10 @@ pub const DEFAULT_BANK_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
 pub const DEFAULT_SLOPE_RAD: f64 = 0.5 * std::f64::consts::PI / 180.0;
 /// Default seed.
 pub const DEFAULT_SEED: u64 = 2016;
+/// Default IMU sample rate, Hz.
+pub const DEFAULT_IMU_RATE_HZ: f64 = 100.0;
+/// Default GPS fix rate, Hz.
+pub const DEFAULT_GPS_RATE_HZ: f64 = 4.0;
 
 /// The thesis's test manoeuvres.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -190,6 +200,11 @@ pub struct WheelConfig {
     pub noise_rad_s: f64,
     /// Quantisation step, rad/s (0 = none).
     pub quantum_rad_s: f64,
+    /// One vehicle speed in all four columns instead of four wheel speeds,
+    /// as phones and OBD loggers record it: the mean of the rear wheels'
+    /// true angular speeds, plus one noise draw, quantised (rad/s, like the
+    /// four-wheel columns).
+    pub single_speed: bool,
 }
 
 /// Steering-angle options.
@@ -220,6 +235,17 @@ pub struct GpsConfig {
     pub outlier_rate: f64,
     /// Outages (from, to), s since the log's start: no fix stamped in [from, to).
     pub outages: Vec<(f64, f64)>,
+    /// Extra lag of course and speed over ground behind the position, s: a
+    /// fix stamped t reports the position at t − latency and the velocity at
+    /// t − latency − this (receivers that filter their velocity, phones).
+    pub course_lag_s: f64,
+    /// The `hacc` written: this factor × the true per-axis 1 σ of the
+    /// position error (phones report ~2–3× a 1 σ); `None` = no `hacc` at all.
+    pub hacc_scale: Option<f64>,
+    /// The GPS stream starts this long before the others, s: IMU, wheel and
+    /// steering samples stamped before the first fix's stamp + this are
+    /// dropped (fixes, road and reference are kept). 0 = all start together.
+    pub start_offset_s: f64,
 }
 
 /// Reference (RTK/VBOX) options.
@@ -289,7 +315,7 @@ impl SimConfig {
             bank_rad: DEFAULT_BANK_RAD,
             slope_rad: DEFAULT_SLOPE_RAD,
             imu: ImuConfig {
-                rate_hz: 100.0,
+                rate_hz: DEFAULT_IMU_RATE_HZ,
                 accel_noise_m_s2: 0.05,
                 gyro_noise_rad_s: 0.002,
                 gyro_bias_rad_s: 0.0,
@@ -299,13 +325,14 @@ impl SimConfig {
                 radius_error: 0.0,
                 noise_rad_s: 0.03,
                 quantum_rad_s: 0.01,
+                single_speed: false,
             },
             steering: SteeringConfig {
                 rate_hz: 50.0,
                 noise_rad: 0.001,
             },
             gps: GpsConfig {
-                rate_hz: 4.0,
+                rate_hz: DEFAULT_GPS_RATE_HZ,
                 cep50_m: 2.5,
                 bias_share: 0.3,
                 bias_tau_s: 30.0,
@@ -313,6 +340,9 @@ impl SimConfig {
                 latency_s: 0.0,
                 outlier_rate: 0.0,
                 outages: Vec::new(),
+                course_lag_s: 0.0,
+                hacc_scale: Some(1.0),
+                start_offset_s: 0.0,
             },
             truth: TruthConfig {
                 rate_hz: 20.0,
@@ -361,6 +391,23 @@ impl SimConfig {
             return Err(format!(
                 "gps.latency_s: must be in [0, 5] s, got {}",
                 self.gps.latency_s
+            ));
+        }
+        if !(0.0..=5.0).contains(&self.gps.course_lag_s) {
+            return Err(format!(
+                "gps.course_lag_s: must be in [0, 5] s, got {}",
+                self.gps.course_lag_s
+            ));
+        }
+        if let Some(f) = self.gps.hacc_scale {
+            if !(0.1..=10.0).contains(&f) {
+                return Err(format!("gps.hacc_scale: must be in [0.1, 10], got {f}"));
+            }
+        }
+        if !(0.0..=10.0).contains(&self.gps.start_offset_s) {
+            return Err(format!(
+                "gps.start_offset_s: must be in [0, 10] s, got {}",
+                self.gps.start_offset_s
             ));
         }
         if !(0.0..=1.0).contains(&self.gps.outlier_rate) {
@@ -592,6 +639,10 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
     while c_gps.next_t() < 0.0 {
         c_gps.i += 1;
     }
+    let first_fix_t = c_gps.next_t() + latency;
+    // Snapshots of the last `course_lag` s (+ margin), only with a course lag.
+    let course_lag = g.course_lag_s.max(0.0);
+    let mut history: VecDeque<Snapshot> = VecDeque::new();
 
     let mut log = Log {
         source: format!("simulated {} (seed {})", cfg.scenario.name(), cfg.seed),
@@ -610,6 +661,12 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
         let now = sim.snapshot(t);
         let a = prev.unwrap_or(now);
         let at = |ts: f64| interp(&a, &now, ts);
+        if course_lag > 0.0 {
+            history.push_back(now);
+            while history.len() > 2 && history[1].t < t - course_lag - 0.1 {
+                history.pop_front();
+            }
+        }
 
         c_imu.due(t, |ts| {
             let s = at(ts);
@@ -628,18 +685,27 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
         c_wh.due(t, |ts| {
             let s = at(ts);
             let st = &s.state;
-            let mut speed = [0.0; 4];
-            for i in 0..4 {
+            let hub: [f64; 4] = std::array::from_fn(|i| {
                 let (xi, yi) = positions[i];
                 let (sd, cd) = s.delta[i].sin_cos();
-                let hub = cd * (st.vx - st.r * yi) + sd * (st.vy + st.r * xi);
-                let n = normal(&mut rng_wh);
-                if hub.abs() > 1e-9 {
-                    let w = hub / r_eff + cfg.wheels.noise_rad_s * n;
-                    let q = cfg.wheels.quantum_rad_s;
-                    speed[i] = if q > 0.0 { (w / q).round() * q } else { w };
+                cd * (st.vx - st.r * yi) + sd * (st.vy + st.r * xi)
+            });
+            let n: [f64; 4] = std::array::from_fn(|_| normal(&mut rng_wh));
+            // Hub speed (m/s) and noise draw → measured ω, rad/s; 0 at rest.
+            let omega = |hub: f64, n: f64| {
+                let w = hub / r_eff + cfg.wheels.noise_rad_s * n;
+                let q = cfg.wheels.quantum_rad_s;
+                match (hub.abs() > 1e-9, q > 0.0) {
+                    (false, _) => 0.0,
+                    (true, true) => (w / q).round() * q,
+                    (true, false) => w,
                 }
-            }
+            };
+            let speed = if cfg.wheels.single_speed {
+                [omega(0.5 * (hub[2] + hub[3]), n[2]); 4]
+            } else {
+                std::array::from_fn(|i| omega(hub[i], n[i]))
+            };
             log.wheels.push(WheelSample { t: ts, speed });
         });
         c_st.due(t, |ts| {
@@ -688,9 +754,19 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
             let s = at(tm);
             let st = &s.state;
             let err = gps_err.next(gps_period, &mut rng_gps);
-            let (sp, cp) = st.psi.sin_cos();
-            let ve = st.vx * cp - st.vy * sp + g.velocity_noise_m_s * normal(&mut rng_gps);
-            let vn = st.vx * sp + st.vy * cp + g.velocity_noise_m_s * normal(&mut rng_gps);
+            // Course and speed: the state course_lag earlier (before the
+            // start: the first snapshot, parked).
+            let sv = if course_lag > 0.0 {
+                let (tv, n) = (tm - course_lag, history.len());
+                let i = history.partition_point(|h| h.t <= tv).clamp(1, n.max(2) - 1);
+                interp(&history[i - 1], &history[i.min(n - 1)], tv)
+            } else {
+                s
+            };
+            let (sp, cp) = sv.state.psi.sin_cos();
+            let (vx, vy) = (sv.state.vx, sv.state.vy);
+            let ve = vx * cp - vy * sp + g.velocity_noise_m_s * normal(&mut rng_gps);
+            let vn = vx * sp + vy * cp + g.velocity_noise_m_s * normal(&mut rng_gps);
             // Outlier draws from their own stream, one set per fix.
             let (u, ang, mag) = (
                 rand::Rng::random::<f64>(&mut rng_out),
@@ -716,7 +792,7 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
                 alt: Some(alt),
                 course: Some(ve.atan2(vn).to_degrees().rem_euclid(360.0)),
                 speed: Some(ve.hypot(vn)),
-                hacc: Some(gps_err.sigma_m()),
+                hacc: g.hacc_scale.map(|f| f * gps_err.sigma_m()),
             });
         });
 
@@ -734,6 +810,12 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
     // Fixes stamped after the last simulated instant (latency) are dropped.
     let t_end = k as f64 * h;
     log.gps.retain(|f| f.t <= t_end);
+    if g.start_offset_s > 0.0 {
+        let t0 = first_fix_t + g.start_offset_s;
+        log.imu.retain(|s| s.t >= t0);
+        log.wheels.retain(|s| s.t >= t0);
+        log.steering.retain(|s| s.t >= t0);
+    }
     log
 }
 
@@ -749,6 +831,17 @@ mod tests {
         let mut c = SimConfig::new(Scenario::Circle);
         c.gps.outages.push((10.0, 5.0));
         assert!(c.validate().unwrap_err().contains("outages"));
+        let c = SimConfig::new(Scenario::Circle);
+        let mut bad = [c.clone(), c.clone(), c.clone()];
+        bad[0].gps.course_lag_s = 5.5;
+        bad[1].gps.hacc_scale = Some(0.0);
+        bad[2].gps.start_offset_s = -1.0;
+        for (b, field) in bad.iter().zip(["course_lag_s", "hacc_scale", "start_offset_s"]) {
+            assert!(b.validate().unwrap_err().contains(field), "{field}");
+        }
+        let mut ok = c;
+        ok.gps.hacc_scale = None;
+        assert_eq!(ok.validate(), Ok(()));
     }
 
     #[test]

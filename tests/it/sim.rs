@@ -392,6 +392,146 @@ fn long_logs_repeat_the_manoeuvre() {
     assert!(b - a >= 290.0 && b - a < 400.0, "{}", b - a);
 }
 
+/// Truth velocity (t, east, north), m/s, from the reference's yaw, vx, vy.
+fn truth_velocity_en(log: &Log) -> Vec<(f64, f64, f64)> {
+    log.truth
+        .iter()
+        .map(|s| {
+            let (sp, cp) = s.yaw.unwrap().to_radians().sin_cos();
+            let (vx, vy) = (s.vx.unwrap(), s.vy.unwrap());
+            (s.t, vx * cp - vy * sp, vx * sp + vy * cp)
+        })
+        .collect()
+}
+
+/// Mean sample rate of a stream from its count over its span, Hz.
+fn count_rate(t: &[f64]) -> f64 {
+    (t.len() - 1) as f64 / (t[t.len() - 1] - t[0])
+}
+
+#[test]
+fn imu_and_gps_rates_set_the_sample_counts() {
+    let veh = Vehicle::rcv();
+    for (imu_hz, gps_hz) in [(10.0, 1.0), (250.0, 0.5)] {
+        let mut cfg = SimConfig::new(Scenario::Slalom);
+        cfg.imu.rate_hz = imu_hz;
+        cfg.gps.rate_hz = gps_hz;
+        let log = simulate(&cfg, &veh);
+        let (imu, gps) = (log.times("imu"), log.times("gps"));
+        assert!(gps.len() > 20, "{}", gps.len());
+        assert!((count_rate(&imu) - imu_hz).abs() < 1e-6 * imu_hz);
+        assert!((count_rate(&gps) - gps_hz).abs() < 1e-6 * gps_hz);
+        // The other streams keep their rates.
+        assert!((count_rate(&log.times("wheels")) - 33.0).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn course_lag_delays_course_and_speed_but_not_the_position() {
+    // Noise-free positions with 0.3 s latency and a 1 s course lag: the
+    // position matches the reference at t − 0.3, course and speed the
+    // reference at t − 1.3 (velocity noise 0.05 m/s per axis, reference
+    // 0.01 m/s: 6 σ ≈ 0.3 m/s), and not at t − 0.3, where accelerating at
+    // 2 m/s² and turning at ≥ 0.5 rad/s the difference exceeds 1.5 m/s / 10°.
+    let (latency, lag) = (0.3, 1.0);
+    let mut cfg = SimConfig::new(Scenario::StraightUturn);
+    cfg.gps.cep50_m = 0.0;
+    cfg.gps.latency_s = latency;
+    cfg.gps.course_lag_s = lag;
+    let log = simulate(&cfg, &Vehicle::rcv());
+    let pos = gps_errors(&log, &cfg, latency);
+    assert!(pos.iter().all(|e| *e < 0.15), "position not at t − latency");
+    let tv = truth_velocity_en(&log);
+    let deg = |d: f64| (d + 180.0).rem_euclid(360.0) - 180.0;
+    // Largest speed and course differences (course only above 5 m/s).
+    let misfit = |shift: f64| {
+        let (mut ds, mut dc) = (0.0f64, 0.0f64);
+        for f in log.gps.iter().filter(|f| f.t - shift >= tv[0].0) {
+            let (ve, vn) = interp_en(&tv, f.t - shift);
+            ds = ds.max((f.speed.unwrap() - ve.hypot(vn)).abs());
+            if ve.hypot(vn) > 5.0 {
+                let c = ve.atan2(vn).to_degrees();
+                dc = dc.max(deg(f.course.unwrap() - c).abs());
+            }
+        }
+        (ds, dc)
+    };
+    let (ds_lag, dc_lag) = misfit(latency + lag);
+    let (ds_now, dc_now) = misfit(latency);
+    eprintln!("course lag: speed {ds_lag:.3} vs {ds_now:.3} m/s, course {dc_lag:.2} vs {dc_now:.2}°");
+    assert!(ds_lag < 0.3 && dc_lag < 3.0, "{ds_lag} {dc_lag}");
+    assert!(ds_now > 1.5 && dc_now > 10.0, "{ds_now} {dc_now}");
+}
+
+#[test]
+fn single_speed_writes_the_rear_mean_in_all_four_columns() {
+    // All four equal; on straights at cruise ω R_eff = vx (eq. 2.31).
+    let mut cfg = SimConfig::new(Scenario::StraightUturn);
+    cfg.wheels.single_speed = true;
+    let veh = Vehicle::rcv();
+    let log = simulate(&cfg, &veh);
+    assert!(log.wheels.iter().all(|s| s.speed.iter().all(|w| *w == s.speed[0])));
+    let tv = truth_velocity_en(&log);
+    let ratios: Vec<f64> = log
+        .wheels
+        .iter()
+        .filter_map(|s| {
+            let i = log.truth.partition_point(|r| r.t <= s.t).max(1) - 1;
+            let r = &log.truth[i];
+            let v = interp_en(&tv, s.t);
+            let fast = v.0.hypot(v.1) > 9.5 && r.yaw_rate.unwrap().abs() < 0.01;
+            fast.then(|| s.speed[0] * veh.tyre_radius_m / v.0.hypot(v.1))
+        })
+        .collect();
+    assert!(ratios.len() > 100, "{}", ratios.len());
+    let r = mean(ratios.into_iter());
+    assert!((r - 1.0).abs() < 2e-3, "{r}");
+}
+
+#[test]
+fn hacc_scale_multiplies_hacc_and_changes_nothing_else() {
+    let cfg = SimConfig::new(Scenario::Circle);
+    let veh = Vehicle::rcv();
+    let a = simulate(&cfg, &veh);
+    let mut scaled = cfg.clone();
+    scaled.gps.hacc_scale = Some(2.5);
+    let b = simulate(&scaled, &veh);
+    let mut none = cfg.clone();
+    none.gps.hacc_scale = None;
+    let c = simulate(&none, &veh);
+    assert_eq!(a.gps.len(), b.gps.len());
+    // The default hacc is the per-axis σ = CEP50 / 1.1774 (Rayleigh median).
+    let sigma = cfg.gps.cep50_m / 1.177_41;
+    for ((x, y), z) in a.gps.iter().zip(&b.gps).zip(&c.gps) {
+        assert!((x.hacc.unwrap() - sigma).abs() < 1e-4);
+        assert!((y.hacc.unwrap() - 2.5 * sigma).abs() < 1e-4);
+        assert_eq!(z.hacc, None);
+        let strip = |f: &rcv_est::log::GpsFix| rcv_est::log::GpsFix { hacc: None, ..*f };
+        assert_eq!((strip(x), strip(y)), (*z, *z));
+    }
+    assert_eq!((&a.imu, &a.wheels), (&b.imu, &b.wheels));
+}
+
+#[test]
+fn start_offset_starts_the_gps_before_the_other_streams() {
+    let mut cfg = SimConfig::new(Scenario::Slalom);
+    cfg.imu.rate_hz = 10.0;
+    let veh = Vehicle::rcv();
+    let a = simulate(&cfg, &veh);
+    cfg.gps.start_offset_s = 1.1;
+    let b = simulate(&cfg, &veh);
+    let g0 = b.gps[0].t;
+    // Each stream starts within one of its periods after first fix + 1.1 s.
+    for (name, period) in [("imu", 0.1), ("wheels", 1.0 / 33.0), ("steering", 0.02)] {
+        let t0 = b.times(name)[0];
+        assert!(t0 >= g0 + 1.1 && t0 < g0 + 1.1 + period, "{name}: {t0} vs {g0}");
+    }
+    // Fixes, road and reference unchanged; the kept samples are unchanged too.
+    assert_eq!((&a.gps, &a.road, &a.truth), (&b.gps, &b.road, &b.truth));
+    assert_eq!(a.imu[a.imu.len() - b.imu.len()..], b.imu[..]);
+    assert_eq!(a.wheels[a.wheels.len() - b.wheels.len()..], b.wheels[..]);
+}
+
 // ---- the command line ----
 
 const FILES: [&str; 6] = [
@@ -498,6 +638,47 @@ fn cli_options_reach_the_files() {
 }
 
 #[test]
+fn cli_phone_options_reach_the_files() {
+    // A phone-like log: 10 Hz IMU, 1 Hz GPS with hacc 2.5× σ, course lag,
+    // one vehicle speed, GPS starting 1.1 s before the IMU.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    rcv_est()
+        .args(["-q", "simulate", "--scenario", "slalom"])
+        .args(["--imu-rate", "10", "--gps-rate", "1", "--hacc-scale", "2.5"])
+        .args(["--gps-course-lag", "1", "--single-speed"])
+        .args(["--gps-start-offset", "1.1", "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    let times = |f: &str| -> Vec<f64> {
+        let (_, rows) = read_numeric_csv(&out.join(f));
+        rows.iter().map(|r| r[0]).collect()
+    };
+    let (imu, gps) = (times("imu.csv"), times("gps.csv"));
+    assert!((count_rate(&imu) - 10.0).abs() < 1e-3, "{}", count_rate(&imu));
+    assert!((count_rate(&gps) - 1.0).abs() < 1e-3, "{}", count_rate(&gps));
+    let lead = imu[0] - gps[0];
+    assert!((1.1..1.2).contains(&lead), "{lead}");
+    let (h, rows) = read_numeric_csv(&out.join("gps.csv"));
+    let hacc = h.iter().position(|c| c == "hacc").unwrap();
+    assert!(rows.iter().all(|r| (r[hacc] - 2.5 * 2.5 / 1.177_41).abs() < 2e-3));
+    let (h, rows) = read_numeric_csv(&out.join("wheels.csv"));
+    assert_eq!(h, ["t", "w_fl", "w_fr", "w_rl", "w_rr"]);
+    assert!(rows.iter().all(|r| r[1..].iter().all(|w| *w == r[1])));
+    assert!(rows.iter().any(|r| r[1] > 20.0));
+
+    let out2 = d.path().join("no-hacc");
+    rcv_est()
+        .args(["-q", "simulate", "--scenario", "circle", "--no-hacc", "-o"])
+        .arg(&out2)
+        .assert()
+        .success();
+    let (h, _) = read_numeric_csv(&out2.join("gps.csv"));
+    assert_eq!(h, ["t", "lat", "lon", "alt", "course", "speed"]);
+}
+
+#[test]
 fn cli_usage_errors_exit_2() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("o");
@@ -509,6 +690,14 @@ fn cli_usage_errors_exit_2() {
         vec!["--scenario", "circle", "--duration", "0"],
         vec!["--scenario", "circle", "--gps-latency", "-1"],
         vec!["--scenario", "circle", "--format", "parquet"],
+        vec!["--scenario", "circle", "--imu-rate", "0.5"],
+        vec!["--scenario", "circle", "--imu-rate", "2000"],
+        vec!["--scenario", "circle", "--gps-rate", "0.05"],
+        vec!["--scenario", "circle", "--gps-rate", "60"],
+        vec!["--scenario", "circle", "--gps-course-lag", "6"],
+        vec!["--scenario", "circle", "--hacc-scale", "0"],
+        vec!["--scenario", "circle", "--hacc-scale", "2", "--no-hacc"],
+        vec!["--scenario", "circle", "--gps-start-offset", "11"],
     ] {
         rcv_est()
             .arg("simulate")
@@ -517,6 +706,17 @@ fn cli_usage_errors_exit_2() {
             .arg(&out)
             .assert()
             .code(2);
+    }
+    for (flag, value, message) in [
+        ("--imu-rate", "2000", "2000 is not in [1, 1000]"),
+        ("--hacc-scale", "0", "0 is not in [0.1, 10]"),
+    ] {
+        rcv_est()
+            .args(["simulate", "--scenario", "circle", flag, value, "-o"])
+            .arg(&out)
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains(message));
     }
     assert!(!out.exists());
 }
