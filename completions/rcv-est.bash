@@ -599,7 +599,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__simulate)
-            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --format --ros2 --force --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --format --ros2 --force --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -646,6 +646,26 @@ _rcv__est() {
                     return 0
                     ;;
                 --gyro-bias)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-rate)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gps-rate)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gps-course-lag)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --hacc-scale)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gps-start-offset)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -120,8 +120,15 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outlier
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-outage -d 'No GPS fixes stamped from FROM to TO seconds after the log\'s start (repeatable)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l wheel-radius-error -d 'Effective rolling radius over the vehicle\'s tyre radius, minus 1 (−0.5–0.5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gyro-bias -d 'Constant bias of the yaw-rate gyro, rad/s (−0.1–0.1)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l imu-rate -d 'IMU sample rate, Hz (1–1000; phones: 10)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-rate -d 'GPS fix rate, Hz (0.1–50; phones: 1)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-course-lag -d 'GPS course and speed lag the position by S: a fix stamped t reports the position at t − latency and course and speed at t − latency − S, s (0–5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l hacc-scale -d 'The `hacc` written is F × the true 1-σ horizontal error per axis (0.1–10; phones report ~2–3×)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-start-offset -d 'The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l format -d 'Output format' -r -f -a "csv\t'A directory of CSV files (SPEC section 2)'
 mcap\t'One MCAP file (SPEC section 3)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l single-speed -d 'One vehicle speed (the rear wheels\' mean, rad/s) in all four wheel columns, as phone and OBD logs have'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l no-hacc -d 'Write no `hacc`: no column in gps.csv, no field (unknown covariance) in MCAP'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l ros2 -d 'With --format mcap: IMU and GPS as ROS 2 CDR messages'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l force -d 'Overwrite existing outputs'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -s q -l quiet -d 'Print nothing but errors; no progress bars'

@@ -94,7 +94,7 @@ pub struct SimulateArgs {
     /// The `hacc` written is F × the true 1-σ horizontal error per axis (0.1–10; phones report ~2–3×).
     #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_hacc_scale, conflicts_with = "no_hacc")]
     pub hacc_scale: f64,
-    /// Write no `hacc` column in gps.csv (nor accuracy in MCAP).
+    /// Write no `hacc`: no column in gps.csv, no field (unknown covariance) in MCAP.
     #[arg(long)]
     pub no_hacc: bool,
     /// The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10).

@@ -758,7 +758,9 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
             // start: the first snapshot, parked).
             let sv = if course_lag > 0.0 {
                 let (tv, n) = (tm - course_lag, history.len());
-                let i = history.partition_point(|h| h.t <= tv).clamp(1, n.max(2) - 1);
+                let i = history
+                    .partition_point(|h| h.t <= tv)
+                    .clamp(1, n.max(2) - 1);
                 interp(&history[i - 1], &history[i.min(n - 1)], tv)
             } else {
                 s
@@ -836,7 +838,10 @@ mod tests {
         bad[0].gps.course_lag_s = 5.5;
         bad[1].gps.hacc_scale = Some(0.0);
         bad[2].gps.start_offset_s = -1.0;
-        for (b, field) in bad.iter().zip(["course_lag_s", "hacc_scale", "start_offset_s"]) {
+        for (b, field) in bad
+            .iter()
+            .zip(["course_lag_s", "hacc_scale", "start_offset_s"])
+        {
             assert!(b.validate().unwrap_err().contains(field), "{field}");
         }
         let mut ok = c;

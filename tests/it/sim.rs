@@ -458,7 +458,9 @@ fn course_lag_delays_course_and_speed_but_not_the_position() {
     };
     let (ds_lag, dc_lag) = misfit(latency + lag);
     let (ds_now, dc_now) = misfit(latency);
-    eprintln!("course lag: speed {ds_lag:.3} vs {ds_now:.3} m/s, course {dc_lag:.2} vs {dc_now:.2}°");
+    eprintln!(
+        "course lag: speed {ds_lag:.3} vs {ds_now:.3} m/s, course {dc_lag:.2} vs {dc_now:.2}°"
+    );
     assert!(ds_lag < 0.3 && dc_lag < 3.0, "{ds_lag} {dc_lag}");
     assert!(ds_now > 1.5 && dc_now > 10.0, "{ds_now} {dc_now}");
 }
@@ -470,7 +472,10 @@ fn single_speed_writes_the_rear_mean_in_all_four_columns() {
     cfg.wheels.single_speed = true;
     let veh = Vehicle::rcv();
     let log = simulate(&cfg, &veh);
-    assert!(log.wheels.iter().all(|s| s.speed.iter().all(|w| *w == s.speed[0])));
+    assert!(log
+        .wheels
+        .iter()
+        .all(|s| s.speed.iter().all(|w| *w == s.speed[0])));
     let tv = truth_velocity_en(&log);
     let ratios: Vec<f64> = log
         .wheels
@@ -524,7 +529,10 @@ fn start_offset_starts_the_gps_before_the_other_streams() {
     // Each stream starts within one of its periods after first fix + 1.1 s.
     for (name, period) in [("imu", 0.1), ("wheels", 1.0 / 33.0), ("steering", 0.02)] {
         let t0 = b.times(name)[0];
-        assert!(t0 >= g0 + 1.1 && t0 < g0 + 1.1 + period, "{name}: {t0} vs {g0}");
+        assert!(
+            t0 >= g0 + 1.1 && t0 < g0 + 1.1 + period,
+            "{name}: {t0} vs {g0}"
+        );
     }
     // Fixes, road and reference unchanged; the kept samples are unchanged too.
     assert_eq!((&a.gps, &a.road, &a.truth), (&b.gps, &b.road, &b.truth));
@@ -656,13 +664,23 @@ fn cli_phone_options_reach_the_files() {
         rows.iter().map(|r| r[0]).collect()
     };
     let (imu, gps) = (times("imu.csv"), times("gps.csv"));
-    assert!((count_rate(&imu) - 10.0).abs() < 1e-3, "{}", count_rate(&imu));
-    assert!((count_rate(&gps) - 1.0).abs() < 1e-3, "{}", count_rate(&gps));
+    assert!(
+        (count_rate(&imu) - 10.0).abs() < 1e-3,
+        "{}",
+        count_rate(&imu)
+    );
+    assert!(
+        (count_rate(&gps) - 1.0).abs() < 1e-3,
+        "{}",
+        count_rate(&gps)
+    );
     let lead = imu[0] - gps[0];
     assert!((1.1..1.2).contains(&lead), "{lead}");
     let (h, rows) = read_numeric_csv(&out.join("gps.csv"));
     let hacc = h.iter().position(|c| c == "hacc").unwrap();
-    assert!(rows.iter().all(|r| (r[hacc] - 2.5 * 2.5 / 1.177_41).abs() < 2e-3));
+    assert!(rows
+        .iter()
+        .all(|r| (r[hacc] - 2.5 * 2.5 / 1.177_41).abs() < 2e-3));
     let (h, rows) = read_numeric_csv(&out.join("wheels.csv"));
     assert_eq!(h, ["t", "w_fl", "w_fr", "w_rl", "w_rr"]);
     assert!(rows.iter().all(|r| r[1..].iter().all(|w| *w == r[1])));
