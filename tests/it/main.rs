@@ -11,6 +11,7 @@ mod fleet;
 mod fuse;
 mod mcap;
 mod plot;
+mod reallogs;
 mod sim;
 mod stream;
 mod tune;
