@@ -25,6 +25,7 @@ pub mod model;
 pub mod plot;
 pub mod report;
 pub mod run;
+pub mod sanity;
 pub mod sim;
 pub mod trajectory;
 pub mod tune;

@@ -106,6 +106,9 @@ pub struct Summary {
     /// forward path and what it does differently.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pipeline: Option<String>,
+    /// What the input self-checks measured ([`crate::sanity::Measured`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_checks: Option<crate::sanity::Measured>,
     pub version: String,
 }
 
@@ -165,6 +168,7 @@ pub fn summarize(
         cep: None,
         cep_raw_gps: None,
         pipeline: None,
+        input_checks: None,
         version: env!("CARGO_PKG_VERSION").to_string(),
     }
 }
@@ -274,6 +278,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         None => None,
     };
     let log = crate::io::read_log(log_path, &s.read)?;
+    let input = input_checks(&log, log_path, s)?;
     let est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     crate::io::estimates::write_estimates_csv(&out(files::ESTIMATES_CSV), &est.rows, s.force)?;
@@ -295,9 +300,70 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
+    let track = crate::sanity::TrackFit::of_rows(
+        &est.rows,
+        &log.gps,
+        est.gps_latency_s,
+        s.config.gps.sigma_m,
+    );
+    add_checks(&mut summary, input, &track, &s.config);
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
     Ok(summary)
+}
+
+/// The input self-checks of a log ([`crate::sanity::check_inputs`]): an
+/// error (the log is refused) when one finds the data unusable.
+pub fn input_checks(
+    log: &Log,
+    log_path: &Path,
+    s: &FuseSettings,
+) -> Result<crate::sanity::InputFindings> {
+    let f = crate::sanity::check_inputs(log, &s.vehicle, &s.config);
+    if !f.errors.is_empty() {
+        return Err(Error::BadLog {
+            path: log_path.into(),
+            message: f.errors.join("; "),
+        });
+    }
+    Ok(f)
+}
+
+/// The one place the self-checks join a summary: the input checks'
+/// warnings and measurements, then the estimate checks
+/// ([`crate::sanity::check_estimate`]) on the finished summary.
+pub fn add_checks(
+    summary: &mut Summary,
+    input: crate::sanity::InputFindings,
+    track: &crate::sanity::TrackFit,
+    cfg: &Config,
+) {
+    summary.warnings.extend(input.warnings);
+    summary.input_checks = Some(input.measured);
+    let w = crate::sanity::check_estimate(summary, cfg, Some(track));
+    summary.warnings.extend(w);
+}
+
+/// [`crate::sanity::TrackFit`] of a written `estimates.csv`, read back a
+/// row at a time (the streamed path keeps no rows).
+fn track_fit_of_file(
+    path: &Path,
+    gps: &[GpsFix],
+    latency: f64,
+    sigma_m: f64,
+) -> Result<crate::sanity::TrackFit> {
+    use std::io::BufRead;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut walk = crate::sanity::TrackFitWalk::new(gps, latency, sigma_m);
+    for line in std::io::BufReader::new(file).lines().skip(1) {
+        let line = line.map_err(|e| Error::io(path, e))?;
+        let mut v = [f64::NAN; 16];
+        for (slot, cell) in v.iter_mut().zip(line.split(',')) {
+            *slot = cell.trim().parse().unwrap_or(f64::NAN);
+        }
+        walk.row(&crate::trajectory::EstimateRow::from_values(v));
+    }
+    Ok(walk.fit)
 }
 
 // ---------------------------------------------------------------------------
@@ -1129,15 +1195,24 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     } else {
         "streaming forward filter (CSV read row by row; no IMU gap)"
     });
-    let (latency, fits) = match cfg.gps.latency_s {
-        Some(l) => (l, crate::estimator::LatencyFits::default()),
-        None => {
-            let prefix = match read_prefix(log_path, s, counts) {
-                Ok(p) => p,
-                Err(_) if is_mcap => return fuse_log_in_memory(log_path, out_dir, s),
-                Err(e) => return Err(e),
-            };
-            let (fits, warnings) = crate::estimator::estimate_latency(&prefix, &s.vehicle, cfg);
+    // The prefix serves the latency fit (when the latency is not set) and
+    // the input self-checks. With a set latency a prefix that cannot be
+    // read is left to the streamed pass, which reports the problem as before.
+    let prefix = match read_prefix(log_path, s, counts) {
+        Ok(p) => Some(p),
+        Err(_) if is_mcap => return fuse_log_in_memory(log_path, out_dir, s),
+        Err(_) if cfg.gps.latency_s.is_some() => None,
+        Err(e) => return Err(e),
+    };
+    let input = match &prefix {
+        Some(p) => input_checks(p, log_path, s)?,
+        None => crate::sanity::InputFindings::default(),
+    };
+    let (latency, fits) = match (cfg.gps.latency_s, &prefix) {
+        (Some(l), _) => (l, crate::estimator::LatencyFits::default()),
+        (None, None) => (0.0, crate::estimator::LatencyFits::default()),
+        (None, Some(prefix)) => {
+            let (fits, warnings) = crate::estimator::estimate_latency(prefix, &s.vehicle, cfg);
             est_warnings.extend(warnings);
             pipeline.push_str(&format!(
                 "; GPS latency estimated on the first {LATENCY_PREFIX_S} s of the log"
@@ -1279,12 +1354,12 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         cep: None,
         cep_raw_gps: None,
         pipeline: Some(pipeline),
+        input_checks: None,
         version: env!("CARGO_PKG_VERSION").to_string(),
     };
-    if let Some(reference) = &reference {
-        // Not streamed: the rows are read back, and the raw fixes.
-        let rows = crate::io::estimates::read_estimates_csv(&est_path)?;
-        let mut log = Log::default();
+    // The raw fixes (for the accuracy of the raw GPS and the track check).
+    let mut log = Log::default();
+    {
         if is_mcap {
             let mut decode = [false; 6];
             decode[3] = true;
@@ -1304,10 +1379,16 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
                 prev = x.t;
             }
         }
+    }
+    if let Some(reference) = &reference {
+        // Not streamed: the rows are read back.
+        let rows = crate::io::estimates::read_estimates_csv(&est_path)?;
         let (c, raw) = score(reference, &rows, frame.heading0(), &log)?;
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
+    let track = track_fit_of_file(&est_path, &log.gps, latency, cfg.gps.sigma_m)?;
+    add_checks(&mut summary, input, &track, cfg);
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
     Ok(summary)

@@ -86,6 +86,10 @@ pub struct FuseArgs {
     /// Also write the report (report.html, report.md, report.json) into each output folder.
     #[arg(long)]
     pub report: bool,
+    /// Exit 3 when any log's summary has a warning (input or estimate self-checks,
+    /// gaps, ...): a gate for CI. A batch still fuses every log.
+    #[arg(long)]
+    pub strict: bool,
     #[command(flatten)]
     pub read: LogReadArgs,
 }
@@ -226,19 +230,22 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     });
     bar.finish_and_clear();
     let mut failed = 0;
+    let mut warned = 0;
     let mut json = Vec::new();
+    let several = args.logs.len() > 1;
     for (log, dir, r) in results {
         match r {
             Ok(summary) => {
+                if !summary.warnings.is_empty() {
+                    warned += 1;
+                }
                 if args.json {
                     json.push(serde_json::to_value(&summary)?);
                 } else if !g.quiet {
                     println!("{}", one_line(&log, &dir, &summary));
-                    for w in &summary.warnings {
-                        if g.verbose > 0 {
-                            eprintln!("  warning: {w}");
-                        }
-                    }
+                }
+                if !g.quiet {
+                    print_warnings(&summary.warnings, several.then_some(log.as_path()));
                 }
             }
             Err(e) => {
@@ -260,9 +267,28 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     }
     Ok(if failed > 0 {
         Outcome::SomeFailed
+    } else if args.strict && warned > 0 {
+        if !g.quiet {
+            eprintln!(
+                "rcv-est: --strict: {warned} of {} log(s) warned",
+                args.logs.len()
+            );
+        }
+        Outcome::ThresholdFailed
     } else {
         Outcome::Success
     })
+}
+
+/// Prints a run's warnings on stderr, one `warning: ...` line each (the
+/// log named first when a batch has several).
+pub(crate) fn print_warnings(warnings: &[String], log: Option<&Path>) {
+    for w in warnings {
+        match log {
+            Some(l) => eprintln!("warning: {}: {w}", l.display()),
+            None => eprintln!("warning: {w}"),
+        }
+    }
 }
 
 /// One human-readable line per fused log.

@@ -104,14 +104,18 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             force: args.force,
             json: false,
             report: false,
+            strict: false,
             read: args.read.clone(),
         };
         let s = crate::cli::fuse::settings(&fuse)?;
         let spin =
             crate::cli::progress::spinner(&format!("fusing {}", args.input.display()), g.quiet);
-        crate::run::fuse_log(&args.input, &args.output, &s)
+        let summary = crate::run::fuse_log(&args.input, &args.output, &s)
             .with_context(|| format!("fusing {}", args.input.display()))?;
         spin.finish_and_clear();
+        if !g.quiet {
+            crate::cli::fuse::print_warnings(&summary.warnings, None);
+        }
         cfg.log = Some(args.input.clone());
         args.output.clone()
     } else {

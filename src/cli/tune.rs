@@ -75,6 +75,9 @@ pub struct TuneArgs {
     /// Print the report as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Exit 3 when the log has a warning (reading, input self-checks): a gate for CI.
+    #[arg(long)]
+    pub strict: bool,
     #[command(flatten)]
     pub read: LogReadArgs,
 }
@@ -167,10 +170,15 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     };
     let log = crate::io::read_log(&p.log, &p.read)
         .with_context(|| format!("reading the log {}", p.log.display()))?;
-    if g.verbose > 0 {
-        for w in &log.warnings {
-            eprintln!("rcv-est: warning: {w}");
-        }
+    // The input self-checks: a log the estimator cannot use is refused.
+    let checks = crate::sanity::check_inputs(&log, &p.vehicle, &p.base);
+    if !checks.errors.is_empty() {
+        anyhow::bail!("{}: {}", p.log.display(), checks.errors.join("; "));
+    }
+    let mut warnings = log.warnings.clone();
+    warnings.extend(checks.warnings);
+    if !g.quiet {
+        crate::cli::fuse::print_warnings(&warnings, None);
     }
     let start = std::time::Instant::now();
     let (tuned, report) =
@@ -207,6 +215,12 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         for k in &report.skipped {
             eprintln!("rcv-est: {} not tuned: {}", k.name, k.reason);
         }
+    }
+    if args.strict && !warnings.is_empty() {
+        if !g.quiet {
+            eprintln!("rcv-est: --strict: the log warned");
+        }
+        return Ok(Outcome::ThresholdFailed);
     }
     Ok(Outcome::Success)
 }

@@ -11,6 +11,7 @@ mod fleet;
 mod fuse;
 mod mcap;
 mod plot;
+mod selfcheck;
 mod sim;
 mod stream;
 mod tune;
