@@ -421,7 +421,8 @@ impl TrackMetrics {
     fn good(&self) -> bool {
         (TRACK_RATIO_GOOD.0..=TRACK_RATIO_GOOD.1).contains(&self.q)
             && self.course_err.is_none_or(|e| e < COURSE_GOOD_DEG)
-            && self.turn.is_none_or(|k| k > 0.5)
+            // Not mirrored (a straight or gently weaving log fits ~0 ± noise).
+            && self.turn.is_none_or(|k| k > -0.5)
     }
 }
 
@@ -544,10 +545,9 @@ fn track_metrics(
             (dpsi, wrap_pi(p[1].bearing - p[0].bearing))
         })
         .collect();
-    // Needs turns of > 0.1 rad between windows to say anything.
-    let turn = fit(&xy, 0.1)
-        .filter(|&(_, _, n)| n >= 3)
-        .map(|(k, _, _)| k);
+    // Needs turns of > 0.3 rad between windows to say anything: the bearing
+    // of a 20 m chord between fixes with ~2 m noise is good to ~0.1 rad.
+    let turn = fit(&xy, 0.3).filter(|&(_, _, n)| n >= 3).map(|(k, _, _)| k);
     Some(TrackMetrics {
         q,
         course_err,
@@ -778,7 +778,11 @@ impl<'a> TrackFitWalk<'a> {
                 break;
             }
             self.next += 1;
-            let a = if r.t > p.t { (t - p.t) / (r.t - p.t) } else { 0.0 };
+            let a = if r.t > p.t {
+                (t - p.t) / (r.t - p.t)
+            } else {
+                0.0
+            };
             let lerp = |x: f64, y: f64| x + a * (y - x);
             let [e, n, _] = enu.to_enu(lerp(p.lat, r.lat), lerp(p.lon, r.lon), 0.0);
             let [ge, gn, _] = enu.to_enu(g.lat, g.lon, 0.0);
@@ -853,7 +857,9 @@ pub fn check_estimate(
         if per.is_finite() && per > PER_DOF_OK.1 {
             let advice = match sensor.as_str() {
                 "gps" => "gps.sigma_m (or the receiver's hacc) and nav.position_noise",
-                "gps_course" => "measurement.course_deg, or try --config with gps.use_course = false",
+                "gps_course" => {
+                    "measurement.course_deg, or try --config with gps.use_course = false"
+                }
                 "gps_speed" => "measurement.speed_m_s, or gps.use_speed = false",
                 _ => "its measurement noise in the config",
             };

@@ -71,7 +71,10 @@ fn fuse(log: &Path, extra: &[&str]) -> (Option<i32>, String) {
         .args(extra)
         .output()
         .unwrap();
-    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 fn read(dir: &Path) -> rcv_est::Log {
@@ -94,10 +97,13 @@ fn clean_sample_logs_raise_no_input_check() {
             f.errors.is_empty() && f.warnings.is_empty(),
             "{name}: {f:?}"
         );
-        // Every motion check had something to fit on these logs.
-        assert!(f.measured.gyro_vs_wheels.is_some(), "{name}: {f:?}");
+        // Every motion check had something to fit on the simulated logs;
+        // the RAV4 drive is straight (|r| < 0.03 rad/s): the track only.
         assert!(f.measured.track_vs_wheels.is_some(), "{name}: {f:?}");
-        assert!(f.measured.steering_gain.is_some(), "{name}: {f:?}");
+        if name != "comma2k19-rav4" {
+            assert!(f.measured.gyro_vs_wheels.is_some(), "{name}: {f:?}");
+            assert!(f.measured.steering_gain.is_some(), "{name}: {f:?}");
+        }
     }
 }
 
@@ -222,7 +228,10 @@ fn the_wrong_vehicle_warns_and_strict_exits_3() {
     for d in ["slalom", "comma2k19-rav4"] {
         assert!(out.path().join(d).join("summary.json").is_file(), "{d}");
     }
-    assert!(err.contains("comma2k19-rav4") && err.contains("steering ratio"), "{err}");
+    assert!(
+        err.contains("comma2k19-rav4") && err.contains("steering ratio"),
+        "{err}"
+    );
 }
 
 /// The warnings are in summary.json as well.
