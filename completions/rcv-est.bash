@@ -219,7 +219,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -691,7 +691,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__tune)
-            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
