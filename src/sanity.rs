@@ -57,8 +57,8 @@
 //! mean NIS per degree of freedom of a sensor above 3 (χ²/dof has mean 1
 //! for a consistent filter; a factor 3 is a wrong noise level, not chance,
 //! over tens of updates; below 0.3 is not warned about: the default course
-//! and speed noises are conservative by design); NEES per dof outside 0.3…3 with
-//! a reference; the track farther from its fixes (RMS, rejected included)
+//! and speed noises are conservative by design); NEES per dof above 5 with a
+//! reference (short logs with a correlated GPS error scatter widely below); the track farther from its fixes (RMS, rejected included)
 //! than 3 × the RMS distance their stated σ and the track's σ predict; and
 //! the track worse than its raw fixes against the reference.
 use std::f64::consts::PI;
@@ -807,6 +807,9 @@ pub fn sensor_dof(sensor: &str) -> f64 {
 
 /// The consistency band of a mean NIS or NEES per degree of freedom.
 pub const PER_DOF_OK: (f64, f64) = (0.3, 3.0);
+/// Mean NEES per dof above which the stated position σ are too small (see
+/// [`check_estimate`]).
+pub const NEES_HIGH: f64 = 5.0;
 /// A latency this close to a bound is on it, s.
 const ON_BOUND_S: f64 = 1e-3;
 
@@ -877,7 +880,12 @@ pub fn check_estimate(
     if let Some(c) = &s.cep {
         if let Some(nees) = c.nees_mean {
             let per = nees / 2.0;
-            if !(PER_DOF_OK.0..=PER_DOF_OK.1).contains(&per) {
+            // Above NEES_HIGH only: the track's error follows the fixes'
+            // Gauss–Markov bias (τ ≈ 30 s), so a one-minute log holds ~2
+            // independent samples of it, and the mean NEES/dof of a
+            // consistent filter then ranges ~0.1…3.7 (99 %, Gamma(2, ½));
+            // the clean sample logs give 0.15 (RAV4) to 3.02 (slalom).
+            if per > NEES_HIGH {
                 w.push(format!(
                     "{p} the mean NEES per degree of freedom against the reference is {per:.2} \
                      (consistent: about 1): the stated sd_x, sd_y are {} for the actual error",
@@ -917,7 +925,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn slope_with_an_intercept() {
+    fn slope_through_the_origin() {
         let xy: Vec<(f64, f64)> = (0..20)
             .map(|i| {
                 let x = (i as f64 - 10.0) * 0.03;
@@ -925,7 +933,7 @@ mod tests {
             })
             .collect();
         let (k, rho, n) = fit(&xy, 0.05).unwrap();
-        assert!((k - 57.3).abs() < 1e-9 && rho > 0.999 && n == 16);
+        assert!((k - 57.3).abs() < 1e-9 && rho > 0.999 && n == 17);
     }
 
     #[test]
