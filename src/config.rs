@@ -280,6 +280,12 @@ pub struct GpsConfig {
     pub latency_s: Option<f64>,
     /// Range searched when the latency is estimated, s.
     pub latency_max_s: f64,
+    /// The delay of the fixes' course and speed over ground, s, when it
+    /// differs from the positions' (a receiver's Doppler velocity can lag
+    /// more: phones by a second). Absent: the speed's own fitted delay when
+    /// the log determines it (σ ≤ 0.05 s) and the latency is estimated,
+    /// else `latency_s`'s.
+    pub velocity_latency_s: Option<f64>,
     /// Fit the latency to the fixes' speed over ground as well as to their
     /// positions. Only for receivers that stamp speed and position at the
     /// same epoch (a simulator, some RTK units): a u-blox's Doppler speed
@@ -316,6 +322,7 @@ impl Default for GpsConfig {
         GpsConfig {
             latency_s: None,
             latency_max_s: 0.5,
+            velocity_latency_s: None,
             latency_from_speed: false,
             sigma_m: 2.0,
             hacc_scale: 1.0,

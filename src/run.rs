@@ -1328,14 +1328,14 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let (mut warnings, lo, hi) = checked;
     let names = stream::ALL;
     if r.stats[3].n == 0 {
-        est_warnings.insert(
-            0,
-            "no GPS: dead reckoning only, position from the start point".to_string(),
-        );
+        est_warnings.insert(0, crate::estimator::NO_GPS_WARNING.to_string());
     }
     warnings.extend(est_warnings);
     crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
-    let estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale);
+    let mut estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale);
+    if r.stats[3].n == 0 {
+        estimated.wheel_scale = None;
+    }
     let mut summary = Summary {
         log: log_path.display().to_string(),
         duration_s: if lo <= hi { hi - lo } else { 0.0 },

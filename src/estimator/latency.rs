@@ -14,8 +14,12 @@
 //! reckoning; J the 90° rotation), s_w a small scale per window (the error
 //! of the dead reckoning's speed scale: the pass's wheel scale is held at
 //! its prior when the fixes carry no speed, and a 1 % error is 6 m over a
-//! window at 20 m/s, far more than the latency's signature) and v_dr the
-//! dead-reckoned velocity.
+//! window at 20 m/s, far more than the latency's signature; with a GPS
+//! speed it still took the RAV4 log's fit from 0.067 s to 0.076 s and its
+//! track from 0.520 m to 0.481 m RMS) and v_dr the dead-reckoned velocity.
+//! A steady acceleration on a straight leg stretches the track much as a
+//! scale error does, so the latency is told by changes of speed and by
+//! turns.
 //! b_w, θ_w and s_w are eliminated window by window (centering, then a Schur
 //! complement), ΔL follows in closed form by least squares pooled over the
 //! windows; L₀ is updated and the fit repeated until it settles. The least
@@ -518,8 +522,9 @@ mod tests {
         assert!((cols[0][0] - 1.5).abs() < 1e-12 && (cols[1][0] + 2.0).abs() < 1e-12);
     }
 
-    /// Noise-free fixes of an accelerating, turning track, delayed by 0.15 s
-    /// and offset by a constant: the latency comes back.
+    /// Noise-free fixes of a turning track whose speed rises and falls,
+    /// delayed by 0.15 s and offset by a constant, stated at 10 cm (so the
+    /// data outweigh the 0.2 s prior a thousandfold): the latency comes back.
     #[test]
     fn recovers_a_known_delay_from_clean_fixes() {
         let states: Vec<DynState> = (0..6000)
@@ -527,7 +532,7 @@ mod tests {
                 let t = k as f64 * 0.01;
                 DynState {
                     t,
-                    vx: 8.0 + 0.2 * t,
+                    vx: 8.0 + 2.0 * (0.3 * t).sin(),
                     psi: 0.04 * t,
                     ..DynState::default()
                 }
@@ -546,20 +551,70 @@ mod tests {
                     n: d[1] - 1.0,
                     course: None,
                     speed: None,
-                    hacc: Some(2.0),
+                    hacc: Some(0.1),
                 }
             })
             .collect();
         let noise = GpsNoise {
-            bias_sd_m: 1.0,
+            bias_sd_m: 0.05,
             bias_tau_s: 60.0,
-            white_sd_m: 2.0,
+            white_sd_m: 0.1,
             hacc_scale: 1.0,
         };
         let l = estimate(&states, &gps, 0.5, &noise, Evidence::Positions)
             .unwrap()
             .latency_s;
         assert!((l - 0.15).abs() < 1e-3, "{l}");
+    }
+
+    /// The same turning track dead-reckoned with a 1 % speed
+    /// scale error (a wheel scale held at its prior when the fixes carry no
+    /// speed): with the per-window scale nuisance the 0.15 s delay comes
+    /// back; without it the stretch is taken for latency.
+    #[test]
+    fn a_speed_scale_error_is_not_taken_for_latency() {
+        let track = |scale: f64| -> Vec<DynState> {
+            (0..6000)
+                .map(|k| {
+                    let t = k as f64 * 0.01;
+                    DynState {
+                        t,
+                        vx: scale * (8.0 + 2.0 * (0.3 * t).sin()),
+                        psi: 0.04 * t,
+                        ..DynState::default()
+                    }
+                })
+                .collect()
+        };
+        let truth = track(1.0);
+        let ts: Vec<f64> = truth.iter().map(|s| s.t).collect();
+        let dr = dead_reckon(&truth);
+        let gps: Vec<GpsIn> = (2..590)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let d = interp4(&ts, &dr, t - 0.15).unwrap();
+                GpsIn {
+                    t,
+                    index: i,
+                    e: d[0],
+                    n: d[1],
+                    course: None,
+                    speed: None,
+                    hacc: Some(0.1),
+                }
+            })
+            .collect();
+        let noise = GpsNoise {
+            bias_sd_m: 0.05,
+            bias_tau_s: 60.0,
+            white_sd_m: 0.1,
+            hacc_scale: 1.0,
+        };
+        let stretched = track(1.01);
+        let l = estimate(&stretched, &gps, 0.5, &noise, Evidence::Positions)
+            .unwrap()
+            .latency_s;
+        assert!((l - 0.15).abs() < 0.01, "{l}");
     }
 
     /// Straight east with a speed that rises and falls (8 ± 2 m/s, period
@@ -617,9 +672,11 @@ mod tests {
     }
 
     /// Straight east at vx = 5 + 0.5 t, white fixes of σ = 2 m, no bias:
-    /// per 30 s window the offset takes the mean and the rotation column
-    /// lives on the north axis only, so the information on ΔL is
-    /// Σ_w Σ_i (v_i − v̄_w)² / σ² and the standard error its −½ power.
+    /// per 30 s window the rotation column lives on the north axis only and
+    /// the offset and scale columns (1, p_i − p̄_w) on the east axis, so the
+    /// information on ΔL is Σ_w Σ_i r_i² / σ² with r the residual of v_i
+    /// regressed on (1, p_i − p̄_w), p = 5 t + 0.25 t², plus the prior's
+    /// 1/σ_L²; the standard error is its −½ power.
     #[test]
     fn standard_error_is_the_gls_information_by_hand() {
         let states: Vec<DynState> = (0..6000)
@@ -661,15 +718,21 @@ mod tests {
         assert!(fit.latency_s.abs() < 1e-3, "{fit:?}");
         let mut info = 0.0;
         for w in 0..2 {
-            let v: Vec<f64> = times
+            let tw: Vec<f64> = times
                 .iter()
-                .filter(|&&t| ((t - times[0]) / WINDOW_S) as usize == w)
-                .map(|&t| 5.0 + 0.5 * t)
+                .copied()
+                .filter(|&t| ((t - times[0]) / WINDOW_S) as usize == w)
                 .collect();
-            let m = v.iter().sum::<f64>() / v.len() as f64;
-            info += v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 4.0;
+            let n = tw.len() as f64;
+            let v: Vec<f64> = tw.iter().map(|&t| 5.0 + 0.5 * t).collect();
+            let p: Vec<f64> = tw.iter().map(|&t| 5.0 * t + 0.25 * t * t).collect();
+            let (vm, pm) = (v.iter().sum::<f64>() / n, p.iter().sum::<f64>() / n);
+            let spp: f64 = p.iter().map(|x| (x - pm).powi(2)).sum();
+            let spv: f64 = p.iter().zip(&v).map(|(x, y)| (x - pm) * (y - vm)).sum();
+            let svv: f64 = v.iter().map(|y| (y - vm).powi(2)).sum();
+            info += (svv - spv * spv / spp) / 4.0;
         }
-        let sd = 1.0 / f64::sqrt(info);
+        let sd = 1.0 / f64::sqrt(info + LATENCY_PRIOR_SD_S.powi(-2));
         assert!((fit.sd_s / sd - 1.0).abs() < 1e-3, "{} vs {sd}", fit.sd_s);
     }
 }

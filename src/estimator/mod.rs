@@ -23,6 +23,26 @@ use crate::vehicle::Vehicle;
 
 pub use dynamics::Innovation;
 
+/// The warning of a log without fixes (both fuse paths).
+pub const NO_GPS_WARNING: &str = "no GPS: dead reckoning only, position from the start point; \
+     x, y are metres from it and lat/lon are not georeferenced (a frame at 0°N 0°E); the \
+     wheel scale is not observable and stays at its prior (reported as null)";
+
+/// Longest delay of the fixes' course and speed searched, s (phones: 1–1.5 s).
+pub const VELOCITY_LATENCY_MAX_S: f64 = 2.0;
+
+/// Standard error up to which the speed's own fitted delay is applied to
+/// the course and speed, s.
+pub const VELOCITY_LATENCY_SD_MAX_S: f64 = 0.05;
+
+/// The speed's own delay is applied to the course and speed only when it
+/// differs from the positions' by more than this, s: a phone's second, not
+/// a u-blox's 0.09 s (measured on the bundled RAV4 log: applying its 0.17 s
+/// against the positions' 0.08 s made the track 0.493 m RMS instead of
+/// 0.481 m; on simulated phone logs with a 1 s lag it took the mean RMS over
+/// the raw fixes from 0.67 to 0.60).
+pub const VELOCITY_LATENCY_MIN_EXTRA_S: f64 = 0.25;
+
 /// Standard error above which an estimated GPS latency is reported as
 /// poorly determined, s (a 0.1 s error is 2 m along track at 20 m/s).
 pub const LATENCY_SD_WARN_S: f64 = 0.1;
@@ -146,6 +166,8 @@ pub struct Estimate {
     pub estimated: Estimated,
     /// Latency applied to the fixes, s (configured or estimated).
     pub gps_latency_s: f64,
+    /// Latency applied to the fixes' course and speed, s.
+    pub gps_velocity_latency_s: f64,
     /// Rejected GPS fixes: (index in the log's GPS stream, its time stamp).
     pub rejected_fixes: Vec<(usize, f64)>,
     /// Human-readable notes (no GPS, repairs, ...).
@@ -187,7 +209,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         warnings.push("no steering angles: straight-ahead steering assumed".to_string());
     }
     if log.gps.is_empty() {
-        warnings.push("no GPS: dead reckoning only, position from the start point".to_string());
+        warnings.push(NO_GPS_WARNING.to_string());
     }
     let prep = preprocess::prepare(
         log,
@@ -204,8 +226,15 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         .latency_s
         .unwrap_or(fits.fixes.map_or(0.0, |f| f.latency_s));
     let gps = latency::shift(&prep.gps, latency);
+    let velocity_latency = velocity_latency(cfg, &fits, latency);
+    // The dynamics block reads only the course and speed of a fix.
+    let gps_velocity = if velocity_latency == latency {
+        gps.clone()
+    } else {
+        latency::shift(&prep.gps, velocity_latency)
+    };
     let (dyn_cfg, scale_sd) = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
-    let dynrun = dynamics::run_method(vehicle, &prep, &gps, &dyn_cfg, cfg.smooth);
+    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &dyn_cfg, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
@@ -221,12 +250,16 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
     let last = dynrun.states.last().copied().unwrap_or_default();
-    let estimated = Estimated::of_run(
+    let mut estimated = Estimated::of_run(
         cfg,
         &fits,
         &last,
         navrun.scale.last().copied().unwrap_or(0.0),
     );
+    if log.gps.is_empty() {
+        // Held at its prior: nothing in the log estimates it.
+        estimated.wheel_scale = None;
+    }
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun
         .rejected
@@ -238,6 +271,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         innovations,
         estimated,
         gps_latency_s: latency,
+        gps_velocity_latency_s: velocity_latency,
         rejected_fixes,
         warnings,
         repairs: dynrun.repairs,
@@ -246,6 +280,24 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         frame,
         repair: None,
     })
+}
+
+/// The delay applied to the fixes' course and speed, s: configured, else
+/// the speed's own fit when the positions' latency is estimated and the log
+/// determines it, else the positions' `latency`.
+pub fn velocity_latency(cfg: &Config, fits: &LatencyFits, latency: f64) -> f64 {
+    if let Some(l) = cfg.gps.velocity_latency_s {
+        return l;
+    }
+    match (cfg.gps.latency_s, fits.speed) {
+        (None, Some(f))
+            if f.sd_s <= VELOCITY_LATENCY_SD_MAX_S
+                && (f.latency_s - latency).abs() > VELOCITY_LATENCY_MIN_EXTRA_S =>
+        {
+            f.latency_s
+        }
+        _ => latency,
+    }
 }
 
 /// The latency fits of a log (step 3).
@@ -297,7 +349,10 @@ fn fit_latency(
         latency::estimate(
             &pass.states,
             &prep.gps,
-            cfg.gps.latency_max_s,
+            match evidence {
+                latency::Evidence::Speed => VELOCITY_LATENCY_MAX_S,
+                _ => cfg.gps.latency_max_s,
+            },
             &latency::GpsNoise::from_config(cfg),
             evidence,
         )

@@ -174,6 +174,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     let mut probe = cfg.clone();
     probe.smooth = false;
     probe.gps.latency_s = Some(first.gps_latency_s);
+    probe.gps.velocity_latency_s = Some(first.gps_velocity_latency_s);
     let gate = cfg.gps.gate_nis_per_dof;
     let score = |v: &Variant| -> f64 {
         estimate_as_configured(log, vehicle, &v.apply(&probe))
@@ -198,9 +199,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
             course: false,
             ..configured
         };
-        if !(cfg.gps.use_course && has_course)
-            || score(&course_off) >= base_score - PROBE_MARGIN
-        {
+        if !(cfg.gps.use_course && has_course) || score(&course_off) >= base_score - PROBE_MARGIN {
             return Ok(first);
         }
     }
@@ -296,13 +295,13 @@ mod tests {
 
     /// By hand: two fixes, NIS 1 and 4 (below the knee 13.8), ln det S 0
     /// and 2: (0.5 (1 + 0) + 0.5 (4 + 2)) / 2 = 1.75; one beyond the knee
-    /// (NIS 55.2 = 4 × 13.8) counts 2√(13.8 · 55.2) − 13.8 = 13.8.
+    /// (NIS 55.2 = 4 × 13.8) counts 2√(13.8 · 55.2) − 13.8 = 41.4, halved.
     #[test]
     fn position_score_by_hand() {
         let s = position_score(&[inn(1.0, 0.0), inn(4.0, 2.0)], 6.9).unwrap();
         assert!((s - 1.75).abs() < 1e-12, "{s}");
         let s = position_score(&[inn(55.2, 0.0)], 6.9).unwrap();
-        assert!((s - 0.5 * 27.6).abs() < 1e-9, "{s}");
+        assert!((s - 0.5 * 41.4).abs() < 1e-9, "{s}");
         let mut other = inn(1.0, 0.0);
         other.sensor = "gps_course";
         assert_eq!(position_score(&[other], 6.9), None);

@@ -122,7 +122,10 @@ fn phone_grade_logs_beat_their_fixes() {
             c.wheels.single_speed = true;
             let log = simulate(&c, &Vehicle::rcv());
             let (rms, raw, _, _) = fused_vs_raw(&log, &Vehicle::rcv());
-            assert!(rms <= raw, "{scenario:?} seed {seed}: RMS {rms} vs raw {raw}");
+            assert!(
+                rms <= raw,
+                "{scenario:?} seed {seed}: RMS {rms} vs raw {raw}"
+            );
             ratios.push(rms / raw);
         }
     }
