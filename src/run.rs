@@ -786,7 +786,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         f64,
         Option<crate::estimator::preprocess::GpsIn>,
     ),
-    (latency, scale_sd): (f64, f64),
+    (latency, (scale_sd, scale_out)): (f64, (f64, bool)),
     est_w: &mut dyn Write,
     inn_w: &mut dyn Write,
     paths: (&Path, &Path),
@@ -934,8 +934,10 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                 emit(n, nis)?;
             }
             if let Some(p) = p {
-                nav_scale = p.scale;
-                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, p.scale);
+                // The output velocities take the positions' scale only when
+                // the dynamics block has no speed evidence of its own.
+                nav_scale = if scale_out { p.scale } else { 0.0 };
+                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale);
                 line.clear();
                 crate::io::estimates::push_row(&mut line, &row);
                 est_w.write_all(&line).map_err(|e| Error::io(est_path, e))?;
@@ -1273,20 +1275,22 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             let paths = (est_path.as_path(), inn_path.as_path());
             // Whether the fixes carry a speed: a column is there or not, so
             // the first fix tells.
-            let (dyn_cfg, scale_sd) = crate::estimator::speed_scale_plan(
+            let plan = crate::estimator::speed_scale_plan(
                 cfg,
                 first_fix.is_some_and(|g| g.speed.is_some()),
             );
+            let dyn_cfg = &plan.dynamics;
+            let scale_sd = (plan.nav_scale_sd, plan.from_positions);
             let r = match cfg.method {
                 Method::RcvEst => {
-                    let m = FullModel::new(&s.vehicle, &dyn_cfg);
-                    let init = FullModel::init(&dyn_cfg, vx0, r0, psi0);
+                    let m = FullModel::new(&s.vehicle, dyn_cfg);
+                    let init = FullModel::init(dyn_cfg, vx0, r0, psi0);
                     let sc = (latency, scale_sd);
                     stream_pass(&m, init, &mut st, s, &frame, origin, sc, ew, iw, paths)?
                 }
                 Method::Thesis => {
-                    let m = ThesisModel::new(&s.vehicle, &dyn_cfg);
-                    let init = ThesisModel::init(&dyn_cfg, r0, psi0);
+                    let m = ThesisModel::new(&s.vehicle, dyn_cfg);
+                    let init = ThesisModel::init(dyn_cfg, r0, psi0);
                     let sc = (latency, scale_sd);
                     stream_pass(&m, init, &mut st, s, &frame, origin, sc, ew, iw, paths)?
                 }

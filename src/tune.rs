@@ -628,6 +628,8 @@ pub fn tune(
         });
         p.set(&mut tuned, v);
     }
+    // The fitted values are the run: `fuse --config` takes them as they are.
+    tuned.gps.auto_repair = false;
     tuned
         .validate()
         .map_err(|m| Error::Other(format!("the tuned configuration is invalid: {m}")))?;

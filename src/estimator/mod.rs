@@ -110,10 +110,22 @@ pub fn nav_config(cfg: &Config) -> Config {
 /// is left is that speed's own scale error and lag, dimensionless.
 pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.01;
 
+/// Where the speed scale is estimated (see [`speed_scale_plan`]).
+#[derive(Debug, Clone)]
+pub struct SpeedScalePlan {
+    /// The configuration the dynamics block runs with.
+    pub dynamics: Config,
+    /// Prior σ of the navigation KF's speed-scale error δs, dimensionless.
+    pub nav_scale_sd: f64,
+    /// The scale comes from the fixes' positions (no speed evidence in the
+    /// dynamics block): the output velocities are (1 + δs) × the dynamics
+    /// block's. Otherwise the dynamics block's own are better and δs only
+    /// corrects the dead reckoning.
+    pub from_positions: bool,
+}
+
 /// Where the speed scale is estimated, given whether the fixes carry a
-/// speed over ground (`has_speed`): returns the configuration the dynamics
-/// block runs with and the prior σ of the navigation KF's speed-scale error
-/// (see [`nav`]).
+/// speed over ground (`has_speed`).
 ///
 /// With a GPS speed (and `gps.use_speed`) the dynamics UKF estimates the
 /// wheel scale from it, and δs only takes up what is left. Without one,
@@ -123,10 +135,14 @@ pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.01;
 /// RAV4 log without its speed column drifted to 0.83): it is held at its
 /// prior, and the fixes' positions estimate the scale through δs, with the
 /// wheel scale's prior σ.
-pub fn speed_scale_plan(cfg: &Config, has_speed: bool) -> (Config, f64) {
+pub fn speed_scale_plan(cfg: &Config, has_speed: bool) -> SpeedScalePlan {
     let mut dyn_cfg = cfg.clone();
     if has_speed && cfg.gps.use_speed {
-        return (dyn_cfg, NAV_SCALE_SD_WITH_SPEED);
+        return SpeedScalePlan {
+            dynamics: dyn_cfg,
+            nav_scale_sd: NAV_SCALE_SD_WITH_SPEED,
+            from_positions: false,
+        };
     }
     let sd = if cfg.method == Method::RcvEst && !cfg.states.wheel_scale {
         // Told the wheel scale is known: δs keeps only the small remainder.
@@ -135,7 +151,11 @@ pub fn speed_scale_plan(cfg: &Config, has_speed: bool) -> (Config, f64) {
         cfg.initial.wheel_scale
     };
     dyn_cfg.states.wheel_scale = false;
-    (dyn_cfg, sd)
+    SpeedScalePlan {
+        dynamics: dyn_cfg,
+        nav_scale_sd: sd,
+        from_positions: true,
+    }
 }
 
 /// Whether any fix carries a speed over ground.
@@ -233,18 +253,25 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     } else {
         latency::shift(&prep.gps, velocity_latency)
     };
-    let (dyn_cfg, scale_sd) = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
-    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &dyn_cfg, cfg.smooth);
+    let plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
+    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
-    let navrun = nav::run(&dynrun.states, &gps, &nav_config(cfg), scale_sd, cfg.smooth);
+    let navrun = nav::run(
+        &dynrun.states,
+        &gps,
+        &nav_config(cfg),
+        plan.nav_scale_sd,
+        cfg.smooth,
+    );
+    let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
 
     let rows = dynrun
         .states
         .iter()
         .zip(navrun.en.iter().zip(&navrun.cov).zip(&navrun.scale))
-        .map(|(s, ((en, cov), &k))| estimate_row(&frame, s, en, cov, k))
+        .map(|(s, ((en, cov), &k))| estimate_row(&frame, s, en, cov, out_scale * k))
         .collect();
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
@@ -254,7 +281,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         cfg,
         &fits,
         &last,
-        navrun.scale.last().copied().unwrap_or(0.0),
+        out_scale * navrun.scale.last().copied().unwrap_or(0.0),
     );
     if log.gps.is_empty() {
         // Held at its prior: nothing in the log estimates it.
@@ -342,7 +369,7 @@ fn fit_latency(
     // GPS course: a course taken at the wrong time would lag the heading by
     // r·L and make dead reckoning agree with the lagged fixes. The forward
     // filter's start-up transient would bias it too.
-    let (mut blind, _) = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
+    let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
     let fit = |evidence| {

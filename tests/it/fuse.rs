@@ -199,6 +199,9 @@ fn heading_east_and_north_give_the_same_body_frame_results() {
         let log = simulate(&c, &Vehicle::rcv());
         let mut cfg = Config::default();
         cfg.gps.latency_s = Some(0.0);
+        // The configured pipeline: the self-repair's choice depends on the
+        // fixes' errors, which the two runs draw differently.
+        cfg.gps.auto_repair = false;
         estimate(&log, &Vehicle::rcv(), &cfg).unwrap()
     };
     let (east, north) = (run(0.0), run(std::f64::consts::FRAC_PI_2));

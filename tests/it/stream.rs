@@ -19,6 +19,9 @@ fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
         ..Default::default()
     };
     config.gps.latency_s = latency;
+    // The streamed forward pass has no self-repair (a second pass over the
+    // log): both pipelines are compared as configured.
+    config.gps.auto_repair = false;
     FuseSettings {
         config,
         vehicle: Vehicle::by_name_or_file(vehicle).unwrap(),

@@ -2,7 +2,7 @@
 //! config round-trips through `fuse --config`, bad inputs exit 1 naming the
 //! file, and an existing output is kept without `--force`.
 use rcv_est::config::Config;
-use rcv_est::estimator::estimate;
+use rcv_est::estimator::estimate_as_configured;
 use rcv_est::metrics::cep::{evaluate, CepOptions, TrackPoint};
 use rcv_est::sim::sensors::RAYLEIGH_MEDIAN;
 use rcv_est::sim::{simulate, Scenario, SimConfig};
@@ -98,6 +98,8 @@ fn likelihood_recovers_the_gps_sigma_from_10x_off() {
         // Everything not fitted is the base's.
         let mut back = cfg.clone();
         back.gps.sigma_m = start;
+        // A tuned config is run as it is (no self-repair).
+        back.gps.auto_repair = true;
         assert_eq!(back, base(start));
     }
 }
@@ -112,7 +114,7 @@ fn truth_objective_is_as_good_as_the_true_sigma() {
     let v = Vehicle::rcv();
     let reference = log.truth.clone();
     let rms = |c: &Config| {
-        let est = estimate(&log, &v, c).unwrap();
+        let est = estimate_as_configured(&log, &v, c).unwrap();
         let pts = TrackPoint::from_estimates(&est.rows, Some(est.frame.heading0()));
         evaluate(&pts, &reference, &CepOptions::default())
             .unwrap()
