@@ -355,13 +355,40 @@ fn track_fit_of_file(
     use std::io::BufRead;
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut walk = crate::sanity::TrackFitWalk::new(gps, latency, sigma_m);
-    for line in std::io::BufReader::new(file).lines().skip(1) {
-        let line = line.map_err(|e| Error::io(path, e))?;
+    let parse = |line: &str| {
         let mut v = [f64::NAN; 16];
         for (slot, cell) in v.iter_mut().zip(line.split(',')) {
             *slot = cell.trim().parse().unwrap_or(f64::NAN);
         }
-        walk.row(&crate::trajectory::EstimateRow::from_values(v));
+        crate::trajectory::EstimateRow::from_values(v)
+    };
+    let stamp = |line: &str| {
+        line.split(',')
+            .next()
+            .and_then(|c| c.trim().parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    // Only the rows around a fix are parsed whole (the walk interpolates
+    // between the two rows that bracket it); the rest are skipped on their
+    // stamp. (The previous line, whether the walk has seen it.)
+    let mut prev: Option<(String, bool)> = None;
+    for line in std::io::BufReader::new(file).lines().skip(1) {
+        let line = line.map_err(|e| Error::io(path, e))?;
+        let due = walk.next_fix_t().is_some_and(|tf| tf <= stamp(&line));
+        match &prev {
+            None => walk.row(&parse(&line)),
+            Some(_) if !due => {
+                prev = Some((line, false));
+                continue;
+            }
+            Some((p, seen)) => {
+                if !seen {
+                    walk.row(&parse(p));
+                }
+                walk.row(&parse(&line));
+            }
+        }
+        prev = Some((line, true));
     }
     Ok(walk.fit)
 }

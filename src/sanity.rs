@@ -762,6 +762,11 @@ impl<'a> TrackFitWalk<'a> {
     }
 
     /// The next row.
+    /// The stamp (less the latency) of the next fix not yet scored, s.
+    pub fn next_fix_t(&self) -> Option<f64> {
+        self.gps.get(self.next).map(|g| g.t - self.latency)
+    }
+
     pub fn row(&mut self, r: &crate::trajectory::EstimateRow) {
         let Some(enu) = &self.enu else { return };
         let Some(p) = self.prev.replace(*r) else {
