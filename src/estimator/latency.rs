@@ -522,25 +522,29 @@ mod tests {
         assert!((cols[0][0] - 1.5).abs() < 1e-12 && (cols[1][0] + 2.0).abs() < 1e-12);
     }
 
-    /// Noise-free fixes of a turning track whose speed rises and falls,
-    /// delayed by 0.15 s and offset by a constant, stated at 10 cm (so the
-    /// data outweigh the 0.2 s prior a thousandfold): the latency comes back.
-    #[test]
-    fn recovers_a_known_delay_from_clean_fixes() {
-        let states: Vec<DynState> = (0..6000)
+    /// A turning track whose speed rises and falls (8 ± 2 m/s), its speed
+    /// scaled by `scale`, at 100 Hz for 60 s.
+    fn turning_track(scale: f64) -> Vec<DynState> {
+        (0..6000)
             .map(|k| {
                 let t = k as f64 * 0.01;
                 DynState {
                     t,
-                    vx: 8.0 + 2.0 * (0.3 * t).sin(),
+                    vx: scale * (8.0 + 2.0 * (0.3 * t).sin()),
                     psi: 0.04 * t,
                     ..DynState::default()
                 }
             })
-            .collect();
+            .collect()
+    }
+
+    /// Noise-free 10 Hz fixes of `states`' dead reckoning delayed by 0.15 s
+    /// and offset by (3, −1) m, stated at 10 cm (so the data outweigh the
+    /// 0.2 s prior a thousandfold), with the matching error model.
+    fn delayed_fixes(states: &[DynState]) -> (Vec<GpsIn>, GpsNoise) {
         let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
-        let dr = dead_reckon(&states);
-        let gps: Vec<GpsIn> = (2..590)
+        let dr = dead_reckon(states);
+        let gps = (2..590)
             .map(|i| {
                 let t = i as f64 * 0.1;
                 let d = interp4(&ts, &dr, t - 0.15).unwrap();
@@ -561,57 +565,28 @@ mod tests {
             white_sd_m: 0.1,
             hacc_scale: 1.0,
         };
+        (gps, noise)
+    }
+
+    /// The delayed fixes of a turning track: the latency comes back.
+    #[test]
+    fn recovers_a_known_delay_from_clean_fixes() {
+        let states = turning_track(1.0);
+        let (gps, noise) = delayed_fixes(&states);
         let l = estimate(&states, &gps, 0.5, &noise, Evidence::Positions)
             .unwrap()
             .latency_s;
         assert!((l - 0.15).abs() < 1e-3, "{l}");
     }
 
-    /// The same turning track dead-reckoned with a 1 % speed
+    /// The same fixes against the track dead-reckoned with a 1 % speed
     /// scale error (a wheel scale held at its prior when the fixes carry no
-    /// speed): with the per-window scale nuisance the 0.15 s delay comes
-    /// back; without it the stretch is taken for latency.
+    /// speed): the per-window scale nuisance takes the stretch, and the
+    /// 0.15 s delay comes back.
     #[test]
     fn a_speed_scale_error_is_not_taken_for_latency() {
-        let track = |scale: f64| -> Vec<DynState> {
-            (0..6000)
-                .map(|k| {
-                    let t = k as f64 * 0.01;
-                    DynState {
-                        t,
-                        vx: scale * (8.0 + 2.0 * (0.3 * t).sin()),
-                        psi: 0.04 * t,
-                        ..DynState::default()
-                    }
-                })
-                .collect()
-        };
-        let truth = track(1.0);
-        let ts: Vec<f64> = truth.iter().map(|s| s.t).collect();
-        let dr = dead_reckon(&truth);
-        let gps: Vec<GpsIn> = (2..590)
-            .map(|i| {
-                let t = i as f64 * 0.1;
-                let d = interp4(&ts, &dr, t - 0.15).unwrap();
-                GpsIn {
-                    t,
-                    index: i,
-                    e: d[0],
-                    n: d[1],
-                    course: None,
-                    speed: None,
-                    hacc: Some(0.1),
-                }
-            })
-            .collect();
-        let noise = GpsNoise {
-            bias_sd_m: 0.05,
-            bias_tau_s: 60.0,
-            white_sd_m: 0.1,
-            hacc_scale: 1.0,
-        };
-        let stretched = track(1.01);
-        let l = estimate(&stretched, &gps, 0.5, &noise, Evidence::Positions)
+        let (gps, noise) = delayed_fixes(&turning_track(1.0));
+        let l = estimate(&turning_track(1.01), &gps, 0.5, &noise, Evidence::Positions)
             .unwrap()
             .latency_s;
         assert!((l - 0.15).abs() < 0.01, "{l}");
