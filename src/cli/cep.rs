@@ -215,6 +215,25 @@ fn table(rows: &[Scored], opts: &CepOptions) -> String {
     out
 }
 
+/// A median distance to the reference above which a track is not scored,
+/// m: no receiver is a kilometre off; such a track is not of the same place
+/// (a log without GPS, lat/lon swapped or in radians, another drive).
+const FAR_TRACK_M: f64 = 1000.0;
+
+/// Refuses a track whose CEP50 (`cep50_m`, m) says it is not where its
+/// reference is.
+fn refuse_far_track(file: &str, cep50_m: f64) -> anyhow::Result<()> {
+    if cep50_m > FAR_TRACK_M {
+        anyhow::bail!(
+            "{file}: the track is {:.1} km from its reference (CEP50): not the same place; \
+             a log fused without GPS (its lat/lon are not georeferenced), lat/lon swapped \
+             or in radians, or another drive's reference",
+            cep50_m / 1000.0
+        );
+    }
+    Ok(())
+}
+
 pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let mapping = match &args.mapping {
         Some(p) => Mapping::from_file(p).with_context(|| "reading the --mapping file")?,
@@ -231,8 +250,10 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         let result = crate::io::track::read_track(est, &mapping)
             .map_err(anyhow::Error::from)
             .and_then(|track| {
-                evaluate(&track.points, &reference, &opts)
-                    .with_context(|| format!("{file}: scoring against {}", args.truth.display()))
+                let ev = evaluate(&track.points, &reference, &opts)
+                    .with_context(|| format!("{file}: scoring against {}", args.truth.display()))?;
+                refuse_far_track(&file, ev.accuracy.cep50_m)?;
+                Ok(ev)
             });
         let result = match result {
             Ok(ev) => {

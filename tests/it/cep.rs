@@ -583,3 +583,30 @@ fn evo_ape_agrees_with_rms() {
         );
     }
 }
+
+/// A track 5.6 km north of its reference (the slalom's fixes with 0.05° of
+/// latitude added, 0.05 × 111.1 km) is not scored: exit 1 with a message
+/// that names the distance and the likely causes.
+#[test]
+fn a_track_kilometres_from_its_reference_is_refused() {
+    let text = std::fs::read_to_string(sample("slalom").join("gps.csv")).unwrap();
+    let mut lines = text.lines();
+    let mut out = format!("{}\n", lines.next().unwrap());
+    for l in lines {
+        let mut c: Vec<String> = l.split(',').map(str::to_string).collect();
+        c[1] = format!("{:.9}", c[1].parse::<f64>().unwrap() + 0.05);
+        out.push_str(&c.join(","));
+        out.push('\n');
+    }
+    let d = crate::common::dir_with(&[("gps.csv", &out)]);
+    let o = rcv_est()
+        .arg("cep")
+        .arg("--truth")
+        .arg(sample("slalom").join("truth.csv"))
+        .arg(d.path().join("gps.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("5.6 km from its reference"), "{err}");
+}
