@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# docs/real_logs.sh: issue 14's logs, fused as a user would (default config),
+# scored against their references. Prints one Markdown row per log:
+# fused RMS, raw fixes' RMS, their ratio, fixes rejected, and whether the
+# self-repair re-ran the log. The output is committed in docs/real-logs.md.
+#
+# Logs: the bundled RAV4 minute (u-blox 10 Hz), the same without the `speed`,
+# the `course` or both columns of its gps.csv, with the car's 0.5 Hz Qualcomm
+# fixes (sample-logs/comma2k19-rav4-qcom/gps.csv), and simulated phone-grade
+# logs (10 Hz IMU, 1 Hz fixes with a 1 s course/speed lag, hacc 2.5 × the
+# 1-σ, one speed in all four wheel columns, the GPS 1.1 s early), three
+# manoeuvres × seeds 1–3.
+#
+# Usage: docs/real_logs.sh [path/to/rcv-est]   (default: target/release/rcv-est)
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BIN=${1:-$ROOT/target/release/rcv-est}
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+RAV4="$ROOT/sample-logs/comma2k19-rav4"
+
+# variant NAME GPS_CSV DROP...: the RAV4 log with another gps.csv and/or
+# columns dropped.
+variant() {
+  local name=$1 gps=$2
+  shift 2
+  mkdir -p "$TMP/$name"
+  cp "$RAV4"/{imu,wheels,steering,truth}.csv "$TMP/$name/"
+  python3 - "$gps" "$TMP/$name/gps.csv" "$@" <<'PY'
+import csv, sys
+src, dst, drop = sys.argv[1], sys.argv[2], set(sys.argv[3:])
+rows = list(csv.reader(open(src)))
+keep = [i for i, h in enumerate(rows[0]) if h not in drop]
+with open(dst, "w", newline="") as f:
+    csv.writer(f).writerows([[r[i] for i in keep] for r in rows])
+PY
+}
+
+# row NAME LOG VEHICLE: fuses and prints the row.
+row() {
+  local name=$1 log=$2 vehicle=$3
+  "$BIN" fuse "$log" --vehicle "$vehicle" --truth "$log/truth.csv" -o "$TMP/out-$name" --force -q
+  python3 - "$name" "$TMP/out-$name/summary.json" <<'PY'
+import json, sys
+name, path = sys.argv[1], sys.argv[2]
+s = json.load(open(path))
+c, r = s["cep"], s["cep_raw_gps"]
+rep = "yes" if any("re-ran with" in w for w in s["warnings"]) else "no"
+nees = c.get("nees_mean")
+nees = f"{nees / 2:.2f}" if nees is not None else "—"
+print(f"| {name} | {c['rms_m']:.3f} | {r['rms_m']:.3f} | {c['rms_m'] / r['rms_m']:.2f} "
+      f"| {s['rejected_fixes']}/{s['samples']['gps']} | {nees} | {rep} |")
+PY
+}
+
+echo "| log | RMS, m | raw fixes' RMS, m | ratio | rejected | NEES/dof | self-repair |"
+echo "|---|---|---|---|---|---|---|"
+variant ublox "$RAV4/gps.csv"
+variant no-speed "$RAV4/gps.csv" speed
+variant no-course "$RAV4/gps.csv" course
+variant no-speed-no-course "$RAV4/gps.csv" speed course
+variant qcom "$ROOT/sample-logs/comma2k19-rav4-qcom/gps.csv"
+for v in ublox no-speed no-course no-speed-no-course qcom; do
+  row "rav4 $v" "$TMP/$v" rav4
+done
+for sc in straight-uturn slalom circle; do
+  for seed in 1 2 3; do
+    "$BIN" simulate --scenario "$sc" --seed "$seed" -o "$TMP/$sc-$seed" -q \
+      --imu-rate 10 --gps-rate 1 --gps-course-lag 1 --single-speed \
+      --hacc-scale 2.5 --gps-start-offset 1.1
+    row "phone $sc seed $seed" "$TMP/$sc-$seed" rcv
+  done
+done
