@@ -109,6 +109,10 @@ pub struct Summary {
     /// What the input self-checks measured ([`crate::sanity::Measured`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub input_checks: Option<crate::sanity::Measured>,
+    /// What the self-repair changed from the configuration (the run's
+    /// warning says why); absent when the configured run stood.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub repair: Option<String>,
     pub version: String,
 }
 
@@ -169,6 +173,7 @@ pub fn summarize(
         cep_raw_gps: None,
         pipeline: None,
         input_checks: None,
+        repair: est.repair.clone(),
         version: env!("CARGO_PKG_VERSION").to_string(),
     }
 }
@@ -1399,6 +1404,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         cep_raw_gps: None,
         pipeline: Some(pipeline),
         input_checks: None,
+        repair: None,
         version: env!("CARGO_PKG_VERSION").to_string(),
     };
     // The raw fixes (for the accuracy of the raw GPS and the track check).
