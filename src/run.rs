@@ -305,12 +305,8 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
-    let track = crate::sanity::TrackFit::of_rows(
-        &est.rows,
-        &log.gps,
-        est.gps_latency_s,
-        s.config.gps.sigma_m,
-    );
+    let track =
+        crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, &s.config.gps);
     add_checks(&mut summary, input, &track, &s.config);
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
@@ -355,11 +351,11 @@ fn track_fit_of_file(
     path: &Path,
     gps: &[GpsFix],
     latency: f64,
-    sigma_m: f64,
+    noise: &crate::config::GpsConfig,
 ) -> Result<crate::sanity::TrackFit> {
     use std::io::BufRead;
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut walk = crate::sanity::TrackFitWalk::new(gps, latency, sigma_m);
+    let mut walk = crate::sanity::TrackFitWalk::new(gps, latency, noise);
     let parse = |line: &str| {
         let mut v = [f64::NAN; 16];
         for (slot, cell) in v.iter_mut().zip(line.split(',')) {
@@ -1437,7 +1433,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
-    let track = track_fit_of_file(&est_path, &log.gps, latency, cfg.gps.sigma_m)?;
+    let track = track_fit_of_file(&est_path, &log.gps, latency, &cfg.gps)?;
     add_checks(&mut summary, input, &track, cfg);
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;

@@ -692,8 +692,9 @@ pub fn check_inputs(log: &Log, vehicle: &Vehicle, _cfg: &Config) -> InputFinding
 
 /// The fused track against the fixes, accumulated one fix at a time:
 /// Σ d² (distance of each fix, rejected included, to the track at its
-/// latency-corrected time) and Σ of the d² that the fix's σ (hacc or
-/// `gps.sigma_m`) and the track's σ predict.
+/// latency-corrected time) and Σ of the d² that the fix's σ (as the
+/// navigation KF takes it, [`crate::estimator::nav::fix_sd`]) and the
+/// track's σ predict.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TrackFit {
     pub n: usize,
@@ -726,9 +727,9 @@ impl TrackFit {
         rows: impl IntoIterator<Item = &'a crate::trajectory::EstimateRow>,
         gps: &[GpsFix],
         latency: f64,
-        sigma_m: f64,
+        noise: &crate::config::GpsConfig,
     ) -> TrackFit {
-        let mut w = TrackFitWalk::new(gps, latency, sigma_m);
+        let mut w = TrackFitWalk::new(gps, latency, noise);
         for r in rows {
             w.row(r);
         }
@@ -741,7 +742,9 @@ impl TrackFit {
 pub struct TrackFitWalk<'a> {
     gps: &'a [GpsFix],
     latency: f64,
-    sigma_m: f64,
+    /// The fixes' σ as the navigation KF takes it (hacc × `hacc_scale`,
+    /// else `sigma_m`).
+    noise: crate::config::GpsConfig,
     next: usize,
     prev: Option<crate::trajectory::EstimateRow>,
     enu: Option<Enu>,
@@ -749,11 +752,11 @@ pub struct TrackFitWalk<'a> {
 }
 
 impl<'a> TrackFitWalk<'a> {
-    pub fn new(gps: &'a [GpsFix], latency: f64, sigma_m: f64) -> Self {
+    pub fn new(gps: &'a [GpsFix], latency: f64, noise: &crate::config::GpsConfig) -> Self {
         TrackFitWalk {
             gps,
             latency,
-            sigma_m,
+            noise: *noise,
             next: 0,
             prev: None,
             enu: gps.first().map(|g| Enu::new(g.lat, g.lon, 0.0)),
@@ -794,7 +797,7 @@ impl<'a> TrackFitWalk<'a> {
             let d2 = (e - ge).powi(2) + (n - gn).powi(2);
             self.fit.push(
                 d2,
-                g.hacc.unwrap_or(self.sigma_m),
+                crate::estimator::nav::fix_sd(g.hacc, &self.noise),
                 lerp(p.sd_x, r.sd_x),
                 lerp(p.sd_y, r.sd_y),
             );

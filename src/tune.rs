@@ -57,6 +57,7 @@ use serde::Serialize;
 
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
+use crate::estimator::repair::robust;
 use crate::estimator::{estimate_as_configured, Innovation};
 use crate::log::{Log, RefSample};
 use crate::metrics::cep::{evaluate, CepOptions, TrackPoint};
@@ -370,16 +371,6 @@ pub struct TuneReport {
     pub converged: bool,
     /// GPS latency held during the search and written into the tuned config, s.
     pub gps_latency_s: f64,
-}
-
-/// Huber-type loss on the Mahalanobis distance (see the module notes):
-/// q for q ≤ c, 2√(c q) − c beyond (continuous with a continuous slope).
-fn robust(q: f64, c: f64) -> f64 {
-    if q <= c {
-        q
-    } else {
-        2.0 * (c * q).sqrt() - c
-    }
 }
 
 /// Negative log-likelihood of innovations (sum, count) and the mean NIS per

@@ -85,8 +85,10 @@ fn position_innovations(inn: &[Innovation]) -> impl Iterator<Item = &Innovation>
         .filter(|i| i.sensor == "gps" && i.nis.is_finite() && i.ln_det_s.is_finite())
 }
 
-/// Huber-type loss on a Mahalanobis distance q with knee c (as `tune`'s).
-fn robust(q: f64, c: f64) -> f64 {
+/// Huber-type loss on a Mahalanobis distance q with knee c: q for q ≤ c,
+/// 2√(c q) − c beyond (continuous with a continuous slope); `tune` scores
+/// its innovations with it too.
+pub fn robust(q: f64, c: f64) -> f64 {
     if q <= c {
         q
     } else {
@@ -124,35 +126,35 @@ impl Variant {
         c
     }
 
-    fn describe(&self, base: &Config) -> String {
+    /// What the variant changes from `base`: (in words, as config keys).
+    fn changes(&self, base: &Config) -> Vec<(String, String)> {
         let mut parts = Vec::new();
         if base.gps.use_course && !self.course {
-            parts.push("the GPS course off".to_string());
+            parts.push(("the GPS course off".into(), "gps.use_course = false".into()));
         }
         if base.gps.use_speed && !self.speed {
-            parts.push("the GPS speed off".to_string());
+            parts.push(("the GPS speed off".into(), "gps.use_speed = false".into()));
         }
         if self.sigma_factor != 1.0 {
-            parts.push(format!("the fixes' σ × {}", self.sigma_factor));
+            parts.push((
+                format!("the fixes' σ × {}", self.sigma_factor),
+                format!(
+                    "gps.sigma_m = {}, gps.hacc_scale = {}",
+                    base.gps.sigma_m * self.sigma_factor,
+                    base.gps.hacc_scale * self.sigma_factor
+                ),
+            ));
         }
+        parts
+    }
+
+    fn describe(&self, base: &Config) -> String {
+        let parts: Vec<String> = self.changes(base).into_iter().map(|c| c.0).collect();
         parts.join(", ")
     }
 
     fn config_hint(&self, base: &Config) -> String {
-        let mut parts = Vec::new();
-        if base.gps.use_course && !self.course {
-            parts.push("gps.use_course = false".to_string());
-        }
-        if base.gps.use_speed && !self.speed {
-            parts.push("gps.use_speed = false".to_string());
-        }
-        if self.sigma_factor != 1.0 {
-            parts.push(format!(
-                "gps.sigma_m = {}, gps.hacc_scale = {}",
-                base.gps.sigma_m * self.sigma_factor,
-                base.gps.hacc_scale * self.sigma_factor
-            ));
-        }
+        let parts: Vec<String> = self.changes(base).into_iter().map(|c| c.1).collect();
         parts.join(", ")
     }
 }
