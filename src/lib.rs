@@ -22,6 +22,7 @@ pub mod io;
 pub mod log;
 pub mod metrics;
 pub mod model;
+pub mod mounting;
 pub mod plot;
 pub mod report;
 pub mod run;

@@ -73,6 +73,8 @@ pub struct FuseSettings {
     pub formats: Formats,
     /// Overwrite existing outputs.
     pub force: bool,
+    /// The body point `estimates.csv` describes (the vehicle's `[mounting]`).
+    pub output_point: crate::mounting::OutputPoint,
 }
 
 /// `summary.json` (SPEC section 4).
@@ -113,6 +115,8 @@ pub struct Summary {
     /// warning says why); absent when the configured run stood.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub repair: Option<String>,
+    /// The point `estimates.csv` describes and the one the accuracy compares at.
+    pub output_point: crate::mounting::PointsUsed,
     pub version: String,
 }
 
@@ -174,6 +178,7 @@ pub fn summarize(
         pipeline: None,
         input_checks: None,
         repair: est.repair.clone(),
+        output_point: crate::mounting::PointsUsed::new(Default::default(), &vehicle.mounting),
         version: env!("CARGO_PKG_VERSION").to_string(),
     }
 }
@@ -284,7 +289,19 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     };
     let log = crate::io::read_log(log_path, &s.read)?;
     let input = input_checks(&log, log_path, s)?;
-    let est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
+    let mut est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
+    // The rows at the CoG, for the accuracy at the reference's point.
+    let points = crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting);
+    let at = |rows: &[crate::trajectory::EstimateRow], p: [f64; 3]| -> Vec<_> {
+        rows.iter()
+            .map(|r| crate::estimator::mounting::row_at(r, &est.frame, p))
+            .collect()
+    };
+    let at_reference = (points.accuracy_position_m != [0.0; 3])
+        .then(|| at(&est.rows, points.accuracy_position_m));
+    if points.estimates_position_m != [0.0; 3] {
+        est.rows = at(&est.rows, points.estimates_position_m);
+    }
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     crate::io::estimates::write_estimates_csv(&out(files::ESTIMATES_CSV), &est.rows, s.force)?;
     write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
@@ -300,8 +317,10 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         )?;
     }
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
+    summary.output_point = points;
     if let Some(reference) = &reference {
-        let (c, raw) = score(reference, &est.rows, est.frame.heading0(), &log)?;
+        let rows = at_reference.as_deref().unwrap_or(&est.rows);
+        let (c, raw) = score(reference, rows, est.frame.heading0(), &log)?;
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
@@ -418,7 +437,10 @@ pub const LATENCY_PREFIX_S: f64 = 300.0;
 /// MCAP file that the bounded reordering cannot put in time order
 /// ([`crate::io::mcap::read::McapStreams`]).
 pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
-    !s.config.smooth
+    // The streamed path has no [mounting] (IMU, antenna and output at the CoG).
+    s.vehicle.mounting.is_zero()
+        && s.output_point == crate::mounting::OutputPoint::Cog
+        && !s.config.smooth
         && !s.formats.mcap
         && !s.formats.tum
         && (log_path.is_dir() || is_mcap(log_path))
@@ -1198,6 +1220,10 @@ fn stream_checks(
 pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
     use crate::config::Method;
     use crate::estimator::dynamics::{FullModel, ThesisModel};
+    if !s.vehicle.mounting.is_zero() || s.output_point != crate::mounting::OutputPoint::Cog {
+        // The streamed passes carry nothing of [mounting]: the in-memory path does.
+        return fuse_log_in_memory(log_path, out_dir, s);
+    }
     let start = Instant::now();
     let out = |name: &str| out_dir.join(name);
     for name in [
@@ -1401,6 +1427,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         pipeline: Some(pipeline),
         input_checks: None,
         repair: None,
+        output_point: crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting),
         version: env!("CARGO_PKG_VERSION").to_string(),
     };
     // The raw fixes (for the accuracy of the raw GPS and the track check).

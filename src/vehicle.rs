@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::log::SteerAngle;
+use crate::mounting::Mounting;
 
 /// Standard gravity, m/s².
 pub const G: f64 = 9.80665;
@@ -62,6 +63,10 @@ pub struct Vehicle {
     pub steering_ratio: f64,
     /// Magic Formula tyre shape.
     pub magic_formula: MagicFormula,
+    /// Where the IMU, the GPS antenna and the reference sit (optional
+    /// `[mounting]` section; default: all at the CoG, IMU axes = body axes).
+    #[serde(default, skip_serializing_if = "Mounting::is_zero")]
+    pub mounting: Mounting,
 }
 
 const RCV_TOML: &str = include_str!("../vehicles/rcv.toml");
@@ -150,7 +155,7 @@ impl Vehicle {
         if !self.magic_formula.e.is_finite() || self.magic_formula.e >= 1.0 {
             return Err("field `magic_formula.e`: must be < 1".into());
         }
-        Ok(())
+        self.mounting.validate()
     }
 
     /// lf: CoG to front axle, m.

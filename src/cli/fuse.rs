@@ -65,6 +65,9 @@ pub struct FuseArgs {
     /// Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json.
     #[arg(long, value_name = "FILE")]
     pub truth: Option<PathBuf>,
+    /// The body point estimates.csv describes: the CoG, the GPS antenna or the reference ([mounting] of the vehicle file).
+    #[arg(long, value_enum, default_value_t = OutputPointArg::Cog)]
+    pub output_point: OutputPointArg,
     /// Run the RTS smoothers (the default).
     #[arg(long, overrides_with = "no_smooth")]
     pub smooth: bool,
@@ -153,7 +156,29 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         truth: args.truth.clone(),
         formats,
         force: args.force,
+        output_point: args.output_point.into(),
     })
+}
+
+/// `--output-point`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutputPointArg {
+    /// The centre of gravity.
+    Cog,
+    /// The GPS antenna (`gps_antenna_position_m`).
+    Gps,
+    /// The reference's point (`reference_position_m`).
+    Reference,
+}
+
+impl From<OutputPointArg> for crate::mounting::OutputPoint {
+    fn from(p: OutputPointArg) -> Self {
+        match p {
+            OutputPointArg::Cog => Self::Cog,
+            OutputPointArg::Gps => Self::Gps,
+            OutputPointArg::Reference => Self::Reference,
+        }
+    }
 }
 
 /// A folder name for a log: its file stem or directory name.

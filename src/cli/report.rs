@@ -97,6 +97,7 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             method: args.method,
             gps_latency: args.gps_latency,
             truth: args.truth.clone(),
+            output_point: crate::cli::fuse::OutputPointArg::Cog,
             smooth: false,
             no_smooth: args.no_smooth,
             format: vec![crate::cli::fuse::Format::Csv],

@@ -14,6 +14,7 @@ use crate::cli::{GlobalArgs, Outcome};
 use crate::sim::{
     simulate, Scenario, SimConfig, DEFAULT_GPS_RATE_HZ, DEFAULT_IMU_RATE_HZ, DEFAULT_SEED,
 };
+use crate::mounting::Mounting;
 use crate::vehicle::Vehicle;
 
 /// Manoeuvres (thesis section 3).
@@ -100,6 +101,21 @@ pub struct SimulateArgs {
     /// The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10).
     #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_start_offset)]
     pub gps_start_offset: f64,
+    /// The simulated IMU sits at X,Y,Z from the CoG (x forward, y left, z up), m (±20; default: the vehicle file's [mounting]).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_negative_numbers = true)]
+    pub imu_position: Option<[f64; 3]>,
+    /// The simulated IMU's axes are turned by roll, pitch, yaw (z-y-x) from the body's, degrees (±180; default: the file's).
+    #[arg(long, value_name = "R,P,Y", value_parser = parse_rotation, allow_negative_numbers = true)]
+    pub imu_rotation_deg: Option<[f64; 3]>,
+    /// The simulated GPS antenna sits at X,Y,Z from the CoG, m (±20; default: the file's).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_negative_numbers = true)]
+    pub gps_antenna: Option<[f64; 3]>,
+    /// The simulated car's cornering stiffness (both axles) is F × the vehicle file's (0.2–5).
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_scale)]
+    pub cornering_scale: f64,
+    /// The simulated car's mass and yaw inertia are F × the vehicle file's (0.2–5).
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_scale)]
+    pub mass_scale: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = SimFormat::Csv)]
     pub format: SimFormat,
@@ -158,6 +174,31 @@ fn parse_start_offset(s: &str) -> Result<f64, String> {
     parse_in(s, 0.0, 10.0)
 }
 
+fn parse_scale(s: &str) -> Result<f64, String> {
+    parse_in(s, 0.2, 5.0)
+}
+
+/// Three comma-separated numbers, each in [−lim, lim].
+fn parse_triple(s: &str, lim: f64) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let [a, b, c] = parts[..] else {
+        return Err(format!("`{s}`: expected three numbers X,Y,Z"));
+    };
+    Ok([
+        parse_in(a, -lim, lim)?,
+        parse_in(b, -lim, lim)?,
+        parse_in(c, -lim, lim)?,
+    ])
+}
+
+fn parse_position(s: &str) -> Result<[f64; 3], String> {
+    parse_triple(s, 20.0)
+}
+
+fn parse_rotation(s: &str) -> Result<[f64; 3], String> {
+    parse_triple(s, 180.0)
+}
+
 /// `FROM:TO`, seconds, 0 ≤ FROM < TO.
 pub fn parse_outage(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
@@ -172,7 +213,25 @@ pub fn parse_outage(s: &str) -> Result<(f64, f64), String> {
 }
 
 impl SimulateArgs {
-    /// The library configuration of these options.
+    /// The library configuration of these options; `file` is the vehicle
+    /// file's mounting, which the position and rotation options override.
+    pub fn to_config_for(&self, file: &Mounting) -> SimConfig {
+        let mut c = self.to_config();
+        let any = self.imu_position.is_some()
+            || self.imu_rotation_deg.is_some()
+            || self.gps_antenna.is_some();
+        if any {
+            c.car.mounting = Some(Mounting {
+                imu_position_m: self.imu_position.unwrap_or(file.imu_position_m),
+                imu_rotation_deg: self.imu_rotation_deg.unwrap_or(file.imu_rotation_deg),
+                gps_antenna_position_m: self.gps_antenna.unwrap_or(file.gps_antenna_position_m),
+                reference_position_m: file.reference_position_m,
+            });
+        }
+        c
+    }
+
+    /// The library configuration of these options (mounting: the vehicle file's).
     pub fn to_config(&self) -> SimConfig {
         let mut c = SimConfig::new(self.scenario.into());
         c.seed = self.seed;
@@ -188,6 +247,8 @@ impl SimulateArgs {
         c.wheels.single_speed = self.single_speed;
         c.gps.hacc_scale = (!self.no_hacc).then_some(self.hacc_scale);
         c.gps.start_offset_s = self.gps_start_offset;
+        c.car.cornering_scale = self.cornering_scale;
+        c.car.mass_scale = self.mass_scale;
         c
     }
 }
@@ -195,7 +256,7 @@ impl SimulateArgs {
 pub fn run(args: SimulateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let vehicle = Vehicle::by_name_or_file(&args.vehicle)
         .with_context(|| format!("reading vehicle `{}`", args.vehicle))?;
-    let cfg = args.to_config();
+    let cfg = args.to_config_for(&vehicle.mounting);
     cfg.validate()
         .map_err(|e| anyhow::anyhow!("simulation options: {e}"))?;
     // Refuse early, before simulating, if the outputs exist.

@@ -185,6 +185,9 @@ impl<const N: usize> AyMemo<N> {
 pub struct FullModel {
     pub vm: VehicleModel,
     q_diag: [f64; 7],
+    /// GPS antenna from the CoG (x, y), m: course and speed are the
+    /// antenna's, v + ω × p (`[mounting] gps_antenna_position_m`).
+    antenna: [f64; 3],
 }
 
 impl FullModel {
@@ -194,6 +197,7 @@ impl FullModel {
         let p = &cfg.process;
         let s = &cfg.states;
         FullModel {
+            antenna: v.mounting.gps_antenna_position_m,
             vm: VehicleModel::new(v, &cfg.dynamics),
             q_diag: [
                 p.vx.powi(2),
@@ -324,10 +328,12 @@ impl DynModel<7> for FullModel {
         )
     }
     fn h_course(&self, x: &SVector<f64, 7>, _u: &Input) -> f64 {
-        wrap(x[3] + x[1].atan2(x[0].abs().max(0.1)))
+        let (vx, vy) = crate::mounting::point_velocity(x[0], x[1], x[2], self.antenna);
+        wrap(x[3] + vy.atan2(vx.abs().max(0.1)))
     }
     fn h_speed(&self, x: &SVector<f64, 7>, _u: &Input) -> Option<f64> {
-        Some(x[0].hypot(x[1]))
+        let (vx, vy) = crate::mounting::point_velocity(x[0], x[1], x[2], self.antenna);
+        Some(vx.hypot(vy))
     }
     fn read(&self, t: f64, x: &SVector<f64, 7>, p: &SMatrix<f64, 7, 7>, _u: &Input) -> DynState {
         DynState {

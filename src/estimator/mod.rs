@@ -10,6 +10,7 @@
 //! 5. with smoothing, RTS backward passes in steps 2 and 4.
 pub mod dynamics;
 pub mod latency;
+pub mod mounting;
 pub mod nav;
 pub mod preprocess;
 pub mod repair;
@@ -258,6 +259,8 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
+    // Fixes of an antenna off the CoG, moved to the CoG ([mounting]).
+    let gps = mounting::fixes_to_cog(&gps, &dynrun.states, vehicle.mounting.gps_antenna_position_m);
     let navrun = nav::run(
         &dynrun.states,
         &gps,

@@ -1,5 +1,7 @@
 //! Pre-processing (thesis section 3.3.1): sensor streams → filter inputs.
 //!
+//! - the IMU's reading carried to the CoG and turned into the body axes
+//!   when the vehicle's `[mounting]` says it sits elsewhere ([`super::mounting`]);
 //! - the lateral acceleration corrected for the road bank (eq. 3.1):
 //!   the accelerometer reads a_y + g sin φ on a road banked by φ, so
 //!   a_y = a_y,meas − g sin φ (φ from `road.csv`, else the configured constant);
@@ -101,10 +103,13 @@ pub fn interp(ts: &[f64], vs: &[f64], t: f64) -> f64 {
 pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> Prepared {
     let road_t: Vec<f64> = log.road.iter().map(|r| r.t).collect();
     let road_b: Vec<f64> = log.road.iter().map(|r| r.bank).collect();
+    // The IMU's reading carried to the CoG and the body axes ([mounting]).
+    let at_cog = crate::estimator::mounting::imu_at_cog(&log.imu, &vehicle.mounting);
     let imu = log
         .imu
         .iter()
-        .map(|s| {
+        .zip(at_cog)
+        .map(|(s, (ay, gz))| {
             let bank = if road_t.is_empty() {
                 bank_rad
             } else {
@@ -112,8 +117,8 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
             };
             ImuIn {
                 t: s.t,
-                ay: s.ay - G * bank.sin(),
-                gz: s.gz,
+                ay: ay - G * bank.sin(),
+                gz,
             }
         })
         .collect();

@@ -106,6 +106,8 @@ pub struct Snapshot {
     pub fy: f64,
     /// Road-wheel angles fl, fr, rl, rr, rad.
     pub delta: [f64; 4],
+    /// Yaw acceleration ṙ, rad/s² (lever-arm terms of an IMU off the CoG).
+    pub r_dot: f64,
 }
 
 /// Constant road angles seen by the vehicle.
@@ -271,7 +273,7 @@ impl<'a> Sim<'a> {
     /// The snapshot at time `t` (evaluates the derivatives once).
     pub fn snapshot(&mut self, t: f64) -> Snapshot {
         let k1 = self.deriv(&self.state);
-        let (_, fx, fy) = k1;
+        let (d, fx, fy) = k1;
         self.spec = (fx, fy);
         self.k1 = Some(k1);
         Snapshot {
@@ -280,6 +282,7 @@ impl<'a> Sim<'a> {
             fx,
             fy,
             delta: self.inputs.delta,
+            r_dot: d.r,
         }
     }
 

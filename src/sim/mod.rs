@@ -18,7 +18,10 @@
 //!   vehicle sees them (bank [`DEFAULT_BANK_RAD`] = 2°, slope
 //!   [`DEFAULT_SLOPE_RAD`] = 0.5°, like the constants of eq. 3.1) and go to
 //!   `road.csv` at 1 Hz.
-//! - GPS antenna, IMU and reference are at the centre of gravity.
+//! - GPS antenna, IMU and reference are where the vehicle's `[mounting]`
+//!   says (default: at the centre of gravity), or where
+//!   [`SimConfig::car`] puts them; the car may also differ from the file in
+//!   its tyres and mass ([`car`]).
 //! - Times start at t = 0 (the reference); each stream has its own small
 //!   start offset, as real loggers do.
 //!
@@ -46,6 +49,7 @@
 //!   3 cm vertical), VBOX-grade body velocities (σ 0.01 m/s), yaw (σ 0.05°,
 //!   degrees ENU counter-clockwise from east, wrapped to (−180, 180]) and yaw
 //!   rate (σ 0.002 rad/s).
+pub mod car;
 pub mod dynamics;
 pub mod path;
 pub mod sensors;
@@ -58,6 +62,7 @@ use crate::log::{
     WheelUnit,
 };
 use crate::vehicle::{Vehicle, G};
+pub use car::CarDiff;
 use dynamics::{Phase, Road, Sim, Snapshot};
 use path::{Path, Piece, SpeedLimits};
 use sensors::{normal, rng, streams, GpsError};
@@ -296,6 +301,8 @@ pub struct SimConfig {
     pub steering: SteeringConfig,
     pub gps: GpsConfig,
     pub truth: TruthConfig,
+    /// How the simulated car differs from the vehicle file.
+    pub car: CarDiff,
 }
 
 impl SimConfig {
@@ -351,6 +358,7 @@ impl SimConfig {
                 yaw_noise_deg: 0.05,
                 yaw_rate_noise_rad_s: 0.002,
             },
+            car: CarDiff::default(),
         }
     }
 
@@ -450,6 +458,7 @@ impl SimConfig {
                 return Err(format!("{name}: must be ≥ 0, got {v}"));
             }
         }
+        self.car.validate()?;
         if !(0.0..=1.0).contains(&self.gps.bias_share) {
             return Err(format!(
                 "gps.bias_share: must be in [0, 1], got {}",
@@ -557,6 +566,7 @@ fn interp(a: &Snapshot, b: &Snapshot, t: f64) -> Snapshot {
         fx: l(a.fx, b.fx),
         fy: l(a.fy, b.fy),
         delta,
+        r_dot: l(a.r_dot, b.r_dot),
     }
 }
 
@@ -601,6 +611,9 @@ fn wrap_deg(d: f64) -> f64 {
 /// Expects a config that passes [`SimConfig::validate`]; out-of-range values
 /// are clamped rather than trusted (no panic).
 pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
+    let car = cfg.car.apply(veh);
+    let veh = &car;
+    let mount = car.mounting;
     let path = build_path(cfg);
     let road = Road {
         bank: cfg.bank_rad,
@@ -672,14 +685,15 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
             let s = at(ts);
             let an = cfg.imu.accel_noise_m_s2;
             let gn = cfg.imu.gyro_noise_rad_s;
+            let (f, w) = car::imu_reading(&mount, &s, G * cb * cs);
             log.imu.push(ImuSample {
                 t: ts,
-                ax: Some(s.fx + an * normal(&mut rng_imu)),
-                ay: s.fy + an * normal(&mut rng_imu),
-                az: Some(G * cb * cs + an * normal(&mut rng_imu)),
-                gx: Some(gn * normal(&mut rng_imu)),
-                gy: Some(gn * normal(&mut rng_imu)),
-                gz: s.state.r + cfg.imu.gyro_bias_rad_s + gn * normal(&mut rng_imu),
+                ax: Some(f[0] + an * normal(&mut rng_imu)),
+                ay: f[1] + an * normal(&mut rng_imu),
+                az: Some(f[2] + an * normal(&mut rng_imu)),
+                gx: Some(w[0] + gn * normal(&mut rng_imu)),
+                gy: Some(w[1] + gn * normal(&mut rng_imu)),
+                gz: w[2] + cfg.imu.gyro_bias_rad_s + gn * normal(&mut rng_imu),
             });
         });
         c_wh.due(t, |ts| {
@@ -726,17 +740,19 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
             let s = at(ts);
             let st = &s.state;
             let tc = &cfg.truth;
-            let e = st.x + tc.position_noise_m * normal(&mut rng_tr);
-            let n = st.y + tc.position_noise_m * normal(&mut rng_tr);
-            let u = 1.5 * tc.position_noise_m * normal(&mut rng_tr);
+            // The reference measures at its own point of the body.
+            let (off, (vx_ref, vy_ref)) = car::antenna(st, mount.reference_position_m);
+            let e = st.x + off[0] + tc.position_noise_m * normal(&mut rng_tr);
+            let n = st.y + off[1] + tc.position_noise_m * normal(&mut rng_tr);
+            let u = off[2] + 1.5 * tc.position_noise_m * normal(&mut rng_tr);
             let (lat, lon, alt) = enu.to_geodetic([e, n, u]);
             log.truth.push(RefSample {
                 t: ts,
                 lat,
                 lon,
                 alt: Some(alt),
-                vx: Some(st.vx + tc.velocity_noise_m_s * normal(&mut rng_tr)),
-                vy: Some(st.vy + tc.velocity_noise_m_s * normal(&mut rng_tr)),
+                vx: Some(vx_ref + tc.velocity_noise_m_s * normal(&mut rng_tr)),
+                vy: Some(vy_ref + tc.velocity_noise_m_s * normal(&mut rng_tr)),
                 yaw: Some(wrap_deg(
                     st.psi.to_degrees() + tc.yaw_noise_deg * normal(&mut rng_tr),
                 )),
@@ -765,8 +781,9 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
             } else {
                 s
             };
+            // The antenna's velocity at its lever arm.
             let (sp, cp) = sv.state.psi.sin_cos();
-            let (vx, vy) = (sv.state.vx, sv.state.vy);
+            let (_, (vx, vy)) = car::antenna(&sv.state, mount.gps_antenna_position_m);
             let ve = vx * cp - vy * sp + g.velocity_noise_m_s * normal(&mut rng_gps);
             let vn = vx * sp + vy * cp + g.velocity_noise_m_s * normal(&mut rng_gps);
             // Outlier draws from their own stream, one set per fix.
@@ -786,7 +803,9 @@ pub fn simulate(cfg: &SimConfig, veh: &Vehicle) -> Log {
             if g.outages.iter().any(|&(a, b)| stamp >= a && stamp < b) {
                 return;
             }
-            let (lat, lon, alt) = enu.to_geodetic([st.x + de, st.y + dn, err[2]]);
+            let (off, _) = car::antenna(st, mount.gps_antenna_position_m);
+            let (lat, lon, alt) =
+                enu.to_geodetic([st.x + off[0] + de, st.y + off[1] + dn, off[2] + err[2]]);
             log.gps.push(GpsFix {
                 t: stamp,
                 lat,

@@ -32,6 +32,7 @@ fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
         truth: None,
         formats: Default::default(),
         force: true,
+        output_point: Default::default(),
     }
 }
 
