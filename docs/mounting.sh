@@ -20,7 +20,7 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${1:-$ROOT/target/release/rcv-est}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
-MOUNT='--imu-position 1.2,0.3,0 --imu-rotation-deg 0,0,2 --gps-antenna -0.8,0,0'
+MOUNT='--imu-position 1.2,0.3,0 --imu-rotation-deg 0,0,2 --gps-antenna=-0.8,0,0'
 CAR='--cornering-scale 0.75 --mass-scale 1.2'
 cp "$ROOT/vehicles/rcv.toml" "$TMP/told.toml"
 cat >> "$TMP/told.toml" <<'TOML'

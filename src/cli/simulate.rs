@@ -102,13 +102,13 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_start_offset)]
     pub gps_start_offset: f64,
     /// The simulated IMU sits at X,Y,Z from the CoG (x forward, y left, z up), m (±20; default: the vehicle file's [mounting]).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_negative_numbers = true)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_hyphen_values = true)]
     pub imu_position: Option<[f64; 3]>,
     /// The simulated IMU's axes are turned by roll, pitch, yaw (z-y-x) from the body's, degrees (±180; default: the file's).
-    #[arg(long, value_name = "R,P,Y", value_parser = parse_rotation, allow_negative_numbers = true)]
+    #[arg(long, value_name = "R,P,Y", value_parser = parse_rotation, allow_hyphen_values = true)]
     pub imu_rotation_deg: Option<[f64; 3]>,
     /// The simulated GPS antenna sits at X,Y,Z from the CoG, m (±20; default: the file's).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_negative_numbers = true)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_hyphen_values = true)]
     pub gps_antenna: Option<[f64; 3]>,
     /// The simulated car's cornering stiffness (both axles) is F × the vehicle file's (0.2–5).
     #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_scale)]
