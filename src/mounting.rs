@@ -116,7 +116,11 @@ pub fn rotation_deg(rpy_deg: [f64; 3]) -> Matrix3<f64> {
 
 /// ω̇ × p + ω × (ω × p): what a point p (m) adds to the CoG's acceleration
 /// on a body turning at ω (rad/s) with angular acceleration ω̇ (rad/s²), m/s².
-pub fn lever_acceleration(omega: Vector3<f64>, omega_dot: Vector3<f64>, p: [f64; 3]) -> Vector3<f64> {
+pub fn lever_acceleration(
+    omega: Vector3<f64>,
+    omega_dot: Vector3<f64>,
+    p: [f64; 3],
+) -> Vector3<f64> {
     let p = Vector3::from(p);
     omega_dot.cross(&p) + omega.cross(&omega.cross(&p))
 }
@@ -166,7 +170,11 @@ mod tests {
         let a = lever_acceleration(w, Vector3::zeros(), [1.0, 0.0, 0.0]);
         assert!((a - Vector3::new(-0.25, 0.0, 0.0)).norm() < 1e-12);
         // Yaw acceleration ṙ, point 2 m ahead: tangential +2 ṙ along y.
-        let a = lever_acceleration(Vector3::zeros(), Vector3::new(0.0, 0.0, 0.3), [2.0, 0.0, 0.0]);
+        let a = lever_acceleration(
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, 0.3),
+            [2.0, 0.0, 0.0],
+        );
         assert!((a - Vector3::new(0.0, 0.6, 0.0)).norm() < 1e-12);
         assert_eq!(point_velocity(10.0, 0.0, 0.5, [0.0, 1.0, 0.0]), (9.5, 0.0));
         let (e, n) = enu_offset(std::f64::consts::FRAC_PI_2, [1.0, 0.0, 0.0]);
@@ -178,6 +186,9 @@ mod tests {
         let mut m = Mounting::default();
         assert!(m.is_zero() && m.validate().is_ok());
         m.imu_rotation_deg[2] = f64::NAN;
-        assert!(m.validate().unwrap_err().contains("mounting.imu_rotation_deg"));
+        assert!(m
+            .validate()
+            .unwrap_err()
+            .contains("mounting.imu_rotation_deg"));
     }
 }

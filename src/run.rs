@@ -297,8 +297,8 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
             .map(|r| crate::estimator::mounting::row_at(r, &est.frame, p))
             .collect()
     };
-    let at_reference = (points.accuracy_position_m != [0.0; 3])
-        .then(|| at(&est.rows, points.accuracy_position_m));
+    let at_reference =
+        (points.accuracy_position_m != [0.0; 3]).then(|| at(&est.rows, points.accuracy_position_m));
     if points.estimates_position_m != [0.0; 3] {
         est.rows = at(&est.rows, points.estimates_position_m);
     }

@@ -11,10 +11,10 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use crate::cli::{GlobalArgs, Outcome};
+use crate::mounting::Mounting;
 use crate::sim::{
     simulate, Scenario, SimConfig, DEFAULT_GPS_RATE_HZ, DEFAULT_IMU_RATE_HZ, DEFAULT_SEED,
 };
-use crate::mounting::Mounting;
 use crate::vehicle::Vehicle;
 
 /// Manoeuvres (thesis section 3).

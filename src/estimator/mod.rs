@@ -260,7 +260,11 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     let frame = prep.frame;
     drop(prep);
     // Fixes of an antenna off the CoG, moved to the CoG ([mounting]).
-    let gps = mounting::fixes_to_cog(&gps, &dynrun.states, vehicle.mounting.gps_antenna_position_m);
+    let gps = mounting::fixes_to_cog(
+        &gps,
+        &dynrun.states,
+        vehicle.mounting.gps_antenna_position_m,
+    );
     let navrun = nav::run(
         &dynrun.states,
         &gps,

@@ -112,7 +112,11 @@ fn yaw_at(states: &[DynState], t: f64) -> f64 {
         return states[states.len() - 1].psi;
     }
     let (a, b) = (&states[i - 1], &states[i]);
-    let w = if b.t > a.t { (t - a.t) / (b.t - a.t) } else { 0.0 };
+    let w = if b.t > a.t {
+        (t - a.t) / (b.t - a.t)
+    } else {
+        0.0
+    };
     a.psi + w * crate::geo::wrap_pi(b.psi - a.psi)
 }
 
@@ -189,7 +193,10 @@ mod tests {
     #[test]
     fn zero_mounting_is_the_identity() {
         let imu = [sample(0.0, 0.1, 0.2, 0.3), sample(0.01, 0.4, 0.5, 0.6)];
-        assert_eq!(imu_at_cog(&imu, &Mounting::default()), vec![(0.2, 0.3), (0.5, 0.6)]);
+        assert_eq!(
+            imu_at_cog(&imu, &Mounting::default()),
+            vec![(0.2, 0.3), (0.5, 0.6)]
+        );
     }
 
     #[test]
@@ -205,7 +212,12 @@ mod tests {
             .map(|i| {
                 let t = i as f64 * 0.01;
                 let r = 0.2 * t;
-                sample(t, -r * r * p[0] - 0.2 * p[1], 2.0 + 0.2 * p[0] - r * r * p[1], r)
+                sample(
+                    t,
+                    -r * r * p[0] - 0.2 * p[1],
+                    2.0 + 0.2 * p[0] - r * r * p[1],
+                    r,
+                )
             })
             .collect();
         for (ay, _) in imu_at_cog(&imu, &m) {

@@ -65,7 +65,10 @@ fn the_mounting_given_undoes_most_of_what_it_costs_in_vy() {
         // Measured (docs/mounting.sh's binary, seeds 1–2): at the CoG 0.0206
         // and 0.0211 m/s, blind 0.0267 and 0.0270 (× 1.28–1.30), told 0.0209
         // and 0.0214 (× 1.01).
-        assert!(blind > 1.2 * at_cog, "seed {seed}: the mounting should cost: {blind} vs {at_cog}");
+        assert!(
+            blind > 1.2 * at_cog,
+            "seed {seed}: the mounting should cost: {blind} vs {at_cog}"
+        );
         assert!(told < 1.05 * at_cog, "seed {seed}: {told} vs {at_cog}");
     }
 }
@@ -75,7 +78,15 @@ fn output_point_gps_moves_the_rows_by_the_lever_arm() {
     let d = tempfile::tempdir().unwrap();
     let log = d.path().join("log");
     rcv_est()
-        .args(["-q", "simulate", "--scenario", "circle", "--gps-antenna", "-0.8,0,0", "-o"])
+        .args([
+            "-q",
+            "simulate",
+            "--scenario",
+            "circle",
+            "--gps-antenna",
+            "-0.8,0,0",
+            "-o",
+        ])
         .arg(&log)
         .assert()
         .success();
@@ -109,10 +120,9 @@ fn output_point_gps_moves_the_rows_by_the_lever_arm() {
         assert!((b[vx] - a[vx]).abs() < 1e-4);
         assert!((b[vy] - (a[vy] - 0.8 * a[r])).abs() < 1e-4);
     }
-    let s: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(d.path().join("b").join("summary.json")).unwrap(),
-    )
-    .unwrap();
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.path().join("b").join("summary.json")).unwrap())
+            .unwrap();
     assert_eq!(s["output_point"]["estimates"], "gps");
     assert_eq!(s["output_point"]["estimates_position_m"][0], -0.8);
 }

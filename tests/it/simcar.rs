@@ -73,7 +73,10 @@ fn imu_ahead_and_left_reads_the_centripetal_and_tangential_terms() {
         }
         assert!(n > 1000, "{n} steady samples");
         // |Δ(r²)| ≤ 2 r σ_g · 4 ≈ 0.0064 rad²/s² → 0.008 m/s² at 1.2 m.
-        assert!(worst < 0.01, "seed {seed}: worst lever-arm mismatch {worst}");
+        assert!(
+            worst < 0.01,
+            "seed {seed}: worst lever-arm mismatch {worst}"
+        );
         // The centripetal term itself: v²/R² · px = 0.16 × 1.2 = 0.192 m/s².
         let dax = mean(
             base.imu
@@ -110,8 +113,14 @@ fn yawed_imu_turns_the_accelerations_by_its_angle() {
         let fy = mean(pairs.iter().map(|(a, _)| a.ay));
         let ax = mean(pairs.iter().map(|(_, b)| b.ax.unwrap()));
         let ay = mean(pairs.iter().map(|(_, b)| b.ay));
-        assert!((ax - (c * fx + s * fy)).abs() < 0.003, "seed {seed}: ax {ax}");
-        assert!((ay - (-s * fx + c * fy)).abs() < 0.003, "seed {seed}: ay {ay}");
+        assert!(
+            (ax - (c * fx + s * fy)).abs() < 0.003,
+            "seed {seed}: ax {ax}"
+        );
+        assert!(
+            (ay - (-s * fx + c * fy)).abs() < 0.003,
+            "seed {seed}: ay {ay}"
+        );
         // The angle is visible: ≈ sin 2° × v²/R = 0.11 m/s² on x.
         assert!(ax - fx > 0.09, "seed {seed}: {ax} vs {fx}");
     }
@@ -170,7 +179,11 @@ fn antenna_behind_the_cog_moves_the_fixes_by_its_lever_arm() {
 /// Mean rear slip angle (rad) on the steady circle: δ_r − (vy − lr r)/vx.
 fn rear_slip(log: &Log, veh: &Vehicle) -> f64 {
     let (t0, t1) = steady_window(log, 8.0);
-    let tr: Vec<_> = log.truth.iter().filter(|s| (t0..=t1).contains(&s.t)).collect();
+    let tr: Vec<_> = log
+        .truth
+        .iter()
+        .filter(|s| (t0..=t1).contains(&s.t))
+        .collect();
     let vx = mean(tr.iter().map(|s| s.vx.unwrap()));
     let vy = mean(tr.iter().map(|s| s.vy.unwrap()));
     let r = mean(tr.iter().map(|s| s.yaw_rate.unwrap()));
@@ -244,19 +257,38 @@ fn cli_mounting_options_reach_the_files() {
     let (_, rb) = read_numeric_csv(&b.join("imu.csv"));
     let ax = h.iter().position(|c| c == "ax").unwrap();
     // Parked at the start: only the 2° yaw shows, ax gains sin 2° · ay (bank).
-    let m = mean(ra.iter().zip(&rb).filter(|(r, _)| r[0] < 4.0).map(|(x, y)| y[ax] - x[ax]));
+    let m = mean(
+        ra.iter()
+            .zip(&rb)
+            .filter(|(r, _)| r[0] < 4.0)
+            .map(|(x, y)| y[ax] - x[ax]),
+    );
     let ay = h.iter().position(|c| c == "ay").unwrap();
     let ay0 = mean(ra.iter().filter(|r| r[0] < 4.0).map(|r| r[ay]));
     assert!((m - 2f64.to_radians().sin() * ay0).abs() < 0.002, "{m}");
     // Bad values are refused by name.
     rcv_est()
-        .args(["simulate", "--scenario", "circle", "--imu-position", "1,2", "-o"])
+        .args([
+            "simulate",
+            "--scenario",
+            "circle",
+            "--imu-position",
+            "1,2",
+            "-o",
+        ])
         .arg(d.path().join("c"))
         .assert()
         .failure()
         .stderr(predicates::str::contains("three numbers"));
     rcv_est()
-        .args(["simulate", "--scenario", "circle", "--mass-scale", "9", "-o"])
+        .args([
+            "simulate",
+            "--scenario",
+            "circle",
+            "--mass-scale",
+            "9",
+            "-o",
+        ])
         .arg(d.path().join("c"))
         .assert()
         .failure()
