@@ -219,7 +219,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --output-point --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -251,6 +251,10 @@ _rcv__est() {
                     ;;
                 --truth)
                     COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --output-point)
+                    COMPREPLY=($(compgen -W "cog gps reference" -- "${cur}"))
                     return 0
                     ;;
                 --format)
@@ -599,7 +603,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__simulate)
-            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --format --ros2 --force --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --imu-position --imu-rotation-deg --gps-antenna --cornering-scale --mass-scale --format --ros2 --force --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -666,6 +670,26 @@ _rcv__est() {
                     return 0
                     ;;
                 --gps-start-offset)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-position)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-rotation-deg)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gps-antenna)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --cornering-scale)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mass-scale)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
