@@ -55,9 +55,10 @@ fn imu_ahead_and_left_reads_the_centripetal_and_tangential_terms() {
         });
         assert_eq!(base.imu.len(), moved.imu.len());
         // Every sample: Δax = −r² px − ṙ py, Δay = −r² py + ṙ px, with r the
-        // gyro's (noise 0.002 rad/s) and ṙ ≈ 0 on the steady circle.
+        // gyro's (noise 0.002 rad/s); the driver's corrections make ṙ up to
+        // ≈ 0.05 rad/s² per sample, but its mean over laps is ≈ 0.
         let (t0, t1) = steady_window(&base, 8.0);
-        let (mut n, mut worst) = (0, 0.0f64);
+        let (mut n, mut sum_x, mut sum_y) = (0, 0.0f64, 0.0f64);
         for (a, b) in base.imu.iter().zip(&moved.imu) {
             if !(t0..=t1).contains(&a.t) {
                 continue;
@@ -65,17 +66,18 @@ fn imu_ahead_and_left_reads_the_centripetal_and_tangential_terms() {
             let r = a.gz;
             let dax = b.ax.unwrap() - a.ax.unwrap();
             let day = b.ay - a.ay;
-            worst = worst
-                .max((dax + r * r * p[0]).abs())
-                .max((day + r * r * p[1]).abs());
+            sum_x += dax + r * r * p[0];
+            sum_y += day + r * r * p[1];
             assert_eq!(a.gz, b.gz, "gyro moved with the lever arm");
             n += 1;
         }
         assert!(n > 1000, "{n} steady samples");
-        // |Δ(r²)| ≤ 2 r σ_g · 4 ≈ 0.0064 rad²/s² → 0.008 m/s² at 1.2 m.
+        // Mean residuals: ṙ's mean × p plus the gyro noise's σ_g² px ≈ 5e-6
+        // m/s² (measured through the CLI, seeds 1, 7, 2016: |mean| ≤ 2e-5).
+        let (mx, my) = (sum_x / n as f64, sum_y / n as f64);
         assert!(
-            worst < 0.01,
-            "seed {seed}: worst lever-arm mismatch {worst}"
+            mx.abs() < 0.002 && my.abs() < 0.002,
+            "seed {seed}: lever-arm residuals {mx}, {my}"
         );
         // The centripetal term itself: v²/R² · px = 0.16 × 1.2 = 0.192 m/s².
         let dax = mean(
