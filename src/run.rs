@@ -282,7 +282,13 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
         None => None,
     };
-    let log = crate::io::read_log(log_path, &s.read)?;
+    let mut log = crate::io::read_log(log_path, &s.read)?;
+    if log.gps.is_empty() && log.truth.is_empty() {
+        // Without fixes, dead reckoning starts at the reference's point.
+        if let Some(r) = &reference {
+            log.truth.clone_from(r);
+        }
+    }
     let input = input_checks(&log, log_path, s)?;
     let est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
@@ -683,11 +689,12 @@ fn mcap_first_pass(path: &Path, s: &FuseSettings) -> Result<(Option<GpsScan>, Me
 }
 
 /// What [`scan_gps`] finds: the first fix (lat, lon, h), the initial
-/// heading, the first fix in the ENU plane.
+/// heading, the first fix in the ENU plane, whether a fix has a course.
 type GpsScan = (
     (f64, f64, f64),
     Option<f64>,
     crate::estimator::preprocess::GpsIn,
+    bool,
 );
 
 /// Reads the first `LATENCY_PREFIX_S` of a log (from its first IMU sample)
@@ -768,18 +775,20 @@ fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<Gp
     let mut disp = None;
     let mut fix = Some(first);
     let mut i = 0;
+    let mut has_course = false;
     while let Some(x) = fix {
         let gi = gps_in(&enu, h0, i, &x);
         if gi.speed.is_some_and(|v| v >= min_speed) && gi.course.is_some() {
-            return Ok(Some(((lat0, lon0, h0), gi.course, f0)));
+            return Ok(Some(((lat0, lon0, h0), gi.course, f0, true)));
         }
+        has_course |= gi.course.is_some();
         if disp.is_none() && (gi.e - f0.e).hypot(gi.n - f0.n) > 5.0 {
             disp = Some(crate::geo::wrap_pi((gi.n - f0.n).atan2(gi.e - f0.e)));
         }
         i += 1;
         fix = g.next()?;
     }
-    Ok(Some(((lat0, lon0, h0), disp, f0)))
+    Ok(Some(((lat0, lon0, h0), disp, f0, has_course)))
 }
 
 /// Everything the streamed pass hands back for the summary.
@@ -813,6 +822,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         crate::geo::Enu,
         f64,
         Option<crate::estimator::preprocess::GpsIn>,
+        bool,
     ),
     (latency, (scale_sd, scale_out)): (f64, (f64, bool)),
     est_w: &mut dyn Write,
@@ -825,7 +835,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     use crate::log::WheelUnit;
     let cfg = &s.config;
     let vehicle = &s.vehicle;
-    let (enu, h0, first_fix) = origin;
+    let (enu, h0, first_fix, has_course) = origin;
+    let anchored = crate::estimator::nav::heading_anchored(cfg, has_course);
     let scale = match st.wheel_unit {
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
@@ -926,7 +937,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
          -> Result<()> {
             let p = match &mut nav {
                 None => {
-                    let mut f = NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, 0);
+                    let mut f =
+                        NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, anchored, 0);
                     let p = f.step(&b, std::iter::empty());
                     nav = Some(f);
                     p
@@ -965,7 +977,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                 // The output velocities take the positions' scale only when
                 // the dynamics block has no speed evidence of its own.
                 nav_scale = if scale_out { p.scale } else { 0.0 };
-                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale);
+                let row =
+                    crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale, &p.heading);
                 line.clear();
                 crate::io::estimates::push_row(&mut line, &row);
                 est_w.write_all(&line).map_err(|e| Error::io(est_path, e))?;
@@ -1259,9 +1272,9 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         Some(g) => g,
         None => scan_gps(log_path, s)?,
     };
-    let ((lat0, lon0, h0), heading0, first_fix) = match scan {
-        Some((o, h, f)) => (o, h, Some(f)),
-        None => ((0.0, 0.0, 0.0), None, None),
+    let ((lat0, lon0, h0), heading0, first_fix, has_course) = match scan {
+        Some((o, h, f, c)) => (o, h, Some(f), c),
+        None => ((0.0, 0.0, 0.0), None, None, false),
     };
     let frame = crate::geo::LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0));
     let enu = crate::geo::Enu::new(lat0, lon0, h0);
@@ -1299,7 +1312,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             .map_err(|e| Error::io(&est_path, e))?;
         write_atomic(&inn_path, s.force, |iw| {
             writeln!(iw, "{INNOVATIONS_HEADER}").map_err(|e| Error::io(&inn_path, e))?;
-            let origin = (enu, h0, first_fix);
+            let origin = (enu, h0, first_fix, has_course);
             let paths = (est_path.as_path(), inn_path.as_path());
             // Whether the fixes carry a speed: a column is there or not, so
             // the first fix tells.

@@ -28,6 +28,12 @@ pub const NO_GPS_WARNING: &str = "no GPS: dead reckoning only, position from the
      x, y are metres from it and lat/lon are not georeferenced (a frame at 0°N 0°E); the \
      wheel scale is not observable and stays at its prior (reported as null)";
 
+/// [`NO_GPS_WARNING`] when the log has a reference: dead reckoning starts
+/// at the reference's point and heading nearest the log's first stamp.
+pub const NO_GPS_ANCHORED_WARNING: &str = "no GPS: dead reckoning only, started at the \
+     reference's first point and heading (lat/lon anchored to the reference, not measured); the \
+     wheel scale is not observable and stays at its prior (reported as null)";
+
 /// Longest delay of the fixes' course and speed searched, s (phones: 1–1.5 s).
 pub const VELOCITY_LATENCY_MAX_S: f64 = 2.0;
 
@@ -229,7 +235,10 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         warnings.push("no steering angles: straight-ahead steering assumed".to_string());
     }
     if log.gps.is_empty() {
-        warnings.push(NO_GPS_WARNING.to_string());
+        warnings.push(match preprocess::reference_anchor(log) {
+            Some(a) => format!("{NO_GPS_ANCHORED_WARNING} (t = {:.3} s)", a.t),
+            None => NO_GPS_WARNING.to_string(),
+        });
     }
     let prep = preprocess::prepare(
         log,
@@ -270,8 +279,9 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     let rows = dynrun
         .states
         .iter()
-        .zip(navrun.en.iter().zip(&navrun.cov).zip(&navrun.scale))
-        .map(|(s, ((en, cov), &k))| estimate_row(&frame, s, en, cov, out_scale * k))
+        .zip(navrun.en.iter().zip(&navrun.cov))
+        .zip(navrun.scale.iter().zip(&navrun.heading))
+        .map(|((s, (en, cov)), (&k, h))| estimate_row(&frame, s, en, cov, out_scale * k, h))
         .collect();
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
@@ -286,6 +296,10 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     if log.gps.is_empty() {
         // Held at its prior: nothing in the log estimates it.
         estimated.wheel_scale = None;
+    }
+    if let (Some(b), Some(h)) = (estimated.gyro_bias_rad_s.as_mut(), navrun.heading.last()) {
+        // Unanchored heading: the positions' yaw-rate error δr = b_dyn − b.
+        *b -= h.dr;
     }
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun
@@ -412,14 +426,16 @@ fn fit_latency(
 
 /// The output row of one dynamics state `s` with its navigation position
 /// `en` (ENU, m), covariance `cov` ([ee, en, nn], m²) and speed-scale error
-/// `scale` (the velocities are (1 + scale) × the dynamics block's), in the
-/// Local frame.
+/// `scale` (the velocities are (1 + scale) × the dynamics block's) and
+/// heading correction `heading` (zero when the dynamics' heading is
+/// anchored by GPS courses; see `nav`), in the Local frame.
 pub fn estimate_row(
     frame: &crate::geo::LocalFrame,
     s: &dynamics::DynState,
     en: &[f64; 2],
     cov: &[f64; 3],
     scale: f64,
+    heading: &nav::HeadingFix,
 ) -> EstimateRow {
     let k = 1.0 + scale;
     let (sh, ch) = frame.heading0_sin_cos();
@@ -436,14 +452,19 @@ pub fn estimate_row(
         y,
         lat,
         lon,
-        yaw: crate::geo::wrap_pi(s.psi).to_degrees(),
+        yaw: crate::geo::wrap_pi(s.psi + heading.dpsi).to_degrees(),
         vx: k * s.vx,
         vy: k * s.vy,
-        yaw_rate: s.r,
+        yaw_rate: s.r + heading.dr,
         beta: if speed > 0.5 { s.vy.atan2(s.vx) } else { 0.0 },
         sd_x: vxx.max(0.0).sqrt(),
         sd_y: vyy.max(0.0).sqrt(),
-        sd_yaw: s.sd_psi.to_degrees(),
+        sd_yaw: if heading.var > 0.0 {
+            heading.var.sqrt()
+        } else {
+            s.sd_psi
+        }
+        .to_degrees(),
         sd_vx: k * s.sd_vx,
         sd_vy: k * s.sd_vy,
         sd_yaw_rate: s.sd_r,

@@ -2,11 +2,12 @@
 //! the position from the body velocities and heading and corrects it with
 //! GPS positions.
 //!
-//! State x = [e, n, b_e, b_n, δψ, δs] in the ENU plane at the first fix:
+//! State x = [e, n, b_e, b_n, δψ, δs, δr] in the ENU plane at the first fix:
 //! position, m; the GPS bias of eq. 2.35 as a first-order Gauss–Markov
 //! process (correlation time τ, stationary σ_b), selectable; δψ, rad, the
 //! error of the dynamics block's heading ψ (true heading = ψ + δψ); and δs,
-//! dimensionless, the error of its speed scale (true velocity = (1 + δs) v).
+//! dimensionless, the error of its speed scale (true velocity = (1 + δs) v);
+//! δr, rad/s, the error of its yaw rate (used only when unanchored, below).
 //! Prediction over dt (the thesis's dead reckoning p ← p + R(ψ) v dt, linearised
 //! in δψ and δs): p ← p + R(ψ) [vx, vy]ᵀ dt + (R'(ψ) v dt) δψ + (R(ψ) v dt) δs,
 //! b ← e^{−dt/τ} b, δψ ← e^{−dt/τ_ψ} δψ, δs ← δs + w (a random walk of
@@ -39,6 +40,18 @@
 //! prior σ is [`NavFilter::new`]'s `scale_sd`: small when the dynamics
 //! block has its own speed evidence, the wheel scale's prior when not.
 //!
+//! Why δr, and the unanchored heading: without GPS courses (a GGA-only
+//! receiver, `gps.use_course = false`) nothing re-anchors the dynamics'
+//! ψ, and its gyro bias is held only by the wheel-speed yaw rate, which a
+//! left–right wheel-radius difference of a few 0.01 % biases by
+//! 10⁻³ rad/s: the RAV4 minute without its course column drifted 8° in
+//! heading. The heading error then does not decorrelate: δψ is a random
+//! walk (φ_ψ = 1) driven by δψ̇ = δr, δr a random walk of
+//! `process.gyro_bias`² from the prior σ `initial.gyro_bias`, and the
+//! positions, which see the heading as the direction of travel, estimate
+//! both. The output heading and yaw rate are then ψ + δψ and r + δr. With
+//! courses (anchored) δr stays exactly 0 and is not coupled.
+//!
 //! Update: z = p + b + v with R = hacc² (or the configured σ²) minus the
 //! bias variance σ_b² per axis (the fix's error is counted once), gated on
 //! NIS per degree of freedom; after `max_consecutive_rejects`
@@ -64,13 +77,15 @@ pub struct NavRun {
     pub bias: Vec<[f64; 2]>,
     /// Speed-scale error δs per state (true velocity = (1 + δs) v).
     pub scale: Vec<f64>,
+    /// Heading and yaw-rate corrections per state (all zero when anchored).
+    pub heading: Vec<HeadingFix>,
     pub innovations: Vec<Innovation>,
     /// Indices (in the log's GPS stream) of the rejected fixes.
     pub rejected: Vec<usize>,
 }
 
-/// Number of states: e, n, b_e, b_n, δψ, δs.
-const NS: usize = 6;
+/// Number of states: e, n, b_e, b_n, δψ, δs, δr.
+const NS: usize = 7;
 type Vs = SVector<f64, NS>;
 type Ms = SMatrix<f64, NS, NS>;
 
@@ -78,6 +93,8 @@ type Ms = SMatrix<f64, NS, NS>;
 const PSI: usize = 4;
 /// Index of δs in the state.
 const SCALE: usize = 5;
+/// Index of δr in the state.
+const RATE: usize = 6;
 
 /// Correlation time of the dynamics heading error δψ while the dynamics
 /// block has GPS courses, s. The dynamics UKF pulls ψ towards the GPS course
@@ -97,9 +114,25 @@ struct Nav<'a> {
     /// error): dt repeats from one IMU interval to the next, so the two
     /// `exp` calls run only when it changes (same numbers).
     decay: (f64, f64, f64),
+    /// The dynamics block has GPS courses: δψ decorrelates (τ_ψ) and δr is
+    /// unused; else δψ is a random walk driven by δr (module doc).
+    anchored: bool,
 }
 
 impl Nav<'_> {
+    /// The heading correction of a state estimate x with covariance p.
+    fn heading_fix(&self, x: &Vs, p: &Ms) -> HeadingFix {
+        if self.anchored {
+            HeadingFix::default()
+        } else {
+            HeadingFix {
+                dpsi: x[PSI],
+                var: p[(PSI, PSI)].max(0.0),
+                dr: x[RATE],
+            }
+        }
+    }
+
     /// Predicts over dt; returns the transition matrix F used.
     fn predict(&mut self, a: &DynState, b: &DynState, dt: f64) -> Ms {
         if dt <= 0.0 {
@@ -124,7 +157,10 @@ impl Nav<'_> {
                 (-dt / HEADING_ERROR_TAU_S).exp(),
             );
         }
-        let (_, phi, phi_psi) = self.decay;
+        let (_, phi, mut phi_psi) = self.decay;
+        if !self.anchored {
+            phi_psi = 1.0;
+        }
         let qb = if nav.gps_bias {
             nav.gps_bias_sd_m.powi(2) * (1.0 - phi * phi)
         } else {
@@ -141,12 +177,21 @@ impl Nav<'_> {
         f[(PSI, PSI)] = phi_psi;
         f[(0, SCALE)] = d[0];
         f[(1, SCALE)] = d[1];
+        if !self.anchored {
+            // δψ(t + dt) = δψ + δr dt; its effect on p over the step, half.
+            f[(PSI, RATE)] = dt;
+            f[(0, RATE)] = 0.5 * dpsi[0] * dt;
+            f[(1, RATE)] = 0.5 * dpsi[1] * dt;
+        }
         let mut q = Ms::zeros();
         q.fixed_view_mut::<2, 2>(0, 0).copy_from(&qp);
         q[(2, 2)] = qb;
         q[(3, 3)] = qb;
         q[(PSI, PSI)] = q_psi;
         q[(SCALE, SCALE)] = self.cfg.process.wheel_scale.powi(2) * dt;
+        if !self.anchored {
+            q[(RATE, RATE)] = self.cfg.process.gyro_bias.powi(2) * dt;
+        }
         let mut u = Vs::zeros();
         u[0] = d[0];
         u[1] = d[1];
@@ -166,6 +211,21 @@ pub struct NavPoint {
     pub bias: [f64; 2],
     /// Speed-scale error δs (true velocity = (1 + δs) v).
     pub scale: f64,
+    /// Heading error δψ (rad), its variance (rad²) and the yaw-rate error δr
+    /// (rad/s): true heading = ψ + δψ, true yaw rate = r + δr. Zero when
+    /// anchored (see the module doc).
+    pub heading: HeadingFix,
+}
+
+/// The navigation KF's correction of the dynamics' heading and yaw rate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct HeadingFix {
+    /// Heading error δψ, rad.
+    pub dpsi: f64,
+    /// Variance of ψ + δψ, rad².
+    pub var: f64,
+    /// Yaw-rate error δr, rad/s.
+    pub dr: f64,
 }
 
 /// The navigation KF driven one dynamics state at a time: the loop of
@@ -200,6 +260,7 @@ impl<'a> NavFilter<'a> {
         first_fix: Option<(f64, f64)>,
         first_sd_psi: f64,
         scale_sd: f64,
+        anchored: bool,
         capacity: usize,
     ) -> Self {
         let nav = &cfg.nav;
@@ -225,6 +286,11 @@ impl<'a> NavFilter<'a> {
             } else {
                 scale_sd * scale_sd
             },
+            if first_fix.is_none() || anchored {
+                0.0
+            } else {
+                cfg.initial.gyro_bias.powi(2)
+            },
         ]));
         let mut h = SMatrix::<f64, 2, NS>::zeros();
         h[(0, 0)] = 1.0;
@@ -235,10 +301,11 @@ impl<'a> NavFilter<'a> {
         }
         let mut nf = NavFilter {
             f: Nav {
-                kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0, 0.0]), p0),
+                kf: Kf::new(Vs::from([e0, n0, 0.0, 0.0, 0.0, 0.0, 0.0]), p0),
                 cfg,
                 h,
                 decay: (f64::NAN, 1.0, 1.0),
+                anchored,
             },
             smooth,
             gate: cfg.gps.gate_nis_per_dof * 2.0,
@@ -254,6 +321,7 @@ impl<'a> NavFilter<'a> {
             nf.out.cov.reserve_exact(capacity);
             nf.out.bias.reserve_exact(capacity);
             nf.out.scale.reserve_exact(capacity);
+            nf.out.heading.reserve_exact(capacity);
         }
         nf.push_step();
         nf
@@ -336,6 +404,7 @@ impl<'a> NavFilter<'a> {
                 cov: [kf.p[(0, 0)], kf.p[(0, 1)], kf.p[(1, 1)]],
                 bias: [kf.x[2], kf.x[3]],
                 scale: kf.x[SCALE],
+                heading: self.f.heading_fix(&kf.x, &kf.p),
             })
         }
     }
@@ -353,6 +422,8 @@ impl<'a> NavFilter<'a> {
                     .push([st.a[(0, 0)], st.a[(0, 1)], st.a[(1, 1)]]);
                 self.out.bias.push([st.x[2], st.x[3]]);
                 self.out.scale.push(st.x[SCALE]);
+                let h = self.f.heading_fix(&st.x, &st.a);
+                self.out.heading.push(h);
             }
         }
         self.out
@@ -381,14 +452,17 @@ pub fn run(
         gps.first().map(|g| (g.e, g.n)),
         states[0].sd_psi,
         scale_sd,
+        heading_anchored(cfg, gps.iter().any(|g| g.course.is_some())),
         states.len(),
     );
-    let (mut en, mut cov, mut bias, mut scale) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut en, mut cov, mut bias, mut scale, mut heading) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     if !smooth {
         en.reserve_exact(states.len());
         cov.reserve_exact(states.len());
         bias.reserve_exact(states.len());
         scale.reserve_exact(states.len());
+        heading.reserve_exact(states.len());
     }
     let mut gi = gps.partition_point(|g| g.t < states[0].t);
     for (k, b) in states.iter().enumerate() {
@@ -403,6 +477,7 @@ pub fn run(
             cov.push(p.cov);
             bias.push(p.bias);
             scale.push(p.scale);
+            heading.push(p.heading);
         }
     }
     let mut out = f.finish();
@@ -411,8 +486,16 @@ pub fn run(
         out.cov = cov;
         out.bias = bias;
         out.scale = scale;
+        out.heading = heading;
     }
     out
+}
+
+/// Whether the dynamics block's heading is anchored by GPS courses: the
+/// configuration uses them (`gps.use_course`) and the log `has_course`.
+/// Without, the navigation KF estimates the heading error (module doc).
+pub fn heading_anchored(cfg: &Config, has_course: bool) -> bool {
+    cfg.gps.use_course && has_course
 }
 
 /// A fix's whole 1-σ error per axis, m: its `hacc` times `gps.hacc_scale`,

@@ -137,10 +137,12 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
             delta: vehicle.road_wheel_angles(&s.angle),
         })
         .collect();
+    let anchor = reference_anchor(log);
     let (lat0, lon0, h0) = log
         .gps
         .first()
         .map(|g| (g.lat, g.lon, g.alt.unwrap_or(0.0)))
+        .or(anchor.map(|a| (a.lat, a.lon, a.alt.unwrap_or(0.0))))
         .unwrap_or((0.0, 0.0, 0.0));
     let enu = Enu::new(lat0, lon0, h0);
     let gps: Vec<GpsIn> = log
@@ -160,7 +162,8 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
             }
         })
         .collect();
-    let heading0 = initial_heading(&gps, min_speed);
+    let heading0 = initial_heading(&gps, min_speed)
+        .or(anchor.and_then(|a| a.yaw).map(|y| wrap_pi(y.to_radians())));
     Prepared {
         imu,
         wheels,
@@ -218,4 +221,19 @@ mod tests {
         assert_eq!(interp(&t, &v, -1.0), 0.0);
         assert_eq!(interp(&t, &v, 9.0), 30.0);
     }
+}
+
+/// Where a log without GPS starts, from its reference: the reference sample
+/// nearest its first sensor stamp (position and, if given, yaw). None when
+/// the log has fixes or no reference. Dead reckoning then starts at the
+/// reference's point and heading, so its lat/lon are comparable with it.
+pub fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
+    if !log.gps.is_empty() {
+        return None;
+    }
+    let t0 = log.span()?.0;
+    log.truth
+        .iter()
+        .min_by(|a, b| (a.t - t0).abs().total_cmp(&(b.t - t0).abs()))
+        .copied()
 }

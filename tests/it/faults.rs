@@ -634,6 +634,8 @@ fn no_gps_at_all_is_dead_reckoning() {
     assert_all_finite(&out);
     let w = run.warnings();
     assert!(w.iter().any(|w| w.contains("dead reckoning")), "{w:?}");
+    // The log has a reference: the start is taken from it, and said so.
+    assert!(w.iter().any(|w| w.contains("anchored to the reference")), "{w:?}");
     let s = run.summary.as_ref().expect("summary");
     assert_eq!(s["rejected_fixes"].as_u64(), Some(0));
     // Without fixes the start point and the initial heading are unknown,
@@ -659,6 +661,14 @@ fn no_gps_at_all_is_dead_reckoning() {
         let travelled = distance(&truth, reference[0].t, r.t);
         let e = (rows[k].x - rx).hypot(rows[k].y - ry);
         worst = worst.max(e - 0.05 * travelled);
+        // lat/lon are georeferenced at the reference's first point.
+        let (gx, gy) = frame.to_local(rows[k].lat, rows[k].lon);
+        let eg = (gx - rx).hypot(gy - ry);
+        assert!(
+            eg <= 1.0 + 0.05 * travelled,
+            "lat/lon at t = {} s: {eg} m after {travelled} m",
+            r.t
+        );
         assert!(
             e <= 1.0 + 0.05 * travelled,
             "dead reckoning at t = {} s: {e} m after {travelled} m",

@@ -83,6 +83,43 @@ fn rav4_without_gps_course_beats_its_fixes() {
     }
 }
 
+/// RMS difference (degrees) of the rows' heading from the reference's yaw,
+/// at the reference's stamps inside the track (nearest row).
+fn heading_rms_deg(log: &Log, rows: &[rcv_est::trajectory::EstimateRow]) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for r in &log.truth {
+        let (Some(yaw), Some(first), Some(last)) = (r.yaw, rows.first(), rows.last()) else {
+            continue;
+        };
+        if r.t < first.t || r.t > last.t {
+            continue;
+        }
+        let k = rows.partition_point(|e| e.t < r.t).min(rows.len() - 1);
+        let d = (rows[k].yaw - yaw + 540.0).rem_euclid(360.0) - 180.0;
+        sum += d * d;
+        n += 1;
+    }
+    (sum / n as f64).sqrt()
+}
+
+/// Without GPS courses the dynamics block's heading is held only by the
+/// gyro and a gyro bias the wheel-speed yaw rate biases: on this log it
+/// drifted 8.4° in 55 s (RMS 4.8°). The navigation KF estimates the heading
+/// error from the positions (nav.rs, "unanchored"). The reference is the
+/// camera's pose, yawed about 0.8° against the car (data README), so the
+/// bound is 2°: that offset and the ~1° the run with courses also shows.
+#[test]
+fn rav4_without_gps_course_keeps_its_heading() {
+    let d = rav4_with_gps(&["course"], None);
+    let log = read(d.path());
+    let mut cfg = Config::default();
+    cfg.gps.auto_repair = false;
+    let est = rcv_est::estimator::estimate(&log, &Vehicle::rav4(), &cfg).unwrap();
+    let rms = heading_rms_deg(&log, &est.rows);
+    assert!(rms <= 2.0, "heading RMS {rms}°");
+}
+
 /// The car's Qualcomm receiver: 0.5 Hz, no hacc, a course degrees off and a
 /// speed that lags. The targets: RMS ≤ 0.8 × raw (raw 3.59 m per
 /// the data README) and at most 3 of 30 fixes rejected.
