@@ -113,8 +113,11 @@ pub fn nav_config(cfg: &Config) -> Config {
 
 /// Prior σ of the navigation KF's speed-scale error δs when the dynamics
 /// block has speed evidence of its own (the GPS speed over ground): what
-/// is left is that speed's own scale error and lag, dimensionless.
-pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.01;
+/// is left is that speed's own scale error and lag, dimensionless. (Over
+/// `rcv-est eval --no-real` and `docs/real_logs.sh`: 0.01 cost the
+/// simulated manoeuvres up to 2.6 % in position; 0.003 cost the RAV4 u-blox
+/// log 2.7 %; 0.006 neither more than 2.2 %.)
+pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.006;
 
 /// Where the speed scale is estimated (see [`speed_scale_plan`]).
 #[derive(Debug, Clone)]
