@@ -279,7 +279,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         check_writable(&out(name), s.force)?;
     }
     let reference = match &s.truth {
-        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
+        Some(p) => Some(crate::io::reference::read_reference(p, &s.read)?),
         None => None,
     };
     let log = crate::io::read_log(log_path, &s.read)?;
@@ -301,7 +301,8 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     }
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
     if let Some(reference) = &reference {
-        let (c, raw) = score(reference, &est.rows, est.frame.heading0(), &log)?;
+        let (c, raw) = score(&reference.samples, &est.rows, est.frame.heading0(), &log)?;
+        summary.warnings.extend(reference.warnings.iter().cloned());
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
@@ -1208,7 +1209,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         check_writable(&out(name), s.force)?;
     }
     let reference = match &s.truth {
-        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
+        Some(p) => Some(crate::io::reference::read_reference(p, &s.read)?),
         None => None,
     };
     let cfg = &s.config;
@@ -1429,7 +1430,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     if let Some(reference) = &reference {
         // Not streamed: the rows are read back.
         let rows = crate::io::estimates::read_estimates_csv(&est_path)?;
-        let (c, raw) = score(reference, &rows, frame.heading0(), &log)?;
+        let (c, raw) = score(&reference.samples, &rows, frame.heading0(), &log)?;
+        summary.warnings.extend(reference.warnings.iter().cloned());
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }

@@ -43,6 +43,14 @@
 //!   and mirrors the track (the course no longer matches, the turns reverse).
 //!   When the track as read is bad and reading it in radians, or swapped,
 //!   makes it good, the log is refused naming that; else a warning.
+//! - **Gravity direction.** The SPEC's IMU frame is x forward, y left, z
+//!   up: at rest the specific force is (0, 0, +g). The mean of each
+//!   accelerometer axis over the whole log: a mean |ax| or |ay| above
+//!   [`GRAVITY_AXIS_M_S2`] (no car holds 0.7 g of mean acceleration over a
+//!   log; a circle at 0.3 g gives 2.8) is gravity on that axis, and a mean az
+//!   below −[`GRAVITY_AXIS_M_S2`] is a z-down frame (FRD/NED): a refusal
+//!   naming the axis and the fix (a mapping of the columns, or the vehicle's
+//!   `[mounting] imu_rotation_deg`).
 //! - **The vehicle.** The steady-state yaw rate of the single-track model
 //!   with the vehicle file's steering ratio, wheelbase and understeer
 //!   gradient, r = vx (δf − δr) / (L + K vx²), against the gyro: a gain
@@ -100,6 +108,9 @@ pub const TRACK_RATIO_GOOD: (f64, f64) = (0.8, 1.25);
 pub const COURSE_BAD_DEG: f64 = 30.0;
 /// ... and below which an alternative reading is accepted, degrees.
 pub const COURSE_GOOD_DEG: f64 = 15.0;
+/// A mean specific force along an axis above this is gravity on it, m/s²
+/// (0.7 g: more than any car's mean acceleration over a log).
+pub const GRAVITY_AXIS_M_S2: f64 = 7.0;
 /// Band of the steering gain (gyro over the single-track model's yaw rate).
 pub const STEER_GAIN_OK: (f64, f64) = (0.7, 1.4);
 
@@ -224,6 +235,59 @@ fn rate_checks(log: &Log, f: &mut InputFindings) {
             ));
         }
     }
+}
+
+/// The gravity check (module docs): the mean specific force per axis over
+/// the whole log against +z.
+fn gravity_check(log: &Log, f: &mut InputFindings) {
+    let mean = |v: &mut dyn Iterator<Item = f64>| {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for x in v.filter(|x| x.is_finite()) {
+            sum += x;
+            n += 1;
+        }
+        (n > 0).then(|| sum / n as f64)
+    };
+    let ax = mean(&mut log.imu.iter().filter_map(|s| s.ax));
+    let ay = mean(&mut log.imu.iter().map(|s| s.ay));
+    let az = mean(&mut log.imu.iter().filter_map(|s| s.az));
+    let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+    let means = format!(
+        "mean specific force (ax, ay, az) = ({}, {}, {}) m/s² over the log",
+        show(ax),
+        show(ay),
+        show(az)
+    );
+    // The axis that holds gravity: the largest mean beyond the threshold.
+    let along = [("x", ax), ("y", ay), ("z", az)]
+        .into_iter()
+        .filter_map(|(n, v)| Some((n, v?)))
+        .filter(|(_, v)| v.abs() > GRAVITY_AXIS_M_S2)
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    let Some((axis, v)) = along else {
+        return;
+    };
+    if axis == "z" && v > 0.0 {
+        return;
+    }
+    let sign = if v > 0.0 { "+" } else { "−" };
+    let fix = if axis == "z" {
+        "the IMU is z-down (an FRD/NED frame): negate ay and az (mapping `scale = -1`, \
+         docs/mapping.md), or set `[mounting] imu_rotation_deg` in the vehicle TOML to a \
+         180° roll"
+            .to_string()
+    } else {
+        format!(
+            "the IMU is mounted with gravity on {sign}{axis}: map the columns so that the \
+             up axis is az (a --mapping that swaps a{axis} and az, with `scale = -1` where \
+             the sign is reversed; docs/mapping.md), or set `[mounting] imu_rotation_deg` in \
+             the vehicle TOML to the rotation that brings {sign}{axis} to +z"
+        )
+    };
+    f.errors.push(format!(
+        "{INPUT_PREFIX} gravity is on {sign}{axis} of the IMU, not on +z ({means}); the SPEC's \
+         IMU frame is x forward, y left, z up (at rest (0, 0, +9.81) m/s²): {fix}"
+    ));
 }
 
 /// The binned motion signals: speed (wheel mean), rear-wheel yaw rate, gyro,
@@ -642,6 +706,7 @@ pub fn check_inputs(log: &Log, vehicle: &Vehicle, _cfg: &Config) -> InputFinding
         // A time base in the wrong unit makes every rate-based check wrong.
         return f;
     }
+    gravity_check(log, &mut f);
     let b = bins(log, vehicle);
     let mut gyro_ok = true;
     if let Some(b) = &b {

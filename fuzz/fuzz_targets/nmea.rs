@@ -10,8 +10,9 @@ include!("common.rs");
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
-    match parse_nmea(&text, Path::new("fuzz.nmea")) {
-        Ok(epochs) => {
+    match parse_nmea(&text, Path::new("fuzz.nmea"), false) {
+        Ok(read) => {
+            let epochs = read.epochs;
             check_times(epochs.iter().map(|e| e.t));
             for e in &epochs {
                 assert!((-90.0..=90.0).contains(&e.lat) && (-180.0..=180.0).contains(&e.lon));

@@ -15,6 +15,7 @@ use clap::Args;
 
 use crate::cli::{GlobalArgs, Outcome};
 use crate::io::mapping::Mapping;
+use crate::io::ReadOptions;
 use crate::metrics::cep::{evaluate, Accuracy, CepOptions};
 
 fn non_negative(s: &str) -> Result<f64, String> {
@@ -77,6 +78,10 @@ pub struct CepArgs {
     /// Column mapping file (TOML) for the reference and GPS CSVs.
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
+    /// Refuse an NMEA file at its first bad or checksum-less GGA/RMC
+    /// sentence (by default such a sentence is skipped with a warning).
+    #[arg(long)]
+    pub strict_nmea: bool,
 }
 
 impl CepArgs {
@@ -239,17 +244,29 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         Some(p) => Mapping::from_file(p).with_context(|| "reading the --mapping file")?,
         None => Mapping::default(),
     };
+    let read = ReadOptions {
+        mapping,
+        strict_nmea: args.strict_nmea,
+        ..Default::default()
+    };
     let opts = args.to_options();
-    let reference = crate::io::reference::read_reference(&args.truth, &mapping)
+    let reference = crate::io::reference::read_reference(&args.truth, &read)
         .with_context(|| format!("reading the reference {}", args.truth.display()))?;
+    if !g.quiet {
+        crate::cli::fuse::print_warnings(&reference.warnings, None);
+    }
+    let reference = reference.samples;
     let mut scored = Vec::new();
     let mut failed = false;
     let mut over = false;
     for est in &args.est {
         let file = est.display().to_string();
-        let result = crate::io::track::read_track(est, &mapping)
+        let result = crate::io::track::read_track(est, &read)
             .map_err(anyhow::Error::from)
             .and_then(|track| {
+                if !g.quiet {
+                    crate::cli::fuse::print_warnings(&track.warnings, None);
+                }
                 let ev = evaluate(&track.points, &reference, &opts)
                     .with_context(|| format!("{file}: scoring against {}", args.truth.display()))?;
                 refuse_far_track(&file, ev.accuracy.cep50_m)?;

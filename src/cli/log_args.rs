@@ -18,6 +18,10 @@ pub struct LogReadArgs {
     /// units or topics differ from the SPEC's (see docs/mapping.md).
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
+    /// Refuse an NMEA reference (--truth) at its first bad or checksum-less
+    /// GGA/RMC sentence (by default such a sentence is skipped with a warning).
+    #[arg(long)]
+    pub strict_nmea: bool,
 }
 
 impl LogReadArgs {
@@ -30,6 +34,7 @@ impl LogReadArgs {
         Ok(ReadOptions {
             skip_bad_rows: self.skip_bad_rows,
             mapping,
+            strict_nmea: self.strict_nmea,
         })
     }
 }

@@ -163,7 +163,7 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         .with_context(|| format!("writing {}", p.output.display()))?;
     let reference = match &p.truth {
         Some(t) => Some(
-            crate::io::reference::read_reference(t, &p.read.mapping)
+            crate::io::reference::read_reference(t, &p.read)
                 .with_context(|| format!("reading the reference {}", t.display()))?,
         ),
         None => None,
@@ -177,12 +177,21 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     }
     let mut warnings = log.warnings.clone();
     warnings.extend(checks.warnings);
+    if let Some(r) = &reference {
+        warnings.extend(r.warnings.iter().cloned());
+    }
     if !g.quiet {
         crate::cli::fuse::print_warnings(&warnings, None);
     }
     let start = std::time::Instant::now();
     let (tuned, report) =
-        crate::tune::tune(&log, &p.vehicle, &p.base, reference.as_deref(), &p.search)
+        crate::tune::tune(
+            &log,
+            &p.vehicle,
+            &p.base,
+            reference.as_ref().map(|r| r.samples.as_slice()),
+            &p.search,
+        )
             .with_context(|| format!("tuning on {}", p.log.display()))?;
     let runtime_s = start.elapsed().as_secs_f64();
     let mut made_from = vec![

@@ -9,6 +9,7 @@ pub mod mcap;
 pub mod nmea;
 pub mod output;
 pub mod reference;
+pub mod timeofday;
 pub mod track;
 pub mod tum;
 pub mod vbo;
@@ -133,6 +134,9 @@ pub struct ReadOptions {
     pub skip_bad_rows: bool,
     /// Column and topic mapping (`--mapping FILE`).
     pub mapping: mapping::Mapping,
+    /// Refuse an NMEA file at its first failed or checksum-less GGA/RMC
+    /// sentence instead of skipping it with a warning (`--strict-nmea`).
+    pub strict_nmea: bool,
 }
 
 /// Reads a log: a directory of CSV files (SPEC section 2) or one `.mcap`

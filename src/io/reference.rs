@@ -15,7 +15,7 @@ use std::io::Read;
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::io::mapping::Mapping;
+use crate::io::ReadOptions;
 use crate::log::RefSample;
 use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
 
@@ -121,22 +121,47 @@ pub fn estimates_to_reference(rows: &[EstimateRow]) -> Vec<RefSample> {
         .collect()
 }
 
-/// Reads a reference in any supported format (ascending time).
-pub fn read_reference(path: &Path, mapping: &Mapping) -> Result<Vec<RefSample>> {
+/// A reference read from a file: its samples (ascending time) and the
+/// warnings of the reader (what it skipped or chose; each names the file).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    pub samples: Vec<RefSample>,
+    pub warnings: Vec<String>,
+}
+
+impl From<Vec<RefSample>> for Reference {
+    fn from(samples: Vec<RefSample>) -> Self {
+        Reference {
+            samples,
+            warnings: Vec::new(),
+        }
+    }
+}
+
+/// Reads a reference in any supported format (`opts`: the mapping, and
+/// `strict_nmea` for an NMEA file).
+pub fn read_reference(path: &Path, opts: &ReadOptions) -> Result<Reference> {
+    let mapping = &opts.mapping;
     match sniff(path)? {
-        Format::Nmea => crate::io::nmea::read_nmea_reference(path),
-        Format::Vbo => crate::io::vbo::read_vbo(path),
+        Format::Nmea => {
+            let r = crate::io::nmea::read_nmea(path, opts.strict_nmea)?;
+            Ok(Reference {
+                samples: r.epochs.iter().map(|e| e.to_reference()).collect(),
+                warnings: r.warnings,
+            })
+        }
+        Format::Vbo => crate::io::vbo::read_vbo(path).map(Reference::from),
         Format::Csv => {
             if is_estimates_header(&csv_headers(path)?) {
                 let rows = crate::io::estimates::read_estimates_csv(path)?;
-                Ok(estimates_to_reference(&rows))
+                Ok(estimates_to_reference(&rows).into())
             } else {
-                crate::io::csv::read_truth_csv(path, mapping)
+                crate::io::csv::read_truth_csv(path, mapping).map(Reference::from)
             }
         }
         Format::Mcap => {
             // The /truth topic of an MCAP log.
-            let opts = crate::io::ReadOptions {
+            let opts = ReadOptions {
                 mapping: mapping.clone(),
                 ..Default::default()
             };
@@ -150,7 +175,7 @@ pub fn read_reference(path: &Path, mapping: &Mapping) -> Result<Vec<RefSample>> 
                     ),
                 });
             }
-            Ok(log.truth)
+            Ok(log.truth.into())
         }
         Format::Tum => Err(Error::BadLog {
             path: path.into(),

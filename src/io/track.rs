@@ -17,6 +17,8 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::io::mapping::Mapping;
 use crate::io::reference::{self, Format};
+use crate::io::timeofday::keep_in_order;
+use crate::io::ReadOptions;
 use crate::log::{stream, GpsFix};
 use crate::metrics::cep::TrackPoint;
 use crate::trajectory::EstimateRow;
@@ -40,17 +42,22 @@ pub struct Track {
     pub points: Vec<TrackPoint>,
     /// The rows themselves when the file was an `estimates.csv`.
     pub estimates: Option<Vec<EstimateRow>>,
+    /// The reader's warnings (NMEA: what it skipped or chose).
+    pub warnings: Vec<String>,
 }
 
-/// Reads a trajectory file of any supported kind (see the module doc).
-pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
+/// Reads a trajectory file of any supported kind (see the module doc;
+/// `opts`: the mapping, and `strict_nmea` for an NMEA file).
+pub fn read_track(path: &Path, opts: &ReadOptions) -> Result<Track> {
+    let mapping = &opts.mapping;
     match reference::sniff(path)? {
         Format::Nmea | Format::Vbo => {
-            let refs = reference::read_reference(path, mapping)?;
+            let refs = reference::read_reference(path, opts)?;
             Ok(Track {
                 kind: TrackKind::Reference,
-                points: TrackPoint::from_reference(&refs),
+                points: TrackPoint::from_reference(&refs.samples),
                 estimates: None,
+                warnings: refs.warnings,
             })
         }
         Format::Csv => {
@@ -61,6 +68,7 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
                     kind: TrackKind::Estimates,
                     points: TrackPoint::from_estimates(&rows, None),
                     estimates: Some(rows),
+                    warnings: Vec::new(),
                 });
             }
             let has = |c: &str| {
@@ -73,6 +81,7 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
                     kind: TrackKind::Reference,
                     points: TrackPoint::from_reference(&refs),
                     estimates: None,
+                    warnings: Vec::new(),
                 });
             }
             let fixes = read_gps_csv(path, mapping)?;
@@ -80,6 +89,7 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
                 kind: TrackKind::Gps,
                 points: TrackPoint::from_gps(&fixes),
                 estimates: None,
+                warnings: Vec::new(),
             })
         }
         Format::Mcap => {
@@ -89,9 +99,10 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
                     kind: TrackKind::Estimates,
                     points: TrackPoint::from_estimates(&rows, None),
                     estimates: Some(rows),
+                    warnings: Vec::new(),
                 }),
                 first => {
-                    let opts = crate::io::ReadOptions {
+                    let opts = ReadOptions {
                         mapping: mapping.clone(),
                         ..Default::default()
                     };
@@ -100,6 +111,7 @@ pub fn read_track(path: &Path, mapping: &Mapping) -> Result<Track> {
                             kind: TrackKind::Gps,
                             points: TrackPoint::from_gps(&log.gps),
                             estimates: None,
+                            warnings: Vec::new(),
                         }),
                         Ok(_) => Err(Error::BadLog {
                             path: path.into(),
@@ -197,18 +209,8 @@ pub fn read_gps_csv(path: &Path, mapping: &Mapping) -> Result<Vec<GpsFix>> {
                 });
             }
         }
-        if let Some(prev) = out.last() {
-            if t < prev.t {
-                return Err(Error::TimeBackwards {
-                    path: path.into(),
-                    line,
-                    previous: prev.t,
-                    t,
-                });
-            }
-            if t == prev.t {
-                continue;
-            }
+        if !keep_in_order(path, line, out.last().map(|p| p.t), t)? {
+            continue;
         }
         out.push(GpsFix {
             t,

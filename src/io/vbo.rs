@@ -4,23 +4,28 @@
 //! directly by `cep --truth` (and as a trajectory to score).
 //!
 //! Layout: sections headed `[header]`, `[channel units]`, `[comments]`,
-//! `[column names]`, `[data]`, ... The `[column names]` section holds one
-//! line of space-separated names; `[data]` holds one space-separated row
-//! per sample. Columns used (names matched case-insensitively):
+//! `[column names]`, `[data]`, ... `[header]` lists the channels, one per
+//! line; the `[column names]` section holds one line of space-separated
+//! names, split against the header's channels (a name may hold a space:
+//! [`split_column_names`]); `[data]` holds one space-separated row per
+//! sample. Columns used (names matched case-insensitively):
 //!
 //! | column | unit in the file | becomes |
 //! |---|---|---|
-//! | `time` | UTC hhmmss.ss | `t`, seconds of the day (+86 400 s per midnight passed) |
+//! | `time` | UTC hhmmss.ss | `t`, seconds of the day, exact from the digits (+86 400 s per midnight passed) |
 //! | `lat` | minutes, north positive | degrees |
 //! | `long` / `lon` | minutes, **west positive** | degrees **east** (sign flipped) |
 //! | `height` (optional) | m | `alt` |
 //! | `velocity` (optional) | km/h | `vx`, m/s (speed over ground taken as body vx) |
 //! | `heading` (optional) | degrees clockwise from north | `yaw`, degrees ENU counter-clockwise from east |
 //!
-//! Errors name the file, the line and the column.
+//! Errors name the file, the line and the column. Rows in ascending time; an
+//! exact repeat of a time is dropped, a time that goes back is an error
+//! ([`keep_in_order`]).
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::io::timeofday::{hhmmss_ns, keep_in_order, ns_to_s, DayCounter};
 use crate::log::RefSample;
 
 /// Reads a `.vbo` file.
@@ -32,26 +37,61 @@ pub fn read_vbo(path: &Path) -> Result<Vec<RefSample>> {
     parse_vbo(&String::from_utf8_lossy(&bytes), path)
 }
 
-/// hhmmss.ss → seconds of the day.
-fn hms(s: &str) -> Option<f64> {
-    let v: f64 = s
-        .parse()
-        .ok()
-        .filter(|v: &f64| v.is_finite() && *v >= 0.0)?;
-    let hh = (v / 10_000.0).trunc();
-    let mm = ((v - hh * 10_000.0) / 100.0).trunc();
-    let ss = v - hh * 10_000.0 - mm * 100.0;
-    (hh < 24.0 && mm < 60.0 && ss < 61.0).then_some(hh * 3600.0 + mm * 60.0 + ss)
+/// Splits the `[column names]` line into one name per `[header]` channel:
+/// a name may hold spaces (a VBOX Sport writes `battery vo` for the channel
+/// `battery voltage`), so whitespace-separated words are joined where the
+/// joined words begin the header's channel name at that place
+/// (case-insensitive). Without a header, or when no such split gives one
+/// name per channel, the words are the names.
+fn split_column_names(line: &str, header: &[String]) -> Vec<String> {
+    let words: Vec<String> = line
+        .split_whitespace()
+        .map(|s| s.to_ascii_lowercase())
+        .collect();
+    if header.is_empty() || words.len() <= header.len() {
+        return words;
+    }
+    // groups[i][k]: the split of words[i..] over header[k..], if any.
+    fn split(
+        words: &[String],
+        header: &[String],
+        i: usize,
+        k: usize,
+        memo: &mut std::collections::HashMap<(usize, usize), Option<Vec<String>>>,
+    ) -> Option<Vec<String>> {
+        if i == words.len() || k == header.len() {
+            return (i == words.len() && k == header.len()).then(Vec::new);
+        }
+        if let Some(v) = memo.get(&(i, k)) {
+            return v.clone();
+        }
+        let mut found = None;
+        // Longest join first, then the single word.
+        for j in (i + 1..=words.len()).rev() {
+            let name = words[i..j].join(" ");
+            if j > i + 1 && !header[k].to_ascii_lowercase().starts_with(&name) {
+                continue;
+            }
+            if let Some(mut rest) = split(words, header, j, k + 1, memo) {
+                rest.insert(0, name);
+                found = Some(rest);
+                break;
+            }
+        }
+        memo.insert((i, k), found.clone());
+        found
+    }
+    split(&words, header, 0, 0, &mut Default::default()).unwrap_or(words)
 }
 
 /// Parses `.vbo` text (`path` names it in errors).
 pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
     let mut section = String::new();
+    let mut header: Vec<String> = Vec::new();
     let mut names: Option<Vec<String>> = None;
     let mut cols: Option<[Option<usize>; 6]> = None;
     let mut out: Vec<RefSample> = Vec::new();
-    let mut day = 0.0;
-    let mut prev_tod: Option<f64> = None;
+    let mut days = DayCounter::default();
     for (i, raw) in text.lines().enumerate() {
         let line = i as u64 + 1;
         let l = raw.trim();
@@ -88,26 +128,32 @@ pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
             continue;
         }
         match section.as_str() {
-            "column names" => {
-                names = Some(
-                    l.split_whitespace()
-                        .map(|s| s.to_ascii_lowercase())
-                        .collect(),
-                );
-            }
+            "header" => header.push(l.to_string()),
+            "column names" => names = Some(split_column_names(l, &header)),
             "data" => {
                 let (Some(c), Some(n)) = (cols, names.as_ref()) else {
                     continue;
                 };
                 let f: Vec<&str> = l.split_whitespace().collect();
                 if f.len() != n.len() {
+                    let list = |v: &[String]| v.join(", ");
                     return Err(Error::BadRow {
                         path: path.into(),
                         line,
                         message: format!(
-                            "{} fields, the [column names] section has {}",
+                            "{} fields, the [column names] section has {} ({}){}",
                             f.len(),
-                            n.len()
+                            n.len(),
+                            list(n),
+                            if header.is_empty() {
+                                String::new()
+                            } else {
+                                format!(
+                                    " and the [header] {} channels ({})",
+                                    header.len(),
+                                    list(&header)
+                                )
+                            }
                         ),
                     });
                 }
@@ -129,7 +175,7 @@ pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
                     }
                 };
                 let tod = c[0]
-                    .and_then(|j| hms(f[j]))
+                    .and_then(|j| hhmmss_ns(f[j]))
                     .ok_or_else(|| bad(0, "not a time hhmmss.ss"))?;
                 let lat_min = num(1)?.unwrap_or(f64::NAN);
                 let lon_min_west = num(2)?.unwrap_or(f64::NAN);
@@ -140,25 +186,9 @@ pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
                 if lon.abs() > 180.0 {
                     return Err(bad(2, "longitude beyond ±180° (expected minutes)"));
                 }
-                if let Some(p) = prev_tod {
-                    if tod < p - 43_200.0 {
-                        day += 86_400.0;
-                    }
-                }
-                prev_tod = Some(tod);
-                let t = tod + day;
-                if let Some(last) = out.last() {
-                    if t < last.t {
-                        return Err(Error::TimeBackwards {
-                            path: path.into(),
-                            line,
-                            previous: last.t,
-                            t,
-                        });
-                    }
-                    if t == last.t {
-                        continue;
-                    }
+                let t = ns_to_s(days.time_ns(tod));
+                if !keep_in_order(path, line, out.last().map(|p| p.t), t)? {
+                    continue;
                 }
                 out.push(RefSample {
                     t,

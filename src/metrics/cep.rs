@@ -395,14 +395,22 @@ fn lerp_opt(a: Option<f64>, b: Option<f64>, w: f64) -> Option<f64> {
     Some(a? + w * (b? - a?))
 }
 
+/// How far outside the trajectory's span a time still counts as on its
+/// end, as a fraction of the span: two readers of one file that round a
+/// time differently (1 ulp) must not lose the last epoch to "extrapolation".
+const END_TOLERANCE: f64 = 1e-9;
+
 /// Linear interpolation of the trajectory at time `s` (its own clock);
-/// `None` outside its span or inside a gap longer than `max_gap`.
+/// `None` outside its span (beyond [`END_TOLERANCE`] of it) or inside a gap
+/// longer than `max_gap`.
 fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
     let tr = p.traj;
     let (first, last) = (tr.first()?, tr.last()?);
-    if s < first.t || s > last.t {
+    let tol = END_TOLERANCE * (last.t - first.t);
+    if s < first.t - tol || s > last.t + tol {
         return None;
     }
+    let s = s.clamp(first.t, last.t);
     let j = tr.partition_point(|q| q.t <= s);
     if j == tr.len() {
         // s == last.t
@@ -739,6 +747,22 @@ mod tests {
         // No overlap at all is an error, not zeros.
         let late = vec![pt(&f, 20.0, 0.0, 0.0), pt(&f, 21.0, 0.0, 0.0)];
         assert!(evaluate(&late, &refs, &CepOptions::default()).is_err());
+    }
+
+    #[test]
+    fn an_end_one_rounding_off_is_not_extrapolation() {
+        // Reference epochs 0..10 s; a trajectory whose last sample is 1 ulp
+        // before 10 s (a float sum of hhmmss) still covers the epoch at 10 s,
+        // while 1e-8 of the span before it does not.
+        let (f, refs) = east_reference(11, 1.0, 1.0);
+        let end = 10.0f64;
+        let ulp_before = f64::from_bits(end.to_bits() - 1);
+        let traj = vec![pt(&f, 0.0, 0.0, 0.0), pt(&f, ulp_before, ulp_before, 0.0)];
+        let ev = evaluate(&traj, &refs, &CepOptions::default()).unwrap();
+        assert_eq!(ev.accuracy.n, 11);
+        let short = vec![pt(&f, 0.0, 0.0, 0.0), pt(&f, end - 1e-7, end - 1e-7, 0.0)];
+        let ev = evaluate(&short, &refs, &CepOptions::default()).unwrap();
+        assert_eq!(ev.accuracy.n, 10);
     }
 
     #[test]

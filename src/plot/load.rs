@@ -66,7 +66,7 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
         }
     }
     if let Some(t) = &inputs.truth {
-        data.truth = crate::io::reference::read_reference(t, &Mapping::default())?;
+        data.truth = crate::io::reference::read_reference(t, &ReadOptions::default())?.samples;
     }
     Ok(data)
 }

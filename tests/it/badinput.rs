@@ -169,8 +169,10 @@ fn every_fuzz_crash_is_read_without_a_panic() {
         let target = name.split(['-', '.']).next().unwrap_or("");
         match target {
             "nmea" => {
-                let _ = rcv_est::io::nmea::parse_nmea(&text, &p);
-                let _ = rcv_est::io::nmea::read_nmea(&p);
+                for strict in [false, true] {
+                    let _ = rcv_est::io::nmea::parse_nmea(&text, &p, strict);
+                    let _ = rcv_est::io::nmea::read_nmea(&p, strict);
+                }
             }
             "vbo" => {
                 let _ = rcv_est::io::vbo::parse_vbo(&text, &p);

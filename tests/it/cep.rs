@@ -9,6 +9,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rcv_est::geo::LocalFrame;
 use rcv_est::io::mapping::Mapping;
+use rcv_est::io::ReadOptions;
 use rcv_est::log::RefSample;
 use rcv_est::metrics::cep::{evaluate, CepOptions, TrackPoint};
 use rcv_est::trajectory::EstimateRow;
@@ -196,8 +197,9 @@ fn interpolation_between_hand_computed_points() {
 
 #[test]
 fn nmea_fixture_decodes_by_hand() {
-    let r = rcv_est::io::reference::read_reference(&fixture("drive.nmea"), &Mapping::default())
-        .unwrap();
+    let r = rcv_est::io::reference::read_reference(&fixture("drive.nmea"), &ReadOptions::default())
+        .unwrap()
+        .samples;
     assert_eq!(r.len(), 3);
     // 4807.038' N = 48° + 7.038/60 = 48.1173°; 01131.000' E = 11.516 667°.
     assert!((r[0].lat - 48.1173).abs() < 1e-9);
@@ -216,7 +218,9 @@ fn nmea_fixture_decodes_by_hand() {
 #[test]
 fn vbo_fixture_west_positive_longitude() {
     let r =
-        rcv_est::io::reference::read_reference(&fixture("run.vbo"), &Mapping::default()).unwrap();
+        rcv_est::io::reference::read_reference(&fixture("run.vbo"), &ReadOptions::default())
+            .unwrap()
+            .samples;
     assert_eq!(r.len(), 3);
     // 3579.000' = 59.65° N; −1075.8' west-positive = 17.93° E.
     assert!((r[0].lat - 59.65).abs() < 1e-12);
@@ -244,8 +248,10 @@ fn vbo_scored_against_itself_via_cli() {
 
 /// Reads the RAV4 sample's raw u-blox fixes and reference.
 fn rav4_eval(opts: &CepOptions) -> rcv_est::metrics::cep::Evaluation {
-    let m = Mapping::default();
-    let truth = rcv_est::io::reference::read_reference(&rav4("truth.csv"), &m).unwrap();
+    let m = ReadOptions::default();
+    let truth = rcv_est::io::reference::read_reference(&rav4("truth.csv"), &m)
+        .unwrap()
+        .samples;
     let track = rcv_est::io::track::read_track(&rav4("gps.csv"), &m).unwrap();
     assert_eq!(track.kind, rcv_est::io::track::TrackKind::Gps);
     evaluate(&track.points, &truth, opts).unwrap()
