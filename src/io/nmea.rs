@@ -637,8 +637,9 @@ mod tests {
         assert_eq!(r.epochs.len(), 1);
         assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
         let w = &r.warnings[0];
-        // XOR changes by '9' ^ '0' = 0x09: *47 given, *4E computed.
-        assert!(w.contains("skipped 1 bad") && w.contains("line 3: GGA: wrong checksum (*47 in the file, *4E computed)"), "{w}");
+        // "123519" → "123520" changes the XOR by ('1' ^ '2') ^ ('9' ^ '0')
+        // = 0x03 ^ 0x09 = 0x0A: *47 given, 0x47 ^ 0x0A = *4D computed.
+        assert!(w.contains("skipped 1 bad") && w.contains("line 3: GGA: wrong checksum (*47 in the file, *4D computed)"), "{w}");
     }
 
     #[test]

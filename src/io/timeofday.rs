@@ -97,7 +97,7 @@ mod tests {
         assert_ne!(120.0 + 31.42, 151.42);
         assert_eq!(ns_to_s(hhmmss_ns("000231.42").unwrap()), 151.42);
         assert_eq!(hhmmss_ns("235959"), Some(86_399 * NS_PER_S));
-        assert_eq!(hhmmss_ns("+115641.20"), Some(42_001_200_000_000));
+        assert_eq!(hhmmss_ns("+115641.20"), Some(43_001_200_000_000));
         assert_eq!(hhmmss_ns("5.5"), Some(5_500_000_000));
         assert_eq!(hhmmss_ns("000000.1234567891"), Some(123_456_789));
         assert_eq!(hhmmss_ns("123560"), Some((12 * 3600 + 35 * 60 + 60) * NS_PER_S));
