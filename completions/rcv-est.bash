@@ -109,7 +109,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__cep)
-            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --estimate-offset --offset-range --max-gap --mapping --quiet --verbose --help --version"
+            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --estimate-offset --offset-range --max-gap --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -219,7 +219,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -459,7 +459,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__inspect)
-            opts="-q -v -h -V --json --max-gaps --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-q -v -h -V --json --max-gaps --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -537,7 +537,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__report)
-            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --config --method --gps-latency --no-smooth --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --config --method --gps-latency --no-smooth --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -711,7 +711,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__tune)
-            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

@@ -2,9 +2,9 @@
 //!
 //! Why: many receivers (and RTK rovers) log plain NMEA; `cep --truth` and
 //! `cep EST` read such a file directly. Parsed by hand, not with the `nmea`
-//! crate (0.7): it refuses a sentence without a checksum and one whose
-//! checksum is wrong before the caller sees its fields, and it parses times
-//! into floats; here both are the caller's call (SPEC section 2, "NMEA").
+//! crate (0.8.0): it needs Rust 1.87 (this crate's MSRV is 1.85), its
+//! sentence grammar requires the `*hh` checksum (the HP 58534A's
+//! checksum-less GGA does not parse) and it reads the seconds as a float.
 //!
 //! - Any talker (`$GP`, `$GN`, `$GL`, `$BD`, ...). Only GGA and RMC are used;
 //!   other sentences and lines without a `$` are skipped. Text before the
