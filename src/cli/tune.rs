@@ -184,15 +184,14 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         crate::cli::fuse::print_warnings(&warnings, None);
     }
     let start = std::time::Instant::now();
-    let (tuned, report) =
-        crate::tune::tune(
-            &log,
-            &p.vehicle,
-            &p.base,
-            reference.as_ref().map(|r| r.samples.as_slice()),
-            &p.search,
-        )
-            .with_context(|| format!("tuning on {}", p.log.display()))?;
+    let (tuned, report) = crate::tune::tune(
+        &log,
+        &p.vehicle,
+        &p.base,
+        reference.as_ref().map(|r| r.samples.as_slice()),
+        &p.search,
+    )
+    .with_context(|| format!("tuning on {}", p.log.display()))?;
     let runtime_s = start.elapsed().as_secs_f64();
     let mut made_from = vec![
         format!("log: {}", p.log.display()),

@@ -134,7 +134,10 @@ enum Checksum {
     /// `*` followed by something that is not two hex digits.
     Malformed,
     /// Two hex digits that are not the XOR of the bytes.
-    Wrong { given: u8, computed: u8 },
+    Wrong {
+        given: u8,
+        computed: u8,
+    },
 }
 
 fn checksum(sentence: &str) -> Checksum {
@@ -639,7 +642,11 @@ mod tests {
         let w = &r.warnings[0];
         // "123519" → "123520" changes the XOR by ('1' ^ '2') ^ ('9' ^ '0')
         // = 0x03 ^ 0x09 = 0x0A: *47 given, 0x47 ^ 0x0A = *4D computed.
-        assert!(w.contains("skipped 1 bad") && w.contains("line 3: GGA: wrong checksum (*47 in the file, *4D computed)"), "{w}");
+        assert!(
+            w.contains("skipped 1 bad")
+                && w.contains("line 3: GGA: wrong checksum (*47 in the file, *4D computed)"),
+            "{w}"
+        );
     }
 
     #[test]
@@ -652,7 +659,11 @@ mod tests {
         assert!(err.contains("longitude hemisphere"), "{err}");
         let r = lenient(&format!("{s}\n{GGA}\n"));
         assert_eq!(r.epochs.len(), 1);
-        assert!(r.warnings[0].contains("line 1: GGA longitude hemisphere"), "{:?}", r.warnings);
+        assert!(
+            r.warnings[0].contains("line 1: GGA longitude hemisphere"),
+            "{:?}",
+            r.warnings
+        );
     }
 
     #[test]
@@ -665,7 +676,10 @@ mod tests {
         assert_eq!(r.epochs.len(), 1);
         let w = &r.warnings[0];
         assert!(w.contains("skipped 2 bad"), "{w}");
-        assert!(w.contains("line 1: GGA: cut short: another sentence"), "{w}");
+        assert!(
+            w.contains("line 1: GGA: cut short: another sentence"),
+            "{w}"
+        );
         assert!(w.contains("line 3: RMC: cut short: 4 fields"), "{w}");
         assert!(parse_nmea(&text, Path::new("f"), true).is_err());
     }
@@ -677,18 +691,27 @@ mod tests {
         let r = lenient(text);
         assert_eq!(r.epochs.len(), 2);
         assert_eq!(r.warnings.len(), 1);
-        assert!(r.warnings[0].contains("2 GGA/RMC sentence(s) without a checksum read unchecked (line 1, 2)"), "{:?}", r.warnings);
+        assert!(
+            r.warnings[0]
+                .contains("2 GGA/RMC sentence(s) without a checksum read unchecked (line 1, 2)"),
+            "{:?}",
+            r.warnings
+        );
         // 33° 49.0337' S; 115.4 m MSL + 33.3 m geoid separation.
         assert!((r.epochs[0].lat + (33.0 + 49.0337 / 60.0)).abs() < 1e-12);
         assert!((r.epochs[0].alt.unwrap() - 148.7).abs() < 1e-9);
-        let err = parse_nmea(text, Path::new("f"), true).unwrap_err().to_string();
+        let err = parse_nmea(text, Path::new("f"), true)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("f:1") && err.contains("no checksum"), "{err}");
     }
 
     #[test]
     fn a_time_that_steps_back_keeps_the_later_reading() {
         let at = |t: &str, lat: &str| {
-            with_sum(&format!("GPGGA,{t},{lat},N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,"))
+            with_sum(&format!(
+                "GPGGA,{t},{lat},N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,"
+            ))
         };
         // 10, 11, 12 s, then the clock steps back to 11 s: 11 and 12 of the
         // first run are dropped, the later 11 and 12 kept.
@@ -704,13 +727,25 @@ mod tests {
         let t: Vec<f64> = r.epochs.iter().map(|e| e.t).collect();
         assert_eq!(t, [10.0, 11.0, 12.0]);
         assert!((r.epochs[1].lat - (48.0 + 7.011 / 60.0)).abs() < 1e-12);
-        assert!(r.warnings[0].contains("steps back 1 time(s) (line 4)"), "{:?}", r.warnings);
-        assert!(r.warnings[0].contains("2 earlier epoch(s)"), "{:?}", r.warnings);
+        assert!(
+            r.warnings[0].contains("steps back 1 time(s) (line 4)"),
+            "{:?}",
+            r.warnings
+        );
+        assert!(
+            r.warnings[0].contains("2 earlier epoch(s)"),
+            "{:?}",
+            r.warnings
+        );
         // A second GGA of one time: the later kept, said.
         let r = lenient(&[at("000010", "4807.000"), at("000010", "4807.005")].join("\n"));
         assert_eq!(r.epochs.len(), 1);
         assert!((r.epochs[0].lat - (48.0 + 7.005 / 60.0)).abs() < 1e-12);
-        assert!(r.warnings[0].contains("repeat an epoch's time (line 2)"), "{:?}", r.warnings);
+        assert!(
+            r.warnings[0].contains("repeat an epoch's time (line 2)"),
+            "{:?}",
+            r.warnings
+        );
     }
 
     proptest::proptest! {
@@ -732,7 +767,10 @@ mod tests {
         let err = parse_nmea(&text, Path::new("f"), false).unwrap_err();
         assert!(matches!(err, Error::BadLog { .. }));
         let err = err.to_string();
-        assert!(err.contains("1 GGA of fix quality 0") && err.contains("2 RMC of status V"), "{err}");
+        assert!(
+            err.contains("1 GGA of fix quality 0") && err.contains("2 RMC of status V"),
+            "{err}"
+        );
         let err = parse_nmea("$GPGSV,1,1\n", Path::new("f"), false).unwrap_err();
         assert!(matches!(err, Error::Empty { .. }));
     }

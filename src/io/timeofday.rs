@@ -100,8 +100,13 @@ mod tests {
         assert_eq!(hhmmss_ns("+115641.20"), Some(43_001_200_000_000));
         assert_eq!(hhmmss_ns("5.5"), Some(5_500_000_000));
         assert_eq!(hhmmss_ns("000000.1234567891"), Some(123_456_789));
-        assert_eq!(hhmmss_ns("123560"), Some((12 * 3600 + 35 * 60 + 60) * NS_PER_S));
-        for bad in ["", ".5", "240000", "126000", "123561", "12a519", "1235190", "-12", "1.2.3"] {
+        assert_eq!(
+            hhmmss_ns("123560"),
+            Some((12 * 3600 + 35 * 60 + 60) * NS_PER_S)
+        );
+        for bad in [
+            "", ".5", "240000", "126000", "123561", "12a519", "1235190", "-12", "1.2.3",
+        ] {
             assert_eq!(hhmmss_ns(bad), None, "{bad}");
         }
     }

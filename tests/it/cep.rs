@@ -217,10 +217,9 @@ fn nmea_fixture_decodes_by_hand() {
 
 #[test]
 fn vbo_fixture_west_positive_longitude() {
-    let r =
-        rcv_est::io::reference::read_reference(&fixture("run.vbo"), &ReadOptions::default())
-            .unwrap()
-            .samples;
+    let r = rcv_est::io::reference::read_reference(&fixture("run.vbo"), &ReadOptions::default())
+        .unwrap()
+        .samples;
     assert_eq!(r.len(), 3);
     // 3579.000' = 59.65° N; −1075.8' west-positive = 17.93° E.
     assert!((r[0].lat - 59.65).abs() < 1e-12);
@@ -472,13 +471,22 @@ fn bad_reference_names_file_line_field() {
     )
     .unwrap();
     rcv_est()
-        .args(["cep", "--truth"])
+        .args(["cep", "--strict-nmea", "--truth"])
         .arg(&nmea)
         .arg(fixture("run.vbo"))
         .assert()
         .code(1)
         .stderr(predicates::str::contains("ref.nmea:2"))
         .stderr(predicates::str::contains("checksum"));
+    // Without --strict-nmea the sentence is skipped, named in a warning.
+    rcv_est()
+        .args(["cep", "--truth"])
+        .arg(&nmea)
+        .arg(&nmea)
+        .assert()
+        .success()
+        .stderr(predicates::str::contains("warning: "))
+        .stderr(predicates::str::contains("line 2: GGA: wrong checksum"));
     // No overlap in time: a clear message, exit 1.
     rcv_est()
         .args(["cep", "--truth"])

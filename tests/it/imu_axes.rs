@@ -30,7 +30,11 @@ fn swapped_axes_are_refused_naming_the_axis() {
     assert_eq!(g.len(), 1, "{e:?}");
     assert!(g[0].starts_with(INPUT_PREFIX), "{}", g[0]);
     assert!(g[0].contains("gravity is on +y"), "{}", g[0]);
-    assert!(g[0].contains("imu_rotation_deg") && g[0].contains("mapping"), "{}", g[0]);
+    assert!(
+        g[0].contains("imu_rotation_deg") && g[0].contains("mapping"),
+        "{}",
+        g[0]
+    );
     // ax ↔ az, ax negated: gravity on −x.
     let mut x_down = log.clone();
     for s in &mut x_down.imu {
@@ -38,7 +42,9 @@ fn swapped_axes_are_refused_naming_the_axis() {
         s.az = s.ax;
         s.ax = Some(-az);
     }
-    assert!(errors(&x_down).iter().any(|e| e.contains("gravity is on −x")));
+    assert!(errors(&x_down)
+        .iter()
+        .any(|e| e.contains("gravity is on −x")));
     // z down (FRD): az negated.
     let mut z_down = log;
     for s in &mut z_down.imu {

@@ -55,7 +55,10 @@ fn a_line_cut_short_loses_only_itself() {
     assert_eq!(r.epochs.len(), 72);
     assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
     let w = &r.warnings[0];
-    assert!(w.contains("skipped 1 bad") && w.contains("line 1018: RMC: cut short"), "{w}");
+    assert!(
+        w.contains("skipped 1 bad") && w.contains("line 1018: RMC: cut short"),
+        "{w}"
+    );
     let (a, b) = (&r.epochs[0], &r.epochs[71]);
     // Line 12: $GNGGA,000941.00,4404.13387,N,12118.85628,W,...,1144.8,M,-21.4,M.
     assert_eq!(a.t, 581.0);
@@ -66,7 +69,10 @@ fn a_line_cut_short_loses_only_itself() {
     assert_eq!(b.t, 652.0);
     assert!((b.lat - (44.0 + 4.14081 / 60.0)).abs() < 1e-12);
     let err = read_nmea(&nmea("ublox-8"), true).unwrap_err().to_string();
-    assert!(err.contains("ublox-8.nmea:1018") && err.contains("no checksum"), "{err}");
+    assert!(
+        err.contains("ublox-8.nmea:1018") && err.contains("no checksum"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -82,10 +88,18 @@ fn wrong_checksums_are_skipped_the_rest_read() {
     assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
     let w = &r.warnings[0];
     assert!(w.contains("skipped 23 bad"), "{w}");
-    assert!(w.contains("line 6: GGA: wrong checksum (*54 in the file"), "{w}");
+    assert!(
+        w.contains("line 6: GGA: wrong checksum (*54 in the file"),
+        "{w}"
+    );
     assert!(w.contains("line 18:") && w.contains("and 18 more"), "{w}");
-    let err = read_nmea(&nmea("firefly-II"), true).unwrap_err().to_string();
-    assert!(err.contains("firefly-II.nmea:6") && err.contains("checksum"), "{err}");
+    let err = read_nmea(&nmea("firefly-II"), true)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("firefly-II.nmea:6") && err.contains("checksum"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -149,7 +163,7 @@ fn vbox_sport_column_name_with_a_space() {
     assert!((s[0].lat - 59.5802).abs() < 1e-12);
     assert!((s[0].lon - 17.93).abs() < 1e-12);
     assert!((s[0].vx.unwrap() - 10.0).abs() < 1e-12); // 36 km/h
-    // Scored against itself: no epoch lost at the end.
+                                                      // Scored against itself: no epoch lost at the end.
     let v = data("vbox-sport.vbo");
     let out = rcv_est()
         .args(["cep", "--json", "--truth"])
@@ -169,7 +183,16 @@ fn vbo_field_count_mismatch_names_both_lists() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("s.vbo:34: 13 fields"), "{err}");
-    assert!(err.contains("has 14 (sats, time, lat,") && err.contains("battery vo, temp)"), "{err}");
-    assert!(err.contains("[header] 14 channels (satellites, time,"), "{err}");
-    assert!(err.contains("battery voltage, internal temperature)"), "{err}");
+    assert!(
+        err.contains("has 14 (sats, time, lat,") && err.contains("battery vo, temp)"),
+        "{err}"
+    );
+    assert!(
+        err.contains("[header] 14 channels (satellites, time,"),
+        "{err}"
+    );
+    assert!(
+        err.contains("battery voltage, internal temperature)"),
+        "{err}"
+    );
 }
