@@ -535,15 +535,14 @@ fn place(slots: &mut Vec<Slot>, t_ns: i64, p: Partial, line: u64, tally: &mut Ta
             tally.dropped += 1;
         }
     }
-    let e = match slots.last_mut() {
-        Some(s) if s.t_ns == t_ns => &mut s.p,
-        _ => {
-            slots.push(Slot {
-                t_ns,
-                p: Partial::default(),
-            });
-            &mut slots.last_mut().expect("just pushed").p
-        }
+    if slots.last().is_none_or(|s| s.t_ns != t_ns) {
+        slots.push(Slot {
+            t_ns,
+            p: Partial::default(),
+        });
+    }
+    let Some(Slot { p: e, .. }) = slots.last_mut() else {
+        return;
     };
     if (p.from_gga && e.from_gga) || (p.from_rmc && e.from_rmc) {
         tally.repeats.push(line);

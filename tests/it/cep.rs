@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rcv_est::geo::LocalFrame;
-use rcv_est::io::mapping::Mapping;
 use rcv_est::io::ReadOptions;
 use rcv_est::log::RefSample;
 use rcv_est::metrics::cep::{evaluate, CepOptions, TrackPoint};
