@@ -109,6 +109,8 @@ fn every_bad_input_is_refused_with_a_message_naming_the_file() {
                         o.as_os_str(),
                         "--truth".as_ref(),
                         p.as_os_str(),
+                        // A bad NMEA sentence is otherwise skipped with a warning.
+                        "--strict-nmea".as_ref(),
                     ],
                     &expect,
                 );
