@@ -109,6 +109,8 @@ fn every_bad_input_is_refused_with_a_message_naming_the_file() {
                         o.as_os_str(),
                         "--truth".as_ref(),
                         p.as_os_str(),
+                        // A bad NMEA sentence is otherwise skipped with a warning.
+                        "--strict-nmea".as_ref(),
                     ],
                     &expect,
                 );
@@ -169,8 +171,10 @@ fn every_fuzz_crash_is_read_without_a_panic() {
         let target = name.split(['-', '.']).next().unwrap_or("");
         match target {
             "nmea" => {
-                let _ = rcv_est::io::nmea::parse_nmea(&text, &p);
-                let _ = rcv_est::io::nmea::read_nmea(&p);
+                for strict in [false, true] {
+                    let _ = rcv_est::io::nmea::parse_nmea(&text, &p, strict);
+                    let _ = rcv_est::io::nmea::read_nmea(&p, strict);
+                }
             }
             "vbo" => {
                 let _ = rcv_est::io::vbo::parse_vbo(&text, &p);
