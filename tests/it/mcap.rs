@@ -890,36 +890,25 @@ fn rav4_from_csv(dir: &Path) -> Log {
     }
 }
 
-/// Makes sample-logs/comma2k19-rav4.mcap with `write_log` (JSON channels,
-/// zstd) from the CSV log in sample-logs/comma2k19-rav4 or
-/// /work/shared/data/comma2k19-rav4. A generator, not a check.
+/// The tracked sample-logs/*.mcap files are what
+/// `cargo run --example make_sample_mcaps` makes from the CSV logs beside
+/// them (the RAV4 log parsed directly, the slalom by the CSV log reader,
+/// then `write_log`): written again here into a temporary folder, byte for
+/// byte the same.
 #[test]
-#[ignore = "writes sample-logs/comma2k19-rav4.mcap; run with --ignored"]
-fn convert_sample_log() {
-    let dir = [
-        root().join("sample-logs/comma2k19-rav4"),
-        PathBuf::from("/work/shared/data/comma2k19-rav4"),
-    ]
-    .into_iter()
-    .find(|d| d.join("imu.csv").is_file())
-    .expect("the RAV4 CSV log");
-    let log = rav4_from_csv(&dir);
-    write_log(
-        &log,
-        &root().join("sample-logs/comma2k19-rav4.mcap"),
-        true,
-        false,
-    )
-    .unwrap();
-    // The simulated slalom, from its CSV files (so both hold the same numbers).
+fn sample_mcaps_are_remade_byte_for_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rav4 = rav4_from_csv(&root().join("sample-logs/comma2k19-rav4"));
     let slalom = rcv_est::io::read_log(&root().join("sample-logs/slalom"), &opts()).unwrap();
-    write_log(
-        &slalom,
-        &root().join("sample-logs/slalom.mcap"),
-        true,
-        false,
-    )
-    .unwrap();
+    for (log, mcap) in [(rav4, "comma2k19-rav4.mcap"), (slalom, "slalom.mcap")] {
+        let out = tmp.path().join(mcap);
+        write_log(&log, &out, false, false).unwrap();
+        let tracked = std::fs::read(root().join("sample-logs").join(mcap)).unwrap();
+        assert!(
+            std::fs::read(&out).unwrap() == tracked,
+            "sample-logs/{mcap} differs from what the example writes"
+        );
+    }
 }
 
 #[test]
@@ -954,20 +943,13 @@ fn sample_log_mcap_has_the_rav4_log() {
         (Some(33.37), Some(7.823), Some(2.136))
     );
     assert_eq!(log.wheel_unit, WheelUnit::LinearMPerS);
-    if let Some(dir) = [
-        root().join("sample-logs/comma2k19-rav4"),
-        PathBuf::from("/work/shared/data/comma2k19-rav4"),
-    ]
-    .into_iter()
-    .find(|d| d.join("imu.csv").is_file())
-    {
-        let csv = rav4_from_csv(&dir);
-        assert_eq!(log.imu, csv.imu);
-        assert_eq!(log.wheels, csv.wheels);
-        assert_eq!(log.steering, csv.steering);
-        assert_eq!(log.gps, csv.gps);
-        assert_eq!(log.truth, csv.truth);
-    }
+    // Every sample equals the CSV files' numbers, parsed here directly.
+    let csv = rav4_from_csv(&root().join("sample-logs/comma2k19-rav4"));
+    assert_eq!(log.imu, csv.imu);
+    assert_eq!(log.wheels, csv.wheels);
+    assert_eq!(log.steering, csv.steering);
+    assert_eq!(log.gps, csv.gps);
+    assert_eq!(log.truth, csv.truth);
 }
 
 /// Each Python-made fixture read by the MCAP reader equals the same data
