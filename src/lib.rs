@@ -27,6 +27,7 @@ pub mod report;
 pub mod run;
 pub mod sanity;
 pub mod sim;
+pub mod stats;
 pub mod trajectory;
 pub mod tune;
 pub mod vehicle;

@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use crate::error::Result;
 use crate::geo::Enu;
 use crate::metrics::cep;
-use crate::plot::chi2::chi2_band95;
+use crate::stats::chi2_band95;
 use crate::plot::draw::{
     finite_runs, legend, palette, render, tick_label, title, Area, DrawResult, Mark, Style,
 };

@@ -7,7 +7,6 @@
 //! run directory into a [`PlotData`] is in [`load`]. Fonts are embedded
 //! (DejaVu Sans, drawn with ab_glyph), so the figures look the same on every
 //! machine and never need a system font.
-pub mod chi2;
 mod draw;
 pub mod errors;
 mod figures;

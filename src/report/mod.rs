@@ -18,7 +18,7 @@ use serde_json::{json, Value};
 use crate::error::{Error, Result};
 use crate::io::output::{check_writable, write_bytes_atomic};
 use crate::metrics::cep;
-use crate::plot::chi2::chi2_band95;
+use crate::stats::chi2_band95;
 use crate::plot::load::{load, PlotInputs};
 use crate::plot::{plot_all, Existing, Figure, PlotConfig, PlotData};
 

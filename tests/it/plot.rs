@@ -376,7 +376,7 @@ fn report_of_a_log_fuses_first() {
 
 #[test]
 fn chi2_quantiles_against_tables() {
-    use rcv_est::plot::chi2::chi2_quantile;
+    use rcv_est::stats::chi2_quantile;
     // NIST/SEMATECH e-Handbook 1.3.6.7.4: χ²₄(0.99) = 13.277, χ²₆(0.95) = 12.592;
     // χ²₂(0.95) = −2 ln 0.05 = 5.99146.
     assert!((chi2_quantile(0.99, 4.0) - 13.277).abs() < 6e-4);
