@@ -24,7 +24,7 @@ pub const ESTIMATE_COLUMNS: [&str; 16] = [
 ];
 
 /// One estimator step.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Deserialize)]
 pub struct EstimateRow {
     /// Time, s (the log's clock).
     pub t: f64,

@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::io::cells::Rows;
 use crate::io::output::write_atomic;
 use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
 
@@ -168,58 +169,27 @@ fn write_u64(buf: &mut [u8], n: u64) -> usize {
 }
 
 /// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
-/// free; every column of [`ESTIMATE_COLUMNS`] required).
+/// free; every column of [`ESTIMATE_COLUMNS`] required, each finite).
 pub fn read_estimates_csv(path: &Path) -> Result<Vec<EstimateRow>> {
-    let mut rdr = crate::io::open_csv(path)?;
-    let headers = crate::io::csv_header(&mut rdr, path)?;
-    let mut idx = [0usize; 16];
-    for (k, name) in ESTIMATE_COLUMNS.iter().enumerate() {
-        idx[k] = headers
-            .iter()
-            .position(|h| h == *name)
-            .ok_or_else(|| Error::MissingColumn {
-                path: path.into(),
-                column: name.to_string(),
-            })?;
-    }
-    let mut rows = Vec::new();
-    let mut prev_t = f64::NEG_INFINITY;
-    for (i, rec) in rdr.records().enumerate() {
-        let line = i as u64 + 2;
-        let rec = rec.map_err(|e| Error::BadRow {
+    // `EstimateRow`'s fields are the columns; serde reads them by name.
+    let rows = Rows::open(path, &ESTIMATE_COLUMNS)?.read(|row: EstimateRow, rec| {
+        for (v, name) in row.values().iter().zip(ESTIMATE_COLUMNS) {
+            rec.finite(name, *v)?;
+        }
+        Ok((row, rec.line))
+    })?;
+    if let Some(w) = rows.windows(2).find(|w| w[1].0.t < w[0].0.t) {
+        return Err(Error::TimeBackwards {
             path: path.into(),
-            line,
-            message: e.to_string(),
-        })?;
-        let mut v = [0.0; 16];
-        for (k, name) in ESTIMATE_COLUMNS.iter().enumerate() {
-            let cell = rec.get(idx[k]).unwrap_or("");
-            v[k] = cell
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| Error::BadCell {
-                    path: path.into(),
-                    line,
-                    column: name.to_string(),
-                    message: format!("not a finite number: {cell:?}"),
-                })?;
-        }
-        if v[0] < prev_t {
-            return Err(Error::TimeBackwards {
-                path: path.into(),
-                line,
-                previous: prev_t,
-                t: v[0],
-            });
-        }
-        prev_t = v[0];
-        rows.push(EstimateRow::from_values(v));
+            line: w[1].1,
+            previous: w[0].0.t,
+            t: w[1].0.t,
+        });
     }
     if rows.is_empty() {
         return Err(Error::Empty { path: path.into() });
     }
-    Ok(rows)
+    Ok(rows.into_iter().map(|(r, _)| r).collect())
 }
 
 #[cfg(test)]

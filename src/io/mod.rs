@@ -1,6 +1,7 @@
 //! Everything that touches files: readers that produce a [`crate::Log`]
 //! (CSV directories, MCAP files), reference readers (truth CSV, NMEA, VBO),
 //! the column/topic mapping file, and atomic output writing.
+pub mod cells;
 pub mod checks;
 pub mod csv;
 pub mod estimates;

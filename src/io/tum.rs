@@ -7,6 +7,10 @@
 //! yaw alone: q = (0, 0, sin ψ/2, cos ψ/2) with ψ the ENU yaw
 //! (counter-clockwise from east). One line per pose, space-separated, time
 //! in seconds with 9 decimals, positions with 6 (1 µm).
+//!
+//! [`read_tum`] splits lines itself rather than through the csv crate: TUM
+//! files are separated by runs of whitespace and carry `#` comments, which
+//! the csv crate's single-byte delimiter does not model.
 use std::io::Write;
 use std::path::Path;
 

@@ -14,7 +14,6 @@ use plotters::prelude::*;
 use crate::error::Result;
 use crate::geo::Enu;
 use crate::metrics::cep;
-use crate::stats::chi2_band95;
 use crate::plot::draw::{
     finite_runs, legend, palette, render, tick_label, title, Area, DrawResult, Mark, Style,
 };
@@ -23,6 +22,7 @@ use crate::plot::scale::{
     equal_axes, finite_bounds, interp, outages, padded, percentile_sorted, sorted_finite, TimeAxis,
 };
 use crate::plot::{FigureKind, Innovation, PlotData};
+use crate::stats::chi2_band95;
 
 /// Gaps between GPS fixes longer than this many median intervals are outages.
 pub(crate) const OUTAGE_FACTOR: f64 = 3.0;

@@ -4,7 +4,8 @@
 //! This is the I/O edge of plotting; the figure code only sees [`PlotData`].
 use std::path::{Path, PathBuf};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::io::cells::Rows;
 use crate::io::estimates::read_estimates_csv;
 use crate::io::mapping::Mapping;
 use crate::io::ReadOptions;
@@ -71,78 +72,34 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
     Ok(data)
 }
 
+/// One row of `innovations.csv` as serde reads it (columns by name).
+#[derive(serde::Deserialize)]
+struct Row {
+    t: f64,
+    sensor: String,
+    /// Empty, NaN or not a number for an update that could not be formed.
+    #[serde(deserialize_with = "::csv::invalid_option")]
+    nis: Option<f64>,
+    dof: f64,
+    accepted: String,
+}
+
 /// Reads `innovations.csv`: columns `t, sensor, nis, dof, accepted` (any
 /// order, others ignored); `accepted` is 0/1 (or true/false).
 pub fn read_innovations_csv(path: &Path) -> Result<Vec<Innovation>> {
-    let mut rdr = crate::io::open_csv(path)?;
-    let headers = headers(&mut rdr, path)?;
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| Error::MissingColumn {
-                path: path.into(),
-                column: name.to_string(),
-            })
-    };
-    let (it, is, inis, idof, iacc) = (
-        col("t")?,
-        col("sensor")?,
-        col("nis")?,
-        col("dof")?,
-        col("accepted")?,
-    );
-    let mut out = Vec::new();
-    for (i, rec) in rdr.records().enumerate() {
-        let line = i as u64 + 2;
-        let rec = rec.map_err(|e| Error::BadRow {
-            path: path.into(),
-            line,
-            message: e.to_string(),
-        })?;
-        let num = |k: usize, name: &str| number(path, line, name, rec.get(k).unwrap_or(""));
-        let acc = rec.get(iacc).unwrap_or("");
-        let accepted = match acc {
+    let required = ["t", "sensor", "nis", "dof", "accepted"];
+    Rows::open(path, &required)?.read(|r: Row, rec| {
+        let accepted = match r.accepted.as_str() {
             "1" | "true" | "True" | "TRUE" => true,
             "0" | "false" | "False" | "FALSE" => false,
-            other => {
-                return Err(Error::BadCell {
-                    path: path.into(),
-                    line,
-                    column: "accepted".into(),
-                    message: format!("expected 0 or 1, got {other:?}"),
-                })
-            }
+            _ => return Err(rec.bad_cell("accepted", "expected 0 or 1, got")),
         };
-        let nis_cell = rec.get(inis).unwrap_or("");
-        // A NIS may be empty or NaN for an update that could not be formed.
-        let nis = nis_cell.parse::<f64>().unwrap_or(f64::NAN);
-        out.push(Innovation {
-            t: num(it, "t")?,
-            sensor: rec.get(is).unwrap_or("").to_string(),
-            nis,
-            dof: num(idof, "dof")?,
+        Ok(Innovation {
+            t: rec.finite("t", r.t)?,
+            sensor: r.sensor,
+            nis: r.nis.unwrap_or(f64::NAN),
+            dof: rec.finite("dof", r.dof)?,
             accepted,
-        });
-    }
-    Ok(out)
-}
-
-fn headers(rdr: &mut ::csv::Reader<std::fs::File>, path: &Path) -> Result<Vec<String>> {
-    Ok(crate::io::csv_header(rdr, path)?
-        .iter()
-        .map(str::to_string)
-        .collect())
-}
-
-fn number(path: &Path, line: u64, column: &str, cell: &str) -> Result<f64> {
-    cell.parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| Error::BadCell {
-            path: path.into(),
-            line,
-            column: column.to_string(),
-            message: format!("not a finite number: {cell:?}"),
         })
+    })
 }

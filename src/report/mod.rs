@@ -18,9 +18,9 @@ use serde_json::{json, Value};
 use crate::error::{Error, Result};
 use crate::io::output::{check_writable, write_bytes_atomic};
 use crate::metrics::cep;
-use crate::stats::chi2_band95;
 use crate::plot::load::{load, PlotInputs};
 use crate::plot::{plot_all, Existing, Figure, PlotConfig, PlotData};
+use crate::stats::chi2_band95;
 
 /// Names of the files of a report.
 pub mod files {
