@@ -286,7 +286,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     if log.gps.is_empty() && log.truth.is_empty() {
         // Without fixes, dead reckoning starts at the reference's point.
         if let Some(r) = &reference {
-            log.truth.clone_from(r);
+            log.truth.clone_from(&r.samples);
         }
     }
     let input = input_checks(&log, log_path, s)?;
