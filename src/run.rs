@@ -44,8 +44,12 @@ pub struct Formats {
     pub csv: bool,
     /// `estimates.mcap` (Foxglove).
     pub mcap: bool,
-    /// `estimates.tum` (evo).
+    /// `estimates.tum` (evo), and `reference.tum` with a reference.
     pub tum: bool,
+    /// `estimates.geojson` (a map).
+    pub geojson: bool,
+    /// `estimates.kml` (Google Earth).
+    pub kml: bool,
 }
 
 impl Default for Formats {
@@ -54,6 +58,8 @@ impl Default for Formats {
             csv: true,
             mcap: false,
             tum: false,
+            geojson: false,
+            kml: false,
         }
     }
 }
@@ -69,6 +75,17 @@ pub struct FuseSettings {
     pub read: ReadOptions,
     /// Reference trajectory for the accuracy block of the summary.
     pub truth: Option<PathBuf>,
+    /// Score each log against its own reference (`truth.csv` in its
+    /// directory, or its `/truth` topic) instead of `truth` (`--truth auto`).
+    pub truth_auto: bool,
+    /// Added to the reference's time stamps before scoring, s
+    /// (`--truth-time-offset`: a reference on another clock).
+    pub truth_time_offset_s: f64,
+    /// Fuse only the samples stamped at or after this time, s, on the log's
+    /// own clock (`--start`).
+    pub start_s: Option<f64>,
+    /// Fuse only the samples stamped at or before this time, s (`--end`).
+    pub end_s: Option<f64>,
     /// Output formats.
     pub formats: Formats,
     /// Overwrite existing outputs.
@@ -121,6 +138,9 @@ pub mod files {
     pub const ESTIMATES_CSV: &str = "estimates.csv";
     pub const ESTIMATES_MCAP: &str = "estimates.mcap";
     pub const ESTIMATES_TUM: &str = "estimates.tum";
+    pub const REFERENCE_TUM: &str = "reference.tum";
+    pub const ESTIMATES_GEOJSON: &str = "estimates.geojson";
+    pub const ESTIMATES_KML: &str = "estimates.kml";
     pub const INNOVATIONS_CSV: &str = "innovations.csv";
     pub const SUMMARY_JSON: &str = "summary.json";
 }
@@ -233,6 +253,8 @@ pub fn score(
         vx: reference.iter().any(|r| r.vx.is_some()),
         vy: reference.iter().any(|r| r.vy.is_some()),
         yaw_rate: reference.iter().any(|r| r.yaw_rate.is_some()),
+        yaw: reference.iter().any(|r| r.yaw.is_some()),
+        beta: reference.iter().any(|r| r.vx.is_some() && r.vy.is_some()),
         ..Default::default()
     };
     let est = evaluate(
@@ -249,6 +271,90 @@ pub fn score(
         None
     };
     Ok((est.accuracy, raw))
+}
+
+/// The reference a run of `log_path` scores against: the `--truth` file
+/// (`file`, already read), or with [`FuseSettings::truth_auto`] the log's
+/// own (`own`: its `truth.csv` or `/truth` topic; a warning when it has
+/// none), its stamps shifted by [`FuseSettings::truth_time_offset_s`].
+pub fn run_reference(
+    s: &FuseSettings,
+    log_path: &Path,
+    file: Option<Vec<RefSample>>,
+    own: &[RefSample],
+    warnings: &mut Vec<String>,
+) -> Option<Vec<RefSample>> {
+    let mut reference = if s.truth_auto {
+        if own.is_empty() {
+            warnings.push(format!(
+                "--truth auto: {} has no reference (no truth.csv in its directory, no /truth                  topic): no accuracy for this log",
+                log_path.display()
+            ));
+            None
+        } else {
+            Some(own.to_vec())
+        }
+    } else {
+        file
+    };
+    if let Some(r) = reference.as_mut() {
+        shift_reference(r, s.truth_time_offset_s);
+    }
+    reference
+}
+
+/// Keeps the samples of every stream of `log` stamped in [`start`, `end`]
+/// (s, the log's clock; `None`: open). Fails, naming the log's span, when
+/// no IMU sample is left.
+pub fn crop_log(log: &mut Log, start: Option<f64>, end: Option<f64>) -> Result<()> {
+    if start.is_none() && end.is_none() {
+        return Ok(());
+    }
+    let span = log.span();
+    let (a, b) = (
+        start.unwrap_or(f64::NEG_INFINITY),
+        end.unwrap_or(f64::INFINITY),
+    );
+    let inside = |t: f64| t >= a && t <= b;
+    log.imu.retain(|x| inside(x.t));
+    log.wheels.retain(|x| inside(x.t));
+    log.steering.retain(|x| inside(x.t));
+    log.gps.retain(|x| inside(x.t));
+    log.road.retain(|x| inside(x.t));
+    log.truth.retain(|x| inside(x.t));
+    if log.imu.len() < 2 {
+        let (lo, hi) = span.unwrap_or((f64::NAN, f64::NAN));
+        return Err(Error::BadLog {
+            path: log.source.clone().into(),
+            message: format!(
+                "fewer than two IMU samples between --start {} and --end {}; the log spans \
+                 {lo:.3} s to {hi:.3} s (both on the log's own clock)",
+                start.map_or("-".into(), |v| format!("{v} s")),
+                end.map_or("-".into(), |v| format!("{v} s")),
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Adds `offset_s` to every reference stamp (`--truth-time-offset`), s.
+pub fn shift_reference(reference: &mut [RefSample], offset_s: f64) {
+    if offset_s != 0.0 {
+        for r in reference {
+            r.t += offset_s;
+        }
+    }
+}
+
+/// The `--truth` file of a run, read, unless the run takes each log's own.
+fn reference_file(s: &FuseSettings) -> Result<Option<Vec<RefSample>>> {
+    match &s.truth {
+        Some(p) if !s.truth_auto => Ok(Some(crate::io::reference::read_reference(
+            p,
+            &s.read.mapping,
+        )?)),
+        _ => Ok(None),
+    }
 }
 
 /// Reads one log, estimates, writes the outputs into `out_dir`; returns the
@@ -274,15 +380,24 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     }
     if s.formats.tum {
         planned.push(files::ESTIMATES_TUM);
+        if s.truth.is_some() || s.truth_auto {
+            planned.push(files::REFERENCE_TUM);
+        }
+    }
+    if s.formats.geojson {
+        planned.push(files::ESTIMATES_GEOJSON);
+    }
+    if s.formats.kml {
+        planned.push(files::ESTIMATES_KML);
     }
     for name in &planned {
         check_writable(&out(name), s.force)?;
     }
-    let reference = match &s.truth {
-        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
-        None => None,
-    };
-    let log = crate::io::read_log(log_path, &s.read)?;
+    let file_reference = reference_file(s)?;
+    let mut log = crate::io::read_log(log_path, &s.read)?;
+    crop_log(&mut log, s.start_s, s.end_s)?;
+    let mut ref_warnings = Vec::new();
+    let reference = run_reference(s, log_path, file_reference, &log.truth, &mut ref_warnings);
     let input = input_checks(&log, log_path, s)?;
     let est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
@@ -290,6 +405,40 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
     if s.formats.tum {
         crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), &est.rows, &est.frame, s.force)?;
+        if let Some(reference) = &reference {
+            // In the estimate's ENU plane, so that evo compares the two as they are.
+            crate::io::tum::write_tum_reference(
+                &out(files::REFERENCE_TUM),
+                reference,
+                &est.frame.enu,
+                s.force,
+            )?;
+        }
+    }
+    if s.formats.geojson || s.formats.kml {
+        let rejected: std::collections::BTreeSet<usize> =
+            est.rejected_fixes.iter().map(|f| f.0).collect();
+        let name = log_path.display().to_string();
+        if s.formats.geojson {
+            crate::io::geojson::write_geojson(
+                &out(files::ESTIMATES_GEOJSON),
+                &est.rows,
+                &log.gps,
+                &rejected,
+                &name,
+                s.force,
+            )?;
+        }
+        if s.formats.kml {
+            crate::io::kml::write_kml(
+                &out(files::ESTIMATES_KML),
+                &est.rows,
+                &log.gps,
+                &rejected,
+                &name,
+                s.force,
+            )?;
+        }
     }
     if s.formats.mcap {
         crate::io::mcap::write_estimates_mcap(
@@ -300,6 +449,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         )?;
     }
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
+    summary.warnings.extend(ref_warnings);
     if let Some(reference) = &reference {
         let (c, raw) = score(reference, &est.rows, est.frame.heading0(), &log)?;
         summary.cep = Some(c);
@@ -411,8 +561,10 @@ pub enum Pipeline {
 pub const LATENCY_PREFIX_S: f64 = 300.0;
 
 /// Whether `fuse` streams this run: smoothing off, a CSV directory or an
-/// `.mcap` file, and only `estimates.csv` asked for (MCAP/TUM outputs and
-/// the RTS smoothers need every row in memory). A streamed pass that finds
+/// `.mcap` file, and only `estimates.csv` asked for (MCAP/TUM/GeoJSON/KML outputs and
+/// the RTS smoothers need every row in memory), and neither `--truth auto`
+/// (the log's own reference is read with the whole log) nor `--start` /
+/// `--end` (the log is cut in memory). A streamed pass that finds
 /// a gap in the IMU stream publishes nothing and falls back to the
 /// in-memory path, which can undo an IMU clock jump; so does one on an
 /// MCAP file that the bounded reordering cannot put in time order
@@ -421,6 +573,11 @@ pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
     !s.config.smooth
         && !s.formats.mcap
         && !s.formats.tum
+        && !s.formats.geojson
+        && !s.formats.kml
+        && !s.truth_auto
+        && s.start_s.is_none()
+        && s.end_s.is_none()
         && (log_path.is_dir() || is_mcap(log_path))
 }
 
@@ -1207,10 +1364,11 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     ] {
         check_writable(&out(name), s.force)?;
     }
-    let reference = match &s.truth {
-        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
-        None => None,
-    };
+    // (`--truth auto` is not streamed: see [`can_stream`].)
+    let reference = reference_file(s)?.map(|mut r| {
+        shift_reference(&mut r, s.truth_time_offset_s);
+        r
+    });
     let cfg = &s.config;
     let mut est_warnings: Vec<String> = Vec::new();
     // MCAP: a first pass (GPS frame, message counts). A problem in it or in

@@ -35,7 +35,8 @@ fn positive(s: &str) -> Result<f64, String> {
 #[derive(Debug, Args)]
 #[command(
     after_help = "Errors are taken at the reference's timestamps, the trajectory \
-    linearly interpolated (no extrapolation), in the reference's Local frame (origin at its \
+    linearly interpolated (no extrapolation, never across a gap longer than 3 of its median \
+    sample periods), in the reference's Local frame (origin at its \
     first point, x along its initial direction of travel). EST may be an estimates.csv, a \
     log's gps.csv, a truth CSV, an NMEA or a VBO file."
 )]
@@ -64,6 +65,13 @@ pub struct CepArgs {
     /// Also report the RMS of the yaw-rate error (rad/s).
     #[arg(long)]
     pub yaw_rate: bool,
+    /// Also report the RMS of the heading error (degrees, wrapped to ±180°).
+    #[arg(long)]
+    pub yaw: bool,
+    /// Also report the RMS of the side-slip error β = atan2(vy, vx) (degrees),
+    /// over the epochs where the reference moves faster than 3 m/s.
+    #[arg(long)]
+    pub beta: bool,
     /// Find the time shift of each EST (within ±--offset-range) that minimises
     /// the position RMS; report it as time_offset_s and score after the shift.
     #[arg(long)]
@@ -71,9 +79,15 @@ pub struct CepArgs {
     /// Half-width of the --estimate-offset search, seconds.
     #[arg(long, value_name = "S", default_value_t = 1.0, value_parser = positive)]
     pub offset_range: f64,
-    /// Skip reference epochs that fall in a gap of the EST longer than S seconds.
+    /// Skip reference epochs that fall in a gap of the EST longer than S seconds
+    /// (default: 3 × the EST's median sample period).
     #[arg(long, value_name = "S", value_parser = positive)]
     pub max_gap: Option<f64>,
+    /// Seconds added to the reference's time stamps (a reference on another clock,
+    /// e.g. an NMEA or VBOX file in time of day).
+    #[arg(long, value_name = "S", default_value_t = 0.0, allow_negative_numbers = true,
+          value_parser = crate::cli::fuse::finite)]
+    pub truth_time_offset: f64,
     /// Column mapping file (TOML) for the reference and GPS CSVs.
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
@@ -86,6 +100,8 @@ impl CepArgs {
             vx: self.vx,
             vy: self.vy,
             yaw_rate: self.yaw_rate,
+            yaw: self.yaw,
+            beta: self.beta,
             estimate_offset: self.estimate_offset,
             offset_range_s: self.offset_range,
             time_offset_s: 0.0,
@@ -147,6 +163,12 @@ fn table(rows: &[Scored], opts: &CepOptions) -> String {
     if opts.yaw_rate {
         header.push("r RMS rad/s");
     }
+    if opts.yaw {
+        header.push("yaw RMS °");
+    }
+    if opts.beta {
+        header.push("β RMS °");
+    }
     let mut cells: Vec<Vec<String>> = vec![header.iter().map(|s| s.to_string()).collect()];
     for s in rows {
         let mut c = vec![s.file.clone()];
@@ -174,6 +196,8 @@ fn table(rows: &[Scored], opts: &CepOptions) -> String {
                     (opts.vx, a.rms_vx, 3),
                     (opts.vy, a.rms_vy, 3),
                     (opts.yaw_rate, a.rms_yaw_rate, 4),
+                    (opts.yaw, a.rms_yaw_deg, 3),
+                    (opts.beta, a.rms_beta_deg, 3),
                 ] {
                     if on {
                         c.push(fmt_opt(v.flatten(), d));
@@ -240,8 +264,9 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         None => Mapping::default(),
     };
     let opts = args.to_options();
-    let reference = crate::io::reference::read_reference(&args.truth, &mapping)
+    let mut reference = crate::io::reference::read_reference(&args.truth, &mapping)
         .with_context(|| format!("reading the reference {}", args.truth.display()))?;
+    crate::run::shift_reference(&mut reference, args.truth_time_offset);
     let mut scored = Vec::new();
     let mut failed = false;
     let mut over = false;
@@ -269,6 +294,8 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                     (opts.vx, "vx", a.rms_vx),
                     (opts.vy, "vy", a.rms_vy),
                     (opts.yaw_rate, "yaw rate", a.rms_yaw_rate),
+                    (opts.yaw, "yaw (heading)", a.rms_yaw_deg),
+                    (opts.beta, "vx and vy above 3 m/s (side-slip)", a.rms_beta_deg),
                 ] {
                     if on && v.flatten().is_none() && !g.quiet {
                         eprintln!(

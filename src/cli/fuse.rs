@@ -25,8 +25,12 @@ pub enum Format {
     Csv,
     /// estimates.mcap for Foxglove.
     Mcap,
-    /// estimates.tum for evo.
+    /// estimates.tum for evo (and reference.tum with --truth).
     Tum,
+    /// estimates.geojson for a map: the estimate as a LineString, the fixes as points.
+    Geojson,
+    /// estimates.kml for Google Earth: the estimate as a LineString, the fixes as points.
+    Kml,
 }
 
 /// Estimation method.
@@ -63,8 +67,21 @@ pub struct FuseArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub gps_latency: Option<f64>,
     /// Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json.
-    #[arg(long, value_name = "FILE")]
+    /// `auto`: each LOG's own reference (its directory's truth.csv, or its /truth topic);
+    /// a file named auto is `./auto`.
+    #[arg(long, value_name = "FILE|auto")]
     pub truth: Option<PathBuf>,
+    /// Seconds added to the reference's time stamps (a reference on another clock,
+    /// e.g. an NMEA or VBOX file in time of day).
+    #[arg(long, value_name = "S", default_value_t = 0.0, allow_negative_numbers = true,
+          value_parser = finite)]
+    pub truth_time_offset: f64,
+    /// Fuse only from this time on, s, on the log's own clock (its `t`; see `inspect`).
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = finite)]
+    pub start: Option<f64>,
+    /// Fuse only up to this time, s, on the log's own clock.
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = finite)]
+    pub end: Option<f64>,
     /// Run the RTS smoothers (the default).
     #[arg(long, overrides_with = "no_smooth")]
     pub smooth: bool,
@@ -92,6 +109,19 @@ pub struct FuseArgs {
     pub strict: bool,
     #[command(flatten)]
     pub read: LogReadArgs,
+}
+
+/// A finite number of seconds (`--truth-time-offset`).
+pub(crate) fn finite(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number of seconds, got {s:?}")),
+    }
+}
+
+/// Whether a `--truth` value asks for each log's own reference.
+pub(crate) fn is_truth_auto(truth: Option<&Path>) -> bool {
+    truth.is_some_and(|p| p.as_os_str() == "auto")
 }
 
 /// The estimator configuration of `fuse` and `tune`: the `--config` file (or
@@ -142,7 +172,14 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         csv: true,
         mcap: args.format.contains(&Format::Mcap),
         tum: args.format.contains(&Format::Tum),
+        geojson: args.format.contains(&Format::Geojson),
+        kml: args.format.contains(&Format::Kml),
     };
+    if let (Some(a), Some(b)) = (args.start, args.end) {
+        if b <= a {
+            anyhow::bail!("--end {b} s is not after --start {a} s");
+        }
+    }
     if args.jobs == 0 {
         anyhow::bail!("--jobs must be at least 1");
     }
@@ -150,7 +187,11 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         config,
         vehicle,
         read: args.read.to_read_options()?,
-        truth: args.truth.clone(),
+        truth: args.truth.clone().filter(|p| !is_truth_auto(Some(p))),
+        truth_auto: is_truth_auto(args.truth.as_deref()),
+        truth_time_offset_s: args.truth_time_offset,
+        start_s: args.start,
+        end_s: args.end,
         formats,
         force: args.force,
     })
@@ -192,6 +233,14 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         print!("{}", s.config.to_toml());
         return Ok(Outcome::Success);
     }
+    if let (Some(t), false, true) = (&s.truth, g.quiet, args.logs.len() > 1) {
+        eprintln!(
+            "warning: every one of the {} logs is scored against the one reference {}; \
+             `--truth auto` takes each log's own (truth.csv or /truth)",
+            args.logs.len(),
+            t.display()
+        );
+    }
     let dirs = output_dirs(&args.logs, &args.output);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs)
@@ -212,7 +261,8 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                     .and_then(|summary| {
                         if args.report {
                             let rc = crate::report::ReportConfig {
-                                truth: args.truth.clone(),
+                                // `auto`: the report takes the log's own.
+                                truth: s.truth.clone(),
                                 log: Some(log.clone()),
                                 force: args.force,
                                 ..Default::default()

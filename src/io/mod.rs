@@ -4,6 +4,8 @@
 pub mod checks;
 pub mod csv;
 pub mod estimates;
+pub mod geojson;
+pub mod kml;
 pub mod mapping;
 pub mod mcap;
 pub mod nmea;

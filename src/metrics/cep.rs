@@ -36,6 +36,20 @@
 //!   own Local frame, rotated into the reference frame); null otherwise.
 //! - `rms_vx`, `rms_vy`, `rms_yaw_rate` (only when asked): RMS of trajectory −
 //!   reference over the epochs where both have the value; null when none.
+//! - `rms_yaw_deg` (only when asked): RMS of the heading error, degrees,
+//!   each error wrapped to (−180°, 180°]; the trajectory's yaw is
+//!   interpolated along the shorter arc. `rms_beta_deg` (only when asked):
+//!   RMS of the side-slip error β = atan2(vy, vx), degrees, over the epochs
+//!   where the reference's speed √(vx² + vy²) exceeds [`BETA_MIN_SPEED_M_S`]
+//!   (3 m/s; below it β is the angle of a velocity that is mostly noise).
+//! - **Gaps**: a trajectory is never interpolated across a step longer than
+//!   [`GAP_PERIODS`] (3) of its median sample periods
+//!   ([`crate::io::checks::median_period`]); reference epochs inside such a
+//!   gap are not scored ([`track_max_gap`]; `CepOptions::max_gap_s` sets
+//!   another limit). So raw fixes with a 20-s outage are scored at their
+//!   fixes, not along a straight line across the outage; the figures mark
+//!   outages by the same 3 median intervals
+//!   ([`crate::plot::scale::outages`]).
 //! - `time_offset_s` = δ: the trajectory's timestamps were shifted by +δ
 //!   before scoring (the trajectory at reference time τ is the original at
 //!   τ − δ). A receiver whose fixes are stamped 0.1 s late gives δ ≈ −0.1.
@@ -59,6 +73,19 @@ pub const TRAVEL_WINDOW: usize = 50;
 const OFFSET_COARSE_STEP_S: f64 = 0.02;
 /// Tolerance of the golden-section search of the time offset, s.
 const OFFSET_TOL_S: f64 = 1e-5;
+/// The reference's speed above which the side-slip error is scored, m/s.
+pub const BETA_MIN_SPEED_M_S: f64 = 3.0;
+/// A trajectory is not interpolated across a step longer than this many of
+/// its median sample periods (see the module doc's **Gaps**).
+pub const GAP_PERIODS: f64 = 3.0;
+
+/// The longest step of `traj` that is interpolated across, s:
+/// [`GAP_PERIODS`] × its median sample period; `None` (no limit) for fewer
+/// than two points.
+pub fn track_max_gap(traj: &[TrackPoint]) -> Option<f64> {
+    let t: Vec<f64> = traj.iter().map(|p| p.t).collect();
+    crate::io::checks::median_period(&t).map(|m| GAP_PERIODS * m)
+}
 
 /// One point of a trajectory to score (an estimate row, a GPS fix, a
 /// reference sample), with what it carries.
@@ -78,6 +105,8 @@ pub struct TrackPoint {
     pub vy: Option<f64>,
     /// Yaw rate, rad/s.
     pub yaw_rate: Option<f64>,
+    /// Heading, degrees, ENU, counter-clockwise from east.
+    pub yaw: Option<f64>,
 }
 
 impl TrackPoint {
@@ -91,6 +120,7 @@ impl TrackPoint {
             vx: None,
             vy: None,
             yaw_rate: None,
+            yaw: None,
         }
     }
 
@@ -123,6 +153,7 @@ impl TrackPoint {
                     vx: Some(r.vx),
                     vy: Some(r.vy),
                     yaw_rate: Some(r.yaw_rate),
+                    yaw: Some(r.yaw),
                 }
             })
             .collect()
@@ -147,6 +178,7 @@ impl TrackPoint {
                 vx: r.vx,
                 vy: r.vy,
                 yaw_rate: r.yaw_rate,
+                yaw: r.yaw,
                 ..TrackPoint::at(r.t, r.lat, r.lon)
             })
             .collect()
@@ -188,6 +220,10 @@ pub struct CepOptions {
     pub vy: bool,
     /// Also report `rms_yaw_rate` (rad/s).
     pub yaw_rate: bool,
+    /// Also report `rms_yaw_deg` (heading, degrees).
+    pub yaw: bool,
+    /// Also report `rms_beta_deg` (side-slip, degrees, above 3 m/s).
+    pub beta: bool,
     /// Search the time shift of the trajectory that minimises the position RMS.
     pub estimate_offset: bool,
     /// Half-width of that search, s (default 1 s).
@@ -195,7 +231,7 @@ pub struct CepOptions {
     /// Fixed time shift added to the trajectory's stamps when not estimated, s.
     pub time_offset_s: f64,
     /// Drop reference epochs that fall in a gap of the trajectory longer than
-    /// this, s (`None`: interpolate across any gap).
+    /// this, s (`None`: [`track_max_gap`], 3 of the trajectory's median periods).
     pub max_gap_s: Option<f64>,
 }
 
@@ -205,6 +241,8 @@ impl Default for CepOptions {
             vx: false,
             vy: false,
             yaw_rate: false,
+            yaw: false,
+            beta: false,
             estimate_offset: false,
             offset_range_s: 1.0,
             time_offset_s: 0.0,
@@ -256,6 +294,12 @@ pub struct Accuracy {
     /// RMS yaw-rate error, rad/s (present when asked).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rms_yaw_rate: Option<Option<f64>>,
+    /// RMS heading error, degrees (present when asked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_yaw_deg: Option<Option<f64>>,
+    /// RMS side-slip error above 3 m/s, degrees (present when asked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_beta_deg: Option<Option<f64>>,
 }
 
 /// The error at one scored epoch, in the reference's Local frame (m).
@@ -389,10 +433,27 @@ struct Interp {
     vx: Option<f64>,
     vy: Option<f64>,
     yaw_rate: Option<f64>,
+    /// Degrees.
+    yaw: Option<f64>,
 }
 
 fn lerp_opt(a: Option<f64>, b: Option<f64>, w: f64) -> Option<f64> {
     Some(a? + w * (b? - a?))
+}
+
+/// An angle difference in degrees wrapped to (−180°, 180°].
+pub fn wrap_deg(d: f64) -> f64 {
+    let w = d.rem_euclid(360.0);
+    if w > 180.0 {
+        w - 360.0
+    } else {
+        w
+    }
+}
+
+/// Interpolation of an angle in degrees along the shorter arc.
+fn lerp_deg(a: Option<f64>, b: Option<f64>, w: f64) -> Option<f64> {
+    Some(a? + w * wrap_deg(b? - a?))
 }
 
 /// Linear interpolation of the trajectory at time `s` (its own clock);
@@ -414,6 +475,7 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
             vx: last.vx,
             vy: last.vy,
             yaw_rate: last.yaw_rate,
+            yaw: last.yaw,
         });
     }
     // tr[j-1].t <= s < tr[j].t, and j >= 1 since s >= first.t.
@@ -428,6 +490,7 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
             vx: a.vx,
             vy: a.vy,
             yaw_rate: a.yaw_rate,
+            yaw: a.yaw,
         });
     }
     if max_gap.is_some_and(|g| dt > g) {
@@ -449,6 +512,7 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
         vx: lerp_opt(a.vx, b.vx, w),
         vy: lerp_opt(a.vy, b.vy, w),
         yaw_rate: lerp_opt(a.yaw_rate, b.yaw_rate, w),
+        yaw: lerp_deg(a.yaw, b.yaw, w),
     })
 }
 
@@ -532,6 +596,25 @@ fn rms(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
 }
 
+/// The error of a trajectory and a reference that share no epoch: both
+/// time spans, and what to do when the two are on different clocks.
+fn no_overlap_message(traj: &[TrackPoint], reference: &[RefSample], delta: f64) -> String {
+    let (t0, t1) = (traj[0].t, traj[traj.len() - 1].t);
+    let (r0, r1) = (reference[0].t, reference[reference.len() - 1].t);
+    let shift = if delta != 0.0 {
+        format!(" (shifted by {delta} s)")
+    } else {
+        String::new()
+    };
+    format!(
+        "no reference epoch inside the trajectory's time span: the trajectory spans \
+         {t0:.3} s to {t1:.3} s{shift}, the reference {r0:.3} s to {r1:.3} s; if the reference \
+         is on another clock (e.g. time of day), add --truth-time-offset S (S = {:.3} s would \
+         align the two starts); else it is another drive's reference",
+        t0 - r0
+    )
+}
+
 /// Scores `traj` against `reference` (both in ascending time) as SPEC
 /// section 5 defines it; see the module doc for every definition.
 ///
@@ -549,8 +632,9 @@ pub fn evaluate(
     check_sorted("reference", reference.iter().map(|r| r.t))?;
     let r = prepare_ref(reference)?;
     let p = prepare_traj(traj, &r.frame);
+    let max_gap = opts.max_gap_s.or_else(|| track_max_gap(traj));
     let delta = if opts.estimate_offset {
-        best_offset(&p, &r, opts.offset_range_s.abs(), opts.max_gap_s).ok_or_else(|| {
+        best_offset(&p, &r, opts.offset_range_s.abs(), max_gap).ok_or_else(|| {
             Error::Other(format!(
                 "no reference epoch within ±{} s of the trajectory's time span",
                 opts.offset_range_s
@@ -563,8 +647,9 @@ pub fn evaluate(
     let (s, c) = r.frame.heading0_sin_cos();
     let mut errors = Vec::new();
     let (mut dvx, mut dvy, mut dyr) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut dyaw, mut dbeta) = (Vec::new(), Vec::new());
     for (i, rs) in reference.iter().enumerate() {
-        let Some(q) = interpolate(&p, rs.t - delta, opts.max_gap_s) else {
+        let Some(q) = interpolate(&p, rs.t - delta, max_gap) else {
             continue;
         };
         let (x, y) = r.frame.enu_to_local(q.e, q.n);
@@ -599,13 +684,17 @@ pub fn evaluate(
         if let (Some(a), Some(b)) = (q.yaw_rate, rs.yaw_rate) {
             dyr.push(a - b);
         }
+        if let (Some(a), Some(b)) = (q.yaw, rs.yaw) {
+            dyaw.push(wrap_deg(a - b));
+        }
+        if let (Some(vx), Some(vy), Some(rvx), Some(rvy)) = (q.vx, q.vy, rs.vx, rs.vy) {
+            if rvx.hypot(rvy) > BETA_MIN_SPEED_M_S {
+                dbeta.push(wrap_deg((vy.atan2(vx) - rvy.atan2(rvx)).to_degrees()));
+            }
+        }
     }
     if errors.is_empty() {
-        return Err(Error::Other(format!(
-            "no reference epoch inside the trajectory's time span ({} s to {} s, shifted by {delta} s)",
-            traj[0].t,
-            traj[traj.len() - 1].t
-        )));
+        return Err(Error::Other(no_overlap_message(traj, reference, delta)));
     }
     let n = errors.len();
     let nf = n as f64;
@@ -636,6 +725,8 @@ pub fn evaluate(
         rms_vx: opts.vx.then(|| rms(&dvx)),
         rms_vy: opts.vy.then(|| rms(&dvy)),
         rms_yaw_rate: opts.yaw_rate.then(|| rms(&dyr)),
+        rms_yaw_deg: opts.yaw.then(|| rms(&dyaw)),
+        rms_beta_deg: opts.beta.then(|| rms(&dbeta)),
     };
     Ok(Evaluation {
         accuracy,
@@ -760,6 +851,40 @@ mod tests {
     }
 
     #[test]
+    fn a_track_is_not_interpolated_across_its_outage() {
+        // Reference east at 1 m/s, 1 Hz, t = 0..40, but 30 m north during
+        // t = 11..29 (a detour). The track has exact fixes at t = 0..10 and
+        // 30..40 (median period 1 s, limit 3 s): the 20-s outage is not
+        // scored, so every scored error is 0 and n = 22; with a 25-s limit
+        // the 19 detour epochs are scored, each 30 m off.
+        let f = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
+        let detour = |t: f64| if t > 10.5 && t < 29.5 { 30.0 } else { 0.0 };
+        let refs: Vec<RefSample> = (0..=40)
+            .map(|i| {
+                let t = i as f64;
+                let (lat, lon) = f.to_geodetic(t, detour(t));
+                RefSample::at(t, lat, lon)
+            })
+            .collect();
+        let traj: Vec<TrackPoint> = (0..=40)
+            .filter(|i| *i <= 10 || *i >= 30)
+            .map(|i| pt(&f, i as f64, i as f64, 0.0))
+            .collect();
+        assert!((track_max_gap(&traj).unwrap() - 3.0).abs() < 1e-12);
+        let a = evaluate(&traj, &refs, &CepOptions::default()).unwrap().accuracy;
+        assert_eq!(a.n, 22);
+        assert!(a.max_m < 1e-6, "{a:?}");
+        let wide = CepOptions {
+            max_gap_s: Some(25.0),
+            ..CepOptions::default()
+        };
+        let a = evaluate(&traj, &refs, &wide).unwrap().accuracy;
+        assert_eq!(a.n, 41);
+        // 19 epochs 30 m off (north), 22 on the line: RMS = 30·√(19/41).
+        assert!((a.rms_m - 30.0 * (19.0f64 / 41.0).sqrt()).abs() < 1e-3, "{a:?}");
+    }
+
+    #[test]
     fn frame_x_axis_follows_initial_travel() {
         // A reference driving north-east: x along the travel, so a trajectory
         // offset 1 m to the left of the travel has ey = +1, ex = 0.
@@ -872,6 +997,68 @@ mod tests {
         // 0.1-s steps: at most the sagitta r(1 − cos(wΔt/2)) = 2.5 mm.
         let sagitta = rad * (1.0 - (w * 0.1 / 2.0).cos());
         assert!(ev.accuracy.max_m < sagitta + 1e-4, "{:?}", ev.accuracy);
+    }
+
+    #[test]
+    fn heading_error_wraps_and_interpolates_along_the_shorter_arc() {
+        // Reference at 180° throughout. The trajectory goes from 179° (t = 0)
+        // to −179° (t = 2): along the shorter arc it is 180° at t = 1 (error
+        // 0), −179° = 181° at t = 2 (error 1°), 179° at t = 0 (error −1°):
+        // RMS = √((1 + 0 + 1)/3).
+        let (f, mut refs) = east_reference(3, 1.0, 1.0);
+        for r in &mut refs {
+            r.yaw = Some(180.0);
+        }
+        let mut traj: Vec<TrackPoint> = vec![pt(&f, 0.0, 0.0, 0.0), pt(&f, 2.0, 2.0, 0.0)];
+        traj[0].yaw = Some(179.0);
+        traj[1].yaw = Some(-179.0);
+        let opts = CepOptions {
+            yaw: true,
+            ..CepOptions::default()
+        };
+        let a = evaluate(&traj, &refs, &opts).unwrap().accuracy;
+        let want = (2.0f64 / 3.0).sqrt();
+        assert!((a.rms_yaw_deg.flatten().unwrap() - want).abs() < 1e-9, "{a:?}");
+        assert!(a.rms_beta_deg.is_none());
+        assert_eq!(wrap_deg(-180.0), 180.0);
+        assert_eq!(wrap_deg(540.0 + 1.0), -179.0);
+    }
+
+    #[test]
+    fn side_slip_scored_only_above_three_metres_per_second() {
+        // Reference: β = 0 at 10 m/s for t = 0..4, then 1 m/s for t = 5..9.
+        // The trajectory carries β = 2° (vy = 10·tan 2°) at every epoch and a
+        // wild vy at the slow epochs: only the fast five count, each 2° off.
+        let f = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
+        let mut refs = Vec::new();
+        let mut traj = Vec::new();
+        for i in 0..10 {
+            let t = i as f64;
+            let x = 2.0 * t;
+            let v = if i < 5 { 10.0 } else { 1.0 };
+            let (lat, lon) = f.to_geodetic(x, 0.0);
+            refs.push(RefSample {
+                vx: Some(v),
+                vy: Some(0.0),
+                ..RefSample::at(t, lat, lon)
+            });
+            let mut p = pt(&f, t, x, 0.0);
+            p.vx = Some(10.0);
+            p.vy = Some(if i < 5 { 10.0 * 2f64.to_radians().tan() } else { 5.0 });
+            traj.push(p);
+        }
+        let opts = CepOptions {
+            beta: true,
+            ..CepOptions::default()
+        };
+        let a = evaluate(&traj, &refs, &opts).unwrap().accuracy;
+        assert!((a.rms_beta_deg.flatten().unwrap() - 2.0).abs() < 1e-9, "{a:?}");
+        // All epochs slow: no side-slip epoch, null.
+        for r in &mut refs {
+            r.vx = Some(1.0);
+        }
+        let a = evaluate(&traj, &refs, &opts).unwrap().accuracy;
+        assert_eq!(a.rms_beta_deg, Some(None));
     }
 
     #[test]

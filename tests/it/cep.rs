@@ -610,3 +610,89 @@ fn a_track_kilometres_from_its_reference_is_refused() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("5.6 km from its reference"), "{err}");
 }
+
+/// `--yaw --beta` on hand-made files: the reference drives east at 5 m/s
+/// with yaw 0° and β 0; the estimate is 3° off in heading and carries
+/// vy = 0.0873 m/s (exact in estimates.csv's 4 decimals; β = atan(0.0873/5)
+/// = 1.00028°): RMS 3° and that β, in the JSON and the table.
+#[test]
+fn heading_and_side_slip_errors_via_cli() {
+    let d = tempfile::tempdir().unwrap();
+    let f = LocalFrame::new(LAT0, LON0, 0.0, 0.0);
+    let refs: Vec<RefSample> = (0..20)
+        .map(|i| {
+            let t = i as f64;
+            let (lat, lon) = f.to_geodetic(5.0 * t, 0.0);
+            RefSample {
+                vx: Some(5.0),
+                vy: Some(0.0),
+                yaw: Some(0.0),
+                ..RefSample::at(t, lat, lon)
+            }
+        })
+        .collect();
+    let vy = 0.0873;
+    let beta_deg = (vy / 5.0f64).atan().to_degrees();
+    let rows: Vec<EstimateRow> = (0..39)
+        .map(|i| {
+            let t = i as f64 * 0.5;
+            let (lat, lon) = f.to_geodetic(5.0 * t, 0.0);
+            EstimateRow {
+                t,
+                x: 5.0 * t,
+                lat,
+                lon,
+                yaw: 3.0,
+                vx: 5.0,
+                vy,
+                beta: (vy / 5.0).atan(),
+                ..EstimateRow::default()
+            }
+        })
+        .collect();
+    let truth = d.path().join("truth.csv");
+    let est = d.path().join("estimates.csv");
+    write_truth(&truth, &refs);
+    rcv_est::io::estimates::write_estimates_csv(&est, &rows, false).unwrap();
+    let out = rcv_est()
+        .args(["cep", "--json", "--yaw", "--beta", "--truth"])
+        .arg(&truth)
+        .arg(&est)
+        .assert()
+        .success();
+    let j: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert!((j["rms_yaw_deg"].as_f64().unwrap() - 3.0).abs() < 1e-6, "{j}");
+    assert!((j["rms_beta_deg"].as_f64().unwrap() - beta_deg).abs() < 1e-6, "{j}");
+    assert!(j.get("rms_vy").is_none(), "not asked: {j}");
+    rcv_est()
+        .args(["cep", "--yaw", "--beta", "--truth"])
+        .arg(&truth)
+        .arg(&est)
+        .assert()
+        .success()
+        .stdout(predicates::str::contains("yaw RMS °"))
+        .stdout(predicates::str::contains("β RMS °"))
+        .stdout(predicates::str::contains("3.000"))
+        .stdout(predicates::str::contains(format!("{beta_deg:.3}")));
+}
+
+/// `fuse --truth` scores heading and side-slip too (`run::score`). The
+/// side-slip error is bounded by the velocity errors: for v > 3 m/s,
+/// |δβ| ≤ (|δvy| + |β|·|δvx|)/v + O(δ²), and |β| < 0.1 rad on the slalom,
+/// so RMS δβ ≤ (RMS δvy + 0.1·RMS δvx)/3 m/s, with 10 % for the O(δ²).
+#[test]
+fn fuse_scores_heading_and_side_slip() {
+    use rcv_est::config::Config;
+    let log = rcv_est::io::read_log(&sample("slalom"), &Default::default()).unwrap();
+    let est =
+        rcv_est::estimator::estimate(&log, &rcv_est::vehicle::Vehicle::rcv(), &Config::default())
+            .unwrap();
+    let (acc, _) =
+        rcv_est::run::score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
+    let beta = acc.rms_beta_deg.flatten().unwrap();
+    let yaw = acc.rms_yaw_deg.flatten().unwrap();
+    let (vx, vy) = (acc.rms_vx.flatten().unwrap(), acc.rms_vy.flatten().unwrap());
+    let bound = 1.1 * ((vy + 0.1 * vx) / 3.0).to_degrees();
+    assert!(beta > 0.0 && beta <= bound, "β {beta}° vs bound {bound}°");
+    assert!(yaw.is_finite() && yaw > 0.0, "{yaw}");
+}

@@ -30,6 +30,10 @@ fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
             ..Default::default()
         },
         truth: None,
+        truth_auto: false,
+        truth_time_offset_s: 0.0,
+        start_s: None,
+        end_s: None,
         formats: Default::default(),
         force: true,
     }
