@@ -109,7 +109,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__cep)
-            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --estimate-offset --offset-range --max-gap --mapping --quiet --verbose --help --version"
+            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --yaw --beta --estimate-offset --offset-range --max-gap --truth-time-offset --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -132,6 +132,10 @@ _rcv__est() {
                     return 0
                     ;;
                 --max-gap)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --truth-time-offset)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -219,7 +223,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --truth-time-offset --start --end --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -253,8 +257,20 @@ _rcv__est() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --truth-time-offset)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --start)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --end)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --format)
-                    COMPREPLY=($(compgen -W "csv mcap tum" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "csv mcap tum geojson kml" -- "${cur}"))
                     return 0
                     ;;
                 --jobs)

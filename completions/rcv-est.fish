@@ -46,10 +46,15 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l config -d 'Esti
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
 thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l gps-latency -d 'GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json. `auto`: each LOG\'s own reference (its directory\'s truth.csv, or its /truth topic); a file named auto is `./auto`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth-time-offset -d 'Seconds added to the reference\'s time stamps (a reference on another clock, e.g. an NMEA or VBOX file in time of day)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l start -d 'Fuse only from this time on, s, on the log\'s own clock (its `t`; see `inspect`)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l end -d 'Fuse only up to this time, s, on the log\'s own clock' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l format -d 'Output formats, comma-separated' -r -f -a "csv\t'estimates.csv (always written)'
 mcap\t'estimates.mcap for Foxglove'
-tum\t'estimates.tum for evo'"
+tum\t'estimates.tum for evo (and reference.tum with --truth)'
+geojson\t'estimates.geojson for a map: the estimate as a LineString, the fixes as points'
+kml\t'estimates.kml for Google Earth: the estimate as a LineString, the fixes as points'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s j -l jobs -d 'Logs processed in parallel' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l print-config -d 'Print the effective configuration as TOML and exit'
@@ -68,12 +73,15 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth -d 'Refere
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-cep -d 'Exit 3 when the CEP of eq. 2.37 (`cep_m`) exceeds M metres' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-rms -d 'Exit 3 when the horizontal RMS (DRMS, `rms_m`) exceeds M metres' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l offset-range -d 'Half-width of the --estimate-offset search, seconds' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds (default: 3 × the EST\'s median sample period)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth-time-offset -d 'Seconds added to the reference\'s time stamps (a reference on another clock, e.g. an NMEA or VBOX file in time of day)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l mapping -d 'Column mapping file (TOML) for the reference and GPS CSVs' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l json -d 'Print SPEC section 5\'s JSON object (an array of them for several ESTs)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vx -d 'Also report the RMS of the body longitudinal velocity error (m/s)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vy -d 'Also report the RMS of the body lateral velocity error (m/s)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw-rate -d 'Also report the RMS of the yaw-rate error (rad/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw -d 'Also report the RMS of the heading error (degrees, wrapped to ±180°)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l beta -d 'Also report the RMS of the side-slip error β = atan2(vy, vx) (degrees), over the epochs where the reference moves faster than 3 m/s'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l estimate-offset -d 'Find the time shift of each EST (within ±--offset-range) that minimises the position RMS; report it as time_offset_s and score after the shift'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s v -l verbose -d 'More detail on stderr (repeat for more)'
