@@ -295,7 +295,11 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                     (opts.vy, "vy", a.rms_vy),
                     (opts.yaw_rate, "yaw rate", a.rms_yaw_rate),
                     (opts.yaw, "yaw (heading)", a.rms_yaw_deg),
-                    (opts.beta, "vx and vy above 3 m/s (side-slip)", a.rms_beta_deg),
+                    (
+                        opts.beta,
+                        "vx and vy above 3 m/s (side-slip)",
+                        a.rms_beta_deg,
+                    ),
                 ] {
                     if on && v.flatten().is_none() && !g.quiet {
                         eprintln!(

@@ -95,7 +95,8 @@ pub fn write_geojson(
 ) -> Result<()> {
     let doc = feature_collection(rows, gps, rejected, name);
     write_atomic(path, force, |w| {
-        serde_json::to_writer(&mut *w, &doc).map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
+        serde_json::to_writer(&mut *w, &doc)
+            .map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
         std::io::Write::write_all(w, b"\n").map_err(|e| Error::io(path, e))
     })
 }
@@ -135,7 +136,10 @@ mod tests {
         let f = &v["features"];
         assert_eq!(f[0]["geometry"]["coordinates"][0], json!([17.25, 59.5]));
         // 8 decimals: 59.500000004 → 59.5 (4e-9° is 0.4 mm).
-        assert_eq!(f[0]["geometry"]["coordinates"][1], json!([17.25000001, 59.5]));
+        assert_eq!(
+            f[0]["geometry"]["coordinates"][1],
+            json!([17.25000001, 59.5])
+        );
         let cp = &f[0]["properties"]["coordinateProperties"];
         assert_eq!(cp["t"], json!([1.0, 1.01]));
         assert_eq!(cp["vx"], json!([3.0, null]));

@@ -67,9 +67,15 @@ pub fn write_kml_to(
             )?,
         }
     }
-    writeln!(w, "<Placemark><name>estimate</name><styleUrl>#estimate</styleUrl>")?;
+    writeln!(
+        w,
+        "<Placemark><name>estimate</name><styleUrl>#estimate</styleUrl>"
+    )?;
     writeln!(w, "<LineString><tessellate>1</tessellate><coordinates>")?;
-    for r in rows.iter().filter(|r| r.lat.is_finite() && r.lon.is_finite()) {
+    for r in rows
+        .iter()
+        .filter(|r| r.lat.is_finite() && r.lon.is_finite())
+    {
         writeln!(w, "{},{}", deg8(r.lon), deg8(r.lat))?;
     }
     writeln!(w, "</coordinates></LineString></Placemark>")?;

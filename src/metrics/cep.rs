@@ -871,7 +871,9 @@ mod tests {
             .map(|i| pt(&f, i as f64, i as f64, 0.0))
             .collect();
         assert!((track_max_gap(&traj).unwrap() - 3.0).abs() < 1e-12);
-        let a = evaluate(&traj, &refs, &CepOptions::default()).unwrap().accuracy;
+        let a = evaluate(&traj, &refs, &CepOptions::default())
+            .unwrap()
+            .accuracy;
         assert_eq!(a.n, 22);
         assert!(a.max_m < 1e-6, "{a:?}");
         let wide = CepOptions {
@@ -881,7 +883,10 @@ mod tests {
         let a = evaluate(&traj, &refs, &wide).unwrap().accuracy;
         assert_eq!(a.n, 41);
         // 19 epochs 30 m off (north), 22 on the line: RMS = 30·√(19/41).
-        assert!((a.rms_m - 30.0 * (19.0f64 / 41.0).sqrt()).abs() < 1e-3, "{a:?}");
+        assert!(
+            (a.rms_m - 30.0 * (19.0f64 / 41.0).sqrt()).abs() < 1e-3,
+            "{a:?}"
+        );
     }
 
     #[test]
@@ -1018,7 +1023,10 @@ mod tests {
         };
         let a = evaluate(&traj, &refs, &opts).unwrap().accuracy;
         let want = (2.0f64 / 3.0).sqrt();
-        assert!((a.rms_yaw_deg.flatten().unwrap() - want).abs() < 1e-9, "{a:?}");
+        assert!(
+            (a.rms_yaw_deg.flatten().unwrap() - want).abs() < 1e-9,
+            "{a:?}"
+        );
         assert!(a.rms_beta_deg.is_none());
         assert_eq!(wrap_deg(-180.0), 180.0);
         assert_eq!(wrap_deg(540.0 + 1.0), -179.0);
@@ -1044,7 +1052,11 @@ mod tests {
             });
             let mut p = pt(&f, t, x, 0.0);
             p.vx = Some(10.0);
-            p.vy = Some(if i < 5 { 10.0 * 2f64.to_radians().tan() } else { 5.0 });
+            p.vy = Some(if i < 5 {
+                10.0 * 2f64.to_radians().tan()
+            } else {
+                5.0
+            });
             traj.push(p);
         }
         let opts = CepOptions {
@@ -1052,7 +1064,10 @@ mod tests {
             ..CepOptions::default()
         };
         let a = evaluate(&traj, &refs, &opts).unwrap().accuracy;
-        assert!((a.rms_beta_deg.flatten().unwrap() - 2.0).abs() < 1e-9, "{a:?}");
+        assert!(
+            (a.rms_beta_deg.flatten().unwrap() - 2.0).abs() < 1e-9,
+            "{a:?}"
+        );
         // All epochs slow: no side-slip epoch, null.
         for r in &mut refs {
             r.vx = Some(1.0);

@@ -661,8 +661,14 @@ fn heading_and_side_slip_errors_via_cli() {
         .assert()
         .success();
     let j: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
-    assert!((j["rms_yaw_deg"].as_f64().unwrap() - 3.0).abs() < 1e-6, "{j}");
-    assert!((j["rms_beta_deg"].as_f64().unwrap() - beta_deg).abs() < 1e-6, "{j}");
+    assert!(
+        (j["rms_yaw_deg"].as_f64().unwrap() - 3.0).abs() < 1e-6,
+        "{j}"
+    );
+    assert!(
+        (j["rms_beta_deg"].as_f64().unwrap() - beta_deg).abs() < 1e-6,
+        "{j}"
+    );
     assert!(j.get("rms_vy").is_none(), "not asked: {j}");
     rcv_est()
         .args(["cep", "--yaw", "--beta", "--truth"])
@@ -687,8 +693,7 @@ fn fuse_scores_heading_and_side_slip() {
     let est =
         rcv_est::estimator::estimate(&log, &rcv_est::vehicle::Vehicle::rcv(), &Config::default())
             .unwrap();
-    let (acc, _) =
-        rcv_est::run::score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
+    let (acc, _) = rcv_est::run::score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
     let beta = acc.rms_beta_deg.flatten().unwrap();
     let yaw = acc.rms_yaw_deg.flatten().unwrap();
     let (vx, vy) = (acc.rms_vx.flatten().unwrap(), acc.rms_vy.flatten().unwrap());

@@ -113,7 +113,10 @@ fn geojson_kml_and_reference_tum() {
     assert_eq!(r.len(), truth.len());
     let rms = summary["cep"]["rms_m"].as_f64().unwrap();
     let ape = ape_rms(&r, &e);
-    assert!((ape - rms).abs() < 0.01 * rms, "APE {ape} m vs cep RMS {rms} m");
+    assert!(
+        (ape - rms).abs() < 0.01 * rms,
+        "APE {ape} m vs cep RMS {rms} m"
+    );
 
     // No reference: no reference.tum.
     let dir2 = out.path().join("run2");

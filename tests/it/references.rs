@@ -36,7 +36,13 @@ fn truth_auto_scores_each_log_against_its_own_reference() {
     // A copy of the circle without its truth.csv: a warning, no accuracy.
     let bare = out.path().join("bare");
     std::fs::create_dir(&bare).unwrap();
-    for f in ["imu.csv", "wheels.csv", "steering.csv", "gps.csv", "road.csv"] {
+    for f in [
+        "imu.csv",
+        "wheels.csv",
+        "steering.csv",
+        "gps.csv",
+        "road.csv",
+    ] {
         std::fs::copy(sample("circle").join(f), bare.join(f)).unwrap();
     }
     let runs = out.path().join("runs");
