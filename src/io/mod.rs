@@ -5,6 +5,8 @@ pub mod cells;
 pub mod checks;
 pub mod csv;
 pub mod estimates;
+pub mod geojson;
+pub mod kml;
 pub mod mapping;
 pub mod mcap;
 pub mod nmea;
