@@ -23,6 +23,7 @@ use crate::log::Log;
 
 pub mod read;
 pub mod ros2;
+pub mod ros2dyn;
 pub mod write;
 
 /// Reads an MCAP file into a [`Log`] (SPEC section 3; details in [`read`]).

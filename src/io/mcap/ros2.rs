@@ -194,7 +194,7 @@ fn field_err(field: &'static str, message: impl Into<String>) -> FieldError {
 /// Little endian?, after checking the 4-byte encapsulation header. Only
 /// plain CDR (`00 00` big-endian, `00 01` little-endian) is what ROS 2
 /// records; parameter lists and XCDR2 are refused.
-fn encapsulation(data: &[u8]) -> Result<bool, FieldError> {
+pub(super) fn encapsulation(data: &[u8]) -> Result<bool, FieldError> {
     match data {
         [0, 0, _, _, ..] => Ok(false),
         [0, 1, _, _, ..] => Ok(true),
