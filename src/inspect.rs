@@ -89,6 +89,17 @@ pub struct LogStats {
     pub streams: Vec<StreamStats>,
     /// The reader's warnings.
     pub warnings: Vec<String>,
+    /// MCAP only: every channel of the file (topic, schema, encodings,
+    /// messages, span, rate), whatever its topic.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub channels: Vec<crate::io::mcap::channels::ChannelStats>,
+    /// MCAP only: per stream, the topic `fuse` would read and whether it can
+    /// (what is missing, and the mapping keys that would provide it).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sources: Vec<crate::io::mcap::channels::StreamSource>,
+    /// Why `fuse` cannot read the log (then the streams are empty).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// Median of a sorted, non-empty slice (mean of the middle two for even length).
@@ -249,6 +260,9 @@ pub fn inspect(log: &Log) -> LogStats {
         }),
         streams,
         warnings: log.warnings.clone(),
+        channels: Vec::new(),
+        sources: Vec::new(),
+        error: None,
     }
 }
 

@@ -1225,6 +1225,11 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     } else {
         (None, None)
     };
+    // No steering messages: the in-memory path runs without the tyre model
+    // (estimator::no_steering).
+    if counts.is_some_and(|c| c[2] == 0) {
+        return fuse_log_in_memory(log_path, out_dir, s);
+    }
     let mut pipeline = String::from(if is_mcap {
         "streaming forward filter (MCAP read message by message; no IMU gap)"
     } else {

@@ -31,9 +31,35 @@ pub struct InspectArgs {
 
 pub fn run(args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let opts = args.read.to_read_options()?;
-    let log = crate::io::read_log(&args.log, &opts)
-        .with_context(|| format!("cannot inspect {}", args.log.display()))?;
-    let stats = inspect(&log);
+    let is_mcap = args.log.is_file()
+        && args
+            .log
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let stats = if is_mcap {
+        // Any MCAP file: its channels first; a log `fuse` cannot read is
+        // described, not refused.
+        let (channels, sources) = crate::io::mcap::channels::channels(&args.log, &opts)
+            .with_context(|| format!("cannot inspect {}", args.log.display()))?;
+        let mut stats = match crate::io::read_log(&args.log, &opts) {
+            Ok(log) => inspect(&log),
+            Err(e) => {
+                let mut s = inspect(&crate::log::Log {
+                    source: args.log.display().to_string(),
+                    ..Default::default()
+                });
+                s.error = Some(e.to_string());
+                s
+            }
+        };
+        stats.channels = channels;
+        stats.sources = sources;
+        stats
+    } else {
+        let log = crate::io::read_log(&args.log, &opts)
+            .with_context(|| format!("cannot inspect {}", args.log.display()))?;
+        inspect(&log)
+    };
     let text = if args.json {
         serde_json::to_string_pretty(&stats)? + "\n"
     } else {
@@ -74,6 +100,11 @@ pub fn table(s: &LogStats, max_gaps: usize) -> String {
             "steering-wheel angle"
         };
         let _ = writeln!(o, "steering: {k}");
+    }
+    channel_table(&mut o, s);
+    if let Some(e) = &s.error {
+        let _ = writeln!(o);
+        let _ = writeln!(o, "fuse cannot read this log: {e}");
     }
     let _ = writeln!(o);
     let _ = writeln!(
@@ -145,4 +176,48 @@ pub fn table(s: &LogStats, max_gaps: usize) -> String {
         }
     }
     o
+}
+
+/// The MCAP channels and what `fuse` would take from them (nothing for a
+/// CSV directory).
+fn channel_table(o: &mut String, s: &LogStats) {
+    if s.channels.is_empty() && s.sources.is_empty() {
+        return;
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(o, "channels:");
+    let _ = writeln!(
+        o,
+        "  {:<34} {:<28} {:<10} {:<5} {:>8} {:>9} {:>9}  stream",
+        "topic", "schema", "schema_enc", "enc", "messages", "span_s", "rate_Hz"
+    );
+    for c in &s.channels {
+        let _ = writeln!(
+            o,
+            "  {:<34} {:<28} {:<10} {:<5} {:>8} {:>9.3} {:>9}  {}",
+            c.topic,
+            c.schema.as_deref().unwrap_or("-"),
+            c.schema_encoding.as_deref().unwrap_or("-"),
+            c.message_encoding,
+            c.messages,
+            c.span_s,
+            opt(c.rate_hz, 1.0, 2),
+            c.stream.as_deref().unwrap_or("-")
+        );
+    }
+    let _ = writeln!(o);
+    let _ = writeln!(o, "fuse would take:");
+    for src in &s.sources {
+        let state = if src.usable {
+            format!("`{}` ({} messages)", src.topic, src.messages)
+        } else if src.required {
+            "MISSING".to_string()
+        } else {
+            "-".to_string()
+        };
+        let _ = writeln!(o, "  {:<9} {state}", src.stream);
+        if let Some(n) = &src.note {
+            let _ = writeln!(o, "  {:<9}   {n}", "");
+        }
+    }
 }

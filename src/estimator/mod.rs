@@ -11,6 +11,7 @@
 pub mod dynamics;
 pub mod latency;
 pub mod nav;
+pub mod no_steering;
 pub mod preprocess;
 pub mod repair;
 pub mod vehicle_model;
@@ -225,9 +226,14 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     if log.wheels.is_empty() {
         warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
     }
-    if log.steering.is_empty() {
-        warnings.push("no steering angles: straight-ahead steering assumed".to_string());
-    }
+    let no_steer_cfg;
+    let cfg = if log.steering.is_empty() {
+        warnings.push(no_steering::NO_STEERING_WARNING.to_string());
+        no_steer_cfg = no_steering::without_tyre_model(cfg);
+        &no_steer_cfg
+    } else {
+        cfg
+    };
     if log.gps.is_empty() {
         warnings.push(NO_GPS_WARNING.to_string());
     }
@@ -267,12 +273,15 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     );
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
 
-    let rows = dynrun
+    let mut rows: Vec<EstimateRow> = dynrun
         .states
         .iter()
         .zip(navrun.en.iter().zip(&navrun.cov).zip(&navrun.scale))
         .map(|(s, ((en, cov), &k))| estimate_row(&frame, s, en, cov, out_scale * k))
         .collect();
+    if log.steering.is_empty() {
+        no_steering::blank_side_slip(&mut rows);
+    }
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));

@@ -41,8 +41,13 @@ use crate::log::stream;
 /// Where and how to find one canonical column in a user's file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColumnSpec {
-    /// Header name in the user's file.
+    /// Header name in the user's file (CSV header, JSON key); when the
+    /// mapping gives only `field`, the field path.
     pub name: String,
+    /// Field path in a ROS 2 CDR message (`twist.twist.linear.x`,
+    /// `velocity[2]`), from the mapping's `field`; decoded with the
+    /// channel's own schema ([`crate::io::mcap::ros2dyn`]).
+    pub field: Option<String>,
     /// Value in SPEC units = raw · scale + offset.
     pub scale: f64,
     /// See `scale`.
@@ -130,6 +135,7 @@ const WHEEL_COLS: &[Canonical] = &[
     c("v_fr", Speed),
     c("v_rl", Speed),
     c("v_rr", Speed),
+    c("v", Speed),
 ];
 const STEER_COLS: &[Canonical] = &[
     c("t", Time),
@@ -344,6 +350,7 @@ impl Mapping {
             .cloned()
             .unwrap_or_else(|| ColumnSpec {
                 name: column.to_string(),
+                field: None,
                 scale: 1.0,
                 offset: 0.0,
             })
@@ -364,6 +371,7 @@ fn column_spec(
     if let Some(name) = spec.as_str() {
         return Ok(ColumnSpec {
             name: name.to_string(),
+            field: None,
             scale: 1.0,
             offset: 0.0,
         });
@@ -385,18 +393,27 @@ fn column_spec(
         }
     };
     for k in t.keys() {
-        if !["name", "unit", "scale", "offset"].contains(&k.as_str()) {
+        if !["name", "field", "unit", "scale", "offset"].contains(&k.as_str()) {
             return Err(bad(format!(
-                "unknown key `{key}.{k}` (expected name, unit, scale, offset)"
+                "unknown key `{key}.{k}` (expected name, field, unit, scale, offset)"
             )));
         }
     }
-    let name = t
-        .get("name")
-        .ok_or_else(|| bad(format!("`{key}` needs a `name`")))?
-        .as_str()
-        .ok_or_else(|| bad(format!("`{key}.name` must be a string")))?
-        .to_string();
+    let string = |k: &str| -> Result<Option<String>> {
+        t.get(k)
+            .map(|v| {
+                v.as_str()
+                    .map(str::to_string)
+                    .ok_or_else(|| bad(format!("`{key}.{k}` must be a string")))
+            })
+            .transpose()
+    };
+    let field = string("field")?;
+    let name = match (string("name")?, &field) {
+        (Some(n), _) => n,
+        (None, Some(f)) => f.clone(),
+        (None, None) => return Err(bad(format!("`{key}` needs a `name` (or a `field`)"))),
+    };
     let scale = num("scale")?;
     let offset = num("offset")?.unwrap_or(0.0);
     let scale = match (t.get("unit"), scale) {
@@ -428,6 +445,7 @@ fn column_spec(
     }
     Ok(ColumnSpec {
         name,
+        field,
         scale,
         offset,
     })

@@ -12,6 +12,7 @@ mod fuse;
 mod mcap;
 mod plot;
 mod reallogs;
+mod ros2bag;
 mod selfcheck;
 mod sim;
 mod stream;

@@ -1020,7 +1020,7 @@ fn python_fixtures_equal_the_csv_reader() {
 /// fails the test instead of skipping it.
 /// Runs `python3 -c SCRIPT FILE`, which must succeed, and parses what it
 /// prints as JSON.
-fn python_json(script: &str, file: &Path) -> serde_json::Value {
+pub(crate) fn python_json(script: &str, file: &Path) -> serde_json::Value {
     let out = std::process::Command::new("python3")
         .args(["-c", script])
         .arg(file)
@@ -1034,7 +1034,7 @@ fn python_json(script: &str, file: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-fn python_has(module: &str) -> bool {
+pub(crate) fn python_has(module: &str) -> bool {
     let ok = std::process::Command::new("python3")
         .args(["-c", &format!("import {module}")])
         .output()

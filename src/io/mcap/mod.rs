@@ -23,6 +23,8 @@ use crate::log::Log;
 
 pub mod read;
 pub mod ros2;
+pub mod channels;
+pub mod dynamic;
 pub mod ros2dyn;
 pub mod write;
 

@@ -82,9 +82,10 @@ const STREAMS: [Stream; 6] = [
     Stream::Truth,
 ];
 
-/// Streams without which a log is not a log (as for CSV logs: without GPS
-/// the estimator can still dead-reckon, with a warning).
-const REQUIRED: [Stream; 3] = [Stream::Imu, Stream::Wheels, Stream::Steering];
+/// Streams without which a log is not a log (without GPS the estimator can
+/// still dead-reckon, without steering it runs without the tyre model, each
+/// with a warning).
+const REQUIRED: [Stream; 2] = [Stream::Imu, Stream::Wheels];
 
 impl Stream {
     fn name(self) -> &'static str {
@@ -112,15 +113,15 @@ impl Stream {
 }
 
 pub(super) const IMU_COLS: [&str; 7] = ["t", "ax", "ay", "az", "gx", "gy", "gz"];
-pub(super) const WHEEL_COLS: [&str; 9] = [
-    "t", "w_fl", "w_fr", "w_rl", "w_rr", "v_fl", "v_fr", "v_rl", "v_rr",
+pub(super) const WHEEL_COLS: [&str; 10] = [
+    "t", "w_fl", "w_fr", "w_rl", "w_rr", "v_fl", "v_fr", "v_rl", "v_rr", "v",
 ];
 pub(super) const STEER_COLS: [&str; 6] = ["t", "d_fl", "d_fr", "d_rl", "d_rr", "sw"];
 pub(super) const GPS_COLS: [&str; 7] = ["t", "lat", "lon", "alt", "course", "speed", "hacc"];
 pub(super) const ROAD_COLS: [&str; 3] = ["t", "bank", "slope"];
 pub(super) const TRUTH_COLS: [&str; 8] = ["t", "lat", "lon", "alt", "vx", "vy", "yaw", "yaw_rate"];
 /// The most columns of any stream.
-const MAX_COLS: usize = 9;
+const MAX_COLS: usize = 10;
 
 /// JSON field names and unit conversions of one stream, from the mapping.
 ///
@@ -176,11 +177,13 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 const MAX_KEYS: usize = 32;
 
 /// How the messages of one channel are decoded.
-#[derive(Debug, Clone, Copy)]
 enum Decoder {
     Json,
     CdrImu,
     CdrNavSatFix,
+    /// Any ROS 2 type, by the channel's schema text and the mapping's
+    /// `field` paths ([`super::ros2dyn`]).
+    CdrDynamic(Box<super::dynamic::DynChannel>),
 }
 
 /// A channel on one of the log's topics.
@@ -214,6 +217,8 @@ struct State<'a> {
     /// Every channel's topic and message encoding (for the "missing topic" message).
     all_topics: BTreeMap<String, String>,
     no_fix: u64,
+    /// Wheels messages read from a single vehicle speed `v`.
+    single_speed: u64,
     first_bad: BTreeMap<&'static str, String>,
     messages: u64,
 }
@@ -225,6 +230,8 @@ pub(crate) struct ChannelInfo {
     /// Schema (name, encoding), `None` for schema id 0; `Err(id)` for an id
     /// that has no schema record.
     pub schema: std::result::Result<Option<(String, String)>, u16>,
+    /// The schema's data when it is UTF-8 text (a `ros2msg` definition).
+    pub schema_text: Option<String>,
 }
 
 /// How a scan of the file ended.
@@ -284,7 +291,7 @@ pub(crate) struct Scanner<'a, H> {
     path: std::path::PathBuf,
     src: Box<dyn Read + 'a>,
     reader: LinearReader,
-    schemas: HashMap<u16, (String, String)>,
+    schemas: HashMap<u16, (String, String, Option<String>)>,
     channels: HashMap<u16, Option<H>>,
     /// How the scan ended (filled as it goes).
     pub end: ScanEnd,
@@ -401,12 +408,13 @@ impl<'a, H: Copy> Scanner<'a, H> {
                     match opcode {
                         op::DATA_END => end.seen_data_end = true,
                         op::SCHEMA => {
-                            let (Some(id), Some(name), Some(encoding)) =
-                                (c.u16(), c.string(), c.string())
+                            let (Some(id), Some(name), Some(encoding), Some(data)) =
+                                (c.u16(), c.string(), c.string(), c.bytes())
                             else {
                                 return Err(malformed(path, "schema", offset));
                             };
-                            schemas.entry(id).or_insert((name, encoding));
+                            let text = std::str::from_utf8(data).ok().map(str::to_string);
+                            schemas.entry(id).or_insert((name, encoding, text));
                         }
                         op::CHANNEL => {
                             let (Some(id), Some(schema_id), Some(topic), Some(message_encoding)) =
@@ -417,14 +425,19 @@ impl<'a, H: Copy> Scanner<'a, H> {
                             if let std::collections::hash_map::Entry::Vacant(slot) =
                                 channels.entry(id)
                             {
+                                let found = schemas.get(&schema_id);
                                 let schema = match schema_id {
                                     0 => Ok(None),
-                                    id => schemas.get(&id).cloned().map(Some).ok_or(id),
+                                    id => found
+                                        .map(|(n, e, _)| Some((n.clone(), e.clone())))
+                                        .ok_or(id),
                                 };
+                                let schema_text = found.and_then(|s| s.2.clone());
                                 slot.insert(select(&ChannelInfo {
                                     topic,
                                     message_encoding,
                                     schema,
+                                    schema_text,
                                 }));
                             }
                         }
@@ -559,7 +572,7 @@ fn read_log_source(path: &Path, bytes: Option<&[u8]>, opts: &ReadOptions) -> Res
             all_topics
                 .borrow_mut()
                 .insert(info.topic.clone(), info.message_encoding.clone());
-            let c = channel_state(&topics, info)?;
+            let c = channel_state(&topics, info, opts)?;
             let mut w = wanted.borrow_mut();
             w.push(c);
             Some(w.len() - 1)
@@ -580,8 +593,26 @@ fn read_log_source(path: &Path, bytes: Option<&[u8]>, opts: &ReadOptions) -> Res
     state.finish(end.truncated_at)
 }
 
+/// The stream a channel would be read as (None: its topic is none of the
+/// log's), and why it could not be decoded as that stream (None: it can).
+pub(super) fn channel_problem(
+    info: &ChannelInfo,
+    opts: &ReadOptions,
+) -> Option<(&'static str, Option<String>)> {
+    let topics: Vec<(String, Stream)> = STREAMS
+        .iter()
+        .map(|s| (opts.mapping.topic(s.name()), *s))
+        .collect();
+    let c = channel_state(&topics, info, opts)?;
+    Some((c.stream.name(), c.decoder.err()))
+}
+
 /// The state of a channel on one of the log's topics, `None` for others.
-fn channel_state(topics: &[(String, Stream)], info: &ChannelInfo) -> Option<ChannelState> {
+fn channel_state(
+    topics: &[(String, Stream)],
+    info: &ChannelInfo,
+    opts: &ReadOptions,
+) -> Option<ChannelState> {
     let topic = &info.topic;
     let stream = topics.iter().find(|(t, _)| t == topic).map(|(_, s)| *s)?;
     let schema = match &info.schema {
@@ -600,18 +631,22 @@ fn channel_state(topics: &[(String, Stream)], info: &ChannelInfo) -> Option<Chan
     let decoder = match (info.message_encoding.as_str(), schema) {
         ("json", None) => Ok(Decoder::Json),
         ("json", Some((_, enc))) if enc == "jsonschema" => Ok(Decoder::Json),
-        ("cdr", Some((name, enc))) if enc == "ros2msg" => match (stream, name.as_str()) {
-            (Stream::Imu, ros2::IMU_NAME) => Ok(Decoder::CdrImu),
-            (Stream::Gps, ros2::NAVSATFIX_NAME) => Ok(Decoder::CdrNavSatFix),
-            _ => Err(format!(
-                "topic `{topic}`: message encoding `cdr` with schema `{name}` is not \
-                 supported for the {} stream (supported: {} on the IMU topic, {} on \
-                 the GPS topic; JSON on any topic)",
-                stream.name(),
-                ros2::IMU_NAME,
-                ros2::NAVSATFIX_NAME
-            )),
-        },
+        ("cdr", Some((name, enc))) if enc == "ros2msg" => {
+            let by_field = super::dynamic::has_field_mapping(&opts.mapping, stream.name());
+            match (stream, name.as_str()) {
+                (Stream::Imu, ros2::IMU_NAME) if !by_field => Ok(Decoder::CdrImu),
+                (Stream::Gps, ros2::NAVSATFIX_NAME) if !by_field => Ok(Decoder::CdrNavSatFix),
+                _ => super::dynamic::DynChannel::new(
+                    stream.name(),
+                    stream.columns(),
+                    topic,
+                    name,
+                    info.schema_text.as_deref(),
+                    &opts.mapping,
+                )
+                .map(|d| Decoder::CdrDynamic(Box::new(d))),
+            }
+        }
         (enc, schema) => Err(format!(
             "topic `{topic}`: message encoding `{enc}`{} is not supported \
              (supported: `json` with schema encoding `jsonschema` or none, \
@@ -643,6 +678,7 @@ impl<'a> State<'a> {
             wheel_unit: None,
             all_topics: BTreeMap::new(),
             no_fix: 0,
+            single_speed: 0,
             first_bad: BTreeMap::new(),
             messages: 0,
         }
@@ -660,7 +696,7 @@ impl<'a> State<'a> {
     ) -> Result<Option<Sample>> {
         let (stream, topic) = (channel.stream, &channel.topic);
         let decoder = match &channel.decoder {
-            Ok(d) => *d,
+            Ok(d) => d,
             Err(message) => return Err(mcap_err(self.path, offset, message.clone())),
         };
         self.messages += 1;
@@ -669,6 +705,12 @@ impl<'a> State<'a> {
             Decoder::Json => self.json_message(stream, data, t_log),
             Decoder::CdrImu => self.cdr_imu(data, t_log),
             Decoder::CdrNavSatFix => self.cdr_fix(data, t_log),
+            Decoder::CdrDynamic(d) => {
+                let mut v = [None; MAX_COLS];
+                d.decode(data, t_log, &mut v)
+                    .map_err(|e| bad(e.field, e.message))
+                    .and_then(|t| self.sample(stream, v, t, &d.names))
+            }
         };
         let b = match result {
             Ok(sample) => return Ok(sample),
@@ -723,9 +765,24 @@ impl<'a> State<'a> {
                 });
             }
         }
-        let names = &cols.names;
-        let need = |i: usize| v[i].ok_or_else(|| bad(names[i].clone(), "missing"));
         let t = v[0].unwrap_or(t_log);
+        let names = std::mem::take(&mut self.json[stream as usize].names);
+        let r = self.sample(stream, v, t, &names);
+        self.json[stream as usize].names = names;
+        r
+    }
+
+    /// The sample of `stream` at time `t` from its canonical column values
+    /// `v` (in the stream's column order); `names` are the source names of
+    /// the columns, for errors.
+    fn sample(
+        &mut self,
+        stream: Stream,
+        v: [Option<f64>; MAX_COLS],
+        t: f64,
+        names: &[String],
+    ) -> std::result::Result<Option<Sample>, BadMessage> {
+        let need = |i: usize| v[i].ok_or_else(|| bad(names[i].clone(), "missing"));
         Ok(Some(match stream {
             Stream::Imu => {
                 let s = ImuSample {
@@ -744,15 +801,27 @@ impl<'a> State<'a> {
                 let unit = match self.wheel_unit {
                     Some(u) => u,
                     None if has(1..5) => WheelUnit::AngularRadPerS,
-                    None if has(5..9) => WheelUnit::LinearMPerS,
+                    None if has(5..9) || v[9].is_some() => WheelUnit::LinearMPerS,
                     None => {
                         let i = (1..5).find(|i| v[*i].is_none()).unwrap_or(1);
                         return Err(bad(
                             names[i].clone(),
-                            "missing (a wheels message has all of w_* or all of v_*)",
+                            "missing (a wheels message has all of w_*, all of v_*, or v)",
                         ));
                     }
                 };
+                if unit == WheelUnit::LinearMPerS && !has(5..9) {
+                    if let Some(speed) = v[9] {
+                        // One vehicle speed: the speed of every wheel (the
+                        // estimator reads four equal speeds as one).
+                        self.single_speed += 1;
+                        self.wheel_unit = Some(unit);
+                        return Ok(Some(Sample::Wheels(WheelSample {
+                            t,
+                            speed: [speed; 4],
+                        })));
+                    }
+                }
                 let base = match unit {
                     WheelUnit::AngularRadPerS => 1,
                     WheelUnit::LinearMPerS => 5,
@@ -915,6 +984,15 @@ impl<'a> State<'a> {
                 self.no_fix
             ));
         }
+        if self.single_speed > 0 {
+            out.push(format!(
+                "{}: topic `{}`: one vehicle speed `v` per message ({} messages) read as the \
+                 speed of all four wheels",
+                path.display(),
+                self.opts.mapping.topic(stream::WHEELS),
+                self.single_speed
+            ));
+        }
         out
     }
 
@@ -933,20 +1011,12 @@ impl<'a> State<'a> {
     /// decoded per stream, in [`STREAMS`] order).
     fn check_required(&self, counts: &[u64; 6], truncated: Option<u64>) -> Result<()> {
         let log = &self.log;
+        let mut missing = Vec::new();
         for s in REQUIRED {
             if counts[s as usize] == 0 {
                 let topic = self.opts.mapping.topic(s.name());
-                let seen = if self.all_topics.is_empty() {
-                    "none".to_string()
-                } else {
-                    self.all_topics
-                        .iter()
-                        .map(|(t, e)| format!("`{t}` ({e})"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                };
                 let skipped = log.bad_rows.get(s.name()).copied().unwrap_or(0);
-                let mut message = if skipped > 0 {
+                missing.push(if skipped > 0 {
                     format!(
                         "all {skipped} messages on topic `{topic}` (the required {} stream) \
                          were skipped as bad",
@@ -954,21 +1024,37 @@ impl<'a> State<'a> {
                     )
                 } else {
                     format!(
-                        "no messages on topic `{topic}` (the {} stream, required); \
-                         channels in the file: {seen} (a mapping file can name other topics)",
-                        s.name()
+                        "no messages on topic `{topic}` (the {} stream, required; set {})",
+                        s.name(),
+                        super::dynamic::mapping_hint(s.name())
                     )
-                };
-                if let Some(at) = truncated {
-                    message.push_str(&format!(" (the file is truncated at byte offset {at})"));
-                }
-                return Err(Error::BadLog {
-                    path: self.path.into(),
-                    message,
                 });
             }
         }
-        Ok(())
+        if missing.is_empty() {
+            return Ok(());
+        }
+        let seen = if self.all_topics.is_empty() {
+            "none".to_string()
+        } else {
+            self.all_topics
+                .iter()
+                .map(|(t, e)| format!("`{t}` ({e})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let mut message = format!(
+            "{}; channels in the file: {seen} (a mapping file can name other topics; \
+             `rcv-est inspect` lists them)",
+            missing.join("; ")
+        );
+        if let Some(at) = truncated {
+            message.push_str(&format!(" (the file is truncated at byte offset {at})"));
+        }
+        Err(Error::BadLog {
+            path: self.path.into(),
+            message,
+        })
     }
 }
 
@@ -1224,12 +1310,13 @@ impl<'a> McapStreams<'a> {
             ..
         } = self;
         let mut got: Option<Sample> = None;
+        let opts = state.opts;
         let more = scanner.pump(
             &mut |info| {
                 all_topics
                     .borrow_mut()
                     .insert(info.topic.clone(), info.message_encoding.clone());
-                let c = channel_state(topics, info)?;
+                let c = channel_state(topics, info, opts)?;
                 let mut w = chans.borrow_mut();
                 w.push(c);
                 Some(w.len() - 1)
@@ -1482,9 +1569,11 @@ impl<'a> Bytes<'a> {
         Some(u64::from_le_bytes(a))
     }
     fn string(&mut self) -> Option<String> {
+        String::from_utf8(self.bytes()?.to_vec()).ok()
+    }
+    fn bytes(&mut self) -> Option<&'a [u8]> {
         let n = self.u32()? as usize;
-        let b = self.take(n)?;
-        String::from_utf8(b.to_vec()).ok()
+        self.take(n)
     }
 }
 

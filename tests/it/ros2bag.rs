@@ -1,0 +1,230 @@
+//! A real ROS 2 bag (robot_localization's Husky test bag as MCAP, BSD,
+//! `tests/data/ros2/LICENSE.robot_localization`): `inspect` of any MCAP file,
+//! types decoded from the bag's own schema, a mapping with `field` paths, one
+//! vehicle speed, no steering.
+use std::path::PathBuf;
+
+use crate::common::{rcv_est, root};
+use crate::mcap::{python_has, python_json};
+use rcv_est::io::mapping::Mapping;
+use rcv_est::io::ReadOptions;
+
+fn bag() -> PathBuf {
+    root().join("tests/data/ros2/husky-test1.mcap")
+}
+
+fn mapping() -> PathBuf {
+    root().join("docs/examples/husky-mapping.toml")
+}
+
+/// Message counts of an independent reader (the Python `mcap` summary,
+/// also in `../shared/data/real-files/README.md`).
+const COUNTS: [(&str, u64); 3] = [
+    ("/imu/data", 11_865),
+    ("/fix", 989),
+    ("/husky_velocity_controller/odom", 3_952),
+];
+
+#[test]
+fn inspect_lists_every_channel_of_a_bag_it_cannot_fuse_and_exits_0() {
+    for with_mapping in [false, true] {
+        let mut cmd = rcv_est();
+        cmd.arg("inspect").arg(bag()).arg("--json");
+        if with_mapping {
+            cmd.arg("--mapping").arg(mapping());
+        }
+        let out = cmd.assert().success().get_output().stdout.clone();
+        let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        let ch = v["channels"].as_array().unwrap();
+        assert_eq!(ch.len(), 3);
+        for (topic, n) in COUNTS {
+            let c = ch.iter().find(|c| c["topic"] == topic).unwrap();
+            assert_eq!(c["messages"].as_u64(), Some(n), "{topic}");
+            assert_eq!(c["message_encoding"], "cdr");
+            assert_eq!(c["schema_encoding"], "ros2msg");
+        }
+        let imu = ch.iter().find(|c| c["topic"] == "/imu/data").unwrap();
+        assert_eq!(imu["schema"], "sensor_msgs/msg/Imu");
+        // 11,865 messages over 395 s: about 30 Hz.
+        let rate = imu["rate_hz"].as_f64().unwrap();
+        assert!((rate - 30.0).abs() < 0.5, "{rate}");
+        let src = |s: &str| {
+            v["sources"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|x| x["stream"] == s)
+                .unwrap()
+                .clone()
+        };
+        if with_mapping {
+            assert!(v.get("error").is_none(), "{}", v["error"]);
+            assert_eq!(src("imu")["messages"].as_u64(), Some(11_865));
+            assert_eq!(src("wheels")["usable"], true);
+            assert_eq!(v["streams"][0]["samples"].as_u64(), Some(11_865));
+        } else {
+            // Neither /imu nor /wheels: both named, with the keys to set.
+            let e = v["error"].as_str().unwrap();
+            assert!(e.contains("`/imu`") && e.contains("`/wheels`"), "{e}");
+            assert_eq!(src("wheels")["usable"], false);
+            let note = src("wheels")["note"].as_str().unwrap().to_string();
+            assert!(note.contains("[wheels.columns]") && note.contains("v = "), "{note}");
+        }
+    }
+    // The table too.
+    let out = rcv_est().arg("inspect").arg(bag()).assert().success();
+    let text = String::from_utf8_lossy(&out.get_output().stdout).to_string();
+    assert!(text.contains("/husky_velocity_controller/odom") && text.contains("3952"), "{text}");
+    assert!(text.contains("MISSING"), "{text}");
+}
+
+#[test]
+fn fuse_names_every_missing_stream_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(bag())
+        .arg("-o")
+        .arg(d.path())
+        .assert()
+        .failure();
+    let e = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(e.contains("`/imu`") && e.contains("`/wheels`"), "{e}");
+    assert!(e.contains("[wheels.columns]"), "{e}");
+}
+
+const PY_HUSKY: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+out = {"imu": [], "odom": []}
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f, decoder_factories=[DecoderFactory()])
+    for schema, channel, message, m in r.iter_decoded_messages(
+            topics=["/imu/data", "/husky_velocity_controller/odom"]):
+        st = [m.header.stamp.sec, m.header.stamp.nanosec]
+        if channel.topic == "/imu/data":
+            a, g = m.linear_acceleration, m.angular_velocity
+            out["imu"].append(st + [a.x, a.y, a.z, g.x, g.y, g.z])
+        else:
+            out["odom"].append(st + [m.twist.twist.linear.x])
+print(json.dumps(out))
+"#;
+
+/// The schema-driven decoder against the Python `mcap_ros2` reader on the
+/// same bytes: every IMU and odometry message, values bit for bit (the
+/// mapping's scale −1 is exact), stamps to the nanosecond.
+#[test]
+fn fields_by_path_equal_the_python_mcap_ros2_reader() {
+    if !python_has("mcap_ros2.decoder") {
+        return;
+    }
+    let py = python_json(PY_HUSKY, &bag());
+    let opts = ReadOptions {
+        mapping: Mapping::from_file(&mapping()).unwrap(),
+        ..ReadOptions::default()
+    };
+    let log = rcv_est::io::read_log(&bag(), &opts).unwrap();
+    let stamp = |r: &[f64]| r[0] + r[1] / 1e9;
+    let rows = |k: &str| -> Vec<Vec<f64>> {
+        py[k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+            .collect()
+    };
+    let mut imu = rows("imu");
+    imu.sort_by(|a, b| stamp(a).total_cmp(&stamp(b)));
+    assert_eq!(log.imu.len(), imu.len());
+    for (s, r) in log.imu.iter().zip(&imu) {
+        assert!((s.t - stamp(r)).abs() < 1e-6, "{} {}", s.t, stamp(r));
+        let body = [-r[4], -r[2], r[3], -r[7], -r[5], r[6]];
+        let ours = [
+            s.ax.unwrap(),
+            s.ay,
+            s.az.unwrap(),
+            s.gx.unwrap(),
+            s.gy.unwrap(),
+            s.gz,
+        ];
+        assert_eq!(ours, body, "t = {}", s.t);
+    }
+    let mut odom = rows("odom");
+    odom.sort_by(|a, b| stamp(a).total_cmp(&stamp(b)));
+    assert_eq!(log.wheels.len(), odom.len());
+    for (w, r) in log.wheels.iter().zip(&odom) {
+        assert!((w.t - stamp(r)).abs() < 1e-6);
+        assert_eq!(w.speed, [r[2]; 4]);
+    }
+    assert!(log.steering.is_empty());
+    assert!(
+        log.warnings
+            .iter()
+            .any(|w| w.contains("one vehicle speed `v`") && w.contains("3952 messages")),
+        "{:?}",
+        log.warnings
+    );
+}
+
+/// `fuse` of the bag with the example mapping: runs without steering (and
+/// says so), writes no side slip, and its track is no further from the raw
+/// fixes than the fixes' own scatter: each NavSatFix states a position
+/// covariance of 0.81 m² east and north, a horizontal RMS radius of
+/// √(0.81 + 0.81) = 1.27 m.
+#[test]
+fn fuse_of_the_husky_bag_without_steering_stays_within_the_fix_scatter() {
+    let d = tempfile::tempdir().unwrap();
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(bag())
+        .arg("--mapping")
+        .arg(mapping())
+        .arg("-o")
+        .arg(d.path())
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(err.contains("no steering angles"), "{err}");
+    assert!(err.contains("one vehicle speed"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("summary.json")).unwrap())
+            .unwrap();
+    let warnings = summary["warnings"].to_string();
+    assert!(warnings.contains("no steering angles"), "{warnings}");
+    // estimates.csv: t, x, y, lat, lon, yaw, vx, vy, yaw_rate, beta, ...
+    let text = std::fs::read_to_string(d.path().join("estimates.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (it, ilat, ilon, ivy, ibeta) = (col("t"), col("lat"), col("lon"), col("vy"), col("beta"));
+    let mut track = Vec::new();
+    for l in lines {
+        let c: Vec<&str> = l.split(',').collect();
+        assert!(c[ivy].is_empty() || c[ivy] == "NaN", "vy = {}", c[ivy]);
+        assert!(c[ibeta].is_empty() || c[ibeta] == "NaN", "beta = {}", c[ibeta]);
+        let num = |i: usize| c[i].parse::<f64>().unwrap();
+        track.push((num(it), num(ilat), num(ilon)));
+    }
+    assert_eq!(track.len(), 11_865);
+    let opts = ReadOptions {
+        mapping: Mapping::from_file(&mapping()).unwrap(),
+        ..ReadOptions::default()
+    };
+    let log = rcv_est::io::read_log(&bag(), &opts).unwrap();
+    assert_eq!(log.gps.len(), 989);
+    // The track at each fix's time (nearest row, ≤ 17 ms away at 30 Hz),
+    // distance on a local tangent plane (R = 6,371 km).
+    let r = 6_371_000.0f64;
+    let mut sum2 = 0.0;
+    for g in &log.gps {
+        let k = track.partition_point(|p| p.0 < g.t).min(track.len() - 1);
+        let p = track[k];
+        let dn = (p.1 - g.lat).to_radians() * r;
+        let de = (p.2 - g.lon).to_radians() * r * g.lat.to_radians().cos();
+        sum2 += dn * dn + de * de;
+    }
+    let rms = (sum2 / log.gps.len() as f64).sqrt();
+    eprintln!("husky: track to raw fixes RMS {rms:.3} m");
+    assert!(rms <= (0.81f64 + 0.81).sqrt(), "{rms}");
+}
