@@ -68,13 +68,19 @@ fn inspect_lists_every_channel_of_a_bag_it_cannot_fuse_and_exits_0() {
             assert!(e.contains("`/imu`") && e.contains("`/wheels`"), "{e}");
             assert_eq!(src("wheels")["usable"], false);
             let note = src("wheels")["note"].as_str().unwrap().to_string();
-            assert!(note.contains("[wheels.columns]") && note.contains("v = "), "{note}");
+            assert!(
+                note.contains("[wheels.columns]") && note.contains("v = "),
+                "{note}"
+            );
         }
     }
     // The table too.
     let out = rcv_est().arg("inspect").arg(bag()).assert().success();
     let text = String::from_utf8_lossy(&out.get_output().stdout).to_string();
-    assert!(text.contains("/husky_velocity_controller/odom") && text.contains("3952"), "{text}");
+    assert!(
+        text.contains("/husky_velocity_controller/odom") && text.contains("3952"),
+        "{text}"
+    );
     assert!(text.contains("MISSING"), "{text}");
 }
 
@@ -131,7 +137,13 @@ fn fields_by_path_equal_the_python_mcap_ros2_reader() {
             .as_array()
             .unwrap()
             .iter()
-            .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
             .collect()
     };
     let mut imu = rows("imu");
@@ -202,7 +214,11 @@ fn fuse_of_the_husky_bag_without_steering_stays_within_the_fix_scatter() {
     for l in lines {
         let c: Vec<&str> = l.split(',').collect();
         assert!(c[ivy].is_empty() || c[ivy] == "NaN", "vy = {}", c[ivy]);
-        assert!(c[ibeta].is_empty() || c[ibeta] == "NaN", "beta = {}", c[ibeta]);
+        assert!(
+            c[ibeta].is_empty() || c[ibeta] == "NaN",
+            "beta = {}",
+            c[ibeta]
+        );
         let num = |i: usize| c[i].parse::<f64>().unwrap();
         track.push((num(it), num(ilat), num(ilon)));
     }

@@ -47,7 +47,11 @@ pub fn has_field_mapping(mapping: &Mapping, stream_name: &str) -> bool {
 fn required_sets(stream_name: &str) -> &'static [&'static [&'static str]] {
     match stream_name {
         stream::IMU => &[&["ay", "gz"]],
-        stream::WHEELS => &[&["v"], &["v_fl", "v_fr", "v_rl", "v_rr"], &["w_fl", "w_fr", "w_rl", "w_rr"]],
+        stream::WHEELS => &[
+            &["v"],
+            &["v_fl", "v_fr", "v_rl", "v_rr"],
+            &["w_fl", "w_fr", "w_rl", "w_rr"],
+        ],
         stream::STEERING => &[&["d_fl", "d_fr"], &["sw"]],
         stream::GPS | stream::TRUTH => &[&["lat", "lon"]],
         stream::ROAD => &[&["bank", "slope"]],
@@ -102,7 +106,9 @@ impl DynChannel {
         let at = format!("topic `{topic}` ({schema_name}) as the {stream_name} stream");
         let text = schema_text
             .filter(|t| !t.trim().is_empty())
-            .ok_or_else(|| format!("{at}: the channel's schema has no ros2msg text to decode it"))?;
+            .ok_or_else(|| {
+                format!("{at}: the channel's schema has no ros2msg text to decode it")
+            })?;
         let schema = Schema::parse(schema_name, text).map_err(|e| format!("{at}: {e}"))?;
         let mut paths: Vec<String> = Vec::new();
         let mut cols = Vec::new();
@@ -128,9 +134,14 @@ impl DynChannel {
                 }
             }
         }
-        let complete = required_sets(stream_name)
-            .iter()
-            .any(|set| set.iter().all(|c| columns.iter().position(|x| x == c).is_some_and(|i| cols[i].is_some())));
+        let complete = required_sets(stream_name).iter().any(|set| {
+            set.iter().all(|c| {
+                columns
+                    .iter()
+                    .position(|x| x == c)
+                    .is_some_and(|i| cols[i].is_some())
+            })
+        });
         if !complete {
             let mut numeric = schema.numeric_paths();
             numeric.truncate(24);

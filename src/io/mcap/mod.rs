@@ -21,10 +21,10 @@ use crate::error::Result;
 use crate::io::ReadOptions;
 use crate::log::Log;
 
-pub mod read;
-pub mod ros2;
 pub mod channels;
 pub mod dynamic;
+pub mod read;
+pub mod ros2;
 pub mod ros2dyn;
 pub mod write;
 

@@ -179,22 +179,20 @@ impl Schema {
         let mut defs: Vec<MsgDef> = Vec::new();
         let mut extra: Vec<MsgDef> = Vec::new();
         let builtin = |n: &str| -> Option<MsgDef> {
-            matches!(n, "builtin_interfaces/Time" | "builtin_interfaces/Duration").then(|| {
-                MsgDef {
-                    name: n.to_string(),
-                    fields: vec![
-                        Field {
-                            name: "sec".into(),
-                            base: Base::Prim(Prim::I32),
-                            arity: Arity::One,
-                        },
-                        Field {
-                            name: "nanosec".into(),
-                            base: Base::Prim(Prim::U32),
-                            arity: Arity::One,
-                        },
-                    ],
-                }
+            matches!(n, "builtin_interfaces/Time" | "builtin_interfaces/Duration").then(|| MsgDef {
+                name: n.to_string(),
+                fields: vec![
+                    Field {
+                        name: "sec".into(),
+                        base: Base::Prim(Prim::I32),
+                        arity: Arity::One,
+                    },
+                    Field {
+                        name: "nanosec".into(),
+                        base: Base::Prim(Prim::U32),
+                        arity: Arity::One,
+                    },
+                ],
             })
         };
         for (tname, fields) in &sections {
@@ -504,7 +502,10 @@ impl Plan {
             // Skipped in one step.
             if n > 0 {
                 c.align(p.size());
-                c.skip(n.checked_mul(p.size()).ok_or_else(|| derr("array too long"))?)?;
+                c.skip(
+                    n.checked_mul(p.size())
+                        .ok_or_else(|| derr("array too long"))?,
+                )?;
             }
             return Ok(());
         }
@@ -595,10 +596,7 @@ impl Cursor<'_> {
 
     fn skip(&mut self, n: usize) -> Result<(), DecodeError> {
         if n > self.left() {
-            return Err(derr(format!(
-                "claims {n} bytes, only {} left",
-                self.left()
-            )));
+            return Err(derr(format!("claims {n} bytes, only {} left", self.left())));
         }
         self.pos += n;
         Ok(())
@@ -706,7 +704,8 @@ mod tests {
         // A JointState-like type: a header, a string sequence, float64
         // sequences; bytes laid out by hand (little endian, offsets from
         // after the 4-byte header).
-        let schema = "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\n\
+        let schema =
+            "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\n\
             ================================================================================\n\
             MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
         let s = Schema::parse("sensor_msgs/msg/JointState", schema).unwrap();
