@@ -132,7 +132,9 @@ impl Schema {
             if line.is_empty() || line.starts_with('#') {
                 continue;
             }
-            let cur = sections.last_mut().expect("one section at least");
+            let Some(cur) = sections.last_mut() else {
+                continue; // never: the root section is there from the start
+            };
             if let Some(t) = line.strip_prefix("MSG:") {
                 cur.0 = normalize(t.trim());
                 continue;
