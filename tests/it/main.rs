@@ -17,6 +17,7 @@ mod plot;
 mod range;
 mod reallogs;
 mod references;
+mod ros2bag;
 mod selfcheck;
 mod sim;
 mod stream;
