@@ -109,7 +109,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__cep)
-            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --estimate-offset --offset-range --max-gap --mapping --quiet --verbose --help --version"
+            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --yaw --beta --estimate-offset --offset-range --max-gap --truth-time-offset --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -132,6 +132,10 @@ _rcv__est() {
                     return 0
                     ;;
                 --max-gap)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --truth-time-offset)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -219,7 +223,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --output-point --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --truth-time-offset --start --end --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -253,12 +257,20 @@ _rcv__est() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --output-point)
-                    COMPREPLY=($(compgen -W "cog gps reference" -- "${cur}"))
+                --truth-time-offset)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --start)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --end)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 --format)
-                    COMPREPLY=($(compgen -W "csv mcap tum" -- "${cur}"))
+                    COMPREPLY=($(compgen -W "csv mcap tum geojson kml" -- "${cur}"))
                     return 0
                     ;;
                 --jobs)
@@ -603,7 +615,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__simulate)
-            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --imu-position --imu-rotation-deg --gps-antenna --cornering-scale --mass-scale --format --ros2 --force --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --format --ros2 --force --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -670,26 +682,6 @@ _rcv__est() {
                     return 0
                     ;;
                 --gps-start-offset)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --imu-position)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --imu-rotation-deg)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --gps-antenna)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --cornering-scale)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
-                --mass-scale)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -46,13 +46,15 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l config -d 'Esti
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
 thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l gps-latency -d 'GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json' -r -F
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l output-point -d 'The body point estimates.csv describes: the CoG, the GPS antenna or the reference ([mounting] of the vehicle file)' -r -f -a "cog\t'The centre of gravity'
-gps\t'The GPS antenna (`gps_antenna_position_m`)'
-reference\t'The reference\'s point (`reference_position_m`)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json. `auto`: each LOG\'s own reference (its directory\'s truth.csv, or its /truth topic); a file named auto is `./auto`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth-time-offset -d 'Seconds added to the reference\'s time stamps (a reference on another clock, e.g. an NMEA or VBOX file in time of day)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l start -d 'Fuse only from this time on, s, on the log\'s own clock (its `t`; see `inspect`)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l end -d 'Fuse only up to this time, s, on the log\'s own clock' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l format -d 'Output formats, comma-separated' -r -f -a "csv\t'estimates.csv (always written)'
 mcap\t'estimates.mcap for Foxglove'
-tum\t'estimates.tum for evo'"
+tum\t'estimates.tum for evo (and reference.tum with --truth)'
+geojson\t'estimates.geojson for a map: the estimate as a LineString, the fixes as points'
+kml\t'estimates.kml for Google Earth: the estimate as a LineString, the fixes as points'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s j -l jobs -d 'Logs processed in parallel' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l print-config -d 'Print the effective configuration as TOML and exit'
@@ -63,6 +65,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l json -d 'Print 
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l report -d 'Also write the report (report.html, report.md, report.json) into each output folder'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l strict -d 'Exit 3 when any log\'s summary has a warning (input or estimate self-checks, gaps, ...): a gate for CI. A batch still fuses every log'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s h -l help -d 'Print help (see more with \'--help\')'
@@ -71,13 +74,17 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth -d 'Refere
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-cep -d 'Exit 3 when the CEP of eq. 2.37 (`cep_m`) exceeds M metres' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-rms -d 'Exit 3 when the horizontal RMS (DRMS, `rms_m`) exceeds M metres' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l offset-range -d 'Half-width of the --estimate-offset search, seconds' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds (default: 3 × the EST\'s median sample period)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth-time-offset -d 'Seconds added to the reference\'s time stamps (a reference on another clock, e.g. an NMEA or VBOX file in time of day)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l mapping -d 'Column mapping file (TOML) for the reference and GPS CSVs' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l json -d 'Print SPEC section 5\'s JSON object (an array of them for several ESTs)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vx -d 'Also report the RMS of the body longitudinal velocity error (m/s)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vy -d 'Also report the RMS of the body lateral velocity error (m/s)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw-rate -d 'Also report the RMS of the yaw-rate error (rad/s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw -d 'Also report the RMS of the heading error (degrees, wrapped to ±180°)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l beta -d 'Also report the RMS of the side-slip error β = atan2(vy, vx) (degrees), over the epochs where the reference moves faster than 3 m/s'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l estimate-offset -d 'Find the time shift of each EST (within ±--offset-range) that minimises the position RMS; report it as time_offset_s and score after the shift'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l strict-nmea -d 'Refuse an NMEA file at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s h -l help -d 'Print help'
@@ -108,6 +115,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l mapping -d 'C
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l force -d 'Overwrite an existing report and redraw the figures'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l no-smooth -d 'With a LOG: forward filters only'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s h -l help -d 'Print help (see more with \'--help\')'
@@ -129,11 +137,6 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-rate -d
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-course-lag -d 'GPS course and speed lag the position by S: a fix stamped t reports the position at t − latency and course and speed at t − latency − S, s (0–5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l hacc-scale -d 'The `hacc` written is F × the true 1-σ horizontal error per axis (0.1–10; phones report ~2–3×)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-start-offset -d 'The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10)' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l imu-position -d 'The simulated IMU sits at X,Y,Z from the CoG (x forward, y left, z up), m (±20; default: the vehicle file\'s [mounting])' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l imu-rotation-deg -d 'The simulated IMU\'s axes are turned by roll, pitch, yaw (z-y-x) from the body\'s, degrees (±180; default: the file\'s)' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-antenna -d 'The simulated GPS antenna sits at X,Y,Z from the CoG, m (±20; default: the file\'s)' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l cornering-scale -d 'The simulated car\'s cornering stiffness (both axles) is F × the vehicle file\'s (0.2–5)' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l mass-scale -d 'The simulated car\'s mass and yaw inertia are F × the vehicle file\'s (0.2–5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l format -d 'Output format' -r -f -a "csv\t'A directory of CSV files (SPEC section 2)'
 mcap\t'One MCAP file (SPEC section 3)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l single-speed -d 'One vehicle speed (the rear wheels\' mean, rad/s) in all four wheel columns, as phone and OBD logs have'
@@ -148,6 +151,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l max-gaps -d 
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l json -d 'Print one JSON object (keys documented in the crate docs of `rcv_est::inspect`)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s h -l help -d 'Print help'
@@ -195,6 +199,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l force -d 'Overw
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l json -d 'Print the report as JSON on stdout'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l strict -d 'Exit 3 when the log has a warning (reading, input self-checks): a gate for CI'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s h -l help -d 'Print help (see more with \'--help\')'

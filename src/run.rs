@@ -44,8 +44,12 @@ pub struct Formats {
     pub csv: bool,
     /// `estimates.mcap` (Foxglove).
     pub mcap: bool,
-    /// `estimates.tum` (evo).
+    /// `estimates.tum` (evo), and `reference.tum` with a reference.
     pub tum: bool,
+    /// `estimates.geojson` (a map).
+    pub geojson: bool,
+    /// `estimates.kml` (Google Earth).
+    pub kml: bool,
 }
 
 impl Default for Formats {
@@ -54,6 +58,8 @@ impl Default for Formats {
             csv: true,
             mcap: false,
             tum: false,
+            geojson: false,
+            kml: false,
         }
     }
 }
@@ -69,6 +75,17 @@ pub struct FuseSettings {
     pub read: ReadOptions,
     /// Reference trajectory for the accuracy block of the summary.
     pub truth: Option<PathBuf>,
+    /// Score each log against its own reference (`truth.csv` in its
+    /// directory, or its `/truth` topic) instead of `truth` (`--truth auto`).
+    pub truth_auto: bool,
+    /// Added to the reference's time stamps before scoring, s
+    /// (`--truth-time-offset`: a reference on another clock).
+    pub truth_time_offset_s: f64,
+    /// Fuse only the samples stamped at or after this time, s, on the log's
+    /// own clock (`--start`).
+    pub start_s: Option<f64>,
+    /// Fuse only the samples stamped at or before this time, s (`--end`).
+    pub end_s: Option<f64>,
     /// Output formats.
     pub formats: Formats,
     /// Overwrite existing outputs.
@@ -125,6 +142,9 @@ pub mod files {
     pub const ESTIMATES_CSV: &str = "estimates.csv";
     pub const ESTIMATES_MCAP: &str = "estimates.mcap";
     pub const ESTIMATES_TUM: &str = "estimates.tum";
+    pub const REFERENCE_TUM: &str = "reference.tum";
+    pub const ESTIMATES_GEOJSON: &str = "estimates.geojson";
+    pub const ESTIMATES_KML: &str = "estimates.kml";
     pub const INNOVATIONS_CSV: &str = "innovations.csv";
     pub const SUMMARY_JSON: &str = "summary.json";
 }
@@ -238,6 +258,8 @@ pub fn score(
         vx: reference.iter().any(|r| r.vx.is_some()),
         vy: reference.iter().any(|r| r.vy.is_some()),
         yaw_rate: reference.iter().any(|r| r.yaw_rate.is_some()),
+        yaw: reference.iter().any(|r| r.yaw.is_some()),
+        beta: reference.iter().any(|r| r.vx.is_some() && r.vy.is_some()),
         ..Default::default()
     };
     let est = evaluate(
@@ -254,6 +276,87 @@ pub fn score(
         None
     };
     Ok((est.accuracy, raw))
+}
+
+/// The reference a run of `log_path` scores against: the `--truth` file
+/// (`file`, already read), or with [`FuseSettings::truth_auto`] the log's
+/// own (`own`: its `truth.csv` or `/truth` topic; a warning when it has
+/// none), its stamps shifted by [`FuseSettings::truth_time_offset_s`].
+pub fn run_reference(
+    s: &FuseSettings,
+    log_path: &Path,
+    file: Option<crate::io::reference::Reference>,
+    own: &[RefSample],
+    warnings: &mut Vec<String>,
+) -> Option<crate::io::reference::Reference> {
+    let mut reference = if s.truth_auto {
+        if own.is_empty() {
+            warnings.push(format!(
+                "--truth auto: {} has no reference (no truth.csv in its directory, no /truth                  topic): no accuracy for this log",
+                log_path.display()
+            ));
+            None
+        } else {
+            Some(own.to_vec().into())
+        }
+    } else {
+        file
+    };
+    if let Some(r) = reference.as_mut() {
+        shift_reference(&mut r.samples, s.truth_time_offset_s);
+    }
+    reference
+}
+
+/// Keeps the samples of every stream of `log` stamped in [`start`, `end`]
+/// (s, the log's clock; `None`: open). Fails, naming the log's span, when
+/// no IMU sample is left.
+pub fn crop_log(log: &mut Log, start: Option<f64>, end: Option<f64>) -> Result<()> {
+    if start.is_none() && end.is_none() {
+        return Ok(());
+    }
+    let span = log.span();
+    let (a, b) = (
+        start.unwrap_or(f64::NEG_INFINITY),
+        end.unwrap_or(f64::INFINITY),
+    );
+    let inside = |t: f64| t >= a && t <= b;
+    log.imu.retain(|x| inside(x.t));
+    log.wheels.retain(|x| inside(x.t));
+    log.steering.retain(|x| inside(x.t));
+    log.gps.retain(|x| inside(x.t));
+    log.road.retain(|x| inside(x.t));
+    log.truth.retain(|x| inside(x.t));
+    if log.imu.len() < 2 {
+        let (lo, hi) = span.unwrap_or((f64::NAN, f64::NAN));
+        return Err(Error::BadLog {
+            path: log.source.clone().into(),
+            message: format!(
+                "fewer than two IMU samples between --start {} and --end {}; the log spans \
+                 {lo:.3} s to {hi:.3} s (both on the log's own clock)",
+                start.map_or("-".into(), |v| format!("{v} s")),
+                end.map_or("-".into(), |v| format!("{v} s")),
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Adds `offset_s` to every reference stamp (`--truth-time-offset`), s.
+pub fn shift_reference(reference: &mut [RefSample], offset_s: f64) {
+    if offset_s != 0.0 {
+        for r in reference {
+            r.t += offset_s;
+        }
+    }
+}
+
+/// The `--truth` file of a run, read, unless the run takes each log's own.
+fn reference_file(s: &FuseSettings) -> Result<Option<crate::io::reference::Reference>> {
+    match &s.truth {
+        Some(p) if !s.truth_auto => Ok(Some(crate::io::reference::read_reference(p, &s.read)?)),
+        _ => Ok(None),
+    }
 }
 
 /// Reads one log, estimates, writes the outputs into `out_dir`; returns the
@@ -279,15 +382,30 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     }
     if s.formats.tum {
         planned.push(files::ESTIMATES_TUM);
+        if s.truth.is_some() || s.truth_auto {
+            planned.push(files::REFERENCE_TUM);
+        }
+    }
+    if s.formats.geojson {
+        planned.push(files::ESTIMATES_GEOJSON);
+    }
+    if s.formats.kml {
+        planned.push(files::ESTIMATES_KML);
     }
     for name in &planned {
         check_writable(&out(name), s.force)?;
     }
-    let reference = match &s.truth {
-        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
-        None => None,
-    };
-    let log = crate::io::read_log(log_path, &s.read)?;
+    let file_reference = reference_file(s)?;
+    let mut log = crate::io::read_log(log_path, &s.read)?;
+    crop_log(&mut log, s.start_s, s.end_s)?;
+    let mut ref_warnings = Vec::new();
+    let reference = run_reference(s, log_path, file_reference, &log.truth, &mut ref_warnings);
+    if log.gps.is_empty() && log.truth.is_empty() {
+        // Without fixes, dead reckoning starts at the reference's point.
+        if let Some(r) = &reference {
+            log.truth.clone_from(&r.samples);
+        }
+    }
     let input = input_checks(&log, log_path, s)?;
     let mut est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
     // The rows at the CoG, for the accuracy at the reference's point.
@@ -307,6 +425,40 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
     if s.formats.tum {
         crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), &est.rows, &est.frame, s.force)?;
+        if let Some(reference) = &reference {
+            // In the estimate's ENU plane, so that evo compares the two as they are.
+            crate::io::tum::write_tum_reference(
+                &out(files::REFERENCE_TUM),
+                &reference.samples,
+                &est.frame.enu,
+                s.force,
+            )?;
+        }
+    }
+    if s.formats.geojson || s.formats.kml {
+        let rejected: std::collections::BTreeSet<usize> =
+            est.rejected_fixes.iter().map(|f| f.0).collect();
+        let name = log_path.display().to_string();
+        if s.formats.geojson {
+            crate::io::geojson::write_geojson(
+                &out(files::ESTIMATES_GEOJSON),
+                &est.rows,
+                &log.gps,
+                &rejected,
+                &name,
+                s.force,
+            )?;
+        }
+        if s.formats.kml {
+            crate::io::kml::write_kml(
+                &out(files::ESTIMATES_KML),
+                &est.rows,
+                &log.gps,
+                &rejected,
+                &name,
+                s.force,
+            )?;
+        }
     }
     if s.formats.mcap {
         crate::io::mcap::write_estimates_mcap(
@@ -318,9 +470,11 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     }
     let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
     summary.output_point = points;
+    summary.warnings.extend(ref_warnings);
     if let Some(reference) = &reference {
         let rows = at_reference.as_deref().unwrap_or(&est.rows);
-        let (c, raw) = score(reference, rows, est.frame.heading0(), &log)?;
+        let (c, raw) = score(&reference.samples, rows, est.frame.heading0(), &log)?;
+        summary.warnings.extend(reference.warnings.iter().cloned());
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
@@ -430,8 +584,10 @@ pub enum Pipeline {
 pub const LATENCY_PREFIX_S: f64 = 300.0;
 
 /// Whether `fuse` streams this run: smoothing off, a CSV directory or an
-/// `.mcap` file, and only `estimates.csv` asked for (MCAP/TUM outputs and
-/// the RTS smoothers need every row in memory). A streamed pass that finds
+/// `.mcap` file, and only `estimates.csv` asked for (MCAP/TUM/GeoJSON/KML outputs and
+/// the RTS smoothers need every row in memory), and neither `--truth auto`
+/// (the log's own reference is read with the whole log) nor `--start` /
+/// `--end` (the log is cut in memory). A streamed pass that finds
 /// a gap in the IMU stream publishes nothing and falls back to the
 /// in-memory path, which can undo an IMU clock jump; so does one on an
 /// MCAP file that the bounded reordering cannot put in time order
@@ -443,6 +599,11 @@ pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
         && !s.config.smooth
         && !s.formats.mcap
         && !s.formats.tum
+        && !s.formats.geojson
+        && !s.formats.kml
+        && !s.truth_auto
+        && s.start_s.is_none()
+        && s.end_s.is_none()
         && (log_path.is_dir() || is_mcap(log_path))
 }
 
@@ -705,11 +866,12 @@ fn mcap_first_pass(path: &Path, s: &FuseSettings) -> Result<(Option<GpsScan>, Me
 }
 
 /// What [`scan_gps`] finds: the first fix (lat, lon, h), the initial
-/// heading, the first fix in the ENU plane.
+/// heading, the first fix in the ENU plane, whether a fix has a course.
 type GpsScan = (
     (f64, f64, f64),
     Option<f64>,
     crate::estimator::preprocess::GpsIn,
+    bool,
 );
 
 /// Reads the first `LATENCY_PREFIX_S` of a log (from its first IMU sample)
@@ -790,18 +952,20 @@ fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<Gp
     let mut disp = None;
     let mut fix = Some(first);
     let mut i = 0;
+    let mut has_course = false;
     while let Some(x) = fix {
         let gi = gps_in(&enu, h0, i, &x);
         if gi.speed.is_some_and(|v| v >= min_speed) && gi.course.is_some() {
-            return Ok(Some(((lat0, lon0, h0), gi.course, f0)));
+            return Ok(Some(((lat0, lon0, h0), gi.course, f0, true)));
         }
+        has_course |= gi.course.is_some();
         if disp.is_none() && (gi.e - f0.e).hypot(gi.n - f0.n) > 5.0 {
             disp = Some(crate::geo::wrap_pi((gi.n - f0.n).atan2(gi.e - f0.e)));
         }
         i += 1;
         fix = g.next()?;
     }
-    Ok(Some(((lat0, lon0, h0), disp, f0)))
+    Ok(Some(((lat0, lon0, h0), disp, f0, has_course)))
 }
 
 /// Everything the streamed pass hands back for the summary.
@@ -835,6 +999,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         crate::geo::Enu,
         f64,
         Option<crate::estimator::preprocess::GpsIn>,
+        bool,
     ),
     (latency, (scale_sd, scale_out)): (f64, (f64, bool)),
     est_w: &mut dyn Write,
@@ -847,7 +1012,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     use crate::log::WheelUnit;
     let cfg = &s.config;
     let vehicle = &s.vehicle;
-    let (enu, h0, first_fix) = origin;
+    let (enu, h0, first_fix, has_course) = origin;
+    let anchored = crate::estimator::nav::heading_anchored(cfg, has_course);
     let scale = match st.wheel_unit {
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
@@ -948,7 +1114,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
          -> Result<()> {
             let p = match &mut nav {
                 None => {
-                    let mut f = NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, 0);
+                    let mut f =
+                        NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, anchored, 0);
                     let p = f.step(&b, std::iter::empty());
                     nav = Some(f);
                     p
@@ -987,7 +1154,8 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                 // The output velocities take the positions' scale only when
                 // the dynamics block has no speed evidence of its own.
                 nav_scale = if scale_out { p.scale } else { 0.0 };
-                let row = crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale);
+                let row =
+                    crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale, &p.heading);
                 line.clear();
                 crate::io::estimates::push_row(&mut line, &row);
                 est_w.write_all(&line).map_err(|e| Error::io(est_path, e))?;
@@ -1233,10 +1401,11 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     ] {
         check_writable(&out(name), s.force)?;
     }
-    let reference = match &s.truth {
-        Some(p) => Some(crate::io::reference::read_reference(p, &s.read.mapping)?),
-        None => None,
-    };
+    // (`--truth auto` is not streamed: see [`can_stream`].)
+    let reference = reference_file(s)?.map(|mut r| {
+        shift_reference(&mut r.samples, s.truth_time_offset_s);
+        r
+    });
     let cfg = &s.config;
     let mut est_warnings: Vec<String> = Vec::new();
     // MCAP: a first pass (GPS frame, message counts). A problem in it or in
@@ -1251,6 +1420,11 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     } else {
         (None, None)
     };
+    // No steering messages: the in-memory path runs without the tyre model
+    // (estimator::no_steering).
+    if counts.is_some_and(|c| c[2] == 0) {
+        return fuse_log_in_memory(log_path, out_dir, s);
+    }
     let mut pipeline = String::from(if is_mcap {
         "streaming forward filter (MCAP read message by message; no IMU gap)"
     } else {
@@ -1285,9 +1459,9 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         Some(g) => g,
         None => scan_gps(log_path, s)?,
     };
-    let ((lat0, lon0, h0), heading0, first_fix) = match scan {
-        Some((o, h, f)) => (o, h, Some(f)),
-        None => ((0.0, 0.0, 0.0), None, None),
+    let ((lat0, lon0, h0), heading0, first_fix, has_course) = match scan {
+        Some((o, h, f, c)) => (o, h, Some(f), c),
+        None => ((0.0, 0.0, 0.0), None, None, false),
     };
     let frame = crate::geo::LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0));
     let enu = crate::geo::Enu::new(lat0, lon0, h0);
@@ -1325,7 +1499,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             .map_err(|e| Error::io(&est_path, e))?;
         write_atomic(&inn_path, s.force, |iw| {
             writeln!(iw, "{INNOVATIONS_HEADER}").map_err(|e| Error::io(&inn_path, e))?;
-            let origin = (enu, h0, first_fix);
+            let origin = (enu, h0, first_fix, has_course);
             let paths = (est_path.as_path(), inn_path.as_path());
             // Whether the fixes carry a speed: a column is there or not, so
             // the first fix tells.
@@ -1456,7 +1630,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     if let Some(reference) = &reference {
         // Not streamed: the rows are read back.
         let rows = crate::io::estimates::read_estimates_csv(&est_path)?;
-        let (c, raw) = score(reference, &rows, frame.heading0(), &log)?;
+        let (c, raw) = score(&reference.samples, &rows, frame.heading0(), &log)?;
+        summary.warnings.extend(reference.warnings.iter().cloned());
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }

@@ -12,6 +12,7 @@ pub mod dynamics;
 pub mod latency;
 pub mod mounting;
 pub mod nav;
+pub mod no_steering;
 pub mod preprocess;
 pub mod repair;
 pub mod vehicle_model;
@@ -27,6 +28,12 @@ pub use dynamics::Innovation;
 /// The warning of a log without fixes (both fuse paths).
 pub const NO_GPS_WARNING: &str = "no GPS: dead reckoning only, position from the start point; \
      x, y are metres from it and lat/lon are not georeferenced (a frame at 0°N 0°E); the \
+     wheel scale is not observable and stays at its prior (reported as null)";
+
+/// [`NO_GPS_WARNING`] when the log has a reference: dead reckoning starts
+/// at the reference's point and heading nearest the log's first stamp.
+pub const NO_GPS_ANCHORED_WARNING: &str = "no GPS: dead reckoning only, started at the \
+     reference's first point and heading (lat/lon anchored to the reference, not measured); the \
      wheel scale is not observable and stays at its prior (reported as null)";
 
 /// Longest delay of the fixes' course and speed searched, s (phones: 1–1.5 s).
@@ -108,8 +115,11 @@ pub fn nav_config(cfg: &Config) -> Config {
 
 /// Prior σ of the navigation KF's speed-scale error δs when the dynamics
 /// block has speed evidence of its own (the GPS speed over ground): what
-/// is left is that speed's own scale error and lag, dimensionless.
-pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.01;
+/// is left is that speed's own scale error and lag, dimensionless. (Over
+/// `rcv-est eval --no-real` and `docs/real_logs.sh`: 0.01 cost the
+/// simulated manoeuvres up to 2.6 % in position; 0.003 cost the RAV4 u-blox
+/// log 2.7 %; 0.006 neither more than 2.2 %.)
+pub const NAV_SCALE_SD_WITH_SPEED: f64 = 0.006;
 
 /// Where the speed scale is estimated (see [`speed_scale_plan`]).
 #[derive(Debug, Clone)]
@@ -226,11 +236,19 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     if log.wheels.is_empty() {
         warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
     }
-    if log.steering.is_empty() {
-        warnings.push("no steering angles: straight-ahead steering assumed".to_string());
-    }
+    let no_steer_cfg;
+    let cfg = if log.steering.is_empty() {
+        warnings.push(no_steering::NO_STEERING_WARNING.to_string());
+        no_steer_cfg = no_steering::without_tyre_model(cfg);
+        &no_steer_cfg
+    } else {
+        cfg
+    };
     if log.gps.is_empty() {
-        warnings.push(NO_GPS_WARNING.to_string());
+        warnings.push(match preprocess::reference_anchor(log) {
+            Some(a) => format!("{NO_GPS_ANCHORED_WARNING} (t = {:.3} s)", a.t),
+            None => NO_GPS_WARNING.to_string(),
+        });
     }
     let prep = preprocess::prepare(
         log,
@@ -274,12 +292,16 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     );
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
 
-    let rows = dynrun
+    let mut rows: Vec<EstimateRow> = dynrun
         .states
         .iter()
-        .zip(navrun.en.iter().zip(&navrun.cov).zip(&navrun.scale))
-        .map(|(s, ((en, cov), &k))| estimate_row(&frame, s, en, cov, out_scale * k))
+        .zip(navrun.en.iter().zip(&navrun.cov))
+        .zip(navrun.scale.iter().zip(&navrun.heading))
+        .map(|((s, (en, cov)), (&k, h))| estimate_row(&frame, s, en, cov, out_scale * k, h))
         .collect();
+    if log.steering.is_empty() {
+        no_steering::blank_side_slip(&mut rows);
+    }
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -293,6 +315,10 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     if log.gps.is_empty() {
         // Held at its prior: nothing in the log estimates it.
         estimated.wheel_scale = None;
+    }
+    if let (Some(b), Some(h)) = (estimated.gyro_bias_rad_s.as_mut(), navrun.heading.last()) {
+        // Unanchored heading: the positions' yaw-rate error δr = b_dyn − b.
+        *b -= h.dr;
     }
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun
@@ -419,14 +445,16 @@ fn fit_latency(
 
 /// The output row of one dynamics state `s` with its navigation position
 /// `en` (ENU, m), covariance `cov` ([ee, en, nn], m²) and speed-scale error
-/// `scale` (the velocities are (1 + scale) × the dynamics block's), in the
-/// Local frame.
+/// `scale` (the velocities are (1 + scale) × the dynamics block's) and
+/// heading correction `heading` (zero when the dynamics' heading is
+/// anchored by GPS courses; see `nav`), in the Local frame.
 pub fn estimate_row(
     frame: &crate::geo::LocalFrame,
     s: &dynamics::DynState,
     en: &[f64; 2],
     cov: &[f64; 3],
     scale: f64,
+    heading: &nav::HeadingFix,
 ) -> EstimateRow {
     let k = 1.0 + scale;
     let (sh, ch) = frame.heading0_sin_cos();
@@ -443,14 +471,19 @@ pub fn estimate_row(
         y,
         lat,
         lon,
-        yaw: crate::geo::wrap_pi(s.psi).to_degrees(),
+        yaw: crate::geo::wrap_pi(s.psi + heading.dpsi).to_degrees(),
         vx: k * s.vx,
         vy: k * s.vy,
-        yaw_rate: s.r,
+        yaw_rate: s.r + heading.dr,
         beta: if speed > 0.5 { s.vy.atan2(s.vx) } else { 0.0 },
         sd_x: vxx.max(0.0).sqrt(),
         sd_y: vyy.max(0.0).sqrt(),
-        sd_yaw: s.sd_psi.to_degrees(),
+        sd_yaw: if heading.var > 0.0 {
+            heading.var.sqrt()
+        } else {
+            s.sd_psi
+        }
+        .to_degrees(),
         sd_vx: k * s.sd_vx,
         sd_vy: k * s.sd_vy,
         sd_yaw_rate: s.sd_r,

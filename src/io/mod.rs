@@ -1,14 +1,18 @@
 //! Everything that touches files: readers that produce a [`crate::Log`]
 //! (CSV directories, MCAP files), reference readers (truth CSV, NMEA, VBO),
 //! the column/topic mapping file, and atomic output writing.
+pub mod cells;
 pub mod checks;
 pub mod csv;
 pub mod estimates;
+pub mod geojson;
+pub mod kml;
 pub mod mapping;
 pub mod mcap;
 pub mod nmea;
 pub mod output;
 pub mod reference;
+pub mod timeofday;
 pub mod track;
 pub mod tum;
 pub mod vbo;
@@ -133,6 +137,9 @@ pub struct ReadOptions {
     pub skip_bad_rows: bool,
     /// Column and topic mapping (`--mapping FILE`).
     pub mapping: mapping::Mapping,
+    /// Refuse an NMEA file at its first failed or checksum-less GGA/RMC
+    /// sentence instead of skipping it with a warning (`--strict-nmea`).
+    pub strict_nmea: bool,
 }
 
 /// Reads a log: a directory of CSV files (SPEC section 2) or one `.mcap`

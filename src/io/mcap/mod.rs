@@ -21,8 +21,11 @@ use crate::error::Result;
 use crate::io::ReadOptions;
 use crate::log::Log;
 
+pub mod channels;
+pub mod dynamic;
 pub mod read;
 pub mod ros2;
+pub mod ros2dyn;
 pub mod write;
 
 /// Reads an MCAP file into a [`Log`] (SPEC section 3; details in [`read`]).
