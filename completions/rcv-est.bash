@@ -109,7 +109,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__cep)
-            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --yaw --beta --estimate-offset --offset-range --max-gap --truth-time-offset --mapping --quiet --verbose --help --version"
+            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --yaw --beta --estimate-offset --offset-range --max-gap --truth-time-offset --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -223,7 +223,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --truth-time-offset --start --end --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --output-point --truth-time-offset --start --end --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -255,6 +255,10 @@ _rcv__est() {
                     ;;
                 --truth)
                     COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --output-point)
+                    COMPREPLY=($(compgen -W "cog gps reference" -- "${cur}"))
                     return 0
                     ;;
                 --truth-time-offset)
@@ -475,7 +479,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__inspect)
-            opts="-q -v -h -V --json --max-gaps --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-q -v -h -V --json --max-gaps --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -553,7 +557,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__report)
-            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --config --method --gps-latency --no-smooth --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --config --method --gps-latency --no-smooth --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -615,7 +619,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__simulate)
-            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --format --ros2 --force --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --imu-position --imu-rotation-deg --gps-antenna --cornering-scale --mass-scale --format --ros2 --force --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -685,6 +689,26 @@ _rcv__est() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
+                --imu-position)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --imu-rotation-deg)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gps-antenna)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --cornering-scale)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mass-scale)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 --format)
                     COMPREPLY=($(compgen -W "csv mcap" -- "${cur}"))
                     return 0
@@ -727,7 +751,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__tune)
-            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0

@@ -47,6 +47,9 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l method -d 'Esti
 thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l gps-latency -d 'GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json. `auto`: each LOG\'s own reference (its directory\'s truth.csv, or its /truth topic); a file named auto is `./auto`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l output-point -d 'The body point estimates.csv describes: the CoG, the GPS antenna or the reference ([mounting] of the vehicle file)' -r -f -a "cog\t'The centre of gravity'
+gps\t'The GPS antenna (`gps_antenna_position_m`)'
+reference\t'The reference\'s point (`reference_position_m`)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth-time-offset -d 'Seconds added to the reference\'s time stamps (a reference on another clock, e.g. an NMEA or VBOX file in time of day)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l start -d 'Fuse only from this time on, s, on the log\'s own clock (its `t`; see `inspect`)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l end -d 'Fuse only up to this time, s, on the log\'s own clock' -r
@@ -137,6 +140,11 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-rate -d
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-course-lag -d 'GPS course and speed lag the position by S: a fix stamped t reports the position at t − latency and course and speed at t − latency − S, s (0–5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l hacc-scale -d 'The `hacc` written is F × the true 1-σ horizontal error per axis (0.1–10; phones report ~2–3×)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-start-offset -d 'The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l imu-position -d 'The simulated IMU sits at X,Y,Z from the CoG (x forward, y left, z up), m (±20; default: the vehicle file\'s [mounting])' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l imu-rotation-deg -d 'The simulated IMU\'s axes are turned by roll, pitch, yaw (z-y-x) from the body\'s, degrees (±180; default: the file\'s)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-antenna -d 'The simulated GPS antenna sits at X,Y,Z from the CoG, m (±20; default: the file\'s)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l cornering-scale -d 'The simulated car\'s cornering stiffness (both axles) is F × the vehicle file\'s (0.2–5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l mass-scale -d 'The simulated car\'s mass and yaw inertia are F × the vehicle file\'s (0.2–5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l format -d 'Output format' -r -f -a "csv\t'A directory of CSV files (SPEC section 2)'
 mcap\t'One MCAP file (SPEC section 3)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l single-speed -d 'One vehicle speed (the rear wheels\' mean, rad/s) in all four wheel columns, as phone and OBD logs have'

@@ -973,6 +973,8 @@ struct StreamOut {
     last: crate::estimator::dynamics::DynState,
     /// The navigation KF's last speed-scale error δs.
     nav_scale: f64,
+    /// The navigation KF's last yaw-rate error δr, rad/s.
+    nav_rate: f64,
     repairs: u64,
     rejected_steps: u64,
     rejected: Vec<(usize, f64)>,
@@ -1102,6 +1104,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     };
     let first_en = first_fix.map(|g| (g.e, g.n));
     let mut nav_scale = 0.0;
+    let mut nav_rate = 0.0;
     // The navigation step of a dynamics state, once every fix up to its
     // stamp is known; the row is written and the innovations up to its stamp.
     let mut flush =
@@ -1154,6 +1157,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                 // The output velocities take the positions' scale only when
                 // the dynamics block has no speed evidence of its own.
                 nav_scale = if scale_out { p.scale } else { 0.0 };
+                nav_rate = p.heading.dr;
                 let row =
                     crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale, &p.heading);
                 line.clear();
@@ -1300,6 +1304,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     Ok(StreamOut {
         last,
         nav_scale,
+        nav_rate,
         repairs: run.repairs,
         rejected_steps: run.rejected_steps,
         rejected,
@@ -1564,7 +1569,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     warnings.extend(est_warnings);
     crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
-    let mut estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale);
+    let mut estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale, r.nav_rate);
     if r.stats[3].n == 0 {
         estimated.wheel_scale = None;
     }

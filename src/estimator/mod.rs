@@ -82,12 +82,15 @@ impl Estimated {
     /// configuration estimates them (the full model only).
     /// `nav_scale` is the navigation KF's speed-scale error δs at the end
     /// (true velocity = (1 + δs) × the dynamics block's), which the
-    /// reported wheel scale includes.
+    /// reported wheel scale includes; `yaw_rate_error` its yaw-rate error δr
+    /// at the end (rad/s; 0 when the heading is anchored by courses, see
+    /// `nav`), which the reported gyro bias includes (b = b_dyn − δr).
     pub fn of_run(
         cfg: &Config,
         fits: &LatencyFits,
         last: &dynamics::DynState,
         nav_scale: f64,
+        yaw_rate_error: f64,
     ) -> Self {
         let full = cfg.method == Method::RcvEst;
         Estimated {
@@ -97,7 +100,8 @@ impl Estimated {
             gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
             wheel_scale: (full && cfg.states.wheel_scale)
                 .then_some(last.wheel_scale * (1.0 + nav_scale)),
-            gyro_bias_rad_s: (full && cfg.states.gyro_bias).then_some(last.gyro_bias),
+            gyro_bias_rad_s: (full && cfg.states.gyro_bias)
+                .then_some(last.gyro_bias - yaw_rate_error),
             ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
         }
     }
@@ -311,14 +315,11 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         &fits,
         &last,
         out_scale * navrun.scale.last().copied().unwrap_or(0.0),
+        navrun.heading.last().map_or(0.0, |h| h.dr),
     );
     if log.gps.is_empty() {
         // Held at its prior: nothing in the log estimates it.
         estimated.wheel_scale = None;
-    }
-    if let (Some(b), Some(h)) = (estimated.gyro_bias_rad_s.as_mut(), navrun.heading.last()) {
-        // Unanchored heading: the positions' yaw-rate error δr = b_dyn − b.
-        *b -= h.dr;
     }
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun

@@ -635,7 +635,10 @@ fn no_gps_at_all_is_dead_reckoning() {
     let w = run.warnings();
     assert!(w.iter().any(|w| w.contains("dead reckoning")), "{w:?}");
     // The log has a reference: the start is taken from it, and said so.
-    assert!(w.iter().any(|w| w.contains("anchored to the reference")), "{w:?}");
+    assert!(
+        w.iter().any(|w| w.contains("anchored to the reference")),
+        "{w:?}"
+    );
     let s = run.summary.as_ref().expect("summary");
     assert_eq!(s["rejected_fixes"].as_u64(), Some(0));
     // Without fixes the start point and the initial heading are unknown,

@@ -516,12 +516,12 @@ fn a_missing_topic_and_a_truncated_mcap_are_handled_as_in_memory() {
     let (d, p) = mcap_of("slalom", false);
     let m: Vec<_> = messages(&p)
         .into_iter()
-        .filter(|x| x.channel.topic != "/steering")
+        .filter(|x| x.channel.topic != "/wheels")
         .collect();
-    let q = d.path().join("nosteer.mcap");
+    let q = d.path().join("nowheels.mcap");
     write_messages(&q, &m, Some(mcap::Compression::Zstd));
     let (eb, _) = both_fail(&q);
-    assert!(eb.contains("/steering"), "{eb}");
+    assert!(eb.contains("/wheels"), "{eb}");
     // Cut at 70 %: the whole messages before the cut, a warning.
     let bytes = std::fs::read(&p).unwrap();
     let q = d.path().join("cut.mcap");
