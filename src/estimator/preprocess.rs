@@ -206,6 +206,21 @@ pub fn regression_vx(v_mean: f64, yaw_rate: f64, k: f64) -> f64 {
     v_mean / (1.0 + k * yaw_rate.abs())
 }
 
+/// Where a log without GPS starts, from its reference: the reference sample
+/// nearest its first sensor stamp (position and, if given, yaw). None when
+/// the log has fixes or no reference. Dead reckoning then starts at the
+/// reference's point and heading, so its lat/lon are comparable with it.
+pub fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
+    if !log.gps.is_empty() {
+        return None;
+    }
+    let t0 = log.span()?.0;
+    log.truth
+        .iter()
+        .min_by(|a, b| (a.t - t0).abs().total_cmp(&(b.t - t0).abs()))
+        .copied()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -228,17 +243,3 @@ mod tests {
     }
 }
 
-/// Where a log without GPS starts, from its reference: the reference sample
-/// nearest its first sensor stamp (position and, if given, yaw). None when
-/// the log has fixes or no reference. Dead reckoning then starts at the
-/// reference's point and heading, so its lat/lon are comparable with it.
-pub fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
-    if !log.gps.is_empty() {
-        return None;
-    }
-    let t0 = log.span()?.0;
-    log.truth
-        .iter()
-        .min_by(|a, b| (a.t - t0).abs().total_cmp(&(b.t - t0).abs()))
-        .copied()
-}
