@@ -8,7 +8,8 @@
 //! blend speeds moved out of reach), with its relaxation time so long that
 //! vy and r are plain random walks (dvy/dt = dr/dt ≈ 0, a_y = r·vx); vy held
 //! at 0 (process noise and initial σ of 1e-6 m/s) and a large process noise
-//! on r (2 rad/s² /√Hz), so the yaw rate follows the gyro. The side slip is
+//! on r (2 rad/s² /√Hz), so the yaw rate follows the gyro; the lateral
+//! accelerometer is taken out (see [`without_tyre_model`]). The side slip is
 //! then not estimated: [`blank_side_slip`] writes vy, its σ and β as NaN
 //! (null/empty in the outputs). Logs with steering are not touched.
 use crate::config::Config;
@@ -29,6 +30,13 @@ pub fn without_tyre_model(cfg: &Config) -> Config {
     c.process.vy = 1e-6;
     c.initial.vy = 1e-6;
     c.process.yaw_rate = c.process.yaw_rate.max(2.0);
+    // Without the tyre model the lateral accelerometer measures only r·vx
+    // plus its bias and the IMU's tilt (0.2 m/s² on the Husky bag, which at
+    // 1 m/s reads as 0.2 rad/s of yaw rate against the gyro's): it carries
+    // no side slip and would bias r. It is taken out (σ 10³ m/s²) and its
+    // bias state with it.
+    c.measurement.ay_m_s2 = 1e3;
+    c.states.ay_bias = false;
     c
 }
 

@@ -242,4 +242,3 @@ mod tests {
         assert_eq!(interp(&t, &v, 9.0), 30.0);
     }
 }
-
