@@ -439,25 +439,30 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         let rejected: std::collections::BTreeSet<usize> =
             est.rejected_fixes.iter().map(|f| f.0).collect();
         let name = log_path.display().to_string();
-        if s.formats.geojson {
-            crate::io::geojson::write_geojson(
-                &out(files::ESTIMATES_GEOJSON),
-                &est.rows,
-                &log.gps,
-                &rejected,
-                &name,
-                s.force,
-            )?;
-        }
-        if s.formats.kml {
-            crate::io::kml::write_kml(
-                &out(files::ESTIMATES_KML),
-                &est.rows,
-                &log.gps,
-                &rejected,
-                &name,
-                s.force,
-            )?;
+        type MapWriter = fn(
+            &Path,
+            &[crate::trajectory::EstimateRow],
+            &[crate::log::GpsFix],
+            &std::collections::BTreeSet<usize>,
+            &str,
+            bool,
+        ) -> Result<()>;
+        let writers: [(bool, &str, MapWriter); 2] = [
+            (
+                s.formats.geojson,
+                files::ESTIMATES_GEOJSON,
+                crate::io::geojson::write_geojson,
+            ),
+            (
+                s.formats.kml,
+                files::ESTIMATES_KML,
+                crate::io::kml::write_kml,
+            ),
+        ];
+        for (on, file, write) in writers {
+            if on {
+                write(&out(file), &est.rows, &log.gps, &rejected, &name, s.force)?;
+            }
         }
     }
     if s.formats.mcap {
