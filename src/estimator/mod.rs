@@ -248,18 +248,18 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     } else {
         cfg
     };
-    if log.gps.is_empty() {
-        warnings.push(match preprocess::reference_anchor(log) {
-            Some(a) => format!("{NO_GPS_ANCHORED_WARNING} (t = {:.3} s)", a.t),
-            None => NO_GPS_WARNING.to_string(),
-        });
-    }
     let prep = preprocess::prepare(
         log,
         vehicle,
         cfg.road.bank_rad,
         cfg.measurement.min_speed_m_s,
     );
+    if log.gps.is_empty() {
+        warnings.push(match prep.anchor {
+            Some(a) => format!("{NO_GPS_ANCHORED_WARNING} (t = {:.3} s)", a.t),
+            None => NO_GPS_WARNING.to_string(),
+        });
+    }
     let fits = match cfg.gps.latency_s {
         Some(_) => LatencyFits::default(),
         None => fit_latency(vehicle, &prep, cfg, &mut warnings),

@@ -73,10 +73,14 @@ pub struct Prepared {
     pub steer: Vec<SteerIn>,
     /// Fixes at their own stamps (no latency applied).
     pub gps: Vec<GpsIn>,
-    /// Local frame (eq. 3.3); for a log without GPS, an arbitrary frame at 0°N 0°E.
+    /// Local frame (eq. 3.3); for a log without GPS, at [`Prepared::anchor`]
+    /// or else an arbitrary frame at 0°N 0°E.
     pub frame: LocalFrame,
     /// Initial heading estimate, rad ENU (None without any usable GPS motion).
     pub heading0: Option<f64>,
+    /// A log without GPS: the reference sample its dead reckoning starts
+    /// from ([`reference_anchor`]).
+    pub anchor: Option<crate::log::RefSample>,
 }
 
 /// Linear interpolation of (t, v) samples at time t, clamped at the ends.
@@ -176,6 +180,7 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
         frame: LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0)),
         heading0,
         gps,
+        anchor,
     }
 }
 
@@ -210,7 +215,7 @@ pub fn regression_vx(v_mean: f64, yaw_rate: f64, k: f64) -> f64 {
 /// nearest its first sensor stamp (position and, if given, yaw). None when
 /// the log has fixes or no reference. Dead reckoning then starts at the
 /// reference's point and heading, so its lat/lon are comparable with it.
-pub fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
+fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
     if !log.gps.is_empty() {
         return None;
     }
