@@ -1,0 +1,579 @@
+//! The multi-rate event loop of the dynamics UKF: the sensor merge, the
+//! held wheel and steering inputs, and [`run`] / [`run_method`] over a
+//! prepared log.
+
+use super::*;
+
+/// The result of a dynamics pass: one state per IMU sample.
+#[derive(Debug, Clone, Default)]
+pub struct DynRun {
+    pub states: Vec<DynState>,
+    pub innovations: Vec<Innovation>,
+    pub repairs: u64,
+    pub rejected_steps: u64,
+}
+
+#[derive(Clone, Copy)]
+pub(super) enum Ev {
+    Steer(usize),
+    Wheels(usize),
+    Imu(usize),
+    Gps(usize),
+}
+
+/// The streams merged into one time-ordered sequence of events, on the fly
+/// (ties: steering, wheels, IMU, GPS). Each stream is time-sorted (an
+/// invariant of [`crate::log::Log`] that `preprocess` and `latency::shift`
+/// keep), so no event list is built.
+pub(super) struct Merge<'a> {
+    prep: &'a Prepared,
+    gps: &'a [GpsIn],
+    /// Next index into steering, wheels, IMU, GPS.
+    next: [usize; 4],
+}
+
+impl<'a> Merge<'a> {
+    pub(super) fn new(prep: &'a Prepared, gps: &'a [GpsIn]) -> Self {
+        Merge {
+            prep,
+            gps,
+            next: [0; 4],
+        }
+    }
+
+    /// Time stamp of the next sample of stream k (∞ when exhausted).
+    pub(super) fn peek_t(&self, k: usize) -> f64 {
+        let i = self.next[k];
+        let t = match k {
+            0 => self.prep.steer.get(i).map(|s| s.t),
+            1 => self.prep.wheels.get(i).map(|s| s.t),
+            2 => self.prep.imu.get(i).map(|s| s.t),
+            _ => self.gps.get(i).map(|s| s.t),
+        };
+        t.unwrap_or(f64::INFINITY)
+    }
+
+    /// Time of the next IMU sample or fix: the next prediction point.
+    pub(super) fn next_predict_t(&self) -> f64 {
+        self.peek_t(2).min(self.peek_t(3))
+    }
+}
+
+impl Iterator for Merge<'_> {
+    type Item = (f64, Ev);
+    fn next(&mut self) -> Option<(f64, Ev)> {
+        let mut best = None;
+        let mut bt = f64::INFINITY;
+        for k in 0..4 {
+            let t = self.peek_t(k);
+            // Strictly earlier wins, so ties go to the lower stream index.
+            if t < bt {
+                bt = t;
+                best = Some(k);
+            }
+        }
+        let k = best?;
+        let i = self.next[k];
+        self.next[k] += 1;
+        let ev = match k {
+            0 => Ev::Steer(i),
+            1 => Ev::Wheels(i),
+            2 => Ev::Imu(i),
+            _ => Ev::Gps(i),
+        };
+        Some((bt, ev))
+    }
+}
+
+/// The steering input over the interval being predicted: the angles held
+/// now, and ∫δ dt since the interval began when they changed inside it.
+pub(super) struct HeldSteer {
+    /// ∫δ dt from the interval start to `since`, rad s.
+    integral: [f64; 4],
+    /// Start of the current angles' stretch, s.
+    since: f64,
+    /// Whether the angles changed inside the interval.
+    changed: bool,
+}
+
+impl HeldSteer {
+    pub(super) fn new(t: f64) -> Self {
+        HeldSteer {
+            integral: [0.0; 4],
+            since: t,
+            changed: false,
+        }
+    }
+
+    /// The angles change from `cur` to others at time t.
+    pub(super) fn change(&mut self, cur: &Steer, t: f64) {
+        let dt = t - self.since;
+        for i in 0..4 {
+            self.integral[i] += cur.delta[i] * dt;
+        }
+        self.since = t;
+        self.changed = true;
+    }
+
+    /// The input to predict with from t0 to t1 (current angles `cur`);
+    /// restarts the integral at t1.
+    pub(super) fn take(&mut self, cur: &Steer, t0: f64, t1: f64) -> Steer {
+        let out = if self.changed && t1 > t0 {
+            let dt = t1 - self.since;
+            let mut d = [0.0; 4];
+            for i in 0..4 {
+                d[i] = (self.integral[i] + cur.delta[i] * dt) / (t1 - t0);
+            }
+            Steer::new(&d)
+        } else {
+            *cur
+        };
+        *self = HeldSteer::new(t1);
+        out
+    }
+}
+
+/// The dynamics UKF driven one sample at a time: the event loop of [`run`]
+/// as an online filter. Feed it the merged streams in time order (ties:
+/// steering, wheels, IMU, GPS) with, for wheel and steering samples, the
+/// stamp of the next IMU sample or fix (∞ when none follows), which decides
+/// whether the sample is held for the next prediction ([`HOLD_MAX_S`]).
+/// [`run`] is a loop over it, so the batch pass and a streamed one give the
+/// same numbers for the same samples. Without smoothing, [`DynFilter::imu`]
+/// returns the state of each IMU sample as it is processed; the GPS
+/// innovations gather in [`DynFilter::innovations`] (a streaming caller
+/// drains them).
+pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
+    model: &'a M,
+    cfg: &'a Config,
+    smooth: bool,
+    ukf: Ukf<N>,
+    u: Input,
+    /// Stamp of the last prediction, s.
+    t: f64,
+    held: HeldSteer,
+    /// Wheel samples (stamp, speeds in m/s) waiting for the next prediction.
+    pending: Vec<(f64, [f64; 4])>,
+    // Smoother bookkeeping: one gain-form step per prediction (closed when
+    // the prediction from it is made; the open one is the current state);
+    // each IMU row points at one, with the vx input of the row (all that
+    // `read` takes from the input).
+    steps: Vec<GainStep<N>>,
+    row_step: Vec<(u32, f64)>,
+    r_gyro: SMatrix<f64, 1, 1>,
+    h_gyro: SMatrix<f64, 1, N>,
+    r_ay: SMatrix<f64, 1, 1>,
+    r_wheel: SMatrix<f64, 4, 4>,
+    /// One vehicle speed for four wheels: the rear pair's mean, with the
+    /// noise of one wheel.
+    r_single: SMatrix<f64, 1, 1>,
+    r_speed: SMatrix<f64, 1, 1>,
+    /// GPS course and speed innovations so far (in time order).
+    pub innovations: Vec<Innovation>,
+}
+
+impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
+    /// A filter at state and covariance `(x0, p0)`, starting at `t0` (s, the earliest stamp
+    /// of any stream), with the first wheel speeds (m/s) and first road-wheel
+    /// angles (rad) of the log as the initial inputs. `smooth` keeps what the
+    /// RTS pass needs; `capacity` (IMU samples, fixes) reserves it exactly.
+    pub fn new(
+        model: &'a M,
+        (x0, p0): (SVector<f64, N>, SMatrix<f64, N, N>),
+        cfg: &'a Config,
+        smooth: bool,
+        first: (Option<[f64; 4]>, Option<[f64; 4]>),
+        t0: f64,
+        capacity: (usize, usize),
+    ) -> Self {
+        let ukf = Ukf::new(x0, p0, &cfg.ukf);
+        let mut u = Input::default();
+        if let Some(w) = first.0 {
+            model.wheel_input(&mut u, &w, &ukf.x);
+        }
+        if let Some(d) = first.1 {
+            u.steer = Steer::new(&d);
+        }
+        let m = &cfg.measurement;
+        let mut steps = Vec::new();
+        let mut row_step = Vec::new();
+        if smooth {
+            steps.reserve(capacity.0 + capacity.1 + 2);
+            row_step.reserve(capacity.0);
+        }
+        DynFilter {
+            model,
+            cfg,
+            smooth,
+            ukf,
+            u,
+            t: t0,
+            held: HeldSteer::new(t0),
+            pending: Vec::new(),
+            steps,
+            row_step,
+            r_gyro: SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2)),
+            h_gyro: model.gyro_row(),
+            r_ay: SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2)),
+            r_wheel: SMatrix::<f64, 4, 4>::identity() * m.wheel_m_s.powi(2),
+            r_single: SMatrix::<f64, 1, 1>::new(m.wheel_m_s.powi(2)),
+            r_speed: SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2)),
+            innovations: Vec::new(),
+        }
+    }
+
+    /// Predicts from the last stamp to `te` with the held inputs, then
+    /// applies the pending wheel samples.
+    pub(super) fn advance(&mut self, te: f64) {
+        self.advance_gyro(te, None);
+    }
+
+    /// [`Self::advance`], then the linear gyro update with `gz` (rad/s)
+    /// when given. Without smoothing and without pending wheel samples, the
+    /// prediction and the gyro update are one
+    /// [`Ukf::predict_update_linear`]: the same numbers as the two steps,
+    /// one covariance factorisation fewer (the predicted covariance is
+    /// only updated, never drawn from; its check is folded into the
+    /// updated one's, see there). With smoothing the prediction is checked
+    /// and factorised on its own, as its P enters the smoother's step.
+    pub(super) fn advance_gyro(&mut self, te: f64, gz: Option<f64>) {
+        let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        let mut gyro_done = false;
+        let model = self.model;
+        let dt = te - self.t;
+        if dt > 0.0 {
+            let q = model.q(dt);
+            let up = Input {
+                steer: self.held.take(&self.u.steer, self.t, te),
+                vx: self.u.vx,
+            };
+            if self.smooth {
+                let before = (self.ukf.x, self.ukf.p);
+                let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
+                self.steps.push(match rec {
+                    Some(r) => GainStep::with_factor(
+                        &before.0,
+                        &before.1,
+                        &r.x_pred,
+                        &r.p_pred,
+                        r.p_pred_factor.as_ref(),
+                        &r.cross,
+                    ),
+                    // Rejected prediction: the state carries over unchanged.
+                    None => GainStep::carried(&before.0),
+                });
+            } else if let Some(gz) = gz.filter(|_| self.pending.is_empty()) {
+                self.ukf.predict_update_linear(
+                    model,
+                    &q,
+                    |x| model.f(x, &up, dt),
+                    &Vector1::new(gz),
+                    &self.h_gyro,
+                    &self.r_gyro,
+                    scalar,
+                    None,
+                );
+                gyro_done = true;
+            } else {
+                self.ukf.predict_only(model, &q, |x| model.f(x, &up, dt));
+            }
+            self.t = te;
+        }
+        let uu = self.u;
+        for (_, v) in self.pending.drain(..) {
+            if v[1] == v[0] && v[2] == v[0] && v[3] == v[0] {
+                // One vehicle speed in all four columns (phone, OBD and many
+                // CAN logs): four equal speeds in a turn would contradict
+                // the yaw rate, so it is taken as what such a speed is, the
+                // mean of the rear hub speeds (= vx at the rear axle).
+                // Four equal speeds of a real four-wheel log (standstill,
+                // straight ahead) say the same.
+                if model.h_wheels(&self.ukf.x, &uu).is_some() {
+                    let rear = |x: &SVector<f64, N>| {
+                        let h = model.h_wheels(x, &uu).unwrap_or([0.0; 4]);
+                        Vector1::new(0.5 * (h[2] + h[3]))
+                    };
+                    self.ukf.update(
+                        model,
+                        &Vector1::new(v[0]),
+                        &self.r_single,
+                        rear,
+                        |a, b| a - b,
+                        None,
+                    );
+                }
+                continue;
+            }
+            if model.h_wheels(&self.ukf.x, &uu).is_some() {
+                let z = Vector4::from_column_slice(&v);
+                self.ukf.update(
+                    model,
+                    &z,
+                    &self.r_wheel,
+                    |x| Vector4::from_column_slice(&model.h_wheels(x, &uu).unwrap_or([0.0; 4])),
+                    |a, b| a - b,
+                    None,
+                );
+            }
+        }
+        if let Some(gz) = gz.filter(|_| !gyro_done) {
+            self.ukf.update_linear(
+                model,
+                &Vector1::new(gz),
+                &self.h_gyro,
+                &self.r_gyro,
+                scalar,
+                None,
+            );
+        }
+    }
+
+    /// A steering sample at `te` (road-wheel angles, rad); `next_predict_t`:
+    /// stamp of the next IMU sample or fix, s.
+    pub fn steer(&mut self, te: f64, delta: &[f64; 4], next_predict_t: f64) {
+        if next_predict_t - te > HOLD_MAX_S {
+            // A gap: predict to this sample's own stamp first.
+            self.advance(te);
+        }
+        if te > self.t {
+            self.held.change(&self.u.steer, te);
+        }
+        self.u.steer = Steer::new(delta);
+    }
+
+    /// A wheel sample at `te` (speeds, m/s); `next_predict_t` as for [`Self::steer`].
+    pub fn wheels(&mut self, te: f64, v: &[f64; 4], next_predict_t: f64) {
+        if next_predict_t - te > HOLD_MAX_S {
+            self.advance(te);
+        }
+        self.model.wheel_input(&mut self.u, v, &self.ukf.x);
+        self.pending.push((te, *v));
+        if te - self.t <= next_predict_t - te {
+            // Nearer the last prediction than the next: update now,
+            // at the last prediction's stamp (no prediction of its own).
+            let now = self.t;
+            self.advance(now);
+        }
+    }
+
+    /// An IMU sample: predict to its stamp, update with gyro and lateral
+    /// accelerometer. Returns the state (forward filter only; None when smoothing).
+    pub fn imu(&mut self, s: &ImuIn) -> Option<DynState> {
+        self.advance_gyro(s.t, Some(s.gz));
+        let model = self.model;
+        let uu = self.u;
+        let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        let ay = AyMemo::new();
+        self.ukf.update(
+            model,
+            &Vector1::new(s.ay),
+            &self.r_ay,
+            |x| Vector1::new(ay.h_ay(model, x, &uu)),
+            scalar,
+            None,
+        );
+        if self.smooth {
+            self.row_step.push((self.steps.len() as u32, self.u.vx));
+            None
+        } else {
+            Some(model.read(s.t, &self.ukf.x, &self.ukf.p, &self.u))
+        }
+    }
+
+    /// A GPS fix (already shifted by the latency): predict to its stamp,
+    /// update with course and speed above `min_speed_m_s`.
+    pub fn gps(&mut self, g: &GpsIn) {
+        self.advance(g.t);
+        let model = self.model;
+        let cfg = self.cfg;
+        let m = &cfg.measurement;
+        let uu = self.u;
+        let scalar = |a: &Vector1<f64>, b: &Vector1<f64>| a - b;
+        let angle = |a: &Vector1<f64>, b: &Vector1<f64>| Vector1::new(wrap(a[0] - b[0]));
+        // The fix's own speed decides whether its course means anything;
+        // a receiver that writes no speed (GGA-only logs, many exports)
+        // still has a course worth using when the filter's own speed says
+        // the car moves.
+        let speed = match g.speed {
+            Some(s) => s,
+            None => model.h_speed(&self.ukf.x, &uu).unwrap_or(uu.vx.abs()),
+        };
+        if speed < m.min_speed_m_s {
+            return;
+        }
+        if let Some(c) = g.course.filter(|_| cfg.gps.use_course) {
+            let sd = m.course_deg.to_radians().hypot(m.course_speed_m_s / speed);
+            let r = SMatrix::<f64, 1, 1>::new(sd * sd);
+            let o = self.ukf.update(
+                model,
+                &Vector1::new(c),
+                &r,
+                |x| Vector1::new(model.h_course(x, &uu)),
+                angle,
+                Some(cfg.gps.gate_nis_per_dof * 2.0),
+            );
+            self.innovations.push(Innovation {
+                t: g.t,
+                sensor: "gps_course",
+                nis: o.nis,
+                dof: 1,
+                accepted: o.accepted,
+                ln_det_s: o.ln_det_s,
+            });
+        }
+        let Some(speed) = g.speed else { return };
+        if cfg.gps.use_speed && model.h_speed(&self.ukf.x, &uu).is_some() {
+            let o = self.ukf.update(
+                model,
+                &Vector1::new(speed),
+                &self.r_speed,
+                |x| Vector1::new(model.h_speed(x, &uu).unwrap_or(0.0)),
+                scalar,
+                Some(cfg.gps.gate_nis_per_dof * 2.0),
+            );
+            self.innovations.push(Innovation {
+                t: g.t,
+                sensor: "gps_speed",
+                nis: o.nis,
+                dof: 1,
+                accepted: o.accepted,
+                ln_det_s: o.ln_det_s,
+            });
+        }
+    }
+
+    /// The filter's counters: (covariance repairs, numerically rejected steps).
+    pub fn counters(&self) -> (u64, u64) {
+        (self.ukf.repairs, self.ukf.rejected)
+    }
+
+    /// Ends the pass: applies wheel samples after the last IMU sample and
+    /// fix, runs the RTS pass when smoothing (`imu_t`: the IMU stamps, s, in
+    /// order; unused without smoothing), and returns the counters, the
+    /// innovations not drained and, when smoothing, the smoothed states.
+    pub fn finish(mut self, imu_t: impl IntoIterator<Item = f64>) -> DynRun {
+        if !self.pending.is_empty() {
+            let te = self
+                .t
+                .max(self.pending.last().map(|p| p.0).unwrap_or(self.t));
+            self.advance(te);
+        }
+        let mut out = DynRun::default();
+        if self.smooth {
+            let model = self.model;
+            self.steps.push(GainStep::last(&self.ukf.x, &self.ukf.p));
+            rts_smooth_gain(
+                &mut self.steps,
+                |a, b| model.residual(a, b),
+                |a, b| model.add(a, b),
+            );
+            out.states.reserve_exact(self.row_step.len());
+            for (&(si, vx), t) in self.row_step.iter().zip(imu_t) {
+                let st = &self.steps[si as usize];
+                let uu = Input {
+                    steer: Steer::default(),
+                    vx,
+                };
+                out.states.push(model.read(t, &st.x, &st.a, &uu));
+            }
+        }
+        out.innovations = std::mem::take(&mut self.innovations);
+        out.repairs = self.ukf.repairs;
+        out.rejected_steps = self.ukf.rejected;
+        out
+    }
+
+    /// The current (filtered) state in layout-free form, at the last stamp.
+    pub fn state(&self) -> DynState {
+        self.model.read(self.t, &self.ukf.x, &self.ukf.p, &self.u)
+    }
+}
+
+/// The earliest stamp of the four streams, s (0 when all are empty).
+pub fn first_stamp(stamps: [Option<f64>; 4]) -> f64 {
+    let t = stamps.into_iter().flatten().fold(f64::INFINITY, f64::min);
+    if t.is_finite() {
+        t
+    } else {
+        0.0
+    }
+}
+
+/// Runs one dynamics pass (forward UKF, then the unscented RTS smoother when
+/// `smooth`), with GPS fixes already shifted by the latency: a loop of
+/// [`DynFilter`] over the merged streams.
+pub fn run<M: DynModel<N>, const N: usize>(
+    model: &M,
+    x0: SVector<f64, N>,
+    p0: SMatrix<f64, N, N>,
+    prep: &Prepared,
+    gps: &[GpsIn],
+    cfg: &Config,
+    smooth: bool,
+) -> DynRun {
+    let mut evs = Merge::new(prep, gps);
+    let t0 = first_stamp([
+        prep.steer.first().map(|s| s.t),
+        prep.wheels.first().map(|s| s.t),
+        prep.imu.first().map(|s| s.t),
+        gps.first().map(|s| s.t),
+    ]);
+    let mut f = DynFilter::new(
+        model,
+        (x0, p0),
+        cfg,
+        smooth,
+        (
+            prep.wheels.first().map(|w| w.v),
+            prep.steer.first().map(|s| s.delta),
+        ),
+        t0,
+        (prep.imu.len(), gps.len()),
+    );
+    let mut states = Vec::new();
+    if !smooth {
+        states.reserve(prep.imu.len());
+    }
+    while let Some((te, ev)) = evs.next() {
+        match ev {
+            Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
+            Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
+            Ev::Imu(i) => {
+                if let Some(s) = f.imu(&prep.imu[i]) {
+                    states.push(s);
+                }
+            }
+            Ev::Gps(i) => f.gps(&gps[i]),
+        }
+    }
+    let mut out = f.finish(prep.imu.iter().map(|s| s.t));
+    if !smooth {
+        out.states = states;
+    }
+    out
+}
+
+/// Runs the dynamics pass of the configured method.
+pub fn run_method(
+    v: &Vehicle,
+    prep: &Prepared,
+    gps: &[GpsIn],
+    cfg: &Config,
+    smooth: bool,
+) -> DynRun {
+    let vx0 = prep.wheels.first().map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
+    let r0 = prep.imu.first().map(|s| s.gz).unwrap_or(0.0);
+    let psi0 = prep.heading0.unwrap_or(0.0);
+    match cfg.method {
+        Method::RcvEst => {
+            let m = FullModel::new(v, cfg);
+            let (x0, p0) = FullModel::init(cfg, vx0, r0, psi0);
+            run(&m, x0, p0, prep, gps, cfg, smooth)
+        }
+        Method::Thesis => {
+            let m = ThesisModel::new(v, cfg);
+            let (x0, p0) = ThesisModel::init(cfg, r0, psi0);
+            run(&m, x0, p0, prep, gps, cfg, smooth)
+        }
+    }
+}
