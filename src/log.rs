@@ -20,6 +20,72 @@ pub mod stream {
     pub const ALL: [&str; 6] = [IMU, WHEELS, STEERING, GPS, ROAD, TRUTH];
 }
 
+/// One of the six streams of a log, the key of [`PerStream`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum StreamId {
+    Imu,
+    Wheels,
+    Steering,
+    Gps,
+    Road,
+    Truth,
+}
+
+impl StreamId {
+    /// Every stream, in the canonical order ([`stream::ALL`]).
+    pub const ALL: [StreamId; 6] = [
+        StreamId::Imu,
+        StreamId::Wheels,
+        StreamId::Steering,
+        StreamId::Gps,
+        StreamId::Road,
+        StreamId::Truth,
+    ];
+
+    /// The stream's name in file names, topics and `summary.json`.
+    pub fn name(self) -> &'static str {
+        stream::ALL[self as usize]
+    }
+}
+
+/// One value per stream of a log, read and written by [`StreamId`]: what
+/// bare `[T; 6]` arrays indexed by position were, with the order in one
+/// place.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PerStream<T>([T; 6]);
+
+impl<T> PerStream<T> {
+    /// The value of each stream from `f`.
+    pub fn from_fn(mut f: impl FnMut(StreamId) -> T) -> Self {
+        PerStream(StreamId::ALL.map(&mut f))
+    }
+
+    /// Every stream with its value, in the canonical order.
+    pub fn iter(&self) -> impl Iterator<Item = (StreamId, &T)> {
+        StreamId::ALL.into_iter().zip(self.0.iter())
+    }
+}
+
+impl<T: Clone> PerStream<T> {
+    /// `v` for every stream.
+    pub fn splat(v: T) -> Self {
+        PerStream::from_fn(|_| v.clone())
+    }
+}
+
+impl<T> std::ops::Index<StreamId> for PerStream<T> {
+    type Output = T;
+    fn index(&self, k: StreamId) -> &T {
+        &self.0[k as usize]
+    }
+}
+
+impl<T> std::ops::IndexMut<StreamId> for PerStream<T> {
+    fn index_mut(&mut self, k: StreamId) -> &mut T {
+        &mut self.0[k as usize]
+    }
+}
+
 /// One IMU sample (`imu.csv`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuSample {
@@ -223,5 +289,36 @@ impl Log {
             0.5 * (dt[m - 1] + dt[m])
         };
         (med > 0.0).then(|| 1.0 / med)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stream_ids_name_the_streams_in_the_canonical_order() {
+        let names: Vec<&str> = StreamId::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(names, ["imu", "wheels", "steering", "gps", "road", "truth"]);
+    }
+
+    #[test]
+    fn per_stream_values_are_read_and_written_by_stream() {
+        let mut v = PerStream::from_fn(|k| k.name().len());
+        assert_eq!(v[StreamId::Steering], 8);
+        v[StreamId::Gps] = 99;
+        let seen: Vec<(StreamId, usize)> = v.iter().map(|(k, x)| (k, *x)).collect();
+        assert_eq!(
+            seen,
+            [
+                (StreamId::Imu, 3),
+                (StreamId::Wheels, 6),
+                (StreamId::Steering, 8),
+                (StreamId::Gps, 99),
+                (StreamId::Road, 4),
+                (StreamId::Truth, 5),
+            ]
+        );
+        assert_eq!(PerStream::splat(false), PerStream::<bool>::default());
     }
 }

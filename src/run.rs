@@ -29,10 +29,11 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimator::{Estimate, Estimated};
 use crate::io::mcap::read::{McapStream, McapStreams, MessageCounts, StreamSample};
-use crate::io::output::{check_writable, write_atomic};
+use crate::io::output::{check_writable, write_atomic, write_atomic_or_discard, Outcome};
 use crate::io::ReadOptions;
 use crate::log::{
-    stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteeringSample, WheelSample, WheelUnit,
+    stream, GpsFix, ImuSample, Log, PerStream, RefSample, RoadSample, SteeringSample, StreamId,
+    WheelSample, WheelUnit,
 };
 use crate::metrics::cep::Accuracy;
 use crate::vehicle::Vehicle;
@@ -801,10 +802,13 @@ impl<'a> Streams<'a> {
             });
         }
         let m = Rc::new(RefCell::new(McapStreams::open(
-            log_path, &s.read, [true; 6], counts,
+            log_path,
+            &s.read,
+            PerStream::splat(true),
+            counts,
         )?));
         // Without counts, every stream is taken to be there.
-        let n = |k: usize| counts.map_or(1, |c| c[k]);
+        let n = |k: StreamId| counts.map_or(1, |c| c[k]);
         let mut wheels = McapStream::<WheelSample>::new(m.clone());
         // The unit is fixed by the first wheels message decoded.
         wheels.peek()?;
@@ -823,9 +827,9 @@ impl<'a> Streams<'a> {
             wheel_unit,
             wheels: Box::new(wheels),
             steering: Box::new(McapStream::<SteeringSample>::new(m.clone())),
-            gps: opt(&m, n(3)),
-            road: opt(&m, n(4)),
-            truth: opt(&m, n(5)),
+            gps: opt(&m, n(StreamId::Gps)),
+            road: opt(&m, n(StreamId::Road)),
+            truth: opt(&m, n(StreamId::Truth)),
             header_warnings: Vec::new(),
             mcap: Some(m),
         })
@@ -854,8 +858,7 @@ impl<'a> Streams<'a> {
 /// pass stops at the GPS scan's end), else by reading the rest of the file
 /// (nothing decoded).
 fn mcap_first_pass(path: &Path, s: &FuseSettings) -> Result<(Option<GpsScan>, MessageCounts)> {
-    let mut decode = [false; 6];
-    decode[3] = true;
+    let decode = PerStream::from_fn(|k| k == StreamId::Gps);
     let stated = crate::io::mcap::read::summary_counts(path, &s.read);
     let m = Rc::new(RefCell::new(McapStreams::open(
         path, &s.read, decode, stated,
@@ -973,6 +976,52 @@ fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<Gp
     Ok(Some(((lat0, lon0, h0), disp, f0, has_course)))
 }
 
+/// The streams the streamed pass merges (road and truth are taken along).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Merged {
+    Steering,
+    Wheels,
+    Imu,
+    Gps,
+}
+
+/// The next stamp of each stream the streamed pass merges, s (∞ at its
+/// end; the GPS fix's shifted by the latency).
+#[derive(Debug, Clone, Copy)]
+struct NextStamps {
+    steering: f64,
+    wheels: f64,
+    imu: f64,
+    gps: f64,
+}
+
+impl NextStamps {
+    /// The stream to take next and its stamp: the earliest, equal stamps
+    /// taken in the order steering, wheels, IMU, GPS (the in-memory merge's
+    /// order); None when every stream has ended.
+    fn earliest(&self) -> Option<(Merged, f64)> {
+        let mut best = None;
+        let mut te = f64::INFINITY;
+        for (k, t) in [
+            (Merged::Steering, self.steering),
+            (Merged::Wheels, self.wheels),
+            (Merged::Imu, self.imu),
+            (Merged::Gps, self.gps),
+        ] {
+            if t < te {
+                te = t;
+                best = Some((k, t));
+            }
+        }
+        best
+    }
+
+    /// The stamp of the next prediction (the next IMU sample or fix), s.
+    fn prediction(&self) -> f64 {
+        self.imu.min(self.gps)
+    }
+}
+
 /// Everything the streamed pass hands back for the summary.
 struct StreamOut {
     last: crate::estimator::dynamics::DynState,
@@ -984,9 +1033,9 @@ struct StreamOut {
     rejected_steps: u64,
     rejected: Vec<(usize, f64)>,
     nis: std::collections::BTreeMap<String, (f64, usize)>,
-    stats: [StampStats; 6],
-    bad: [(u64, Option<String>); 6],
-    dups: [u64; 6],
+    stats: PerStream<StampStats>,
+    bad: PerStream<(u64, Option<String>)>,
+    dups: PerStream<u64>,
 }
 
 /// The streamed forward pass: reads the streams, runs [`DynFilter`] and
@@ -1025,7 +1074,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
     };
-    let mut stats: [StampStats; 6] = Default::default();
+    let mut stats: PerStream<StampStats> = Default::default();
     // Road bank window: the last sample at or before t and the next after.
     let mut road_prev: Option<crate::log::RoadSample> = None;
     let bank_at = |st: &mut Streams,
@@ -1066,14 +1115,14 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
             None => f64::INFINITY,
         })
     };
-    let peek_t = |st: &mut Streams| -> Result<[f64; 4]> {
+    let peek_t = |st: &mut Streams| -> Result<NextStamps> {
         let inf = f64::INFINITY;
-        Ok([
-            st.steering.peek()?.map(|x| x.t).unwrap_or(inf),
-            st.wheels.peek()?.map(|x| x.t).unwrap_or(inf),
-            st.imu.peek()?.map(|x| x.t).unwrap_or(inf),
-            gps_t(st)?,
-        ])
+        Ok(NextStamps {
+            steering: st.steering.peek()?.map(|x| x.t).unwrap_or(inf),
+            wheels: st.wheels.peek()?.map(|x| x.t).unwrap_or(inf),
+            imu: st.imu.peek()?.map(|x| x.t).unwrap_or(inf),
+            gps: gps_t(st)?,
+        })
     };
     let first_w = st.wheels.peek()?.map(|w| w.speed.map(|x| x * scale));
     let first_s = st
@@ -1082,7 +1131,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         .map(|x| vehicle.road_wheel_angles(&x.angle));
     let p0 = peek_t(st)?;
     let fin = |x: f64| x.is_finite().then_some(x);
-    let t0 = first_stamp([fin(p0[0]), fin(p0[1]), fin(p0[2]), fin(p0[3])]);
+    let t0 = first_stamp([p0.steering, p0.wheels, p0.imu, p0.gps].map(fin));
     let mut dynf = DynFilter::new(model, init, cfg, false, (first_w, first_s), t0, (0, 0));
     let nav_cfg = crate::estimator::nav_config(cfg);
     let mut nav: Option<NavFilter> = None;
@@ -1174,16 +1223,9 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     let mut gi = 0usize;
     let mut seen_state = false;
     loop {
-        let ts = peek_t(st)?;
-        let mut k = None;
-        let mut te = f64::INFINITY;
-        for (j, &t) in ts.iter().enumerate() {
-            if t < te {
-                te = t;
-                k = Some(j);
-            }
-        }
-        let Some(k) = k else { break };
+        let Some((k, te)) = peek_t(st)?.earliest() else {
+            break;
+        };
         if let Some(b) = pending {
             if te > b.t {
                 pending = None;
@@ -1191,30 +1233,30 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
             }
         }
         match k {
-            0 => {
+            Merged::Steering => {
                 let Some(x) = st.steering.next()? else { break };
-                stats[2].push(x.t);
+                stats[StreamId::Steering].push(x.t);
                 let sx = SteerIn {
                     t: x.t,
                     delta: vehicle.road_wheel_angles(&x.angle),
                 };
                 let n = peek_t(st)?;
-                dynf.steer(sx.t, &sx.delta, n[2].min(n[3]));
+                dynf.steer(sx.t, &sx.delta, n.prediction());
             }
-            1 => {
+            Merged::Wheels => {
                 let Some(x) = st.wheels.next()? else { break };
-                stats[1].push(x.t);
+                stats[StreamId::Wheels].push(x.t);
                 let w = WheelsIn {
                     t: x.t,
                     v: x.speed.map(|v| v * scale),
                 };
                 let n = peek_t(st)?;
-                dynf.wheels(w.t, &w.v, n[2].min(n[3]));
+                dynf.wheels(w.t, &w.v, n.prediction());
             }
-            2 => {
+            Merged::Imu => {
                 let Some(x) = st.imu.next()? else { break };
-                stats[0].push(x.t);
-                let bank = bank_at(st, &mut road_prev, &mut stats[4], x.t)?;
+                stats[StreamId::Imu].push(x.t);
+                let bank = bank_at(st, &mut road_prev, &mut stats[StreamId::Road], x.t)?;
                 let imu = ImuIn {
                     t: x.t,
                     ay: x.ay - crate::vehicle::G * bank.sin(),
@@ -1234,15 +1276,15 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
                             break;
                         }
                         if let Some(r) = tr.next()? {
-                            stats[5].push(r.t);
+                            stats[StreamId::Truth].push(r.t);
                         }
                     }
                 }
             }
-            _ => {
+            Merged::Gps => {
                 let Some(g) = st.gps.as_mut() else { break };
                 let Some(x) = g.next()? else { break };
-                stats[3].push(x.t);
+                stats[StreamId::Gps].push(x.t);
                 fix_t.push(x.t);
                 let mut gin = gps_in(&enu, h0, gi, &x);
                 gi += 1;
@@ -1265,46 +1307,42 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     // Road samples after the last IMU sample.
     if let Some(road) = st.road.as_mut() {
         while let Some(r) = road.next()? {
-            stats[4].push(r.t);
+            stats[StreamId::Road].push(r.t);
         }
     }
     if let Some(tr) = st.truth.as_mut() {
         while let Some(r) = tr.next()? {
-            stats[5].push(r.t);
+            stats[StreamId::Truth].push(r.t);
         }
     }
     let run = dynf.finish(std::iter::empty());
     let bad = |b: u64, w: Option<String>| (b, w);
     let file = |n: &str| s.read.mapping.file(n);
-    let mut badv: [(u64, Option<String>); 6] = Default::default();
-    badv[0] = bad(st.imu.bad(), st.imu.bad_row_warning(&file(stream::IMU)));
-    badv[1] = bad(
+    let mut badv: PerStream<(u64, Option<String>)> = Default::default();
+    let mut dups: PerStream<u64> = Default::default();
+    badv[StreamId::Imu] = bad(st.imu.bad(), st.imu.bad_row_warning(&file(stream::IMU)));
+    dups[StreamId::Imu] = st.imu.duplicates();
+    badv[StreamId::Wheels] = bad(
         st.wheels.bad(),
         st.wheels.bad_row_warning(&file(stream::WHEELS)),
     );
-    badv[2] = bad(
+    dups[StreamId::Wheels] = st.wheels.duplicates();
+    badv[StreamId::Steering] = bad(
         st.steering.bad(),
         st.steering.bad_row_warning(&file(stream::STEERING)),
     );
-    let mut dups = [
-        st.imu.duplicates(),
-        st.wheels.duplicates(),
-        st.steering.duplicates(),
-        0,
-        0,
-        0,
-    ];
+    dups[StreamId::Steering] = st.steering.duplicates();
     if let Some(g) = &st.gps {
-        badv[3] = bad(g.bad(), g.bad_row_warning(&file(stream::GPS)));
-        dups[3] = g.duplicates();
+        badv[StreamId::Gps] = bad(g.bad(), g.bad_row_warning(&file(stream::GPS)));
+        dups[StreamId::Gps] = g.duplicates();
     }
     if let Some(r) = &st.road {
-        badv[4] = bad(r.bad(), r.bad_row_warning(&file(stream::ROAD)));
-        dups[4] = r.duplicates();
+        badv[StreamId::Road] = bad(r.bad(), r.bad_row_warning(&file(stream::ROAD)));
+        dups[StreamId::Road] = r.duplicates();
     }
     if let Some(r) = &st.truth {
-        badv[5] = bad(r.bad(), r.bad_row_warning(&file(stream::TRUTH)));
-        dups[5] = r.duplicates();
+        badv[StreamId::Truth] = bad(r.bad(), r.bad_row_warning(&file(stream::TRUTH)));
+        dups[StreamId::Truth] = r.duplicates();
     }
     Ok(StreamOut {
         last,
@@ -1330,15 +1368,15 @@ fn stream_checks(
     log_path: &Path,
 ) -> Result<(Vec<String>, f64, f64)> {
     // Warnings in the in-memory path's order: reading, finish_log, estimator.
-    let names = stream::ALL;
+    use StreamId::{Gps, Imu, Road, Steering, Truth, Wheels};
     let mut warnings = Vec::new();
-    let mut unsorted = [false; 6];
+    let mut unsorted: PerStream<bool> = Default::default();
     if let Some(m) = &st.mcap {
         let m = m.borrow();
         warnings = m.warnings();
         unsorted = m.unsorted;
     } else {
-        for k in 0..3 {
+        for k in [Imu, Wheels, Steering] {
             if let Some(w) = &r.bad[k].1 {
                 warnings.push(w.clone());
             }
@@ -1350,31 +1388,45 @@ fn stream_checks(
                 s.read.mapping.file(stream::GPS)
             ));
         }
-        for k in 3..6 {
+        for k in [Gps, Road, Truth] {
             if let Some(w) = &r.bad[k].1 {
                 warnings.push(w.clone());
             }
         }
     }
-    for k in 0..6 {
+    for k in StreamId::ALL {
         warnings.extend(crate::io::checks::order_warnings(
-            names[k],
+            k.name(),
             unsorted[k],
             r.dups[k],
         ));
     }
-    for k in 0..5 {
-        if let Some(w) = r.stats[k].gap_warning(names[k]) {
+    let sensors = [Imu, Wheels, Steering, Gps, Road];
+    for k in sensors {
+        if let Some(w) = r.stats[k].gap_warning(k.name()) {
             warnings.push(w);
         }
     }
     // Overlap of the sensor streams (finish_log's check, at the end here).
-    let spans: Vec<(&str, f64, f64)> = (0..5)
-        .filter_map(|k| Some((names[k], r.stats[k].first?, r.stats[k].last)))
+    let spans: Vec<(&str, f64, f64)> = sensors
+        .into_iter()
+        .filter_map(|k| Some((k.name(), r.stats[k].first?, r.stats[k].last)))
         .collect();
-    let truth = r.stats[5].first.map(|a| (a, r.stats[5].last));
+    let truth = r.stats[Truth].first.map(|a| (a, r.stats[Truth].last));
     let (lo, hi) = crate::io::checks::check_overlap(log_path, &spans, truth, &mut warnings)?;
     Ok((warnings, lo, hi))
+}
+
+/// Why a streamed pass hands the log to the in-memory path, having
+/// published nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum InMemory {
+    /// An MCAP log with fewer than two IMU samples: the in-memory path's
+    /// checks word the error.
+    TooFewImuSamples,
+    /// A gap in the IMU stream, perhaps a clock jump, whose repair needs the
+    /// samples after it.
+    ImuGap,
 }
 
 /// The streaming `fuse` (smoothing off, CSV directory or MCAP file,
@@ -1432,7 +1484,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     };
     // No steering messages: the in-memory path runs without the tyre model
     // (estimator::no_steering).
-    if counts.is_some_and(|c| c[2] == 0) {
+    if counts.is_some_and(|c| c[StreamId::Steering] == 0) {
         return fuse_log_in_memory(log_path, out_dir, s);
     }
     let mut pipeline = String::from(if is_mcap {
@@ -1501,13 +1553,10 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let psi0 = heading0.unwrap_or(0.0);
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let (est_path, inn_path) = (out(files::ESTIMATES_CSV), out(files::INNOVATIONS_CSV));
-    type Checked = (Vec<String>, f64, f64);
-    let mut result: Option<(StreamOut, Checked)> = None;
-    let mut imu_gap = false;
-    let written = crate::io::output::write_atomic(&est_path, s.force, |ew| {
+    let written = write_atomic_or_discard(&est_path, s.force, |ew| {
         writeln!(ew, "{}", crate::trajectory::ESTIMATE_COLUMNS.join(","))
             .map_err(|e| Error::io(&est_path, e))?;
-        write_atomic(&inn_path, s.force, |iw| {
+        write_atomic_or_discard(&inn_path, s.force, |iw| {
             writeln!(iw, "{INNOVATIONS_HEADER}").map_err(|e| Error::io(&inn_path, e))?;
             let origin = (enu, h0, first_fix, has_course);
             let paths = (est_path.as_path(), inn_path.as_path());
@@ -1535,11 +1584,10 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             };
             // MCAP: the rest of the file (its end-of-file checks).
             st.finish_reading()?;
-            if r.stats[0].n < 2 {
+            if r.stats[StreamId::Imu].n < 2 {
                 if st.mcap.is_some() {
                     // Left to the in-memory path's checks and message.
-                    imu_gap = true;
-                    return Err(Error::Other("too few IMU samples: read in memory".into()));
+                    return Ok(Outcome::Discard(Err(InMemory::TooFewImuSamples)));
                 }
                 return Err(Error::BadLog {
                     path: log_path.into(),
@@ -1552,44 +1600,47 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             // A gap in the IMU stream may be a clock jump, which only the
             // in-memory path can find and undo (it needs the samples after
             // the gap): nothing is published, and the log is read whole.
-            if r.stats[0].gap_warning(stream::IMU).is_some() {
-                imu_gap = true;
-                return Err(Error::Other("an IMU gap: read in memory".into()));
+            if r.stats[StreamId::Imu].gap_warning(stream::IMU).is_some() {
+                return Ok(Outcome::Discard(Err(InMemory::ImuGap)));
             }
-            result = Some((r, checked));
-            Ok(())
+            Ok(Outcome::Publish(Ok((r, checked))))
         })
     });
-    if imu_gap || st.fell_back() {
+    if st.fell_back() {
         return fuse_log_in_memory(log_path, out_dir, s);
     }
-    written?;
-    let Some((r, checked)) = result else {
-        return Err(Error::Other("the streamed pass gave no result".into()));
+    let (r, checked) = match written?.into_inner() {
+        Ok(pass) => pass,
+        // Nothing was published.
+        Err(InMemory::TooFewImuSamples | InMemory::ImuGap) => {
+            return fuse_log_in_memory(log_path, out_dir, s)
+        }
     };
     let (mut warnings, lo, hi) = checked;
-    let names = stream::ALL;
-    if r.stats[3].n == 0 {
+    if r.stats[StreamId::Gps].n == 0 {
         est_warnings.insert(0, crate::estimator::NO_GPS_WARNING.to_string());
     }
     warnings.extend(est_warnings);
     crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
     let mut estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale, r.nav_rate);
-    if r.stats[3].n == 0 {
+    if r.stats[StreamId::Gps].n == 0 {
         estimated.wheel_scale = None;
     }
     let mut summary = Summary {
         log: log_path.display().to_string(),
         duration_s: if lo <= hi { hi - lo } else { 0.0 },
-        samples: (0..6)
-            .filter(|&k| r.stats[k].n > 0)
-            .map(|k| (names[k].to_string(), r.stats[k].n))
+        samples: r
+            .stats
+            .iter()
+            .filter(|(_, st)| st.n > 0)
+            .map(|(k, st)| (k.name().to_string(), st.n))
             .collect(),
-        rates_hz: (0..6)
-            .filter_map(|k| {
-                r.stats[k]
-                    .rate_hz()
-                    .map(|x| (names[k].to_string(), (x * 1000.0).round() / 1000.0))
+        rates_hz: r
+            .stats
+            .iter()
+            .filter_map(|(k, st)| {
+                st.rate_hz()
+                    .map(|x| (k.name().to_string(), (x * 1000.0).round() / 1000.0))
             })
             .collect(),
         filter: crate::estimator::filter_name(cfg),
@@ -1618,8 +1669,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let mut log = Log::default();
     {
         if is_mcap {
-            let mut decode = [false; 6];
-            decode[3] = true;
+            let decode = PerStream::from_fn(|k| k == StreamId::Gps);
             let m = Rc::new(RefCell::new(McapStreams::open(
                 log_path, &s.read, decode, counts,
             )?));

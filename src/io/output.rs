@@ -133,6 +133,35 @@ pub fn write_atomic<F>(path: &Path, force: bool, write: F) -> Result<()>
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<()>,
 {
+    write_atomic_or_discard(path, force, |w| write(w).map(Outcome::Publish)).map(|_| ())
+}
+
+/// What a writer of [`write_atomic_or_discard`] decided, with its value:
+/// publish the file, or discard it (nothing appears under the final name).
+/// A decision of the writer, not an error: the caller gets the value back
+/// either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome<T> {
+    Publish(T),
+    Discard(T),
+}
+
+impl<T> Outcome<T> {
+    /// The value, whichever the decision.
+    pub fn into_inner(self) -> T {
+        match self {
+            Outcome::Publish(v) | Outcome::Discard(v) => v,
+        }
+    }
+}
+
+/// [`write_atomic`] whose writer may decide, having written, that the file
+/// is not to be published ([`Outcome::Discard`]): the temporary file is
+/// removed and the writer's value returned.
+pub fn write_atomic_or_discard<T, F>(path: &Path, force: bool, write: F) -> Result<Outcome<T>>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<Outcome<T>>,
+{
     check_writable(path, force)?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -141,14 +170,17 @@ where
     let file = create_temp(&tmp)?;
     let result = (|| {
         let mut w = BufWriter::new(file);
-        write(&mut w)?;
+        let value = match write(&mut w)? {
+            Outcome::Publish(v) => v,
+            discard => return Ok(discard),
+        };
         w.flush().map_err(|e| Error::io(&tmp, e))?;
         let file = w
             .into_inner()
             .map_err(|e| Error::io(&tmp, e.into_error()))?;
         file.sync_all().map_err(|e| Error::io(&tmp, e))?;
         drop(file);
-        publish(&tmp, path, force)
+        publish(&tmp, path, force).map(|()| Outcome::Publish(value))
     })();
     discard_temp(&tmp);
     result
@@ -182,6 +214,26 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
+    }
+
+    #[test]
+    fn a_discarded_write_leaves_nothing_and_gives_its_value() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("c.txt");
+        let o = write_atomic_or_discard(&p, false, |w| {
+            w.write_all(b"half").unwrap();
+            Ok(Outcome::Discard(7))
+        })
+        .unwrap();
+        assert_eq!(o, Outcome::Discard(7));
+        assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
+        let o = write_atomic_or_discard(&p, false, |w| {
+            w.write_all(b"all").unwrap();
+            Ok(Outcome::Publish(8))
+        })
+        .unwrap();
+        assert_eq!(o.into_inner(), 8);
+        assert_eq!(std::fs::read(&p).unwrap(), b"all");
     }
 
     #[test]

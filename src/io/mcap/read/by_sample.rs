@@ -28,15 +28,15 @@ impl Sample {
         }
     }
 
-    /// Its stream's index in [`stream::ALL`].
-    pub(super) fn index(&self) -> usize {
+    /// Its stream.
+    pub(super) fn stream(&self) -> Stream {
         match self {
-            Sample::Imu(_) => 0,
-            Sample::Wheels(_) => 1,
-            Sample::Steering(_) => 2,
-            Sample::Gps(_) => 3,
-            Sample::Road(_) => 4,
-            Sample::Truth(_) => 5,
+            Sample::Imu(_) => Stream::Imu,
+            Sample::Wheels(_) => Stream::Wheels,
+            Sample::Steering(_) => Stream::Steering,
+            Sample::Gps(_) => Stream::Gps,
+            Sample::Road(_) => Stream::Road,
+            Sample::Truth(_) => Stream::Truth,
         }
     }
 
@@ -54,16 +54,16 @@ impl Sample {
 
 /// A sample type of one stream, taken out of a [`Sample`].
 pub trait StreamSample: Copy {
-    /// The stream's index in [`stream::ALL`].
-    const INDEX: usize;
+    /// The stream.
+    const STREAM: StreamId;
     /// The sample, if `s` is one of this stream.
     fn from_sample(s: Sample) -> Option<Self>;
 }
 
 macro_rules! stream_sample {
-    ($t:ty, $v:ident, $i:expr) => {
+    ($t:ty, $v:ident) => {
         impl StreamSample for $t {
-            const INDEX: usize = $i;
+            const STREAM: StreamId = StreamId::$v;
             fn from_sample(s: Sample) -> Option<Self> {
                 match s {
                     Sample::$v(x) => Some(x),
@@ -73,12 +73,12 @@ macro_rules! stream_sample {
         }
     };
 }
-stream_sample!(ImuSample, Imu, 0);
-stream_sample!(WheelSample, Wheels, 1);
-stream_sample!(SteeringSample, Steering, 2);
-stream_sample!(GpsFix, Gps, 3);
-stream_sample!(RoadSample, Road, 4);
-stream_sample!(RefSample, Truth, 5);
+stream_sample!(ImuSample, Imu);
+stream_sample!(WheelSample, Wheels);
+stream_sample!(SteeringSample, Steering);
+stream_sample!(GpsFix, Gps);
+stream_sample!(RoadSample, Road);
+stream_sample!(RefSample, Truth);
 
 // ---------------------------------------------------------------------------
 // Streamed reading.
@@ -101,7 +101,7 @@ pub(super) struct Held {
 
 /// Per stream counts of a whole file: messages on the stream's topic
 /// (decoded or not), from a first pass ([`McapStreams::drain`]).
-pub type MessageCounts = [u64; 6];
+pub type MessageCounts = PerStream<u64>;
 
 /// An MCAP log read a sample at a time, for the streaming `fuse` path,
 /// with the same decoding (the shared `Scanner` and per-message decoder
@@ -133,28 +133,28 @@ pub struct McapStreams<'a> {
     /// Every channel's topic and message encoding.
     all_topics: RefCell<BTreeMap<String, String>>,
     /// Streams whose messages are decoded and given out (the others are only counted).
-    decode: [bool; 6],
+    decode: PerStream<bool>,
     /// Whether every stream was asked for (then the end-of-file checks of
     /// the in-memory reader apply).
     full: bool,
     /// Per stream, the samples held, sorted by (time, file order): a
     /// sample in order is pushed at the back, a late one inserted after
     /// those not later than it (the order of a stable sort by time).
-    held: [std::collections::VecDeque<Held>; 6],
+    held: PerStream<std::collections::VecDeque<Held>>,
     /// Samples held in all streams.
     queued: usize,
     /// Messages read per stream.
-    read: [u64; 6],
+    read: PerStream<u64>,
     /// Samples decoded per stream.
-    decoded: [u64; 6],
+    decoded: PerStream<u64>,
     /// Last decoded time per stream (for the "not in time order" warning).
-    last_in: [f64; 6],
+    last_in: PerStream<f64>,
     /// Whether a stream's samples came out of time order.
-    pub unsorted: [bool; 6],
+    pub unsorted: PerStream<bool>,
     /// Last time given out per stream.
-    last_out: [Option<f64>; 6],
+    last_out: PerStream<Option<f64>>,
     /// Exact repeats of the previous stamp dropped, per stream.
-    pub duplicates: [u64; 6],
+    pub duplicates: PerStream<u64>,
     counts: Option<MessageCounts>,
     eof: bool,
     /// Why the streamed reading gave up (the log must be read in memory).
@@ -164,13 +164,12 @@ pub struct McapStreams<'a> {
 }
 
 impl<'a> McapStreams<'a> {
-    /// Opens `path`; `decode` says which streams (in [`stream::ALL`]
-    /// order) are decoded and given out; `counts`, the whole file's message
+    /// Opens `path`; `decode` says which streams are decoded and given out; `counts`, the whole file's message
     /// counts from a first pass, if known.
     pub fn open(
         path: &'a Path,
         opts: &'a ReadOptions,
-        decode: [bool; 6],
+        decode: PerStream<bool>,
         counts: Option<MessageCounts>,
     ) -> Result<Self> {
         let topics = STREAMS
@@ -184,15 +183,15 @@ impl<'a> McapStreams<'a> {
             chans: RefCell::new(Vec::new()),
             all_topics: RefCell::new(BTreeMap::new()),
             decode,
-            full: decode.iter().all(|d| *d),
+            full: decode.iter().all(|(_, d)| *d),
             held: Default::default(),
             queued: 0,
-            read: [0; 6],
-            decoded: [0; 6],
-            last_in: [f64::NEG_INFINITY; 6],
-            unsorted: [false; 6],
-            last_out: [None; 6],
-            duplicates: [0; 6],
+            read: Default::default(),
+            decoded: Default::default(),
+            last_in: PerStream::splat(f64::NEG_INFINITY),
+            unsorted: Default::default(),
+            last_out: Default::default(),
+            duplicates: Default::default(),
             counts,
             eof: false,
             fallback: None,
@@ -236,7 +235,7 @@ impl<'a> McapStreams<'a> {
             &mut |h, log_time, data, offset| {
                 let w = chans.borrow();
                 let c = &w[h];
-                let k = c.stream as usize;
+                let k = c.stream;
                 read[k] += 1;
                 if decode[k] {
                     got = state.on_message(c, log_time, data, offset)?;
@@ -245,13 +244,12 @@ impl<'a> McapStreams<'a> {
             },
         )?;
         if let Some(x) = got {
-            let k = x.index();
+            let k = x.stream();
             let t = x.t();
             if !t.is_finite() {
-                return Err(self.give_up(format!(
-                    "a time that is not finite ({t}) in `{}`",
-                    stream::ALL[k]
-                )));
+                return Err(
+                    self.give_up(format!("a time that is not finite ({t}) in `{}`", k.name()))
+                );
             }
             if t < self.last_in[k] {
                 self.unsorted[k] = true;
@@ -261,7 +259,7 @@ impl<'a> McapStreams<'a> {
                 return Err(self.give_up(format!(
                     "a `{}` sample at {t:.6} s came more than {REORDER_WINDOW} samples late \
                      (byte offset {})",
-                    stream::ALL[k],
+                    k.name(),
                     self.scanner.fed
                 )));
             }
@@ -277,10 +275,10 @@ impl<'a> McapStreams<'a> {
             self.queued += 1;
         }
         if let Some(c) = self.counts {
-            if let Some(k) = (0..6).find(|&k| self.read[k] > c[k]) {
+            if let Some(k) = Stream::ALL.into_iter().find(|&k| self.read[k] > c[k]) {
                 return Err(self.give_up(format!(
                     "more `{}` messages than the first pass counted",
-                    stream::ALL[k]
+                    k.name()
                 )));
             }
         }
@@ -301,7 +299,7 @@ impl<'a> McapStreams<'a> {
     }
 
     /// The next sample of stream `k` in time order (None at its end).
-    pub(super) fn pop(&mut self, k: usize) -> Result<Option<Sample>> {
+    pub(super) fn pop(&mut self, k: Stream) -> Result<Option<Sample>> {
         if let Some(e) = &self.failed {
             return Err(Error::Other(e.clone()));
         }
@@ -312,7 +310,7 @@ impl<'a> McapStreams<'a> {
         r
     }
 
-    pub(super) fn pop_inner(&mut self, k: usize) -> Result<Option<Sample>> {
+    pub(super) fn pop_inner(&mut self, k: Stream) -> Result<Option<Sample>> {
         loop {
             let done = self.eof || self.counts.is_some_and(|c| self.read[k] >= c[k]);
             let n = self.held[k].len();
@@ -335,7 +333,7 @@ impl<'a> McapStreams<'a> {
                 return Err(self.give_up(format!(
                     "more than {MAX_BUFFERED} samples queued while waiting for `{}` \
                      (the file is not in time order across topics)",
-                    stream::ALL[k]
+                    k.name()
                 )));
             }
             self.fill()?;
@@ -345,7 +343,7 @@ impl<'a> McapStreams<'a> {
     /// Reads the rest of the file (decoding nothing more); the message
     /// counts per stream of the whole file.
     pub fn drain(&mut self) -> Result<MessageCounts> {
-        self.decode = [false; 6];
+        self.decode = PerStream::splat(false);
         while !self.eof {
             self.fill()?;
         }
@@ -370,7 +368,7 @@ impl<'a> McapStreams<'a> {
             self.state.messages,
         ));
         w.extend(self.state.decode_warnings());
-        w.extend(self.state.no_gps_warning(self.decoded[3]));
+        w.extend(self.state.no_gps_warning(self.decoded[Stream::Gps]));
         w
     }
 }
@@ -404,11 +402,11 @@ pub fn summary_counts(path: &Path, opts: &ReadOptions) -> Option<MessageCounts> 
     }
     let summary = reader.finish()?;
     let stats = summary.stats.as_ref()?;
-    let mut counts = [0u64; 6];
+    let mut counts = MessageCounts::default();
     for (id, ch) in &summary.channels {
         if let Some(k) = STREAMS
-            .iter()
-            .position(|s| opts.mapping.topic(s.name()) == ch.topic)
+            .into_iter()
+            .find(|s| opts.mapping.topic(s.name()) == ch.topic)
         {
             counts[k] += stats.channel_message_counts.get(id).copied().unwrap_or(0);
         }
@@ -434,13 +432,13 @@ impl<'a, T: StreamSample> McapStream<'a, T> {
 
     /// The next sample of stream `T` from the shared reader.
     pub(super) fn read(shared: &RefCell<McapStreams<'a>>) -> Result<Option<T>> {
-        let s = shared.borrow_mut().pop(T::INDEX)?;
+        let s = shared.borrow_mut().pop(T::STREAM)?;
         Ok(s.and_then(T::from_sample))
     }
 
     /// Exact repeats of the previous stamp dropped so far.
     pub fn duplicates(&self) -> u64 {
-        self.shared.borrow().duplicates[T::INDEX]
+        self.shared.borrow().duplicates[T::STREAM]
     }
 
     /// The next sample without taking it.
@@ -486,21 +484,13 @@ mod tests {
         let log = read_log(&p, &opts).unwrap();
         // Counts by reading the file, and as the summary states them: the
         // sample counts of the log (no repeats, no bad messages).
-        let m = McapStreams::open(&p, &opts, [false; 6], None).unwrap();
+        let m = McapStreams::open(&p, &opts, PerStream::splat(false), None).unwrap();
         let counted = std::cell::RefCell::new(m).borrow_mut().drain().unwrap();
-        let n = |v: usize| v as u64;
-        let expect = [
-            n(log.imu.len()),
-            n(log.wheels.len()),
-            n(log.steering.len()),
-            n(log.gps.len()),
-            n(log.road.len()),
-            n(log.truth.len()),
-        ];
+        let expect = PerStream::from_fn(|k| log.times(k.name()).len() as u64);
         assert_eq!(counted, expect);
         assert_eq!(summary_counts(&p, &opts), Some(expect));
         let m = std::rc::Rc::new(RefCell::new(
-            McapStreams::open(&p, &opts, [true; 6], Some(expect)).unwrap(),
+            McapStreams::open(&p, &opts, PerStream::splat(true), Some(expect)).unwrap(),
         ));
         // Read one stream after the other: the others are queued meanwhile.
         assert_eq!(all::<ImuSample>(&m).unwrap(), log.imu);
@@ -521,20 +511,23 @@ mod tests {
         let c = summary_counts(&p, &opts).unwrap();
         // One IMU message fewer stated than there are: found on the extra one.
         let mut fewer = c;
-        fewer[0] -= 1;
+        fewer[Stream::Imu] -= 1;
         let m = std::rc::Rc::new(RefCell::new(
-            McapStreams::open(&p, &opts, [true; 6], Some(fewer)).unwrap(),
+            McapStreams::open(&p, &opts, PerStream::splat(true), Some(fewer)).unwrap(),
         ));
         // The IMU stream ends one short; reading on finds the extra one.
-        assert_eq!(all::<ImuSample>(&m).unwrap().len() as u64, fewer[0]);
+        assert_eq!(
+            all::<ImuSample>(&m).unwrap().len() as u64,
+            fewer[Stream::Imu]
+        );
         assert!(m.borrow_mut().drain().is_err());
         let why = m.borrow().fallback.clone().unwrap();
         assert!(why.contains("more `imu` messages"), "{why}");
         // One more stated than there are: found at the end of the file.
         let mut more = c;
-        more[0] += 1;
+        more[Stream::Imu] += 1;
         let m = std::rc::Rc::new(RefCell::new(
-            McapStreams::open(&p, &opts, [true; 6], Some(more)).unwrap(),
+            McapStreams::open(&p, &opts, PerStream::splat(true), Some(more)).unwrap(),
         ));
         assert!(all::<ImuSample>(&m).is_err());
         let why = m.borrow().fallback.clone().unwrap();
@@ -572,14 +565,16 @@ mod tests {
         let opts = ReadOptions::default();
         let p = write("within.mcap", 30);
         let m = std::rc::Rc::new(RefCell::new(
-            McapStreams::open(&p, &opts, [true; 6], summary_counts(&p, &opts)).unwrap(),
+            McapStreams::open(&p, &opts, PerStream::splat(true), summary_counts(&p, &opts))
+                .unwrap(),
         ));
         let v = all::<ImuSample>(&m).unwrap();
         assert!(v.iter().enumerate().all(|(i, s)| s.ay == i as f64));
-        assert!(m.borrow().unsorted[0]);
+        assert!(m.borrow().unsorted[Stream::Imu]);
         let p = write("late.mcap", 80);
         let m = std::rc::Rc::new(RefCell::new(
-            McapStreams::open(&p, &opts, [true; 6], summary_counts(&p, &opts)).unwrap(),
+            McapStreams::open(&p, &opts, PerStream::splat(true), summary_counts(&p, &opts))
+                .unwrap(),
         ));
         let e = all::<ImuSample>(&m).unwrap_err().to_string();
         assert!(e.contains("more than 32 samples late"), "{e}");

@@ -25,7 +25,7 @@ impl JsonCols {
         let mut names = Vec::new();
         let mut convert = Vec::new();
         let mut alternates = Vec::new();
-        for (i, col) in s.columns().iter().enumerate() {
+        for (i, col) in columns(s).iter().enumerate() {
             if let Some(spec) = opts.mapping.mapped_column(s.name(), col) {
                 names.push(spec.name.clone());
                 convert.push((i, spec.scale, spec.offset));
@@ -92,7 +92,7 @@ pub(super) fn bad(field: impl Into<String>, message: impl Into<String>) -> BadMe
 pub(super) struct State<'a> {
     pub(super) path: &'a Path,
     pub(super) opts: &'a ReadOptions,
-    pub(super) json: Vec<JsonCols>,
+    pub(super) json: PerStream<JsonCols>,
     pub(super) log: Log,
     pub(super) wheel_unit: Option<WheelUnit>,
     /// Every channel's topic and message encoding (for the "missing topic" message).
@@ -136,7 +136,7 @@ pub(super) fn channel_state(
                 (Stream::Gps, ros2::NAVSATFIX_NAME) if !by_field => Ok(Decoder::CdrNavSatFix),
                 _ => crate::io::mcap::dynamic::DynChannel::new(
                     stream.name(),
-                    stream.columns(),
+                    columns(stream),
                     topic,
                     name,
                     info.schema_text.as_deref(),
@@ -164,7 +164,7 @@ pub(super) fn channel_state(
 
 impl<'a> State<'a> {
     pub(super) fn new(path: &'a Path, opts: &'a ReadOptions) -> Self {
-        let json = STREAMS.iter().map(|s| JsonCols::new(opts, *s)).collect();
+        let json = PerStream::from_fn(|s| JsonCols::new(opts, s));
         State {
             path,
             opts,
@@ -236,7 +236,7 @@ impl<'a> State<'a> {
         data: &[u8],
         t_log: f64,
     ) -> std::result::Result<Option<Sample>, BadMessage> {
-        let cols = &self.json[stream as usize];
+        let cols = &self.json[stream];
         let mut raw = [None; MAX_KEYS];
         let mut failed = None;
         {
@@ -264,9 +264,9 @@ impl<'a> State<'a> {
             }
         }
         let t = v[0].unwrap_or(t_log);
-        let names = std::mem::take(&mut self.json[stream as usize].names);
+        let names = std::mem::take(&mut self.json[stream].names);
         let r = self.sample(stream, v, t, &names);
-        self.json[stream as usize].names = names;
+        self.json[stream].names = names;
         r
     }
 
@@ -452,9 +452,9 @@ impl<'a> State<'a> {
         let mut w = self.decode_warnings();
         self.log.warnings.append(&mut w);
         self.log.wheel_unit = self.wheel_unit.unwrap_or_default();
-        let counts = STREAMS.map(|s| self.log.times(s.name()).len() as u64);
+        let counts = PerStream::from_fn(|s| self.log.times(s.name()).len() as u64);
         self.check_required(&counts, truncated)?;
-        if let Some(w) = self.no_gps_warning(counts[3]) {
+        if let Some(w) = self.no_gps_warning(counts[Stream::Gps]) {
             self.log.warnings.push(w);
         }
         // Sorts streams that are not in time order (MCAP file order need not
@@ -506,12 +506,16 @@ impl<'a> State<'a> {
     }
 
     /// The error of a required stream without samples (`counts`: samples
-    /// decoded per stream, in [`STREAMS`] order).
-    pub(super) fn check_required(&self, counts: &[u64; 6], truncated: Option<u64>) -> Result<()> {
+    /// decoded per stream).
+    pub(super) fn check_required(
+        &self,
+        counts: &PerStream<u64>,
+        truncated: Option<u64>,
+    ) -> Result<()> {
         let log = &self.log;
         let mut missing = Vec::new();
         for s in REQUIRED {
-            if counts[s as usize] == 0 {
+            if counts[s] == 0 {
                 let topic = self.opts.mapping.topic(s.name());
                 let skipped = log.bad_rows.get(s.name()).copied().unwrap_or(0);
                 missing.push(if skipped > 0 {

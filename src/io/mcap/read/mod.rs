@@ -49,8 +49,8 @@ use crate::error::{Error, Result};
 use crate::io::mapping::Quantity;
 use crate::io::ReadOptions;
 use crate::log::{
-    stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
-    WheelUnit,
+    stream, GpsFix, ImuSample, Log, PerStream, RefSample, RoadSample, SteerAngle, SteeringSample,
+    StreamId, WheelSample, WheelUnit,
 };
 use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
 
@@ -66,53 +66,25 @@ use decode::*;
 use scan::*;
 pub(crate) use scan::{scan, ChannelInfo, ScanEnd, Scanner};
 
-/// The streams a log has, in [`stream::ALL`] order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Stream {
-    Imu,
-    Wheels,
-    Steering,
-    Gps,
-    Road,
-    Truth,
-}
+/// The streams a log has ([`StreamId`], named `Stream` in this module).
+use crate::log::StreamId as Stream;
 
-const STREAMS: [Stream; 6] = [
-    Stream::Imu,
-    Stream::Wheels,
-    Stream::Steering,
-    Stream::Gps,
-    Stream::Road,
-    Stream::Truth,
-];
+const STREAMS: [Stream; 6] = Stream::ALL;
 
 /// Streams without which a log is not a log (without GPS the estimator can
 /// still dead-reckon, without steering it runs without the tyre model, each
 /// with a warning).
 const REQUIRED: [Stream; 2] = [Stream::Imu, Stream::Wheels];
 
-impl Stream {
-    fn name(self) -> &'static str {
-        match self {
-            Stream::Imu => stream::IMU,
-            Stream::Wheels => stream::WHEELS,
-            Stream::Steering => stream::STEERING,
-            Stream::Gps => stream::GPS,
-            Stream::Road => stream::ROAD,
-            Stream::Truth => stream::TRUTH,
-        }
-    }
-
-    /// The SPEC's CSV columns of the stream, which are the JSON fields.
-    fn columns(self) -> &'static [&'static str] {
-        match self {
-            Stream::Imu => &IMU_COLS,
-            Stream::Wheels => &WHEEL_COLS,
-            Stream::Steering => &STEER_COLS,
-            Stream::Gps => &GPS_COLS,
-            Stream::Road => &ROAD_COLS,
-            Stream::Truth => &TRUTH_COLS,
-        }
+/// The SPEC's CSV columns of stream `s`, which are the JSON fields.
+fn columns(s: Stream) -> &'static [&'static str] {
+    match s {
+        Stream::Imu => &IMU_COLS,
+        Stream::Wheels => &WHEEL_COLS,
+        Stream::Steering => &STEER_COLS,
+        Stream::Gps => &GPS_COLS,
+        Stream::Road => &ROAD_COLS,
+        Stream::Truth => &TRUTH_COLS,
     }
 }
 
