@@ -7,7 +7,7 @@
 #
 # Why instructions and not criterion times: on the shared 2-core CI machine
 # the same kernel bench measured up to 2x apart between runs (see
-# docs/benchmarks.md, "Regression guard"), so a 25 % time threshold would
+# docs/performance.md, "How to measure"), so a 25 % time threshold would
 # fail at random. Instruction counts of a deterministic workload repeat to
 # within a few parts per million, so 25 % is a real regression. They do not
 # see cache or branch effects, and they change with the compiler: the

@@ -4,7 +4,7 @@
 Why: the speed reference of issue 7 ("rcv-est >= 300x faster than the same
 pipeline in FilterPy"). It reads the same CSV log directory (SPEC section 2),
 runs the same filters with the same parameters, writes an estimates CSV, and
-prints IMU steps per second. docs/benchmarks.md lists what it does and does
+prints IMU steps per second. docs/performance.md lists what it does and does
 not replicate; in short:
 
 - replicated: pre-processing (bank correction from road.csv, wheel angular

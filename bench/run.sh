@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # bench/run.sh: whole-run benchmark of the release binary.
 #
-# What it measures, each on this machine in one run (docs/benchmarks.md
+# What it measures, each on this machine in one run (docs/performance.md
 # explains the numbers and holds the last measured table):
 #   1. a 1-hour simulated log (circle, 100 Hz IMU) as CSV (and MCAP when
 #      `simulate --format mcap` works; skipped otherwise) through

@@ -11,7 +11,7 @@
 //! - `nav_kf/*`: the 4-state navigation KF step (predict + 2-D GPS update)
 //!   and `nav::run` per dynamics state.
 //!
-//! Why: docs/benchmarks.md compares the nanoseconds per call with the flop
+//! Why: docs/performance.md compares the nanoseconds per call with the flop
 //! count of each step (how close to the arithmetic limit the code runs), and
 //! these numbers locate a regression that the whole-run benchmark only shows
 //! as a total. Every UKF iteration starts from the same warmed-up filter
@@ -279,7 +279,7 @@ fn nav_benches(c: &mut Criterion) {
 }
 
 /// The cost of the libm calls the model made per wheel (for the flop
-/// budget of docs/benchmarks.md): one `atan` and one `sin_cos`, against
+/// budget of docs/performance.md): one `atan` and one `sin_cos`, against
 /// the estimator's own arctangent (`model::slip`, inlined) and its
 /// four-wheel slip-angle block.
 fn libm_benches(c: &mut Criterion) {

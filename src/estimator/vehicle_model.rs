@@ -101,8 +101,8 @@ impl VehicleModel {
     /// (dvy/dt, dr/dt, lateral specific force) at (vx, vy, r).
     ///
     /// Always inlined into `integrate`: left to LLVM's heuristics it was
-    /// outlined after an unrelated change elsewhere in the crate, +18 %
-    /// instructions on the forward run (callgrind, bench/check_regression.sh).
+    /// outlined after an unrelated change elsewhere in the crate (the cost
+    /// is in `docs/performance.md`).
     #[inline(always)]
     pub fn derivatives(&self, vx: f64, vy: f64, r: f64, st: &Steer) -> (f64, f64, f64) {
         let l = self.blend(vx);

@@ -118,13 +118,12 @@ pub fn repair_factor<const N: usize>(
 ///
 /// It runs on a matrix's storage slice (`as_slice`, column-major, every
 /// element once), not on nalgebra's element iterator (that one steps
-/// through rows and columns, ≈ 20 instructions per element), and without
-/// an early exit: x · 0 is ±0 for a finite x and NaN for ±∞ or NaN, and
-/// the comparisons are and-ed over the whole slice, so the loop is
-/// branch-free and the compiler vectorises it. (`iter().all(is_finite)`
-/// stops at the first bad element, which keeps it a scalar loop: ≈ 5
-/// instructions per element, 270 per 7 × 7 matrix, 5 % of the forward
-/// run; callgrind.) Same answer, element for element.
+/// through rows and columns), and without an early exit: x · 0 is ±0 for
+/// a finite x and NaN for ±∞ or NaN, and the comparisons are and-ed over
+/// the whole slice, so the loop is branch-free and the compiler vectorises
+/// it (`iter().all(is_finite)` stops at the first bad element, which keeps
+/// it a scalar loop; the difference is in `docs/performance.md`). Same
+/// answer, element for element.
 #[inline]
 pub(crate) fn finite(v: &[f64]) -> bool {
     v.iter().fold(true, |ok, x| ok & (x * 0.0 == 0.0))

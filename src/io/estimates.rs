@@ -14,7 +14,7 @@ pub const ESTIMATE_DECIMALS: [usize; 16] = [6, 4, 4, 9, 9, 4, 4, 4, 6, 6, 4, 4, 
 
 /// Writes `estimates.csv` atomically, with [`ESTIMATE_DECIMALS`] decimals
 /// per column (the text is the same as `format!("{:.N}")` would give, see
-/// [`push_fixed`], but formed ≈ 10× faster).
+/// [`push_fixed`], but formed without `core::fmt`; see `docs/performance.md`).
 pub fn write_estimates_csv(path: &Path, rows: &[EstimateRow], force: bool) -> Result<()> {
     write_atomic(path, force, |w| {
         let e = |err: std::io::Error| Error::io(path, err);

@@ -205,9 +205,8 @@ impl DoubleTrack {
     /// term, but written for this case alone: no force record is filled,
     /// the four wheels are computed side by side, and the slip angles take
     /// [`slip_angles`]'s inlined arctangent (within 2.2·10⁻¹⁶ relative of
-    /// the C library's, see `model::slip`). Together: 516 → 247
-    /// instructions per call (callgrind, 1 h forward run), the forward run
-    /// 13 % fewer instructions.
+    /// the C library's, see `model::slip`). What it saves is measured in
+    /// `docs/performance.md`.
     #[inline(always)]
     pub fn lateral_derivatives_trig(
         &self,

@@ -5,13 +5,12 @@
 //! at 21 sigma-point states per IMU step, 84 arctangents per step. The C
 //! library's `atan` is an out-of-line call that saves and restores the
 //! floating-point environment and checks for its slow, correctly rounded
-//! path: about 60 instructions per call, 7 % of the whole forward run
-//! (callgrind, docs/benchmarks.md). [`atan`] here is S. L. Moshier's Cephes
+//! path (its cost is in `docs/performance.md`). [`atan`] here is S. L. Moshier's Cephes
 //! `atan` (range reduction to |x| ≤ 0.66 by the identities
 //! atan x = π/2 − atan(1/x) and atan x = π/4 + atan((x − 1)/(x + 1)), then a
 //! degree 4/5 rational function of x², the extra bits of π/4 added
-//! separately): relative error below 2.2·10⁻¹⁶ (≈ 1 ulp), about 20
-//! instructions inlined. Slip angles are small, so the unreduced branch is
+//! separately): relative error below 2.2·10⁻¹⁶ (≈ 1 ulp), inlined. Slip
+//! angles are small, so the unreduced branch is
 //! the one taken and predicted.
 //!
 //! The simulator (`sim/`) keeps the C library's `atan`: the logs the

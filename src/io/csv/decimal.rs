@@ -23,8 +23,8 @@ pub(super) const EXACT_POW10: [f64; 23] = [
 /// the one IEEE division m / 10^k is the correctly rounded value, the same
 /// as `str::parse` gives). None for anything else (exponents, more digits,
 /// `inf`, bad text): the caller then takes the standard parser, which also
-/// words the error. A third of the forward run's CSV time went to UTF-8
-/// checks and the general parser before.
+/// words the error. Why: the UTF-8 check and the general parser were a
+/// large part of the CSV reading (`docs/performance.md`).
 #[inline(always)]
 pub(super) fn parse_decimal(b: &[u8]) -> Option<f64> {
     let (neg, digits) = match b.first()? {
