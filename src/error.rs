@@ -67,6 +67,24 @@ pub enum Error {
     /// An output that exists and `--force` was not given.
     #[error("{path}: exists already (use --force to overwrite)")]
     OutputExists { path: PathBuf },
+    /// An output file not written because the process was interrupted by
+    /// a signal (the binary exits 128 + `signal`).
+    #[error("{path}: not written: interrupted by signal {signal}")]
+    Interrupted { path: PathBuf, signal: i32 },
+    /// An output that could not be encoded (MCAP, GeoJSON, ...).
+    #[error("{path}: {message}")]
+    Encode { path: PathBuf, message: String },
+    /// A value that could not be serialised (JSON, CSV text) before writing.
+    #[error("{0}")]
+    Serialize(String),
+    /// Settings of a command that cannot be used (an unknown tuning
+    /// parameter, search steps out of order, an invalid configuration).
+    #[error("{0}")]
+    Settings(String),
+    /// The streamed `fuse` pass hands the log to the in-memory path (it is
+    /// caught there, never shown): why.
+    #[error("{0}")]
+    ReadInMemory(&'static str),
     /// Anything else that is not about one file.
     #[error("{0}")]
     Other(String),

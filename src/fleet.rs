@@ -220,15 +220,15 @@ pub fn cells(r: &FleetRow) -> [String; 16] {
 /// The table as CSV (header + one line per row; RFC 4180 quoting).
 pub fn to_csv(rows: &[FleetRow]) -> Result<String> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let err = |e: csv::Error| Error::Other(format!("writing the fleet CSV: {e}"));
+    let err = |e: csv::Error| Error::Serialize(format!("writing the fleet CSV: {e}"));
     w.write_record(COLUMNS).map_err(err)?;
     for r in rows {
         w.write_record(cells(r)).map_err(err)?;
     }
     let bytes = w
         .into_inner()
-        .map_err(|e| Error::Other(format!("writing the fleet CSV: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| Error::Other(e.to_string()))
+        .map_err(|e| Error::Serialize(format!("writing the fleet CSV: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| Error::Serialize(e.to_string()))
 }
 
 /// The table as JSON: `{"totals": {..}, "rows": [{..}, ..]}` (absent values null).
@@ -244,7 +244,7 @@ pub fn to_json(rows: &[FleetRow]) -> Result<String> {
     };
     serde_json::to_string_pretty(&doc)
         .map(|s| s + "\n")
-        .map_err(|e| Error::Other(e.to_string()))
+        .map_err(|e| Error::Serialize(e.to_string()))
 }
 
 fn escape_html(s: &str) -> String {

@@ -17,15 +17,12 @@
 //!
 //! Times in seconds on the log's clock; `start_s`/`end_s`/`duration_s` of
 //! the log cover the sensor streams (not the truth); `rate_hz` = 1 / the
-//! median interval; a gap is an interval longer than [`GAP_FACTOR`] median
-//! intervals; `fields` lists the columns every sample has; values that do
+//! median interval; a gap is an interval longer than the gap rule's limit
+//! ([`crate::stats::gaps`]: 10 median intervals and 0.1 s); `fields` lists the columns every sample has; values that do
 //! not exist (a stream with one sample has no interval) are null.
 use serde::Serialize;
 
 use crate::log::{stream, Log, SteerAngle, WheelUnit};
-
-/// An interval longer than this many median intervals is reported as a gap.
-pub const GAP_FACTOR: f64 = 3.0;
 
 /// A stretch without samples in one stream.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -61,7 +58,7 @@ pub struct StreamStats {
     pub min_dt_s: Option<f64>,
     /// Longest interval, s.
     pub max_dt_s: Option<f64>,
-    /// Intervals longer than [`GAP_FACTOR`] × the median, in time order.
+    /// The gaps ([`crate::stats::gaps`]), in time order.
     pub gaps: Vec<Gap>,
     /// Rows skipped as bad (with `--skip-bad-rows`).
     pub bad_rows: u64,
@@ -102,34 +99,19 @@ pub struct LogStats {
     pub error: Option<String>,
 }
 
-/// Median of a sorted, non-empty slice (mean of the middle two for even length).
-fn median_sorted(v: &[f64]) -> f64 {
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
-}
-
 /// Statistics of one stream from its sorted sample times.
 pub fn stream_stats(name: &str, times: &[f64], fields: Vec<String>) -> StreamStats {
-    let dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-    let mut sorted = dt.clone();
+    let mut sorted: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let median = crate::stats::median(&mut sorted);
     sorted.sort_by(f64::total_cmp);
-    let median = (!sorted.is_empty()).then(|| median_sorted(&sorted));
-    let gaps = match median {
-        Some(m) if m > 0.0 => times
-            .windows(2)
-            .filter(|w| w[1] - w[0] > GAP_FACTOR * m)
-            .map(|w| Gap {
-                start_s: w[0],
-                end_s: w[1],
-                length_s: w[1] - w[0],
-            })
-            .collect(),
-        _ => Vec::new(),
-    };
+    let gaps = crate::stats::gaps(times)
+        .into_iter()
+        .map(|(start_s, length_s)| Gap {
+            start_s,
+            end_s: start_s + length_s,
+            length_s,
+        })
+        .collect();
     StreamStats {
         stream: name.to_string(),
         samples: times.len(),
@@ -272,18 +254,19 @@ mod tests {
 
     #[test]
     fn rate_and_gaps_by_hand() {
-        // 10 Hz with one missing stretch 0.3 → 0.8 s (5 intervals).
-        let t = [0.0, 0.1, 0.2, 0.3, 0.8, 0.9, 1.0];
+        // 8 Hz (0.125 s, exact in binary) with one missing stretch
+        // 0.375 → 2.0 s (13 intervals).
+        let t = [0.0, 0.125, 0.25, 0.375, 2.0, 2.125, 2.25];
         let s = stream_stats("gps", &t, vec![]);
-        // Intervals: 0.1 ×5 and 0.5; median 0.1 s.
-        assert!((s.median_dt_s.unwrap() - 0.1).abs() < 1e-12);
-        assert!((s.rate_hz.unwrap() - 10.0).abs() < 1e-9);
-        assert!((s.max_dt_s.unwrap() - 0.5).abs() < 1e-12);
+        // Intervals: 0.125 ×5 and 1.625; median 0.125 s.
+        assert_eq!(s.median_dt_s, Some(0.125));
+        assert!((s.rate_hz.unwrap() - 8.0).abs() < 1e-9);
+        assert_eq!(s.max_dt_s, Some(1.625));
         assert_eq!(s.gaps.len(), 1);
-        assert_eq!((s.gaps[0].start_s, s.gaps[0].end_s), (0.3, 0.8));
-        assert_eq!(s.span_s, 1.0);
-        // Exactly 3 median intervals is not a gap (0.0, 1.0, 2.0, 5.0: median 1, max 3).
-        let s = stream_stats("x", &[0.0, 1.0, 2.0, 5.0], vec![]);
+        assert_eq!((s.gaps[0].start_s, s.gaps[0].end_s), (0.375, 2.0));
+        assert_eq!(s.span_s, 2.25);
+        // Exactly 10 median intervals is not a gap (steps 1, 1, 10).
+        let s = stream_stats("x", &[0.0, 1.0, 2.0, 12.0], vec![]);
         assert!(s.gaps.is_empty());
     }
 

@@ -211,17 +211,7 @@ impl Log {
     /// Median sample rate of a stream, Hz (None with fewer than two samples).
     pub fn rate_hz(&self, stream: &str) -> Option<f64> {
         let t = self.times(stream);
-        let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-        if dt.is_empty() {
-            return None;
-        }
-        dt.sort_by(f64::total_cmp);
-        let m = dt.len() / 2;
-        let med = if dt.len() % 2 == 1 {
-            dt[m]
-        } else {
-            0.5 * (dt[m - 1] + dt[m])
-        };
+        let med = crate::stats::median_period(&t)?;
         (med > 0.0).then(|| 1.0 / med)
     }
 }

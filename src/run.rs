@@ -241,7 +241,7 @@ pub fn write_innovations(path: &Path, est: &Estimate, force: bool) -> Result<()>
 
 /// Writes a JSON value atomically, pretty-printed.
 pub fn write_json<T: Serialize>(path: &Path, value: &T, force: bool) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Other(e.to_string()))?;
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Serialize(e.to_string()))?;
     crate::io::output::write_bytes_atomic(path, force, format!("{text}\n").as_bytes())
 }
 
@@ -636,7 +636,7 @@ pub fn fuse_log_with(
 
 /// Time stamps of one stream seen one at a time: count, span, the exact
 /// median step (a count per distinct step, so the same value as sorting
-/// them all) and the steps longer than [`crate::io::checks::GAP_MIN_S`]
+/// them all) and the steps longer than [`crate::stats::GAP_MIN_S`]
 /// (candidate gaps).
 #[derive(Default)]
 struct StampStats {
@@ -654,7 +654,7 @@ impl StampStats {
         if self.first.is_some() {
             let d = t - self.last;
             *self.steps.entry(d.to_bits()).or_insert(0) += 1;
-            if d > crate::io::checks::GAP_MIN_S {
+            if d > crate::stats::GAP_MIN_S {
                 self.long.push((self.last, d));
             }
         } else {
@@ -676,35 +676,33 @@ impl StampStats {
         0.0
     }
 
-    /// As [`crate::io::checks::median_period`]: the upper median step.
+    /// As [`crate::stats::median_period`]: the median step (the mean of the
+    /// middle two for an even count of steps).
     fn median_period(&self) -> Option<f64> {
         let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
-        Some(self.nth(m / 2))
+        Some(if m % 2 == 1 {
+            self.nth(m / 2)
+        } else {
+            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
+        })
     }
 
     /// As [`Log::rate_hz`].
     fn rate_hz(&self) -> Option<f64> {
-        let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
-        let med = if m % 2 == 1 {
-            self.nth(m / 2)
-        } else {
-            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
-        };
-        (med > 0.0).then(|| 1.0 / med)
+        self.median_period().filter(|m| *m > 0.0).map(|m| 1.0 / m)
     }
 
     /// The gap warning of `finish_log` for this stream (same text).
     fn gap_warning(&self, name: &str) -> Option<String> {
-        use crate::io::checks::{gap_message, GAP_MIN_S, GAP_PERIODS};
         let period = self.median_period()?;
-        let limit = (GAP_PERIODS * period).max(GAP_MIN_S);
+        let limit = crate::stats::gap_limit(period);
         let g: Vec<(f64, f64)> = self
             .long
             .iter()
             .copied()
             .filter(|(_, d)| *d > limit)
             .collect();
-        gap_message(name, &g, period)
+        crate::io::checks::gap_message(name, &g, period)
     }
 }
 
@@ -1503,7 +1501,6 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let (est_path, inn_path) = (out(files::ESTIMATES_CSV), out(files::INNOVATIONS_CSV));
     type Checked = (Vec<String>, f64, f64);
     let mut result: Option<(StreamOut, Checked)> = None;
-    let mut imu_gap = false;
     let written = crate::io::output::write_atomic(&est_path, s.force, |ew| {
         writeln!(ew, "{}", crate::trajectory::ESTIMATE_COLUMNS.join(","))
             .map_err(|e| Error::io(&est_path, e))?;
@@ -1538,8 +1535,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             if r.stats[0].n < 2 {
                 if st.mcap.is_some() {
                     // Left to the in-memory path's checks and message.
-                    imu_gap = true;
-                    return Err(Error::Other("too few IMU samples: read in memory".into()));
+                    return Err(Error::ReadInMemory("too few IMU samples"));
                 }
                 return Err(Error::BadLog {
                     path: log_path.into(),
@@ -1553,14 +1549,13 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             // in-memory path can find and undo (it needs the samples after
             // the gap): nothing is published, and the log is read whole.
             if r.stats[0].gap_warning(stream::IMU).is_some() {
-                imu_gap = true;
-                return Err(Error::Other("an IMU gap: read in memory".into()));
+                return Err(Error::ReadInMemory("an IMU gap"));
             }
             result = Some((r, checked));
             Ok(())
         })
     });
-    if imu_gap || st.fell_back() {
+    if matches!(written, Err(Error::ReadInMemory(_))) || st.fell_back() {
         return fuse_log_in_memory(log_path, out_dir, s);
     }
     written?;

@@ -490,15 +490,6 @@ impl TrackMetrics {
     }
 }
 
-/// Median of a list (None when empty).
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
-}
-
 /// The track metrics of the fixes read through `latlon` (as read, swapped,
 /// radians → degrees), against the wheel distance and yaw.
 fn track_metrics(
@@ -596,11 +587,11 @@ fn track_metrics(
         return None;
     }
     let q = wins.iter().map(|w| w.chord).sum::<f64>() / wins.iter().map(|w| w.arc).sum::<f64>();
-    let course_err = median(
-        wins.iter()
-            .filter_map(|w| w.course.map(|c| wrap_pi(w.bearing - c).abs().to_degrees()))
-            .collect(),
-    );
+    let mut course_errs: Vec<f64> = wins
+        .iter()
+        .filter_map(|w| w.course.map(|c| wrap_pi(w.bearing - c).abs().to_degrees()))
+        .collect();
+    let course_err = crate::stats::median(&mut course_errs);
     // Turning: successive windows' bearing change against the wheel yaw change.
     let xy: Vec<(f64, f64)> = wins
         .windows(2)

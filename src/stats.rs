@@ -1,11 +1,63 @@
-//! Statistics shared by the figures and the report: χ² quantiles for the
-//! NIS consistency bands.
+//! Statistics shared across the crate: the median, the one gap rule of a
+//! stream's sample times, and χ² quantiles for the NIS consistency bands.
+//!
+//! The gap rule: a step between two consecutive samples is a gap when it is
+//! longer than [`GAP_PERIODS`] median periods and than [`GAP_MIN_S`]. A
+//! dropped sample or two is not a gap; a sensor that stops or a clock that
+//! jumps is. `inspect`, the log checks' warning and the streamed `fuse`
+//! pass use it (SPEC section "Gaps").
 //!
 //! A consistent Kalman filter's normalised innovation squared (NIS,
 //! νᵀS⁻¹ν) of a k-dimensional measurement is χ²-distributed with k degrees
 //! of freedom; the NIS figure and the report's table use the two-sided 95 %
 //! interval [χ²ₖ(0.025), χ²ₖ(0.975)]. The quantiles come from `statrs`.
 use statrs::distribution::{ChiSquared, ContinuousCDF};
+
+/// A step longer than this many median periods (and [`GAP_MIN_S`]) is a gap.
+pub const GAP_PERIODS: f64 = 10.0;
+/// The shortest step that is a gap, s.
+pub const GAP_MIN_S: f64 = 0.1;
+
+/// Median of `v` (the mean of the middle two for an even count; NaNs sort
+/// last); None when empty. Reorders `v`.
+pub fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let (n, mid) = (v.len(), v.len() / 2);
+    let (below, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    let upper = *m;
+    if n % 2 == 1 {
+        return Some(upper);
+    }
+    let lower = below.iter().copied().max_by(f64::total_cmp)?;
+    Some(0.5 * (lower + upper))
+}
+
+/// The median step between consecutive sample times `t` (sorted, s); None
+/// for fewer than two samples.
+pub fn median_period(t: &[f64]) -> Option<f64> {
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    median(&mut d)
+}
+
+/// The shortest step that is a gap for a stream of median period `period`, s.
+pub fn gap_limit(period: f64) -> f64 {
+    (GAP_PERIODS * period).max(GAP_MIN_S)
+}
+
+/// The gaps of a stream of sorted sample times `t` (s): (start time, length),
+/// both s, in time order.
+pub fn gaps(t: &[f64]) -> Vec<(f64, f64)> {
+    let Some(period) = median_period(t) else {
+        return Vec::new();
+    };
+    let limit = gap_limit(period);
+    t.windows(2)
+        .filter(|w| w[1] - w[0] > limit)
+        .map(|w| (w[0], w[1] - w[0]))
+        .collect()
+}
 
 /// Quantile of the χ² distribution: the x with CDF(x) = `p`, for 0 < p < 1
 /// and dof > 0 (NaN outside that domain).
@@ -27,6 +79,33 @@ pub fn chi2_band95(dof: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&mut []), None);
+        assert_eq!(median(&mut [3.0]), Some(3.0));
+        assert_eq!(median(&mut [5.0, 1.0, 3.0]), Some(3.0));
+        // Middle two of 1, 2, 4, 10 are 2 and 4.
+        assert_eq!(median(&mut [10.0, 4.0, 1.0, 2.0]), Some(3.0));
+    }
+
+    #[test]
+    fn gap_rule() {
+        // Steps of 0.125 s (exact in binary) ×10, then 1.25 s (= 10 periods:
+        // not a gap), then 1.375 s (a gap), then 0.125 s ×5.
+        let mut steps = vec![0.125; 10];
+        steps.extend([1.25, 1.375]);
+        steps.extend([0.125; 5]);
+        let mut t = vec![0.0];
+        for d in steps {
+            t.push(t.last().unwrap() + d);
+        }
+        assert_eq!(gaps(&t), vec![(2.5, 1.375)]);
+        // A fast stream: 10 periods of 1 ms is below the 0.1 s floor.
+        assert_eq!(gap_limit(0.001), GAP_MIN_S);
+        let fast: Vec<f64> = [0.0, 0.001, 0.002, 0.05, 0.051, 0.052].into();
+        assert!(gaps(&fast).is_empty());
+    }
 
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs()

@@ -468,9 +468,9 @@ pub fn tune(
     s: &TuneSettings,
 ) -> Result<(Config, TuneReport)> {
     base.validate()
-        .map_err(|m| Error::Other(format!("invalid base configuration: {m}")))?;
+        .map_err(|m| Error::Settings(format!("invalid base configuration: {m}")))?;
     if s.objective == Objective::Truth && reference.is_none_or(|r| r.len() < 2) {
-        return Err(Error::Other(
+        return Err(Error::Settings(
             "the truth objective needs a reference with at least two samples".into(),
         ));
     }
@@ -484,7 +484,7 @@ pub fn tune(
         && s.min_step_decades > 0.0
         && s.min_step_decades <= s.initial_step_decades)
     {
-        return Err(Error::Other(
+        return Err(Error::Settings(
             "the search steps must be positive, the minimum not above the first".into(),
         ));
     }
@@ -498,7 +498,7 @@ pub fn tune(
     for n in &names {
         let p = param(n).ok_or_else(|| {
             let known: Vec<&str> = PARAMS.iter().map(|p| p.name).collect();
-            Error::Other(format!(
+            Error::Settings(format!(
                 "unknown parameter `{n}` (known: {})",
                 known.join(", ")
             ))
@@ -623,7 +623,7 @@ pub fn tune(
     tuned.gps.auto_repair = false;
     tuned
         .validate()
-        .map_err(|m| Error::Other(format!("the tuned configuration is invalid: {m}")))?;
+        .map_err(|m| Error::Settings(format!("the tuned configuration is invalid: {m}")))?;
     let pick = |sc: &Scores| match s.objective {
         Objective::Innovations => sc.innovation_nll,
         Objective::Truth => sc.rms_m.unwrap_or(f64::NAN),

@@ -92,8 +92,8 @@ pub struct CepArgs {
     /// Column mapping file (TOML) for the reference and GPS CSVs.
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
-    /// Refuse an NMEA file at its first bad or checksum-less GGA/RMC
-    /// sentence (by default such a sentence is skipped with a warning).
+    /// Refuse an NMEA or VBO file at its first bad or checksum-less GGA/RMC
+    /// sentence or bad VBO row (by default it is skipped with a warning).
     #[arg(long)]
     pub strict_nmea: bool,
 }

@@ -12,7 +12,7 @@ use clap::Args;
 
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::inspect::{inspect, LogStats, GAP_FACTOR};
+use crate::inspect::{inspect, LogStats};
 
 /// Options of `rcv-est inspect`.
 #[derive(Debug, Args)]
@@ -149,7 +149,12 @@ pub fn table(s: &LogStats, max_gaps: usize) -> String {
     let with_gaps: Vec<_> = s.streams.iter().filter(|st| !st.gaps.is_empty()).collect();
     if !with_gaps.is_empty() {
         let _ = writeln!(o);
-        let _ = writeln!(o, "gaps (intervals > {GAP_FACTOR} median intervals):");
+        let _ = writeln!(
+            o,
+            "gaps (intervals > {} median intervals and {} s):",
+            crate::stats::GAP_PERIODS,
+            crate::stats::GAP_MIN_S
+        );
         for st in with_gaps {
             for g in st.gaps.iter().take(max_gaps) {
                 let _ = writeln!(

@@ -18,8 +18,9 @@ pub struct LogReadArgs {
     /// units or topics differ from the SPEC's (see docs/mapping.md).
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
-    /// Refuse an NMEA reference (--truth) at its first bad or checksum-less
-    /// GGA/RMC sentence (by default such a sentence is skipped with a warning).
+    /// Refuse an NMEA or VBO reference (--truth) at its first bad or
+    /// checksum-less GGA/RMC sentence or bad VBO row (by default it is
+    /// skipped with a warning).
     #[arg(long)]
     pub strict_nmea: bool,
 }

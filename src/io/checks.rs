@@ -9,6 +9,10 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::log::{stream, Log};
+/// The gap rule is [`crate::stats`]'s; `median_period` is re-exported for
+/// the readers that name it here.
+pub use crate::stats::median_period;
+use crate::stats::{gaps, GAP_PERIODS};
 
 /// Sorts (stably, if needed) and removes exact repeats of `t`, keeping the
 /// first. Returns (was out of order, repeats dropped), or the first
@@ -160,38 +164,8 @@ pub fn check_overlap(
     Ok((lo, hi))
 }
 
-/// A gap is a step between two samples longer than this many median periods
-/// (and than [`GAP_MIN_S`]): a dropped sample or two is not a gap, a sensor
-/// that stops or a clock that jumps is.
-pub const GAP_PERIODS: f64 = 10.0;
-/// The shortest step reported as a gap, s.
-pub const GAP_MIN_S: f64 = 0.1;
 /// At most this many gaps are listed per stream in the warning.
 const GAPS_LISTED: usize = 3;
-
-/// The median step of sorted times, s (None for fewer than two samples).
-pub fn median_period(t: &[f64]) -> Option<f64> {
-    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    if d.is_empty() {
-        return None;
-    }
-    let mid = d.len() / 2;
-    let (_, m, _) = d.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
-    Some(*m)
-}
-
-/// The gaps of a stream (sorted times): (start time, length), both s, of the
-/// steps longer than [`GAP_PERIODS`] median periods and [`GAP_MIN_S`].
-pub fn gaps(t: &[f64]) -> Vec<(f64, f64)> {
-    let Some(period) = median_period(t) else {
-        return Vec::new();
-    };
-    let limit = (GAP_PERIODS * period).max(GAP_MIN_S);
-    t.windows(2)
-        .filter(|w| w[1] - w[0] > limit)
-        .map(|w| (w[0], w[1] - w[0]))
-        .collect()
-}
 
 /// The warning for the gaps of one stream, if it has any.
 fn gap_warning(name: &str, t: &[f64]) -> Option<String> {

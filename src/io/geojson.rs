@@ -95,8 +95,10 @@ pub fn write_geojson(
 ) -> Result<()> {
     let doc = feature_collection(rows, gps, rejected, name);
     write_atomic(path, force, |w| {
-        serde_json::to_writer(&mut *w, &doc)
-            .map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
+        serde_json::to_writer(&mut *w, &doc).map_err(|e| Error::Encode {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
         std::io::Write::write_all(w, b"\n").map_err(|e| Error::io(path, e))
     })
 }

@@ -29,11 +29,15 @@
 //!   length `m cm mm km ft`. A unit of the wrong kind for a column (e.g.
 //!   `deg` on `gz`, an angular rate) is an error.
 //! - Unknown streams, keys, canonical columns or units are errors that name
-//!   the key; so is a file that is not valid TOML.
+//!   the key (a key or value of the wrong kind also its line and column);
+//!   so is a file that is not valid TOML. The layout is read by serde
+//!   (`deny_unknown_fields`), the units and column names checked after.
 //!
 //! See also `docs/mapping.md`.
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::log::stream;
@@ -253,74 +257,55 @@ impl Mapping {
             path: path.into(),
             message,
         };
-        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            let at = e.span().map_or(String::new(), |sp| {
+        // Where in `text` an error's span starts, for the message.
+        let at = |e: &toml::de::Error| {
+            e.span().map_or(String::new(), |sp| {
                 let before = text.get(..sp.start).unwrap_or(text);
                 let line = before.matches('\n').count() + 1;
                 let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
                 format!(" at line {line}, column {col}")
-            });
-            bad(format!("not valid TOML{at}: {}", e.message()))
-        })?;
+            })
+        };
+        // Syntax first (its own wording), then the layout (serde).
+        text.parse::<toml::Table>()
+            .map_err(|e| bad(format!("not valid TOML{}: {}", at(&e), e.message())))?;
+        let file: FileToml = toml::from_str(text)
+            .map_err(|e| bad(format!("{}{}", e.message().trim_end(), at(&e))))?;
         let mut streams = BTreeMap::new();
-        for (name, value) in &table {
-            if !stream::ALL.contains(&name.as_str()) {
-                return Err(bad(format!(
-                    "unknown stream `{name}` (expected one of {})",
-                    stream::ALL.join(", ")
-                )));
-            }
-            let t = value
-                .as_table()
-                .ok_or_else(|| bad(format!("`{name}` must be a table ([{name}])")))?;
-            let mut sm = StreamMapping::default();
-            for (key, v) in t {
-                match key.as_str() {
-                    "file" => {
-                        let f = v
-                            .as_str()
-                            .ok_or_else(|| bad(format!("`{name}.file` must be a string")))?;
-                        if f.is_empty() || f.contains(['/', '\\']) {
-                            return Err(bad(format!(
-                                "`{name}.file` must be a plain file name, got `{f}`"
-                            )));
-                        }
-                        sm.file = Some(f.to_string());
-                    }
-                    "topic" => {
-                        let tp = v
-                            .as_str()
-                            .ok_or_else(|| bad(format!("`{name}.topic` must be a string")))?;
-                        sm.topic = Some(tp.to_string());
-                    }
-                    "columns" => {
-                        let cols = v.as_table().ok_or_else(|| {
-                            bad(format!(
-                                "`{name}.columns` must be a table ([{name}.columns])"
-                            ))
-                        })?;
-                        for (col, spec) in cols {
-                            let key = format!("{name}.columns.{col}");
-                            let canon = canonical(name, col).ok_or_else(|| {
-                                let known: Vec<&str> =
-                                    canonical_columns(name).iter().map(|c| c.name).collect();
-                                bad(format!(
-                                    "unknown column `{key}` (columns of {name}: {})",
-                                    known.join(", ")
-                                ))
-                            })?;
-                            sm.columns
-                                .insert(col.clone(), column_spec(&key, canon, spec, &bad)?);
-                        }
-                    }
-                    other => {
-                        return Err(bad(format!(
-                            "unknown key `{name}.{other}` (expected file, topic, columns)"
-                        )))
-                    }
+        for (name, table) in [
+            (stream::IMU, file.imu),
+            (stream::WHEELS, file.wheels),
+            (stream::STEERING, file.steering),
+            (stream::GPS, file.gps),
+            (stream::ROAD, file.road),
+            (stream::TRUTH, file.truth),
+        ] {
+            let Some(t) = table else { continue };
+            let mut sm = StreamMapping {
+                topic: t.topic,
+                ..Default::default()
+            };
+            if let Some(f) = t.file {
+                if f.is_empty() || f.contains(['/', '\\']) {
+                    return Err(bad(format!(
+                        "`{name}.file` must be a plain file name, got `{f}`"
+                    )));
                 }
+                sm.file = Some(f);
             }
-            streams.insert(name.clone(), sm);
+            for (col, spec) in t.columns {
+                let key = format!("{name}.columns.{col}");
+                let canon = canonical(name, &col).ok_or_else(|| {
+                    let known: Vec<&str> = canonical_columns(name).iter().map(|c| c.name).collect();
+                    bad(format!(
+                        "unknown column `{key}` (columns of {name}: {})",
+                        known.join(", ")
+                    ))
+                })?;
+                sm.columns
+                    .insert(col, column_spec(&key, canon, spec.0).map_err(bad)?);
+            }
+            streams.insert(name.to_string(), sm);
         }
         Ok(Mapping {
             streams,
@@ -362,92 +347,114 @@ impl Mapping {
     }
 }
 
+/// The mapping file as written: one optional table per stream.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileToml {
+    imu: Option<StreamToml>,
+    wheels: Option<StreamToml>,
+    steering: Option<StreamToml>,
+    gps: Option<StreamToml>,
+    road: Option<StreamToml>,
+    truth: Option<StreamToml>,
+}
+
+/// One stream's table.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a table ([stream])")]
+struct StreamToml {
+    file: Option<String>,
+    topic: Option<String>,
+    #[serde(default)]
+    columns: BTreeMap<String, ColumnToml>,
+}
+
+/// A column's value: the user's header name (a string), or a table.
+struct ColumnToml(ColumnTable);
+
+/// A column's table (module doc); a bare header name is `name` alone.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ColumnTable {
+    name: Option<String>,
+    field: Option<String>,
+    unit: Option<String>,
+    scale: Option<f64>,
+    offset: Option<f64>,
+}
+
+impl<'de> Deserialize<'de> for ColumnToml {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct StringOrTable;
+        impl<'de> serde::de::Visitor<'de> for StringOrTable {
+            type Value = ColumnToml;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a header name or a table { name = \"..\", unit = \"..\" }")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<ColumnToml, E> {
+                Ok(ColumnToml(ColumnTable {
+                    name: Some(v.to_string()),
+                    ..Default::default()
+                }))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> std::result::Result<ColumnToml, A::Error> {
+                ColumnTable::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(ColumnToml)
+            }
+        }
+        d.deserialize_any(StringOrTable)
+    }
+}
+
+/// The column `key` (`stream.columns.name`, for messages) of canonical
+/// column `canon` from its table: the unit or scale checked and turned into
+/// the scale to SPEC units. Err: the message.
 fn column_spec(
     key: &str,
     canon: Canonical,
-    spec: &toml::Value,
-    bad: &dyn Fn(String) -> Error,
-) -> Result<ColumnSpec> {
-    if let Some(name) = spec.as_str() {
-        return Ok(ColumnSpec {
-            name: name.to_string(),
-            field: None,
-            scale: 1.0,
-            offset: 0.0,
-        });
-    }
-    let t = spec.as_table().ok_or_else(|| {
-        bad(format!(
-            "`{key}` must be a header name or a table {{ name = \"..\", unit = \"..\" }}"
-        ))
-    })?;
-    let num = |k: &str| -> Result<Option<f64>> {
-        match t.get(k) {
-            None => Ok(None),
-            Some(v) => v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .filter(|x| x.is_finite())
-                .map(Some)
-                .ok_or_else(|| bad(format!("`{key}.{k}` must be a finite number"))),
-        }
-    };
-    for k in t.keys() {
-        if !["name", "field", "unit", "scale", "offset"].contains(&k.as_str()) {
-            return Err(bad(format!(
-                "unknown key `{key}.{k}` (expected name, field, unit, scale, offset)"
-            )));
+    t: ColumnTable,
+) -> std::result::Result<ColumnSpec, String> {
+    for (k, v) in [("scale", t.scale), ("offset", t.offset)] {
+        if v.is_some_and(|x| !x.is_finite()) {
+            return Err(format!("`{key}.{k}` must be a finite number"));
         }
     }
-    let string = |k: &str| -> Result<Option<String>> {
-        t.get(k)
-            .map(|v| {
-                v.as_str()
-                    .map(str::to_string)
-                    .ok_or_else(|| bad(format!("`{key}.{k}` must be a string")))
-            })
-            .transpose()
-    };
-    let field = string("field")?;
-    let name = match (string("name")?, &field) {
+    let field = t.field;
+    let name = match (t.name, &field) {
         (Some(n), _) => n,
         (None, Some(f)) => f.clone(),
-        (None, None) => return Err(bad(format!("`{key}` needs a `name` (or a `field`)"))),
+        (None, None) => return Err(format!("`{key}` needs a `name` (or a `field`)")),
     };
-    let scale = num("scale")?;
-    let offset = num("offset")?.unwrap_or(0.0);
-    let scale = match (t.get("unit"), scale) {
+    let scale = match (t.unit, t.scale) {
         (Some(_), Some(_)) => {
-            return Err(bad(format!(
-                "`{key}`: give either `unit` or `scale`, not both"
-            )))
+            return Err(format!("`{key}`: give either `unit` or `scale`, not both"))
         }
         (Some(u), None) => {
-            let u = u
-                .as_str()
-                .ok_or_else(|| bad(format!("`{key}.unit` must be a string")))?;
             let (q, f) =
-                named_unit(u).ok_or_else(|| bad(format!("`{key}.unit`: unknown unit `{u}`")))?;
+                named_unit(&u).ok_or_else(|| format!("`{key}.unit`: unknown unit `{u}`"))?;
             if q != canon.quantity {
-                return Err(bad(format!(
+                return Err(format!(
                     "`{key}.unit`: `{u}` is {}, but `{}` is {}",
                     q.describe(),
                     canon.name,
                     canon.quantity.describe()
-                )));
+                ));
             }
             f / canon.factor
         }
         (None, s) => s.unwrap_or(1.0),
     };
     if scale == 0.0 {
-        return Err(bad(format!("`{key}.scale` must not be 0")));
+        return Err(format!("`{key}.scale` must not be 0"));
     }
     Ok(ColumnSpec {
         name,
         field,
         scale,
-        offset,
+        offset: t.offset.unwrap_or(0.0),
     })
 }
 
@@ -503,8 +510,8 @@ yaw = { name = "hdg", unit = "deg", offset = 90 }
     #[test]
     fn errors_name_the_key() {
         for (text, needle) in [
-            ("[imu]\nfiel = \"a.csv\"", "imu.fiel"),
-            ("[imus]\nfile = \"a.csv\"", "imus"),
+            ("[imu]\nfiel = \"a.csv\"", "unknown field `fiel`"),
+            ("[imus]\nfile = \"a.csv\"", "unknown field `imus`"),
             ("[imu.columns]\ngq = \"x\"", "imu.columns.gq"),
             (
                 "[imu.columns]\ngz = { name = \"x\", unit = \"deg\" }",
@@ -514,13 +521,28 @@ yaw = { name = "hdg", unit = "deg", offset = 90 }
                 "[imu.columns]\ngz = { name = \"x\", unit = \"furlong\" }",
                 "furlong",
             ),
-            ("[imu.columns]\ngz = { nam = \"x\" }", "imu.columns.gz.nam"),
+            ("[imu.columns]\ngz = { nam = \"x\" }", "unknown field `nam`"),
             ("[imu.columns]\ngz = { unit = \"deg/s\" }", "needs a `name`"),
             (
                 "[imu.columns]\ngz = { name = \"x\", unit = \"deg/s\", scale = 2 }",
                 "not both",
             ),
             ("[imu\nfile=", "not valid TOML"),
+            ("[imu]\nfiel = \"a.csv\"", "at line 2, column 1"),
+            (
+                "[gps]\ntopic = 3",
+                "invalid type: integer `3`, expected a string",
+            ),
+            ("gps = 3", "expected a table ([stream])"),
+            ("[imu.columns]\ngz = 3", "expected a header name or a table"),
+            (
+                "[imu.columns]\ngz = { name = \"x\", scale = inf }",
+                "imu.columns.gz.scale",
+            ),
+            (
+                "[imu]\nfile = \"a/b.csv\"",
+                "imu.file` must be a plain file name",
+            ),
         ] {
             let e = parse(text).unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");

@@ -108,13 +108,23 @@ pub fn open_csv(path: &Path) -> Result<::csv::Reader<std::fs::File>> {
     ::csv::ReaderBuilder::new()
         .trim(::csv::Trim::All)
         .from_path(path)
-        .map_err(|e| match e.into_kind() {
-            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                Error::MissingFile { path: path.into() }
-            }
-            ::csv::ErrorKind::Io(io) => Error::io(path, io),
-            other => Error::Other(format!("{}: {other:?}", path.display())),
-        })
+        .map_err(|e| csv_open_error(path, e))
+}
+
+/// The error of opening CSV file `path` with the csv crate: a missing file
+/// is [`Error::MissingFile`], another I/O failure [`Error::Io`], anything
+/// else (the crate reads no data on open) [`Error::BadLog`].
+pub fn csv_open_error(path: &Path, e: ::csv::Error) -> Error {
+    match e.into_kind() {
+        ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
+            Error::MissingFile { path: path.into() }
+        }
+        ::csv::ErrorKind::Io(io) => Error::io(path, io),
+        other => Error::BadLog {
+            path: path.into(),
+            message: format!("{other:?}"),
+        },
+    }
 }
 
 /// The header row of a CSV opened with [`open_csv`]; an unreadable header is

@@ -59,11 +59,10 @@ pub fn interrupt(signo: i32) -> Vec<PathBuf> {
 }
 
 fn interrupted_error(path: &Path) -> Error {
-    Error::Other(format!(
-        "{}: not written: interrupted by signal {}",
-        path.display(),
-        interrupted().unwrap_or(0)
-    ))
+    Error::Interrupted {
+        path: path.into(),
+        signal: interrupted().unwrap_or(0),
+    }
 }
 
 /// The temporary name used while `path` is being written.

@@ -83,13 +83,7 @@ pub fn csv_headers(path: &Path) -> Result<Vec<String>> {
         .trim(::csv::Trim::All)
         .flexible(true)
         .from_path(path)
-        .map_err(|e| match e.into_kind() {
-            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                Error::MissingFile { path: path.into() }
-            }
-            ::csv::ErrorKind::Io(io) => Error::io(path, io),
-            other => Error::Other(format!("{}: {other:?}", path.display())),
-        })?;
+        .map_err(|e| crate::io::csv_open_error(path, e))?;
     let h = rdr.headers().map_err(|e| Error::BadRow {
         path: path.into(),
         line: 1,
@@ -139,7 +133,7 @@ impl From<Vec<RefSample>> for Reference {
 }
 
 /// Reads a reference in any supported format (`opts`: the mapping, and
-/// `strict_nmea` for an NMEA file).
+/// `strict_nmea` for an NMEA or VBO file).
 pub fn read_reference(path: &Path, opts: &ReadOptions) -> Result<Reference> {
     let mapping = &opts.mapping;
     match sniff(path)? {
@@ -150,7 +144,13 @@ pub fn read_reference(path: &Path, opts: &ReadOptions) -> Result<Reference> {
                 warnings: r.warnings,
             })
         }
-        Format::Vbo => crate::io::vbo::read_vbo(path).map(Reference::from),
+        Format::Vbo => {
+            let r = crate::io::vbo::read_vbo(path, opts.strict_nmea)?;
+            Ok(Reference {
+                samples: r.samples,
+                warnings: r.warnings,
+            })
+        }
         Format::Csv => {
             if is_estimates_header(&csv_headers(path)?) {
                 let rows = crate::io::estimates::read_estimates_csv(path)?;

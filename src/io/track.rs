@@ -17,7 +17,6 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::io::mapping::Mapping;
 use crate::io::reference::{self, Format};
-use crate::io::timeofday::keep_in_order;
 use crate::io::ReadOptions;
 use crate::log::{stream, GpsFix};
 use crate::metrics::cep::TrackPoint;
@@ -84,12 +83,12 @@ pub fn read_track(path: &Path, opts: &ReadOptions) -> Result<Track> {
                     warnings: Vec::new(),
                 });
             }
-            let fixes = read_gps_csv(path, mapping)?;
+            let (fixes, warnings) = read_gps_file(path, opts)?;
             Ok(Track {
                 kind: TrackKind::Gps,
                 points: TrackPoint::from_gps(&fixes),
                 estimates: None,
-                warnings: Vec::new(),
+                warnings,
             })
         }
         Format::Mcap => {
@@ -140,90 +139,41 @@ pub fn read_track(path: &Path, opts: &ReadOptions) -> Result<Track> {
 }
 
 /// Reads a `gps.csv`-layout file (SPEC section 2: `t, lat, lon` and optional
-/// `alt, course, speed, hacc`), through the mapping's `gps` columns
-/// (value = raw · scale + offset). Empty optional cells are absent values;
-/// an exact repeat of a timestamp is dropped.
+/// `alt, course, speed, hacc`) with the reader `fuse` uses
+/// ([`crate::io::csv::open_gps_stream`]): the same header rules (any case,
+/// `_deg`/`_rad` suffixes, the mapping's `gps` columns), checks (range,
+/// negative `hacc`, time order), error texts and `skip_bad_rows`. An exact
+/// repeat of a timestamp is dropped. Returns the fixes and the reader's
+/// warnings (the skipped-row one).
+pub fn read_gps_file(path: &Path, opts: &ReadOptions) -> Result<(Vec<GpsFix>, Vec<String>)> {
+    // The stream opens `dir.join(mapping.file("gps"))`; naming the file
+    // itself (joining an absolute path replaces `dir`) reads any file name.
+    let mut opts = opts.clone();
+    let full = std::path::absolute(path).map_err(|e| Error::io(path, e))?;
+    opts.mapping
+        .streams
+        .entry(stream::GPS.to_string())
+        .or_default()
+        .file = Some(full.to_string_lossy().into_owned());
+    let dir = full.parent().unwrap_or(Path::new("."));
+    let mut gps = crate::io::csv::open_gps_stream(dir, &opts)?
+        .ok_or_else(|| Error::MissingFile { path: path.into() })?;
+    let mut fixes = Vec::new();
+    while let Some(f) = gps.next()? {
+        fixes.push(f);
+    }
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    Ok((fixes, gps.bad_row_warning(&name).into_iter().collect()))
+}
+
+/// [`read_gps_file`] with `mapping` and no skipping of bad rows: the fixes only.
 pub fn read_gps_csv(path: &Path, mapping: &Mapping) -> Result<Vec<GpsFix>> {
-    let mut rdr = crate::io::open_csv(path)?;
-    let headers = crate::io::csv_header(&mut rdr, path)?;
-    const COLS: [&str; 7] = ["t", "lat", "lon", "alt", "course", "speed", "hacc"];
-    let specs: Vec<_> = COLS
-        .iter()
-        .map(|c| mapping.column(stream::GPS, c))
-        .collect();
-    let idx: Vec<Option<usize>> = specs
-        .iter()
-        .map(|s| headers.iter().position(|h| h == s.name))
-        .collect();
-    for k in 0..3 {
-        if idx[k].is_none() {
-            return Err(Error::MissingColumn {
-                path: path.into(),
-                column: specs[k].name.clone(),
-            });
-        }
-    }
-    let mut out: Vec<GpsFix> = Vec::new();
-    for (i, rec) in rdr.records().enumerate() {
-        let line = rec
-            .as_ref()
-            .ok()
-            .and_then(|r| r.position())
-            .map_or(i as u64 + 2, |p| p.line());
-        let rec = rec.map_err(|e| Error::BadRow {
-            path: path.into(),
-            line,
-            message: e.to_string(),
-        })?;
-        let mut v = [None; 7];
-        for k in 0..7 {
-            let Some(j) = idx[k] else { continue };
-            let cell = rec.get(j).unwrap_or("");
-            if cell.is_empty() && k >= 3 {
-                continue;
-            }
-            let x = cell
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| Error::BadCell {
-                    path: path.into(),
-                    line,
-                    column: specs[k].name.clone(),
-                    message: format!("not a finite number: {cell:?}"),
-                })?;
-            v[k] = Some(x * specs[k].scale + specs[k].offset);
-        }
-        let (t, lat, lon) = (
-            v[0].unwrap_or_default(),
-            v[1].unwrap_or_default(),
-            v[2].unwrap_or_default(),
-        );
-        for (k, val, lim) in [(1, lat, 90.0), (2, lon, 180.0)] {
-            if val.abs() > lim {
-                return Err(Error::BadCell {
-                    path: path.into(),
-                    line,
-                    column: specs[k].name.clone(),
-                    message: format!("{val}° is out of range (±{lim}°)"),
-                });
-            }
-        }
-        if !keep_in_order(path, line, out.last().map(|p| p.t), t)? {
-            continue;
-        }
-        out.push(GpsFix {
-            t,
-            lat,
-            lon,
-            alt: v[3],
-            course: v[4],
-            speed: v[5],
-            hacc: v[6],
-        });
-    }
-    if out.is_empty() {
-        return Err(Error::Empty { path: path.into() });
-    }
-    Ok(out)
+    let opts = ReadOptions {
+        mapping: mapping.clone(),
+        ..Default::default()
+    };
+    read_gps_file(path, &opts).map(|(fixes, _)| fixes)
 }

@@ -19,22 +19,46 @@
 //! | `velocity` (optional) | km/h | `vx`, m/s (speed over ground taken as body vx) |
 //! | `heading` (optional) | degrees clockwise from north | `yaw`, degrees ENU counter-clockwise from east |
 //!
-//! Errors name the file, the line and the column. Rows in ascending time; an
-//! exact repeat of a time is dropped, a time that goes back is an error
-//! ([`keep_in_order`]).
+//! A `[data]` row that fails (a field count other than the column names',
+//! a cell that does not parse, a position out of range) is skipped and
+//! counted in one warning naming the first lines and what failed; strict
+//! reading (`--strict-nmea`, the one policy of the reference text readers)
+//! refuses the file at that row instead, naming the file, the line and the
+//! column. Rows in ascending time; an exact repeat of a time is dropped, a
+//! time that goes back is an error ([`keep_in_order`]).
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::io::timeofday::{hhmmss_ns, keep_in_order, ns_to_s, DayCounter};
 use crate::log::RefSample;
 
-/// Reads a `.vbo` file.
-pub fn read_vbo(path: &Path) -> Result<Vec<RefSample>> {
+/// At most this many skipped rows are named in the warning.
+const LINES_NAMED: usize = 5;
+
+/// A `.vbo` file read: its samples and the reader's warnings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VboRead {
+    /// In ascending time.
+    pub samples: Vec<RefSample>,
+    /// The skipped rows (lenient reading), in one warning naming the file.
+    pub warnings: Vec<String>,
+}
+
+/// Reads a `.vbo` file; `strict`: refuse it at its first bad `[data]` row
+/// (else the row is skipped and counted in one warning, as the NMEA reader
+/// does with `--strict-nmea` off).
+pub fn read_vbo(path: &Path, strict: bool) -> Result<VboRead> {
     let bytes = std::fs::read(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => Error::MissingFile { path: path.into() },
         _ => Error::io(path, e),
     })?;
-    parse_vbo(&String::from_utf8_lossy(&bytes), path)
+    parse_vbo_with(&String::from_utf8_lossy(&bytes), path, strict)
+}
+
+/// Parses `.vbo` text strictly (`path` names it in errors): the first bad
+/// row is an error.
+pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
+    parse_vbo_with(text, path, true).map(|r| r.samples)
 }
 
 /// Splits the `[column names]` line into one name per `[header]` channel:
@@ -84,8 +108,9 @@ fn split_column_names(line: &str, header: &[String]) -> Vec<String> {
     split(&words, header, 0, 0, &mut Default::default()).unwrap_or(words)
 }
 
-/// Parses `.vbo` text (`path` names it in errors).
-pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
+/// Parses `.vbo` text (`path` names it in errors); `strict` as in [`read_vbo`].
+pub fn parse_vbo_with(text: &str, path: &Path, strict: bool) -> Result<VboRead> {
+    let mut skipped: Vec<(u64, String)> = Vec::new();
     let mut section = String::new();
     let mut header: Vec<String> = Vec::new();
     let mut names: Option<Vec<String>> = None;
@@ -134,72 +159,19 @@ pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
                 let (Some(c), Some(n)) = (cols, names.as_ref()) else {
                     continue;
                 };
-                let f: Vec<&str> = l.split_whitespace().collect();
-                if f.len() != n.len() {
-                    let list = |v: &[String]| v.join(", ");
-                    return Err(Error::BadRow {
-                        path: path.into(),
-                        line,
-                        message: format!(
-                            "{} fields, the [column names] section has {} ({}){}",
-                            f.len(),
-                            n.len(),
-                            list(n),
-                            if header.is_empty() {
-                                String::new()
-                            } else {
-                                format!(
-                                    " and the [header] {} channels ({})",
-                                    header.len(),
-                                    list(&header)
-                                )
-                            }
-                        ),
-                    });
-                }
-                let bad = |k: usize, msg: &str| Error::BadCell {
-                    path: path.into(),
-                    line,
-                    column: n[c[k].unwrap_or(0)].clone(),
-                    message: format!("{msg}: {:?}", f[c[k].unwrap_or(0)]),
-                };
-                let num = |k: usize| -> Result<Option<f64>> {
-                    match c[k] {
-                        None => Ok(None),
-                        Some(j) => f[j]
-                            .parse::<f64>()
-                            .ok()
-                            .filter(|v| v.is_finite())
-                            .map(Some)
-                            .ok_or_else(|| bad(k, "not a number")),
+                let (tod, mut sample) = match parse_row(l, c, n, &header, path, line) {
+                    Ok(row) => row,
+                    Err(e) if !strict => {
+                        skipped.push((line, reason(&e)));
+                        continue;
                     }
+                    Err(e) => return Err(e),
                 };
-                let tod = c[0]
-                    .and_then(|j| hhmmss_ns(f[j]))
-                    .ok_or_else(|| bad(0, "not a time hhmmss.ss"))?;
-                let lat_min = num(1)?.unwrap_or(f64::NAN);
-                let lon_min_west = num(2)?.unwrap_or(f64::NAN);
-                let (lat, lon) = (lat_min / 60.0, -lon_min_west / 60.0);
-                if lat.abs() > 90.0 {
-                    return Err(bad(1, "latitude beyond ±90° (expected minutes)"));
-                }
-                if lon.abs() > 180.0 {
-                    return Err(bad(2, "longitude beyond ±180° (expected minutes)"));
-                }
-                let t = ns_to_s(days.time_ns(tod));
-                if !keep_in_order(path, line, out.last().map(|p| p.t), t)? {
+                sample.t = ns_to_s(days.time_ns(tod));
+                if !keep_in_order(path, line, out.last().map(|p| p.t), sample.t)? {
                     continue;
                 }
-                out.push(RefSample {
-                    t,
-                    lat,
-                    lon,
-                    alt: num(3)?,
-                    vx: num(4)?.map(|v| v / 3.6),
-                    vy: None,
-                    yaw: num(5)?.map(|h| crate::geo::course_deg_to_enu_yaw(h).to_degrees()),
-                    yaw_rate: None,
-                });
+                out.push(sample);
             }
             _ => {}
         }
@@ -211,9 +183,132 @@ pub fn parse_vbo(text: &str, path: &Path) -> Result<Vec<RefSample>> {
         });
     }
     if out.is_empty() {
-        return Err(Error::Empty { path: path.into() });
+        return Err(match skipped.first() {
+            Some((line, why)) => Error::BadLog {
+                path: path.into(),
+                message: format!("every data row is bad (first: line {line}: {why})"),
+            },
+            None => Error::Empty { path: path.into() },
+        });
     }
-    Ok(out)
+    Ok(VboRead {
+        samples: out,
+        warnings: skipped_warning(path, &skipped).into_iter().collect(),
+    })
+}
+
+/// The one warning of the skipped rows: (line, why) of each.
+fn skipped_warning(path: &Path, skipped: &[(u64, String)]) -> Option<String> {
+    if skipped.is_empty() {
+        return None;
+    }
+    let first: Vec<String> = skipped
+        .iter()
+        .take(LINES_NAMED)
+        .map(|(l, r)| format!("line {l}: {r}"))
+        .collect();
+    let more = skipped.len().saturating_sub(LINES_NAMED);
+    Some(format!(
+        "{}: skipped {} bad row(s) ({}{}); --strict-nmea refuses them",
+        path.display(),
+        skipped.len(),
+        first.join("; "),
+        if more > 0 {
+            format!("; and {more} more")
+        } else {
+            String::new()
+        }
+    ))
+}
+
+/// One `[data]` row `l` (line `line`) against the column names `n`, the
+/// header channels `header` and the used columns `c` (time, lat, long,
+/// height, velocity, heading): the time of day (ns) and the sample (its `t`
+/// is set by the caller).
+fn parse_row(
+    l: &str,
+    c: [Option<usize>; 6],
+    n: &[String],
+    header: &[String],
+    path: &Path,
+    line: u64,
+) -> Result<(i64, RefSample)> {
+    let f: Vec<&str> = l.split_whitespace().collect();
+    if f.len() != n.len() {
+        let list = |v: &[String]| v.join(", ");
+        return Err(Error::BadRow {
+            path: path.into(),
+            line,
+            message: format!(
+                "{} fields, the [column names] section has {} ({}){}",
+                f.len(),
+                n.len(),
+                list(n),
+                if header.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " and the [header] {} channels ({})",
+                        header.len(),
+                        list(header)
+                    )
+                }
+            ),
+        });
+    }
+    let bad = |k: usize, msg: &str| Error::BadCell {
+        path: path.into(),
+        line,
+        column: n[c[k].unwrap_or(0)].clone(),
+        message: format!("{msg}: {:?}", f[c[k].unwrap_or(0)]),
+    };
+    let num = |k: usize| -> Result<Option<f64>> {
+        match c[k] {
+            None => Ok(None),
+            Some(j) => f[j]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .map(Some)
+                .ok_or_else(|| bad(k, "not a number")),
+        }
+    };
+    let tod = c[0]
+        .and_then(|j| hhmmss_ns(f[j]))
+        .ok_or_else(|| bad(0, "not a time hhmmss.ss"))?;
+    let lat_min = num(1)?.unwrap_or(f64::NAN);
+    let lon_min_west = num(2)?.unwrap_or(f64::NAN);
+    let (lat, lon) = (lat_min / 60.0, -lon_min_west / 60.0);
+    if lat.abs() > 90.0 {
+        return Err(bad(1, "latitude beyond ±90° (expected minutes)"));
+    }
+    if lon.abs() > 180.0 {
+        return Err(bad(2, "longitude beyond ±180° (expected minutes)"));
+    }
+    Ok((
+        tod,
+        RefSample {
+            t: 0.0,
+            lat,
+            lon,
+            alt: num(3)?,
+            vx: num(4)?.map(|v| v / 3.6),
+            vy: None,
+            yaw: num(5)?.map(|h| crate::geo::course_deg_to_enu_yaw(h).to_degrees()),
+            yaw_rate: None,
+        },
+    ))
+}
+
+/// What a skipped row's error says, without the file name (the warning names it once).
+fn reason(e: &Error) -> String {
+    match e {
+        Error::BadCell {
+            column, message, ..
+        } => format!("column `{column}`: {message}"),
+        Error::BadRow { message, .. } => message.clone(),
+        other => other.to_string(),
+    }
 }
 
 #[cfg(test)]

@@ -714,3 +714,99 @@ fn fuse_scores_heading_and_side_slip() {
     assert!(beta > 0.0 && beta <= bound, "β {beta}° vs bound {bound}°");
     assert!(yaw.is_finite() && yaw > 0.0, "{yaw}");
 }
+
+/// A copy of the circle sample log with its `gps.csv` rewritten by `edit`
+/// (the original text in, the new text out).
+fn circle_with_gps(edit: impl Fn(&str) -> String) -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    let src = sample("circle");
+    for e in std::fs::read_dir(&src).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, d.path().join(p.file_name().unwrap())).unwrap();
+    }
+    let gps = std::fs::read_to_string(src.join("gps.csv")).unwrap();
+    std::fs::write(d.path().join("gps.csv"), edit(&gps)).unwrap();
+    d
+}
+
+#[test]
+fn cep_reads_the_gps_csv_that_fuse_reads() {
+    // Other-case headers and longitude in radians under `lon_rad` (SPEC
+    // section 2): `fuse`'s reader takes them; `cep` must read the same fixes.
+    let original = crate::common::read_numeric_csv(&sample("circle").join("gps.csv")).1;
+    let d = circle_with_gps(|text| {
+        let mut out = String::from("T,LAT,lon_rad,alt,Course,speed,HACC\n");
+        for line in text.lines().skip(1) {
+            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+            let lon: f64 = cells[2].parse().unwrap();
+            cells[2] = format!("{:.15}", lon.to_radians());
+            out.push_str(&cells.join(","));
+            out.push('\n');
+        }
+        out
+    });
+    let gps = d.path().join("gps.csv");
+    let log = rcv_est::io::read_log(d.path(), &ReadOptions::default()).unwrap();
+    let (fixes, warnings) =
+        rcv_est::io::track::read_gps_file(&gps, &ReadOptions::default()).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(fixes, log.gps);
+    assert_eq!(fixes.len(), original.len());
+    // The degrees come back from radians to within float rounding (1e-9° ≈ 0.1 mm).
+    for (f, row) in fixes.iter().zip(&original) {
+        assert!((f.lon - row[2]).abs() < 1e-9, "{} vs {}", f.lon, row[2]);
+        assert_eq!((f.t, f.lat, f.hacc), (row[0], row[1], Some(row[6])));
+    }
+    let track = rcv_est::io::track::read_track(&gps, &ReadOptions::default()).unwrap();
+    assert_eq!(track.kind, rcv_est::io::track::TrackKind::Gps);
+    assert_eq!(track.points.len(), original.len());
+    rcv_est()
+        .args(["cep", "--json"])
+        .arg(&gps)
+        .arg("--truth")
+        .arg(d.path().join("truth.csv"))
+        .assert()
+        .success();
+}
+
+#[test]
+fn a_negative_hacc_is_the_same_error_in_fuse_and_cep() {
+    // Line 5 of the file (the 4th fix) gets hacc = -1.
+    let d = circle_with_gps(|text| {
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let row = &mut lines[4];
+        let cut = row.rfind(',').unwrap();
+        row.replace_range(cut + 1.., "-1");
+        lines.join("\n") + "\n"
+    });
+    let gps = d.path().join("gps.csv");
+    let fuse_err = rcv_est::io::read_log(d.path(), &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    let cep_err = rcv_est::io::track::read_track(&gps, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(cep_err, fuse_err);
+    assert!(
+        cep_err.contains(":5:") && cep_err.contains("accuracy -1 is negative"),
+        "{cep_err}"
+    );
+    let out = rcv_est()
+        .args(["cep", "--json"])
+        .arg(&gps)
+        .arg("--truth")
+        .arg(d.path().join("truth.csv"))
+        .assert()
+        .failure();
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("accuracy -1 is negative"), "{stderr}");
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(d.path())
+        .arg("-o")
+        .arg(d.path().join("out"))
+        .assert()
+        .failure();
+    let stderr = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(stderr.contains("accuracy -1 is negative"), "{stderr}");
+}

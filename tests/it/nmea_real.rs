@@ -5,6 +5,7 @@
 //! seconds), not from the program.
 use std::path::PathBuf;
 
+use predicates::prelude::PredicateBooleanExt;
 use rcv_est::io::nmea::read_nmea;
 use rcv_est::io::reference::read_reference;
 use rcv_est::io::ReadOptions;
@@ -195,4 +196,58 @@ fn vbo_field_count_mismatch_names_both_lists() {
         err.contains("battery voltage, internal temperature)"),
         "{err}"
     );
+}
+
+#[test]
+fn a_bad_vbo_row_is_skipped_with_a_warning_unless_strict() {
+    // The sample's rows are lines 32–34. A copy of line 33 with a time that
+    // is not hhmmss.ss goes in as line 33, and the last row (now line 35)
+    // loses a field: both skipped, counted and named in one warning; the
+    // first two rows read.
+    let text = std::fs::read_to_string(data("vbox-sport.vbo")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    assert!(lines[33].starts_with("010 000231.42"), "{}", lines[33]);
+    let bad_time = lines[32].replacen("000231.32", "00:02:31", 1);
+    lines.insert(32, bad_time);
+    lines[34] = lines[34].replace(" 4.11 031.5", " 031.5");
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("bad.vbo");
+    std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+    let r = read_reference(&p, &ReadOptions::default()).unwrap();
+    assert_eq!(r.samples.len(), 2);
+    assert_eq!((r.samples[0].t, r.samples[1].t), (151.22, 151.32));
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    let w = &r.warnings[0];
+    assert!(w.contains("bad.vbo: skipped 2 bad row(s)"), "{w}");
+    assert!(
+        w.contains("(line 33: column `time`: not a time hhmmss.ss")
+            && w.contains("; line 35: 13 fields"),
+        "{w}"
+    );
+    assert!(w.contains("--strict-nmea"), "{w}");
+    // Strict: the first bad row is the error, naming file and line.
+    let strict = ReadOptions {
+        strict_nmea: true,
+        ..Default::default()
+    };
+    let err = read_reference(&p, &strict).unwrap_err().to_string();
+    assert!(
+        err.contains("bad.vbo:33: column `time`: not a time"),
+        "{err}"
+    );
+    // The CLI prints the warning and scores the rest.
+    rcv_est()
+        .args(["cep", "--json", "--truth"])
+        .arg(data("vbox-sport.vbo"))
+        .arg(&p)
+        .assert()
+        .success()
+        .stderr(predicates::str::contains("warning: ").and(predicates::str::contains("line 35")));
+    rcv_est()
+        .args(["cep", "--json", "--strict-nmea", "--truth"])
+        .arg(data("vbox-sport.vbo"))
+        .arg(&p)
+        .assert()
+        .failure()
+        .stderr(predicates::str::contains("bad.vbo:33"));
 }

@@ -54,7 +54,10 @@ use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
 fn werr(path: &Path, e: McapError) -> Error {
     match e {
         McapError::Io(source) => Error::io(path, source),
-        e => Error::Other(format!("{}: writing MCAP: {e}", path.display())),
+        e => Error::Encode {
+            path: path.into(),
+            message: format!("writing MCAP: {e}"),
+        },
     }
 }
 
@@ -250,7 +253,10 @@ fn write_all<W: Write + Seek>(
 ) -> Result<()> {
     let mut seq: BTreeMap<u16, u32> = BTreeMap::new();
     for &(t, ch, i) in order {
-        let data = encode(ch, i).map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
+        let data = encode(ch, i).map_err(|e| Error::Encode {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
         let s = seq.entry(ch).or_insert(0);
         *s = s.wrapping_add(1);
         w.write_to_known_channel(
