@@ -3,8 +3,10 @@
 //! The library behind the `rcv-est` binary. Data flows one way:
 //! files → [`io`] → [`log::Log`] → [`estimator`] (built from [`model`] and
 //! [`filter`]) → estimates → [`metrics`], [`plot`], [`report`].
-//! Only [`io`] and [`cli`] touch files; everything else is pure computation
-//! that cannot fail on a file. See `ARCHITECTURE.md` for the code map.
+//! Files are read and written by [`io`], [`cli`], and the modules that
+//! drive a whole command: [`run`] (a `fuse` run's outputs), [`plot`] (the
+//! PNG figures) and [`report`] (the report files); the rest is computation
+//! on values in memory. See `ARCHITECTURE.md` for the code map.
 #![forbid(unsafe_code)]
 #![allow(clippy::needless_range_loop)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]

@@ -439,14 +439,13 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         let rejected: std::collections::BTreeSet<usize> =
             est.rejected_fixes.iter().map(|f| f.0).collect();
         let name = log_path.display().to_string();
-        type MapWriter = fn(
-            &Path,
-            &[crate::trajectory::EstimateRow],
-            &[crate::log::GpsFix],
-            &std::collections::BTreeSet<usize>,
-            &str,
-            bool,
-        ) -> Result<()>;
+        let map = crate::io::MapExport {
+            rows: &est.rows,
+            gps: &log.gps,
+            rejected: &rejected,
+            name: &name,
+        };
+        type MapWriter = fn(&Path, &crate::io::MapExport, bool) -> Result<()>;
         let writers: [(bool, &str, MapWriter); 2] = [
             (
                 s.formats.geojson,
@@ -461,7 +460,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         ];
         for (on, file, write) in writers {
             if on {
-                write(&out(file), &est.rows, &log.gps, &rejected, &name, s.force)?;
+                write(&out(file), &map, s.force)?;
             }
         }
     }

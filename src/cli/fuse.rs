@@ -4,8 +4,9 @@
 //! [`crate::run::fuse_log`] on each log (in parallel with `--jobs`). One log
 //! writes into DIR; several write into DIR/<log name>/. A log that fails is
 //! reported and the others go on; the exit code is then 1. With
-//! `--no-smooth` on a CSV directory (and `--format csv`), the log is
-//! streamed ([`crate::run::fuse_stream`]).
+//! `--no-smooth` on a CSV directory or an MCAP file (and `--format csv`),
+//! the log is streamed ([`crate::run::fuse_stream`]; [`crate::run::can_stream`]
+//! says when).
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -51,18 +52,14 @@ pub struct FuseArgs {
     /// Output directory (one log: the files go here; several: one sub-folder per log).
     #[arg(short, long, value_name = "DIR", default_value = "rcv-est-out")]
     pub output: PathBuf,
-    /// Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file.
-    #[arg(long, value_name = "NAME|FILE", default_value = "rcv")]
-    pub vehicle: String,
+    #[command(flatten)]
+    pub run: crate::cli::common_args::VehicleArgs,
     /// Estimator configuration (TOML); see `--print-config`.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Print the effective configuration as TOML and exit.
     #[arg(long)]
     pub print_config: bool,
-    /// Estimation method (overrides the config's `method`).
-    #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
     /// GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub gps_latency: Option<f64>,
@@ -165,12 +162,12 @@ pub(crate) fn estimator_config(
 pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
     let config = estimator_config(
         args.config.as_deref(),
-        args.method,
+        args.run.method,
         args.gps_latency,
         args.smooth,
         args.no_smooth,
     )?;
-    let vehicle = Vehicle::by_name_or_file(&args.vehicle).context("reading --vehicle")?;
+    let vehicle = Vehicle::by_name_or_file(&args.run.vehicle).context("reading --vehicle")?;
     let formats = crate::run::Formats {
         csv: true,
         mcap: args.format.contains(&Format::Mcap),

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 
 pub mod cep;
+pub mod common_args;
 pub mod completions;
 pub mod eval;
 pub mod fuse;

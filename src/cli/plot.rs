@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
+use crate::cli::common_args::FigureArgs;
 use crate::cli::{GlobalArgs, Outcome};
 use crate::plot::load::{load, PlotInputs};
 use crate::plot::{plot_all, Existing, PlotConfig};
@@ -30,54 +31,8 @@ pub struct PlotArgs {
     /// Overwrite existing figures.
     #[arg(long)]
     pub force: bool,
-    /// Resolution in dots per inch; text and lines scale with it (96 = nominal).
-    #[arg(long, default_value_t = 96, value_name = "N")]
-    pub dpi: u32,
-    /// Figure size in pixels, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x800", value_name = "WxH", value_parser = parse_size)]
-    pub size: (u32, u32),
-    /// Fixed colour range of the horizontal error on the trajectory, metres
-    /// (default: 0 to the 99th percentile).
-    #[arg(long, value_name = "MIN:MAX", value_parser = parse_range)]
-    pub error_range: Option<(f64, f64)>,
-}
-
-/// Parses `WxH` (pixels).
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("{s:?}: expected WIDTHxHEIGHT in pixels, e.g. 1280x800"))?;
-    let w: u32 = w
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?}: width is not a whole number"))?;
-    let h: u32 = h
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?}: height is not a whole number"))?;
-    if !(200..=10_000).contains(&w) || !(200..=10_000).contains(&h) {
-        return Err(format!("{s:?}: each side must be 200 to 10000 px"));
-    }
-    Ok((w, h))
-}
-
-/// Parses `MIN:MAX` (metres, 0 ≤ MIN < MAX).
-pub fn parse_range(s: &str) -> Result<(f64, f64), String> {
-    let (a, b) = s
-        .split_once(':')
-        .ok_or_else(|| format!("{s:?}: expected MIN:MAX in metres, e.g. 0:5"))?;
-    let a: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?}: MIN is not a number"))?;
-    let b: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("{s:?}: MAX is not a number"))?;
-    if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
-        return Err(format!("{s:?}: need 0 <= MIN < MAX"));
-    }
-    Ok((a, b))
+    #[command(flatten)]
+    pub figure: FigureArgs,
 }
 
 impl PlotArgs {
@@ -90,10 +45,10 @@ impl PlotArgs {
             } else {
                 Existing::Fail
             },
-            width: self.size.0,
-            height: self.size.1,
-            dpi: self.dpi,
-            error_range: self.error_range,
+            width: self.figure.size.0,
+            height: self.figure.size.1,
+            dpi: self.figure.dpi,
+            error_range: self.figure.error_range,
         };
         cfg.validate()?;
         let inputs = PlotInputs {

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use crate::cli::plot::{parse_range, parse_size};
+use crate::cli::common_args::{FigureArgs, VehicleArgs};
 use crate::cli::{GlobalArgs, Outcome};
 use crate::report::{write_report, ReportConfig};
 
@@ -27,27 +27,17 @@ pub struct ReportArgs {
     /// Overwrite an existing report and redraw the figures.
     #[arg(long)]
     pub force: bool,
-    /// Figure resolution in dots per inch.
-    #[arg(long, default_value_t = 96, value_name = "N")]
-    pub dpi: u32,
-    /// Figure size in pixels, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x800", value_name = "WxH", value_parser = parse_size)]
-    pub size: (u32, u32),
-    /// Fixed colour range of the horizontal error on the trajectory, metres.
-    #[arg(long, value_name = "MIN:MAX", value_parser = parse_range)]
-    pub error_range: Option<(f64, f64)>,
+    #[command(flatten)]
+    pub figure: FigureArgs,
     /// With a LOG: where `fuse` writes its outputs and the report.
     #[arg(short, long, value_name = "DIR", default_value = "rcv-est-out")]
     pub output: PathBuf,
-    /// With a LOG: the vehicle (`rcv`, `rav4` or a TOML file).
-    #[arg(long, value_name = "NAME|FILE", default_value = "rcv")]
-    pub vehicle: String,
+    /// With a LOG: the vehicle and the estimation method.
+    #[command(flatten)]
+    pub run: VehicleArgs,
     /// With a LOG: the estimator configuration (TOML).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// With a LOG: the estimation method.
-    #[arg(long, value_enum)]
-    pub method: Option<crate::cli::fuse::MethodArg>,
     /// With a LOG: the GPS latency, s (default: estimated).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub gps_latency: Option<f64>,
@@ -65,10 +55,10 @@ impl ReportArgs {
             truth: self.truth.clone(),
             log: self.log.clone(),
             force: self.force,
-            width: self.size.0,
-            height: self.size.1,
-            dpi: self.dpi,
-            error_range: self.error_range,
+            width: self.figure.size.0,
+            height: self.figure.size.1,
+            dpi: self.figure.dpi,
+            error_range: self.figure.error_range,
         }
     }
 }
@@ -91,10 +81,9 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         let fuse = crate::cli::fuse::FuseArgs {
             logs: vec![args.input.clone()],
             output: args.output.clone(),
-            vehicle: args.vehicle.clone(),
+            run: args.run.clone(),
             config: args.config.clone(),
             print_config: false,
-            method: args.method,
             gps_latency: args.gps_latency,
             truth: args.truth.clone(),
             output_point: crate::cli::fuse::OutputPointArg::Cog,

@@ -63,43 +63,43 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "rcv")]
     pub vehicle: String,
     /// Repeat the manoeuvre until the log lasts about this long, s (1–86400; memory grows with it, ~1 GB a day).
-    #[arg(long, value_name = "S", value_parser = parse_duration)]
+    #[arg(long, value_name = "S", value_parser = in_range(1.0, 86400.0))]
     pub duration: Option<f64>,
     /// GPS latency: a fix stamped t reports the position at t − S, s (0–5).
-    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_latency)]
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = in_range(0.0, 5.0))]
     pub gps_latency: f64,
     /// Fraction of GPS fixes that jump 20–50 m (0–1).
-    #[arg(long, value_name = "RATE", default_value_t = 0.0, value_parser = parse_fraction)]
+    #[arg(long, value_name = "RATE", default_value_t = 0.0, value_parser = in_range(0.0, 1.0))]
     pub gps_outliers: f64,
     /// No GPS fixes stamped from FROM to TO seconds after the log's start (repeatable).
     #[arg(long, value_name = "FROM:TO", value_parser = parse_outage)]
     pub gps_outage: Vec<(f64, f64)>,
     /// Effective rolling radius over the vehicle's tyre radius, minus 1 (−0.5–0.5).
-    #[arg(long, value_name = "F", default_value_t = 0.0, value_parser = parse_radius_error, allow_negative_numbers = true)]
+    #[arg(long, value_name = "F", default_value_t = 0.0, value_parser = in_range(-0.5, 0.5), allow_negative_numbers = true)]
     pub wheel_radius_error: f64,
     /// Constant bias of the yaw-rate gyro, rad/s (−0.1–0.1).
-    #[arg(long, value_name = "RAD_S", default_value_t = 0.0, value_parser = parse_gyro_bias, allow_negative_numbers = true)]
+    #[arg(long, value_name = "RAD_S", default_value_t = 0.0, value_parser = in_range(-0.1, 0.1), allow_negative_numbers = true)]
     pub gyro_bias: f64,
     /// IMU sample rate, Hz (1–1000; phones: 10).
-    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_IMU_RATE_HZ, value_parser = parse_imu_rate)]
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_IMU_RATE_HZ, value_parser = in_range(1.0, 1000.0))]
     pub imu_rate: f64,
     /// GPS fix rate, Hz (0.1–50; phones: 1).
-    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_GPS_RATE_HZ, value_parser = parse_gps_rate)]
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_GPS_RATE_HZ, value_parser = in_range(0.1, 50.0))]
     pub gps_rate: f64,
     /// GPS course and speed lag the position by S: a fix stamped t reports the position at t − latency and course and speed at t − latency − S, s (0–5).
-    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_latency)]
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = in_range(0.0, 5.0))]
     pub gps_course_lag: f64,
     /// One vehicle speed (the rear wheels' mean, rad/s) in all four wheel columns, as phone and OBD logs have.
     #[arg(long)]
     pub single_speed: bool,
     /// The `hacc` written is F × the true 1-σ horizontal error per axis (0.1–10; phones report ~2–3×).
-    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_hacc_scale, conflicts_with = "no_hacc")]
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = in_range(0.1, 10.0), conflicts_with = "no_hacc")]
     pub hacc_scale: f64,
     /// Write no `hacc`: no column in gps.csv, no field (unknown covariance) in MCAP.
     #[arg(long)]
     pub no_hacc: bool,
     /// The GPS stream starts S before the others: IMU, wheel and steering samples stamped before the first fix + S are dropped (fixes, road and truth kept), s (0–10).
-    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = parse_start_offset)]
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = in_range(0.0, 10.0))]
     pub gps_start_offset: f64,
     /// The simulated IMU sits at X,Y,Z from the CoG (x forward, y left, z up), m (±20; default: the vehicle file's [mounting]).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_hyphen_values = true)]
@@ -111,10 +111,10 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_position, allow_hyphen_values = true)]
     pub gps_antenna: Option<[f64; 3]>,
     /// The simulated car's cornering stiffness (both axles) is F × the vehicle file's (0.2–5).
-    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_scale)]
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = in_range(0.2, 5.0))]
     pub cornering_scale: f64,
     /// The simulated car's mass and yaw inertia are F × the vehicle file's (0.2–5).
-    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = parse_scale)]
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = in_range(0.2, 5.0))]
     pub mass_scale: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = SimFormat::Csv)]
@@ -127,6 +127,11 @@ pub struct SimulateArgs {
     pub force: bool,
 }
 
+/// A clap value parser of a number in [`lo`, `hi`] (the option's unit).
+fn in_range(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |s| parse_in(s, lo, hi)
+}
+
 fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
     let v: f64 = s
         .trim()
@@ -136,46 +141,6 @@ fn parse_in(s: &str, lo: f64, hi: f64) -> Result<f64, String> {
         return Err(format!("{v} is not in [{lo}, {hi}]"));
     }
     Ok(v)
-}
-
-fn parse_duration(s: &str) -> Result<f64, String> {
-    parse_in(s, 1.0, 86400.0)
-}
-
-fn parse_latency(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.0, 5.0)
-}
-
-fn parse_fraction(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.0, 1.0)
-}
-
-fn parse_radius_error(s: &str) -> Result<f64, String> {
-    parse_in(s, -0.5, 0.5)
-}
-
-fn parse_gyro_bias(s: &str) -> Result<f64, String> {
-    parse_in(s, -0.1, 0.1)
-}
-
-fn parse_imu_rate(s: &str) -> Result<f64, String> {
-    parse_in(s, 1.0, 1000.0)
-}
-
-fn parse_gps_rate(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.1, 50.0)
-}
-
-fn parse_hacc_scale(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.1, 10.0)
-}
-
-fn parse_start_offset(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.0, 10.0)
-}
-
-fn parse_scale(s: &str) -> Result<f64, String> {
-    parse_in(s, 0.2, 5.0)
 }
 
 /// Three comma-separated numbers, each in [−lim, lim].

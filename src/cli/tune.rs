@@ -39,15 +39,11 @@ pub struct TuneArgs {
     /// The tuned config (TOML), for `fuse --config`.
     #[arg(short, long, value_name = "FILE", default_value = "tuned.toml")]
     pub output: PathBuf,
-    /// Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file.
-    #[arg(long, value_name = "NAME|FILE", default_value = "rcv")]
-    pub vehicle: String,
+    #[command(flatten)]
+    pub run: crate::cli::common_args::VehicleArgs,
     /// Base configuration (TOML) to start from; parameters not fitted keep its values.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Estimation method (overrides the config's `method`).
-    #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
     /// GPS latency, s (else estimated once from the log and held during the search).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub gps_latency: Option<f64>,
@@ -109,12 +105,12 @@ pub struct TunePlan {
 pub fn plan(args: &TuneArgs) -> anyhow::Result<TunePlan> {
     let base = crate::cli::fuse::estimator_config(
         args.config.as_deref(),
-        args.method,
+        args.run.method,
         args.gps_latency,
         args.smooth,
         args.no_smooth,
     )?;
-    let vehicle = Vehicle::by_name_or_file(&args.vehicle).context("reading --vehicle")?;
+    let vehicle = Vehicle::by_name_or_file(&args.run.vehicle).context("reading --vehicle")?;
     let objective = match (args.objective, &args.truth) {
         (Some(ObjectiveArg::Truth), None) => {
             anyhow::bail!("--objective truth needs --truth FILE")

@@ -20,6 +20,7 @@ use serde_json::{json, Map, Value};
 
 use crate::error::{Error, Result};
 use crate::io::output::write_atomic;
+use crate::io::MapExport;
 use crate::log::GpsFix;
 use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
 
@@ -85,15 +86,8 @@ fn finite(v: f64) -> Value {
 }
 
 /// Writes `estimates.geojson` atomically (an existing file only with `force`).
-pub fn write_geojson(
-    path: &Path,
-    rows: &[EstimateRow],
-    gps: &[GpsFix],
-    rejected: &BTreeSet<usize>,
-    name: &str,
-    force: bool,
-) -> Result<()> {
-    let doc = feature_collection(rows, gps, rejected, name);
+pub fn write_geojson(path: &Path, map: &MapExport, force: bool) -> Result<()> {
+    let doc = feature_collection(map.rows, map.gps, map.rejected, map.name);
     write_atomic(path, force, |w| {
         serde_json::to_writer(&mut *w, &doc).map_err(|e| Error::Encode {
             path: path.into(),

@@ -18,6 +18,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::io::geojson::deg8;
 use crate::io::output::write_atomic;
+use crate::io::MapExport;
 use crate::log::GpsFix;
 use crate::trajectory::EstimateRow;
 
@@ -104,16 +105,9 @@ pub fn write_kml_to(
 }
 
 /// Writes `estimates.kml` atomically (an existing file only with `force`).
-pub fn write_kml(
-    path: &Path,
-    rows: &[EstimateRow],
-    gps: &[GpsFix],
-    rejected: &BTreeSet<usize>,
-    name: &str,
-    force: bool,
-) -> Result<()> {
+pub fn write_kml(path: &Path, map: &MapExport, force: bool) -> Result<()> {
     write_atomic(path, force, |w| {
-        write_kml_to(w, rows, gps, rejected, name).map_err(|e| Error::io(path, e))
+        write_kml_to(w, map.rows, map.gps, map.rejected, map.name).map_err(|e| Error::io(path, e))
     })
 }
 

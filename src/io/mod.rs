@@ -73,6 +73,20 @@ impl<T> Lookahead<T> {
     }
 }
 
+/// What the map exports (GeoJSON, KML) draw: the estimate's track and the
+/// GPS fixes, the rejected ones marked.
+#[derive(Debug, Clone, Copy)]
+pub struct MapExport<'a> {
+    /// The estimate's rows, in time order.
+    pub rows: &'a [crate::trajectory::EstimateRow],
+    /// The log's GPS fixes.
+    pub gps: &'a [crate::log::GpsFix],
+    /// Indices into `gps` of the fixes the filter rejected.
+    pub rejected: &'a std::collections::BTreeSet<usize>,
+    /// The document's name (the log's path).
+    pub name: &'a str,
+}
+
 /// Reads a whole text file; a missing file is [`Error::MissingFile`].
 pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| {
