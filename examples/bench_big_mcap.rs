@@ -121,8 +121,10 @@ fn read(path: &Path) -> Result<(), String> {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let num = |k: usize, d: u64| -> Result<u64, String> {
-        args.get(k)
-            .map_or(Ok(d), |v| v.parse().map_err(|_| format!("`{v}` is not a whole number")))
+        args.get(k).map_or(Ok(d), |v| {
+            v.parse()
+                .map_err(|_| format!("`{v}` is not a whole number"))
+        })
     };
     let result = match args.first().map(String::as_str) {
         Some("generate") if args.len() >= 2 => (|| {

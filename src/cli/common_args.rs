@@ -68,4 +68,3 @@ pub fn parse_range(s: &str) -> Result<(f64, f64), String> {
     }
     Ok((a, b))
 }
-

@@ -128,7 +128,10 @@ pub struct SimulateArgs {
 }
 
 /// A clap value parser of a number in [`lo`, `hi`] (the option's unit).
-fn in_range(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+fn in_range(
+    lo: f64,
+    hi: f64,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
     move |s| parse_in(s, lo, hi)
 }
 

@@ -14,7 +14,6 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 
-use crate::cli::fuse::MethodArg;
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
 use crate::config::Config;

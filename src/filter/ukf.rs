@@ -251,6 +251,12 @@ impl<const N: usize> Ukf<N> {
         }
     }
 
+    /// The state covariance P. Callers read it here; it is set only by the
+    /// filter's own steps, so the cached Cholesky factor is never stale.
+    pub fn p(&self) -> &SMatrix<f64, N, N> {
+        &self.p
+    }
+
     /// Keeps a new covariance (already repaired) with its factor.
     fn keep(&mut self, x: SVector<f64, N>, p: SMatrix<f64, N, N>, l: Option<SMatrix<f64, N, N>>) {
         self.x = x;

@@ -266,11 +266,19 @@ impl Mapping {
                 format!(" at line {line}, column {col}")
             })
         };
-        // Syntax first (its own wording), then the layout (serde).
-        text.parse::<toml::Table>()
+        // Syntax first, then the layout (serde), each layout error with the
+        // dotted key it is about.
+        let de = toml::Deserializer::parse(text)
             .map_err(|e| bad(format!("not valid TOML{}: {}", at(&e), e.message())))?;
-        let file: FileToml = toml::from_str(text)
-            .map_err(|e| bad(format!("{}{}", e.message().trim_end(), at(&e))))?;
+        let file: FileToml = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            bad(format!(
+                "`{key}`: {}{}",
+                inner.message().trim_end(),
+                at(&inner)
+            ))
+        })?;
         let mut streams = BTreeMap::new();
         for (name, table) in [
             (stream::IMU, file.imu),
@@ -510,8 +518,11 @@ yaw = { name = "hdg", unit = "deg", offset = 90 }
     #[test]
     fn errors_name_the_key() {
         for (text, needle) in [
-            ("[imu]\nfiel = \"a.csv\"", "unknown field `fiel`"),
-            ("[imus]\nfile = \"a.csv\"", "unknown field `imus`"),
+            (
+                "[imu]\nfiel = \"a.csv\"",
+                "`imu.fiel`: unknown field `fiel`",
+            ),
+            ("[imus]\nfile = \"a.csv\"", "`imus`: unknown field `imus`"),
             ("[imu.columns]\ngq = \"x\"", "imu.columns.gq"),
             (
                 "[imu.columns]\ngz = { name = \"x\", unit = \"deg\" }",
@@ -521,7 +532,10 @@ yaw = { name = "hdg", unit = "deg", offset = 90 }
                 "[imu.columns]\ngz = { name = \"x\", unit = \"furlong\" }",
                 "furlong",
             ),
-            ("[imu.columns]\ngz = { nam = \"x\" }", "unknown field `nam`"),
+            (
+                "[imu.columns]\ngz = { nam = \"x\" }",
+                "`imu.columns.gz.nam`: unknown field",
+            ),
             ("[imu.columns]\ngz = { unit = \"deg/s\" }", "needs a `name`"),
             (
                 "[imu.columns]\ngz = { name = \"x\", unit = \"deg/s\", scale = 2 }",

@@ -474,7 +474,10 @@ fn cli_bad_mapping_file() {
     assert!(e.contains("map.toml: not valid TOML at line 2"), "{e}");
     std::fs::write(&m, "[imu]\nfle = \"a.csv\"\n").unwrap();
     let e = inspect_fails(&d, &["--mapping", m.to_str().unwrap()]);
-    assert!(e.contains("map.toml: unknown key `imu.fle`"), "{e}");
+    assert!(
+        e.contains("map.toml: `imu.fle`: unknown field `fle`") && e.contains("at line 2, column 1"),
+        "{e}"
+    );
 }
 
 #[test]
