@@ -1,9 +1,12 @@
 //! Options shared by several commands, flattened into each command's clap
 //! `Args`: the figure options (`plot`, `report`) and the vehicle and method
 //! of a run (`fuse`, `tune`, `report LOG`).
+use anyhow::Context;
 use clap::Args;
 
 use crate::cli::fuse::MethodArg;
+use crate::config::Config;
+use crate::vehicle::Vehicle;
 
 /// How figures are drawn.
 #[derive(Debug, Clone, Args)]
@@ -29,6 +32,29 @@ pub struct VehicleArgs {
     /// Estimation method (overrides the config's `method`).
     #[arg(long, value_enum)]
     pub method: Option<MethodArg>,
+}
+
+impl VehicleArgs {
+    /// The vehicle and the estimator configuration: `config` (a TOML file,
+    /// else the defaults) with this `--method` and the run's `gps_latency`
+    /// (s) and smoothing flags applied, checked.
+    pub fn load(
+        &self,
+        config: Option<&std::path::Path>,
+        gps_latency: Option<f64>,
+        smooth: bool,
+        no_smooth: bool,
+    ) -> anyhow::Result<(Vehicle, Config)> {
+        let config = crate::cli::fuse::estimator_config(
+            config,
+            self.method,
+            gps_latency,
+            smooth,
+            no_smooth,
+        )?;
+        let vehicle = Vehicle::by_name_or_file(&self.vehicle).context("reading --vehicle")?;
+        Ok((vehicle, config))
+    }
 }
 
 /// Parses `WxH` (pixels).

@@ -17,7 +17,6 @@ use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
 use crate::config::{Config, Method};
 use crate::run::{FuseSettings, Summary};
-use crate::vehicle::Vehicle;
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -160,14 +159,12 @@ pub(crate) fn estimator_config(
 
 /// Checks the options and builds the library's settings.
 pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
-    let config = estimator_config(
+    let (vehicle, config) = args.run.load(
         args.config.as_deref(),
-        args.run.method,
         args.gps_latency,
         args.smooth,
         args.no_smooth,
     )?;
-    let vehicle = Vehicle::by_name_or_file(&args.run.vehicle).context("reading --vehicle")?;
     let formats = crate::run::Formats {
         csv: true,
         mcap: args.format.contains(&Format::Mcap),

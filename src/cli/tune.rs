@@ -102,14 +102,12 @@ pub struct TunePlan {
 
 /// Checks the options and builds the plan.
 pub fn plan(args: &TuneArgs) -> anyhow::Result<TunePlan> {
-    let base = crate::cli::fuse::estimator_config(
+    let (vehicle, base) = args.run.load(
         args.config.as_deref(),
-        args.run.method,
         args.gps_latency,
         args.smooth,
         args.no_smooth,
     )?;
-    let vehicle = Vehicle::by_name_or_file(&args.run.vehicle).context("reading --vehicle")?;
     let objective = match (args.objective, &args.truth) {
         (Some(ObjectiveArg::Truth), None) => {
             anyhow::bail!("--objective truth needs --truth FILE")
