@@ -162,7 +162,8 @@ pub struct ReadOptions {
     /// Column and topic mapping (`--mapping FILE`).
     pub mapping: mapping::Mapping,
     /// Refuse an NMEA file at its first failed or checksum-less GGA/RMC
-    /// sentence instead of skipping it with a warning (`--strict-nmea`).
+    /// sentence, and a VBO file at its first bad row, instead of skipping
+    /// it with a warning (`--strict-nmea`).
     pub strict_nmea: bool,
 }
 
