@@ -242,7 +242,7 @@ pub fn write_innovations(path: &Path, est: &Estimate, force: bool) -> Result<()>
 
 /// Writes a JSON value atomically, pretty-printed.
 pub fn write_json<T: Serialize>(path: &Path, value: &T, force: bool) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Other(e.to_string()))?;
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::Serialize(e.to_string()))?;
     crate::io::output::write_bytes_atomic(path, force, format!("{text}\n").as_bytes())
 }
 
@@ -440,14 +440,13 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         let rejected: std::collections::BTreeSet<usize> =
             est.rejected_fixes.iter().map(|f| f.0).collect();
         let name = log_path.display().to_string();
-        type MapWriter = fn(
-            &Path,
-            &[crate::trajectory::EstimateRow],
-            &[crate::log::GpsFix],
-            &std::collections::BTreeSet<usize>,
-            &str,
-            bool,
-        ) -> Result<()>;
+        let map = crate::io::MapExport {
+            rows: &est.rows,
+            gps: &log.gps,
+            rejected: &rejected,
+            name: &name,
+        };
+        type MapWriter = fn(&Path, &crate::io::MapExport, bool) -> Result<()>;
         let writers: [(bool, &str, MapWriter); 2] = [
             (
                 s.formats.geojson,
@@ -462,7 +461,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         ];
         for (on, file, write) in writers {
             if on {
-                write(&out(file), &est.rows, &log.gps, &rejected, &name, s.force)?;
+                write(&out(file), &map, s.force)?;
             }
         }
     }
@@ -637,7 +636,7 @@ pub fn fuse_log_with(
 
 /// Time stamps of one stream seen one at a time: count, span, the exact
 /// median step (a count per distinct step, so the same value as sorting
-/// them all) and the steps longer than [`crate::io::checks::GAP_MIN_S`]
+/// them all) and the steps longer than [`crate::stats::GAP_MIN_S`]
 /// (candidate gaps).
 #[derive(Default)]
 struct StampStats {
@@ -655,7 +654,7 @@ impl StampStats {
         if self.first.is_some() {
             let d = t - self.last;
             *self.steps.entry(d.to_bits()).or_insert(0) += 1;
-            if d > crate::io::checks::GAP_MIN_S {
+            if d > crate::stats::GAP_MIN_S {
                 self.long.push((self.last, d));
             }
         } else {
@@ -677,35 +676,33 @@ impl StampStats {
         0.0
     }
 
-    /// As [`crate::io::checks::median_period`]: the upper median step.
+    /// As [`crate::stats::median_period`]: the median step (the mean of the
+    /// middle two for an even count of steps).
     fn median_period(&self) -> Option<f64> {
         let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
-        Some(self.nth(m / 2))
+        Some(if m % 2 == 1 {
+            self.nth(m / 2)
+        } else {
+            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
+        })
     }
 
     /// As [`Log::rate_hz`].
     fn rate_hz(&self) -> Option<f64> {
-        let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
-        let med = if m % 2 == 1 {
-            self.nth(m / 2)
-        } else {
-            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
-        };
-        (med > 0.0).then(|| 1.0 / med)
+        self.median_period().filter(|m| *m > 0.0).map(|m| 1.0 / m)
     }
 
     /// The gap warning of `finish_log` for this stream (same text).
     fn gap_warning(&self, name: &str) -> Option<String> {
-        use crate::io::checks::{gap_message, GAP_MIN_S, GAP_PERIODS};
         let period = self.median_period()?;
-        let limit = (GAP_PERIODS * period).max(GAP_MIN_S);
+        let limit = crate::stats::gap_limit(period);
         let g: Vec<(f64, f64)> = self
             .long
             .iter()
             .copied()
             .filter(|(_, d)| *d > limit)
             .collect();
-        gap_message(name, &g, period)
+        crate::io::checks::gap_message(name, &g, period)
     }
 }
 

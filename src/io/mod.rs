@@ -73,6 +73,20 @@ impl<T> Lookahead<T> {
     }
 }
 
+/// What the map exports (GeoJSON, KML) draw: the estimate's track and the
+/// GPS fixes, the rejected ones marked.
+#[derive(Debug, Clone, Copy)]
+pub struct MapExport<'a> {
+    /// The estimate's rows, in time order.
+    pub rows: &'a [crate::trajectory::EstimateRow],
+    /// The log's GPS fixes.
+    pub gps: &'a [crate::log::GpsFix],
+    /// Indices into `gps` of the fixes the filter rejected.
+    pub rejected: &'a std::collections::BTreeSet<usize>,
+    /// The document's name (the log's path).
+    pub name: &'a str,
+}
+
 /// Reads a whole text file; a missing file is [`Error::MissingFile`].
 pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| {
@@ -108,13 +122,23 @@ pub fn open_csv(path: &Path) -> Result<::csv::Reader<std::fs::File>> {
     ::csv::ReaderBuilder::new()
         .trim(::csv::Trim::All)
         .from_path(path)
-        .map_err(|e| match e.into_kind() {
-            ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
-                Error::MissingFile { path: path.into() }
-            }
-            ::csv::ErrorKind::Io(io) => Error::io(path, io),
-            other => Error::Other(format!("{}: {other:?}", path.display())),
-        })
+        .map_err(|e| csv_open_error(path, e))
+}
+
+/// The error of opening CSV file `path` with the csv crate: a missing file
+/// is [`Error::MissingFile`], another I/O failure [`Error::Io`], anything
+/// else (the crate reads no data on open) [`Error::BadLog`].
+pub fn csv_open_error(path: &Path, e: ::csv::Error) -> Error {
+    match e.into_kind() {
+        ::csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
+            Error::MissingFile { path: path.into() }
+        }
+        ::csv::ErrorKind::Io(io) => Error::io(path, io),
+        other => Error::BadLog {
+            path: path.into(),
+            message: format!("{other:?}"),
+        },
+    }
 }
 
 /// The header row of a CSV opened with [`open_csv`]; an unreadable header is
@@ -138,7 +162,8 @@ pub struct ReadOptions {
     /// Column and topic mapping (`--mapping FILE`).
     pub mapping: mapping::Mapping,
     /// Refuse an NMEA file at its first failed or checksum-less GGA/RMC
-    /// sentence instead of skipping it with a warning (`--strict-nmea`).
+    /// sentence, and a VBO file at its first bad row, instead of skipping
+    /// it with a warning (`--strict-nmea`).
     pub strict_nmea: bool,
 }
 
