@@ -1,5 +1,8 @@
 //! The record scanner: the `mcap` crate's [`LinearReader`] over the file,
-//! Schema, Channel and Message records parsed, every other record skipped.
+//! Schema, Channel and Message records parsed by the crate
+//! ([`mcap::parse_record`]), every other record skipped unparsed.
+
+use mcap::records::Record;
 
 use super::*;
 
@@ -56,8 +59,8 @@ pub(super) fn scan_source<H: Copy>(
     Ok(scanner.end)
 }
 
-pub(super) fn malformed(path: &Path, what: &str, offset: u64) -> Error {
-    mcap_err(path, offset, format!("malformed {what} record"))
+pub(super) fn malformed(path: &Path, what: &str, offset: u64, e: &McapError) -> Error {
+    mcap_err(path, offset, format!("malformed {what} record ({e})"))
 }
 
 /// Callback of [`scan`] for one message: (handle, log_time ns, data, byte offset).
@@ -135,7 +138,8 @@ impl<'a, H: Copy> Scanner<'a, H> {
         // batch. Known case: mcap 0.26's LinearReader subtracts an inner
         // record's length from an uncompressed chunk's remaining size unchecked
         // (a panic with overflow checks, a wrap without; see the test
-        // `inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash`).
+        // `inner_record_longer_than_its_uncompressed_chunk_is_an_error_not_a_crash`
+        // and docs/upstream/mcap-unchecked-subtraction.md).
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             self.pump_inner(select, on_message)
         }));
@@ -184,29 +188,33 @@ impl<'a, H: Copy> Scanner<'a, H> {
                 }
                 Ok(LinearReadEvent::Record { opcode, data }) => {
                     let offset = *fed;
-                    let mut c = Bytes(data);
-                    match opcode {
-                        op::DATA_END => end.seen_data_end = true,
-                        op::SCHEMA => {
-                            let (Some(id), Some(name), Some(encoding), Some(data)) =
-                                (c.u16(), c.string(), c.string(), c.bytes())
-                            else {
-                                return Err(malformed(path, "schema", offset));
-                            };
-                            let text = std::str::from_utf8(data).ok().map(str::to_string);
-                            schemas.entry(id).or_insert((name, encoding, text));
+                    let what = match opcode {
+                        op::DATA_END => {
+                            end.seen_data_end = true;
+                            continue;
                         }
-                        op::CHANNEL => {
-                            let (Some(id), Some(schema_id), Some(topic), Some(message_encoding)) =
-                                (c.u16(), c.u16(), c.string(), c.string())
-                            else {
-                                return Err(malformed(path, "channel", offset));
-                            };
+                        op::SCHEMA => "schema",
+                        op::CHANNEL => "channel",
+                        op::MESSAGE => "message",
+                        _ => continue,
+                    };
+                    let record = mcap::parse_record(opcode, data)
+                        .map_err(|e| malformed(path, what, offset, &e))?;
+                    match record {
+                        Record::Schema { header, data } => {
+                            let text = std::str::from_utf8(&data).ok().map(str::to_string);
+                            schemas.entry(header.id).or_insert((
+                                header.name,
+                                header.encoding,
+                                text,
+                            ));
+                        }
+                        Record::Channel(ch) => {
                             if let std::collections::hash_map::Entry::Vacant(slot) =
-                                channels.entry(id)
+                                channels.entry(ch.id)
                             {
-                                let found = schemas.get(&schema_id);
-                                let schema = match schema_id {
+                                let found = schemas.get(&ch.schema_id);
+                                let schema = match ch.schema_id {
                                     0 => Ok(None),
                                     id => found
                                         .map(|(n, e, _)| Some((n.clone(), e.clone())))
@@ -214,22 +222,18 @@ impl<'a, H: Copy> Scanner<'a, H> {
                                 };
                                 let schema_text = found.and_then(|s| s.2.clone());
                                 slot.insert(select(&ChannelInfo {
-                                    topic,
-                                    message_encoding,
+                                    topic: ch.topic,
+                                    message_encoding: ch.message_encoding,
                                     schema,
                                     schema_text,
                                 }));
                             }
                         }
-                        op::MESSAGE => {
-                            let (Some(channel), Some(_sequence), Some(log_time), Some(_publish)) =
-                                (c.u16(), c.u32(), c.u64(), c.u64())
-                            else {
-                                return Err(malformed(path, "message", offset));
-                            };
+                        Record::Message { header, data } => {
+                            let channel = header.channel_id;
                             match channels.get(&channel) {
                                 Some(Some(h)) => {
-                                    on_message(*h, log_time, c.0, offset)?;
+                                    on_message(*h, header.log_time, &data, offset)?;
                                     return Ok(true);
                                 }
                                 Some(None) => {}
@@ -274,39 +278,5 @@ impl<'a, H: Copy> Scanner<'a, H> {
             }
         }
         Ok(false)
-    }
-}
-
-/// A bounds-checked little-endian cursor over a record body.
-pub(super) struct Bytes<'a>(&'a [u8]);
-
-impl<'a> Bytes<'a> {
-    pub(super) fn take(&mut self, n: usize) -> Option<&'a [u8]> {
-        if self.0.len() < n {
-            return None;
-        }
-        let (a, b) = self.0.split_at(n);
-        self.0 = b;
-        Some(a)
-    }
-    pub(super) fn u16(&mut self) -> Option<u16> {
-        self.take(2).map(|b| u16::from_le_bytes([b[0], b[1]]))
-    }
-    pub(super) fn u32(&mut self) -> Option<u32> {
-        self.take(4)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    }
-    pub(super) fn u64(&mut self) -> Option<u64> {
-        let b = self.take(8)?;
-        let mut a = [0u8; 8];
-        a.copy_from_slice(b);
-        Some(u64::from_le_bytes(a))
-    }
-    pub(super) fn string(&mut self) -> Option<String> {
-        String::from_utf8(self.bytes()?.to_vec()).ok()
-    }
-    pub(super) fn bytes(&mut self) -> Option<&'a [u8]> {
-        let n = self.u32()? as usize;
-        self.take(n)
     }
 }
