@@ -17,8 +17,8 @@ fn mapping() -> PathBuf {
     root().join("docs/examples/husky-mapping.toml")
 }
 
-/// Message counts of an independent reader (the Python `mcap` summary,
-/// also in `../shared/data/real-files/README.md`).
+/// Message counts of an independent reader (the Python `mcap` package's
+/// summary of the file).
 const COUNTS: [(&str, u64); 3] = [
     ("/imu/data", 11_865),
     ("/fix", 989),
