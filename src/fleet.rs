@@ -247,97 +247,57 @@ pub fn to_json(rows: &[FleetRow]) -> Result<String> {
         .map_err(|e| Error::Other(e.to_string()))
 }
 
-fn escape_html(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&#39;"),
-            c => o.push(c),
-        }
-    }
-    o
-}
-
 /// A number for the HTML table, rounded for reading (the CSV/JSON keep full precision).
 fn short(v: Option<f64>, digits: usize) -> String {
     v.map(|x| format!("{x:.digits$}")).unwrap_or_default()
 }
 
 /// The table as one self-contained HTML page (inline CSS, no scripts), a
-/// line per log and a totals line.
-pub fn to_html(rows: &[FleetRow], title: &str) -> String {
-    use std::fmt::Write as _;
+/// line per log and a totals line; every text is HTML-escaped by the
+/// template ([`crate::report::render`]).
+pub fn to_html(rows: &[FleetRow], title: &str) -> Result<String> {
     let t = totals(rows);
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n\
-         <style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse}}\
-         th,td{{border:1px solid #bbb;padding:.25em .6em;text-align:right}}\
-         td:first-child,th:first-child{{text-align:left}}tr:nth-child(even){{background:#f4f4f4}}\
-         tfoot td{{font-weight:bold}}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
-        escape_html(title),
-        escape_html(title)
-    );
-    let _ = writeln!(
-        h,
-        "<p>{} logs, {:.1} h of data, {} steps, {:.1} s of run time.</p>",
-        t.logs,
-        t.duration_s / 3600.0,
-        t.steps,
-        t.runtime_s
-    );
-    h.push_str(
-        "<table>\n<thead><tr><th>log</th><th>vehicle</th><th>duration (s)</th><th>steps</th>\
-         <th>runtime (s)</th><th>GPS latency (s)</th><th>wheel scale</th>\
-         <th>gyro bias (rad/s)</th><th>a<sub>y</sub> bias (m/s²)</th><th>rejected fixes</th>\
-         <th>CEP50 (m)</th><th>CEP95 (m)</th><th>RMS (m)</th><th>warnings</th></tr></thead>\n<tbody>\n",
-    );
-    for r in rows {
-        let latency = match (r.gps_latency_s, r.latency_estimated) {
-            (Some(l), Some(true)) => format!("{l:.3} (est.)"),
-            (l, _) => short(l, 3),
-        };
-        let _ = writeln!(
-            h,
-            "<tr><td title=\"{}\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
-             <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            escape_html(&r.dir),
-            escape_html(&r.log),
-            escape_html(r.vehicle.as_deref().unwrap_or("")),
-            short(r.duration_s, 1),
-            r.steps.map(|s| s.to_string()).unwrap_or_default(),
-            short(r.runtime_s, 3),
-            latency,
-            short(r.wheel_scale, 4),
-            short(r.gyro_bias_rad_s, 5),
-            short(r.ay_bias_m_s2, 4),
-            r.rejected_fixes.map(|s| s.to_string()).unwrap_or_default(),
-            short(r.cep50_m, 3),
-            short(r.cep95_m, 3),
-            short(r.rms_m, 3),
-            r.warnings
-        );
-    }
-    let _ = write!(
-        h,
-        "</tbody>\n<tfoot><tr><td>{} logs</td><td></td><td>{:.1}</td><td>{}</td><td>{:.3}</td>\
-         <td></td><td></td><td></td><td></td><td>{}</td><td>{}</td><td></td><td></td><td>{}</td></tr></tfoot>\n\
-         </table>\n<p>CEP50 in the totals line: the median over the logs with a reference.</p>\n\
-         </body>\n</html>\n",
-        t.logs,
-        t.duration_s,
-        t.steps,
-        t.runtime_s,
-        t.rejected_fixes,
-        short(t.median_cep50_m, 3),
-        t.warnings
-    );
-    h
+    let rows: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let latency = match (r.gps_latency_s, r.latency_estimated) {
+                (Some(l), Some(true)) => format!("{l:.3} (est.)"),
+                (l, _) => short(l, 3),
+            };
+            let cells = [
+                r.log.clone(),
+                r.vehicle.clone().unwrap_or_default(),
+                short(r.duration_s, 1),
+                r.steps.map(|s| s.to_string()).unwrap_or_default(),
+                short(r.runtime_s, 3),
+                latency,
+                short(r.wheel_scale, 4),
+                short(r.gyro_bias_rad_s, 5),
+                short(r.ay_bias_m_s2, 4),
+                r.rejected_fixes.map(|s| s.to_string()).unwrap_or_default(),
+                short(r.cep50_m, 3),
+                short(r.cep95_m, 3),
+                short(r.rms_m, 3),
+                r.warnings.to_string(),
+            ];
+            serde_json::json!({"dir": r.dir, "cells": cells})
+        })
+        .collect();
+    let ctx = serde_json::json!({
+        "title": title,
+        "rows": rows,
+        "totals": {
+            "logs": t.logs,
+            "hours": format!("{:.1}", t.duration_s / 3600.0),
+            "duration": format!("{:.1}", t.duration_s),
+            "steps": t.steps,
+            "runtime": format!("{:.3}", t.runtime_s),
+            "rejected_fixes": t.rejected_fixes,
+            "median_cep50": short(t.median_cep50_m, 3),
+            "warnings": t.warnings,
+        },
+    });
+    crate::report::render::render(crate::report::render::FLEET_HTML, &ctx)
 }
 
 #[cfg(test)]
@@ -449,7 +409,7 @@ mod tests {
         let csv = to_csv(std::slice::from_ref(&r)).unwrap();
         assert!(csv.starts_with("log,dir,vehicle,"));
         assert!(csv.contains("\"out/a,b\""));
-        let html = to_html(&[r], "fleet");
+        let html = to_html(&[r], "fleet").unwrap();
         assert!(html.contains("&lt;x&amp;y&gt;"));
         assert!(!html.contains("<x&y>"));
     }

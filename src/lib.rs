@@ -24,6 +24,7 @@ pub mod metrics;
 pub mod model;
 pub mod mounting;
 pub mod plot;
+pub mod provenance;
 pub mod report;
 pub mod run;
 pub mod sanity;

@@ -92,6 +92,9 @@ pub struct FuseSettings {
     pub force: bool,
     /// The body point `estimates.csv` describes (the vehicle's `[mounting]`).
     pub output_point: crate::mounting::OutputPoint,
+    /// The command line that asked for the run, for `summary.json`'s
+    /// `command` (`None` outside the command line).
+    pub command: Option<String>,
 }
 
 /// `summary.json` (SPEC section 4).
@@ -135,6 +138,32 @@ pub struct Summary {
     /// The point `estimates.csv` describes and the one the accuracy compares at.
     pub output_point: crate::mounting::PointsUsed,
     pub version: String,
+    /// What was compared with what, and when ([`crate::provenance`]).
+    #[serde(flatten)]
+    pub run: crate::provenance::RunInfo,
+}
+
+/// Fills the provenance keys of `summary` (absolute log and output paths,
+/// the reference, the command line, the date, the fused span `span`, s).
+fn stamp_provenance(
+    summary: &mut Summary,
+    log_path: &Path,
+    out_dir: &Path,
+    s: &FuseSettings,
+    span: Option<(f64, f64)>,
+) {
+    use crate::provenance as p;
+    let scored = summary.cep.is_some();
+    summary.log = p::absolute(log_path);
+    summary.run = p::RunInfo {
+        out_dir: p::absolute(out_dir),
+        truth: p::reference_name(log_path, s.truth.as_deref(), s.truth_auto, scored),
+        truth_time_offset_s: (scored && s.truth_time_offset_s != 0.0)
+            .then_some(s.truth_time_offset_s),
+        command: s.command.clone(),
+        date_utc: p::now_rfc3339(),
+        log_span_s: span.map(|(a, b)| [a, b]),
+    };
 }
 
 /// Names of the files a fuse run writes into its folder.
@@ -200,6 +229,7 @@ pub fn summarize(
         repair: est.repair.clone(),
         output_point: crate::mounting::PointsUsed::new(Default::default(), &vehicle.mounting),
         version: env!("CARGO_PKG_VERSION").to_string(),
+        run: Default::default(),
     }
 }
 
@@ -268,8 +298,7 @@ pub fn score(
         &opts,
     )?;
     let raw = if log.gps.len() >= 2 {
-        let gps_opts = CepOptions::default();
-        evaluate(&TrackPoint::from_gps(&log.gps), reference, &gps_opts)
+        crate::metrics::cep::evaluate_raw_gps(&log.gps, reference)
             .ok()
             .map(|e| e.accuracy)
     } else {
@@ -486,6 +515,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let track =
         crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, &s.config.gps);
     add_checks(&mut summary, input, &track, &s.config);
+    stamp_provenance(&mut summary, log_path, out_dir, s, log.span());
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
     Ok(summary)
@@ -627,6 +657,10 @@ pub fn fuse_log_with(
     s: &FuseSettings,
     pipeline: Pipeline,
 ) -> Result<Summary> {
+    if s.force {
+        // No report of earlier estimates is left beside the new ones.
+        crate::provenance::remove_stale_report(out_dir)?;
+    }
     if pipeline == Pipeline::Auto && can_stream(log_path, s) {
         fuse_stream(log_path, out_dir, s)
     } else {
@@ -1613,6 +1647,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         repair: None,
         output_point: crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting),
         version: env!("CARGO_PKG_VERSION").to_string(),
+        run: Default::default(),
     };
     // The raw fixes (for the accuracy of the raw GPS and the track check).
     let mut log = Log::default();
@@ -1647,6 +1682,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     let track = track_fit_of_file(&est_path, &log.gps, latency, &cfg.gps)?;
     add_checks(&mut summary, input, &track, cfg);
+    stamp_provenance(&mut summary, log_path, out_dir, s, (lo <= hi).then_some((lo, hi)));
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
     Ok(summary)

@@ -198,6 +198,7 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         formats,
         force: args.force,
         output_point: args.output_point.into(),
+        command: Some(crate::provenance::command_line()),
     })
 }
 

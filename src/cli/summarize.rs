@@ -114,7 +114,7 @@ pub fn run(args: SummarizeArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         write_bytes_atomic(
             p,
             args.force,
-            to_html(&rows, "rcv-est fleet summary").as_bytes(),
+            to_html(&rows, "rcv-est fleet summary")?.as_bytes(),
         )?;
         if !g.quiet {
             eprintln!("HTML table → {}", p.display());

@@ -743,6 +743,14 @@ pub fn evaluate(
     })
 }
 
+/// The raw GPS fixes `gps` scored against `reference`: the one definition
+/// behind `summary.json`'s `cep_raw_gps`, the report's raw-GPS column and the
+/// figures' raw-GPS numbers ([`evaluate`] with the default options: at the
+/// reference's epochs, never across an outage of the fixes).
+pub fn evaluate_raw_gps(gps: &[GpsFix], reference: &[RefSample]) -> Result<Evaluation> {
+    evaluate(&TrackPoint::from_gps(gps), reference, &CepOptions::default())
+}
+
 /// [`evaluate`] for estimator rows: `frame` is the Local frame their `x, y`
 /// and `sd_x, sd_y` are in (`None`: its heading is fitted from the rows).
 pub fn evaluate_estimates(

@@ -1,14 +1,12 @@
 //! Horizontal errors of raw GPS fixes for the figures, and the summary
 //! numbers the figures annotate (CEP50, CEP95, bias).
 //!
-//! The estimate's errors come from [`crate::metrics::cep::evaluate`] (SPEC
-//! section 5: at the reference's times, trajectory interpolated). Raw GPS
-//! fixes are compared the other way round here, the reference interpolated
-//! at each fix's time, so that each dot of the figures is one real fix; the
-//! frame is the same reference Local frame.
-use crate::geo::LocalFrame;
-use crate::log::{GpsFix, RefSample};
-use crate::plot::scale::{interp, percentile_sorted, sorted_finite};
+//! The errors of the estimate and of the raw GPS fixes both come from
+//! [`crate::metrics::cep`] (SPEC section 5: at the reference's epochs, the
+//! track interpolated but never across its gaps), so that every figure's
+//! number is the accuracy table's.
+use crate::metrics::cep::Accuracy;
+use crate::plot::scale::{percentile_sorted, sorted_finite};
 
 /// One horizontal error, reference Local frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,6 +43,20 @@ pub struct ErrorStats {
     pub max: f64,
 }
 
+impl From<&Accuracy> for ErrorStats {
+    /// The numbers of a [`crate::metrics::cep`] accuracy.
+    fn from(a: &Accuracy) -> Self {
+        ErrorStats {
+            n: a.n,
+            cep50: a.cep50_m,
+            cep95: a.cep95_m,
+            mean_x: a.mean_x_m,
+            mean_y: a.mean_y_m,
+            max: a.max_m,
+        }
+    }
+}
+
 impl ErrorStats {
     /// Statistics of `errors`; None when empty.
     pub fn of(errors: &[ErrorSample]) -> Option<Self> {
@@ -64,32 +76,9 @@ impl ErrorStats {
     }
 }
 
-/// Errors of raw GPS fixes, the reference interpolated at each fix's time
-/// (fixes outside the reference's span are left out).
-pub fn fix_errors(gps: &[GpsFix], truth: &[RefSample], frame: &LocalFrame) -> Vec<ErrorSample> {
-    let ts: Vec<f64> = truth.iter().map(|r| r.t).collect();
-    let (xs, ys): (Vec<f64>, Vec<f64>) = truth.iter().map(|r| frame.to_local(r.lat, r.lon)).unzip();
-    gps.iter()
-        .filter_map(|g| {
-            let rx = interp(&ts, &xs, g.t)?;
-            let ry = interp(&ts, &ys, g.t)?;
-            let (x, y) = frame.to_local(g.lat, g.lon);
-            Some(ErrorSample {
-                t: g.t,
-                ex: x - rx,
-                ey: y - ry,
-            })
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn r(t: f64, lat: f64, lon: f64) -> RefSample {
-        RefSample::at(t, lat, lon)
-    }
 
     #[test]
     fn stats_by_hand() {
@@ -109,37 +98,5 @@ mod tests {
         assert!((s.mean_x - 2.0 / 3.0).abs() < 1e-12);
         assert!((s.mean_y - 5.0 / 3.0).abs() < 1e-12);
         assert_eq!(s.max, 5.0);
-    }
-
-    #[test]
-    fn fix_errors_against_interpolated_reference() {
-        // Reference going east 1 m/s from t = 0 to 10; fixes at t = 2.5 and
-        // 7.5 placed 1 m north of where the reference is then → error (0, +1)
-        // in a frame whose x is east; a fix at t = 11 is outside → dropped.
-        let f = LocalFrame::new(59.65, 17.93, 0.0, 0.0);
-        let truth: Vec<RefSample> = (0..=10)
-            .map(|i| {
-                let (lat, lon) = f.to_geodetic(i as f64, 0.0);
-                r(i as f64, lat, lon)
-            })
-            .collect();
-        let fix = |t: f64, x: f64, y: f64| {
-            let (lat, lon) = f.to_geodetic(x, y);
-            GpsFix {
-                t,
-                lat,
-                lon,
-                alt: None,
-                course: None,
-                speed: None,
-                hacc: None,
-            }
-        };
-        let gps = vec![fix(2.5, 2.5, 1.0), fix(7.5, 7.5, 1.0), fix(11.0, 11.0, 0.0)];
-        let e = fix_errors(&gps, &truth, &f);
-        assert_eq!(e.len(), 2);
-        for s in &e {
-            assert!(s.ex.abs() < 1e-6 && (s.ey - 1.0).abs() < 1e-6, "{s:?}");
-        }
     }
 }

@@ -17,7 +17,7 @@ use crate::metrics::cep;
 use crate::plot::draw::{
     finite_runs, legend, palette, render, tick_label, title, Area, DrawResult, Mark, Style,
 };
-use crate::plot::errors::{fix_errors, ErrorSample, ErrorStats};
+use crate::plot::errors::{ErrorSample, ErrorStats};
 use crate::plot::scale::{
     equal_axes, finite_bounds, interp, outages, padded, percentile_sorted, sorted_finite, TimeAxis,
 };
@@ -81,7 +81,7 @@ impl<'a> Prepared<'a> {
                 .ok()
             })
             .flatten();
-        let (errors, stats, gps_errors) = match &evaluation {
+        let (errors, stats) = match &evaluation {
             Some(ev) => {
                 let errors: Vec<ErrorSample> = ev
                     .errors
@@ -92,19 +92,26 @@ impl<'a> Prepared<'a> {
                         ey: e.ey,
                     })
                     .collect();
-                let a = &ev.accuracy;
-                let stats = ErrorStats {
-                    n: a.n,
-                    cep50: a.cep50_m,
-                    cep95: a.cep95_m,
-                    mean_x: a.mean_x_m,
-                    mean_y: a.mean_y_m,
-                    max: a.max_m,
-                };
-                (errors, Some(stats), fix_errors(&d.gps, &d.truth, &ev.frame))
+                (errors, Some(ErrorStats::from(&ev.accuracy)))
             }
-            None => (Vec::new(), None, Vec::new()),
+            None => (Vec::new(), None),
         };
+        // The raw fixes scored by the one function that scores them for
+        // summary.json and the report's table, so that the figures' CEP50
+        // is the table's.
+        let gps_eval = (!d.truth.is_empty() && !d.gps.is_empty())
+            .then(|| cep::evaluate_raw_gps(&d.gps, &d.truth).ok())
+            .flatten();
+        let gps_errors: Vec<ErrorSample> = gps_eval
+            .iter()
+            .flat_map(|ev| &ev.errors)
+            .map(|e| ErrorSample {
+                t: e.t,
+                ex: e.ex,
+                ey: e.ey,
+            })
+            .collect();
+        let gps_stats = gps_eval.as_ref().map(|ev| ErrorStats::from(&ev.accuracy));
         let et: Vec<f64> = errors.iter().map(|e| e.t).collect();
         let en_: Vec<f64> = errors.iter().map(ErrorSample::norm).collect();
         let row_err = d
@@ -142,7 +149,7 @@ impl<'a> Prepared<'a> {
             ref_en,
             gps_en,
             stats,
-            gps_stats: ErrorStats::of(&gps_errors),
+            gps_stats,
             errors,
             gps_errors,
             row_err,
@@ -728,7 +735,7 @@ pub(crate) fn error_cdf(p: &Prepared, st: &Style, path: &Path, force: bool) -> R
             items.push((
                 Mark::Line(rgba(palette::GPS)),
                 format!(
-                    "raw GPS at its fixes (CEP50 {:.2} m, CEP95 {:.2} m)",
+                    "raw GPS (CEP50 {:.2} m, CEP95 {:.2} m)",
                     g.cep50, g.cep95
                 ),
             ));

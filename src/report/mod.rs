@@ -9,7 +9,6 @@
 //! `summary.json`'s `cep` and `cep_raw_gps`; when the summary has none and a
 //! reference is given, it is computed here with [`crate::metrics::cep`].
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
@@ -21,6 +20,11 @@ use crate::metrics::cep;
 use crate::plot::load::{load, PlotInputs};
 use crate::plot::{plot_all, Existing, Figure, PlotConfig, PlotData};
 use crate::stats::chi2_band95;
+
+pub mod render;
+mod view;
+
+use view::{fmt_num, NisStats};
 
 /// Names of the files of a report.
 pub mod files {
@@ -77,16 +81,6 @@ pub struct ReportOutput {
     pub notes: Vec<String>,
 }
 
-/// Per-sensor NIS summary.
-#[derive(Debug, Clone, PartialEq)]
-struct NisStats {
-    n: usize,
-    dof: f64,
-    mean: f64,
-    inside_pct: f64,
-    rejected: usize,
-}
-
 /// Writes `report.html`, `report.md` and `report.json` into `run_dir`, a
 /// folder written by `rcv-est fuse`. Fails with a message saying to run
 /// `fuse` first when `run_dir` has no `summary.json`.
@@ -125,7 +119,7 @@ pub fn write_report(run_dir: &Path, cfg: &ReportConfig) -> Result<ReportOutput> 
     })?;
 
     let mut notes = Vec::new();
-    let data = load_data(run_dir, &summary, cfg, &mut notes)?;
+    let (data, reference) = load_data(run_dir, &summary, cfg, &mut notes)?;
 
     let plot_cfg = PlotConfig {
         out_dir: out(files::FIGURES_DIR),
@@ -157,15 +151,7 @@ pub fn write_report(run_dir: &Path, cfg: &ReportConfig) -> Result<ReportOutput> 
             Err(e) => notes.push(format!("accuracy of the estimate not computed: {e}")),
         }
         if acc_gps.is_none() && !data.gps.is_empty() {
-            // Epochs inside GPS outages are left out (the fixes are not
-            // interpolated across gaps longer than 3 median intervals).
-            let times: Vec<f64> = data.gps.iter().map(|g| g.t).collect();
-            let opts = cep::CepOptions {
-                max_gap_s: crate::plot::scale::median_interval(&times).map(|m| 3.0 * m),
-                ..cep::CepOptions::default()
-            };
-            if let Ok(ev) = cep::evaluate(&cep::TrackPoint::from_gps(&data.gps), &data.truth, &opts)
-            {
+            if let Ok(ev) = cep::evaluate_raw_gps(&data.gps, &data.truth) {
                 acc_gps = serde_json::to_value(ev.accuracy).ok();
             }
         }
@@ -180,9 +166,10 @@ pub fn write_report(run_dir: &Path, cfg: &ReportConfig) -> Result<ReportOutput> 
         nis: &nis,
         figures: &figures,
         notes: &notes,
+        reference,
     };
     let report_json = ctx.json();
-    let md = ctx.markdown();
+    let md = ctx.markdown()?;
     let html = ctx.html()?;
     let json_text = serde_json::to_string_pretty(&report_json)
         .map_err(|e| Error::Other(format!("report.json: {e}")))?;
@@ -204,18 +191,31 @@ pub fn write_report(run_dir: &Path, cfg: &ReportConfig) -> Result<ReportOutput> 
 
 /// Reads the run's estimate, innovations, reference and GPS. A log that
 /// cannot be read only costs the GPS dots (noted); a bad estimate or
-/// reference is an error.
+/// reference is an error. The reference is `--truth`, else summary.json's
+/// `truth` when that file is there, else `truth.csv` in the run folder, else
+/// the log's own; its stamps are shifted by summary.json's
+/// `truth_time_offset_s` as `fuse` shifted them. Also returns what the
+/// reference was, for the report's run table.
 fn load_data(
     run_dir: &Path,
     summary: &Value,
     cfg: &ReportConfig,
     notes: &mut Vec<String>,
-) -> Result<PlotData> {
+) -> Result<(PlotData, String)> {
     let est = run_dir.join("estimates.csv");
-    let truth = cfg.truth.clone().or_else(|| {
-        let t = run_dir.join("truth.csv");
-        t.is_file().then_some(t)
-    });
+    let named = summary.get("truth").and_then(Value::as_str);
+    let truth = cfg
+        .truth
+        .clone()
+        .or_else(|| named.map(PathBuf::from).filter(|p| p.is_file()))
+        .or_else(|| {
+            let t = run_dir.join("truth.csv");
+            t.is_file().then_some(t)
+        });
+    let mut reference = truth
+        .as_ref()
+        .map(|t| crate::provenance::absolute(t))
+        .unwrap_or_default();
     let mut data = load(&PlotInputs {
         est: est.clone(),
         truth: truth.clone(),
@@ -236,8 +236,9 @@ fn load_data(
         }) {
             Ok(with_log) => {
                 data.gps = with_log.gps;
-                if data.truth.is_empty() {
+                if data.truth.is_empty() && !with_log.truth.is_empty() {
                     data.truth = with_log.truth;
+                    reference = format!("{} (the log's own)", p.display());
                 }
             }
             Err(e) => notes.push(format!("log not read, figures without raw GPS: {e}")),
@@ -247,13 +248,25 @@ fn load_data(
                 .into(),
         ),
     }
+    if let Some(offset) = summary.get("truth_time_offset_s").and_then(Value::as_f64) {
+        crate::run::shift_reference(&mut data.truth, offset);
+        reference = format!("{reference}, stamps + {offset} s");
+    }
     if data.truth.is_empty() {
-        notes.push("no reference: accuracy and error figures left out".into());
+        match named {
+            Some(n) => {
+                notes.push(format!(
+                    "the reference {n} (summary.json's `truth`) was not found: the accuracy table is summary.json's, the error figures are left out (give it with --truth)"
+                ));
+                reference = format!("{n} (not found)");
+            }
+            None => notes.push("no reference: accuracy and error figures left out".into()),
+        }
     }
     if let Some(name) = run_dir.file_name() {
         data.name = name.to_string_lossy().into_owned();
     }
-    Ok(data)
+    Ok((data, reference))
 }
 
 fn nis_stats(data: &PlotData) -> BTreeMap<String, NisStats> {
@@ -293,24 +306,6 @@ fn nis_stats(data: &PlotData) -> BTreeMap<String, NisStats> {
         .collect()
 }
 
-/// The rows of the accuracy table: (label, key in the SPEC section 5 object, unit).
-const ACCURACY_ROWS: [(&str, &str, &str); 14] = [
-    ("epochs", "n", ""),
-    ("CEP50", "cep50_m", "m"),
-    ("CEP95", "cep95_m", "m"),
-    ("CEP (eq. 2.37)", "cep_m", "m"),
-    ("DRMS", "rms_m", "m"),
-    ("2DRMS", "drms2_m", "m"),
-    ("max", "max_m", "m"),
-    ("σx", "sigma_x_m", "m"),
-    ("σy", "sigma_y_m", "m"),
-    ("bias x", "mean_x_m", "m"),
-    ("bias y", "mean_y_m", "m"),
-    ("along-track RMS", "along_rms_m", "m"),
-    ("cross-track RMS", "cross_rms_m", "m"),
-    ("mean NEES", "nees_mean", ""),
-];
-
 struct Context<'a> {
     run_dir: &'a Path,
     summary: &'a Value,
@@ -319,30 +314,31 @@ struct Context<'a> {
     nis: &'a BTreeMap<String, NisStats>,
     figures: &'a [Figure],
     notes: &'a [String],
+    /// The reference the report used (or summary.json named), "" for none.
+    reference: String,
 }
 
-fn fmt_num(v: Option<&Value>) -> String {
-    match v {
-        Some(Value::Number(n)) => match (n.as_u64(), n.as_f64()) {
-            (Some(u), _) => u.to_string(),
-            (_, Some(f)) if f.abs() >= 1000.0 => format!("{f:.1}"),
-            (_, Some(f)) => format!("{f:.3}"),
-            _ => n.to_string(),
-        },
-        Some(Value::Null) | None => "–".into(),
-        Some(other) => other.to_string(),
-    }
+/// One figure of a page: its caption and its source (a data URI in the
+/// HTML, the relative file in the Markdown).
+#[derive(serde::Serialize)]
+struct FigureView {
+    caption: &'static str,
+    src: String,
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-fn md_esc(s: &str) -> String {
-    s.replace('|', "\\|").replace('\n', " ")
+/// Everything a report template shows, as text.
+#[derive(serde::Serialize)]
+struct View {
+    title: String,
+    css: &'static str,
+    run: Vec<(String, String)>,
+    estimated: Vec<(String, String)>,
+    accuracy: Vec<[String; 3]>,
+    consistency: Vec<view::Consistency>,
+    consistency_note: &'static str,
+    warnings: Vec<String>,
+    config_toml: Option<String>,
+    figures: Vec<FigureView>,
 }
 
 impl Context<'_> {
@@ -374,17 +370,34 @@ impl Context<'_> {
         format!("{}/{}", files::FIGURES_DIR, f.kind.file_name())
     }
 
-    /// Key–value rows of "what was run".
+    /// The fused span: "a – b s (d s)" from `log_span_s`, else the duration.
+    fn span(&self) -> String {
+        let span = self
+            .s("log_span_s")
+            .and_then(Value::as_array)
+            .and_then(|a| Some((a.first()?.as_f64()?, a.get(1)?.as_f64()?)));
+        match span {
+            Some((a, b)) => format!("{a:.3} – {b:.3} s on the log's clock ({:.3} s)", b - a),
+            None => format!("{} s", fmt_num(self.s("duration_s"))),
+        }
+    }
+
+    /// Key–value rows of "what was run": what was compared with what, how and when.
     fn run_rows(&self) -> Vec<(String, String)> {
+        let reference = if self.reference.is_empty() {
+            "none".to_string()
+        } else {
+            self.reference.clone()
+        };
         let mut rows = vec![
             ("log".to_string(), self.str_of("log")),
+            ("reference".into(), reference),
+            ("log span".into(), self.span()),
+            ("command".into(), self.str_of("command")),
+            ("date (fuse, UTC)".into(), self.str_of("date_utc")),
+            ("output folder".into(), self.str_of("out_dir")),
             ("vehicle".into(), self.str_of("vehicle")),
             ("filter".into(), self.str_of("filter")),
-            ("config".into(), self.str_of("config")),
-            (
-                "duration".into(),
-                format!("{} s", fmt_num(self.s("duration_s"))),
-            ),
             (
                 "runtime".into(),
                 format!("{} s", fmt_num(self.s("runtime_s"))),
@@ -403,11 +416,6 @@ impl Context<'_> {
                 env!("CARGO_PKG_VERSION").into(),
             ),
         ];
-        if let Some(Value::Object(m)) = self.s("estimated") {
-            for (k, v) in m {
-                rows.push((format!("estimated {k}"), fmt_num(Some(v))));
-            }
-        }
         if let Some(Value::Object(m)) = self.s("samples") {
             let rates = self.s("rates_hz");
             let list: Vec<String> = m
@@ -439,6 +447,10 @@ impl Context<'_> {
             "run_dir": self.run_dir.display().to_string(),
             "run": {
                 "log": self.s("log"),
+                "truth": self.s("truth"),
+                "command": self.s("command"),
+                "date_utc": self.s("date_utc"),
+                "log_span_s": self.s("log_span_s"),
                 "vehicle": self.s("vehicle"),
                 "filter": self.s("filter"),
                 "config": self.s("config"),
@@ -448,6 +460,7 @@ impl Context<'_> {
                 "samples": self.s("samples"),
                 "rates_hz": self.s("rates_hz"),
             },
+            "reference": self.reference,
             "accuracy": {"raw_gps": self.acc_gps, "estimate": self.acc_est},
             "estimated": self.s("estimated"),
             "gps_latency_applied_s": self.s("gps_latency_applied_s"),
@@ -455,6 +468,7 @@ impl Context<'_> {
             "rejected_fixes": self.s("rejected_fixes"),
             "rejected_fix_times_s": self.s("rejected_fix_times_s"),
             "nis": nis,
+            "consistency": view::consistency_rows(self.nis, self.acc_est),
             "figures": self.figures.iter().map(|f| json!({
                 "file": Self::fig_rel(f), "caption": f.kind.caption()})).collect::<Vec<_>>(),
             "notes": self.notes,
@@ -470,141 +484,50 @@ impl Context<'_> {
         format!("rcv-est report: {name}")
     }
 
-    fn markdown(&self) -> String {
-        let mut m = String::new();
-        let _ = writeln!(m, "# {}\n", md_esc(&self.title()));
-        let _ = writeln!(m, "## Run\n\n| | |\n|---|---|");
-        for (k, v) in self.run_rows() {
-            let _ = writeln!(m, "| {} | {} |", md_esc(&k), md_esc(&v));
-        }
-        if self.acc_est.is_some() || self.acc_gps.is_some() {
-            let _ = writeln!(m, "\n## Accuracy against the reference\n");
-            let _ = writeln!(m, "| metric | raw GPS | estimate |\n|---|---:|---:|");
-            for (label, key, unit) in ACCURACY_ROWS {
-                let u = if unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({unit})")
-                };
-                let _ = writeln!(
-                    m,
-                    "| {label}{u} | {} | {} |",
-                    fmt_num(self.acc_gps.and_then(|a| a.get(key))),
-                    fmt_num(self.acc_est.and_then(|a| a.get(key)))
-                );
-            }
-        }
-        if !self.nis.is_empty() {
-            let _ = writeln!(m, "\n## Filter consistency (NIS)\n");
-            let _ = writeln!(
-                m,
-                "| sensor | updates | dof | mean NIS | inside χ² 95 % band | rejected |\n|---|---:|---:|---:|---:|---:|"
-            );
-            for (k, s) in self.nis {
-                let _ = writeln!(
-                    m,
-                    "| {} | {} | {} | {:.2} | {:.1} % | {} |",
-                    md_esc(k),
-                    s.n,
-                    s.dof,
-                    s.mean,
-                    s.inside_pct,
-                    s.rejected
-                );
-            }
-        }
-        let warnings = self.warnings();
-        let _ = writeln!(m, "\n## Warnings\n");
-        if warnings.is_empty() && self.notes.is_empty() {
-            let _ = writeln!(m, "None.");
-        }
-        for w in warnings.iter().chain(self.notes) {
-            let _ = writeln!(m, "- {}", md_esc(w));
-        }
-        let _ = writeln!(m, "\n## Figures\n");
-        for f in self.figures {
-            let _ = writeln!(m, "![{}]({})\n", md_esc(f.kind.caption()), Self::fig_rel(f));
-            let _ = writeln!(m, "*{}*\n", md_esc(f.kind.caption()));
-        }
-        m
+    /// The view of both pages; `figure_src` gives each figure's source.
+    fn view(&self, figure_src: impl Fn(&Figure) -> Result<String>) -> Result<View> {
+        let has_accuracy = self.acc_est.is_some() || self.acc_gps.is_some();
+        let mut warnings = self.warnings();
+        warnings.extend(self.notes.iter().cloned());
+        Ok(View {
+            title: self.title(),
+            css: CSS,
+            run: self.run_rows(),
+            estimated: view::estimated_rows(self.s("estimated")),
+            accuracy: if has_accuracy {
+                view::accuracy_rows(self.acc_gps, self.acc_est)
+            } else {
+                Vec::new()
+            },
+            consistency: view::consistency_rows(self.nis, self.acc_est),
+            consistency_note: view::CONSISTENCY_NOTE,
+            warnings,
+            config_toml: view::config_toml(self.s("config")),
+            figures: self
+                .figures
+                .iter()
+                .map(|f| {
+                    Ok(FigureView {
+                        caption: f.kind.caption(),
+                        src: figure_src(f)?,
+                    })
+                })
+                .collect::<Result<_>>()?,
+        })
+    }
+
+    fn markdown(&self) -> Result<String> {
+        let v = self.view(|f| Ok(Self::fig_rel(f)))?;
+        render::render(render::REPORT_MD, &v)
     }
 
     fn html(&self) -> Result<String> {
-        let mut h = String::new();
-        let title = esc(&self.title());
-        let _ = write!(
-            h,
-            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{title}</title>\n<style>\n{CSS}</style>\n</head>\n<body>\n<h1>{title}</h1>\n"
-        );
-        let _ = writeln!(h, "<h2>Run</h2>\n<table class=\"kv\">");
-        for (k, v) in self.run_rows() {
-            let _ = writeln!(h, "<tr><th>{}</th><td>{}</td></tr>", esc(&k), esc(&v));
-        }
-        let _ = writeln!(h, "</table>");
-        if self.acc_est.is_some() || self.acc_gps.is_some() {
-            let _ = writeln!(
-                h,
-                "<h2>Accuracy against the reference</h2>\n<table class=\"num\">\n<tr><th>metric</th><th>raw GPS</th><th>estimate</th></tr>"
-            );
-            for (label, key, unit) in ACCURACY_ROWS {
-                let u = if unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({unit})")
-                };
-                let _ = writeln!(
-                    h,
-                    "<tr><th>{}{}</th><td>{}</td><td>{}</td></tr>",
-                    esc(label),
-                    esc(&u),
-                    esc(&fmt_num(self.acc_gps.and_then(|a| a.get(key)))),
-                    esc(&fmt_num(self.acc_est.and_then(|a| a.get(key))))
-                );
-            }
-            let _ = writeln!(h, "</table>");
-        }
-        if !self.nis.is_empty() {
-            let _ = writeln!(
-                h,
-                "<h2>Filter consistency (NIS)</h2>\n<table class=\"num\">\n<tr><th>sensor</th><th>updates</th><th>dof</th><th>mean NIS</th><th>inside χ² 95 % band</th><th>rejected</th></tr>"
-            );
-            for (k, s) in self.nis {
-                let _ = writeln!(
-                    h,
-                    "<tr><th>{}</th><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.1} %</td><td>{}</td></tr>",
-                    esc(k),
-                    s.n,
-                    s.dof,
-                    s.mean,
-                    s.inside_pct,
-                    s.rejected
-                );
-            }
-            let _ = writeln!(h, "</table>");
-        }
-        let warnings = self.warnings();
-        let _ = writeln!(h, "<h2>Warnings</h2>");
-        if warnings.is_empty() && self.notes.is_empty() {
-            let _ = writeln!(h, "<p>None.</p>");
-        } else {
-            let _ = writeln!(h, "<ul>");
-            for w in warnings.iter().chain(self.notes) {
-                let _ = writeln!(h, "<li>{}</li>", esc(w));
-            }
-            let _ = writeln!(h, "</ul>");
-        }
-        let _ = writeln!(h, "<h2>Figures</h2>");
-        for f in self.figures {
+        let v = self.view(|f| {
             let bytes = std::fs::read(&f.path).map_err(|e| Error::io(&f.path, e))?;
             let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
-            let cap = esc(f.kind.caption());
-            let _ = writeln!(
-                h,
-                "<figure><img alt=\"{cap}\" src=\"data:image/png;base64,{b64}\"><figcaption>{cap}</figcaption></figure>"
-            );
-        }
-        let _ = writeln!(h, "</body>\n</html>");
-        Ok(h)
+            Ok(format!("data:image/png;base64,{b64}"))
+        })?;
+        render::render(render::REPORT_HTML, &v)
     }
 }
 
@@ -619,25 +542,6 @@ table.num tr:first-child th{background:#f0f4f8}
 figure{margin:1.5em 0}
 img{max-width:100%;height:auto;border:1px solid #eee}
 figcaption{color:#555;font-size:.95em}
+pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:.9em}
+p.note{color:#555;font-size:.9em}
 ";
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn html_escaping() {
-        assert_eq!(
-            esc("<a href=\"x\">&</a>"),
-            "&lt;a href=&quot;x&quot;&gt;&amp;&lt;/a&gt;"
-        );
-    }
-
-    #[test]
-    fn numbers_format() {
-        assert_eq!(fmt_num(Some(&json!(12))), "12");
-        assert_eq!(fmt_num(Some(&json!(0.12345))), "0.123");
-        assert_eq!(fmt_num(Some(&Value::Null)), "–");
-        assert_eq!(fmt_num(None), "–");
-    }
-}

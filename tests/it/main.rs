@@ -15,6 +15,7 @@ mod mcap;
 mod mounting;
 mod nmea_real;
 mod plot;
+mod provenance;
 mod range;
 mod reallogs;
 mod references;

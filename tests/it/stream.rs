@@ -37,6 +37,7 @@ fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
         formats: Default::default(),
         force: true,
         output_point: Default::default(),
+        command: None,
     }
 }
 
