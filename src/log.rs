@@ -106,6 +106,15 @@ pub struct RoadSample {
     pub slope: f64,
 }
 
+/// A count of GPS fixes in words: "1 fix", "2 fixes".
+pub fn fixes_text(n: usize) -> String {
+    if n == 1 {
+        "1 fix".into()
+    } else {
+        format!("{n} fixes")
+    }
+}
+
 /// One reference (RTK/VBOX) sample (`truth.csv` or `--truth`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefSample {
@@ -223,5 +232,15 @@ impl Log {
             0.5 * (dt[m - 1] + dt[m])
         };
         (med > 0.0).then(|| 1.0 / med)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn fixes_singular_and_plural() {
+        assert_eq!(super::fixes_text(0), "0 fixes");
+        assert_eq!(super::fixes_text(1), "1 fix");
+        assert_eq!(super::fixes_text(2), "2 fixes");
     }
 }

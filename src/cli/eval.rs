@@ -248,7 +248,7 @@ pub fn run(args: EvalArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
 pub fn table(rows: &[EvalRow]) -> String {
     let mut out = String::new();
     out += &format!(
-        "{:<16} {:>4} {:<12} {:>7} {:>7} {:>5} {:>6} {:>6} {:>7} {:>6} {:>6} {:>7}\n",
+        "{:<16} {:>4} {:<12} {:>7} {:>7} {:>5} {:>6} {:>6} {:>7} {:>6} {:>6} {:>7} {:>8}\n",
         "case",
         "seed",
         "variant",
@@ -260,7 +260,8 @@ pub fn table(rows: &[EvalRow]) -> String {
         "r",
         "nees",
         "lat_s",
-        "scale"
+        "scale",
+        "gyro_b"
     );
     for r in rows {
         if let Some(e) = &r.error {
@@ -366,6 +367,16 @@ pub fn table(rows: &[EvalRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The header names all 13 values of a row (case, seed, variant, raw_m,
+    /// rms_m, ratio, vx, vy, r, nees, lat_s, scale and the gyro bias).
+    #[test]
+    fn table_header_names_every_column() {
+        let t = table(&[]);
+        let header = t.lines().next().unwrap();
+        assert_eq!(header.split_whitespace().count(), 13, "{header}");
+        assert!(header.ends_with("gyro_b"), "{header}");
+    }
 
     /// Each feature variant switches off exactly its feature.
     #[test]

@@ -370,7 +370,7 @@ pub(crate) fn print_warnings(warnings: &[String], log: Option<&Path>) {
 /// One human-readable line per fused log.
 fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
     let mut line = format!(
-        "{}: {} steps, {:.1} s of log in {:.2} s, GPS latency {:.3} s{}, {} fixes rejected → {}",
+        "{}: {} steps, {:.1} s of log in {:.2} s, GPS latency {:.3} s{}, {} rejected → {}",
         log.display(),
         s.samples.get("imu").copied().unwrap_or(0),
         s.duration_s,
@@ -381,7 +381,7 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
             None if s.estimated.gps_latency_s.is_some() => " (estimated)".to_string(),
             None => String::new(),
         },
-        s.rejected_fixes,
+        crate::log::fixes_text(s.rejected_fixes),
         dir.display()
     );
     if let Some(c) = &s.cep {
@@ -395,3 +395,4 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
     }
     line
 }
+

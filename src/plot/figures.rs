@@ -300,7 +300,7 @@ pub(crate) fn trajectory(
         if !p.gps_en.is_empty() {
             items.push((
                 Mark::Ring(rgba(palette::GPS)),
-                format!("raw GPS ({} fixes)", p.gps_en.len()),
+                format!("raw GPS ({})", crate::log::fixes_text(p.gps_en.len())),
             ));
         }
         if has_err {
