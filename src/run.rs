@@ -1222,10 +1222,7 @@ fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
         };
     let mut gi = 0usize;
     let mut seen_state = false;
-    loop {
-        let Some((k, te)) = peek_t(st)?.earliest() else {
-            break;
-        };
+    while let Some((k, te)) = peek_t(st)?.earliest() {
         if let Some(b) = pending {
             if te > b.t {
                 pending = None;
