@@ -154,7 +154,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         std::fs::create_dir(d.join("figures")).unwrap();
-        for f in ["report.html", "report.md", "figures/trajectory.png", "mine.txt"] {
+        for f in [
+            "report.html",
+            "report.md",
+            "figures/trajectory.png",
+            "mine.txt",
+        ] {
             std::fs::write(d.join(f), "x").unwrap();
         }
         let removed = remove_stale_report(d).unwrap();

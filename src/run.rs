@@ -1682,7 +1682,13 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     let track = track_fit_of_file(&est_path, &log.gps, latency, &cfg.gps)?;
     add_checks(&mut summary, input, &track, cfg);
-    stamp_provenance(&mut summary, log_path, out_dir, s, (lo <= hi).then_some((lo, hi)));
+    stamp_provenance(
+        &mut summary,
+        log_path,
+        out_dir,
+        s,
+        (lo <= hi).then_some((lo, hi)),
+    );
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
     Ok(summary)

@@ -395,4 +395,3 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
     }
     line
 }
-

@@ -748,7 +748,11 @@ pub fn evaluate(
 /// figures' raw-GPS numbers ([`evaluate`] with the default options: at the
 /// reference's epochs, never across an outage of the fixes).
 pub fn evaluate_raw_gps(gps: &[GpsFix], reference: &[RefSample]) -> Result<Evaluation> {
-    evaluate(&TrackPoint::from_gps(gps), reference, &CepOptions::default())
+    evaluate(
+        &TrackPoint::from_gps(gps),
+        reference,
+        &CepOptions::default(),
+    )
 }
 
 /// [`evaluate`] for estimator rows: `frame` is the Local frame their `x, y`

@@ -734,10 +734,7 @@ pub(crate) fn error_cdf(p: &Prepared, st: &Style, path: &Path, force: bool) -> R
         if let Some(g) = p.gps_stats {
             items.push((
                 Mark::Line(rgba(palette::GPS)),
-                format!(
-                    "raw GPS (CEP50 {:.2} m, CEP95 {:.2} m)",
-                    g.cep50, g.cep95
-                ),
+                format!("raw GPS (CEP50 {:.2} m, CEP95 {:.2} m)", g.cep50, g.cep95),
             ));
         }
         items.push((

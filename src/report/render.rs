@@ -63,7 +63,10 @@ mod tests {
             "rows": [], "totals": {},
         });
         let h = render(FLEET_HTML, &ctx).unwrap();
-        assert!(h.contains("<h1>&lt;a href=&quot;x&quot;&gt;&amp;&#x27;&lt;&#x2f;a&gt;</h1>"), "{h}");
+        assert!(
+            h.contains("<h1>&lt;a href=&quot;x&quot;&gt;&amp;&#x27;&lt;&#x2f;a&gt;</h1>"),
+            "{h}"
+        );
         assert_eq!(md_escape("a|b\nc"), "a\\|b c");
     }
 }

@@ -161,7 +161,7 @@ pub(super) fn accuracy_rows(gps: Option<&Value>, est: Option<&Value>) -> Vec<[St
 /// The 95 % band of the mean of `n` independent χ²(`dof`) values:
 /// the χ²(n·dof) quantiles 0.025 and 0.975 over n.
 pub fn mean_band95(n: usize, dof: f64) -> Option<(f64, f64)> {
-    if n == 0 || !(dof > 0.0) {
+    if n == 0 || dof.is_nan() || dof <= 0.0 {
         return None;
     }
     let nf = n as f64;
@@ -305,7 +305,10 @@ mod tests {
         // χ²(200) quantiles 0.025, 0.975: 162.73, 241.06 (NIST tables,
         // Wilson–Hilferty to 0.1) → the band of a mean of 100 χ²(2).
         let (lo, hi) = mean_band95(100, 2.0).unwrap();
-        assert!((lo - 1.6273).abs() < 2e-3 && (hi - 2.4106).abs() < 2e-3, "{lo} {hi}");
+        assert!(
+            (lo - 1.6273).abs() < 2e-3 && (hi - 2.4106).abs() < 2e-3,
+            "{lo} {hi}"
+        );
         assert_eq!(verdict(2.0, Some((lo, hi))), "consistent");
         assert!(verdict(3.0, Some((lo, hi))).starts_with("overconfident"));
         assert!(verdict(1.0, Some((lo, hi))).starts_with("underconfident"));
@@ -341,7 +344,10 @@ mod tests {
         let c = json!({"smooth": true, "gps": {"latency_s": null, "gate_nis_per_dof": 6.9}});
         let t = config_toml(Some(&c)).unwrap();
         assert!(t.contains("smooth = true"), "{t}");
-        assert!(t.contains("[gps]") && t.contains("gate_nis_per_dof = 6.9"), "{t}");
+        assert!(
+            t.contains("[gps]") && t.contains("gate_nis_per_dof = 6.9"),
+            "{t}"
+        );
         assert!(!t.contains("latency_s"));
     }
 }

@@ -198,9 +198,12 @@ fn two_fuse_runs_of_a_log_write_byte_identical_estimates() {
         assert!(!x.is_empty());
         assert!(x == y, "{f} differs between two runs");
     }
-    // The summaries differ only in the measured run time.
+    // The summaries differ only in the measured run time, the date and the
+    // output folder (named by `out_dir` and the command line).
     let (mut sa, mut sb) = (summary(&a), summary(&b));
-    sa["runtime_s"] = Value::Null;
-    sb["runtime_s"] = Value::Null;
+    for k in ["runtime_s", "date_utc", "out_dir", "command"] {
+        sa[k] = Value::Null;
+        sb[k] = Value::Null;
+    }
     assert_eq!(sa, sb);
 }

@@ -43,10 +43,16 @@ fn summary_names_its_inputs_and_report_finds_them_from_elsewhere() {
     let cmd = s["command"].as_str().unwrap();
     assert!(cmd.contains("fuse circle --truth ref.csv -o run"), "{cmd}");
     let date = s["date_utc"].as_str().unwrap();
-    assert!(date.len() == 20 && date.ends_with('Z') && &date[10..11] == "T", "{date}");
+    assert!(
+        date.len() == 20 && date.ends_with('Z') && &date[10..11] == "T",
+        "{date}"
+    );
     let span = s["log_span_s"].as_array().unwrap();
     let (a, b) = (span[0].as_f64().unwrap(), span[1].as_f64().unwrap());
-    assert!((b - a - s["duration_s"].as_f64().unwrap()).abs() < 1e-9, "{s}");
+    assert!(
+        (b - a - s["duration_s"].as_f64().unwrap()).abs() < 1e-9,
+        "{s}"
+    );
     let cep = s["cep"]["cep50_m"].as_f64().unwrap();
 
     // From another directory: the log and the reference are found.
@@ -96,7 +102,12 @@ fn summary_names_its_inputs_and_report_finds_them_from_elsewhere() {
         .args(["fuse", "circle", "-o", "run", "--force", "-q"])
         .assert()
         .success();
-    for f in ["report.html", "report.md", "report.json", "figures/trajectory.png"] {
+    for f in [
+        "report.html",
+        "report.md",
+        "report.json",
+        "figures/trajectory.png",
+    ] {
         assert!(!run.join(f).exists(), "{f} left from the earlier run");
     }
     assert!(run.join("estimates.csv").is_file());

@@ -68,6 +68,11 @@ fn both(log: &Path, s: &FuseSettings) -> (Summary, Summary) {
     assert_eq!(sa.duration_s, sb.duration_s);
     assert_eq!(sa.estimated, sb.estimated);
     assert_eq!(sa.gps_latency_applied_s, sb.gps_latency_applied_s);
+    // Both pipelines name the same log and the same fused span.
+    assert_eq!(sa.log, sb.log);
+    assert!(std::path::Path::new(&sa.log).is_absolute());
+    assert_eq!(sa.run.log_span_s, sb.run.log_span_s);
+    assert!(sa.run.log_span_s.is_some());
     (sa, sb)
 }
 
