@@ -389,4 +389,3 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
     }
     line
 }
-
