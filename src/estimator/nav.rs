@@ -8,8 +8,9 @@
 //! error of the dynamics block's heading ψ (true heading = ψ + δψ); and δs,
 //! dimensionless, the error of its speed scale (true velocity = (1 + δs) v);
 //! δr, rad/s, the error of its yaw rate (used only when unanchored, below).
-//! Prediction over dt (the thesis's dead reckoning p ← p + R(ψ) v dt, linearised
-//! in δψ and δs): p ← p + R(ψ) [vx, vy]ᵀ dt + (R'(ψ) v dt) δψ + (R(ψ) v dt) δs,
+//! Prediction over dt (the thesis's dead reckoning p ← p + R(ψ) v dt with
+//! the errors: p ← p + (1 + δs) R(ψ + δψ) [vx, vy]ᵀ dt, an extended KF
+//! linearised at the current δψ, δs estimate),
 //! b ← e^{−dt/τ} b, δψ ← e^{−dt/τ_ψ} δψ, δs ← δs + w (a random walk of
 //! `process.wheel_scale`², the dynamics' own wheel-scale walk), with
 //! Q_p = dt² R diag(σ_vx², σ_vy²) Rᵀ + q² dt I from the dynamics block's own
@@ -141,11 +142,26 @@ impl Nav<'_> {
         // Mid-interval velocity and heading.
         let psi = a.psi + 0.5 * crate::geo::wrap_pi(b.psi - a.psi);
         let (vx, vy) = (0.5 * (a.vx + b.vx), 0.5 * (a.vy + b.vy));
-        let (s, c) = psi.sin_cos();
-        let rot = Matrix2::new(c, -s, s, c);
         let v = Vector2::new(vx, vy);
+        // Extended KF: the step p ← p + (1 + δs) R(ψ + δψ + ½ δr dt) v dt
+        // linearised at the current estimate, not at δψ = δs = 0. Unanchored,
+        // δψ reaches degrees (the dynamics' heading drifts), and the
+        // first-order term at 0 moves the track along its normal only: its
+        // along-track shortfall 1 − cos δψ (0.15 % of the distance at 3°)
+        // drifts with δψ, and the GPS bias states took it up as a metre of
+        // along-track offset on the RAV4 minute without courses.
+        let x = &self.kf.x;
+        let rate_arm = if self.anchored { 0.0 } else { 0.5 * dt };
+        let psi_hat = psi + x[PSI] + rate_arm * x[RATE];
+        let k = 1.0 + x[SCALE];
+        let (s, c) = psi_hat.sin_cos();
+        let rot = Matrix2::new(c, -s, s, c);
         let d = rot * v * dt;
-        let dpsi = Matrix2::new(-s, -c, c, -s) * v * dt;
+        let dpsi = Matrix2::new(-s, -c, c, -s) * v * dt * k;
+        // f(x̂) − F x̂ for the position rows: the step at the estimate minus
+        // its linear part.
+        let lin = dpsi * (x[PSI] + rate_arm * x[RATE]) + d * x[SCALE];
+        let step = d * k - lin;
         let sv = Matrix2::new(a.sd_vx.powi(2), 0.0, 0.0, a.sd_vy.powi(2));
         let qn = self.cfg.nav.position_noise.powi(2) * dt;
         let qp = rot * sv * rot.transpose() * dt * dt + Matrix2::identity() * qn;
@@ -180,8 +196,8 @@ impl Nav<'_> {
         if !self.anchored {
             // δψ(t + dt) = δψ + δr dt; its effect on p over the step, half.
             f[(PSI, RATE)] = dt;
-            f[(0, RATE)] = 0.5 * dpsi[0] * dt;
-            f[(1, RATE)] = 0.5 * dpsi[1] * dt;
+            f[(0, RATE)] = rate_arm * dpsi[0];
+            f[(1, RATE)] = rate_arm * dpsi[1];
         }
         let mut q = Ms::zeros();
         q.fixed_view_mut::<2, 2>(0, 0).copy_from(&qp);
@@ -193,8 +209,8 @@ impl Nav<'_> {
             q[(RATE, RATE)] = self.cfg.process.gyro_bias.powi(2) * dt;
         }
         let mut u = Vs::zeros();
-        u[0] = d[0];
-        u[1] = d[1];
+        u[0] = step[0];
+        u[1] = step[1];
         self.kf.predict(&f, &u, &q);
         f
     }
