@@ -569,3 +569,67 @@ mod white_var_tests {
         assert!((white_var(2.5, &nav) - 6.25).abs() < 1e-12);
     }
 }
+
+#[cfg(test)]
+mod extended_tests {
+    use super::*;
+
+    /// Without courses the dynamics' heading drifts by degrees and δψ
+    /// carries it. The car drives north at 15 m/s for 60 s; the dynamics'
+    /// heading is off by δψ(t) = 0.05 + 0.002 t rad (2.9° → 9.7°, a gyro
+    /// bias of 0.002 rad/s), and noise-free fixes at 10 Hz (hacc 0.3 m) lie
+    /// on the true track. Dead reckoning at the estimated heading ψ + δψ̂
+    /// then matches the fixes; linearised at δψ = 0 instead, each step
+    /// falls short along the track by 1 − cos δψ (0.1 % to 1.4 %, a
+    /// changing rate of up to 0.2 m/s that neither the constant-scale δs
+    /// nor the fixes' σ covers). Bounds: the smoothed track within 0.1 m
+    /// of the truth (a third of the fixes' σ, which 600 exact fixes
+    /// average far below) and the final δψ within 0.2° of its true value.
+    #[test]
+    fn a_degrees_off_heading_leaves_no_along_track_error() {
+        let mut cfg = Config::default();
+        cfg.gps.use_course = false;
+        let dpsi = |t: f64| 0.05 + 0.002 * t;
+        let north = std::f64::consts::FRAC_PI_2;
+        let states: Vec<DynState> = (0..=6000)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                DynState {
+                    t,
+                    vx: 15.0,
+                    psi: north - dpsi(t),
+                    sd_vx: 0.02,
+                    sd_vy: 0.01,
+                    sd_r: 0.001,
+                    sd_psi: 0.2,
+                    wheel_scale: 1.0,
+                    ..DynState::default()
+                }
+            })
+            .collect();
+        let gps: Vec<GpsIn> = (0..=600)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                GpsIn {
+                    t,
+                    index: i,
+                    e: 0.0,
+                    n: 15.0 * t,
+                    course: None,
+                    speed: None,
+                    hacc: Some(0.3),
+                }
+            })
+            .collect();
+        let out = run(&states, &gps, &cfg, cfg.initial.wheel_scale, true);
+        let mut sum2 = 0.0;
+        for (s, p) in states.iter().zip(&out.en) {
+            sum2 += p[0].powi(2) + (p[1] - 15.0 * s.t).powi(2);
+        }
+        let rms = (sum2 / states.len() as f64).sqrt();
+        assert!(rms < 0.1, "track RMS {rms} m");
+        let last = out.heading.last().unwrap();
+        let err = (last.dpsi - dpsi(60.0)).to_degrees();
+        assert!(err.abs() < 0.2, "δψ off by {err}°");
+    }
+}

@@ -71,15 +71,17 @@ fn rav4_without_gps_speed_beats_its_fixes() {
 }
 
 /// Without the course (and without both), heading comes from the gyro and
-/// the fixes' positions. The issue asks for 0.6 m; what is reached is
-/// about 0.81 m. The bound held here is the fixes' own RMS × 0.6, so a
-/// change that makes it worse than that fails.
+/// the fixes' positions: the issue's target is 0.6 m (the u-blox fixes are
+/// 1.47 m RMS). Before the navigation KF's dead reckoning was linearised at
+/// its heading estimate (an extended KF) the track was 0.81 m RMS: the
+/// along-track shortfall of a degrees-off heading went into the GPS bias.
 #[test]
 fn rav4_without_gps_course_beats_its_fixes() {
     for drop in [&["course"][..], &["course", "speed"][..]] {
         let d = rav4_with_gps(drop, None);
-        let (rms, raw, _, _) = fused_vs_raw(&read(d.path()), &Vehicle::rav4());
-        assert!(rms <= 0.6 * raw, "{drop:?}: RMS {rms} (raw {raw})");
+        let (rms, raw, rejected, n) = fused_vs_raw(&read(d.path()), &Vehicle::rav4());
+        assert!(rms <= 0.6, "{drop:?}: RMS {rms} (raw {raw})");
+        assert!(rejected * 10 <= n, "{drop:?}: {rejected} of {n} fixes rejected");
     }
 }
 

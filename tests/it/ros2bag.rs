@@ -180,11 +180,9 @@ fn fields_by_path_equal_the_python_mcap_ros2_reader() {
 }
 
 /// `fuse` of the bag with the example mapping: runs without steering (and
-/// says so), writes no side slip, one row per IMU message. The track's
-/// distance to the raw fixes is printed, not asserted: the target (no
-/// further than the fixes' stated scatter, √(0.81 + 0.81) = 1.27 m RMS) is
-/// not met yet (10.1 m; the run fits a wheel scale of 0.2 and a GPS latency
-/// on its bound, see the report of the branch).
+/// says so), writes no side slip, one row per IMU message, and a track no
+/// further from the raw fixes than their stated scatter (issue 19's
+/// target; see the bound below).
 #[test]
 fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     let d = tempfile::tempdir().unwrap();
@@ -244,14 +242,12 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     let rms = (sum2 / log.gps.len() as f64).sqrt();
     eprintln!("husky: track to raw fixes RMS {rms:.3} m");
     // The fixes state their σ per axis (position_covariance; 0.9 m on the
-    // first), a 2-D scatter of 1.24 m RMS over the bag. The issue asks for no more than that; what is
-    // reached is about 1.5 m (before the lateral accelerometer was taken
-    // out of the no-steering model, 10–37 m). Held here: twice the scatter.
+    // first), a 2-D scatter √(mean(2 σ²)) of 1.24 m RMS over the bag: issue
+    // 19 asks for a track no further from its fixes than that. (Before the
+    // navigation KF's dead reckoning was linearised at its heading estimate,
+    // the bag has no GPS course, the track was 1.49 m from its fixes.)
     let hacc: Vec<f64> = log.gps.iter().filter_map(|g| g.hacc).collect();
     assert_eq!(hacc.len(), log.gps.len(), "every fix has its σ");
     let scatter = (2.0 * hacc.iter().map(|h| h * h).sum::<f64>() / hacc.len() as f64).sqrt();
-    assert!(
-        rms <= 2.0 * scatter,
-        "{rms} m against a scatter of {scatter} m"
-    );
+    assert!(rms <= scatter, "{rms} m against a scatter of {scatter} m");
 }
