@@ -173,6 +173,24 @@ pub fn speed_scale_plan(cfg: &Config, has_speed: bool) -> SpeedScalePlan {
     }
 }
 
+/// Largest initial heading 1-σ taken from the fixes, rad: beyond it the
+/// direction says next to nothing.
+const HEADING0_SD_MAX_RAD: f64 = 1.0;
+
+/// The dynamics' initial heading σ `initial.yaw`, widened to the σ of an
+/// initial heading taken from two fixes ([`preprocess::Prepared::heading0_sd`]
+/// × `gps.hacc_scale`). Without courses nothing in the dynamics block
+/// corrects ψ, and its σ_ψ is the navigation KF's prior on the heading error
+/// δψ: a prior narrower than the real error made the positions explain the
+/// rest as a yaw-rate error (a phone-grade log: 53° off, a gyro bias of
+/// −0.0078 rad/s fitted against a true −0.0003).
+fn widen_heading_prior(dyn_cfg: &mut Config, prep: &preprocess::Prepared) {
+    if let Some(sd) = prep.heading0_sd {
+        let sd = (sd * dyn_cfg.gps.hacc_scale).min(HEADING0_SD_MAX_RAD);
+        dyn_cfg.initial.yaw = dyn_cfg.initial.yaw.max(sd);
+    }
+}
+
 /// Whether any fix carries a speed over ground.
 fn has_gps_speed(gps: &[preprocess::GpsIn]) -> bool {
     gps.iter().any(|g| g.speed.is_some())
@@ -276,7 +294,8 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     } else {
         latency::shift(&prep.gps, velocity_latency)
     };
-    let plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
+    let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
+    widen_heading_prior(&mut plan.dynamics, &prep);
     let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
@@ -405,6 +424,7 @@ fn fit_latency(
     // filter's start-up transient would bias it too.
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
+    widen_heading_prior(&mut blind, prep);
     let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
     let fit = |evidence| {
         latency::estimate(

@@ -78,6 +78,11 @@ pub struct Prepared {
     pub frame: LocalFrame,
     /// Initial heading estimate, rad ENU (None without any usable GPS motion).
     pub heading0: Option<f64>,
+    /// 1-σ of `heading0` in units of the fixes' `hacc` (rad per unit of
+    /// `gps.hacc_scale`) when it is the direction of a displacement between
+    /// two fixes with `hacc`; None when it is a course or from fixes
+    /// without `hacc` (the configured prior `initial.yaw` then stands).
+    pub heading0_sd: Option<f64>,
     /// A log without GPS: the reference sample its dead reckoning starts
     /// from ([`reference_anchor`]).
     pub anchor: Option<crate::log::RefSample>,
@@ -171,7 +176,10 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
             }
         })
         .collect();
-    let heading0 = initial_heading(&gps, min_speed)
+    let first_heading = initial_heading(&gps, min_speed);
+    let heading0_sd = first_heading.and_then(|h| h.1);
+    let heading0 = first_heading
+        .map(|h| h.0)
         .or(anchor.and_then(|a| a.yaw).map(|y| wrap_pi(y.to_radians())));
     Prepared {
         imu,
@@ -179,25 +187,49 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
         steer,
         frame: LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0)),
         heading0,
+        heading0_sd,
         gps,
         anchor,
     }
 }
 
-/// The initial heading: the first course reported at speed ≥ `min_speed`,
-/// else the direction of the first displacement of more than 5 m.
-pub fn initial_heading(gps: &[GpsIn], min_speed: f64) -> Option<f64> {
+/// Displacement from the first fix beyond which its direction is taken as
+/// the initial heading when no course is reported, m.
+const HEADING_DISPLACEMENT_MIN_M: f64 = 5.0;
+
+/// The same in units of the two fixes' combined `hacc`, √(h₀² + hᵢ²): the
+/// direction's 1-σ is then at most 1/2 rad. A phone's fixes (hacc 5 m)
+/// moved 5 m by their noise alone while the car stood, and gave a heading
+/// 53° off.
+const HEADING_DISPLACEMENT_MIN_HACC: f64 = 2.0;
+
+/// The initial heading, rad ENU, with its 1-σ per unit of `hacc` (rad;
+/// see [`Prepared::heading0_sd`]): the first course reported at speed ≥
+/// `min_speed` (σ None), else the direction of the first displacement
+/// from the first fix of more than 5 m and twice the two fixes' combined
+/// `hacc`, whose σ is that combined `hacc` over the distance (None without
+/// `hacc`).
+pub fn initial_heading(gps: &[GpsIn], min_speed: f64) -> Option<(f64, Option<f64>)> {
     if let Some(c) = gps
         .iter()
         .find(|g| g.speed.is_some_and(|s| s >= min_speed) && g.course.is_some())
         .and_then(|g| g.course)
     {
-        return Some(c);
+        return Some((c, None));
     }
     let first = gps.first()?;
+    let pair_hacc = |g: &GpsIn| first.hacc.zip(g.hacc).map(|(a, b)| a.hypot(b));
     gps.iter()
-        .find(|g| (g.e - first.e).hypot(g.n - first.n) > 5.0)
-        .map(|g| wrap_pi((g.n - first.n).atan2(g.e - first.e)))
+        .find(|g| {
+            let d = (g.e - first.e).hypot(g.n - first.n);
+            let min = HEADING_DISPLACEMENT_MIN_HACC * pair_hacc(g).unwrap_or(0.0);
+            d > HEADING_DISPLACEMENT_MIN_M.max(min)
+        })
+        .map(|g| {
+            let d = (g.e - first.e).hypot(g.n - first.n);
+            let heading = wrap_pi((g.n - first.n).atan2(g.e - first.e));
+            (heading, pair_hacc(g).map(|h| h / d))
+        })
 }
 
 /// Eq. 3.5: the mean of the four wheel speeds, m/s.
