@@ -9,7 +9,7 @@
 # fixes (sample-logs/comma2k19-rav4-qcom/gps.csv), and simulated phone-grade
 # logs (10 Hz IMU, 1 Hz fixes with a 1 s course/speed lag, hacc 2.5 × the
 # 1-σ, one speed in all four wheel columns, the GPS 1.1 s early), three
-# manoeuvres × seeds 1–3.
+# manoeuvres × seeds 1–3, with and without the fixes' course.
 #
 # Usage: docs/real_logs.sh [path/to/rcv-est]   (default: target/release/rcv-est)
 set -euo pipefail
@@ -19,14 +19,9 @@ TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 RAV4="$ROOT/sample-logs/comma2k19-rav4"
 
-# variant NAME GPS_CSV DROP...: the RAV4 log with another gps.csv and/or
-# columns dropped.
-variant() {
-  local name=$1 gps=$2
-  shift 2
-  mkdir -p "$TMP/$name"
-  cp "$RAV4"/{imu,wheels,steering,truth}.csv "$TMP/$name/"
-  python3 - "$gps" "$TMP/$name/gps.csv" "$@" <<'PY'
+# drop_columns SRC DST COLUMN...: the CSV SRC without the named columns.
+drop_columns() {
+  python3 - "$@" <<'PY'
 import csv, sys
 src, dst, drop = sys.argv[1], sys.argv[2], set(sys.argv[3:])
 rows = list(csv.reader(open(src)))
@@ -34,6 +29,16 @@ keep = [i for i, h in enumerate(rows[0]) if h not in drop]
 with open(dst, "w", newline="") as f:
     csv.writer(f).writerows([[r[i] for i in keep] for r in rows])
 PY
+}
+
+# variant NAME GPS_CSV DROP...: the RAV4 log with another gps.csv and/or
+# columns dropped.
+variant() {
+  local name=$1 gps=$2
+  shift 2
+  mkdir -p "$TMP/$name"
+  cp "$RAV4"/{imu,wheels,steering,truth}.csv "$TMP/$name/"
+  drop_columns "$gps" "$TMP/$name/gps.csv" "$@"
 }
 
 # row NAME LOG VEHICLE: fuses and prints the row.
@@ -69,5 +74,15 @@ for sc in straight-uturn slalom circle; do
       --imu-rate 10 --gps-rate 1 --gps-course-lag 1 --single-speed \
       --hacc-scale 2.5 --gps-start-offset 1.1
     row "phone $sc seed $seed" "$TMP/$sc-$seed" rcv
+  done
+done
+# The same phone-grade logs without the fixes' course: the initial heading
+# then comes from two fixes, the heading from the gyro and the positions.
+for sc in straight-uturn slalom circle; do
+  for seed in 1 2 3; do
+    mkdir -p "$TMP/nc-$sc-$seed"
+    cp "$TMP/$sc-$seed"/*.csv "$TMP/nc-$sc-$seed/"
+    drop_columns "$TMP/$sc-$seed/gps.csv" "$TMP/nc-$sc-$seed/gps.csv" course
+    row "phone $sc seed $seed, no course" "$TMP/nc-$sc-$seed" rcv
   done
 done

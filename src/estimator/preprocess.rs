@@ -262,6 +262,35 @@ fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
 mod tests {
     use super::*;
 
+    fn fix(index: usize, e: f64, n: f64, hacc: Option<f64>) -> GpsIn {
+        GpsIn {
+            t: index as f64,
+            index,
+            e,
+            n,
+            course: None,
+            speed: None,
+            hacc,
+        }
+    }
+
+    /// Without courses: fixes of hacc 3 m (combined 4.24 m) are taken for a
+    /// heading only 8.49 m apart; the first beyond, 10 m north, gives 90°
+    /// with σ 4.24 / 10 rad. Without hacc, 5 m suffice, and σ is None.
+    #[test]
+    fn the_heading_from_two_fixes_waits_for_a_distance_beyond_their_noise() {
+        let h = Some(3.0);
+        let gps = [fix(0, 0.0, 0.0, h), fix(1, 6.0, 0.0, h), fix(2, 0.0, 10.0, h)];
+        let (heading, sd) = initial_heading(&gps, 3.0).unwrap();
+        assert!((heading - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((sd.unwrap() - 18f64.sqrt() / 10.0).abs() < 1e-12);
+        let gps: Vec<GpsIn> = gps.iter().map(|g| GpsIn { hacc: None, ..*g }).collect();
+        let (heading, sd) = initial_heading(&gps, 3.0).unwrap();
+        assert!(heading.abs() < 1e-12);
+        assert_eq!(sd, None);
+    }
+    use super::*;
+
     #[test]
     fn eq_3_5_and_3_4_by_hand() {
         assert_eq!(wheel_mean(&[10.0, 11.0, 9.0, 10.0]), 10.0);

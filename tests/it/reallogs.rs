@@ -142,12 +142,12 @@ fn rav4_with_its_half_hertz_receiver_beats_its_fixes() {
     );
 }
 
-/// A phone-grade log: 10 Hz IMU, 1 Hz fixes whose course and speed lag by
-/// 1 s, an hacc 2.5 × the true 1-σ, one vehicle speed in all four wheel
-/// columns, the GPS starting 1.1 s before the IMU. The targets:
-/// RMS ≤ raw on every seed and manoeuvre, ≤ 0.8 × raw on average.
-#[test]
-fn phone_grade_logs_beat_their_fixes() {
+/// Fused-to-raw RMS ratios of phone-grade logs over the three manoeuvres
+/// and seeds 1–2: 10 Hz IMU, 1 Hz fixes whose course and speed lag by 1 s,
+/// an hacc 2.5 × the true 1-σ, one vehicle speed in all four wheel columns,
+/// the GPS starting 1.1 s before the IMU; without `course`, the fixes'
+/// course removed. Asserts the per-log target, RMS ≤ raw.
+fn phone_grade_ratios(course: bool) -> Vec<f64> {
     let mut ratios = Vec::new();
     for scenario in [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle] {
         for seed in [1, 2] {
@@ -159,15 +159,36 @@ fn phone_grade_logs_beat_their_fixes() {
             c.gps.hacc_scale = Some(2.5);
             c.gps.start_offset_s = 1.1;
             c.wheels.single_speed = true;
-            let log = simulate(&c, &Vehicle::rcv());
+            let mut log = simulate(&c, &Vehicle::rcv());
+            if !course {
+                log.gps.iter_mut().for_each(|g| g.course = None);
+            }
             let (rms, raw, _, _) = fused_vs_raw(&log, &Vehicle::rcv());
             assert!(
                 rms <= raw,
-                "{scenario:?} seed {seed}: RMS {rms} vs raw {raw}"
+                "{scenario:?} seed {seed}, course {course}: RMS {rms} vs raw {raw}"
             );
             ratios.push(rms / raw);
         }
     }
+    ratios
+}
+
+/// Phone-grade logs ([`phone_grade_ratios`]): the targets, RMS ≤
+/// raw on every seed and manoeuvre, ≤ 0.8 × raw on average.
+#[test]
+fn phone_grade_logs_beat_their_fixes() {
+    let ratios = phone_grade_ratios(true);
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert!(mean <= 0.8, "mean RMS / raw {mean} ({ratios:?})");
+}
+
+/// The same without the fixes' course: the initial heading then comes from
+/// two fixes, which a phone's noise (hacc 5 m) put 53° off on seed 2 when
+/// they were taken 5 m apart (3.4–3.7 m RMS against 2.9–3.0 m raw).
+#[test]
+fn phone_grade_logs_without_course_beat_their_fixes() {
+    let ratios = phone_grade_ratios(false);
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
     assert!(mean <= 0.8, "mean RMS / raw {mean} ({ratios:?})");
 }
