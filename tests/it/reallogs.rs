@@ -71,15 +71,17 @@ fn rav4_without_gps_speed_beats_its_fixes() {
 }
 
 /// Without the course (and without both), heading comes from the gyro and
-/// the fixes' positions. The issue asks for 0.6 m; what is reached is
-/// about 0.81 m. The bound held here is the fixes' own RMS × 0.6, so a
-/// change that makes it worse than that fails.
+/// the fixes' positions: the issue's target is 0.6 m (the u-blox fixes are
+/// 1.47 m RMS). Before the navigation KF's dead reckoning was linearised at
+/// its heading estimate (an extended KF) the track was 0.81 m RMS: the
+/// along-track shortfall of a degrees-off heading went into the GPS bias.
 #[test]
 fn rav4_without_gps_course_beats_its_fixes() {
     for drop in [&["course"][..], &["course", "speed"][..]] {
         let d = rav4_with_gps(drop, None);
-        let (rms, raw, _, _) = fused_vs_raw(&read(d.path()), &Vehicle::rav4());
-        assert!(rms <= 0.6 * raw, "{drop:?}: RMS {rms} (raw {raw})");
+        let (rms, raw, rejected, n) = fused_vs_raw(&read(d.path()), &Vehicle::rav4());
+        assert!(rms <= 0.6, "{drop:?}: RMS {rms} (raw {raw})");
+        assert!(rejected * 10 <= n, "{drop:?}: {rejected} of {n} fixes rejected");
     }
 }
 
@@ -140,12 +142,12 @@ fn rav4_with_its_half_hertz_receiver_beats_its_fixes() {
     );
 }
 
-/// A phone-grade log: 10 Hz IMU, 1 Hz fixes whose course and speed lag by
-/// 1 s, an hacc 2.5 × the true 1-σ, one vehicle speed in all four wheel
-/// columns, the GPS starting 1.1 s before the IMU. The issue's targets:
-/// RMS ≤ raw on every seed and manoeuvre, ≤ 0.8 × raw on average.
-#[test]
-fn phone_grade_logs_beat_their_fixes() {
+/// Fused-to-raw RMS ratios of phone-grade logs over the three manoeuvres
+/// and seeds 1–2: 10 Hz IMU, 1 Hz fixes whose course and speed lag by 1 s,
+/// an hacc 2.5 × the true 1-σ, one vehicle speed in all four wheel columns,
+/// the GPS starting 1.1 s before the IMU; without `course`, the fixes'
+/// course removed. Asserts the issue's per-log target, RMS ≤ raw.
+fn phone_grade_ratios(course: bool) -> Vec<f64> {
     let mut ratios = Vec::new();
     for scenario in [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle] {
         for seed in [1, 2] {
@@ -157,15 +159,36 @@ fn phone_grade_logs_beat_their_fixes() {
             c.gps.hacc_scale = Some(2.5);
             c.gps.start_offset_s = 1.1;
             c.wheels.single_speed = true;
-            let log = simulate(&c, &Vehicle::rcv());
+            let mut log = simulate(&c, &Vehicle::rcv());
+            if !course {
+                log.gps.iter_mut().for_each(|g| g.course = None);
+            }
             let (rms, raw, _, _) = fused_vs_raw(&log, &Vehicle::rcv());
             assert!(
                 rms <= raw,
-                "{scenario:?} seed {seed}: RMS {rms} vs raw {raw}"
+                "{scenario:?} seed {seed}, course {course}: RMS {rms} vs raw {raw}"
             );
             ratios.push(rms / raw);
         }
     }
+    ratios
+}
+
+/// Phone-grade logs ([`phone_grade_ratios`]): the issue's targets, RMS ≤
+/// raw on every seed and manoeuvre, ≤ 0.8 × raw on average.
+#[test]
+fn phone_grade_logs_beat_their_fixes() {
+    let ratios = phone_grade_ratios(true);
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert!(mean <= 0.8, "mean RMS / raw {mean} ({ratios:?})");
+}
+
+/// The same without the fixes' course: the initial heading then comes from
+/// two fixes, which a phone's noise (hacc 5 m) put 53° off on seed 2 when
+/// they were taken 5 m apart (3.4–3.7 m RMS against 2.9–3.0 m raw).
+#[test]
+fn phone_grade_logs_without_course_beat_their_fixes() {
+    let ratios = phone_grade_ratios(false);
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
     assert!(mean <= 0.8, "mean RMS / raw {mean} ({ratios:?})");
 }
