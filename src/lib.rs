@@ -9,6 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod calibrate;
 pub mod cli;
 pub mod config;
 pub mod error;

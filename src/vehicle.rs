@@ -61,12 +61,22 @@ pub struct Vehicle {
     pub four_wheel_steering: bool,
     /// Steering-wheel angle over road-wheel angle, dimensionless (`sw` logs).
     pub steering_ratio: f64,
+    /// Steering zero offset, rad (optional, default 0): what the steering
+    /// sensor reads when the car runs straight, subtracted before the
+    /// ratio; on the steering wheel for `sw` logs, on the front road wheels
+    /// for `d_*` logs (`rcv-est calibrate` fits it).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub steering_offset_rad: f64,
     /// Magic Formula tyre shape.
     pub magic_formula: MagicFormula,
     /// Where the IMU, the GPS antenna and the reference sit (optional
     /// `[mounting]` section; default: all at the CoG, IMU axes = body axes).
     #[serde(default, skip_serializing_if = "Mounting::is_zero")]
     pub mounting: Mounting,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 const RCV_TOML: &str = include_str!("../vehicles/rcv.toml");
@@ -152,6 +162,12 @@ impl Vehicle {
                 self.wheelbase_m, self.cog_to_front_m
             ));
         }
+        if !(self.steering_offset_rad.is_finite() && self.steering_offset_rad.abs() < 1.0) {
+            return Err(format!(
+                "field `steering_offset_rad`: must be a number in (−1, 1) rad, got {}",
+                self.steering_offset_rad
+            ));
+        }
         if !self.magic_formula.e.is_finite() || self.magic_formula.e >= 1.0 {
             return Err("field `magic_formula.e`: must be < 1".into());
         }
@@ -191,17 +207,20 @@ impl Vehicle {
 
     /// Road-wheel angles fl, fr, rl, rr (rad) of a steering measurement,
     /// clamped to ±`max_steer_rad`. A steering-wheel angle is divided by the
-    /// steering ratio and applied to the front axle only.
+    /// steering ratio and applied to the front axle only. The steering zero
+    /// offset is subtracted first (from the steering wheel, or from the
+    /// front road wheels).
     pub fn road_wheel_angles(&self, angle: &SteerAngle) -> [f64; 4] {
         let lim = self.max_steer_rad;
         let c = |d: f64| d.clamp(-lim, lim);
         match *angle {
             SteerAngle::RoadWheels(d) => {
                 let rear = |d: f64| if self.four_wheel_steering { c(d) } else { 0.0 };
-                [c(d[0]), c(d[1]), rear(d[2]), rear(d[3])]
+                let o = self.steering_offset_rad;
+                [c(d[0] - o), c(d[1] - o), rear(d[2]), rear(d[3])]
             }
             SteerAngle::SteeringWheel(sw) => {
-                let d = c(sw / self.steering_ratio);
+                let d = c((sw - self.steering_offset_rad) / self.steering_ratio);
                 [d, d, 0.0, 0.0]
             }
         }

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
+pub mod calibrate;
 pub mod cep;
 pub mod completions;
 pub mod eval;
@@ -61,6 +62,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Fit the noise parameters of the config from a log.
     Tune(tune::TuneArgs),
+    /// Fit the vehicle file (tyres, inertia, steering, IMU mounting) to logs.
+    Calibrate(calibrate::CalibrateArgs),
     /// Merge the summary.json files of fuse output folders into one table.
     Summarize(summarize::SummarizeArgs),
     /// Print a shell completion script.
@@ -103,6 +106,7 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Inspect(a) => inspect::run(a, g),
         Command::Eval(a) => eval::run(a, g),
         Command::Tune(a) => tune::run(a, g),
+        Command::Calibrate(a) => calibrate::run(a, g),
         Command::Summarize(a) => summarize::run(a, g),
         Command::Completions(a) => completions::run(a, g),
         Command::Man(a) => man::run(a, g),

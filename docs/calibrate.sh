@@ -1,0 +1,121 @@
+#!/usr/bin/env bash
+# docs/calibrate.sh: issue 15's targets for `rcv-est calibrate`, measured
+# with the project's own commands (simulate → calibrate → fuse --truth).
+# Prints Markdown tables; the output is committed in docs/calibrate.md.
+#
+# The simulated car differs from vehicles/rcv.toml by all five mismatches
+# of the issue's table at once (tyres 25 % softer, mass and yaw inertia
+# 20 % higher, IMU 1.2 m ahead / 0.3 m left / yawed 2°, antenna 0.8 m
+# behind). calibrate is given the IMU's and the antenna's positions in
+# [mounting] (a tape measure), not the IMU's yaw, the tyres or the inertia.
+#
+# The fit keeps the base file's mass (the lateral dynamics see only Cα/m
+# and Jz/m), so the stiffness and inertia are compared as ratios over the
+# mass: truth Cα/m = 0.75 Cα / (1.2 m), Jz/m = 1.2 Jz / (1.2 m) = Jz/m.
+#
+# Usage: docs/calibrate.sh [path/to/rcv-est]   (default: target/release/rcv-est)
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BIN=${1:-$ROOT/target/release/rcv-est}
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+MIS='--cornering-scale 0.75 --mass-scale 1.2 --imu-position 1.2,0.3,0 --imu-rotation-deg 0,0,2 --gps-antenna=-0.8,0,0'
+cp "$ROOT/vehicles/rcv.toml" "$TMP/told.toml"
+cat >> "$TMP/told.toml" <<'TOML'
+
+[mounting]
+imu_position_m = [1.2, 0.3, 0.0]
+gps_antenna_position_m = [-0.8, 0.0, 0.0]
+TOML
+# The nominal file's values (vehicles/rcv.toml).
+CF=23000; CR=23000; JZ=1500; M=608
+
+# fuse LOG VEHICLE NAME: prints "vy vx r pos" RMS against the log's truth.
+fuse() {
+  "$BIN" -q fuse "$1" --vehicle "$2" --truth "$1/truth.csv" -o "$TMP/out-$3" --force
+  jq -r '.cep | "\(.rms_vy) \(.rms_vx) \(.rms_yaw_rate) \(.rms_m)"' "$TMP/out-$3/summary.json"
+}
+# calib LOG... -o OUT: calibrate with the told file, JSON report on stdout.
+calib() {
+  "$BIN" -q calibrate "$@" --vehicle "$TMP/told.toml" --force --json
+}
+# val JSON NAME: the fitted value of a parameter.
+val() { jq -r --arg n "$2" '.report.params[] | select(.name == $n) | .after' "$1"; }
+
+echo "## All five mismatches, calibrated on the same log"
+echo
+echo "| manoeuvre | seed | vy RMS told file | vy RMS calibrated | Cf/m error | Cr/m error | Jz/m error | IMU yaw error (°) | position RMS told / calibrated (m) |"
+echo "|---|---|---|---|---|---|---|---|---|"
+for sc in slalom straight-uturn circle; do
+  for seed in 1 2 3; do
+    # shellcheck disable=SC2086
+    "$BIN" -q simulate --scenario "$sc" --seed "$seed" $MIS -o "$TMP/$sc-$seed" --force
+    calib "$TMP/$sc-$seed" -o "$TMP/cal-$sc-$seed.toml" > "$TMP/cal-$sc-$seed.json"
+    read -r vy0 _ _ p0 <<<"$(fuse "$TMP/$sc-$seed" "$TMP/told.toml" "$sc-$seed-t")"
+    read -r vy1 _ _ p1 <<<"$(fuse "$TMP/$sc-$seed" "$TMP/cal-$sc-$seed.toml" "$sc-$seed-c")"
+    j="$TMP/cal-$sc-$seed.json"
+    cf=$(val "$j" cornering_stiffness_front_n_per_rad)
+    cr=$(val "$j" cornering_stiffness_rear_n_per_rad)
+    jz=$(val "$j" yaw_inertia_kg_m2)
+    yaw=$(val "$j" "mounting.imu_rotation_deg[2] (yaw)")
+    awk -v sc="$sc" -v seed="$seed" -v vy0="$vy0" -v vy1="$vy1" -v cf="$cf" -v cr="$cr" -v jz="$jz" \
+        -v yaw="$yaw" -v p0="$p0" -v p1="$p1" -v CF=$CF -v CR=$CR -v JZ=$JZ -v M=$M 'BEGIN {
+      tf = 0.75 * CF / (1.2 * M); tr = 0.75 * CR / (1.2 * M); tj = JZ / M
+      printf "| %s | %s | %.3f | %.3f | %+.1f %% | %+.1f %% | %+.1f %% | %+.2f | %.2f / %.2f |\n",
+        sc, seed, vy0, vy1, 100 * (cf / M / tf - 1), 100 * (cr / M / tr - 1), 100 * (jz / M / tj - 1),
+        yaw - 2, p0, p1 }'
+  done
+done
+
+echo
+echo "## Carry-over: calibrated on one manoeuvre (seed 1), fused on the others (seeds 1–3)"
+echo
+echo "| calibrated on | fused on | seed | vy RMS told file | vy RMS calibrated |"
+echo "|---|---|---|---|---|"
+for on in slalom straight-uturn circle; do
+  for sc in slalom straight-uturn circle; do
+    [ "$on" = "$sc" ] && continue
+    for seed in 1 2 3; do
+      read -r vy0 _ _ _ <<<"$(fuse "$TMP/$sc-$seed" "$TMP/told.toml" "x-$sc-$seed-t")"
+      read -r vy1 _ _ _ <<<"$(fuse "$TMP/$sc-$seed" "$TMP/cal-$on-1.toml" "x-$on-$sc-$seed")"
+      printf '| %s | %s | %s | %.3f | %.3f |\n' "$on" "$sc" "$seed" "$vy0" "$vy1"
+    done
+  done
+done
+
+echo
+echo "## The nominal car at steady cornering (circle, 8 m/s on 20 m: 0.33 g)"
+echo
+echo "| seed | vy RMS nominal file | vy RMS calibrated | vy RMS calibrated, tyre = magic-formula |"
+echo "|---|---|---|---|"
+printf '[dynamics]\ntyre = "magic-formula"\n' > "$TMP/mf.toml"
+for seed in 1 2 3; do
+  "$BIN" -q simulate --scenario circle --seed "$seed" -o "$TMP/nom-$seed" --force
+  "$BIN" -q calibrate "$TMP/nom-$seed" -o "$TMP/nom-$seed.toml" --force
+  "$BIN" -q calibrate "$TMP/nom-$seed" --config "$TMP/mf.toml" -o "$TMP/nom-mf-$seed.toml" --force
+  read -r vy0 _ _ _ <<<"$(fuse "$TMP/nom-$seed" rcv "nom-$seed-n")"
+  read -r vy1 _ _ _ <<<"$(fuse "$TMP/nom-$seed" "$TMP/nom-$seed.toml" "nom-$seed-c")"
+  "$BIN" -q fuse "$TMP/nom-$seed" --vehicle "$TMP/nom-mf-$seed.toml" --config "$TMP/mf.toml" \
+    --truth "$TMP/nom-$seed/truth.csv" -o "$TMP/out-nom-mf-$seed" --force
+  vy2=$(jq -r '.cep.rms_vy' "$TMP/out-nom-mf-$seed/summary.json")
+  printf '| %s | %.3f | %.3f | %.3f |\n' "$seed" "$vy0" "$vy1" "$vy2"
+done
+
+RAV=$ROOT/sample-logs/comma2k19-rav4
+if [ -d "$RAV" ]; then
+  echo
+  echo "## The bundled RAV4 log"
+  echo
+  "$BIN" -q calibrate "$RAV" --vehicle rav4 --truth "$RAV/truth.csv" -o "$TMP/rav4.toml" --force --json > "$TMP/rav4.json"
+  echo '```'
+  "$BIN" calibrate "$RAV" --vehicle rav4 --truth "$RAV/truth.csv" -o "$TMP/rav4.toml" --force 2>&1 | sed "s|$TMP|\$TMP|g; s|$ROOT/||g"
+  echo '```'
+  echo
+  echo "| vehicle file | position RMS (m) | vx RMS (m/s) | yaw-rate RMS (rad/s) | vy RMS (m/s) |"
+  echo "|---|---|---|---|---|"
+  for v in rav4 "$TMP/rav4.toml"; do
+    "$BIN" -q fuse "$RAV" --vehicle "$v" --truth "$RAV/truth.csv" -o "$TMP/out-rav4" --force
+    name=$v; [ "$v" != rav4 ] && name="calibrated"
+    jq -r --arg n "$name" '.cep | "| \($n) | \(.rms_m * 1000 | round / 1000) | \(.rms_vx * 1000 | round / 1000) | \(.rms_yaw_rate * 10000 | round / 10000) | \(.rms_vy * 1000 | round / 1000) |"' "$TMP/out-rav4/summary.json"
+  done
+fi

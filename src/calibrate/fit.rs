@@ -1,0 +1,393 @@
+//! The output-error fit: the lateral dynamics simulated over every driving
+//! segment of every log, driven by the logged steering and the wheels'
+//! speed, against the logged yaw rate and lateral acceleration; the
+//! parameters by Levenberg–Marquardt, their standard errors from the
+//! Gauss–Newton covariance (see the module doc of [`crate::calibrate`]).
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use crate::config::BodyModel;
+use crate::model::double_track::DoubleTrack;
+use crate::model::tyre::TyreModel;
+use crate::mounting::{lever_acceleration, rotation_deg};
+use crate::vehicle::{Vehicle, G};
+
+use super::signals::{Series, Steer};
+
+/// Residuals of the first second of a segment are left out, s: the
+/// simulated state starts at vy = 0 and forgets that start within a few
+/// lateral time constants (m·vx/ΣCα, well under 0.1 s for a car).
+const SETTLE_S: f64 = 1.0;
+/// Most Levenberg–Marquardt iterations.
+pub const MAX_ITERATIONS: usize = 40;
+
+/// What one fitted number is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Knob {
+    /// Front cornering stiffness per tyre (fitted as its logarithm).
+    StiffnessFront,
+    /// Rear cornering stiffness per tyre (logarithm).
+    StiffnessRear,
+    /// Yaw inertia (logarithm).
+    YawInertia,
+    /// Steering ratio (logarithm; steering-wheel logs only).
+    SteeringRatio,
+    /// Steering zero offset, rad.
+    SteeringOffset,
+    /// Magic Formula peak friction µ (logarithm).
+    Friction,
+    /// IMU yaw, degrees.
+    ImuYaw,
+    /// IMU position x from the CoG, m.
+    ImuX,
+    /// IMU position y from the CoG, m.
+    ImuY,
+    /// Gyro z bias of log `i`, rad/s (a nuisance: not written).
+    GyroBias(usize),
+    /// Lateral accelerometer bias of log `i`, m/s² (a nuisance).
+    AyBias(usize),
+}
+
+impl Knob {
+    /// True when the fit works on the logarithm of the value.
+    pub fn logarithmic(self) -> bool {
+        matches!(
+            self,
+            Knob::StiffnessFront
+                | Knob::StiffnessRear
+                | Knob::YawInertia
+                | Knob::SteeringRatio
+                | Knob::Friction
+        )
+    }
+
+    /// The finite-difference step in the fitted coordinate.
+    fn step(self) -> f64 {
+        match self {
+            _ if self.logarithmic() => 1e-4,
+            Knob::SteeringOffset => 1e-5,
+            Knob::ImuYaw => 1e-3,
+            Knob::ImuX | Knob::ImuY => 1e-3,
+            Knob::GyroBias(_) => 1e-5,
+            _ => 1e-4,
+        }
+    }
+}
+
+/// A trial point: the vehicle as it would be written, plus the nuisances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    /// The vehicle.
+    pub vehicle: Vehicle,
+    /// Gyro z bias per log, rad/s.
+    pub gyro_bias: Vec<f64>,
+    /// Lateral accelerometer bias per log, m/s².
+    pub ay_bias: Vec<f64>,
+}
+
+impl Trial {
+    /// The value of a knob, in its own unit.
+    pub fn get(&self, k: Knob) -> f64 {
+        let v = &self.vehicle;
+        match k {
+            Knob::StiffnessFront => v.cornering_stiffness_front_n_per_rad,
+            Knob::StiffnessRear => v.cornering_stiffness_rear_n_per_rad,
+            Knob::YawInertia => v.yaw_inertia_kg_m2,
+            Knob::SteeringRatio => v.steering_ratio,
+            Knob::SteeringOffset => v.steering_offset_rad,
+            Knob::Friction => v.magic_formula.mu,
+            Knob::ImuYaw => v.mounting.imu_rotation_deg[2],
+            Knob::ImuX => v.mounting.imu_position_m[0],
+            Knob::ImuY => v.mounting.imu_position_m[1],
+            Knob::GyroBias(i) => self.gyro_bias[i],
+            Knob::AyBias(i) => self.ay_bias[i],
+        }
+    }
+
+    /// Sets a knob, in its own unit.
+    pub fn set(&mut self, k: Knob, x: f64) {
+        let v = &mut self.vehicle;
+        match k {
+            Knob::StiffnessFront => v.cornering_stiffness_front_n_per_rad = x,
+            Knob::StiffnessRear => v.cornering_stiffness_rear_n_per_rad = x,
+            Knob::YawInertia => v.yaw_inertia_kg_m2 = x,
+            Knob::SteeringRatio => v.steering_ratio = x,
+            Knob::SteeringOffset => v.steering_offset_rad = x,
+            Knob::Friction => v.magic_formula.mu = x,
+            Knob::ImuYaw => v.mounting.imu_rotation_deg[2] = x,
+            Knob::ImuX => v.mounting.imu_position_m[0] = x,
+            Knob::ImuY => v.mounting.imu_position_m[1] = x,
+            Knob::GyroBias(i) => self.gyro_bias[i] = x,
+            Knob::AyBias(i) => self.ay_bias[i] = x,
+        }
+    }
+
+    /// The knob in the fitted coordinate (its logarithm or itself).
+    fn coord(&self, k: Knob) -> f64 {
+        let x = self.get(k);
+        if k.logarithmic() {
+            x.ln()
+        } else {
+            x
+        }
+    }
+
+    fn set_coord(&mut self, k: Knob, u: f64) {
+        self.set(k, if k.logarithmic() { u.exp() } else { u });
+    }
+}
+
+/// The model settings of the fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelSettings {
+    /// Tyre model (the config's `dynamics.tyre`).
+    pub tyre: TyreModel,
+    /// Body model (the config's `dynamics.model`).
+    pub body: BodyModel,
+    /// 1-σ weight of a yaw-rate residual, rad/s.
+    pub sigma_gyro: f64,
+    /// 1-σ weight of a lateral-acceleration residual, m/s².
+    pub sigma_ay: f64,
+}
+
+/// The simulated outputs of one log: the residuals in the order
+/// (gyro, ay) per fitted sample.
+pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64> {
+    let v = &trial.vehicle;
+    let model = match m.body {
+        BodyModel::DoubleTrack => DoubleTrack::new(v, m.tyre, false),
+        BodyModel::SingleTrack => DoubleTrack::single_track(v, m.tyre),
+    };
+    let rot = rotation_deg(v.mounting.imu_rotation_deg);
+    let rt = rot.transpose();
+    let p = v.mounting.imu_position_m;
+    let mut out = Vec::new();
+    for (li, s) in series.iter().enumerate() {
+        let (bg, ba) = (trial.gyro_bias[li], trial.ay_bias[li]);
+        for &(a, b) in &s.segments {
+            let t0 = s.t[a];
+            let trig = |i: usize| {
+                let d = v.road_wheel_angles(&match s.steer[i] {
+                    Steer::RoadWheels(d) => crate::log::SteerAngle::RoadWheels(d),
+                    Steer::SteeringWheel(x) => crate::log::SteerAngle::SteeringWheel(x),
+                });
+                let mut sin = [0.0; 4];
+                let mut cos = [0.0; 4];
+                for k in 0..4 {
+                    (sin[k], cos[k]) = d[k].sin_cos();
+                }
+                (sin, cos)
+            };
+            let (mut vy, mut r) = (0.0, s.gz[a] - bg);
+            for i in a..b {
+                let (sin, cos) = trig(i);
+                let vx = s.vx[i];
+                let (_, dr, ay) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                if s.t[i] - t0 >= SETTLE_S {
+                    // The IMU's reading of the CoG's motion at its lever arm.
+                    let ax = if s.acc[i][0].is_finite() {
+                        s.acc[i][0]
+                    } else {
+                        let j = (i + 1).min(b - 1);
+                        let h = (s.t[j] - s.t[i.saturating_sub(1).max(a)]).max(1e-3);
+                        (s.vx[j] - s.vx[i.saturating_sub(1).max(a)]) / h - r * vy
+                    };
+                    let fz = if s.acc[i][2].is_finite() {
+                        s.acc[i][2]
+                    } else {
+                        G
+                    };
+                    let w = Vector3::new(0.0, 0.0, r);
+                    let lever = lever_acceleration(w, Vector3::new(0.0, 0.0, dr), p);
+                    let f = Vector3::new(ax, ay + lever.y, fz);
+                    let f_imu = rt * f;
+                    let g_imu = rt * w;
+                    out.push((s.gz[i] - bg - g_imu.z) / m.sigma_gyro);
+                    out.push((s.acc[i][1] - ba - f_imu.y) / m.sigma_ay);
+                }
+                if i + 1 < b {
+                    // Heun's method over the step to the next sample, with
+                    // the inputs of this one.
+                    let h = s.t[i + 1] - s.t[i];
+                    let sub = (h / (0.5 * model.lateral_time_constant(vx))).ceil().max(1.0);
+                    let hs = h / sub;
+                    for _ in 0..sub as usize {
+                        let (dvy1, dr1, _) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                        let (vy2, r2) = (vy + hs * dvy1, r + hs * dr1);
+                        let (dvy2, dr2, _) =
+                            model.lateral_derivatives_trig(vx, vy2, r2, &sin, &cos);
+                        vy += 0.5 * hs * (dvy1 + dvy2);
+                        r += 0.5 * hs * (dr1 + dr2);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The outcome of one Levenberg–Marquardt fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fitted {
+    /// The trial at the minimum.
+    pub trial: Trial,
+    /// Covariance of the knobs in the fitted coordinates (log or linear),
+    /// inflated for the residuals' correlation; NaN where singular.
+    pub covariance: DMatrix<f64>,
+    /// Sum of squared weighted residuals at the start and at the end.
+    pub cost_before: f64,
+    pub cost_after: f64,
+    /// Residual RMS of the yaw rate (rad/s) and the lateral acceleration
+    /// (m/s²) at the start and at the end.
+    pub rms_before: [f64; 2],
+    pub rms_after: [f64; 2],
+    /// Iterations used.
+    pub iterations: usize,
+    /// True when the fit stopped on a small step, not on the iteration limit.
+    pub converged: bool,
+    /// Number of residuals.
+    pub residuals: usize,
+}
+
+fn cost(r: &[f64]) -> f64 {
+    r.iter().map(|x| x * x).sum()
+}
+
+/// RMS of the (gyro, ay) residuals in their units.
+fn channel_rms(r: &[f64], m: &ModelSettings) -> [f64; 2] {
+    let n = (r.len() / 2).max(1) as f64;
+    let (mut g, mut a) = (0.0, 0.0);
+    for c in r.chunks_exact(2) {
+        g += c[0] * c[0];
+        a += c[1] * c[1];
+    }
+    [
+        (g / n).sqrt() * m.sigma_gyro,
+        (a / n).sqrt() * m.sigma_ay,
+    ]
+}
+
+/// Lag-one autocorrelation of each channel, clamped to [0, 0.99].
+fn lag_one(r: &[f64]) -> f64 {
+    let mut rho: f64 = 0.0;
+    for ch in 0..2 {
+        let x: Vec<f64> = r.iter().skip(ch).step_by(2).copied().collect();
+        let (mut num, mut den) = (0.0, 0.0);
+        for w in x.windows(2) {
+            num += w[0] * w[1];
+            den += w[0] * w[0];
+        }
+        if den > 0.0 {
+            rho = rho.max(num / den);
+        }
+    }
+    rho.clamp(0.0, 0.99)
+}
+
+/// Fits `knobs` from `start` by Levenberg–Marquardt on the weighted
+/// residuals; `progress` is told each iteration.
+pub fn fit(
+    start: &Trial,
+    knobs: &[Knob],
+    series: &[Series],
+    m: &ModelSettings,
+    progress: &mut dyn FnMut(usize),
+) -> Fitted {
+    let mut trial = start.clone();
+    let mut r = residuals(&trial, series, m);
+    let cost_before = cost(&r);
+    let rms_before = channel_rms(&r, m);
+    let mut c = cost_before;
+    let mut lambda = 1e-3;
+    let n = knobs.len();
+    let mut converged = false;
+    let mut iterations = 0;
+    let mut jtj = DMatrix::<f64>::zeros(n, n);
+    for it in 0..MAX_ITERATIONS {
+        iterations = it + 1;
+        progress(iterations);
+        let j = jacobian(&trial, knobs, series, m, &r);
+        jtj = j.transpose() * &j;
+        let g = j.transpose() * DVector::from_column_slice(&r);
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut a = jtj.clone();
+            for k in 0..n {
+                a[(k, k)] += lambda * jtj[(k, k)].max(1e-12);
+            }
+            let Some(step) = a.lu().solve(&g) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut cand = trial.clone();
+            for (k, &knob) in knobs.iter().enumerate() {
+                // r = y − ŷ, J = ∂r/∂u, so the Gauss–Newton step is −(JᵀJ)⁻¹Jᵀr.
+                cand.set_coord(knob, trial.coord(knob) - step[k]);
+            }
+            let rc = residuals(&cand, series, m);
+            let cc = cost(&rc);
+            if cc.is_finite() && cc < c {
+                let small = (c - cc) <= 1e-9 * c
+                    || step.iter().zip(knobs).all(|(s, k)| s.abs() < 1e-2 * k.step());
+                trial = cand;
+                r = rc;
+                c = cc;
+                lambda = (lambda * 0.3).max(1e-9);
+                improved = true;
+                converged = small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved || converged {
+            converged = true;
+            break;
+        }
+    }
+    // The covariance at the minimum: s² (JᵀJ)⁻¹ with s² the residual
+    // variance per degree of freedom, times (1 + ρ)/(1 − ρ) for the
+    // residuals' lag-one correlation ρ (fewer independent samples).
+    let j = jacobian(&trial, knobs, series, m, &r);
+    if !j.is_empty() {
+        jtj = j.transpose() * &j;
+    }
+    let dof = (r.len().saturating_sub(n)).max(1) as f64;
+    let rho = lag_one(&r);
+    let s2 = c / dof * (1.0 + rho) / (1.0 - rho);
+    let covariance = jtj
+        .clone()
+        .try_inverse()
+        .map(|x| x * s2)
+        .unwrap_or_else(|| DMatrix::from_element(n, n, f64::NAN));
+    Fitted {
+        rms_after: channel_rms(&r, m),
+        trial,
+        covariance,
+        cost_before,
+        cost_after: c,
+        rms_before,
+        iterations,
+        converged,
+        residuals: r.len(),
+    }
+}
+
+/// ∂r/∂u by forward differences.
+fn jacobian(
+    trial: &Trial,
+    knobs: &[Knob],
+    series: &[Series],
+    m: &ModelSettings,
+    r0: &[f64],
+) -> DMatrix<f64> {
+    let mut j = DMatrix::<f64>::zeros(r0.len(), knobs.len());
+    for (k, &knob) in knobs.iter().enumerate() {
+        let mut t = trial.clone();
+        let h = knob.step();
+        t.set_coord(knob, trial.coord(knob) + h);
+        let r = residuals(&t, series, m);
+        for (i, (a, b)) in r.iter().zip(r0).enumerate() {
+            j[(i, k)] = (a - b) / h;
+        }
+    }
+    j
+}

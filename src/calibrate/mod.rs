@@ -1,0 +1,441 @@
+//! Self-calibration of the vehicle file from logs (`rcv-est calibrate`,
+//! issue 15): the cornering stiffness of each axle, the yaw inertia, the
+//! steering zero offset (and ratio, for steering-wheel logs), the IMU's
+//! rotation and lever arm, each with a standard error.
+//!
+//! Pure: logs, a base [`Vehicle`] and a [`Config`] in; the calibrated
+//! vehicle and a [`CalibReport`] out. No I/O.
+//!
+//! # Method
+//!
+//! - **Roll and pitch of the IMU from gravity**: at standstill the
+//!   accelerometer reads Rᵀ (0, 0, g) ([`signals::roll_pitch_from_gravity`]).
+//!   The road is taken as level there; a slope at the stop shows up as pitch.
+//! - **Everything else by one output-error fit** ([`fit`]): over every
+//!   driving segment (speed above the config's `dynamics.v_dynamic_m_s`) of
+//!   every log, the lateral dynamics of the same double-track (or
+//!   single-track) model and tyre model that `fuse` uses are simulated
+//!   (state vy, r; Heun's method), driven by the logged steering and the
+//!   wheels' speed, and compared with the logged yaw rate and lateral
+//!   specific force as the IMU sees them: at its lever arm
+//!   (a + ω̇ × p + ω × (ω × p)) and in its turned axes. The fitted knobs are
+//!   the front and rear cornering stiffness, the yaw inertia (all three as
+//!   logarithms), the steering offset, the steering ratio (steering-wheel
+//!   logs), the IMU's yaw, the IMU's x and y (only when the base file does
+//!   not give the IMU's position: a tape measure beats the fit), the Magic
+//!   Formula friction µ (with `tyre = "magic-formula"`, when the log reaches
+//!   0.3 g), and a gyro and a lateral-accelerometer bias per log. The IMU's
+//!   yaw is seen in straight-line driving and braking, where the IMU's y
+//!   axis picks up −sin ψ of the longitudinal acceleration.
+//!   Levenberg–Marquardt minimises the weighted squared residuals; the
+//!   fit is run twice, the second time with each channel weighted by its
+//!   own residual RMS from the first.
+//! - **Standard errors**: the Gauss–Newton covariance s² (JᵀJ)⁻¹ at the
+//!   minimum (J by forward differences), inflated by (1 + ρ)/(1 − ρ) for the
+//!   residuals' lag-one autocorrelation ρ (model error is not white).
+//! - **What the logs cannot tell** (a standard error beyond the knob's
+//!   limit, or a value outside the plausible range) is kept from the base
+//!   file, named in the report, and the rest refitted without it.
+//!
+//! Why output-error rather than filtering with augmented states: the whole
+//! log is available offline, the lateral dynamics are stable (so a
+//! simulation driven by the measured inputs does not drift), and the fit
+//! then has one plain cost whose curvature gives the standard errors. The
+//! mass is never fitted: the lateral dynamics see only Cα/m and Jz/m, so
+//! with a wrong mass in the base file the fitted stiffness and inertia are
+//! the ones that give the right dynamics *at that mass*, which is what
+//! `fuse` needs.
+//!
+//! Not fitted by this version (kept from the base, named in the report):
+//! the GPS antenna's lever arm, the CoG position along the wheelbase, the
+//! Magic Formula shape C and curvature E, the mass.
+pub mod fit;
+pub mod signals;
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::log::Log;
+use crate::model::tyre::TyreModel;
+use crate::vehicle::{Vehicle, G};
+
+use fit::{Knob, ModelSettings, Trial};
+use signals::Series;
+
+/// Fewest fitted samples over all logs (100 Hz: 5 s of driving).
+const MIN_SAMPLES: usize = 500;
+/// Peak lateral acceleration from which µ is fitted, in g.
+const NONLINEAR_G: f64 = 0.3;
+/// Largest standard error of roll or pitch from gravity kept, degrees.
+const MAX_SIGMA_ROLL_PITCH_DEG: f64 = 0.5;
+
+/// One parameter of the vehicle file, before and after.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParamResult {
+    /// Dotted TOML name.
+    pub name: String,
+    /// Unit of the values.
+    pub unit: &'static str,
+    /// The base file's value.
+    pub before: f64,
+    /// The written value.
+    pub after: f64,
+    /// 1-σ standard error of `after` (None when kept).
+    pub sigma: Option<f64>,
+    /// True when fitted, false when kept from the base.
+    pub fitted: bool,
+    /// Why it was kept (None when fitted).
+    pub kept_reason: Option<String>,
+}
+
+/// What `calibrate` did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibReport {
+    /// The logs, as their sources.
+    pub logs: Vec<String>,
+    /// The base vehicle's name.
+    pub base: String,
+    /// The method, one line.
+    pub method: String,
+    /// Tyre model of the fit (the config's).
+    pub tyre: TyreModel,
+    /// Samples (IMU stamps) fitted over all logs.
+    pub samples: usize,
+    /// Yaw-rate residual RMS with the base file and after, rad/s.
+    pub rms_yaw_rate_before: f64,
+    pub rms_yaw_rate_after: f64,
+    /// Lateral-acceleration residual RMS with the base file and after, m/s².
+    pub rms_ay_before: f64,
+    pub rms_ay_after: f64,
+    /// Levenberg–Marquardt iterations (last pass).
+    pub iterations: usize,
+    /// Every parameter of the vehicle file that calibrate is about.
+    pub params: Vec<ParamResult>,
+    /// Plausible-but-suspect findings.
+    pub warnings: Vec<String>,
+}
+
+/// The one-line method of the report and the TOML header.
+pub const METHOD: &str = "output-error fit (Levenberg–Marquardt) of the lateral dynamics to the \
+     yaw rate and lateral acceleration over the driving segments; IMU roll/pitch from gravity at \
+     standstill; σ from the Gauss–Newton covariance";
+
+/// The limit of a knob's standard error (in the fitted coordinate: relative
+/// for the logarithmic ones) beyond which the logs are said not to tell it.
+fn sigma_limit(k: Knob, v: &Vehicle, steering_wheel: bool) -> f64 {
+    match k {
+        Knob::StiffnessFront | Knob::StiffnessRear | Knob::YawInertia | Knob::Friction => 0.25,
+        Knob::SteeringRatio => 0.1,
+        // 0.6° at the road wheels.
+        Knob::SteeringOffset if steering_wheel => 0.01 * v.steering_ratio,
+        Knob::SteeringOffset => 0.01,
+        Knob::ImuYaw => 0.5,
+        Knob::ImuX | Knob::ImuY => 0.25,
+        Knob::GyroBias(_) | Knob::AyBias(_) => f64::INFINITY,
+    }
+}
+
+/// The plausible range of a knob's value given the base's, in its unit.
+fn plausible(k: Knob, base: f64, x: f64) -> bool {
+    match k {
+        Knob::StiffnessFront | Knob::StiffnessRear | Knob::YawInertia | Knob::SteeringRatio => {
+            (0.2 * base..=5.0 * base).contains(&x)
+        }
+        Knob::Friction => (0.1..=2.0).contains(&x),
+        Knob::ImuYaw => x.abs() <= 20.0,
+        Knob::ImuX | Knob::ImuY => x.abs() <= 5.0,
+        Knob::SteeringOffset => x.abs() < 0.5,
+        Knob::GyroBias(_) | Knob::AyBias(_) => true,
+    }
+}
+
+fn knob_name(k: Knob) -> (&'static str, &'static str) {
+    match k {
+        Knob::StiffnessFront => ("cornering_stiffness_front_n_per_rad", "N/rad"),
+        Knob::StiffnessRear => ("cornering_stiffness_rear_n_per_rad", "N/rad"),
+        Knob::YawInertia => ("yaw_inertia_kg_m2", "kg m²"),
+        Knob::SteeringRatio => ("steering_ratio", "-"),
+        Knob::SteeringOffset => ("steering_offset_rad", "rad"),
+        Knob::Friction => ("magic_formula.mu", "-"),
+        Knob::ImuYaw => ("mounting.imu_rotation_deg[2] (yaw)", "deg"),
+        Knob::ImuX => ("mounting.imu_position_m[0] (x)", "m"),
+        Knob::ImuY => ("mounting.imu_position_m[1] (y)", "m"),
+        Knob::GyroBias(_) => ("gyro z bias", "rad/s"),
+        Knob::AyBias(_) => ("lateral accelerometer bias", "m/s²"),
+    }
+}
+
+/// Calibrates `base` from `logs` (one car, pooled); `progress` is told each
+/// fit iteration (of up to [`fit::MAX_ITERATIONS`] per pass).
+pub fn calibrate(
+    logs: &[Log],
+    base: &Vehicle,
+    cfg: &Config,
+    progress: &mut dyn FnMut(usize),
+) -> Result<(Vehicle, CalibReport)> {
+    let v_min = cfg.dynamics.v_dynamic_m_s.max(1.0);
+    let series: Vec<Series> = logs
+        .iter()
+        .map(|l| signals::series(l, base, v_min, cfg.road.bank_rad))
+        .collect();
+    let samples: usize = series.iter().map(Series::driving_samples).sum();
+    if samples < MIN_SAMPLES {
+        return Err(Error::Other(format!(
+            "calibrate: the logs have {samples} IMU samples of driving above {v_min} m/s \
+             in segments of 2 s or more; at least {MIN_SAMPLES} are needed"
+        )));
+    }
+    let steering_wheel = series.iter().any(|s| s.steering_wheel);
+    let mut warnings = Vec::new();
+    let mut params = Vec::new();
+    let mut vehicle = base.clone();
+
+    // Roll and pitch from gravity.
+    match signals::roll_pitch_from_gravity(&series) {
+        Some((rp, se)) if se.iter().all(|s| *s <= MAX_SIGMA_ROLL_PITCH_DEG) => {
+            for (k, name) in [(0, "mounting.imu_rotation_deg[0] (roll)"), (1, "mounting.imu_rotation_deg[1] (pitch)")] {
+                vehicle.mounting.imu_rotation_deg[k] = rp[k];
+                params.push(ParamResult {
+                    name: name.into(),
+                    unit: "deg",
+                    before: base.mounting.imu_rotation_deg[k],
+                    after: rp[k],
+                    sigma: Some(se[k]),
+                    fitted: true,
+                    kept_reason: None,
+                });
+            }
+        }
+        other => {
+            let why = if other.is_some() {
+                "the standstill accelerations scatter too much"
+            } else {
+                "no standstill with the accelerometer's x and z in the logs"
+            };
+            for (k, name) in [(0, "mounting.imu_rotation_deg[0] (roll)"), (1, "mounting.imu_rotation_deg[1] (pitch)")] {
+                params.push(kept(name, "deg", base.mounting.imu_rotation_deg[k], why));
+            }
+        }
+    }
+
+    // The knobs of the output-error fit.
+    let peak_ay = series
+        .iter()
+        .flat_map(|s| s.segments.iter().flat_map(|&(a, b)| s.acc[a..b].iter().map(|x| x[1].abs())))
+        .fold(0.0, f64::max);
+    let mut knobs = vec![
+        Knob::StiffnessFront,
+        Knob::StiffnessRear,
+        Knob::YawInertia,
+        Knob::SteeringOffset,
+        Knob::ImuYaw,
+    ];
+    let mut given = Vec::new();
+    if steering_wheel {
+        knobs.push(Knob::SteeringRatio);
+    } else {
+        given.push((Knob::SteeringRatio, "the logs give road-wheel angles"));
+    }
+    let p = base.mounting.imu_position_m;
+    if p[0] == 0.0 && p[1] == 0.0 {
+        knobs.extend([Knob::ImuX, Knob::ImuY]);
+    } else {
+        given.push((Knob::ImuX, "given in the base file's [mounting]"));
+        given.push((Knob::ImuY, "given in the base file's [mounting]"));
+    }
+    match cfg.dynamics.tyre {
+        TyreModel::MagicFormula if peak_ay >= NONLINEAR_G * G => knobs.push(Knob::Friction),
+        TyreModel::MagicFormula => given.push((
+            Knob::Friction,
+            "the logs stay below 0.3 g (the tyres' linear range)",
+        )),
+        TyreModel::Linear => given.push((Knob::Friction, "the linear tyre model has no friction")),
+    }
+    let nuisances: Vec<Knob> = (0..series.len())
+        .flat_map(|i| [Knob::GyroBias(i), Knob::AyBias(i)])
+        .collect();
+    let mut start = Trial {
+        vehicle,
+        gyro_bias: vec![0.0; series.len()],
+        ay_bias: vec![0.0; series.len()],
+    };
+    let settings = ModelSettings {
+        tyre: cfg.dynamics.tyre,
+        body: cfg.dynamics.model,
+        sigma_gyro: cfg.measurement.gyro_rad_s,
+        sigma_ay: cfg.measurement.ay_m_s2,
+    };
+    let mut dropped: Vec<(Knob, String)> = Vec::new();
+    let (fitted, first_rms) = loop {
+        let all: Vec<Knob> = knobs.iter().chain(&nuisances).copied().collect();
+        let first = fit::fit(&start, &all, &series, &settings, progress);
+        // Reweight each channel by its own residual RMS, then refit.
+        let mut s2 = settings;
+        s2.sigma_gyro = first.rms_after[0].max(1e-6);
+        s2.sigma_ay = first.rms_after[1].max(1e-6);
+        let second = fit::fit(&first.trial, &all, &series, &s2, progress);
+        let mut again = false;
+        for (i, &k) in knobs.clone().iter().enumerate() {
+            let sd = second.covariance[(i, i)].sqrt();
+            let x = second.trial.get(k);
+            let reason = if !(sd <= sigma_limit(k, &start.vehicle, steering_wheel)) {
+                Some(format!(
+                    "the logs cannot tell it (standard error {} of the limit {})",
+                    crate::tune::fmt_value(sd),
+                    crate::tune::fmt_value(sigma_limit(k, &start.vehicle, steering_wheel))
+                ))
+            } else if !plausible(k, base_value(k, base), x) {
+                Some(format!(
+                    "the fit left the plausible range ({})",
+                    crate::tune::fmt_value(x)
+                ))
+            } else {
+                None
+            };
+            if let Some(r) = reason {
+                knobs.retain(|&q| q != k);
+                dropped.push((k, r));
+                start.set(k, base_value(k, base));
+                again = true;
+            }
+        }
+        if !again || knobs.is_empty() {
+            break (second, first.rms_before);
+        }
+    };
+    if !fitted.converged {
+        warnings.push(format!(
+            "calibrate: the fit stopped at {} iterations before converging",
+            fit::MAX_ITERATIONS
+        ));
+    }
+    for (i, &k) in knobs.iter().enumerate() {
+        let (name, unit) = knob_name(k);
+        let x = fitted.trial.get(k);
+        let sd = fitted.covariance[(i, i)].sqrt();
+        params.push(ParamResult {
+            name: name.into(),
+            unit,
+            before: base_value(k, base),
+            after: x,
+            sigma: Some(if k.logarithmic() { x * sd } else { sd }),
+            fitted: true,
+            kept_reason: None,
+        });
+    }
+    for (k, why) in dropped.iter().map(|(k, r)| (*k, r.as_str())).chain(given.iter().copied()) {
+        let (name, unit) = knob_name(k);
+        params.push(kept(name, unit, base_value(k, base), why));
+    }
+    for (name, unit, x) in [
+        ("mass_kg", "kg", base.mass_kg),
+        ("cog_to_front_m", "m", base.cog_to_front_m),
+        ("magic_formula.c", "-", base.magic_formula.c),
+        ("magic_formula.e", "-", base.magic_formula.e),
+    ] {
+        let why = if name == "mass_kg" {
+            "the lateral dynamics see only stiffness and inertia over the mass"
+        } else {
+            "not fitted by this version"
+        };
+        params.push(kept(name, unit, x, why));
+    }
+    for (k, name) in ["[0] (x)", "[1] (y)", "[2] (z)"].iter().enumerate() {
+        params.push(kept(
+            &format!("mounting.gps_antenna_position_m{name}"),
+            "m",
+            base.mounting.gps_antenna_position_m[k],
+            "not fitted by this version",
+        ));
+    }
+    if (fitted.trial.vehicle.mounting.imu_rotation_deg[2]).abs() > 5.0 {
+        warnings.push(format!(
+            "calibrate: the IMU is yawed {:.1}° from the body axes: check how it is mounted",
+            fitted.trial.vehicle.mounting.imu_rotation_deg[2]
+        ));
+    }
+    let vehicle = fitted.trial.vehicle.clone();
+    let report = CalibReport {
+        logs: logs.iter().map(|l| l.source.clone()).collect(),
+        base: base.name.clone(),
+        method: METHOD.into(),
+        tyre: cfg.dynamics.tyre,
+        samples,
+        rms_yaw_rate_before: first_rms[0],
+        rms_yaw_rate_after: fitted.rms_after[0],
+        rms_ay_before: first_rms[1],
+        rms_ay_after: fitted.rms_after[1],
+        iterations: fitted.iterations,
+        params,
+        warnings,
+    };
+    Ok((vehicle, report))
+}
+
+fn kept(name: &str, unit: &'static str, x: f64, why: &str) -> ParamResult {
+    ParamResult {
+        name: name.into(),
+        unit,
+        before: x,
+        after: x,
+        sigma: None,
+        fitted: false,
+        kept_reason: Some(why.into()),
+    }
+}
+
+/// The base file's value of a knob.
+fn base_value(k: Knob, base: &Vehicle) -> f64 {
+    let t = Trial {
+        vehicle: base.clone(),
+        gyro_bias: Vec::new(),
+        ay_bias: Vec::new(),
+    };
+    match k {
+        Knob::GyroBias(_) | Knob::AyBias(_) => 0.0,
+        _ => t.get(k),
+    }
+}
+
+/// The calibrated vehicle as TOML with a `#` header: how it was made and
+/// every parameter before → after ± σ (or why it was kept).
+pub fn to_toml_with_header(v: &Vehicle, r: &CalibReport, made_from: &[String]) -> Result<String> {
+    use crate::tune::fmt_value;
+    let mut h = format!(
+        "# rcv-est {} calibrate: the vehicle and the sensor mounting fitted to logs.\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    for line in made_from {
+        h.push_str(&format!("# {line}\n"));
+    }
+    h.push_str(&format!("# method: {} (tyre model {:?})\n", r.method, r.tyre));
+    h.push_str(&format!(
+        "# residual RMS over {} samples: yaw rate {:.5} → {:.5} rad/s, lateral acceleration {:.4} → {:.4} m/s²\n",
+        r.samples, r.rms_yaw_rate_before, r.rms_yaw_rate_after, r.rms_ay_before, r.rms_ay_after
+    ));
+    for p in &r.params {
+        match (&p.kept_reason, p.sigma) {
+            (None, Some(s)) => h.push_str(&format!(
+                "# {}: {} → {} ± {} {}\n",
+                p.name,
+                fmt_value(p.before),
+                fmt_value(p.after),
+                fmt_value(s),
+                p.unit
+            )),
+            (reason, _) => h.push_str(&format!(
+                "# {}: {} {} kept ({})\n",
+                p.name,
+                fmt_value(p.before),
+                p.unit,
+                reason.as_deref().unwrap_or("")
+            )),
+        }
+    }
+    for w in &r.warnings {
+        h.push_str(&format!("# warning: {w}\n"));
+    }
+    let body = toml::to_string(v).map_err(|e| Error::Other(format!("calibrate: TOML: {e}")))?;
+    Ok(format!("{h}\n{body}"))
+}
