@@ -3,6 +3,7 @@
 mod common;
 
 mod badinput;
+mod calibrate;
 mod cep;
 mod cli;
 mod csv;
