@@ -208,7 +208,9 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
                     // Heun's method over the step to the next sample, with
                     // the inputs of this one.
                     let h = s.t[i + 1] - s.t[i];
-                    let sub = (h / (0.5 * model.lateral_time_constant(vx))).ceil().max(1.0);
+                    let sub = (h / (0.5 * model.lateral_time_constant(vx)))
+                        .ceil()
+                        .max(1.0);
                     let hs = h / sub;
                     for _ in 0..sub as usize {
                         let (dvy1, dr1, _) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
@@ -260,10 +262,7 @@ fn channel_rms(r: &[f64], m: &ModelSettings) -> [f64; 2] {
         g += c[0] * c[0];
         a += c[1] * c[1];
     }
-    [
-        (g / n).sqrt() * m.sigma_gyro,
-        (a / n).sqrt() * m.sigma_ay,
-    ]
+    [(g / n).sqrt() * m.sigma_gyro, (a / n).sqrt() * m.sigma_ay]
 }
 
 /// Lag-one autocorrelation of each channel, clamped to [0, 0.99].
@@ -327,7 +326,10 @@ pub fn fit(
             let cc = cost(&rc);
             if cc.is_finite() && cc < c {
                 let small = (c - cc) <= 1e-9 * c
-                    || step.iter().zip(knobs).all(|(s, k)| s.abs() < 1e-2 * k.step());
+                    || step
+                        .iter()
+                        .zip(knobs)
+                        .all(|(s, k)| s.abs() < 1e-2 * k.step());
                 trial = cand;
                 r = rc;
                 c = cc;

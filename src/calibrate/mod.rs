@@ -20,7 +20,10 @@
 //!   specific force as the IMU sees them: at its lever arm
 //!   (a + ω̇ × p + ω × (ω × p)) and in its turned axes. The fitted knobs are
 //!   the front and rear cornering stiffness, the yaw inertia (all three as
-//!   logarithms), the steering offset, the steering ratio (steering-wheel
+//!   logarithms), the steering offset (only when the logs turn both ways,
+//!   each for at least a tenth of the other's time: turning one way only,
+//!   an offset and a front/rear stiffness imbalance look the same), the
+//!   steering ratio (steering-wheel
 //!   logs), the IMU's yaw, the IMU's x and y (only when the base file does
 //!   not give the IMU's position: a tape measure beats the fit), the Magic
 //!   Formula friction µ (with `tyre = "magic-formula"`, when the log reaches
@@ -67,6 +70,8 @@ use signals::Series;
 const MIN_SAMPLES: usize = 500;
 /// Peak lateral acceleration from which µ is fitted, in g.
 const NONLINEAR_G: f64 = 0.3;
+/// Lateral acceleration that counts as a turn for the offset rule, m/s².
+const TURN_M_S2: f64 = 1.0;
 /// Largest standard error of roll or pitch from gravity kept, degrees.
 const MAX_SIGMA_ROLL_PITCH_DEG: f64 = 0.5;
 
@@ -194,7 +199,10 @@ pub fn calibrate(
     // Roll and pitch from gravity.
     match signals::roll_pitch_from_gravity(&series) {
         Some((rp, se)) if se.iter().all(|s| *s <= MAX_SIGMA_ROLL_PITCH_DEG) => {
-            for (k, name) in [(0, "mounting.imu_rotation_deg[0] (roll)"), (1, "mounting.imu_rotation_deg[1] (pitch)")] {
+            for (k, name) in [
+                (0, "mounting.imu_rotation_deg[0] (roll)"),
+                (1, "mounting.imu_rotation_deg[1] (pitch)"),
+            ] {
                 vehicle.mounting.imu_rotation_deg[k] = rp[k];
                 params.push(ParamResult {
                     name: name.into(),
@@ -213,7 +221,10 @@ pub fn calibrate(
             } else {
                 "no standstill with the accelerometer's x and z in the logs"
             };
-            for (k, name) in [(0, "mounting.imu_rotation_deg[0] (roll)"), (1, "mounting.imu_rotation_deg[1] (pitch)")] {
+            for (k, name) in [
+                (0, "mounting.imu_rotation_deg[0] (roll)"),
+                (1, "mounting.imu_rotation_deg[1] (pitch)"),
+            ] {
                 params.push(kept(name, "deg", base.mounting.imu_rotation_deg[k], why));
             }
         }
@@ -222,16 +233,37 @@ pub fn calibrate(
     // The knobs of the output-error fit.
     let peak_ay = series
         .iter()
-        .flat_map(|s| s.segments.iter().flat_map(|&(a, b)| s.acc[a..b].iter().map(|x| x[1].abs())))
+        .flat_map(|s| {
+            s.segments
+                .iter()
+                .flat_map(|&(a, b)| s.acc[a..b].iter().map(|x| x[1].abs()))
+        })
         .fold(0.0, f64::max);
     let mut knobs = vec![
         Knob::StiffnessFront,
         Knob::StiffnessRear,
         Knob::YawInertia,
-        Knob::SteeringOffset,
         Knob::ImuYaw,
     ];
     let mut given = Vec::new();
+    // A steering offset looks like a front/rear stiffness imbalance when
+    // the car only ever turns one way; both ways tell them apart.
+    let turns = |sign: f64| -> usize {
+        series
+            .iter()
+            .flat_map(|s| s.segments.iter().flat_map(|&(a, b)| s.acc[a..b].iter()))
+            .filter(|x| sign * x[1] > TURN_M_S2)
+            .count()
+    };
+    let (left, right) = (turns(1.0), turns(-1.0));
+    if left.min(right) * 10 >= left.max(right) && left.max(right) > 0 {
+        knobs.push(Knob::SteeringOffset);
+    } else {
+        given.push((
+            Knob::SteeringOffset,
+            "the logs turn one way only: an offset cannot be told from the front/rear stiffness balance",
+        ));
+    }
     if steering_wheel {
         knobs.push(Knob::SteeringRatio);
     } else {
@@ -324,7 +356,11 @@ pub fn calibrate(
             kept_reason: None,
         });
     }
-    for (k, why) in dropped.iter().map(|(k, r)| (*k, r.as_str())).chain(given.iter().copied()) {
+    for (k, why) in dropped
+        .iter()
+        .map(|(k, r)| (*k, r.as_str()))
+        .chain(given.iter().copied())
+    {
         let (name, unit) = knob_name(k);
         params.push(kept(name, unit, base_value(k, base), why));
     }
@@ -409,7 +445,10 @@ pub fn to_toml_with_header(v: &Vehicle, r: &CalibReport, made_from: &[String]) -
     for line in made_from {
         h.push_str(&format!("# {line}\n"));
     }
-    h.push_str(&format!("# method: {} (tyre model {:?})\n", r.method, r.tyre));
+    h.push_str(&format!(
+        "# method: {} (tyre model {:?})\n",
+        r.method, r.tyre
+    ));
     h.push_str(&format!(
         "# residual RMS over {} samples: yaw rate {:.5} → {:.5} rad/s, lateral acceleration {:.4} → {:.4} m/s²\n",
         r.samples, r.rms_yaw_rate_before, r.rms_yaw_rate_after, r.rms_ay_before, r.rms_ay_after

@@ -193,10 +193,7 @@ pub fn roll_pitch_from_gravity(series: &[Series]) -> Option<([f64; 2], [f64; 2])
     let norm = (mean[0] * mean[0] + g * g).sqrt();
     Some((
         [roll, pitch],
-        [
-            (se[1] / norm).to_degrees(),
-            (se[0] / norm).to_degrees(),
-        ],
+        [(se[1] / norm).to_degrees(), (se[0] / norm).to_degrees()],
     ))
 }
 

@@ -97,7 +97,7 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     if let Some((y, s, _)) = reference_yaw {
         if y.abs() > 3.0 * s && y.abs() > 0.3 {
             report.warnings.push(format!(
-                "the reference's heading is {y:.2}° ± {s:.2}° off its track in straight driving \
+                "the reference's heading is {y:.3}° ± {s:.3}° off its track in straight driving \
                  (a yawed reference: its vy is off by about vx·sin of that)"
             ));
         }
@@ -161,7 +161,13 @@ fn table(r: &CalibReport, output: &std::path::Path, runtime_s: f64) -> String {
         runtime_s,
         output.display()
     );
-    let w = r.params.iter().map(|x| x.name.len()).max().unwrap_or(9).max(9);
+    let w = r
+        .params
+        .iter()
+        .map(|x| x.name.len())
+        .max()
+        .unwrap_or(9)
+        .max(9);
     s += &format!(
         "  {:w$}  {:>10}    {:>10}   {:>9}  unit\n",
         "parameter", "before", "after", "σ"

@@ -83,11 +83,20 @@ fn finds_the_simulated_car_on_a_mismatched_slalom() {
         }
         let jz_err = v.yaw_inertia_kg_m2 / nominal.yaw_inertia_kg_m2 - 1.0;
         eprintln!("seed {seed}: yaw inertia error over the mass {jz_err:+.3}");
-        assert!(jz_err.abs() < 0.2, "seed {seed}: yaw inertia off by {jz_err:+.3}");
+        assert!(
+            jz_err.abs() < 0.2,
+            "seed {seed}: yaw inertia off by {jz_err:+.3}"
+        );
         let [roll, pitch, yaw] = v.mounting.imu_rotation_deg;
         eprintln!("seed {seed}: IMU roll {roll:.3}°, pitch {pitch:.3}°, yaw {yaw:.3}°");
-        assert!((yaw - IMU_YAW_DEG).abs() < 0.5, "seed {seed}: IMU yaw {yaw}");
-        assert!(roll.abs() < 0.2 && pitch.abs() < 0.2, "seed {seed}: {roll} {pitch}");
+        assert!(
+            (yaw - IMU_YAW_DEG).abs() < 0.5,
+            "seed {seed}: IMU yaw {yaw}"
+        );
+        assert!(
+            roll.abs() < 0.2 && pitch.abs() < 0.2,
+            "seed {seed}: {roll} {pitch}"
+        );
         // Told positions are kept, not fitted; the mass is never fitted.
         assert_eq!(v.mounting.imu_position_m, [1.2, 0.3, 0.0]);
         assert_eq!(param(&r, "mass_kg"), (m, false));
@@ -120,7 +129,15 @@ fn cli_writes_a_vehicle_fuse_accepts_and_keeps_an_existing_file() {
     let d = tempfile::tempdir().unwrap();
     let log = d.path().join("log");
     rcv_est()
-        .args(["-q", "simulate", "--scenario", "slalom", "--seed", "4", "-o"])
+        .args([
+            "-q",
+            "simulate",
+            "--scenario",
+            "slalom",
+            "--seed",
+            "4",
+            "-o",
+        ])
         .arg(&log)
         .assert()
         .success();
@@ -138,10 +155,15 @@ fn cli_writes_a_vehicle_fuse_accepts_and_keeps_an_existing_file() {
         .clone();
     let v: serde_json::Value = serde_json::from_slice(&run).unwrap();
     let params = v["report"]["params"].as_array().unwrap();
-    assert!(params.iter().any(|p| p["name"] == "yaw_inertia_kg_m2" && p["fitted"] == true));
+    assert!(params
+        .iter()
+        .any(|p| p["name"] == "yaw_inertia_kg_m2" && p["fitted"] == true));
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.starts_with("# rcv-est"), "{text}");
-    assert!(text.contains("cornering_stiffness_front_n_per_rad: 23000 →"), "{text}");
+    assert!(
+        text.contains("cornering_stiffness_front_n_per_rad: 23000 →"),
+        "{text}"
+    );
     let parsed = Vehicle::from_file(&out).unwrap();
     assert!(parsed.cornering_stiffness_front_n_per_rad != 23000.0);
     rcv_est()
