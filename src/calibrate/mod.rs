@@ -311,7 +311,9 @@ pub fn calibrate(
         for (i, &k) in knobs.clone().iter().enumerate() {
             let sd = second.covariance[(i, i)].sqrt();
             let x = second.trial.get(k);
-            let reason = if !(sd <= sigma_limit(k, &start.vehicle, steering_wheel)) {
+            let limit = sigma_limit(k, &start.vehicle, steering_wheel);
+            // A NaN standard error (a singular JᵀJ) counts as untold.
+            let reason = if sd.is_nan() || sd > limit {
                 Some(format!(
                     "the logs cannot tell it (standard error {} of the limit {})",
                     crate::tune::fmt_value(sd),

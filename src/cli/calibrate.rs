@@ -15,6 +15,7 @@ use clap::Args;
 
 use crate::calibrate::{CalibReport, ParamResult};
 use crate::cli::log_args::LogReadArgs;
+use crate::cli::tune::command_line;
 use crate::cli::{GlobalArgs, Outcome};
 use crate::tune::fmt_value;
 use crate::vehicle::Vehicle;
@@ -122,10 +123,7 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     if let Some(t) = &args.truth {
         made_from.push(format!("reference: {}", t.display()));
     }
-    let command: Vec<String> = std::env::args()
-        .map(|a| a.replace(['\n', '\r'], " "))
-        .collect();
-    made_from.push(format!("command: {}", command.join(" ")));
+    made_from.push(format!("command: {}", command_line()));
     let text = crate::calibrate::to_toml_with_header(&vehicle, &report, &made_from)?;
     crate::io::output::write_bytes_atomic(&args.output, args.force, text.as_bytes())
         .with_context(|| format!("writing {}", args.output.display()))?;

@@ -201,10 +201,7 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     if let Some(t) = &p.truth {
         made_from.push(format!("reference: {}", t.display()));
     }
-    let command: Vec<String> = std::env::args()
-        .map(|a| a.replace(['\n', '\r'], " "))
-        .collect();
-    made_from.push(format!("command: {}", command.join(" ")));
+    made_from.push(format!("command: {}", command_line()));
     let text = crate::tune::to_toml_with_header(&tuned, &report, &made_from);
     crate::io::output::write_bytes_atomic(&p.output, p.force, text.as_bytes())
         .with_context(|| format!("writing {}", p.output.display()))?;
@@ -231,6 +228,14 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         return Ok(Outcome::ThresholdFailed);
     }
     Ok(Outcome::Success)
+}
+
+/// This process's command line on one line (for a written file's header).
+pub(crate) fn command_line() -> String {
+    let command: Vec<String> = std::env::args()
+        .map(|a| a.replace(['\n', '\r'], " "))
+        .collect();
+    command.join(" ")
 }
 
 /// The human-readable table: parameters before → after, then the scores.
