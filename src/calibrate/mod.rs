@@ -259,6 +259,12 @@ pub fn calibrate(
     if left.min(right) * 10 >= left.max(right) && left.max(right) > 0 {
         knobs.push(Knob::SteeringOffset);
     } else {
+        warnings.push(
+            "calibrate: the logs turn one way only; on such logs (a steady circle) the fitted \
+             stiffness and inertia can be far off (docs/calibrate.md): pool a log that turns \
+             both ways (a slalom)"
+                .into(),
+        );
         given.push((
             Knob::SteeringOffset,
             "the logs turn one way only: an offset cannot be told from the front/rear stiffness balance",
