@@ -190,25 +190,14 @@ fn ln_det_factor<const M: usize>(l: &SMatrix<f64, M, M>) -> f64 {
     2.0 * (0..M).map(|i| l[(i, i)].ln()).sum::<f64>()
 }
 
-/// Whether two slices hold the same bits, without an early exit (so the
-/// compiler vectorises it; the slice `==` of the cached-factor check was a
-/// scalar loop). Stricter than `==` only for ±0 (a miss, so the factor is
-/// recomputed) and NaN (never cached: a factor exists only for a finite P).
-#[inline]
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .fold(true, |ok, (x, y)| ok & (x.to_bits() == y.to_bits()))
-}
-
 /// An unscented Kalman filter with state x and covariance P.
 #[derive(Debug, Clone)]
 pub struct Ukf<const N: usize> {
     /// State estimate x.
     pub x: SVector<f64, N>,
-    /// State covariance P.
-    pub p: SMatrix<f64, N, N>,
+    /// State covariance P: private, so only the filter's own steps set it
+    /// and its cached factor can never be stale (read it with [`Ukf::p`]).
+    p: SMatrix<f64, N, N>,
     /// Sigma-point weights.
     pub w: Weights,
     /// Covariance repairs so far.
@@ -220,10 +209,9 @@ pub struct Ukf<const N: usize> {
     /// γ L of the last draw: column j is the spread of sigma points 1 + j
     /// (⊕ the column) and 1 + N + j (⊕ its negative).
     spread: SMatrix<f64, N, N>,
-    /// A covariance and its Cholesky factor, from the last `repair` check;
-    /// used by `draw` only while `p` still equals the stored matrix (so a
-    /// caller assigning `p` directly can never get a stale factor).
-    factor: Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)>,
+    /// The Cholesky factor of `p` from the last `repair` check, reused by
+    /// the next `draw`; `None` when `p` was set without one.
+    factor: Option<SMatrix<f64, N, N>>,
 }
 
 impl<const N: usize> Ukf<N> {
@@ -261,28 +249,16 @@ impl<const N: usize> Ukf<N> {
     fn keep(&mut self, x: SVector<f64, N>, p: SMatrix<f64, N, N>, l: Option<SMatrix<f64, N, N>>) {
         self.x = x;
         self.p = p;
-        // In place when a factor is cached (no temporary pair to move in).
-        match (l, &mut self.factor) {
-            (Some(l), Some((fp, fl))) => {
-                *fp = p;
-                *fl = l;
-            }
-            (l, f) => *f = l.map(|l| (p, l)),
-        }
+        self.factor = l;
     }
 
     /// Fills `self.sigma` with the 2N+1 sigma points of (x, P).
     fn draw<S: StateSpace<N>>(&mut self, ss: &S) -> bool {
         // γ L straight from the cached factor (no copy of L first).
         let gamma = self.w.gamma;
-        let cached = match &self.factor {
-            Some((p, l)) if same_bits(p.as_slice(), self.p.as_slice()) => {
-                self.spread = l * gamma;
-                true
-            }
-            _ => false,
-        };
-        if !cached {
+        if let Some(l) = &self.factor {
+            self.spread = l * gamma;
+        } else {
             let l = match cholesky(&self.p) {
                 Some(l) => l,
                 None => {
@@ -360,7 +336,7 @@ impl<const N: usize> Ukf<N> {
         let (xm, p, c) = self.predict_raw(ss, q, f, true)?;
         let p = self.check_prediction(xm, p)?;
         // The kept factor, when the check found one, is that of `p`.
-        let l = self.factor.as_ref().map(|(_, l)| *l);
+        let l = self.factor;
         Some(PredictRecord {
             x_pred: xm,
             p_pred: p,
@@ -716,21 +692,27 @@ mod tests {
         assert!((oa.nis - ob.nis).abs() < 1e-6);
     }
 
-    /// The cached Cholesky factor must never outlive its covariance: a
-    /// prediction after `p` is assigned directly uses the new `p`.
+    /// The cached Cholesky factor is always that of the current P: the
+    /// next draw may use it instead of factorising P again.
     #[test]
-    fn assigning_p_invalidates_the_cached_factor() {
+    fn the_cached_factor_is_that_of_p() {
         let mut ukf = Ukf::new(
             Vector2::new(0.0, 0.0),
-            Matrix2::identity(),
+            Matrix2::new(4.0, 1.0, 1.0, 3.0),
             &SigmaParams::default(),
         );
-        let q = Matrix2::zeros();
-        assert!(ukf.predict_only(&Plain, &q, |s| *s)); // caches the factor of I
-        let p_new = Matrix2::new(4.0, 1.0, 1.0, 3.0);
-        ukf.p = p_new;
-        assert!(ukf.predict_only(&Plain, &q, |s| *s));
-        assert!((ukf.p - p_new).norm() < 1e-6, "{}", ukf.p);
+        let q = Matrix2::new(1e-2, 0.0, 0.0, 2e-2);
+        let h = nalgebra::Matrix1x2::new(1.0, 0.0);
+        let r = Matrix1::new(0.25);
+        for k in 0..5 {
+            assert!(ukf.predict_only(&Plain, &q, |s| *s));
+            let z = Vector1::new(k as f64);
+            ukf.update(&Plain, &z, &r, |s| h * s, |a, b| a - b, None);
+            if let Some(l) = ukf.factor {
+                assert!((l * l.transpose() - ukf.p).norm() < 1e-12 * ukf.p.norm());
+            }
+        }
+        assert!(ukf.factor.is_some(), "the steps keep a factor");
     }
 
     /// The fused prediction + linear update gives bit for bit what the two

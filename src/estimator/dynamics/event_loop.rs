@@ -248,7 +248,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 vx: self.u.vx,
             };
             if self.smooth {
-                let before = (self.ukf.x, self.ukf.p);
+                let before = (self.ukf.x, *self.ukf.p());
                 let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
                 self.steps.push(match rec {
                     Some(r) => GainStep::with_factor(
@@ -376,7 +376,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             self.row_step.push((self.steps.len() as u32, self.u.vx));
             None
         } else {
-            Some(model.read(s.t, &self.ukf.x, &self.ukf.p, &self.u))
+            Some(model.read(s.t, &self.ukf.x, self.ukf.p(), &self.u))
         }
     }
 
@@ -461,7 +461,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         let mut out = DynRun::default();
         if self.smooth {
             let model = self.model;
-            self.steps.push(GainStep::last(&self.ukf.x, &self.ukf.p));
+            self.steps.push(GainStep::last(&self.ukf.x, self.ukf.p()));
             rts_smooth_gain(
                 &mut self.steps,
                 |a, b| model.residual(a, b),
@@ -485,7 +485,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
 
     /// The current (filtered) state in layout-free form, at the last stamp.
     pub fn state(&self) -> DynState {
-        self.model.read(self.t, &self.ukf.x, &self.ukf.p, &self.u)
+        self.model.read(self.t, &self.ukf.x, self.ukf.p(), &self.u)
     }
 }
 

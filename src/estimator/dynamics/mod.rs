@@ -256,7 +256,7 @@ mod tests {
                 // The forward-only path takes the same points.
                 let mut c = Ukf::new(x, p, &params);
                 assert!(c.predict_only(model, &q, |s| model.f(s, u, dt)));
-                assert_eq!((c.x, c.p), (a.x, a.p));
+                assert_eq!((c.x, c.p()), (a.x, a.p()));
             }
         }
         worst
@@ -325,7 +325,7 @@ mod tests {
             );
             let ob = b.update(m, &z, &r, |s| Vector1::new(m.h_ay(s, &u)), scalar, None);
             assert!(oa.accepted && ob.accepted);
-            assert_eq!((a.x, a.p, oa.nis), (b.x, b.p, ob.nis));
+            assert_eq!((a.x, a.p(), oa.nis), (b.x, b.p(), ob.nis));
             assert!(a.x != x, "the update moved the state");
         }
         let (cfg, veh) = (Config::default(), Vehicle::rcv());
