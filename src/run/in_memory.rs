@@ -1,0 +1,136 @@
+//! The in-memory `fuse`: the whole log read, estimated (smoothed by
+//! default) and written.
+use crate::run::{
+    add_checks, crop_log, files, input_checks, reference_file, run_reference, score,
+    stamp_provenance, summarize, write_innovations, write_json, FuseSettings, Summary,
+};
+use std::path::Path;
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::io::output::check_writable;
+
+/// The in-memory `fuse`: reads the whole log, estimates, writes the outputs.
+/// `score` adds the accuracy blocks when a reference is given.
+pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<Summary> {
+    let start = Instant::now();
+    let out = |name: &str| out_dir.join(name);
+    // Refuse early, before any work, if an output exists.
+    let mut planned = vec![
+        files::ESTIMATES_CSV,
+        files::INNOVATIONS_CSV,
+        files::SUMMARY_JSON,
+    ];
+    if s.formats.mcap {
+        planned.push(files::ESTIMATES_MCAP);
+    }
+    if s.formats.tum {
+        planned.push(files::ESTIMATES_TUM);
+        if s.truth.is_some() || s.truth_auto {
+            planned.push(files::REFERENCE_TUM);
+        }
+    }
+    if s.formats.geojson {
+        planned.push(files::ESTIMATES_GEOJSON);
+    }
+    if s.formats.kml {
+        planned.push(files::ESTIMATES_KML);
+    }
+    for name in &planned {
+        check_writable(&out(name), s.force)?;
+    }
+    let file_reference = reference_file(s)?;
+    let mut log = crate::io::read_log(log_path, &s.read)?;
+    crop_log(&mut log, s.start_s, s.end_s)?;
+    let mut ref_warnings = Vec::new();
+    let reference = run_reference(s, log_path, file_reference, &log.truth, &mut ref_warnings);
+    if log.gps.is_empty() && log.truth.is_empty() {
+        // Without fixes, dead reckoning starts at the reference's point.
+        if let Some(r) = &reference {
+            log.truth.clone_from(&r.samples);
+        }
+    }
+    let input = input_checks(&log, log_path, s)?;
+    let mut est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
+    // The rows at the CoG, for the accuracy at the reference's point.
+    let points = crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting);
+    let at = |rows: &[crate::trajectory::EstimateRow], p: [f64; 3]| -> Vec<_> {
+        rows.iter()
+            .map(|r| crate::estimator::mounting::row_at(r, &est.frame, p))
+            .collect()
+    };
+    let at_reference =
+        (points.accuracy_position_m != [0.0; 3]).then(|| at(&est.rows, points.accuracy_position_m));
+    if points.estimates_position_m != [0.0; 3] {
+        est.rows = at(&est.rows, points.estimates_position_m);
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
+    crate::io::estimates::write_estimates_csv(&out(files::ESTIMATES_CSV), &est.rows, s.force)?;
+    write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
+    if s.formats.tum {
+        crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), &est.rows, &est.frame, s.force)?;
+        if let Some(reference) = &reference {
+            // In the estimate's ENU plane, so that evo compares the two as they are.
+            crate::io::tum::write_tum_reference(
+                &out(files::REFERENCE_TUM),
+                &reference.samples,
+                &est.frame.enu,
+                s.force,
+            )?;
+        }
+    }
+    if s.formats.geojson || s.formats.kml {
+        let rejected: std::collections::BTreeSet<usize> =
+            est.rejected_fixes.iter().map(|f| f.0).collect();
+        let name = log_path.display().to_string();
+        let map = crate::io::MapExport {
+            rows: &est.rows,
+            gps: &log.gps,
+            rejected: &rejected,
+            name: &name,
+        };
+        type MapWriter = fn(&Path, &crate::io::MapExport, bool) -> Result<()>;
+        let writers: [(bool, &str, MapWriter); 2] = [
+            (
+                s.formats.geojson,
+                files::ESTIMATES_GEOJSON,
+                crate::io::geojson::write_geojson,
+            ),
+            (
+                s.formats.kml,
+                files::ESTIMATES_KML,
+                crate::io::kml::write_kml,
+            ),
+        ];
+        for (on, file, write) in writers {
+            if on {
+                write(&out(file), &map, s.force)?;
+            }
+        }
+    }
+    if s.formats.mcap {
+        crate::io::mcap::write_estimates_mcap(
+            &out(files::ESTIMATES_MCAP),
+            &est.rows,
+            &log.gps,
+            s.force,
+        )?;
+    }
+    let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
+    summary.output_point = points;
+    summary.warnings.extend(ref_warnings);
+    if let Some(reference) = &reference {
+        let rows = at_reference.as_deref().unwrap_or(&est.rows);
+        let (c, raw) = score(&reference.samples, rows, est.frame.heading0(), &log)?;
+        summary.warnings.extend(reference.warnings.iter().cloned());
+        summary.cep = Some(c);
+        summary.cep_raw_gps = raw;
+    }
+    let track =
+        crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, &s.config.gps);
+    add_checks(&mut summary, input, &track, &s.config);
+    stamp_provenance(&mut summary, log_path, out_dir, s, log.span());
+    summary.runtime_s = start.elapsed().as_secs_f64();
+    write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
+    Ok(summary)
+}
