@@ -8,7 +8,7 @@
 //! then by the output folder), and renders the rows as CSV, JSON or a small
 //! self-contained HTML page.
 //!
-//! Pure: the caller ([`crate::cli::summarize`]) finds and reads the files and
+//! Pure: the caller (`rcv-est summarize`) finds and reads the files and
 //! hands their text in; nothing here touches the file system. A summary
 //! written by an older or newer rcv-est still loads: every field but `log`
 //! is optional and missing ones become empty cells.

@@ -3,7 +3,7 @@
 //! The library behind the `rcv-est` binary. Data flows one way:
 //! files → [`io`] → [`log::Log`] → [`estimator`] (built from [`model`] and
 //! [`filter`]) → estimates → [`metrics`], [`plot`], [`report`].
-//! Files are read and written by [`io`], [`cli`], and the modules that
+//! Files are read and written by [`io`], the binary's `cli`, and the modules that
 //! drive a whole command: [`run`] (a `fuse` run's outputs), [`plot`] (the
 //! PNG figures) and [`report`] (the report files); the rest is computation
 //! on values in memory. See `ARCHITECTURE.md` for the code map.
@@ -12,7 +12,6 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod calibrate;
-pub mod cli;
 pub mod config;
 pub mod error;
 pub mod estimator;

@@ -4,7 +4,7 @@
 //!
 //! Refuses an existing output without `--force` before any work; reads the
 //! logs (and the reference); runs the library's
-//! [`crate::calibrate::calibrate`]; writes the vehicle atomically as TOML
+//! [`rcv_est::calibrate::calibrate`]; writes the vehicle atomically as TOML
 //! with a comment header (how it was made, each parameter before → after ±
 //! σ or why it was kept), which `fuse --vehicle` reads as it is; prints a
 //! table (or `--json`).
@@ -13,12 +13,12 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use crate::calibrate::{CalibReport, ParamResult};
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::tune::command_line;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::tune::fmt_value;
-use crate::vehicle::Vehicle;
+use rcv_est::calibrate::{CalibReport, ParamResult};
+use rcv_est::tune::fmt_value;
+use rcv_est::vehicle::Vehicle;
 
 /// Options of `rcv-est calibrate`.
 #[derive(Debug, Args)]
@@ -52,11 +52,11 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let cfg = crate::cli::fuse::estimator_config(args.config.as_deref(), None, None, false, false)?;
     let base = Vehicle::by_name_or_file(&args.vehicle).context("reading --vehicle")?;
     let read = args.read.to_read_options()?;
-    crate::io::output::check_writable(&args.output, args.force)
+    rcv_est::io::output::check_writable(&args.output, args.force)
         .with_context(|| format!("writing {}", args.output.display()))?;
     let reference = match &args.truth {
         Some(t) => Some(
-            crate::io::reference::read_reference(t, &read)
+            rcv_est::io::reference::read_reference(t, &read)
                 .with_context(|| format!("reading the reference {}", t.display()))?,
         ),
         None => None,
@@ -64,9 +64,9 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let mut logs = Vec::new();
     let mut warnings = Vec::new();
     for p in &args.logs {
-        let log = crate::io::read_log(p, &read)
+        let log = rcv_est::io::read_log(p, &read)
             .with_context(|| format!("reading the log {}", p.display()))?;
-        let checks = crate::sanity::check_inputs(&log, &base, &cfg);
+        let checks = rcv_est::sanity::check_inputs(&log, &base, &cfg);
         if !checks.errors.is_empty() {
             anyhow::bail!("{}: {}", p.display(), checks.errors.join("; "));
         }
@@ -79,13 +79,13 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     }
     let hidden = g.quiet || args.json;
     let bar = crate::cli::progress::bar(
-        2 * crate::calibrate::fit::MAX_ITERATIONS as u64,
+        2 * rcv_est::calibrate::fit::MAX_ITERATIONS as u64,
         "calibrate",
         hidden,
     );
     let mut pos = 0u64;
     let start = std::time::Instant::now();
-    let (vehicle, mut report) = crate::calibrate::calibrate(&logs, &base, &cfg, &mut |_| {
+    let (vehicle, mut report) = rcv_est::calibrate::calibrate(&logs, &base, &cfg, &mut |_| {
         pos += 1;
         bar.set_position(pos.min(bar.length().unwrap_or(pos)));
     })
@@ -94,7 +94,7 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let runtime_s = start.elapsed().as_secs_f64();
     let reference_yaw = reference
         .as_ref()
-        .and_then(|r| crate::calibrate::signals::reference_yaw_offset(&r.samples));
+        .and_then(|r| rcv_est::calibrate::signals::reference_yaw_offset(&r.samples));
     if let Some((y, s, _)) = reference_yaw {
         if y.abs() > 3.0 * s && y.abs() > 0.3 {
             report.warnings.push(format!(
@@ -124,8 +124,8 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         made_from.push(format!("reference: {}", t.display()));
     }
     made_from.push(format!("command: {}", command_line()));
-    let text = crate::calibrate::to_toml_with_header(&vehicle, &report, &made_from)?;
-    crate::io::output::write_bytes_atomic(&args.output, args.force, text.as_bytes())
+    let text = rcv_est::calibrate::to_toml_with_header(&vehicle, &report, &made_from)?;
+    rcv_est::io::output::write_bytes_atomic(&args.output, args.force, text.as_bytes())
         .with_context(|| format!("writing {}", args.output.display()))?;
     if args.json {
         let v = serde_json::json!({

@@ -1,8 +1,8 @@
 //! `rcv-est cep`: accuracy of trajectories against a reference (SPEC section 5).
 //!
-//! Reads the reference ([`crate::io::reference::read_reference`]) and each
-//! EST ([`crate::io::track::read_track`]), scores them with
-//! [`crate::metrics::cep::evaluate`] and prints a table (one row per EST,
+//! Reads the reference ([`rcv_est::io::reference::read_reference`]) and each
+//! EST ([`rcv_est::io::track::read_track`]), scores them with
+//! [`rcv_est::metrics::cep::evaluate`] and prints a table (one row per EST,
 //! side by side) or, with `--json`, SPEC section 5's object. With several
 //! ESTs `--json` prints an array of those objects in command-line order, each
 //! with a `"file"` key added (an EST that could not be scored gives
@@ -14,9 +14,9 @@ use anyhow::Context;
 use clap::Args;
 
 use crate::cli::{GlobalArgs, Outcome};
-use crate::io::mapping::Mapping;
-use crate::io::ReadOptions;
-use crate::metrics::cep::{evaluate, Accuracy, CepOptions};
+use rcv_est::io::mapping::Mapping;
+use rcv_est::io::ReadOptions;
+use rcv_est::metrics::cep::{evaluate, Accuracy, CepOptions};
 
 fn non_negative(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
@@ -274,19 +274,19 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         ..Default::default()
     };
     let opts = args.to_options();
-    let reference = crate::io::reference::read_reference(&args.truth, &read)
+    let reference = rcv_est::io::reference::read_reference(&args.truth, &read)
         .with_context(|| format!("reading the reference {}", args.truth.display()))?;
     if !g.quiet {
         crate::cli::fuse::print_warnings(&reference.warnings, None);
     }
     let mut reference = reference.samples;
-    crate::run::shift_reference(&mut reference, args.truth_time_offset);
+    rcv_est::run::shift_reference(&mut reference, args.truth_time_offset);
     let mut scored = Vec::new();
     let mut failed = false;
     let mut over = false;
     for est in &args.est {
         let file = est.display().to_string();
-        let result = crate::io::track::read_track(est, &read)
+        let result = rcv_est::io::track::read_track(est, &read)
             .map_err(anyhow::Error::from)
             .and_then(|track| {
                 if !g.quiet {

@@ -5,8 +5,8 @@ use anyhow::Context;
 use clap::Args;
 
 use crate::cli::fuse::MethodArg;
-use crate::config::Config;
-use crate::vehicle::Vehicle;
+use rcv_est::config::Config;
+use rcv_est::vehicle::Vehicle;
 
 /// How figures are drawn.
 #[derive(Debug, Clone, Args)]

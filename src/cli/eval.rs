@@ -9,10 +9,10 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use crate::cli::{GlobalArgs, Outcome};
-use crate::config::{Config, Method};
-use crate::eval::{mean_max, EvalRow, EvalSettings, Injection, RealLog, Variant};
-use crate::sim::Scenario;
-use crate::vehicle::Vehicle;
+use rcv_est::config::{Config, Method};
+use rcv_est::eval::{mean_max, EvalRow, EvalSettings, Injection, RealLog, Variant};
+use rcv_est::sim::Scenario;
+use rcv_est::vehicle::Vehicle;
 
 /// A configuration variant to evaluate side by side.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -190,7 +190,7 @@ pub fn settings(a: &EvalArgs) -> anyhow::Result<EvalSettings> {
             .map(|l| l.parse::<f64>())
             .transpose()
             .context("bad latency in --real")?;
-        let log = crate::io::read_log(&dir, &Default::default())
+        let log = rcv_est::io::read_log(&dir, &Default::default())
             .with_context(|| format!("reading {}", dir.display()))?;
         anyhow::ensure!(
             !log.truth.is_empty(),
@@ -231,7 +231,7 @@ fn f(v: Option<f64>, d: usize) -> String {
 
 pub fn run(args: EvalArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let s = settings(&args)?;
-    let rows = crate::eval::run(&s);
+    let rows = rcv_est::eval::run(&s);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else if !g.quiet {
@@ -439,7 +439,7 @@ mod tests {
             ],
             real_logs: Vec::new(),
         };
-        let rows = crate::eval::run(&s);
+        let rows = rcv_est::eval::run(&s);
         assert_eq!(rows.len(), 2);
         assert!(rows[0].outliers.unwrap_or(0) > 0);
         assert_eq!(rows[0].outliers_rejected, Some(1.0));

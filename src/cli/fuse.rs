@@ -1,11 +1,11 @@
 //! `rcv-est fuse LOG... -o DIR`: run the estimator on one or more logs.
 //!
 //! Checks the options, builds a [`FuseSettings`], and runs
-//! [`crate::run::fuse_log`] on each log (in parallel with `--jobs`). One log
+//! [`rcv_est::run::fuse_log`] on each log (in parallel with `--jobs`). One log
 //! writes into DIR; several write into DIR/<log name>/. A log that fails is
 //! reported and the others go on; the exit code is then 1. With
 //! `--no-smooth` on a CSV directory or an MCAP file (and `--format csv`),
-//! the log is streamed ([`crate::run::fuse_stream`]; [`crate::run::can_stream`]
+//! the log is streamed ([`rcv_est::run::fuse_stream`]; [`rcv_est::run::can_stream`]
 //! says when).
 use std::path::{Path, PathBuf};
 
@@ -15,8 +15,8 @@ use rayon::prelude::*;
 
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::config::{Config, Method};
-use crate::run::{FuseSettings, Summary};
+use rcv_est::config::{Config, Method};
+use rcv_est::run::{FuseSettings, Summary};
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -165,7 +165,7 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         args.smooth,
         args.no_smooth,
     )?;
-    let formats = crate::run::Formats {
+    let formats = rcv_est::run::Formats {
         csv: true,
         mcap: args.format.contains(&Format::Mcap),
         tum: args.format.contains(&Format::Tum),
@@ -192,7 +192,7 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         formats,
         force: args.force,
         output_point: args.output_point.into(),
-        command: Some(crate::provenance::command_line()),
+        command: Some(rcv_est::provenance::command_line()),
     })
 }
 
@@ -207,7 +207,7 @@ pub enum OutputPointArg {
     Reference,
 }
 
-impl From<OutputPointArg> for crate::mounting::OutputPoint {
+impl From<OutputPointArg> for rcv_est::mounting::OutputPoint {
     fn from(p: OutputPointArg) -> Self {
         match p {
             OutputPointArg::Cog => Self::Cog,
@@ -276,18 +276,18 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             .par_iter()
             .zip(dirs.par_iter())
             .map(|(log, dir)| {
-                let r = crate::run::fuse_log(log, dir, &s)
+                let r = rcv_est::run::fuse_log(log, dir, &s)
                     .with_context(|| format!("fusing {}", log.display()))
                     .and_then(|summary| {
                         if args.report {
-                            let rc = crate::report::ReportConfig {
+                            let rc = rcv_est::report::ReportConfig {
                                 // `auto`: the report takes the log's own.
                                 truth: s.truth.clone(),
                                 log: Some(log.clone()),
                                 force: args.force,
                                 ..Default::default()
                             };
-                            crate::report::write_report(dir, &rc).with_context(|| {
+                            rcv_est::report::write_report(dir, &rc).with_context(|| {
                                 format!("writing the report of {}", dir.display())
                             })?;
                         }
@@ -375,7 +375,7 @@ fn one_line(log: &Path, dir: &Path, s: &Summary) -> String {
             None if s.estimated.gps_latency_s.is_some() => " (estimated)".to_string(),
             None => String::new(),
         },
-        crate::log::fixes_text(s.rejected_fixes),
+        rcv_est::log::fixes_text(s.rejected_fixes),
         dir.display()
     );
     if let Some(c) = &s.cep {

@@ -1,9 +1,9 @@
 //! `rcv-est inspect LOG`: what is in a log — streams, sample counts, rates,
 //! time spans, gaps, bad rows, repeats and the reader's warnings.
 //!
-//! The statistics come from [`crate::inspect::inspect`]; this module only
+//! The statistics come from [`rcv_est::inspect::inspect`]; this module only
 //! reads the log and prints them, as a table or (`--json`) as the JSON
-//! object documented in [`crate::inspect`].
+//! object documented in [`rcv_est::inspect`].
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -12,7 +12,7 @@ use clap::Args;
 
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::inspect::{inspect, LogStats};
+use rcv_est::inspect::{inspect, LogStats};
 
 /// Options of `rcv-est inspect`.
 #[derive(Debug, Args)]
@@ -39,12 +39,12 @@ pub fn run(args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let stats = if is_mcap {
         // Any MCAP file: its channels first; a log `fuse` cannot read is
         // described, not refused.
-        let (channels, sources) = crate::io::mcap::channels::channels(&args.log, &opts)
+        let (channels, sources) = rcv_est::io::mcap::channels::channels(&args.log, &opts)
             .with_context(|| format!("cannot inspect {}", args.log.display()))?;
-        let mut stats = match crate::io::read_log(&args.log, &opts) {
+        let mut stats = match rcv_est::io::read_log(&args.log, &opts) {
             Ok(log) => inspect(&log),
             Err(e) => {
-                let mut s = inspect(&crate::log::Log {
+                let mut s = inspect(&rcv_est::log::Log {
                     source: args.log.display().to_string(),
                     ..Default::default()
                 });
@@ -56,7 +56,7 @@ pub fn run(args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
         stats.sources = sources;
         stats
     } else {
-        let log = crate::io::read_log(&args.log, &opts)
+        let log = rcv_est::io::read_log(&args.log, &opts)
             .with_context(|| format!("cannot inspect {}", args.log.display()))?;
         inspect(&log)
     };
@@ -152,8 +152,8 @@ pub fn table(s: &LogStats, max_gaps: usize) -> String {
         let _ = writeln!(
             o,
             "gaps (intervals > {} median intervals and {} s):",
-            crate::stats::GAP_PERIODS,
-            crate::stats::GAP_MIN_S
+            rcv_est::stats::GAP_PERIODS,
+            rcv_est::stats::GAP_MIN_S
         );
         for st in with_gaps {
             for g in st.gaps.iter().take(max_gaps) {

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use crate::io::mapping::Mapping;
-use crate::io::ReadOptions;
+use rcv_est::io::mapping::Mapping;
+use rcv_est::io::ReadOptions;
 
 /// How to read logs.
 #[derive(Debug, Clone, Args)]

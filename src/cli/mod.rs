@@ -113,3 +113,42 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
         Command::Man(a) => man::run(a, g),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::Cli;
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    /// Every subcommand of SPEC section 1 exists and prints its help.
+    #[test]
+    fn every_subcommand_has_help() {
+        let cmd = Cli::command();
+        let subs: Vec<String> = cmd
+            .get_subcommands()
+            .map(|s| s.get_name().to_string())
+            .collect();
+        for sub in ["fuse", "cep", "plot", "report", "simulate", "inspect"] {
+            assert!(
+                subs.iter().any(|s| s == sub),
+                "SPEC command `{sub}` missing"
+            );
+        }
+        for sub in &subs {
+            let err = Cli::command()
+                .try_get_matches_from(["rcv-est", sub.as_str(), "--help"])
+                .expect_err("--help ends parsing");
+            assert_eq!(
+                err.kind(),
+                clap::error::ErrorKind::DisplayHelp,
+                "`{sub} --help`"
+            );
+            assert!(err.to_string().contains("Usage: rcv-est"), "`{sub} --help`");
+        }
+    }
+}

@@ -1,7 +1,7 @@
 //! `rcv-est plot`: PNG figures of an estimate (SPEC section 6).
 //!
 //! Checks the arguments, turns them into a [`PlotConfig`] and
-//! [`PlotInputs`], and runs [`crate::plot::plot_all`].
+//! [`PlotInputs`], and runs [`rcv_est::plot::plot_all`].
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -9,8 +9,8 @@ use clap::Args;
 
 use crate::cli::common_args::FigureArgs;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::plot::load::{load, PlotInputs};
-use crate::plot::{plot_all, Existing, PlotConfig};
+use rcv_est::plot::load::{load, PlotInputs};
+use rcv_est::plot::{plot_all, Existing, PlotConfig};
 
 /// Options of `rcv-est plot`.
 #[derive(Debug, Args)]

@@ -2,7 +2,7 @@
 //! report of a `fuse` output folder; given a log, `fuse` runs first.
 //!
 //! Checks the arguments, turns them into a [`ReportConfig`] and runs
-//! [`crate::report::write_report`].
+//! [`rcv_est::report::write_report`].
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -10,7 +10,7 @@ use clap::Args;
 
 use crate::cli::common_args::{FigureArgs, VehicleArgs};
 use crate::cli::{GlobalArgs, Outcome};
-use crate::report::{write_report, ReportConfig};
+use rcv_est::report::{write_report, ReportConfig};
 
 /// Options of `rcv-est report`.
 #[derive(Debug, Args)]
@@ -66,7 +66,7 @@ impl ReportArgs {
 /// True when `p` is a log (a directory of CSV streams or an .mcap file)
 /// rather than a `fuse` output folder.
 fn is_log(p: &std::path::Path) -> bool {
-    if p.join(crate::run::files::SUMMARY_JSON).exists() {
+    if p.join(rcv_est::run::files::SUMMARY_JSON).exists() {
         return false;
     }
     p.join("imu.csv").exists()
@@ -103,7 +103,7 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         let s = crate::cli::fuse::settings(&fuse)?;
         let spin =
             crate::cli::progress::spinner(&format!("fusing {}", args.input.display()), g.quiet);
-        let summary = crate::run::fuse_log(&args.input, &args.output, &s)
+        let summary = rcv_est::run::fuse_log(&args.input, &args.output, &s)
             .with_context(|| format!("fusing {}", args.input.display()))?;
         spin.finish_and_clear();
         if !g.quiet {

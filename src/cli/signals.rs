@@ -2,7 +2,7 @@
 //!
 //! [`install`] starts one thread that waits for SIGINT or SIGTERM (through
 //! `signal_hook::iterator`, so no code runs inside the signal handler
-//! itself). On a signal it calls [`crate::io::output::interrupt`], which
+//! itself). On a signal it calls [`rcv_est::io::output::interrupt`], which
 //! stops every atomic write from being published and removes the temporary
 //! `.NAME.part-PID` files being written, then exits with 128 + the signal
 //! number (130 for SIGINT, 143 for SIGTERM), as a shell reports a process
@@ -25,7 +25,7 @@ pub fn install() -> anyhow::Result<()> {
         .name("signals".into())
         .spawn(move || {
             if let Some(signo) = signals.forever().next() {
-                let removed = crate::io::output::interrupt(signo);
+                let removed = rcv_est::io::output::interrupt(signo);
                 let name = if signo == SIGINT { "SIGINT" } else { "SIGTERM" };
                 eprintln!(
                     "rcv-est: interrupted by {name}; {} partial output file(s) removed",

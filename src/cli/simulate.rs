@@ -11,11 +11,11 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use crate::cli::{GlobalArgs, Outcome};
-use crate::mounting::Mounting;
-use crate::sim::{
+use rcv_est::mounting::Mounting;
+use rcv_est::sim::{
     simulate, Scenario, SimConfig, DEFAULT_GPS_RATE_HZ, DEFAULT_IMU_RATE_HZ, DEFAULT_SEED,
 };
-use crate::vehicle::Vehicle;
+use rcv_est::vehicle::Vehicle;
 
 /// Manoeuvres (thesis section 3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -237,21 +237,21 @@ pub fn run(args: SimulateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     match args.format {
         SimFormat::Csv => {
             for name in ["imu.csv", "wheels.csv", "steering.csv", "gps.csv"] {
-                crate::io::output::check_writable(&out.join(name), args.force)?;
+                rcv_est::io::output::check_writable(&out.join(name), args.force)?;
             }
         }
-        SimFormat::Mcap => crate::io::output::check_writable(&mcap_path, args.force)?,
+        SimFormat::Mcap => rcv_est::io::output::check_writable(&mcap_path, args.force)?,
     }
     let started = std::time::Instant::now();
     let log = simulate(&cfg, &vehicle);
     let written = match args.format {
         SimFormat::Csv => {
-            crate::io::csv::write_log_dir(&log, out, args.force)
+            rcv_est::io::csv::write_log_dir(&log, out, args.force)
                 .with_context(|| format!("writing {}", out.display()))?;
             out.clone()
         }
         SimFormat::Mcap => {
-            crate::io::mcap::write_log(&log, &mcap_path, args.force, args.ros2)
+            rcv_est::io::mcap::write_log(&log, &mcap_path, args.force, args.ros2)
                 .with_context(|| format!("writing {}", mcap_path.display()))?;
             mcap_path
         }

@@ -5,7 +5,7 @@
 //! Each DIR is a fuse output folder (it holds `summary.json`) or a parent of
 //! such folders, searched one level deep (what `fuse a b c -o out/` and
 //! one-log-per-task fleet runs leave behind). Finding and reading the files
-//! happens here; the table itself is [`crate::fleet`]. Rows are sorted by log
+//! happens here; the table itself is [`rcv_est::fleet`]. Rows are sorted by log
 //! path, so the same folders always give the same bytes.
 use std::path::{Path, PathBuf};
 
@@ -13,9 +13,9 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use crate::cli::{GlobalArgs, Outcome};
-use crate::fleet::{row_from_json, sort_rows, to_csv, to_html, to_json, FleetRow};
-use crate::io::output::write_bytes_atomic;
-use crate::run::files::SUMMARY_JSON;
+use rcv_est::fleet::{row_from_json, sort_rows, to_csv, to_html, to_json, FleetRow};
+use rcv_est::io::output::write_bytes_atomic;
+use rcv_est::run::files::SUMMARY_JSON;
 
 /// Table format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -94,7 +94,7 @@ pub fn collect(dirs: &[PathBuf]) -> anyhow::Result<Vec<FleetRow>> {
 
 pub fn run(args: SummarizeArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     for p in args.output.iter().chain(args.html.iter()) {
-        crate::io::output::check_writable(p, args.force)?;
+        rcv_est::io::output::check_writable(p, args.force)?;
     }
     let rows = collect(&args.dirs)?;
     let table = match args.format {

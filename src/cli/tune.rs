@@ -3,9 +3,9 @@
 //!
 //! Checks the options and builds a [`TunePlan`] (the base config, vehicle
 //! and read options exactly as `fuse` builds them, plus the search
-//! settings of [`crate::tune::TuneSettings`]); refuses an existing output
+//! settings of [`rcv_est::tune::TuneSettings`]); refuses an existing output
 //! without `--force` before any work; reads the log and the reference; runs
-//! the library's [`crate::tune::tune`]; writes the tuned config atomically as
+//! the library's [`rcv_est::tune::tune`]; writes the tuned config atomically as
 //! TOML with a comment header (how it was made, the score before and
 //! after), which `fuse --config` reads as it is; prints a table (or
 //! `--json`).
@@ -16,10 +16,10 @@ use clap::{Args, ValueEnum};
 
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
-use crate::config::Config;
-use crate::io::ReadOptions;
-use crate::tune::{fmt_value, Objective, TuneReport, TuneSettings, PARAMS};
-use crate::vehicle::Vehicle;
+use rcv_est::config::Config;
+use rcv_est::io::ReadOptions;
+use rcv_est::tune::{fmt_value, Objective, TuneReport, TuneSettings, PARAMS};
+use rcv_est::vehicle::Vehicle;
 
 /// What to minimise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -56,7 +56,7 @@ pub struct TuneArgs {
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub params: Vec<String>,
     /// Most estimator runs of the search.
-    #[arg(long, value_name = "N", default_value_t = crate::tune::DEFAULT_MAX_EVALS)]
+    #[arg(long, value_name = "N", default_value_t = rcv_est::tune::DEFAULT_MAX_EVALS)]
     pub max_evals: usize,
     /// Run the RTS smoothers for the truth objective (the default).
     #[arg(long, overrides_with = "no_smooth")]
@@ -119,7 +119,7 @@ pub fn plan(args: &TuneArgs) -> anyhow::Result<TunePlan> {
         anyhow::bail!("--max-evals must be at least 1");
     }
     for n in &args.params {
-        if crate::tune::param(n).is_none() {
+        if rcv_est::tune::param(n).is_none() {
             let known: Vec<&str> = PARAMS.iter().map(|p| p.name).collect();
             anyhow::bail!(
                 "--params: unknown parameter `{n}` (known: {})",
@@ -152,19 +152,19 @@ pub fn plan(args: &TuneArgs) -> anyhow::Result<TunePlan> {
 pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let p = plan(&args)?;
     // Refuse an existing output before any work.
-    crate::io::output::check_writable(&p.output, p.force)
+    rcv_est::io::output::check_writable(&p.output, p.force)
         .with_context(|| format!("writing {}", p.output.display()))?;
     let reference = match &p.truth {
         Some(t) => Some(
-            crate::io::reference::read_reference(t, &p.read)
+            rcv_est::io::reference::read_reference(t, &p.read)
                 .with_context(|| format!("reading the reference {}", t.display()))?,
         ),
         None => None,
     };
-    let log = crate::io::read_log(&p.log, &p.read)
+    let log = rcv_est::io::read_log(&p.log, &p.read)
         .with_context(|| format!("reading the log {}", p.log.display()))?;
     // The input self-checks: a log the estimator cannot use is refused.
-    let checks = crate::sanity::check_inputs(&log, &p.vehicle, &p.base);
+    let checks = rcv_est::sanity::check_inputs(&log, &p.vehicle, &p.base);
     if !checks.errors.is_empty() {
         anyhow::bail!("{}: {}", p.log.display(), checks.errors.join("; "));
     }
@@ -177,7 +177,7 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         crate::cli::fuse::print_warnings(&warnings, None);
     }
     let start = std::time::Instant::now();
-    let (tuned, report) = crate::tune::tune(
+    let (tuned, report) = rcv_est::tune::tune(
         &log,
         &p.vehicle,
         &p.base,
@@ -195,8 +195,8 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         made_from.push(format!("reference: {}", t.display()));
     }
     made_from.push(format!("command: {}", command_line()));
-    let text = crate::tune::to_toml_with_header(&tuned, &report, &made_from);
-    crate::io::output::write_bytes_atomic(&p.output, p.force, text.as_bytes())
+    let text = rcv_est::tune::to_toml_with_header(&tuned, &report, &made_from);
+    rcv_est::io::output::write_bytes_atomic(&p.output, p.force, text.as_bytes())
         .with_context(|| format!("writing {}", p.output.display()))?;
     if args.json {
         let v = serde_json::json!({

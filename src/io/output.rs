@@ -4,7 +4,7 @@
 //! failed or interrupted write leaves nothing under the final name.
 //!
 //! Interruption (SIGINT/SIGTERM): the binary installs a handler
-//! (`crate::cli::signals`) that calls [`interrupt`]. From then on no write
+//! (the binary's signal handler) that calls [`interrupt`]. From then on no write
 //! is published under its final name, the temporary files being written
 //! (kept in a registry while they exist) are removed, and the handler
 //! exits the process with 128 + the signal number. The library itself

@@ -3,7 +3,6 @@
 use crate::run::{FuseSettings, Summary};
 use std::path::Path;
 
-
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::log::{GpsFix, Log};

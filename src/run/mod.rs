@@ -30,7 +30,6 @@ pub use summary::*;
 
 use std::path::{Path, PathBuf};
 
-
 use crate::config::Config;
 use crate::error::Result;
 use crate::io::ReadOptions;

@@ -1,34 +1,34 @@
-//! Integration tests: the command-line surface as a whole — clap's own
-//! consistency checks, `--help`/`--version` on every command, and the
+//! Integration tests: the command-line surface as a whole — `--help` and
+//! `--version` on every command, and the
 //! committed man pages and shell completions being up to date.
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use clap::CommandFactory;
-use rcv_est::cli::Cli;
-
 use crate::common::{rcv_est, root};
 
-#[test]
-fn clap_definition_is_consistent() {
-    Cli::command().debug_assert();
-}
-
+/// `--help` on the binary and on every subcommand it lists (clap's own
+/// consistency check is a unit test of the binary, `cli::tests`).
 #[test]
 fn help_works_for_every_subcommand() {
-    let cmd = Cli::command();
-    let subs: Vec<String> = cmd
-        .get_subcommands()
-        .map(|s| s.get_name().to_string())
+    let out = rcv_est().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let commands = text
+        .split("Commands:")
+        .nth(1)
+        .and_then(|t| t.split("Options:").next())
+        .expect("a Commands section");
+    let subs: Vec<&str> = commands
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|s| *s != "help")
         .collect();
-    assert!(subs.len() >= 6, "{subs:?}");
     for sub in ["fuse", "cep", "plot", "report", "simulate", "inspect"] {
         assert!(
-            subs.iter().any(|s| s == sub),
-            "SPEC command `{sub}` missing"
+            subs.contains(&sub),
+            "SPEC command `{sub}` missing: {subs:?}"
         );
     }
-    rcv_est().arg("--help").assert().success();
     rcv_est().arg("--version").assert().success();
     for sub in &subs {
         let out = rcv_est().args([sub, "--help"]).output().unwrap();
