@@ -280,7 +280,11 @@ mod tests {
     #[test]
     fn the_heading_from_two_fixes_waits_for_a_distance_beyond_their_noise() {
         let h = Some(3.0);
-        let gps = [fix(0, 0.0, 0.0, h), fix(1, 6.0, 0.0, h), fix(2, 0.0, 10.0, h)];
+        let gps = [
+            fix(0, 0.0, 0.0, h),
+            fix(1, 6.0, 0.0, h),
+            fix(2, 0.0, 10.0, h),
+        ];
         let (heading, sd) = initial_heading(&gps, 3.0).unwrap();
         assert!((heading - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((sd.unwrap() - 18f64.sqrt() / 10.0).abs() < 1e-12);

@@ -81,7 +81,10 @@ fn rav4_without_gps_course_beats_its_fixes() {
         let d = rav4_with_gps(drop, None);
         let (rms, raw, rejected, n) = fused_vs_raw(&read(d.path()), &Vehicle::rav4());
         assert!(rms <= 0.6, "{drop:?}: RMS {rms} (raw {raw})");
-        assert!(rejected * 10 <= n, "{drop:?}: {rejected} of {n} fixes rejected");
+        assert!(
+            rejected * 10 <= n,
+            "{drop:?}: {rejected} of {n} fixes rejected"
+        );
     }
 }
 
