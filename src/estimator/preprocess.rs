@@ -293,7 +293,6 @@ mod tests {
         assert!(heading.abs() < 1e-12);
         assert_eq!(sd, None);
     }
-    use super::*;
 
     #[test]
     fn eq_3_5_and_3_4_by_hand() {
