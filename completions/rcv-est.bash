@@ -16,6 +16,9 @@ _rcv__est() {
             ",$1")
                 cmd="rcv__est"
                 ;;
+            rcv__est,calibrate)
+                cmd="rcv__est__subcmd__calibrate"
+                ;;
             rcv__est,cep)
                 cmd="rcv__est__subcmd__cep"
                 ;;
@@ -51,6 +54,9 @@ _rcv__est() {
                 ;;
             rcv__est,tune)
                 cmd="rcv__est__subcmd__tune"
+                ;;
+            rcv__est__subcmd__help,calibrate)
+                cmd="rcv__est__subcmd__help__subcmd__calibrate"
                 ;;
             rcv__est__subcmd__help,cep)
                 cmd="rcv__est__subcmd__help__subcmd__cep"
@@ -95,12 +101,50 @@ _rcv__est() {
 
     case "${cmd}" in
         rcv__est)
-            opts="-q -v -h -V --quiet --verbose --help --version fuse cep plot report simulate inspect eval tune summarize completions man help"
+            opts="-q -v -h -V --quiet --verbose --help --version fuse cep plot report simulate inspect eval tune calibrate summarize completions man help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 1 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
             case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        rcv__subcmd__est__subcmd__calibrate)
+            opts="-o -q -v -h -V --output --vehicle --config --truth --force --json --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                --output)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                -o)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --vehicle)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --config)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --truth)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --mapping)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
                 *)
                     COMPREPLY=()
                     ;;
@@ -223,7 +267,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__fuse)
-            opts="-o -j -q -v -h -V --output --vehicle --config --print-config --method --gps-latency --truth --output-point --truth-time-offset --start --end --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
+            opts="-o -j -q -v -h -V --output --vehicle --method --config --print-config --gps-latency --truth --output-point --truth-time-offset --start --end --smooth --no-smooth --format --jobs --force --json --report --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -241,12 +285,12 @@ _rcv__est() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --config)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
                 --method)
                     COMPREPLY=($(compgen -W "rcv-est thesis" -- "${cur}"))
+                    return 0
+                    ;;
+                --config)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 --gps-latency)
@@ -297,8 +341,22 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__help)
-            opts="fuse cep plot report simulate inspect eval tune summarize completions man help"
+            opts="fuse cep plot report simulate inspect eval tune calibrate summarize completions man help"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
+                COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+                return 0
+            fi
+            case "${prev}" in
+                *)
+                    COMPREPLY=()
+                    ;;
+            esac
+            COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
+            return 0
+            ;;
+        rcv__subcmd__est__subcmd__help__subcmd__calibrate)
+            opts=""
+            if [[ ${cur} == -* || ${COMP_CWORD} -eq 3 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
             fi
@@ -557,7 +615,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__report)
-            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --config --method --gps-latency --no-smooth --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --method --config --gps-latency --no-smooth --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -595,12 +653,12 @@ _rcv__est() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --config)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
                 --method)
                     COMPREPLY=($(compgen -W "rcv-est thesis" -- "${cur}"))
+                    return 0
+                    ;;
+                --config)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 --gps-latency)
@@ -751,7 +809,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__tune)
-            opts="-o -q -v -h -V --output --vehicle --config --method --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --output --vehicle --method --config --gps-latency --truth --objective --params --max-evals --smooth --no-smooth --force --json --strict --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -769,12 +827,12 @@ _rcv__est() {
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
-                --config)
-                    COMPREPLY=($(compgen -f "${cur}"))
-                    return 0
-                    ;;
                 --method)
                     COMPREPLY=($(compgen -W "rcv-est thesis" -- "${cur}"))
+                    return 0
+                    ;;
+                --config)
+                    COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
                 --gps-latency)

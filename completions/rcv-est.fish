@@ -36,15 +36,16 @@ complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "simulate" -d 'Write
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "inspect" -d 'What is in a log: streams, rates, time span, gaps, bad rows'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "eval" -d 'Accuracy evaluation: simulate → fuse → cep over manoeuvres and seeds'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "tune" -d 'Fit the noise parameters of the config from a log'
+complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "calibrate" -d 'Fit the vehicle file (tyres, inertia, steering, IMU mounting) to logs'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "summarize" -d 'Merge the summary.json files of fuse output folders into one table'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "completions" -d 'Print a shell completion script'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "man" -d 'Write the man pages (for packaging; committed under man/)'
 complete -c rcv-est -n "__fish_rcv_est_needs_command" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s o -l output -d 'Output directory (one log: the files go here; several: one sub-folder per log)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l vehicle -d 'Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l config -d 'Estimator configuration (TOML); see `--print-config`' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
 thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l config -d 'Estimator configuration (TOML); see `--print-config`' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l gps-latency -d 'GPS latency, s: a fix stamped t is the position at t − S. Default: estimated from the log' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): adds the accuracy to summary.json. `auto`: each LOG\'s own reference (its directory\'s truth.csv, or its /truth topic); a file named auto is `./auto`' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l output-point -d 'The body point estimates.csv describes: the CoG, the GPS antenna or the reference ([mounting] of the vehicle file)' -r -f -a "cog\t'The centre of gravity'
@@ -68,7 +69,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l json -d 'Print 
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l report -d 'Also write the report (report.html, report.md, report.json) into each output folder'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l strict -d 'Exit 3 when any log\'s summary has a warning (input or estimate self-checks, gaps, ...): a gate for CI. A batch still fuses every log'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand fuse" -s h -l help -d 'Print help (see more with \'--help\')'
@@ -87,7 +88,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw-rate -d 'Als
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l yaw -d 'Also report the RMS of the heading error (degrees, wrapped to ±180°)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l beta -d 'Also report the RMS of the side-slip error β = atan2(vy, vx) (degrees), over the epochs where the reference moves faster than 3 m/s'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l estimate-offset -d 'Find the time shift of each EST (within ±--offset-range) that minimises the position RMS; report it as time_offset_s and score after the shift'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l strict-nmea -d 'Refuse an NMEA file at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l strict-nmea -d 'Refuse an NMEA or VBO file at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -s h -l help -d 'Print help'
@@ -105,20 +106,20 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s h -l help -d 'P
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l truth -d 'Reference trajectory for the accuracy table and the error figures (default: truth.csv in the folder, else the log\'s own reference)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l log -d 'The log, for the raw GPS fixes (default: summary.json\'s `log`)' -r -F
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l dpi -d 'Figure resolution in dots per inch' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l dpi -d 'Resolution in dots per inch; text and lines scale with it (96 = nominal)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l size -d 'Figure size in pixels, WIDTHxHEIGHT' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres (default: 0 to the 99th percentile)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s o -l output -d 'With a LOG: where `fuse` writes its outputs and the report' -r -F
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l vehicle -d 'With a LOG: the vehicle (`rcv`, `rav4` or a TOML file)' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l config -d 'With a LOG: the estimator configuration (TOML)' -r -F
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l method -d 'With a LOG: the estimation method' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l vehicle -d 'Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
 thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l config -d 'With a LOG: the estimator configuration (TOML)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l gps-latency -d 'With a LOG: the GPS latency, s (default: estimated)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l force -d 'Overwrite an existing report and redraw the figures'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l no-smooth -d 'With a LOG: forward filters only'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -s h -l help -d 'Print help (see more with \'--help\')'
@@ -159,7 +160,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l max-gaps -d 
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l json -d 'Print one JSON object (keys documented in the crate docs of `rcv_est::inspect`)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand inspect" -s h -l help -d 'Print help'
@@ -191,9 +192,9 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s h -l help -d 'P
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand eval" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s o -l output -d 'The tuned config (TOML), for `fuse --config`' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l vehicle -d 'Vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file' -r
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l config -d 'Base configuration (TOML) to start from; parameters not fitted keep its values' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l method -d 'Estimation method (overrides the config\'s `method`)' -r -f -a "rcv-est\t'rcv-est\'s pipeline (vx as a state, sensor errors estimated)'
 thesis\t'The thesis as written (eq. 3.4–3.5 vx, course as heading)'"
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l config -d 'Base configuration (TOML) to start from; parameters not fitted keep its values' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l gps-latency -d 'GPS latency, s (else estimated once from the log and held during the search)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO): the truth objective, and the accuracy in the report' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l objective -d 'What to minimise [default: truth with --truth, else innovations]' -r -f -a "innovations\t'Negative log-likelihood of the forward filters\' GPS innovations (no reference needed)'
@@ -207,11 +208,24 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l force -d 'Overw
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l json -d 'Print the report as JSON on stdout'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l strict -d 'Exit 3 when the log has a warning (reading, input self-checks): a gate for CI'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l strict-nmea -d 'Refuse an NMEA reference (--truth) at its first bad or checksum-less GGA/RMC sentence (by default such a sentence is skipped with a warning)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s h -l help -d 'Print help (see more with \'--help\')'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand tune" -s V -l version -d 'Print version'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -s o -l output -d 'The calibrated vehicle file (TOML), for `fuse --vehicle`' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l vehicle -d 'Base vehicle: `rcv` (default, Table 3.1), `rav4`, or a TOML file; what the logs cannot tell is kept from it' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l config -d 'Configuration (TOML) that `fuse` will use: its tyre and body model are the fit\'s' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l truth -d 'Reference trajectory (truth CSV, NMEA, VBO) of the first log: reports the reference\'s own yaw offset from its vy' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l force -d 'Overwrite an existing output file'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l json -d 'Print the report as JSON on stdout'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -s q -l quiet -d 'Print nothing but errors; no progress bars'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -s v -l verbose -d 'More detail on stderr (repeat for more)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -s h -l help -d 'Print help'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand calibrate" -s V -l version -d 'Print version'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -s o -l output -d 'Write the table to FILE instead of stdout' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand summarize" -l format -d 'Table format' -r -f -a "csv\t'Comma-separated, a header line then one line per log'
 json\t'`{"totals": {..}, "rows": [..]}`'"
@@ -230,15 +244,16 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand man" -s q -l quiet -d 'P
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand man" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand man" -s h -l help -d 'Print help'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand man" -s V -l version -d 'Print version'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "fuse" -d 'Run the estimator on one or more logs'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "cep" -d 'Accuracy of trajectories against a reference (CEP, RMS, ...)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "plot" -d 'PNG figures of an estimate against a reference'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "report" -d 'Self-contained HTML/Markdown/JSON report of a run'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "simulate" -d 'Write a simulated log with its reference'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "inspect" -d 'What is in a log: streams, rates, time span, gaps, bad rows'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "eval" -d 'Accuracy evaluation: simulate → fuse → cep over manoeuvres and seeds'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "tune" -d 'Fit the noise parameters of the config from a log'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "summarize" -d 'Merge the summary.json files of fuse output folders into one table'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "completions" -d 'Print a shell completion script'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "man" -d 'Write the man pages (for packaging; committed under man/)'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune summarize completions man help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "fuse" -d 'Run the estimator on one or more logs'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "cep" -d 'Accuracy of trajectories against a reference (CEP, RMS, ...)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "plot" -d 'PNG figures of an estimate against a reference'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "report" -d 'Self-contained HTML/Markdown/JSON report of a run'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "simulate" -d 'Write a simulated log with its reference'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "inspect" -d 'What is in a log: streams, rates, time span, gaps, bad rows'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "eval" -d 'Accuracy evaluation: simulate → fuse → cep over manoeuvres and seeds'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "tune" -d 'Fit the noise parameters of the config from a log'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "calibrate" -d 'Fit the vehicle file (tyres, inertia, steering, IMU mounting) to logs'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "summarize" -d 'Merge the summary.json files of fuse output folders into one table'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "completions" -d 'Print a shell completion script'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "man" -d 'Write the man pages (for packaging; committed under man/)'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand help; and not __fish_seen_subcommand_from fuse cep plot report simulate inspect eval tune calibrate summarize completions man help" -f -a "help" -d 'Print this message or the help of the given subcommand(s)'
