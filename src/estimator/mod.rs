@@ -184,8 +184,8 @@ const HEADING0_SD_MAX_RAD: f64 = 1.0;
 /// δψ: a prior narrower than the real error made the positions explain the
 /// rest as a yaw-rate error (a phone-grade log: 53° off, a gyro bias of
 /// −0.0078 rad/s fitted against a true −0.0003).
-fn widen_heading_prior(dyn_cfg: &mut Config, prep: &preprocess::Prepared) {
-    if let Some(sd) = prep.heading0_sd {
+pub fn widen_heading_prior(dyn_cfg: &mut Config, heading0_sd: Option<f64>) {
+    if let Some(sd) = heading0_sd {
         let sd = (sd * dyn_cfg.gps.hacc_scale).min(HEADING0_SD_MAX_RAD);
         dyn_cfg.initial.yaw = dyn_cfg.initial.yaw.max(sd);
     }
@@ -295,7 +295,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         latency::shift(&prep.gps, velocity_latency)
     };
     let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
-    widen_heading_prior(&mut plan.dynamics, &prep);
+    widen_heading_prior(&mut plan.dynamics, prep.heading0_sd);
     let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth);
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
@@ -424,7 +424,7 @@ fn fit_latency(
     // filter's start-up transient would bias it too.
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
-    widen_heading_prior(&mut blind, prep);
+    widen_heading_prior(&mut blind, prep.heading0_sd);
     let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
     let fit = |evidence| {
         latency::estimate(

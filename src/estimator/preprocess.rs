@@ -218,18 +218,21 @@ pub fn initial_heading(gps: &[GpsIn], min_speed: f64) -> Option<(f64, Option<f64
         return Some((c, None));
     }
     let first = gps.first()?;
-    let pair_hacc = |g: &GpsIn| first.hacc.zip(g.hacc).map(|(a, b)| a.hypot(b));
-    gps.iter()
-        .find(|g| {
-            let d = (g.e - first.e).hypot(g.n - first.n);
-            let min = HEADING_DISPLACEMENT_MIN_HACC * pair_hacc(g).unwrap_or(0.0);
-            d > HEADING_DISPLACEMENT_MIN_M.max(min)
-        })
-        .map(|g| {
-            let d = (g.e - first.e).hypot(g.n - first.n);
-            let heading = wrap_pi((g.n - first.n).atan2(g.e - first.e));
-            (heading, pair_hacc(g).map(|h| h / d))
-        })
+    gps.iter().find_map(|g| displacement_heading(first, g))
+}
+
+/// The direction from `first` to `g`, rad ENU, with its 1-σ per unit of
+/// `hacc` (their combined `hacc` over the distance; None without `hacc`),
+/// when the displacement is long enough to tell it ([`initial_heading`]'s
+/// rule, also used by the streamed `fuse`'s scan of the fixes).
+pub fn displacement_heading(first: &GpsIn, g: &GpsIn) -> Option<(f64, Option<f64>)> {
+    let pair_hacc = first.hacc.zip(g.hacc).map(|(a, b)| a.hypot(b));
+    let d = (g.e - first.e).hypot(g.n - first.n);
+    let min = HEADING_DISPLACEMENT_MIN_HACC * pair_hacc.unwrap_or(0.0);
+    (d > HEADING_DISPLACEMENT_MIN_M.max(min)).then(|| {
+        let heading = wrap_pi((g.n - first.n).atan2(g.e - first.e));
+        (heading, pair_hacc.map(|h| h / d))
+    })
 }
 
 /// Eq. 3.5: the mean of the four wheel speeds, m/s.

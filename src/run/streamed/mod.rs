@@ -192,6 +192,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         Some((o, h, f, c)) => (o, h, Some(f), c),
         None => ((0.0, 0.0, 0.0), None, None, false),
     };
+    let (heading0, heading0_sd) = (heading0.map(|h| h.0), heading0.and_then(|h| h.1));
     let frame = crate::geo::LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0));
     let enu = crate::geo::Enu::new(lat0, lon0, h0);
     let mut st = match Streams::open(log_path, s, counts) {
@@ -229,10 +230,11 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             let paths = (est_path.as_path(), inn_path.as_path());
             // Whether the fixes carry a speed: a column is there or not, so
             // the first fix tells.
-            let plan = crate::estimator::speed_scale_plan(
+            let mut plan = crate::estimator::speed_scale_plan(
                 cfg,
                 first_fix.is_some_and(|g| g.speed.is_some()),
             );
+            crate::estimator::widen_heading_prior(&mut plan.dynamics, heading0_sd);
             let dyn_cfg = &plan.dynamics;
             let scale_sd = (plan.nav_scale_sd, plan.from_positions);
             let r = match cfg.method {

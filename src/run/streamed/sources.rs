@@ -255,10 +255,12 @@ pub(crate) fn mcap_first_pass(
 }
 
 /// What [`scan_gps`] finds: the first fix (lat, lon, h), the initial
-/// heading, the first fix in the ENU plane, whether a fix has a course.
+/// heading with its σ per unit of `hacc`
+/// (`preprocess::initial_heading`), the first fix in the ENU plane,
+/// whether a fix has a course.
 pub(crate) type GpsScan = (
     (f64, f64, f64),
-    Option<f64>,
+    Option<(f64, Option<f64>)>,
     crate::estimator::preprocess::GpsIn,
     bool,
 );
@@ -325,7 +327,8 @@ pub(crate) fn gps_in(
 /// The frame of the log: the first fix (ENU origin: lat, lon, h) and the
 /// initial heading, found by reading `gps.csv` once ahead (as
 /// `preprocess::initial_heading`: the first course at speed ≥ `min_speed`,
-/// else the first displacement beyond 5 m); stops at the first course.
+/// else the first displacement long enough to tell a direction); stops at
+/// the first course.
 pub(crate) fn scan_gps(dir: &Path, s: &FuseSettings) -> Result<Option<GpsScan>> {
     let Some(mut g) = crate::io::csv::open_gps_stream(dir, &s.read)? else {
         return Ok(None);
@@ -349,11 +352,16 @@ pub(crate) fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Resul
     while let Some(x) = fix {
         let gi = gps_in(&enu, h0, i, &x);
         if gi.speed.is_some_and(|v| v >= min_speed) && gi.course.is_some() {
-            return Ok(Some(((lat0, lon0, h0), gi.course, f0, true)));
+            return Ok(Some((
+                (lat0, lon0, h0),
+                gi.course.map(|c| (c, None)),
+                f0,
+                true,
+            )));
         }
         has_course |= gi.course.is_some();
-        if disp.is_none() && (gi.e - f0.e).hypot(gi.n - f0.n) > 5.0 {
-            disp = Some(crate::geo::wrap_pi((gi.n - f0.n).atan2(gi.e - f0.e)));
+        if disp.is_none() {
+            disp = crate::estimator::preprocess::displacement_heading(&f0, &gi);
         }
         i += 1;
         fix = g.next()?;
