@@ -24,9 +24,6 @@ use crate::plot::scale::{
 use crate::plot::{FigureKind, Innovation, PlotData};
 use crate::stats::chi2_band95;
 
-/// Gaps between GPS fixes longer than this many median intervals are outages.
-pub(crate) const OUTAGE_FACTOR: f64 = 3.0;
-
 /// At most this many sensors get a NIS panel.
 pub(crate) const MAX_NIS_PANELS: usize = 4;
 
@@ -540,7 +537,7 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
     let stats = p.stats;
     render(path, force, st, |root| {
         let rest = title(root, st, &p.title("Horizontal error of the estimate"))?;
-        let outs = outages(&p.fix_times, OUTAGE_FACTOR);
+        let outs = outages(&p.fix_times);
         let mut items = vec![(Mark::Line(rgba(palette::ESTIMATE)), "estimate".to_string())];
         if !p.gps_errors.is_empty() {
             items.push((Mark::Dot(rgba(palette::GPS)), "raw GPS".to_string()));
@@ -558,7 +555,10 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
         if !outs.is_empty() {
             items.push((
                 Mark::Patch(palette::OUTAGE.mix(0.5)),
-                format!("GPS outage (gap > {OUTAGE_FACTOR:.0}× median interval)"),
+                format!(
+                    "GPS outage (gap > {:.0}× median interval)",
+                    crate::stats::GAP_PERIODS
+                ),
             ));
         }
         let rest = legend(&rest, st, &items)?;

@@ -78,26 +78,12 @@ pub fn sorted_finite(values: impl IntoIterator<Item = f64>) -> Vec<f64> {
     v
 }
 
-/// Median of the positive intervals between consecutive times, s.
-pub fn median_interval(times: &[f64]) -> Option<f64> {
-    let dt = sorted_finite(times.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0));
-    percentile_sorted(&dt, 0.5)
-}
-
-/// GPS outages: the gaps `(t_start, t_end)` between consecutive fixes that
-/// are longer than `factor` × the median interval (the figures use 3).
-/// Needs at least three fixes.
-pub fn outages(times: &[f64], factor: f64) -> Vec<(f64, f64)> {
-    if times.len() < 3 {
-        return Vec::new();
-    }
-    let Some(med) = median_interval(times) else {
-        return Vec::new();
-    };
-    times
-        .windows(2)
-        .filter(|w| w[1] - w[0] > factor * med)
-        .map(|w| (w[0], w[1]))
+/// GPS outages: the gaps `(t_start, t_end)` between consecutive fixes, by
+/// the one gap rule of every stream ([`crate::stats::gaps`]).
+pub fn outages(times: &[f64]) -> Vec<(f64, f64)> {
+    crate::stats::gaps(times)
+        .into_iter()
+        .map(|(t0, len)| (t0, t0 + len))
         .collect()
 }
 
@@ -200,15 +186,16 @@ mod tests {
     }
 
     #[test]
-    fn outages_are_gaps_over_three_medians() {
-        // 4 Hz fixes with one 2 s gap and one 0.6 s gap (< 3 × 0.25 = 0.75).
+    fn outages_follow_the_gap_rule() {
+        // 4 Hz fixes (median 0.25 s: gaps are over 2.5 s) with one 3 s gap
+        // and one 2 s gap (not an outage).
         let mut t: Vec<f64> = (0..8).map(|i| i as f64 * 0.25).collect();
-        t.push(3.75); // gap 2.0 s after 1.75
-        t.push(4.0);
-        t.push(4.6); // gap 0.6 s: not an outage
-        t.push(4.85);
-        assert_eq!(outages(&t, 3.0), vec![(1.75, 3.75)]);
-        assert!(outages(&[0.0, 1.0], 3.0).is_empty());
+        t.push(4.75); // gap 3.0 s after 1.75
+        t.push(5.0);
+        t.push(7.0); // gap 2.0 s: not an outage
+        t.extend((1..8).map(|i| 7.0 + i as f64 * 0.25));
+        assert_eq!(outages(&t), vec![(1.75, 4.75)]);
+        assert!(outages(&[0.0, 1.0]).is_empty());
     }
 
     #[test]
