@@ -1,0 +1,259 @@
+//! The estimate checks ([`check_estimate`]): fitted values on their bounds,
+//! rejected fixes, NIS/NEES and the track against its fixes.
+use super::ESTIMATE_PREFIX;
+
+use crate::config::Config;
+use crate::geo::Enu;
+use crate::log::{stream, GpsFix};
+
+/// The fused track against the fixes, accumulated one fix at a time:
+/// Σ d² (distance of each fix, rejected included, to the track at its
+/// latency-corrected time) and Σ of the d² that the fix's σ (as the
+/// navigation KF takes it, [`crate::estimator::nav::fix_sd`]) and the
+/// track's σ predict.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrackFit {
+    pub n: usize,
+    pub sum_d2: f64,
+    pub sum_expected_d2: f64,
+}
+
+impl TrackFit {
+    /// One fix at distance² `d2` from the track, its 1-σ `sd_fix` (per axis)
+    /// and the track's `sd_x`, `sd_y` there.
+    pub fn push(&mut self, d2: f64, sd_fix: f64, sd_x: f64, sd_y: f64) {
+        if d2.is_finite() && sd_fix.is_finite() && sd_x.is_finite() && sd_y.is_finite() {
+            self.n += 1;
+            self.sum_d2 += d2;
+            self.sum_expected_d2 += 2.0 * sd_fix * sd_fix + sd_x * sd_x + sd_y * sd_y;
+        }
+    }
+
+    /// RMS distance, m, and the RMS the σ predict, m.
+    pub fn rms(&self) -> Option<(f64, f64)> {
+        (self.n > 0).then(|| {
+            let n = self.n as f64;
+            ((self.sum_d2 / n).sqrt(), (self.sum_expected_d2 / n).sqrt())
+        })
+    }
+
+    /// The fit of rows (in time order) to the fixes, the fixes shifted by
+    /// `latency` s. Rows outside the fixes' time are not extrapolated.
+    pub fn of_rows<'a>(
+        rows: impl IntoIterator<Item = &'a crate::trajectory::EstimateRow>,
+        gps: &[GpsFix],
+        latency: f64,
+        noise: &crate::config::GpsConfig,
+    ) -> TrackFit {
+        let mut w = TrackFitWalk::new(gps, latency, noise);
+        for r in rows {
+            w.row(r);
+        }
+        w.fit
+    }
+}
+
+/// [`TrackFit`] over a stream of rows (in time order): each fix is scored
+/// against the two rows around its time, linearly interpolated.
+pub struct TrackFitWalk<'a> {
+    gps: &'a [GpsFix],
+    latency: f64,
+    /// The fixes' σ as the navigation KF takes it (hacc × `hacc_scale`,
+    /// else `sigma_m`).
+    noise: crate::config::GpsConfig,
+    next: usize,
+    prev: Option<crate::trajectory::EstimateRow>,
+    enu: Option<Enu>,
+    pub fit: TrackFit,
+}
+
+impl<'a> TrackFitWalk<'a> {
+    pub fn new(gps: &'a [GpsFix], latency: f64, noise: &crate::config::GpsConfig) -> Self {
+        TrackFitWalk {
+            gps,
+            latency,
+            noise: *noise,
+            next: 0,
+            prev: None,
+            enu: gps.first().map(|g| Enu::new(g.lat, g.lon, 0.0)),
+            fit: TrackFit::default(),
+        }
+    }
+
+    /// The next row.
+    /// The stamp (less the latency) of the next fix not yet scored, s.
+    pub fn next_fix_t(&self) -> Option<f64> {
+        self.gps.get(self.next).map(|g| g.t - self.latency)
+    }
+
+    pub fn row(&mut self, r: &crate::trajectory::EstimateRow) {
+        let Some(enu) = &self.enu else { return };
+        let Some(p) = self.prev.replace(*r) else {
+            // Fixes before the first row are not scored.
+            while self.next < self.gps.len() && self.gps[self.next].t - self.latency < r.t {
+                self.next += 1;
+            }
+            return;
+        };
+        while self.next < self.gps.len() {
+            let g = &self.gps[self.next];
+            let t = g.t - self.latency;
+            if t > r.t {
+                break;
+            }
+            self.next += 1;
+            let a = if r.t > p.t {
+                (t - p.t) / (r.t - p.t)
+            } else {
+                0.0
+            };
+            let lerp = |x: f64, y: f64| x + a * (y - x);
+            let [e, n, _] = enu.to_enu(lerp(p.lat, r.lat), lerp(p.lon, r.lon), 0.0);
+            let [ge, gn, _] = enu.to_enu(g.lat, g.lon, 0.0);
+            let d2 = (e - ge).powi(2) + (n - gn).powi(2);
+            self.fit.push(
+                d2,
+                crate::estimator::nav::fix_sd(g.hacc, &self.noise),
+                lerp(p.sd_x, r.sd_x),
+                lerp(p.sd_y, r.sd_y),
+            );
+        }
+    }
+}
+
+/// Degrees of freedom of a sensor's innovation in `nis_mean`.
+pub fn sensor_dof(sensor: &str) -> f64 {
+    match sensor {
+        "gps" => 2.0,
+        _ => 1.0,
+    }
+}
+
+/// The consistency band of a mean NIS or NEES per degree of freedom.
+pub const PER_DOF_OK: (f64, f64) = (0.3, 3.0);
+/// Mean NEES per dof above which the stated position σ are too small (see
+/// [`check_estimate`]).
+pub const NEES_HIGH: f64 = 5.0;
+/// A latency this close to a bound is on it, s.
+const ON_BOUND_S: f64 = 1e-3;
+
+/// Checks an estimate (module docs); `track` is the fused track against the
+/// fixes when the log has any.
+pub fn check_estimate(
+    s: &crate::run::Summary,
+    cfg: &Config,
+    track: Option<&TrackFit>,
+) -> Vec<String> {
+    let mut w = Vec::new();
+    let p = ESTIMATE_PREFIX;
+    if let Some(l) = s.estimated.gps_latency_s {
+        let max = cfg.gps.latency_max_s;
+        if (l - -0.2).abs() < ON_BOUND_S || (l - max).abs() < ON_BOUND_S {
+            w.push(format!(
+                "{p} the fitted GPS latency {l:.3} s is on its bound [−0.2, {max}] s: the fit did \
+                 not find a minimum; the time stamps of the GPS and the other streams may not \
+                 share a clock; set --gps-latency if you know it, or raise gps.latency_max_s"
+            ));
+        }
+    }
+    if let Some(k) = s.estimated.wheel_scale {
+        if !(0.9..=1.1).contains(&k) {
+            w.push(format!(
+                "{p} the fitted wheel scale is {k:.3} (the effective rolling radius over the \
+                 vehicle's tyre radius, normally within ±10 %): check tyre_radius_m of the \
+                 vehicle file and the wheel-speed units (w_* rad/s, v_* m/s)"
+            ));
+        }
+    }
+    let fixes = s.samples.get(stream::GPS).copied().unwrap_or(0);
+    if fixes > 0 && s.rejected_fixes * 10 > fixes {
+        w.push(format!(
+            "{p} {} of {fixes} GPS fixes ({:.0} %) were rejected: the fixes and the dead \
+             reckoning disagree; check the GPS latency (--gps-latency), gps.sigma_m / hacc, \
+             and the input units",
+            s.rejected_fixes,
+            100.0 * s.rejected_fixes as f64 / fixes as f64
+        ));
+    }
+    for (sensor, &nis) in &s.nis_mean {
+        let per = nis / sensor_dof(sensor);
+        // Only the high side: the default course and speed noises are
+        // deliberately conservative (NIS/dof 0.03–0.3 on every clean sample
+        // log), and a warning on every clean run would make --strict useless.
+        // An innovation larger than the filter expects is what hurts.
+        if per.is_finite() && per > PER_DOF_OK.1 {
+            let advice = match sensor.as_str() {
+                "gps" => "gps.sigma_m (or the receiver's hacc) and nav.position_noise",
+                "gps_course" => {
+                    "measurement.course_deg, or try --config with gps.use_course = false"
+                }
+                "gps_speed" => "measurement.speed_m_s, or gps.use_speed = false",
+                _ => "its measurement noise in the config",
+            };
+            let how = if per > PER_DOF_OK.1 {
+                "larger than the filter expects"
+            } else {
+                "smaller than the filter expects"
+            };
+            w.push(format!(
+                "{p} the mean NIS per degree of freedom of {sensor} is {per:.2} (consistent: \
+                 about 1): its innovations are {how}; check {advice} (`rcv-est tune` fits them)"
+            ));
+        }
+    }
+    if let Some(c) = &s.cep {
+        if let Some(nees) = c.nees_mean {
+            let per = nees / 2.0;
+            // Above NEES_HIGH only: the track's error follows the fixes'
+            // Gauss–Markov bias (τ ≈ 30 s), so a one-minute log holds ~2
+            // independent samples of it, and the mean NEES/dof of a
+            // consistent filter then ranges ~0.1…3.7 (99 %, Gamma(2, ½));
+            // the clean sample logs give 0.15 (RAV4) to 3.02 (slalom).
+            if per > NEES_HIGH {
+                w.push(format!(
+                    "{p} the mean NEES per degree of freedom against the reference is {per:.2} \
+                     (consistent: about 1): the stated sd_x, sd_y are {} for the actual error",
+                    if per > 1.0 { "too small" } else { "too large" }
+                ));
+            }
+        }
+        if let Some(raw) = &s.cep_raw_gps {
+            if c.rms_m > raw.rms_m {
+                w.push(format!(
+                    "{p} the fused track is worse than its raw fixes against the reference (RMS \
+                     {:.2} m vs {:.2} m): check the GPS latency (--gps-latency), the vehicle \
+                     file and the input units, or try --config with gps.use_course = false",
+                    c.rms_m, raw.rms_m
+                ));
+            }
+        }
+    }
+    if let Some((rms, expected)) = track.and_then(TrackFit::rms) {
+        // 3 × the expected RMS: χ² with 2 dof makes a consistent track's RMS
+        // scatter by a few %, a bias of the fixes (Gauss–Markov) by tens of %.
+        if track.is_some_and(|t| t.n >= 10) && rms > 3.0 * expected {
+            w.push(format!(
+                "{p} the fused track is {rms:.1} m RMS from its fixes (rejected included), \
+                 {:.1} × what their stated σ and the track's σ allow ({expected:.1} m): the fixes \
+                 or the dead reckoning are wrong; check hacc / gps.sigma_m, the GPS latency \
+                 (--gps-latency) and the input units",
+                rms / expected
+            ));
+        }
+    }
+    w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn track_fit_rms() {
+        let mut t = TrackFit::default();
+        t.push(8.0, 2.0, 0.0, 0.0);
+        t.push(8.0, 2.0, 0.0, 0.0);
+        let (rms, exp) = t.rms().unwrap();
+        assert!((rms - 8f64.sqrt()).abs() < 1e-12 && (exp - 8f64.sqrt()).abs() < 1e-12);
+    }
+}
