@@ -1,0 +1,354 @@
+//! The states figure (each state with its ±3σ band) and the NIS figure.
+use std::path::Path;
+
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+
+use crate::error::Result;
+use crate::plot::draw::{finite_runs, legend, palette, render, tick_label, title, Mark, Style};
+use crate::plot::scale::{finite_bounds, padded, percentile_sorted, sorted_finite};
+use crate::plot::Innovation;
+use crate::stats::chi2_band95;
+
+use super::{envelope, rgba, sci_label, Frame, Prepared};
+
+/// One panel of the states figure.
+pub(crate) struct Panel {
+    pub(crate) name: &'static str,
+    /// (t, value, 1-σ)
+    pub(crate) est: Vec<(f64, f64, f64)>,
+    /// (t, value)
+    pub(crate) reference: Vec<(f64, f64)>,
+}
+
+/// vx, vy, yaw rate, side-slip over time with ±3σ and the reference (4 panels).
+pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<()> {
+    let deg = 180.0 / std::f64::consts::PI;
+    let tt = |t: f64| p.time.at(t);
+    let est = &p.d.est;
+    let truth = &p.d.truth;
+    let beta_sd = |r: &crate::trajectory::EstimateRow| {
+        // σβ of β = atan(vy / vx) by first-order propagation, rad.
+        // Not drawn below 1 m/s, where β is ill-defined and σβ explodes.
+        let v2 = r.vx * r.vx + r.vy * r.vy;
+        if v2 > 1.0 {
+            ((r.vx * r.sd_vy).powi(2) + (r.vy * r.sd_vx).powi(2)).sqrt() / v2
+        } else {
+            f64::NAN
+        }
+    };
+    let panels = [
+        Panel {
+            name: "vx (m/s)",
+            est: est.iter().map(|r| (tt(r.t), r.vx, r.sd_vx)).collect(),
+            reference: truth
+                .iter()
+                .filter_map(|r| Some((tt(r.t), r.vx?)))
+                .collect(),
+        },
+        Panel {
+            name: "vy (m/s)",
+            est: est.iter().map(|r| (tt(r.t), r.vy, r.sd_vy)).collect(),
+            reference: truth
+                .iter()
+                .filter_map(|r| Some((tt(r.t), r.vy?)))
+                .collect(),
+        },
+        Panel {
+            name: "yaw rate (°/s)",
+            est: est
+                .iter()
+                .map(|r| (tt(r.t), r.yaw_rate * deg, r.sd_yaw_rate * deg))
+                .collect(),
+            reference: truth
+                .iter()
+                .filter_map(|r| Some((tt(r.t), r.yaw_rate? * deg)))
+                .collect(),
+        },
+        Panel {
+            name: "side-slip β (°)",
+            est: est
+                .iter()
+                .map(|r| (tt(r.t), r.beta * deg, beta_sd(r) * deg))
+                .collect(),
+            reference: truth
+                .iter()
+                .map(|r| match (r.vx, r.vy) {
+                    (Some(vx), Some(vy)) if vx.abs() > 1.0 => (tt(r.t), vy.atan2(vx) * deg),
+                    _ => (tt(r.t), f64::NAN),
+                })
+                .filter(|_| truth.iter().any(|r| r.vx.is_some() && r.vy.is_some()))
+                .collect(),
+        },
+    ];
+    let has_ref = panels
+        .iter()
+        .any(|pn| pn.reference.iter().any(|q| q.1.is_finite()));
+    render(path, force, st, |root| {
+        let rest = title(
+            root,
+            st,
+            &p.title("Vehicle states: estimate with its ±3σ band"),
+        )?;
+        let mut items = vec![
+            (Mark::Line(rgba(palette::ESTIMATE)), "estimate".to_string()),
+            (
+                Mark::Patch(palette::ESTIMATE.mix(0.25)),
+                "estimate ± 3σ".to_string(),
+            ),
+        ];
+        if has_ref {
+            items.push((
+                Mark::Line(RGBColor(0, 0, 0).to_rgba()),
+                "reference".to_string(),
+            ));
+        }
+        let rest = legend(&rest, st, &items)?;
+        let xr = p.t_range();
+        let xs = xr.end - xr.start;
+        let (_, h) = rest.dim_in_pixel();
+        let bottom_extra = st.px(34.0);
+        let ph = (h.saturating_sub(bottom_extra)) / 4;
+        let mut area = rest;
+        for (k, pn) in panels.iter().enumerate() {
+            let last = k == panels.len() - 1;
+            let (cell, below) = if last {
+                (area.clone(), area.clone())
+            } else {
+                area.split_vertically(ph)
+            };
+            area = below;
+            let xl = if last {
+                st.px(30.0) + bottom_extra
+            } else {
+                st.px(30.0)
+            };
+            let fr = Frame {
+                margin: st.px(6.0),
+                xl,
+                yl: st.px(90.0),
+                right: Some(st.px(30.0)),
+            };
+            let (pw, _) = fr.dims(&cell);
+            // y range from the estimate and the reference; the band only
+            // within its 1–99 % quantiles (a large initial σ must not squash the plot).
+            let mut vals: Vec<f64> = pn
+                .est
+                .iter()
+                .map(|q| q.1)
+                .chain(pn.reference.iter().map(|q| q.1))
+                .collect();
+            let lo_band = sorted_finite(pn.est.iter().map(|q| q.1 - 3.0 * q.2));
+            let hi_band = sorted_finite(pn.est.iter().map(|q| q.1 + 3.0 * q.2));
+            vals.extend(percentile_sorted(&lo_band, 0.01));
+            vals.extend(percentile_sorted(&hi_band, 0.99));
+            let b = finite_bounds(vals).unwrap_or((-1.0, 1.0));
+            let yr = padded(b, 0.06, 0.05);
+            let ys = yr.end - yr.start;
+            let mut chart = fr.chart(&cell, xr.clone(), yr.clone())?;
+            let xdesc = if last {
+                p.time.label.clone()
+            } else {
+                String::new()
+            };
+            mesh!(
+                chart,
+                st,
+                xdesc,
+                pn.name,
+                &|v: &f64| tick_label(*v, xs),
+                &|v: &f64| tick_label(*v, ys)
+            );
+            // ±3σ band as one rectangle per pixel column (min lower, max upper).
+            let cols = pw.max(1) as usize;
+            let w = xs / cols as f64;
+            let mut lo = vec![f64::INFINITY; cols];
+            let mut hi = vec![f64::NEG_INFINITY; cols];
+            for q in &pn.est {
+                if !(q.1.is_finite() && q.2.is_finite()) {
+                    continue;
+                }
+                let c = (((q.0 - xr.start) / w).floor().max(0.0) as usize).min(cols - 1);
+                lo[c] = lo[c].min(q.1 - 3.0 * q.2);
+                hi[c] = hi[c].max(q.1 + 3.0 * q.2);
+            }
+            // Runs of consecutive filled columns, each one polygon.
+            let mut c = 0;
+            while c < cols {
+                if lo[c] > hi[c] {
+                    c += 1;
+                    continue;
+                }
+                let start = c;
+                while c < cols && lo[c] <= hi[c] {
+                    c += 1;
+                }
+                let xc = |i: usize| xr.start + (i as f64 + 0.5) * w;
+                let mut poly: Vec<(f64, f64)> =
+                    (start..c).map(|i| (xc(i), hi[i].min(yr.end))).collect();
+                poly.extend((start..c).rev().map(|i| (xc(i), lo[i].max(yr.start))));
+                chart.draw_series(std::iter::once(Polygon::new(
+                    poly,
+                    palette::ESTIMATE.mix(0.22).filled(),
+                )))?;
+            }
+            let est_pts: Vec<(f64, f64)> = pn.est.iter().map(|q| (q.0, q.1)).collect();
+            for run in finite_runs(est_pts) {
+                chart.draw_series(LineSeries::new(
+                    envelope(&run, &xr, pw),
+                    palette::ESTIMATE.stroke_width(st.px(1.8)),
+                ))?;
+            }
+            for run in finite_runs(pn.reference.iter().copied()) {
+                chart.draw_series(LineSeries::new(
+                    envelope(&run, &xr, pw),
+                    BLACK.stroke_width(st.px(1.5)),
+                ))?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// NIS of the GPS updates (log scale) with the χ² 95 % band of each dof.
+pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<()> {
+    let sensors = &p.nis_by_sensor;
+    let all: Vec<&Innovation> = sensors
+        .iter()
+        .flat_map(|(_, v)| v.iter().copied())
+        .collect();
+    let mut dofs: Vec<f64> = all.iter().map(|i| i.dof).collect();
+    dofs.sort_by(f64::total_cmp);
+    dofs.dedup();
+    let band_colour = |d: f64| {
+        let k = dofs.iter().position(|x| *x == d).unwrap_or(0);
+        if k % 2 == 0 {
+            palette::BAND
+        } else {
+            palette::BAND2
+        }
+    };
+    let rejected = all.iter().filter(|i| !i.accepted).count();
+    render(path, force, st, |root| {
+        let rest = title(
+            root,
+            st,
+            &p.title("NIS of the filter's updates with the χ² 95 % band"),
+        )?;
+        let mut items = vec![(
+            Mark::Dot(rgba(palette::ESTIMATE)),
+            "accepted update".to_string(),
+        )];
+        if rejected > 0 {
+            items.push((
+                Mark::Cross(rgba(palette::GPS)),
+                format!("rejected ({rejected})"),
+            ));
+        }
+        for d in &dofs {
+            let (a, b) = chi2_band95(*d);
+            let c = band_colour(*d);
+            items.push((
+                Mark::Patch(c.mix(0.3)),
+                format!("χ²({d}) 95 % band [{a:.3}, {b:.2}]"),
+            ));
+            items.push((Mark::Dashed(rgba(c)), format!("E[NIS] = {d}")));
+        }
+        let rest = legend(&rest, st, &items)?;
+        let xr = p.t_range();
+        let xs = xr.end - xr.start;
+        let (_, h) = rest.dim_in_pixel();
+        let n = sensors.len().max(1) as u32;
+        let bottom_extra = st.px(34.0);
+        let ph = h.saturating_sub(bottom_extra) / n;
+        let mut area = rest;
+        for (k, (name, inn)) in sensors.iter().enumerate() {
+            let last = k + 1 == sensors.len();
+            let (cell, below) = if last {
+                (area.clone(), area.clone())
+            } else {
+                area.split_vertically(ph)
+            };
+            area = below;
+            let inside = inn
+                .iter()
+                .filter(|i| {
+                    let (a, b) = chi2_band95(i.dof);
+                    i.nis >= a && i.nis <= b
+                })
+                .count();
+            let frac = 100.0 * inside as f64 / inn.len().max(1) as f64;
+            let mean = inn.iter().map(|i| i.nis).sum::<f64>() / inn.len().max(1) as f64;
+            let mut pd: Vec<f64> = inn.iter().map(|i| i.dof).collect();
+            pd.sort_by(f64::total_cmp);
+            pd.dedup();
+            let bands: Vec<(f64, (f64, f64))> = pd.iter().map(|d| (*d, chi2_band95(*d))).collect();
+            let vals = sorted_finite(inn.iter().map(|i| i.nis.max(1e-6)));
+            let blo = bands.iter().map(|b| b.1 .0).fold(f64::INFINITY, f64::min);
+            let bhi = bands.iter().map(|b| b.1 .1).fold(0.0, f64::max);
+            // Below the 1st percentile, points sit on the bottom edge (a NIS of
+            // ~0 must not stretch the axis over decades).
+            let ymin = (percentile_sorted(&vals, 0.01).unwrap_or(blo).min(blo) / 3.0).max(1e-4);
+            let ymax = (vals.last().copied().unwrap_or(bhi).max(bhi) * 2.0).max(ymin * 10.0);
+            let xl = if last {
+                st.px(30.0) + bottom_extra
+            } else {
+                st.px(30.0)
+            };
+            let mut chart = ChartBuilder::on(&cell)
+                .margin(st.px(6.0))
+                .margin_right(st.px(30.0))
+                .caption(
+                    format!(
+                        "{name}: n = {}, mean {mean:.2}, {frac:.1} % inside the 95 % band",
+                        inn.len()
+                    ),
+                    st.legend_font(),
+                )
+                .x_label_area_size(xl)
+                .y_label_area_size(st.px(90.0))
+                .build_cartesian_2d(xr.clone(), (ymin..ymax).log_scale())?;
+            let xdesc = if last {
+                p.time.label.clone()
+            } else {
+                String::new()
+            };
+            mesh!(
+                chart,
+                st,
+                xdesc,
+                "NIS (log scale)",
+                &|v: &f64| tick_label(*v, xs),
+                &|v: &f64| sci_label(*v)
+            );
+            for (d, (a, b)) in &bands {
+                let c = band_colour(*d);
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(xr.start, *a), (xr.end, *b)],
+                    c.mix(0.18).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(DashedPathElement::new(
+                    vec![(xr.start, *d), (xr.end, *d)],
+                    st.px(10.0),
+                    st.px(6.0),
+                    c.stroke_width(st.px(2.0)),
+                )))?;
+            }
+            chart.draw_series(inn.iter().filter(|i| i.accepted).map(|i| {
+                Circle::new(
+                    (p.time.at(i.t), i.nis.clamp(ymin, ymax)),
+                    st.px(2.5),
+                    palette::ESTIMATE.mix(0.7).filled(),
+                )
+            }))?;
+            chart.draw_series(inn.iter().filter(|i| !i.accepted).map(|i| {
+                Cross::new(
+                    (p.time.at(i.t), i.nis.clamp(ymin, ymax)),
+                    st.px(5.0),
+                    palette::GPS.stroke_width(st.px(2.0)),
+                )
+            }))?;
+        }
+        Ok(())
+    })
+}
