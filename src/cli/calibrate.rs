@@ -14,7 +14,7 @@ use anyhow::Context;
 use clap::Args;
 
 use crate::cli::log_args::LogReadArgs;
-use crate::cli::tune::command_line;
+use crate::cli::tune::{command_line, name_width};
 use crate::cli::{GlobalArgs, Outcome};
 use rcv_est::calibrate::{CalibReport, ParamResult};
 use rcv_est::tune::fmt_value;
@@ -159,13 +159,7 @@ fn table(r: &CalibReport, output: &std::path::Path, runtime_s: f64) -> String {
         runtime_s,
         output.display()
     );
-    let w = r
-        .params
-        .iter()
-        .map(|x| x.name.len())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let w = name_width(r.params.iter().map(|x| x.name.as_str()));
     s += &format!(
         "  {:w$}  {:>10}    {:>10}   {:>9}  unit\n",
         "parameter", "before", "after", "σ"

@@ -223,6 +223,16 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
+/// Width of the parameter-name column of a before → after table: the
+/// longest name, at least that of the header `parameter`.
+pub(crate) fn name_width<'a>(names: impl Iterator<Item = &'a str>) -> usize {
+    names
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
+        .max("parameter".len())
+}
+
 /// This process's command line on one line (for a written file's header).
 pub(crate) fn command_line() -> String {
     let command: Vec<String> = std::env::args()
@@ -246,13 +256,7 @@ fn table(r: &TuneReport, p: &TunePlan, runtime_s: f64) -> String {
         },
         p.output.display()
     );
-    let w = r
-        .params
-        .iter()
-        .map(|x| x.name.len())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let w = name_width(r.params.iter().map(|x| x.name.as_str()));
     s += &format!(
         "  {:w$}  {:>10}    {:>10}  unit\n",
         "parameter", "before", "after"
