@@ -483,6 +483,6 @@ pub fn to_toml_with_header(v: &Vehicle, r: &CalibReport, made_from: &[String]) -
     for w in &r.warnings {
         h.push_str(&format!("# warning: {w}\n"));
     }
-    let body = toml::to_string(v).map_err(|e| Error::Other(format!("calibrate: TOML: {e}")))?;
+    let body = toml::to_string(v).map_err(|e| Error::Serialize(format!("calibrate: TOML: {e}")))?;
     Ok(format!("{h}\n{body}"))
 }

@@ -326,10 +326,15 @@ where
             .map_err(|e| e.to_string())
             .and_then(|_| draw(&root).map_err(|e| e.to_string()))
             .and_then(|_| root.present().map_err(|e| e.to_string()));
-        res.map_err(|e| Error::Other(format!("{}: drawing failed: {e}", path.display())))?;
+        res.map_err(|e| Error::Encode {
+            path: path.into(),
+            message: format!("drawing failed: {e}"),
+        })?;
     }
-    let png = encode_png(&buf, st.w, st.h, st.dpi)
-        .map_err(|e| Error::Other(format!("{}: PNG encoding failed: {e}", path.display())))?;
+    let png = encode_png(&buf, st.w, st.h, st.dpi).map_err(|e| Error::Encode {
+        path: path.into(),
+        message: format!("PNG encoding failed: {e}"),
+    })?;
     write_bytes_atomic(path, force, &png)
 }
 

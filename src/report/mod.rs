@@ -172,7 +172,7 @@ pub fn write_report(run_dir: &Path, cfg: &ReportConfig) -> Result<ReportOutput> 
     let md = ctx.markdown()?;
     let html = ctx.html()?;
     let json_text = serde_json::to_string_pretty(&report_json)
-        .map_err(|e| Error::Other(format!("report.json: {e}")))?;
+        .map_err(|e| Error::Serialize(format!("report.json: {e}")))?;
     write_bytes_atomic(
         &out(files::JSON),
         cfg.force,

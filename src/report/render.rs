@@ -49,7 +49,7 @@ pub fn render(name: &str, ctx: &impl Serialize) -> Result<String> {
     environment()
         .get_template(name)
         .and_then(|t| t.render(ctx))
-        .map_err(|e| Error::Other(format!("rendering {name}: {e}")))
+        .map_err(|e| Error::Serialize(format!("rendering {name}: {e}")))
 }
 
 #[cfg(test)]
