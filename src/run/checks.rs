@@ -41,7 +41,7 @@ pub fn add_checks(
 
 /// [`crate::sanity::TrackFit`] of a written `estimates.csv`, read back a
 /// row at a time (the streamed path keeps no rows).
-pub(crate) fn track_fit_of_file(
+pub(super) fn track_fit_of_file(
     path: &Path,
     gps: &[GpsFix],
     latency: f64,

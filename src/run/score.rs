@@ -113,7 +113,7 @@ pub fn shift_reference(reference: &mut [RefSample], offset_s: f64) {
 }
 
 /// The `--truth` file of a run, read, unless the run takes each log's own.
-pub(crate) fn reference_file(s: &FuseSettings) -> Result<Option<crate::io::reference::Reference>> {
+pub(super) fn reference_file(s: &FuseSettings) -> Result<Option<crate::io::reference::Reference>> {
     match &s.truth {
         Some(p) if !s.truth_auto => Ok(Some(crate::io::reference::read_reference(p, &s.read)?)),
         _ => Ok(None),

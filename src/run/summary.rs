@@ -61,7 +61,7 @@ pub struct Summary {
 
 /// Fills the provenance keys of `summary` (absolute log and output paths,
 /// the reference, the command line, the date, the fused span `span`, s).
-pub(crate) fn stamp_provenance(
+pub(super) fn stamp_provenance(
     summary: &mut Summary,
     log_path: &Path,
     out_dir: &Path,
@@ -150,11 +150,11 @@ pub fn summarize(
 }
 
 /// The header of `innovations.csv`.
-pub(crate) const INNOVATIONS_HEADER: &str = "t,sensor,nis,dof,accepted";
+pub(super) const INNOVATIONS_HEADER: &str = "t,sensor,nis,dof,accepted";
 
 /// One row of `innovations.csv`; nothing for an update whose NIS is not
 /// finite (a numerically failed one). Returns whether it wrote the row.
-pub(crate) fn write_innovation(
+pub(super) fn write_innovation(
     w: &mut (impl Write + ?Sized),
     i: &crate::estimator::Innovation,
 ) -> std::io::Result<bool> {

@@ -28,7 +28,7 @@ use sources::*;
 /// The log's warnings in the in-memory path's order (reading, then
 /// `finish_log`'s checks) and its span (lo, hi), s; the overlap check of
 /// `finish_log` (an error when the sensor streams do not overlap).
-pub(crate) fn stream_checks(
+fn stream_checks(
     r: &StreamOut,
     st: &Streams,
     s: &FuseSettings,
@@ -87,7 +87,7 @@ pub(crate) fn stream_checks(
 /// Why a streamed pass hands the log to the in-memory path, having
 /// published nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum InMemory {
+enum InMemory {
     /// An MCAP log with fewer than two IMU samples: the in-memory path's
     /// checks word the error.
     TooFewImuSamples,

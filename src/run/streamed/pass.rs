@@ -11,19 +11,19 @@ use super::super::*;
 use super::sources::*;
 
 /// Everything the streamed pass hands back for the summary.
-pub(crate) struct StreamOut {
-    pub(crate) last: crate::estimator::dynamics::DynState,
+pub(super) struct StreamOut {
+    pub(super) last: crate::estimator::dynamics::DynState,
     /// The navigation KF's last speed-scale error δs.
-    pub(crate) nav_scale: f64,
+    pub(super) nav_scale: f64,
     /// The navigation KF's last yaw-rate error δr, rad/s.
-    pub(crate) nav_rate: f64,
-    pub(crate) repairs: u64,
-    pub(crate) rejected_steps: u64,
-    pub(crate) rejected: Vec<(usize, f64)>,
-    pub(crate) nis: std::collections::BTreeMap<String, (f64, usize)>,
-    pub(crate) stats: PerStream<StampStats>,
-    pub(crate) bad: PerStream<(u64, Option<String>)>,
-    pub(crate) dups: PerStream<u64>,
+    pub(super) nav_rate: f64,
+    pub(super) repairs: u64,
+    pub(super) rejected_steps: u64,
+    pub(super) rejected: Vec<(usize, f64)>,
+    pub(super) nis: std::collections::BTreeMap<String, (f64, usize)>,
+    pub(super) stats: PerStream<StampStats>,
+    pub(super) bad: PerStream<(u64, Option<String>)>,
+    pub(super) dups: PerStream<u64>,
 }
 
 /// The streamed forward pass: reads the streams, runs [`DynFilter`] and
@@ -33,7 +33,7 @@ pub(crate) struct StreamOut {
 /// [`DynFilter`]: crate::estimator::dynamics::DynFilter
 /// [`NavFilter`]: crate::estimator::nav::NavFilter
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
+pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: usize>(
     model: &M,
     init: (nalgebra::SVector<f64, N>, nalgebra::SMatrix<f64, N, N>),
     st: &mut Streams,

@@ -20,18 +20,18 @@ use super::super::*;
 /// them all) and the steps longer than [`crate::stats::GAP_MIN_S`]
 /// (candidate gaps).
 #[derive(Default)]
-pub(crate) struct StampStats {
-    pub(crate) n: usize,
-    pub(crate) first: Option<f64>,
-    pub(crate) last: f64,
+pub(super) struct StampStats {
+    pub(super) n: usize,
+    pub(super) first: Option<f64>,
+    pub(super) last: f64,
     /// Step (its f64 bits: steps are ≥ 0, so the bits sort as the values) → count.
-    pub(crate) steps: std::collections::BTreeMap<u64, u64>,
+    pub(super) steps: std::collections::BTreeMap<u64, u64>,
     /// (start, length) of the steps longer than GAP_MIN_S, s.
-    pub(crate) long: Vec<(f64, f64)>,
+    pub(super) long: Vec<(f64, f64)>,
 }
 
 impl StampStats {
-    pub(crate) fn push(&mut self, t: f64) {
+    pub(super) fn push(&mut self, t: f64) {
         if self.first.is_some() {
             let d = t - self.last;
             *self.steps.entry(d.to_bits()).or_insert(0) += 1;
@@ -46,7 +46,7 @@ impl StampStats {
     }
 
     /// The k-th smallest step (0-based).
-    pub(crate) fn nth(&self, k: u64) -> f64 {
+    pub(super) fn nth(&self, k: u64) -> f64 {
         let mut seen = 0;
         for (&bits, &c) in &self.steps {
             seen += c;
@@ -59,7 +59,7 @@ impl StampStats {
 
     /// As [`crate::stats::median_period`]: the median step (the mean of the
     /// middle two for an even count of steps).
-    pub(crate) fn median_period(&self) -> Option<f64> {
+    pub(super) fn median_period(&self) -> Option<f64> {
         let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
         Some(if m % 2 == 1 {
             self.nth(m / 2)
@@ -69,12 +69,12 @@ impl StampStats {
     }
 
     /// As [`Log::rate_hz`].
-    pub(crate) fn rate_hz(&self) -> Option<f64> {
+    pub(super) fn rate_hz(&self) -> Option<f64> {
         self.median_period().filter(|m| *m > 0.0).map(|m| 1.0 / m)
     }
 
     /// The gap warning of `finish_log` for this stream (same text).
-    pub(crate) fn gap_warning(&self, name: &str) -> Option<String> {
+    pub(super) fn gap_warning(&self, name: &str) -> Option<String> {
         let period = self.median_period()?;
         let limit = crate::stats::gap_limit(period);
         let g: Vec<(f64, f64)> = self
@@ -90,7 +90,7 @@ impl StampStats {
 /// One stream of a log read a sample at a time: a CSV file
 /// ([`crate::io::csv::CsvStream`]) or one topic of an MCAP file
 /// ([`McapStream`]).
-pub(crate) trait Source<T> {
+pub(super) trait Source<T> {
     /// The next sample without taking it.
     fn peek(&mut self) -> Result<Option<&T>>;
     /// Takes the next sample.
@@ -138,29 +138,29 @@ impl<T: StreamSample> Source<T> for McapStream<'_, T> {
 }
 
 /// A stream of the streamed pass.
-pub(crate) type Src<'a, T> = Box<dyn Source<T> + 'a>;
+pub(super) type Src<'a, T> = Box<dyn Source<T> + 'a>;
 
 /// The streams of a log (CSV directory or MCAP file), opened for the
 /// streamed pass: the common form of [`crate::io::csv::LogStreams`] and of
 /// the topics of a [`McapStreams`].
-pub(crate) struct Streams<'a> {
-    pub(crate) imu: Src<'a, ImuSample>,
-    pub(crate) wheel_unit: WheelUnit,
-    pub(crate) wheels: Src<'a, WheelSample>,
-    pub(crate) steering: Src<'a, SteeringSample>,
-    pub(crate) gps: Option<Src<'a, GpsFix>>,
-    pub(crate) road: Option<Src<'a, RoadSample>>,
-    pub(crate) truth: Option<Src<'a, RefSample>>,
+pub(super) struct Streams<'a> {
+    pub(super) imu: Src<'a, ImuSample>,
+    pub(super) wheel_unit: WheelUnit,
+    pub(super) wheels: Src<'a, WheelSample>,
+    pub(super) steering: Src<'a, SteeringSample>,
+    pub(super) gps: Option<Src<'a, GpsFix>>,
+    pub(super) road: Option<Src<'a, RoadSample>>,
+    pub(super) truth: Option<Src<'a, RefSample>>,
     /// CSV: the header warnings ([`crate::io::csv::LogStreams::header_warnings`]).
-    pub(crate) header_warnings: Vec<String>,
+    pub(super) header_warnings: Vec<String>,
     /// MCAP: the shared reader.
-    pub(crate) mcap: Option<Rc<RefCell<McapStreams<'a>>>>,
+    pub(super) mcap: Option<Rc<RefCell<McapStreams<'a>>>>,
 }
 
 impl<'a> Streams<'a> {
     /// Opens the streams of `log_path`: a CSV directory, or an MCAP file
     /// with its message counts from a first pass ([`mcap_first_pass`]).
-    pub(crate) fn open(
+    pub(super) fn open(
         log_path: &'a Path,
         s: &'a FuseSettings,
         counts: Option<MessageCounts>,
@@ -214,7 +214,7 @@ impl<'a> Streams<'a> {
     }
 
     /// Whether the MCAP reader gave up on streaming (the log must be read in memory).
-    pub(crate) fn fell_back(&self) -> bool {
+    pub(super) fn fell_back(&self) -> bool {
         self.mcap
             .as_ref()
             .is_some_and(|m| m.borrow().fallback.is_some())
@@ -222,7 +222,7 @@ impl<'a> Streams<'a> {
 
     /// MCAP: reads the file to its end (its trailing records: a truncation,
     /// the summary), with the in-memory reader's end-of-file checks.
-    pub(crate) fn finish_reading(&mut self) -> Result<()> {
+    pub(super) fn finish_reading(&mut self) -> Result<()> {
         if let Some(m) = &self.mcap {
             m.borrow_mut().drain()?;
         }
@@ -235,7 +235,7 @@ impl<'a> Streams<'a> {
 /// counts per stream: from the file's summary when it has one (then the
 /// pass stops at the GPS scan's end), else by reading the rest of the file
 /// (nothing decoded).
-pub(crate) fn mcap_first_pass(
+pub(super) fn mcap_first_pass(
     path: &Path,
     s: &FuseSettings,
 ) -> Result<(Option<GpsScan>, MessageCounts)> {
@@ -258,7 +258,7 @@ pub(crate) fn mcap_first_pass(
 /// heading with its σ per unit of `hacc`
 /// (`preprocess::initial_heading`), the first fix in the ENU plane,
 /// whether a fix has a course.
-pub(crate) type GpsScan = (
+pub(super) type GpsScan = (
     (f64, f64, f64),
     Option<(f64, Option<f64>)>,
     crate::estimator::preprocess::GpsIn,
@@ -267,7 +267,7 @@ pub(crate) type GpsScan = (
 
 /// Reads the first `LATENCY_PREFIX_S` of a log (from its first IMU sample)
 /// into an ordinary [`Log`] (then `finish_log`).
-pub(crate) fn read_prefix(
+pub(super) fn read_prefix(
     dir: &Path,
     s: &FuseSettings,
     counts: Option<MessageCounts>,
@@ -306,7 +306,7 @@ pub(crate) fn read_prefix(
 }
 
 /// A fix in the ENU plane at the first fix (as `preprocess::prepare`).
-pub(crate) fn gps_in(
+pub(super) fn gps_in(
     enu: &crate::geo::Enu,
     h0: f64,
     index: usize,
@@ -329,7 +329,7 @@ pub(crate) fn gps_in(
 /// `preprocess::initial_heading`: the first course at speed ≥ `min_speed`,
 /// else the first displacement long enough to tell a direction); stops at
 /// the first course.
-pub(crate) fn scan_gps(dir: &Path, s: &FuseSettings) -> Result<Option<GpsScan>> {
+pub(super) fn scan_gps(dir: &Path, s: &FuseSettings) -> Result<Option<GpsScan>> {
     let Some(mut g) = crate::io::csv::open_gps_stream(dir, &s.read)? else {
         return Ok(None);
     };
@@ -337,7 +337,7 @@ pub(crate) fn scan_gps(dir: &Path, s: &FuseSettings) -> Result<Option<GpsScan>> 
 }
 
 /// [`scan_gps`] on an open GPS stream.
-pub(crate) fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<GpsScan>> {
+pub(super) fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Result<Option<GpsScan>> {
     let min_speed = s.config.measurement.min_speed_m_s;
     let Some(first) = g.next()? else {
         return Ok(None);
@@ -371,7 +371,7 @@ pub(crate) fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Resul
 
 /// The streams the streamed pass merges (road and truth are taken along).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Merged {
+pub(super) enum Merged {
     Steering,
     Wheels,
     Imu,
@@ -381,18 +381,18 @@ pub(crate) enum Merged {
 /// The next stamp of each stream the streamed pass merges, s (∞ at its
 /// end; the GPS fix's shifted by the latency).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct NextStamps {
-    pub(crate) steering: f64,
-    pub(crate) wheels: f64,
-    pub(crate) imu: f64,
-    pub(crate) gps: f64,
+pub(super) struct NextStamps {
+    pub(super) steering: f64,
+    pub(super) wheels: f64,
+    pub(super) imu: f64,
+    pub(super) gps: f64,
 }
 
 impl NextStamps {
     /// The stream to take next and its stamp: the earliest, equal stamps
     /// taken in the order steering, wheels, IMU, GPS (the in-memory merge's
     /// order); None when every stream has ended.
-    pub(crate) fn earliest(&self) -> Option<(Merged, f64)> {
+    pub(super) fn earliest(&self) -> Option<(Merged, f64)> {
         let mut best = None;
         let mut te = f64::INFINITY;
         for (k, t) in [
@@ -410,7 +410,7 @@ impl NextStamps {
     }
 
     /// The stamp of the next prediction (the next IMU sample or fix), s.
-    pub(crate) fn prediction(&self) -> f64 {
+    pub(super) fn prediction(&self) -> f64 {
         self.imu.min(self.gps)
     }
 }
