@@ -234,6 +234,16 @@ struct Job {
 
 /// Runs every case × variant (in parallel); rows in a stable order.
 pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
+    run_with_progress(s, &|_, _| {})
+}
+
+/// [`run`], telling `progress` (done, total) each time a case × variant
+/// finishes: `done` counts up by one from 1 to `total` (the calls are made
+/// one at a time, in that order, from the worker threads).
+pub fn run_with_progress(
+    s: &EvalSettings,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<EvalRow> {
     let mut jobs: Vec<Job> = Vec::new();
     for &sc in &s.scenarios {
         for &seed in &s.seeds {
@@ -279,6 +289,8 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
     let cases: Vec<(usize, usize)> = (0..jobs.len())
         .flat_map(|j| (0..s.variants.len()).map(move |v| (j, v)))
         .collect();
+    let total = cases.len();
+    let done = std::sync::Mutex::new(0usize);
     cases
         .par_iter()
         .map(|&(j, v)| {
@@ -287,7 +299,12 @@ pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
             if job.latency.is_some() {
                 variant.config.gps.latency_s = job.latency;
             }
-            evaluate_case(job, &variant)
+            let row = evaluate_case(job, &variant);
+            // Under the lock, so that the counts arrive in order.
+            let mut n = done.lock().unwrap_or_else(|e| e.into_inner());
+            *n += 1;
+            progress(*n, total);
+            row
         })
         .collect()
 }

@@ -181,6 +181,16 @@ pub fn fixes_text(n: usize) -> String {
     }
 }
 
+/// A count in words, singular for one: `count_text(1, "log", "logs")` is
+/// "1 log", `count_text(2, "log", "logs")` "2 logs".
+pub fn count_text(n: u64, one: &str, many: &str) -> String {
+    if n == 1 {
+        format!("1 {one}")
+    } else {
+        format!("{n} {many}")
+    }
+}
+
 /// One reference (RTK/VBOX) sample (`truth.csv` or `--truth`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefSample {
@@ -326,5 +336,7 @@ mod tests {
         assert_eq!(super::fixes_text(0), "0 fixes");
         assert_eq!(super::fixes_text(1), "1 fix");
         assert_eq!(super::fixes_text(2), "2 fixes");
+        assert_eq!(super::count_text(1, "log", "logs"), "1 log");
+        assert_eq!(super::count_text(0, "log", "logs"), "0 logs");
     }
 }

@@ -467,6 +467,23 @@ pub fn tune(
     reference: Option<&[RefSample]>,
     s: &TuneSettings,
 ) -> Result<(Config, TuneReport)> {
+    tune_with_progress(log, vehicle, base, reference, s, &mut |_| {})
+}
+
+/// [`tune`], telling `progress` the fraction of the search done after each
+/// estimator run: the scoring run before the search, each evaluation, and
+/// the scoring run after it, out of `s.max_evals` + 2 runs. The fractions
+/// never decrease and the last call is 1 (a search that converges before
+/// `max_evals` jumps to 1 when it ends). No call when the settings are
+/// refused.
+pub fn tune_with_progress(
+    log: &Log,
+    vehicle: &Vehicle,
+    base: &Config,
+    reference: Option<&[RefSample]>,
+    s: &TuneSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Config, TuneReport)> {
     base.validate()
         .map_err(|m| Error::Settings(format!("invalid base configuration: {m}")))?;
     if s.objective == Objective::Truth && reference.is_none_or(|r| r.len() < 2) {
@@ -529,6 +546,9 @@ pub fn tune(
     work.gps.latency_s = Some(latency);
 
     let before = ctx.scores(&work)?;
+    // Runs out of: before, at most `max_evals` evaluations, after.
+    let total = (s.max_evals + 2) as f64;
+    progress(1.0 / total);
     // Search on u = log10 θ, clamped into the bounds.
     let bounds: Vec<(f64, f64)> = chosen
         .iter()
@@ -549,6 +569,7 @@ pub fn tune(
     let mut evals = 0usize;
     let mut best = ctx.objective(s.objective, &config_at(&u));
     evals += 1;
+    progress((1 + evals) as f64 / total);
     let mut step = s.initial_step_decades;
     let mut converged = chosen.is_empty();
     'search: while !chosen.is_empty() {
@@ -566,6 +587,7 @@ pub fn tune(
                 trial[i] = cand;
                 let f = ctx.objective(s.objective, &config_at(&trial));
                 evals += 1;
+                progress((1 + evals) as f64 / total);
                 if f < best - 1e-9 * best.abs().max(1.0) {
                     best = f;
                     u = trial;
@@ -583,6 +605,7 @@ pub fn tune(
                         trial[i] = next;
                         let f = ctx.objective(s.objective, &config_at(&trial));
                         evals += 1;
+                        progress((1 + evals) as f64 / total);
                         if f < best - 1e-9 * best.abs().max(1.0) {
                             best = f;
                             u = trial;
@@ -605,6 +628,7 @@ pub fn tune(
 
     let tuned_work = config_at(&u);
     let after = ctx.scores(&tuned_work)?;
+    progress(1.0);
     let mut tuned = base.clone();
     tuned.gps.latency_s = Some(latency);
     let mut params = Vec::new();

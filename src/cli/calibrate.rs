@@ -152,10 +152,10 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
 /// The human-readable table: each parameter before → after ± σ, or kept.
 fn table(r: &CalibReport, output: &std::path::Path, runtime_s: f64) -> String {
     let mut s = format!(
-        "{} log(s), {} samples, {} iterations in {:.1} s → {}\n",
-        r.logs.len(),
+        "{}, {} samples, {} in {:.1} s → {}\n",
+        rcv_est::log::count_text(r.logs.len() as u64, "log", "logs"),
         r.samples,
-        r.iterations,
+        rcv_est::log::count_text(r.iterations as u64, "iteration", "iterations"),
         runtime_s,
         output.display()
     );

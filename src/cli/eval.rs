@@ -231,7 +231,12 @@ fn f(v: Option<f64>, d: usize) -> String {
 
 pub fn run(args: EvalArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let s = settings(&args)?;
-    let rows = rcv_est::eval::run(&s);
+    let bar = crate::cli::progress::bar(0, "eval", g.quiet || args.json);
+    let rows = rcv_est::eval::run_with_progress(&s, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
+    bar.finish_and_clear();
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else if !g.quiet {

@@ -271,6 +271,17 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         "fusing",
         g.quiet || args.logs.len() < 2,
     );
+    // One log: a spinner once it has run for two seconds.
+    let spin = crate::cli::progress::DelayedSpinner::new(
+        &format!(
+            "fusing {}",
+            args.logs
+                .first()
+                .map(|l| l.display().to_string())
+                .unwrap_or_default()
+        ),
+        g.quiet || args.logs.len() != 1,
+    );
     let results: Vec<(PathBuf, PathBuf, anyhow::Result<Summary>)> = pool.install(|| {
         args.logs
             .par_iter()
@@ -299,6 +310,7 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             .collect()
     });
     bar.finish_and_clear();
+    spin.finish();
     let mut failed = 0;
     let mut warned = 0;
     let mut json = Vec::new();

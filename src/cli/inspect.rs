@@ -214,7 +214,11 @@ fn channel_table(o: &mut String, s: &LogStats) {
     let _ = writeln!(o, "fuse would take:");
     for src in &s.sources {
         let state = if src.usable {
-            format!("`{}` ({} messages)", src.topic, src.messages)
+            format!(
+                "`{}` ({})",
+                src.topic,
+                rcv_est::log::count_text(src.messages, "message", "messages")
+            )
         } else if src.required {
             "MISSING".to_string()
         } else {

@@ -105,7 +105,11 @@ pub fn run(args: SummarizeArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         Some(p) => {
             write_bytes_atomic(p, args.force, table.as_bytes())?;
             if !g.quiet {
-                eprintln!("{} logs → {}", rows.len(), p.display());
+                eprintln!(
+                    "{} → {}",
+                    rcv_est::log::count_text(rows.len() as u64, "log", "logs"),
+                    p.display()
+                );
             }
         }
         None => print!("{table}"),

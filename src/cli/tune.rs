@@ -177,14 +177,17 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         crate::cli::fuse::print_warnings(&warnings, None);
     }
     let start = std::time::Instant::now();
-    let (tuned, report) = rcv_est::tune::tune(
+    let bar = crate::cli::progress::fraction_bar("tune", g.quiet || args.json);
+    let tuned = rcv_est::tune::tune_with_progress(
         &log,
         &p.vehicle,
         &p.base,
         reference.as_ref().map(|r| r.samples.as_slice()),
         &p.search,
-    )
-    .with_context(|| format!("tuning on {}", p.log.display()))?;
+        &mut |f| crate::cli::progress::set_fraction(&bar, f),
+    );
+    bar.finish_and_clear();
+    let (tuned, report) = tuned.with_context(|| format!("tuning on {}", p.log.display()))?;
     let runtime_s = start.elapsed().as_secs_f64();
     let mut made_from = vec![
         format!("log: {}", p.log.display()),
@@ -244,10 +247,10 @@ pub(crate) fn command_line() -> String {
 /// The human-readable table: parameters before → after, then the scores.
 fn table(r: &TuneReport, p: &TunePlan, runtime_s: f64) -> String {
     let mut s = format!(
-        "{}: objective {}, {} evaluations in {:.1} s{} → {}\n",
+        "{}: objective {}, {} in {:.1} s{} → {}\n",
         p.log.display(),
         r.objective.name(),
-        r.evaluations,
+        rcv_est::log::count_text(r.evaluations as u64, "evaluation", "evaluations"),
         runtime_s,
         if r.converged {
             ""

@@ -200,11 +200,15 @@ fn has_gps_speed(gps: &[preprocess::GpsIn]) -> bool {
 /// rejected steps, when there were any.
 pub fn push_dynamics_warnings(warnings: &mut Vec<String>, repairs: u64, rejected_steps: u64) {
     if repairs > 0 {
-        warnings.push(format!("{repairs} covariance repairs in the dynamics UKF"));
+        warnings.push(format!(
+            "{} in the dynamics UKF",
+            crate::log::count_text(repairs, "covariance repair", "covariance repairs")
+        ));
     }
     if rejected_steps > 0 {
         warnings.push(format!(
-            "{rejected_steps} dynamics steps rejected for numerical reasons"
+            "{} rejected for numerical reasons",
+            crate::log::count_text(rejected_steps, "dynamics step", "dynamics steps")
         ));
     }
 }

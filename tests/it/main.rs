@@ -16,6 +16,7 @@ mod mcap;
 mod mounting;
 mod nmea_real;
 mod plot;
+mod progress;
 mod provenance;
 mod range;
 mod reallogs;

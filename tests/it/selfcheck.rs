@@ -255,3 +255,125 @@ fn input_check_warnings_go_into_the_summary() {
     );
     assert!(s["input_checks"]["steering_gain"].as_f64().unwrap() < 0.7);
 }
+
+/// Simulated cars unlike the vehicle file (the RAV4, steering ratio 16.88,
+/// wheelbase 2.70 m, fused with the default RCV's file, ratio 1, 2 m) warn
+/// on every seed and manoeuvre; the same logs checked against the car they
+/// were simulated with do not. The RCV's ratio of 1 makes the gyro's yaw
+/// rate about 1/16.88 × 2/2.7 ≈ 0.04 of the predicted one, far below 0.7.
+#[test]
+fn a_simulated_car_unlike_its_vehicle_file_warns_on_every_seed() {
+    use rcv_est::sim::{simulate, Scenario, SimConfig};
+    let (car, file) = (Vehicle::rav4(), Vehicle::rcv());
+    for scenario in [Scenario::Slalom, Scenario::Circle] {
+        for seed in 1..=3 {
+            let mut c = SimConfig::new(scenario);
+            c.seed = seed;
+            c.duration_s = Some(40.0);
+            let log = simulate(&c, &car);
+            let wrong = check_inputs(&log, &file, &Config::default());
+            assert!(
+                wrong.warnings.iter().any(|w| w.contains("steering ratio")),
+                "{scenario:?} seed {seed}: {:?}",
+                wrong.warnings
+            );
+            let g = wrong.measured.steering_gain.expect("a fitted gain");
+            assert!(g < 0.7, "{scenario:?} seed {seed}: gain {g}");
+            let right = check_inputs(&log, &car, &Config::default());
+            assert!(
+                right.warnings.iter().all(|w| !w.starts_with(INPUT_PREFIX)),
+                "{scenario:?} seed {seed}: {:?}",
+                right.warnings
+            );
+        }
+    }
+}
+
+/// `rcv-est simulate --scenario slalom EXTRA... -o DIR`, then `fuse` it
+/// twice, in memory (smoothed) and streamed (`--no-smooth`), with `--json`:
+/// each run's exit code and warnings.
+fn simulated_runs(extra: &[&str], fuse_extra: &[&str]) -> Vec<(Option<i32>, Vec<String>)> {
+    let d = tempfile::tempdir().unwrap();
+    let log = d.path().join("log");
+    rcv_est()
+        .args(["-q", "simulate", "--scenario", "slalom", "-o"])
+        .arg(&log)
+        .args(extra)
+        .assert()
+        .success();
+    let mut runs = Vec::new();
+    for (k, path) in [&[][..], &["--no-smooth"][..]].iter().enumerate() {
+        let o = rcv_est()
+            .arg("fuse")
+            .arg(&log)
+            .arg("-o")
+            .arg(d.path().join(format!("out{k}")))
+            .args(["--json", "-q"])
+            .args(*path)
+            .args(fuse_extra)
+            .output()
+            .unwrap();
+        let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
+        let w = s["warnings"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default();
+        runs.push((o.status.code(), w));
+    }
+    runs
+}
+
+/// The estimate checks on simulated faults, in memory and streamed alike
+/// (both paths run the same checks): wheels 15 % too large, a GPS latency
+/// of 1 s (beyond the fit's 0.5 s bound), 40 % of the fixes jumping
+/// 20–50 m with the self-repair off; `--strict` exits 3 on each; the clean
+/// simulated log raises no estimate check.
+#[test]
+fn estimate_checks_fire_on_both_fuse_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let no_repair = dir.path().join("no-repair.toml");
+    std::fs::write(&no_repair, "[gps]\nauto_repair = false\n").unwrap();
+    let no_repair = no_repair.to_str().unwrap();
+    let cases: [(&[&str], &[&str], &[&str]); 3] = [
+        (
+            &["--wheel-radius-error", "0.15"],
+            &[],
+            &["fitted wheel scale is 1.1"],
+        ),
+        (&["--gps-latency", "1.0"], &[], &["is on its bound"]),
+        (
+            &["--gps-outliers", "0.4"],
+            &["--config", no_repair],
+            &["GPS fixes (", "RMS from its fixes"],
+        ),
+    ];
+    for (sim, fuse_extra, want) in cases {
+        for (k, (code, w)) in simulated_runs(sim, fuse_extra).iter().enumerate() {
+            assert_eq!(*code, Some(0), "{sim:?} path {k}: {w:?}");
+            for needle in want {
+                assert!(
+                    w.iter()
+                        .any(|x| x.starts_with(rcv_est::sanity::ESTIMATE_PREFIX)
+                            && x.contains(needle)),
+                    "{sim:?} path {k}: no `{needle}` in {w:?}"
+                );
+            }
+        }
+        let strict: Vec<&str> = fuse_extra.iter().copied().chain(["--strict"]).collect();
+        for (k, (code, w)) in simulated_runs(sim, &strict).iter().enumerate() {
+            assert_eq!(*code, Some(3), "{sim:?} --strict path {k}: {w:?}");
+        }
+    }
+    for (k, (code, w)) in simulated_runs(&[], &[]).iter().enumerate() {
+        assert_eq!(*code, Some(0), "clean path {k}: {w:?}");
+        assert!(
+            w.iter()
+                .all(|x| !x.starts_with(rcv_est::sanity::ESTIMATE_PREFIX)),
+            "clean path {k}: {w:?}"
+        );
+    }
+}

@@ -484,11 +484,11 @@ impl<'a> State<'a> {
         }
         if self.single_speed > 0 {
             out.push(format!(
-                "{}: topic `{}`: one vehicle speed `v` per message ({} messages) read as the \
+                "{}: topic `{}`: one vehicle speed `v` per message ({}) read as the \
                  speed of all four wheels",
                 path.display(),
                 self.opts.mapping.topic(stream::WHEELS),
-                self.single_speed
+                crate::log::count_text(self.single_speed, "message", "messages")
             ));
         }
         out
