@@ -16,6 +16,7 @@ use clap::Args;
 use crate::cli::{GlobalArgs, Outcome};
 use rcv_est::io::mapping::Mapping;
 use rcv_est::io::ReadOptions;
+use rcv_est::metrics::cep::by::{by_outage, by_window, Segment};
 use rcv_est::metrics::cep::{evaluate, Accuracy, CepOptions};
 
 fn non_negative(s: &str) -> Result<f64, String> {
@@ -30,6 +31,24 @@ fn positive(s: &str) -> Result<f64, String> {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
         _ => Err(format!("expected a finite number > 0, got {s:?}")),
     }
+}
+
+/// How `--by` splits a track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum By {
+    /// Windows of this many seconds from the track's start.
+    Seconds(f64),
+    /// The outages of the GPS fixes and the stretches between them.
+    Outage,
+}
+
+fn by(s: &str) -> Result<By, String> {
+    if s.eq_ignore_ascii_case("outage") {
+        return Ok(By::Outage);
+    }
+    positive(s)
+        .map(By::Seconds)
+        .map_err(|_| format!("expected a window length in seconds (> 0) or `outage`, got {s:?}"))
 }
 
 /// Options of `rcv-est cep`.
@@ -92,6 +111,18 @@ pub struct CepArgs {
     /// Column mapping file (TOML) for the reference and GPS CSVs.
     #[arg(long, value_name = "FILE")]
     pub mapping: Option<PathBuf>,
+    /// Also give the statistics per part of each EST: `--by N`, per window
+    /// of N seconds from its start; `--by outage`, per outage of the GPS
+    /// fixes and per stretch of fixes between (a table per EST; a
+    /// `segments` array in --json).
+    #[arg(long, value_name = "N|outage", value_parser = by)]
+    pub by: Option<By>,
+    /// The GPS fixes whose outages `--by outage` uses: a gps.csv, NMEA or VBO
+    /// file, or a log (directory or .mcap). Default: the EST itself when it
+    /// is a GPS or reference file; for an estimates.csv, the log named by
+    /// the summary.json beside it.
+    #[arg(long, value_name = "FILE", requires = "by")]
+    pub gps: Option<PathBuf>,
     /// Refuse an NMEA or VBO file at its first bad or checksum-less GGA/RMC
     /// sentence or bad VBO row (by default it is skipped with a warning).
     #[arg(long)]
@@ -123,6 +154,8 @@ enum JsonItem<'a> {
         file: &'a str,
         #[serde(flatten)]
         accuracy: &'a Accuracy,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        segments: Option<&'a [Segment]>,
     },
     Failed {
         file: &'a str,
@@ -130,10 +163,21 @@ enum JsonItem<'a> {
     },
 }
 
+/// One EST's object of `--json` with `--by` (SPEC section 5's object and
+/// its `segments`).
+#[derive(serde::Serialize)]
+struct WithSegments<'a> {
+    #[serde(flatten)]
+    accuracy: &'a Accuracy,
+    segments: &'a [Segment],
+}
+
 /// The result for one EST.
 struct Scored {
     file: String,
     result: Result<Accuracy, String>,
+    /// Its `--by` segments.
+    segments: Option<Vec<Segment>>,
 }
 
 fn fmt_opt(v: Option<f64>, decimals: usize) -> String {
@@ -213,7 +257,12 @@ fn table(rows: &[Scored], opts: &CepOptions) -> String {
         }
         cells.push(c);
     }
-    let ncol = cells[0].len();
+    align(&cells)
+}
+
+/// Rows of cells as columns, the first left-aligned, the others right-aligned.
+fn align(cells: &[Vec<String>]) -> String {
+    let ncol = cells.iter().map(Vec::len).max().unwrap_or(0);
     let width: Vec<usize> = (0..ncol)
         .map(|k| {
             cells
@@ -225,7 +274,7 @@ fn table(rows: &[Scored], opts: &CepOptions) -> String {
         })
         .collect();
     let mut out = String::new();
-    for r in &cells {
+    for r in cells {
         let line: Vec<String> = r
             .iter()
             .enumerate()
@@ -242,6 +291,101 @@ fn table(rows: &[Scored], opts: &CepOptions) -> String {
         out.push('\n');
     }
     out
+}
+
+/// The `--by` table of one EST: a row per segment, times in the
+/// reference's seconds.
+fn segments_table(file: &str, by: By, segments: &[Segment]) -> String {
+    let what = match by {
+        By::Seconds(n) => format!("by {n} s"),
+        By::Outage => "by GPS outage".into(),
+    };
+    let mut cells: Vec<Vec<String>> = vec![[
+        "part",
+        "from s",
+        "to s",
+        "n",
+        "CEP50 m",
+        "CEP95 m",
+        "RMS m",
+        "CEP2.37 m",
+        "max m",
+        "along m",
+        "cross m",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()];
+    for g in segments {
+        let kind = serde_json::to_value(g.kind)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let mut c = vec![
+            kind,
+            format!("{:.3}", g.t0_s),
+            format!("{:.3}", g.t1_s),
+            g.n.to_string(),
+        ];
+        for v in [
+            g.cep50_m,
+            g.cep95_m,
+            g.rms_m,
+            g.cep_m,
+            g.max_m,
+            g.along_rms_m,
+            g.cross_rms_m,
+        ] {
+            c.push(fmt_opt(v, 3));
+        }
+        cells.push(c);
+    }
+    format!("\n{file} {what}:\n{}", align(&cells))
+}
+
+/// The times of the GPS fixes whose outages `--by outage` uses (see
+/// `CepArgs::gps`), on the EST's clock.
+fn fix_times(
+    args: &CepArgs,
+    est: &std::path::Path,
+    track: &rcv_est::io::track::Track,
+    read: &ReadOptions,
+) -> anyhow::Result<Vec<f64>> {
+    use rcv_est::io::track::TrackKind;
+    let from_log = |log: &std::path::Path| -> anyhow::Result<Vec<f64>> {
+        let log = rcv_est::io::read_log(log, read)
+            .with_context(|| format!("reading the log {} for its GPS fixes", log.display()))?;
+        Ok(log.gps.iter().map(|g| g.t).collect())
+    };
+    if let Some(gps) = &args.gps {
+        if gps.is_dir()
+            || gps
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+        {
+            return from_log(gps);
+        }
+        let t = rcv_est::io::track::read_track(gps, read)
+            .with_context(|| format!("reading the --gps file {}", gps.display()))?;
+        return Ok(t.points.iter().map(|p| p.t).collect());
+    }
+    if track.kind != TrackKind::Estimates {
+        return Ok(track.points.iter().map(|p| p.t).collect());
+    }
+    let summary = est.with_file_name("summary.json");
+    let log = std::fs::read_to_string(&summary)
+        .ok()
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .and_then(|v| v.get("log").and_then(|l| l.as_str()).map(PathBuf::from));
+    match log {
+        Some(log) => from_log(&log),
+        None => anyhow::bail!(
+            "{}: --by outage needs the GPS fixes, and no summary.json beside this \
+             estimates.csv names its log: give --gps FILE (the log's gps.csv, the log \
+             directory or its .mcap)",
+            est.display()
+        ),
+    }
 }
 
 /// A median distance to the reference above which a track is not scored,
@@ -295,10 +439,30 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                 let ev = evaluate(&track.points, &reference, &opts)
                     .with_context(|| format!("{file}: scoring against {}", args.truth.display()))?;
                 refuse_far_track(&file, ev.accuracy.cep50_m)?;
-                Ok(ev)
+                let Some(by) = args.by else {
+                    return Ok((ev, None));
+                };
+                // The track's span and the fixes on the reference's clock.
+                let delta = ev.accuracy.time_offset_s;
+                let (first, last) = (&track.points[0], &track.points[track.points.len() - 1]);
+                let (start, end) = (first.t + delta, last.t + delta);
+                let segments = match by {
+                    By::Seconds(n) => by_window(&ev.errors, start, end, n),
+                    By::Outage => {
+                        let t = fix_times(&args, est, &track, &read)?;
+                        let gaps: Vec<(f64, f64)> = rcv_est::stats::gaps(&t)
+                            .into_iter()
+                            .map(|(a, len)| (a + delta, len))
+                            .collect();
+                        by_outage(&ev.errors, start, end, &gaps)
+                    }
+                };
+                Ok((ev, Some(segments)))
             });
+        let mut segments = None;
         let result = match result {
-            Ok(ev) => {
+            Ok((ev, segs)) => {
+                segments = segs;
                 let a = ev.accuracy;
                 if g.verbose > 0 {
                     eprintln!(
@@ -343,15 +507,23 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                 Err(format!("{e:#}"))
             }
         };
-        scored.push(Scored { file, result });
+        scored.push(Scored {
+            file,
+            result,
+            segments,
+        });
     }
     // A lone EST that failed prints only its error.
     let single_failed = scored.len() == 1 && failed;
     if args.json && !single_failed {
         let text = if scored.len() == 1 {
-            match &scored[0].result {
-                Ok(a) => serde_json::to_string_pretty(a)?,
-                Err(_) => String::new(),
+            match (&scored[0].result, &scored[0].segments) {
+                (Ok(a), Some(segments)) => serde_json::to_string_pretty(&WithSegments {
+                    accuracy: a,
+                    segments,
+                })?,
+                (Ok(a), None) => serde_json::to_string_pretty(a)?,
+                (Err(_), _) => String::new(),
             }
         } else {
             let items: Vec<JsonItem> = scored
@@ -360,6 +532,7 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                     Ok(a) => JsonItem::Scored {
                         file: &s.file,
                         accuracy: a,
+                        segments: s.segments.as_deref(),
                     },
                     Err(e) => JsonItem::Failed {
                         file: &s.file,
@@ -372,6 +545,13 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         println!("{text}");
     } else if !g.quiet && !single_failed {
         print!("{}", table(&scored, &opts));
+        if let Some(by) = args.by {
+            for s in &scored {
+                if let Some(segments) = &s.segments {
+                    print!("{}", segments_table(&s.file, by, segments));
+                }
+            }
+        }
     }
     Ok(if failed {
         Outcome::SomeFailed

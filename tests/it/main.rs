@@ -5,6 +5,7 @@ mod common;
 mod badinput;
 mod calibrate;
 mod cep;
+mod cep_by;
 mod cli;
 mod csv;
 mod exports;

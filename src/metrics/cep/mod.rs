@@ -58,6 +58,8 @@
 //!   golden-section search around the best step down to 10 µs.
 use serde::{Deserialize, Serialize};
 
+pub mod by;
+
 use crate::error::{Error, Result};
 use crate::geo::LocalFrame;
 use crate::log::{GpsFix, RefSample};
