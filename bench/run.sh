@@ -14,7 +14,11 @@
 #      wall time and by CPU (user + sys) time, and peak resident memory;
 #   2. where the time of the forward run goes (perf, when installed):
 #      parse / dynamics UKF / nav KF / write;
-#   3. peak memory for a 10-hour log, forward and smoothed, and the bytes
+#      and the default run with the smoothers' steps kept in memory
+#      (RCV_EST_SPILL_ABOVE_STEPS=never) against spilled to a temporary file;
+#   3. the default run on a 4-hour log, spilled (the default there) and in
+#      memory: peak memory (issue 16's target: <= 256 MB) and CPU time;
+#      peak memory for a 10-hour log, forward and smoothed, and the bytes
 #      per step they cost beyond the 1-hour runs;
 #   4. a batch of N small logs (slalom, 41 s, seeds 1..N) with --jobs 1 and
 #      --jobs 2: wall time ratio.
@@ -25,7 +29,7 @@
 # 1-hour log (≈ 5 min; needs `pip install filterpy numpy`): the same forward
 # pipeline in FilterPy, the speed ratio and the largest differences.
 #
-# Usage: bench/run.sh [--no-10h] [--no-batch] [--no-perf] [--batch N] [--repeat K] [--filterpy]
+# Usage: bench/run.sh [--no-4h] [--no-10h] [--no-batch] [--no-perf] [--batch N] [--repeat K] [--filterpy]
 # Env:   RCV_EST (binary; default target/release/rcv-est, built if missing),
 #        BENCH_DIR (work folder; default $TMPDIR/rcv-est-bench; logs are kept
 #        there between runs and regenerated only when missing).
@@ -36,16 +40,17 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${RCV_EST:-$ROOT/target/release/rcv-est}
 WORK=${BENCH_DIR:-${TMPDIR:-/tmp}/rcv-est-bench}
-LONG=1 BATCH=1 PERF=1 BATCH_N=200 REPEAT=3 FILTERPY=0
+H4=1 LONG=1 BATCH=1 PERF=1 BATCH_N=200 REPEAT=3 FILTERPY=0
 while [ $# -gt 0 ]; do
   case "$1" in
+    --no-4h) H4=0 ;;
     --no-10h) LONG=0 ;;
     --no-batch) BATCH=0 ;;
     --no-perf) PERF=0 ;;
     --batch) shift; BATCH_N=$1 ;;
     --repeat) shift; REPEAT=$1 ;;
     --filterpy) FILTERPY=1 ;;
-    -h|--help) sed -n '2,30p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,35p' "$0"; exit 0 ;;
     *) echo "bench/run.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -123,12 +128,25 @@ measure "1 h CSV: fuse --no-smooth (latency estimated)" "$S1" "$BIN" -q fuse "$H
 measure "1 h CSV: fuse (smoothed, latency estimated)" "$S1" "$BIN" -q fuse "$H1" -o "$O/smooth" --force
 RSS_SM_1H=$(cat "$WORK/last_rss_kb")
 measure "1 h CSV: fuse --gps-latency 0 (smoothed)" "$S1" "$BIN" -q fuse "$H1" --gps-latency 0 -o "$O/smooth0" --force
+measure "1 h CSV: fuse, steps spilled (RCV_EST_SPILL_ABOVE_STEPS=0)" "$S1" env RCV_EST_SPILL_ABOVE_STEPS=0 "$BIN" -q fuse "$H1" -o "$O/smooth-spill" --force
+measure "1 h CSV: fuse, steps in memory (RCV_EST_SPILL_ABOVE_STEPS=never)" "$S1" env RCV_EST_SPILL_ABOVE_STEPS=never "$BIN" -q fuse "$H1" -o "$O/smooth-mem" --force
+if ! cmp -s "$O/smooth-spill/estimates.csv" "$O/smooth-mem/estimates.csv"; then
+  say "| estimates.csv spilled vs in memory | DIFFER | | | | | | |"
+fi
 if [ "$MCAP_OK" = 1 ]; then
   measure "1 h MCAP: inspect (parse only)" "$S1" "$BIN" inspect "$MCAP"
   measure "1 h MCAP: fuse --no-smooth --gps-latency 0" "$S1" "$BIN" -q fuse "$MCAP" --no-smooth --gps-latency 0 -o "$O/mcap-fwd" --force
   measure "1 h MCAP: fuse (smoothed, latency estimated)" "$S1" "$BIN" -q fuse "$MCAP" -o "$O/mcap-smooth" --force
 else
   say "| 1 h MCAP | skipped: $(tail -1 "$WORK/mcap.err" | sed 's/|/\//g') | | | | | | |"
+fi
+
+if [ "$H4" = 1 ]; then
+  H4D="$WORK/circle-4h"
+  gen "$H4D" 14400
+  S4=$(steps_of "$H4D")
+  measure "4 h CSV: fuse (default: smoothed, latency estimated, steps spilled)" "$S4" "$BIN" -q fuse "$H4D" -o "$O/smooth4" --force
+  measure "4 h CSV: fuse, steps in memory (RCV_EST_SPILL_ABOVE_STEPS=never)" "$S4" env RCV_EST_SPILL_ABOVE_STEPS=never "$BIN" -q fuse "$H4D" -o "$O/smooth4-mem" --force
 fi
 
 if [ "$LONG" = 1 ]; then

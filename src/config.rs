@@ -66,6 +66,12 @@ pub struct Config {
     pub gps: GpsConfig,
     pub road: RoadConfig,
     pub thesis: ThesisConfig,
+    /// When the smoothers keep their forward steps in a temporary file
+    /// instead of memory ([`crate::spill`]). Not a file setting: it does not
+    /// change the estimates (the same numbers either way), so it is neither
+    /// read from the TOML nor written to it or to `summary.json`.
+    #[serde(skip)]
+    pub spill: crate::spill::SpillPolicy,
 }
 
 impl Default for Config {
@@ -83,6 +89,7 @@ impl Default for Config {
             gps: GpsConfig::default(),
             road: RoadConfig::default(),
             thesis: ThesisConfig::default(),
+            spill: crate::spill::SpillPolicy::default(),
         }
     }
 }

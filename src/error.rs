@@ -81,6 +81,20 @@ pub enum Error {
     /// parameter, search steps out of order, an invalid configuration).
     #[error("{0}")]
     Settings(String),
+    /// The smoothers' temporary file (see `spill`) could not be created or
+    /// written: `full` when the disk is full; `needed_mb` is the size the
+    /// file was expected to reach, MB.
+    #[error(
+        "the smoother's temporary file in {dir} (set TMPDIR to use another directory): {}{source}; it needs about {needed_mb} MB there",
+        if *full { "disk full: " } else { "" }
+    )]
+    Spill {
+        dir: PathBuf,
+        needed_mb: u64,
+        full: bool,
+        #[source]
+        source: std::io::Error,
+    },
     /// Anything else that is not about one file.
     #[error("{0}")]
     Other(String),

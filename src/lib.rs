@@ -6,7 +6,8 @@
 //! Files are read and written by [`io`], the binary's `cli`, and the modules that
 //! drive a whole command: [`run`] (a `fuse` run's outputs), [`plot`] (the
 //! PNG figures) and [`report`] (the report files); the rest is computation
-//! on values in memory. See `ARCHITECTURE.md` for the code map.
+//! on values in memory, but for the smoothers' anonymous temporary files
+//! on long logs ([`spill`]). See `ARCHITECTURE.md` for the code map.
 #![forbid(unsafe_code)]
 #![allow(clippy::needless_range_loop)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
@@ -31,6 +32,7 @@ pub mod report;
 pub mod run;
 pub mod sanity;
 pub mod sim;
+pub mod spill;
 pub mod stats;
 pub mod trajectory;
 pub mod tune;

@@ -151,10 +151,32 @@ pub(crate) fn estimator_config(
     } else if smooth {
         config.smooth = true;
     }
+    if let Some(p) = spill_policy_from_env()? {
+        config.spill = p;
+    }
     config
         .validate()
         .map_err(|m| anyhow::anyhow!("invalid configuration: {m}"))?;
     Ok(config)
+}
+
+/// The environment variable that sets when the smoothers spill their steps
+/// to a temporary file (SPEC section 1): a number of steps, or `never`.
+pub(crate) const SPILL_ENV: &str = "RCV_EST_SPILL_ABOVE_STEPS";
+
+/// [`SPILL_ENV`] as a policy (None: unset, the default policy).
+fn spill_policy_from_env() -> anyhow::Result<Option<rcv_est::spill::SpillPolicy>> {
+    let Some(v) = std::env::var_os(SPILL_ENV) else {
+        return Ok(None);
+    };
+    let v = v.to_string_lossy();
+    let above_steps = match v.trim() {
+        "never" => None,
+        n => Some(n.parse::<usize>().map_err(|_| {
+            anyhow::anyhow!("{SPILL_ENV}={v}: expected a number of steps or `never`")
+        })?),
+    };
+    Ok(Some(rcv_est::spill::SpillPolicy { above_steps }))
 }
 
 /// Checks the options and builds the library's settings.

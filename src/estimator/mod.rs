@@ -280,7 +280,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     }
     let fits = match cfg.gps.latency_s {
         Some(_) => LatencyFits::default(),
-        None => fit_latency(vehicle, &prep, cfg, &mut warnings),
+        None => fit_latency(vehicle, &prep, cfg, &mut warnings)?,
     };
     let latency = cfg
         .gps
@@ -296,7 +296,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     };
     let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
     widen_heading_prior(&mut plan.dynamics, prep.heading0_sd);
-    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth);
+    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth)?;
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
@@ -312,7 +312,7 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
         &nav_config(cfg),
         plan.nav_scale_sd,
         cfg.smooth,
-    );
+    )?;
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
 
     let mut rows: Vec<EstimateRow> = dynrun
@@ -394,11 +394,16 @@ pub struct LatencyFits {
 /// The GPS latency of a log, estimated as [`estimate`] does when
 /// `gps.latency_s` is not configured (`cfg.gps.latency_s` is ignored), with
 /// the warnings that go with it: for callers that need the latency alone
-/// (the streaming forward pass fits it on a prefix of the log).
-pub fn estimate_latency(log: &Log, vehicle: &Vehicle, cfg: &Config) -> (LatencyFits, Vec<String>) {
+/// (the streaming forward pass fits it on a prefix of the log). The error:
+/// a spilled smoother's temporary file ([`crate::spill`]).
+pub fn estimate_latency(
+    log: &Log,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<(LatencyFits, Vec<String>)> {
     let mut warnings = Vec::new();
     if log.imu.len() < 2 {
-        return (LatencyFits::default(), warnings);
+        return Ok((LatencyFits::default(), warnings));
     }
     let prep = preprocess::prepare(
         log,
@@ -406,18 +411,19 @@ pub fn estimate_latency(log: &Log, vehicle: &Vehicle, cfg: &Config) -> (LatencyF
         cfg.road.bank_rad,
         cfg.measurement.min_speed_m_s,
     );
-    let found = fit_latency(vehicle, &prep, cfg, &mut warnings);
-    (found, warnings)
+    let found = fit_latency(vehicle, &prep, cfg, &mut warnings)?;
+    Ok((found, warnings))
 }
 
 /// Step 3 of the pipeline on pre-processed streams; pushes the warnings of
-/// a log that cannot tell or tells poorly.
+/// a log that cannot tell or tells poorly (the error: a spilled
+/// smoother's temporary file).
 fn fit_latency(
     vehicle: &Vehicle,
     prep: &preprocess::Prepared,
     cfg: &Config,
     warnings: &mut Vec<String>,
-) -> LatencyFits {
+) -> Result<LatencyFits> {
     // The latency is estimated on smoothed dynamics that do not use the
     // GPS course: a course taken at the wrong time would lag the heading by
     // r·L and make dead reckoning agree with the lagged fixes. The forward
@@ -425,7 +431,7 @@ fn fit_latency(
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
-    let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
+    let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true)?;
     let fit = |evidence| {
         latency::estimate(
             &pass.states,
@@ -458,10 +464,10 @@ fn fit_latency(
             f.latency_s, f.sd_s
         ));
     }
-    LatencyFits {
+    Ok(LatencyFits {
         fixes: found,
         speed,
-    }
+    })
 }
 
 /// The output row of one dynamics state `s` with its navigation position

@@ -65,7 +65,7 @@ use crate::config::Config;
 use crate::estimator::dynamics::{DynState, Innovation};
 use crate::estimator::preprocess::GpsIn;
 use crate::filter::kf::Kf;
-use crate::filter::smoother::{rts_smooth_gain, GainStep};
+use crate::filter::smoother::{smooth_backward, GainStep, Steps};
 
 /// Positions per dynamics state, with what the GPS updates did.
 #[derive(Debug, Clone, Default)]
@@ -257,7 +257,11 @@ pub struct NavFilter<'a> {
     consecutive: usize,
     /// The previous dynamics state (None before the first).
     prev: Option<DynState>,
-    steps: Vec<GainStep<NS>>,
+    /// The smoother's closed steps (spilled to a temporary file on a long
+    /// pass, `cfg.spill`) and the open one (the current state, closed by the
+    /// next prediction).
+    steps: Steps<NS>,
+    open: Option<GainStep<NS>>,
     row_step: Vec<usize>,
     /// Innovations, rejected fixes, log-likelihood, fixes used (and, after
     /// [`NavFilter::finish`] with smoothing, the smoothed positions).
@@ -269,7 +273,8 @@ impl<'a> NavFilter<'a> {
     /// None: no GPS in the log, start at 0 with σ 0) with the first dynamics
     /// state's heading σ, the prior σ of the speed-scale error `scale_sd`
     /// (dimensionless; 0 without fixes); `capacity`: dynamics states, for
-    /// the smoother.
+    /// the smoother (above `cfg.spill`'s threshold it spills; the error:
+    /// its temporary file cannot be created).
     pub fn new(
         cfg: &'a Config,
         smooth: bool,
@@ -278,7 +283,7 @@ impl<'a> NavFilter<'a> {
         scale_sd: f64,
         anchored: bool,
         capacity: usize,
-    ) -> Self {
+    ) -> crate::error::Result<Self> {
         let nav = &cfg.nav;
         let (e0, n0) = first_fix.unwrap_or((0.0, 0.0));
         let sd0 = if first_fix.is_none() {
@@ -327,26 +332,28 @@ impl<'a> NavFilter<'a> {
             gate: cfg.gps.gate_nis_per_dof * 2.0,
             consecutive: 0,
             prev: None,
-            steps: Vec::new(),
+            steps: if smooth {
+                Steps::new(&cfg.spill, capacity + 1)?
+            } else {
+                Steps::none()
+            },
+            open: None,
             row_step: Vec::new(),
             out: NavRun::default(),
         };
         if smooth {
             nf.row_step.reserve_exact(capacity);
-            nf.out.en.reserve_exact(capacity);
-            nf.out.cov.reserve_exact(capacity);
-            nf.out.bias.reserve_exact(capacity);
-            nf.out.scale.reserve_exact(capacity);
-            nf.out.heading.reserve_exact(capacity);
         }
         nf.push_step();
-        nf
+        Ok(nf)
     }
 
     fn push_step(&mut self) {
         if self.smooth {
             let kf = &self.f.kf;
-            self.steps.push(GainStep::last(&kf.x, &kf.p));
+            if let Some(done) = self.open.replace(GainStep::last(&kf.x, &kf.p)) {
+                self.steps.push(done);
+            }
         }
     }
 
@@ -370,7 +377,7 @@ impl<'a> NavFilter<'a> {
             for g in fixes {
                 let before = (self.f.kf.x, self.f.kf.p);
                 let fm = self.f.predict(a, b, g.t - t);
-                close_step(&mut self.steps, smooth, before, &fm, &self.f.kf);
+                close_step(&mut self.open, smooth, before, &fm, &self.f.kf);
                 self.push_step();
                 t = g.t;
                 let f = &mut self.f;
@@ -406,12 +413,13 @@ impl<'a> NavFilter<'a> {
             }
             let before = (self.f.kf.x, self.f.kf.p);
             let fm = self.f.predict(a, b, b.t - t);
-            close_step(&mut self.steps, smooth, before, &fm, &self.f.kf);
+            close_step(&mut self.open, smooth, before, &fm, &self.f.kf);
             self.push_step();
         }
         self.prev = Some(*b);
         if smooth {
-            self.row_step.push(self.steps.len() - 1);
+            // The open step's index.
+            self.row_step.push(self.steps.len());
             None
         } else {
             let kf = &self.f.kf;
@@ -426,39 +434,58 @@ impl<'a> NavFilter<'a> {
     }
 
     /// Ends the pass: with smoothing, runs the RTS pass and fills the
-    /// positions of [`NavRun`]; returns it.
-    pub fn finish(mut self) -> NavRun {
+    /// positions of [`NavRun`]; returns it. The error: a spilled pass whose
+    /// temporary file could not be written or read back.
+    pub fn finish(mut self) -> crate::error::Result<NavRun> {
         if self.smooth {
-            rts_smooth_gain(&mut self.steps, |a, b| a - b, |a, b| a + b);
-            for &s in &self.row_step {
-                let st = &self.steps[s];
-                self.out.en.push([st.x[0], st.x[1]]);
-                self.out
-                    .cov
-                    .push([st.a[(0, 0)], st.a[(0, 1)], st.a[(1, 1)]]);
-                self.out.bias.push([st.x[2], st.x[3]]);
-                self.out.scale.push(st.x[SCALE]);
-                let h = self.f.heading_fix(&st.x, &st.a);
-                self.out.heading.push(h);
+            if let Some(done) = self.open.take() {
+                self.steps.push(done);
             }
+            let steps = std::mem::replace(&mut self.steps, Steps::none());
+            let n = self.row_step.len();
+            let out = &mut self.out;
+            out.en = vec![[0.0; 2]; n];
+            out.cov = vec![[0.0; 3]; n];
+            out.bias = vec![[0.0; 2]; n];
+            out.scale = vec![0.0; n];
+            out.heading = vec![HeadingFix::default(); n];
+            // The rows point at nondecreasing steps, which come last first.
+            let (rows, f) = (&self.row_step, &self.f);
+            let mut r = n;
+            smooth_backward(
+                steps,
+                |a, b| a - b,
+                |a, b| a + b,
+                |k, st| {
+                    while r > 0 && rows[r - 1] == k {
+                        r -= 1;
+                        out.en[r] = [st.x[0], st.x[1]];
+                        out.cov[r] = [st.a[(0, 0)], st.a[(0, 1)], st.a[(1, 1)]];
+                        out.bias[r] = [st.x[2], st.x[3]];
+                        out.scale[r] = st.x[SCALE];
+                        out.heading[r] = f.heading_fix(&st.x, &st.a);
+                    }
+                },
+            )?;
         }
-        self.out
+        Ok(self.out)
     }
 }
 
 /// Runs the navigation KF over the dynamics states with GPS fixes already
 /// shifted by the latency, with the prior σ `scale_sd` of the speed-scale
 /// error (see [`NavFilter::new`]); with `smooth`, the RTS backward pass
-/// follows. A loop of [`NavFilter`].
+/// follows. A loop of [`NavFilter`]. The error: a spilled smoother whose
+/// temporary file could not be written ([`crate::spill`]).
 pub fn run(
     states: &[DynState],
     gps: &[GpsIn],
     cfg: &Config,
     scale_sd: f64,
     smooth: bool,
-) -> NavRun {
+) -> crate::error::Result<NavRun> {
     if states.is_empty() {
-        return NavRun::default();
+        return Ok(NavRun::default());
     }
     let mut gps: Vec<GpsIn> = gps.to_vec();
     gps.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -470,7 +497,7 @@ pub fn run(
         scale_sd,
         heading_anchored(cfg, gps.iter().any(|g| g.course.is_some())),
         states.len(),
-    );
+    )?;
     let (mut en, mut cov, mut bias, mut scale, mut heading) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     if !smooth {
@@ -496,7 +523,7 @@ pub fn run(
             heading.push(p.heading);
         }
     }
-    let mut out = f.finish();
+    let mut out = f.finish()?;
     if !smooth {
         out.en = en;
         out.cov = cov;
@@ -504,7 +531,7 @@ pub fn run(
         out.scale = scale;
         out.heading = heading;
     }
-    out
+    Ok(out)
 }
 
 /// Whether the dynamics block's heading is anchored by GPS courses: the
@@ -534,11 +561,17 @@ fn white_var(sd: f64, nav: &crate::config::NavConfig) -> f64 {
 
 /// Completes the last smoother step with the prediction just made from it
 /// (linear KF: the cross-covariance is C = P_k Fᵀ).
-fn close_step(steps: &mut [GainStep<NS>], smooth: bool, before: (Vs, Ms), fm: &Ms, kf: &Kf<NS>) {
+fn close_step(
+    open: &mut Option<GainStep<NS>>,
+    smooth: bool,
+    before: (Vs, Ms),
+    fm: &Ms,
+    kf: &Kf<NS>,
+) {
     if !smooth {
         return;
     }
-    if let Some(last) = steps.last_mut() {
+    if let Some(last) = open.as_mut() {
         *last = GainStep::new(
             &before.0,
             &before.1,
@@ -621,7 +654,7 @@ mod extended_tests {
                 }
             })
             .collect();
-        let out = run(&states, &gps, &cfg, cfg.initial.wheel_scale, true);
+        let out = run(&states, &gps, &cfg, cfg.initial.wheel_scale, true).expect("in memory");
         let mut sum2 = 0.0;
         for (s, p) in states.iter().zip(&out.en) {
             sum2 += p[0].powi(2) + (p[1] - 15.0 * s.t).powi(2);

@@ -17,7 +17,9 @@
 //! is 896 instead of 1 288 bytes a step; the navigation KF uses it too.
 use nalgebra::{SMatrix, SVector};
 
+use crate::error::Result;
 use crate::filter::linalg::{cholesky, finite, repair};
+use crate::spill::{SpillPolicy, SpillRecord, SpillWriter};
 
 /// One forward step in gain form (see the module header).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,6 +127,116 @@ pub fn rts_smooth_gain<const N: usize>(
     }
 }
 
+impl<const N: usize> SpillRecord for GainStep<N> {
+    const LEN: usize = 2 * N + 2 * N * N;
+    fn store(&self, out: &mut [f64]) {
+        let (x, rest) = out.split_at_mut(N);
+        let (xp, rest) = rest.split_at_mut(N);
+        let (g, a) = rest.split_at_mut(N * N);
+        x.copy_from_slice(self.x.as_slice());
+        xp.copy_from_slice(self.x_pred.as_slice());
+        g.copy_from_slice(self.g.as_slice());
+        a.copy_from_slice(self.a.as_slice());
+    }
+    fn load(src: &[f64]) -> Self {
+        GainStep {
+            x: SVector::from_column_slice(&src[..N]),
+            x_pred: SVector::from_column_slice(&src[N..2 * N]),
+            g: SMatrix::from_column_slice(&src[2 * N..2 * N + N * N]),
+            a: SMatrix::from_column_slice(&src[2 * N + N * N..]),
+        }
+    }
+}
+
+/// The forward steps of a smoothed pass, kept in memory or spilled to a
+/// temporary file ([`crate::spill`]) when the pass is long.
+pub enum Steps<const N: usize> {
+    Memory(Vec<GainStep<N>>),
+    Spilled(SpillWriter),
+}
+
+impl<const N: usize> Steps<N> {
+    /// A store for about `expected` steps: spilled when `policy` says so
+    /// for that many, else in memory with that capacity reserved.
+    pub fn new(policy: &SpillPolicy, expected: usize) -> Result<Self> {
+        if policy.spills(expected) {
+            Ok(Steps::Spilled(SpillWriter::new(
+                <GainStep<N> as SpillRecord>::LEN,
+                expected,
+            )?))
+        } else {
+            Ok(Steps::Memory(Vec::with_capacity(expected)))
+        }
+    }
+
+    /// An empty in-memory store (a pass without smoothing).
+    pub fn none() -> Self {
+        Steps::Memory(Vec::new())
+    }
+
+    /// Appends a step (a spill write error is kept for [`smooth_backward`]).
+    pub fn push(&mut self, s: GainStep<N>) {
+        match self {
+            Steps::Memory(v) => v.push(s),
+            Steps::Spilled(w) => w.push(&s),
+        }
+    }
+
+    /// Steps stored.
+    pub fn len(&self) -> usize {
+        match self {
+            Steps::Memory(v) => v.len(),
+            Steps::Spilled(w) => w.records(),
+        }
+    }
+
+    /// Whether no step is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The backward pass over gain-form steps from a store, the last step
+/// first: calls `emit(k, step)` with step k smoothed (x_k^s in `x`, P_k^s in
+/// `a`) for k = len − 1 down to 0. The arithmetic of [`rts_smooth_gain`],
+/// so a spilled pass gives the in-memory one's numbers bit for bit. The
+/// error is a spill that could not be written or read back.
+pub fn smooth_backward<const N: usize>(
+    steps: Steps<N>,
+    residual: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    add: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    mut emit: impl FnMut(usize, &GainStep<N>),
+) -> Result<()> {
+    let mut next: Option<(SVector<f64, N>, SMatrix<f64, N, N>)> = None;
+    let mut back = |k: usize, mut s: GainStep<N>| {
+        if let Some((next_x, next_p)) = &next {
+            let x = add(&s.x, &(s.g * residual(next_x, &s.x_pred)));
+            let mut p = s.a + s.g * next_p * s.g.transpose();
+            repair(&mut p);
+            if finite(x.as_slice()) && finite(p.as_slice()) {
+                s.x = x;
+                s.a = p;
+            }
+        }
+        emit(k, &s);
+        next = Some((s.x, s.a));
+    };
+    match steps {
+        Steps::Memory(v) => {
+            for (k, s) in v.into_iter().enumerate().rev() {
+                back(k, s);
+            }
+        }
+        Steps::Spilled(w) => {
+            let mut r = w.finish()?;
+            while let Some(s) = r.next_back::<GainStep<N>>()? {
+                back(r.remaining(), s);
+            }
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,6 +264,70 @@ mod tests {
         assert!((gain[0].x[0] - 1.0).abs() < 1e-12);
         assert!((gain[0].a[(0, 0)] - 0.4).abs() < 1e-12);
         assert!((gain[1].x[0] - 2.0).abs() < 1e-12);
+    }
+
+    /// The backward pass from a store gives [`rts_smooth_gain`]'s numbers
+    /// bit for bit, in memory and spilled (more steps than a read block).
+    #[test]
+    fn smooth_backward_equals_the_in_place_pass_in_memory_and_spilled() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut rnd = || crate::filter::linalg::test_uniform(&mut seed);
+        let n = crate::spill::READ_BLOCK_RECORDS + 300;
+        let mut steps = Vec::with_capacity(n);
+        let mut x = SVector::<f64, 3>::zeros();
+        let mut p = SMatrix::<f64, 3, 3>::identity();
+        for k in 0..n {
+            let f = SMatrix::<f64, 3, 3>::identity() + SMatrix::from_fn(|_, _| 0.05 * rnd());
+            let q = SMatrix::<f64, 3, 3>::identity() * 0.01;
+            let (c, pp) = (p * f.transpose(), f * p * f.transpose() + q);
+            let xp = f * x;
+            steps.push(if k + 1 == n {
+                GainStep::last(&x, &p)
+            } else if k % 97 == 5 {
+                GainStep::carried(&x)
+            } else {
+                GainStep::new(&x, &p, &xp, &pp, &c)
+            });
+            // A measurement of the first state pulls x and shrinks P.
+            let z = SVector::<f64, 3>::from_fn(|_, _| rnd());
+            let gain = pp.column(0) / (pp[(0, 0)] + 0.5);
+            x = xp + gain * (z[0] - xp[0]);
+            p = pp - gain * pp.row(0);
+        }
+        let mut want = steps.clone();
+        rts_smooth_gain(&mut want, |a, b| a - b, |a, b| a + b);
+        for above in [None, Some(0)] {
+            let policy = SpillPolicy { above_steps: above };
+            let mut store = Steps::<3>::new(&policy, n).expect("a store");
+            assert_eq!(matches!(store, Steps::Spilled(_)), above.is_some());
+            for s in &steps {
+                store.push(*s);
+            }
+            let mut got = vec![None; n];
+            let mut order = Vec::new();
+            smooth_backward(
+                store,
+                |a, b| a - b,
+                |a, b| a + b,
+                |k, s| {
+                    order.push(k);
+                    got[k] = Some(*s);
+                },
+            )
+            .expect("smoothed");
+            assert!(order.iter().rev().copied().eq(0..n), "last first");
+            for k in 0..n {
+                let g = got[k].expect("every step");
+                assert!(
+                    g.x.iter().chain(g.a.iter()).map(|v| v.to_bits()).eq(want[k]
+                        .x
+                        .iter()
+                        .chain(want[k].a.iter())
+                        .map(|v| v.to_bits())),
+                    "step {k}, spill {above:?}"
+                );
+            }
+        }
     }
 
     /// The gain step of a linear model x_{k+1} = F x_k + w against the

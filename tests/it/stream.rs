@@ -556,3 +556,99 @@ fn the_accuracy_after_an_mcap_stream_matches_the_in_memory_one() {
     assert!(raw.is_some());
     assert_eq!(raw, sb.cep_raw_gps.map(|c| c.cep_m));
 }
+
+/// The default (smoothed) run with the smoothers' steps kept in memory and
+/// spilled to temporary files (`RCV_EST_SPILL_ABOVE_STEPS=0` forces the
+/// spill on a small log): the same bytes in `estimates.csv` and
+/// `innovations.csv`, and the same `summary.json` but for its run time and
+/// provenance (out folder, date). The bundled logs: simulated, with a
+/// reference, and the real RAV4 drive (latency fit and self-repair probe).
+#[test]
+fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
+    use rcv_est::spill::SpillPolicy;
+    for (log, vehicle) in [
+        ("slalom", "rcv"),
+        ("circle", "rcv"),
+        ("comma2k19-rav4", "rav4"),
+    ] {
+        let log = sample(log);
+        let mut s = settings(vehicle, None, false);
+        s.config = Config::default();
+        s.truth_auto = true;
+        let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+        let mut summaries = Vec::new();
+        for (dir, above) in dirs.iter().zip([None, Some(0)]) {
+            s.config.spill = SpillPolicy { above_steps: above };
+            fuse_log_with(&log, dir.path(), &s, Pipeline::Auto).unwrap();
+            let text = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("runtime_s");
+            let run = o.get_mut("run").unwrap().as_object_mut().unwrap();
+            run.remove("out_dir");
+            run.remove("date_utc");
+            summaries.push(v);
+        }
+        let [a, b] = &dirs;
+        same_outputs(a.path(), b.path());
+        assert!(
+            std::fs::read(a.path().join("estimates.csv")).unwrap().len() > 100_000,
+            "{}: a whole log of rows",
+            log.display()
+        );
+        assert_eq!(summaries[0], summaries[1], "{}", log.display());
+        assert!(
+            summaries[0]["cep"].is_object(),
+            "scored against the reference"
+        );
+    }
+}
+
+/// The spill goes where `TMPDIR` says and leaves nothing there; a `TMPDIR`
+/// that cannot hold it fails the run with the smoother's temporary file
+/// and the directory named, and publishes no `estimates.csv`.
+#[test]
+fn the_spill_goes_to_tmpdir_and_a_bad_tmpdir_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    crate::common::rcv_est()
+        .env("RCV_EST_SPILL_ABOVE_STEPS", "0")
+        .env("TMPDIR", tmp.path())
+        .arg("fuse")
+        .arg(sample("slalom"))
+        .arg("-o")
+        .arg(out.path().join("a"))
+        .assert()
+        .success();
+    assert!(out.path().join("a/estimates.csv").is_file());
+    assert_eq!(
+        listing(tmp.path()),
+        Vec::<String>::new(),
+        "nothing left in TMPDIR"
+    );
+    let missing = tmp.path().join("not-there");
+    let run = crate::common::rcv_est()
+        .env("RCV_EST_SPILL_ABOVE_STEPS", "0")
+        .env("TMPDIR", &missing)
+        .arg("fuse")
+        .arg(sample("slalom"))
+        .arg("-o")
+        .arg(out.path().join("b"))
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&run.get_output().stderr).into_owned();
+    assert!(err.contains("smoother's temporary file"), "{err}");
+    assert!(err.contains(&missing.display().to_string()), "{err}");
+    assert!(err.contains("TMPDIR"), "{err}");
+    assert!(!out.path().join("b/estimates.csv").exists());
+    // A value that is not a number of steps is refused.
+    crate::common::rcv_est()
+        .env("RCV_EST_SPILL_ABOVE_STEPS", "lots")
+        .arg("fuse")
+        .arg(sample("slalom"))
+        .arg("-o")
+        .arg(out.path().join("c"))
+        .assert()
+        .code(1)
+        .stderr(predicates::str::contains("RCV_EST_SPILL_ABOVE_STEPS=lots"));
+}

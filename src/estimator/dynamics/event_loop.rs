@@ -157,8 +157,9 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     // Smoother bookkeeping: one gain-form step per prediction (closed when
     // the prediction from it is made; the open one is the current state);
     // each IMU row points at one, with the vx input of the row (all that
-    // `read` takes from the input).
-    steps: Vec<GainStep<N>>,
+    // `read` takes from the input). Spilled to a temporary file on a long
+    // pass (`cfg.spill`).
+    steps: Steps<N>,
     row_step: Vec<(u32, f64)>,
     r_gyro: SMatrix<f64, 1, 1>,
     h_gyro: SMatrix<f64, 1, N>,
@@ -176,7 +177,9 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     /// A filter at state and covariance `(x0, p0)`, starting at `t0` (s, the earliest stamp
     /// of any stream), with the first wheel speeds (m/s) and first road-wheel
     /// angles (rad) of the log as the initial inputs. `smooth` keeps what the
-    /// RTS pass needs; `capacity` (IMU samples, fixes) reserves it exactly.
+    /// RTS pass needs; `capacity` (IMU samples, fixes) reserves it exactly,
+    /// or, above `cfg.spill`'s threshold, makes it spill to a temporary
+    /// file (the error: that file cannot be created).
     pub fn new(
         model: &'a M,
         (x0, p0): (SVector<f64, N>, SMatrix<f64, N, N>),
@@ -185,7 +188,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         first: (Option<[f64; 4]>, Option<[f64; 4]>),
         t0: f64,
         capacity: (usize, usize),
-    ) -> Self {
+    ) -> crate::error::Result<Self> {
         let ukf = Ukf::new(x0, p0, &cfg.ukf);
         let mut u = Input::default();
         if let Some(w) = first.0 {
@@ -195,13 +198,13 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             u.steer = Steer::new(&d);
         }
         let m = &cfg.measurement;
-        let mut steps = Vec::new();
+        let mut steps = Steps::none();
         let mut row_step = Vec::new();
         if smooth {
-            steps.reserve(capacity.0 + capacity.1 + 2);
+            steps = Steps::new(&cfg.spill, capacity.0 + capacity.1 + 2)?;
             row_step.reserve(capacity.0);
         }
-        DynFilter {
+        Ok(DynFilter {
             model,
             cfg,
             smooth,
@@ -219,7 +222,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             r_single: SMatrix::<f64, 1, 1>::new(m.wheel_m_s.powi(2)),
             r_speed: SMatrix::<f64, 1, 1>::new(m.speed_m_s.powi(2)),
             innovations: Vec::new(),
-        }
+        })
     }
 
     /// Predicts from the last stamp to `te` with the held inputs, then
@@ -451,7 +454,9 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     /// fix, runs the RTS pass when smoothing (`imu_t`: the IMU stamps, s, in
     /// order; unused without smoothing), and returns the counters, the
     /// innovations not drained and, when smoothing, the smoothed states.
-    pub fn finish(mut self, imu_t: impl IntoIterator<Item = f64>) -> DynRun {
+    /// The error: a spilled pass whose temporary file could not be written
+    /// or read back.
+    pub fn finish(mut self, imu_t: impl IntoIterator<Item = f64>) -> crate::error::Result<DynRun> {
         if !self.pending.is_empty() {
             let te = self
                 .t
@@ -462,25 +467,33 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         if self.smooth {
             let model = self.model;
             self.steps.push(GainStep::last(&self.ukf.x, self.ukf.p()));
-            rts_smooth_gain(
-                &mut self.steps,
+            let steps = std::mem::replace(&mut self.steps, Steps::none());
+            // The rows point at nondecreasing steps; the backward pass gives
+            // the steps last first, so the rows are filled from the end.
+            let ts: Vec<f64> = imu_t.into_iter().take(self.row_step.len()).collect();
+            let rows = &self.row_step[..ts.len()];
+            out.states = vec![DynState::default(); rows.len()];
+            let mut r = rows.len();
+            smooth_backward(
+                steps,
                 |a, b| model.residual(a, b),
                 |a, b| model.add(a, b),
-            );
-            out.states.reserve_exact(self.row_step.len());
-            for (&(si, vx), t) in self.row_step.iter().zip(imu_t) {
-                let st = &self.steps[si as usize];
-                let uu = Input {
-                    steer: Steer::default(),
-                    vx,
-                };
-                out.states.push(model.read(t, &st.x, &st.a, &uu));
-            }
+                |k, st| {
+                    while r > 0 && rows[r - 1].0 as usize == k {
+                        r -= 1;
+                        let uu = Input {
+                            steer: Steer::default(),
+                            vx: rows[r].1,
+                        };
+                        out.states[r] = model.read(ts[r], &st.x, &st.a, &uu);
+                    }
+                },
+            )?;
         }
         out.innovations = std::mem::take(&mut self.innovations);
         out.repairs = self.ukf.repairs;
         out.rejected_steps = self.ukf.rejected;
-        out
+        Ok(out)
     }
 
     /// The current (filtered) state in layout-free form, at the last stamp.
@@ -501,7 +514,8 @@ pub fn first_stamp(stamps: [Option<f64>; 4]) -> f64 {
 
 /// Runs one dynamics pass (forward UKF, then the unscented RTS smoother when
 /// `smooth`), with GPS fixes already shifted by the latency: a loop of
-/// [`DynFilter`] over the merged streams.
+/// [`DynFilter`] over the merged streams. The error: a spilled smoother
+/// whose temporary file could not be written ([`crate::spill`]).
 pub fn run<M: DynModel<N>, const N: usize>(
     model: &M,
     x0: SVector<f64, N>,
@@ -510,7 +524,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
     gps: &[GpsIn],
     cfg: &Config,
     smooth: bool,
-) -> DynRun {
+) -> crate::error::Result<DynRun> {
     let mut evs = Merge::new(prep, gps);
     let t0 = first_stamp([
         prep.steer.first().map(|s| s.t),
@@ -529,7 +543,7 @@ pub fn run<M: DynModel<N>, const N: usize>(
         ),
         t0,
         (prep.imu.len(), gps.len()),
-    );
+    )?;
     let mut states = Vec::new();
     if !smooth {
         states.reserve(prep.imu.len());
@@ -546,21 +560,21 @@ pub fn run<M: DynModel<N>, const N: usize>(
             Ev::Gps(i) => f.gps(&gps[i]),
         }
     }
-    let mut out = f.finish(prep.imu.iter().map(|s| s.t));
+    let mut out = f.finish(prep.imu.iter().map(|s| s.t))?;
     if !smooth {
         out.states = states;
     }
-    out
+    Ok(out)
 }
 
-/// Runs the dynamics pass of the configured method.
+/// Runs the dynamics pass of the configured method (the error as [`run`]'s).
 pub fn run_method(
     v: &Vehicle,
     prep: &Prepared,
     gps: &[GpsIn],
     cfg: &Config,
     smooth: bool,
-) -> DynRun {
+) -> crate::error::Result<DynRun> {
     let vx0 = prep.wheels.first().map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
     let r0 = prep.imu.first().map(|s| s.gz).unwrap_or(0.0);
     let psi0 = prep.heading0.unwrap_or(0.0);

@@ -34,7 +34,7 @@ use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 use crate::config::{Config, Method, VxMethod};
 use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, ImuIn, Prepared};
 use crate::estimator::vehicle_model::{Steer, VehicleModel};
-use crate::filter::smoother::{rts_smooth_gain, GainStep};
+use crate::filter::smoother::{smooth_backward, GainStep, Steps};
 use crate::filter::ukf::{StateSpace, Ukf};
 use crate::geo::wrap_pi;
 use crate::vehicle::Vehicle;

@@ -176,7 +176,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         (Some(l), _) => (l, crate::estimator::LatencyFits::default()),
         (None, None) => (0.0, crate::estimator::LatencyFits::default()),
         (None, Some(prefix)) => {
-            let (fits, warnings) = crate::estimator::estimate_latency(prefix, &s.vehicle, cfg);
+            let (fits, warnings) = crate::estimator::estimate_latency(prefix, &s.vehicle, cfg)?;
             est_warnings.extend(warnings);
             pipeline.push_str(&format!(
                 "; GPS latency estimated on the first {LATENCY_PREFIX_S} s of the log"

@@ -120,7 +120,7 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
     let p0 = peek_t(st)?;
     let fin = |x: f64| x.is_finite().then_some(x);
     let t0 = first_stamp([p0.steering, p0.wheels, p0.imu, p0.gps].map(fin));
-    let mut dynf = DynFilter::new(model, init, cfg, false, (first_w, first_s), t0, (0, 0));
+    let mut dynf = DynFilter::new(model, init, cfg, false, (first_w, first_s), t0, (0, 0))?;
     let nav_cfg = crate::estimator::nav_config(cfg);
     let mut nav: Option<NavFilter> = None;
     let mut pending: Option<DynState> = None;
@@ -160,7 +160,7 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
             let p = match &mut nav {
                 None => {
                     let mut f =
-                        NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, anchored, 0);
+                        NavFilter::new(&nav_cfg, false, first_en, b.sd_psi, scale_sd, anchored, 0)?;
                     let p = f.step(&b, std::iter::empty());
                     nav = Some(f);
                     p
@@ -300,7 +300,7 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
             stats[StreamId::Truth].push(r.t);
         }
     }
-    let run = dynf.finish(std::iter::empty());
+    let run = dynf.finish(std::iter::empty())?;
     let bad = |b: u64, w: Option<String>| (b, w);
     let file = |n: &str| s.read.mapping.file(n);
     let mut badv: PerStream<(u64, Option<String>)> = Default::default();

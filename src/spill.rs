@@ -1,0 +1,356 @@
+//! Fixed-size records of `f64` spilled to a temporary file and read back
+//! from the last to the first: the storage of the RTS smoothers' forward
+//! steps on long logs (issue 16 item 2), so that their memory does not grow
+//! with the log.
+//!
+//! The file is anonymous (`tempfile::tempfile_in` under
+//! [`std::env::temp_dir`], which honours `TMPDIR`): on Linux it is opened
+//! with `O_TMPFILE`, elsewhere it is unlinked as soon as it is created, so
+//! it has no name that could be left behind. The operating system frees it
+//! when the file is closed (the [`SpillWriter`] or [`SpillReader`] dropped,
+//! on success and on error) or when the process ends for any reason
+//! (SIGINT, SIGTERM, a crash).
+//!
+//! Records are written as little-endian `f64` bit patterns
+//! (`f64::to_le_bytes`), so what is read back is bit for bit what was
+//! written, and a smoother that reads its steps from the file computes the
+//! same numbers as one that keeps them in memory.
+//!
+//! A write that fails (a full disk: `ENOSPC`, or a file size limit) is kept
+//! and returned by [`SpillWriter::finish`] as [`Error::Spill`], naming the
+//! directory and the size the file was expected to reach; later records are
+//! dropped. The forward pass therefore needs no error path of its own.
+use std::fs::File;
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// Bytes buffered before a write to the file.
+const WRITE_BUFFER_BYTES: usize = 1 << 20;
+
+/// Records read per block by [`SpillReader`].
+pub const READ_BLOCK_RECORDS: usize = 4096;
+
+/// When the smoothers spill their forward steps to a temporary file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SpillPolicy {
+    /// A pass spills when it expects more steps than this (IMU samples and
+    /// fixes for the dynamics UKF, dynamics states for the navigation KF);
+    /// `None` never spills. 0 spills every pass (tests).
+    pub above_steps: Option<usize>,
+}
+
+/// Steps above which a smoother spills by default: 2¹⁸ IMU samples, 44 min
+/// at 100 Hz. Below it the steps take at most a few hundred MB of memory
+/// and stay there; above it they go to the disk.
+pub const DEFAULT_SPILL_ABOVE_STEPS: usize = 1 << 18;
+
+impl Default for SpillPolicy {
+    fn default() -> Self {
+        SpillPolicy {
+            above_steps: Some(DEFAULT_SPILL_ABOVE_STEPS),
+        }
+    }
+}
+
+impl SpillPolicy {
+    /// Whether a pass of `steps` expected steps spills.
+    pub fn spills(&self, steps: usize) -> bool {
+        self.above_steps.is_some_and(|n| steps > n)
+    }
+}
+
+/// A value stored as a fixed number of `f64` ([`SpillRecord::LEN`]).
+pub trait SpillRecord: Sized {
+    /// Number of `f64` in one record.
+    const LEN: usize;
+    /// Writes the record into `out` (`out.len() == LEN`).
+    fn store(&self, out: &mut [f64]);
+    /// Reads a record back from `src` (`src.len() == LEN`).
+    fn load(src: &[f64]) -> Self;
+}
+
+/// The writing side: records appended in order to an anonymous temporary
+/// file.
+pub struct SpillWriter<W: Write = File> {
+    out: BufWriter<W>,
+    /// The directory the file is in (for the error message).
+    dir: PathBuf,
+    /// Record length, f64.
+    len: usize,
+    records: usize,
+    /// Records expected in all, for the error message.
+    expected: usize,
+    /// Scratch for one record.
+    scratch: Vec<f64>,
+    /// The first write error; later records are dropped.
+    failed: Option<std::io::Error>,
+}
+
+impl SpillWriter<File> {
+    /// A writer of records of `len` f64, expecting about `expected` of
+    /// them, to a new anonymous file under the temporary directory.
+    pub fn new(len: usize, expected: usize) -> Result<Self> {
+        let dir = std::env::temp_dir();
+        match tempfile::tempfile_in(&dir) {
+            Ok(f) => Ok(SpillWriter::on(f, dir, len, expected)),
+            Err(e) => Err(spill_error(&dir, e, expected, len)),
+        }
+    }
+
+    /// Flushes the file and returns its reader; the first write error, if
+    /// any, as [`Error::Spill`].
+    pub fn finish(self) -> Result<SpillReader> {
+        let SpillWriter {
+            out,
+            dir,
+            len,
+            records,
+            expected,
+            failed,
+            ..
+        } = self;
+        let need = expected.max(records);
+        if let Some(e) = failed {
+            return Err(spill_error(&dir, e, need, len));
+        }
+        let file = out
+            .into_inner()
+            .map_err(|e| spill_error(&dir, e.into_error(), need, len))?;
+        Ok(SpillReader {
+            file,
+            dir,
+            len,
+            records,
+            block: Vec::new(),
+            in_block: 0,
+        })
+    }
+}
+
+impl<W: Write> SpillWriter<W> {
+    /// A writer on `out` (any sink: tests give one that fails), in `dir`.
+    pub fn on(out: W, dir: PathBuf, len: usize, expected: usize) -> Self {
+        SpillWriter {
+            out: BufWriter::with_capacity(WRITE_BUFFER_BYTES, out),
+            dir,
+            len,
+            records: 0,
+            expected,
+            scratch: vec![0.0; len],
+            failed: None,
+        }
+    }
+
+    /// Appends one record (dropped once a write has failed).
+    pub fn push<R: SpillRecord>(&mut self, r: &R) {
+        debug_assert_eq!(R::LEN, self.len);
+        if self.failed.is_some() {
+            return;
+        }
+        r.store(&mut self.scratch);
+        let mut bytes = [0u8; 8];
+        for v in &self.scratch {
+            bytes.copy_from_slice(&v.to_le_bytes());
+            if let Err(e) = self.out.write_all(&bytes) {
+                self.failed = Some(e);
+                return;
+            }
+        }
+        self.records += 1;
+    }
+
+    /// Records appended so far.
+    pub fn records(&self) -> usize {
+        self.records
+    }
+
+    /// The first write error as [`Error::Spill`], after flushing; for a
+    /// writer on another sink than a file (tests).
+    pub fn check(mut self) -> Result<()> {
+        let need = self.expected.max(self.records);
+        if let Some(e) = self.failed.take() {
+            return Err(spill_error(&self.dir, e, need, self.len));
+        }
+        self.out
+            .flush()
+            .map_err(|e| spill_error(&self.dir, e, need, self.len))
+    }
+}
+
+/// The reading side: records from the last to the first, a block of
+/// [`READ_BLOCK_RECORDS`] at a time.
+pub struct SpillReader {
+    file: File,
+    dir: PathBuf,
+    len: usize,
+    /// Records not yet read.
+    records: usize,
+    /// The current block as f64.
+    block: Vec<f64>,
+    /// Records of `block` not yet returned.
+    in_block: usize,
+}
+
+impl SpillReader {
+    /// Records not yet read.
+    pub fn remaining(&self) -> usize {
+        self.records + self.in_block
+    }
+
+    /// The next record from the end (None when all are read).
+    pub fn next_back<R: SpillRecord>(&mut self) -> Result<Option<R>> {
+        if self.in_block == 0 {
+            if self.records == 0 {
+                return Ok(None);
+            }
+            self.read_block()?;
+        }
+        self.in_block -= 1;
+        let i = self.in_block * self.len;
+        Ok(Some(R::load(&self.block[i..i + self.len])))
+    }
+
+    /// Reads the block of records before the ones read so far.
+    fn read_block(&mut self) -> Result<()> {
+        let n = self.records.min(READ_BLOCK_RECORDS);
+        let first = self.records - n;
+        let rec_bytes = (self.len * 8) as u64;
+        let mut bytes = vec![0u8; n * self.len * 8];
+        let read = self
+            .file
+            .seek(SeekFrom::Start(first as u64 * rec_bytes))
+            .and_then(|_| self.file.read_exact(&mut bytes));
+        if let Err(e) = read {
+            return Err(Error::io(self.dir.join("(rcv-est smoother spill)"), e));
+        }
+        self.block.clear();
+        self.block.extend(
+            bytes
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))),
+        );
+        self.records = first;
+        self.in_block = n;
+        Ok(())
+    }
+}
+
+/// [`Error::Spill`] of a failed write of records of `len` f64, about
+/// `records` expected.
+fn spill_error(dir: &Path, source: std::io::Error, records: usize, len: usize) -> Error {
+    Error::Spill {
+        dir: dir.to_path_buf(),
+        needed_mb: (records as f64 * len as f64 * 8.0 / 1e6).ceil() as u64,
+        full: source.kind() == std::io::ErrorKind::StorageFull,
+        source,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A record of three numbers.
+    #[derive(Debug, PartialEq)]
+    struct Three([f64; 3]);
+    impl SpillRecord for Three {
+        const LEN: usize = 3;
+        fn store(&self, out: &mut [f64]) {
+            out.copy_from_slice(&self.0);
+        }
+        fn load(src: &[f64]) -> Self {
+            Three([src[0], src[1], src[2]])
+        }
+    }
+
+    /// Records come back last first, bit for bit (NaN payloads, −0, the
+    /// subnormals), across block boundaries.
+    #[test]
+    fn records_come_back_in_reverse_bit_for_bit() {
+        let n = 2 * READ_BLOCK_RECORDS + 17;
+        let rec = |i: usize| {
+            Three([
+                f64::from_bits(0x7ff8_0000_0000_0001 + i as u64),
+                -0.0,
+                f64::from_bits(i as u64 + 1) * if i % 2 == 0 { 1.0 } else { -1e300 },
+            ])
+        };
+        let mut w = SpillWriter::new(3, n).expect("a temporary file");
+        for i in 0..n {
+            w.push(&rec(i));
+        }
+        assert_eq!(w.records(), n);
+        let mut r = w.finish().expect("written");
+        for i in (0..n).rev() {
+            assert_eq!(r.remaining(), i + 1);
+            let got: Three = r.next_back().expect("read").expect("a record");
+            let want = rec(i);
+            for k in 0..3 {
+                assert_eq!(got.0[k].to_bits(), want.0[k].to_bits(), "record {i}");
+            }
+        }
+        assert!(r.next_back::<Three>().expect("read").is_none());
+    }
+
+    /// A sink that accepts `room` bytes, then fails as a full disk does.
+    struct Full {
+        room: usize,
+    }
+    impl Write for Full {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.room == 0 {
+                return Err(std::io::Error::from(std::io::ErrorKind::StorageFull));
+            }
+            let n = buf.len().min(self.room);
+            self.room -= n;
+            Ok(n)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// A full disk is [`Error::Spill`] naming the directory, saying the
+    /// disk is full and how much the file needs: 300 000 records of 3 f64
+    /// are 7.2 MB.
+    #[test]
+    fn a_full_disk_is_a_spill_error_naming_the_directory_and_size() {
+        let mut w = SpillWriter::on(Full { room: 1000 }, PathBuf::from("/some/tmp"), 3, 300_000);
+        for i in 0..300_000 {
+            w.push(&Three([i as f64; 3]));
+        }
+        let e = w.check().expect_err("the disk is full");
+        let text = e.to_string();
+        assert!(
+            matches!(
+                e,
+                Error::Spill {
+                    full: true,
+                    needed_mb: 8,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(text.contains("/some/tmp"), "{text}");
+        assert!(text.contains("disk full"), "{text}");
+        assert!(text.contains("TMPDIR"), "{text}");
+        assert!(text.contains("8 MB"), "{text}");
+    }
+
+    /// The policy: `above_steps` is exclusive; None never spills.
+    #[test]
+    fn policy_spills_above_its_threshold() {
+        let p = SpillPolicy {
+            above_steps: Some(10),
+        };
+        assert!(!p.spills(10) && p.spills(11));
+        assert!(!SpillPolicy { above_steps: None }.spills(0));
+        assert!(SpillPolicy {
+            above_steps: Some(0)
+        }
+        .spills(1));
+    }
+}
