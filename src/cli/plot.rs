@@ -1,4 +1,4 @@
-//! `rcv-est plot`: PNG figures of an estimate (SPEC section 6).
+//! `rcv-est plot`: PNG or SVG figures of an estimate (SPEC section 6).
 //!
 //! Checks the arguments, turns them into a [`PlotConfig`] and
 //! [`PlotInputs`], and runs [`rcv_est::plot::plot_all`].
@@ -10,7 +10,7 @@ use clap::Args;
 use crate::cli::common_args::FigureArgs;
 use crate::cli::{GlobalArgs, Outcome};
 use rcv_est::plot::load::{load, PlotInputs};
-use rcv_est::plot::{plot_all, Existing, PlotConfig};
+use rcv_est::plot::{plot_all, Existing, ImageFormat, PlotConfig};
 
 /// Options of `rcv-est plot`.
 #[derive(Debug, Args)]
@@ -33,6 +33,9 @@ pub struct PlotArgs {
     pub force: bool,
     #[command(flatten)]
     pub figure: FigureArgs,
+    /// Write the figures as SVG (vector, for papers) instead of PNG.
+    #[arg(long)]
+    pub svg: bool,
 }
 
 impl PlotArgs {
@@ -49,6 +52,11 @@ impl PlotArgs {
             height: self.figure.size.1,
             dpi: self.figure.dpi,
             error_range: self.figure.error_range,
+            format: if self.svg {
+                ImageFormat::Svg
+            } else {
+                ImageFormat::Png
+            },
         };
         cfg.validate()?;
         let inputs = PlotInputs {

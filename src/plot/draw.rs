@@ -1,9 +1,11 @@
 //! Drawing plumbing shared by the figures: the embedded font, the figure
 //! style (sizes scaled by dpi), titles, legend strips that sit outside the
-//! data, and PNG encoding through the atomic writer.
+//! data, and PNG or SVG encoding through the atomic writer.
 //!
-//! Figures are drawn into an in-memory RGB buffer and encoded here, so that
-//! the file appears under its final name only when complete
+//! Every drawing helper is generic over the plotters backend, so that one
+//! figure body draws both a PNG (an in-memory RGB buffer) and an SVG
+//! (plotters' SVG backend: vector paths, text as `<text>` elements); the
+//! file appears under its final name only when complete
 //! ([`crate::io::output::write_bytes_atomic`]).
 use std::path::Path;
 use std::sync::OnceLock;
@@ -36,8 +38,28 @@ pub(crate) fn ensure_font() -> Result<()> {
     }
 }
 
-/// The drawing area of one figure.
-pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+/// The drawing area of one figure, on backend `DB` (bitmap or SVG).
+pub(crate) type Area<DB> = DrawingArea<DB, Shift>;
+
+/// The file format of the figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ImageFormat {
+    /// PNG with the dpi in a pHYs chunk.
+    #[default]
+    Png,
+    /// SVG (vector; text stays text, in the font family `sans-serif`).
+    Svg,
+}
+
+impl ImageFormat {
+    /// The file extension, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            ImageFormat::Png => "png",
+            ImageFormat::Svg => "svg",
+        }
+    }
+}
 
 /// What drawing code returns; plotters' errors are turned into [`Error`] at
 /// the end by [`render`].
@@ -55,6 +77,8 @@ pub(crate) struct Style {
     pub dpi: u32,
     /// Scale of text and lines, dpi / 96.
     pub s: f64,
+    /// The file format the figure is written in.
+    pub format: ImageFormat,
 }
 
 impl Style {
@@ -64,6 +88,7 @@ impl Style {
             h,
             dpi,
             s: dpi as f64 / 96.0,
+            format: ImageFormat::Png,
         }
     }
     /// A length given at 96 dpi, in pixels of this figure.
@@ -131,7 +156,14 @@ pub(crate) enum Mark {
 }
 
 /// Draws the title centred at the top and returns the area below it.
-pub(crate) fn title<'a>(root: &Area<'a>, st: &Style, text: &str) -> DrawResult<Area<'a>> {
+pub(crate) fn title<DB: DrawingBackend>(
+    root: &Area<DB>,
+    st: &Style,
+    text: &str,
+) -> DrawResult<Area<DB>>
+where
+    DB::ErrorType: 'static,
+{
     let h = st.px(40.0);
     let (top, rest) = root.split_vertically(h);
     let font = st.title_font().pos(plotters::style::text_anchor::Pos::new(
@@ -149,11 +181,14 @@ pub(crate) fn title<'a>(root: &Area<'a>, st: &Style, text: &str) -> DrawResult<A
 
 /// Draws a legend strip (one or more centred rows of entries) at the top of
 /// `area`, outside any plotting area, and returns the area below it.
-pub(crate) fn legend<'a>(
-    area: &Area<'a>,
+pub(crate) fn legend<DB: DrawingBackend>(
+    area: &Area<DB>,
     st: &Style,
     items: &[(Mark, String)],
-) -> DrawResult<Area<'a>> {
+) -> DrawResult<Area<DB>>
+where
+    DB::ErrorType: 'static,
+{
     if items.is_empty() {
         return Ok(area.clone());
     }
@@ -210,7 +245,17 @@ pub(crate) fn legend<'a>(
     Ok(rest)
 }
 
-fn draw_mark(area: &Area, st: &Style, mark: Mark, x: i32, yc: i32, sample: i32) -> DrawResult {
+fn draw_mark<DB: DrawingBackend>(
+    area: &Area<DB>,
+    st: &Style,
+    mark: Mark,
+    x: i32,
+    yc: i32,
+    sample: i32,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     let lw = st.px(3.0);
     match mark {
         Mark::Line(c) => {
@@ -313,9 +358,9 @@ pub(crate) fn tick_label(v: f64, span: f64) -> String {
 
 /// Renders a figure of `st`'s size with `draw` and writes it as a PNG
 /// (with its dpi in a pHYs chunk) to `path` atomically.
-pub(crate) fn render<F>(path: &Path, force: bool, st: &Style, draw: F) -> Result<()>
+pub(crate) fn render_png<F>(path: &Path, force: bool, st: &Style, draw: F) -> Result<()>
 where
-    F: FnOnce(&Area) -> DrawResult,
+    F: FnOnce(&Area<BitMapBackend>) -> DrawResult,
 {
     ensure_font()?;
     let mut buf = vec![255u8; st.w as usize * st.h as usize * 3];
@@ -337,6 +382,45 @@ where
     })?;
     write_bytes_atomic(path, force, &png)
 }
+
+/// Renders a figure of `st`'s size with `draw` and writes it as an SVG
+/// document of `st.w` × `st.h` px to `path` atomically.
+pub(crate) fn render_svg<F>(path: &Path, force: bool, st: &Style, draw: F) -> Result<()>
+where
+    F: FnOnce(&Area<SVGBackend>) -> DrawResult,
+{
+    ensure_font()?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (st.w, st.h)).into_drawing_area();
+        let res = root
+            .fill(&WHITE)
+            .map_err(|e| e.to_string())
+            .and_then(|_| draw(&root).map_err(|e| e.to_string()))
+            .and_then(|_| root.present().map_err(|e| e.to_string()));
+        res.map_err(|e| Error::Encode {
+            path: path.into(),
+            message: format!("drawing failed: {e}"),
+        })?;
+    }
+    write_bytes_atomic(path, force, svg.as_bytes())
+}
+
+/// Renders one figure body in `format` to `path`: the body (`|root| { .. }`,
+/// returning a [`DrawResult`]) is compiled once per backend.
+macro_rules! render {
+    ($path:expr, $force:expr, $st:expr, $format:expr, |$root:ident| $body:block) => {
+        match $format {
+            $crate::plot::draw::ImageFormat::Png => {
+                $crate::plot::draw::render_png($path, $force, $st, |$root| $body)
+            }
+            $crate::plot::draw::ImageFormat::Svg => {
+                $crate::plot::draw::render_svg($path, $force, $st, |$root| $body)
+            }
+        }
+    };
+}
+pub(crate) use render;
 
 /// Encodes an RGB8 buffer as PNG with a pHYs chunk for `dpi`.
 pub(crate) fn encode_png(

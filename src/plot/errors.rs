@@ -17,6 +17,10 @@ pub struct ErrorSample {
     pub ex: f64,
     /// y error, m.
     pub ey: f64,
+    /// Along the reference's direction of travel, m (NaN where it has none).
+    pub along: f64,
+    /// Across it (left positive), m.
+    pub cross: f64,
 }
 
 impl ErrorSample {
@@ -89,6 +93,8 @@ mod tests {
                 t: i as f64,
                 ex: *x,
                 ey: *y,
+                along: f64::NAN,
+                cross: f64::NAN,
             })
             .collect();
         let s = ErrorStats::of(&e).unwrap();

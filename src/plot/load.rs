@@ -52,6 +52,9 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
         innovations,
         ..PlotData::default()
     };
+    if let Some(dir) = inputs.est.parent() {
+        read_run_facts(&dir.join("summary.json"), &mut data);
+    }
     if let Some(log_path) = &inputs.log {
         if log_path.is_file()
             && log_path
@@ -70,6 +73,30 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
         data.truth = crate::io::reference::read_reference(t, &ReadOptions::default())?.samples;
     }
     Ok(data)
+}
+
+/// Takes what the figures use from a run's `summary.json`, when there is
+/// one: the rejected fixes' stamps, the applied GPS latency and the log's
+/// start. A missing or unreadable summary leaves the defaults (the
+/// figures then fall back to the innovations and the data's own start).
+fn read_run_facts(path: &Path, data: &mut PlotData) {
+    let Some(v) = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return;
+    };
+    if let Some(ts) = v.get("rejected_fix_times_s").and_then(|a| a.as_array()) {
+        data.rejected_fix_times = ts.iter().filter_map(|t| t.as_f64()).collect();
+    }
+    if let Some(l) = v.get("gps_latency_applied_s").and_then(|l| l.as_f64()) {
+        data.gps_latency_s = l;
+    }
+    data.log_start = v
+        .get("log_span_s")
+        .or_else(|| v.get("run").and_then(|r| r.get("log_span_s")))
+        .and_then(|s| s.get(0))
+        .and_then(|t| t.as_f64());
 }
 
 /// One row of `innovations.csv` as serde reads it (columns by name).

@@ -1,4 +1,4 @@
-//! PNG figures of an estimate against a reference (SPEC section 6).
+//! PNG or SVG figures of an estimate against a reference (SPEC section 6).
 //!
 //! [`plot_all`] takes plain data ([`PlotData`]: the estimate rows, an
 //! optional reference, raw GPS fixes, the filter's innovations) and a plain
@@ -10,8 +10,11 @@
 mod draw;
 pub mod errors;
 mod figures;
+pub mod layout;
 pub mod load;
 pub mod scale;
+
+pub use draw::ImageFormat;
 
 use std::path::{Path, PathBuf};
 
@@ -49,6 +52,15 @@ pub struct PlotData {
     pub gps: Vec<GpsFix>,
     /// The filter's innovations (may be empty).
     pub innovations: Vec<Innovation>,
+    /// Stamps of the fixes the filter rejected (`summary.json`'s
+    /// `rejected_fix_times_s`), s; empty: taken from the rejected GPS innovations.
+    pub rejected_fix_times: Vec<f64>,
+    /// The latency applied to the fixes (`summary.json`'s
+    /// `gps_latency_applied_s`), s: a fix stamped t was taken at t − this.
+    pub gps_latency_s: f64,
+    /// The log's start on its clock (`summary.json`'s `log_span_s`), s; None:
+    /// the earliest estimate row or fix ([`layout::time_origin`]).
+    pub log_start: Option<f64>,
 }
 
 /// What to do when a figure's file exists already.
@@ -80,6 +92,8 @@ pub struct PlotConfig {
     /// Fixed colour range of the horizontal error on the trajectory, m
     /// (`--error-range MIN:MAX`); None: 0 to the 99th percentile.
     pub error_range: Option<(f64, f64)>,
+    /// File format of the figures (`--svg`: SVG instead of PNG).
+    pub format: ImageFormat,
 }
 
 impl PlotConfig {
@@ -92,6 +106,7 @@ impl PlotConfig {
             height: 800,
             dpi: 96,
             error_range: None,
+            format: ImageFormat::Png,
         }
     }
 
@@ -141,31 +156,45 @@ pub enum FigureKind {
     ErrorCdf,
     /// vx, vy, yaw rate and side-slip over time with ±3σ and the reference.
     States,
+    /// Heading of the estimate and the reference, and the heading error with ±3σ.
+    Heading,
     /// NIS of the updates per sensor (GPS first) with the χ² 95 % band.
     Nis,
 }
 
 impl FigureKind {
     /// All figures, in report order.
-    pub const ALL: [FigureKind; 6] = [
+    pub const ALL: [FigureKind; 7] = [
         FigureKind::Trajectory,
         FigureKind::ErrorTime,
         FigureKind::ErrorScatter,
         FigureKind::ErrorCdf,
         FigureKind::States,
+        FigureKind::Heading,
         FigureKind::Nis,
     ];
 
-    /// File name of the figure.
-    pub fn file_name(self) -> &'static str {
+    /// File name of the figure without its extension.
+    pub fn stem(self) -> &'static str {
         match self {
-            FigureKind::Trajectory => "trajectory.png",
-            FigureKind::ErrorTime => "error_time.png",
-            FigureKind::ErrorScatter => "error_scatter.png",
-            FigureKind::ErrorCdf => "error_cdf.png",
-            FigureKind::States => "states.png",
-            FigureKind::Nis => "nis.png",
+            FigureKind::Trajectory => "trajectory",
+            FigureKind::ErrorTime => "error_time",
+            FigureKind::ErrorScatter => "error_scatter",
+            FigureKind::ErrorCdf => "error_cdf",
+            FigureKind::States => "states",
+            FigureKind::Heading => "heading",
+            FigureKind::Nis => "nis",
         }
+    }
+
+    /// File name of the figure as a PNG (e.g. `trajectory.png`).
+    pub fn file_name(self) -> String {
+        self.file_name_as(ImageFormat::Png)
+    }
+
+    /// File name of the figure in `format` (e.g. `trajectory.svg`).
+    pub fn file_name_as(self, format: ImageFormat) -> String {
+        format!("{}.{}", self.stem(), format.extension())
     }
 
     /// A one-line caption (report figure captions).
@@ -176,6 +205,7 @@ impl FigureKind {
             FigureKind::ErrorScatter => "Error scatter about the reference with the CEP50 and CEP95 circles and the bias",
             FigureKind::ErrorCdf => "Cumulative distribution of the horizontal error",
             FigureKind::States => "Velocities, yaw rate and side-slip against the reference, with the filter's ±3σ band",
+            FigureKind::Heading => "Heading against the reference, and the heading error with the filter's ±3σ band",
             FigureKind::Nis => "NIS of the filter's updates per sensor (GPS first) with the χ² 95 % band of their degrees of freedom",
         }
     }
@@ -222,7 +252,7 @@ pub fn plot_all(data: &PlotData, cfg: &PlotConfig) -> Result<Vec<Figure>> {
         .into_iter()
         .filter(|k| prepared.can_draw(*k))
         .collect();
-    let path_of = |k: FigureKind| cfg.out_dir.join(k.file_name());
+    let path_of = |k: FigureKind| cfg.out_dir.join(k.file_name_as(cfg.format));
     if cfg.existing == Existing::Fail {
         for k in &kinds {
             check_writable(&path_of(*k), false)?;
@@ -277,7 +307,10 @@ pub fn plot_figure(data: &PlotData, kind: FigureKind, path: &Path, cfg: &PlotCon
 }
 
 fn plot_one(p: &figures::Prepared, kind: FigureKind, path: &Path, cfg: &PlotConfig) -> Result<()> {
-    let st = draw::Style::new(cfg.width, cfg.height, cfg.dpi);
+    let st = draw::Style {
+        format: cfg.format,
+        ..draw::Style::new(cfg.width, cfg.height, cfg.dpi)
+    };
     let force = cfg.existing != Existing::Fail;
     match kind {
         FigureKind::Trajectory => figures::trajectory(p, &st, cfg.error_range, path, force),
@@ -285,6 +318,7 @@ fn plot_one(p: &figures::Prepared, kind: FigureKind, path: &Path, cfg: &PlotConf
         FigureKind::ErrorScatter => figures::error_scatter(p, &st, path, force),
         FigureKind::ErrorCdf => figures::error_cdf(p, &st, path, force),
         FigureKind::States => figures::states(p, &st, path, force),
+        FigureKind::Heading => figures::heading(p, &st, path, force),
         FigureKind::Nis => figures::nis(p, &st, path, force),
     }
 }
@@ -331,7 +365,11 @@ mod tests {
         };
         assert_eq!(
             available(&data),
-            vec![FigureKind::Trajectory, FigureKind::States]
+            vec![
+                FigureKind::Trajectory,
+                FigureKind::States,
+                FigureKind::Heading
+            ]
         );
         let with_nis = PlotData {
             innovations: vec![Innovation {

@@ -87,30 +87,26 @@ pub fn outages(times: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// How times are shown on an axis: large (epoch-like) clocks are shown
-/// relative to the first time.
+/// How times are shown on an axis: relative to the log's start, so that
+/// the axes start at 0 whatever the device clock reads (a comma2k19 log
+/// starts at 46408 s of its boot clock).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeAxis {
-    /// Subtracted from every time, s.
+    /// Subtracted from every time: the log's start, s.
     pub offset: f64,
-    /// Axis label, with the unit.
+    /// Axis label, with the unit (and the start on the log's clock).
     pub label: String,
 }
 
 impl TimeAxis {
-    /// Times below 10⁵ s are shown as they are; larger ones relative to `t0`.
+    /// Times shown as t − `t0` (`t0` the log's start on its clock, s).
     pub fn new(t0: f64) -> Self {
-        if t0.abs() < 1e5 {
-            TimeAxis {
-                offset: 0.0,
-                label: "Time (s)".into(),
-            }
+        let label = if t0 == 0.0 {
+            "Time since the log's start (s)".into()
         } else {
-            TimeAxis {
-                offset: t0,
-                label: format!("Time since t0 = {t0:.3} s (s)"),
-            }
-        }
+            format!("Time since the log's start (s; start = {t0:.3} s on the log's clock)")
+        };
+        TimeAxis { offset: t0, label }
     }
 
     /// The shown value of time `t`.
@@ -210,9 +206,11 @@ mod tests {
     }
 
     #[test]
-    fn time_axis_offsets_epoch_clocks() {
-        assert_eq!(TimeAxis::new(12.0).offset, 0.0);
-        let a = TimeAxis::new(1.5e9);
-        assert_eq!(a.at(1.5e9 + 3.0), 3.0);
+    fn time_axis_starts_at_the_log_start() {
+        let a = TimeAxis::new(46408.5);
+        assert_eq!(a.at(46408.5), 0.0);
+        assert_eq!(a.at(46410.5), 2.0);
+        assert!(a.label.contains("46408.500"));
+        assert_eq!(TimeAxis::new(1.5e9).at(1.5e9 + 3.0), 3.0);
     }
 }

@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::io::output::{check_writable, write_bytes_atomic};
 use crate::metrics::cep;
 use crate::plot::load::{load, PlotInputs};
-use crate::plot::{plot_all, Existing, Figure, PlotConfig, PlotData};
+use crate::plot::{plot_all, Existing, Figure, ImageFormat, PlotConfig, PlotData};
 use crate::stats::chi2_band95;
 
 pub mod render;
@@ -53,6 +53,9 @@ pub struct ReportConfig {
     pub dpi: u32,
     /// Fixed error colour range of the trajectory figure, m.
     pub error_range: Option<(f64, f64)>,
+    /// Draw the figures as SVG (`--svg`): `report.html` embeds them as SVG
+    /// data URIs, `report.md` links the `.svg` files.
+    pub svg: bool,
 }
 
 impl Default for ReportConfig {
@@ -65,6 +68,7 @@ impl Default for ReportConfig {
             height: 800,
             dpi: 96,
             error_range: None,
+            svg: false,
         }
     }
 }
@@ -132,6 +136,11 @@ pub fn write_report(run_dir: &Path, cfg: &ReportConfig) -> Result<ReportOutput> 
         height: cfg.height,
         dpi: cfg.dpi,
         error_range: cfg.error_range,
+        format: if cfg.svg {
+            ImageFormat::Svg
+        } else {
+            ImageFormat::Png
+        },
     };
     let figures = plot_all(&data, &plot_cfg)?;
 
@@ -367,7 +376,12 @@ impl Context<'_> {
             .unwrap_or_default()
     }
     fn fig_rel(f: &Figure) -> String {
-        format!("{}/{}", files::FIGURES_DIR, f.kind.file_name())
+        let name = f
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| f.kind.file_name());
+        format!("{}/{name}", files::FIGURES_DIR)
     }
 
     /// The fused span: "a – b s (d s)" from `log_span_s`, else the duration.
@@ -525,7 +539,12 @@ impl Context<'_> {
         let v = self.view(|f| {
             let bytes = std::fs::read(&f.path).map_err(|e| Error::io(&f.path, e))?;
             let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
-            Ok(format!("data:image/png;base64,{b64}"))
+            let svg = f
+                .path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+            let mime = if svg { "image/svg+xml" } else { "image/png" };
+            Ok(format!("data:{mime};base64,{b64}"))
         })?;
         render::render(render::REPORT_HTML, &v)
     }

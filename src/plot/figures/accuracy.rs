@@ -8,14 +8,18 @@ use plotters::prelude::*;
 use crate::error::Result;
 use crate::plot::draw::{finite_runs, legend, palette, render, tick_label, title, Mark, Style};
 use crate::plot::errors::ErrorSample;
+use crate::plot::layout::{self, clip_marks};
 use crate::plot::scale::{equal_axes, outages, percentile_sorted, sorted_finite};
 
-use super::{envelope, rgba, Frame, Prepared};
+use super::{along_cross, edge_markers, envelope, rgba, Frame, Prepared};
 
-/// Horizontal error over time: estimate line, raw GPS dots, CEP lines, outages shaded.
+/// Horizontal error over time: estimate line, raw GPS dots (beyond the axis:
+/// markers on its top edge), rejected fixes crossed, CEP lines, outages
+/// shaded; below, the along- and cross-track errors.
 pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<()> {
     let stats = p.stats;
-    render(path, force, st, |root| {
+    let rejected = layout::fix_errors(p.d, &p.rejected);
+    render!(path, force, st, st.format, |root| {
         let rest = title(root, st, &p.title("Horizontal error of the estimate"))?;
         let outs = outages(&p.fix_times);
         let mut items = vec![(Mark::Line(rgba(palette::ESTIMATE)), "estimate".to_string())];
@@ -30,6 +34,12 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
             items.push((
                 Mark::Dashed(rgba(palette::CEP95)),
                 format!("CEP95 = {:.2} m", s.cep95),
+            ));
+        }
+        if !rejected.is_empty() {
+            items.push((
+                Mark::Cross(rgba(BLACK)),
+                format!("fix rejected by the filter ({})", rejected.len()),
             ));
         }
         if !outs.is_empty() {
@@ -61,6 +71,13 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
             .max(1e-3);
         let (xs, ys) = (xr.end - xr.start, ymax);
         let fr = Frame::full(st, true);
+        let (_, h) = rest.dim_in_pixel();
+        let (rest, lower) = if p.errors.iter().any(|e| e.along.is_finite()) {
+            let (a, b) = rest.split_vertically(h * 3 / 5);
+            (a, Some(b))
+        } else {
+            (rest, None)
+        };
         let (pw, _) = fr.dims(&rest);
         let mut chart = fr.chart(&rest, xr.clone(), 0.0..ymax)?;
         let tl = p.time.label.clone();
@@ -84,6 +101,19 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
                 .filter(|q| q.1 <= ymax)
                 .map(|q| Circle::new(*q, st.px(2.5), palette::GPS.mix(0.55).filled())),
         )?;
+        edge_markers(
+            &mut chart,
+            st,
+            &clip_marks(&gps_pts, &(0.0..ymax)),
+            palette::GPS,
+        )?;
+        let rej: Vec<(f64, f64)> = rejected.iter().map(|q| (p.time.at(q.0), q.1)).collect();
+        chart.draw_series(
+            rej.iter()
+                .filter(|q| q.1 <= ymax)
+                .map(|q| Cross::new(*q, st.px(6.0), BLACK.stroke_width(st.px(2.0)))),
+        )?;
+        edge_markers(&mut chart, st, &clip_marks(&rej, &(0.0..ymax)), BLACK)?;
         for run in finite_runs(envelope(&est_pts, &xr, pw)) {
             chart.draw_series(LineSeries::new(
                 run,
@@ -100,6 +130,9 @@ pub(crate) fn error_time(p: &Prepared, st: &Style, path: &Path, force: bool) -> 
                 )))?;
             }
         }
+        if let Some(lower) = lower {
+            along_cross(&lower, p, st)?;
+        }
         Ok(())
     })
 }
@@ -109,7 +142,7 @@ pub(crate) fn error_scatter(p: &Prepared, st: &Style, path: &Path, force: bool) 
     let Some(s) = p.stats else {
         return Ok(());
     };
-    render(path, force, st, |root| {
+    render!(path, force, st, st.format, |root| {
         let rest = title(
             root,
             st,
@@ -201,7 +234,7 @@ pub(crate) fn error_cdf(p: &Prepared, st: &Style, path: &Path, force: bool) -> R
     };
     let est = sorted_finite(p.errors.iter().map(ErrorSample::norm));
     let gps = sorted_finite(p.gps_errors.iter().map(ErrorSample::norm));
-    render(path, force, st, |root| {
+    render!(path, force, st, st.format, |root| {
         let rest = title(
             root,
             st,

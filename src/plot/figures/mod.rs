@@ -9,12 +9,11 @@ use std::ops::Range;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-use crate::geo::Enu;
 use crate::metrics::cep;
 use crate::plot::draw::{Area, DrawResult, Style};
 use crate::plot::errors::{ErrorSample, ErrorStats};
 use crate::plot::scale::{interp, TimeAxis};
-use crate::plot::{FigureKind, Innovation, PlotData};
+use crate::plot::{layout, FigureKind, Innovation, PlotData};
 
 /// At most this many sensors get a NIS panel.
 pub(crate) const MAX_NIS_PANELS: usize = 4;
@@ -41,21 +40,14 @@ pub(crate) struct Prepared<'a> {
     pub fix_times: Vec<f64>,
     /// The innovations per sensor (at most [`MAX_NIS_PANELS`]), `gps` first.
     pub nis_by_sensor: Vec<(String, Vec<&'a Innovation>)>,
+    /// Indices into `d.gps` of the fixes the filter rejected.
+    pub rejected: Vec<usize>,
 }
 
 impl<'a> Prepared<'a> {
     pub fn new(d: &'a PlotData) -> Self {
-        let origin = if let Some(r) = d.truth.first() {
-            Enu::new(r.lat, r.lon, r.alt.unwrap_or(0.0))
-        } else if let Some(e) = d.est.first() {
-            Enu::new(e.lat, e.lon, 0.0)
-        } else {
-            Enu::new(0.0, 0.0, 0.0)
-        };
-        let en = |lat: f64, lon: f64| {
-            let p = origin.to_enu(lat, lon, origin.h0);
-            (p[0], p[1])
-        };
+        let origin = layout::origin(d);
+        let en = |lat: f64, lon: f64| layout::en(&origin, lat, lon);
         let est_en = d.est.iter().map(|r| en(r.lat, r.lon)).collect();
         let ref_en = d.truth.iter().map(|r| en(r.lat, r.lon)).collect();
         let gps_en = d.gps.iter().map(|g| en(g.lat, g.lon)).collect();
@@ -79,6 +71,8 @@ impl<'a> Prepared<'a> {
                         t: e.t,
                         ex: e.ex,
                         ey: e.ey,
+                        along: e.along,
+                        cross: e.cross,
                     })
                     .collect();
                 (errors, Some(ErrorStats::from(&ev.accuracy)))
@@ -98,6 +92,8 @@ impl<'a> Prepared<'a> {
                 t: e.t,
                 ex: e.ex,
                 ey: e.ey,
+                along: e.along,
+                cross: e.cross,
             })
             .collect();
         let gps_stats = gps_eval.as_ref().map(|ev| ErrorStats::from(&ev.accuracy));
@@ -130,10 +126,10 @@ impl<'a> Prepared<'a> {
         } else {
             d.gps.iter().map(|g| g.t).collect()
         };
-        let t0 = d.est.first().map(|r| r.t).unwrap_or(0.0);
         Prepared {
             d,
-            time: TimeAxis::new(t0),
+            time: TimeAxis::new(layout::time_origin(d)),
+            rejected: layout::rejected_fixes(d),
             est_en,
             ref_en,
             gps_en,
@@ -150,7 +146,9 @@ impl<'a> Prepared<'a> {
     /// Whether the data allows figure `k`.
     pub fn can_draw(&self, k: FigureKind) -> bool {
         match k {
-            FigureKind::Trajectory | FigureKind::States => !self.d.est.is_empty(),
+            FigureKind::Trajectory | FigureKind::States | FigureKind::Heading => {
+                !self.d.est.is_empty()
+            }
             FigureKind::ErrorTime | FigureKind::ErrorScatter | FigureKind::ErrorCdf => {
                 self.errors.len() >= 2
             }
@@ -184,7 +182,13 @@ fn rgba(c: RGBColor) -> RGBAColor {
 }
 
 /// The plotting-area size of a chart built with these margins, px.
-fn plot_dims(area: &Area, margin: u32, xl: u32, yl: u32, right: u32) -> (u32, u32) {
+fn plot_dims<DB: DrawingBackend>(
+    area: &Area<DB>,
+    margin: u32,
+    xl: u32,
+    yl: u32,
+    right: u32,
+) -> (u32, u32) {
     let (w, h) = area.dim_in_pixel();
     (
         w.saturating_sub(2 * margin + yl + right).max(10),
@@ -216,17 +220,19 @@ impl Frame {
     }
 
     /// Width and height of the plotting area inside `area`, px.
-    fn dims(&self, area: &Area) -> (u32, u32) {
+    fn dims<DB: DrawingBackend>(&self, area: &Area<DB>) -> (u32, u32) {
         plot_dims(area, self.margin, self.xl, self.yl, 0)
     }
 
     /// A linear chart over `xr` × `yr` on `area`.
-    fn chart<'a, 'b>(
+    fn chart<'a, DB: DrawingBackend>(
         &self,
-        area: &'a Area<'b>,
+        area: &'a Area<DB>,
         xr: Range<f64>,
         yr: Range<f64>,
-    ) -> DrawResult<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+    ) -> DrawResult<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>>
+    where
+        DB::ErrorType: 'static,
     {
         let mut b = ChartBuilder::on(area);
         b.margin(self.margin);
@@ -349,6 +355,31 @@ fn envelope(pts: &[(f64, f64)], x: &Range<f64>, columns: u32) -> Vec<(f64, f64)>
     out
 }
 
+/// Markers on the top (▲) or bottom (▼) edge of a chart for points beyond
+/// its y range (`marks` from [`layout::clip_marks`]): an outlier is shown,
+/// not silently clipped.
+fn edge_markers<DB: DrawingBackend>(
+    chart: &mut ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    st: &Style,
+    marks: &[(f64, bool)],
+    colour: RGBColor,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let yr = chart.y_range();
+    let r = st.ipx(6.0);
+    chart.draw_series(marks.iter().map(|(x, above)| {
+        let (y, tri) = if *above {
+            (yr.end, vec![(0, 0), (-r, r + r / 2), (r, r + r / 2)])
+        } else {
+            (yr.start, vec![(0, 0), (-r, -r - r / 2), (r, -r - r / 2)])
+        };
+        EmptyElement::at((*x, y)) + Polygon::new(tri, colour.filled())
+    }))?;
+    Ok(())
+}
+
 /// Log-axis labels: 0.01, 0.1, 1, 10, 100, 1e+03 ...
 fn sci_label(v: f64) -> String {
     if (1e-3..1e4).contains(&v.abs()) {
@@ -361,10 +392,12 @@ fn sci_label(v: f64) -> String {
 
 // After `mesh!`, so the figure modules can use it.
 mod accuracy;
+mod heading;
 mod states;
 mod trajectory;
 
 pub(crate) use accuracy::*;
+pub(crate) use heading::*;
 pub(crate) use states::*;
 pub(crate) use trajectory::*;
 

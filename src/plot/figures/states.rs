@@ -1,16 +1,20 @@
-//! The states figure (each state with its ±3σ band) and the NIS figure.
+//! The states figure (each state with its ±3σ band) and the NIS figure
+//! (with the GPS residuals in metres under the NIS panels).
 use std::path::Path;
 
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use crate::error::Result;
-use crate::plot::draw::{finite_runs, legend, palette, render, tick_label, title, Mark, Style};
+use crate::plot::draw::{
+    finite_runs, legend, palette, render, tick_label, title, Area, DrawResult, Mark, Style,
+};
+use crate::plot::layout::{clip_marks, gps_residuals, Residual};
 use crate::plot::scale::{finite_bounds, padded, percentile_sorted, sorted_finite};
 use crate::plot::Innovation;
 use crate::stats::chi2_band95;
 
-use super::{envelope, rgba, sci_label, Frame, Prepared};
+use super::{edge_markers, envelope, rgba, sci_label, Frame, Prepared};
 
 /// One panel of the states figure.
 pub(crate) struct Panel {
@@ -84,7 +88,7 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
     let has_ref = panels
         .iter()
         .any(|pn| pn.reference.iter().any(|q| q.1.is_finite()));
-    render(path, force, st, |root| {
+    render!(path, force, st, st.format, |root| {
         let rest = title(
             root,
             st,
@@ -229,7 +233,9 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
         }
     };
     let rejected = all.iter().filter(|i| !i.accepted).count();
-    render(path, force, st, |root| {
+    let residuals = gps_residuals(p.d);
+    let has_res = !residuals.is_empty();
+    render!(path, force, st, st.format, |root| {
         let rest = title(
             root,
             st,
@@ -258,12 +264,12 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
         let xr = p.t_range();
         let xs = xr.end - xr.start;
         let (_, h) = rest.dim_in_pixel();
-        let n = sensors.len().max(1) as u32;
+        let n = (sensors.len() + usize::from(has_res)).max(1) as u32;
         let bottom_extra = st.px(34.0);
         let ph = h.saturating_sub(bottom_extra) / n;
         let mut area = rest;
         for (k, (name, inn)) in sensors.iter().enumerate() {
-            let last = k + 1 == sensors.len();
+            let last = k + 1 == sensors.len() && !has_res;
             let (cell, below) = if last {
                 (area.clone(), area.clone())
             } else {
@@ -349,6 +355,79 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
                 )
             }))?;
         }
+        if has_res {
+            residual_panel(&area, p, st, &residuals, bottom_extra)?;
+        }
         Ok(())
     })
+}
+
+/// The GPS residuals in metres (fix − estimate, along and across the
+/// estimate's heading) over time; rejected fixes crossed, beyond the axis
+/// on its edges.
+fn residual_panel<DB: DrawingBackend>(
+    cell: &Area<DB>,
+    p: &Prepared,
+    st: &Style,
+    res: &[Residual],
+    bottom_extra: u32,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let xr = p.t_range();
+    let xs = xr.end - xr.start;
+    let along: Vec<(f64, f64)> = res.iter().map(|r| (p.time.at(r.t), r.along)).collect();
+    let cross: Vec<(f64, f64)> = res.iter().map(|r| (p.time.at(r.t), r.cross)).collect();
+    let abs = sorted_finite(
+        res.iter()
+            .filter(|r| !r.rejected)
+            .flat_map(|r| [r.along.abs(), r.cross.abs()]),
+    );
+    let lim = (percentile_sorted(&abs, 0.99).unwrap_or(1.0) * 1.2).max(0.05);
+    let yr = -lim..lim;
+    let rms = |v: &[(f64, f64)]| {
+        let ok: Vec<f64> = v
+            .iter()
+            .zip(res)
+            .filter(|(_, r)| !r.rejected)
+            .map(|(q, _)| q.1)
+            .collect();
+        (ok.iter().map(|x| x * x).sum::<f64>() / ok.len().max(1) as f64).sqrt()
+    };
+    let mut chart = ChartBuilder::on(cell)
+        .margin(st.px(6.0))
+        .margin_right(st.px(30.0))
+        .caption(
+            format!(
+                "gps residual, fix − estimate: along-track (RMS {:.2} m), cross-track (RMS {:.2} m, + left)",
+                rms(&along),
+                rms(&cross)
+            ),
+            st.legend_font(),
+        )
+        .x_label_area_size(st.px(30.0) + bottom_extra)
+        .y_label_area_size(st.px(90.0))
+        .build_cartesian_2d(xr.clone(), yr.clone())?;
+    mesh!(
+        chart,
+        st,
+        p.time.label.clone(),
+        "residual (m)",
+        &|v: &f64| tick_label(*v, xs),
+        &|v: &f64| tick_label(*v, 2.0 * lim)
+    );
+    for (pts, c) in [(&along, palette::ESTIMATE), (&cross, palette::CEP50)] {
+        chart.draw_series(pts.iter().zip(res).filter(|(q, _)| yr.contains(&q.1)).map(
+            |(q, r)| -> DynElement<DB, (f64, f64)> {
+                if r.rejected {
+                    Cross::new(*q, st.px(5.0), BLACK.stroke_width(st.px(2.0))).into_dyn()
+                } else {
+                    Circle::new(*q, st.px(2.5), c.mix(0.7).filled()).into_dyn()
+                }
+            },
+        ))?;
+        edge_markers(&mut chart, st, &clip_marks(pts, &yr), c)?;
+    }
+    Ok(())
 }
