@@ -238,6 +238,12 @@ pub struct Log {
     pub duplicates: BTreeMap<String, u64>,
     /// Human-readable warnings gathered while reading.
     pub warnings: Vec<String>,
+    /// UNIX time of the log's t = 0, ns, when the recording's own clock
+    /// gives it and `t` is not UNIX time already: an MCAP log whose
+    /// `log_time` is UNIX time while its messages carry another clock's `t`
+    /// (SPEC section 3). `None`: `t` is the only clock (it may be UNIX time
+    /// itself). `estimates.mcap` writes `log_time` = t + this.
+    pub unix_offset_ns: Option<i64>,
 }
 
 impl Log {

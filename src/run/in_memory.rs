@@ -113,6 +113,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
             &out(files::ESTIMATES_MCAP),
             &est.rows,
             &log.gps,
+            log.unix_offset_ns,
             s.force,
         )?;
     }

@@ -14,6 +14,7 @@ mod fleet;
 mod fuse;
 mod imu_axes;
 mod mcap;
+mod mcap_clock;
 mod mounting;
 mod nmea_real;
 mod plot;

@@ -759,12 +759,12 @@ fn estimates_mcap_reads_back_with_our_reader() {
     rows[3].sd_yaw = f64::NAN;
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("estimates.mcap");
-    write_estimates_mcap(&p, &rows, &gps, false).unwrap();
+    write_estimates_mcap(&p, &rows, &gps, None, false).unwrap();
     let mut back = read_estimates_mcap(&p).unwrap();
     assert!(back[3].sd_yaw.is_nan());
     (back[3].sd_yaw, rows[3].sd_yaw) = (0.0, 0.0);
     assert_eq!(back, rows);
-    assert!(write_estimates_mcap(&p, &rows, &gps, false).is_err());
+    assert!(write_estimates_mcap(&p, &rows, &gps, None, false).is_err());
 }
 
 const PY_READER: &str = r#"
@@ -789,7 +789,7 @@ fn estimates_mcap_reads_back_with_the_python_mcap_reader() {
     let (rows, gps) = some_rows();
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("estimates.mcap");
-    write_estimates_mcap(&p, &rows, &gps, false).unwrap();
+    write_estimates_mcap(&p, &rows, &gps, None, false).unwrap();
     let v = python_json(PY_READER, &p);
     assert_eq!(v["/estimate"]["n"], 50);
     assert_eq!(v["/estimate"]["schema"], "rcv_est.Estimate");

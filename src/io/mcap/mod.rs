@@ -58,14 +58,17 @@ pub fn write_log(log: &Log, path: &Path, force: bool, ros2: bool) -> Result<()> 
 }
 
 /// Writes `estimates.mcap`: rows on `/estimate`, `foxglove.LocationFix` on
-/// `/estimate/fix` and the raw fixes on `/gps/raw` (details in [`write`]).
+/// `/estimate/fix` and the raw fixes on `/gps/raw` (details in [`write`]);
+/// `log_time` and the fixes' stamps are t + `unix_offset_ns` (the log's
+/// [`crate::log::Log::unix_offset_ns`]), or t itself without it.
 pub fn write_estimates_mcap(
     path: &Path,
     rows: &[crate::trajectory::EstimateRow],
     gps: &[crate::log::GpsFix],
+    unix_offset_ns: Option<i64>,
     force: bool,
 ) -> Result<()> {
-    write::write_estimates_mcap(path, rows, gps, force)
+    write::write_estimates_mcap(path, rows, gps, unix_offset_ns, force)
 }
 
 /// Reads the estimate rows (`/estimate`) of an `estimates.mcap` written by

@@ -8,8 +8,9 @@
 //!
 //! Both files: zstd chunks (1 MiB), message indexes, summary with statistics,
 //! CRCs; messages on all channels in time order; `log_time` = `publish_time`
-//! = the sample's `t` in nanoseconds (0 for negative times), and the message
-//! carries `t` itself (JSON field or ROS header stamp).
+//! = the sample's `t` in nanoseconds plus the log's UNIX offset
+//! ([`Log::unix_offset_ns`], none for a log on one clock; 0 for times before
+//! 1970), and the message carries `t` itself (JSON field or ROS header stamp).
 //!
 //! ROS 2 mode of [`write_log`] (`ros2 = true`), IMU and GPS as CDR:
 //! - `sensor_msgs/msg/Imu`, frame `base_link`: orientation unknown
@@ -61,14 +62,16 @@ fn werr(path: &Path, e: McapError) -> Error {
     }
 }
 
-/// Nanoseconds of a time in seconds, for `log_time` (0 for negative or NaN).
-fn nanos(t: f64) -> u64 {
+/// `log_time` of a time `t` (s) of a log whose t = 0 is at UNIX time
+/// `offset` ns ([`Log::unix_offset_ns`]; `None`: t itself), ns; 0 for a
+/// time before 1970 or NaN.
+fn unix_nanos(t: f64, offset: Option<i64>) -> u64 {
     let ns = (t * 1e9).round();
-    if ns.is_finite() && ns > 0.0 {
-        ns.min(u64::MAX as f64) as u64
-    } else {
-        0
+    if !ns.is_finite() {
+        return 0;
     }
+    let ns = ns.clamp(-(u64::MAX as f64), u64::MAX as f64) as i128 + offset.unwrap_or(0) as i128;
+    ns.clamp(0, u64::MAX as i128) as u64
 }
 
 /// Units of the CSV columns, for the schemas' descriptions.
@@ -196,13 +199,14 @@ struct LocationFix<'a> {
 
 fn location_fix(
     t: f64,
+    clock: Option<i64>,
     frame_id: &str,
     lat: f64,
     lon: f64,
     alt: f64,
     var_h: Option<f64>,
 ) -> Vec<u8> {
-    let ns = nanos(t);
+    let ns = unix_nanos(t, clock);
     let fin = |x: f64| if x.is_finite() { x } else { 0.0 };
     let (cov, kind) = match var_h.filter(|v| v.is_finite()) {
         Some(v) => ([v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, 0.0], 2),
@@ -235,11 +239,16 @@ fn writer<W: Write + Seek>(w: W) -> std::result::Result<Writer<W>, McapError> {
     )
 }
 
-/// Time-ordered (log time, channel, sample index) of several streams.
-fn merged(streams: &[(u16, Vec<f64>)]) -> Vec<(u64, u16, usize)> {
+/// Time-ordered (log time, channel, sample index) of several streams, the
+/// log time on the clock `clock` ([`unix_nanos`]).
+fn merged(streams: &[(u16, Vec<f64>)], clock: Option<i64>) -> Vec<(u64, u16, usize)> {
     let mut all: Vec<(u64, u16, usize)> = streams
         .iter()
-        .flat_map(|(ch, ts)| ts.iter().enumerate().map(move |(i, t)| (nanos(*t), *ch, i)))
+        .flat_map(|(ch, ts)| {
+            ts.iter()
+                .enumerate()
+                .map(move |(i, t)| (unix_nanos(*t, clock), *ch, i))
+        })
         .collect();
     all.sort_unstable();
     all
@@ -345,7 +354,7 @@ pub(super) fn write_log(log: &Log, path: &Path, force: bool, ros2: bool) -> Resu
             ids[k] = id;
             streams.push((id, times));
         }
-        let order = merged(&streams);
+        let order = merged(&streams, log.unix_offset_ns);
         let which = |ch: u16| ids.iter().position(|i| *i == ch);
         write_all(
             &mut w,
@@ -498,6 +507,7 @@ pub(super) fn write_estimates_mcap(
     path: &Path,
     rows: &[EstimateRow],
     gps: &[GpsFix],
+    clock: Option<i64>,
     force: bool,
 ) -> Result<()> {
     write_atomic(path, force, |out| {
@@ -525,7 +535,7 @@ pub(super) fn write_estimates_mcap(
             .map_err(e)?;
         let row_t: Vec<f64> = rows.iter().map(|r| r.t).collect();
         let gps_t: Vec<f64> = gps.iter().map(|g| g.t).collect();
-        let order = merged(&[(est, row_t.clone()), (fix, row_t), (raw, gps_t)]);
+        let order = merged(&[(est, row_t.clone()), (fix, row_t), (raw, gps_t)], clock);
         // Altitude for /estimate/fix: latest fix at or before the row.
         let mut alt_idx = 0usize;
         let mut alt = gps.iter().find_map(|g| g.alt).unwrap_or(0.0);
@@ -551,11 +561,20 @@ pub(super) fn write_estimates_mcap(
                         alt_idx += 1;
                     }
                     let var = 0.5 * (r.sd_x * r.sd_x + r.sd_y * r.sd_y);
-                    Ok(location_fix(r.t, "base_link", r.lat, r.lon, alt, Some(var)))
+                    Ok(location_fix(
+                        r.t,
+                        clock,
+                        "base_link",
+                        r.lat,
+                        r.lon,
+                        alt,
+                        Some(var),
+                    ))
                 } else {
                     let g = &gps[i];
                     Ok(location_fix(
                         g.t,
+                        clock,
                         "gps",
                         g.lat,
                         g.lon,

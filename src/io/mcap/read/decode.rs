@@ -102,7 +102,19 @@ pub(super) struct State<'a> {
     pub(super) single_speed: u64,
     pub(super) first_bad: BTreeMap<&'static str, String>,
     pub(super) messages: u64,
+    /// `log_time` − t (ns) of the first [`CLOCK_SAMPLES`] samples whose
+    /// `log_time` is UNIX time and whose t is not ([`State::finish`] takes
+    /// their median as [`Log::unix_offset_ns`]).
+    pub(super) clock: Vec<i64>,
 }
+
+/// A `log_time` or `t` at or after 2000-01-01T00:00:00Z counts as UNIX time
+/// (ns): a recorder's clock since boot or since the log's start is hours,
+/// not decades.
+pub(super) const UNIX_MIN_NS: u64 = 946_684_800 * 1_000_000_000;
+/// How many samples [`State::clock`] keeps: the median of this many
+/// differences is robust to a few late messages, and bounded in memory.
+const CLOCK_SAMPLES: usize = 1000;
 
 /// The state of a channel on one of the log's topics, `None` for others.
 pub(super) fn channel_state(
@@ -179,6 +191,20 @@ impl<'a> State<'a> {
             single_speed: 0,
             first_bad: BTreeMap::new(),
             messages: 0,
+            clock: Vec::new(),
+        }
+    }
+
+    /// Notes the difference of a sample's `log_time` (ns) and its `t` (s)
+    /// when the first is UNIX time and the second is not.
+    fn note_clock(&mut self, log_time: u64, t: f64) {
+        let t_ns = (t * 1e9).round();
+        if self.clock.len() < CLOCK_SAMPLES
+            && log_time >= UNIX_MIN_NS
+            && t_ns.is_finite()
+            && t_ns.abs() < UNIX_MIN_NS as f64
+        {
+            self.clock.push(log_time as i64 - t_ns as i64);
         }
     }
 
@@ -211,7 +237,12 @@ impl<'a> State<'a> {
             }
         };
         let b = match result {
-            Ok(sample) => return Ok(sample),
+            Ok(sample) => {
+                if let Some(x) = &sample {
+                    self.note_clock(log_time, x.t());
+                }
+                return Ok(sample);
+            }
             Err(b) => b,
         };
         let what = format!(
@@ -452,6 +483,12 @@ impl<'a> State<'a> {
         let mut w = self.decode_warnings();
         self.log.warnings.append(&mut w);
         self.log.wheel_unit = self.wheel_unit.unwrap_or_default();
+        if !self.clock.is_empty() {
+            // The median (the upper one of an even count): integer ns, exact.
+            let k = self.clock.len() / 2;
+            self.clock.select_nth_unstable(k);
+            self.log.unix_offset_ns = Some(self.clock[k]);
+        }
         let counts = PerStream::from_fn(|s| self.log.times(s.name()).len() as u64);
         self.check_required(&counts, truncated)?;
         if let Some(w) = self.no_gps_warning(counts[Stream::Gps]) {
