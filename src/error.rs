@@ -21,9 +21,15 @@ pub enum Error {
     /// A required file is not there.
     #[error("{path}: file not found")]
     MissingFile { path: PathBuf },
-    /// A required column (CSV) or field (JSON message) is absent.
-    #[error("{path}: missing column `{column}`")]
-    MissingColumn { path: PathBuf, column: String },
+    /// A required column (CSV) or field (JSON message) is absent; `found`:
+    /// the CSV header's names (empty for a JSON message), listed in the
+    /// message with the way to map another name.
+    #[error("{path}: missing column `{column}`{}", found_columns(found))]
+    MissingColumn {
+        path: PathBuf,
+        column: String,
+        found: Vec<String>,
+    },
     /// A cell that does not parse or holds a value that is not allowed.
     #[error("{path}:{line}: column `{column}`: {message}")]
     BadCell {
@@ -94,4 +100,17 @@ impl Error {
             source,
         }
     }
+}
+
+/// The tail of [`Error::MissingColumn`]'s message: the header found and
+/// how to use another name for the column.
+fn found_columns(found: &[String]) -> String {
+    if found.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; the header has: {}; if one of them is it under another name or unit, \
+         map it in a --mapping file (see docs/mapping.md)",
+        found.join(", ")
+    )
 }

@@ -98,6 +98,7 @@ pub fn row_from_json(path: &Path, dir: &Path, text: &str) -> Result<FleetRow> {
         .ok_or_else(|| Error::MissingColumn {
             path: path.into(),
             column: "log".into(),
+            found: Vec::new(),
         })?
         .to_string();
     let num = |keys: &[&str]| -> Option<f64> {

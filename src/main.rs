@@ -16,9 +16,7 @@ fn main() -> ExitCode {
         Ok(outcome) => outcome.exit_code(),
         Err(err) => {
             eprintln!("rcv-est: error: {err}");
-            for cause in err.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
-            }
+            cli::print_causes(&err);
             ExitCode::from(1)
         }
     }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::log::SteerAngle;
 use crate::mounting::Mounting;
 
@@ -101,11 +101,32 @@ impl Vehicle {
             .unwrap_or_else(|e| unreachable!("built-in vehicle file: {e}"))
     }
 
-    /// A built-in name (`rcv`, `rav4`) or a path to a TOML file.
+    /// The built-in vehicle names.
+    pub const BUILT_IN: [&'static str; 2] = ["rcv", "rav4"];
+
+    /// A built-in name ([`Vehicle::BUILT_IN`]) or a path to a TOML file. A
+    /// spec that is neither (no such file) is an error that lists the
+    /// built-in names, and says when it is one of them in other letter case.
     pub fn by_name_or_file(spec: &str) -> Result<Self> {
         match spec {
             "rcv" => Ok(Self::rcv()),
             "rav4" => Ok(Self::rav4()),
+            path if !Path::new(path).exists() => {
+                let lower = path.to_ascii_lowercase();
+                let case = if Self::BUILT_IN.contains(&lower.as_str()) {
+                    format!(" (names are lower case: `{lower}`)")
+                } else {
+                    String::new()
+                };
+                Err(Error::BadConfig {
+                    path: path.into(),
+                    message: format!(
+                        "neither a built-in vehicle nor a file: the built-in names are {}{case}; \
+                         else give the path of a vehicle TOML file (vehicles/*.toml)",
+                        Self::BUILT_IN.map(|n| format!("`{n}`")).join(", ")
+                    ),
+                })
+            }
             path => Self::from_file(Path::new(path)),
         }
     }

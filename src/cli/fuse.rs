@@ -261,6 +261,13 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             t.display()
         );
     }
+    if args.output.is_file() {
+        anyhow::bail!(
+            "-o {}: is a file, not a directory: give a directory for the outputs \
+             (it is created when absent)",
+            args.output.display()
+        );
+    }
     let dirs = output_dirs(&args.logs, &args.output);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs)
@@ -321,9 +328,7 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             Err(e) => {
                 failed += 1;
                 eprintln!("rcv-est: error: {e}");
-                for cause in e.chain().skip(1) {
-                    eprintln!("  caused by: {cause}");
-                }
+                crate::cli::print_causes(&e);
             }
         }
     }

@@ -56,8 +56,15 @@ pub fn run(args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
         stats.sources = sources;
         stats
     } else {
-        let log = rcv_est::io::read_log(&args.log, &opts)
-            .with_context(|| format!("cannot inspect {}", args.log.display()))?;
+        // A log directory: what is there, also when fuse would refuse it (a
+        // required file absent, streams that do not overlap), said in its
+        // warnings.
+        let log = if args.log.is_dir() {
+            rcv_est::io::csv::read_log_dir_partial(&args.log, &opts)
+        } else {
+            rcv_est::io::read_log(&args.log, &opts)
+        }
+        .with_context(|| format!("cannot inspect {}", args.log.display()))?;
         inspect(&log)
     };
     let text = if args.json {

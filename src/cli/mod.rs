@@ -114,6 +114,21 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     }
 }
 
+/// Prints an error's causes on stderr, one `caused by:` line each, leaving
+/// out a cause whose text the line before already ends with (an I/O
+/// error's message carries its source's: "afile: File exists" would
+/// otherwise be followed by "File exists").
+pub fn print_causes(err: &anyhow::Error) {
+    let mut prev = err.to_string();
+    for cause in err.chain().skip(1) {
+        let text = cause.to_string();
+        if !prev.ends_with(&text) {
+            eprintln!("  caused by: {text}");
+        }
+        prev = text;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use clap::CommandFactory;

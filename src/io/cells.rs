@@ -35,6 +35,7 @@ impl<'a> Rows<'a> {
             return Err(Error::MissingColumn {
                 path: path.into(),
                 column: name.to_string(),
+                found: headers.iter().map(|h| h.to_string()).collect(),
             });
         }
         Ok(Rows { rdr, headers, path })

@@ -42,6 +42,13 @@ fn tidy<T>(v: &mut Vec<T>, t: impl Fn(&T) -> f64) -> std::result::Result<(bool, 
 /// the log's span is a warning, as is a truth stream that does not overlap
 /// the sensors.
 pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
+    finish_log_with(log, path, true)
+}
+
+/// [`finish_log`]; with `overlap_is_error` false, streams that do not
+/// overlap in time are a warning instead of an error (`inspect` describes
+/// such a log, `fuse` refuses it).
+pub fn finish_log_with(log: &mut Log, path: &Path, overlap_is_error: bool) -> Result<()> {
     let results = [
         (stream::IMU, tidy(&mut log.imu, |s| s.t)),
         (stream::WHEELS, tidy(&mut log.wheels, |s| s.t)),
@@ -99,7 +106,15 @@ pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
         .first()
         .zip(log.truth.last())
         .map(|(a, b)| (a.t, b.t));
-    check_overlap(path, &spans, truth, &mut log.warnings)?;
+    match check_overlap(path, &spans, truth, &mut log.warnings) {
+        Err(Error::BadLog { message, .. }) if !overlap_is_error => {
+            log.warnings
+                .push(format!("{message}: fuse refuses this log"));
+        }
+        r => {
+            r?;
+        }
+    }
     Ok(())
 }
 

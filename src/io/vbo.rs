@@ -145,6 +145,7 @@ pub fn parse_vbo_with(text: &str, path: &Path, strict: bool) -> Result<VboRead> 
                         return Err(Error::MissingColumn {
                             path: path.into(),
                             column: name.into(),
+                            found: Vec::new(),
                         });
                     }
                 }

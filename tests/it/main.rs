@@ -12,6 +12,7 @@ mod exports;
 mod faults;
 mod fleet;
 mod fuse;
+mod hints;
 mod imu_axes;
 mod mcap;
 mod mcap_clock;

@@ -161,11 +161,23 @@ struct Row<'a> {
 
 /// 2), then applies [`crate::io::checks::finish_log`].
 pub fn read_log_dir(dir: &Path, opts: &ReadOptions) -> Result<Log> {
+    read_log_dir_with(dir, opts, false)
+}
+
+/// [`read_log_dir`] of a log `fuse` may refuse, for `inspect`: a required
+/// file that is absent, or streams that do not overlap in time, are a
+/// warning saying so instead of an error; what is there is read as
+/// [`read_log_dir`] reads it.
+pub fn read_log_dir_partial(dir: &Path, opts: &ReadOptions) -> Result<Log> {
+    read_log_dir_with(dir, opts, true)
+}
+
+fn read_log_dir_with(dir: &Path, opts: &ReadOptions, partial: bool) -> Result<Log> {
     if !dir.is_dir() {
         return Err(Error::MissingFile { path: dir.into() });
     }
     let m = &opts.mapping;
-    read_log_with(dir, opts, |name, required| {
+    read_log_with(dir, opts, partial, |name, required| {
         let path = dir.join(m.file(name));
         if required || path.exists() {
             CsvInput::open(&path, name).map(Some)
@@ -194,7 +206,7 @@ fn read_log_from_bytes_with(
     from_reader: FromReader,
 ) -> Result<Log> {
     let m = &opts.mapping;
-    read_log_with(dir, opts, |name, required| {
+    read_log_with(dir, opts, false, |name, required| {
         let file = m.file(name);
         let path = dir.join(&file);
         match files.iter().find(|(n, _)| *n == file) {
@@ -208,11 +220,34 @@ fn read_log_from_bytes_with(
     })
 }
 
+/// The error of a log directory without the file of a required stream
+/// (`path`: where it was looked for): what the stream is for and which
+/// files may be absent.
+fn required_file(dir: &Path, path: &Path, stream: &str) -> Error {
+    let why = if stream == stream::IMU {
+        "the IMU's yaw rate and lateral acceleration drive both filters"
+    } else {
+        "the wheel speeds give the dynamics UKF its vx (eq. 3.5)"
+    };
+    let file = path.file_name().map_or(path.display().to_string(), |f| {
+        f.to_string_lossy().into_owned()
+    });
+    Error::BadLog {
+        path: dir.into(),
+        message: format!(
+            "no {file}: it is required ({why}); steering.csv, gps.csv, road.csv and \
+             truth.csv may be absent. A file under another name: `file = \"…\"` in its \
+             stream's table of a --mapping file (docs/mapping.md)"
+        ),
+    }
+}
+
 /// The body of [`read_log_dir`]: `open(stream, required)` gives the
 /// stream's input, None for an optional stream that is absent.
 fn read_log_with(
     dir: &Path,
     opts: &ReadOptions,
+    partial: bool,
     open_input: impl Fn(&'static str, bool) -> Result<Option<CsvInput>>,
 ) -> Result<Log> {
     let m = &opts.mapping;
@@ -222,25 +257,54 @@ fn read_log_with(
         ..Log::default()
     };
     let open = |name: &'static str| -> Result<CsvInput> {
-        open_input(name, true)?.ok_or_else(|| Error::MissingFile {
-            path: dir.join(m.file(name)),
-        })
+        open_input(name, true)
+            .map_err(|e| match e {
+                Error::MissingFile { path } => required_file(dir, &path, name),
+                e => e,
+            })?
+            .ok_or_else(|| required_file(dir, &dir.join(m.file(name)), name))
     };
     let open_optional = |name: &'static str| open_input(name, false);
+    // A required file: an error, or (partial) absent with a warning.
+    let mut missing = Vec::new();
+    let mut open_required = |name: &'static str| -> Result<Option<CsvInput>> {
+        if !partial {
+            return open(name).map(Some);
+        }
+        let input = open_input(name, false)?;
+        if input.is_none() {
+            missing.push(format!(
+                "no {}: fuse needs it (a required stream)",
+                m.file(name)
+            ));
+        }
+        Ok(input)
+    };
 
-    let rows = read_imu(open(stream::IMU)?, m, skip)?;
-    note_bad(&mut log, stream::IMU, &m.file(stream::IMU), &rows);
-    log.imu = rows.items;
+    let imu = open_required(stream::IMU)?;
+    let wheels = open_required(stream::WHEELS)?;
+    log.warnings.append(&mut missing);
+    if let Some(input) = imu {
+        let rows = read_imu(input, m, skip)?;
+        note_bad(&mut log, stream::IMU, &m.file(stream::IMU), &rows);
+        log.imu = rows.items;
+    }
 
     let mut warnings = Vec::new();
-    let (unit, rows) = read_wheels(open(stream::WHEELS)?, m, skip, &mut warnings)?;
-    note_bad(&mut log, stream::WHEELS, &m.file(stream::WHEELS), &rows);
-    log.wheel_unit = unit;
-    log.wheels = rows.items;
+    if let Some(input) = wheels {
+        let (unit, rows) = read_wheels(input, m, skip, &mut warnings)?;
+        note_bad(&mut log, stream::WHEELS, &m.file(stream::WHEELS), &rows);
+        log.wheel_unit = unit;
+        log.wheels = rows.items;
+    }
 
-    let rows = read_steering(open(stream::STEERING)?, m, skip, &mut warnings)?;
-    note_bad(&mut log, stream::STEERING, &m.file(stream::STEERING), &rows);
-    log.steering = rows.items;
+    // Without steering the estimator runs without the tyre model and says
+    // so (estimator::no_steering).
+    if let Some(input) = open_optional(stream::STEERING)? {
+        let rows = read_steering(input, m, skip, &mut warnings)?;
+        note_bad(&mut log, stream::STEERING, &m.file(stream::STEERING), &rows);
+        log.steering = rows.items;
+    }
     log.warnings.append(&mut warnings);
 
     match open_optional(stream::GPS)? {
@@ -264,7 +328,7 @@ fn read_log_with(
         note_bad(&mut log, stream::TRUTH, &m.file(stream::TRUTH), &rows);
         log.truth = rows.items;
     }
-    crate::io::checks::finish_log(&mut log, dir)?;
+    crate::io::checks::finish_log_with(&mut log, dir, !partial)?;
     Ok(log)
 }
 

@@ -199,6 +199,7 @@ pub(super) fn wheels_parser(
             return Err(Error::MissingColumn {
                 path: input.info.path.clone(),
                 column,
+                found: input.info.headers.clone(),
             });
         }
     };
@@ -261,6 +262,7 @@ pub(super) fn steering_parser(
         })),
         (fl, _, None) => Err(Error::MissingColumn {
             path: input.info.path.clone(),
+            found: input.info.headers.clone(),
             column: if fl.is_some() {
                 "d_fr".into()
             } else if d[1].is_some() {

@@ -437,6 +437,7 @@ impl CsvInput {
                 None => Err(Error::MissingColumn {
                     path: info.path.clone(),
                     column: format!("{}` (the mapping's name for `{column}", spec.name),
+                    found: info.headers.clone(),
                 }),
             };
         }
@@ -478,6 +479,7 @@ impl CsvInput {
             .ok_or_else(|| Error::MissingColumn {
                 path: self.info.path.clone(),
                 column: column.to_string(),
+                found: self.info.headers.clone(),
             })
     }
 

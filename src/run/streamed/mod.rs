@@ -149,9 +149,13 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     } else {
         (None, None)
     };
-    // No steering messages: the in-memory path runs without the tyre model
-    // (estimator::no_steering).
-    if counts.is_some_and(|c| c[StreamId::Steering] == 0) {
+    // No steering messages (or no steering.csv): the in-memory path runs
+    // without the tyre model (estimator::no_steering).
+    let no_steering_csv = !is_mcap
+        && !log_path
+            .join(s.read.mapping.file(crate::log::stream::STEERING))
+            .is_file();
+    if no_steering_csv || counts.is_some_and(|c| c[StreamId::Steering] == 0) {
         return fuse_log_in_memory(log_path, out_dir, s);
     }
     let mut pipeline = String::from(if is_mcap {

@@ -1,0 +1,186 @@
+//! Integration tests: errors that say how to fix them (issue 18 item 8),
+//! and the partial logs that run or are described instead of refused.
+use std::path::{Path, PathBuf};
+
+use predicates::prelude::*;
+
+use crate::common::{rcv_est, sample};
+
+/// A copy of the slalom sample log in a fresh directory, `edit`ed.
+fn slalom_copy(edit: impl Fn(&Path)) -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::tempdir().unwrap();
+    let log = d.path().join("log");
+    std::fs::create_dir(&log).unwrap();
+    for f in std::fs::read_dir(sample("slalom")).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, log.join(f.file_name().unwrap())).unwrap();
+    }
+    edit(&log);
+    (d, log)
+}
+
+#[test]
+fn a_missing_column_lists_the_header_and_points_to_the_mapping() {
+    let (_d, log) = slalom_copy(|log| {
+        let p = log.join("imu.csv");
+        let text = std::fs::read_to_string(&p).unwrap();
+        let text = text.replacen("t,ax,ay,az,gx,gy,gz", "t,ax,ay,az,gx,gy,yawrate", 1);
+        std::fs::write(&p, text).unwrap();
+    });
+    rcv_est()
+        .arg("fuse")
+        .arg(&log)
+        .arg("-o")
+        .arg(log.join("out"))
+        .assert()
+        .code(1)
+        .stderr(
+            predicate::str::contains("missing column `gz`")
+                .and(predicate::str::contains(
+                    "the header has: t, ax, ay, az, gx, gy, yawrate",
+                ))
+                .and(predicate::str::contains("--mapping"))
+                .and(predicate::str::contains("docs/mapping.md")),
+        );
+}
+
+#[test]
+fn a_missing_wheels_csv_is_said_to_be_required() {
+    let (_d, log) = slalom_copy(|log| std::fs::remove_file(log.join("wheels.csv")).unwrap());
+    rcv_est()
+        .arg("fuse")
+        .arg(&log)
+        .arg("-o")
+        .arg(log.join("out"))
+        .assert()
+        .code(1)
+        .stderr(
+            predicate::str::contains("no wheels.csv: it is required").and(
+                predicate::str::contains(
+                    "steering.csv, gps.csv, road.csv and truth.csv may be absent",
+                ),
+            ),
+        );
+}
+
+#[test]
+fn a_log_without_steering_csv_runs_without_the_tyre_model_and_says_so() {
+    let (_d, log) = slalom_copy(|log| std::fs::remove_file(log.join("steering.csv")).unwrap());
+    let out = log.join("out");
+    rcv_est()
+        .arg("fuse")
+        .arg(&log)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .success()
+        .stderr(predicate::str::contains(
+            "no steering angles: the tyre model is off",
+        ));
+    assert!(out.join("estimates.csv").is_file());
+}
+
+#[test]
+fn a_vehicle_name_in_capitals_is_neither_a_name_nor_a_file() {
+    rcv_est()
+        .arg("fuse")
+        .arg(sample("slalom"))
+        .args(["--vehicle", "RAV4", "-o"])
+        .arg(tempfile::tempdir().unwrap().path().join("out"))
+        .assert()
+        .code(1)
+        .stderr(
+            predicate::str::contains("neither a built-in vehicle nor a file")
+                .and(predicate::str::contains("`rcv`, `rav4`"))
+                .and(predicate::str::contains("names are lower case: `rav4`")),
+        );
+}
+
+#[test]
+fn an_output_that_is_a_file_is_said_once() {
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("afile");
+    std::fs::write(&file, "x").unwrap();
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(sample("slalom"))
+        .arg("-o")
+        .arg(&file)
+        .assert()
+        .code(1);
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(err.contains("is a file, not a directory"), "{err}");
+    assert_eq!(err.matches("afile").count(), 1, "{err}");
+    assert!(!err.contains("File exists"), "{err}");
+}
+
+#[test]
+fn plot_takes_a_run_folder_as_report_does_and_refuses_mcap_with_a_hint() {
+    let d = tempfile::tempdir().unwrap();
+    let run = d.path().join("run");
+    rcv_est()
+        .arg("fuse")
+        .arg(sample("slalom"))
+        .arg("--truth")
+        .arg(sample("slalom").join("truth.csv"))
+        .args(["--format", "csv,mcap", "-q", "-o"])
+        .arg(&run)
+        .assert()
+        .success();
+    let figs = d.path().join("figs");
+    rcv_est()
+        .arg("plot")
+        .arg(&run)
+        .arg("-o")
+        .arg(&figs)
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("no reference").not());
+    // The reference and the log came from summary.json: the error figures
+    // are there.
+    for f in ["trajectory.png", "error_time.png", "error_cdf.png"] {
+        assert!(figs.join(f).is_file(), "{f}");
+    }
+    rcv_est()
+        .arg("plot")
+        .arg(run.join("estimates.mcap"))
+        .arg("-o")
+        .arg(d.path().join("figs2"))
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains("plot reads an estimates.csv"));
+}
+
+#[test]
+fn inspect_describes_a_partial_log_instead_of_refusing_it() {
+    // No wheels.csv: fuse refuses it, inspect lists the rest.
+    let (_d, log) = slalom_copy(|log| std::fs::remove_file(log.join("wheels.csv")).unwrap());
+    let out = rcv_est()
+        .args(["inspect", "--json"])
+        .arg(&log)
+        .assert()
+        .success();
+    let v: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    let text = v.to_string();
+    assert!(text.contains("no wheels.csv: fuse needs it"), "{text}");
+    assert!(text.contains("\"imu\""), "{text}");
+
+    // GPS on another clock (1000 s later): the streams do not overlap.
+    let (_d, log) = slalom_copy(|log| {
+        let p = log.join("gps.csv");
+        let text = std::fs::read_to_string(&p).unwrap();
+        let mut lines = text.lines();
+        let mut out = format!("{}\n", lines.next().unwrap());
+        for l in lines {
+            let (t, rest) = l.split_once(',').unwrap();
+            out.push_str(&format!("{},{rest}\n", t.parse::<f64>().unwrap() + 1000.0));
+        }
+        std::fs::write(&p, out).unwrap();
+    });
+    rcv_est()
+        .arg("inspect")
+        .arg(&log)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("streams do not overlap in time"));
+}
