@@ -154,9 +154,13 @@ pub fn open_log_streams(dir: &Path, opts: &ReadOptions) -> Result<LogStreams> {
         }
     };
     let need = |name: &'static str| -> Result<CsvInput> {
-        open(name, true)?.ok_or_else(|| Error::MissingFile {
-            path: dir.join(m.file(name)),
-        })
+        let missing = || super::required_file(dir, &dir.join(m.file(name)), name);
+        open(name, true)
+            .map_err(|e| match e {
+                Error::MissingFile { .. } => missing(),
+                e => e,
+            })?
+            .ok_or_else(missing)
     };
     let input = need(stream::IMU)?;
     let p = imu_parser(&input, m)?;

@@ -223,11 +223,11 @@ fn read_log_from_bytes_with(
 /// The error of a log directory without the file of a required stream
 /// (`path`: where it was looked for): what the stream is for and which
 /// files may be absent.
-fn required_file(dir: &Path, path: &Path, stream: &str) -> Error {
-    let why = if stream == stream::IMU {
-        "the IMU's yaw rate and lateral acceleration drive both filters"
-    } else {
-        "the wheel speeds give the dynamics UKF its vx (eq. 3.5)"
+pub(super) fn required_file(dir: &Path, path: &Path, stream: &str) -> Error {
+    let why = match stream {
+        stream::IMU => "the IMU's yaw rate and lateral acceleration drive both filters",
+        stream::WHEELS => "the wheel speeds give the dynamics UKF its vx (eq. 3.5)",
+        _ => "this reading of the log needs it",
     };
     let file = path.file_name().map_or(path.display().to_string(), |f| {
         f.to_string_lossy().into_owned()
