@@ -56,9 +56,13 @@
 //! - **The vehicle.** The steady-state yaw rate of the single-track model
 //!   with the vehicle file's steering ratio, wheelbase and understeer
 //!   gradient, r = vx (δf − δr) / (L + K vx²), against the gyro: a gain
-//!   outside 0.7…1.4 means the steering ratio or the vehicle file does not
-//!   fit the car (transients and tyre non-linearity move a fitting file's
-//!   gain by ~10–20 %; a wrong steering ratio is usually off by a factor).
+//!   outside 0.85…1.18 (±15 % on a log scale) means the steering ratio or
+//!   the vehicle file does not fit the car. On simulated logs of the car
+//!   the file describes the gain is 0.93–1.01 (slalom transients pull it
+//!   down); another car's file is off by its wheelbase, ratio and
+//!   understeer (the RAV4 simulated and checked with the RCV's file:
+//!   0.75–0.79; the RCV with the RAV4's: 1.30–1.45); a wrong steering ratio
+//!   is usually off by a factor.
 //!
 //! # The estimate checks
 //!
@@ -111,4 +115,4 @@ pub const COURSE_GOOD_DEG: f64 = 15.0;
 /// (0.7 g: more than any car's mean acceleration over a log).
 pub const GRAVITY_AXIS_M_S2: f64 = 7.0;
 /// Band of the steering gain (gyro over the single-track model's yaw rate).
-pub const STEER_GAIN_OK: (f64, f64) = (0.7, 1.4);
+pub const STEER_GAIN_OK: (f64, f64) = (0.85, 1.18);

@@ -256,35 +256,43 @@ fn input_check_warnings_go_into_the_summary() {
     assert!(s["input_checks"]["steering_gain"].as_f64().unwrap() < 0.7);
 }
 
-/// Simulated cars unlike the vehicle file (the RAV4, steering ratio 16.88,
-/// wheelbase 2.70 m, fused with the default RCV's file, ratio 1, 2 m) warn
-/// on every seed and manoeuvre; the same logs checked against the car they
-/// were simulated with do not. The RCV's ratio of 1 makes the gyro's yaw
-/// rate about 1/16.88 × 2/2.7 ≈ 0.04 of the predicted one, far below 0.7.
+/// Simulated cars unlike the vehicle file warn on every seed and
+/// manoeuvre; the same logs checked against the car they were simulated
+/// with do not. The simulator writes road-wheel angles, so the steering
+/// ratio does not enter: what differs is the wheelbase (RAV4 2.70 m, RCV
+/// 2 m: the RAV4 turns 2/2.7 ≈ 0.74 × as fast as the RCV's file predicts at
+/// low speed) and the understeer; the gain band is 0.85…1.18.
 #[test]
 fn a_simulated_car_unlike_its_vehicle_file_warns_on_every_seed() {
     use rcv_est::sim::{simulate, Scenario, SimConfig};
-    let (car, file) = (Vehicle::rav4(), Vehicle::rcv());
-    for scenario in [Scenario::Slalom, Scenario::Circle] {
-        for seed in 1..=3 {
-            let mut c = SimConfig::new(scenario);
-            c.seed = seed;
-            c.duration_s = Some(40.0);
-            let log = simulate(&c, &car);
-            let wrong = check_inputs(&log, &file, &Config::default());
-            assert!(
-                wrong.warnings.iter().any(|w| w.contains("steering ratio")),
-                "{scenario:?} seed {seed}: {:?}",
-                wrong.warnings
-            );
-            let g = wrong.measured.steering_gain.expect("a fitted gain");
-            assert!(g < 0.7, "{scenario:?} seed {seed}: gain {g}");
-            let right = check_inputs(&log, &car, &Config::default());
-            assert!(
-                right.warnings.iter().all(|w| !w.starts_with(INPUT_PREFIX)),
-                "{scenario:?} seed {seed}: {:?}",
-                right.warnings
-            );
+    for (car, file) in [
+        (Vehicle::rav4(), Vehicle::rcv()),
+        (Vehicle::rcv(), Vehicle::rav4()),
+    ] {
+        for scenario in [Scenario::Slalom, Scenario::Circle] {
+            for seed in 1..=3 {
+                let mut c = SimConfig::new(scenario);
+                c.seed = seed;
+                c.duration_s = Some(40.0);
+                let log = simulate(&c, &car);
+                let wrong = check_inputs(&log, &file, &Config::default());
+                assert!(
+                    wrong.warnings.iter().any(|w| w.contains("steering ratio")),
+                    "{scenario:?} seed {seed}: {:?}",
+                    wrong.warnings
+                );
+                let g = wrong.measured.steering_gain.expect("a fitted gain");
+                assert!(
+                    !(0.85..=1.18).contains(&g),
+                    "{scenario:?} seed {seed}: gain {g}"
+                );
+                let right = check_inputs(&log, &car, &Config::default());
+                assert!(
+                    right.warnings.iter().all(|w| !w.starts_with(INPUT_PREFIX)),
+                    "{scenario:?} seed {seed}: {:?}",
+                    right.warnings
+                );
+            }
         }
     }
 }
