@@ -583,10 +583,10 @@ fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
             let text = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
             let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
             let o = v.as_object_mut().unwrap();
-            o.remove("runtime_s");
-            let run = o.get_mut("run").unwrap().as_object_mut().unwrap();
-            run.remove("out_dir");
-            run.remove("date_utc");
+            // The provenance keys (flattened into the summary) that differ.
+            for k in ["runtime_s", "out_dir", "date_utc"] {
+                assert!(o.remove(k).is_some(), "{k}");
+            }
             summaries.push(v);
         }
         let [a, b] = &dirs;
