@@ -106,7 +106,9 @@ pub fn remove_stale_report(out_dir: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     let figures = out_dir.join(files::FIGURES_DIR);
     for kind in crate::plot::FigureKind::ALL {
-        paths.push(figures.join(kind.file_name()));
+        for format in [crate::plot::ImageFormat::Png, crate::plot::ImageFormat::Svg] {
+            paths.push(figures.join(kind.file_name_as(format)));
+        }
     }
     let mut removed = Vec::new();
     for p in paths {

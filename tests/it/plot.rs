@@ -99,12 +99,13 @@ fn png_ppm(path: &Path) -> Option<u32> {
     None
 }
 
-const ALL: [&str; 6] = [
+const ALL: [&str; 7] = [
     "trajectory.png",
     "error_time.png",
     "error_scatter.png",
     "error_cdf.png",
     "states.png",
+    "heading.png",
     "nis.png",
 ];
 
@@ -157,7 +158,7 @@ fn plot_without_truth_draws_only_what_needs_none() {
         .arg(&out)
         .assert()
         .success();
-    for f in ["trajectory.png", "states.png", "nis.png"] {
+    for f in ["trajectory.png", "states.png", "heading.png", "nis.png"] {
         assert_eq!(png_size(&out.join(f)), (1280, 800), "{f}");
     }
     for f in ["error_time.png", "error_scatter.png", "error_cdf.png"] {
@@ -267,8 +268,8 @@ fn report_is_self_contained_and_machine_readable() {
     }
     assert!(!html.contains("http://") && !html.contains("https://"));
     assert!(!html.contains("<link") && !html.contains("<script"));
-    // All six figures embedded (truth.csv in the folder is used as the reference).
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 6);
+    // All seven figures embedded (truth.csv in the folder is used as the reference).
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 7);
     // Text from the summary is escaped.
     assert!(html.contains("a &lt;warning&gt; &amp; more"));
 
@@ -309,7 +310,7 @@ fn report_is_self_contained_and_machine_readable() {
     // NIS: 3 of every 7 updates have NIS ≥ 6 and are rejected; dof 2.
     assert_eq!(j["nis"]["gps"]["dof"], 2.0);
     assert!(j["nis"]["gps"]["rejected"].as_u64().unwrap() > 0);
-    assert_eq!(j["figures"].as_array().unwrap().len(), 6);
+    assert_eq!(j["figures"].as_array().unwrap().len(), 7);
 
     // A second report keeps the figures and refuses to overwrite the report.
     rcv_est()
@@ -403,10 +404,299 @@ fn report_takes_the_accuracy_table_from_summary_json() {
             .unwrap();
     assert_eq!(j["accuracy"]["estimate"]["cep50_m"], 1.25);
     assert_eq!(j["accuracy"]["raw_gps"]["cep95_m"], 7.5);
-    // Without a reference only the figures that need none are made.
-    assert_eq!(j["figures"].as_array().unwrap().len(), 3);
+    // Without a reference only the figures that need none are made
+    // (trajectory, states, heading, NIS).
+    assert_eq!(j["figures"].as_array().unwrap().len(), 4);
     let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
     assert!(md.contains("| CEP50 (m) | 3.750 | 1.250 |"), "{md}");
     let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
     assert!(html.contains("<td>3.750</td><td>1.250</td>"));
+}
+
+/// Checks that `text` is well-formed XML as plotters writes it (elements,
+/// attributes in quotes, no comments or CDATA): every tag closed in order.
+/// Returns the element names in document order.
+fn xml_elements(text: &str) -> Vec<String> {
+    let mut stack: Vec<String> = Vec::new();
+    let mut names = Vec::new();
+    let mut rest = text.trim_start();
+    if rest.starts_with("<?xml") {
+        rest = &rest[rest.find("?>").expect("unterminated XML declaration") + 2..];
+    }
+    while let Some(i) = rest.find('<') {
+        let after = &rest[i + 1..];
+        // The tag ends at the first '>' outside quotes.
+        let (mut q, mut end) = (None, None);
+        for (k, c) in after.char_indices() {
+            match (q, c) {
+                (None, '"') | (None, '\'') => q = Some(c),
+                (Some(o), c) if c == o => q = None,
+                (None, '>') => {
+                    end = Some(k);
+                    break;
+                }
+                _ => {}
+            }
+        }
+        let end = end.expect("unterminated tag");
+        let tag = &after[..end];
+        if let Some(name) = tag.strip_prefix('/') {
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "mismatched </{name}>"
+            );
+        } else {
+            let name: String = tag
+                .chars()
+                .take_while(|c| !c.is_whitespace() && *c != '/')
+                .collect();
+            assert!(!name.is_empty(), "empty tag");
+            names.push(name.clone());
+            if !tag.ends_with('/') {
+                stack.push(name);
+            }
+        }
+        rest = &after[end + 1..];
+    }
+    assert!(stack.is_empty(), "unclosed elements: {stack:?}");
+    names
+}
+
+#[test]
+fn plot_svg_writes_valid_svg_documents() {
+    let d = tempfile::tempdir().unwrap();
+    write_run(d.path());
+    let out = d.path().join("fig");
+    rcv_est()
+        .arg("plot")
+        .arg(d.path().join("estimates.csv"))
+        .arg("--truth")
+        .arg(d.path().join("truth.csv"))
+        .args(["--svg", "--size", "900x640", "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    for f in ALL {
+        let svg = out.join(f.replace(".png", ".svg"));
+        assert!(!out.join(f).exists(), "{f}: --svg wrote a PNG too");
+        let text = std::fs::read_to_string(&svg).unwrap();
+        let names = xml_elements(&text);
+        assert_eq!(names.first().map(String::as_str), Some("svg"), "{f}");
+        assert!(
+            text.contains("width=\"900\"") && text.contains("height=\"640\""),
+            "{f}"
+        );
+        // Text stays text (searchable, editable in a paper).
+        assert!(names.iter().filter(|n| *n == "text").count() >= 5, "{f}");
+        assert!(
+            names
+                .iter()
+                .any(|n| n == "polyline" || n == "path" || n == "rect"),
+            "{f}"
+        );
+    }
+    // The time axes start at the log's start: the label says so.
+    let et = std::fs::read_to_string(out.join("error_time.svg")).unwrap();
+    assert!(
+        et.contains("Time since the log&apos;s start (s)")
+            || et.contains("Time since the log's start (s)")
+    );
+}
+
+#[test]
+fn report_svg_embeds_the_svg_figures() {
+    let d = tempfile::tempdir().unwrap();
+    write_run(d.path());
+    rcv_est()
+        .arg("report")
+        .arg(d.path())
+        .arg("--svg")
+        .assert()
+        .success();
+    let html = std::fs::read_to_string(d.path().join("report.html")).unwrap();
+    assert_eq!(html.matches("src=\"data:image/svg+xml;base64,").count(), 7);
+    assert!(!html.contains("data:image/png"));
+    let md = std::fs::read_to_string(d.path().join("report.md")).unwrap();
+    for f in ALL {
+        let svg = f.replace(".png", ".svg");
+        assert!(md.contains(&format!("(figures/{svg})")), "{svg} not linked");
+        xml_elements(&std::fs::read_to_string(d.path().join("figures").join(&svg)).unwrap());
+    }
+}
+
+mod layout {
+    use rcv_est::log::{GpsFix, RefSample};
+    use rcv_est::plot::layout::*;
+    use rcv_est::plot::{Innovation, PlotData};
+    use rcv_est::trajectory::EstimateRow;
+
+    use super::ll;
+
+    fn fix(t: f64, e: f64, n: f64) -> GpsFix {
+        let (lat, lon) = ll(e, n);
+        GpsFix {
+            t,
+            lat,
+            lon,
+            alt: None,
+            course: None,
+            speed: None,
+            hacc: None,
+        }
+    }
+
+    /// A drive north at 10 m/s for 100 s on a device clock starting at
+    /// 46408.5 s (yaw 90° = north in ENU).
+    fn north_drive() -> Vec<EstimateRow> {
+        (0..=1000)
+            .map(|i| {
+                let t = 46408.5 + i as f64 * 0.1;
+                let (lat, lon) = ll(0.0, i as f64);
+                EstimateRow {
+                    t,
+                    lat,
+                    lon,
+                    yaw: 90.0,
+                    vx: 10.0,
+                    sd_yaw: 0.5,
+                    ..EstimateRow::default()
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn trajectory_axes_cover_every_fix_at_equal_scale() {
+        // A 1 km drive north with fixes up to 25 m east and west of it, and
+        // one wild fix 10 km east (out of view, on the frame).
+        let track: Vec<(f64, f64)> = (0..=100).map(|i| (0.0, 10.0 * i as f64)).collect();
+        let mut gps: Vec<(f64, f64)> = (0..=40)
+            .map(|i| (if i % 2 == 0 { 25.0 } else { -25.0 }, 25.0 * i as f64))
+            .collect();
+        gps.push((10_000.0, 500.0));
+        let (w, h) = (500, 700);
+        let a = trajectory_axes(&track, &[], &gps, w, h);
+        for (i, q) in gps.iter().enumerate().take(41) {
+            assert!(
+                a.x.contains(&q.0) && a.y.contains(&q.1),
+                "fix {i} {q:?} outside"
+            );
+        }
+        assert_eq!(a.out_of_view, vec![41]);
+        // Equal metres per pixel.
+        let (mx, my) = (
+            (a.x.end - a.x.start) / w as f64,
+            (a.y.end - a.y.start) / h as f64,
+        );
+        assert!((mx - my).abs() <= 1e-9 * mx, "{mx} vs {my} m/px");
+        // Zoomed to the data: 1 km north plus a 3 % pad needs 1060 m over
+        // 700 px = 1.514 m/px; the east axis is then 757 m wide, not the
+        // ±5 km the wild fix would ask for.
+        assert!((my - 1060.0 / 700.0).abs() < 1e-9, "{my}");
+    }
+
+    #[test]
+    fn time_axes_start_at_the_log_start() {
+        let est = north_drive();
+        let mut d = PlotData {
+            gps: vec![fix(46408.2, 0.0, 0.0), fix(46408.45, 0.0, 2.5)],
+            est,
+            ..PlotData::default()
+        };
+        // The earliest sample (a fix before the first estimate row).
+        assert_eq!(time_origin(&d), 46408.2);
+        // summary.json's log start wins.
+        d.log_start = Some(46400.0);
+        assert_eq!(time_origin(&d), 46400.0);
+    }
+
+    #[test]
+    fn rejected_fixes_are_found_from_the_summary_or_the_innovations() {
+        let gps: Vec<GpsFix> = (0..40)
+            .map(|i| fix(i as f64 * 0.25, 0.0, 2.5 * i as f64))
+            .collect();
+        let mut d = PlotData {
+            est: north_drive(),
+            gps,
+            rejected_fix_times: vec![0.75, 5.0],
+            ..PlotData::default()
+        };
+        assert_eq!(rejected_fixes(&d), vec![3, 20]);
+        // Without the summary: rejected innovations on the filter's clock
+        // (the stamp minus a 0.1 s latency) give the same fixes.
+        d.rejected_fix_times.clear();
+        d.gps_latency_s = 0.1;
+        d.innovations = [(0.65, false), (1.9, true), (4.9, false)]
+            .iter()
+            .map(|(t, ok)| Innovation {
+                t: *t,
+                sensor: "gps".into(),
+                nis: 30.0,
+                dof: 2.0,
+                accepted: *ok,
+            })
+            .collect();
+        assert_eq!(rejected_fixes(&d), vec![3, 20]);
+    }
+
+    #[test]
+    fn heading_errors_wrap_across_the_seam() {
+        let est: Vec<EstimateRow> = [(0.0, 179.0), (1.0, -179.0), (2.0, -177.0)]
+            .iter()
+            .map(|(t, y)| EstimateRow {
+                t: *t,
+                yaw: *y,
+                sd_yaw: 1.0,
+                ..EstimateRow::default()
+            })
+            .collect();
+        let r = |t: f64, yaw: f64| RefSample {
+            t,
+            lat: 0.0,
+            lon: 0.0,
+            alt: None,
+            vx: None,
+            vy: None,
+            yaw: Some(yaw),
+            yaw_rate: None,
+        };
+        // At t = 0.5 the estimate is 180° (midway along the shorter arc)
+        // against −178°: 358° wrapped to −2°. At t = 1.5 it is −178° (182°)
+        // against 178°: +4°. t = 3 is outside the estimate.
+        let e = heading_errors(&est, &[r(0.5, -178.0), r(1.5, 178.0), r(3.0, 0.0)]);
+        assert_eq!(e.len(), 2);
+        assert!(
+            (e[0].err_deg - (180.0 - -178.0 - 360.0)).abs() < 1e-9,
+            "{:?}",
+            e[0]
+        );
+        assert!(
+            (e[1].err_deg - (-178.0 - 178.0 + 360.0)).abs() < 1e-9,
+            "{:?}",
+            e[1]
+        );
+    }
+
+    #[test]
+    fn gps_residuals_split_along_and_across_the_heading() {
+        // Heading north; the fix at t is 1 m east (right: cross −1 m) and
+        // 2 m ahead (along +2 m) of the estimate at t − latency.
+        let est = north_drive();
+        let t = 46408.5 + 50.0;
+        let latency = 0.2;
+        // The estimate is at north = 10 m/s × (t − latency − start) = 498 m.
+        let g = fix(t, 1.0, 498.0 + 2.0);
+        let d = PlotData {
+            est,
+            gps: vec![g],
+            gps_latency_s: latency,
+            ..PlotData::default()
+        };
+        let r = gps_residuals(&d);
+        assert_eq!(r.len(), 1);
+        assert!((r[0].along - 2.0).abs() < 0.01, "{:?}", r[0]);
+        assert!((r[0].cross + 1.0).abs() < 0.01, "{:?}", r[0]);
+        assert!(!r[0].rejected);
+    }
 }
