@@ -65,10 +65,25 @@ pub fn chi2_quantile(p: f64, dof: f64) -> f64 {
     if !(p > 0.0 && p < 1.0 && dof > 0.0 && dof.is_finite()) {
         return f64::NAN;
     }
-    match ChiSquared::new(dof) {
-        Ok(d) => d.inverse_cdf(p),
-        Err(_) => f64::NAN,
+    let Ok(d) = ChiSquared::new(dof) else {
+        return f64::NAN;
+    };
+    let x = d.inverse_cdf(p);
+    if x.is_finite() {
+        return x;
     }
+    // statrs' inverse gives NaN in the lower tail at small dof (χ²₁ at
+    // p = 0.025); its CDF is fine there, so bisect on it.
+    let (mut lo, mut hi) = (0.0_f64, dof + 40.0 * (2.0 * dof).sqrt() + 40.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if d.cdf(mid) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The two-sided 95 % interval of a single χ²ₖ draw: (χ²ₖ(0.025), χ²ₖ(0.975)).
@@ -79,6 +94,19 @@ pub fn chi2_band95(dof: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn chi2_lower_tail_at_one_degree_of_freedom() {
+        // χ²₁ quantile p = (Φ⁻¹((1 + p) / 2))²: Φ⁻¹(0.5125) = 0.031337982,
+        // squared 0.000982069 (tables: χ²₁,0.025 = 0.000982).
+        let (lo, hi) = chi2_band95(1.0);
+        assert!((lo - 0.000_982_069).abs() < 1e-8, "{lo}");
+        assert!((hi - 5.023_886).abs() < 1e-5, "{hi}");
+        // And for 2 dof the closed form −2 ln(1 − p).
+        let (lo, hi) = chi2_band95(2.0);
+        assert!((lo - (-2.0 * 0.975_f64.ln())).abs() < 1e-9, "{lo}");
+        assert!((hi - (-2.0 * 0.025_f64.ln())).abs() < 1e-8, "{hi}");
+    }
 
     #[test]
     fn median_of_odd_and_even_counts() {
