@@ -84,13 +84,13 @@ for on in slalom straight-uturn circle; do
 done
 
 echo
-echo "## The nominal car at steady cornering (circle, 8 m/s on 20 m: 0.33 g)"
+echo "## The nominal car at steady cornering (circle, 8.86 m/s on 20 m: 0.4 g)"
 echo
 echo "| seed | vy RMS nominal file | vy RMS calibrated | vy RMS calibrated, tyre = magic-formula |"
 echo "|---|---|---|---|"
 printf '[dynamics]\ntyre = "magic-formula"\n' > "$TMP/mf.toml"
 for seed in 1 2 3; do
-  "$BIN" -q simulate --scenario circle --seed "$seed" -o "$TMP/nom-$seed" --force
+  "$BIN" -q simulate --scenario circle --cruise-speed 8.86 --seed "$seed" -o "$TMP/nom-$seed" --force
   "$BIN" -q calibrate "$TMP/nom-$seed" -o "$TMP/nom-$seed.toml" --force
   "$BIN" -q calibrate "$TMP/nom-$seed" --config "$TMP/mf.toml" -o "$TMP/nom-mf-$seed.toml" --force
   read -r vy0 _ _ _ <<<"$(fuse "$TMP/nom-$seed" rcv "nom-$seed-n")"
@@ -99,6 +99,30 @@ for seed in 1 2 3; do
     --truth "$TMP/nom-$seed/truth.csv" -o "$TMP/out-nom-mf-$seed" --force
   vy2=$(jq -r '.cep.rms_vy' "$TMP/out-nom-mf-$seed/summary.json")
   printf '| %s | %.3f | %.3f | %.3f |\n' "$seed" "$vy0" "$vy1" "$vy2"
+done
+
+echo
+echo "## The tyre model, calibrated: linear against magic-formula (seed 1)"
+echo
+echo "Each log calibrated and fused with the same tyre model (\`[dynamics] tyre\`)."
+echo
+echo "| log | vy RMS linear | vy RMS magic-formula | Cf/m error linear / MF | IMU yaw error linear / MF (°) |"
+echo "|---|---|---|---|---|"
+for sc in slalom straight-uturn circle nominal-0.4g; do
+  if [ "$sc" = nominal-0.4g ]; then
+    log="$TMP/nom-1"; veh=rcv; lin="$TMP/nom-1.toml"; truecf=$CF; trueyaw=0
+  else
+    log="$TMP/$sc-1"; veh="$TMP/told.toml"; lin="$TMP/cal-$sc-1.toml"; truecf=$(awk -v c=$CF 'BEGIN{print 0.75*c/1.2}'); trueyaw=2
+  fi
+  "$BIN" -q calibrate "$log" --vehicle "$veh" --config "$TMP/mf.toml" -o "$TMP/mf-$sc.toml" --force --json > "$TMP/mf-$sc.json"
+  "$BIN" -q calibrate "$log" --vehicle "$veh" -o "$TMP/lin-$sc.toml" --force --json > "$TMP/lin-$sc.json"
+  read -r vyl _ _ _ <<<"$(fuse "$log" "$lin" "tl-$sc")"
+  "$BIN" -q fuse "$log" --vehicle "$TMP/mf-$sc.toml" --config "$TMP/mf.toml" --truth "$log/truth.csv" -o "$TMP/out-tm-$sc" --force
+  vym=$(jq -r '.cep.rms_vy' "$TMP/out-tm-$sc/summary.json")
+  cfl=$(val "$TMP/lin-$sc.json" cornering_stiffness_front_n_per_rad); cfm=$(val "$TMP/mf-$sc.json" cornering_stiffness_front_n_per_rad)
+  yl=$(val "$TMP/lin-$sc.json" "mounting.imu_rotation_deg[2] (yaw)"); ym=$(val "$TMP/mf-$sc.json" "mounting.imu_rotation_deg[2] (yaw)")
+  awk -v sc="$sc" -v a="$vyl" -v b="$vym" -v cl="$cfl" -v cm="$cfm" -v t="$truecf" -v yl="$yl" -v ym="$ym" -v ty="$trueyaw" 'BEGIN {
+    printf "| %s | %.3f | %.3f | %+.1f %% / %+.1f %% | %+.2f / %+.2f |\n", sc, a, b, 100*(cl/t-1), 100*(cm/t-1), yl-ty, ym-ty }'
 done
 
 RAV=$ROOT/sample-logs/comma2k19-rav4

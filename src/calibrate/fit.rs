@@ -45,6 +45,9 @@ pub enum Knob {
     GyroBias(usize),
     /// Lateral accelerometer bias of log `i`, m/s² (a nuisance).
     AyBias(usize),
+    /// Longitudinal accelerometer bias of log `i`, m/s² (a nuisance: the
+    /// road's slope, g sin θ, as well as the sensor's own).
+    AxBias(usize),
 }
 
 impl Knob {
@@ -82,6 +85,8 @@ pub struct Trial {
     pub gyro_bias: Vec<f64>,
     /// Lateral accelerometer bias per log, m/s².
     pub ay_bias: Vec<f64>,
+    /// Longitudinal accelerometer bias per log, m/s².
+    pub ax_bias: Vec<f64>,
 }
 
 impl Trial {
@@ -100,6 +105,7 @@ impl Trial {
             Knob::ImuY => v.mounting.imu_position_m[1],
             Knob::GyroBias(i) => self.gyro_bias[i],
             Knob::AyBias(i) => self.ay_bias[i],
+            Knob::AxBias(i) => self.ax_bias[i],
         }
     }
 
@@ -118,6 +124,7 @@ impl Trial {
             Knob::ImuY => v.mounting.imu_position_m[1] = x,
             Knob::GyroBias(i) => self.gyro_bias[i] = x,
             Knob::AyBias(i) => self.ay_bias[i] = x,
+            Knob::AxBias(i) => self.ax_bias[i] = x,
         }
     }
 
@@ -147,10 +154,21 @@ pub struct ModelSettings {
     pub sigma_gyro: f64,
     /// 1-σ weight of a lateral-acceleration residual, m/s².
     pub sigma_ay: f64,
+    /// 1-σ weight of a longitudinal-acceleration residual, m/s².
+    pub sigma_ax: f64,
 }
 
+/// Residuals per fitted sample, in this order.
+pub const CHANNELS: usize = 3;
+
 /// The simulated outputs of one log: the residuals in the order
-/// (gyro, ay) per fitted sample.
+/// (gyro, ay, ax) per fitted sample. The accelerometer's x is compared
+/// with the body's longitudinal specific force from the wheels
+/// (dvx/dt − r vy, plus a bias for the slope) seen in the IMU's turned
+/// axes: a_x,meas = a_x cos ψ + a_y sin ψ, which tells the IMU's yaw ψ
+/// wherever a_y varies (on a one-way turn too, where a_y alone confounds ψ
+/// with the steering offset and the stiffness balance); 0 when the log has
+/// no accelerometer x.
 pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64> {
     let v = &trial.vehicle;
     let model = match m.body {
@@ -162,7 +180,7 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
     let p = v.mounting.imu_position_m;
     let mut out = Vec::new();
     for (li, s) in series.iter().enumerate() {
-        let (bg, ba) = (trial.gyro_bias[li], trial.ay_bias[li]);
+        let (bg, ba, bx) = (trial.gyro_bias[li], trial.ay_bias[li], trial.ax_bias[li]);
         for &(a, b) in &s.segments {
             let t0 = s.t[a];
             let trig = |i: usize| {
@@ -184,13 +202,10 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
                 let (_, dr, ay) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
                 if s.t[i] - t0 >= SETTLE_S {
                     // The IMU's reading of the CoG's motion at its lever arm.
-                    let ax = if s.acc[i][0].is_finite() {
-                        s.acc[i][0]
-                    } else {
-                        let j = (i + 1).min(b - 1);
-                        let h = (s.t[j] - s.t[i.saturating_sub(1).max(a)]).max(1e-3);
-                        (s.vx[j] - s.vx[i.saturating_sub(1).max(a)]) / h - r * vy
-                    };
+                    let j = (i + 1).min(b - 1);
+                    let k = i.saturating_sub(1).max(a);
+                    let h = (s.t[j] - s.t[k]).max(1e-3);
+                    let ax = (s.vx[j] - s.vx[k]) / h - r * vy + bx;
                     let fz = if s.acc[i][2].is_finite() {
                         s.acc[i][2]
                     } else {
@@ -198,11 +213,16 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
                     };
                     let w = Vector3::new(0.0, 0.0, r);
                     let lever = lever_acceleration(w, Vector3::new(0.0, 0.0, dr), p);
-                    let f = Vector3::new(ax, ay + lever.y, fz);
+                    let f = Vector3::new(ax + lever.x, ay + lever.y, fz);
                     let f_imu = rt * f;
                     let g_imu = rt * w;
                     out.push((s.gz[i] - bg - g_imu.z) / m.sigma_gyro);
                     out.push((s.acc[i][1] - ba - f_imu.y) / m.sigma_ay);
+                    out.push(if s.acc[i][0].is_finite() {
+                        (s.acc[i][0] - f_imu.x) / m.sigma_ax
+                    } else {
+                        0.0
+                    });
                 }
                 if i + 1 < b {
                     // Heun's method over the step to the next sample, with
@@ -238,10 +258,10 @@ pub struct Fitted {
     /// Sum of squared weighted residuals at the start and at the end.
     pub cost_before: f64,
     pub cost_after: f64,
-    /// Residual RMS of the yaw rate (rad/s) and the lateral acceleration
-    /// (m/s²) at the start and at the end.
-    pub rms_before: [f64; 2],
-    pub rms_after: [f64; 2],
+    /// Residual RMS of the yaw rate (rad/s), the lateral and the
+    /// longitudinal acceleration (m/s²) at the start and at the end.
+    pub rms_before: [f64; CHANNELS],
+    pub rms_after: [f64; CHANNELS],
     /// Iterations used.
     pub iterations: usize,
     /// True when the fit stopped on a small step, not on the iteration limit.
@@ -250,26 +270,29 @@ pub struct Fitted {
     pub residuals: usize,
 }
 
-fn cost(r: &[f64]) -> f64 {
+/// Sum of squared weighted residuals.
+pub fn cost(r: &[f64]) -> f64 {
     r.iter().map(|x| x * x).sum()
 }
 
-/// RMS of the (gyro, ay) residuals in their units.
-fn channel_rms(r: &[f64], m: &ModelSettings) -> [f64; 2] {
-    let n = (r.len() / 2).max(1) as f64;
-    let (mut g, mut a) = (0.0, 0.0);
-    for c in r.chunks_exact(2) {
-        g += c[0] * c[0];
-        a += c[1] * c[1];
+/// RMS of the (gyro, ay, ax) residuals in their units.
+pub fn channel_rms(r: &[f64], m: &ModelSettings) -> [f64; CHANNELS] {
+    let n = (r.len() / CHANNELS).max(1) as f64;
+    let mut q = [0.0; CHANNELS];
+    for c in r.chunks_exact(CHANNELS) {
+        for k in 0..CHANNELS {
+            q[k] += c[k] * c[k];
+        }
     }
-    [(g / n).sqrt() * m.sigma_gyro, (a / n).sqrt() * m.sigma_ay]
+    let w = [m.sigma_gyro, m.sigma_ay, m.sigma_ax];
+    [0, 1, 2].map(|k| (q[k] / n).sqrt() * w[k])
 }
 
 /// Lag-one autocorrelation of each channel, clamped to [0, 0.99].
 fn lag_one(r: &[f64]) -> f64 {
     let mut rho: f64 = 0.0;
-    for ch in 0..2 {
-        let x: Vec<f64> = r.iter().skip(ch).step_by(2).copied().collect();
+    for ch in 0..CHANNELS {
+        let x: Vec<f64> = r.iter().skip(ch).step_by(CHANNELS).copied().collect();
         let (mut num, mut den) = (0.0, 0.0);
         for w in x.windows(2) {
             num += w[0] * w[1];

@@ -74,6 +74,12 @@ const NONLINEAR_G: f64 = 0.3;
 const TURN_M_S2: f64 = 1.0;
 /// Largest standard error of roll or pitch from gravity kept, degrees.
 const MAX_SIGMA_ROLL_PITCH_DEG: f64 = 0.5;
+/// Least share by which the calibrated file must lower the fit's weighted
+/// squared residuals below the base file's (the base with its nuisances,
+/// the sensor biases, refitted), else the base is kept: a calibration that
+/// explains the log hardly better than the base is moving along what the
+/// log cannot tell, and may make the estimate worse.
+pub const MIN_GAIN: f64 = 0.1;
 
 /// One parameter of the vehicle file, before and after.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -137,7 +143,7 @@ fn sigma_limit(k: Knob, v: &Vehicle, steering_wheel: bool) -> f64 {
         Knob::SteeringOffset => 0.01,
         Knob::ImuYaw => 0.5,
         Knob::ImuX | Knob::ImuY => 0.25,
-        Knob::GyroBias(_) | Knob::AyBias(_) => f64::INFINITY,
+        Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => f64::INFINITY,
     }
 }
 
@@ -151,7 +157,7 @@ fn plausible(k: Knob, base: f64, x: f64) -> bool {
         Knob::ImuYaw => x.abs() <= 20.0,
         Knob::ImuX | Knob::ImuY => x.abs() <= 5.0,
         Knob::SteeringOffset => x.abs() < 0.5,
-        Knob::GyroBias(_) | Knob::AyBias(_) => true,
+        Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => true,
     }
 }
 
@@ -168,6 +174,7 @@ fn knob_name(k: Knob) -> (&'static str, &'static str) {
         Knob::ImuY => ("mounting.imu_position_m[1] (y)", "m"),
         Knob::GyroBias(_) => ("gyro z bias", "rad/s"),
         Knob::AyBias(_) => ("lateral accelerometer bias", "m/s²"),
+        Knob::AxBias(_) => ("longitudinal accelerometer bias", "m/s²"),
     }
 }
 
@@ -269,6 +276,15 @@ pub fn calibrate(
             Knob::SteeringOffset,
             "the logs turn one way only: an offset cannot be told from the front/rear stiffness balance",
         ));
+        // Without the accelerometer's x the IMU's yaw is seen only in a_y,
+        // where a one-way turn confounds it with the stiffness balance.
+        if !series.iter().any(has_ax) {
+            knobs.retain(|&k| k != Knob::ImuYaw);
+            given.push((
+                Knob::ImuYaw,
+                "the logs turn one way only and have no accelerometer x",
+            ));
+        }
     }
     if steering_wheel {
         knobs.push(Knob::SteeringRatio);
@@ -290,28 +306,38 @@ pub fn calibrate(
         )),
         TyreModel::Linear => given.push((Knob::Friction, "the linear tyre model has no friction")),
     }
-    let nuisances: Vec<Knob> = (0..series.len())
+    let mut nuisances: Vec<Knob> = (0..series.len())
         .flat_map(|i| [Knob::GyroBias(i), Knob::AyBias(i)])
         .collect();
+    nuisances.extend(
+        (0..series.len())
+            .filter(|&i| has_ax(&series[i]))
+            .map(Knob::AxBias),
+    );
     let mut start = Trial {
         vehicle,
         gyro_bias: vec![0.0; series.len()],
         ay_bias: vec![0.0; series.len()],
+        ax_bias: vec![0.0; series.len()],
     };
     let settings = ModelSettings {
         tyre: cfg.dynamics.tyre,
         body: cfg.dynamics.model,
         sigma_gyro: cfg.measurement.gyro_rad_s,
         sigma_ay: cfg.measurement.ay_m_s2,
+        sigma_ax: cfg.measurement.ay_m_s2,
     };
     let mut dropped: Vec<(Knob, String)> = Vec::new();
-    let (fitted, first_rms) = loop {
+    let (mut fitted, first_rms, weights) = loop {
         let all: Vec<Knob> = knobs.iter().chain(&nuisances).copied().collect();
         let first = fit::fit(&start, &all, &series, &settings, progress);
         // Reweight each channel by its own residual RMS, then refit.
         let mut s2 = settings;
         s2.sigma_gyro = first.rms_after[0].max(1e-6);
         s2.sigma_ay = first.rms_after[1].max(1e-6);
+        if first.rms_after[2] > 0.0 {
+            s2.sigma_ax = first.rms_after[2].max(1e-6);
+        }
         let second = fit::fit(&first.trial, &all, &series, &s2, progress);
         let mut again = false;
         for (i, &k) in knobs.clone().iter().enumerate() {
@@ -341,9 +367,33 @@ pub fn calibrate(
             }
         }
         if !again || knobs.is_empty() {
-            break (second, first.rms_before);
+            break (second, first.rms_before, s2);
         }
     };
+    // Never worse: the calibrated file must explain the logs better than the
+    // base by a margin (both at the final fit's weights, the base with its
+    // sensor biases refitted), else the base is kept.
+    if !knobs.is_empty() {
+        let base_fit = fit::fit(&start, &nuisances, &series, &weights, progress);
+        let gain = 1.0 - fitted.cost_after / base_fit.cost_after.max(f64::MIN_POSITIVE);
+        if gain < MIN_GAIN {
+            let why = format!(
+                "the fitted file explains the logs only {:.1} % better than the base \
+                 (weighted squared residuals {} against {}; {:.0} % needed)",
+                100.0 * gain,
+                crate::tune::fmt_value(fitted.cost_after),
+                crate::tune::fmt_value(base_fit.cost_after),
+                100.0 * MIN_GAIN
+            );
+            warnings.push(format!(
+                "calibrate: kept the base file's vehicle and IMU yaw/position: {why}"
+            ));
+            for k in knobs.drain(..) {
+                dropped.push((k, why.clone()));
+            }
+            fitted = base_fit;
+        }
+    }
     if !fitted.converged {
         warnings.push(format!(
             "calibrate: the fit stopped at {} iterations before converging",
@@ -417,6 +467,13 @@ pub fn calibrate(
     Ok((vehicle, report))
 }
 
+/// True when the log has the accelerometer's x while driving.
+fn has_ax(s: &Series) -> bool {
+    s.segments
+        .iter()
+        .any(|&(a, b)| s.acc[a..b].iter().any(|x| x[0].is_finite()))
+}
+
 fn kept(name: &str, unit: &'static str, x: f64, why: &str) -> ParamResult {
     ParamResult {
         name: name.into(),
@@ -435,9 +492,10 @@ fn base_value(k: Knob, base: &Vehicle) -> f64 {
         vehicle: base.clone(),
         gyro_bias: Vec::new(),
         ay_bias: Vec::new(),
+        ax_bias: Vec::new(),
     };
     match k {
-        Knob::GyroBias(_) | Knob::AyBias(_) => 0.0,
+        Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => 0.0,
         _ => t.get(k),
     }
 }

@@ -13,6 +13,21 @@ const MIN_STILL_SAMPLES: usize = 50;
 const MAX_GAP_S: f64 = 0.1;
 /// Shortest segment fitted, s.
 const MIN_SEGMENT_S: f64 = 2.0;
+/// Standard deviation of the Gaussian kernel that smooths the steering,
+/// the gyro and the accelerometer before the fit, s (a zero-phase low-pass
+/// with its half-power point at 0.8326 / (2π σ) ≈ 1.3 Hz).
+///
+/// Why: the fit simulates the lateral dynamics driven by the *logged*
+/// steering, so the steering sensor's white noise (and a driver's chatter
+/// the 50 Hz log only half resolves) passes straight into the simulated
+/// lateral force (2 Cα δ / m per axle). A least-squares fit with noise on
+/// its input is biased towards a smaller gain (errors in variables): it
+/// lowers the cornering stiffness to shrink that noise. Where the log has
+/// little else to tell the stiffness (a steady circle) that bias took the
+/// stiffness and inertia to about half (docs/calibrate.md). The same
+/// kernel on the outputs keeps input and outputs in one band (for linear
+/// dynamics filtering commutes), so it costs no bias of its own.
+pub const SMOOTH_S: f64 = 0.1;
 
 /// The steering as logged, at one IMU stamp (before the offset and the ratio).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,14 +45,15 @@ pub struct Series {
     pub source: String,
     /// IMU stamps, s.
     pub t: Vec<f64>,
-    /// Longitudinal speed from the wheels (eq. 3.5), m/s.
+    /// Longitudinal speed from the wheels (eq. 3.5), m/s, smoothed by [`SMOOTH_S`].
     pub vx: Vec<f64>,
-    /// Steering as logged.
+    /// Steering as logged, smoothed by [`SMOOTH_S`].
     pub steer: Vec<Steer>,
     /// Accelerometer [x, y, z] in the IMU's axes, m/s² (x: NaN when not
-    /// logged, then dvx/dt stands in; z: NaN when not logged, then g).
+    /// logged, then dvx/dt stands in; z: NaN when not logged, then g); x and
+    /// y smoothed by [`SMOOTH_S`] while driving, raw at standstill.
     pub acc: Vec<[f64; 3]>,
-    /// Gyro z, rad/s.
+    /// Gyro z, rad/s, smoothed by [`SMOOTH_S`].
     pub gz: Vec<f64>,
     /// Index ranges [start, end) of the driving segments (speed above the
     /// dynamic-model threshold, no gaps).
@@ -78,9 +94,12 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
             })
             .collect()
     };
-    let chans: Vec<Vec<f64>> = (0..4).map(chan).collect();
+    let chans: Vec<Vec<f64>> = (0..4).map(|k| smooth(&st, &chan(k), SMOOTH_S)).collect();
     let t: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
-    let vx: Vec<f64> = t.iter().map(|&x| interp(&wt, &wv, x)).collect();
+    // Smoothed like the IMU (its derivative is the body's longitudinal
+    // acceleration of the fit's accelerometer-x channel).
+    let vx_raw: Vec<f64> = t.iter().map(|&x| interp(&wt, &wv, x)).collect();
+    let vx = smooth(&t, &vx_raw, SMOOTH_S);
     let steer = t
         .iter()
         .map(|&x| {
@@ -91,16 +110,32 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
             }
         })
         .collect();
-    let acc = log
+    let raw_acc: Vec<[f64; 3]> = log
         .imu
         .iter()
         .map(|s| [s.ax.unwrap_or(f64::NAN), s.ay, s.az.unwrap_or(f64::NAN)])
         .collect();
     let gz: Vec<f64> = log.imu.iter().map(|s| s.gz).collect();
+    let gz_smooth = smooth(&t, &gz, SMOOTH_S);
+    let ax_smooth = smooth(
+        &t,
+        &raw_acc.iter().map(|a| a[0]).collect::<Vec<_>>(),
+        SMOOTH_S,
+    );
+    let ay_smooth = smooth(
+        &t,
+        &raw_acc.iter().map(|a| a[1]).collect::<Vec<_>>(),
+        SMOOTH_S,
+    );
+    let mut acc: Vec<[f64; 3]> = raw_acc
+        .iter()
+        .enumerate()
+        .map(|(i, a)| [ax_smooth[i], ay_smooth[i], a[2]])
+        .collect();
     let mut segments = Vec::new();
     let mut start: Option<usize> = None;
     for i in 0..=t.len() {
-        let moving = i < t.len() && vx[i] >= v_min && (i == 0 || t[i] - t[i - 1] <= MAX_GAP_S);
+        let moving = i < t.len() && vx_raw[i] >= v_min && (i == 0 || t[i] - t[i - 1] <= MAX_GAP_S);
         let cont = moving && start.is_some();
         if moving && start.is_none() {
             start = Some(i);
@@ -116,8 +151,14 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
         }
     }
     let still: Vec<usize> = (0..t.len())
-        .filter(|&i| vx[i].abs() < STILL_SPEED_M_S && gz[i].abs() < STILL_YAW_RATE_RAD_S)
+        .filter(|&i| vx_raw[i].abs() < STILL_SPEED_M_S && gz[i].abs() < STILL_YAW_RATE_RAD_S)
         .collect();
+    // Standstill samples keep the raw readings: gravity's standard error
+    // comes from their scatter.
+    for &i in &still {
+        acc[i] = raw_acc[i];
+    }
+    let gz = gz_smooth;
     let rt: Vec<f64> = log.road.iter().map(|r| r.t).collect();
     let rb: Vec<f64> = log.road.iter().map(|r| r.bank).collect();
     let rs: Vec<f64> = log.road.iter().map(|r| r.slope).collect();
@@ -143,6 +184,35 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
         still_road,
         steering_wheel,
     }
+}
+
+/// `x` sampled at stamps `t` (s, ascending) smoothed by a Gaussian kernel
+/// of standard deviation `sigma_s` (s), cut at ±3σ and renormalised (so the
+/// ends and gaps are averaged over what there is; NaN samples are skipped;
+/// a sample with no finite neighbour stays NaN).
+pub fn smooth(t: &[f64], x: &[f64], sigma_s: f64) -> Vec<f64> {
+    let half = 3.0 * sigma_s;
+    let mut lo = 0;
+    let mut out = Vec::with_capacity(x.len());
+    for i in 0..t.len() {
+        while t[lo] < t[i] - half {
+            lo += 1;
+        }
+        let (mut num, mut den) = (0.0, 0.0);
+        for j in lo..t.len() {
+            let d = t[j] - t[i];
+            if d > half {
+                break;
+            }
+            if x[j].is_finite() {
+                let w = (-0.5 * (d / sigma_s).powi(2)).exp();
+                num += w * x[j];
+                den += w;
+            }
+        }
+        out.push(if den > 0.0 { num / den } else { f64::NAN });
+    }
+    out
 }
 
 impl Series {
@@ -254,5 +324,28 @@ mod tests {
         assert!(s.segments.is_empty());
         let ([roll, pitch], _) = roll_pitch_from_gravity(&[s]).unwrap();
         assert!((roll - 3.0).abs() < 1e-9 && (pitch + 2.0).abs() < 1e-9);
+    }
+
+    /// The kernel keeps a straight line (symmetric weights), shrinks white
+    /// noise by about √(2√π σ f_s) (the kernel's effective sample count) and
+    /// keeps a NaN sample out of its neighbours.
+    #[test]
+    fn smoothing_keeps_lines_and_shrinks_noise() {
+        let t: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
+        let line: Vec<f64> = t.iter().map(|x| 2.0 * x - 1.0).collect();
+        let s = smooth(&t, &line, 0.1);
+        for i in 30..970 {
+            assert!((s[i] - line[i]).abs() < 1e-9, "{i}");
+        }
+        // Alternating ±1 (the Nyquist frequency) all but vanishes.
+        let alt: Vec<f64> = (0..1000)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let s = smooth(&t, &alt, 0.1);
+        assert!(s[30..970].iter().all(|x| x.abs() < 1e-3));
+        let mut gap = line.clone();
+        gap[500] = f64::NAN;
+        let s = smooth(&t, &gap, 0.1);
+        assert!((s[500] - line[500]).abs() < 1e-9 && s.iter().all(|x| x.is_finite()));
     }
 }

@@ -116,6 +116,12 @@ pub struct SimulateArgs {
     /// The simulated car's mass and yaw inertia are F × the vehicle file's (0.2–5).
     #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = in_range(0.2, 5.0))]
     pub mass_scale: f64,
+    /// Cruise speed of the manoeuvre, m/s (1–40; default: the scenario's, 10, circle 8); the profile's lateral-acceleration limit rises to let the circle be driven at it.
+    #[arg(long, value_name = "M_S", value_parser = in_range(1.0, 40.0))]
+    pub cruise_speed: Option<f64>,
+    /// Radius of the circle scenario, m (5–500; default 20): steady cornering at speed²/radius.
+    #[arg(long, value_name = "M", value_parser = in_range(5.0, 500.0))]
+    pub circle_radius: Option<f64>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = SimFormat::Csv)]
     pub format: SimFormat,
@@ -217,6 +223,19 @@ impl SimulateArgs {
         c.gps.start_offset_s = self.gps_start_offset;
         c.car.cornering_scale = self.cornering_scale;
         c.car.mass_scale = self.mass_scale;
+        let m = &mut c.manoeuvre;
+        if let Some(v) = self.cruise_speed {
+            m.cruise_m_s = v;
+        }
+        if let Some(r) = self.circle_radius {
+            m.circle_radius_m = r;
+        }
+        if c.scenario == rcv_est::sim::Scenario::Circle {
+            // The speed profile caps speed² × curvature at this limit: keep
+            // it above the circle's own lateral acceleration.
+            let a = m.cruise_m_s.powi(2) / m.circle_radius_m;
+            m.max_lat_acc_m_s2 = m.max_lat_acc_m_s2.max(1.05 * a);
+        }
         c
     }
 }

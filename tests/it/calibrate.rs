@@ -106,8 +106,10 @@ fn finds_the_simulated_car_on_a_mismatched_slalom() {
 }
 
 /// The nominal car with the sensors at the CoG and the base file not
-/// saying where the IMU is: the IMU's lever arm is fitted and comes out
-/// near zero, its yaw near zero.
+/// saying where the IMU is: the written IMU lever arm is near zero and its
+/// yaw near zero, whether fitted or kept from the base (the base is the
+/// simulated car here, so a calibrated file that explains the log no
+/// better than it is rightly not written: `MIN_GAIN`).
 #[test]
 fn nominal_car_fits_an_imu_at_the_cog() {
     let mut c = SimConfig::new(Scenario::Slalom);
@@ -116,10 +118,69 @@ fn nominal_car_fits_an_imu_at_the_cog() {
     let (v, r) = calibrate(&[log], &Vehicle::rcv(), &Config::default(), &mut |_| {}).unwrap();
     let [x, y, _] = v.mounting.imu_position_m;
     let yaw = v.mounting.imu_rotation_deg[2];
-    eprintln!("IMU at ({x:.3}, {y:.3}) m, yawed {yaw:.3}°");
-    assert!(param(&r, "mounting.imu_position_m[0] (x)").1);
+    let fitted = param(&r, "mounting.imu_position_m[0] (x)").1;
+    eprintln!("IMU at ({x:.3}, {y:.3}) m, yawed {yaw:.3}° (fitted: {fitted})");
     assert!(x.abs() < 0.25 && y.abs() < 0.25, "IMU position ({x}, {y})");
     assert!(yaw.abs() < 0.3, "IMU yaw {yaw}");
+    // Kept means kept: the base's values and a warning saying why.
+    if !fitted {
+        assert_eq!(v.cornering_stiffness_front_n_per_rad, 23000.0);
+        assert!(r.warnings.iter().any(|w| w.contains("kept the base")));
+    }
+}
+
+/// `fuse --truth`'s vy RMS (m/s) of a log with a vehicle file.
+fn fused_vy(log: &std::path::Path, vehicle: &std::path::Path, out: &std::path::Path) -> f64 {
+    rcv_est()
+        .args(["-q", "fuse"])
+        .arg(log)
+        .arg("--vehicle")
+        .arg(vehicle)
+        .arg("--truth")
+        .arg(log.join("truth.csv"))
+        .arg("-o")
+        .arg(out)
+        .arg("--force")
+        .assert()
+        .success();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    s["cep"]["rms_vy"].as_f64().unwrap()
+}
+
+/// Issue 15's target: the nominal car at 0.4 g steady cornering (the
+/// circle of 20 m at 8.86 m/s: 8.86² / 20 = 3.92 m/s²), after `calibrate`,
+/// fuses with vy RMS ≤ 0.04 m/s (the target itself, over two seeds).
+#[test]
+fn nominal_car_at_four_tenths_g_stays_within_the_target() {
+    let d = tempfile::tempdir().unwrap();
+    for seed in ["1", "2"] {
+        let log = d.path().join(format!("log-{seed}"));
+        rcv_est()
+            .args([
+                "-q",
+                "simulate",
+                "--scenario",
+                "circle",
+                "--cruise-speed",
+                "8.86",
+            ])
+            .args(["--seed", seed, "-o"])
+            .arg(&log)
+            .assert()
+            .success();
+        let cal = d.path().join(format!("cal-{seed}.toml"));
+        rcv_est()
+            .args(["-q", "calibrate"])
+            .arg(&log)
+            .arg("-o")
+            .arg(&cal)
+            .assert()
+            .success();
+        let vy = fused_vy(&log, &cal, &d.path().join(format!("out-{seed}")));
+        eprintln!("seed {seed}: vy RMS {vy:.4} m/s after calibrate");
+        assert!(vy <= 0.04, "seed {seed}: vy RMS {vy}");
+    }
 }
 
 /// The command line: a vehicle file that `fuse --vehicle` reads, the
