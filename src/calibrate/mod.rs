@@ -27,9 +27,25 @@
 //!   logs), the IMU's yaw, the IMU's x and y (only when the base file does
 //!   not give the IMU's position: a tape measure beats the fit), the Magic
 //!   Formula friction µ (with `tyre = "magic-formula"`, when the log reaches
-//!   0.3 g), and a gyro and a lateral-accelerometer bias per log. The IMU's
-//!   yaw is seen in straight-line driving and braking, where the IMU's y
-//!   axis picks up −sin ψ of the longitudinal acceleration.
+//!   0.3 g), and a gyro, a lateral- and (with the accelerometer's x) a
+//!   longitudinal-accelerometer bias per log. The IMU's yaw is seen in
+//!   straight-line driving and braking, where the IMU's y axis picks up
+//!   −sin ψ of the longitudinal acceleration, and in turns, where its x
+//!   axis picks up sin ψ of the lateral one: the accelerometer's x is a
+//!   third residual, against the wheels' dvx/dt − r vy
+//!   (a_x,meas = a_x cos ψ + a_y sin ψ). On logs that turn one way only and
+//!   have no accelerometer x the yaw is kept.
+//! - **Smoothing first** ([`signals::SMOOTH_S`]): steering, wheel speed,
+//!   gyro and accelerometer are smoothed by one zero-phase Gaussian kernel
+//!   before the fit. The steering sensor's noise is on the fit's *input*;
+//!   unsmoothed, it biased the stiffness low (errors in variables: a
+//!   smaller stiffness passes less of that noise into the simulated lateral
+//!   force), to about half on a steady circle where little else tells the
+//!   stiffness (verified on simulated logs with the steering noise off).
+//! - **Never worse than the base**: the calibrated file must lower the
+//!   weighted squared residuals by [`MIN_GAIN`] below the base file's (the
+//!   base with only the sensor biases refitted, at the same weights), else
+//!   the base's vehicle and IMU parameters are kept, with a warning.
 //!   Levenberg–Marquardt minimises the weighted squared residuals; the
 //!   fit is run twice, the second time with each channel weighted by its
 //!   own residual RMS from the first.
@@ -50,8 +66,9 @@
 //! `fuse` needs.
 //!
 //! Not fitted by this version (kept from the base, named in the report):
-//! the GPS antenna's lever arm, the CoG position along the wheelbase, the
-//! Magic Formula shape C and curvature E, the mass.
+//! the GPS antenna's lever arm (it shows only in the GPS course, speed and
+//! position, which this fit does not use), the CoG position along the
+//! wheelbase, the Magic Formula shape C and curvature E, the mass.
 pub mod fit;
 pub mod signals;
 

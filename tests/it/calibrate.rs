@@ -20,7 +20,11 @@ const MASS_SCALE: f64 = 1.2;
 const IMU_YAW_DEG: f64 = 2.0;
 
 fn mismatched_slalom(seed: u64) -> rcv_est::Log {
-    let mut c = SimConfig::new(Scenario::Slalom);
+    mismatched(Scenario::Slalom, seed)
+}
+
+fn mismatched(scenario: Scenario, seed: u64) -> rcv_est::Log {
+    let mut c = SimConfig::new(scenario);
     c.seed = seed;
     c.car = CarDiff {
         mounting: Some(Mounting {
@@ -52,8 +56,8 @@ fn param(r: &CalibReport, name: &str) -> (f64, bool) {
 /// pitch (the simulated IMU has none; the road's bank and slope come from
 /// road.csv) within 0.2°. The mass stays the file's, so the truth is the
 /// ratio: Cα,true / m_true = 0.75 Cα / (1.2 m), Jz,true / m_true = Jz / m.
-/// Measured (this branch, seeds 1–2): Cf/m −8 %, Cr/m −6 %, Jz/m −8 %,
-/// IMU yaw +0.20° and +0.36° (docs/calibrate.sh, seeds 1–2).
+/// Measured (docs/calibrate.sh, seeds 1–3): Cf/m −6 %, Cr/m −5 %, Jz/m
+/// −6 %, IMU yaw +0.25° to +0.30°.
 #[test]
 fn finds_the_simulated_car_on_a_mismatched_slalom() {
     let nominal = Vehicle::rcv();
@@ -102,6 +106,49 @@ fn finds_the_simulated_car_on_a_mismatched_slalom() {
         assert_eq!(param(&r, "mass_kg"), (m, false));
         assert!(!param(&r, "mounting.imu_position_m[0] (x)").1);
         assert!(r.rms_ay_after < r.rms_ay_before && r.rms_yaw_rate_after < r.rms_yaw_rate_before);
+    }
+}
+
+/// All five mismatches on the straight-uturn (the one U-turn at 3.5 m/s²
+/// and the braking): the targets themselves, cornering stiffness
+/// over the mass within 15 %, yaw inertia within 20 %, IMU yaw within
+/// 0.3° (the accelerometer's x against the wheels' dvx/dt tells the yaw in
+/// braking and in the turn), over two seeds.
+#[test]
+fn finds_the_simulated_car_on_a_mismatched_straight_uturn() {
+    let nominal = Vehicle::rcv();
+    let mut base = Vehicle::rcv();
+    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
+    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    let ratio = CORNERING_SCALE / MASS_SCALE;
+    for seed in [1, 2] {
+        let log = mismatched(Scenario::StraightUturn, seed);
+        let (v, _) = calibrate(&[log], &base, &Config::default(), &mut |_| {}).unwrap();
+        for (fitted, want) in [
+            (
+                v.cornering_stiffness_front_n_per_rad,
+                nominal.cornering_stiffness_front_n_per_rad,
+            ),
+            (
+                v.cornering_stiffness_rear_n_per_rad,
+                nominal.cornering_stiffness_rear_n_per_rad,
+            ),
+        ] {
+            let err = fitted / (want * ratio) - 1.0;
+            eprintln!("seed {seed}: stiffness {fitted:.0} N/rad, error over the mass {err:+.3}");
+            assert!(err.abs() <= 0.15, "seed {seed}: stiffness off by {err:+.3}");
+        }
+        let jz_err = v.yaw_inertia_kg_m2 / nominal.yaw_inertia_kg_m2 - 1.0;
+        assert!(
+            jz_err.abs() <= 0.2,
+            "seed {seed}: yaw inertia off by {jz_err:+.3}"
+        );
+        let yaw = v.mounting.imu_rotation_deg[2];
+        eprintln!("seed {seed}: IMU yaw {yaw:.3}°");
+        assert!(
+            (yaw - IMU_YAW_DEG).abs() <= 0.3,
+            "seed {seed}: IMU yaw {yaw}"
+        );
     }
 }
 
