@@ -27,9 +27,25 @@
 //!   logs), the IMU's yaw, the IMU's x and y (only when the base file does
 //!   not give the IMU's position: a tape measure beats the fit), the Magic
 //!   Formula friction µ (with `tyre = "magic-formula"`, when the log reaches
-//!   0.3 g), and a gyro and a lateral-accelerometer bias per log. The IMU's
-//!   yaw is seen in straight-line driving and braking, where the IMU's y
-//!   axis picks up −sin ψ of the longitudinal acceleration.
+//!   0.3 g), and a gyro, a lateral- and (with the accelerometer's x) a
+//!   longitudinal-accelerometer bias per log. The IMU's yaw is seen in
+//!   straight-line driving and braking, where the IMU's y axis picks up
+//!   −sin ψ of the longitudinal acceleration, and in turns, where its x
+//!   axis picks up sin ψ of the lateral one: the accelerometer's x is a
+//!   third residual, against the wheels' dvx/dt − r vy
+//!   (a_x,meas = a_x cos ψ + a_y sin ψ). On logs that turn one way only and
+//!   have no accelerometer x the yaw is kept.
+//! - **Smoothing first** ([`signals::SMOOTH_S`]): steering, wheel speed,
+//!   gyro and accelerometer are smoothed by one zero-phase Gaussian kernel
+//!   before the fit. The steering sensor's noise is on the fit's *input*;
+//!   unsmoothed, it biased the stiffness low (errors in variables: a
+//!   smaller stiffness passes less of that noise into the simulated lateral
+//!   force), to about half on a steady circle where little else tells the
+//!   stiffness (verified on simulated logs with the steering noise off).
+//! - **Never worse than the base**: the calibrated file must lower the
+//!   weighted squared residuals by [`MIN_GAIN`] below the base file's (the
+//!   base with only the sensor biases refitted, at the same weights), else
+//!   the base's vehicle and IMU parameters are kept, with a warning.
 //!   Levenberg–Marquardt minimises the weighted squared residuals; the
 //!   fit is run twice, the second time with each channel weighted by its
 //!   own residual RMS from the first.
@@ -50,8 +66,9 @@
 //! `fuse` needs.
 //!
 //! Not fitted by this version (kept from the base, named in the report):
-//! the GPS antenna's lever arm, the CoG position along the wheelbase, the
-//! Magic Formula shape C and curvature E, the mass.
+//! the GPS antenna's lever arm (it shows only in the GPS course, speed and
+//! position, which this fit does not use), the CoG position along the
+//! wheelbase, the Magic Formula shape C and curvature E, the mass.
 pub mod fit;
 pub mod signals;
 
@@ -74,6 +91,12 @@ const NONLINEAR_G: f64 = 0.3;
 const TURN_M_S2: f64 = 1.0;
 /// Largest standard error of roll or pitch from gravity kept, degrees.
 const MAX_SIGMA_ROLL_PITCH_DEG: f64 = 0.5;
+/// Least share by which the calibrated file must lower the fit's weighted
+/// squared residuals below the base file's (the base with its nuisances,
+/// the sensor biases, refitted), else the base is kept: a calibration that
+/// explains the log hardly better than the base is moving along what the
+/// log cannot tell, and may make the estimate worse.
+pub const MIN_GAIN: f64 = 0.1;
 
 /// One parameter of the vehicle file, before and after.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -137,7 +160,7 @@ fn sigma_limit(k: Knob, v: &Vehicle, steering_wheel: bool) -> f64 {
         Knob::SteeringOffset => 0.01,
         Knob::ImuYaw => 0.5,
         Knob::ImuX | Knob::ImuY => 0.25,
-        Knob::GyroBias(_) | Knob::AyBias(_) => f64::INFINITY,
+        Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => f64::INFINITY,
     }
 }
 
@@ -151,7 +174,7 @@ fn plausible(k: Knob, base: f64, x: f64) -> bool {
         Knob::ImuYaw => x.abs() <= 20.0,
         Knob::ImuX | Knob::ImuY => x.abs() <= 5.0,
         Knob::SteeringOffset => x.abs() < 0.5,
-        Knob::GyroBias(_) | Knob::AyBias(_) => true,
+        Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => true,
     }
 }
 
@@ -168,6 +191,7 @@ fn knob_name(k: Knob) -> (&'static str, &'static str) {
         Knob::ImuY => ("mounting.imu_position_m[1] (y)", "m"),
         Knob::GyroBias(_) => ("gyro z bias", "rad/s"),
         Knob::AyBias(_) => ("lateral accelerometer bias", "m/s²"),
+        Knob::AxBias(_) => ("longitudinal accelerometer bias", "m/s²"),
     }
 }
 
@@ -269,6 +293,15 @@ pub fn calibrate(
             Knob::SteeringOffset,
             "the logs turn one way only: an offset cannot be told from the front/rear stiffness balance",
         ));
+        // Without the accelerometer's x the IMU's yaw is seen only in a_y,
+        // where a one-way turn confounds it with the stiffness balance.
+        if !series.iter().any(has_ax) {
+            knobs.retain(|&k| k != Knob::ImuYaw);
+            given.push((
+                Knob::ImuYaw,
+                "the logs turn one way only and have no accelerometer x",
+            ));
+        }
     }
     if steering_wheel {
         knobs.push(Knob::SteeringRatio);
@@ -290,28 +323,38 @@ pub fn calibrate(
         )),
         TyreModel::Linear => given.push((Knob::Friction, "the linear tyre model has no friction")),
     }
-    let nuisances: Vec<Knob> = (0..series.len())
+    let mut nuisances: Vec<Knob> = (0..series.len())
         .flat_map(|i| [Knob::GyroBias(i), Knob::AyBias(i)])
         .collect();
+    nuisances.extend(
+        (0..series.len())
+            .filter(|&i| has_ax(&series[i]))
+            .map(Knob::AxBias),
+    );
     let mut start = Trial {
         vehicle,
         gyro_bias: vec![0.0; series.len()],
         ay_bias: vec![0.0; series.len()],
+        ax_bias: vec![0.0; series.len()],
     };
     let settings = ModelSettings {
         tyre: cfg.dynamics.tyre,
         body: cfg.dynamics.model,
         sigma_gyro: cfg.measurement.gyro_rad_s,
         sigma_ay: cfg.measurement.ay_m_s2,
+        sigma_ax: cfg.measurement.ay_m_s2,
     };
     let mut dropped: Vec<(Knob, String)> = Vec::new();
-    let (fitted, first_rms) = loop {
+    let (mut fitted, first_rms, weights) = loop {
         let all: Vec<Knob> = knobs.iter().chain(&nuisances).copied().collect();
         let first = fit::fit(&start, &all, &series, &settings, progress);
         // Reweight each channel by its own residual RMS, then refit.
         let mut s2 = settings;
         s2.sigma_gyro = first.rms_after[0].max(1e-6);
         s2.sigma_ay = first.rms_after[1].max(1e-6);
+        if first.rms_after[2] > 0.0 {
+            s2.sigma_ax = first.rms_after[2].max(1e-6);
+        }
         let second = fit::fit(&first.trial, &all, &series, &s2, progress);
         let mut again = false;
         for (i, &k) in knobs.clone().iter().enumerate() {
@@ -341,9 +384,33 @@ pub fn calibrate(
             }
         }
         if !again || knobs.is_empty() {
-            break (second, first.rms_before);
+            break (second, first.rms_before, s2);
         }
     };
+    // Never worse: the calibrated file must explain the logs better than the
+    // base by a margin (both at the final fit's weights, the base with its
+    // sensor biases refitted), else the base is kept.
+    if !knobs.is_empty() {
+        let base_fit = fit::fit(&start, &nuisances, &series, &weights, progress);
+        let gain = 1.0 - fitted.cost_after / base_fit.cost_after.max(f64::MIN_POSITIVE);
+        if gain < MIN_GAIN {
+            let why = format!(
+                "the fitted file explains the logs only {:.1} % better than the base \
+                 (weighted squared residuals {} against {}; {:.0} % needed)",
+                100.0 * gain,
+                crate::tune::fmt_value(fitted.cost_after),
+                crate::tune::fmt_value(base_fit.cost_after),
+                100.0 * MIN_GAIN
+            );
+            warnings.push(format!(
+                "calibrate: kept the base file's vehicle and IMU yaw/position: {why}"
+            ));
+            for k in knobs.drain(..) {
+                dropped.push((k, why.clone()));
+            }
+            fitted = base_fit;
+        }
+    }
     if !fitted.converged {
         warnings.push(format!(
             "calibrate: the fit stopped at {} iterations before converging",
@@ -417,6 +484,13 @@ pub fn calibrate(
     Ok((vehicle, report))
 }
 
+/// True when the log has the accelerometer's x while driving.
+fn has_ax(s: &Series) -> bool {
+    s.segments
+        .iter()
+        .any(|&(a, b)| s.acc[a..b].iter().any(|x| x[0].is_finite()))
+}
+
 fn kept(name: &str, unit: &'static str, x: f64, why: &str) -> ParamResult {
     ParamResult {
         name: name.into(),
@@ -435,9 +509,10 @@ fn base_value(k: Knob, base: &Vehicle) -> f64 {
         vehicle: base.clone(),
         gyro_bias: Vec::new(),
         ay_bias: Vec::new(),
+        ax_bias: Vec::new(),
     };
     match k {
-        Knob::GyroBias(_) | Knob::AyBias(_) => 0.0,
+        Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => 0.0,
         _ => t.get(k),
     }
 }

@@ -20,7 +20,11 @@ const MASS_SCALE: f64 = 1.2;
 const IMU_YAW_DEG: f64 = 2.0;
 
 fn mismatched_slalom(seed: u64) -> rcv_est::Log {
-    let mut c = SimConfig::new(Scenario::Slalom);
+    mismatched(Scenario::Slalom, seed)
+}
+
+fn mismatched(scenario: Scenario, seed: u64) -> rcv_est::Log {
+    let mut c = SimConfig::new(scenario);
     c.seed = seed;
     c.car = CarDiff {
         mounting: Some(Mounting {
@@ -52,8 +56,8 @@ fn param(r: &CalibReport, name: &str) -> (f64, bool) {
 /// pitch (the simulated IMU has none; the road's bank and slope come from
 /// road.csv) within 0.2°. The mass stays the file's, so the truth is the
 /// ratio: Cα,true / m_true = 0.75 Cα / (1.2 m), Jz,true / m_true = Jz / m.
-/// Measured (this branch, seeds 1–2): Cf/m −8 %, Cr/m −6 %, Jz/m −8 %,
-/// IMU yaw +0.20° and +0.36° (docs/calibrate.sh, seeds 1–2).
+/// Measured (docs/calibrate.sh, seeds 1–3): Cf/m −6 %, Cr/m −5 %, Jz/m
+/// −6 %, IMU yaw +0.25° to +0.30°.
 #[test]
 fn finds_the_simulated_car_on_a_mismatched_slalom() {
     let nominal = Vehicle::rcv();
@@ -105,9 +109,54 @@ fn finds_the_simulated_car_on_a_mismatched_slalom() {
     }
 }
 
+/// All five mismatches on the straight-uturn (the one U-turn at 3.5 m/s²
+/// and the braking): the issue's targets themselves, cornering stiffness
+/// over the mass within 15 %, yaw inertia within 20 %, IMU yaw within
+/// 0.3° (the accelerometer's x against the wheels' dvx/dt tells the yaw in
+/// braking and in the turn), over two seeds.
+#[test]
+fn finds_the_simulated_car_on_a_mismatched_straight_uturn() {
+    let nominal = Vehicle::rcv();
+    let mut base = Vehicle::rcv();
+    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
+    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    let ratio = CORNERING_SCALE / MASS_SCALE;
+    for seed in [1, 2] {
+        let log = mismatched(Scenario::StraightUturn, seed);
+        let (v, _) = calibrate(&[log], &base, &Config::default(), &mut |_| {}).unwrap();
+        for (fitted, want) in [
+            (
+                v.cornering_stiffness_front_n_per_rad,
+                nominal.cornering_stiffness_front_n_per_rad,
+            ),
+            (
+                v.cornering_stiffness_rear_n_per_rad,
+                nominal.cornering_stiffness_rear_n_per_rad,
+            ),
+        ] {
+            let err = fitted / (want * ratio) - 1.0;
+            eprintln!("seed {seed}: stiffness {fitted:.0} N/rad, error over the mass {err:+.3}");
+            assert!(err.abs() <= 0.15, "seed {seed}: stiffness off by {err:+.3}");
+        }
+        let jz_err = v.yaw_inertia_kg_m2 / nominal.yaw_inertia_kg_m2 - 1.0;
+        assert!(
+            jz_err.abs() <= 0.2,
+            "seed {seed}: yaw inertia off by {jz_err:+.3}"
+        );
+        let yaw = v.mounting.imu_rotation_deg[2];
+        eprintln!("seed {seed}: IMU yaw {yaw:.3}°");
+        assert!(
+            (yaw - IMU_YAW_DEG).abs() <= 0.3,
+            "seed {seed}: IMU yaw {yaw}"
+        );
+    }
+}
+
 /// The nominal car with the sensors at the CoG and the base file not
-/// saying where the IMU is: the IMU's lever arm is fitted and comes out
-/// near zero, its yaw near zero.
+/// saying where the IMU is: the written IMU lever arm is near zero and its
+/// yaw near zero, whether fitted or kept from the base (the base is the
+/// simulated car here, so a calibrated file that explains the log no
+/// better than it is rightly not written: `MIN_GAIN`).
 #[test]
 fn nominal_car_fits_an_imu_at_the_cog() {
     let mut c = SimConfig::new(Scenario::Slalom);
@@ -116,10 +165,69 @@ fn nominal_car_fits_an_imu_at_the_cog() {
     let (v, r) = calibrate(&[log], &Vehicle::rcv(), &Config::default(), &mut |_| {}).unwrap();
     let [x, y, _] = v.mounting.imu_position_m;
     let yaw = v.mounting.imu_rotation_deg[2];
-    eprintln!("IMU at ({x:.3}, {y:.3}) m, yawed {yaw:.3}°");
-    assert!(param(&r, "mounting.imu_position_m[0] (x)").1);
+    let fitted = param(&r, "mounting.imu_position_m[0] (x)").1;
+    eprintln!("IMU at ({x:.3}, {y:.3}) m, yawed {yaw:.3}° (fitted: {fitted})");
     assert!(x.abs() < 0.25 && y.abs() < 0.25, "IMU position ({x}, {y})");
     assert!(yaw.abs() < 0.3, "IMU yaw {yaw}");
+    // Kept means kept: the base's values and a warning saying why.
+    if !fitted {
+        assert_eq!(v.cornering_stiffness_front_n_per_rad, 23000.0);
+        assert!(r.warnings.iter().any(|w| w.contains("kept the base")));
+    }
+}
+
+/// `fuse --truth`'s vy RMS (m/s) of a log with a vehicle file.
+fn fused_vy(log: &std::path::Path, vehicle: &std::path::Path, out: &std::path::Path) -> f64 {
+    rcv_est()
+        .args(["-q", "fuse"])
+        .arg(log)
+        .arg("--vehicle")
+        .arg(vehicle)
+        .arg("--truth")
+        .arg(log.join("truth.csv"))
+        .arg("-o")
+        .arg(out)
+        .arg("--force")
+        .assert()
+        .success();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    s["cep"]["rms_vy"].as_f64().unwrap()
+}
+
+/// Issue 15's target: the nominal car at 0.4 g steady cornering (the
+/// circle of 20 m at 8.86 m/s: 8.86² / 20 = 3.92 m/s²), after `calibrate`,
+/// fuses with vy RMS ≤ 0.04 m/s (the target itself, over two seeds).
+#[test]
+fn nominal_car_at_four_tenths_g_stays_within_the_target() {
+    let d = tempfile::tempdir().unwrap();
+    for seed in ["1", "2"] {
+        let log = d.path().join(format!("log-{seed}"));
+        rcv_est()
+            .args([
+                "-q",
+                "simulate",
+                "--scenario",
+                "circle",
+                "--cruise-speed",
+                "8.86",
+            ])
+            .args(["--seed", seed, "-o"])
+            .arg(&log)
+            .assert()
+            .success();
+        let cal = d.path().join(format!("cal-{seed}.toml"));
+        rcv_est()
+            .args(["-q", "calibrate"])
+            .arg(&log)
+            .arg("-o")
+            .arg(&cal)
+            .assert()
+            .success();
+        let vy = fused_vy(&log, &cal, &d.path().join(format!("out-{seed}")));
+        eprintln!("seed {seed}: vy RMS {vy:.4} m/s after calibrate");
+        assert!(vy <= 0.04, "seed {seed}: vy RMS {vy}");
+    }
 }
 
 /// The command line: a vehicle file that `fuse --vehicle` reads, the
