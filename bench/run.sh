@@ -12,6 +12,9 @@
 #        fuse                             (default: smoothed),
 #      IMU steps per second end to end (reading and writing included), by
 #      wall time and by CPU (user + sys) time, and peak resident memory;
+#   1b. a 10-minute simulated log (circle): the default run against one
+#      forward pass with the latency given (issue 16's target: at most 2x),
+#      by CPU and by wall time;
 #   2. where the time of the forward run goes (perf, when installed):
 #      parse / dynamics UKF / nav KF / write;
 #   3. peak memory for a 10-hour log, forward and smoothed, and the bytes
@@ -130,6 +133,19 @@ if [ "$MCAP_OK" = 1 ]; then
 else
   say "| 1 h MCAP | skipped: $(tail -1 "$WORK/mcap.err" | sed 's/|/\//g') | | | | | | |"
 fi
+
+M10="$WORK/circle-10min"
+gen "$M10" 600
+SM10=$(steps_of "$M10")
+measure "10 min CSV: fuse --no-smooth --gps-latency 0" "$SM10" "$BIN" -q fuse "$M10" --no-smooth --gps-latency 0 -o "$O/fwd-10min" --force
+T_FWD=$(cat "$WORK/time.txt")
+measure "10 min CSV: fuse (default)" "$SM10" "$BIN" -q fuse "$M10" -o "$O/def-10min" --force
+T_DEF=$(cat "$WORK/time.txt")
+say ""
+awk -v a="$T_FWD" -v b="$T_DEF" 'BEGIN { split(a, f, " "); split(b, d, " ");
+  printf "10 min log: default run / forward pass with the latency given = %.2f by CPU time, %.2f by wall time (target: at most 2).\n",
+    (d[2] + d[3]) / (f[2] + f[3]), d[1] / f[1] }' | tee -a "$RES"
+say ""
 
 if [ "$LONG" = 1 ]; then
   H10="$WORK/circle-10h"

@@ -4,8 +4,9 @@
 //! 1. pre-processing (bank correction, frames, units) — [`preprocess`];
 //! 2. the dynamics UKF over the vehicle model — [`dynamics`];
 //! 3. the GPS latency, when not configured: the fixes aligned with the dead
-//!    reckoning of a course-blind smoothed pass — [`latency`] (then step 2
-//!    again with it);
+//!    reckoning of a course-blind smoothed pass on streams decimated to
+//!    about 50 Hz ([`fit_streams`]) — [`latency`] (then step 2 again with
+//!    it);
 //! 4. the navigation KF: dead reckoning corrected by GPS — [`nav`];
 //! 5. with smoothing, RTS backward passes in steps 2 and 4.
 pub mod dynamics;
@@ -246,6 +247,44 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
 
 /// Runs the whole pipeline on one log with `cfg` as it is.
 pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+    estimate_prefitted(log, vehicle, prefit(log, vehicle, cfg)?)
+}
+
+/// Steps 1 and 3 of the pipeline for one log: the configuration it runs
+/// with, its pre-processed streams, the latency fits and the warnings so
+/// far. [`estimate_prefitted`] runs the rest; the self-repair starts its
+/// probe from the latency known here, beside the configured run.
+#[derive(Debug, Clone)]
+pub struct Prefit {
+    /// `cfg`, without the tyre model for a log without steering.
+    pub cfg: Config,
+    /// The pre-processed streams.
+    pub prep: preprocess::Prepared,
+    /// The latency fits (empty when `gps.latency_s` is configured).
+    pub fits: LatencyFits,
+    /// Notes so far (no wheels, no steering, no GPS, the latency fit).
+    pub warnings: Vec<String>,
+}
+
+impl Prefit {
+    /// The latency applied to the fixes, s: configured, else estimated,
+    /// else 0.
+    pub fn latency_s(&self) -> f64 {
+        self.cfg
+            .gps
+            .latency_s
+            .unwrap_or(self.fits.fixes.map_or(0.0, |f| f.latency_s))
+    }
+
+    /// The latency applied to the fixes' course and speed, s.
+    pub fn velocity_latency_s(&self) -> f64 {
+        velocity_latency(&self.cfg, &self.fits, self.latency_s())
+    }
+}
+
+/// [`Prefit`] of one log with `cfg`; an error for a log without two IMU
+/// samples.
+pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
     if log.imu.len() < 2 {
         return Err(Error::BadLog {
             path: log.source.clone().into(),
@@ -258,13 +297,11 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     if log.wheels.is_empty() {
         warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
     }
-    let no_steer_cfg;
     let cfg = if log.steering.is_empty() {
         warnings.push(no_steering::NO_STEERING_WARNING.to_string());
-        no_steer_cfg = no_steering::without_tyre_model(cfg);
-        &no_steer_cfg
+        no_steering::without_tyre_model(cfg)
     } else {
-        cfg
+        cfg.clone()
     };
     let prep = preprocess::prepare(
         log,
@@ -280,14 +317,28 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     }
     let fits = match cfg.gps.latency_s {
         Some(_) => LatencyFits::default(),
-        None => fit_latency(vehicle, &prep, cfg, &mut warnings),
+        None => fit_latency(vehicle, &prep, &cfg, &mut warnings),
     };
-    let latency = cfg
-        .gps
-        .latency_s
-        .unwrap_or(fits.fixes.map_or(0.0, |f| f.latency_s));
+    Ok(Prefit {
+        cfg,
+        prep,
+        fits,
+        warnings,
+    })
+}
+
+/// Steps 2, 4 and 5 of the pipeline on a [`Prefit`] of `log`.
+pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<Estimate> {
+    let latency = pre.latency_s();
+    let velocity_latency = pre.velocity_latency_s();
+    let Prefit {
+        cfg,
+        prep,
+        fits,
+        mut warnings,
+    } = pre;
+    let cfg = &cfg;
     let gps = latency::shift(&prep.gps, latency);
-    let velocity_latency = velocity_latency(cfg, &fits, latency);
     // The dynamics block reads only the course and speed of a fix.
     let gps_velocity = if velocity_latency == latency {
         gps.clone()
@@ -410,6 +461,63 @@ pub fn estimate_latency(log: &Log, vehicle: &Vehicle, cfg: &Config) -> (LatencyF
     (found, warnings)
 }
 
+/// IMU rate down to which the latency fit's pass decimates its streams, Hz.
+pub const LATENCY_FIT_RATE_HZ: f64 = 50.0;
+
+/// The streams the latency fit's course-blind pass runs on: with d the
+/// whole factor that brings the IMU rate down to no less than
+/// [`LATENCY_FIT_RATE_HZ`], the IMU and wheel samples as means of blocks
+/// of d (stamped at their blocks' mean time, so the streams stay in time
+/// order) and every d-th steering sample; the streams themselves when
+/// d < 2. The fit reads the shape of the pass's dead-reckoned track over
+/// [`latency::WINDOW_S`] windows, which a 50 Hz pass draws as well as a
+/// 100 Hz one, for fewer UKF steps (`docs/performance.md` has the measured
+/// accuracy and cost).
+pub fn fit_streams(prep: &preprocess::Prepared) -> std::borrow::Cow<'_, preprocess::Prepared> {
+    use std::borrow::Cow;
+    let span = match (prep.imu.first(), prep.imu.last()) {
+        (Some(a), Some(b)) if b.t > a.t => b.t - a.t,
+        _ => return Cow::Borrowed(prep),
+    };
+    let rate = (prep.imu.len() - 1) as f64 / span;
+    let d = (rate / LATENCY_FIT_RATE_HZ).floor();
+    if d.is_nan() || d < 2.0 {
+        return Cow::Borrowed(prep);
+    }
+    let d = d as usize;
+    let mean = |xs: &mut dyn Iterator<Item = f64>| {
+        let (s, n) = xs.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+        s / n as f64
+    };
+    let imu = prep
+        .imu
+        .chunks(d)
+        .map(|c| preprocess::ImuIn {
+            t: mean(&mut c.iter().map(|s| s.t)),
+            ay: mean(&mut c.iter().map(|s| s.ay)),
+            gz: mean(&mut c.iter().map(|s| s.gz)),
+        })
+        .collect();
+    let wheels = prep
+        .wheels
+        .chunks(d)
+        .map(|c| preprocess::WheelsIn {
+            t: mean(&mut c.iter().map(|s| s.t)),
+            v: std::array::from_fn(|j| mean(&mut c.iter().map(|s| s.v[j]))),
+        })
+        .collect();
+    Cow::Owned(preprocess::Prepared {
+        imu,
+        wheels,
+        steer: prep.steer.iter().step_by(d).copied().collect(),
+        gps: prep.gps.clone(),
+        frame: prep.frame,
+        heading0: prep.heading0,
+        heading0_sd: prep.heading0_sd,
+        anchor: prep.anchor,
+    })
+}
+
 /// Step 3 of the pipeline on pre-processed streams; pushes the warnings of
 /// a log that cannot tell or tells poorly.
 fn fit_latency(
@@ -425,7 +533,9 @@ fn fit_latency(
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
-    let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
+    let streams = fit_streams(prep);
+    let pass = dynamics::run_method(vehicle, &streams, &prep.gps, &blind, true);
+    drop(streams);
     let fit = |evidence| {
         latency::estimate(
             &pass.states,

@@ -24,7 +24,7 @@
 //! the configured run.
 use crate::config::Config;
 use crate::error::Result;
-use crate::estimator::{estimate_as_configured, Estimate, Innovation};
+use crate::estimator::{estimate_as_configured, estimate_prefitted, prefit, Estimate, Innovation};
 use crate::log::Log;
 use crate::vehicle::Vehicle;
 
@@ -162,21 +162,22 @@ impl Variant {
 /// The estimate of `cfg` on the log; when it fails its self-check and
 /// `gps.auto_repair` is on, the best variant by [`position_score`]
 /// instead, with a warning that says so.
+///
+/// The course-blind probe that a run passing its self-check is held to is
+/// needed on every log with courses, and it needs only the latency: it
+/// runs on a second thread beside the configured run (its result is the
+/// same as run after it; on one core the two take turns).
 pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
-    let first = estimate_as_configured(log, vehicle, cfg)?;
-    let Some(sym) = Symptoms::of(&first) else {
-        return Ok(first);
-    };
-    if !cfg.gps.auto_repair {
-        return Ok(first);
-    }
+    let pre = prefit(log, vehicle, cfg)?;
+    let has_course = log.gps.iter().any(|g| g.course.is_some());
+    let has_speed = log.gps.iter().any(|g| g.speed.is_some());
     // The variants are scored forward only, at the configured run's
     // latency (the latency fit does not use the course); the configured
     // run's own forward innovations score it.
     let mut probe = cfg.clone();
     probe.smooth = false;
-    probe.gps.latency_s = Some(first.gps_latency_s);
-    probe.gps.velocity_latency_s = Some(first.gps_velocity_latency_s);
+    probe.gps.latency_s = Some(pre.latency_s());
+    probe.gps.velocity_latency_s = Some(pre.velocity_latency_s());
     let gate = cfg.gps.gate_nis_per_dof;
     let score = |v: &Variant| -> f64 {
         estimate_as_configured(log, vehicle, &v.apply(&probe))
@@ -185,24 +186,44 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
             .filter(|s| s.is_finite())
             .unwrap_or(f64::INFINITY)
     };
-    let has_course = log.gps.iter().any(|g| g.course.is_some());
-    let has_speed = log.gps.iter().any(|g| g.speed.is_some());
     let configured = Variant {
         course: cfg.gps.use_course,
         speed: cfg.gps.use_speed,
         sigma_factor: 1.0,
     };
+    // A course that lags (phones: a second) steers the dead reckoning off
+    // between fixes while the run still looks consistent when the fixes'
+    // σ is generous: one probe without it decides.
+    let course_off = Variant {
+        course: false,
+        ..configured
+    };
+    let probe_needed = cfg.gps.auto_repair && cfg.gps.use_course && has_course;
+    let (first, course_off_score) = std::thread::scope(|scope| {
+        let probe = probe_needed.then(|| scope.spawn(|| score(&course_off)));
+        let first = estimate_prefitted(log, vehicle, pre);
+        let probed = probe.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        (first, probed)
+    });
+    let first = first?;
+    let Some(sym) = Symptoms::of(&first) else {
+        return Ok(first);
+    };
+    if !cfg.gps.auto_repair {
+        return Ok(first);
+    }
+    // The probe's score stands for the course-off variant at σ × 1.
+    let score = |v: &Variant| -> f64 {
+        match course_off_score {
+            Some(s) if *v == course_off => s,
+            _ => score(v),
+        }
+    };
     let base_score = position_score(&first.innovations, gate).unwrap_or(f64::INFINITY);
     if !sym.failing() {
-        // A course that lags (phones: a second) steers the dead reckoning
-        // off between fixes while the run still looks consistent when the
-        // fixes' σ is generous: one probe without it decides.
-        let course_off = Variant {
-            course: false,
-            ..configured
-        };
-        if !(cfg.gps.use_course && has_course) || score(&course_off) >= base_score - PROBE_MARGIN {
-            return Ok(first);
+        match course_off_score {
+            Some(s) if s < base_score - PROBE_MARGIN => {}
+            _ => return Ok(first),
         }
     }
     let mut structures = vec![(cfg.gps.use_course, cfg.gps.use_speed)];
