@@ -4,9 +4,8 @@
 //! 1. pre-processing (bank correction, frames, units) — [`preprocess`];
 //! 2. the dynamics UKF over the vehicle model — [`dynamics`];
 //! 3. the GPS latency, when not configured: the fixes aligned with the dead
-//!    reckoning of a course-blind smoothed pass on streams decimated to
-//!    about 50 Hz ([`fit_streams`]) — [`latency`] (then step 2 again with
-//!    it);
+//!    reckoning of a course-blind smoothed pass — [`latency`] (then step 2
+//!    again with it);
 //! 4. the navigation KF: dead reckoning corrected by GPS — [`nav`];
 //! 5. with smoothing, RTS backward passes in steps 2 and 4.
 pub mod dynamics;
@@ -461,63 +460,6 @@ pub fn estimate_latency(log: &Log, vehicle: &Vehicle, cfg: &Config) -> (LatencyF
     (found, warnings)
 }
 
-/// IMU rate down to which the latency fit's pass decimates its streams, Hz.
-pub const LATENCY_FIT_RATE_HZ: f64 = 50.0;
-
-/// The streams the latency fit's course-blind pass runs on: with d the
-/// whole factor that brings the IMU rate down to no less than
-/// [`LATENCY_FIT_RATE_HZ`], the IMU and wheel samples as means of blocks
-/// of d (stamped at their blocks' mean time, so the streams stay in time
-/// order) and every d-th steering sample; the streams themselves when
-/// d < 2. The fit reads the shape of the pass's dead-reckoned track over
-/// [`latency::WINDOW_S`] windows, which a 50 Hz pass draws as well as a
-/// 100 Hz one, for fewer UKF steps (`docs/performance.md` has the measured
-/// accuracy and cost).
-pub fn fit_streams(prep: &preprocess::Prepared) -> std::borrow::Cow<'_, preprocess::Prepared> {
-    use std::borrow::Cow;
-    let span = match (prep.imu.first(), prep.imu.last()) {
-        (Some(a), Some(b)) if b.t > a.t => b.t - a.t,
-        _ => return Cow::Borrowed(prep),
-    };
-    let rate = (prep.imu.len() - 1) as f64 / span;
-    let d = (rate / LATENCY_FIT_RATE_HZ).floor();
-    if d.is_nan() || d < 2.0 {
-        return Cow::Borrowed(prep);
-    }
-    let d = d as usize;
-    let mean = |xs: &mut dyn Iterator<Item = f64>| {
-        let (s, n) = xs.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-        s / n as f64
-    };
-    let imu = prep
-        .imu
-        .chunks(d)
-        .map(|c| preprocess::ImuIn {
-            t: mean(&mut c.iter().map(|s| s.t)),
-            ay: mean(&mut c.iter().map(|s| s.ay)),
-            gz: mean(&mut c.iter().map(|s| s.gz)),
-        })
-        .collect();
-    let wheels = prep
-        .wheels
-        .chunks(d)
-        .map(|c| preprocess::WheelsIn {
-            t: mean(&mut c.iter().map(|s| s.t)),
-            v: std::array::from_fn(|j| mean(&mut c.iter().map(|s| s.v[j]))),
-        })
-        .collect();
-    Cow::Owned(preprocess::Prepared {
-        imu,
-        wheels,
-        steer: prep.steer.iter().step_by(d).copied().collect(),
-        gps: prep.gps.clone(),
-        frame: prep.frame,
-        heading0: prep.heading0,
-        heading0_sd: prep.heading0_sd,
-        anchor: prep.anchor,
-    })
-}
-
 /// Step 3 of the pipeline on pre-processed streams; pushes the warnings of
 /// a log that cannot tell or tells poorly.
 fn fit_latency(
@@ -533,9 +475,7 @@ fn fit_latency(
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
-    let streams = fit_streams(prep);
-    let pass = dynamics::run_method(vehicle, &streams, &prep.gps, &blind, true);
-    drop(streams);
+    let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true);
     let fit = |evidence| {
         latency::estimate(
             &pass.states,
