@@ -250,6 +250,44 @@ pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> 
 
 /// Runs the whole pipeline on one log with `cfg` as it is.
 pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+    estimate_prefitted(log, vehicle, prefit(log, vehicle, cfg)?)
+}
+
+/// Steps 1 and 3 of the pipeline for one log: the configuration it runs
+/// with, its pre-processed streams, the latency fits and the warnings so
+/// far. [`estimate_prefitted`] runs the rest; the self-repair starts its
+/// probe from the latency known here, beside the configured run.
+#[derive(Debug, Clone)]
+pub struct Prefit {
+    /// `cfg`, without the tyre model for a log without steering.
+    pub cfg: Config,
+    /// The pre-processed streams.
+    pub prep: preprocess::Prepared,
+    /// The latency fits (empty when `gps.latency_s` is configured).
+    pub fits: LatencyFits,
+    /// Notes so far (no wheels, no steering, no GPS, the latency fit).
+    pub warnings: Vec<String>,
+}
+
+impl Prefit {
+    /// The latency applied to the fixes, s: configured, else estimated,
+    /// else 0.
+    pub fn latency_s(&self) -> f64 {
+        self.cfg
+            .gps
+            .latency_s
+            .unwrap_or(self.fits.fixes.map_or(0.0, |f| f.latency_s))
+    }
+
+    /// The latency applied to the fixes' course and speed, s.
+    pub fn velocity_latency_s(&self) -> f64 {
+        velocity_latency(&self.cfg, &self.fits, self.latency_s())
+    }
+}
+
+/// [`Prefit`] of one log with `cfg`; an error for a log without two IMU
+/// samples.
+pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
     if log.imu.len() < 2 {
         return Err(Error::BadLog {
             path: log.source.clone().into(),
@@ -262,13 +300,11 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     if log.wheels.is_empty() {
         warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
     }
-    let no_steer_cfg;
     let cfg = if log.steering.is_empty() {
         warnings.push(no_steering::NO_STEERING_WARNING.to_string());
-        no_steer_cfg = no_steering::without_tyre_model(cfg);
-        &no_steer_cfg
+        no_steering::without_tyre_model(cfg)
     } else {
-        cfg
+        cfg.clone()
     };
     let prep = preprocess::prepare(
         log,
@@ -284,14 +320,28 @@ pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Res
     }
     let fits = match cfg.gps.latency_s {
         Some(_) => LatencyFits::default(),
-        None => fit_latency(vehicle, &prep, cfg, &mut warnings)?,
+        None => fit_latency(vehicle, &prep, &cfg, &mut warnings)?,
     };
-    let latency = cfg
-        .gps
-        .latency_s
-        .unwrap_or(fits.fixes.map_or(0.0, |f| f.latency_s));
+    Ok(Prefit {
+        cfg,
+        prep,
+        fits,
+        warnings,
+    })
+}
+
+/// Steps 2, 4 and 5 of the pipeline on a [`Prefit`] of `log`.
+pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<Estimate> {
+    let latency = pre.latency_s();
+    let velocity_latency = pre.velocity_latency_s();
+    let Prefit {
+        cfg,
+        prep,
+        fits,
+        mut warnings,
+    } = pre;
+    let cfg = &cfg;
     let gps = latency::shift(&prep.gps, latency);
-    let velocity_latency = velocity_latency(cfg, &fits, latency);
     // The dynamics block reads only the course and speed of a fix.
     let gps_velocity = if velocity_latency == latency {
         gps.clone()
