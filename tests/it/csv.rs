@@ -154,10 +154,13 @@ fn good_minimal_log_and_optional_gps() {
 
 #[test]
 fn missing_required_file() {
-    for f in ["imu.csv", "wheels.csv", "steering.csv"] {
+    for f in ["imu.csv", "wheels.csv"] {
         let e = err(&log_with(f, None), &opts());
-        assert!(e.contains(f) && e.contains("file not found"), "{e}");
+        assert!(e.contains(&format!("no {f}: it is required")), "{e}");
     }
+    // steering.csv is optional: the estimator runs without the tyre model.
+    let log = read_log_dir(log_with("steering.csv", None).path(), &opts()).unwrap();
+    assert!(log.steering.is_empty());
 }
 
 #[test]
@@ -378,8 +381,18 @@ fn inspect_fails(d: &tempfile::TempDir, args: &[&str]) -> String {
 
 #[test]
 fn cli_missing_file() {
-    let e = inspect_fails(&log_with("wheels.csv", None), &[]);
-    assert!(e.contains("wheels.csv: file not found"), "{e}");
+    // inspect describes the log (tests/it/hints.rs); fuse refuses it.
+    let d = log_with("wheels.csv", None);
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(d.path())
+        .arg("-o")
+        .arg(d.path().join("out"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("no wheels.csv: it is required"), "{e}");
 }
 
 #[test]
