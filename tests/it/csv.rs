@@ -467,7 +467,18 @@ fn cli_time_backwards() {
 
 #[test]
 fn cli_streams_do_not_overlap() {
-    let e = inspect_fails(&log_with("steering.csv", Some("t,sw\n5,0\n6,0\n")), &[]);
+    // fuse refuses the log; inspect describes it with the same words as a
+    // warning (tests/it/hints.rs).
+    let d = log_with("steering.csv", Some("t,sw\n5,0\n6,0\n"));
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(d.path())
+        .arg("-o")
+        .arg(d.path().join("out"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let e = String::from_utf8_lossy(&out.stderr);
     assert!(
         e.contains("do not overlap in time") && e.contains("`steering` starts at 5.000"),
         "{e}"
