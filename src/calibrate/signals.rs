@@ -191,7 +191,9 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
 /// ends and gaps are averaged over what there is; NaN samples are skipped;
 /// a sample with no finite neighbour stays NaN).
 pub fn smooth(t: &[f64], x: &[f64], sigma_s: f64) -> Vec<f64> {
-    let half = 3.0 * sigma_s;
+    // A sample at exactly ±3σ is in on both sides (a hair of slack for the
+    // rounding of stamps such as i × 0.01 s), so a line stays a line.
+    let half = 3.0 * sigma_s + 1e-9;
     let mut lo = 0;
     let mut out = Vec::with_capacity(x.len());
     for i in 0..t.len() {

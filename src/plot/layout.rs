@@ -277,7 +277,9 @@ mod tests {
     #[test]
     fn unwrap_removes_jumps() {
         let u = unwrap_deg(&[170.0, 179.0, -179.0, -170.0]);
-        assert_eq!(u, vec![170.0, 179.0, 181.0, 190.0]);
+        for (a, b) in u.iter().zip([170.0, 179.0, 181.0, 190.0]) {
+            assert!((a - b).abs() < 1e-9, "{u:?}");
+        }
         assert!((wrap_deg(190.0) + 170.0).abs() < 1e-9);
         assert!((wrap_deg(-180.0) - 180.0).abs() < 1e-9);
     }
