@@ -153,7 +153,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__cep)
-            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --yaw --beta --estimate-offset --offset-range --max-gap --truth-time-offset --mapping --strict-nmea --quiet --verbose --help --version"
+            opts="-q -v -h -V --truth --json --max-cep --max-rms --vx --vy --yaw-rate --yaw --beta --estimate-offset --offset-range --max-gap --truth-time-offset --mapping --by --gps --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -184,6 +184,14 @@ _rcv__est() {
                     return 0
                     ;;
                 --mapping)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --by)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --gps)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;
@@ -573,7 +581,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__plot)
-            opts="-o -q -v -h -V --truth --log --output --force --dpi --size --error-range --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --truth --log --output --force --dpi --size --error-range --svg --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -615,7 +623,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__report)
-            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --output --vehicle --method --config --gps-latency --no-smooth --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --truth --log --force --dpi --size --error-range --svg --output --vehicle --method --config --gps-latency --no-smooth --skip-bad-rows --mapping --strict-nmea --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -677,7 +685,7 @@ _rcv__est() {
             return 0
             ;;
         rcv__subcmd__est__subcmd__simulate)
-            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --imu-position --imu-rotation-deg --gps-antenna --cornering-scale --mass-scale --format --ros2 --force --quiet --verbose --help --version"
+            opts="-o -q -v -h -V --scenario --output --seed --vehicle --duration --gps-latency --gps-outliers --gps-outage --wheel-radius-error --gyro-bias --imu-rate --gps-rate --gps-course-lag --single-speed --hacc-scale --no-hacc --gps-start-offset --imu-position --imu-rotation-deg --gps-antenna --cornering-scale --mass-scale --cruise-speed --circle-radius --format --ros2 --force --quiet --verbose --help --version"
             if [[ ${cur} == -* || ${COMP_CWORD} -eq 2 ]] ; then
                 COMPREPLY=( $(compgen -W "${opts}" -- "${cur}") )
                 return 0
@@ -764,6 +772,14 @@ _rcv__est() {
                     return 0
                     ;;
                 --mass-scale)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --cruise-speed)
+                    COMPREPLY=($(compgen -f "${cur}"))
+                    return 0
+                    ;;
+                --circle-radius)
                     COMPREPLY=($(compgen -f "${cur}"))
                     return 0
                     ;;

@@ -81,6 +81,8 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l offset-range -d 
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l max-gap -d 'Skip reference epochs that fall in a gap of the EST longer than S seconds (default: 3 × the EST\'s median sample period)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l truth-time-offset -d 'Seconds added to the reference\'s time stamps (a reference on another clock, e.g. an NMEA or VBOX file in time of day)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l mapping -d 'Column mapping file (TOML) for the reference and GPS CSVs' -r -F
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l by -d 'Also give the statistics per part of each EST: `--by N`, per window of N seconds from its start; `--by outage`, per outage of the GPS fixes and per stretch of fixes between (a table per EST; a `segments` array in --json)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l gps -d 'The GPS fixes whose outages `--by outage` uses: a gps.csv, NMEA or VBO file, or a log (directory or .mcap). Default: the EST itself when it is a GPS or reference file; for an estimates.csv, the log named by the summary.json beside it' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l json -d 'Print SPEC section 5\'s JSON object (an array of them for several ESTs)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vx -d 'Also report the RMS of the body longitudinal velocity error (m/s)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand cep" -l vy -d 'Also report the RMS of the body lateral velocity error (m/s)'
@@ -100,6 +102,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l dpi -d 'Resolut
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l size -d 'Figure size in pixels, WIDTHxHEIGHT' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres (default: 0 to the 99th percentile)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l force -d 'Overwrite existing figures'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l svg -d 'Write the figures as SVG (vector, for papers) instead of PNG'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s h -l help -d 'Print help'
@@ -117,6 +120,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l config -d 'Wi
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l gps-latency -d 'With a LOG: the GPS latency, s (default: estimated)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l force -d 'Overwrite an existing report and redraw the figures'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l svg -d 'Draw the figures as SVG (vector, for papers) instead of PNG; the HTML embeds them, the Markdown links figures/*.svg'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l no-smooth -d 'With a LOG: forward filters only'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'
@@ -146,6 +150,8 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l imu-rotatio
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l gps-antenna -d 'The simulated GPS antenna sits at X,Y,Z from the CoG, m (±20; default: the file\'s)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l cornering-scale -d 'The simulated car\'s cornering stiffness (both axles) is F × the vehicle file\'s (0.2–5)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l mass-scale -d 'The simulated car\'s mass and yaw inertia are F × the vehicle file\'s (0.2–5)' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l cruise-speed -d 'Cruise speed of the manoeuvre, m/s (1–40; default: the scenario\'s, 10, circle 8); the profile\'s lateral-acceleration limit rises to let the circle be driven at it' -r
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l circle-radius -d 'Radius of the circle scenario, m (5–500; default 20): steady cornering at speed²/radius' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l format -d 'Output format' -r -f -a "csv\t'A directory of CSV files (SPEC section 2)'
 mcap\t'One MCAP file (SPEC section 3)'"
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand simulate" -l single-speed -d 'One vehicle speed (the rear wheels\' mean, rad/s) in all four wheel columns, as phone and OBD logs have'

@@ -65,6 +65,31 @@ fn check(what: &Path, args: &[&std::ffi::OsStr], expect: &str) -> String {
     stderr
 }
 
+/// `inspect` on a bad log directory: refused (exit 1, the message), or, for
+/// a partial log (a required stream missing, clocks not overlapping),
+/// described with a warning that says the same (issue 18 item 8).
+fn inspect_describes_or_refuses(what: &Path, expect: &str) {
+    let o = rcv_est()
+        .args(["inspect".as_ref(), what.as_os_str()])
+        .output()
+        .expect("run rcv-est");
+    if o.status.code() == Some(0) {
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let warnings = text.split_once("warning").map(|(_, w)| w).unwrap_or("");
+        assert!(
+            warnings.contains(expect),
+            "{}: inspect exited 0 without a warning containing `{expect}`:\n{text}",
+            what.display()
+        );
+    } else {
+        check(what, &["inspect".as_ref(), what.as_os_str()], expect);
+    }
+}
+
 #[test]
 fn every_bad_input_is_refused_with_a_message_naming_the_file() {
     let dir = root().join("tests/data/bad");
@@ -86,7 +111,7 @@ fn every_bad_input_is_refused_with_a_message_naming_the_file() {
         let os = |s: &Path| s.as_os_str().to_owned();
         if p.is_dir() {
             let expect = expectation(&p.join("WHY"));
-            check(p, &["inspect".as_ref(), p.as_os_str()], &expect);
+            inspect_describes_or_refuses(p, &expect);
             let o = out.path().join(name);
             let msg = check(
                 p,

@@ -79,7 +79,9 @@ fn summary_names_its_inputs_and_report_finds_them_from_elsewhere() {
             .any(|v| html.contains(v)),
         "no verdict"
     );
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 6);
+    // Seven figures: trajectory, error over time, scatter, CDF, states,
+    // heading, NIS (SPEC section 6).
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 7);
 
     // The reference has moved: the table is summary.json's, a note says so.
     std::fs::remove_file(&truth).unwrap();
