@@ -40,11 +40,13 @@ pub struct EstimateRow {
     pub yaw: f64,
     /// Body-frame longitudinal velocity, m/s.
     pub vx: f64,
-    /// Body-frame lateral velocity, m/s.
+    /// Body-frame lateral velocity, m/s; NaN (an empty cell) when not estimated.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub vy: f64,
     /// Yaw rate, rad/s.
     pub yaw_rate: f64,
-    /// Side-slip angle β = atan(vy / vx), rad.
+    /// Side-slip angle β = atan(vy / vx), rad; NaN (an empty cell) when not estimated.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub beta: f64,
     /// 1-σ of x, m.
     pub sd_x: f64,
@@ -54,10 +56,17 @@ pub struct EstimateRow {
     pub sd_yaw: f64,
     /// 1-σ of vx, m/s.
     pub sd_vx: f64,
-    /// 1-σ of vy, m/s.
+    /// 1-σ of vy, m/s; NaN (an empty cell) when not estimated.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub sd_vy: f64,
     /// 1-σ of the yaw rate, rad/s.
     pub sd_yaw_rate: f64,
+}
+
+/// A number, or NaN for an empty cell (a state not estimated).
+fn nan_if_empty<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    let v: Option<f64> = serde::Deserialize::deserialize(d)?;
+    Ok(v.unwrap_or(f64::NAN))
 }
 
 impl EstimateRow {

@@ -24,7 +24,9 @@ use crate::model::DoubleTrack;
 use crate::vehicle::Vehicle;
 
 /// Road-wheel angles with the trigonometry the model needs of them.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// The default is straight ahead (δ = 0: cos δ = 1), which a log without a
+/// steering stream holds throughout.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Steer {
     /// Road-wheel angles fl, fr, rl, rr, rad.
     pub delta: [f64; 4],
@@ -38,14 +40,23 @@ pub struct Steer {
     pub tan_rear: f64,
 }
 
+impl Default for Steer {
+    /// Straight ahead: a zero `Steer` (cos δ = 0) would make every hub speed
+    /// 0 whatever vx is, and the wheel speeds would say nothing.
+    fn default() -> Self {
+        Steer::new(&[0.0; 4])
+    }
+}
+
 impl Steer {
     /// The trigonometry of road-wheel angles `delta` (rad).
     pub fn new(delta: &[f64; 4]) -> Self {
         let mut s = Steer {
             delta: *delta,
+            sin: [0.0; 4],
+            cos: [1.0; 4],
             tan_front: (0.5 * (delta[0] + delta[1])).tan(),
             tan_rear: (0.5 * (delta[2] + delta[3])).tan(),
-            ..Default::default()
         };
         for i in 0..4 {
             (s.sin[i], s.cos[i]) = delta[i].sin_cos();

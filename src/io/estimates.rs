@@ -35,7 +35,11 @@ pub fn push_row(line: &mut Vec<u8>, r: &EstimateRow) {
         if k > 0 {
             line.push(b',');
         }
-        push_fixed(line, *v, d);
+        // A state not estimated (NaN: side-slip without steering) is an
+        // empty cell (SPEC section 4).
+        if !v.is_nan() {
+            push_fixed(line, *v, d);
+        }
     }
     line.push(b'\n');
 }
@@ -170,11 +174,18 @@ fn write_u64(buf: &mut [u8], n: u64) -> usize {
 
 /// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
 /// free; every column of [`ESTIMATE_COLUMNS`] required, each finite).
+/// The columns of `estimates.csv` that are empty when the state is not
+/// estimated (side-slip without a steering stream; SPEC section 4).
+const MAY_BE_EMPTY: [&str; 3] = ["vy", "beta", "sd_vy"];
+
 pub fn read_estimates_csv(path: &Path) -> Result<Vec<EstimateRow>> {
     // `EstimateRow`'s fields are the columns; serde reads them by name.
     let rows = Rows::open(path, &ESTIMATE_COLUMNS)?.read(|row: EstimateRow, rec| {
         for (v, name) in row.values().iter().zip(ESTIMATE_COLUMNS) {
-            rec.finite(name, *v)?;
+            // An empty cell of a column that may be empty reads as NaN.
+            if !(v.is_nan() && MAY_BE_EMPTY.contains(&name)) {
+                rec.finite(name, *v)?;
+            }
         }
         Ok((row, rec.line))
     })?;

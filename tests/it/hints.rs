@@ -80,6 +80,50 @@ fn a_log_without_steering_csv_runs_without_the_tyre_model_and_says_so() {
     assert!(out.join("estimates.csv").is_file());
 }
 
+/// Without steering, vx still comes from the wheels (a straight-ahead
+/// input, not a zero one, once made every hub speed 0 and left vx at 0: a
+/// track 90 m RMS off its 3.2 m fixes), the track beats its own raw fixes
+/// against the reference, and the side slip is empty in `estimates.csv`,
+/// which `cep` reads back.
+#[test]
+fn without_steering_the_track_beats_its_fixes_and_its_empty_side_slip_reads_back() {
+    let (_d, log) = slalom_copy(|log| std::fs::remove_file(log.join("steering.csv")).unwrap());
+    let out = log.join("out");
+    let truth = log.join("truth.csv");
+    rcv_est()
+        .arg("fuse")
+        .arg(&log)
+        .arg("--truth")
+        .arg(&truth)
+        .arg("-o")
+        .arg(&out)
+        .arg("-q")
+        .assert()
+        .success();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rms = s["cep"]["rms_m"].as_f64().unwrap();
+    let raw = s["cep_raw_gps"]["rms_m"].as_f64().unwrap();
+    assert!(rms < raw, "fused {rms} m vs raw fixes {raw} m");
+    let text = std::fs::read_to_string(out.join("estimates.csv")).unwrap();
+    let row: Vec<&str> = text.lines().nth(200).unwrap().split(',').collect();
+    // vy, beta and sd_vy (columns 7, 9, 14) empty; vx (6) a moving speed.
+    assert_eq!((row[7], row[9], row[14]), ("", "", ""), "{row:?}");
+    let vx_max = text
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(6)?.parse::<f64>().ok())
+        .fold(0.0_f64, f64::max);
+    assert!(vx_max > 5.0, "vx never above {vx_max} m/s");
+    rcv_est()
+        .arg("cep")
+        .arg("--truth")
+        .arg(&truth)
+        .arg(out.join("estimates.csv"))
+        .assert()
+        .success();
+}
+
 #[test]
 fn a_vehicle_name_in_capitals_is_neither_a_name_nor_a_file() {
     rcv_est()
