@@ -102,7 +102,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l dpi -d 'Resolut
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l size -d 'Figure size in pixels, WIDTHxHEIGHT' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l error-range -d 'Fixed colour range of the horizontal error on the trajectory, metres (default: 0 to the 99th percentile)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l force -d 'Overwrite existing figures'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l svg -d 'Write the figures as SVG (vector, for papers) instead of PNG'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -l svg -d 'Draw the figures as SVG (vector, for papers) instead of PNG (`report`: the HTML embeds them, the Markdown links figures/*.svg)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s q -l quiet -d 'Print nothing but errors; no progress bars'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s v -l verbose -d 'More detail on stderr (repeat for more)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand plot" -s h -l help -d 'Print help'
@@ -120,7 +120,7 @@ complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l config -d 'Wi
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l gps-latency -d 'With a LOG: the GPS latency, s (default: estimated)' -r
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l mapping -d 'Column/topic mapping file (TOML) for logs whose file names, headers, units or topics differ from the SPEC\'s (see docs/mapping.md)' -r -F
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l force -d 'Overwrite an existing report and redraw the figures'
-complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l svg -d 'Draw the figures as SVG (vector, for papers) instead of PNG; the HTML embeds them, the Markdown links figures/*.svg'
+complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l svg -d 'Draw the figures as SVG (vector, for papers) instead of PNG (`report`: the HTML embeds them, the Markdown links figures/*.svg)'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l no-smooth -d 'With a LOG: forward filters only'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l skip-bad-rows -d 'Skip (and count in the warnings) rows or messages that do not parse'
 complete -c rcv-est -n "__fish_rcv_est_using_subcommand report" -l strict-nmea -d 'Refuse an NMEA or VBO reference (--truth) at its first bad or checksum-less GGA/RMC sentence or bad VBO row (by default it is skipped with a warning)'

@@ -184,25 +184,16 @@ fn fmt_opt(v: Option<f64>, decimals: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.decimals$}"))
 }
 
+/// The columns of a horizontal error's spread, in both tables' order.
+const SPREAD_COLUMNS: [&str; 5] = ["CEP50 m", "CEP95 m", "RMS m", "CEP2.37 m", "max m"];
+
 /// The side-by-side table (one row per EST).
 fn table(rows: &[Scored], opts: &CepOptions) -> String {
-    let mut header: Vec<&str> = vec![
-        "EST",
-        "n",
-        "CEP50 m",
-        "CEP95 m",
-        "RMS m",
-        "CEP2.37 m",
-        "max m",
-        "bias x m",
-        "bias y m",
-        "σx m",
-        "σy m",
-        "along m",
-        "cross m",
-        "NEES",
-        "dt s",
-    ];
+    let mut header: Vec<&str> = vec!["EST", "n"];
+    header.extend(SPREAD_COLUMNS);
+    header.extend([
+        "bias x m", "bias y m", "σx m", "σy m", "along m", "cross m", "NEES", "dt s",
+    ]);
     if opts.vx {
         header.push("vx RMS m/s");
     }
@@ -300,22 +291,11 @@ fn segments_table(file: &str, by: By, segments: &[Segment]) -> String {
         By::Seconds(n) => format!("by {n} s"),
         By::Outage => "by GPS outage".into(),
     };
-    let mut cells: Vec<Vec<String>> = vec![[
-        "part",
-        "from s",
-        "to s",
-        "n",
-        "CEP50 m",
-        "CEP95 m",
-        "RMS m",
-        "CEP2.37 m",
-        "max m",
-        "along m",
-        "cross m",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect()];
+    let header = ["part", "from s", "to s", "n"]
+        .into_iter()
+        .chain(SPREAD_COLUMNS)
+        .chain(["along m", "cross m"]);
+    let mut cells: Vec<Vec<String>> = vec![header.map(str::to_string).collect()];
     for g in segments {
         let kind = serde_json::to_value(g.kind)
             .ok()

@@ -21,6 +21,10 @@ pub struct FigureArgs {
     /// (default: 0 to the 99th percentile).
     #[arg(long, value_name = "MIN:MAX", value_parser = parse_range)]
     pub error_range: Option<(f64, f64)>,
+    /// Draw the figures as SVG (vector, for papers) instead of PNG
+    /// (`report`: the HTML embeds them, the Markdown links figures/*.svg).
+    #[arg(long)]
+    pub svg: bool,
 }
 
 /// The vehicle and the estimation method of a run.

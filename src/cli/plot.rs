@@ -35,9 +35,6 @@ pub struct PlotArgs {
     pub force: bool,
     #[command(flatten)]
     pub figure: FigureArgs,
-    /// Write the figures as SVG (vector, for papers) instead of PNG.
-    #[arg(long)]
-    pub svg: bool,
 }
 
 impl PlotArgs {
@@ -54,7 +51,7 @@ impl PlotArgs {
             height: self.figure.size.1,
             dpi: self.figure.dpi,
             error_range: self.figure.error_range,
-            format: if self.svg {
+            format: if self.figure.svg {
                 ImageFormat::Svg
             } else {
                 ImageFormat::Png

@@ -29,10 +29,6 @@ pub struct ReportArgs {
     pub force: bool,
     #[command(flatten)]
     pub figure: FigureArgs,
-    /// Draw the figures as SVG (vector, for papers) instead of PNG; the
-    /// HTML embeds them, the Markdown links figures/*.svg.
-    #[arg(long)]
-    pub svg: bool,
     /// With a LOG: where `fuse` writes its outputs and the report.
     #[arg(short, long, value_name = "DIR", default_value = "rcv-est-out")]
     pub output: PathBuf,
@@ -63,7 +59,7 @@ impl ReportArgs {
             height: self.figure.size.1,
             dpi: self.figure.dpi,
             error_range: self.figure.error_range,
-            svg: self.svg,
+            svg: self.figure.svg,
         }
     }
 }

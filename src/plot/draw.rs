@@ -364,23 +364,32 @@ where
 {
     ensure_font()?;
     let mut buf = vec![255u8; st.w as usize * st.h as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (st.w, st.h)).into_drawing_area();
-        let res = root
-            .fill(&WHITE)
-            .map_err(|e| e.to_string())
-            .and_then(|_| draw(&root).map_err(|e| e.to_string()))
-            .and_then(|_| root.present().map_err(|e| e.to_string()));
-        res.map_err(|e| Error::Encode {
-            path: path.into(),
-            message: format!("drawing failed: {e}"),
-        })?;
-    }
+    paint(
+        BitMapBackend::with_buffer(&mut buf, (st.w, st.h)).into_drawing_area(),
+        path,
+        draw,
+    )?;
     let png = encode_png(&buf, st.w, st.h, st.dpi).map_err(|e| Error::Encode {
         path: path.into(),
         message: format!("PNG encoding failed: {e}"),
     })?;
     write_bytes_atomic(path, force, &png)
+}
+
+/// White background, `draw`, present: the one drawing sequence of both
+/// backends; a failure is an [`Error::Encode`] naming `path`.
+fn paint<DB: DrawingBackend, F>(root: Area<DB>, path: &Path, draw: F) -> Result<()>
+where
+    F: FnOnce(&Area<DB>) -> DrawResult,
+{
+    root.fill(&WHITE)
+        .map_err(|e| e.to_string())
+        .and_then(|_| draw(&root).map_err(|e| e.to_string()))
+        .and_then(|_| root.present().map_err(|e| e.to_string()))
+        .map_err(|e| Error::Encode {
+            path: path.into(),
+            message: format!("drawing failed: {e}"),
+        })
 }
 
 /// Renders a figure of `st`'s size with `draw` and writes it as an SVG
@@ -391,18 +400,11 @@ where
 {
     ensure_font()?;
     let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (st.w, st.h)).into_drawing_area();
-        let res = root
-            .fill(&WHITE)
-            .map_err(|e| e.to_string())
-            .and_then(|_| draw(&root).map_err(|e| e.to_string()))
-            .and_then(|_| root.present().map_err(|e| e.to_string()));
-        res.map_err(|e| Error::Encode {
-            path: path.into(),
-            message: format!("drawing failed: {e}"),
-        })?;
-    }
+    paint(
+        SVGBackend::with_string(&mut svg, (st.w, st.h)).into_drawing_area(),
+        path,
+        draw,
+    )?;
     write_bytes_atomic(path, force, svg.as_bytes())
 }
 

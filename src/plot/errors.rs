@@ -23,6 +23,18 @@ pub struct ErrorSample {
     pub cross: f64,
 }
 
+impl From<&crate::metrics::cep::EpochError> for ErrorSample {
+    fn from(e: &crate::metrics::cep::EpochError) -> Self {
+        ErrorSample {
+            t: e.t,
+            ex: e.ex,
+            ey: e.ey,
+            along: e.along,
+            cross: e.cross,
+        }
+    }
+}
+
 impl ErrorSample {
     /// Horizontal error √(ex² + ey²), m.
     pub fn norm(&self) -> f64 {

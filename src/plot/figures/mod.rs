@@ -64,17 +64,7 @@ impl<'a> Prepared<'a> {
             .flatten();
         let (errors, stats) = match &evaluation {
             Some(ev) => {
-                let errors: Vec<ErrorSample> = ev
-                    .errors
-                    .iter()
-                    .map(|e| ErrorSample {
-                        t: e.t,
-                        ex: e.ex,
-                        ey: e.ey,
-                        along: e.along,
-                        cross: e.cross,
-                    })
-                    .collect();
+                let errors: Vec<ErrorSample> = ev.errors.iter().map(ErrorSample::from).collect();
                 (errors, Some(ErrorStats::from(&ev.accuracy)))
             }
             None => (Vec::new(), None),
@@ -88,13 +78,7 @@ impl<'a> Prepared<'a> {
         let gps_errors: Vec<ErrorSample> = gps_eval
             .iter()
             .flat_map(|ev| &ev.errors)
-            .map(|e| ErrorSample {
-                t: e.t,
-                ex: e.ex,
-                ey: e.ey,
-                along: e.along,
-                cross: e.cross,
-            })
+            .map(ErrorSample::from)
             .collect();
         let gps_stats = gps_eval.as_ref().map(|ev| ErrorStats::from(&ev.accuracy));
         let et: Vec<f64> = errors.iter().map(|e| e.t).collect();
