@@ -9,7 +9,7 @@
 //!   update + lateral-accelerometer update, exactly what the event loop of
 //!   `dynamics::run` does at an IMU sample;
 //! - `nav_kf/*`: the 4-state navigation KF step (predict + 2-D GPS update)
-//!   and `nav::run` per dynamics state.
+//!   and `nav::filter_pass` per dynamics state.
 //!
 //! Why: docs/performance.md compares the nanoseconds per call with the flop
 //! count of each step (how close to the arithmetic limit the code runs), and
@@ -237,7 +237,7 @@ fn nav_benches(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
-    // nav::run over 1000 dynamics states at 100 Hz with 4 Hz fixes: per state.
+    // nav::filter_pass over 1000 dynamics states at 100 Hz with 4 Hz fixes: per state.
     let cfg = Config::default();
     let n = 1000;
     let states: Vec<DynState> = (0..n)
@@ -273,7 +273,7 @@ fn nav_benches(c: &mut Criterion) {
         .collect();
     g.throughput(Throughput::Elements(n as u64));
     g.bench_function("run_1000_states", |b| {
-        b.iter(|| nav::run(black_box(&states), black_box(&gps), &cfg, 0.01, false))
+        b.iter(|| nav::filter_pass(black_box(&states), black_box(&gps), &cfg, 0.01, false))
     });
     g.finish();
 }

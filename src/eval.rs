@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::estimator::estimate;
 use crate::log::Log;
-use crate::run::score;
+use crate::pipeline::score;
 use crate::sim::{simulate, Scenario, SimConfig};
 use crate::vehicle::Vehicle;
 
@@ -181,7 +181,7 @@ fn outlier_stats(
     clean: &Log,
     vehicle: &Vehicle,
     variant: &Variant,
-    est: &crate::estimator::Estimate,
+    est: &crate::estimator::EstimatorOutput,
 ) {
     if clean.gps.len() != log.gps.len() {
         return;
@@ -233,14 +233,14 @@ struct Job {
 }
 
 /// Runs every case × variant (in parallel); rows in a stable order.
-pub fn run(s: &EvalSettings) -> Vec<EvalRow> {
-    run_with_progress(s, &|_, _| {})
+pub fn evaluate(s: &EvalSettings) -> Vec<EvalRow> {
+    evaluate_with_progress(s, &|_, _| {})
 }
 
 /// [`run`], telling `progress` (done, total) each time a case × variant
 /// finishes: `done` counts up by one from 1 to `total` (the calls are made
 /// one at a time, in that order, from the worker threads).
-pub fn run_with_progress(
+pub fn evaluate_with_progress(
     s: &EvalSettings,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Vec<EvalRow> {

@@ -1,7 +1,7 @@
 //! Estimated trajectories: the rows of `estimates.csv` (SPEC section 4).
 //!
 //! The contract between the estimator and everything downstream (`cep`,
-//! `plot`, `report`, the MCAP writer): one [`EstimateRow`] per estimator step.
+//! `plot`, `report`, the MCAP writer): one [`StateRow`] per estimator step.
 
 /// The columns of `estimates.csv`, in the order they are written.
 pub const ESTIMATE_COLUMNS: [&str; 16] = [
@@ -25,7 +25,7 @@ pub const ESTIMATE_COLUMNS: [&str; 16] = [
 
 /// One estimator step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Deserialize)]
-pub struct EstimateRow {
+pub struct StateRow {
     /// Time, s (the log's clock).
     pub t: f64,
     /// Local-frame position (eq. 3.3), m.
@@ -69,7 +69,7 @@ fn nan_if_empty<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error>
     Ok(v.unwrap_or(f64::NAN))
 }
 
-impl EstimateRow {
+impl StateRow {
     /// The row as numbers in [`ESTIMATE_COLUMNS`] order.
     pub fn values(&self) -> [f64; 16] {
         [
@@ -94,7 +94,7 @@ impl EstimateRow {
 
     /// A row from numbers in [`ESTIMATE_COLUMNS`] order.
     pub fn from_values(v: [f64; 16]) -> Self {
-        EstimateRow {
+        StateRow {
             t: v[0],
             x: v[1],
             y: v[2],

@@ -404,7 +404,7 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         crate::cli::fuse::print_warnings(&reference.warnings, None);
     }
     let mut reference = reference.samples;
-    rcv_est::run::shift_reference(&mut reference, args.truth_time_offset);
+    rcv_est::pipeline::shift_reference(&mut reference, args.truth_time_offset);
     let mut scored = Vec::new();
     let mut failed = false;
     let mut over = false;

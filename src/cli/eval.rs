@@ -232,7 +232,7 @@ fn f(v: Option<f64>, d: usize) -> String {
 pub fn run(args: EvalArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let s = settings(&args)?;
     let bar = crate::cli::progress::bar(0, "eval", g.quiet || args.json);
-    let rows = rcv_est::eval::run_with_progress(&s, &|done, total| {
+    let rows = rcv_est::eval::evaluate_with_progress(&s, &|done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     });
@@ -444,7 +444,7 @@ mod tests {
             ],
             real_logs: Vec::new(),
         };
-        let rows = rcv_est::eval::run(&s);
+        let rows = rcv_est::eval::evaluate(&s);
         assert_eq!(rows.len(), 2);
         assert!(rows[0].outliers.unwrap_or(0) > 0);
         assert_eq!(rows[0].outliers_rejected, Some(1.0));

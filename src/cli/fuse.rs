@@ -1,11 +1,11 @@
 //! `rcv-est fuse LOG... -o DIR`: run the estimator on one or more logs.
 //!
 //! Checks the options, builds a [`FuseSettings`], and runs
-//! [`rcv_est::run::fuse_log`] on each log (in parallel with `--jobs`). One log
+//! [`rcv_est::pipeline::fuse_log`] on each log (in parallel with `--jobs`). One log
 //! writes into DIR; several write into DIR/<log name>/. A log that fails is
 //! reported and the others go on; the exit code is then 1. With
 //! `--no-smooth` on a CSV directory or an MCAP file (and `--format csv`),
-//! the log is streamed ([`rcv_est::run::fuse_stream`]; [`rcv_est::run::can_stream`]
+//! the log is streamed ([`rcv_est::pipeline::fuse_stream`]; [`rcv_est::pipeline::can_stream`]
 //! says when).
 use std::path::{Path, PathBuf};
 
@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use crate::cli::log_args::LogReadArgs;
 use crate::cli::{GlobalArgs, Outcome};
 use rcv_est::config::{Config, Method};
-use rcv_est::run::{FuseSettings, Summary};
+use rcv_est::pipeline::{FuseSettings, Summary};
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -187,7 +187,7 @@ pub fn settings(args: &FuseArgs) -> anyhow::Result<FuseSettings> {
         args.smooth,
         args.no_smooth,
     )?;
-    let formats = rcv_est::run::Formats {
+    let formats = rcv_est::pipeline::Formats {
         csv: true,
         mcap: args.format.contains(&Format::Mcap),
         tum: args.format.contains(&Format::Tum),
@@ -316,7 +316,7 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             .par_iter()
             .zip(dirs.par_iter())
             .map(|(log, dir)| {
-                let r = rcv_est::run::fuse_log(log, dir, &s)
+                let r = rcv_est::pipeline::fuse_log(log, dir, &s)
                     .with_context(|| format!("fusing {}", log.display()))
                     .and_then(|summary| {
                         if args.report {

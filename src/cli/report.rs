@@ -67,7 +67,7 @@ impl ReportArgs {
 /// True when `p` is a log (a directory of CSV streams or an .mcap file)
 /// rather than a `fuse` output folder.
 fn is_log(p: &std::path::Path) -> bool {
-    if p.join(rcv_est::run::files::SUMMARY_JSON).exists() {
+    if p.join(rcv_est::pipeline::files::SUMMARY_JSON).exists() {
         return false;
     }
     p.join("imu.csv").exists()
@@ -104,7 +104,7 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         let s = crate::cli::fuse::settings(&fuse)?;
         let spin =
             crate::cli::progress::spinner(&format!("fusing {}", args.input.display()), g.quiet);
-        let summary = rcv_est::run::fuse_log(&args.input, &args.output, &s)
+        let summary = rcv_est::pipeline::fuse_log(&args.input, &args.output, &s)
             .with_context(|| format!("fusing {}", args.input.display()))?;
         spin.finish_and_clear();
         if !g.quiet {

@@ -15,7 +15,7 @@ use clap::{Args, ValueEnum};
 use crate::cli::{GlobalArgs, Outcome};
 use rcv_est::fleet::{row_from_json, sort_rows, to_csv, to_html, to_json, FleetRow};
 use rcv_est::io::output::write_bytes_atomic;
-use rcv_est::run::files::SUMMARY_JSON;
+use rcv_est::pipeline::files::SUMMARY_JSON;
 
 /// Table format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -20,7 +20,7 @@ pub mod vehicle_model;
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
 use crate::log::Log;
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 use crate::vehicle::Vehicle;
 
 pub use dynamics::Innovation;
@@ -57,7 +57,7 @@ pub const LATENCY_SD_WARN_S: f64 = 0.1;
 
 /// Sensor errors and latency found in the log (SPEC section 4, `estimated`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
-pub struct Estimated {
+pub struct SensorErrors {
     /// s; None when configured rather than estimated.
     pub gps_latency_s: Option<f64>,
     /// Standard error of `gps_latency_s` under the GPS error model, s.
@@ -76,7 +76,7 @@ pub struct Estimated {
     pub ay_bias_m_s2: Option<f64>,
 }
 
-impl Estimated {
+impl SensorErrors {
     /// The `estimated` entries of a run with `cfg`: the latency fits, and
     /// the sensor errors of the last dynamics state `last` where the
     /// configuration estimates them (the full model only).
@@ -93,7 +93,7 @@ impl Estimated {
         yaw_rate_error: f64,
     ) -> Self {
         let full = cfg.method == Method::RcvEst;
-        Estimated {
+        SensorErrors {
             gps_latency_s: fits.fixes.map(|f| f.latency_s),
             gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
             gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
@@ -215,12 +215,12 @@ pub fn push_dynamics_warnings(warnings: &mut Vec<String>, repairs: u64, rejected
 
 /// What the estimator produced.
 #[derive(Debug, Clone)]
-pub struct Estimate {
+pub struct EstimatorOutput {
     /// One row per IMU sample.
-    pub rows: Vec<EstimateRow>,
+    pub rows: Vec<StateRow>,
     /// GPS innovations of both blocks.
     pub innovations: Vec<Innovation>,
-    pub estimated: Estimated,
+    pub estimated: SensorErrors,
     /// Latency applied to the fixes, s (configured or estimated).
     pub gps_latency_s: f64,
     /// Latency applied to the fixes' course and speed, s.
@@ -244,12 +244,16 @@ pub struct Estimate {
 /// Runs the whole pipeline on one log: [`estimate_as_configured`], and,
 /// when that run disagrees with its own fixes, the self-repair of
 /// [`repair`] (unless `gps.auto_repair` is off).
-pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
     repair::estimate_repaired(log, vehicle, cfg)
 }
 
 /// Runs the whole pipeline on one log with `cfg` as it is.
-pub fn estimate_as_configured(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+pub fn estimate_as_configured(
+    log: &Log,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<EstimatorOutput> {
     estimate_prefitted(log, vehicle, prefit(log, vehicle, cfg)?)
 }
 
@@ -331,7 +335,7 @@ pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
 }
 
 /// Steps 2, 4 and 5 of the pipeline on a [`Prefit`] of `log`.
-pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<Estimate> {
+pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<EstimatorOutput> {
     let latency = pre.latency_s();
     let velocity_latency = pre.velocity_latency_s();
     let Prefit {
@@ -360,7 +364,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
         &dynrun.states,
         vehicle.mounting.gps_antenna_position_m,
     );
-    let navrun = nav::run(
+    let navrun = nav::filter_pass(
         &dynrun.states,
         &gps,
         &nav_config(cfg),
@@ -369,7 +373,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
     )?;
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
 
-    let mut rows: Vec<EstimateRow> = dynrun
+    let mut rows: Vec<StateRow> = dynrun
         .states
         .iter()
         .zip(navrun.en.iter().zip(&navrun.cov))
@@ -383,7 +387,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
     let last = dynrun.states.last().copied().unwrap_or_default();
-    let mut estimated = Estimated::of_run(
+    let mut estimated = SensorErrors::of_run(
         cfg,
         &fits,
         &last,
@@ -400,7 +404,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
         .iter()
         .map(|&i| (i, log.gps.get(i).map(|g| g.t).unwrap_or(f64::NAN)))
         .collect();
-    Ok(Estimate {
+    Ok(EstimatorOutput {
         rows,
         innovations,
         estimated,
@@ -536,7 +540,7 @@ pub fn estimate_row(
     cov: &[f64; 3],
     scale: f64,
     heading: &nav::HeadingFix,
-) -> EstimateRow {
+) -> StateRow {
     let k = 1.0 + scale;
     let (sh, ch) = frame.heading0_sin_cos();
     let (x, y) = frame.enu_to_local(en[0], en[1]);
@@ -546,7 +550,7 @@ pub fn estimate_row(
     let vxx = ch * ch * cee + 2.0 * ch * sh * cen + sh * sh * cnn;
     let vyy = sh * sh * cee - 2.0 * ch * sh * cen + ch * ch * cnn;
     let speed = s.vx.hypot(s.vy);
-    EstimateRow {
+    StateRow {
         t: s.t,
         x,
         y,

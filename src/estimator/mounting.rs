@@ -31,7 +31,7 @@ use crate::estimator::preprocess::GpsIn;
 use crate::geo::LocalFrame;
 use crate::log::ImuSample;
 use crate::mounting::{enu_offset, lever_acceleration, point_velocity, Mounting};
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 use crate::vehicle::G;
 
 /// Half the window of the yaw acceleration's regression, s (±0.1 s: at
@@ -143,7 +143,7 @@ pub fn fixes_to_cog(gps: &[GpsIn], states: &[DynState], p: [f64; 3]) -> Vec<GpsI
 /// the Local frame (and its latitude, longitude), body velocity + ω × p,
 /// β of that velocity. The standard deviations are kept (the lever arm is
 /// known). Unchanged when p = 0.
-pub fn row_at(row: &EstimateRow, frame: &LocalFrame, p: [f64; 3]) -> EstimateRow {
+pub fn row_at(row: &StateRow, frame: &LocalFrame, p: [f64; 3]) -> StateRow {
     if p[..2] == [0.0, 0.0] {
         return *row;
     }
@@ -153,7 +153,7 @@ pub fn row_at(row: &EstimateRow, frame: &LocalFrame, p: [f64; 3]) -> EstimateRow
     let (lat, lon) = frame.to_geodetic(x, y);
     let (vx, vy) = point_velocity(row.vx, row.vy, row.yaw_rate, p);
     let speed = vx.hypot(vy);
-    EstimateRow {
+    StateRow {
         x,
         y,
         lat,
@@ -241,7 +241,7 @@ mod tests {
     #[test]
     fn row_at_a_point_ahead_moves_along_the_heading() {
         let frame = LocalFrame::new(59.0, 18.0, 0.0, 0.0);
-        let row = EstimateRow {
+        let row = StateRow {
             yaw: 90.0,
             vx: 10.0,
             yaw_rate: 0.5,

@@ -477,7 +477,7 @@ impl<'a> NavFilter<'a> {
 /// error (see [`NavFilter::new`]); with `smooth`, the RTS backward pass
 /// follows. A loop of [`NavFilter`]. The error: a spilled smoother whose
 /// temporary file could not be written ([`crate::spill`]).
-pub fn run(
+pub fn filter_pass(
     states: &[DynState],
     gps: &[GpsIn],
     cfg: &Config,
@@ -654,7 +654,8 @@ mod extended_tests {
                 }
             })
             .collect();
-        let out = run(&states, &gps, &cfg, cfg.initial.wheel_scale, true).expect("in memory");
+        let out =
+            filter_pass(&states, &gps, &cfg, cfg.initial.wheel_scale, true).expect("in memory");
         let mut sum2 = 0.0;
         for (s, p) in states.iter().zip(&out.en) {
             sum2 += p[0].powi(2) + (p[1] - 15.0 * s.t).powi(2);

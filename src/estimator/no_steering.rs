@@ -13,7 +13,7 @@
 //! then not estimated: [`blank_side_slip`] writes vy, its σ and β as NaN
 //! (null/empty in the outputs). Logs with steering are not touched.
 use crate::config::Config;
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// The warning of a log without steering.
 pub const NO_STEERING_WARNING: &str = "no steering angles: the tyre model is off (yaw rate \
@@ -41,7 +41,7 @@ pub fn without_tyre_model(cfg: &Config) -> Config {
 }
 
 /// Writes the side slip (vy, sd_vy, beta) of every row as NaN.
-pub fn blank_side_slip(rows: &mut [EstimateRow]) {
+pub fn blank_side_slip(rows: &mut [StateRow]) {
     for r in rows {
         r.vy = f64::NAN;
         r.sd_vy = f64::NAN;

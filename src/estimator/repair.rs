@@ -24,7 +24,9 @@
 //! the configured run.
 use crate::config::Config;
 use crate::error::Result;
-use crate::estimator::{estimate_as_configured, estimate_prefitted, prefit, Estimate, Innovation};
+use crate::estimator::{
+    estimate_as_configured, estimate_prefitted, prefit, EstimatorOutput, Innovation,
+};
 use crate::log::Log;
 use crate::vehicle::Vehicle;
 
@@ -59,7 +61,7 @@ pub struct Symptoms {
 
 impl Symptoms {
     /// The symptoms of an estimate; None without fixes.
-    pub fn of(est: &Estimate) -> Option<Self> {
+    pub fn of(est: &EstimatorOutput) -> Option<Self> {
         let pos: Vec<&Innovation> = position_innovations(&est.innovations).collect();
         if pos.is_empty() {
             return None;
@@ -167,7 +169,7 @@ impl Variant {
 /// needed on every log with courses, and it needs only the latency: it
 /// runs on a second thread beside the configured run (its result is the
 /// same as run after it; on one core the two take turns).
-pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Estimate> {
+pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
     let pre = prefit(log, vehicle, cfg)?;
     let has_course = log.gps.iter().any(|g| g.course.is_some());
     let has_speed = log.gps.iter().any(|g| g.speed.is_some());

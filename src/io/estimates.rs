@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::io::cells::Rows;
 use crate::io::output::write_atomic;
-use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
+use crate::trajectory::{StateRow, ESTIMATE_COLUMNS};
 
 /// Decimals of each column of [`ESTIMATE_COLUMNS`]: latitude and longitude
 /// 9 (0.1 mm), times and angles in rad 6, the rest 4.
@@ -15,7 +15,7 @@ pub const ESTIMATE_DECIMALS: [usize; 16] = [6, 4, 4, 9, 9, 4, 4, 4, 6, 6, 4, 4, 
 /// Writes `estimates.csv` atomically, with [`ESTIMATE_DECIMALS`] decimals
 /// per column (the text is the same as `format!("{:.N}")` would give, see
 /// [`push_fixed`], but formed without `core::fmt`; see `docs/performance.md`).
-pub fn write_estimates_csv(path: &Path, rows: &[EstimateRow], force: bool) -> Result<()> {
+pub fn write_estimates_csv(path: &Path, rows: &[StateRow], force: bool) -> Result<()> {
     write_atomic(path, force, |w| {
         let e = |err: std::io::Error| Error::io(path, err);
         writeln!(w, "{}", ESTIMATE_COLUMNS.join(",")).map_err(e)?;
@@ -30,7 +30,7 @@ pub fn write_estimates_csv(path: &Path, rows: &[EstimateRow], force: bool) -> Re
 }
 
 /// Appends one `estimates.csv` line (with its newline) for `r`.
-pub fn push_row(line: &mut Vec<u8>, r: &EstimateRow) {
+pub fn push_row(line: &mut Vec<u8>, r: &StateRow) {
     for (k, (v, d)) in r.values().iter().zip(ESTIMATE_DECIMALS).enumerate() {
         if k > 0 {
             line.push(b',');
@@ -178,9 +178,9 @@ fn write_u64(buf: &mut [u8], n: u64) -> usize {
 /// estimated (side-slip without a steering stream; SPEC section 4).
 const MAY_BE_EMPTY: [&str; 3] = ["vy", "beta", "sd_vy"];
 
-pub fn read_estimates_csv(path: &Path) -> Result<Vec<EstimateRow>> {
-    // `EstimateRow`'s fields are the columns; serde reads them by name.
-    let rows = Rows::open(path, &ESTIMATE_COLUMNS)?.read(|row: EstimateRow, rec| {
+pub fn read_estimates_csv(path: &Path) -> Result<Vec<StateRow>> {
+    // `StateRow`'s fields are the columns; serde reads them by name.
+    let rows = Rows::open(path, &ESTIMATE_COLUMNS)?.read(|row: StateRow, rec| {
         for (v, name) in row.values().iter().zip(ESTIMATE_COLUMNS) {
             // An empty cell of a column that may be empty reads as NaN.
             if !(v.is_nan() && MAY_BE_EMPTY.contains(&name)) {

@@ -22,7 +22,7 @@ use crate::error::{Error, Result};
 use crate::io::output::write_atomic;
 use crate::io::MapExport;
 use crate::log::GpsFix;
-use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
+use crate::trajectory::{StateRow, ESTIMATE_COLUMNS};
 
 /// Degrees rounded to 8 decimals (about 1 mm on the ground).
 pub(crate) fn deg8(v: f64) -> f64 {
@@ -33,7 +33,7 @@ pub(crate) fn deg8(v: f64) -> f64 {
 /// into `gps` of the fixes the gate rejected; `name` names the collection
 /// (the log).
 pub fn feature_collection(
-    rows: &[EstimateRow],
+    rows: &[StateRow],
     gps: &[GpsFix],
     rejected: &BTreeSet<usize>,
     name: &str,
@@ -104,19 +104,19 @@ mod tests {
     #[test]
     fn lon_lat_order_and_per_point_arrays() {
         let rows = [
-            EstimateRow {
+            StateRow {
                 t: 1.0,
                 lat: 59.5,
                 lon: 17.25,
                 vx: 3.0,
-                ..EstimateRow::default()
+                ..StateRow::default()
             },
-            EstimateRow {
+            StateRow {
                 t: 1.01,
                 lat: 59.500000004,
                 lon: 17.250000006,
                 vx: f64::NAN,
-                ..EstimateRow::default()
+                ..StateRow::default()
             },
         ];
         let gps = [GpsFix {

@@ -20,7 +20,7 @@ use crate::io::geojson::deg8;
 use crate::io::output::write_atomic;
 use crate::io::MapExport;
 use crate::log::GpsFix;
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// `s` with the five XML special characters escaped, for element text and
 /// attribute values alike.
@@ -42,7 +42,7 @@ pub fn escape(s: &str) -> String {
 /// Writes the KML document (see the module doc) to `w`.
 pub fn write_kml_to(
     w: &mut dyn Write,
-    rows: &[EstimateRow],
+    rows: &[StateRow],
     gps: &[GpsFix],
     rejected: &BTreeSet<usize>,
     name: &str,
@@ -125,10 +125,10 @@ mod tests {
 
     #[test]
     fn a_name_with_markup_stays_text() {
-        let rows = [EstimateRow {
+        let rows = [StateRow {
             lat: 59.5,
             lon: 17.25,
-            ..EstimateRow::default()
+            ..StateRow::default()
         }];
         let mut out = Vec::new();
         write_kml_to(&mut out, &rows, &[], &BTreeSet::new(), "runs/<a&b>").unwrap();

@@ -78,7 +78,7 @@ impl<T> Lookahead<T> {
 #[derive(Debug, Clone, Copy)]
 pub struct MapExport<'a> {
     /// The estimate's rows, in time order.
-    pub rows: &'a [crate::trajectory::EstimateRow],
+    pub rows: &'a [crate::trajectory::StateRow],
     /// The log's GPS fixes.
     pub gps: &'a [crate::log::GpsFix],
     /// Indices into `gps` of the fixes the filter rejected.

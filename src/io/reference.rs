@@ -17,7 +17,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::io::ReadOptions;
 use crate::log::RefSample;
-use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
+use crate::trajectory::{StateRow, ESTIMATE_COLUMNS};
 
 /// A file format `cep` can be handed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,8 +99,8 @@ pub fn is_estimates_header(headers: &[String]) -> bool {
         .all(|c| headers.iter().any(|h| h == c))
 }
 
-/// Estimate rows as reference samples.
-pub fn estimates_to_reference(rows: &[EstimateRow]) -> Vec<RefSample> {
+/// State rows as reference samples.
+pub fn estimates_to_reference(rows: &[StateRow]) -> Vec<RefSample> {
     rows.iter()
         .map(|r| RefSample {
             t: r.t,

@@ -20,7 +20,7 @@ use crate::io::reference::{self, Format};
 use crate::io::ReadOptions;
 use crate::log::{stream, GpsFix};
 use crate::metrics::cep::TrackPoint;
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// What kind of file a track came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,7 +40,7 @@ pub struct Track {
     /// In ascending time.
     pub points: Vec<TrackPoint>,
     /// The rows themselves when the file was an `estimates.csv`.
-    pub estimates: Option<Vec<EstimateRow>>,
+    pub estimates: Option<Vec<StateRow>>,
     /// The reader's warnings (NMEA: what it skipped or chose).
     pub warnings: Vec<String>,
 }

@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::geo::{Enu, LocalFrame};
 use crate::io::output::write_atomic;
 use crate::log::RefSample;
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// One TUM pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,9 +37,9 @@ pub fn yaw_quaternion(yaw: f64) -> [f64; 4] {
     [0.0, 0.0, s, c]
 }
 
-/// Estimate rows as TUM poses: `x, y` of `frame` turned into its ENU plane,
+/// State rows as TUM poses: `x, y` of `frame` turned into its ENU plane,
 /// yaw (degrees ENU) into a quaternion.
-pub fn estimate_poses(rows: &[EstimateRow], frame: &LocalFrame) -> Vec<TumPose> {
+pub fn estimate_poses(rows: &[StateRow], frame: &LocalFrame) -> Vec<TumPose> {
     rows.iter()
         .map(|r| {
             let (e, n) = frame.local_to_enu(r.x, r.y);
@@ -83,7 +83,7 @@ pub fn write_tum_poses(path: &Path, poses: &[TumPose], force: bool) -> Result<()
 }
 
 /// Writes `estimates.tum`: the rows in the ENU plane of their Local `frame`.
-pub fn write_tum(path: &Path, rows: &[EstimateRow], frame: &LocalFrame, force: bool) -> Result<()> {
+pub fn write_tum(path: &Path, rows: &[StateRow], frame: &LocalFrame, force: bool) -> Result<()> {
     write_tum_poses(path, &estimate_poses(rows, frame), force)
 }
 
@@ -152,12 +152,12 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let path = d.path().join("a.tum");
         let frame = LocalFrame::new(59.0, 18.0, 0.0, std::f64::consts::FRAC_PI_2);
-        let rows = [EstimateRow {
+        let rows = [StateRow {
             t: 1.5,
             x: 2.0,
             y: 1.0,
             yaw: 180.0,
-            ..EstimateRow::default()
+            ..StateRow::default()
         }];
         write_tum(&path, &rows, &frame, false).unwrap();
         assert!(write_tum(&path, &rows, &frame, false).is_err()); // no silent overwrite

@@ -10,7 +10,7 @@ use std::ops::Range;
 use crate::geo::Enu;
 use crate::plot::scale::{equal_axes, finite_bounds, interp};
 use crate::plot::PlotData;
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// Fixes farther than this outside the box of the estimate and the
 /// reference, m (or half that box's larger side, if more), are out of view:
@@ -199,7 +199,7 @@ pub struct HeadingError {
 /// Heading errors at the reference's epochs that carry a yaw and lie inside
 /// the estimate's span (the estimate's yaw interpolated along the shorter
 /// arc, as `cep --yaw` does; no extrapolation).
-pub fn heading_errors(est: &[EstimateRow], truth: &[crate::log::RefSample]) -> Vec<HeadingError> {
+pub fn heading_errors(est: &[StateRow], truth: &[crate::log::RefSample]) -> Vec<HeadingError> {
     let t: Vec<f64> = est.iter().map(|r| r.t).collect();
     let yaw = unwrap_deg(&est.iter().map(|r| r.yaw).collect::<Vec<_>>());
     let sd: Vec<f64> = est.iter().map(|r| r.sd_yaw).collect();

@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::io::output::check_writable;
 use crate::log::{GpsFix, RefSample};
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// One row of `innovations.csv` (`t,sensor,nis,dof,accepted`), written by the
 /// estimator beside `estimates.csv`.
@@ -45,7 +45,7 @@ pub struct PlotData {
     /// Name of the run, shown in titles (may be empty).
     pub name: String,
     /// The estimate (`estimates.csv`), ascending time.
-    pub est: Vec<EstimateRow>,
+    pub est: Vec<StateRow>,
     /// The reference (empty: figures that need one are not drawn).
     pub truth: Vec<RefSample>,
     /// Raw GPS fixes of the log (may be empty).
@@ -327,13 +327,13 @@ fn plot_one(p: &figures::Prepared, kind: FigureKind, path: &Path, cfg: &PlotConf
 mod tests {
     use super::*;
 
-    fn row(t: f64) -> EstimateRow {
-        EstimateRow {
+    fn row(t: f64) -> StateRow {
+        StateRow {
             t,
             lat: 59.65,
             lon: 17.93 + t * 1e-5,
             vx: 10.0,
-            ..EstimateRow::default()
+            ..StateRow::default()
         }
     }
 

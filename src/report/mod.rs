@@ -258,7 +258,7 @@ fn load_data(
         ),
     }
     if let Some(offset) = summary.get("truth_time_offset_s").and_then(Value::as_f64) {
-        crate::run::shift_reference(&mut data.truth, offset);
+        crate::pipeline::shift_reference(&mut data.truth, offset);
         reference = format!("{reference}, stamps + {offset} s");
     }
     if data.truth.is_empty() {

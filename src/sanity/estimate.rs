@@ -40,7 +40,7 @@ impl TrackFit {
     /// The fit of rows (in time order) to the fixes, the fixes shifted by
     /// `latency` s. Rows outside the fixes' time are not extrapolated.
     pub fn of_rows<'a>(
-        rows: impl IntoIterator<Item = &'a crate::trajectory::EstimateRow>,
+        rows: impl IntoIterator<Item = &'a crate::trajectory::StateRow>,
         gps: &[GpsFix],
         latency: f64,
         noise: &crate::config::GpsConfig,
@@ -62,7 +62,7 @@ pub struct TrackFitWalk<'a> {
     /// else `sigma_m`).
     noise: crate::config::GpsConfig,
     next: usize,
-    prev: Option<crate::trajectory::EstimateRow>,
+    prev: Option<crate::trajectory::StateRow>,
     enu: Option<Enu>,
     pub fit: TrackFit,
 }
@@ -86,7 +86,7 @@ impl<'a> TrackFitWalk<'a> {
         self.gps.get(self.next).map(|g| g.t - self.latency)
     }
 
-    pub fn row(&mut self, r: &crate::trajectory::EstimateRow) {
+    pub fn row(&mut self, r: &crate::trajectory::StateRow) {
         let Some(enu) = &self.enu else { return };
         let Some(p) = self.prev.replace(*r) else {
             // Fixes before the first row are not scored.
@@ -140,7 +140,7 @@ const ON_BOUND_S: f64 = 1e-3;
 /// Checks an estimate (module docs); `track` is the fused track against the
 /// fixes when the log has any.
 pub fn check_estimate(
-    s: &crate::run::Summary,
+    s: &crate::pipeline::Summary,
     cfg: &Config,
     track: Option<&TrackFit>,
 ) -> Vec<String> {

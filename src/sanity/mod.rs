@@ -6,7 +6,7 @@
 //! the [`Config`](crate::config::Config) and returns [`InputFindings`]
 //! (hard errors, warnings, and the ratios it fitted); [`check_estimate`]
 //! (`estimate.rs`) takes the fields of a finished
-//! [`Summary`](crate::run::Summary) and a [`TrackFit`] (the fused track
+//! [`Summary`](crate::pipeline::Summary) and a [`TrackFit`] (the fused track
 //! against its fixes) and returns warnings. `run` calls them on every `fuse`,
 //! in-memory or streamed; the warnings go into `summary.json` and on stderr.
 //!

@@ -11,7 +11,7 @@ use rcv_est::geo::LocalFrame;
 use rcv_est::io::ReadOptions;
 use rcv_est::log::RefSample;
 use rcv_est::metrics::cep::{evaluate, CepOptions, TrackPoint};
-use rcv_est::trajectory::EstimateRow;
+use rcv_est::trajectory::StateRow;
 
 use crate::common::{close, rcv_est, sample};
 
@@ -386,11 +386,11 @@ fn estimate_files(dir: &Path) -> (PathBuf, PathBuf) {
             }
         })
         .collect();
-    let rows: Vec<EstimateRow> = (0..99)
+    let rows: Vec<StateRow> = (0..99)
         .map(|i| {
             let t = i as f64 * 0.5;
             let (lat, lon) = f.to_geodetic(t, 2.0);
-            EstimateRow {
+            StateRow {
                 t,
                 x: t,
                 y: 2.0,
@@ -400,7 +400,7 @@ fn estimate_files(dir: &Path) -> (PathBuf, PathBuf) {
                 yaw_rate: 0.1,
                 sd_x: 1.0,
                 sd_y: 2.0,
-                ..EstimateRow::default()
+                ..StateRow::default()
             }
         })
         .collect();
@@ -561,14 +561,14 @@ fn evo_ape_agrees_with_rms() {
         });
         let (ex, ey) = (x + noise.sample(&mut rng), y + noise.sample(&mut rng));
         let (elat, elon) = frame.to_geodetic(ex, ey);
-        rows.push(EstimateRow {
+        rows.push(StateRow {
             t,
             x: ex,
             y: ey,
             lat: elat,
             lon: elon,
             yaw: 23.0 + 0.4f64.to_degrees(),
-            ..EstimateRow::default()
+            ..StateRow::default()
         });
     }
     let a = evaluate(
@@ -646,11 +646,11 @@ fn heading_and_side_slip_errors_via_cli() {
         .collect();
     let vy = 0.0873;
     let beta_deg = (vy / 5.0f64).atan().to_degrees();
-    let rows: Vec<EstimateRow> = (0..39)
+    let rows: Vec<StateRow> = (0..39)
         .map(|i| {
             let t = i as f64 * 0.5;
             let (lat, lon) = f.to_geodetic(5.0 * t, 0.0);
-            EstimateRow {
+            StateRow {
                 t,
                 x: 5.0 * t,
                 lat,
@@ -659,7 +659,7 @@ fn heading_and_side_slip_errors_via_cli() {
                 vx: 5.0,
                 vy,
                 beta: (vy / 5.0).atan(),
-                ..EstimateRow::default()
+                ..StateRow::default()
             }
         })
         .collect();
@@ -706,7 +706,8 @@ fn fuse_scores_heading_and_side_slip() {
     let est =
         rcv_est::estimator::estimate(&log, &rcv_est::vehicle::Vehicle::rcv(), &Config::default())
             .unwrap();
-    let (acc, _) = rcv_est::run::score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
+    let (acc, _) =
+        rcv_est::pipeline::score(&log.truth, &est.rows, est.frame.heading0(), &log).unwrap();
     let beta = acc.rms_beta_deg.flatten().unwrap();
     let yaw = acc.rms_yaw_deg.flatten().unwrap();
     let (vx, vy) = (acc.rms_vx.flatten().unwrap(), acc.rms_vy.flatten().unwrap());

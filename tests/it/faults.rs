@@ -24,7 +24,7 @@ use rcv_est::io::csv::read_truth_csv;
 use rcv_est::io::estimates::read_estimates_csv;
 use rcv_est::io::mapping::Mapping;
 use rcv_est::metrics::cep::{evaluate, reference_frame, CepOptions, EpochError, TrackPoint};
-use rcv_est::trajectory::EstimateRow;
+use rcv_est::trajectory::StateRow;
 
 use crate::common::{rcv_est, read_numeric_csv};
 
@@ -70,7 +70,7 @@ impl Run {
             .unwrap_or_default()
     }
 
-    fn rows(&self) -> Vec<EstimateRow> {
+    fn rows(&self) -> Vec<StateRow> {
         read_estimates_csv(&self.out.join("estimates.csv")).expect("estimates.csv reads back")
     }
 }
@@ -114,7 +114,7 @@ fn assert_all_finite(out: &Path) {
 }
 
 /// The horizontal error of the estimate at each reference epoch.
-fn errors(rows: &[EstimateRow], truth: &Path) -> Vec<EpochError> {
+fn errors(rows: &[StateRow], truth: &Path) -> Vec<EpochError> {
     let reference = read_truth_csv(truth, &Mapping::default()).expect("truth.csv");
     evaluate(
         &TrackPoint::from_estimates(rows, None),
@@ -203,7 +203,7 @@ const OUTAGE: (f64, f64) = (40.0, 70.0);
 /// during [`OUTAGE`], fused with the forward filter (`--no-smooth`, so that
 /// the covariance is the filter's own); must succeed with finite cells.
 /// Returns the temporary directory, the log and the estimate rows.
-fn outage_run() -> (tempfile::TempDir, PathBuf, Vec<EstimateRow>) {
+fn outage_run() -> (tempfile::TempDir, PathBuf, Vec<StateRow>) {
     let outage = format!("{}:{}", OUTAGE.0, OUTAGE.1);
     let (d, log, out) = setup(
         "straight-uturn",
@@ -223,7 +223,7 @@ fn gps_outage_of_30_s_dead_reckons_and_recovers() {
 
     // 1. The estimate goes on through the outage at the IMU rate (100 Hz):
     //    no gap longer than two IMU periods.
-    let inside: Vec<&EstimateRow> = rows.iter().filter(|r| r.t >= from && r.t <= to).collect();
+    let inside: Vec<&StateRow> = rows.iter().filter(|r| r.t >= from && r.t <= to).collect();
     assert!(inside.len() as f64 >= 0.99 * 100.0 * (to - from));
     assert!(inside.windows(2).all(|w| w[1].t - w[0].t < 0.021));
 
@@ -233,7 +233,7 @@ fn gps_outage_of_30_s_dead_reckons_and_recovers() {
     //    the heading error is a state correlated over time, and driving
     //    back along the same road after the U-turn undoes part of the
     //    cross-track error a constant heading error made on the way out.)
-    let sd = |r: &EstimateRow| r.sd_x.hypot(r.sd_y);
+    let sd = |r: &StateRow| r.sd_x.hypot(r.sd_y);
     let (sd0, sd1) = (sd(inside[0]), sd(inside[inside.len() - 1]));
     assert!(sd1 > sd0, "σ did not grow: {sd0} → {sd1}");
     let sd_after = rows
@@ -292,7 +292,7 @@ fn gps_outage_covariance_reflects_dead_reckoning_drift() {
     let truth = log.join("truth.csv");
     let errs = errors(&rows, &truth);
     let row_at = |t: f64| *rows.iter().find(|r| r.t >= t).expect("row");
-    let sd = |r: &EstimateRow| r.sd_x.hypot(r.sd_y);
+    let sd = |r: &StateRow| r.sd_x.hypot(r.sd_y);
     // (a)
     let mut worst: f64 = 0.0;
     for e in errs.iter().filter(|e| e.t >= from && e.t <= to + 5.0) {
@@ -615,7 +615,7 @@ fn parked_start_and_end() {
         assert_all_finite(&out);
         let rows = run.rows();
         let (t0, t1) = (rows[0].t, rows[rows.len() - 1].t);
-        let ends: Vec<&EstimateRow> = rows
+        let ends: Vec<&StateRow> = rows
             .iter()
             .filter(|r| r.t <= t0 + 1.0 || r.t >= t1 - 1.0)
             .collect();

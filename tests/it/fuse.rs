@@ -10,7 +10,7 @@ use rcv_est::config::{Config, Method};
 use rcv_est::estimator::estimate;
 use rcv_est::geo::{ecef_to_geodetic, geodetic_to_ecef, Enu, WGS84_A, WGS84_E2};
 use rcv_est::log::Log;
-use rcv_est::run::score;
+use rcv_est::pipeline::score;
 use rcv_est::sim::{simulate, Scenario, SimConfig};
 use rcv_est::trajectory::ESTIMATE_COLUMNS;
 use rcv_est::vehicle::Vehicle;
@@ -21,7 +21,7 @@ fn read(dir: &Path) -> Log {
     rcv_est::io::read_log(dir, &Default::default()).expect("sample log reads")
 }
 
-fn all_finite(rows: &[rcv_est::trajectory::EstimateRow]) -> bool {
+fn all_finite(rows: &[rcv_est::trajectory::StateRow]) -> bool {
     rows.iter()
         .all(|r| r.values().iter().all(|v| v.is_finite()))
 }
@@ -207,7 +207,7 @@ fn heading_east_and_north_give_the_same_body_frame_results() {
     let (east, north) = (run(0.0), run(std::f64::consts::FRAC_PI_2));
     assert_eq!(east.rows.len(), north.rows.len());
     let n = east.rows.len() as f64;
-    let rms = |f: &dyn Fn(&rcv_est::trajectory::EstimateRow) -> f64| {
+    let rms = |f: &dyn Fn(&rcv_est::trajectory::StateRow) -> f64| {
         (east
             .rows
             .iter()

@@ -19,7 +19,7 @@ use rcv_est::log::{
     GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
     WheelUnit,
 };
-use rcv_est::trajectory::EstimateRow;
+use rcv_est::trajectory::StateRow;
 
 use crate::common::{read_numeric_csv, root};
 
@@ -726,8 +726,8 @@ proptest! {
 
 // ---------------------------------------------------------- estimates.mcap
 
-fn some_rows() -> (Vec<EstimateRow>, Vec<GpsFix>) {
-    let rows: Vec<EstimateRow> = (0..50)
+fn some_rows() -> (Vec<StateRow>, Vec<GpsFix>) {
+    let rows: Vec<StateRow> = (0..50)
         .map(|i| {
             let mut v = [0.0; 16];
             for (k, x) in v.iter_mut().enumerate() {
@@ -736,7 +736,7 @@ fn some_rows() -> (Vec<EstimateRow>, Vec<GpsFix>) {
             v[0] = 100.0 + i as f64 * 0.01;
             v[3] = 59.65 + i as f64 * 1e-6;
             v[4] = 17.94;
-            EstimateRow::from_values(v)
+            StateRow::from_values(v)
         })
         .collect();
     let gps = (0..5)

@@ -6,7 +6,7 @@
 //! simulated log fused with and without the mounting the simulator used.
 use rcv_est::estimator::estimate;
 use rcv_est::mounting::Mounting;
-use rcv_est::run::score;
+use rcv_est::pipeline::score;
 use rcv_est::sim::{simulate, Scenario, SimConfig};
 use rcv_est::vehicle::Vehicle;
 

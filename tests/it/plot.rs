@@ -529,7 +529,7 @@ mod layout {
     use rcv_est::log::{GpsFix, RefSample};
     use rcv_est::plot::layout::*;
     use rcv_est::plot::{Innovation, PlotData};
-    use rcv_est::trajectory::EstimateRow;
+    use rcv_est::trajectory::StateRow;
 
     use super::ll;
 
@@ -548,19 +548,19 @@ mod layout {
 
     /// A drive north at 10 m/s for 100 s on a device clock starting at
     /// 46408.5 s (yaw 90° = north in ENU).
-    fn north_drive() -> Vec<EstimateRow> {
+    fn north_drive() -> Vec<StateRow> {
         (0..=1000)
             .map(|i| {
                 let t = 46408.5 + i as f64 * 0.1;
                 let (lat, lon) = ll(0.0, i as f64);
-                EstimateRow {
+                StateRow {
                     t,
                     lat,
                     lon,
                     yaw: 90.0,
                     vx: 10.0,
                     sd_yaw: 0.5,
-                    ..EstimateRow::default()
+                    ..StateRow::default()
                 }
             })
             .collect()
@@ -642,13 +642,13 @@ mod layout {
 
     #[test]
     fn heading_errors_wrap_across_the_seam() {
-        let est: Vec<EstimateRow> = [(0.0, 179.0), (1.0, -179.0), (2.0, -177.0)]
+        let est: Vec<StateRow> = [(0.0, 179.0), (1.0, -179.0), (2.0, -177.0)]
             .iter()
-            .map(|(t, y)| EstimateRow {
+            .map(|(t, y)| StateRow {
                 t: *t,
                 yaw: *y,
                 sd_yaw: 1.0,
-                ..EstimateRow::default()
+                ..StateRow::default()
             })
             .collect();
         let r = |t: f64, yaw: f64| RefSample {

@@ -1,8 +1,8 @@
 //! Progress: the library's callbacks (`tune_with_progress`,
-//! `eval::run_with_progress`) report monotone progress that ends at done,
+//! `eval::evaluate_with_progress`) report monotone progress that ends at done,
 //! and the command line draws no bar when stderr is not a terminal.
 use rcv_est::config::Config;
-use rcv_est::eval::{run_with_progress, EvalSettings, Injection, Variant};
+use rcv_est::eval::{evaluate_with_progress, EvalSettings, Injection, Variant};
 use rcv_est::sim::{simulate, Scenario, SimConfig};
 use rcv_est::tune::{tune_with_progress, TuneSettings};
 use rcv_est::Vehicle;
@@ -59,7 +59,7 @@ fn eval_progress_counts_every_case_once_in_order() {
         real_logs: Vec::new(),
     };
     let seen = std::sync::Mutex::new(Vec::new());
-    let rows = run_with_progress(&s, &|done, total| seen.lock().unwrap().push((done, total)));
+    let rows = evaluate_with_progress(&s, &|done, total| seen.lock().unwrap().push((done, total)));
     let seen = seen.into_inner().unwrap();
     assert_eq!(rows.len(), 4);
     let want: Vec<(usize, usize)> = (1..=4).map(|k| (k, 4)).collect();

@@ -9,7 +9,7 @@ use std::path::Path;
 use rcv_est::config::Config;
 use rcv_est::estimator::estimate;
 use rcv_est::log::Log;
-use rcv_est::run::score;
+use rcv_est::pipeline::score;
 use rcv_est::sim::{simulate, Scenario, SimConfig};
 use rcv_est::vehicle::Vehicle;
 
@@ -90,7 +90,7 @@ fn rav4_without_gps_course_beats_its_fixes() {
 
 /// RMS difference (degrees) of the rows' heading from the reference's yaw,
 /// at the reference's stamps inside the track (nearest row).
-fn heading_rms_deg(log: &Log, rows: &[rcv_est::trajectory::EstimateRow]) -> f64 {
+fn heading_rms_deg(log: &Log, rows: &[rcv_est::trajectory::StateRow]) -> f64 {
     let mut sum = 0.0;
     let mut n = 0;
     for r in &log.truth {

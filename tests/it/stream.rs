@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use rcv_est::config::Config;
 use rcv_est::io::ReadOptions;
-use rcv_est::run::{fuse_log_with, FuseSettings, Pipeline, Summary};
+use rcv_est::pipeline::{fuse_log_with, FuseSettings, Pipeline, Summary};
 use rcv_est::vehicle::Vehicle;
 
 use crate::common::sample;
@@ -217,7 +217,7 @@ fn the_accuracy_after_the_stream_matches_the_in_memory_one() {
 /// The files of `dir` (none when it does not exist).
 /// The streamed accuracy (from `estimates.csv` read back, 6 decimals) is
 /// the in-memory one within 1e-4 m in CEP and RMS.
-fn same_accuracy(sa: &rcv_est::run::Summary, sb: &rcv_est::run::Summary) {
+fn same_accuracy(sa: &rcv_est::pipeline::Summary, sb: &rcv_est::pipeline::Summary) {
     let (ca, cb) = (sa.cep.as_ref().unwrap(), sb.cep.as_ref().unwrap());
     assert!(
         (ca.cep_m - cb.cep_m).abs() < 1e-4,

@@ -516,7 +516,7 @@ pub fn first_stamp(stamps: [Option<f64>; 4]) -> f64 {
 /// `smooth`), with GPS fixes already shifted by the latency: a loop of
 /// [`DynFilter`] over the merged streams. The error: a spilled smoother
 /// whose temporary file could not be written ([`crate::spill`]).
-pub fn run<M: DynModel<N>, const N: usize>(
+pub fn filter_pass<M: DynModel<N>, const N: usize>(
     model: &M,
     x0: SVector<f64, N>,
     p0: SMatrix<f64, N, N>,
@@ -582,12 +582,12 @@ pub fn run_method(
         Method::RcvEst => {
             let m = FullModel::new(v, cfg);
             let (x0, p0) = FullModel::init(cfg, vx0, r0, psi0);
-            run(&m, x0, p0, prep, gps, cfg, smooth)
+            filter_pass(&m, x0, p0, prep, gps, cfg, smooth)
         }
         Method::Thesis => {
             let m = ThesisModel::new(v, cfg);
             let (x0, p0) = ThesisModel::init(cfg, r0, psi0);
-            run(&m, x0, p0, prep, gps, cfg, smooth)
+            filter_pass(&m, x0, p0, prep, gps, cfg, smooth)
         }
     }
 }

@@ -63,7 +63,7 @@ pub fn write_log(log: &Log, path: &Path, force: bool, ros2: bool) -> Result<()> 
 /// [`crate::log::Log::unix_offset_ns`]), or t itself without it.
 pub fn write_estimates_mcap(
     path: &Path,
-    rows: &[crate::trajectory::EstimateRow],
+    rows: &[crate::trajectory::StateRow],
     gps: &[crate::log::GpsFix],
     unix_offset_ns: Option<i64>,
     force: bool,
@@ -73,6 +73,6 @@ pub fn write_estimates_mcap(
 
 /// Reads the estimate rows (`/estimate`) of an `estimates.mcap` written by
 /// [`write_estimates_mcap`], in time order.
-pub fn read_estimates_mcap(path: &Path) -> Result<Vec<crate::trajectory::EstimateRow>> {
+pub fn read_estimates_mcap(path: &Path) -> Result<Vec<crate::trajectory::StateRow>> {
     read::read_estimates(path)
 }

@@ -50,7 +50,7 @@ use super::ros2;
 use crate::error::{Error, Result};
 use crate::io::output::write_atomic;
 use crate::log::{stream, GpsFix, Log, SteerAngle, WheelUnit};
-use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
+use crate::trajectory::{StateRow, ESTIMATE_COLUMNS};
 
 fn werr(path: &Path, e: McapError) -> Error {
     match e {
@@ -505,7 +505,7 @@ fn navsatfix(s: &GpsFix) -> std::result::Result<Vec<u8>, String> {
 /// Writes `estimates.mcap` (see the module documentation).
 pub(super) fn write_estimates_mcap(
     path: &Path,
-    rows: &[EstimateRow],
+    rows: &[StateRow],
     gps: &[GpsFix],
     clock: Option<i64>,
     force: bool,

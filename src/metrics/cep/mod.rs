@@ -63,7 +63,7 @@ pub mod by;
 use crate::error::{Error, Result};
 use crate::geo::LocalFrame;
 use crate::log::{GpsFix, RefSample};
-use crate::trajectory::EstimateRow;
+use crate::trajectory::StateRow;
 
 /// Distance from the first reference sample that fixes the frame's x-axis, m.
 pub const FRAME_MIN_DISPLACEMENT_M: f64 = 3.0;
@@ -131,7 +131,7 @@ impl TrackPoint {
     /// rotate `sd_x`, `sd_y` into East-North; `None` fits it from the rows'
     /// `x, y` against their `lat, lon` ([`estimate_frame_heading`]). A row
     /// carries a covariance when `sd_x > 0` and `sd_y > 0`.
-    pub fn from_estimates(rows: &[EstimateRow], heading0: Option<f64>) -> Vec<TrackPoint> {
+    pub fn from_estimates(rows: &[StateRow], heading0: Option<f64>) -> Vec<TrackPoint> {
         let h = heading0
             .or_else(|| estimate_frame_heading(rows))
             .unwrap_or(0.0);
@@ -191,7 +191,7 @@ impl TrackPoint {
 /// frame the rows' `x, y` are in, fitted from their `lat, lon`: the rotation
 /// that best maps the centred `(x, y)` onto the centred East-North positions
 /// (least squares). `None` when the rows do not move (spread under 1 m).
-pub fn estimate_frame_heading(rows: &[EstimateRow]) -> Option<f64> {
+pub fn estimate_frame_heading(rows: &[StateRow]) -> Option<f64> {
     let first = rows.first()?;
     let frame = LocalFrame::new(first.lat, first.lon, 0.0, 0.0);
     let en: Vec<(f64, f64)> = rows.iter().map(|r| frame.to_local(r.lat, r.lon)).collect();
@@ -760,7 +760,7 @@ pub fn evaluate_raw_gps(gps: &[GpsFix], reference: &[RefSample]) -> Result<Evalu
 /// [`evaluate`] for estimator rows: `frame` is the Local frame their `x, y`
 /// and `sd_x, sd_y` are in (`None`: its heading is fitted from the rows).
 pub fn evaluate_estimates(
-    rows: &[EstimateRow],
+    rows: &[StateRow],
     frame: Option<&LocalFrame>,
     reference: &[RefSample],
     opts: &CepOptions,

@@ -191,17 +191,17 @@ fn nees_with_a_rotated_covariance() {
     // (north), sd_y = 1 m (west). Error 2 m north → eᵀP⁻¹e = 4/4 = 1;
     // error 1 m north + 1 m east → 1/4 + 1/1 = 1.25.
     let (f, refs) = east_reference(3, 1.0, 1.0);
-    let rows: Vec<EstimateRow> = [(0.0, 0.0, 2.0), (1.0, 2.0, 1.0), (2.0, 3.0, 1.0)]
+    let rows: Vec<StateRow> = [(0.0, 0.0, 2.0), (1.0, 2.0, 1.0), (2.0, 3.0, 1.0)]
         .iter()
         .map(|&(t, e, n)| {
             let (lat, lon) = f.to_geodetic(e, n);
-            EstimateRow {
+            StateRow {
                 t,
                 lat,
                 lon,
                 sd_x: 2.0,
                 sd_y: 1.0,
-                ..EstimateRow::default()
+                ..StateRow::default()
             }
         })
         .collect();
@@ -216,17 +216,17 @@ fn nees_with_a_rotated_covariance() {
 #[test]
 fn fitted_estimate_frame_heading() {
     let f = LocalFrame::new(LAT0, LON0, 0.0, 0.7);
-    let rows: Vec<EstimateRow> = (0..10)
+    let rows: Vec<StateRow> = (0..10)
         .map(|i| {
             let (x, y) = (i as f64 * 3.0, (i as f64).powi(2) * 0.2);
             let (lat, lon) = f.to_geodetic(x, y);
-            EstimateRow {
+            StateRow {
                 t: i as f64,
                 x,
                 y,
                 lat,
                 lon,
-                ..EstimateRow::default()
+                ..StateRow::default()
             }
         })
         .collect();

@@ -31,7 +31,7 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
     let tt = |t: f64| p.time.at(t);
     let est = &p.d.est;
     let truth = &p.d.truth;
-    let beta_sd = |r: &crate::trajectory::EstimateRow| {
+    let beta_sd = |r: &crate::trajectory::StateRow| {
         // σβ of β = atan(vy / vx) by first-order propagation, rad.
         // Not drawn below 1 m/s, where β is ill-defined and σβ explodes.
         let v2 = r.vx * r.vx + r.vy * r.vy;

@@ -52,7 +52,7 @@ use crate::log::{
     stream, GpsFix, ImuSample, Log, PerStream, RefSample, RoadSample, SteerAngle, SteeringSample,
     StreamId, WheelSample, WheelUnit,
 };
-use crate::trajectory::{EstimateRow, ESTIMATE_COLUMNS};
+use crate::trajectory::{StateRow, ESTIMATE_COLUMNS};
 
 mod by_sample;
 mod decode;
@@ -102,7 +102,7 @@ const MAX_COLS: usize = 10;
 /// Reads the `/estimate` rows of an `estimates.mcap` (JSON, the
 /// `estimates.csv` columns; null or absent = NaN, `t` required), in time
 /// order. A truncated file is an error.
-pub(super) fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
+pub(super) fn read_estimates(path: &Path) -> Result<Vec<StateRow>> {
     let names: Vec<String> = ESTIMATE_COLUMNS.iter().map(|c| c.to_string()).collect();
     let mut rows = Vec::new();
     let end = scan(
@@ -134,14 +134,14 @@ pub(super) fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
             // except the time.
             let mut x = v.map(|c| c.unwrap_or(f64::NAN));
             x[0] = v[0].ok_or_else(|| fail("t", "missing".into()))?;
-            rows.push(EstimateRow::from_values(x));
+            rows.push(StateRow::from_values(x));
             Ok(())
         },
     )?;
     if let Some(at) = end.truncated_at {
         return Err(mcap_err(path, at, "truncated MCAP file"));
     }
-    rows.sort_by(|a: &EstimateRow, b| a.t.total_cmp(&b.t));
+    rows.sort_by(|a: &StateRow, b| a.t.total_cmp(&b.t));
     Ok(rows)
 }
 

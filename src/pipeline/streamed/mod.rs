@@ -1,7 +1,7 @@
 //! The streaming `fuse` ([`fuse_stream`]): the forward path in memory that
 //! does not grow with the log, with its checks and the fall back to the
 //! in-memory path.
-use crate::run::{
+use crate::pipeline::{
     add_checks, files, fuse_log_in_memory, input_checks, reference_file, score, shift_reference,
     stamp_provenance, track_fit_of_file, write_json, FuseSettings, Summary, INNOVATIONS_HEADER,
     LATENCY_PREFIX_S,
@@ -14,7 +14,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use crate::error::{Error, Result};
-use crate::estimator::Estimated;
+use crate::estimator::SensorErrors;
 use crate::io::mcap::read::{McapStream, McapStreams};
 use crate::io::output::{check_writable, write_atomic_or_discard, Outcome};
 use crate::log::{stream, GpsFix, Log, PerStream, StreamId};
@@ -295,7 +295,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     warnings.extend(est_warnings);
     crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
-    let mut estimated = Estimated::of_run(cfg, &fits, &r.last, r.nav_scale, r.nav_rate);
+    let mut estimated = SensorErrors::of_run(cfg, &fits, &r.last, r.nav_scale, r.nav_rate);
     if r.stats[StreamId::Gps].n == 0 {
         estimated.wheel_scale = None;
     }

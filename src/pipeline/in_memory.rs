@@ -1,6 +1,6 @@
 //! The in-memory `fuse`: the whole log read, estimated (smoothed by
 //! default) and written.
-use crate::run::{
+use crate::pipeline::{
     add_checks, crop_log, files, input_checks, reference_file, run_reference, score,
     stamp_provenance, summarize, write_innovations, write_json, FuseSettings, Summary,
 };
@@ -54,7 +54,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let mut est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
     // The rows at the CoG, for the accuracy at the reference's point.
     let points = crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting);
-    let at = |rows: &[crate::trajectory::EstimateRow], p: [f64; 3]| -> Vec<_> {
+    let at = |rows: &[crate::trajectory::StateRow], p: [f64; 3]| -> Vec<_> {
         rows.iter()
             .map(|r| crate::estimator::mounting::row_at(r, &est.frame, p))
             .collect()

@@ -1,13 +1,13 @@
 //! `summary.json` (SPEC section 4): its type, the one function that builds
 //! it from a run, and the writers of `innovations.csv` and JSON files.
-use crate::run::FuseSettings;
+use crate::pipeline::FuseSettings;
 use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
 
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::estimator::{Estimate, Estimated};
+use crate::estimator::{EstimatorOutput, SensorErrors};
 use crate::io::output::write_atomic;
 use crate::log::{stream, Log};
 use crate::metrics::cep::Accuracy;
@@ -29,7 +29,7 @@ pub struct Summary {
     pub rejected_fixes: usize,
     /// Time stamps of the rejected fixes, s.
     pub rejected_fix_times_s: Vec<f64>,
-    pub estimated: Estimated,
+    pub estimated: SensorErrors,
     /// Latency applied to the fixes, s (configured or estimated).
     pub gps_latency_applied_s: f64,
     /// Mean NIS per sensor (χ² mean = degrees of freedom when consistent).
@@ -97,7 +97,7 @@ pub mod files {
 /// The summary of an estimate on a log.
 pub fn summarize(
     log: &Log,
-    est: &Estimate,
+    est: &EstimatorOutput,
     runtime_s: f64,
     vehicle: &Vehicle,
     cfg: &Config,
@@ -174,7 +174,7 @@ pub(super) fn write_innovation(
 }
 
 /// Writes `innovations.csv`: `t,sensor,nis,dof,accepted`.
-pub fn write_innovations(path: &Path, est: &Estimate, force: bool) -> Result<()> {
+pub fn write_innovations(path: &Path, est: &EstimatorOutput, force: bool) -> Result<()> {
     write_atomic(path, force, |w| {
         let e = |err: std::io::Error| Error::io(path, err);
         writeln!(w, "{INNOVATIONS_HEADER}").map_err(e)?;

@@ -1,6 +1,6 @@
 //! The self-checks a run adds to its summary: the input checks of a log and
 //! the track's fit to all its fixes (SPEC section 4, `warnings`).
-use crate::run::{FuseSettings, Summary};
+use crate::pipeline::{FuseSettings, Summary};
 use std::path::Path;
 
 use crate::config::Config;
@@ -55,7 +55,7 @@ pub(super) fn track_fit_of_file(
         for (slot, cell) in v.iter_mut().zip(line.split(',')) {
             *slot = cell.trim().parse().unwrap_or(f64::NAN);
         }
-        crate::trajectory::EstimateRow::from_values(v)
+        crate::trajectory::StateRow::from_values(v)
     };
     let stamp = |line: &str| {
         line.split(',')

@@ -1,6 +1,6 @@
 //! The reference side of a run: reading it, cropping and shifting it, and
 //! scoring the estimate and the raw fixes against it (SPEC section 5).
-use crate::run::FuseSettings;
+use crate::pipeline::FuseSettings;
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -11,7 +11,7 @@ use crate::metrics::cep::Accuracy;
 /// (SPEC section 5), with the velocity errors where the reference has them.
 pub fn score(
     reference: &[crate::log::RefSample],
-    rows: &[crate::trajectory::EstimateRow],
+    rows: &[crate::trajectory::StateRow],
     heading0: f64,
     log: &Log,
 ) -> Result<(Accuracy, Option<Accuracy>)> {
