@@ -575,44 +575,33 @@ pub fn tune_with_progress(
     'search: while !chosen.is_empty() {
         let mut improved = false;
         for i in 0..chosen.len() {
+            // A step along ±u[i]; once one pays, keep going that way while
+            // it pays, and leave the other direction untried.
             for dir in [1.0, -1.0] {
-                let cand = (u[i] + dir * step).clamp(bounds[i].0, bounds[i].1);
-                if (cand - u[i]).abs() < 1e-12 {
-                    continue;
-                }
-                if evals >= s.max_evals {
-                    break 'search;
-                }
-                let mut trial = u.clone();
-                trial[i] = cand;
-                let f = ctx.objective(s.objective, &config_at(&trial));
-                evals += 1;
-                progress((1 + evals) as f64 / total);
-                if f < best - 1e-9 * best.abs().max(1.0) {
-                    best = f;
-                    u = trial;
-                    improved = true;
-                    // Keep going the same way while it pays.
-                    loop {
-                        let next = (u[i] + dir * step).clamp(bounds[i].0, bounds[i].1);
-                        if (next - u[i]).abs() < 1e-12 {
-                            break;
-                        }
-                        if evals >= s.max_evals {
-                            break 'search;
-                        }
-                        let mut trial = u.clone();
-                        trial[i] = next;
-                        let f = ctx.objective(s.objective, &config_at(&trial));
-                        evals += 1;
-                        progress((1 + evals) as f64 / total);
-                        if f < best - 1e-9 * best.abs().max(1.0) {
-                            best = f;
-                            u = trial;
-                        } else {
-                            break;
-                        }
+                let mut moved = false;
+                loop {
+                    let cand = (u[i] + dir * step).clamp(bounds[i].0, bounds[i].1);
+                    if (cand - u[i]).abs() < 1e-12 {
+                        break;
                     }
+                    if evals >= s.max_evals {
+                        break 'search;
+                    }
+                    let mut trial = u.clone();
+                    trial[i] = cand;
+                    let f = ctx.objective(s.objective, &config_at(&trial));
+                    evals += 1;
+                    progress((1 + evals) as f64 / total);
+                    if f < best - 1e-9 * best.abs().max(1.0) {
+                        best = f;
+                        u = trial;
+                        moved = true;
+                    } else {
+                        break;
+                    }
+                }
+                if moved {
+                    improved = true;
                     break;
                 }
             }

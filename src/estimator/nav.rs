@@ -402,14 +402,8 @@ impl<'a> NavFilter<'a> {
                 } else if o.accepted {
                     self.consecutive = 0;
                 }
-                out.innovations.push(Innovation {
-                    t: g.t,
-                    sensor: "gps",
-                    nis: o.nis,
-                    dof: 2,
-                    accepted: o.accepted,
-                    ln_det_s: o.ln_det_s,
-                });
+                out.innovations
+                    .push(Innovation::of_update(g.t, "gps", 2, &o));
             }
             let before = (self.f.kf.x, self.f.kf.p);
             let fm = self.f.predict(a, b, b.t - t);

@@ -415,14 +415,8 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 angle,
                 Some(cfg.gps.gate_nis_per_dof * 2.0),
             );
-            self.innovations.push(Innovation {
-                t: g.t,
-                sensor: "gps_course",
-                nis: o.nis,
-                dof: 1,
-                accepted: o.accepted,
-                ln_det_s: o.ln_det_s,
-            });
+            self.innovations
+                .push(Innovation::of_update(g.t, "gps_course", 1, &o));
         }
         let Some(speed) = g.speed else { return };
         if cfg.gps.use_speed && model.h_speed(&self.ukf.x, &uu).is_some() {
@@ -434,14 +428,8 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 scalar,
                 Some(cfg.gps.gate_nis_per_dof * 2.0),
             );
-            self.innovations.push(Innovation {
-                t: g.t,
-                sensor: "gps_speed",
-                nis: o.nis,
-                dof: 1,
-                accepted: o.accepted,
-                ln_det_s: o.ln_det_s,
-            });
+            self.innovations
+                .push(Innovation::of_update(g.t, "gps_speed", 1, &o));
         }
     }
 

@@ -35,7 +35,7 @@ use crate::config::{Config, Method, VxMethod};
 use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, ImuIn, Prepared};
 use crate::estimator::vehicle_model::{Steer, VehicleModel};
 use crate::filter::smoother::{smooth_backward, GainStep, Steps};
-use crate::filter::ukf::{StateSpace, Ukf};
+use crate::filter::ukf::{StateSpace, Ukf, UpdateOutcome};
 use crate::geo::wrap_pi;
 use crate::vehicle::Vehicle;
 
@@ -107,6 +107,20 @@ pub struct Innovation {
     /// could not be formed): with `nis`, the innovation's Gaussian
     /// log-likelihood −½ (nis + ln det S + dof ln 2π) (used by `tune`).
     pub ln_det_s: f64,
+}
+
+impl Innovation {
+    /// The record of one update of `dof` components from `sensor` at `t`, s.
+    pub fn of_update(t: f64, sensor: &'static str, dof: usize, o: &UpdateOutcome) -> Self {
+        Innovation {
+            t,
+            sensor,
+            nis: o.nis,
+            dof,
+            accepted: o.accepted,
+            ln_det_s: o.ln_det_s,
+        }
+    }
 }
 
 /// What a state layout provides to the event loop.
