@@ -237,7 +237,7 @@ pub fn evaluate(s: &EvalSettings) -> Vec<EvalRow> {
     evaluate_with_progress(s, &|_, _| {})
 }
 
-/// [`run`], telling `progress` (done, total) each time a case × variant
+/// [`evaluate`], telling `progress` (done, total) each time a case × variant
 /// finishes: `done` counts up by one from 1 to `total` (the calls are made
 /// one at a time, in that order, from the worker threads).
 pub fn evaluate_with_progress(

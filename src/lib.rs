@@ -4,7 +4,7 @@
 //! files → [`io`] → [`log::Log`] → [`estimator`] (built from [`model`] and
 //! [`filter`]) → estimates → [`metrics`], [`plot`], [`report`].
 //! Files are read and written by [`io`], the binary's `cli`, and the modules that
-//! drive a whole command: [`run`] (a `fuse` run's outputs), [`plot`] (the
+//! drive a whole command: [`pipeline`] (a `fuse` run's outputs), [`plot`] (the
 //! PNG figures) and [`report`] (the report files); the rest is computation
 //! on values in memory, but for the smoothers' anonymous temporary files
 //! on long logs ([`spill`]). See `ARCHITECTURE.md` for the code map.

@@ -245,7 +245,7 @@ pub struct HeadingFix {
 }
 
 /// The navigation KF driven one dynamics state at a time: the loop of
-/// [`run`] as an online filter ([`run`] is a loop over it, so both give the
+/// [`filter_pass`] as an online filter ([`filter_pass`] is a loop over it, so both give the
 /// same numbers). [`NavFilter::step`] takes the next dynamics state with the
 /// fixes not yet used whose stamps are ≤ its own; the forward point comes
 /// back at once. Innovations and rejected fixes gather in [`NavFilter::out`]
@@ -359,7 +359,7 @@ impl<'a> NavFilter<'a> {
 
     /// The next dynamics state `b` with the fixes (shifted by the latency, in
     /// time order) not yet used whose stamps are ≤ `b.t`; for the first
-    /// state, fixes are ignored (the batch [`run`] skips fixes before it).
+    /// state, fixes are ignored (the batch [`filter_pass`] skips fixes before it).
     /// Returns the filtered point at `b` (None when smoothing).
     pub fn step<'g>(
         &mut self,

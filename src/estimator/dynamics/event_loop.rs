@@ -1,5 +1,5 @@
 //! The multi-rate event loop of the dynamics UKF: the sensor merge, the
-//! held wheel and steering inputs, and [`run`] / [`run_method`] over a
+//! held wheel and steering inputs, and [`filter_pass`] / [`run_method`] over a
 //! prepared log.
 
 use super::*;
@@ -133,12 +133,12 @@ impl HeldSteer {
     }
 }
 
-/// The dynamics UKF driven one sample at a time: the event loop of [`run`]
+/// The dynamics UKF driven one sample at a time: the event loop of [`filter_pass`]
 /// as an online filter. Feed it the merged streams in time order (ties:
 /// steering, wheels, IMU, GPS) with, for wheel and steering samples, the
 /// stamp of the next IMU sample or fix (∞ when none follows), which decides
 /// whether the sample is held for the next prediction ([`HOLD_MAX_S`]).
-/// [`run`] is a loop over it, so the batch pass and a streamed one give the
+/// [`filter_pass`] is a loop over it, so the batch pass and a streamed one give the
 /// same numbers for the same samples. Without smoothing, [`DynFilter::imu`]
 /// returns the state of each IMU sample as it is processed; the GPS
 /// innovations gather in [`DynFilter::innovations`] (a streaming caller
@@ -555,7 +555,7 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     Ok(out)
 }
 
-/// Runs the dynamics pass of the configured method (the error as [`run`]'s).
+/// Runs the dynamics pass of the configured method (the error as [`filter_pass`]'s).
 pub fn run_method(
     v: &Vehicle,
     prep: &Prepared,
