@@ -15,6 +15,7 @@ mod fuse;
 mod hints;
 mod imu_axes;
 mod mcap;
+mod mcap_bad;
 mod mcap_clock;
 mod mounting;
 mod nmea_real;
