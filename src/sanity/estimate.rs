@@ -8,33 +8,61 @@ use crate::log::{stream, GpsFix};
 
 /// The fused track against the fixes, accumulated one fix at a time:
 /// Σ d² (distance of each fix, rejected included, to the track at its
-/// latency-corrected time) and Σ of the d² that the fix's σ (as the
-/// navigation KF takes it, [`crate::estimator::nav::fix_sd`]) and the
-/// track's σ predict.
+/// latency-corrected time), Σ 2 σ² of the fixes' own stated σ per axis (as
+/// the navigation KF takes it, [`crate::estimator::nav::fix_sd`]) and the
+/// time span of the fixes scored.
+///
+/// Why the fixes' σ alone: the track is estimated from these fixes, so for a
+/// consistent filter the residual d = fix − track has covariance R − H P Hᵀ
+/// (the fix's less the track's), never more than the fix's own R. A track
+/// further from its fixes than their stated scatter is a disagreement of the
+/// estimate with its own measurements, whatever the track's σ.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TrackFit {
     pub n: usize,
     pub sum_d2: f64,
-    pub sum_expected_d2: f64,
+    /// Σ 2 σ_fix², m² (the 2-D variance each fix states).
+    pub sum_fix_d2: f64,
+    /// Stamps of the first and last fix scored, s.
+    pub span: Option<(f64, f64)>,
 }
 
 impl TrackFit {
-    /// One fix at distance² `d2` from the track, its 1-σ `sd_fix` (per axis)
-    /// and the track's `sd_x`, `sd_y` there.
-    pub fn push(&mut self, d2: f64, sd_fix: f64, sd_x: f64, sd_y: f64) {
-        if d2.is_finite() && sd_fix.is_finite() && sd_x.is_finite() && sd_y.is_finite() {
+    /// One fix at time `t` (s) at distance² `d2` (m²) from the track, its
+    /// stated 1-σ `sd_fix` per axis (m).
+    pub fn push(&mut self, t: f64, d2: f64, sd_fix: f64) {
+        if d2.is_finite() && sd_fix.is_finite() {
             self.n += 1;
             self.sum_d2 += d2;
-            self.sum_expected_d2 += 2.0 * sd_fix * sd_fix + sd_x * sd_x + sd_y * sd_y;
+            self.sum_fix_d2 += 2.0 * sd_fix * sd_fix;
+            self.span = Some(self.span.map_or((t, t), |(a, _)| (a, t)));
         }
     }
 
-    /// RMS distance, m, and the RMS the σ predict, m.
+    /// RMS distance, m, and the fixes' stated scatter √(mean 2 σ²), m.
     pub fn rms(&self) -> Option<(f64, f64)> {
         (self.n > 0).then(|| {
             let n = self.n as f64;
-            ((self.sum_d2 / n).sqrt(), (self.sum_expected_d2 / n).sqrt())
+            ((self.sum_d2 / n).sqrt(), (self.sum_fix_d2 / n).sqrt())
         })
+    }
+
+    /// The factor on the stated scatter that a consistent track's RMS
+    /// distance exceeds with probability 1 %: √(χ²ₖ(0.99) / k) with k = 2
+    /// n_eff (two axes). The fixes' errors are correlated over the GPS bias's
+    /// correlation time τ (`nav.gps_bias_tau_s`, when the bias is modelled),
+    /// so a span T holds about n_eff = T / (2 τ) independent samples of it
+    /// (at least 1, at most the number of fixes); white errors give n_eff = n.
+    pub fn allowance(&self, nav: &crate::config::NavConfig) -> f64 {
+        let n = self.n as f64;
+        let n_eff = match (nav.gps_bias, self.span) {
+            (true, Some((a, b))) if nav.gps_bias_tau_s > 0.0 => {
+                ((b - a) / (2.0 * nav.gps_bias_tau_s)).clamp(1.0, n.max(1.0))
+            }
+            _ => n.max(1.0),
+        };
+        let k = 2.0 * n_eff;
+        (crate::stats::chi2_quantile(0.99, k) / k).sqrt()
     }
 
     /// The fit of rows (in time order) to the fixes, the fixes shifted by
@@ -111,12 +139,8 @@ impl<'a> TrackFitWalk<'a> {
             let [e, n, _] = enu.to_enu(lerp(p.lat, r.lat), lerp(p.lon, r.lon), 0.0);
             let [ge, gn, _] = enu.to_enu(g.lat, g.lon, 0.0);
             let d2 = (e - ge).powi(2) + (n - gn).powi(2);
-            self.fit.push(
-                d2,
-                crate::estimator::nav::fix_sd(g.hacc, &self.noise),
-                lerp(p.sd_x, r.sd_x),
-                lerp(p.sd_y, r.sd_y),
-            );
+            self.fit
+                .push(g.t, d2, crate::estimator::nav::fix_sd(g.hacc, &self.noise));
         }
     }
 }
@@ -228,17 +252,19 @@ pub fn check_estimate(
             }
         }
     }
-    if let Some((rms, expected)) = track.and_then(TrackFit::rms) {
-        // 3 × the expected RMS: χ² with 2 dof makes a consistent track's RMS
-        // scatter by a few %, a bias of the fixes (Gauss–Markov) by tens of %.
-        if track.is_some_and(|t| t.n >= 10) && rms > 3.0 * expected {
-            w.push(format!(
-                "{p} the fused track is {rms:.1} m RMS from its fixes (rejected included), \
-                 {:.1} × what their stated σ and the track's σ allow ({expected:.1} m): the fixes \
-                 or the dead reckoning are wrong; check hacc / gps.sigma_m, the GPS latency \
-                 (--gps-latency) and the input units",
-                rms / expected
-            ));
+    if let Some(t) = track.filter(|t| t.n >= 10) {
+        if let Some((rms, scatter)) = t.rms() {
+            let allow = t.allowance(&cfg.nav);
+            if rms > allow * scatter {
+                w.push(format!(
+                    "{p} the fused track is {rms:.2} m RMS from its fixes (rejected included), \
+                     {:.2} × their stated scatter ({scatter:.2} m; a consistent track is at most \
+                     that, {allow:.2} × by chance): the fixes' σ (hacc / gps.sigma_m) are too \
+                     small for their real error, or the dead reckoning is wrong; check the GPS \
+                     latency (--gps-latency), nav.gps_bias_sd_m and the input units",
+                    rms / scatter
+                ));
+            }
         }
     }
     w
@@ -251,9 +277,38 @@ mod tests {
     #[test]
     fn track_fit_rms() {
         let mut t = TrackFit::default();
-        t.push(8.0, 2.0, 0.0, 0.0);
-        t.push(8.0, 2.0, 0.0, 0.0);
+        t.push(0.0, 8.0, 2.0);
+        t.push(1.0, 8.0, 2.0);
         let (rms, exp) = t.rms().unwrap();
         assert!((rms - 8f64.sqrt()).abs() < 1e-12 && (exp - 8f64.sqrt()).abs() < 1e-12);
+        assert_eq!(t.span, Some((0.0, 1.0)));
+    }
+
+    /// The allowance against χ² tables: k = 2 (one independent sample of a
+    /// correlated error): χ²₂(0.99) = −2 ln 0.01 = 9.2103, √(9.2103 / 2) =
+    /// 2.146; white errors over 50 fixes, k = 100: χ²₁₀₀(0.99) = 135.807,
+    /// √1.35807 = 1.1654.
+    #[test]
+    fn track_fit_allowance_from_the_chi2_quantile() {
+        let mut t = TrackFit::default();
+        for i in 0..50 {
+            t.push(i as f64, 1.0, 1.0);
+        }
+        let mut nav = crate::config::NavConfig {
+            gps_bias: true,
+            gps_bias_tau_s: 60.0,
+            ..Default::default()
+        };
+        assert!(
+            (t.allowance(&nav) - 2.146).abs() < 1e-3,
+            "{}",
+            t.allowance(&nav)
+        );
+        nav.gps_bias = false;
+        assert!(
+            (t.allowance(&nav) - 1.1654).abs() < 1e-3,
+            "{}",
+            t.allowance(&nav)
+        );
     }
 }

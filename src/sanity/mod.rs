@@ -73,7 +73,10 @@
 //! over tens of updates; below 0.3 is not warned about: the default course
 //! and speed noises are conservative by design); NEES per dof above 5 with a
 //! reference (short logs with a correlated GPS error scatter widely below); the track farther from its fixes (RMS, rejected included)
-//! than 3 × the RMS distance their stated σ and the track's σ predict; and
+//! than their stated scatter √(mean 2 σ²) allows: a consistent track fitted
+//! to the fixes is at most that far, and the allowance is the 99 % quantile of
+//! the RMS over the independent samples the fixes' correlated error holds
+//! ([`TrackFit::allowance`]); and
 //! the track worse than its raw fixes against the reference.
 mod estimate;
 mod inputs;

@@ -198,6 +198,10 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
     assert!(err.contains("no steering angles"), "{err}");
     assert!(err.contains("one vehicle speed"), "{err}");
+    assert!(
+        err.contains("estimate check: the fused track is") && err.contains("stated scatter"),
+        "{err}"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("summary.json")).unwrap())
             .unwrap();
@@ -248,7 +252,12 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     // (a zero steering input, cos δ = 0): the dynamics' vx was a fifth of
     // the odometry's and the track followed the fixes. With the odometry
     // used, the track is 2.05 m from its fixes: issue 19's 1× is not met
-    // (open); this holds it to 2× so that it cannot drift further.
+    // (open); this holds it to 2× so that it cannot drift further. The
+    // offset is slow (a 10 s moving mean of it is 1.97 m RMS) and across
+    // the track: the GPS bias states take it (2.05 → 0.80 m with
+    // nav.gps_bias = false). A consistent track fitted to its fixes is no
+    // further from them than their stated scatter, so the estimate check
+    // says so (below) rather than let it pass silently.
     let hacc: Vec<f64> = log.gps.iter().filter_map(|g| g.hacc).collect();
     assert_eq!(hacc.len(), log.gps.len(), "every fix has its σ");
     let scatter = (2.0 * hacc.iter().map(|h| h * h).sum::<f64>() / hacc.len() as f64).sqrt();
