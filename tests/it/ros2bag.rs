@@ -255,7 +255,12 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     // (open); this holds it to 2× so that it cannot drift further. The
     // offset is slow (a 10 s moving mean of it is 1.97 m RMS) and across
     // the track: the GPS bias states take it (2.05 → 0.80 m with
-    // nav.gps_bias = false). A consistent track fitted to its fixes is no
+    // nav.gps_bias = false), because the navigation KF trusts the dead
+    // reckoning (nav.position_noise 0.05 m/√s; 0.15 gives 1.19 m, but on
+    // the simulated slalom without steering, where the truth is known, 0.1
+    // and 0.2 cost 2.04 → 2.05 and 2.10 m RMS, so it is not the default:
+    // which of track and fixes is right here has no reference to say).
+    // A consistent track fitted to its fixes is no
     // further from them than their stated scatter, so the estimate check
     // says so (below) rather than let it pass silently.
     let hacc: Vec<f64> = log.gps.iter().filter_map(|g| g.hacc).collect();
