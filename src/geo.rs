@@ -117,8 +117,12 @@ impl Enu {
         ]
     }
 
-    /// ENU (m) → geodetic (lat°, lon°, h m).
+    /// ENU (m) → geodetic (lat°, lon°, h m); NaN for an origin that is not
+    /// on the Earth (NaN: a log without GPS and without a reference).
     pub fn to_geodetic(&self, enu: [f64; 3]) -> (f64, f64, f64) {
+        if !self.origin_ecef.iter().all(|v| v.is_finite()) {
+            return (f64::NAN, f64::NAN, f64::NAN);
+        }
         let r = &self.rot;
         let mut p = self.origin_ecef;
         for (i, pi) in p.iter_mut().enumerate() {

@@ -32,9 +32,12 @@ pub struct StateRow {
     pub x: f64,
     /// Local-frame position, m.
     pub y: f64,
-    /// WGS-84 latitude, degrees.
+    /// WGS-84 latitude, degrees; NaN (an empty cell) without GPS and
+    /// without a reference (dead reckoning in the Local frame only).
+    #[serde(deserialize_with = "nan_if_empty")]
     pub lat: f64,
-    /// WGS-84 longitude, degrees.
+    /// WGS-84 longitude, degrees; NaN (an empty cell) as `lat`.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub lon: f64,
     /// Yaw, degrees, ENU, counter-clockwise from east (the reference's convention).
     pub yaw: f64,

@@ -27,7 +27,8 @@ pub use dynamics::Innovation;
 
 /// The warning of a log without fixes (both fuse paths).
 pub const NO_GPS_WARNING: &str = "no GPS: dead reckoning only, position from the start point; \
-     x, y are metres from it and lat/lon are not georeferenced (a frame at 0°N 0°E); the \
+     x, y are metres from it in the Local frame and lat/lon are left empty (not georeferenced; \
+     --truth anchors the start to the reference); the \
      wheel scale is not observable and stays at its prior (reported as null)";
 
 /// [`NO_GPS_WARNING`] when the log has a reference: dead reckoning starts

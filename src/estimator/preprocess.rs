@@ -74,7 +74,7 @@ pub struct Prepared {
     /// Fixes at their own stamps (no latency applied).
     pub gps: Vec<GpsIn>,
     /// Local frame (eq. 3.3); for a log without GPS, at [`Prepared::anchor`]
-    /// or else an arbitrary frame at 0°N 0°E.
+    /// or else at [`UNANCHORED`] (no latitude and longitude).
     pub frame: LocalFrame,
     /// Initial heading estimate, rad ENU (None without any usable GPS motion).
     pub heading0: Option<f64>,
@@ -157,7 +157,7 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
         .first()
         .map(|g| (g.lat, g.lon, g.alt.unwrap_or(0.0)))
         .or(anchor.map(|a| (a.lat, a.lon, a.alt.unwrap_or(0.0))))
-        .unwrap_or((0.0, 0.0, 0.0));
+        .unwrap_or(UNANCHORED);
     let enu = Enu::new(lat0, lon0, h0);
     let gps: Vec<GpsIn> = log
         .gps
@@ -245,6 +245,12 @@ pub fn wheel_mean(v: &[f64; 4]) -> f64 {
 pub fn regression_vx(v_mean: f64, yaw_rate: f64, k: f64) -> f64 {
     v_mean / (1.0 + k * yaw_rate.abs())
 }
+
+/// The origin (lat°, lon°, h m) of a log without GPS and without a
+/// reference: not on the Earth (NaN), so that every latitude and longitude
+/// derived from it is NaN, an empty cell in `estimates.csv` (SPEC section
+/// 4), rather than a made-up point at 0°N 0°E.
+pub const UNANCHORED: (f64, f64, f64) = (f64::NAN, f64::NAN, 0.0);
 
 /// Where a log without GPS starts, from its reference: the reference sample
 /// nearest its first sensor stamp (position and, if given, yaw). None when

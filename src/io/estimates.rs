@@ -172,12 +172,14 @@ fn write_u64(buf: &mut [u8], n: u64) -> usize {
     digits
 }
 
-/// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
-/// free; every column of [`ESTIMATE_COLUMNS`] required, each finite).
 /// The columns of `estimates.csv` that are empty when the state is not
-/// estimated (side-slip without a steering stream; SPEC section 4).
-const MAY_BE_EMPTY: [&str; 3] = ["vy", "beta", "sd_vy"];
+/// estimated (side-slip without a steering stream; lat/lon without GPS and
+/// without a reference; SPEC section 4).
+const MAY_BE_EMPTY: [&str; 5] = ["lat", "lon", "vy", "beta", "sd_vy"];
 
+/// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
+/// free; every column of [`ESTIMATE_COLUMNS`] required, each finite but
+/// those of `MAY_BE_EMPTY`, which may be empty: NaN).
 pub fn read_estimates_csv(path: &Path) -> Result<Vec<StateRow>> {
     // `StateRow`'s fields are the columns; serde reads them by name.
     let rows = Rows::open(path, &ESTIMATE_COLUMNS)?.read(|row: StateRow, rec| {

@@ -9,7 +9,9 @@
 //!   coordinateProperties` (the convention of geojson.io and Mapbox's
 //!   togeojson): one array per `estimates.csv` column other than `lat, lon`,
 //!   index k belonging to coordinate k, in that file's units and rounded to
-//!   its decimals ([`crate::io::estimates::ESTIMATE_DECIMALS`]);
+//!   its decimals ([`crate::io::estimates::ESTIMATE_DECIMALS`]); its
+//!   geometry is null when the rows have no lat/lon (a log without GPS
+//!   fused without a reference), the values are still there;
 //! - one `Point` feature per GPS fix, `"name": "fix"`, with `t` (s, the
 //!   log's clock), `hacc` (1-σ m, when the fix has it) and `rejected`
 //!   (whether the navigation filter's gate rejected it).
@@ -54,9 +56,16 @@ pub fn feature_collection(
             .collect();
         per_point.insert((*col).to_string(), Value::Array(v));
     }
+    // Without lat/lon (no GPS, no reference) the estimate is a feature
+    // without a location: RFC 7946 section 3.2 allows a null geometry.
+    let geometry = if rows.iter().all(|r| r.lat.is_finite() && r.lon.is_finite()) {
+        json!({"type": "LineString", "coordinates": coords})
+    } else {
+        Value::Null
+    };
     let mut features = vec![json!({
         "type": "Feature",
-        "geometry": {"type": "LineString", "coordinates": coords},
+        "geometry": geometry,
         "properties": {"name": "estimate", "coordinateProperties": per_point},
     })];
     for (i, g) in gps.iter().enumerate() {

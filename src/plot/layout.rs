@@ -18,11 +18,15 @@ use crate::trajectory::StateRow;
 pub const FIX_VIEW_MARGIN_M: f64 = 50.0;
 
 /// The ENU origin of the figures: the reference's first point, else the
-/// estimate's.
+/// estimate's first with lat/lon.
 pub fn origin(d: &PlotData) -> Enu {
     if let Some(r) = d.truth.first() {
         Enu::new(r.lat, r.lon, r.alt.unwrap_or(0.0))
-    } else if let Some(e) = d.est.first() {
+    } else if let Some(e) = d
+        .est
+        .iter()
+        .find(|e| e.lat.is_finite() && e.lon.is_finite())
+    {
         Enu::new(e.lat, e.lon, 0.0)
     } else {
         Enu::new(0.0, 0.0, 0.0)
@@ -33,6 +37,16 @@ pub fn origin(d: &PlotData) -> Enu {
 pub fn en(o: &Enu, lat: f64, lon: f64) -> (f64, f64) {
     let p = o.to_enu(lat, lon, o.h0);
     (p[0], p[1])
+}
+
+/// East and north of an estimate row about `o`, m; a row without lat/lon
+/// (no GPS, no reference: dead reckoning only) is drawn at its Local `x, y`.
+pub fn est_en(o: &Enu, r: &StateRow) -> (f64, f64) {
+    if r.lat.is_finite() && r.lon.is_finite() {
+        en(o, r.lat, r.lon)
+    } else {
+        (r.x, r.y)
+    }
 }
 
 /// The start of the time axes on the log's clock, s: the log's start from
@@ -236,7 +250,7 @@ pub struct Residual {
 pub fn gps_residuals(d: &PlotData) -> Vec<Residual> {
     let o = origin(d);
     let t: Vec<f64> = d.est.iter().map(|r| r.t).collect();
-    let (e, n): (Vec<f64>, Vec<f64>) = d.est.iter().map(|r| en(&o, r.lat, r.lon)).unzip();
+    let (e, n): (Vec<f64>, Vec<f64>) = d.est.iter().map(|r| est_en(&o, r)).unzip();
     let yaw = unwrap_deg(&d.est.iter().map(|r| r.yaw).collect::<Vec<_>>());
     let rejected = rejected_fixes(d);
     d.gps

@@ -681,6 +681,75 @@ fn no_gps_at_all_is_dead_reckoning() {
     println!("no GPS: worst excess over 5 % of distance {worst:.2} m; warnings {w:?}");
 }
 
+/// No GPS and no reference (issue 14 item 5): the dead reckoning is in the
+/// Local frame only, so `lat, lon` are empty cells (not a made-up frame at
+/// 0°N 0°E), in every export too; the wheel scale, which no fix observes,
+/// is `null` in `estimated`; `plot` and `report` read the file back and
+/// `cep` refuses it with a message saying to fuse it with `--truth`.
+#[test]
+fn no_gps_and_no_reference_leaves_lat_lon_empty() {
+    let (d, log, out) = setup("slalom", &["--wheel-radius-error", "0.03"]);
+    std::fs::remove_file(log.join("gps.csv")).expect("rm gps.csv");
+    let truth = d.path().join("truth.csv");
+    std::fs::rename(log.join("truth.csv"), &truth).expect("mv truth.csv");
+    let run = fuse(&log, &out, &["--format", "csv,geojson,kml,tum,mcap"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let w = run.warnings();
+    assert!(
+        w.iter().any(|w| w.contains("lat/lon are left empty")),
+        "{w:?}"
+    );
+    let s = run.summary.as_ref().expect("summary");
+    assert!(
+        s["estimated"]["wheel_scale"].is_null(),
+        "{}",
+        s["estimated"]
+    );
+    // Every lat, lon cell is empty, every other cell a number.
+    let (header, cells) = read_numeric_csv(&out.join("estimates.csv"));
+    for row in &cells {
+        for (name, v) in header.iter().zip(row) {
+            let latlon = name == "lat" || name == "lon";
+            assert_eq!(v.is_nan(), latlon, "{name} = {v}");
+        }
+    }
+    // The dead reckoning itself moves (the slalom is ~400 m long).
+    let rows = run.rows();
+    let last = rows.last().expect("rows");
+    assert!(last.x.hypot(last.y) > 100.0, "x {} y {}", last.x, last.y);
+    let geo: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("estimates.geojson")).expect("geojson"))
+            .expect("geojson parses");
+    let est = &geo["features"][0];
+    assert_eq!(est["properties"]["name"], "estimate");
+    assert!(est["geometry"].is_null(), "{}", est["geometry"]);
+    let kml = std::fs::read_to_string(out.join("estimates.kml")).expect("kml");
+    assert!(kml.contains("<coordinates>\n</coordinates>"), "{kml}");
+    assert!(!kml.contains("NaN"));
+    assert!(out.join("estimates.tum").is_file());
+    let o = rcv_est()
+        .arg("cep")
+        .arg(out.join("estimates.csv"))
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .expect("cep");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("no lat/lon") && err.contains("--truth"),
+        "{err}"
+    );
+    rcv_est()
+        .arg("plot")
+        .arg(out.join("estimates.csv"))
+        .arg("-o")
+        .arg(out.join("fig"))
+        .assert()
+        .success();
+    rcv_est().arg("report").arg(&out).assert().success();
+}
+
 #[test]
 fn nan_bursts_fail_or_are_skipped() {
     let (_d, log, out) = setup("straight-uturn", &[]);

@@ -32,7 +32,9 @@
 //!   diagonal ((sd_x² + sd_y²)/2, same, 0), type 2 (diagonal known); the
 //!   vertical variance is 0 because altitude is not estimated: it is the
 //!   altitude of the latest GPS fix at or before the row (before the first
-//!   fix, the first altitude; 0 without any).
+//!   fix, the first altitude; 0 without any). Rows without lat/lon (a log
+//!   without GPS fused without a reference) have no message here; their
+//!   `/estimate` rows hold null lat, lon.
 //! - `/gps/raw`: `foxglove.LocationFix` of the raw fixes, frame `gps`:
 //!   diagonal (hacc², hacc², 0), type 2, when the fix has `hacc`, else zeros
 //!   and type 0; altitude 0 when absent.
@@ -534,8 +536,14 @@ pub(super) fn write_estimates_mcap(
             .add_channel(fix_schema, "/gps/raw", "json", &none)
             .map_err(e)?;
         let row_t: Vec<f64> = rows.iter().map(|r| r.t).collect();
+        // Rows without lat/lon (no GPS, no reference) have no location fix.
+        let located: Vec<&StateRow> = rows
+            .iter()
+            .filter(|r| r.lat.is_finite() && r.lon.is_finite())
+            .collect();
+        let fix_t: Vec<f64> = located.iter().map(|r| r.t).collect();
         let gps_t: Vec<f64> = gps.iter().map(|g| g.t).collect();
-        let order = merged(&[(est, row_t.clone()), (fix, row_t), (raw, gps_t)], clock);
+        let order = merged(&[(est, row_t), (fix, fix_t), (raw, gps_t)], clock);
         // Altitude for /estimate/fix: latest fix at or before the row.
         let mut alt_idx = 0usize;
         let mut alt = gps.iter().find_map(|g| g.alt).unwrap_or(0.0);
@@ -553,7 +561,7 @@ pub(super) fn write_estimates_mcap(
                         .collect();
                     Ok(json_row(&fields))
                 } else if ch == fix {
-                    let r = &rows[i];
+                    let r = located[i];
                     while alt_idx < gps.len() && gps[alt_idx].t <= r.t {
                         if let Some(a) = gps[alt_idx].alt {
                             alt = a;

@@ -630,6 +630,12 @@ fn no_overlap_message(traj: &[TrackPoint], reference: &[RefSample], delta: f64) 
 ///
 /// Fails when either input is empty or not in time order, or when no
 /// reference epoch falls inside the trajectory's time span.
+/// Why a track without latitude and longitude is not scored.
+pub const NO_LAT_LON: &str = "the track has no lat/lon (a log fused without GPS and without a \
+     reference: dead reckoning in the Local frame only, x and y in metres from its start); \
+     nothing to compare with a reference: fuse it again with --truth, which anchors the start \
+     to the reference's first point";
+
 pub fn evaluate(
     traj: &[TrackPoint],
     reference: &[RefSample],
@@ -637,6 +643,9 @@ pub fn evaluate(
 ) -> Result<Evaluation> {
     if traj.is_empty() {
         return Err(Error::Other("the trajectory has no samples".into()));
+    }
+    if !traj.iter().any(|p| p.lat.is_finite() && p.lon.is_finite()) {
+        return Err(Error::Other(NO_LAT_LON.into()));
     }
     check_sorted("trajectory", traj.iter().map(|p| p.t))?;
     check_sorted("reference", reference.iter().map(|r| r.t))?;

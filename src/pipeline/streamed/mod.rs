@@ -194,7 +194,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     };
     let ((lat0, lon0, h0), heading0, first_fix, has_course) = match scan {
         Some((o, h, f, c)) => (o, h, Some(f), c),
-        None => ((0.0, 0.0, 0.0), None, None, false),
+        None => (crate::estimator::preprocess::UNANCHORED, None, None, false),
     };
     let (heading0, heading0_sd) = (heading0.map(|h| h.0), heading0.and_then(|h| h.1));
     let frame = crate::geo::LocalFrame::new(lat0, lon0, h0, heading0.unwrap_or(0.0));

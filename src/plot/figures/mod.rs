@@ -48,7 +48,7 @@ impl<'a> Prepared<'a> {
     pub fn new(d: &'a PlotData) -> Self {
         let origin = layout::origin(d);
         let en = |lat: f64, lon: f64| layout::en(&origin, lat, lon);
-        let est_en = d.est.iter().map(|r| en(r.lat, r.lon)).collect();
+        let est_en = d.est.iter().map(|r| layout::est_en(&origin, r)).collect();
         let ref_en = d.truth.iter().map(|r| en(r.lat, r.lon)).collect();
         let gps_en = d.gps.iter().map(|g| en(g.lat, g.lon)).collect();
         // The estimate is scored exactly as `rcv-est cep` scores it.
