@@ -134,6 +134,27 @@ pub const PER_DOF_OK: (f64, f64) = (0.3, 3.0);
 /// Mean NEES per dof above which the stated position σ are too small (see
 /// [`check_estimate`]).
 pub const NEES_HIGH: f64 = 5.0;
+/// Correlation times of the GPS bias (`nav.gps_bias_tau_s`) a log must span
+/// before a mean NEES per dof below [`PER_DOF_OK`]'s lower end is warned
+/// about. The track's error follows the bias, so a log of n correlation
+/// times holds about n independent samples of each axis: the mean NEES/dof
+/// of a consistent filter is then about χ²(2n)/2n, whose 1 % quantile is
+/// 0.30 at 2n = 12 (0.26 at 10, 0.05 at 2: a one-minute log).
+pub const NEES_LOW_MIN_TAUS: f64 = 6.0;
+
+/// Whether a sensor's mean NIS per dof `per` is outside [`PER_DOF_OK`].
+/// Both sides for the GPS positions; only the high side for the courses
+/// and speeds, whose default noises (`measurement.course_deg`,
+/// `measurement.speed_m_s`) are wide by design, for receivers whose course
+/// is degrees off and whose speed lags (NIS/dof 0.02–0.3 on every clean
+/// log, simulated or real, whose receiver is better than that): a low
+/// NIS there is the margin, not an error, and a warning on every clean run
+/// would make `--strict` useless. An innovation larger than the filter
+/// expects is what hurts.
+pub fn nis_out_of_band(sensor: &str, per: f64) -> bool {
+    per > PER_DOF_OK.1 || (sensor == "gps" && per < PER_DOF_OK.0)
+}
+
 /// A latency this close to a bound is on it, s.
 const ON_BOUND_S: f64 = 1e-3;
 
@@ -177,11 +198,7 @@ pub fn check_estimate(
     }
     for (sensor, &nis) in &s.nis_mean {
         let per = nis / sensor_dof(sensor);
-        // Only the high side: the default course and speed noises are
-        // deliberately conservative (NIS/dof 0.03–0.3 on every clean sample
-        // log), and a warning on every clean run would make --strict useless.
-        // An innovation larger than the filter expects is what hurts.
-        if per.is_finite() && per > PER_DOF_OK.1 {
+        if per.is_finite() && nis_out_of_band(sensor, per) {
             let advice = match sensor.as_str() {
                 "gps" => "gps.sigma_m (or the receiver's hacc) and nav.position_noise",
                 "gps_course" => {
@@ -193,7 +210,7 @@ pub fn check_estimate(
             let how = if per > PER_DOF_OK.1 {
                 "larger than the filter expects"
             } else {
-                "smaller than the filter expects"
+                "smaller than the filter expects (its stated σ is too large)"
             };
             w.push(format!(
                 "{p} the mean NIS per degree of freedom of {sensor} is {per:.2} (consistent: \
@@ -202,6 +219,22 @@ pub fn check_estimate(
         }
     }
     if let Some(c) = &s.cep {
+        if let Some(nees) = c.nees_mean.filter(|n| {
+            let per = n / 2.0;
+            per < PER_DOF_OK.0 && s.duration_s >= NEES_LOW_MIN_TAUS * cfg.nav.gps_bias_tau_s
+        }) {
+            w.push(format!(
+                "{p} the mean NEES per degree of freedom against the reference is {:.2} \
+                 (consistent: about 1, band [{}, {}]) over {:.0} s, {:.0} correlation times of \
+                 the GPS bias: the stated sd_x, sd_y are too large for the actual error; check \
+                 gps.sigma_m / hacc and nav.gps_bias_sd_m (`rcv-est tune` fits them)",
+                nees / 2.0,
+                PER_DOF_OK.0,
+                PER_DOF_OK.1,
+                s.duration_s,
+                s.duration_s / cfg.nav.gps_bias_tau_s
+            ));
+        }
         if let Some(nees) = c.nees_mean {
             let per = nees / 2.0;
             // Above NEES_HIGH only: the track's error follows the fixes'
@@ -255,5 +288,28 @@ mod tests {
         t.push(8.0, 2.0, 0.0, 0.0);
         let (rms, exp) = t.rms().unwrap();
         assert!((rms - 8f64.sqrt()).abs() < 1e-12 && (exp - 8f64.sqrt()).abs() < 1e-12);
+    }
+
+    /// The band [0.3, 3] on both sides for the GPS positions, the high side
+    /// only for the courses and speeds.
+    #[test]
+    fn nis_band() {
+        assert!(nis_out_of_band("gps", 0.29) && nis_out_of_band("gps", 3.01));
+        assert!(!nis_out_of_band("gps", 0.31) && !nis_out_of_band("gps", 2.99));
+        assert!(!nis_out_of_band("gps_course", 0.02) && nis_out_of_band("gps_course", 3.5));
+        assert!(!nis_out_of_band("gps_speed", 0.1) && nis_out_of_band("gps_speed", 3.5));
+    }
+
+    /// The 1 % quantile of χ²(12) is 3.571 (tables), so χ²(12)/12 = 0.298:
+    /// NEES_LOW_MIN_TAUS correlation times make the band's 0.3 a 1 % event
+    /// for a consistent filter. Checked here by the Wilson–Hilferty
+    /// approximation, independent of the constant's derivation.
+    #[test]
+    fn nees_low_side_needs_enough_independent_samples() {
+        let k = 2.0 * NEES_LOW_MIN_TAUS;
+        let z01 = -2.326_347_874; // standard normal 1 % quantile
+        let h = 2.0 / (9.0 * k);
+        let q = (1.0 - h + z01 * h.sqrt()).powi(3); // χ²(k)/k at 1 %
+        assert!((q - PER_DOF_OK.0).abs() < 0.01, "{q}");
     }
 }

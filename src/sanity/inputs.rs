@@ -86,6 +86,10 @@ fn bin_means(samples: impl Iterator<Item = (f64, f64)>, t0: f64, n: usize) -> Ve
         .collect()
 }
 
+/// A median period between fixes from which the GPS rate is warned about,
+/// s (0.2 Hz or slower).
+pub const GPS_SLOW_PERIOD_S: f64 = 5.0;
+
 /// The rate checks: a refusal when the IMU is below 1 Hz (naming ms or µs
 /// when × 1000 or × 10⁶ gives an IMU rate), warnings for the other streams.
 fn rate_checks(log: &Log, f: &mut InputFindings) {
@@ -125,9 +129,11 @@ fn rate_checks(log: &Log, f: &mut InputFindings) {
         }
     }
     if let Some(hz) = log.rate_hz(stream::GPS) {
-        // 0.5 Hz receivers exist; below 0.2 Hz (5 s between fixes) the
-        // latency fit and the heading have too little to work with.
-        if hz < 0.2 {
+        // 0.5 Hz receivers exist; at a fix every 5 s or more the latency
+        // fit and the heading have too little to work with. The stamps are
+        // written to the millisecond or finer: a median period within 1 ms
+        // of 5 s is 5 s.
+        if 1.0 / hz >= GPS_SLOW_PERIOD_S - 1e-3 {
             f.warnings.push(format!(
                 "{INPUT_PREFIX} GPS at {hz:.3} Hz (a fix every {:.0} s): check the time column \
                  `t` of the GPS (seconds, as the IMU's)",

@@ -18,8 +18,8 @@
 //! - **Stream rates.** The IMU drives the dynamics filter: below 1 Hz it is
 //!   unusable (a refusal); when its rate × 1000 (× 10⁶) is a normal IMU
 //!   rate the time column is named as milliseconds (microseconds). Wheels
-//!   and steering below 1 Hz: a warning. GPS below 0.2 Hz: a warning (0.5 Hz
-//!   receivers exist).
+//!   and steering below 1 Hz: a warning. GPS at 0.2 Hz or slower (a fix
+//!   every 5 s or more): a warning (0.5 Hz receivers exist and are fine).
 //! - **Gyro units and sign.** The gyro z against two independent yaw rates:
 //!   the rear wheels', r = (v_rr − v_rl) / track_rear, and the GPS course
 //!   rate (over ≈ 1 s baselines). Both are averaged over the same 0.25 s
@@ -70,9 +70,11 @@
 //! wheel scale outside 0.9…1.1; more than 10 % of the fixes rejected; the
 //! mean NIS per degree of freedom of a sensor above 3 (χ²/dof has mean 1
 //! for a consistent filter; a factor 3 is a wrong noise level, not chance,
-//! over tens of updates; below 0.3 is not warned about: the default course
-//! and speed noises are conservative by design); NEES per dof above 5 with a
-//! reference (short logs with a correlated GPS error scatter widely below); the track farther from its fixes (RMS, rejected included)
+//! over tens of updates), or of the GPS positions below 0.3 (courses and
+//! speeds: not below, their default noises are wide by design); NEES per
+//! dof above 5 with a reference, or below 0.3 on a log of at least six
+//! correlation times of the GPS bias (shorter logs with a correlated GPS
+//! error scatter widely below: a minute gives 0.05…3.7); the track farther from its fixes (RMS, rejected included)
 //! than 3 × the RMS distance their stated σ and the track's σ predict; and
 //! the track worse than its raw fixes against the reference.
 mod estimate;

@@ -197,6 +197,49 @@ fn times_in_ms_are_refused() {
 /// The RAV4 log with the RCV's vehicle file (steering ratio 1 instead of
 /// 16.88): a warning on stderr without `-v`; `-q` hides it; `--strict`
 /// makes it exit 3; a batch with `--jobs` fuses every log and exits 3.
+/// Stream rates (SPEC section 1): GPS at 0.5 Hz is a receiver that exists
+/// and raises no rate warning; GPS at 0.2 Hz (a fix every 5 s) and wheels at
+/// below 1 Hz (every 200th row) are warned about, on every
+/// scenario and seed; the warning names the stream and its rate.
+#[test]
+fn slow_streams_warn() {
+    let rate_warning = |f: &rcv_est::sanity::InputFindings, what: &str| {
+        f.warnings
+            .iter()
+            .any(|w| w.contains(what) && w.contains(" Hz"))
+    };
+    for (scenario, seed) in [("slalom", "1"), ("circle", "2"), ("straight-uturn", "3")] {
+        for (gps_hz, warns) in [("0.5", false), ("0.2", true)] {
+            let d = tempfile::tempdir().unwrap();
+            rcv_est()
+                .args(["-q", "simulate", "--scenario", scenario, "--seed", seed])
+                .args(["--duration", "120", "--gps-rate", gps_hz, "-o"])
+                .arg(d.path())
+                .assert()
+                .success();
+            let mut log = read(d.path());
+            let f = check_inputs(&log, &Vehicle::rcv(), &Config::default());
+            assert!(f.errors.is_empty(), "{scenario} {gps_hz} Hz: {f:?}");
+            assert_eq!(
+                rate_warning(&f, "GPS at"),
+                warns,
+                "{scenario} GPS {gps_hz} Hz: {:?}",
+                f.warnings
+            );
+            if warns {
+                continue;
+            }
+            log.wheels = log.wheels.into_iter().step_by(200).collect();
+            let f = check_inputs(&log, &Vehicle::rcv(), &Config::default());
+            assert!(
+                rate_warning(&f, "wheels at"),
+                "{scenario}: {:?}",
+                f.warnings
+            );
+        }
+    }
+}
+
 #[test]
 fn the_wrong_vehicle_warns_and_strict_exits_3() {
     let rav4 = sample("comma2k19-rav4");
