@@ -32,7 +32,10 @@
 # 1-hour log (≈ 5 min; needs `pip install filterpy numpy`): the same forward
 # pipeline in FilterPy, the speed ratio and the largest differences.
 #
-# Usage: bench/run.sh [--no-4h] [--no-10h] [--no-batch] [--no-perf] [--batch N] [--repeat K] [--filterpy]
+# Usage: bench/run.sh [--no-1h] [--no-4h] [--no-10h] [--no-batch] [--no-perf] [--batch N] [--repeat K] [--filterpy]
+#        (--no-1h skips the 1-hour rows of 1, 2 and the 10-hour memory rows,
+#        which need them; `--no-1h --no-4h --no-batch` runs the 10-minute
+#        rows alone)
 # Env:   RCV_EST (binary; default target/release/rcv-est, built if missing),
 #        BENCH_DIR (work folder; default $TMPDIR/rcv-est-bench; logs are kept
 #        there between runs and regenerated only when missing).
@@ -43,9 +46,10 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${RCV_EST:-$ROOT/target/release/rcv-est}
 WORK=${BENCH_DIR:-${TMPDIR:-/tmp}/rcv-est-bench}
-H4=1 LONG=1 BATCH=1 PERF=1 BATCH_N=200 REPEAT=3 FILTERPY=0
+H1ROWS=1 H4=1 LONG=1 BATCH=1 PERF=1 BATCH_N=200 REPEAT=3 FILTERPY=0
 while [ $# -gt 0 ]; do
   case "$1" in
+    --no-1h) H1ROWS=0 LONG=0 PERF=0 ;;
     --no-4h) H4=0 ;;
     --no-10h) LONG=0 ;;
     --no-batch) BATCH=0 ;;
@@ -53,7 +57,7 @@ while [ $# -gt 0 ]; do
     --batch) shift; BATCH_N=$1 ;;
     --repeat) shift; REPEAT=$1 ;;
     --filterpy) FILTERPY=1 ;;
-    -h|--help) sed -n '2,35p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,38p' "$0"; exit 0 ;;
     *) echo "bench/run.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -109,11 +113,13 @@ gen() { # gen DIR DURATION [extra args]
 }
 
 H1="$WORK/circle-1h"
-gen "$H1" 3600
-S1=$(steps_of "$H1")
 MCAP="$WORK/circle-1h.mcap"
 MCAP_OK=0
-if [ -f "$MCAP" ] || "$BIN" -q simulate --scenario circle --duration 3600 --format mcap -o "$MCAP" >/dev/null 2>"$WORK/mcap.err"; then
+if [ "$H1ROWS" = 1 ] || [ "$FILTERPY" = 1 ]; then
+  gen "$H1" 3600
+  S1=$(steps_of "$H1")
+fi
+if [ "$H1ROWS" = 1 ] && { [ -f "$MCAP" ] || "$BIN" -q simulate --scenario circle --duration 3600 --format mcap -o "$MCAP" >/dev/null 2>"$WORK/mcap.err"; }; then
   MCAP_OK=1
 fi
 
@@ -124,6 +130,7 @@ say ""
 say "| run | IMU steps | wall s | CPU s | steps/s (wall) | steps/s (CPU) | peak RSS MB | peak bytes/step |"
 say "|---|---:|---:|---:|---:|---:|---:|---:|"
 O="$WORK/out"
+if [ "$H1ROWS" = 1 ]; then
 measure "1 h CSV: inspect (parse only)" "$S1" "$BIN" inspect "$H1"
 measure "1 h CSV: fuse --no-smooth --gps-latency 0" "$S1" "$BIN" -q fuse "$H1" --no-smooth --gps-latency 0 -o "$O/fwd" --force
 RSS_FWD_1H=$(cat "$WORK/last_rss_kb")
@@ -142,6 +149,7 @@ if [ "$MCAP_OK" = 1 ]; then
   measure "1 h MCAP: fuse (smoothed, latency estimated)" "$S1" "$BIN" -q fuse "$MCAP" -o "$O/mcap-smooth" --force
 else
   say "| 1 h MCAP | skipped: $(tail -1 "$WORK/mcap.err" | sed 's/|/\//g') | | | | | | |"
+fi
 fi
 
 M10="$WORK/circle-10min"

@@ -271,6 +271,10 @@ pub struct Prefit {
     pub fits: LatencyFits,
     /// Notes so far (no wheels, no steering, no GPS, the latency fit).
     pub warnings: Vec<String>,
+    /// The filtered states of the latency fit's course-blind pass, when
+    /// [`prefit_keeping_blind`] was asked for them and the latency was fitted
+    /// (else empty): the self-repair's probe runs its navigation KF on them.
+    pub blind_forward: Vec<dynamics::DynState>,
 }
 
 impl Prefit {
@@ -292,6 +296,17 @@ impl Prefit {
 /// [`Prefit`] of one log with `cfg`; an error for a log without two IMU
 /// samples.
 pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
+    prefit_keeping_blind(log, vehicle, cfg, false)
+}
+
+/// [`prefit`], keeping the filtered states of the latency fit's
+/// course-blind pass ([`Prefit::blind_forward`]) when `keep_blind`.
+pub fn prefit_keeping_blind(
+    log: &Log,
+    vehicle: &Vehicle,
+    cfg: &Config,
+    keep_blind: bool,
+) -> Result<Prefit> {
     if log.imu.len() < 2 {
         return Err(Error::BadLog {
             path: log.source.clone().into(),
@@ -322,15 +337,16 @@ pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
             None => NO_GPS_WARNING.to_string(),
         });
     }
-    let fits = match cfg.gps.latency_s {
-        Some(_) => LatencyFits::default(),
-        None => fit_latency(vehicle, &prep, &cfg, &mut warnings)?,
+    let (fits, blind_forward) = match cfg.gps.latency_s {
+        Some(_) => (LatencyFits::default(), Vec::new()),
+        None => fit_latency(vehicle, &prep, &cfg, &mut warnings, keep_blind)?,
     };
     Ok(Prefit {
         cfg,
         prep,
         fits,
         warnings,
+        blind_forward,
     })
 }
 
@@ -343,6 +359,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
         prep,
         fits,
         mut warnings,
+        ..
     } = pre;
     let cfg = &cfg;
     let gps = latency::shift(&prep.gps, latency);
@@ -354,20 +371,22 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
     };
     let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
     widen_heading_prior(&mut plan.dynamics, prep.heading0_sd);
-    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth)?;
+    let dynrun = dynamics::run_method(
+        vehicle,
+        &prep,
+        &gps_velocity,
+        &plan.dynamics,
+        cfg.smooth,
+        false,
+    )?;
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
-    // Fixes of an antenna off the CoG, moved to the CoG ([mounting]).
-    let gps = mounting::fixes_to_cog(
-        &gps,
-        &dynrun.states,
-        vehicle.mounting.gps_antenna_position_m,
-    );
-    let navrun = nav::filter_pass(
+    let navrun = nav_pass(
+        vehicle,
         &dynrun.states,
         &gps,
-        &nav_config(cfg),
+        cfg,
         plan.nav_scale_sd,
         cfg.smooth,
     )?;
@@ -420,6 +439,38 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
     })
 }
 
+/// The navigation KF's pass (step 4) over the dynamics states `states` with
+/// the fixes `gps` (already shifted by the latency), moved from the antenna
+/// to the CoG first ([mounting]); `nav_scale_sd` is the speed-scale plan's
+/// prior σ of δs ([`speed_scale_plan`]).
+fn nav_pass(
+    vehicle: &Vehicle,
+    states: &[dynamics::DynState],
+    gps: &[preprocess::GpsIn],
+    cfg: &Config,
+    nav_scale_sd: f64,
+    smooth: bool,
+) -> Result<nav::NavRun> {
+    let gps = mounting::fixes_to_cog(gps, states, vehicle.mounting.gps_antenna_position_m);
+    nav::filter_pass(states, &gps, &nav_config(cfg), nav_scale_sd, smooth)
+}
+
+/// The forward navigation KF's innovations over the dynamics states
+/// `states` of a pass with `cfg`, with the pre-processed fixes `gps`
+/// shifted by `cfg.gps.latency_s` (0 when unset): what the self-repair
+/// scores a variant by ([`repair::position_score`]) when its dynamics
+/// states are at hand.
+pub fn nav_forward_innovations(
+    vehicle: &Vehicle,
+    states: &[dynamics::DynState],
+    gps: &[preprocess::GpsIn],
+    cfg: &Config,
+) -> Result<Vec<Innovation>> {
+    let shifted = latency::shift(gps, cfg.gps.latency_s.unwrap_or(0.0));
+    let plan = speed_scale_plan(cfg, has_gps_speed(gps));
+    Ok(nav_pass(vehicle, states, &shifted, cfg, plan.nav_scale_sd, false)?.innovations)
+}
+
 /// The delay applied to the fixes' course and speed, s: configured, else
 /// the speed's own fit when the positions' latency is estimated and the log
 /// determines it, else the positions' `latency`.
@@ -469,19 +520,21 @@ pub fn estimate_latency(
         cfg.road.bank_rad,
         cfg.measurement.min_speed_m_s,
     );
-    let found = fit_latency(vehicle, &prep, cfg, &mut warnings)?;
+    let (found, _) = fit_latency(vehicle, &prep, cfg, &mut warnings, false)?;
     Ok((found, warnings))
 }
 
 /// Step 3 of the pipeline on pre-processed streams; pushes the warnings of
 /// a log that cannot tell or tells poorly (the error: a spilled
-/// smoother's temporary file).
+/// smoother's temporary file). With `keep_forward`, also the filtered
+/// states of its course-blind pass (else an empty vector).
 fn fit_latency(
     vehicle: &Vehicle,
     prep: &preprocess::Prepared,
     cfg: &Config,
     warnings: &mut Vec<String>,
-) -> Result<LatencyFits> {
+    keep_forward: bool,
+) -> Result<(LatencyFits, Vec<dynamics::DynState>)> {
     // The latency is estimated on smoothed dynamics that do not use the
     // GPS course: a course taken at the wrong time would lag the heading by
     // r·L and make dead reckoning agree with the lagged fixes. The forward
@@ -489,7 +542,7 @@ fn fit_latency(
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
-    let pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true)?;
+    let mut pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true, keep_forward)?;
     let fit = |evidence| {
         latency::estimate(
             &pass.states,
@@ -522,10 +575,13 @@ fn fit_latency(
             f.latency_s, f.sd_s
         ));
     }
-    Ok(LatencyFits {
-        fixes: found,
-        speed,
-    })
+    Ok((
+        LatencyFits {
+            fixes: found,
+            speed,
+        },
+        std::mem::take(&mut pass.forward),
+    ))
 }
 
 /// The output row of one dynamics state `s` with its navigation position

@@ -25,7 +25,8 @@
 use crate::config::Config;
 use crate::error::Result;
 use crate::estimator::{
-    estimate_as_configured, estimate_prefitted, prefit, EstimatorOutput, Innovation,
+    estimate_as_configured, estimate_prefitted, nav_forward_innovations, prefit_keeping_blind,
+    EstimatorOutput, Innovation,
 };
 use crate::log::Log;
 use crate::vehicle::Vehicle;
@@ -166,11 +167,19 @@ impl Variant {
 /// instead, with a warning that says so.
 ///
 /// The course-blind probe that a run passing its self-check is held to is
-/// needed on every log with courses, and it needs only the latency: it
-/// runs on a second thread beside the configured run (its result is the
-/// same as run after it; on one core the two take turns).
+/// needed on every log with courses. When the latency is fitted, the fit's
+/// own course-blind pass already has the probe's dynamics, but for the
+/// GPS speed, which it applies at latency 0 rather than at the fitted
+/// one: the probe is then only the forward navigation KF over that pass's
+/// filtered states, at the fitted latency. Otherwise (the latency
+/// configured) it is a whole forward run. Either way it runs on a second
+/// thread beside the configured run (its result is the same as run after
+/// it; on one core the two take turns).
 pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
-    let pre = prefit(log, vehicle, cfg)?;
+    let probe_needed =
+        cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
+    let mut pre = prefit_keeping_blind(log, vehicle, cfg, probe_needed)?;
+    let blind = std::mem::take(&mut pre.blind_forward);
     let has_course = log.gps.iter().any(|g| g.course.is_some());
     let has_speed = log.gps.iter().any(|g| g.speed.is_some());
     // The variants are scored forward only, at the configured run's
@@ -200,9 +209,23 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         course: false,
         ..configured
     };
-    let probe_needed = cfg.gps.auto_repair && cfg.gps.use_course && has_course;
+    let fixes = if blind.is_empty() {
+        Vec::new()
+    } else {
+        pre.prep.gps.clone()
+    };
+    let probe_score = || -> f64 {
+        if blind.is_empty() {
+            return score(&course_off);
+        }
+        nav_forward_innovations(vehicle, &blind, &fixes, &course_off.apply(&probe))
+            .ok()
+            .and_then(|inn| position_score(&inn, gate))
+            .filter(|s| s.is_finite())
+            .unwrap_or(f64::INFINITY)
+    };
     let (first, course_off_score) = std::thread::scope(|scope| {
-        let probe = probe_needed.then(|| scope.spawn(|| score(&course_off)));
+        let probe = probe_needed.then(|| scope.spawn(probe_score));
         let first = estimate_prefitted(log, vehicle, pre);
         let probed = probe.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
         (first, probed)

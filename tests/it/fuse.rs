@@ -372,3 +372,55 @@ fn simulated_latency_is_found_within_0_02_s_from_the_fixes_speed() {
         }
     }
 }
+
+/// The filtered states a smoothed dynamics pass keeps (`keep_forward`) are
+/// bit for bit those of a pass without smoothing, and the self-repair's
+/// probe over them (`nav_forward_innovations`) scores the fixes exactly as
+/// a whole forward run with the course off does: the probe that reuses the
+/// latency fit's pass is that run but for the GPS speed's latency (here 0
+/// for both). Over two manoeuvres and two seeds.
+#[test]
+fn the_fit_pass_forward_states_are_a_forward_pass() {
+    use rcv_est::estimator::{
+        dynamics, estimate_as_configured, nav_forward_innovations, preprocess, speed_scale_plan,
+        widen_heading_prior,
+    };
+    let veh = Vehicle::rcv();
+    for (scenario, seed) in [(Scenario::Slalom, 1), (Scenario::Circle, 2)] {
+        let mut c = SimConfig::new(scenario);
+        c.seed = seed;
+        let log = simulate(&c, &veh);
+        let mut cfg = Config::default();
+        cfg.gps.latency_s = Some(0.0);
+        cfg.gps.use_course = false;
+        cfg.smooth = false;
+        let prep =
+            preprocess::prepare(&log, &veh, cfg.road.bank_rad, cfg.measurement.min_speed_m_s);
+        // The dynamics block's configuration, as the pipeline forms it.
+        let mut dcfg = speed_scale_plan(&cfg, true).dynamics;
+        widen_heading_prior(&mut dcfg, prep.heading0_sd);
+        let smoothed = dynamics::run_method(&veh, &prep, &prep.gps, &dcfg, true, true).unwrap();
+        let forward = dynamics::run_method(&veh, &prep, &prep.gps, &dcfg, false, true).unwrap();
+        assert!(forward.forward.is_empty(), "a forward pass keeps no copy");
+        assert_eq!(smoothed.forward.len(), prep.imu.len());
+        assert!(
+            smoothed.forward == forward.states,
+            "{scenario:?} seed {seed}"
+        );
+        assert!(
+            smoothed.states != forward.states,
+            "the smoother moved the states"
+        );
+        let probe = nav_forward_innovations(&veh, &smoothed.forward, &prep.gps, &cfg).unwrap();
+        let whole = estimate_as_configured(&log, &veh, &cfg).unwrap();
+        let gps = |inn: &[rcv_est::estimator::Innovation]| -> Vec<_> {
+            inn.iter().filter(|i| i.sensor == "gps").copied().collect()
+        };
+        assert!(!gps(&probe).is_empty());
+        assert_eq!(
+            gps(&probe),
+            gps(&whole.innovations),
+            "{scenario:?} seed {seed}"
+        );
+    }
+}

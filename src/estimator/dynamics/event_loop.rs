@@ -8,6 +8,9 @@ use super::*;
 #[derive(Debug, Clone, Default)]
 pub struct DynRun {
     pub states: Vec<DynState>,
+    /// The filtered (forward) states of a smoothed pass, one per IMU
+    /// sample, when asked for ([`run_method`]'s `keep_forward`); else empty.
+    pub forward: Vec<DynState>,
     pub innovations: Vec<Innovation>,
     pub repairs: u64,
     pub rejected_steps: u64,
@@ -379,7 +382,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             self.row_step.push((self.steps.len() as u32, self.u.vx));
             None
         } else {
-            Some(model.read(s.t, &self.ukf.x, self.ukf.p(), &self.u))
+            Some(self.state_at(s.t))
         }
     }
 
@@ -498,7 +501,12 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
 
     /// The current (filtered) state in layout-free form, at the last stamp.
     pub fn state(&self) -> DynState {
-        self.model.read(self.t, &self.ukf.x, self.ukf.p(), &self.u)
+        self.state_at(self.t)
+    }
+
+    /// The current (filtered) state in layout-free form, stamped `t`.
+    fn state_at(&self, t: f64) -> DynState {
+        self.model.read(t, &self.ukf.x, self.ukf.p(), &self.u)
     }
 }
 
@@ -514,8 +522,12 @@ pub fn first_stamp(stamps: [Option<f64>; 4]) -> f64 {
 
 /// Runs one dynamics pass (forward UKF, then the unscented RTS smoother when
 /// `smooth`), with GPS fixes already shifted by the latency: a loop of
-/// [`DynFilter`] over the merged streams. The error: a spilled smoother
-/// whose temporary file could not be written ([`crate::spill`]).
+/// [`DynFilter`] over the merged streams. A smoothed pass with
+/// `keep_forward` also returns its filtered states ([`DynRun::forward`]):
+/// the states a pass without smoothing gives (the forward filter takes the
+/// same steps either way). The error: a spilled smoother whose temporary
+/// file could not be written ([`crate::spill`]).
+#[allow(clippy::too_many_arguments)]
 pub fn filter_pass<M: DynModel<N>, const N: usize>(
     model: &M,
     x0: SVector<f64, N>,
@@ -524,6 +536,7 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     gps: &[GpsIn],
     cfg: &Config,
     smooth: bool,
+    keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
     let mut evs = Merge::new(prep, gps);
     let t0 = first_stamp([
@@ -545,7 +558,8 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
         (prep.imu.len(), gps.len()),
     )?;
     let mut states = Vec::new();
-    if !smooth {
+    let keep_forward = smooth && keep_forward;
+    if !smooth || keep_forward {
         states.reserve(prep.imu.len());
     }
     while let Some((te, ev)) = evs.next() {
@@ -555,6 +569,8 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
             Ev::Imu(i) => {
                 if let Some(s) = f.imu(&prep.imu[i]) {
                     states.push(s);
+                } else if keep_forward {
+                    states.push(f.state_at(prep.imu[i].t));
                 }
             }
             Ev::Gps(i) => f.gps(&gps[i]),
@@ -563,17 +579,21 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     let mut out = f.finish(prep.imu.iter().map(|s| s.t))?;
     if !smooth {
         out.states = states;
+    } else if keep_forward {
+        out.forward = states;
     }
     Ok(out)
 }
 
-/// Runs the dynamics pass of the configured method (the error as [`run`]'s).
+/// Runs the dynamics pass of the configured method (`keep_forward` and the
+/// error as [`filter_pass`]'s).
 pub fn run_method(
     v: &Vehicle,
     prep: &Prepared,
     gps: &[GpsIn],
     cfg: &Config,
     smooth: bool,
+    keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
     let vx0 = prep.wheels.first().map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
     let r0 = prep.imu.first().map(|s| s.gz).unwrap_or(0.0);
@@ -582,12 +602,12 @@ pub fn run_method(
         Method::RcvEst => {
             let m = FullModel::new(v, cfg);
             let (x0, p0) = FullModel::init(cfg, vx0, r0, psi0);
-            filter_pass(&m, x0, p0, prep, gps, cfg, smooth)
+            filter_pass(&m, x0, p0, prep, gps, cfg, smooth, keep_forward)
         }
         Method::Thesis => {
             let m = ThesisModel::new(v, cfg);
             let (x0, p0) = ThesisModel::init(cfg, r0, psi0);
-            filter_pass(&m, x0, p0, prep, gps, cfg, smooth)
+            filter_pass(&m, x0, p0, prep, gps, cfg, smooth, keep_forward)
         }
     }
 }
