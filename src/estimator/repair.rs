@@ -171,14 +171,18 @@ impl Variant {
 /// own course-blind pass already has the probe's dynamics, but for the
 /// GPS speed, which it applies at latency 0 rather than at the fitted
 /// one: the probe is then only the forward navigation KF over that pass's
-/// filtered states, at the fitted latency. Otherwise (the latency
-/// configured) it is a whole forward run. Either way it runs on a second
+/// filtered states, at the fitted latency. Those states are held from the
+/// fit until the probe ends, so a log long enough for the smoothers to
+/// spill (`cfg.spill`: bounded memory) runs the whole probe instead, as
+/// does a log whose latency is configured. Either way it runs on a second
 /// thread beside the configured run (its result is the same as run after
 /// it; on one core the two take turns).
 pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
     let probe_needed =
         cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
-    let mut pre = prefit_keeping_blind(log, vehicle, cfg, probe_needed)?;
+    // The dynamics smoother's steps: its IMU samples and fixes.
+    let keep_blind = probe_needed && !cfg.spill.spills(log.imu.len() + log.gps.len() + 2);
+    let mut pre = prefit_keeping_blind(log, vehicle, cfg, keep_blind)?;
     let blind = std::mem::take(&mut pre.blind_forward);
     let has_course = log.gps.iter().any(|g| g.course.is_some());
     let has_speed = log.gps.iter().any(|g| g.speed.is_some());
@@ -214,15 +218,19 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     } else {
         pre.prep.gps.clone()
     };
-    let probe_score = || -> f64 {
-        if blind.is_empty() {
-            return score(&course_off);
+    // It owns the fit's states, so they are freed when it ends.
+    let probe_score = {
+        let (score, probe) = (&score, &probe);
+        move || -> f64 {
+            if blind.is_empty() {
+                return score(&course_off);
+            }
+            nav_forward_innovations(vehicle, &blind, &fixes, &course_off.apply(probe))
+                .ok()
+                .and_then(|inn| position_score(&inn, gate))
+                .filter(|s| s.is_finite())
+                .unwrap_or(f64::INFINITY)
         }
-        nav_forward_innovations(vehicle, &blind, &fixes, &course_off.apply(&probe))
-            .ok()
-            .and_then(|inn| position_score(&inn, gate))
-            .filter(|s| s.is_finite())
-            .unwrap_or(f64::INFINITY)
     };
     let (first, course_off_score) = std::thread::scope(|scope| {
         let probe = probe_needed.then(|| scope.spawn(probe_score));
