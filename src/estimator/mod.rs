@@ -336,6 +336,23 @@ pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
 
 /// Steps 2, 4 and 5 of the pipeline on a [`Prefit`] of `log`.
 pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<EstimatorOutput> {
+    estimate_prefitted_with(log, vehicle, pre, true)
+}
+
+/// The GPS innovations of both blocks of a run of `log` with `cfg` as it
+/// is, without its rows (what the self-repair's variants are scored on).
+pub fn estimate_innovations(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Vec<Innovation>> {
+    let pre = prefit(log, vehicle, cfg)?;
+    Ok(estimate_prefitted_with(log, vehicle, pre, false)?.innovations)
+}
+
+/// [`estimate_prefitted`]; with `with_rows` false the output has no rows.
+fn estimate_prefitted_with(
+    log: &Log,
+    vehicle: &Vehicle,
+    pre: Prefit,
+    with_rows: bool,
+) -> Result<EstimatorOutput> {
     let latency = pre.latency_s();
     let velocity_latency = pre.velocity_latency_s();
     let Prefit {
@@ -354,7 +371,8 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
     };
     let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
     widen_heading_prior(&mut plan.dynamics, prep.heading0_sd);
-    let dynrun = dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth)?;
+    let mut dynrun =
+        dynamics::run_method(vehicle, &prep, &gps_velocity, &plan.dynamics, cfg.smooth)?;
     // The pre-processed streams are not needed past the dynamics passes.
     let frame = prep.frame;
     drop(prep);
@@ -372,35 +390,45 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
         cfg.smooth,
     )?;
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
-
-    let mut rows: Vec<StateRow> = dynrun
-        .states
-        .iter()
-        .zip(navrun.en.iter().zip(&navrun.cov))
-        .zip(navrun.scale.iter().zip(&navrun.heading))
-        .map(|((s, (en, cov)), (&k, h))| estimate_row(&frame, s, en, cov, out_scale * k, h))
-        .collect();
+    let last = dynrun.states.last().copied().unwrap_or_default();
+    let last_scale = navrun.scale.last().copied().unwrap_or(0.0);
+    let last_dr = navrun.heading.last().map_or(0.0, |h| h.dr);
+    let nav::NavRun {
+        en,
+        cov,
+        bias,
+        scale,
+        heading,
+        innovations: nav_innovations,
+        rejected,
+    } = navrun;
+    drop(bias);
+    let states = std::mem::take(&mut dynrun.states);
+    let mut rows = if with_rows {
+        let per_state = PerState {
+            states,
+            en,
+            cov,
+            scale,
+            heading,
+        };
+        per_state.into_rows(&frame, out_scale)
+    } else {
+        Vec::new()
+    };
     if log.steering.is_empty() {
         no_steering::blank_side_slip(&mut rows);
     }
     let mut innovations = dynrun.innovations;
-    innovations.extend(navrun.innovations);
+    innovations.extend(nav_innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
-    let last = dynrun.states.last().copied().unwrap_or_default();
-    let mut estimated = SensorErrors::of_run(
-        cfg,
-        &fits,
-        &last,
-        out_scale * navrun.scale.last().copied().unwrap_or(0.0),
-        navrun.heading.last().map_or(0.0, |h| h.dr),
-    );
+    let mut estimated = SensorErrors::of_run(cfg, &fits, &last, out_scale * last_scale, last_dr);
     if log.gps.is_empty() {
         // Held at its prior: nothing in the log estimates it.
         estimated.wheel_scale = None;
     }
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
-    let rejected_fixes = navrun
-        .rejected
+    let rejected_fixes = rejected
         .iter()
         .map(|&i| (i, log.gps.get(i).map(|g| g.t).unwrap_or(f64::NAN)))
         .collect();
@@ -528,6 +556,57 @@ fn fit_latency(
     })
 }
 
+/// What the rows are made of, one entry per dynamics state: the smoothed
+/// (or forward) dynamics states and the navigation KF's outputs for them.
+struct PerState {
+    states: Vec<dynamics::DynState>,
+    en: Vec<[f64; 2]>,
+    cov: Vec<[f64; 3]>,
+    scale: Vec<f64>,
+    heading: Vec<nav::HeadingFix>,
+}
+
+/// Entries [`PerState::into_rows`] converts between two releases of the
+/// inputs' memory.
+const RELEASE_BLOCK: usize = 1 << 16;
+
+impl PerState {
+    /// The output rows ([`estimate_row`]), in time order. Built from the
+    /// last entry to the first while the inputs are cut and their memory
+    /// handed back every [`RELEASE_BLOCK`] entries, so that the inputs and
+    /// the rows are not all held at once (a long log's peak memory).
+    fn into_rows(mut self, frame: &crate::geo::LocalFrame, out_scale: f64) -> Vec<StateRow> {
+        let n = self.states.len().min(self.en.len()).min(self.cov.len());
+        let n = n.min(self.scale.len()).min(self.heading.len());
+        let mut rows = Vec::with_capacity(n);
+        for i in (0..n).rev() {
+            rows.push(estimate_row(
+                frame,
+                &self.states[i],
+                &self.en[i],
+                &self.cov[i],
+                out_scale * self.scale[i],
+                &self.heading[i],
+            ));
+            if i % RELEASE_BLOCK == 0 {
+                release(&mut self.states, i);
+                release(&mut self.en, i);
+                release(&mut self.cov, i);
+                release(&mut self.scale, i);
+                release(&mut self.heading, i);
+            }
+        }
+        rows.reverse();
+        rows
+    }
+}
+
+/// Cuts `v` to `len` entries and returns the memory past them.
+fn release<T>(v: &mut Vec<T>, len: usize) {
+    v.truncate(len);
+    v.shrink_to_fit();
+}
+
 /// The output row of one dynamics state `s` with its navigation position
 /// `en` (ENU, m), covariance `cov` ([ee, en, nn], m²) and speed-scale error
 /// `scale` (the velocities are (1 + scale) × the dynamics block's) and
@@ -598,4 +677,57 @@ pub fn filter_name(cfg: &Config) -> String {
         },
         if cfg.smooth { ", RTS-smoothed" } else { "" }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rows built from the last entry to the first, with the inputs
+    /// released block by block, are the rows of the plain forward map, in
+    /// the same order (over more than two release blocks and a partial one).
+    #[test]
+    fn rows_built_backwards_with_releases_are_the_forward_rows() {
+        let n = 2 * RELEASE_BLOCK + 37;
+        let frame = crate::geo::LocalFrame::new(59.65, 17.93, 30.0, 0.4);
+        let x = |i: usize, k: f64| (i as f64 * k).sin();
+        let per_state = PerState {
+            states: (0..n)
+                .map(|i| dynamics::DynState {
+                    t: i as f64 * 0.01,
+                    vx: 8.0 + x(i, 0.001),
+                    vy: 0.3 * x(i, 0.002),
+                    r: 0.4 * x(i, 0.003),
+                    psi: x(i, 0.0005) * 3.0,
+                    sd_vx: 0.1,
+                    sd_vy: 0.05 + 0.01 * x(i, 0.1),
+                    sd_r: 0.01,
+                    sd_psi: 0.02,
+                    ..Default::default()
+                })
+                .collect(),
+            en: (0..n)
+                .map(|i| [x(i, 0.01) * 20.0, x(i, 0.011) * 20.0])
+                .collect(),
+            cov: (0..n).map(|i| [0.5, 0.01 * x(i, 0.2), 0.4]).collect(),
+            scale: (0..n).map(|i| 0.01 * x(i, 0.05)).collect(),
+            heading: (0..n)
+                .map(|i| nav::HeadingFix {
+                    dpsi: 0.01 * x(i, 0.07),
+                    var: if i % 3 == 0 { 0.0 } else { 1e-4 },
+                    dr: 1e-3 * x(i, 0.09),
+                })
+                .collect(),
+        };
+        let p = &per_state;
+        let forward: Vec<StateRow> = (0..n)
+            .map(|i| {
+                let k = 0.5 * p.scale[i];
+                estimate_row(&frame, &p.states[i], &p.en[i], &p.cov[i], k, &p.heading[i])
+            })
+            .collect();
+        let rows = per_state.into_rows(&frame, 0.5);
+        assert_eq!(rows.len(), n);
+        assert!(rows == forward, "the same rows, bit for bit, in time order");
+    }
 }

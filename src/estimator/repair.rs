@@ -25,7 +25,8 @@
 use crate::config::Config;
 use crate::error::Result;
 use crate::estimator::{
-    estimate_as_configured, estimate_prefitted, prefit, EstimatorOutput, Innovation,
+    estimate_as_configured, estimate_innovations, estimate_prefitted, prefit, EstimatorOutput,
+    Innovation,
 };
 use crate::log::Log;
 use crate::vehicle::Vehicle;
@@ -182,9 +183,9 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     probe.gps.velocity_latency_s = Some(pre.velocity_latency_s());
     let gate = cfg.gps.gate_nis_per_dof;
     let score = |v: &Variant| -> f64 {
-        estimate_as_configured(log, vehicle, &v.apply(&probe))
+        estimate_innovations(log, vehicle, &v.apply(&probe))
             .ok()
-            .and_then(|e| position_score(&e.innovations, gate))
+            .and_then(|inn| position_score(&inn, gate))
             .filter(|s| s.is_finite())
             .unwrap_or(f64::INFINITY)
     };
@@ -201,12 +202,19 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         ..configured
     };
     let probe_needed = cfg.gps.auto_repair && cfg.gps.use_course && has_course;
-    let (first, course_off_score) = std::thread::scope(|scope| {
-        let probe = probe_needed.then(|| scope.spawn(|| score(&course_off)));
-        let first = estimate_prefitted(log, vehicle, pre);
-        let probed = probe.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
-        (first, probed)
-    });
+    // Side by side the two runs' memory adds up: a log long enough for the
+    // smoothers to spill ([`crate::spill`]) runs the probe first, alone.
+    let (first, course_off_score) = if cfg.spill.spills(log.imu.len()) {
+        let probed = probe_needed.then(|| score(&course_off));
+        (estimate_prefitted(log, vehicle, pre), probed)
+    } else {
+        std::thread::scope(|scope| {
+            let probe = probe_needed.then(|| scope.spawn(|| score(&course_off)));
+            let first = estimate_prefitted(log, vehicle, pre);
+            let probed = probe.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+            (first, probed)
+        })
+    };
     let first = first?;
     let Some(sym) = Symptoms::of(&first) else {
         return Ok(first);
@@ -259,6 +267,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         return Ok(first);
     }
     let chosen = best.0.apply(cfg);
+    drop(first);
     let mut est = estimate_as_configured(log, vehicle, &chosen)?;
     est.warnings.push(format!(
         "the configured run disagreed with its fixes ({what}); re-ran with {} \

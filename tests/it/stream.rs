@@ -562,7 +562,9 @@ fn the_accuracy_after_an_mcap_stream_matches_the_in_memory_one() {
 /// spill on a small log): the same bytes in `estimates.csv` and
 /// `innovations.csv`, and the same `summary.json` but for its run time and
 /// provenance (out folder, date). The bundled logs: simulated, with a
-/// reference, and the real RAV4 drive (latency fit and self-repair probe).
+/// reference, and the real RAV4 drive (latency fit and self-repair probe;
+/// spilled, the probe runs first, alone; in memory, beside the configured
+/// run).
 #[test]
 fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
     use rcv_est::spill::SpillPolicy;
