@@ -287,6 +287,23 @@ impl Prefit {
     pub fn velocity_latency_s(&self) -> f64 {
         velocity_latency(&self.cfg, &self.fits, self.latency_s())
     }
+
+    /// Runs `f` with the pre-processed streams released and prepares them
+    /// again after it (the same function of `log`), so that a run made
+    /// before this one's does not hold them too.
+    pub fn without_streams<T>(&mut self, log: &Log, vehicle: &Vehicle, f: impl FnOnce() -> T) -> T {
+        self.prep.imu = Vec::new();
+        self.prep.wheels = Vec::new();
+        self.prep.steer = Vec::new();
+        let out = f();
+        self.prep = preprocess::prepare(
+            log,
+            vehicle,
+            self.cfg.road.bank_rad,
+            self.cfg.measurement.min_speed_m_s,
+        );
+        out
+    }
 }
 
 /// [`Prefit`] of one log with `cfg`; an error for a log without two IMU

@@ -203,9 +203,11 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     };
     let probe_needed = cfg.gps.auto_repair && cfg.gps.use_course && has_course;
     // Side by side the two runs' memory adds up: a log long enough for the
-    // smoothers to spill ([`crate::spill`]) runs the probe first, alone.
+    // smoothers to spill ([`crate::spill`]) runs the probe first, alone,
+    // with the configured run's pre-processed streams made again after it.
     let (first, course_off_score) = if cfg.spill.spills(log.imu.len()) {
-        let probed = probe_needed.then(|| score(&course_off));
+        let mut pre = pre;
+        let probed = probe_needed.then(|| pre.without_streams(log, vehicle, || score(&course_off)));
         (estimate_prefitted(log, vehicle, pre), probed)
     } else {
         std::thread::scope(|scope| {
