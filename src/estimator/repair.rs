@@ -25,8 +25,8 @@
 use crate::config::Config;
 use crate::error::Result;
 use crate::estimator::{
-    estimate_as_configured, estimate_prefitted, nav_forward_innovations, prefit_keeping_blind,
-    EstimatorOutput, Innovation,
+    estimate_as_configured, estimate_innovations, estimate_prefitted, nav_forward_innovations,
+    prefit_keeping_blind, EstimatorOutput, Innovation,
 };
 use crate::log::Log;
 use crate::vehicle::Vehicle;
@@ -174,9 +174,11 @@ impl Variant {
 /// filtered states, at the fitted latency. Those states are held from the
 /// fit until the probe ends, so a log long enough for the smoothers to
 /// spill (`cfg.spill`: bounded memory) runs the whole probe instead, as
-/// does a log whose latency is configured. Either way it runs on a second
-/// thread beside the configured run (its result is the same as run after
-/// it; on one core the two take turns).
+/// does a log whose latency is configured. It runs on a second thread
+/// beside the configured run (its result is the same as run after it; on
+/// one core the two take turns), except on a log long enough to spill:
+/// there it runs first and alone, with the configured run's pre-processed
+/// streams released meanwhile, so that the two runs' memory does not add up.
 pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
     let probe_needed =
         cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
@@ -195,9 +197,9 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     probe.gps.velocity_latency_s = Some(pre.velocity_latency_s());
     let gate = cfg.gps.gate_nis_per_dof;
     let score = |v: &Variant| -> f64 {
-        estimate_as_configured(log, vehicle, &v.apply(&probe))
+        estimate_innovations(log, vehicle, &v.apply(&probe))
             .ok()
-            .and_then(|e| position_score(&e.innovations, gate))
+            .and_then(|inn| position_score(&inn, gate))
             .filter(|s| s.is_finite())
             .unwrap_or(f64::INFINITY)
     };
@@ -232,12 +234,21 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
                 .unwrap_or(f64::INFINITY)
         }
     };
-    let (first, course_off_score) = std::thread::scope(|scope| {
-        let probe = probe_needed.then(|| scope.spawn(probe_score));
-        let first = estimate_prefitted(log, vehicle, pre);
-        let probed = probe.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
-        (first, probed)
-    });
+    // Side by side the two runs' memory adds up: a log long enough for the
+    // smoothers to spill ([`crate::spill`]) runs the probe first, alone,
+    // with the configured run's pre-processed streams made again after it.
+    let (first, course_off_score) = if cfg.spill.spills(log.imu.len()) {
+        let mut pre = pre;
+        let probed = probe_needed.then(|| pre.without_streams(log, vehicle, probe_score));
+        (estimate_prefitted(log, vehicle, pre), probed)
+    } else {
+        std::thread::scope(|scope| {
+            let probe = probe_needed.then(|| scope.spawn(probe_score));
+            let first = estimate_prefitted(log, vehicle, pre);
+            let probed = probe.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+            (first, probed)
+        })
+    };
     let first = first?;
     let Some(sym) = Symptoms::of(&first) else {
         return Ok(first);
@@ -290,6 +301,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         return Ok(first);
     }
     let chosen = best.0.apply(cfg);
+    drop(first);
     let mut est = estimate_as_configured(log, vehicle, &chosen)?;
     est.warnings.push(format!(
         "the configured run disagreed with its fixes ({what}); re-ran with {} \
