@@ -23,47 +23,67 @@ pub const ESTIMATE_COLUMNS: [&str; 16] = [
     "sd_yaw_rate",
 ];
 
+/// The columns of `estimates.csv` that are empty when the state is not
+/// estimated (side-slip without a steering stream; SPEC section 4): the one
+/// list of them. Every field of [`StateRow`] reads an empty cell as NaN;
+/// `read_estimates_csv` refuses it in any other column.
+pub const MAY_BE_EMPTY: [&str; 3] = ["vy", "beta", "sd_vy"];
+
 /// One estimator step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Deserialize)]
 pub struct StateRow {
     /// Time, s (the log's clock).
+    #[serde(deserialize_with = "nan_if_empty")]
     pub t: f64,
     /// Local-frame position (eq. 3.3), m.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub x: f64,
     /// Local-frame position, m.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub y: f64,
     /// WGS-84 latitude, degrees.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub lat: f64,
     /// WGS-84 longitude, degrees.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub lon: f64,
     /// Yaw, degrees, ENU, counter-clockwise from east (the reference's convention).
+    #[serde(deserialize_with = "nan_if_empty")]
     pub yaw: f64,
     /// Body-frame longitudinal velocity, m/s.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub vx: f64,
     /// Body-frame lateral velocity, m/s; NaN (an empty cell) when not estimated.
     #[serde(deserialize_with = "nan_if_empty")]
     pub vy: f64,
     /// Yaw rate, rad/s.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub yaw_rate: f64,
     /// Side-slip angle β = atan(vy / vx), rad; NaN (an empty cell) when not estimated.
     #[serde(deserialize_with = "nan_if_empty")]
     pub beta: f64,
     /// 1-σ of x, m.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub sd_x: f64,
     /// 1-σ of y, m.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub sd_y: f64,
     /// 1-σ of yaw, degrees.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub sd_yaw: f64,
     /// 1-σ of vx, m/s.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub sd_vx: f64,
     /// 1-σ of vy, m/s; NaN (an empty cell) when not estimated.
     #[serde(deserialize_with = "nan_if_empty")]
     pub sd_vy: f64,
     /// 1-σ of the yaw rate, rad/s.
+    #[serde(deserialize_with = "nan_if_empty")]
     pub sd_yaw_rate: f64,
 }
 
-/// A number, or NaN for an empty cell (a state not estimated).
+/// A number, or NaN for an empty cell (a state not estimated, one of
+/// [`MAY_BE_EMPTY`]; the reader refuses it elsewhere).
 fn nan_if_empty<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v: Option<f64> = serde::Deserialize::deserialize(d)?;
     Ok(v.unwrap_or(f64::NAN))

@@ -9,6 +9,7 @@
 //! 4. the navigation KF: dead reckoning corrected by GPS — [`nav`];
 //! 5. with smoothing, RTS backward passes in steps 2 and 4.
 pub mod dynamics;
+pub mod history;
 pub mod latency;
 pub mod mounting;
 pub mod nav;
@@ -68,41 +69,35 @@ pub struct SensorErrors {
     /// configured or the fixes carry no speed.
     pub gps_speed_latency_s: Option<f64>,
     pub gps_speed_latency_sd_s: Option<f64>,
-    /// Effective rolling radius over the nominal tyre radius.
+    /// Effective rolling radius over the nominal tyre radius, with its 1-σ.
     pub wheel_scale: Option<f64>,
-    /// rad/s.
+    pub wheel_scale_sd: Option<f64>,
+    /// rad/s, with its 1-σ.
     pub gyro_bias_rad_s: Option<f64>,
-    /// m/s².
+    pub gyro_bias_sd_rad_s: Option<f64>,
+    /// m/s², with its 1-σ.
     pub ay_bias_m_s2: Option<f64>,
+    pub ay_bias_sd_m_s2: Option<f64>,
 }
 
 impl SensorErrors {
-    /// The `estimated` entries of a run with `cfg`: the latency fits, and
-    /// the sensor errors of the last dynamics state `last` where the
-    /// configuration estimates them (the full model only).
-    /// `nav_scale` is the navigation KF's speed-scale error δs at the end
-    /// (true velocity = (1 + δs) × the dynamics block's), which the
-    /// reported wheel scale includes; `yaw_rate_error` its yaw-rate error δr
-    /// at the end (rad/s; 0 when the heading is anchored by courses, see
-    /// `nav`), which the reported gyro bias includes (b = b_dyn − δr).
-    pub fn of_run(
-        cfg: &Config,
-        fits: &LatencyFits,
-        last: &dynamics::DynState,
-        nav_scale: f64,
-        yaw_rate_error: f64,
-    ) -> Self {
-        let full = cfg.method == Method::RcvEst;
+    /// The `estimated` entries of a run: the latency fits, and the sensor
+    /// errors of the run's last state `last` (the last sample of its
+    /// [`history`], which combines the two blocks' estimates), None where
+    /// the run does not estimate them.
+    pub fn of_run(fits: &LatencyFits, last: Option<&history::SensorErrorSample>) -> Self {
+        let at = |f: fn(&history::SensorErrorSample) -> f64| last.map(f).filter(|v| v.is_finite());
         SensorErrors {
             gps_latency_s: fits.fixes.map(|f| f.latency_s),
             gps_latency_sd_s: fits.fixes.map(|f| f.sd_s),
             gps_speed_latency_s: fits.speed.map(|f| f.latency_s),
             gps_speed_latency_sd_s: fits.speed.map(|f| f.sd_s),
-            wheel_scale: (full && cfg.states.wheel_scale)
-                .then_some(last.wheel_scale * (1.0 + nav_scale)),
-            gyro_bias_rad_s: (full && cfg.states.gyro_bias)
-                .then_some(last.gyro_bias - yaw_rate_error),
-            ay_bias_m_s2: (full && cfg.states.ay_bias).then_some(last.ay_bias),
+            wheel_scale: at(|x| x.wheel_scale),
+            wheel_scale_sd: at(|x| x.sd_wheel_scale),
+            gyro_bias_rad_s: at(|x| x.gyro_bias_rad_s),
+            gyro_bias_sd_rad_s: at(|x| x.sd_gyro_bias_rad_s),
+            ay_bias_m_s2: at(|x| x.ay_bias_m_s2),
+            ay_bias_sd_m_s2: at(|x| x.sd_ay_bias_m_s2),
         }
     }
 }
@@ -236,6 +231,8 @@ pub struct EstimatorOutput {
     pub filter: String,
     /// The Local frame of the rows (eq. 3.3).
     pub frame: crate::geo::LocalFrame,
+    /// The sensor errors over time ([`history`]).
+    pub sensor_errors: Vec<history::SensorErrorSample>,
     /// What the self-repair changed from the configuration
     /// ([`repair::estimate_repaired`]); None when the configured run stood.
     pub repair: Option<String>,
@@ -386,18 +383,11 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
     let mut innovations = dynrun.innovations;
     innovations.extend(navrun.innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
-    let last = dynrun.states.last().copied().unwrap_or_default();
-    let mut estimated = SensorErrors::of_run(
-        cfg,
-        &fits,
-        &last,
-        out_scale * navrun.scale.last().copied().unwrap_or(0.0),
-        navrun.heading.last().map_or(0.0, |h| h.dr),
-    );
-    if log.gps.is_empty() {
-        // Held at its prior: nothing in the log estimates it.
-        estimated.wheel_scale = None;
-    }
+    // Without fixes the wheel scale is held at its prior: nothing in the
+    // log estimates it.
+    let which = history::Estimates::of(cfg, !log.gps.is_empty(), plan.from_positions);
+    let sensor_errors = history::of_run(&which, &dynrun.states, &navrun.history);
+    let estimated = SensorErrors::of_run(&fits, sensor_errors.last());
     push_dynamics_warnings(&mut warnings, dynrun.repairs, dynrun.rejected_steps);
     let rejected_fixes = navrun
         .rejected
@@ -416,6 +406,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
         rejected_steps: dynrun.rejected_steps,
         filter: filter_name(cfg),
         frame,
+        sensor_errors,
         repair: None,
     })
 }

@@ -83,6 +83,45 @@ pub struct NavRun {
     pub innovations: Vec<Innovation>,
     /// Indices (in the log's GPS stream) of the rejected fixes.
     pub rejected: Vec<usize>,
+    /// The points of the states kept for the sensor-error history, with
+    /// their row index: the first state of each [`HISTORY_PERIOD_S`] from
+    /// the first, and the last (smoothed when the pass is). A streaming
+    /// caller drains it after each [`NavFilter::step`] (the last state is
+    /// then its own to add).
+    pub history: Vec<(usize, NavPoint)>,
+}
+
+/// Spacing of the sensor-error history, s: the errors (scale, biases)
+/// change over tens of seconds, and an hour's log keeps 3600 points.
+pub const HISTORY_PERIOD_S: f64 = 1.0;
+
+/// Keeps the first stamp of each [`HISTORY_PERIOD_S`] from the first one.
+#[derive(Debug, Clone, Copy)]
+pub struct Decimator {
+    next: f64,
+}
+
+impl Default for Decimator {
+    fn default() -> Self {
+        Decimator {
+            next: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl Decimator {
+    /// Whether the state at `t` (s, nondecreasing over the calls) is kept.
+    pub fn keep(&mut self, t: f64) -> bool {
+        if t < self.next {
+            return false;
+        }
+        self.next = if self.next.is_finite() {
+            self.next + HISTORY_PERIOD_S * ((t - self.next) / HISTORY_PERIOD_S + 1.0).floor()
+        } else {
+            t + HISTORY_PERIOD_S
+        };
+        true
+    }
 }
 
 /// Number of states: e, n, b_e, b_n, δψ, δs, δr.
@@ -122,6 +161,21 @@ struct Nav<'a> {
 
 impl Nav<'_> {
     /// The heading correction of a state estimate x with covariance p.
+    /// The output point of a state estimate x with covariance p.
+    fn point(&self, x: &Vs, p: &Ms) -> NavPoint {
+        let sd = |i: usize| p[(i, i)].max(0.0).sqrt();
+        NavPoint {
+            en: [x[0], x[1]],
+            cov: [p[(0, 0)], p[(0, 1)], p[(1, 1)]],
+            bias: [x[2], x[3]],
+            scale: x[SCALE],
+            heading: self.heading_fix(x, p),
+            sd_bias: [sd(2), sd(3)],
+            sd_scale: sd(SCALE),
+            sd_dr: if self.anchored { 0.0 } else { sd(RATE) },
+        }
+    }
+
     fn heading_fix(&self, x: &Vs, p: &Ms) -> HeadingFix {
         if self.anchored {
             HeadingFix::default()
@@ -231,6 +285,11 @@ pub struct NavPoint {
     /// (rad/s): true heading = ψ + δψ, true yaw rate = r + δr. Zero when
     /// anchored (see the module doc).
     pub heading: HeadingFix,
+    /// 1-σ of `bias` (m), of `scale` and of the yaw-rate error δr (rad/s;
+    /// 0 when anchored).
+    pub sd_bias: [f64; 2],
+    pub sd_scale: f64,
+    pub sd_dr: f64,
 }
 
 /// The navigation KF's correction of the dynamics' heading and yaw rate.
@@ -263,6 +322,13 @@ pub struct NavFilter<'a> {
     steps: Steps<NS>,
     open: Option<GainStep<NS>>,
     row_step: Vec<usize>,
+    /// The history's decimation, the rows it keeps when smoothing (the
+    /// smoothed points are known only at the end), the rows so far and the
+    /// last forward point.
+    decim: Decimator,
+    keep_rows: Vec<usize>,
+    rows: usize,
+    last: Option<NavPoint>,
     /// Innovations, rejected fixes, log-likelihood, fixes used (and, after
     /// [`NavFilter::finish`] with smoothing, the smoothed positions).
     pub out: NavRun,
@@ -339,6 +405,10 @@ impl<'a> NavFilter<'a> {
             },
             open: None,
             row_step: Vec::new(),
+            decim: Decimator::default(),
+            keep_rows: Vec::new(),
+            rows: 0,
+            last: None,
             out: NavRun::default(),
         };
         if smooth {
@@ -417,19 +487,23 @@ impl<'a> NavFilter<'a> {
             self.push_step();
         }
         self.prev = Some(*b);
+        let row = self.rows;
+        self.rows += 1;
+        let keep = self.decim.keep(b.t);
         if smooth {
             // The open step's index.
             self.row_step.push(self.steps.len());
+            if keep {
+                self.keep_rows.push(row);
+            }
             None
         } else {
-            let kf = &self.f.kf;
-            Some(NavPoint {
-                en: [kf.x[0], kf.x[1]],
-                cov: [kf.p[(0, 0)], kf.p[(0, 1)], kf.p[(1, 1)]],
-                bias: [kf.x[2], kf.x[3]],
-                scale: kf.x[SCALE],
-                heading: self.f.heading_fix(&kf.x, &kf.p),
-            })
+            let p = self.f.point(&self.f.kf.x, &self.f.kf.p);
+            if keep {
+                self.out.history.push((row, p));
+            }
+            self.last = Some(p);
+            Some(p)
         }
     }
 
@@ -443,6 +517,10 @@ impl<'a> NavFilter<'a> {
             }
             let steps = std::mem::replace(&mut self.steps, Steps::none());
             let n = self.row_step.len();
+            if n > 0 && self.keep_rows.last() != Some(&(n - 1)) {
+                self.keep_rows.push(n - 1);
+            }
+            let keep = &mut self.keep_rows;
             let out = &mut self.out;
             out.en = vec![[0.0; 2]; n];
             out.cov = vec![[0.0; 3]; n];
@@ -459,14 +537,25 @@ impl<'a> NavFilter<'a> {
                 |k, st| {
                     while r > 0 && rows[r - 1] == k {
                         r -= 1;
-                        out.en[r] = [st.x[0], st.x[1]];
-                        out.cov[r] = [st.a[(0, 0)], st.a[(0, 1)], st.a[(1, 1)]];
-                        out.bias[r] = [st.x[2], st.x[3]];
-                        out.scale[r] = st.x[SCALE];
-                        out.heading[r] = f.heading_fix(&st.x, &st.a);
+                        let p = f.point(&st.x, &st.a);
+                        out.en[r] = p.en;
+                        out.cov[r] = p.cov;
+                        out.bias[r] = p.bias;
+                        out.scale[r] = p.scale;
+                        out.heading[r] = p.heading;
+                        if keep.last() == Some(&r) {
+                            keep.pop();
+                            out.history.push((r, p));
+                        }
                     }
                 },
             )?;
+            self.out.history.reverse();
+        } else if let Some(p) = self.last {
+            let last = self.rows - 1;
+            if self.out.history.last().map(|h| h.0) != Some(last) {
+                self.out.history.push((last, p));
+            }
         }
         Ok(self.out)
     }

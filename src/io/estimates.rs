@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::error::{Error, Result};
 use crate::io::cells::Rows;
 use crate::io::output::write_atomic;
-use crate::trajectory::{StateRow, ESTIMATE_COLUMNS};
+use crate::trajectory::{StateRow, ESTIMATE_COLUMNS, MAY_BE_EMPTY};
 
 /// Decimals of each column of [`ESTIMATE_COLUMNS`]: latitude and longitude
 /// 9 (0.1 mm), times and angles in rad 6, the rest 4.
@@ -173,19 +173,20 @@ fn write_u64(buf: &mut [u8], n: u64) -> usize {
 }
 
 /// Reads an `estimates.csv` written by [`write_estimates_csv`] (column order
-/// free; every column of [`ESTIMATE_COLUMNS`] required, each finite).
-/// The columns of `estimates.csv` that are empty when the state is not
-/// estimated (side-slip without a steering stream; SPEC section 4).
-const MAY_BE_EMPTY: [&str; 3] = ["vy", "beta", "sd_vy"];
-
+/// free; every column of [`ESTIMATE_COLUMNS`] required, each finite, or
+/// empty in a column of [`MAY_BE_EMPTY`]).
 pub fn read_estimates_csv(path: &Path) -> Result<Vec<StateRow>> {
     // `StateRow`'s fields are the columns; serde reads them by name.
     let rows = Rows::open(path, &ESTIMATE_COLUMNS)?.read(|row: StateRow, rec| {
         for (v, name) in row.values().iter().zip(ESTIMATE_COLUMNS) {
-            // An empty cell of a column that may be empty reads as NaN.
-            if !(v.is_nan() && MAY_BE_EMPTY.contains(&name)) {
-                rec.finite(name, *v)?;
+            // An empty cell reads as NaN: kept in a column that may be empty.
+            if v.is_nan() && rec.cell(name).is_empty() {
+                if MAY_BE_EMPTY.contains(&name) {
+                    continue;
+                }
+                return Err(rec.bad_cell(name, "empty cell:"));
             }
+            rec.finite(name, *v)?;
         }
         Ok((row, rec.line))
     })?;
@@ -274,5 +275,35 @@ mod tests {
         push_fixed(&mut b, -1.5, 2);
         push_fixed(&mut b, 4_503_599_627_370_495.5, 9);
         assert_eq!(b, b"x,-1.504503599627370495.500000000");
+    }
+
+    /// A row of `estimates.csv` with the cell of `empty` (a column name)
+    /// left empty, read back.
+    fn read_with_empty(empty: &str) -> Result<Vec<StateRow>> {
+        let cells: Vec<&str> = ESTIMATE_COLUMNS
+            .iter()
+            .map(|&c| if c == empty { "" } else { "1" })
+            .collect();
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("estimates.csv");
+        let text = format!("{}\n{}\n", ESTIMATE_COLUMNS.join(","), cells.join(","));
+        std::fs::write(&p, text).unwrap();
+        read_estimates_csv(&p)
+    }
+
+    #[test]
+    fn only_the_columns_that_may_be_empty_read_an_empty_cell() {
+        for c in ESTIMATE_COLUMNS {
+            let r = read_with_empty(c);
+            if MAY_BE_EMPTY.contains(&c) {
+                let v = r.expect("may be empty")[0].values();
+                for (x, name) in v.iter().zip(ESTIMATE_COLUMNS) {
+                    assert_eq!(x.is_nan(), name == c, "{name}");
+                }
+            } else {
+                let e = r.expect_err("must not be empty").to_string();
+                assert!(e.contains(&format!(":2: column `{c}`: empty cell")), "{e}");
+            }
+        }
     }
 }

@@ -12,6 +12,7 @@ pub mod mcap;
 pub mod nmea;
 pub mod output;
 pub mod reference;
+pub mod sensor_errors;
 pub mod timeofday;
 pub mod track;
 pub mod tum;

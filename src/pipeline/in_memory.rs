@@ -19,6 +19,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let mut planned = vec![
         files::ESTIMATES_CSV,
         files::INNOVATIONS_CSV,
+        files::SENSOR_ERRORS_CSV,
         files::SUMMARY_JSON,
     ];
     if s.formats.mcap {
@@ -67,6 +68,11 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     crate::io::estimates::write_estimates_csv(&out(files::ESTIMATES_CSV), &est.rows, s.force)?;
     write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
+    crate::io::sensor_errors::write_sensor_errors_csv(
+        &out(files::SENSOR_ERRORS_CSV),
+        &est.sensor_errors,
+        s.force,
+    )?;
     if s.formats.tum {
         crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), &est.rows, &est.frame, s.force)?;
         if let Some(reference) = &reference {

@@ -91,6 +91,7 @@ pub mod files {
     pub const ESTIMATES_GEOJSON: &str = "estimates.geojson";
     pub const ESTIMATES_KML: &str = "estimates.kml";
     pub const INNOVATIONS_CSV: &str = "innovations.csv";
+    pub const SENSOR_ERRORS_CSV: &str = crate::io::sensor_errors::SENSOR_ERRORS_CSV;
     pub const SUMMARY_JSON: &str = "summary.json";
 }
 

@@ -26,8 +26,8 @@ pub struct PlotInputs {
     pub log: Option<PathBuf>,
 }
 
-/// Reads the inputs into a [`PlotData`]. `innovations.csv` beside the
-/// estimate is read when present.
+/// Reads the inputs into a [`PlotData`]. `innovations.csv` and
+/// `sensor_errors.csv` beside the estimate are read when present.
 pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
     let est = read_estimates_csv(&inputs.est)?;
     let name = inputs
@@ -46,10 +46,17 @@ pub fn load(inputs: &PlotInputs) -> Result<PlotData> {
     } else {
         Vec::new()
     };
+    let se_path = inn_path.with_file_name(crate::io::sensor_errors::SENSOR_ERRORS_CSV);
+    let sensor_errors = if se_path.is_file() {
+        crate::io::sensor_errors::read_sensor_errors_csv(&se_path)?
+    } else {
+        Vec::new()
+    };
     let mut data = PlotData {
         name,
         est,
         innovations,
+        sensor_errors,
         ..PlotData::default()
     };
     if let Some(dir) = inputs.est.parent() {

@@ -61,6 +61,9 @@ pub struct PlotData {
     /// The log's start on its clock (`summary.json`'s `log_span_s`), s; None:
     /// the earliest estimate row or fix ([`layout::time_origin`]).
     pub log_start: Option<f64>,
+    /// The sensor errors over time (`sensor_errors.csv` beside the
+    /// estimate; may be empty).
+    pub sensor_errors: Vec<crate::estimator::history::SensorErrorSample>,
 }
 
 /// What to do when a figure's file exists already.
@@ -160,11 +163,14 @@ pub enum FigureKind {
     Heading,
     /// NIS of the updates per sensor (GPS first) with the χ² 95 % band.
     Nis,
+    /// The wheel scale and the biases over time with ±1σ
+    /// (`sensor_errors.csv`).
+    SensorErrors,
 }
 
 impl FigureKind {
     /// All figures, in report order.
-    pub const ALL: [FigureKind; 7] = [
+    pub const ALL: [FigureKind; 8] = [
         FigureKind::Trajectory,
         FigureKind::ErrorTime,
         FigureKind::ErrorScatter,
@@ -172,6 +178,7 @@ impl FigureKind {
         FigureKind::States,
         FigureKind::Heading,
         FigureKind::Nis,
+        FigureKind::SensorErrors,
     ];
 
     /// File name of the figure without its extension.
@@ -184,6 +191,7 @@ impl FigureKind {
             FigureKind::States => "states",
             FigureKind::Heading => "heading",
             FigureKind::Nis => "nis",
+            FigureKind::SensorErrors => "sensor_errors",
         }
     }
 
@@ -207,6 +215,7 @@ impl FigureKind {
             FigureKind::States => "Velocities, yaw rate and side-slip against the reference, with the filter's ±3σ band",
             FigureKind::Heading => "Heading against the reference, and the heading error with the filter's ±3σ band",
             FigureKind::Nis => "NIS of the filter's updates per sensor (GPS first) with the χ² 95 % band of their degrees of freedom",
+            FigureKind::SensorErrors => "The wheel scale and the biases the filter estimates, converging over time, with their ±1σ band",
         }
     }
 
@@ -298,6 +307,8 @@ pub fn plot_figure(data: &PlotData, kind: FigureKind, path: &Path, cfg: &PlotCon
             path.display(),
             if kind.needs_truth() {
                 "a reference overlapping the estimate"
+            } else if kind == FigureKind::SensorErrors {
+                "a sensor_errors.csv with an estimated sensor error"
             } else {
                 "GPS innovations"
             }
@@ -320,6 +331,7 @@ fn plot_one(p: &figures::Prepared, kind: FigureKind, path: &Path, cfg: &PlotConf
         FigureKind::States => figures::states(p, &st, path, force),
         FigureKind::Heading => figures::heading(p, &st, path, force),
         FigureKind::Nis => figures::nis(p, &st, path, force),
+        FigureKind::SensorErrors => figures::sensor_errors(p, &st, path, force),
     }
 }
 

@@ -298,6 +298,18 @@ mod tests {
         assert_eq!(rows["gyro bias"], "0.000500 rad/s");
         assert_eq!(rows["wheel scale (effective / nominal radius)"], "1.01");
         assert_eq!(rows["lateral accelerometer bias"], "not estimated");
+        // The σ of the wheel scale and the biases (summary.json's `_sd` keys).
+        let e = json!({"wheel_scale": 1.0123, "wheel_scale_sd": 0.003_123,
+                       "gyro_bias_rad_s": 0.0005, "gyro_bias_sd_rad_s": 1.234e-5,
+                       "ay_bias_m_s2": -0.0456, "ay_bias_sd_m_s2": 0.00789});
+        let rows: BTreeMap<String, String> = estimated_rows(Some(&e)).into_iter().collect();
+        assert_eq!(rows.len(), 3, "{rows:?}");
+        assert_eq!(
+            rows["wheel scale (effective / nominal radius)"],
+            "1.01 ± 0.00312"
+        );
+        assert_eq!(rows["gyro bias"], "0.000500 ± 1.23e-5 rad/s");
+        assert_eq!(rows["lateral accelerometer bias"], "-0.0456 ± 0.00789 m/s²");
     }
 
     #[test]

@@ -99,6 +99,30 @@ fn truth_csv_errors_name_line_and_column() {
 }
 
 #[test]
+fn crlf_errors_name_the_line_as_an_editor_shows_it() {
+    // Lines counted by hand: 1 header, 2–3 good rows, 4 the bad cell.
+    let d = dir_with(&[("ref.csv", "t,lat,lon\r\n0,59,18\r\n1,59,18\r\n2,abc,18\r\n")]);
+    let e = read_truth_csv(&d.path().join("ref.csv"), &Mapping::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ref.csv:4: column `lat`"), "{e}");
+    // 1 header, 2 a comment, 3 empty, 4 a good row, 5 the bad cell (the
+    // comment and the empty line count too, as in an editor).
+    let text = "t,lat,lon\r\n# from the logger\r\n\r\n0,59,18\r\n1,59,x\r\n2,59,18\r\n";
+    let d = dir_with(&[("ref.csv", text)]);
+    let e = read_truth_csv(&d.path().join("ref.csv"), &Mapping::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ref.csv:5: column `lon`"), "{e}");
+    // The same with LF line ends.
+    let d = dir_with(&[("ref.csv", &text.replace("\r\n", "\n"))]);
+    let e = read_truth_csv(&d.path().join("ref.csv"), &Mapping::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ref.csv:5: column `lon`"), "{e}");
+}
+
+#[test]
 fn sample_log_reads() {
     // Row counts from `wc -l` on the files minus the header; values copied by
     // hand from the first and last lines.

@@ -280,14 +280,18 @@ fn fuse_writes_estimates_and_summary() {
         "gps_latency_s",
         "gps_latency_sd_s",
         "wheel_scale",
+        "wheel_scale_sd",
         "gyro_bias_rad_s",
+        "gyro_bias_sd_rad_s",
         "ay_bias_m_s2",
+        "ay_bias_sd_m_s2",
     ] {
         assert!(s["estimated"].get(k).is_some(), "estimated lacks {k}");
     }
     assert!(s["cep"]["rms_m"].as_f64().unwrap() > 0.0);
     assert!(dir.join("estimates.tum").exists());
     assert!(dir.join("innovations.csv").exists());
+    assert!(dir.join("sensor_errors.csv").exists());
     // A second run refuses to overwrite; --force does.
     rcv_est()
         .args(["fuse", log.to_str().unwrap(), "-o", dir.to_str().unwrap()])

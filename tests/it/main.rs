@@ -26,6 +26,7 @@ mod reallogs;
 mod references;
 mod ros2bag;
 mod selfcheck;
+mod sensor_errors;
 mod sim;
 mod simcar;
 mod stream;

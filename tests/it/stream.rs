@@ -48,7 +48,7 @@ fn both(log: &Path, s: &FuseSettings) -> (Summary, Summary) {
     let b = tempfile::tempdir().unwrap();
     let sa = fuse_log_with(log, a.path(), s, Pipeline::InMemory).unwrap();
     let sb = fuse_log_with(log, b.path(), s, Pipeline::Auto).unwrap();
-    for f in ["estimates.csv", "innovations.csv"] {
+    for f in ["estimates.csv", "innovations.csv", "sensor_errors.csv"] {
         let x = std::fs::read(a.path().join(f)).unwrap();
         let y = std::fs::read(b.path().join(f)).unwrap();
         assert!(x.len() > 100, "{f} is almost empty");

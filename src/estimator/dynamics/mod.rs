@@ -93,6 +93,12 @@ pub struct DynState {
     pub ay_bias: f64,
     /// Wheel scale (1 when not estimated).
     pub wheel_scale: f64,
+    /// 1-σ of `gyro_bias` (rad/s), `ay_bias` (m/s²) and `wheel_scale`
+    /// (dimensionless): for the sensor-error history (≈ 0 when a state is
+    /// held, 0 in the thesis layout, which has none of them).
+    pub sd_gyro_bias: f64,
+    pub sd_ay_bias: f64,
+    pub sd_wheel_scale: f64,
 }
 
 /// One innovation, for NIS plots and consistency figures.

@@ -171,6 +171,9 @@ impl DynModel<7> for FullModel {
             gyro_bias: x[4],
             ay_bias: x[5],
             wheel_scale: x[6],
+            sd_gyro_bias: p[(4, 4)].max(0.0).sqrt(),
+            sd_ay_bias: p[(5, 5)].max(0.0).sqrt(),
+            sd_wheel_scale: p[(6, 6)].max(0.0).sqrt(),
         }
     }
 }
@@ -266,6 +269,9 @@ impl DynModel<3> for ThesisModel {
             gyro_bias: 0.0,
             ay_bias: 0.0,
             wheel_scale: 1.0,
+            sd_gyro_bias: 0.0,
+            sd_ay_bias: 0.0,
+            sd_wheel_scale: 0.0,
         }
     }
     fn wheel_input(&self, u: &mut Input, v: &[f64; 4], x: &SVector<f64, 3>) {

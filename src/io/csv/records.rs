@@ -42,6 +42,8 @@ pub(super) struct CsvRecords {
     reader: ::csv::Reader<Box<dyn Read>>,
     rec: ::csv::ByteRecord,
     cells: Vec<(usize, usize)>,
+    /// The whole input, for the line of a record's first byte.
+    text: Vec<u8>,
 }
 
 #[cfg(test)]
@@ -59,7 +61,26 @@ impl CsvRecords {
             let r = self.rec.range(i).unwrap_or(0..0);
             self.cells.push((r.start, r.end));
         }
-        Ok(Some(self.rec.position().map(|p| p.line()).unwrap_or(0)))
+        // csv's position is where its read started: before the empty and
+        // comment lines and the `\n` of a `\r\n` it dropped. The line is
+        // that of the record's first byte.
+        let mut at = self.rec.position().map_or(0, |p| p.byte() as usize);
+        while let Some(&c) = self.text.get(at) {
+            match c {
+                b'\r' | b'\n' => at += 1,
+                b'#' => {
+                    at += self.text[at..]
+                        .iter()
+                        .position(|&c| c == b'\n')
+                        .map_or(self.text.len() - at, |i| i + 1)
+                }
+                _ => break,
+            }
+        }
+        let at = at.min(self.text.len());
+        Ok(Some(
+            1 + self.text[..at].iter().filter(|&&c| c == b'\n').count() as u64,
+        ))
     }
 }
 
@@ -103,12 +124,11 @@ pub(super) const BUFFER: usize = 1 << 16;
 /// One quirk is kept too: a comment line that the end of the input cuts
 /// off before its `\n` is, for csv, a record of one empty field.
 ///
-/// Line numbers are csv's `Position::line` of a record: 1 plus the number
-/// of `\n` bytes consumed before the call that read the record started,
-/// i.e. up to the end of the previous record; comment and empty lines
-/// before a record are thus not counted in its line, and neither is the
-/// `\n` of a `\r\n` ending the previous record. Kept exactly as csv gives
-/// them, since error messages and tests name them.
+/// Line numbers are those of a record's first byte: 1 plus the number of
+/// `\n` bytes before it, comment and empty lines and the `\n` of a `\r\n`
+/// ending the previous record included (csv's `Position::line` counts only
+/// up to the end of the previous record, one too low in every record after
+/// a `\r\n`, which error messages named).
 pub(super) struct Records {
     src: Box<dyn Read>,
     buf: Vec<u8>,
@@ -195,9 +215,11 @@ impl Records {
         if self.done {
             return Ok(None);
         }
-        let line = self.line;
-        // What csv-core drops at the start of a record.
+        // What csv-core drops at the start of a record; the record's line
+        // is the one its first byte is on, counted after what was dropped.
+        let mut line;
         loop {
+            line = self.line;
             if self.pos == self.end && !self.fill()? {
                 self.done = true;
                 return Ok(None);
@@ -408,7 +430,13 @@ impl CsvInput {
         path: &Path,
         stream: &'static str,
     ) -> Result<Self> {
-        let mut reader = csv_builder().from_reader(input);
+        let mut input = input;
+        let mut text = Vec::new();
+        input
+            .read_to_end(&mut text)
+            .map_err(|e| Error::io(path, e))?;
+        let mut reader = csv_builder()
+            .from_reader(Box::new(std::io::Cursor::new(text.clone())) as Box<dyn Read>);
         let raw = reader
             .byte_headers()
             .map_err(|e| csv_error(path, e))?
@@ -419,6 +447,7 @@ impl CsvInput {
                 reader,
                 rec: ::csv::ByteRecord::new(),
                 cells: Vec::new(),
+                text,
             })),
             size,
         })

@@ -126,6 +126,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     for name in [
         files::ESTIMATES_CSV,
         files::INNOVATIONS_CSV,
+        files::SENSOR_ERRORS_CSV,
         files::SUMMARY_JSON,
     ] {
         check_writable(&out(name), s.force)?;
@@ -295,10 +296,12 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     }
     warnings.extend(est_warnings);
     crate::estimator::push_dynamics_warnings(&mut warnings, r.repairs, r.rejected_steps);
-    let mut estimated = SensorErrors::of_run(cfg, &fits, &r.last, r.nav_scale, r.nav_rate);
-    if r.stats[StreamId::Gps].n == 0 {
-        estimated.wheel_scale = None;
-    }
+    let estimated = SensorErrors::of_run(&fits, r.sensor_errors.last());
+    crate::io::sensor_errors::write_sensor_errors_csv(
+        &out(files::SENSOR_ERRORS_CSV),
+        &r.sensor_errors,
+        s.force,
+    )?;
     let mut summary = Summary {
         log: log_path.display().to_string(),
         duration_s: if lo <= hi { hi - lo } else { 0.0 },

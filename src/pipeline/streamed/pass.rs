@@ -12,11 +12,9 @@ use super::sources::*;
 
 /// Everything the streamed pass hands back for the summary.
 pub(super) struct StreamOut {
-    pub(super) last: crate::estimator::dynamics::DynState,
-    /// The navigation KF's last speed-scale error δs.
-    pub(super) nav_scale: f64,
-    /// The navigation KF's last yaw-rate error δr, rad/s.
-    pub(super) nav_rate: f64,
+    /// The sensor errors over time (the batch pass's history states), the
+    /// last state last.
+    pub(super) sensor_errors: Vec<crate::estimator::history::SensorErrorSample>,
     pub(super) repairs: u64,
     pub(super) rejected_steps: u64,
     pub(super) rejected: Vec<(usize, f64)>,
@@ -124,7 +122,6 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
     let nav_cfg = crate::estimator::nav_config(cfg);
     let mut nav: Option<NavFilter> = None;
     let mut pending: Option<DynState> = None;
-    let mut last = DynState::default();
     let mut fixes: std::collections::VecDeque<crate::estimator::preprocess::GpsIn> =
         Default::default();
     let mut dyn_q: std::collections::VecDeque<Innovation> = Default::default();
@@ -145,8 +142,8 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
         Ok(())
     };
     let first_en = first_fix.map(|g| (g.e, g.n));
-    let mut nav_scale = 0.0;
-    let mut nav_rate = 0.0;
+    let mut history = Vec::new();
+    let mut last_point = None;
     // The navigation step of a dynamics state, once every fix up to its
     // stamp is known; the row is written and the innovations up to its stamp.
     let mut flush =
@@ -195,11 +192,12 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
             for n in &navi[j..] {
                 emit(n, nis)?;
             }
+            history.extend(f.out.history.drain(..).map(|(_, p)| (b, p)));
             if let Some(p) = p {
+                last_point = Some((b, p));
                 // The output velocities take the positions' scale only when
                 // the dynamics block has no speed evidence of its own.
-                nav_scale = if scale_out { p.scale } else { 0.0 };
-                nav_rate = p.heading.dr;
+                let nav_scale = if scale_out { p.scale } else { 0.0 };
                 let row =
                     crate::estimator::estimate_row(frame, &b, &p.en, &p.cov, nav_scale, &p.heading);
                 line.clear();
@@ -249,7 +247,6 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
                 };
                 if let Some(b) = dynf.imu(&imu) {
                     seen_state = true;
-                    last = b;
                     pending = Some(b);
                 }
                 // The truth stream is only counted: taken along with the
@@ -288,6 +285,12 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
     }
     while let Some(d) = dyn_q.pop_front() {
         emit(&d, &mut nis)?;
+    }
+    // The last state closes the history, as in the batch pass.
+    if let Some((b, p)) = last_point {
+        if history.last().map(|h| h.0.t) != Some(b.t) {
+            history.push((b, p));
+        }
     }
     // Road samples after the last IMU sample.
     if let Some(road) = st.road.as_mut() {
@@ -329,10 +332,14 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
         badv[StreamId::Truth] = bad(r.bad(), r.bad_row_warning(&file(stream::TRUTH)));
         dups[StreamId::Truth] = r.duplicates();
     }
+    let which =
+        crate::estimator::history::Estimates::of(cfg, stats[StreamId::Gps].n > 0, scale_out);
+    let sensor_errors = history
+        .iter()
+        .map(|(b, p)| crate::estimator::history::SensorErrorSample::of(&which, b, p))
+        .collect();
     Ok(StreamOut {
-        last,
-        nav_scale,
-        nav_rate,
+        sensor_errors,
         repairs: run.repairs,
         rejected_steps: run.rejected_steps,
         rejected,

@@ -137,6 +137,7 @@ impl<'a> Prepared<'a> {
                 self.errors.len() >= 2
             }
             FigureKind::Nis => !self.nis_by_sensor.is_empty(),
+            FigureKind::SensorErrors => can_draw_sensor_errors(self),
         }
     }
 
@@ -377,11 +378,14 @@ fn sci_label(v: f64) -> String {
 // After `mesh!`, so the figure modules can use it.
 mod accuracy;
 mod heading;
+mod panels;
+mod sensor_errors;
 mod states;
 mod trajectory;
 
 pub(crate) use accuracy::*;
 pub(crate) use heading::*;
+pub(crate) use sensor_errors::*;
 pub(crate) use states::*;
 pub(crate) use trajectory::*;
 

@@ -6,15 +6,16 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 
 use crate::error::Result;
-use crate::plot::draw::{
-    finite_runs, legend, palette, render, tick_label, title, Area, DrawResult, Mark, Style,
-};
+use crate::plot::draw::{legend, palette, render, tick_label, title, DrawResult, Mark, Style};
 use crate::plot::layout::{clip_marks, gps_residuals, Residual};
-use crate::plot::scale::{finite_bounds, padded, percentile_sorted, sorted_finite};
+use crate::plot::scale::{percentile_sorted, sorted_finite};
 use crate::plot::Innovation;
 use crate::stats::chi2_band95;
 
-use super::{edge_markers, envelope, rgba, sci_label, Frame, Prepared};
+use super::panels::{
+    band_range, panel_chart, sigma_band, time_desc, time_line, time_panels, TimePanel,
+};
+use super::{edge_markers, rgba, sci_label, Prepared};
 
 /// One panel of the states figure.
 pub(crate) struct Panel {
@@ -108,107 +109,20 @@ pub(crate) fn states(p: &Prepared, st: &Style, path: &Path, force: bool) -> Resu
             ));
         }
         let rest = legend(&rest, st, &items)?;
-        let xr = p.t_range();
-        let xs = xr.end - xr.start;
-        let (_, h) = rest.dim_in_pixel();
-        let bottom_extra = st.px(34.0);
-        let ph = (h.saturating_sub(bottom_extra)) / 4;
-        let mut area = rest;
-        for (k, pn) in panels.iter().enumerate() {
-            let last = k == panels.len() - 1;
-            let (cell, below) = if last {
-                (area.clone(), area.clone())
-            } else {
-                area.split_vertically(ph)
-            };
-            area = below;
-            let xl = if last {
-                st.px(30.0) + bottom_extra
-            } else {
-                st.px(30.0)
-            };
-            let fr = Frame {
-                margin: st.px(6.0),
-                xl,
-                yl: st.px(90.0),
-                right: Some(st.px(30.0)),
-            };
-            let (pw, _) = fr.dims(&cell);
-            // y range from the estimate and the reference; the band only
-            // within its 1–99 % quantiles (a large initial σ must not squash the plot).
-            let mut vals: Vec<f64> = pn
-                .est
-                .iter()
-                .map(|q| q.1)
-                .chain(pn.reference.iter().map(|q| q.1))
-                .collect();
-            let lo_band = sorted_finite(pn.est.iter().map(|q| q.1 - 3.0 * q.2));
-            let hi_band = sorted_finite(pn.est.iter().map(|q| q.1 + 3.0 * q.2));
-            vals.extend(percentile_sorted(&lo_band, 0.01));
-            vals.extend(percentile_sorted(&hi_band, 0.99));
-            let b = finite_bounds(vals).unwrap_or((-1.0, 1.0));
-            let yr = padded(b, 0.06, 0.05);
-            let ys = yr.end - yr.start;
-            let mut chart = fr.chart(&cell, xr.clone(), yr.clone())?;
-            let xdesc = if last {
-                p.time.label.clone()
-            } else {
-                String::new()
-            };
-            mesh!(
-                chart,
-                st,
-                xdesc,
-                pn.name,
-                &|v: &f64| tick_label(*v, xs),
-                &|v: &f64| tick_label(*v, ys)
-            );
-            // ±3σ band as one rectangle per pixel column (min lower, max upper).
-            let cols = pw.max(1) as usize;
-            let w = xs / cols as f64;
-            let mut lo = vec![f64::INFINITY; cols];
-            let mut hi = vec![f64::NEG_INFINITY; cols];
-            for q in &pn.est {
-                if !(q.1.is_finite() && q.2.is_finite()) {
-                    continue;
-                }
-                let c = (((q.0 - xr.start) / w).floor().max(0.0) as usize).min(cols - 1);
-                lo[c] = lo[c].min(q.1 - 3.0 * q.2);
-                hi[c] = hi[c].max(q.1 + 3.0 * q.2);
-            }
-            // Runs of consecutive filled columns, each one polygon.
-            let mut c = 0;
-            while c < cols {
-                if lo[c] > hi[c] {
-                    c += 1;
-                    continue;
-                }
-                let start = c;
-                while c < cols && lo[c] <= hi[c] {
-                    c += 1;
-                }
-                let xc = |i: usize| xr.start + (i as f64 + 0.5) * w;
-                let mut poly: Vec<(f64, f64)> =
-                    (start..c).map(|i| (xc(i), hi[i].min(yr.end))).collect();
-                poly.extend((start..c).rev().map(|i| (xc(i), lo[i].max(yr.start))));
-                chart.draw_series(std::iter::once(Polygon::new(
-                    poly,
-                    palette::ESTIMATE.mix(0.22).filled(),
-                )))?;
-            }
-            let est_pts: Vec<(f64, f64)> = pn.est.iter().map(|q| (q.0, q.1)).collect();
-            for run in finite_runs(est_pts) {
-                chart.draw_series(LineSeries::new(
-                    envelope(&run, &xr, pw),
-                    palette::ESTIMATE.stroke_width(st.px(1.8)),
-                ))?;
-            }
-            for run in finite_runs(pn.reference.iter().copied()) {
-                chart.draw_series(LineSeries::new(
-                    envelope(&run, &xr, pw),
-                    BLACK.stroke_width(st.px(1.5)),
-                ))?;
-            }
+        for (pn, tp) in panels.iter().zip(time_panels(&rest, st, panels.len())) {
+            let (pw, _) = tp.frame.dims(&tp.cell);
+            let yr = band_range(&pn.est, 3.0, pn.reference.iter().map(|q| q.1), 0.05);
+            let mut chart = panel_chart(&tp, st, p, yr, pn.name)?;
+            sigma_band(&mut chart, &pn.est, 3.0, pw)?;
+            let est_pts = pn.est.iter().map(|q| (q.0, q.1));
+            time_line(
+                &mut chart,
+                est_pts,
+                palette::ESTIMATE.stroke_width(st.px(1.8)),
+                pw,
+            )?;
+            let ref_pts = pn.reference.iter().copied();
+            time_line(&mut chart, ref_pts, BLACK.stroke_width(st.px(1.5)), pw)?;
         }
         Ok(())
     })
@@ -263,19 +177,8 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
         let rest = legend(&rest, st, &items)?;
         let xr = p.t_range();
         let xs = xr.end - xr.start;
-        let (_, h) = rest.dim_in_pixel();
-        let n = (sensors.len() + usize::from(has_res)).max(1) as u32;
-        let bottom_extra = st.px(34.0);
-        let ph = h.saturating_sub(bottom_extra) / n;
-        let mut area = rest;
-        for (k, (name, inn)) in sensors.iter().enumerate() {
-            let last = k + 1 == sensors.len() && !has_res;
-            let (cell, below) = if last {
-                (area.clone(), area.clone())
-            } else {
-                area.split_vertically(ph)
-            };
-            area = below;
+        let mut tps = time_panels(&rest, st, sensors.len() + usize::from(has_res)).into_iter();
+        for ((name, inn), tp) in sensors.iter().zip(tps.by_ref()) {
             let inside = inn
                 .iter()
                 .filter(|i| {
@@ -296,14 +199,10 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
             // ~0 must not stretch the axis over decades).
             let ymin = (percentile_sorted(&vals, 0.01).unwrap_or(blo).min(blo) / 3.0).max(1e-4);
             let ymax = (vals.last().copied().unwrap_or(bhi).max(bhi) * 2.0).max(ymin * 10.0);
-            let xl = if last {
-                st.px(30.0) + bottom_extra
-            } else {
-                st.px(30.0)
-            };
-            let mut chart = ChartBuilder::on(&cell)
-                .margin(st.px(6.0))
-                .margin_right(st.px(30.0))
+            let fr = &tp.frame;
+            let mut chart = ChartBuilder::on(&tp.cell)
+                .margin(fr.margin)
+                .margin_right(fr.right.unwrap_or(fr.margin))
                 .caption(
                     format!(
                         "{name}: n = {}, mean {mean:.2}, {frac:.1} % inside the 95 % band",
@@ -311,18 +210,13 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
                     ),
                     st.legend_font(),
                 )
-                .x_label_area_size(xl)
-                .y_label_area_size(st.px(90.0))
+                .x_label_area_size(fr.xl)
+                .y_label_area_size(fr.yl)
                 .build_cartesian_2d(xr.clone(), (ymin..ymax).log_scale())?;
-            let xdesc = if last {
-                p.time.label.clone()
-            } else {
-                String::new()
-            };
             mesh!(
                 chart,
                 st,
-                xdesc,
+                time_desc(p, tp.last),
                 "NIS (log scale)",
                 &|v: &f64| tick_label(*v, xs),
                 &|v: &f64| sci_label(*v)
@@ -355,8 +249,8 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
                 )
             }))?;
         }
-        if has_res {
-            residual_panel(&area, p, st, &residuals, bottom_extra)?;
+        if let Some(tp) = tps.next().filter(|_| has_res) {
+            residual_panel(&tp, p, st, &residuals)?;
         }
         Ok(())
     })
@@ -366,11 +260,10 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
 /// estimate's heading) over time; rejected fixes crossed, beyond the axis
 /// on its edges.
 fn residual_panel<DB: DrawingBackend>(
-    cell: &Area<DB>,
+    tp: &TimePanel<DB>,
     p: &Prepared,
     st: &Style,
     res: &[Residual],
-    bottom_extra: u32,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -395,9 +288,10 @@ where
             .collect();
         (ok.iter().map(|x| x * x).sum::<f64>() / ok.len().max(1) as f64).sqrt()
     };
-    let mut chart = ChartBuilder::on(cell)
-        .margin(st.px(6.0))
-        .margin_right(st.px(30.0))
+    let fr = &tp.frame;
+    let mut chart = ChartBuilder::on(&tp.cell)
+        .margin(fr.margin)
+        .margin_right(fr.right.unwrap_or(fr.margin))
         .caption(
             format!(
                 "gps residual, fix − estimate: along-track (RMS {:.2} m), cross-track (RMS {:.2} m, + left)",
@@ -406,8 +300,8 @@ where
             ),
             st.legend_font(),
         )
-        .x_label_area_size(st.px(30.0) + bottom_extra)
-        .y_label_area_size(st.px(90.0))
+        .x_label_area_size(fr.xl)
+        .y_label_area_size(fr.yl)
         .build_cartesian_2d(xr.clone(), yr.clone())?;
     mesh!(
         chart,
