@@ -79,9 +79,9 @@ fn summary_names_its_inputs_and_report_finds_them_from_elsewhere() {
             .any(|v| html.contains(v)),
         "no verdict"
     );
-    // Seven figures: trajectory, error over time, scatter, CDF, states,
-    // heading, NIS (SPEC section 6).
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 7);
+    // Eight figures: trajectory, error over time, scatter, CDF, states,
+    // heading, NIS, sensor errors (SPEC section 6).
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 8);
 
     // The reference has moved: the table is summary.json's, a note says so.
     std::fs::remove_file(&truth).unwrap();
@@ -109,6 +109,7 @@ fn summary_names_its_inputs_and_report_finds_them_from_elsewhere() {
         "report.md",
         "report.json",
         "figures/trajectory.png",
+        "figures/sensor_errors.png",
     ] {
         assert!(!run.join(f).exists(), "{f} left from the earlier run");
     }

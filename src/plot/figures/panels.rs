@@ -85,6 +85,9 @@ pub(super) fn band_range(
     )
 }
 
+/// A gap in a sparse series' band, s (on the figures' time axes).
+pub(super) const BAND_GAP_S: f64 = 5.0;
+
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// The chart of panel `tp` over the figure's time span × `yr`, its mesh
@@ -114,10 +117,10 @@ where
 }
 
 /// The band value ± k σ of `pts` (t, value, σ), clipped to the chart's y
-/// range: one polygon per run of filled pixel columns (`pw` of them; min
-/// lower, max upper), or, for a series sparser than the columns (the
-/// sensor errors' one point a second), one through the points per run of
-/// finite ones.
+/// range: for a dense series, one polygon per run of filled pixel columns
+/// (`pw` of them; min lower, max upper); for one of at most a few points
+/// per column (the sensor errors' one a second, a reference's epochs), one
+/// through the finite points per run without a gap of [`BAND_GAP_S`].
 pub(super) fn sigma_band<DB: DrawingBackend>(
     chart: &mut Chart<DB>,
     pts: &[(f64, f64, f64)],
@@ -131,10 +134,14 @@ where
     let cols = pw.max(1) as usize;
     let w = (xr.end - xr.start) / cols as f64;
     let clip = |y: f64| y.clamp(yr.start, yr.end);
-    if pts.len() <= cols {
-        let finite = |q: &&(f64, f64, f64)| q.1.is_finite() && q.2.is_finite();
-        for run in pts.chunk_by(|a, b| finite(&a) == finite(&b)) {
-            if run.len() < 2 || !finite(&&run[0]) {
+    if pts.len() <= 4 * cols {
+        let ok: Vec<(f64, f64, f64)> = pts
+            .iter()
+            .copied()
+            .filter(|q| q.1.is_finite() && q.2.is_finite())
+            .collect();
+        for run in ok.chunk_by(|a, b| b.0 - a.0 < BAND_GAP_S) {
+            if run.len() < 2 {
                 continue;
             }
             let mut poly: Vec<(f64, f64)> =
