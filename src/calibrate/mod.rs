@@ -35,6 +35,13 @@
 //!   third residual, against the wheels' dvx/dt − r vy
 //!   (a_x,meas = a_x cos ψ + a_y sin ψ). On logs that turn one way only and
 //!   have no accelerometer x the yaw is kept.
+//! - **The IMU's yaw first, from the accelerations' directions**
+//!   ([`signals::imu_yaw_from_accelerations`]), when the base file gives the
+//!   IMU's position: tyre-independent (kinematics, a fitted rear-axle
+//!   compliance and the speed-ups and brakings), so where it is told the
+//!   lateral fit keeps it. Why: on a one-way turn the fit's own yaw trades
+//!   against the stiffness balance and the accelerometer-x bias, and the
+//!   stiffness and inertia absorbed a yaw it could not tell.
 //! - **Smoothing first** ([`signals::SMOOTH_S`]): steering, wheel speed,
 //!   gyro and accelerometer are smoothed by one zero-phase Gaussian kernel
 //!   before the fit. The steering sensor's noise is on the fit's *input*;
@@ -147,7 +154,7 @@ pub struct CalibReport {
 /// The one-line method of the report and the TOML header.
 pub const METHOD: &str = "output-error fit (Levenberg–Marquardt) of the lateral dynamics to the \
      yaw rate and lateral acceleration over the driving segments; IMU roll/pitch from gravity at \
-     standstill; σ from the Gauss–Newton covariance";
+     standstill, yaw from the accelerations' directions; σ from the Gauss–Newton covariance";
 
 /// The limit of a knob's standard error (in the fitted coordinate: relative
 /// for the logarithmic ones) beyond which the logs are said not to tell it.
@@ -303,13 +310,32 @@ pub fn calibrate(
             ));
         }
     }
+    // The IMU's yaw from the accelerations' directions, tyre-independent,
+    // before the lateral fit: where it is told, the fit keeps it (on a
+    // one-way turn the fit's own yaw trades against the stiffness balance).
+    // It needs the IMU's lever arm, so only when the base file gives it;
+    // else the yaw is fitted with the lever arm.
+    let mut yaw_from_acc = None;
+    let p = base.mounting.imu_position_m;
+    let imu_told = p[0] != 0.0 || p[1] != 0.0;
+    if let Some((psi, se, n)) =
+        signals::imu_yaw_from_accelerations(&series, &vehicle).filter(|_| imu_told)
+    {
+        if se <= sigma_limit(Knob::ImuYaw, base, steering_wheel)
+            && plausible(Knob::ImuYaw, 0.0, psi)
+        {
+            knobs.retain(|&k| k != Knob::ImuYaw);
+            given.retain(|&(k, _)| k != Knob::ImuYaw);
+            vehicle.mounting.imu_rotation_deg[2] = psi;
+            yaw_from_acc = Some((psi, se, n));
+        }
+    }
     if steering_wheel {
         knobs.push(Knob::SteeringRatio);
     } else {
         given.push((Knob::SteeringRatio, "the logs give road-wheel angles"));
     }
-    let p = base.mounting.imu_position_m;
-    if p[0] == 0.0 && p[1] == 0.0 {
+    if !imu_told {
         knobs.extend([Knob::ImuX, Knob::ImuY]);
     } else {
         given.push((Knob::ImuX, "given in the base file's [mounting]"));
@@ -390,8 +416,10 @@ pub fn calibrate(
     // Never worse: the calibrated file must explain the logs better than the
     // base by a margin (both at the final fit's weights, the base with its
     // sensor biases refitted), else the base is kept.
-    if !knobs.is_empty() {
-        let base_fit = fit::fit(&start, &nuisances, &series, &weights, progress);
+    if !knobs.is_empty() || yaw_from_acc.is_some() {
+        let mut base_start = start.clone();
+        base_start.set(Knob::ImuYaw, base_value(Knob::ImuYaw, base));
+        let base_fit = fit::fit(&base_start, &nuisances, &series, &weights, progress);
         let gain = 1.0 - fitted.cost_after / base_fit.cost_after.max(f64::MIN_POSITIVE);
         if gain < MIN_GAIN {
             let why = format!(
@@ -407,6 +435,9 @@ pub fn calibrate(
             ));
             for k in knobs.drain(..) {
                 dropped.push((k, why.clone()));
+            }
+            if yaw_from_acc.take().is_some() {
+                dropped.push((Knob::ImuYaw, why.clone()));
             }
             fitted = base_fit;
         }
@@ -427,6 +458,17 @@ pub fn calibrate(
             before: base_value(k, base),
             after: x,
             sigma: Some(if k.logarithmic() { x * sd } else { sd }),
+            fitted: true,
+            kept_reason: None,
+        });
+    }
+    if let Some((psi, se, _)) = yaw_from_acc {
+        params.push(ParamResult {
+            name: knob_name(Knob::ImuYaw).0.into(),
+            unit: "deg",
+            before: base_value(Knob::ImuYaw, base),
+            after: psi,
+            sigma: Some(se),
             fitted: true,
             kept_reason: None,
         });

@@ -294,6 +294,127 @@ pub fn reference_yaw_offset(r: &[crate::log::RefSample]) -> Option<(f64, f64, us
     Some((mean, (var / n).sqrt(), b.len()))
 }
 
+/// Largest kinematic lateral acceleration |r vx| of a sample used for the
+/// IMU's yaw from the accelerations' directions, m/s² (about 0.2 g: the
+/// tyres' linear range, where the rear axle's slip is proportional to it).
+pub const YAW_MAX_AY_M_S2: f64 = 2.0;
+/// Slowest wheel speed of a sample used for the IMU's yaw, m/s.
+const YAW_MIN_SPEED_M_S: f64 = 0.5;
+/// Fewest samples for the IMU's yaw from the accelerations' directions.
+const YAW_MIN_SAMPLES: usize = 100;
+
+/// The IMU's yaw from the directions of the accelerations, degrees, with
+/// its standard error (degrees) and the samples used: tyre-independent,
+/// so it is fitted before the lateral dynamics.
+///
+/// An IMU yawed by ψ reads the body's specific force f turned by −ψ:
+/// f_y,meas = f_y cos ψ − f_x sin ψ, so wherever the car speeds up or brakes
+/// its y axis picks up −ψ f_x. f_x is taken as the accelerometer's own x
+/// (f_x,meas ≈ f_x to first order in ψ), f_y from kinematics only: the
+/// gyro's r, the wheels' vx, the steering's kinematic side-slip
+/// vy_k = vx (l_r tan δ_f + l_f tan δ_r) / L (both axles rolling without
+/// slip) and the lever arm's ṙ p_x − r² p_y:
+/// f_y = dvy_k/dt + r vx + ṙ p_x − r² p_y. What the tyres add to vy at the
+/// CoG is, in their linear range, the rear axle's slip times vx, the slip
+/// being a compliance c times the lateral acceleration: vy = vy_k − c vx a_y,
+/// with a_y = r vx. So per sample (|r vx| ≤ [`YAW_MAX_AY_M_S2`], speed at
+/// least 0.5 m/s, accelerometer x logged):
+///
+///   f_y,meas − f_y = −ψ f_x,meas − c d(vx a_y)/dt + b_y,log
+///
+/// linear least squares in ψ, the compliance c (one for the car: it is
+/// fitted, not taken from the base's stiffness) and an offset b_y per log
+/// (the sensor's bias and the road's bank, g sin φ). The standard error is
+/// σ² (AᵀA)⁻¹ inflated by (1 + ρ)/(1 − ρ) for the residuals' lag-one
+/// correlation ρ. A speed-up and a braking on a one-way circle tell ψ as
+/// well as a straight does: the compliance term grows with vx a_y, ψ's
+/// does not. None with fewer than 100 such samples or a singular AᵀA.
+pub fn imu_yaw_from_accelerations(
+    series: &[Series],
+    vehicle: &Vehicle,
+) -> Option<(f64, f64, usize)> {
+    use nalgebra::{DMatrix, DVector, Vector3};
+    let l = vehicle.wheelbase_m;
+    let (lf, lr) = (vehicle.cog_to_front_m, l - vehicle.cog_to_front_m);
+    let p = vehicle.mounting.imu_position_m;
+    let k = 2 + series.len();
+    let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+    for (li, s) in series.iter().enumerate() {
+        let n = s.t.len();
+        if n < 3 {
+            continue;
+        }
+        let vy_k: Vec<f64> = (0..n)
+            .map(|i| {
+                let d = vehicle.road_wheel_angles(&match s.steer[i] {
+                    Steer::RoadWheels(d) => SteerAngle::RoadWheels(d),
+                    Steer::SteeringWheel(x) => SteerAngle::SteeringWheel(x),
+                });
+                let tf = 0.5 * (d[0].tan() + d[1].tan());
+                let tr = 0.5 * (d[2].tan() + d[3].tan());
+                s.vx[i] * (lr * tf + lf * tr) / l
+            })
+            .collect();
+        let q: Vec<f64> = (0..n).map(|i| s.vx[i] * s.vx[i] * s.gz[i]).collect();
+        for i in 1..n - 1 {
+            let a = s.acc[i];
+            let h = s.t[i + 1] - s.t[i - 1];
+            let moving = [s.vx[i - 1], s.vx[i], s.vx[i + 1]]
+                .iter()
+                .all(|&v| v >= YAW_MIN_SPEED_M_S);
+            if !(moving && a[0].is_finite() && a[1].is_finite())
+                || h <= 0.0
+                || h > 2.0 * MAX_GAP_S
+                || (s.gz[i] * s.vx[i]).abs() > YAW_MAX_AY_M_S2
+            {
+                continue;
+            }
+            let d = |x: &[f64]| (x[i + 1] - x[i - 1]) / h;
+            let r = s.gz[i];
+            let lever = crate::mounting::lever_acceleration(
+                Vector3::new(0.0, 0.0, r),
+                Vector3::new(0.0, 0.0, d(&s.gz)),
+                p,
+            );
+            let fy = d(&vy_k) + r * s.vx[i] + lever.y;
+            let mut row = vec![0.0; k];
+            row[0] = -a[0];
+            row[1] = -d(&q);
+            row[2 + li] = 1.0;
+            rows.push((row, a[1] - fy));
+        }
+    }
+    if rows.len() < YAW_MIN_SAMPLES {
+        return None;
+    }
+    let nr = rows.len();
+    let a = DMatrix::from_fn(nr, k, |i, j| rows[i].0[j]);
+    let b = DVector::from_fn(nr, |i, _| rows[i].1);
+    // A log without a usable sample leaves its offset's column empty.
+    // So does a log without turns the compliance's; without a change of
+    // speed nothing tells the yaw.
+    let used: Vec<usize> = (0..k).filter(|&j| a.column(j).amax() > 0.0).collect();
+    if used.first() != Some(&0) {
+        return None;
+    }
+    let a = a.select_columns(&used);
+    let ata = a.transpose() * &a;
+    let inv = ata.clone().try_inverse()?;
+    let x = &inv * (a.transpose() * &b);
+    let e = &b - &a * &x;
+    let dof = (nr - used.len()).max(1) as f64;
+    let (mut num, mut den) = (0.0, 0.0);
+    for w in e.as_slice().windows(2) {
+        num += w[0] * w[1];
+        den += w[0] * w[0];
+    }
+    let rho = if den > 0.0 { num / den } else { 0.0 }.clamp(0.0, 0.99);
+    let s2 = e.norm_squared() / dof * (1.0 + rho) / (1.0 - rho);
+    let psi = x[0].asin().to_degrees();
+    let se = (inv[(0, 0)] * s2).sqrt().to_degrees();
+    se.is_finite().then_some((psi, se, nr))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -326,6 +447,57 @@ mod tests {
         assert!(s.segments.is_empty());
         let ([roll, pitch], _) = roll_pitch_from_gravity(&[s]).unwrap();
         assert!((roll - 3.0).abs() < 1e-9 && (pitch + 2.0).abs() < 1e-9);
+    }
+
+    /// A straight speed-up and braking with the IMU yawed 1.5° and a
+    /// lateral offset (bias, bank) of 0.3 m/s²: the accelerations'
+    /// directions give the yaw back (exact data, so to rounding), and a log
+    /// that never changes speed cannot tell it.
+    #[test]
+    fn yaw_from_the_accelerations_directions() {
+        let psi = 1.5_f64.to_radians();
+        let n = 2000;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        // 2 m/s² for 5 s, cruise 5 s, −2.5 m/s² for 4 s, then cruise.
+        let ax = |x: f64| match x {
+            x if x < 5.0 => 2.0,
+            x if x < 10.0 => 0.0,
+            x if x < 14.0 => -2.5,
+            _ => 0.0,
+        };
+        let mut vx = vec![1.0];
+        for i in 1..n {
+            vx.push(vx[i - 1] + ax(t[i - 1]) * 0.01);
+        }
+        let s = Series {
+            source: "synthetic".into(),
+            acc: t
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| {
+                    // The central difference the estimate takes of vx.
+                    let a = if i == 0 { ax(x) } else { ax(t[i - 1]) };
+                    let a = 0.5 * (a + ax(x));
+                    [a * psi.cos(), -a * psi.sin() + 0.3, G]
+                })
+                .collect(),
+            gz: vec![0.0; n],
+            steer: vec![Steer::RoadWheels([0.0; 4]); n],
+            segments: vec![(0, n)],
+            still: Vec::new(),
+            still_road: Vec::new(),
+            steering_wheel: false,
+            t,
+            vx,
+        };
+        let (yaw, se, used) =
+            imu_yaw_from_accelerations(std::slice::from_ref(&s), &Vehicle::rcv()).unwrap();
+        assert!((yaw - 1.5).abs() < 1e-3 && se < 1e-3, "{yaw} ± {se}");
+        assert!(used > 1900, "{used}");
+        let mut flat = s;
+        flat.vx = vec![10.0; n];
+        flat.acc = vec![[0.0, 0.3, G]; n];
+        assert!(imu_yaw_from_accelerations(&[flat], &Vehicle::rcv()).is_none());
     }
 
     /// The kernel keeps a straight line (symmetric weights), shrinks white

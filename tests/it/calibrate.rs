@@ -50,14 +50,14 @@ fn param(r: &CalibReport, name: &str) -> (f64, bool) {
 
 /// All five mismatches at once, the IMU and antenna positions told (as a
 /// tape measure would): the stiffness and inertia over the mass within
-/// 15 % and 20 % of the simulated car's, the IMU yaw within 0.5° (the
-/// issue's target is 0.3°; docs/calibrate.md has the fit 0.2–0.36° high on
-/// the slalom: the linear tyre against the simulator's Magic Formula), roll and
+/// 15 % and 20 % of the simulated car's, the IMU yaw within 0.3° (the
+/// issue's target; from the accelerations' directions in the run-up and
+/// the braking), roll and
 /// pitch (the simulated IMU has none; the road's bank and slope come from
 /// road.csv) within 0.2°. The mass stays the file's, so the truth is the
 /// ratio: Cα,true / m_true = 0.75 Cα / (1.2 m), Jz,true / m_true = Jz / m.
 /// Measured (docs/calibrate.sh, seeds 1–3): Cf/m −6 %, Cr/m −5 %, Jz/m
-/// −6 %, IMU yaw +0.25° to +0.30°.
+/// −6 %, IMU yaw +0.19° to +0.23°.
 #[test]
 fn finds_the_simulated_car_on_a_mismatched_slalom() {
     let nominal = Vehicle::rcv();
@@ -94,7 +94,7 @@ fn finds_the_simulated_car_on_a_mismatched_slalom() {
         let [roll, pitch, yaw] = v.mounting.imu_rotation_deg;
         eprintln!("seed {seed}: IMU roll {roll:.3}°, pitch {pitch:.3}°, yaw {yaw:.3}°");
         assert!(
-            (yaw - IMU_YAW_DEG).abs() < 0.5,
+            (yaw - IMU_YAW_DEG).abs() <= 0.3,
             "seed {seed}: IMU yaw {yaw}"
         );
         assert!(
@@ -227,6 +227,57 @@ fn nominal_car_at_four_tenths_g_stays_within_the_target() {
         let vy = fused_vy(&log, &cal, &d.path().join(format!("out-{seed}")));
         eprintln!("seed {seed}: vy RMS {vy:.4} m/s after calibrate");
         assert!(vy <= 0.04, "seed {seed}: vy RMS {vy}");
+    }
+}
+
+/// Issue 15's target on the one-way circle with all five mismatches (the
+/// positions told in `[mounting]`): after `calibrate`, `fuse` keeps vy RMS
+/// ≤ 0.04 m/s, the IMU yaw (from the speed-up and the braking: the circle
+/// has no straight) is within 0.3° and the stiffness over the mass within
+/// 15 % of the simulated car's; over two seeds. The yaw inertia is not
+/// asserted: a steady circle tells it poorly (docs/calibrate.md).
+#[test]
+fn mismatched_circle_meets_the_target() {
+    let d = tempfile::tempdir().unwrap();
+    let told = d.path().join("told.toml");
+    let mut base = Vehicle::rcv();
+    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
+    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    std::fs::write(&told, toml::to_string(&base).unwrap()).unwrap();
+    let want = base.cornering_stiffness_front_n_per_rad * CORNERING_SCALE / MASS_SCALE;
+    for seed in ["1", "2"] {
+        let log = d.path().join(format!("log-{seed}"));
+        rcv_est()
+            .args(["-q", "simulate", "--scenario", "circle", "--seed", seed])
+            .args(["--cornering-scale", "0.75", "--mass-scale", "1.2"])
+            .args(["--imu-position", "1.2,0.3,0", "--imu-rotation-deg", "0,0,2"])
+            .arg("--gps-antenna=-0.8,0,0")
+            .arg("-o")
+            .arg(&log)
+            .assert()
+            .success();
+        let cal = d.path().join(format!("cal-{seed}.toml"));
+        rcv_est()
+            .args(["-q", "calibrate"])
+            .arg(&log)
+            .arg("--vehicle")
+            .arg(&told)
+            .arg("-o")
+            .arg(&cal)
+            .assert()
+            .success();
+        let v = Vehicle::from_file(&cal).unwrap();
+        let yaw = v.mounting.imu_rotation_deg[2];
+        let cf = v.cornering_stiffness_front_n_per_rad / want - 1.0;
+        let cr = v.cornering_stiffness_rear_n_per_rad / want - 1.0;
+        let vy = fused_vy(&log, &cal, &d.path().join(format!("out-{seed}")));
+        eprintln!("seed {seed}: vy RMS {vy:.4} m/s, IMU yaw {yaw:.3}°, Cf {cf:+.3}, Cr {cr:+.3}");
+        assert!(vy <= 0.04, "seed {seed}: vy RMS {vy}");
+        assert!(
+            (yaw - IMU_YAW_DEG).abs() <= 0.3,
+            "seed {seed}: IMU yaw {yaw}"
+        );
+        assert!(cf.abs() < 0.15 && cr.abs() < 0.15, "seed {seed}: {cf} {cr}");
     }
 }
 
