@@ -253,13 +253,26 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     // the odometry's and the track followed the fixes. With the odometry
     // used, the track is 2.05 m from its fixes: issue 19's 1× is not met
     // (open); this holds it to 2× so that it cannot drift further. The
-    // offset is slow (a 10 s moving mean of it is 1.97 m RMS) and across
-    // the track: the GPS bias states take it (2.05 → 0.80 m with
+    // offset is slow (a 10 s moving mean of it is 1.97 m RMS) and, split
+    // along the track's own direction of travel (from lat/lon; `x, y` are
+    // in the Local frame, turned by the initial heading), 1.66 m RMS along
+    // the track and 1.21 m across it: not a side slip. A sideways velocity
+    // σ for the no-steering path did not close it: σ_vy = k·L·|r| (L the
+    // wheelbase) in the dead reckoning's white Q_p gave 2.04 m at k = 5 and
+    // 1.99 m at k = 20, where the simulated slalom without steering went
+    // 2.04 → 2.21 m against its truth; a Gauss–Markov crab angle of
+    // 0.02–0.05 rad of vx (τ 5–10 s) gave 2.02 m at best and the slalom
+    // 2.28 m.
+    // The GPS bias states take it (2.05 → 0.80 m with
     // nav.gps_bias = false), because the navigation KF trusts the dead
     // reckoning (nav.position_noise 0.05 m/√s; 0.15 gives 1.19 m, but on
     // the simulated slalom without steering, where the truth is known, 0.1
     // and 0.2 cost 2.04 → 2.05 and 2.10 m RMS, so it is not the default:
     // which of track and fixes is right here has no reference to say).
+    // The bias's σ_b (nav.gps_bias_sd_m, 1 m) is larger than these fixes'
+    // stated σ (0.9 m), so the white part of their error is held at its
+    // floor (0.2 σ) and the bias states carry all of it: σ_b = 0.5 m gives
+    // 1.36 m here (1.10 along, 0.80 across).
     // A consistent track fitted to its fixes is no
     // further from them than their stated scatter, so the estimate check
     // says so (below) rather than let it pass silently.
