@@ -101,6 +101,12 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// The streamed reader of an MCAP file stopped where streaming cannot
+    /// give the in-memory result (a sample out of order beyond the reorder
+    /// window, a count that differs between passes): the caller reads the
+    /// log in memory instead.
+    #[error("{}: streamed reading stopped: {why}", path.display())]
+    StreamingStopped { path: PathBuf, why: String },
     /// Anything else that is not about one file.
     #[error("{0}")]
     Other(String),

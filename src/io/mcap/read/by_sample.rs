@@ -200,12 +200,11 @@ impl<'a> McapStreams<'a> {
     }
 
     pub(super) fn give_up(&mut self, why: String) -> Error {
-        let e = Error::Other(format!(
-            "{}: streamed reading stopped: {why}",
-            self.state.path.display()
-        ));
-        self.fallback = Some(why);
-        e
+        self.fallback = Some(why.clone());
+        Error::StreamingStopped {
+            path: self.state.path.to_path_buf(),
+            why,
+        }
     }
 
     /// Reads one more message of the log's topics (false at the end).
