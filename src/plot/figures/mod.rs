@@ -209,6 +209,18 @@ impl Frame {
         plot_dims(area, self.margin, self.xl, self.yl, 0)
     }
 
+    /// A chart builder on `area` with this frame's margins and label areas
+    /// (for a caption or a log scale before it is built).
+    fn builder<'a, 'b, DB: DrawingBackend>(&self, area: &'a Area<DB>) -> ChartBuilder<'a, 'b, DB> {
+        let mut b = ChartBuilder::on(area);
+        b.margin(self.margin);
+        if let Some(r) = self.right {
+            b.margin_right(r);
+        }
+        b.x_label_area_size(self.xl).y_label_area_size(self.yl);
+        b
+    }
+
     /// A linear chart over `xr` × `yr` on `area`.
     fn chart<'a, DB: DrawingBackend>(
         &self,
@@ -219,14 +231,7 @@ impl Frame {
     where
         DB::ErrorType: 'static,
     {
-        let mut b = ChartBuilder::on(area);
-        b.margin(self.margin);
-        if let Some(r) = self.right {
-            b.margin_right(r);
-        }
-        Ok(b.x_label_area_size(self.xl)
-            .y_label_area_size(self.yl)
-            .build_cartesian_2d(xr, yr)?)
+        Ok(self.builder(area).build_cartesian_2d(xr, yr)?)
     }
 }
 

@@ -200,9 +200,8 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
             let ymin = (percentile_sorted(&vals, 0.01).unwrap_or(blo).min(blo) / 3.0).max(1e-4);
             let ymax = (vals.last().copied().unwrap_or(bhi).max(bhi) * 2.0).max(ymin * 10.0);
             let fr = &tp.frame;
-            let mut chart = ChartBuilder::on(&tp.cell)
-                .margin(fr.margin)
-                .margin_right(fr.right.unwrap_or(fr.margin))
+            let mut chart = fr
+                .builder(&tp.cell)
                 .caption(
                     format!(
                         "{name}: n = {}, mean {mean:.2}, {frac:.1} % inside the 95 % band",
@@ -210,8 +209,6 @@ pub(crate) fn nis(p: &Prepared, st: &Style, path: &Path, force: bool) -> Result<
                     ),
                     st.legend_font(),
                 )
-                .x_label_area_size(fr.xl)
-                .y_label_area_size(fr.yl)
                 .build_cartesian_2d(xr.clone(), (ymin..ymax).log_scale())?;
             mesh!(
                 chart,
@@ -289,9 +286,8 @@ where
         (ok.iter().map(|x| x * x).sum::<f64>() / ok.len().max(1) as f64).sqrt()
     };
     let fr = &tp.frame;
-    let mut chart = ChartBuilder::on(&tp.cell)
-        .margin(fr.margin)
-        .margin_right(fr.right.unwrap_or(fr.margin))
+    let mut chart = fr
+        .builder(&tp.cell)
         .caption(
             format!(
                 "gps residual, fix − estimate: along-track (RMS {:.2} m), cross-track (RMS {:.2} m, + left)",
@@ -300,8 +296,6 @@ where
             ),
             st.legend_font(),
         )
-        .x_label_area_size(fr.xl)
-        .y_label_area_size(fr.yl)
         .build_cartesian_2d(xr.clone(), yr.clone())?;
     mesh!(
         chart,
