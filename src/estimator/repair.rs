@@ -182,8 +182,10 @@ impl Variant {
 pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
     let probe_needed =
         cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
-    // The dynamics smoother's steps: its IMU samples and fixes.
-    let keep_blind = probe_needed && !cfg.spill.spills(log.imu.len() + log.gps.len() + 2);
+    // Long enough for the dynamics smoother to spill its steps (its IMU
+    // samples and fixes): memory must stay bounded.
+    let spills = cfg.spill.spills(log.imu.len() + log.gps.len() + 2);
+    let keep_blind = probe_needed && !spills;
     let mut pre = prefit_keeping_blind(log, vehicle, cfg, keep_blind)?;
     let blind = std::mem::take(&mut pre.blind_forward);
     let has_course = log.gps.iter().any(|g| g.course.is_some());
@@ -237,7 +239,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     // Side by side the two runs' memory adds up: a log long enough for the
     // smoothers to spill ([`crate::spill`]) runs the probe first, alone,
     // with the configured run's pre-processed streams made again after it.
-    let (first, course_off_score) = if cfg.spill.spills(log.imu.len()) {
+    let (first, course_off_score) = if spills {
         let mut pre = pre;
         let probed = probe_needed.then(|| pre.without_streams(log, vehicle, probe_score));
         (estimate_prefitted(log, vehicle, pre), probed)
