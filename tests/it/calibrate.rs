@@ -176,6 +176,16 @@ fn nominal_car_fits_an_imu_at_the_cog() {
     }
 }
 
+/// `rcv-est -q calibrate LOG [--vehicle BASE] -o CAL`, which must succeed.
+fn calibrate_cli(log: &std::path::Path, base: Option<&std::path::Path>, cal: &std::path::Path) {
+    let mut c = rcv_est();
+    c.args(["-q", "calibrate"]).arg(log);
+    if let Some(b) = base {
+        c.arg("--vehicle").arg(b);
+    }
+    c.arg("-o").arg(cal).assert().success();
+}
+
 /// `fuse --truth`'s vy RMS (m/s) of a log with a vehicle file.
 fn fused_vy(log: &std::path::Path, vehicle: &std::path::Path, out: &std::path::Path) -> f64 {
     rcv_est()
@@ -217,13 +227,7 @@ fn nominal_car_at_four_tenths_g_stays_within_the_target() {
             .assert()
             .success();
         let cal = d.path().join(format!("cal-{seed}.toml"));
-        rcv_est()
-            .args(["-q", "calibrate"])
-            .arg(&log)
-            .arg("-o")
-            .arg(&cal)
-            .assert()
-            .success();
+        calibrate_cli(&log, None, &cal);
         let vy = fused_vy(&log, &cal, &d.path().join(format!("out-{seed}")));
         eprintln!("seed {seed}: vy RMS {vy:.4} m/s after calibrate");
         assert!(vy <= 0.04, "seed {seed}: vy RMS {vy}");
@@ -257,15 +261,7 @@ fn mismatched_circle_meets_the_target() {
             .assert()
             .success();
         let cal = d.path().join(format!("cal-{seed}.toml"));
-        rcv_est()
-            .args(["-q", "calibrate"])
-            .arg(&log)
-            .arg("--vehicle")
-            .arg(&told)
-            .arg("-o")
-            .arg(&cal)
-            .assert()
-            .success();
+        calibrate_cli(&log, Some(&told), &cal);
         let v = Vehicle::from_file(&cal).unwrap();
         let yaw = v.mounting.imu_rotation_deg[2];
         let cf = v.cornering_stiffness_front_n_per_rad / want - 1.0;

@@ -17,6 +17,20 @@ pub fn rcv_est() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("rcv-est").expect("binary built")
 }
 
+/// Runs `rcv-est fuse LOG -o LOG/out`, which must refuse the log (exit 1),
+/// and returns its stderr.
+pub fn fuse_refusal(log: &Path) -> String {
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(log)
+        .arg("-o")
+        .arg(log.join("out"))
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 /// Writes `files` (name, contents) into a fresh temp directory.
 pub fn dir_with(files: &[(&str, &str)]) -> tempfile::TempDir {
     let d = tempfile::tempdir().expect("tempdir");

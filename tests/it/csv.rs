@@ -7,7 +7,7 @@ use rcv_est::io::mapping::Mapping;
 use rcv_est::io::ReadOptions;
 use rcv_est::log::{SteerAngle, WheelUnit};
 
-use crate::common::{close, dir_with, rcv_est, sample};
+use crate::common::{close, dir_with, fuse_refusal, rcv_est, sample};
 
 const IMU: &str = "t,ax,ay,az,gx,gy,gz\n0.00,0,0.1,9.8,0,0,0.01\n0.01,0,0.1,9.8,0,0,0.01\n0.02,0,0.1,9.8,0,0,0.01\n";
 const WHEELS: &str = "t,w_fl,w_fr,w_rl,w_rr\n0.00,10,10,10,10\n0.02,10,10,10,10\n";
@@ -407,15 +407,7 @@ fn inspect_fails(d: &tempfile::TempDir, args: &[&str]) -> String {
 fn cli_missing_file() {
     // inspect describes the log (tests/it/hints.rs); fuse refuses it.
     let d = log_with("wheels.csv", None);
-    let out = rcv_est()
-        .arg("fuse")
-        .arg(d.path())
-        .arg("-o")
-        .arg(d.path().join("out"))
-        .output()
-        .expect("runs");
-    assert_eq!(out.status.code(), Some(1), "{out:?}");
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = fuse_refusal(d.path());
     assert!(e.contains("no wheels.csv: it is required"), "{e}");
 }
 
@@ -494,15 +486,7 @@ fn cli_streams_do_not_overlap() {
     // fuse refuses the log; inspect describes it with the same words as a
     // warning (tests/it/hints.rs).
     let d = log_with("steering.csv", Some("t,sw\n5,0\n6,0\n"));
-    let out = rcv_est()
-        .arg("fuse")
-        .arg(d.path())
-        .arg("-o")
-        .arg(d.path().join("out"))
-        .output()
-        .expect("runs");
-    assert_eq!(out.status.code(), Some(1), "{out:?}");
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = fuse_refusal(d.path());
     assert!(
         e.contains("do not overlap in time") && e.contains("`steering` starts at 5.000"),
         "{e}"

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use predicates::prelude::*;
 
-use crate::common::{rcv_est, sample};
+use crate::common::{fuse_refusal, rcv_est, sample};
 
 /// A copy of the slalom sample log in a fresh directory, `edit`ed.
 fn slalom_copy(edit: impl Fn(&Path)) -> (tempfile::TempDir, PathBuf) {
@@ -27,40 +27,27 @@ fn a_missing_column_lists_the_header_and_points_to_the_mapping() {
         let text = text.replacen("t,ax,ay,az,gx,gy,gz", "t,ax,ay,az,gx,gy,yawrate", 1);
         std::fs::write(&p, text).unwrap();
     });
-    rcv_est()
-        .arg("fuse")
-        .arg(&log)
-        .arg("-o")
-        .arg(log.join("out"))
-        .assert()
-        .code(1)
-        .stderr(
-            predicate::str::contains("missing column `gz`")
-                .and(predicate::str::contains(
-                    "the header has: t, ax, ay, az, gx, gy, yawrate",
-                ))
-                .and(predicate::str::contains("--mapping"))
-                .and(predicate::str::contains("docs/mapping.md")),
-        );
+    let e = fuse_refusal(&log);
+    assert!(e.contains("missing column `gz`"), "{e}");
+    assert!(
+        e.contains("the header has: t, ax, ay, az, gx, gy, yawrate"),
+        "{e}"
+    );
+    assert!(
+        e.contains("--mapping") && e.contains("docs/mapping.md"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_missing_wheels_csv_is_said_to_be_required() {
     let (_d, log) = slalom_copy(|log| std::fs::remove_file(log.join("wheels.csv")).unwrap());
-    rcv_est()
-        .arg("fuse")
-        .arg(&log)
-        .arg("-o")
-        .arg(log.join("out"))
-        .assert()
-        .code(1)
-        .stderr(
-            predicate::str::contains("no wheels.csv: it is required").and(
-                predicate::str::contains(
-                    "steering.csv, gps.csv, road.csv and truth.csv may be absent",
-                ),
-            ),
-        );
+    let e = fuse_refusal(&log);
+    assert!(e.contains("no wheels.csv: it is required"), "{e}");
+    assert!(
+        e.contains("steering.csv, gps.csv, road.csv and truth.csv may be absent"),
+        "{e}"
+    );
 }
 
 #[test]
