@@ -14,6 +14,53 @@ pub struct Rows<'a> {
     rdr: ::csv::Reader<std::fs::File>,
     headers: ::csv::StringRecord,
     path: &'a Path,
+    lines: LineIndex,
+}
+
+/// Line numbers of byte offsets met in increasing order, counted by a second
+/// forward read of the file: the csv crate's own line count skips blank
+/// lines, and an error should name the line an editor shows.
+struct LineIndex {
+    file: std::io::BufReader<std::fs::File>,
+    /// Bytes counted so far.
+    offset: u64,
+    /// The line `offset` is on (the first is line 1).
+    line: u64,
+}
+
+impl LineIndex {
+    fn open(path: &Path) -> Result<Self> {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        Ok(LineIndex {
+            file: std::io::BufReader::new(file),
+            offset: 0,
+            line: 1,
+        })
+    }
+
+    /// The line of the record the csv crate places at byte `offset` (not
+    /// before the last one asked for). The crate may place a record on the
+    /// line end or the blank lines before it, so line ends right after
+    /// `offset` are counted too: no record starts with one.
+    fn line_at(&mut self, offset: u64, path: &Path) -> Result<u64> {
+        use std::io::BufRead;
+        loop {
+            let buf = self.file.fill_buf().map_err(|e| Error::io(path, e))?;
+            let n = if self.offset < offset {
+                buf.len().min((offset - self.offset) as usize)
+            } else {
+                buf.iter()
+                    .take_while(|&&b| b == b'\r' || b == b'\n')
+                    .count()
+            };
+            if n == 0 {
+                return Ok(self.line);
+            }
+            self.line += buf[..n].iter().filter(|&&b| b == b'\n').count() as u64;
+            self.offset += n as u64;
+            self.file.consume(n);
+        }
+    }
 }
 
 /// One record, for the checks serde does not make (finite numbers, flags).
@@ -38,7 +85,13 @@ impl<'a> Rows<'a> {
                 found: headers.iter().map(|h| h.to_string()).collect(),
             });
         }
-        Ok(Rows { rdr, headers, path })
+        let lines = LineIndex::open(path)?;
+        Ok(Rows {
+            rdr,
+            headers,
+            path,
+            lines,
+        })
     }
 
     /// Deserializes every record into `T` (columns by header name) and
@@ -49,20 +102,21 @@ impl<'a> Rows<'a> {
     ) -> Result<Vec<U>> {
         let mut out = Vec::new();
         let mut rec = ::csv::StringRecord::new();
-        let mut line = 1u64;
         loop {
-            line += 1;
             match self.rdr.read_record(&mut rec) {
                 Ok(true) => {}
                 Ok(false) => break,
                 Err(e) => {
+                    let byte = e.position().map_or(u64::MAX, |p| p.byte());
                     return Err(Error::BadRow {
                         path: self.path.into(),
-                        line,
+                        line: self.lines.line_at(byte, self.path)?,
                         message: e.to_string(),
-                    })
+                    });
                 }
             }
+            let byte = rec.position().map_or(u64::MAX, |p| p.byte());
+            let line = self.lines.line_at(byte, self.path)?;
             let r = Record {
                 rec: &rec,
                 headers: &self.headers,
@@ -168,5 +222,19 @@ mod tests {
         assert!(e.contains("x.csv:2: "), "{e}");
         let e = read("t\n1\n").unwrap_err().to_string();
         assert!(e.contains("name"), "{e}");
+    }
+
+    #[test]
+    fn blank_lines_and_crlf_keep_the_line_an_editor_shows() {
+        // The bad cell is on line 5 of each text, counting the blank lines.
+        for text in [
+            "t,name\n1,a\n\n2,b\n1x,c\n",
+            "t,name\r\n1,a\r\n\r\n2,b\r\n1x,c\r\n",
+        ] {
+            let e = read(text).unwrap_err().to_string();
+            assert!(e.contains("x.csv:5: column `t`"), "{e}");
+        }
+        let e = read("t,name\n1,a\n\n2\n").unwrap_err().to_string();
+        assert!(e.contains("x.csv:4: "), "{e}");
     }
 }
