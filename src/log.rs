@@ -299,6 +299,19 @@ impl Log {
         (lo <= hi).then_some((lo, hi))
     }
 
+    /// Frees the IMU, wheel, steering, road and reference streams, keeping
+    /// the fixes and the notes of the reading: for a caller that has
+    /// pre-processed them and counted them, and needs only the fixes past
+    /// that (on a long log they are most of its memory). The log's counts,
+    /// rates and span then describe the fixes alone.
+    pub fn release_sensor_streams(&mut self) {
+        self.imu = Vec::new();
+        self.wheels = Vec::new();
+        self.steering = Vec::new();
+        self.road = Vec::new();
+        self.truth = Vec::new();
+    }
+
     /// Median sample rate of a stream, Hz (None with fewer than two samples).
     pub fn rate_hz(&self, stream: &str) -> Option<f64> {
         let t = self.times(stream);

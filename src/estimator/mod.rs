@@ -18,6 +18,8 @@ pub mod preprocess;
 pub mod repair;
 pub mod vehicle_model;
 
+use std::sync::Arc;
+
 use crate::config::{Config, Method};
 use crate::error::{Error, Result};
 use crate::log::Log;
@@ -243,7 +245,35 @@ pub struct EstimatorOutput {
 /// when that run disagrees with its own fixes, the self-repair of
 /// [`repair`] (unless `gps.auto_repair` is off).
 pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
-    repair::estimate_repaired(log, vehicle, cfg)
+    repair::estimate_repaired(log, prepare_for(log, vehicle, cfg), vehicle, cfg)
+}
+
+/// [`estimate`] on streams already pre-processed: `prep` is
+/// [`prepare_for`]`(log, vehicle, cfg)` of the whole log, and past it the
+/// estimator reads only the log's fixes and its source, so that a caller
+/// may free the log's other streams first
+/// ([`crate::log::Log::release_sensor_streams`]): on a long log they are
+/// the larger part of the memory.
+pub fn estimate_prepared(
+    log: &Log,
+    prep: Arc<preprocess::Prepared>,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<EstimatorOutput> {
+    repair::estimate_repaired(log, prep, vehicle, cfg)
+}
+
+/// The pre-processed streams of `log` for `vehicle`, with `cfg`'s road
+/// bank and minimum speed (the only parts of the configuration that
+/// pre-processing reads, and ones no variant of the self-repair changes):
+/// made once per log and shared by every pass over it.
+pub fn prepare_for(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Arc<preprocess::Prepared> {
+    Arc::new(preprocess::prepare(
+        log,
+        vehicle,
+        cfg.road.bank_rad,
+        cfg.measurement.min_speed_m_s,
+    ))
 }
 
 /// Runs the whole pipeline on one log with `cfg` as it is.
@@ -252,7 +282,18 @@ pub fn estimate_as_configured(
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
-    estimate_prefitted(log, vehicle, prefit(log, vehicle, cfg)?)
+    estimate_as_configured_on(log, &prepare_for(log, vehicle, cfg), vehicle, cfg)
+}
+
+/// [`estimate_as_configured`] on the log's shared pre-processed streams
+/// `prep` ([`prepare_for`]).
+pub fn estimate_as_configured_on(
+    log: &Log,
+    prep: &Arc<preprocess::Prepared>,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<EstimatorOutput> {
+    estimate_prefitted(log, vehicle, prefit_on(log, prep, vehicle, cfg, false)?)
 }
 
 /// Steps 1 and 3 of the pipeline for one log: the configuration it runs
@@ -263,14 +304,14 @@ pub fn estimate_as_configured(
 pub struct Prefit {
     /// `cfg`, without the tyre model for a log without steering.
     pub cfg: Config,
-    /// The pre-processed streams.
-    pub prep: preprocess::Prepared,
+    /// The pre-processed streams, shared by every pass over the log.
+    pub prep: Arc<preprocess::Prepared>,
     /// The latency fits (empty when `gps.latency_s` is configured).
     pub fits: LatencyFits,
     /// Notes so far (no wheels, no steering, no GPS, the latency fit).
     pub warnings: Vec<String>,
     /// The filtered states of the latency fit's course-blind pass, when
-    /// [`prefit_keeping_blind`] was asked for them and the latency was fitted
+    /// [`prefit_on`] was asked for them (`keep_blind`) and the latency was fitted
     /// (else empty): the self-repair's probe runs its navigation KF on them.
     pub blind_forward: Vec<dynamics::DynState>,
 }
@@ -289,40 +330,27 @@ impl Prefit {
     pub fn velocity_latency_s(&self) -> f64 {
         velocity_latency(&self.cfg, &self.fits, self.latency_s())
     }
-
-    /// Runs `f` with the pre-processed streams released and prepares them
-    /// again after it (the same function of `log`), so that a run made
-    /// before this one's does not hold them too.
-    pub fn without_streams<T>(&mut self, log: &Log, vehicle: &Vehicle, f: impl FnOnce() -> T) -> T {
-        self.prep.imu = Vec::new();
-        self.prep.wheels = Vec::new();
-        self.prep.steer = Vec::new();
-        let out = f();
-        self.prep = preprocess::prepare(
-            log,
-            vehicle,
-            self.cfg.road.bank_rad,
-            self.cfg.measurement.min_speed_m_s,
-        );
-        out
-    }
 }
 
 /// [`Prefit`] of one log with `cfg`; an error for a log without two IMU
 /// samples.
 pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
-    prefit_keeping_blind(log, vehicle, cfg, false)
+    prefit_on(log, &prepare_for(log, vehicle, cfg), vehicle, cfg, false)
 }
 
-/// [`prefit`], keeping the filtered states of the latency fit's
-/// course-blind pass ([`Prefit::blind_forward`]) when `keep_blind`.
-pub fn prefit_keeping_blind(
+/// [`prefit`] on the log's shared pre-processed streams `prep`
+/// ([`prepare_for`]; its streams stand for the log's, which may have been
+/// freed), keeping the filtered states of the latency fit's course-blind
+/// pass ([`Prefit::blind_forward`]) when `keep_blind`.
+pub fn prefit_on(
     log: &Log,
+    prep: &Arc<preprocess::Prepared>,
     vehicle: &Vehicle,
     cfg: &Config,
     keep_blind: bool,
 ) -> Result<Prefit> {
-    if log.imu.len() < 2 {
+    // Pre-processing keeps one entry per IMU, wheel, steering sample and fix.
+    if prep.imu.len() < 2 {
         return Err(Error::BadLog {
             path: log.source.clone().into(),
             message:
@@ -331,22 +359,17 @@ pub fn prefit_keeping_blind(
         });
     }
     let mut warnings = Vec::new();
-    if log.wheels.is_empty() {
+    if prep.wheels.is_empty() {
         warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
     }
-    let cfg = if log.steering.is_empty() {
+    let cfg = if prep.steer.is_empty() {
         warnings.push(no_steering::NO_STEERING_WARNING.to_string());
         no_steering::without_tyre_model(cfg)
     } else {
         cfg.clone()
     };
-    let prep = preprocess::prepare(
-        log,
-        vehicle,
-        cfg.road.bank_rad,
-        cfg.measurement.min_speed_m_s,
-    );
-    if log.gps.is_empty() {
+    let prep = Arc::clone(prep);
+    if prep.gps.is_empty() {
         warnings.push(match prep.anchor {
             Some(a) => format!("{NO_GPS_ANCHORED_WARNING} (t = {:.3} s)", a.t),
             None => NO_GPS_WARNING.to_string(),
@@ -365,19 +388,27 @@ pub fn prefit_keeping_blind(
     })
 }
 
-/// Steps 2, 4 and 5 of the pipeline on a [`Prefit`] of `log`.
+/// Steps 2, 4 and 5 of the pipeline on a [`Prefit`] of `log` (of which
+/// only the fixes are read).
 pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<EstimatorOutput> {
     estimate_prefitted_with(log, vehicle, pre, true)
 }
 
 /// The GPS innovations of both blocks of a run of `log` with `cfg` as it
-/// is, without its rows (what the self-repair's variants are scored on).
-pub fn estimate_innovations(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Vec<Innovation>> {
-    let pre = prefit(log, vehicle, cfg)?;
+/// is, on its shared pre-processed streams `prep` ([`prepare_for`]),
+/// without its rows (what the self-repair's variants are scored on).
+pub fn estimate_innovations(
+    log: &Log,
+    prep: &Arc<preprocess::Prepared>,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<Vec<Innovation>> {
+    let pre = prefit_on(log, prep, vehicle, cfg, false)?;
     Ok(estimate_prefitted_with(log, vehicle, pre, false)?.innovations)
 }
 
-/// [`estimate_prefitted`]; with `with_rows` false the output has no rows.
+/// [`estimate_prefitted`]; with `with_rows` false the output has no rows
+/// (and the navigation KF keeps no per-state outputs to make them of).
 fn estimate_prefitted_with(
     log: &Log,
     vehicle: &Vehicle,
@@ -411,48 +442,60 @@ fn estimate_prefitted_with(
         cfg.smooth,
         false,
     )?;
-    // The pre-processed streams are not needed past the dynamics passes.
+    // This pass's share of the pre-processed streams ends with the
+    // dynamics passes.
     let frame = prep.frame;
+    let no_steering = prep.steer.is_empty();
     drop(prep);
-    let navrun = nav_pass(
-        vehicle,
-        &dynrun.states,
-        &gps,
-        cfg,
-        plan.nav_scale_sd,
-        cfg.smooth,
-    )?;
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
     // Without fixes the wheel scale is held at its prior: nothing in the
     // log estimates it.
     let which = history::Estimates::of(cfg, !log.gps.is_empty(), plan.from_positions);
-    let sensor_errors = history::of_run(&which, &dynrun.states, &navrun.history);
-    let estimated = SensorErrors::of_run(&fits, sensor_errors.last());
-    let nav::NavRun {
-        en,
-        cov,
-        bias,
-        scale,
-        heading,
-        innovations: nav_innovations,
-        rejected,
-        history: _,
-    } = navrun;
-    drop(bias);
     let states = std::mem::take(&mut dynrun.states);
-    let mut rows = if with_rows {
-        let per_state = PerState {
-            states,
+    let (mut rows, sensor_errors, nav_innovations, rejected) = if with_rows && cfg.smooth {
+        let nav_in = NavIn {
+            vehicle,
+            gps: &gps,
+            cfg,
+            scale_sd: plan.nav_scale_sd,
+        };
+        smoothed_rows(states, &nav_in, &frame, out_scale, &which)?
+    } else {
+        let navrun = nav_pass(
+            vehicle,
+            &states,
+            &gps,
+            cfg,
+            plan.nav_scale_sd,
+            cfg.smooth,
+            with_rows,
+        )?;
+        let sensor_errors = history::of_run(&which, &states, &navrun.history);
+        let nav::NavRun {
             en,
             cov,
             scale,
             heading,
+            innovations,
+            rejected,
+            ..
+        } = navrun;
+        let rows = if with_rows {
+            let per_state = PerState {
+                states,
+                en,
+                cov,
+                scale,
+                heading,
+            };
+            per_state.into_rows(&frame, out_scale)
+        } else {
+            Vec::new()
         };
-        per_state.into_rows(&frame, out_scale)
-    } else {
-        Vec::new()
+        (rows, sensor_errors, innovations, rejected)
     };
-    if log.steering.is_empty() {
+    let estimated = SensorErrors::of_run(&fits, sensor_errors.last());
+    if no_steering {
         no_steering::blank_side_slip(&mut rows);
     }
     let mut innovations = dynrun.innovations;
@@ -483,7 +526,8 @@ fn estimate_prefitted_with(
 /// The navigation KF's pass (step 4) over the dynamics states `states` with
 /// the fixes `gps` (already shifted by the latency), moved from the antenna
 /// to the CoG first ([mounting]); `nav_scale_sd` is the speed-scale plan's
-/// prior σ of δs ([`speed_scale_plan`]).
+/// prior σ of δs ([`speed_scale_plan`]). Without `points` a forward pass
+/// keeps no per-state outputs (its innovations and history only).
 fn nav_pass(
     vehicle: &Vehicle,
     states: &[dynamics::DynState],
@@ -491,9 +535,65 @@ fn nav_pass(
     cfg: &Config,
     nav_scale_sd: f64,
     smooth: bool,
+    points: bool,
 ) -> Result<nav::NavRun> {
     let gps = mounting::fixes_to_cog(gps, states, vehicle.mounting.gps_antenna_position_m);
-    nav::filter_pass(states, &gps, &nav_config(cfg), nav_scale_sd, smooth)
+    let nav_cfg = nav_config(cfg);
+    nav::filter_pass_keeping(states, &gps, &nav_cfg, nav_scale_sd, smooth, points)
+}
+
+/// The navigation KF's inputs besides the dynamics states: the fixes
+/// (shifted by the latency, at the antenna), the configuration and the
+/// prior σ of δs.
+struct NavIn<'a> {
+    vehicle: &'a Vehicle,
+    gps: &'a [preprocess::GpsIn],
+    cfg: &'a Config,
+    scale_sd: f64,
+}
+
+/// The output rows and sensor-error history of a smoothed run, made in the
+/// navigation KF's backward pass from its smoothed points and the smoothed
+/// dynamics `states` (the rows of [`PerState::into_rows`], bit for bit),
+/// with the pass's innovations and rejected fixes. The navigation outputs
+/// are never all held, and the states are freed behind the rows
+/// ([`RELEASE_BLOCK`]): a long log's peak memory is the states or the rows,
+/// not both with the outputs.
+#[allow(clippy::type_complexity)]
+fn smoothed_rows(
+    states: Vec<dynamics::DynState>,
+    nav_in: &NavIn,
+    frame: &crate::geo::LocalFrame,
+    out_scale: f64,
+    which: &history::Estimates,
+) -> Result<(
+    Vec<StateRow>,
+    Vec<history::SensorErrorSample>,
+    Vec<Innovation>,
+    Vec<usize>,
+)> {
+    let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
+    let fixes = mounting::fixes_to_cog(nav_in.gps, &states, antenna);
+    let nav_cfg = nav_config(nav_in.cfg);
+    let mut rows = Vec::with_capacity(states.len());
+    let mut sensor_errors = Vec::new();
+    let run = nav::smoothed_pass_emitting(
+        states,
+        &fixes,
+        &nav_cfg,
+        nav_in.scale_sd,
+        RELEASE_BLOCK,
+        |s, p, kept| {
+            let scale = out_scale * p.scale;
+            rows.push(estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading));
+            if kept {
+                sensor_errors.push(history::SensorErrorSample::of(which, s, p));
+            }
+        },
+    )?;
+    rows.reverse();
+    sensor_errors.reverse();
+    Ok((rows, sensor_errors, run.innovations, run.rejected))
 }
 
 /// The forward navigation KF's innovations over the dynamics states
@@ -509,7 +609,8 @@ pub fn nav_forward_innovations(
 ) -> Result<Vec<Innovation>> {
     let shifted = latency::shift(gps, cfg.gps.latency_s.unwrap_or(0.0));
     let plan = speed_scale_plan(cfg, has_gps_speed(gps));
-    Ok(nav_pass(vehicle, states, &shifted, cfg, plan.nav_scale_sd, false)?.innovations)
+    let sd = plan.nav_scale_sd;
+    Ok(nav_pass(vehicle, states, &shifted, cfg, sd, false, false)?.innovations)
 }
 
 /// The delay applied to the fixes' course and speed, s: configured, else
@@ -752,6 +853,26 @@ pub fn filter_name(cfg: &Config) -> String {
 mod tests {
     use super::*;
 
+    /// `n` dynamics states 10 ms apart whose every output moves.
+    fn wavy_states(n: usize) -> Vec<dynamics::DynState> {
+        let x = |i: usize, k: f64| (i as f64 * k).sin();
+        (0..n)
+            .map(|i| dynamics::DynState {
+                t: i as f64 * 0.01,
+                vx: 8.0 + x(i, 0.001),
+                vy: 0.3 * x(i, 0.002),
+                r: 0.4 * x(i, 0.003),
+                psi: x(i, 0.0005) * 3.0,
+                sd_vx: 0.1,
+                sd_vy: 0.05 + 0.01 * x(i, 0.1),
+                sd_r: 0.01,
+                sd_psi: 0.02,
+                wheel_scale: 1.0,
+                ..Default::default()
+            })
+            .collect()
+    }
+
     /// The rows built from the last entry to the first, with the inputs
     /// released block by block, are the rows of the plain forward map, in
     /// the same order (over more than two release blocks and a partial one).
@@ -761,20 +882,7 @@ mod tests {
         let frame = crate::geo::LocalFrame::new(59.65, 17.93, 30.0, 0.4);
         let x = |i: usize, k: f64| (i as f64 * k).sin();
         let per_state = PerState {
-            states: (0..n)
-                .map(|i| dynamics::DynState {
-                    t: i as f64 * 0.01,
-                    vx: 8.0 + x(i, 0.001),
-                    vy: 0.3 * x(i, 0.002),
-                    r: 0.4 * x(i, 0.003),
-                    psi: x(i, 0.0005) * 3.0,
-                    sd_vx: 0.1,
-                    sd_vy: 0.05 + 0.01 * x(i, 0.1),
-                    sd_r: 0.01,
-                    sd_psi: 0.02,
-                    ..Default::default()
-                })
-                .collect(),
+            states: wavy_states(n),
             en: (0..n)
                 .map(|i| [x(i, 0.01) * 20.0, x(i, 0.011) * 20.0])
                 .collect(),
@@ -798,5 +906,53 @@ mod tests {
         let rows = per_state.into_rows(&frame, 0.5);
         assert_eq!(rows.len(), n);
         assert!(rows == forward, "the same rows, bit for bit, in time order");
+    }
+
+    /// The rows and history [`smoothed_rows`] makes in the navigation KF's
+    /// backward pass are those of the smoothed [`nav::filter_pass`]'s
+    /// columns through [`PerState::into_rows`] and [`history::of_run`],
+    /// bit for bit (over more than one release block of states).
+    #[test]
+    fn rows_made_in_the_backward_pass_are_the_rows_of_the_columns() {
+        let n = RELEASE_BLOCK + 501;
+        let frame = crate::geo::LocalFrame::new(59.65, 17.93, 30.0, 0.4);
+        let x = |i: usize, k: f64| (i as f64 * k).sin();
+        let states = wavy_states(n);
+        let gps: Vec<preprocess::GpsIn> = (0..n / 10)
+            .map(|i| preprocess::GpsIn {
+                t: i as f64 * 0.1,
+                index: i,
+                e: 0.8 * i as f64 + x(i, 0.3),
+                n: 5.0 * x(i, 0.01),
+                course: None,
+                speed: None,
+                hacc: Some(0.7),
+            })
+            .collect();
+        let cfg = Config::default();
+        let vehicle = Vehicle::rcv();
+        let which = history::Estimates::of(&cfg, true, true);
+        let nav_in = NavIn {
+            vehicle: &vehicle,
+            gps: &gps,
+            cfg: &cfg,
+            scale_sd: 0.01,
+        };
+        let (rows, hist, inn, rejected) =
+            smoothed_rows(states.clone(), &nav_in, &frame, 1.0, &which).expect("a pass");
+        let run = nav_pass(&vehicle, &states, &gps, &cfg, 0.01, true, true).expect("a pass");
+        let want_hist = history::of_run(&which, &states, &run.history);
+        let per_state = PerState {
+            states,
+            en: run.en,
+            cov: run.cov,
+            scale: run.scale,
+            heading: run.heading,
+        };
+        let want = per_state.into_rows(&frame, 1.0);
+        assert_eq!(rows.len(), n);
+        assert!(rows == want, "the same rows, bit for bit, in time order");
+        assert!(hist == want_hist, "the same history");
+        assert!(inn == run.innovations && rejected == run.rejected);
     }
 }

@@ -504,7 +504,25 @@ impl<'a> NavFilter<'a> {
     /// Ends the pass: with smoothing, runs the RTS pass and fills the
     /// positions of [`NavRun`]; returns it. The error: a spilled pass whose
     /// temporary file could not be written or read back.
-    pub fn finish(mut self) -> crate::error::Result<NavRun> {
+    pub fn finish(self) -> crate::error::Result<NavRun> {
+        let mut cols = Columns::filled(if self.smooth { self.row_step.len() } else { 0 });
+        let smooth = self.smooth;
+        let mut out = self.finish_with(|r, p, _| cols.set(r, p))?;
+        if smooth {
+            cols.into_run(&mut out);
+        }
+        Ok(out)
+    }
+
+    /// [`NavFilter::finish`], handing each smoothed point to
+    /// `emit(row, point, kept)` from the last row to the first instead of
+    /// filling the per-state outputs of [`NavRun`] (left empty); `kept`:
+    /// the point is also in the history. Without smoothing `emit` is not
+    /// called (the points came from [`NavFilter::step`]).
+    pub fn finish_with(
+        mut self,
+        mut emit: impl FnMut(usize, &NavPoint, bool),
+    ) -> crate::error::Result<NavRun> {
         if self.smooth {
             if let Some(done) = self.open.take() {
                 self.steps.push(done);
@@ -516,11 +534,6 @@ impl<'a> NavFilter<'a> {
             }
             let keep = &mut self.keep_rows;
             let out = &mut self.out;
-            out.en = vec![[0.0; 2]; n];
-            out.cov = vec![[0.0; 3]; n];
-            out.bias = vec![[0.0; 2]; n];
-            out.scale = vec![0.0; n];
-            out.heading = vec![HeadingFix::default(); n];
             // The rows point at nondecreasing steps, which come last first.
             let (rows, f) = (&self.row_step, &self.f);
             let mut r = n;
@@ -532,15 +545,12 @@ impl<'a> NavFilter<'a> {
                     while r > 0 && rows[r - 1] == k {
                         r -= 1;
                         let p = f.point(&st.x, &st.a);
-                        out.en[r] = p.en;
-                        out.cov[r] = p.cov;
-                        out.bias[r] = p.bias;
-                        out.scale[r] = p.scale;
-                        out.heading[r] = p.heading;
-                        if keep.last() == Some(&r) {
+                        let kept = keep.last() == Some(&r);
+                        if kept {
                             keep.pop();
                             out.history.push((r, p));
                         }
+                        emit(r, &p, kept);
                     }
                 },
             )?;
@@ -567,9 +577,72 @@ pub fn filter_pass(
     scale_sd: f64,
     smooth: bool,
 ) -> crate::error::Result<NavRun> {
+    filter_pass_keeping(states, gps, cfg, scale_sd, smooth, true)
+}
+
+/// [`filter_pass`]; a forward pass (`smooth` false) without `points` keeps
+/// no per-state outputs (`en`, `cov`, `bias`, `scale`, `heading` empty):
+/// the innovations and the history are all a caller scoring the fixes
+/// reads, and on a long log the outputs are a large part of the memory.
+pub fn filter_pass_keeping(
+    states: &[DynState],
+    gps: &[GpsIn],
+    cfg: &Config,
+    scale_sd: f64,
+    smooth: bool,
+    points: bool,
+) -> crate::error::Result<NavRun> {
     if states.is_empty() {
         return Ok(NavRun::default());
     }
+    let keep = !smooth && points;
+    let (f, cols) = forward(states, gps, cfg, scale_sd, smooth, keep)?;
+    let mut out = f.finish()?;
+    if keep {
+        cols.into_run(&mut out);
+    }
+    Ok(out)
+}
+
+/// A smoothed [`filter_pass`] that hands each smoothed point with its
+/// dynamics state to `emit(state, point, kept)`, from the last state to the
+/// first ([`NavFilter::finish_with`]), instead of keeping the per-state
+/// outputs. It owns the states and frees them behind it every
+/// `release_every` states, so that what `emit` makes of them (the output
+/// rows) takes their place in memory instead of adding to it.
+pub fn smoothed_pass_emitting(
+    mut states: Vec<DynState>,
+    gps: &[GpsIn],
+    cfg: &Config,
+    scale_sd: f64,
+    release_every: usize,
+    mut emit: impl FnMut(&DynState, &NavPoint, bool),
+) -> crate::error::Result<NavRun> {
+    if states.is_empty() {
+        return Ok(NavRun::default());
+    }
+    let (f, _) = forward(&states, gps, cfg, scale_sd, true, false)?;
+    f.finish_with(|r, p, kept| {
+        if let Some(s) = states.get(r) {
+            emit(s, p, kept);
+        }
+        if r % release_every.max(1) == 0 {
+            states.truncate(r);
+            states.shrink_to_fit();
+        }
+    })
+}
+
+/// The forward loop of [`filter_pass`] over non-empty `states`: the filter
+/// after the last state and, when `keep`, its forward points in order.
+fn forward<'a>(
+    states: &[DynState],
+    gps: &[GpsIn],
+    cfg: &'a Config,
+    scale_sd: f64,
+    smooth: bool,
+    keep: bool,
+) -> crate::error::Result<(NavFilter<'a>, Columns)> {
     let mut gps: Vec<GpsIn> = gps.to_vec();
     gps.sort_by(|a, b| a.t.total_cmp(&b.t));
     let mut f = NavFilter::new(
@@ -581,14 +654,9 @@ pub fn filter_pass(
         heading_anchored(cfg, gps.iter().any(|g| g.course.is_some())),
         states.len(),
     )?;
-    let (mut en, mut cov, mut bias, mut scale, mut heading) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    if !smooth {
-        en.reserve_exact(states.len());
-        cov.reserve_exact(states.len());
-        bias.reserve_exact(states.len());
-        scale.reserve_exact(states.len());
-        heading.reserve_exact(states.len());
+    let mut cols = Columns::default();
+    if keep {
+        cols.reserve(states.len());
     }
     let mut gi = gps.partition_point(|g| g.t < states[0].t);
     for (k, b) in states.iter().enumerate() {
@@ -598,23 +666,66 @@ pub fn filter_pass(
                 gi += 1;
             }
         }
-        if let Some(p) = f.step(b, &gps[lo..gi]) {
-            en.push(p.en);
-            cov.push(p.cov);
-            bias.push(p.bias);
-            scale.push(p.scale);
-            heading.push(p.heading);
+        if let Some(p) = f.step(b, &gps[lo..gi]).filter(|_| keep) {
+            cols.push(&p);
         }
     }
-    let mut out = f.finish()?;
-    if !smooth {
-        out.en = en;
-        out.cov = cov;
-        out.bias = bias;
-        out.scale = scale;
-        out.heading = heading;
+    Ok((f, cols))
+}
+
+/// The per-state outputs of a pass, one column per quantity.
+#[derive(Debug, Default)]
+struct Columns {
+    en: Vec<[f64; 2]>,
+    cov: Vec<[f64; 3]>,
+    bias: Vec<[f64; 2]>,
+    scale: Vec<f64>,
+    heading: Vec<HeadingFix>,
+}
+
+impl Columns {
+    /// `n` zero entries, to be set by row.
+    fn filled(n: usize) -> Self {
+        Columns {
+            en: vec![[0.0; 2]; n],
+            cov: vec![[0.0; 3]; n],
+            bias: vec![[0.0; 2]; n],
+            scale: vec![0.0; n],
+            heading: vec![HeadingFix::default(); n],
+        }
     }
-    Ok(out)
+
+    fn reserve(&mut self, n: usize) {
+        self.en.reserve_exact(n);
+        self.cov.reserve_exact(n);
+        self.bias.reserve_exact(n);
+        self.scale.reserve_exact(n);
+        self.heading.reserve_exact(n);
+    }
+
+    fn push(&mut self, p: &NavPoint) {
+        self.en.push(p.en);
+        self.cov.push(p.cov);
+        self.bias.push(p.bias);
+        self.scale.push(p.scale);
+        self.heading.push(p.heading);
+    }
+
+    fn set(&mut self, r: usize, p: &NavPoint) {
+        self.en[r] = p.en;
+        self.cov[r] = p.cov;
+        self.bias[r] = p.bias;
+        self.scale[r] = p.scale;
+        self.heading[r] = p.heading;
+    }
+
+    fn into_run(self, out: &mut NavRun) {
+        out.en = self.en;
+        out.cov = self.cov;
+        out.bias = self.bias;
+        out.scale = self.scale;
+        out.heading = self.heading;
+    }
 }
 
 /// Whether the dynamics block's heading is anchored by GPS courses: the
@@ -748,5 +859,78 @@ mod extended_tests {
         let last = out.heading.last().unwrap();
         let err = (last.dpsi - dpsi(60.0)).to_degrees();
         assert!(err.abs() < 0.2, "δψ off by {err}°");
+    }
+
+    /// The smoothed points handed out by [`smoothed_pass_emitting`], last
+    /// first, with the states freed behind them every 7, are the columns
+    /// and the history of [`filter_pass`] bit for bit, each with its own
+    /// state; in memory and with the smoother spilled. A curving drive with
+    /// wavy fixes, so that every output moves.
+    #[test]
+    fn emitted_smoothed_points_are_the_filter_pass_columns() {
+        let base = DynState {
+            sd_vx: 0.02,
+            sd_vy: 0.01,
+            sd_r: 0.001,
+            sd_psi: 0.05,
+            wheel_scale: 1.0,
+            ..DynState::default()
+        };
+        let wave = |t: f64, a: f64, w: f64| a * (w * t).sin();
+        let states: Vec<DynState> = (0..=3000)
+            .map(|k| k as f64 * 0.01)
+            .map(|t| DynState {
+                t,
+                vx: 10.0 + wave(t, 1.0, 0.3),
+                vy: wave(t + 3.0, 0.1, 0.5),
+                r: wave(t, 0.05, 0.2),
+                psi: wave(t, 0.4, 0.1),
+                ..base
+            })
+            .collect();
+        let gps: Vec<GpsIn> = (0..=300)
+            .map(|i| (i, i as f64 * 0.1))
+            .map(|(index, t)| GpsIn {
+                t,
+                index,
+                e: 10.0 * t + wave(t, 1.0, 1.3),
+                n: wave(t, 2.0 * t, 0.1),
+                course: (index % 2 == 0).then_some(0.3),
+                speed: None,
+                hacc: Some(0.5 + 0.1 * (index % 3) as f64),
+            })
+            .collect();
+        for above in [None, Some(0)] {
+            let cfg = Config {
+                spill: crate::spill::SpillPolicy { above_steps: above },
+                ..Config::default()
+            };
+            let want = filter_pass(&states, &gps, &cfg, 0.01, true).expect("a pass");
+            let mut got = Vec::new();
+            let mut kept = Vec::new();
+            let run = smoothed_pass_emitting(states.clone(), &gps, &cfg, 0.01, 7, |s, p, k| {
+                got.push((s.t, *p));
+                if k {
+                    kept.push(s.t);
+                }
+            })
+            .expect("a pass");
+            assert_eq!(got.len(), states.len());
+            for (i, (t, p)) in got.iter().rev().enumerate() {
+                assert_eq!(t.to_bits(), states[i].t.to_bits(), "state {i}");
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&p.en), bits(&want.en[i]), "en {i}");
+                assert_eq!(bits(&p.cov), bits(&want.cov[i]), "cov {i}");
+                assert_eq!(p.scale.to_bits(), want.scale[i].to_bits(), "scale {i}");
+                assert_eq!(p.heading, want.heading[i], "heading {i}");
+            }
+            let hist: Vec<f64> = want.history.iter().map(|h| states[h.0].t).collect();
+            kept.reverse();
+            assert_eq!(kept, hist, "the history's states");
+            assert_eq!(run.history, want.history);
+            assert_eq!(run.rejected, want.rejected);
+            assert_eq!(run.innovations, want.innovations);
+            assert!(run.en.is_empty(), "no columns kept");
+        }
     }
 }

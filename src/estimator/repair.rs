@@ -24,9 +24,10 @@
 //! the configured run.
 use crate::config::Config;
 use crate::error::Result;
+use crate::estimator::preprocess::Prepared;
 use crate::estimator::{
-    estimate_as_configured, estimate_innovations, estimate_prefitted, nav_forward_innovations,
-    prefit_keeping_blind, EstimatorOutput, Innovation,
+    estimate_as_configured_on, estimate_innovations, estimate_prefitted, nav_forward_innovations,
+    prefit_on, EstimatorOutput, Innovation,
 };
 use crate::log::Log;
 use crate::vehicle::Vehicle;
@@ -177,16 +178,22 @@ impl Variant {
 /// does a log whose latency is configured. It runs on a second thread
 /// beside the configured run (its result is the same as run after it; on
 /// one core the two take turns), except on a log long enough to spill:
-/// there it runs first and alone, with the configured run's pre-processed
-/// streams released meanwhile, so that the two runs' memory does not add up.
-pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
+/// there it runs first and alone, so that the two runs' memory does not
+/// add up. Every run reads the log's one copy of pre-processed streams
+/// `prep` ([`crate::estimator::prepare_for`]).
+pub fn estimate_repaired(
+    log: &Log,
+    prep: std::sync::Arc<Prepared>,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<EstimatorOutput> {
     let probe_needed =
         cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
     // Long enough for the dynamics smoother to spill its steps (its IMU
     // samples and fixes): memory must stay bounded.
-    let spills = cfg.spill.spills(log.imu.len() + log.gps.len() + 2);
+    let spills = cfg.spill.spills(prep.imu.len() + prep.gps.len() + 2);
     let keep_blind = probe_needed && !spills;
-    let mut pre = prefit_keeping_blind(log, vehicle, cfg, keep_blind)?;
+    let mut pre = prefit_on(log, &prep, vehicle, cfg, keep_blind)?;
     let blind = std::mem::take(&mut pre.blind_forward);
     let has_course = log.gps.iter().any(|g| g.course.is_some());
     let has_speed = log.gps.iter().any(|g| g.speed.is_some());
@@ -199,7 +206,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     probe.gps.velocity_latency_s = Some(pre.velocity_latency_s());
     let gate = cfg.gps.gate_nis_per_dof;
     let score = |v: &Variant| -> f64 {
-        estimate_innovations(log, vehicle, &v.apply(&probe))
+        estimate_innovations(log, &prep, vehicle, &v.apply(&probe))
             .ok()
             .and_then(|inn| position_score(&inn, gate))
             .filter(|s| s.is_finite())
@@ -237,11 +244,9 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         }
     };
     // Side by side the two runs' memory adds up: a log long enough for the
-    // smoothers to spill ([`crate::spill`]) runs the probe first, alone,
-    // with the configured run's pre-processed streams made again after it.
+    // smoothers to spill ([`crate::spill`]) runs the probe first, alone.
     let (first, course_off_score) = if spills {
-        let mut pre = pre;
-        let probed = probe_needed.then(|| pre.without_streams(log, vehicle, probe_score));
+        let probed = probe_needed.then(probe_score);
         (estimate_prefitted(log, vehicle, pre), probed)
     } else {
         std::thread::scope(|scope| {
@@ -304,7 +309,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     }
     let chosen = best.0.apply(cfg);
     drop(first);
-    let mut est = estimate_as_configured(log, vehicle, &chosen)?;
+    let mut est = estimate_as_configured_on(log, &prep, vehicle, &chosen)?;
     est.warnings.push(format!(
         "the configured run disagreed with its fixes ({what}); re-ran with {} \
          (mean position-innovation log-likelihood {:.2} → {:.2}, forward): to make this \

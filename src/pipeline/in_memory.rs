@@ -2,7 +2,7 @@
 //! default) and written.
 use crate::pipeline::{
     add_checks, crop_log, files, input_checks, reference_file, run_reference, score,
-    stamp_provenance, summarize, write_innovations, write_json, FuseSettings, Summary,
+    stamp_provenance, summarize, write_innovations, write_json, FuseSettings, LogFacts, Summary,
 };
 use std::path::Path;
 use std::time::Instant;
@@ -52,7 +52,12 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         }
     }
     let input = input_checks(&log, log_path, s)?;
-    let mut est = crate::estimator::estimate(&log, &s.vehicle, &s.config)?;
+    let facts = LogFacts::of(&log);
+    // Past pre-processing the estimator and the writers read only the
+    // log's fixes: its other streams are freed before the passes.
+    let prep = crate::estimator::prepare_for(&log, &s.vehicle, &s.config);
+    log.release_sensor_streams();
+    let mut est = crate::estimator::estimate_prepared(&log, prep, &s.vehicle, &s.config)?;
     // The rows at the CoG, for the accuracy at the reference's point.
     let points = crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting);
     let at = |rows: &[crate::trajectory::StateRow], p: [f64; 3]| -> Vec<_> {
@@ -123,7 +128,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
             s.force,
         )?;
     }
-    let mut summary = summarize(&log, &est, 0.0, &s.vehicle, &s.config);
+    let mut summary = summarize(&log, &facts, &est, 0.0, &s.vehicle, &s.config);
     summary.output_point = points;
     summary.warnings.extend(ref_warnings);
     if let Some(reference) = &reference {
@@ -136,7 +141,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let track =
         crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, &s.config.gps);
     add_checks(&mut summary, input, &track, &s.config);
-    stamp_provenance(&mut summary, log_path, out_dir, s, log.span());
+    stamp_provenance(&mut summary, log_path, out_dir, s, facts.span);
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
     Ok(summary)

@@ -95,22 +95,47 @@ pub mod files {
     pub const SUMMARY_JSON: &str = "summary.json";
 }
 
-/// The summary of an estimate on a log.
+/// What `summary.json` says of a log's streams: taken before the streams
+/// are freed for the estimator ([`crate::log::Log::release_sensor_streams`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogFacts {
+    /// Samples per non-empty stream.
+    pub samples: std::collections::BTreeMap<String, usize>,
+    /// Median rate per stream, Hz, to 3 decimals.
+    pub rates_hz: std::collections::BTreeMap<String, f64>,
+    /// Time span (first, last) of the sensor streams, s ([`Log::span`]).
+    pub span: Option<(f64, f64)>,
+}
+
+impl LogFacts {
+    /// The facts of `log` with all its streams.
+    pub fn of(log: &Log) -> Self {
+        LogFacts {
+            samples: log.sample_counts(),
+            rates_hz: stream::ALL
+                .iter()
+                .filter_map(|s| {
+                    log.rate_hz(s)
+                        .map(|r| (s.to_string(), (r * 1000.0).round() / 1000.0))
+                })
+                .collect(),
+            span: log.span(),
+        }
+    }
+}
+
+/// The summary of an estimate on a log, with the facts of its streams
+/// `facts` ([`LogFacts::of`] the log before any stream was freed).
 pub fn summarize(
     log: &Log,
+    facts: &LogFacts,
     est: &EstimatorOutput,
     runtime_s: f64,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Summary {
-    let samples = log.sample_counts();
-    let rates_hz = stream::ALL
-        .iter()
-        .filter_map(|s| {
-            log.rate_hz(s)
-                .map(|r| (s.to_string(), (r * 1000.0).round() / 1000.0))
-        })
-        .collect();
+    let samples = facts.samples.clone();
+    let rates_hz = facts.rates_hz.clone();
     let mut warnings = log.warnings.clone();
     warnings.extend(est.warnings.iter().cloned());
     let mut nis: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
@@ -123,7 +148,7 @@ pub fn summarize(
     }
     Summary {
         log: log.source.clone(),
-        duration_s: log.span().map(|(a, b)| b - a).unwrap_or(0.0),
+        duration_s: facts.span.map(|(a, b)| b - a).unwrap_or(0.0),
         samples,
         rates_hz,
         filter: est.filter.clone(),
