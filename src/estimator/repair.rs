@@ -22,6 +22,12 @@
 //! ×2 grid. The best variant is run as the estimate when it beats the
 //! configured run, and a warning says what was changed and how to make it
 //! the configured run.
+//!
+//! The innovations cannot judge the GPS bias's σ_b: the bias states absorb
+//! a slow error of the dead reckoning between fixes, and a wider σ_b then
+//! predicts the fixes better. The fixes' stated σ bounds it instead
+//! ([`bias_within_scatter`]): a track further from its fixes than their
+//! scatter allows is re-run with a smaller σ_b.
 use crate::config::Config;
 use crate::error::Result;
 use crate::estimator::{
@@ -29,6 +35,7 @@ use crate::estimator::{
     prefit_keeping_blind, EstimatorOutput, Innovation,
 };
 use crate::log::Log;
+use crate::sanity::TrackFit;
 use crate::vehicle::Vehicle;
 
 /// Mean position NIS per degree of freedom outside [`NIS_LOW`, `NIS_HIGH`]
@@ -180,6 +187,28 @@ impl Variant {
 /// there it runs first and alone, with the configured run's pre-processed
 /// streams released meanwhile, so that the two runs' memory does not add up.
 pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
+    let (est, ran, note) = estimate_variant(log, vehicle, cfg)?;
+    let mut est = bias_within_scatter(log, vehicle, &ran, est)?;
+    // The variant's warning after the run's own, as the re-run had it.
+    if let Some(i) = est.warnings.iter().position(|w| w.starts_with(BIAS_NOTE)) {
+        let bias = est.warnings.remove(i);
+        est.warnings.extend(note);
+        est.warnings.push(bias);
+    } else {
+        est.warnings.extend(note);
+    }
+    Ok(est)
+}
+
+/// The run [`estimate_repaired`] stands by before [`bias_within_scatter`]:
+/// the configured run or the best variant, the configuration it ran with,
+/// and the warning saying what the variant search found (None when the
+/// configured run passed its self-check).
+fn estimate_variant(
+    log: &Log,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<(EstimatorOutput, Config, Option<String>)> {
     let probe_needed =
         cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
     // Long enough for the dynamics smoother to spill its steps (its IMU
@@ -253,10 +282,10 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     };
     let first = first?;
     let Some(sym) = Symptoms::of(&first) else {
-        return Ok(first);
+        return Ok((first, cfg.clone(), None));
     };
     if !cfg.gps.auto_repair {
-        return Ok(first);
+        return Ok((first, cfg.clone(), None));
     }
     // The probe's score stands for the course-off variant at σ × 1.
     let score = |v: &Variant| -> f64 {
@@ -269,7 +298,7 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
     if !sym.failing() {
         match course_off_score {
             Some(s) if s < base_score - PROBE_MARGIN => {}
-            _ => return Ok(first),
+            _ => return Ok((first, cfg.clone(), None)),
         }
     }
     let mut structures = vec![(cfg.gps.use_course, cfg.gps.use_speed)];
@@ -287,7 +316,6 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
             best = (v, s);
         }
     }
-    let mut first = first;
     let what = format!(
         "position NIS per dof {:.2}, {} of {} fixes rejected",
         sym.position_nis_per_dof,
@@ -295,17 +323,17 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         sym.fixes
     );
     if best.0 == configured {
-        first.warnings.push(format!(
+        let note = format!(
             "the estimate disagrees with its fixes ({what}) and no variant (GPS course or \
              speed off, the fixes' σ scaled) predicts them better: check the inputs' units, \
              the GPS latency and the vehicle file"
-        ));
-        return Ok(first);
+        );
+        return Ok((first, cfg.clone(), Some(note)));
     }
     let chosen = best.0.apply(cfg);
     drop(first);
     let mut est = estimate_as_configured(log, vehicle, &chosen)?;
-    est.warnings.push(format!(
+    let note = format!(
         "the configured run disagreed with its fixes ({what}); re-ran with {} \
          (mean position-innovation log-likelihood {:.2} → {:.2}, forward): to make this \
          the configured run, set {}",
@@ -313,9 +341,9 @@ pub fn estimate_repaired(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<E
         -base_score,
         -best.1,
         best.0.config_hint(cfg)
-    ));
+    );
     est.repair = Some(best.0.describe(cfg));
-    Ok(est)
+    Ok((est, chosen, Some(note)))
 }
 
 /// The best σ factor for one structure: from 1 along the grid in the
@@ -347,6 +375,76 @@ fn best_sigma(course: bool, speed: bool, score: &dyn Fn(&Variant) -> f64) -> (Va
     }
     (at(best.0), best.1)
 }
+
+/// Factors on `nav.gps_bias_sd_m` [`bias_within_scatter`] tries, largest
+/// first (the ×2 grid of [`SIGMA_FACTORS`] below 1).
+const BIAS_FACTORS: [f64; 3] = [0.5, 0.25, 0.125];
+
+/// How [`bias_within_scatter`]'s warning begins.
+const BIAS_NOTE: &str = "the fused track was";
+
+/// The run `est` of `ran`, or one with a smaller GPS bias σ when its track
+/// is further from its fixes than their stated scatter.
+///
+/// A fix's stated σ (hacc × `gps.hacc_scale`, or `gps.sigma_m`, as `ran`
+/// scales them) is its whole error, bias and white part. For a consistent
+/// fit the residual d = fix − track has covariance R − H P Hᵀ, no more than
+/// R, so its RMS is at most the scatter √(mean 2 σ²)
+/// ([`crate::sanity::TrackFit`]). A track further than chance allows
+/// ([`TrackFit::allowance`], the estimate check's bound) has been moved off
+/// its fixes by the bias states (σ_b = `nav.gps_bias_sd_m`), which then
+/// carry an error larger than the receiver states, the dead reckoning's and
+/// not the fixes': the innovations cannot tell, since the bias absorbs it
+/// between fixes. The largest σ_b on [`BIAS_FACTORS`] whose track is within
+/// the scatter itself (the bound of a consistent fit) is run instead, with
+/// a warning; when none is, `est` stands (and the estimate check says so).
+fn bias_within_scatter(
+    log: &Log,
+    vehicle: &Vehicle,
+    ran: &Config,
+    est: EstimatorOutput,
+) -> Result<EstimatorOutput> {
+    let fit = |e: &EstimatorOutput| {
+        let f = TrackFit::of_rows(&e.rows, &log.gps, e.gps_latency_s, &ran.gps);
+        let allow = f.allowance(&ran.nav);
+        f.rms()
+            .filter(|_| f.n >= MIN_FIXES_SCORED)
+            .map(|(rms, scatter)| (rms, scatter, allow))
+    };
+    if !(ran.gps.auto_repair && ran.nav.gps_bias) {
+        return Ok(est);
+    }
+    let far = |(rms, scatter, allow): &(f64, f64, f64)| *rms > allow * scatter;
+    let Some((rms, scatter, allow)) = fit(&est).filter(far) else {
+        return Ok(est);
+    };
+    for k in BIAS_FACTORS {
+        let mut c = ran.clone();
+        c.nav.gps_bias_sd_m *= k;
+        let mut e = estimate_as_configured(log, vehicle, &c)?;
+        let Some((now, _, _)) = fit(&e).filter(|(now, _, _)| *now <= scatter) else {
+            continue;
+        };
+        e.warnings.push(format!(
+            "{BIAS_NOTE} {rms:.2} m RMS from its fixes, more than their stated scatter \
+             ({scatter:.2} m) allows ({allow:.2} × by chance): the GPS bias states carried \
+             more than the fixes' own error; re-ran with the GPS bias σ × {k} ({now:.2} m \
+             from them): to make this the configured run, set nav.gps_bias_sd_m = {}",
+            c.nav.gps_bias_sd_m
+        ));
+        let what = format!("the GPS bias σ × {k}");
+        e.repair = Some(match est.repair {
+            Some(r) => format!("{r}, {what}"),
+            None => what,
+        });
+        return Ok(e);
+    }
+    Ok(est)
+}
+
+/// Fixes a track must be scored against for [`bias_within_scatter`] to
+/// act, as for the estimate check's track test.
+const MIN_FIXES_SCORED: usize = 10;
 
 #[cfg(test)]
 mod tests {

@@ -179,10 +179,39 @@ fn fields_by_path_equal_the_python_mcap_ros2_reader() {
     );
 }
 
+/// Without the self-repair (`gps.auto_repair = false`) the configured run
+/// stands: its track is further from the fixes than their stated scatter
+/// allows (σ_b 1 m, more than the fixes' own 0.9 m; see the test below), the
+/// estimate check says so, and no GPS-bias variant is run.
+#[test]
+fn without_the_self_repair_the_husky_track_is_warned_about() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = d.path().join("no-repair.toml");
+    std::fs::write(&cfg, "[gps]\nauto_repair = false\n").unwrap();
+    let out = rcv_est()
+        .arg("fuse")
+        .arg(bag())
+        .arg("--mapping")
+        .arg(mapping())
+        .arg("--config")
+        .arg(&cfg)
+        .arg("-o")
+        .arg(d.path().join("out"))
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(
+        err.contains("estimate check: the fused track is") && err.contains("stated scatter"),
+        "{err}"
+    );
+    assert!(!err.contains("re-ran with the GPS bias σ"), "{err}");
+}
+
 /// `fuse` of the bag with the example mapping: runs without steering (and
 /// says so), writes no side slip, one row per IMU message, and a track no
 /// further from the raw fixes than their stated scatter (issue 19's
-/// target; see the bound below).
+/// target, met by the self-repair's GPS-bias step; see the bound below), so
+/// no estimate-check warning about it.
 #[test]
 fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     let d = tempfile::tempdir().unwrap();
@@ -198,8 +227,10 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
     assert!(err.contains("no steering angles"), "{err}");
     assert!(err.contains("one vehicle speed"), "{err}");
+    assert!(!err.contains("estimate check: the fused track is"), "{err}");
     assert!(
-        err.contains("estimate check: the fused track is") && err.contains("stated scatter"),
+        err.contains("re-ran with the GPS bias σ × ")
+            && err.contains("to make this the configured run, set nav.gps_bias_sd_m = "),
         "{err}"
     );
     let summary: serde_json::Value =
@@ -207,6 +238,8 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
             .unwrap();
     let warnings = summary["warnings"].to_string();
     assert!(warnings.contains("no steering angles"), "{warnings}");
+    let repair = summary["repair"].as_str().unwrap_or_default();
+    assert!(repair.starts_with("the GPS bias σ × "), "{repair}");
     // estimates.csv: t, x, y, lat, lon, yaw, vx, vy, yaw_rate, beta, ...
     let text = std::fs::read_to_string(d.path().join("estimates.csv")).unwrap();
     let mut lines = text.lines();
@@ -251,8 +284,7 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     // (0.50 m) only while a log without steering left every hub speed at 0
     // (a zero steering input, cos δ = 0): the dynamics' vx was a fifth of
     // the odometry's and the track followed the fixes. With the odometry
-    // used, the track is 2.05 m from its fixes: issue 19's 1× is not met
-    // (open); this holds it to 2× so that it cannot drift further. The
+    // used, the configured run's track is 2.05–2.15 m from its fixes. The
     // offset is slow (a 10 s moving mean of it is 1.97 m RMS) and, split
     // along the track's own direction of travel (from lat/lon; `x, y` are
     // in the Local frame, turned by the initial heading), 1.66 m RMS along
@@ -271,18 +303,19 @@ fn fuse_of_the_husky_bag_runs_without_steering_and_writes_no_side_slip() {
     // which of track and fixes is right here has no reference to say).
     // The bias's σ_b (nav.gps_bias_sd_m, 1 m) is larger than these fixes'
     // stated σ (0.9 m), so the white part of their error is held at its
-    // floor (0.2 σ) and the bias states carry all of it: σ_b = 0.5 m gives
-    // 1.36 m here (1.10 along, 0.80 across).
-    // A consistent track fitted to its fixes is no
-    // further from them than their stated scatter, so the estimate check
-    // says so (below) rather than let it pass silently.
+    // floor (0.2 σ) and the bias states carry all of it. Tying σ_b to the
+    // innovations does not help: their likelihood (`rcv-est tune --params
+    // nav.gps_bias_sd_m`) is best at σ_b ≈ 1.5 m, since the bias absorbs
+    // the dead reckoning's slow error between fixes. A consistent track
+    // fitted to its fixes is no further from them than their stated
+    // scatter (R − H P Hᵀ ≤ R), so beyond the estimate check's allowance
+    // the self-repair halves σ_b until the track is within it (σ_b 0.5 m:
+    // 1.48 m, not yet; 0.25 m: 0.92 m, when this bound was set). Bound:
+    // 1 × the scatter, issue 19's target, from the fixes' own σ.
     let hacc: Vec<f64> = log.gps.iter().filter_map(|g| g.hacc).collect();
     assert_eq!(hacc.len(), log.gps.len(), "every fix has its σ");
     let scatter = (2.0 * hacc.iter().map(|h| h * h).sum::<f64>() / hacc.len() as f64).sqrt();
-    assert!(
-        rms <= 2.0 * scatter,
-        "{rms} m against a scatter of {scatter} m"
-    );
+    assert!(rms <= scatter, "{rms} m against a scatter of {scatter} m");
     // vx is the odometry's speed (its mean over the moving samples within
     // 5 %; the odometry is read independently of the estimate here).
     let odo: Vec<f64> = log
