@@ -39,12 +39,13 @@ fuse() {
 calib() {
   "$BIN" -q calibrate "$@" --vehicle "$TMP/told.toml" --force --json
 }
-# val JSON NAME: the fitted value of a parameter.
+# val JSON NAME: the fitted value of a parameter; sig: its standard error.
 val() { jq -r --arg n "$2" '.report.params[] | select(.name == $n) | .after' "$1"; }
+sig() { jq -r --arg n "$2" '.report.params[] | select(.name == $n) | .sigma // "nan"' "$1"; }
 
 echo "## All five mismatches, calibrated on the same log"
 echo
-echo "| manoeuvre | seed | vy RMS told file | vy RMS calibrated | Cf/m error | Cr/m error | Jz/m error | IMU yaw error (°) | position RMS told / calibrated (m) |"
+echo "| manoeuvre | seed | vy RMS told file | vy RMS calibrated | Cf/m error | Cr/m error | Jz/m error ± σ | IMU yaw error (°) | position RMS told / calibrated (m) |"
 echo "|---|---|---|---|---|---|---|---|---|"
 for sc in slalom straight-uturn circle; do
   for seed in 1 2 3; do
@@ -57,13 +58,51 @@ for sc in slalom straight-uturn circle; do
     cf=$(val "$j" cornering_stiffness_front_n_per_rad)
     cr=$(val "$j" cornering_stiffness_rear_n_per_rad)
     jz=$(val "$j" yaw_inertia_kg_m2)
+    jzs=$(sig "$j" yaw_inertia_kg_m2)
     yaw=$(val "$j" "mounting.imu_rotation_deg[2] (yaw)")
-    awk -v sc="$sc" -v seed="$seed" -v vy0="$vy0" -v vy1="$vy1" -v cf="$cf" -v cr="$cr" -v jz="$jz" \
+    awk -v sc="$sc" -v seed="$seed" -v vy0="$vy0" -v vy1="$vy1" -v cf="$cf" -v cr="$cr" -v jz="$jz" -v jzs="$jzs" \
         -v yaw="$yaw" -v p0="$p0" -v p1="$p1" -v CF=$CF -v CR=$CR -v JZ=$JZ -v M=$M 'BEGIN {
       tf = 0.75 * CF / (1.2 * M); tr = 0.75 * CR / (1.2 * M); tj = JZ / M
-      printf "| %s | %s | %.3f | %.3f | %+.1f %% | %+.1f %% | %+.1f %% | %+.2f | %.2f / %.2f |\n",
+      printf "| %s | %s | %.3f | %.3f | %+.1f %% | %+.1f %% | %+.1f ± %.1f %% | %+.2f | %.2f / %.2f |\n",
         sc, seed, vy0, vy1, 100 * (cf / M / tf - 1), 100 * (cr / M / tr - 1), 100 * (jz / M / tj - 1),
-        yaw - 2, p0, p1 }'
+        100 * jzs / M / tj, yaw - 2, p0, p1 }'
+  done
+done
+
+echo
+echo "## The GPS antenna's lever arm, fitted (the base file gives the IMU's position only)"
+echo
+echo "The same mismatched logs (antenna 0.8 m behind the CoG), and slaloms and"
+echo "straight-uturns with the antenna 0.6 m ahead; \`calibrate\` with"
+echo "\`vehicles/rcv.toml\` plus the IMU's position (no antenna)."
+echo
+echo "| manoeuvre | seed | antenna x true (m) | fitted ± σ (m) | error (m) | CoG position kept (reason, abridged) |"
+echo "|---|---|---|---|---|---|"
+cp "$ROOT/vehicles/rcv.toml" "$TMP/imu-only.toml"
+printf '\n[mounting]\nimu_position_m = [1.2, 0.3, 0.0]\n' >> "$TMP/imu-only.toml"
+MIS_FWD='--cornering-scale 0.75 --mass-scale 1.2 --imu-position 1.2,0.3,0 --imu-rotation-deg 0,0,2 --gps-antenna 0.6,0,0'
+for ax in -0.8 0.6; do
+  for sc in slalom straight-uturn circle; do
+    [ "$ax" = 0.6 ] && [ "$sc" = circle ] && continue
+    for seed in 1 2 3; do
+      log="$TMP/$sc-$seed"
+      if [ "$ax" = 0.6 ]; then
+        log="$TMP/fwd-$sc-$seed"
+        # shellcheck disable=SC2086
+        "$BIN" -q simulate --scenario "$sc" --seed "$seed" $MIS_FWD -o "$log" --force
+      fi
+      "$BIN" -q calibrate "$log" --vehicle "$TMP/imu-only.toml" -o "$TMP/ant.toml" --force --json > "$TMP/ant.json"
+      jq -r --arg sc "$sc" --arg seed "$seed" --argjson t "$ax" '
+        [.report.params[] | select(.name | startswith("mounting.gps_antenna_position_m[0]"))][0] as $a
+        | [.report.params[] | select(.name == "cog_to_front_m")][0] as $c
+        | ($c.kept_reason | capture("correlation (?<k>[-+0-9.]+)").k) as $k
+        | ($c.kept_reason | capture("grows (?<g>[0-9.]+)").g) as $g
+        | if $a.fitted then
+            "| \($sc) | \($seed) | \($t) | \($a.after * 1000 | round / 1000) ± \($a.sigma * 1000 | round / 1000) | \(($a.after - $t) * 1000 | round / 1000) | correlation \($k) with ln(Cf/Cr), Cr σ × \($g) if freed |"
+          else
+            "| \($sc) | \($seed) | \($t) | kept: \($a.kept_reason) | – | correlation \($k) with ln(Cf/Cr), Cr σ × \($g) if freed |"
+          end' "$TMP/ant.json"
+    done
   done
 done
 

@@ -41,6 +41,10 @@ pub enum Knob {
     ImuX,
     /// IMU position y from the CoG, m.
     ImuY,
+    /// CoG to front axle, m (the wheels and the sensors' lever arms stay
+    /// where they are on the body; only for its standard error and
+    /// correlations, not fitted).
+    CogToFront,
     /// Gyro z bias of log `i`, rad/s (a nuisance: not written).
     GyroBias(usize),
     /// Lateral accelerometer bias of log `i`, m/s² (a nuisance).
@@ -69,7 +73,7 @@ impl Knob {
             _ if self.logarithmic() => 1e-4,
             Knob::SteeringOffset => 1e-5,
             Knob::ImuYaw => 1e-3,
-            Knob::ImuX | Knob::ImuY => 1e-3,
+            Knob::ImuX | Knob::ImuY | Knob::CogToFront => 1e-3,
             Knob::GyroBias(_) => 1e-5,
             _ => 1e-4,
         }
@@ -103,6 +107,7 @@ impl Trial {
             Knob::ImuYaw => v.mounting.imu_rotation_deg[2],
             Knob::ImuX => v.mounting.imu_position_m[0],
             Knob::ImuY => v.mounting.imu_position_m[1],
+            Knob::CogToFront => v.cog_to_front_m,
             Knob::GyroBias(i) => self.gyro_bias[i],
             Knob::AyBias(i) => self.ay_bias[i],
             Knob::AxBias(i) => self.ax_bias[i],
@@ -122,6 +127,19 @@ impl Trial {
             Knob::ImuYaw => v.mounting.imu_rotation_deg[2] = x,
             Knob::ImuX => v.mounting.imu_position_m[0] = x,
             Knob::ImuY => v.mounting.imu_position_m[1] = x,
+            Knob::CogToFront => {
+                // Moving the CoG forward by d moves every lever arm from it
+                // back by d.
+                let d = x - v.cog_to_front_m;
+                v.cog_to_front_m = x;
+                for q in [
+                    &mut v.mounting.imu_position_m,
+                    &mut v.mounting.gps_antenna_position_m,
+                    &mut v.mounting.reference_position_m,
+                ] {
+                    q[0] -= d;
+                }
+            }
             Knob::GyroBias(i) => self.gyro_bias[i] = x,
             Knob::AyBias(i) => self.ay_bias[i] = x,
             Knob::AxBias(i) => self.ax_bias[i] = x,
@@ -170,6 +188,25 @@ pub const CHANNELS: usize = 3;
 /// with the steering offset and the stiffness balance); 0 when the log has
 /// no accelerometer x.
 pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64> {
+    run(trial, series, m, &mut |_, _, _, _| {})
+}
+
+/// The simulated lateral velocity vy (m/s) of every log at every IMU
+/// stamp: NaN outside the driving segments.
+pub fn lateral_velocity(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = series.iter().map(|s| vec![f64::NAN; s.t.len()]).collect();
+    run(trial, series, m, &mut |li, i, vy, _| out[li][i] = vy);
+    out
+}
+
+/// The simulation behind [`residuals`]; `state` is told (log, sample, vy,
+/// r) at every sample of every driving segment.
+fn run(
+    trial: &Trial,
+    series: &[Series],
+    m: &ModelSettings,
+    state: &mut dyn FnMut(usize, usize, f64, f64),
+) -> Vec<f64> {
     let v = &trial.vehicle;
     let model = match m.body {
         BodyModel::DoubleTrack => DoubleTrack::new(v, m.tyre, false),
@@ -178,6 +215,13 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
     let rot = rotation_deg(v.mounting.imu_rotation_deg);
     let rt = rot.transpose();
     let p = v.mounting.imu_position_m;
+    let mut wheels = v.wheel_positions();
+    if m.body == BodyModel::SingleTrack {
+        for w in &mut wheels {
+            w.1 = 0.0;
+        }
+    }
+    let m_long = v.mass_kg + v.rotating_mass_kg;
     let mut out = Vec::new();
     for (li, s) in series.iter().enumerate() {
         let (bg, ba, bx) = (trial.gyro_bias[li], trial.ay_bias[li], trial.ax_bias[li]);
@@ -199,13 +243,19 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
             for i in a..b {
                 let (sin, cos) = trig(i);
                 let vx = s.vx[i];
+                let j = (i + 1).min(b - 1);
+                let k = i.saturating_sub(1).max(a);
+                let dvx = (s.vx[j] - s.vx[k]) / (s.t[j] - s.t[k]).max(1e-3);
+                // The drive and brake forces on the steered wheels (held
+                // over the step like the steering).
+                let (fy_x, mz_x) = drive_force_terms(m_long * (dvx - r * vy), &wheels, &sin, &cos);
+                let (dvy_x, dr_x) = (fy_x / v.mass_kg, mz_x / v.yaw_inertia_kg_m2);
                 let (_, dr, ay) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                let (dr, ay) = (dr + dr_x, ay + dvy_x);
+                state(li, i, vy, r);
                 if s.t[i] - t0 >= SETTLE_S {
                     // The IMU's reading of the CoG's motion at its lever arm.
-                    let j = (i + 1).min(b - 1);
-                    let k = i.saturating_sub(1).max(a);
-                    let h = (s.t[j] - s.t[k]).max(1e-3);
-                    let ax = (s.vx[j] - s.vx[k]) / h - r * vy + bx;
+                    let ax = dvx - r * vy + bx;
                     let fz = if s.acc[i][2].is_finite() {
                         s.acc[i][2]
                     } else {
@@ -226,7 +276,13 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
                 }
                 if i + 1 < b {
                     // Heun's method over the step to the next sample, with
-                    // the inputs of this one.
+                    // the inputs of this one held, as `fuse` holds its
+                    // inputs over a prediction step. Why not the inputs of
+                    // the step's midpoint: they fit the simulated car's
+                    // tyres and inertia more closely on a slalom, but the
+                    // file is for `fuse`'s model, and on another manoeuvre
+                    // it did worse there (docs/calibrate.md has the
+                    // figures).
                     let h = s.t[i + 1] - s.t[i];
                     let sub = (h / (0.5 * model.lateral_time_constant(vx)))
                         .ceil()
@@ -234,9 +290,11 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
                     let hs = h / sub;
                     for _ in 0..sub as usize {
                         let (dvy1, dr1, _) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                        let (dvy1, dr1) = (dvy1 + dvy_x, dr1 + dr_x);
                         let (vy2, r2) = (vy + hs * dvy1, r + hs * dr1);
                         let (dvy2, dr2, _) =
                             model.lateral_derivatives_trig(vx, vy2, r2, &sin, &cos);
+                        let (dvy2, dr2) = (dvy2 + dvy_x, dr2 + dr_x);
                         vy += 0.5 * hs * (dvy1 + dvy2);
                         r += 0.5 * hs * (dr1 + dr2);
                     }
@@ -245,6 +303,36 @@ pub fn residuals(trial: &Trial, series: &[Series], m: &ModelSettings) -> Vec<f64
         }
     }
     out
+}
+
+/// The lateral force (N) and yaw moment about the CoG (N m) of the
+/// longitudinal tyre forces: a total `force` (N, along the body's x) shared
+/// equally by the four wheels, each along its own heading, at `wheels`
+/// (x, y from the CoG, m) turned by δᵢ (sines and cosines): ΔFy = Σ Fxᵢ sin δᵢ,
+/// ΔMz = Σ (xᵢ Fxᵢ sin δᵢ − yᵢ Fxᵢ cos δᵢ), the terms of eq. 2.25–2.26 that
+/// the estimator's lateral model leaves out.
+///
+/// Why: on a turn the drive force of a speed-up (and the brake force of a
+/// stop) on the steered wheels turns the car by itself, in proportion to
+/// the longitudinal acceleration; on a constant-radius turn the yaw
+/// acceleration ṙ = κ dvx/dt is in the same proportion, so a model without
+/// those terms explains that part of Jz ṙ by a smaller yaw inertia. The
+/// equal share is the four-in-wheel-motor drivetrain of the simulator and
+/// the RCV (the vehicle file has no drive or brake split).
+pub fn drive_force_terms(
+    force: f64,
+    wheels: &[(f64, f64); 4],
+    sin: &[f64; 4],
+    cos: &[f64; 4],
+) -> (f64, f64) {
+    let fx = 0.25 * force / (cos.iter().sum::<f64>() * 0.25).max(0.1);
+    let (mut fy, mut mz) = (0.0, 0.0);
+    for k in 0..4 {
+        let (x, y) = wheels[k];
+        fy += fx * sin[k];
+        mz += x * fx * sin[k] - y * fx * cos[k];
+    }
+    (fy, mz)
 }
 
 /// The outcome of one Levenberg–Marquardt fit.
@@ -323,12 +411,11 @@ pub fn fit(
     let n = knobs.len();
     let mut converged = false;
     let mut iterations = 0;
-    let mut jtj = DMatrix::<f64>::zeros(n, n);
     for it in 0..MAX_ITERATIONS {
         iterations = it + 1;
         progress(iterations);
         let j = jacobian(&trial, knobs, series, m, &r);
-        jtj = j.transpose() * &j;
+        let jtj = j.transpose() * &j;
         let g = j.transpose() * DVector::from_column_slice(&r);
         let mut improved = false;
         for _ in 0..12 {
@@ -368,20 +455,7 @@ pub fn fit(
             break;
         }
     }
-    // The covariance at the minimum: s² (JᵀJ)⁻¹ with s² the residual
-    // variance per degree of freedom, times (1 + ρ)/(1 − ρ) for the
-    // residuals' lag-one correlation ρ (fewer independent samples).
-    let j = jacobian(&trial, knobs, series, m, &r);
-    if !j.is_empty() {
-        jtj = j.transpose() * &j;
-    }
-    let dof = (r.len().saturating_sub(n)).max(1) as f64;
-    let rho = lag_one(&r);
-    let s2 = c / dof * (1.0 + rho) / (1.0 - rho);
-    let covariance = jtj
-        .clone()
-        .try_inverse()
-        .map(|x| x * s2)
+    let covariance = covariance_at(&trial, knobs, series, m, &r)
         .unwrap_or_else(|| DMatrix::from_element(n, n, f64::NAN));
     Fitted {
         rms_after: channel_rms(&r, m),
@@ -394,6 +468,34 @@ pub fn fit(
         converged,
         residuals: r.len(),
     }
+}
+
+/// The covariance of `knobs` (fitted coordinates) at `trial`, whose
+/// residuals are `r`: s² (JᵀJ)⁻¹ with s² the residual variance per degree
+/// of freedom, times (1 + ρ)/(1 − ρ) for the residuals' lag-one
+/// correlation ρ (fewer independent samples); NaN where JᵀJ is singular.
+/// None without residuals.
+pub fn covariance_at(
+    trial: &Trial,
+    knobs: &[Knob],
+    series: &[Series],
+    m: &ModelSettings,
+    r: &[f64],
+) -> Option<DMatrix<f64>> {
+    let n = knobs.len();
+    let j = jacobian(trial, knobs, series, m, r);
+    if j.is_empty() {
+        return None;
+    }
+    let jtj = j.transpose() * &j;
+    let dof = (r.len().saturating_sub(n)).max(1) as f64;
+    let rho = lag_one(r);
+    let s2 = cost(r) / dof * (1.0 + rho) / (1.0 - rho);
+    Some(
+        jtj.try_inverse()
+            .map(|x| x * s2)
+            .unwrap_or_else(|| DMatrix::from_element(n, n, f64::NAN)),
+    )
 }
 
 /// ∂r/∂u by forward differences.

@@ -16,7 +16,10 @@
 //!   every log, the lateral dynamics of the same double-track (or
 //!   single-track) model and tyre model that `fuse` uses are simulated
 //!   (state vy, r; Heun's method), driven by the logged steering and the
-//!   wheels' speed, and compared with the logged yaw rate and lateral
+//!   wheels' speed, plus the drive and brake forces on the steered wheels
+//!   ([`fit::drive_force_terms`]: on a constant-radius turn their yaw
+//!   moment is in proportion to ṙ, and without it the yaw inertia came out
+//!   a quarter low), and compared with the logged yaw rate and lateral
 //!   specific force as the IMU sees them: at its lever arm
 //!   (a + ω̇ × p + ω × (ω × p)) and in its turned axes. The fitted knobs are
 //!   the front and rear cornering stiffness, the yaw inertia (all three as
@@ -72,10 +75,17 @@
 //! the ones that give the right dynamics *at that mass*, which is what
 //! `fuse` needs.
 //!
-//! Not fitted by this version (kept from the base, named in the report):
-//! the GPS antenna's lever arm (it shows only in the GPS course, speed and
-//! position, which this fit does not use), the CoG position along the
-//! wheelbase, the Magic Formula shape C and curvature E, the mass.
+//! - **The GPS antenna's x** ([`antenna::antenna_x`]) after the fit, from
+//!   the GPS course against the gyro's heading and the fitted vy (the
+//!   antenna's course is off the CoG's by p_x r / vx); written when the
+//!   base file does not give it and it is told, else kept.
+//!
+//! Not fitted (kept from the base, named in the report): the CoG position
+//! along the wheelbase (its reason gives its standard error and its
+//! correlation with the stiffness balance, from the covariance with it
+//! added), the antenna's y and z, the Magic Formula shape C and curvature
+//! E, the mass.
+pub mod antenna;
 pub mod fit;
 pub mod signals;
 
@@ -96,6 +106,8 @@ const MIN_SAMPLES: usize = 500;
 const NONLINEAR_G: f64 = 0.3;
 /// Lateral acceleration that counts as a turn for the offset rule, m/s².
 const TURN_M_S2: f64 = 1.0;
+/// Largest standard error of the GPS antenna's x from the course fitted, m.
+const MAX_SIGMA_ANTENNA_M: f64 = 0.2;
 /// Largest standard error of roll or pitch from gravity kept, degrees.
 const MAX_SIGMA_ROLL_PITCH_DEG: f64 = 0.5;
 /// Least share by which the calibrated file must lower the fit's weighted
@@ -167,6 +179,8 @@ fn sigma_limit(k: Knob, v: &Vehicle, steering_wheel: bool) -> f64 {
         Knob::SteeringOffset => 0.01,
         Knob::ImuYaw => 0.5,
         Knob::ImuX | Knob::ImuY => 0.25,
+        // A tenth of the wheelbase.
+        Knob::CogToFront => 0.1 * v.wheelbase_m,
         Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => f64::INFINITY,
     }
 }
@@ -180,6 +194,7 @@ fn plausible(k: Knob, base: f64, x: f64) -> bool {
         Knob::Friction => (0.1..=2.0).contains(&x),
         Knob::ImuYaw => x.abs() <= 20.0,
         Knob::ImuX | Knob::ImuY => x.abs() <= 5.0,
+        Knob::CogToFront => (0.25 * base..=4.0 * base).contains(&x),
         Knob::SteeringOffset => x.abs() < 0.5,
         Knob::GyroBias(_) | Knob::AyBias(_) | Knob::AxBias(_) => true,
     }
@@ -196,6 +211,7 @@ fn knob_name(k: Knob) -> (&'static str, &'static str) {
         Knob::ImuYaw => ("mounting.imu_rotation_deg[2] (yaw)", "deg"),
         Knob::ImuX => ("mounting.imu_position_m[0] (x)", "m"),
         Knob::ImuY => ("mounting.imu_position_m[1] (y)", "m"),
+        Knob::CogToFront => ("cog_to_front_m", "m"),
         Knob::GyroBias(_) => ("gyro z bias", "rad/s"),
         Knob::AyBias(_) => ("lateral accelerometer bias", "m/s²"),
         Knob::AxBias(_) => ("longitudinal accelerometer bias", "m/s²"),
@@ -481,9 +497,14 @@ pub fn calibrate(
         let (name, unit) = knob_name(k);
         params.push(kept(name, unit, base_value(k, base), why));
     }
+    params.push(kept(
+        "cog_to_front_m",
+        "m",
+        base.cog_to_front_m,
+        &cog_reason(&fitted, &knobs, &nuisances, &series, &weights),
+    ));
     for (name, unit, x) in [
         ("mass_kg", "kg", base.mass_kg),
-        ("cog_to_front_m", "m", base.cog_to_front_m),
         ("magic_formula.c", "-", base.magic_formula.c),
         ("magic_formula.e", "-", base.magic_formula.e),
     ] {
@@ -494,12 +515,67 @@ pub fn calibrate(
         };
         params.push(kept(name, unit, x, why));
     }
-    for (k, name) in ["[0] (x)", "[1] (y)", "[2] (z)"].iter().enumerate() {
+    let antenna_told = base.mounting.gps_antenna_position_m[0];
+    let vy = fit::lateral_velocity(&fitted.trial, &series, &weights);
+    let mut vehicle = fitted.trial.vehicle.clone();
+    let name = "mounting.gps_antenna_position_m[0] (x)";
+    match antenna::antenna_x(&series, &vy, &fitted.trial.gyro_bias) {
+        Some((x, se, _)) if antenna_told != 0.0 => {
+            let says = format!(
+                "given in the base file's [mounting]; the GPS course says {} ± {} m",
+                crate::tune::fmt_value(x),
+                crate::tune::fmt_value(se)
+            );
+            if se <= MAX_SIGMA_ANTENNA_M && (x - antenna_told).abs() > 3.0 * se {
+                warnings.push(format!(
+                    "calibrate: the GPS antenna's x is given as {antenna_told} m but the GPS \
+                     course says {x:.2} ± {se:.2} m: check [mounting] gps_antenna_position_m"
+                ));
+            }
+            params.push(kept(name, "m", antenna_told, &says));
+        }
+        Some((x, se, _)) if se <= MAX_SIGMA_ANTENNA_M && x.abs() <= 5.0 => {
+            vehicle.mounting.gps_antenna_position_m[0] = x;
+            params.push(ParamResult {
+                name: name.into(),
+                unit: "m",
+                before: antenna_told,
+                after: x,
+                sigma: Some(se),
+                fitted: true,
+                kept_reason: None,
+            });
+        }
+        other => {
+            let why = match other {
+                Some((x, se, _)) => format!(
+                    "the GPS course cannot tell it ({} ± {} m; r/vx hardly changes, as on a \
+                     constant circle, where it looks like the initial heading)",
+                    crate::tune::fmt_value(x),
+                    crate::tune::fmt_value(se)
+                ),
+                None => "too few GPS fixes with a course above 3 m/s".into(),
+            };
+            params.push(kept(name, "m", antenna_told, &why));
+        }
+    }
+    for (k, name, why) in [
+        (
+            1,
+            "[1] (y)",
+            "not fitted: in the GPS speed (vx − r p_y) it trades against the wheels' rolling radius",
+        ),
+        (
+            2,
+            "[2] (z)",
+            "not fitted: planar motion has no lever arm along z",
+        ),
+    ] {
         params.push(kept(
             &format!("mounting.gps_antenna_position_m{name}"),
             "m",
             base.mounting.gps_antenna_position_m[k],
-            "not fitted by this version",
+            why,
         ));
     }
     if (fitted.trial.vehicle.mounting.imu_rotation_deg[2]).abs() > 5.0 {
@@ -508,7 +584,6 @@ pub fn calibrate(
             fitted.trial.vehicle.mounting.imu_rotation_deg[2]
         ));
     }
-    let vehicle = fitted.trial.vehicle.clone();
     let report = CalibReport {
         logs: logs.iter().map(|l| l.source.clone()).collect(),
         base: base.name.clone(),
@@ -524,6 +599,65 @@ pub fn calibrate(
         warnings,
     };
     Ok((vehicle, report))
+}
+
+/// Why the CoG's position along the wheelbase is kept, with the numbers:
+/// its standard error, its correlation with the front/rear stiffness
+/// balance ln(Cf/Cr) and how much freeing it would widen the stiffness's
+/// and the inertia's standard errors, from the covariance of the final
+/// fit's knobs with the CoG's position added (at the fitted point, same
+/// weights). Why kept: the logs see the axles' lateral forces and their
+/// moment about the CoG; a CoG moved forward and a stiffer rear axle give
+/// nearly the same moments, so the balance the fit gets right today would
+/// be traded for a CoG position it gets poorly.
+fn cog_reason(
+    fitted: &fit::Fitted,
+    knobs: &[Knob],
+    nuisances: &[Knob],
+    series: &[Series],
+    weights: &ModelSettings,
+) -> String {
+    let all: Vec<Knob> = knobs
+        .iter()
+        .chain(&[Knob::CogToFront])
+        .chain(nuisances)
+        .copied()
+        .collect();
+    let trial = &fitted.trial;
+    let r = fit::residuals(trial, series, weights);
+    let Some(cov) = fit::covariance_at(trial, &all, series, weights, &r) else {
+        return "no residuals to tell it".into();
+    };
+    let c = knobs.len();
+    let at = |k: Knob| all.iter().position(|&q| q == k);
+    let sd = cov[(c, c)].sqrt();
+    let balance = match (at(Knob::StiffnessFront), at(Knob::StiffnessRear)) {
+        (Some(f), Some(b)) => {
+            let var = cov[(f, f)] + cov[(b, b)] - 2.0 * cov[(f, b)];
+            let corr = (cov[(c, f)] - cov[(c, b)]) / (cov[(c, c)] * var).sqrt();
+            format!(", correlation {corr:+.3} with ln(Cf/Cr)")
+        }
+        _ => String::new(),
+    };
+    // The widest growth of a stiffness's or the inertia's standard error.
+    let growth = [Knob::StiffnessFront, Knob::StiffnessRear, Knob::YawInertia]
+        .into_iter()
+        .filter_map(|k| {
+            let i = knobs.iter().position(|&q| q == k)?;
+            let g = (cov[(i, i)] / fitted.covariance[(i, i)]).sqrt();
+            g.is_finite().then(|| (g, knob_name(k).0))
+        })
+        .fold(None, |m: Option<(f64, &str)>, x| match m {
+            Some(m) if m.0 >= x.0 => Some(m),
+            _ => Some(x),
+        })
+        .map(|(g, name)| format!("; freed, the standard error of {name} grows {g:.1}×"))
+        .unwrap_or_default();
+    format!(
+        "not fitted: it trades against the front/rear stiffness balance \
+         (standard error {} m{balance}{growth})",
+        crate::tune::fmt_value(sd)
+    )
 }
 
 /// True when the log has the accelerometer's x while driving.

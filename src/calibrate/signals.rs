@@ -65,6 +65,9 @@ pub struct Series {
     pub still_road: Vec<[f64; 2]>,
     /// True when the steering is a steering-wheel angle.
     pub steering_wheel: bool,
+    /// GPS fixes with a course and a speed: [t (s), course (rad, ENU:
+    /// counter-clockwise from east), speed over ground (m/s)].
+    pub fixes: Vec<[f64; 3]>,
 }
 
 /// Resamples a log at its IMU stamps; `v_min` (m/s): the slowest speed
@@ -172,8 +175,19 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
             }
         })
         .collect();
+    let fixes = log
+        .gps
+        .iter()
+        .filter_map(|f| match (f.course, f.speed) {
+            (Some(c), Some(v)) if c.is_finite() && v.is_finite() => {
+                Some([f.t, std::f64::consts::FRAC_PI_2 - c.to_radians(), v])
+            }
+            _ => None,
+        })
+        .collect();
     Series {
         source: log.source.clone(),
+        fixes,
         t,
         vx,
         steer,
@@ -397,12 +411,28 @@ pub fn imu_yaw_from_accelerations(
     if used.first() != Some(&0) {
         return None;
     }
-    let a = a.select_columns(&used);
-    let ata = a.transpose() * &a;
-    let inv = ata.clone().try_inverse()?;
-    let x = &inv * (a.transpose() * &b);
-    let e = &b - &a * &x;
-    let dof = (nr - used.len()).max(1) as f64;
+    let (x, cov, _) = least_squares(&a.select_columns(&used), &b)?;
+    let psi = x[0].asin().to_degrees();
+    let se = cov[(0, 0)].sqrt().to_degrees();
+    se.is_finite().then_some((psi, se, nr))
+}
+
+/// Linear least squares A x ≈ b: x, its covariance σ² (AᵀA)⁻¹ (σ² the
+/// residual variance per degree of freedom, inflated by (1 + ρ)/(1 − ρ)
+/// for the residuals' lag-one correlation ρ, in row order) and the
+/// residuals. None when AᵀA is singular.
+pub fn least_squares(
+    a: &nalgebra::DMatrix<f64>,
+    b: &nalgebra::DVector<f64>,
+) -> Option<(
+    nalgebra::DVector<f64>,
+    nalgebra::DMatrix<f64>,
+    nalgebra::DVector<f64>,
+)> {
+    let inv = (a.transpose() * a).try_inverse()?;
+    let x = &inv * (a.transpose() * b);
+    let e = b - a * &x;
+    let dof = (a.nrows().saturating_sub(a.ncols())).max(1) as f64;
     let (mut num, mut den) = (0.0, 0.0);
     for w in e.as_slice().windows(2) {
         num += w[0] * w[1];
@@ -410,9 +440,7 @@ pub fn imu_yaw_from_accelerations(
     }
     let rho = if den > 0.0 { num / den } else { 0.0 }.clamp(0.0, 0.99);
     let s2 = e.norm_squared() / dof * (1.0 + rho) / (1.0 - rho);
-    let psi = x[0].asin().to_degrees();
-    let se = (inv[(0, 0)] * s2).sqrt().to_degrees();
-    se.is_finite().then_some((psi, se, nr))
+    Some((x, inv * s2, e))
 }
 
 #[cfg(test)]
@@ -487,6 +515,7 @@ mod tests {
             still: Vec::new(),
             still_road: Vec::new(),
             steering_wheel: false,
+            fixes: Vec::new(),
             t,
             vx,
         };

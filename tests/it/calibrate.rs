@@ -176,6 +176,91 @@ fn nominal_car_fits_an_imu_at_the_cog() {
     }
 }
 
+/// The yaw inertia on the one-way circle (all five mismatches, positions
+/// told), over three seeds: within 20 % of the simulated car's (the target)
+/// and within two of its own standard errors (a σ that says ±6 % must not
+/// hide a 25 % miss: before the drive forces on the steered wheels were in
+/// the fit's model, it was 24–27 % low at σ 10 %). The truth is the
+/// nominal file's Jz: the fit keeps the file's mass, and Jz/m is the
+/// simulated car's (both × 1.2).
+#[test]
+fn yaw_inertia_on_the_circle_is_within_target_and_its_sigma() {
+    let nominal = Vehicle::rcv();
+    let mut base = Vehicle::rcv();
+    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
+    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    for seed in [1, 2, 3] {
+        let log = mismatched(Scenario::Circle, seed);
+        let (v, r) = calibrate(&[log], &base, &Config::default(), &mut |_| {}).unwrap();
+        let p = r
+            .params
+            .iter()
+            .find(|p| p.name == "yaw_inertia_kg_m2")
+            .unwrap();
+        assert!(p.fitted, "seed {seed}: {:?}", p.kept_reason);
+        let want = nominal.yaw_inertia_kg_m2;
+        let err = v.yaw_inertia_kg_m2 - want;
+        let sigma = p.sigma.unwrap();
+        eprintln!(
+            "seed {seed}: yaw inertia {:.0} ± {sigma:.0} kg m², error {:+.3}",
+            v.yaw_inertia_kg_m2,
+            err / want
+        );
+        assert!((err / want).abs() < 0.2, "seed {seed}: off by {err}");
+        assert!(
+            err.abs() < 2.0 * sigma,
+            "seed {seed}: {err} against σ {sigma}"
+        );
+    }
+}
+
+/// The GPS antenna's x from the GPS course when the base file does not
+/// give it (the IMU's position given): within 0.1 m and three standard
+/// errors of the simulated antenna (0.8 m behind the CoG) on the slalom and
+/// the straight-uturn, over two seeds; on the one-way circle, where r/vx is
+/// the path's constant curvature, kept and named. The CoG's position is
+/// kept with its correlation against the stiffness balance.
+#[test]
+fn antenna_lever_arm_where_the_gps_course_tells_it() {
+    let mut base = Vehicle::rcv();
+    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
+    let name = "mounting.gps_antenna_position_m[0] (x)";
+    for (scenario, seed) in [
+        (Scenario::Slalom, 1),
+        (Scenario::Slalom, 2),
+        (Scenario::StraightUturn, 1),
+        (Scenario::StraightUturn, 2),
+        (Scenario::Circle, 1),
+    ] {
+        let log = mismatched(scenario, seed);
+        let (v, r) = calibrate(&[log], &base, &Config::default(), &mut |_| {}).unwrap();
+        let p = r.params.iter().find(|p| p.name == name).unwrap();
+        let x = v.mounting.gps_antenna_position_m[0];
+        eprintln!(
+            "{scenario:?} seed {seed}: antenna x {x:.3} ± {:?} m",
+            p.sigma
+        );
+        if scenario == Scenario::Circle {
+            assert!(!p.fitted && x == 0.0, "{p:?}");
+            assert!(p.kept_reason.as_deref().unwrap().contains("cannot tell"));
+        } else {
+            assert!(p.fitted, "{p:?}");
+            let err = x + 0.8;
+            assert!(
+                err.abs() < 0.1 && err.abs() < 3.0 * p.sigma.unwrap(),
+                "{p:?}"
+            );
+        }
+        let cog = r
+            .params
+            .iter()
+            .find(|p| p.name == "cog_to_front_m")
+            .unwrap();
+        assert!(!cog.fitted);
+        assert!(cog.kept_reason.as_deref().unwrap().contains("correlation"));
+    }
+}
+
 /// `rcv-est -q calibrate LOG [--vehicle BASE] -o CAL`, which must succeed.
 fn calibrate_cli(log: &std::path::Path, base: Option<&std::path::Path>, cal: &std::path::Path) {
     let mut c = rcv_est();
@@ -238,8 +323,8 @@ fn nominal_car_at_four_tenths_g_stays_within_the_target() {
 /// positions told in `[mounting]`): after `calibrate`, `fuse` keeps vy RMS
 /// ≤ 0.04 m/s, the IMU yaw (from the speed-up and the braking: the circle
 /// has no straight) is within 0.3° and the stiffness over the mass within
-/// 15 % of the simulated car's; over two seeds. The yaw inertia is not
-/// asserted: a steady circle tells it poorly (docs/calibrate.md).
+/// 15 % of the simulated car's and the yaw inertia within 20 %; over two
+/// seeds.
 #[test]
 fn mismatched_circle_meets_the_target() {
     let d = tempfile::tempdir().unwrap();
@@ -266,6 +351,7 @@ fn mismatched_circle_meets_the_target() {
         let yaw = v.mounting.imu_rotation_deg[2];
         let cf = v.cornering_stiffness_front_n_per_rad / want - 1.0;
         let cr = v.cornering_stiffness_rear_n_per_rad / want - 1.0;
+        let jz = v.yaw_inertia_kg_m2 / base.yaw_inertia_kg_m2 - 1.0;
         let vy = fused_vy(&log, &cal, &d.path().join(format!("out-{seed}")));
         eprintln!("seed {seed}: vy RMS {vy:.4} m/s, IMU yaw {yaw:.3}°, Cf {cf:+.3}, Cr {cr:+.3}");
         assert!(vy <= 0.04, "seed {seed}: vy RMS {vy}");
@@ -274,6 +360,7 @@ fn mismatched_circle_meets_the_target() {
             "seed {seed}: IMU yaw {yaw}"
         );
         assert!(cf.abs() < 0.15 && cr.abs() < 0.15, "seed {seed}: {cf} {cr}");
+        assert!(jz.abs() < 0.2, "seed {seed}: yaw inertia off by {jz:+.3}");
     }
 }
 
