@@ -408,7 +408,11 @@ fn estimate_prefitted_with(
         &prep,
         &gps_velocity,
         &plan.dynamics,
-        cfg.smooth,
+        if cfg.smooth {
+            dynamics::Smoothing::Full
+        } else {
+            dynamics::Smoothing::Off
+        },
         false,
     )?;
     // The pre-processed streams are not needed past the dynamics passes.
@@ -579,11 +583,19 @@ fn fit_latency(
     // The latency is estimated on smoothed dynamics that do not use the
     // GPS course: a course taken at the wrong time would lag the heading by
     // r·L and make dead reckoning agree with the lagged fixes. The forward
-    // filter's start-up transient would bias it too.
+    // filter's start-up transient would bias it too. The fit reads the
+    // smoothed means alone, so their σ are not smoothed.
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
-    let mut pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true, keep_forward)?;
+    let mut pass = dynamics::run_method(
+        vehicle,
+        prep,
+        &prep.gps,
+        &blind,
+        dynamics::Smoothing::Means,
+        keep_forward,
+    )?;
     let fit = |evidence| {
         latency::estimate(
             &pass.states,

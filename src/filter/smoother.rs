@@ -80,6 +80,35 @@ impl<const N: usize> GainStep<N> {
         }
     }
 
+    /// The step of a pass whose smoothed covariances are not wanted
+    /// ([`smooth_backward_as`] without covariances): G_k as [`GainStep::with_factor`] forms
+    /// it (the same numbers), without A_k, which only the covariance
+    /// recursion reads (left NaN, so that nothing reads it by mistake).
+    pub fn gain_only(
+        x: &SVector<f64, N>,
+        x_pred: &SVector<f64, N>,
+        p_pred: &SMatrix<f64, N, N>,
+        p_pred_factor: Option<&SMatrix<f64, N, N>>,
+        cross: &SMatrix<f64, N, N>,
+    ) -> Self {
+        // As `with_factor`, which without a factor keeps x_k (`last`).
+        let (x_pred, g) = match p_pred_factor.copied().or_else(|| cholesky(p_pred)) {
+            Some(l) => (
+                *x_pred,
+                nalgebra::linalg::Cholesky::pack_dirty(l)
+                    .solve(&cross.transpose())
+                    .transpose(),
+            ),
+            None => (*x, SMatrix::zeros()),
+        };
+        GainStep {
+            x: *x,
+            x_pred,
+            g,
+            a: SMatrix::from_element(f64::NAN),
+        }
+    }
+
     /// A step without a successor (the last one) or where the smoother must
     /// keep the filtered estimate: G = 0, A = P.
     pub fn last(x: &SVector<f64, N>, p: &SMatrix<f64, N, N>) -> Self {
@@ -205,17 +234,41 @@ pub fn smooth_backward<const N: usize>(
     steps: Steps<N>,
     residual: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
     add: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    emit: impl FnMut(usize, &GainStep<N>),
+) -> Result<()> {
+    smooth_backward_as(steps, residual, add, true, emit)
+}
+
+/// [`smooth_backward`]; without `covariances`, the smoothed means alone:
+/// x_k^s = x_k + G_k (x_{k+1}^s ⊖ x_{k+1|k}) does not read P_k^s, so the
+/// covariance recursion and its check are skipped, for a pass whose
+/// consumer reads only the means (the latency fit), over steps made by
+/// [`GainStep::gain_only`] or the other constructors; `emit` then gets
+/// x_k^s in `x` and `a` unsmoothed. The means are the full pass's bit for
+/// bit wherever its smoothed covariances stay finite (where one does not,
+/// the full pass keeps that step's filtered mean and this one does not).
+pub fn smooth_backward_as<const N: usize>(
+    steps: Steps<N>,
+    residual: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    add: impl Fn(&SVector<f64, N>, &SVector<f64, N>) -> SVector<f64, N>,
+    covariances: bool,
     mut emit: impl FnMut(usize, &GainStep<N>),
 ) -> Result<()> {
     let mut next: Option<(SVector<f64, N>, SMatrix<f64, N, N>)> = None;
     let mut back = |k: usize, mut s: GainStep<N>| {
         if let Some((next_x, next_p)) = &next {
             let x = add(&s.x, &(s.g * residual(next_x, &s.x_pred)));
-            let mut p = s.a + s.g * next_p * s.g.transpose();
-            repair(&mut p);
-            if finite(x.as_slice()) && finite(p.as_slice()) {
-                s.x = x;
-                s.a = p;
+            if !covariances {
+                if finite(x.as_slice()) {
+                    s.x = x;
+                }
+            } else {
+                let mut p = s.a + s.g * next_p * s.g.transpose();
+                repair(&mut p);
+                if finite(x.as_slice()) && finite(p.as_slice()) {
+                    s.x = x;
+                    s.a = p;
+                }
             }
         }
         emit(k, &s);

@@ -382,9 +382,12 @@ fn simulated_latency_is_found_within_0_02_s_from_the_fixes_speed() {
 /// probe over them (`nav_forward_innovations`) scores the fixes exactly as
 /// a whole forward run with the course off does: the probe that reuses the
 /// latency fit's pass is that run but for the GPS speed's latency (here 0
-/// for both). Over two manoeuvres and two seeds.
+/// for both). The pass that smooths the means alone (the latency fit's)
+/// gives the full smoother's means bit for bit. Over two manoeuvres and two
+/// seeds.
 #[test]
 fn the_fit_pass_forward_states_are_a_forward_pass() {
+    use rcv_est::estimator::dynamics::Smoothing;
     use rcv_est::estimator::{
         dynamics, estimate_as_configured, nav_forward_innovations, preprocess, speed_scale_plan,
         widen_heading_prior,
@@ -403,8 +406,31 @@ fn the_fit_pass_forward_states_are_a_forward_pass() {
         // The dynamics block's configuration, as the pipeline forms it.
         let mut dcfg = speed_scale_plan(&cfg, true).dynamics;
         widen_heading_prior(&mut dcfg, prep.heading0_sd);
-        let smoothed = dynamics::run_method(&veh, &prep, &prep.gps, &dcfg, true, true).unwrap();
-        let forward = dynamics::run_method(&veh, &prep, &prep.gps, &dcfg, false, true).unwrap();
+        let pass = |smoothing| {
+            dynamics::run_method(&veh, &prep, &prep.gps, &dcfg, smoothing, true).unwrap()
+        };
+        let smoothed = pass(Smoothing::Full);
+        let forward = pass(Smoothing::Off);
+        // The latency fit's pass smooths the means alone: the same means.
+        let means = pass(Smoothing::Means);
+        assert_eq!(means.forward, smoothed.forward);
+        assert_eq!(means.states.len(), smoothed.states.len());
+        for (m, s) in means.states.iter().zip(&smoothed.states) {
+            let mean = |d: &dynamics::DynState| {
+                [
+                    d.t,
+                    d.vx,
+                    d.vy,
+                    d.r,
+                    d.psi,
+                    d.gyro_bias,
+                    d.ay_bias,
+                    d.wheel_scale,
+                ]
+            };
+            assert_eq!(mean(m), mean(s), "{scenario:?} seed {seed}");
+            assert!(m.sd_vx.is_nan() && m.sd_psi.is_nan() && m.sd_wheel_scale.is_nan());
+        }
         assert!(forward.forward.is_empty(), "a forward pass keeps no copy");
         assert_eq!(smoothed.forward.len(), prep.imu.len());
         assert!(

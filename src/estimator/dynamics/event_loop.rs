@@ -16,6 +16,19 @@ pub struct DynRun {
     pub rejected_steps: u64,
 }
 
+/// What a dynamics pass keeps of the forward filter for its backward pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Smoothing {
+    /// None: the forward (filtered) states.
+    Off,
+    /// The RTS smoother: smoothed states and σ.
+    Full,
+    /// The smoothed means alone (the gain-form backward pass without its
+    /// covariance recursion, [`smooth_backward_as`]): the states' σ are
+    /// NaN. For the latency fit, which reads only the means.
+    Means,
+}
+
 #[derive(Clone, Copy)]
 pub(super) enum Ev {
     Steer(usize),
@@ -150,6 +163,9 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     model: &'a M,
     cfg: &'a Config,
     smooth: bool,
+    /// With `smooth`: keep what the smoothed means need, not the covariances
+    /// ([`Smoothing::Means`]).
+    means_only: bool,
     ukf: Ukf<N>,
     u: Input,
     /// Stamp of the last prediction, s.
@@ -211,6 +227,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             model,
             cfg,
             smooth,
+            means_only: false,
             ukf,
             u,
             t: t0,
@@ -253,7 +270,20 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 steer: self.held.take(&self.u.steer, self.t, te),
                 vx: self.u.vx,
             };
-            if self.smooth {
+            if self.smooth && self.means_only {
+                let before = self.ukf.x;
+                let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
+                self.steps.push(match rec {
+                    Some(r) => GainStep::gain_only(
+                        &before,
+                        &r.x_pred,
+                        &r.p_pred,
+                        r.p_pred_factor.as_ref(),
+                        &r.cross,
+                    ),
+                    None => GainStep::carried(&before),
+                });
+            } else if self.smooth {
                 let before = (self.ukf.x, *self.ukf.p());
                 let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
                 self.steps.push(match rec {
@@ -465,21 +495,23 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             let rows = &self.row_step[..ts.len()];
             out.states = vec![DynState::default(); rows.len()];
             let mut r = rows.len();
-            smooth_backward(
-                steps,
-                |a, b| model.residual(a, b),
-                |a, b| model.add(a, b),
-                |k, st| {
-                    while r > 0 && rows[r - 1].0 as usize == k {
-                        r -= 1;
-                        let uu = Input {
-                            steer: Steer::default(),
-                            vx: rows[r].1,
-                        };
-                        out.states[r] = model.read(ts[r], &st.x, &st.a, &uu);
+            let means_only = self.means_only;
+            let emit = |k: usize, st: &GainStep<N>| {
+                while r > 0 && rows[r - 1].0 as usize == k {
+                    r -= 1;
+                    let uu = Input {
+                        steer: Steer::default(),
+                        vx: rows[r].1,
+                    };
+                    out.states[r] = model.read(ts[r], &st.x, &st.a, &uu);
+                    if means_only {
+                        out.states[r].forget_sd();
                     }
-                },
-            )?;
+                }
+            };
+            let residual = |a: &SVector<f64, N>, b: &SVector<f64, N>| model.residual(a, b);
+            let add = |a: &SVector<f64, N>, b: &SVector<f64, N>| model.add(a, b);
+            smooth_backward_as(steps, residual, add, !means_only, emit)?;
         }
         out.innovations = std::mem::take(&mut self.innovations);
         out.repairs = self.ukf.repairs;
@@ -508,8 +540,8 @@ pub fn first_stamp(stamps: [Option<f64>; 4]) -> f64 {
     }
 }
 
-/// Runs one dynamics pass (forward UKF, then the unscented RTS smoother when
-/// `smooth`), with GPS fixes already shifted by the latency: a loop of
+/// Runs one dynamics pass (forward UKF, then the unscented RTS smoother as
+/// `smoothing` says), with GPS fixes already shifted by the latency: a loop of
 /// [`DynFilter`] over the merged streams. A smoothed pass with
 /// `keep_forward` also returns its filtered states ([`DynRun::forward`]):
 /// the states a pass without smoothing gives (the forward filter takes the
@@ -523,9 +555,10 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     prep: &Prepared,
     gps: &[GpsIn],
     cfg: &Config,
-    smooth: bool,
+    smoothing: Smoothing,
     keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
+    let smooth = smoothing != Smoothing::Off;
     let mut evs = Merge::new(prep, gps);
     let t0 = first_stamp([
         prep.steer.first().map(|s| s.t),
@@ -545,6 +578,7 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
         t0,
         (prep.imu.len(), gps.len()),
     )?;
+    f.means_only = smoothing == Smoothing::Means;
     let mut states = Vec::new();
     let keep_forward = smooth && keep_forward;
     if !smooth || keep_forward {
@@ -580,7 +614,7 @@ pub fn run_method(
     prep: &Prepared,
     gps: &[GpsIn],
     cfg: &Config,
-    smooth: bool,
+    smoothing: Smoothing,
     keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
     let vx0 = prep.wheels.first().map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
@@ -590,12 +624,12 @@ pub fn run_method(
         Method::RcvEst => {
             let m = FullModel::new(v, cfg);
             let (x0, p0) = FullModel::init(cfg, vx0, r0, psi0);
-            filter_pass(&m, x0, p0, prep, gps, cfg, smooth, keep_forward)
+            filter_pass(&m, x0, p0, prep, gps, cfg, smoothing, keep_forward)
         }
         Method::Thesis => {
             let m = ThesisModel::new(v, cfg);
             let (x0, p0) = ThesisModel::init(cfg, r0, psi0);
-            filter_pass(&m, x0, p0, prep, gps, cfg, smooth, keep_forward)
+            filter_pass(&m, x0, p0, prep, gps, cfg, smoothing, keep_forward)
         }
     }
 }

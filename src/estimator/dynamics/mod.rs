@@ -34,7 +34,7 @@ use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 use crate::config::{Config, Method, VxMethod};
 use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, ImuIn, Prepared};
 use crate::estimator::vehicle_model::{Steer, VehicleModel};
-use crate::filter::smoother::{smooth_backward, GainStep, Steps};
+use crate::filter::smoother::{smooth_backward_as, GainStep, Steps};
 use crate::filter::ukf::{StateSpace, Ukf, UpdateOutcome};
 use crate::geo::wrap_pi;
 use crate::vehicle::Vehicle;
@@ -99,6 +99,24 @@ pub struct DynState {
     pub sd_gyro_bias: f64,
     pub sd_ay_bias: f64,
     pub sd_wheel_scale: f64,
+}
+
+impl DynState {
+    /// Sets every σ to NaN: the state of a pass that did not smooth its
+    /// covariances ([`Smoothing::Means`]).
+    pub fn forget_sd(&mut self) {
+        for sd in [
+            &mut self.sd_vx,
+            &mut self.sd_vy,
+            &mut self.sd_r,
+            &mut self.sd_psi,
+            &mut self.sd_gyro_bias,
+            &mut self.sd_ay_bias,
+            &mut self.sd_wheel_scale,
+        ] {
+            *sd = f64::NAN;
+        }
+    }
 }
 
 /// One innovation, for NIS plots and consistency figures.
