@@ -193,8 +193,9 @@ def main():
     ap.add_argument("--rcv-est", default=os.path.join(ROOT, "target", "release", "rcv-est"))
     ap.add_argument("--json", action="store_true", help="print the timing as JSON")
     ap.add_argument("--compare", action="store_true",
-                    help="also time `rcv-est fuse --no-smooth --gps-latency 0` on the log (best of 3), "
-                         "print the speed ratio and the largest differences of the estimates")
+                    help="also time `rcv-est fuse --no-smooth --gps-latency 0` and the default `rcv-est fuse` "
+                         "on the log (best of 3 each), print the speed ratios and the largest "
+                         "differences of the forward estimates")
     args = ap.parse_args()
 
     t_start = time.perf_counter()
@@ -548,21 +549,28 @@ def main():
 
 
 def compare(args, fp_out, steps, fp_total, fp_cpu):
-    """Times rcv-est's forward filter on the same log and diffs the estimates."""
+    """Times rcv-est's forward filter and its default run on the same log; diffs the forward estimates."""
     import resource
     import tempfile
 
-    best = best_cpu = float("inf")
-    with tempfile.TemporaryDirectory() as d:
+    def timed(extra, d):
+        """Best wall and best CPU time of 3 runs of `rcv-est fuse LOG extra`."""
+        best = best_cpu = float("inf")
         for _ in range(3):
             t0 = time.perf_counter()
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            subprocess.run([args.rcv_est, "-q", "fuse", args.log, "--no-smooth", "--gps-latency", "0",
-                            "-o", d, "--force"], check=True)
+            subprocess.run([args.rcv_est, "-q", "fuse", args.log, *extra, "-o", d, "--force"], check=True)
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             best = min(best, time.perf_counter() - t0)
             best_cpu = min(best_cpu, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+        return best, best_cpu
+
+    with tempfile.TemporaryDirectory() as d:
+        best, best_cpu = timed(["--no-smooth", "--gps-latency", "0"], d)
         ours = np.genfromtxt(os.path.join(d, "estimates.csv"), delimiter=",", names=True)
+        # The default run (latency estimated, self-repair probe, smoothed):
+        # what users run, against FilterPy's forward-only pipeline.
+        best_def, best_def_cpu = timed([], d)
     theirs = np.genfromtxt(fp_out, delimiter=",", names=True)
     diffs = {}
     for k in ("x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "sd_x", "sd_y", "sd_yaw", "sd_vx", "sd_vy",
@@ -576,10 +584,18 @@ def compare(args, fp_out, steps, fp_total, fp_cpu):
     print(f"rcv-est fuse --no-smooth --gps-latency 0: {steps} steps in {best:.3f} s wall, {best_cpu:.3f} s CPU "
           f"= {steps / best:.0f} steps/s wall, {steps / max(best_cpu, 1e-3):.0f} steps/s CPU "
           f"(best of 3, process start, read and write included)")
+    print(f"rcv-est fuse (default: latency estimated, smoothed): {best_def:.3f} s wall, {best_def_cpu:.3f} s CPU "
+          f"(best of 3)")
     print(f"FilterPy: {fp_total:.2f} s wall, {fp_cpu:.2f} s CPU")
     print(f"speed ratio rcv-est / FilterPy = {ratio:.0f}x by wall time, {ratio_cpu:.0f}x by CPU time")
+    ratio_def = fp_total / best_def
+    ratio_def_cpu = fp_cpu / max(best_def_cpu, 1e-3)
+    print(f"speed ratio rcv-est default run / FilterPy (forward only) = {ratio_def:.0f}x by wall time, "
+          f"{ratio_def_cpu:.0f}x by CPU time")
     print("largest |rcv-est - FilterPy| per column: " + ", ".join(f"{k} {v:.2g}" for k, v in diffs.items()))
-    return {"rcv_est_s": best, "rcv_est_cpu_s": best_cpu, "ratio_cpu": ratio_cpu, "rcv_est_steps_per_s": steps / best, "ratio": ratio, "max_abs_diff": diffs}
+    return {"rcv_est_s": best, "rcv_est_cpu_s": best_cpu, "ratio_cpu": ratio_cpu, "rcv_est_steps_per_s": steps / best, "ratio": ratio,
+            "rcv_est_default_s": best_def, "rcv_est_default_cpu_s": best_def_cpu, "ratio_default": ratio_def,
+            "ratio_default_cpu": ratio_def_cpu, "max_abs_diff": diffs}
 
 
 if __name__ == "__main__":

@@ -29,8 +29,10 @@
 # Every row is the best (least CPU time) of REPEAT runs (default 3).
 #
 # With --filterpy, also runs bench/filterpy_pipeline.py --compare on the
-# 1-hour log (≈ 5 min; needs `pip install filterpy numpy`): the same forward
-# pipeline in FilterPy, the speed ratio and the largest differences.
+# 10-minute log (≈ 2 min; needs `pip install filterpy numpy`): the same
+# forward pipeline in FilterPy, its speed against rcv-est's forward pass and
+# against the default run (issue 16's target: the default run at least 150x
+# faster), and the largest differences of the forward estimates.
 #
 # Usage: bench/run.sh [--no-1h] [--no-4h] [--no-10h] [--no-batch] [--no-perf] [--batch N] [--repeat K] [--filterpy]
 #        (--no-1h skips the 1-hour rows of 1, 2 and the 10-hour memory rows,
@@ -57,7 +59,7 @@ while [ $# -gt 0 ]; do
     --batch) shift; BATCH_N=$1 ;;
     --repeat) shift; REPEAT=$1 ;;
     --filterpy) FILTERPY=1 ;;
-    -h|--help) sed -n '2,38p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,45p' "$0"; exit 0 ;;
     *) echo "bench/run.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -115,7 +117,7 @@ gen() { # gen DIR DURATION [extra args]
 H1="$WORK/circle-1h"
 MCAP="$WORK/circle-1h.mcap"
 MCAP_OK=0
-if [ "$H1ROWS" = 1 ] || [ "$FILTERPY" = 1 ]; then
+if [ "$H1ROWS" = 1 ]; then
   gen "$H1" 3600
   S1=$(steps_of "$H1")
 fi
@@ -239,9 +241,11 @@ if [ "$BATCH" = 1 ]; then
 fi
 if [ "$FILTERPY" = 1 ]; then
   say ""
-  say "FilterPy, the same forward pipeline on the 1 h CSV log (\`bench/filterpy_pipeline.py --compare\`):"
+  say "FilterPy, the same forward pipeline on the 10 min CSV log (\`bench/filterpy_pipeline.py --compare\`):"
   say ""
-  python3 "$ROOT/bench/filterpy_pipeline.py" "$H1" -o "$WORK/filterpy.csv" --rcv-est "$BIN" --compare 2>&1 |
+  python3 "$ROOT/bench/filterpy_pipeline.py" "$M10" -o "$WORK/filterpy.csv" --rcv-est "$BIN" --compare 2>&1 |
     sed 's/^/    /' | tee -a "$RES"
+  say ""
+  sed -n 's/^ *speed ratio rcv-est default run \/ FilterPy (forward only) = \(.*\)$/10 min log: FilterPy pipeline \/ default run = \1 (target: at least 150x)./p' "$RES" | tail -1 | tee -a "$RES"
 fi
 echo "results: $RES" >&2

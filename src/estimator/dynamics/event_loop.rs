@@ -3,6 +3,7 @@
 //! prepared log.
 
 use super::*;
+use crate::filter::ukf::PredictRecord;
 
 /// The result of a dynamics pass: one state per IMU sample.
 #[derive(Debug, Clone, Default)]
@@ -27,6 +28,79 @@ pub enum Smoothing {
     /// covariance recursion, [`smooth_backward_as`]): the states' σ are
     /// NaN. For the latency fit, which reads only the means.
     Means,
+}
+
+/// A smoothed pass's forward step before its smoother gain is formed: what
+/// the [`GainStep`] constructors take.
+enum Pending<const N: usize> {
+    /// A prediction from the filtered (x_k, P_k).
+    Predicted {
+        x: SVector<f64, N>,
+        p: SMatrix<f64, N, N>,
+        rec: PredictRecord<N>,
+    },
+    /// A rejected prediction from x_k ([`GainStep::carried`]).
+    Carried(SVector<f64, N>),
+    /// The last state (x, P) ([`GainStep::last`]).
+    Last(SVector<f64, N>, SMatrix<f64, N, N>),
+}
+
+impl<const N: usize> Pending<N> {
+    /// The step in gain form; `means_only`: without A_k
+    /// ([`GainStep::gain_only`]).
+    fn gain(self, means_only: bool) -> GainStep<N> {
+        match self {
+            Pending::Predicted { x, rec, .. } if means_only => GainStep::gain_only(
+                &x,
+                &rec.x_pred,
+                &rec.p_pred,
+                rec.p_pred_factor.as_ref(),
+                &rec.cross,
+            ),
+            Pending::Predicted { x, p, rec } => GainStep::with_factor(
+                &x,
+                &p,
+                &rec.x_pred,
+                &rec.p_pred,
+                rec.p_pred_factor.as_ref(),
+                &rec.cross,
+            ),
+            Pending::Carried(x) => GainStep::carried(&x),
+            Pending::Last(x, p) => GainStep::last(&x, &p),
+        }
+    }
+}
+
+/// Steps a [`GainWorker`] hands over at once (one channel message).
+const GAIN_CHUNK: usize = 256;
+
+/// Logs with fewer IMU samples form their smoother gains on the filter's
+/// own thread: a second thread is not worth its start there.
+const GAIN_THREAD_MIN_IMU: usize = 2048;
+
+/// The sending end of a smoothed pass's gain thread ([`filter_pass`]):
+/// the forward filter's steps go to it in chunks, and it forms their gains
+/// and stores them while the filter runs on.
+struct GainWorker<const N: usize> {
+    buf: Vec<Pending<N>>,
+    tx: std::sync::mpsc::SyncSender<Vec<Pending<N>>>,
+}
+
+impl<const N: usize> GainWorker<N> {
+    /// Sends the chunk so far (a send to a worker that has panicked fails;
+    /// the join reports its panic).
+    fn flush(&mut self) {
+        if !self.buf.is_empty() {
+            let full = std::mem::replace(&mut self.buf, Vec::with_capacity(GAIN_CHUNK));
+            let _ = self.tx.send(full);
+        }
+    }
+}
+
+/// Whether this machine has a second core for a gain thread.
+fn second_core() -> bool {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get())) >= 2
 }
 
 #[derive(Clone, Copy)]
@@ -179,6 +253,10 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     // `read` takes from the input). Spilled to a temporary file on a long
     // pass (`cfg.spill`).
     steps: Steps<N>,
+    /// Steps made so far (in `steps` or sent to `gains`).
+    made: usize,
+    /// The gain thread, when the pass has one ([`filter_pass`]).
+    gains: Option<GainWorker<N>>,
     row_step: Vec<(u32, f64)>,
     r_gyro: SMatrix<f64, 1, 1>,
     h_gyro: SMatrix<f64, 1, N>,
@@ -234,6 +312,8 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             held: HeldSteer::new(t0),
             pending: Vec::new(),
             steps,
+            made: 0,
+            gains: None,
             row_step,
             r_gyro: SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2)),
             h_gyro: model.gyro_row(),
@@ -270,33 +350,13 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                 steer: self.held.take(&self.u.steer, self.t, te),
                 vx: self.u.vx,
             };
-            if self.smooth && self.means_only {
-                let before = self.ukf.x;
+            if self.smooth {
+                let (x, p) = (self.ukf.x, *self.ukf.p());
                 let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
-                self.steps.push(match rec {
-                    Some(r) => GainStep::gain_only(
-                        &before,
-                        &r.x_pred,
-                        &r.p_pred,
-                        r.p_pred_factor.as_ref(),
-                        &r.cross,
-                    ),
-                    None => GainStep::carried(&before),
-                });
-            } else if self.smooth {
-                let before = (self.ukf.x, *self.ukf.p());
-                let rec = self.ukf.predict(model, &q, |x| model.f(x, &up, dt));
-                self.steps.push(match rec {
-                    Some(r) => GainStep::with_factor(
-                        &before.0,
-                        &before.1,
-                        &r.x_pred,
-                        &r.p_pred,
-                        r.p_pred_factor.as_ref(),
-                        &r.cross,
-                    ),
+                self.push_step(match rec {
+                    Some(rec) => Pending::Predicted { x, p, rec },
                     // Rejected prediction: the state carries over unchanged.
-                    None => GainStep::carried(&before.0),
+                    None => Pending::Carried(x),
                 });
             } else if let Some(gz) = gz.filter(|_| self.pending.is_empty()) {
                 self.ukf.predict_update_linear(
@@ -409,7 +469,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             None,
         );
         if self.smooth {
-            self.row_step.push((self.steps.len() as u32, self.u.vx));
+            self.row_step.push((self.made as u32, self.u.vx));
             None
         } else {
             Some(self.state_at(s.t))
@@ -477,7 +537,31 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     /// innovations not drained and, when smoothing, the smoothed states.
     /// The error: a spilled pass whose temporary file could not be written
     /// or read back.
-    pub fn finish(mut self, imu_t: impl IntoIterator<Item = f64>) -> crate::error::Result<DynRun> {
+    pub fn finish(self, imu_t: impl IntoIterator<Item = f64>) -> crate::error::Result<DynRun> {
+        self.finish_with(imu_t, Steps::none)
+    }
+
+    /// Stores a smoothed pass's step, or hands it to the gain thread.
+    fn push_step(&mut self, step: Pending<N>) {
+        self.made += 1;
+        match &mut self.gains {
+            Some(w) => {
+                w.buf.push(step);
+                if w.buf.len() == GAIN_CHUNK {
+                    w.flush();
+                }
+            }
+            None => self.steps.push(step.gain(self.means_only)),
+        }
+    }
+
+    /// [`Self::finish`]; `join` waits for the gain thread, when the pass
+    /// has one, and returns the steps it stored.
+    fn finish_with(
+        mut self,
+        imu_t: impl IntoIterator<Item = f64>,
+        join: impl FnOnce() -> Steps<N>,
+    ) -> crate::error::Result<DynRun> {
         if !self.pending.is_empty() {
             let te = self
                 .t
@@ -487,8 +571,16 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         let mut out = DynRun::default();
         if self.smooth {
             let model = self.model;
-            self.steps.push(GainStep::last(&self.ukf.x, self.ukf.p()));
-            let steps = std::mem::replace(&mut self.steps, Steps::none());
+            self.push_step(Pending::Last(self.ukf.x, *self.ukf.p()));
+            let steps = match self.gains.take() {
+                Some(mut w) => {
+                    w.flush();
+                    // Dropping the sender ends the worker's loop.
+                    drop(w);
+                    join()
+                }
+                None => std::mem::replace(&mut self.steps, Steps::none()),
+            };
             // The rows point at nondecreasing steps; the backward pass gives
             // the steps last first, so the rows are filled from the end.
             let ts: Vec<f64> = imu_t.into_iter().take(self.row_step.len()).collect();
@@ -558,6 +650,29 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     smoothing: Smoothing,
     keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
+    let thread = prep.imu.len() >= GAIN_THREAD_MIN_IMU && second_core();
+    filter_pass_on(
+        model,
+        (x0, p0),
+        (prep, gps),
+        cfg,
+        smoothing,
+        keep_forward,
+        thread,
+    )
+}
+
+/// [`filter_pass`]; `gain_thread`: a smoothed pass forms its gains on a
+/// second thread.
+pub(super) fn filter_pass_on<M: DynModel<N>, const N: usize>(
+    model: &M,
+    (x0, p0): (SVector<f64, N>, SMatrix<f64, N, N>),
+    (prep, gps): (&Prepared, &[GpsIn]),
+    cfg: &Config,
+    smoothing: Smoothing,
+    keep_forward: bool,
+    gain_thread: bool,
+) -> crate::error::Result<DynRun> {
     let smooth = smoothing != Smoothing::Off;
     let mut evs = Merge::new(prep, gps);
     let t0 = first_stamp([
@@ -584,21 +699,54 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     if !smooth || keep_forward {
         states.reserve(prep.imu.len());
     }
-    while let Some((te, ev)) = evs.next() {
-        match ev {
-            Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
-            Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
-            Ev::Imu(i) => {
-                if let Some(s) = f.imu(&prep.imu[i]) {
-                    states.push(s);
-                } else if keep_forward {
-                    states.push(f.state_at(prep.imu[i].t));
+    let mut feed = |f: &mut DynFilter<M, N>| {
+        while let Some((te, ev)) = evs.next() {
+            match ev {
+                Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
+                Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
+                Ev::Imu(i) => {
+                    if let Some(s) = f.imu(&prep.imu[i]) {
+                        states.push(s);
+                    } else if keep_forward {
+                        states.push(f.state_at(prep.imu[i].t));
+                    }
                 }
+                Ev::Gps(i) => f.gps(&gps[i]),
             }
-            Ev::Gps(i) => f.gps(&gps[i]),
         }
-    }
-    let mut out = f.finish(prep.imu.iter().map(|s| s.t))?;
+    };
+    let imu_t = prep.imu.iter().map(|s| s.t);
+    // A smoothed pass forms its smoother gains (two triangular solves and a
+    // product per prediction) on a second thread, beside the filter: the
+    // same arithmetic in the same order, so the same numbers.
+    let mut out = if smooth && gain_thread {
+        std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Pending<N>>>(2);
+            let mut steps = std::mem::replace(&mut f.steps, Steps::none());
+            let means_only = f.means_only;
+            let worker = scope.spawn(move || {
+                for chunk in rx {
+                    for p in chunk {
+                        steps.push(p.gain(means_only));
+                    }
+                }
+                steps
+            });
+            f.gains = Some(GainWorker {
+                buf: Vec::with_capacity(GAIN_CHUNK),
+                tx,
+            });
+            feed(&mut f);
+            f.finish_with(imu_t, || {
+                worker
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e))
+            })
+        })?
+    } else {
+        feed(&mut f);
+        f.finish(imu_t)?
+    };
     if !smooth {
         out.states = states;
     } else if keep_forward {

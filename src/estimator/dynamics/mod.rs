@@ -225,6 +225,43 @@ impl<const N: usize> AyMemo<N> {
 mod tests {
     use super::*;
 
+    /// A smoothed pass that forms its gains on a second thread gives the
+    /// states, σ and innovations of one that forms them inline, bit for
+    /// bit, for both smoothers (slalom and circle).
+    #[test]
+    fn the_gain_thread_changes_no_number() {
+        use crate::sim::{simulate, Scenario, SimConfig};
+        let v = Vehicle::rcv();
+        for scenario in [Scenario::Slalom, Scenario::Circle] {
+            let mut sim = SimConfig::new(scenario);
+            sim.duration_s = Some(30.0);
+            let log = simulate(&sim, &v);
+            let cfg = Config::default();
+            let (bank, vmin) = (cfg.road.bank_rad, cfg.measurement.min_speed_m_s);
+            let prep = crate::estimator::preprocess::prepare(&log, &v, bank, vmin);
+            for smoothing in [Smoothing::Full, Smoothing::Means] {
+                let run = |thread| {
+                    let m = FullModel::new(&v, &cfg);
+                    let (x0, p0) = FullModel::init(&cfg, 5.0, 0.0, 0.0);
+                    let on = (&prep, prep.gps.as_slice());
+                    filter_pass_on(&m, (x0, p0), on, &cfg, smoothing, true, thread).unwrap()
+                };
+                let (a, b) = (run(true), run(false));
+                assert!(a.states.len() > 1000);
+                let bits = |r: &DynRun| -> Vec<u64> {
+                    r.states
+                        .iter()
+                        .flat_map(|s| [s.vx, s.vy, s.r, s.psi, s.sd_vx, s.sd_psi, s.wheel_scale])
+                        .map(f64::to_bits)
+                        .collect()
+                };
+                assert_eq!(bits(&a), bits(&b), "{scenario:?} {smoothing:?}");
+                assert_eq!(a.forward, b.forward);
+                assert_eq!(a.innovations, b.innovations);
+            }
+        }
+    }
+
     /// A layout's state space without its passive-state declaration
     /// ([`StateSpace::ACTIVE`] left at N): the UKF then integrates every
     /// sigma point, the reference for the reduced prediction.
