@@ -34,7 +34,7 @@ use nalgebra::{SMatrix, SVector, Vector1, Vector4};
 use crate::config::{Config, Method, VxMethod};
 use crate::estimator::preprocess::{regression_vx, wheel_mean, GpsIn, ImuIn, Prepared};
 use crate::estimator::vehicle_model::{Steer, VehicleModel};
-use crate::filter::smoother::{smooth_backward, GainStep, Steps};
+use crate::filter::smoother::{smooth_backward_as, GainStep, Steps};
 use crate::filter::ukf::{StateSpace, Ukf, UpdateOutcome};
 use crate::geo::wrap_pi;
 use crate::vehicle::Vehicle;
@@ -99,6 +99,24 @@ pub struct DynState {
     pub sd_gyro_bias: f64,
     pub sd_ay_bias: f64,
     pub sd_wheel_scale: f64,
+}
+
+impl DynState {
+    /// Sets every σ to NaN: the state of a pass that did not smooth its
+    /// covariances ([`Smoothing::Means`]).
+    pub fn forget_sd(&mut self) {
+        for sd in [
+            &mut self.sd_vx,
+            &mut self.sd_vy,
+            &mut self.sd_r,
+            &mut self.sd_psi,
+            &mut self.sd_gyro_bias,
+            &mut self.sd_ay_bias,
+            &mut self.sd_wheel_scale,
+        ] {
+            *sd = f64::NAN;
+        }
+    }
 }
 
 /// One innovation, for NIS plots and consistency figures.
@@ -206,6 +224,43 @@ impl<const N: usize> AyMemo<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A smoothed pass that forms its gains on a second thread gives the
+    /// states, σ and innovations of one that forms them inline, bit for
+    /// bit, for both smoothers (slalom and circle).
+    #[test]
+    fn the_gain_thread_changes_no_number() {
+        use crate::sim::{simulate, Scenario, SimConfig};
+        let v = Vehicle::rcv();
+        for scenario in [Scenario::Slalom, Scenario::Circle] {
+            let mut sim = SimConfig::new(scenario);
+            sim.duration_s = Some(30.0);
+            let log = simulate(&sim, &v);
+            let cfg = Config::default();
+            let (bank, vmin) = (cfg.road.bank_rad, cfg.measurement.min_speed_m_s);
+            let prep = crate::estimator::preprocess::prepare(&log, &v, bank, vmin);
+            for smoothing in [Smoothing::Full, Smoothing::Means] {
+                let run = |thread| {
+                    let m = FullModel::new(&v, &cfg);
+                    let (x0, p0) = FullModel::init(&cfg, 5.0, 0.0, 0.0);
+                    let on = (&prep, prep.gps.as_slice());
+                    filter_pass_on(&m, (x0, p0), on, &cfg, smoothing, true, thread).unwrap()
+                };
+                let (a, b) = (run(true), run(false));
+                assert!(a.states.len() > 1000);
+                let bits = |r: &DynRun| -> Vec<u64> {
+                    r.states
+                        .iter()
+                        .flat_map(|s| [s.vx, s.vy, s.r, s.psi, s.sd_vx, s.sd_psi, s.wheel_scale])
+                        .map(f64::to_bits)
+                        .collect()
+                };
+                assert_eq!(bits(&a), bits(&b), "{scenario:?} {smoothing:?}");
+                assert_eq!(a.forward, b.forward);
+                assert_eq!(a.innovations, b.innovations);
+            }
+        }
+    }
 
     /// A layout's state space without its passive-state declaration
     /// ([`StateSpace::ACTIVE`] left at N): the UKF then integrates every
