@@ -377,6 +377,52 @@ fn simulated_latency_is_found_within_0_02_s_from_the_fixes_speed() {
     }
 }
 
+/// The position latency fit has no systematic bias and its σ covers its
+/// error: over seeds 1–6 of each manoeuvre, with 0 and 0.2 s injected
+/// (default config, no speed in the fit), every estimate is within 3σ of
+/// the truth allowing for the 0.2 s prior's pull towards 0 (a posterior
+/// mean is L·(1 − σ²/σ_p²) on average, at most L·σ²/σ_p² short of L with the
+/// reported σ), and the mean of (L̂ − L)/σ over the seeds is within 3/√6 of
+/// that pull (the mean of six unit normals has a σ of 1/√6). The seeds
+/// share their GPS error draws across manoeuvres, so only seeds are
+/// counted as independent.
+#[test]
+fn the_latency_fit_is_unbiased_and_its_sigma_covers_it_over_seeds() {
+    use rcv_est::estimator::{estimate_latency, latency::LATENCY_PRIOR_SD_S};
+    let veh = Vehicle::rcv();
+    let seeds = 1..=6u64;
+    let n = seeds.clone().count() as f64;
+    for scenario in [Scenario::StraightUturn, Scenario::Slalom, Scenario::Circle] {
+        for truth in [0.0, 0.2] {
+            let (mut z_sum, mut pull_sum) = (0.0, 0.0);
+            for seed in seeds.clone() {
+                let mut sim = SimConfig::new(scenario);
+                sim.seed = seed;
+                sim.gps.latency_s = truth;
+                let log = simulate(&sim, &veh);
+                let (fits, _) = estimate_latency(&log, &veh, &Config::default()).unwrap();
+                let f = fits.fixes.unwrap();
+                let pull = truth * (f.sd_s / LATENCY_PRIOR_SD_S).powi(2);
+                let err = f.latency_s - truth;
+                assert!(
+                    err >= -pull - 3.0 * f.sd_s && err <= 3.0 * f.sd_s,
+                    "{scenario:?} seed {seed}, {truth} s: {} ± {}",
+                    f.latency_s,
+                    f.sd_s
+                );
+                z_sum += err / f.sd_s;
+                pull_sum += pull / f.sd_s;
+            }
+            let (z, pull) = (z_sum / n, pull_sum / n);
+            let lim = 3.0 / n.sqrt();
+            assert!(
+                z >= -pull - lim && z <= lim,
+                "{scenario:?}, {truth} s: mean (L̂ − L)/σ {z:.2}, pull {pull:.2}"
+            );
+        }
+    }
+}
+
 /// The filtered states a smoothed dynamics pass keeps (`keep_forward`) are
 /// bit for bit those of a pass without smoothing, and the self-repair's
 /// probe over them (`nav_forward_innovations`) scores the fixes exactly as
