@@ -30,8 +30,12 @@
 //! signature (−ΔL·v varies on the same time scale), and ordinary least
 //! squares takes it for signal; whitening weights the fit towards the
 //! fix-to-fix changes where the bias is small. 1/√(Σ whitened ΔL-column²)
-//! is the estimate's standard error under that model: on the simulated
-//! manoeuvres (4 Hz, CEP50 2.5 m, 45–60 s) it is 0.03–0.06 s. Both a
+//! is the estimate's standard error under that model; the reported one is
+//! the largest over the model with its correlation time τ, τ/2 and τ/4
+//! (the least known part of a receiver's error: the estimate keeps the
+//! model's weights, its variance is taken under the shorter τ too, since a
+//! bias that wanders faster than modelled looks more like the latency's
+//! signature and GLS alone then claims too much). Both a
 //! changing speed (acceleration) and a changing direction (turns) make the
 //! shift visible; neither a constant offset nor a heading error can
 //! masquerade as one. Fixes whose residual is more than 4 robust standard
@@ -47,7 +51,7 @@
 //! error falls from 0.026–0.035 s to 0.002–0.005 s (mean). It is off by
 //! default because it assumes the speed is as late as the position, and a
 //! receiver's Doppler speed need not be: on the bundled RAV4 log the speed
-//! alone says 0.17 ± 0.004 s, the positions 0.08 ± 0.05 s, and the
+//! alone says 0.17 ± 0.004 s, the positions 0.08 ± 0.06 s, and the
 //! reference is matched best at 0.083 s.
 use nalgebra::{Matrix4, Matrix5, Vector4, Vector5};
 
@@ -67,7 +71,7 @@ pub const WINDOW_S: f64 = 30.0;
 /// 1-σ of the prior on the latency, s, centred on 0: receivers stamp their
 /// fixes 0–0.2 s late. It joins the normal equations as one more
 /// observation of L, so a log that tells the latency well (the RAV4's
-/// u-blox: ± 0.05 s) is barely moved, and one that tells it poorly (0.5 Hz
+/// u-blox) is barely moved, and one that tells it poorly (0.5 Hz
 /// fixes: ± 0.36 s) is not shifted by its noise (an error of 0.1 s is 2 m
 /// along track at 20 m/s). The reported σ is the posterior's.
 pub const LATENCY_PRIOR_SD_S: f64 = 0.2;
@@ -164,33 +168,86 @@ impl GpsNoise {
 /// `cols[i]` are the K columns at fix i, `t` the fix times, `rw` the white
 /// variances.
 fn whiten<const K: usize>(cols: &mut [[f64; K]], t: &[f64], rw: &[f64], noise: &GpsNoise) {
-    let sb2 = noise.bias_sd_m.powi(2);
-    let mut p = sb2;
     let mut g = [0.0; K];
-    for i in 0..cols.len() {
-        let phi = if i == 0 || noise.bias_tau_s <= 0.0 {
-            if i == 0 {
-                1.0
-            } else {
-                0.0
-            }
-        } else {
-            (-(t[i] - t[i - 1]).abs() / noise.bias_tau_s).exp()
-        };
-        if i > 0 {
-            p = phi * phi * p + sb2 * (1.0 - phi * phi);
-        }
-        let s = p + rw[i];
-        let k = p / s;
-        let rs = 1.0 / s.sqrt();
+    for (col, [phi, k, rs]) in cols.iter_mut().zip(whitening_gains(t, rw, noise)) {
         for j in 0..K {
             let pred = phi * g[j];
-            let e = cols[i][j] - pred;
+            let e = col[j] - pred;
             g[j] = pred + k * e;
-            cols[i][j] = e * rs;
+            col[j] = e * rs;
         }
-        p *= 1.0 - k;
     }
+}
+
+/// Shortest Gauss–Markov correlation time the reported σ allows for, as a
+/// fraction of the configured one: [`LatencyFit::sd_s`] is the largest
+/// standard error over τ, τ/2 and τ/4.
+pub const TAU_FRACTIONS: [f64; 3] = [1.0, 0.5, 0.25];
+
+/// The scalar KF of [`whiten`] at each fix: (φ_i, K_i, 1/√S_i).
+fn whitening_gains(t: &[f64], rw: &[f64], noise: &GpsNoise) -> Vec<[f64; 3]> {
+    let sb2 = noise.bias_sd_m.powi(2);
+    let mut p = sb2;
+    (0..t.len())
+        .map(|i| {
+            let phi = if i == 0 {
+                1.0
+            } else if noise.bias_tau_s <= 0.0 {
+                0.0
+            } else {
+                (-(t[i] - t[i - 1]).abs() / noise.bias_tau_s).exp()
+            };
+            if i > 0 {
+                p = phi * phi * p + sb2 * (1.0 - phi * phi);
+            }
+            let s = p + rw[i];
+            let k = p / s;
+            p *= 1.0 - k;
+            [phi, k, 1.0 / s.sqrt()]
+        })
+        .collect()
+}
+
+/// u = Lᵀ c̃ for the whitening map L of [`whiten`] (ỹ = L y): the weights
+/// the GLS estimate puts on the raw residuals, Σ c̃ ỹ = Σ u y. L is the
+/// innovation map of the scalar KF g_i = a_i g_(i−1) + K_i y_i with
+/// a_i = (1 − K_i) φ_i and ỹ_i = (y_i − φ_i g_(i−1)) / √S_i, so its
+/// transpose is the backward recursion λ_j = a_(j+1) λ_(j+1) −
+/// φ_(j+1) c̃_(j+1) / √S_(j+1), u_j = c̃_j / √S_j + K_j λ_j.
+fn gls_weights(c: &[f64], gains: &[[f64; 3]]) -> Vec<f64> {
+    let n = c.len();
+    let mut u = vec![0.0; n];
+    let mut lambda = 0.0;
+    for j in (0..n).rev() {
+        if j + 1 < n {
+            let [phi, k, rs] = gains[j + 1];
+            lambda = (1.0 - k) * phi * lambda - phi * c[j + 1] * rs;
+        }
+        let [_, k, rs] = gains[j];
+        u[j] = c[j] * rs + k * lambda;
+    }
+    u
+}
+
+/// uᵀ Σ u for the covariance Σ of `noise` at the fix times `t` (white
+/// variances `rw`): Σ_i u_i² (σ_b² + rw_i) + 2 σ_b² Σ_(i>j) u_i u_j
+/// e^(−(t_i − t_j)/τ), by a forward recursion over j.
+fn quadratic_form(u: &[f64], t: &[f64], rw: &[f64], noise: &GpsNoise) -> f64 {
+    let sb2 = noise.bias_sd_m.powi(2);
+    let mut h = 0.0;
+    let mut q = 0.0;
+    for i in 0..u.len() {
+        if i > 0 {
+            let phi = if noise.bias_tau_s > 0.0 {
+                (-(t[i] - t[i - 1]).abs() / noise.bias_tau_s).exp()
+            } else {
+                0.0
+            };
+            h = phi * (h + u[i - 1]);
+        }
+        q += u[i] * u[i] * (sb2 + rw[i]) + 2.0 * sb2 * u[i] * h;
+    }
+    q
 }
 
 /// Slowest fix (GPS and dead-reckoned speed), m/s, whose speed enters the
@@ -305,8 +362,10 @@ pub enum Evidence {
 pub struct LatencyFit {
     /// The latency, s.
     pub latency_s: f64,
-    /// Its standard error under the GPS error model, s: 1/√(information of
-    /// the whitened ΔL column) at the last iteration.
+    /// Its standard error, s: 1/√(information) at the last iteration, the
+    /// positions' information being the least over the Gauss–Markov
+    /// correlation times of [`TAU_FRACTIONS`] (the estimate keeps the
+    /// model's weights; only their variance is taken at the other τ).
     pub sd_s: f64,
 }
 
@@ -353,6 +412,8 @@ pub fn estimate(
         // Per window: index, [b_e, b_n, θ] at this iteration's ΔL-free fit, and
         // the parts needed to refit with ΔL.
         let mut fits: Vec<WindowFit> = Vec::new();
+        // Var(Σ c̃ ỹ) under the model with τ × each of TAU_FRACTIONS.
+        let mut var_num = [0.0; TAU_FRACTIONS.len()];
         for (w, rows) in win.iter().enumerate() {
             if rows.len() < 5 {
                 continue;
@@ -404,11 +465,44 @@ pub fn estimate(
             let ru: Vector4<f64> = rhs.fixed_view::<4, 1>(0, 0).into();
             den += m[(4, 4)] - (mul.transpose() * inv * mul)[0];
             num += rhs[4] - (mul.transpose() * inv * ru)[0];
+            // The variance of Σ c̃ ỹ if the bias wandered faster than the
+            // model says (same σ_b and white part, shorter τ).
+            let proj = inv * mul;
+            let gains = whitening_gains(&t, &rw, noise);
+            for (axis, c) in [(0usize, &east), (1usize, &north)] {
+                let ct: Vec<f64> = c
+                    .iter()
+                    .map(|r| {
+                        let x = Vector4::new(
+                            if axis == 0 { r[1] } else { 0.0 },
+                            if axis == 1 { r[1] } else { 0.0 },
+                            r[2],
+                            r[3],
+                        );
+                        r[4] - x.dot(&proj)
+                    })
+                    .collect();
+                let u = gls_weights(&ct, &gains);
+                for (v, f) in var_num.iter_mut().zip(TAU_FRACTIONS) {
+                    let alt = GpsNoise {
+                        bias_tau_s: f * noise.bias_tau_s,
+                        ..*noise
+                    };
+                    *v += quadratic_form(&u, &t, &rw, &alt);
+                }
+            }
             fits.push((w, inv, ru, mul));
         }
+        // Position information: as modelled (den), and the largest
+        // sampling variance of its estimate num/den over the correlation
+        // times (den² / max var_num; den itself when τ is as modelled).
+        let worst = var_num.iter().copied().fold(0.0, f64::max);
+        let mut pos_info_worst = if worst > 0.0 { den * den / worst } else { 0.0 };
         if evidence == Evidence::Speed {
             (num, den) = (0.0, 0.0);
+            pos_info_worst = 0.0;
         }
+        let pos_den = den;
         if evidence != Evidence::Positions {
             let t0 = gps[0].t;
             let rows: Vec<SpeedRow> = gps
@@ -453,7 +547,9 @@ pub fn estimate(
             return None;
         }
         l = (l + dl).clamp(-0.2, max_s);
-        info = den + prior_info;
+        // The reported σ: the speed's information and the prior as they
+        // are, the positions' at their worst correlation time.
+        info = den - pos_den + pos_info_worst.min(pos_den) + prior_info;
         // Outlier screening once the shift is roughly right.
         if iter == 2 {
             let mut res: Vec<(usize, f64)> = Vec::new();
@@ -520,6 +616,63 @@ mod tests {
         let mut cols = vec![[3.0], [-4.0]];
         whiten(&mut cols, &[0.0, 1.0], &[4.0, 4.0], &white);
         assert!((cols[0][0] - 1.5).abs() < 1e-12 && (cols[1][0] + 2.0).abs() < 1e-12);
+    }
+
+    /// Five irregular fixes, σ_b = 1.2 m, τ = 4 s, white variances 1–2 m².
+    fn five_fixes() -> (Vec<f64>, Vec<f64>, GpsNoise) {
+        let t = vec![0.0, 0.25, 0.75, 1.0, 2.5];
+        let rw = vec![1.0, 2.0, 1.5, 1.0, 1.2];
+        let noise = GpsNoise {
+            bias_sd_m: 1.2,
+            bias_tau_s: 4.0,
+            white_sd_m: 1.0,
+            hacc_scale: 1.0,
+        };
+        (t, rw, noise)
+    }
+
+    /// Σ c̃ ỹ with ỹ the whitened y equals Σ u y with u = Lᵀ c̃ (the adjoint
+    /// of the whitening map, [`gls_weights`]), for arbitrary c̃ and y; and
+    /// under the model's own covariance uᵀ Σ u = c̃ᵀ L Σ Lᵀ c̃ = Σ c̃², the
+    /// innovations being white with unit variance.
+    #[test]
+    fn gls_weights_are_the_transpose_of_the_whitening() {
+        let (t, rw, noise) = five_fixes();
+        let y = [0.3, -1.2, 2.0, 0.7, -0.4];
+        let c = [1.0, -0.5, 0.25, 2.0, -1.5];
+        let mut cols: Vec<[f64; 1]> = y.iter().map(|&v| [v]).collect();
+        whiten(&mut cols, &t, &rw, &noise);
+        let lhs: f64 = c.iter().zip(&cols).map(|(a, b)| a * b[0]).sum();
+        let u = gls_weights(&c, &whitening_gains(&t, &rw, &noise));
+        let rhs: f64 = u.iter().zip(&y).map(|(a, b)| a * b).sum();
+        assert!((lhs - rhs).abs() < 1e-12, "{lhs} vs {rhs}");
+        let q = quadratic_form(&u, &t, &rw, &noise);
+        let cc: f64 = c.iter().map(|x| x * x).sum();
+        assert!((q / cc - 1.0).abs() < 1e-12, "{q} vs {cc}");
+    }
+
+    /// [`quadratic_form`] against the covariance matrix written out:
+    /// Σ_ij = σ_b² e^(−|t_i − t_j|/τ) + δ_ij rw_i, at another τ.
+    #[test]
+    fn quadratic_form_is_the_covariance_written_out() {
+        let (t, rw, noise) = five_fixes();
+        let alt = GpsNoise {
+            bias_tau_s: 1.0,
+            ..noise
+        };
+        let u = [0.5, -1.0, 2.0, 0.1, -0.7];
+        let mut q = 0.0;
+        for i in 0..5 {
+            for j in 0..5 {
+                let mut s = 1.44 * (-(t[i] - t[j]).abs()).exp();
+                if i == j {
+                    s += rw[i];
+                }
+                q += u[i] * s * u[j];
+            }
+        }
+        let got = quadratic_form(&u, &t, &rw, &alt);
+        assert!((got - q).abs() < 1e-12, "{got} vs {q}");
     }
 
     /// A turning track whose speed rises and falls (8 ± 2 m/s), its speed
