@@ -425,7 +425,9 @@ pub fn calibrate(
                 again = true;
             }
         }
-        if !again || knobs.is_empty() {
+        // A knob dropped is refitted at its base value (the biases alone when
+        // none is left), so the file written holds no value reported as kept.
+        if !again {
             break (second, first.rms_before, s2);
         }
     };

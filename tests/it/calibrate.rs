@@ -428,3 +428,73 @@ fn cli_writes_a_vehicle_fuse_accepts_and_keeps_an_existing_file() {
         .stderr(predicates::str::contains("--force"));
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep me");
 }
+
+/// The value of dotted TOML `name` ("a.b[2] (label)") in `doc`; a
+/// `[mounting]` key or `steering_offset_rad` the file leaves out is 0, their
+/// default (SPEC, the vehicle file).
+fn toml_value(doc: &toml::Value, name: &str) -> Option<f64> {
+    let path = name.split(" (").next().unwrap();
+    let (path, index) = match path.split_once('[') {
+        Some((p, i)) => (p, Some(i.trim_end_matches(']').parse::<usize>().unwrap())),
+        None => (path, None),
+    };
+    let mut v = doc;
+    for key in path.split('.') {
+        match v.get(key) {
+            Some(x) => v = x,
+            None if path.starts_with("mounting.") || path == "steering_offset_rad" => {
+                return Some(0.0)
+            }
+            None => return None,
+        }
+    }
+    let v = match index {
+        Some(i) => &v[i],
+        None => v,
+    };
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
+/// What the report says is kept is what the file holds: on the bundled
+/// RAV4 minute (one turn direction, little excitation) `calibrate` keeps
+/// the vehicle, and every parameter it names as kept has, in the written
+/// file, the value of the committed `vehicles/rav4.toml` (it used to write
+/// the dropped parameters' fitted values: an IMU 2 m behind the CoG, a
+/// stiffness seven times the file's).
+#[test]
+fn every_parameter_reported_kept_is_the_base_files_value() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("cal.toml");
+    let run = rcv_est()
+        .args(["-q", "calibrate"])
+        .arg(crate::common::sample("comma2k19-rav4"))
+        .args(["--vehicle", "rav4", "--json", "-o"])
+        .arg(&out)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v: serde_json::Value = serde_json::from_slice(&run).unwrap();
+    let doc = |p: &std::path::Path| {
+        toml::Value::Table(toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
+    };
+    let base = doc(&crate::common::root().join("vehicles/rav4.toml"));
+    let written = doc(&out);
+    let mut kept = 0;
+    for p in v["report"]["params"].as_array().unwrap() {
+        if p["fitted"] == true {
+            continue;
+        }
+        let name = p["name"].as_str().unwrap();
+        let (Some(b), Some(w)) = (toml_value(&base, name), toml_value(&written, name)) else {
+            panic!("{name}: not in both files");
+        };
+        assert_eq!(
+            w, b,
+            "{name} is reported kept but the file has {w}, the base {b}"
+        );
+        kept += 1;
+    }
+    assert!(kept >= 10, "{kept} parameters kept");
+}
