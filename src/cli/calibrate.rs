@@ -137,13 +137,12 @@ pub fn run(args: CalibrateArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             })),
             "report": report,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        super::print_stdout(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
     } else if !g.quiet {
-        print!("{}", table(&report, &args.output, runtime_s));
+        super::print_stdout(&table(&report, &args.output, runtime_s))?;
         if let Some((y, s, n)) = reference_yaw {
-            println!(
-                "  reference heading off its track (straight driving, {n} samples): {y:.3}° ± {s:.3}°"
-            );
+            super::print_stdout(&format!("  reference heading off its track (straight driving, {n} samples): {y:.3}° ± {s:.3}°\n"
+            ))?;
         }
     }
     Ok(Outcome::Success)

@@ -522,13 +522,13 @@ pub fn run(args: CepArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                 .collect();
             serde_json::to_string_pretty(&items)?
         };
-        println!("{text}");
+        super::print_stdout(&format!("{text}\n"))?;
     } else if !g.quiet && !single_failed {
-        print!("{}", table(&scored, &opts));
+        super::print_stdout(&table(&scored, &opts))?;
         if let Some(by) = args.by {
             for s in &scored {
                 if let Some(segments) = &s.segments {
-                    print!("{}", segments_table(&s.file, by, segments));
+                    super::print_stdout(&segments_table(&s.file, by, segments))?;
                 }
             }
         }

@@ -238,9 +238,9 @@ pub fn run(args: EvalArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     });
     bar.finish_and_clear();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        super::print_stdout(&format!("{}\n", serde_json::to_string_pretty(&rows)?))?;
     } else if !g.quiet {
-        print!("{}", table(&rows));
+        super::print_stdout(&table(&rows))?;
     }
     Ok(if rows.iter().any(|r| r.error.is_some()) {
         Outcome::SomeFailed

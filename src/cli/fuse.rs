@@ -272,7 +272,7 @@ pub fn output_dirs(logs: &[PathBuf], out: &Path) -> Vec<PathBuf> {
 pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     let s = settings(&args)?;
     if args.print_config {
-        print!("{}", s.config.to_toml());
+        super::print_stdout(&s.config.to_toml())?;
         return Ok(Outcome::Success);
     }
     if let (Some(t), false, true) = (&s.truth, g.quiet, args.logs.len() > 1) {
@@ -353,7 +353,7 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                 if args.json {
                     json.push(serde_json::to_value(&summary)?);
                 } else if !g.quiet {
-                    println!("{}", one_line(&log, &dir, &summary));
+                    super::print_stdout(&format!("{}\n", one_line(&log, &dir, &summary)))?;
                 }
                 if !g.quiet {
                     print_warnings(&summary.warnings, several.then_some(log.as_path()));
@@ -372,7 +372,7 @@ pub fn run(args: FuseArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         } else {
             serde_json::Value::Array(json)
         };
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        super::print_stdout(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
     }
     Ok(if failed > 0 {
         Outcome::SomeFailed

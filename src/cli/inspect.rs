@@ -72,18 +72,8 @@ pub fn run(args: InspectArgs, _g: &GlobalArgs) -> anyhow::Result<Outcome> {
     } else {
         table(&stats, args.max_gaps)
     };
-    print_stdout(&text)?;
+    super::print_stdout(&text)?;
     Ok(Outcome::Success)
-}
-
-/// Writes `text` to stdout; a closed pipe (`inspect LOG | head`) is not an error.
-fn print_stdout(text: &str) -> anyhow::Result<()> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
-        _ => Ok(()),
-    }
 }
 
 fn opt(v: Option<f64>, scale: f64, decimals: usize) -> String {

@@ -114,6 +114,19 @@ pub fn run(cli: Cli) -> anyhow::Result<Outcome> {
     }
 }
 
+/// Writes a subcommand's result `text` to stdout. A reader that closed the
+/// pipe (`rcv-est cep … --json | head`) is not an error: the rest is not
+/// wanted, as for any Unix filter; another write error is.
+pub fn print_stdout(text: &str) -> anyhow::Result<()> {
+    use anyhow::Context;
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(()),
+    }
+}
+
 /// Prints an error's causes on stderr, one `caused by:` line each, leaving
 /// out a cause whose text the line before already ends with (an I/O
 /// error's message carries its source's: "afile: File exists" would

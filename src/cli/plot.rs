@@ -143,7 +143,7 @@ pub fn run(args: PlotArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
     spin.finish_and_clear();
     if !g.quiet {
         for f in &figures {
-            println!("{}", f.path.display());
+            super::print_stdout(&format!("{}\n", f.path.display()))?;
         }
     }
     Ok(Outcome::Success)

@@ -123,9 +123,9 @@ pub fn run(args: ReportArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
         for n in &out.notes {
             eprintln!("note: {n}");
         }
-        println!("{}", out.html.display());
-        println!("{}", out.markdown.display());
-        println!("{}", out.json.display());
+        super::print_stdout(&format!("{}\n", out.html.display()))?;
+        super::print_stdout(&format!("{}\n", out.markdown.display()))?;
+        super::print_stdout(&format!("{}\n", out.json.display()))?;
     }
     Ok(Outcome::Success)
 }

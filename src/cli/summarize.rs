@@ -112,7 +112,7 @@ pub fn run(args: SummarizeArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
                 );
             }
         }
-        None => print!("{table}"),
+        None => super::print_stdout(&table)?,
     }
     if let Some(p) = &args.html {
         write_bytes_atomic(

@@ -208,9 +208,9 @@ pub fn run(args: TuneArgs, g: &GlobalArgs) -> anyhow::Result<Outcome> {
             "runtime_s": runtime_s,
             "report": report,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        super::print_stdout(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
     } else if !g.quiet {
-        print!("{}", table(&report, &p, runtime_s));
+        super::print_stdout(&table(&report, &p, runtime_s))?;
     }
     if g.verbose > 0 {
         for k in &report.skipped {

@@ -103,3 +103,41 @@ fn completion_script_to_stdout() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("complete -c rcv-est"));
 }
+
+/// A reader that closes the pipe (`rcv-est cep … --json | head -c 0`) ends
+/// the output, not the run: exit 0 and no panic on stderr, whatever the
+/// subcommand that prints (before, `println!` panicked on EPIPE).
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    let log = root().join("sample-logs/comma2k19-rav4");
+    let d = tempfile::tempdir().unwrap();
+    let cases: Vec<Vec<std::ffi::OsString>> = vec![
+        vec!["inspect".into(), log.clone().into()],
+        vec!["fuse".into(), "--print-config".into()],
+        vec![
+            "calibrate".into(),
+            log.clone().into(),
+            "--vehicle".into(),
+            "rav4".into(),
+            "--json".into(),
+            "-o".into(),
+            d.path().join("cal.toml").into(),
+        ],
+    ];
+    for args in cases {
+        let bin = assert_cmd::cargo::cargo_bin("rcv-est");
+        let mut child = std::process::Command::new(bin)
+            .arg("-q")
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the read end before the command writes anything.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
