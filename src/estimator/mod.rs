@@ -239,6 +239,11 @@ pub struct EstimatorOutput {
     /// What the self-repair changed from the configuration
     /// ([`repair::estimate_repaired`]); None when the configured run stood.
     pub repair: Option<String>,
+    /// The configuration the output was made with when the self-repair
+    /// changed it (the fixes' σ, the GPS course and speed, the GPS bias σ):
+    /// the self-checks read the fixes' σ from it. None when the configured
+    /// run stood.
+    pub ran_config: Option<Box<Config>>,
 }
 
 /// Runs the whole pipeline on one log: [`estimate_as_configured`], and,
@@ -520,6 +525,7 @@ fn estimate_prefitted_with(
         frame,
         sensor_errors,
         repair: None,
+        ran_config: None,
     })
 }
 

@@ -195,7 +195,7 @@ pub fn estimate_repaired(
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
     let (est, ran, note) = estimate_variant(log, &prep, vehicle, cfg)?;
-    let mut est = bias_within_scatter(log, &prep, vehicle, &ran, est)?;
+    let (mut est, ran) = bias_within_scatter(log, &prep, vehicle, ran, est)?;
     // The variant's warning after the run's own, as the re-run had it.
     if let Some(i) = est.warnings.iter().position(|w| w.starts_with(BIAS_NOTE)) {
         let bias = est.warnings.remove(i);
@@ -203,6 +203,9 @@ pub fn estimate_repaired(
         est.warnings.push(bias);
     } else {
         est.warnings.extend(note);
+    }
+    if ran != *cfg {
+        est.ran_config = Some(Box::new(ran));
     }
     Ok(est)
 }
@@ -390,7 +393,8 @@ const BIAS_FACTORS: [f64; 3] = [0.5, 0.25, 0.125];
 const BIAS_NOTE: &str = "the fused track was";
 
 /// The run `est` of `ran`, or one with a smaller GPS bias σ when its track
-/// is further from its fixes than their stated scatter.
+/// is further from its fixes than their stated scatter; with the
+/// configuration the returned run was made with.
 ///
 /// A fix's stated σ (hacc × `gps.hacc_scale`, or `gps.sigma_m`, as `ran`
 /// scales them) is its whole error, bias and white part. For a consistent
@@ -408,9 +412,9 @@ fn bias_within_scatter(
     log: &Log,
     prep: &std::sync::Arc<Prepared>,
     vehicle: &Vehicle,
-    ran: &Config,
+    ran: Config,
     est: EstimatorOutput,
-) -> Result<EstimatorOutput> {
+) -> Result<(EstimatorOutput, Config)> {
     let fit = |e: &EstimatorOutput| {
         let f = TrackFit::of_rows(&e.rows, &log.gps, e.gps_latency_s, &ran.gps);
         let allow = f.allowance(&ran.nav);
@@ -419,11 +423,11 @@ fn bias_within_scatter(
             .map(|(rms, scatter)| (rms, scatter, allow))
     };
     if !(ran.gps.auto_repair && ran.nav.gps_bias) {
-        return Ok(est);
+        return Ok((est, ran));
     }
     let far = |(rms, scatter, allow): &(f64, f64, f64)| *rms > allow * scatter;
     let Some((rms, scatter, allow)) = fit(&est).filter(far) else {
-        return Ok(est);
+        return Ok((est, ran));
     };
     for k in BIAS_FACTORS {
         let mut c = ran.clone();
@@ -444,9 +448,9 @@ fn bias_within_scatter(
             Some(r) => format!("{r}, {what}"),
             None => what,
         });
-        return Ok(e);
+        return Ok((e, c));
     }
-    Ok(est)
+    Ok((est, ran))
 }
 
 /// Fixes a track must be scored against for [`bias_within_scatter`] to

@@ -26,16 +26,20 @@ pub fn input_checks(
 
 /// The one place the self-checks join a summary: the input checks'
 /// warnings and measurements, then the estimate checks
-/// ([`crate::sanity::check_estimate`]) on the finished summary.
+/// ([`crate::sanity::check_estimate`]) on the finished summary. `cfg` is
+/// the configuration the estimate was made with, `track` its fit to the
+/// fixes at `cfg`'s σ, `configured` the same at the configured σ when the
+/// self-repair changed them.
 pub fn add_checks(
     summary: &mut Summary,
     input: crate::sanity::InputFindings,
     track: &crate::sanity::TrackFit,
+    configured: Option<&crate::sanity::TrackFit>,
     cfg: &Config,
 ) {
     summary.warnings.extend(input.warnings);
     summary.input_checks = Some(input.measured);
-    let w = crate::sanity::check_estimate(summary, cfg, Some(track));
+    let w = crate::sanity::check_estimate(summary, cfg, Some(track), configured);
     summary.warnings.extend(w);
 }
 

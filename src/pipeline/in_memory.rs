@@ -138,9 +138,14 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
     }
-    let track =
-        crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, &s.config.gps);
-    add_checks(&mut summary, input, &track, &s.config);
+    // The checks read the fixes' σ the estimate was made with (the
+    // self-repair's, when it re-ran), and the configured ones beside.
+    let ran = est.ran_config.as_deref().unwrap_or(&s.config);
+    let fit = |gps| crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, gps);
+    let track = fit(&ran.gps);
+    let configured =
+        (!crate::sanity::same_sigma(&ran.gps, &s.config.gps)).then(|| fit(&s.config.gps));
+    add_checks(&mut summary, input, &track, configured.as_ref(), ran);
     stamp_provenance(&mut summary, log_path, out_dir, s, facts.span);
     summary.runtime_s = start.elapsed().as_secs_f64();
     write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;

@@ -25,6 +25,9 @@ pub struct TrackFit {
     pub sum_fix_d2: f64,
     /// Stamps of the first and last fix scored, s.
     pub span: Option<(f64, f64)>,
+    /// Fixes scored whose σ came from their `hacc` (the rest from
+    /// `gps.sigma_m`), for the warning to say which σ it used.
+    pub n_hacc: usize,
 }
 
 impl TrackFit {
@@ -139,8 +142,12 @@ impl<'a> TrackFitWalk<'a> {
             let [e, n, _] = enu.to_enu(lerp(p.lat, r.lat), lerp(p.lon, r.lon), 0.0);
             let [ge, gn, _] = enu.to_enu(g.lat, g.lon, 0.0);
             let d2 = (e - ge).powi(2) + (n - gn).powi(2);
+            let before = self.fit.n;
             self.fit
                 .push(g.t, d2, crate::estimator::nav::fix_sd(g.hacc, &self.noise));
+            if self.fit.n > before && g.hacc.is_some() {
+                self.fit.n_hacc += 1;
+            }
         }
     }
 }
@@ -182,12 +189,33 @@ pub fn nis_out_of_band(sensor: &str, per: f64) -> bool {
 /// A latency this close to a bound is on it, s.
 const ON_BOUND_S: f64 = 1e-3;
 
-/// Checks an estimate (module docs); `track` is the fused track against the
-/// fixes when the log has any.
+/// The fixes' σ a [`TrackFit`] scored with, in words: `hacc` ×
+/// `gps.hacc_scale` and/or `gps.sigma_m` of `gps`, as many fixes took each.
+pub fn sigma_words(t: &TrackFit, gps: &crate::config::GpsConfig) -> String {
+    let hacc = format!("hacc × {}", gps.hacc_scale);
+    let sigma = format!("gps.sigma_m = {} m", gps.sigma_m);
+    match t.n_hacc {
+        0 => sigma,
+        k if k == t.n => hacc,
+        k => format!("{hacc} on {k}, {sigma} on {} fixes", t.n - k),
+    }
+}
+
+/// Whether two GPS configurations give every fix the same σ.
+pub fn same_sigma(a: &crate::config::GpsConfig, b: &crate::config::GpsConfig) -> bool {
+    a.sigma_m == b.sigma_m && a.hacc_scale == b.hacc_scale
+}
+
+/// Checks an estimate (module docs). `cfg` is the configuration the
+/// estimate was made with (the self-repair's, when it re-ran; the
+/// summary's `config` is the configured one); `track` is the fused track
+/// against the fixes at `cfg`'s σ when the log has any, and `configured`
+/// the same at the configured σ when the self-repair changed them.
 pub fn check_estimate(
     s: &crate::pipeline::Summary,
     cfg: &Config,
     track: Option<&TrackFit>,
+    configured: Option<&TrackFit>,
 ) -> Vec<String> {
     let mut w = Vec::new();
     let p = ESTIMATE_PREFIX;
@@ -288,14 +316,39 @@ pub fn check_estimate(
     if let Some(t) = track.filter(|t| t.n >= 10) {
         if let Some((rms, scatter)) = t.rms() {
             let allow = t.allowance(&cfg.nav);
+            let widened = configured
+                .and_then(TrackFit::rms)
+                .filter(|&(_, c)| c < scatter && rms > allow * c);
+            let used = sigma_words(t, &cfg.gps);
+            let ran = if !same_sigma(&cfg.gps, &s.config.gps) {
+                format!("{used}, as the self-repair ran them")
+            } else {
+                used
+            };
             if rms > allow * scatter {
                 w.push(format!(
                     "{p} the fused track is {rms:.2} m RMS from its fixes (rejected included), \
-                     {:.2} × their stated scatter ({scatter:.2} m; a consistent track is at most \
-                     that, {allow:.2} × by chance): the fixes' σ (hacc / gps.sigma_m) are too \
-                     small for their real error, or the dead reckoning is wrong; check the GPS \
-                     latency (--gps-latency), nav.gps_bias_sd_m and the input units",
+                     {:.2} × their stated scatter ({scatter:.2} m, from the fixes' σ {ran}; a \
+                     consistent track is at most that, {allow:.2} × by chance): the fixes' σ \
+                     are too small for their real error, or the dead reckoning is wrong; check \
+                     the GPS latency (--gps-latency), nav.gps_bias_sd_m and the input units",
                     rms / scatter
+                ));
+            } else if let Some((_, c)) = widened {
+                // Within the σ the self-repair widened, beyond the
+                // configured ones: the repair may have widened them to
+                // cover a dead reckoning that is off, which the fixes'
+                // positions alone cannot tell from fixes noisier than
+                // stated. Said, not passed over.
+                w.push(format!(
+                    "{p} the fused track is {rms:.2} m RMS from its fixes (rejected included): \
+                     within the scatter of the fixes' σ the self-repair ran with ({ran}: \
+                     {scatter:.2} m, {allow:.2} × by chance), but {:.2} × the configured σ's \
+                     ({c:.2} m, from {}): either the configured σ are too small for the fixes' \
+                     real error, or the wider σ covers a dead reckoning that is off; with a \
+                     reference (--truth), compare the track with the raw fixes",
+                    rms / c,
+                    sigma_words(t, &s.config.gps)
                 ));
             }
         }
@@ -342,6 +395,27 @@ mod tests {
             (t.allowance(&nav) - 1.1654).abs() < 1e-3,
             "{}",
             t.allowance(&nav)
+        );
+    }
+
+    /// The σ named in the track warning: by hand from the counts.
+    #[test]
+    fn sigma_words_name_each_source() {
+        let gps = crate::config::GpsConfig {
+            sigma_m: 4.0,
+            hacc_scale: 2.0,
+            ..Default::default()
+        };
+        let t = |n, n_hacc| TrackFit {
+            n,
+            n_hacc,
+            ..Default::default()
+        };
+        assert_eq!(sigma_words(&t(3, 0), &gps), "gps.sigma_m = 4 m");
+        assert_eq!(sigma_words(&t(3, 3), &gps), "hacc × 2");
+        assert_eq!(
+            sigma_words(&t(3, 2), &gps),
+            "hacc × 2 on 2, gps.sigma_m = 4 m on 1 fixes"
         );
     }
 

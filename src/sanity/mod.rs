@@ -76,7 +76,9 @@
 //! correlation times of the GPS bias (shorter logs with a correlated GPS
 //! error scatter widely below: a minute gives 0.05…3.7); the track farther
 //! from its fixes (RMS, rejected included) than their stated scatter
-//! √(mean 2 σ²) allows: a consistent track fitted to the fixes is at most
+//! √(mean 2 σ²) allows (σ as the run used them, the self-repair's when it
+//! re-ran; when it widened them, beyond the configured σ's scatter is said
+//! too): a consistent track fitted to the fixes is at most
 //! that far, and the allowance is the 99 % quantile of the RMS over the
 //! independent samples the fixes' correlated error holds
 //! ([`TrackFit::allowance`]); and

@@ -31,4 +31,5 @@ mod sensor_errors;
 mod sim;
 mod simcar;
 mod stream;
+mod trackfit;
 mod tune;

@@ -373,7 +373,8 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         summary.cep_raw_gps = raw;
     }
     let track = track_fit_of_file(&est_path, &log.gps, latency, &cfg.gps)?;
-    add_checks(&mut summary, input, &track, cfg);
+    // The streamed run has no self-repair: it ran as configured.
+    add_checks(&mut summary, input, &track, None, cfg);
     stamp_provenance(
         &mut summary,
         log_path,
