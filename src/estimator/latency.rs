@@ -82,25 +82,67 @@ pub fn shift(gps: &[GpsIn], latency: f64) -> Vec<GpsIn> {
         .collect()
 }
 
-/// Dead-reckoned ENU track at the state times, starting at (0, 0).
-fn dead_reckon(states: &[DynState]) -> Vec<[f64; 4]> {
-    let mut out = Vec::with_capacity(states.len());
-    let (mut e, mut n) = (0.0, 0.0);
-    for k in 0..states.len() {
-        let s = &states[k];
-        let (sp, cp) = s.psi.sin_cos();
-        let (ve, vn) = (cp * s.vx - sp * s.vy, sp * s.vx + cp * s.vy);
-        if k > 0 {
-            let a = &states[k - 1];
-            let (sa, ca) = a.psi.sin_cos();
-            let (ae, an) = (ca * a.vx - sa * a.vy, sa * a.vx + ca * a.vy);
-            let dt = s.t - a.t;
-            e += 0.5 * (ae + ve) * dt;
-            n += 0.5 * (an + vn) * dt;
-        }
-        out.push([e, n, ve, vn]);
+/// What the fit reads of a pass's states: the state times, s, the
+/// dead-reckoned ENU track at them (e, n, m; v_e, v_n, m/s; starting at
+/// (0, 0)) and its along-track acceleration, m/s². Built once for every
+/// fit of a pass ([`estimate_on`]).
+#[derive(Debug, Clone, Default)]
+pub struct DeadReckoning {
+    ts: Vec<f64>,
+    dr: Vec<[f64; 4]>,
+    acc: Vec<f64>,
+}
+
+/// States dead-reckoned between two releases of their memory
+/// ([`DeadReckoning::of_owned`]).
+const RELEASE_BLOCK: usize = 1 << 16;
+
+impl DeadReckoning {
+    /// The dead reckoning of `states` (time-ordered).
+    pub fn of(states: &[DynState]) -> Self {
+        Self::of_iter(states.iter().copied(), states.len())
     }
-    out
+
+    /// [`DeadReckoning::of`], the states freed as they are integrated
+    /// (every [`RELEASE_BLOCK`]), so that a long log's states and its track
+    /// are not both held whole: the same numbers, bit for bit.
+    pub fn of_owned(mut states: Vec<DynState>) -> Self {
+        let n = states.len();
+        states.reverse();
+        let popped = std::iter::from_fn(move || {
+            let s = states.pop()?;
+            if states.len() % RELEASE_BLOCK == 0 {
+                states.shrink_to_fit();
+            }
+            Some(s)
+        });
+        Self::of_iter(popped, n)
+    }
+
+    /// Trapezoidal integration of the ENU velocity of `states` (`n` of
+    /// them, in time order).
+    fn of_iter(states: impl Iterator<Item = DynState>, n: usize) -> Self {
+        let mut ts = Vec::with_capacity(n);
+        let mut dr = Vec::with_capacity(n);
+        let (mut e, mut nn) = (0.0, 0.0);
+        let mut prev: Option<DynState> = None;
+        for s in states {
+            let (sp, cp) = s.psi.sin_cos();
+            let (ve, vn) = (cp * s.vx - sp * s.vy, sp * s.vx + cp * s.vy);
+            if let Some(a) = prev {
+                let (sa, ca) = a.psi.sin_cos();
+                let (ae, an) = (ca * a.vx - sa * a.vy, sa * a.vx + ca * a.vy);
+                let dt = s.t - a.t;
+                e += 0.5 * (ae + ve) * dt;
+                nn += 0.5 * (an + vn) * dt;
+            }
+            ts.push(s.t);
+            dr.push([e, nn, ve, vn]);
+            prev = Some(s);
+        }
+        let acc = along_track_acceleration(&ts, &dr);
+        DeadReckoning { ts, dr, acc }
+    }
 }
 
 fn interp4(ts: &[f64], v: &[[f64; 4]], t: f64) -> Option<[f64; 4]> {
@@ -323,12 +365,21 @@ pub fn estimate(
     noise: &GpsNoise,
     evidence: Evidence,
 ) -> Option<LatencyFit> {
-    if gps.len() < 10 || states.len() < 10 {
+    estimate_on(&DeadReckoning::of(states), gps, max_s, noise, evidence)
+}
+
+/// [`estimate`] on the dead reckoning `track` of the states.
+pub fn estimate_on(
+    track: &DeadReckoning,
+    gps: &[GpsIn],
+    max_s: f64,
+    noise: &GpsNoise,
+    evidence: Evidence,
+) -> Option<LatencyFit> {
+    let DeadReckoning { ts, dr, acc } = track;
+    if gps.len() < 10 || ts.len() < 10 {
         return None;
     }
-    let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
-    let dr = dead_reckon(states);
-    let acc = along_track_acceleration(&ts, &dr);
     let mut l = 0.0;
     let mut info = 0.0;
     let mut keep = vec![true; gps.len()];
@@ -341,7 +392,7 @@ pub fn estimate(
             if !keep[i] {
                 continue;
             }
-            if let Some(d) = interp4(&ts, &dr, g.t - l) {
+            if let Some(d) = interp4(ts, dr, g.t - l) {
                 let w = ((g.t - t0) / WINDOW_S) as usize;
                 if win.len() <= w {
                     win.resize(w + 1, Vec::new());
@@ -417,7 +468,7 @@ pub fn estimate(
                 .filter(|(i, _)| keep[*i] && keep_speed[*i])
                 .filter_map(|(i, g)| {
                     let s = g.speed?;
-                    let d = interp4(&ts, &dr, g.t - l)?;
+                    let d = interp4(ts, dr, g.t - l)?;
                     let v = d[2].hypot(d[3]);
                     if s < SPEED_MIN_M_S || v < SPEED_MIN_M_S {
                         return None;
@@ -495,6 +546,43 @@ pub fn estimate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The dead-reckoned track at the state times (the tests' fixes are
+    /// made from it).
+    fn dead_reckon(states: &[DynState]) -> Vec<[f64; 4]> {
+        DeadReckoning::of(states).dr
+    }
+
+    #[test]
+    fn dead_reckoning_of_owned_states_is_bit_for_bit_the_borrowed_one() {
+        // More states than two release blocks, on a track that turns and
+        // changes speed, so every block boundary is crossed.
+        let n = 2 * RELEASE_BLOCK + 123;
+        let states: Vec<DynState> = (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.01 + 1e-3 * (k as f64 * 0.37).sin();
+                DynState {
+                    t,
+                    vx: 8.0 + (t * 0.05).sin(),
+                    vy: 0.1 * (t * 0.3).cos(),
+                    psi: 0.4 * t,
+                    ..DynState::default()
+                }
+            })
+            .collect();
+        let borrowed = DeadReckoning::of(&states);
+        let owned = DeadReckoning::of_owned(states);
+        let bits = |d: &DeadReckoning| -> Vec<u64> {
+            let ts = d.ts.iter().copied();
+            let dr = d.dr.iter().flatten().copied();
+            ts.chain(dr)
+                .chain(d.acc.iter().copied())
+                .map(f64::to_bits)
+                .collect()
+        };
+        assert_eq!(owned.ts.len(), n);
+        assert_eq!(bits(&owned), bits(&borrowed));
+    }
 
     /// Two fixes 1 s apart, σ_b = σ_w = 1 m, τ = 1 s (φ = e⁻¹): the noise
     /// covariance is Σ = [[2, e⁻¹], [e⁻¹, 2]], so 1ᵀΣ⁻¹1 = 2/(2 + e⁻¹); the

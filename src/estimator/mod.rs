@@ -685,9 +685,12 @@ fn fit_latency(
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
     let mut pass = dynamics::run_method(vehicle, prep, &prep.gps, &blind, true, keep_forward)?;
+    // The fits read the smoothed states' dead reckoning alone: the states
+    // are freed as it is made.
+    let track = latency::DeadReckoning::of_owned(std::mem::take(&mut pass.states));
     let fit = |evidence| {
-        latency::estimate(
-            &pass.states,
+        latency::estimate_on(
+            &track,
             &prep.gps,
             match evidence {
                 latency::Evidence::Speed => VELOCITY_LATENCY_MAX_S,
