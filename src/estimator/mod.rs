@@ -703,9 +703,12 @@ fn fit_latency(
         dynamics::Smoothing::Means,
         keep_forward,
     )?;
+    // The fits read the smoothed states' dead reckoning alone: the states
+    // are freed as it is made.
+    let track = latency::DeadReckoning::of_owned(std::mem::take(&mut pass.states));
     let fit = |evidence| {
-        latency::estimate(
-            &pass.states,
+        latency::estimate_on(
+            &track,
             &prep.gps,
             match evidence {
                 latency::Evidence::Speed => VELOCITY_LATENCY_MAX_S,
