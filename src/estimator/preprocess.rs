@@ -193,22 +193,24 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
     }
 }
 
-/// Displacement from the first fix beyond which its direction is taken as
-/// the initial heading when no course is reported, m.
+/// Displacement from the heading's origin beyond which its direction is
+/// taken as the initial heading when no course is reported, m.
 const HEADING_DISPLACEMENT_MIN_M: f64 = 5.0;
 
-/// The same in units of the two fixes' combined `hacc`, √(h₀² + hᵢ²): the
-/// direction's 1-σ is then at most 1/2 rad. A phone's fixes (hacc 5 m)
+/// The same in units of the two ends' combined position σ, √(σ₀² + σᵢ²):
+/// the direction's 1-σ is then at most 1/2 rad. A phone's fixes (hacc 5 m)
 /// moved 5 m by their noise alone while the car stood, and gave a heading
 /// 53° off.
 const HEADING_DISPLACEMENT_MIN_HACC: f64 = 2.0;
 
+/// A fix reporting a speed over ground below this says the car stands, m/s:
+/// its displacement from the first fix is the fixes' noise, not a heading.
+const STANDSTILL_SPEED_M_S: f64 = 0.5;
+
 /// The initial heading, rad ENU, with its 1-σ per unit of `hacc` (rad;
 /// see [`Prepared::heading0_sd`]): the first course reported at speed ≥
-/// `min_speed` (σ None), else the direction of the first displacement
-/// from the first fix of more than 5 m and twice the two fixes' combined
-/// `hacc`, whose σ is that combined `hacc` over the distance (None without
-/// `hacc`).
+/// `min_speed` (σ None), else the direction of the first displacement long
+/// enough to tell it ([`HeadingScan`]).
 pub fn initial_heading(gps: &[GpsIn], min_speed: f64) -> Option<(f64, Option<f64>)> {
     if let Some(c) = gps
         .iter()
@@ -217,22 +219,99 @@ pub fn initial_heading(gps: &[GpsIn], min_speed: f64) -> Option<(f64, Option<f64
     {
         return Some((c, None));
     }
-    let first = gps.first()?;
-    gps.iter().find_map(|g| displacement_heading(first, g))
+    let mut scan = HeadingScan::default();
+    gps.iter().find_map(|g| scan.push(g))
 }
 
-/// The direction from `first` to `g`, rad ENU, with its 1-σ per unit of
-/// `hacc` (their combined `hacc` over the distance; None without `hacc`),
-/// when the displacement is long enough to tell it ([`initial_heading`]'s
-/// rule, also used by the streamed `fuse`'s scan of the fixes).
-pub fn displacement_heading(first: &GpsIn, g: &GpsIn) -> Option<(f64, Option<f64>)> {
-    let pair_hacc = first.hacc.zip(g.hacc).map(|(a, b)| a.hypot(b));
-    let d = (g.e - first.e).hypot(g.n - first.n);
-    let min = HEADING_DISPLACEMENT_MIN_HACC * pair_hacc.unwrap_or(0.0);
-    (d > HEADING_DISPLACEMENT_MIN_M.max(min)).then(|| {
-        let heading = wrap_pi((g.n - first.n).atan2(g.e - first.e));
-        (heading, pair_hacc.map(|h| h / d))
-    })
+/// The heading from the fixes' displacement, fed one fix at a time (the
+/// in-memory [`initial_heading`] and the streamed `fuse`'s scan of
+/// `gps.csv` share it, so both take the same heading).
+///
+/// Fixes whose speed over ground says the car stands (below
+/// [`STANDSTILL_SPEED_M_S`]) give no heading: the leading ones are the
+/// standstill set, whose mean is the displacement's origin and whose
+/// scatter about that mean (per axis, √(Σ|pᵢ − p̄|² / (2(n − 1)))) is the
+/// fixes' measured position σ. A receiver understating its `hacc` is then
+/// judged by the noise it showed: each end's σ is the larger of its stated
+/// `hacc` and that scatter. The heading is the direction from the origin to
+/// the first fix not standing (speed at least the threshold, or none
+/// reported) farther than 5 m and twice the two ends' combined σ, with
+/// 1-σ that combined σ over the distance (None when neither `hacc` nor a
+/// scatter is known).
+#[derive(Debug, Clone, Default)]
+pub struct HeadingScan {
+    /// The leading standstill fixes' (e, n), m.
+    still: Vec<(f64, f64)>,
+    /// The first fix's `hacc`, m.
+    first_hacc: Option<f64>,
+    /// The displacement's origin (e, n, σ m), fixed at the first fix not
+    /// standing.
+    origin: Option<(f64, f64, Option<f64>)>,
+    /// The standstill set's measured position σ, m.
+    scatter: Option<f64>,
+    /// Whether a fix was pushed.
+    started: bool,
+}
+
+impl HeadingScan {
+    /// Takes the next fix; the heading (rad ENU) and its 1-σ per unit of
+    /// `hacc` once the displacement tells it, else None.
+    pub fn push(&mut self, g: &GpsIn) -> Option<(f64, Option<f64>)> {
+        if !self.started {
+            self.started = true;
+            self.first_hacc = g.hacc;
+        }
+        let stands = g.speed.is_some_and(|s| s.abs() < STANDSTILL_SPEED_M_S);
+        if self.origin.is_none() {
+            if stands {
+                self.still.push((g.e, g.n));
+                return None;
+            }
+            self.origin = Some(self.fix_origin(g));
+        }
+        if stands {
+            return None;
+        }
+        let (e0, n0, sd0) = self.origin?;
+        let sd = max_opt(g.hacc, self.scatter);
+        let pair = sd0.zip(sd).map(|(a, b)| a.hypot(b));
+        let d = (g.e - e0).hypot(g.n - n0);
+        let min = HEADING_DISPLACEMENT_MIN_HACC * pair.unwrap_or(0.0);
+        (d > HEADING_DISPLACEMENT_MIN_M.max(min)).then(|| {
+            let heading = wrap_pi((g.n - n0).atan2(g.e - e0));
+            (heading, pair.map(|h| h / d))
+        })
+    }
+
+    /// The origin once the car moves: the standstill fixes' mean with σ the
+    /// larger of the first fix's `hacc` and their scatter, else the first
+    /// moving fix itself.
+    fn fix_origin(&mut self, g: &GpsIn) -> (f64, f64, Option<f64>) {
+        let n = self.still.len();
+        if n == 0 {
+            return (g.e, g.n, g.hacc);
+        }
+        let k = n as f64;
+        let e0 = self.still.iter().map(|p| p.0).sum::<f64>() / k;
+        let n0 = self.still.iter().map(|p| p.1).sum::<f64>() / k;
+        if n >= 2 {
+            let ss: f64 = self
+                .still
+                .iter()
+                .map(|p| (p.0 - e0).powi(2) + (p.1 - n0).powi(2))
+                .sum();
+            self.scatter = Some((ss / (2.0 * (k - 1.0))).sqrt());
+        }
+        (e0, n0, max_opt(self.first_hacc, self.scatter))
+    }
+}
+
+/// The larger of two optional values (either alone when the other is None).
+fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.max(y)),
+        (x, y) => x.or(y),
+    }
 }
 
 /// Eq. 3.5: the mean of the four wheel speeds, m/s.
@@ -301,6 +380,36 @@ mod tests {
         let (heading, sd) = initial_heading(&gps, 3.0).unwrap();
         assert!(heading.abs() < 1e-12);
         assert_eq!(sd, None);
+    }
+
+    /// Three standing fixes (speed 0) at (0, 0), (2, 0), (1, 3) with a
+    /// stated hacc of 0.5 m: the middle one is 2 m off, beyond twice their
+    /// combined hacc, yet gives no heading. Their mean (1, 1) is the origin;
+    /// their scatter √((1 + 1 + 1 + 1 + 0 + 4) / (2 · 2)) = √2 m is each
+    /// end's σ, so the heading waits for a moving fix more than
+    /// 2 · √(2 + 2) = 4, i.e. 5 m, away: (1, 5.5) at 4.5 m is too near,
+    /// (1, 9) stands, and (7, 1) gives 0 rad with σ 2 / 6 rad.
+    #[test]
+    fn standing_fixes_give_no_heading_and_their_scatter_sets_the_distance() {
+        let still = |i, e, n| GpsIn {
+            speed: Some(0.0),
+            ..fix(i, e, n, Some(0.5))
+        };
+        let moving = |i, e, n| GpsIn {
+            speed: Some(2.0),
+            ..fix(i, e, n, Some(0.5))
+        };
+        let gps = [
+            still(0, 0.0, 0.0),
+            still(1, 2.0, 0.0),
+            still(2, 1.0, 3.0),
+            moving(3, 1.0, 5.5),
+            still(4, 1.0, 9.0),
+            moving(5, 7.0, 1.0),
+        ];
+        let (heading, sd) = initial_heading(&gps, 3.0).unwrap();
+        assert!(heading.abs() < 1e-12, "{heading}");
+        assert!((sd.unwrap() - 2.0 / 6.0).abs() < 1e-12);
     }
 
     #[test]

@@ -83,6 +83,25 @@ fn streamed_forward_output_is_byte_identical_on_the_simulated_samples() {
     }
 }
 
+/// A slow log (below `min_speed_m_s`, so no course is used) starting at
+/// standstill, whose `hacc` understates the fixes' error: the initial
+/// heading from the fixes' displacement (standing fixes skipped, their
+/// scatter measured) is found by both pipelines alike. (Without
+/// `steering.csv` the log would not stream.)
+#[test]
+fn streamed_forward_output_is_byte_identical_with_a_heading_from_displacement() {
+    let d = tempfile::tempdir().unwrap();
+    let log = d.path().join("log");
+    crate::common::rcv_est()
+        .args(["-q", "simulate", "--scenario", "slalom", "--seed", "2"])
+        .args(["--duration", "300", "--cruise-speed", "2", "--single-speed"])
+        .args(["--gps-rate", "2.5", "--hacc-scale", "0.4", "-o"])
+        .arg(&log)
+        .assert()
+        .success();
+    both(&log, &settings("rcv", Some(0.0), false));
+}
+
 #[test]
 fn streamed_forward_output_is_byte_identical_on_the_rav4_log() {
     let log = sample("comma2k19-rav4");

@@ -67,8 +67,9 @@ fn number_after(s: &str, key: &str) -> Option<f64> {
 /// fixes are (measured here from the files), a track warning is there;
 /// every track warning quotes the scatter √(mean 2 (hacc f)²) of the fixes
 /// at the σ factor f the self-repair ran with (and the configured one,
-/// f = 1, when it widened them). Seed 2 diverges (a track about 6 m from
-/// the truth against the fixes' 2.6 m), so at least one seed is checked.
+/// f = 1, when it widened them). The configured σ (the stated `hacc`)
+/// understates the fixes' scatter, so at least one seed warns and is
+/// checked.
 #[test]
 fn a_track_worse_than_its_fixes_warns_at_the_sigma_it_ran_with() {
     let mut checked = 0;
@@ -163,4 +164,50 @@ fn a_track_worse_than_its_fixes_warns_at_the_sigma_it_ran_with() {
         }
     }
     assert!(checked > 0, "no track warning on any seed");
+}
+
+/// The initial heading of a log whose car stands at the start, without
+/// steering and with a speed below `min_speed_m_s` (no course is used),
+/// whose `hacc` understates the fixes' error (× 0.4): the heading comes
+/// from the fixes' displacement, and standing fixes, scattered beyond
+/// twice their stated `hacc`, must not give it. A heading from the noise
+/// (seed 2: a fix 2.5 s in, while the car stood, gave −166° against a true
+/// 30°) left the track several times the raw fixes' error. Over seeds 1–3
+/// of two manoeuvres the fused track must be closer to the truth than the
+/// raw fixes are (both measured here from the files).
+#[test]
+fn a_slow_log_starting_at_standstill_takes_its_heading_once_the_car_moves() {
+    for scenario in ["straight-uturn", "slalom"] {
+        for seed in ["1", "2", "3"] {
+            let d = tempfile::tempdir().unwrap();
+            let log = d.path().join("log");
+            rcv_est()
+                .args(["-q", "simulate", "--scenario", scenario, "--seed", seed])
+                .args(["--duration", "300", "--cruise-speed", "2", "--single-speed"])
+                .args(["--gps-rate", "2.5", "--hacc-scale", "0.4", "-o"])
+                .arg(&log)
+                .assert()
+                .success();
+            std::fs::remove_file(log.join("steering.csv")).unwrap();
+            rcv_est()
+                .arg("fuse")
+                .arg(&log)
+                .arg("-o")
+                .arg(d.path().join("out"))
+                .arg("-q")
+                .assert()
+                .success();
+            let truth = columns(&log.join("truth.csv"), &["t", "lat", "lon"]);
+            let gps = columns(&log.join("gps.csv"), &["t", "lat", "lon"]);
+            let est = columns(&d.path().join("out/estimates.csv"), &["t", "lat", "lon"]);
+            // The simulated fixes have no latency: they sample the truth at
+            // their stamps.
+            let raw = rms_between(&truth, &gps, 0.0);
+            let track = rms_between(&est, &truth, 0.0);
+            assert!(
+                track < raw,
+                "{scenario} seed {seed}: track {track:.2} m vs raw fixes {raw:.2} m"
+            );
+        }
+    }
 }

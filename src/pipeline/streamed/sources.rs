@@ -346,6 +346,7 @@ pub(super) fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Resul
     let enu = crate::geo::Enu::new(lat0, lon0, h0);
     let f0 = gps_in(&enu, h0, 0, &first);
     let mut disp = None;
+    let mut heading_scan = crate::estimator::preprocess::HeadingScan::default();
     let mut fix = Some(first);
     let mut i = 0;
     let mut has_course = false;
@@ -361,7 +362,7 @@ pub(super) fn scan_gps_in(g: &mut dyn Source<GpsFix>, s: &FuseSettings) -> Resul
         }
         has_course |= gi.course.is_some();
         if disp.is_none() {
-            disp = crate::estimator::preprocess::displacement_heading(&f0, &gi);
+            disp = heading_scan.push(&gi);
         }
         i += 1;
         fix = g.next()?;
