@@ -35,6 +35,10 @@ pub enum Knob {
     SteeringOffset,
     /// Magic Formula peak friction µ (logarithm).
     Friction,
+    /// Magic Formula shape factor C (logarithm).
+    MfShape,
+    /// Magic Formula curvature factor E, dimensionless.
+    MfCurvature,
     /// IMU yaw, degrees.
     ImuYaw,
     /// IMU position x from the CoG, m.
@@ -64,7 +68,13 @@ impl Knob {
                 | Knob::YawInertia
                 | Knob::SteeringRatio
                 | Knob::Friction
+                | Knob::MfShape
         )
+    }
+
+    /// True for the Magic Formula's shape C and curvature E.
+    pub fn is_tyre_shape(self) -> bool {
+        matches!(self, Knob::MfShape | Knob::MfCurvature)
     }
 
     /// The finite-difference step in the fitted coordinate.
@@ -104,6 +114,8 @@ impl Trial {
             Knob::SteeringRatio => v.steering_ratio,
             Knob::SteeringOffset => v.steering_offset_rad,
             Knob::Friction => v.magic_formula.mu,
+            Knob::MfShape => v.magic_formula.c,
+            Knob::MfCurvature => v.magic_formula.e,
             Knob::ImuYaw => v.mounting.imu_rotation_deg[2],
             Knob::ImuX => v.mounting.imu_position_m[0],
             Knob::ImuY => v.mounting.imu_position_m[1],
@@ -124,6 +136,8 @@ impl Trial {
             Knob::SteeringRatio => v.steering_ratio = x,
             Knob::SteeringOffset => v.steering_offset_rad = x,
             Knob::Friction => v.magic_formula.mu = x,
+            Knob::MfShape => v.magic_formula.c = x,
+            Knob::MfCurvature => v.magic_formula.e = x,
             Knob::ImuYaw => v.mounting.imu_rotation_deg[2] = x,
             Knob::ImuX => v.mounting.imu_position_m[0] = x,
             Knob::ImuY => v.mounting.imu_position_m[1] = x,

@@ -83,8 +83,10 @@
 //! Not fitted (kept from the base, named in the report): the CoG position
 //! along the wheelbase (its reason gives its standard error and its
 //! correlation with the stiffness balance, from the covariance with it
-//! added), the antenna's y and z, the Magic Formula shape C and curvature
-//! E, the mass.
+//! added), the antenna's y and z, the mass. The Magic Formula's friction
+//! µ, shape C and curvature E are fitted on logs that reach 0.3 g with
+//! `tyre = "magic-formula"`; below that, or with the linear tyre, they are
+//! kept and named.
 pub mod antenna;
 pub mod fit;
 pub mod signals;
@@ -172,7 +174,12 @@ pub const METHOD: &str = "output-error fit (Levenberg–Marquardt) of the latera
 /// for the logarithmic ones) beyond which the logs are said not to tell it.
 fn sigma_limit(k: Knob, v: &Vehicle, steering_wheel: bool) -> f64 {
     match k {
-        Knob::StiffnessFront | Knob::StiffnessRear | Knob::YawInertia | Knob::Friction => 0.25,
+        Knob::StiffnessFront
+        | Knob::StiffnessRear
+        | Knob::YawInertia
+        | Knob::Friction
+        | Knob::MfShape => 0.25,
+        Knob::MfCurvature => 0.5,
         Knob::SteeringRatio => 0.1,
         // 0.6° at the road wheels.
         Knob::SteeringOffset if steering_wheel => 0.01 * v.steering_ratio,
@@ -192,6 +199,10 @@ fn plausible(k: Knob, base: f64, x: f64) -> bool {
             (0.2 * base..=5.0 * base).contains(&x)
         }
         Knob::Friction => (0.1..=2.0).contains(&x),
+        // Pacejka's lateral shape C is near 1.3; C ≥ 2 has no peak.
+        Knob::MfShape => (1.0..2.0).contains(&x),
+        // E ≤ 1 keeps the curve monotonic up to its peak.
+        Knob::MfCurvature => (-10.0..=1.0).contains(&x),
         Knob::ImuYaw => x.abs() <= 20.0,
         Knob::ImuX | Knob::ImuY => x.abs() <= 5.0,
         Knob::CogToFront => (0.25 * base..=4.0 * base).contains(&x),
@@ -208,6 +219,8 @@ fn knob_name(k: Knob) -> (&'static str, &'static str) {
         Knob::SteeringRatio => ("steering_ratio", "-"),
         Knob::SteeringOffset => ("steering_offset_rad", "rad"),
         Knob::Friction => ("magic_formula.mu", "-"),
+        Knob::MfShape => ("magic_formula.c", "-"),
+        Knob::MfCurvature => ("magic_formula.e", "-"),
         Knob::ImuYaw => ("mounting.imu_rotation_deg[2] (yaw)", "deg"),
         Knob::ImuX => ("mounting.imu_position_m[0] (x)", "m"),
         Knob::ImuY => ("mounting.imu_position_m[1] (y)", "m"),
@@ -357,13 +370,17 @@ pub fn calibrate(
         given.push((Knob::ImuX, "given in the base file's [mounting]"));
         given.push((Knob::ImuY, "given in the base file's [mounting]"));
     }
+    // The Magic Formula's friction and shape where the logs reach the
+    // nonlinear range (an untold one is dropped below like any knob).
+    let mf = [Knob::Friction, Knob::MfShape, Knob::MfCurvature];
     match cfg.dynamics.tyre {
-        TyreModel::MagicFormula if peak_ay >= NONLINEAR_G * G => knobs.push(Knob::Friction),
-        TyreModel::MagicFormula => given.push((
-            Knob::Friction,
-            "the logs stay below 0.3 g (the tyres' linear range)",
-        )),
-        TyreModel::Linear => given.push((Knob::Friction, "the linear tyre model has no friction")),
+        TyreModel::MagicFormula if peak_ay >= NONLINEAR_G * G => knobs.extend(mf),
+        TyreModel::MagicFormula => {
+            given.extend(mf.map(|k| (k, "the logs stay below 0.3 g (the tyres' linear range)")))
+        }
+        TyreModel::Linear => {
+            given.extend(mf.map(|k| (k, "the linear tyre model has no friction or shape")))
+        }
     }
     let mut nuisances: Vec<Knob> = (0..series.len())
         .flat_map(|i| [Knob::GyroBias(i), Knob::AyBias(i)])
@@ -398,8 +415,8 @@ pub fn calibrate(
             s2.sigma_ax = first.rms_after[2].max(1e-6);
         }
         let second = fit::fit(&first.trial, &all, &series, &s2, progress);
-        let mut again = false;
-        for (i, &k) in knobs.clone().iter().enumerate() {
+        let mut untold: Vec<(Knob, String)> = Vec::new();
+        for (i, &k) in knobs.iter().enumerate() {
             let sd = second.covariance[(i, i)].sqrt();
             let x = second.trial.get(k);
             let limit = sigma_limit(k, &start.vehicle, steering_wheel);
@@ -418,12 +435,19 @@ pub fn calibrate(
             } else {
                 None
             };
-            if let Some(r) = reason {
-                knobs.retain(|&q| q != k);
-                dropped.push((k, r));
-                start.set(k, base_value(k, base));
-                again = true;
-            }
+            untold.extend(reason.map(|r| (k, r)));
+        }
+        // The Magic Formula's shape goes first: at one steady operating
+        // point (a constant circle) µ, C and E trade against each other and
+        // all look untold, while µ alone is told once C and E are held.
+        if untold.iter().any(|(k, _)| k.is_tyre_shape()) {
+            untold.retain(|(k, _)| k.is_tyre_shape());
+        }
+        let again = !untold.is_empty();
+        for (k, r) in untold {
+            knobs.retain(|&q| q != k);
+            start.set(k, base_value(k, base));
+            dropped.push((k, r));
         }
         // A knob dropped is refitted at its base value (the biases alone when
         // none is left), so the file written holds no value reported as kept.
@@ -505,18 +529,12 @@ pub fn calibrate(
         base.cog_to_front_m,
         &cog_reason(&fitted, &knobs, &nuisances, &series, &weights),
     ));
-    for (name, unit, x) in [
-        ("mass_kg", "kg", base.mass_kg),
-        ("magic_formula.c", "-", base.magic_formula.c),
-        ("magic_formula.e", "-", base.magic_formula.e),
-    ] {
-        let why = if name == "mass_kg" {
-            "the lateral dynamics see only stiffness and inertia over the mass"
-        } else {
-            "not fitted by this version"
-        };
-        params.push(kept(name, unit, x, why));
-    }
+    params.push(kept(
+        "mass_kg",
+        "kg",
+        base.mass_kg,
+        "the lateral dynamics see only stiffness and inertia over the mass",
+    ));
     let antenna_told = base.mounting.gps_antenna_position_m[0];
     let vy = fit::lateral_velocity(&fitted.trial, &series, &weights);
     let mut vehicle = fitted.trial.vehicle.clone();

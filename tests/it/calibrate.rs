@@ -498,3 +498,39 @@ fn every_parameter_reported_kept_is_the_base_files_value() {
     }
     assert!(kept >= 10, "{kept} parameters kept");
 }
+
+/// The Magic Formula on the nominal car at 0.4 g steady cornering (the
+/// circle of 20 m at 8.86 m/s), two seeds: the logs reach the nonlinear
+/// range, so µ, C and E are all tried. At the slip angles of one steady
+/// operating point the curve's bend is one number, (1/µ²)((1 + E)/(3C²) +
+/// 1/6) in the cubic term of Fy(α), so C and E trade against µ: they are
+/// kept and named as untold, and µ alone is fitted (dropping all three
+/// together, as one drop round would, loses the friction the log does
+/// tell).
+#[test]
+fn magic_formula_shape_is_tried_and_kept_where_one_operating_point_cannot_tell_it() {
+    let mut cfg = Config::default();
+    cfg.dynamics.tyre = rcv_est::model::tyre::TyreModel::MagicFormula;
+    for seed in [1, 2] {
+        let mut c = SimConfig::new(Scenario::Circle);
+        c.seed = seed;
+        c.manoeuvre.cruise_m_s = 8.86;
+        let a = 8.86f64.powi(2) / c.manoeuvre.circle_radius_m;
+        c.manoeuvre.max_lat_acc_m_s2 = c.manoeuvre.max_lat_acc_m_s2.max(1.05 * a);
+        let log = simulate(&c, &Vehicle::rcv());
+        let (_, r) = calibrate(&[log], &Vehicle::rcv(), &cfg, &mut |_| {}).unwrap();
+        assert!(
+            param(&r, "magic_formula.mu").1,
+            "seed {seed}: µ not fitted: {:?}",
+            r.params
+        );
+        for name in ["magic_formula.c", "magic_formula.e"] {
+            let p = r.params.iter().find(|p| p.name == name).unwrap();
+            let why = p.kept_reason.as_deref().unwrap_or("");
+            assert!(
+                !p.fitted && why.contains("cannot tell"),
+                "seed {seed}: {p:?}"
+            );
+        }
+    }
+}
