@@ -60,7 +60,10 @@ const SIGMA_FACTORS: [f64; 7] = [0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
 /// How a run disagrees with its fixes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Symptoms {
-    /// Mean NIS per dof of the position fixes (all, rejected included).
+    /// Mean NIS per dof of the position fixes the gate accepted: a
+    /// rejected fix is its own symptom (`rejected_share`), and a few
+    /// outliers of tens of metres would otherwise dominate the mean of a
+    /// run that fits every other fix (NaN when the gate took none).
     pub position_nis_per_dof: f64,
     /// Share of fixes the gate rejected.
     pub rejected_share: f64,
@@ -71,15 +74,26 @@ pub struct Symptoms {
 impl Symptoms {
     /// The symptoms of an estimate; None without fixes.
     pub fn of(est: &EstimatorOutput) -> Option<Self> {
-        let pos: Vec<&Innovation> = position_innovations(&est.innovations).collect();
+        Self::of_innovations(&est.innovations, est.rejected_fixes.len())
+    }
+
+    /// The symptoms of innovations `inn` with `rejected` fixes rejected by
+    /// the gate; None without fixes.
+    fn of_innovations(inn: &[Innovation], rejected: usize) -> Option<Self> {
+        let pos: Vec<&Innovation> = position_innovations(inn).collect();
         if pos.is_empty() {
             return None;
         }
         let n = pos.len() as f64;
-        let nis = pos.iter().map(|i| i.nis / i.dof as f64).sum::<f64>() / n;
+        let accepted: Vec<f64> = pos
+            .iter()
+            .filter(|i| i.accepted)
+            .map(|i| i.nis / i.dof as f64)
+            .collect();
+        let nis = accepted.iter().sum::<f64>() / accepted.len() as f64;
         Some(Symptoms {
             position_nis_per_dof: nis,
-            rejected_share: est.rejected_fixes.len() as f64 / n,
+            rejected_share: rejected as f64 / n,
             fixes: pos.len(),
         })
     }
@@ -470,6 +484,30 @@ mod tests {
             accepted: true,
             ln_det_s,
         }
+    }
+
+    /// By hand: 20 fixes of NIS 2 (1 per dof) and one gated jump of NIS
+    /// 1000: the mean NIS per dof is 1 (the accepted fixes'), not
+    /// (20 + 500) / 21 = 24.8, and the run passes on it; 3 jumps of 20
+    /// fixes (15 % rejected) fail on the rejected share instead; with every
+    /// fix rejected the mean is undefined and the run fails.
+    #[test]
+    fn symptoms_read_the_accepted_fixes_nis_and_the_rejected_share() {
+        let jump = Innovation {
+            accepted: false,
+            ..inn(1000.0, 0.0)
+        };
+        let mut v = vec![inn(2.0, 0.0); 20];
+        v.push(jump);
+        let s = Symptoms::of_innovations(&v, 1).unwrap();
+        assert_eq!(s.position_nis_per_dof, 1.0);
+        assert!(!s.failing(), "{s:?}");
+        let mut w = vec![inn(2.0, 0.0); 17];
+        w.extend([jump, jump, jump]);
+        let s = Symptoms::of_innovations(&w, 3).unwrap();
+        assert!(s.failing() && s.position_nis_per_dof == 1.0, "{s:?}");
+        let s = Symptoms::of_innovations(&[jump], 1).unwrap();
+        assert!(s.failing() && s.position_nis_per_dof.is_nan(), "{s:?}");
     }
 
     /// By hand: two fixes, NIS 1 and 4 (below the knee 13.8), ln det S 0

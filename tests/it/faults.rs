@@ -927,3 +927,34 @@ fn sigint_and_sigterm_lose_nothing() {
         "the run finished before the signal"
     );
 }
+
+/// Gated jumps are not a disagreement with the fixes: on logs with 2 % GPS
+/// jumps of 20–50 m (seeds 1–5 × three manoeuvres, `eval --gps-outliers`)
+/// the smoothed track within 0.5 s of each jump stays within 0.5 m of the
+/// same log's track without jumps (`outlier_shift_m`; the gating issue's
+/// bound). Before, the self-repair's mean NIS counted the rejected jumps
+/// (NIS in the hundreds): 5.6 per dof on straight-uturn seed 2, whose
+/// re-run with the course and speed off moved the track 0.98 m.
+#[test]
+fn gated_jumps_do_not_set_off_the_self_repair() {
+    let out = rcv_est()
+        .args(["-q", "eval", "--no-real", "--variants", "default"])
+        .args(["--gps-outliers", "0.02", "--seeds", "1-5", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let rows: serde_json::Value = serde_json::from_slice(&out).expect("eval --json");
+    let rows = rows.as_array().expect("rows");
+    assert_eq!(rows.len(), 15);
+    for r in rows {
+        let shift = r["outlier_shift_m"].as_f64().expect("outlier_shift_m");
+        assert!(
+            shift <= 0.5,
+            "{} seed {}: shift {shift} m",
+            r["case"],
+            r["seed"]
+        );
+    }
+}
