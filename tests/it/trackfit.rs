@@ -35,13 +35,11 @@ fn interp(x: &[f64], y: &[f64], t: f64) -> Option<f64> {
 }
 
 /// RMS horizontal distance, m, of track `a` (t, lat, lon) sampled at the
-/// stamps of `b` (t, lat, lon), shifting `b` by −`shift` s, on the plane
-/// through `b`'s first latitude.
-fn rms_between(a: &[Vec<f64>], b: &[Vec<f64>], shift: f64) -> f64 {
+/// stamps of `b` (t, lat, lon), on the plane through `b`'s first latitude.
+fn rms_between(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
     let k = b[1][0].to_radians().cos();
     let (mut sum, mut n) = (0.0, 0usize);
-    for ((&tb, &lat), &lon) in b[0].iter().zip(&b[1]).zip(&b[2]) {
-        let t = tb - shift;
+    for ((&t, &lat), &lon) in b[0].iter().zip(&b[1]).zip(&b[2]) {
         let (Some(la), Some(lo)) = (interp(&a[0], &a[1], t), interp(&a[0], &a[2], t)) else {
             continue;
         };
@@ -51,6 +49,23 @@ fn rms_between(a: &[Vec<f64>], b: &[Vec<f64>], shift: f64) -> f64 {
         n += 1;
     }
     (sum / n as f64).sqrt()
+}
+
+/// The slow no-steering log of `scenario` and `seed` in `dir/log`: 300 s
+/// at 2 m/s (below `min_speed_m_s`, so no course is used), one vehicle
+/// speed, fixes at 2.5 Hz whose `hacc` understates their error (× 0.4),
+/// `steering.csv` removed.
+fn slow_log(dir: &Path, scenario: &str, seed: &str) -> std::path::PathBuf {
+    let log = dir.join("log");
+    rcv_est()
+        .args(["-q", "simulate", "--scenario", scenario, "--seed", seed])
+        .args(["--duration", "300", "--cruise-speed", "2", "--single-speed"])
+        .args(["--gps-rate", "2.5", "--hacc-scale", "0.4", "-o"])
+        .arg(&log)
+        .assert()
+        .success();
+    std::fs::remove_file(log.join("steering.csv")).unwrap();
+    log
 }
 
 /// The number after the first `key` in `s`.
@@ -75,22 +90,7 @@ fn a_track_worse_than_its_fixes_warns_at_the_sigma_it_ran_with() {
     let mut checked = 0;
     for seed in ["1", "2", "3"] {
         let d = tempfile::tempdir().unwrap();
-        let log = d.path().join("log");
-        rcv_est()
-            .args([
-                "-q",
-                "simulate",
-                "--scenario",
-                "straight-uturn",
-                "--seed",
-                seed,
-            ])
-            .args(["--duration", "300", "--cruise-speed", "2", "--single-speed"])
-            .args(["--gps-rate", "2.5", "--hacc-scale", "0.4", "-o"])
-            .arg(&log)
-            .assert()
-            .success();
-        std::fs::remove_file(log.join("steering.csv")).unwrap();
+        let log = slow_log(d.path(), "straight-uturn", seed);
         let o = rcv_est()
             .arg("fuse")
             .arg(&log)
@@ -119,8 +119,8 @@ fn a_track_worse_than_its_fixes_warns_at_the_sigma_it_ran_with() {
         let est = columns(&d.path().join("out/estimates.csv"), &["t", "lat", "lon"]);
         // The simulated fixes have no latency: they sample the truth at
         // their stamps.
-        let raw = rms_between(&truth, &gps, 0.0);
-        let track = rms_between(&est, &truth, 0.0);
+        let raw = rms_between(&truth, &gps);
+        let track = rms_between(&est, &truth);
         if track > raw {
             assert!(
                 !track_warnings.is_empty(),
@@ -180,15 +180,7 @@ fn a_slow_log_starting_at_standstill_takes_its_heading_once_the_car_moves() {
     for scenario in ["straight-uturn", "slalom"] {
         for seed in ["1", "2", "3"] {
             let d = tempfile::tempdir().unwrap();
-            let log = d.path().join("log");
-            rcv_est()
-                .args(["-q", "simulate", "--scenario", scenario, "--seed", seed])
-                .args(["--duration", "300", "--cruise-speed", "2", "--single-speed"])
-                .args(["--gps-rate", "2.5", "--hacc-scale", "0.4", "-o"])
-                .arg(&log)
-                .assert()
-                .success();
-            std::fs::remove_file(log.join("steering.csv")).unwrap();
+            let log = slow_log(d.path(), scenario, seed);
             rcv_est()
                 .arg("fuse")
                 .arg(&log)
@@ -202,8 +194,8 @@ fn a_slow_log_starting_at_standstill_takes_its_heading_once_the_car_moves() {
             let est = columns(&d.path().join("out/estimates.csv"), &["t", "lat", "lon"]);
             // The simulated fixes have no latency: they sample the truth at
             // their stamps.
-            let raw = rms_between(&truth, &gps, 0.0);
-            let track = rms_between(&est, &truth, 0.0);
+            let raw = rms_between(&truth, &gps);
+            let track = rms_between(&est, &truth);
             assert!(
                 track < raw,
                 "{scenario} seed {seed}: track {track:.2} m vs raw fixes {raw:.2} m"
