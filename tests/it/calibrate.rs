@@ -19,6 +19,19 @@ const MASS_SCALE: f64 = 1.2;
 /// The simulated IMU's yaw, degrees.
 const IMU_YAW_DEG: f64 = 2.0;
 
+/// Where the simulated IMU and GPS antenna sit, m from the CoG.
+const IMU_POSITION_M: [f64; 3] = [1.2, 0.3, 0.0];
+const ANTENNA_POSITION_M: [f64; 3] = [-0.8, 0.0, 0.0];
+
+/// The nominal file with the IMU's and the antenna's positions told, as a
+/// tape measure would (the rest is what calibrate must find).
+fn told_vehicle() -> Vehicle {
+    let mut v = Vehicle::rcv();
+    v.mounting.imu_position_m = IMU_POSITION_M;
+    v.mounting.gps_antenna_position_m = ANTENNA_POSITION_M;
+    v
+}
+
 fn mismatched_slalom(seed: u64) -> rcv_est::Log {
     mismatched(Scenario::Slalom, seed)
 }
@@ -28,9 +41,9 @@ fn mismatched(scenario: Scenario, seed: u64) -> rcv_est::Log {
     c.seed = seed;
     c.car = CarDiff {
         mounting: Some(Mounting {
-            imu_position_m: [1.2, 0.3, 0.0],
+            imu_position_m: IMU_POSITION_M,
             imu_rotation_deg: [0.0, 0.0, IMU_YAW_DEG],
-            gps_antenna_position_m: [-0.8, 0.0, 0.0],
+            gps_antenna_position_m: ANTENNA_POSITION_M,
             reference_position_m: [0.0; 3],
         }),
         cornering_scale: CORNERING_SCALE,
@@ -61,9 +74,7 @@ fn param(r: &CalibReport, name: &str) -> (f64, bool) {
 #[test]
 fn finds_the_simulated_car_on_a_mismatched_slalom() {
     let nominal = Vehicle::rcv();
-    let mut base = Vehicle::rcv();
-    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
-    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    let base = told_vehicle();
     for seed in [1, 2] {
         let log = mismatched_slalom(seed);
         let (v, r) = calibrate(&[log], &base, &Config::default(), &mut |_| {}).unwrap();
@@ -117,9 +128,7 @@ fn finds_the_simulated_car_on_a_mismatched_slalom() {
 #[test]
 fn finds_the_simulated_car_on_a_mismatched_straight_uturn() {
     let nominal = Vehicle::rcv();
-    let mut base = Vehicle::rcv();
-    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
-    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    let base = told_vehicle();
     let ratio = CORNERING_SCALE / MASS_SCALE;
     for seed in [1, 2] {
         let log = mismatched(Scenario::StraightUturn, seed);
@@ -186,9 +195,7 @@ fn nominal_car_fits_an_imu_at_the_cog() {
 #[test]
 fn yaw_inertia_on_the_circle_is_within_target_and_its_sigma() {
     let nominal = Vehicle::rcv();
-    let mut base = Vehicle::rcv();
-    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
-    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    let base = told_vehicle();
     for seed in [1, 2, 3] {
         let log = mismatched(Scenario::Circle, seed);
         let (v, r) = calibrate(&[log], &base, &Config::default(), &mut |_| {}).unwrap();
@@ -223,7 +230,7 @@ fn yaw_inertia_on_the_circle_is_within_target_and_its_sigma() {
 #[test]
 fn antenna_lever_arm_where_the_gps_course_tells_it() {
     let mut base = Vehicle::rcv();
-    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
+    base.mounting.imu_position_m = IMU_POSITION_M;
     let name = "mounting.gps_antenna_position_m[0] (x)";
     for (scenario, seed) in [
         (Scenario::Slalom, 1),
@@ -329,9 +336,7 @@ fn nominal_car_at_four_tenths_g_stays_within_the_target() {
 fn mismatched_circle_meets_the_target() {
     let d = tempfile::tempdir().unwrap();
     let told = d.path().join("told.toml");
-    let mut base = Vehicle::rcv();
-    base.mounting.imu_position_m = [1.2, 0.3, 0.0];
-    base.mounting.gps_antenna_position_m = [-0.8, 0.0, 0.0];
+    let base = told_vehicle();
     std::fs::write(&told, toml::to_string(&base).unwrap()).unwrap();
     let want = base.cornering_stiffness_front_n_per_rad * CORNERING_SCALE / MASS_SCALE;
     for seed in ["1", "2"] {
