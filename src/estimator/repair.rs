@@ -209,15 +209,10 @@ pub fn estimate_repaired(
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
     let (est, ran, note) = estimate_variant(log, &prep, vehicle, cfg)?;
-    let (mut est, ran) = bias_within_scatter(log, &prep, vehicle, ran, est)?;
-    // The variant's warning after the run's own, as the re-run had it.
-    if let Some(i) = est.warnings.iter().position(|w| w.starts_with(BIAS_NOTE)) {
-        let bias = est.warnings.remove(i);
-        est.warnings.extend(note);
-        est.warnings.push(bias);
-    } else {
-        est.warnings.extend(note);
-    }
+    let (mut est, ran, bias) = bias_within_scatter(log, &prep, vehicle, ran, est)?;
+    // The run's own warnings, then what each repair step did.
+    est.warnings.extend(note);
+    est.warnings.extend(bias);
     if ran != *cfg {
         est.ran_config = Some(Box::new(ran));
     }
@@ -403,12 +398,10 @@ fn best_sigma(course: bool, speed: bool, score: &dyn Fn(&Variant) -> f64) -> (Va
 /// first (the ×2 grid of [`SIGMA_FACTORS`] below 1).
 const BIAS_FACTORS: [f64; 3] = [0.5, 0.25, 0.125];
 
-/// How [`bias_within_scatter`]'s warning begins.
-const BIAS_NOTE: &str = "the fused track was";
-
 /// The run `est` of `ran`, or one with a smaller GPS bias σ when its track
 /// is further from its fixes than their stated scatter; with the
-/// configuration the returned run was made with.
+/// configuration the returned run was made with and, when it re-ran, the
+/// warning saying so.
 ///
 /// A fix's stated σ (hacc × `gps.hacc_scale`, or `gps.sigma_m`, as `ran`
 /// scales them) is its whole error, bias and white part. For a consistent
@@ -428,7 +421,7 @@ fn bias_within_scatter(
     vehicle: &Vehicle,
     ran: Config,
     est: EstimatorOutput,
-) -> Result<(EstimatorOutput, Config)> {
+) -> Result<(EstimatorOutput, Config, Option<String>)> {
     let fit = |e: &EstimatorOutput| {
         let f = TrackFit::of_rows(&e.rows, &log.gps, e.gps_latency_s, &ran.gps);
         let allow = f.allowance(&ran.nav);
@@ -437,11 +430,11 @@ fn bias_within_scatter(
             .map(|(rms, scatter)| (rms, scatter, allow))
     };
     if !(ran.gps.auto_repair && ran.nav.gps_bias) {
-        return Ok((est, ran));
+        return Ok((est, ran, None));
     }
     let far = |(rms, scatter, allow): &(f64, f64, f64)| *rms > allow * scatter;
     let Some((rms, scatter, allow)) = fit(&est).filter(far) else {
-        return Ok((est, ran));
+        return Ok((est, ran, None));
     };
     for k in BIAS_FACTORS {
         let mut c = ran.clone();
@@ -450,21 +443,21 @@ fn bias_within_scatter(
         let Some((now, _, _)) = fit(&e).filter(|(now, _, _)| *now <= scatter) else {
             continue;
         };
-        e.warnings.push(format!(
-            "{BIAS_NOTE} {rms:.2} m RMS from its fixes, more than their stated scatter \
+        let note = format!(
+            "the fused track was {rms:.2} m RMS from its fixes, more than their stated scatter \
              ({scatter:.2} m) allows ({allow:.2} × by chance): the GPS bias states carried \
              more than the fixes' own error; re-ran with the GPS bias σ × {k} ({now:.2} m \
              from them): to make this the configured run, set nav.gps_bias_sd_m = {}",
             c.nav.gps_bias_sd_m
-        ));
+        );
         let what = format!("the GPS bias σ × {k}");
         e.repair = Some(match est.repair {
             Some(r) => format!("{r}, {what}"),
             None => what,
         });
-        return Ok((e, c));
+        return Ok((e, c, Some(note)));
     }
-    Ok((est, ran))
+    Ok((est, ran, None))
 }
 
 /// Fixes a track must be scored against for [`bias_within_scatter`] to
