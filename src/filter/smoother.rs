@@ -34,6 +34,23 @@ pub struct GainStep<const N: usize> {
     pub a: SMatrix<f64, N, N>,
 }
 
+/// The smoother gain G = C P_{k+1|k}⁻¹, as Gᵀ = P⁻¹ Cᵀ (P symmetric): two
+/// triangular solves with P_{k+1|k}'s Cholesky factor (`factor` when the
+/// filter has it, else computed) instead of forming P⁻¹ and a product; None
+/// when P_{k+1|k} is not positive definite.
+fn gain<const N: usize>(
+    p_pred: &SMatrix<f64, N, N>,
+    factor: Option<&SMatrix<f64, N, N>>,
+    cross: &SMatrix<f64, N, N>,
+) -> Option<SMatrix<f64, N, N>> {
+    let l = factor.copied().or_else(|| cholesky(p_pred))?;
+    Some(
+        nalgebra::linalg::Cholesky::pack_dirty(l)
+            .solve(&cross.transpose())
+            .transpose(),
+    )
+}
+
 impl<const N: usize> GainStep<N> {
     /// The step from filtered (x, P), predicted (x_pred, P_pred) and the
     /// cross-covariance C. A degenerate P_pred (no inverse) gives G = 0, so
@@ -60,22 +77,15 @@ impl<const N: usize> GainStep<N> {
         p_pred_factor: Option<&SMatrix<f64, N, N>>,
         cross: &SMatrix<f64, N, N>,
     ) -> Self {
-        match p_pred_factor.copied().or_else(|| cholesky(p_pred)) {
-            Some(l) => {
-                // G = C P⁻¹, as Gᵀ = P⁻¹ Cᵀ (P symmetric): two triangular
-                // solves with the factor instead of forming P⁻¹ and a
-                // product; and A = P − G P_{k+1|k} Gᵀ = P − G Cᵀ
-                // (G P_{k+1|k} = C), one product instead of two.
-                let g = nalgebra::linalg::Cholesky::pack_dirty(l)
-                    .solve(&cross.transpose())
-                    .transpose();
-                GainStep {
-                    x: *x,
-                    x_pred: *x_pred,
-                    g,
-                    a: p - g * cross.transpose(),
-                }
-            }
+        match gain(p_pred, p_pred_factor, cross) {
+            // A = P − G P_{k+1|k} Gᵀ = P − G Cᵀ (G P_{k+1|k} = C): one
+            // product instead of two.
+            Some(g) => GainStep {
+                x: *x,
+                x_pred: *x_pred,
+                g,
+                a: p - g * cross.transpose(),
+            },
             None => Self::last(x, p),
         }
     }
@@ -92,13 +102,8 @@ impl<const N: usize> GainStep<N> {
         cross: &SMatrix<f64, N, N>,
     ) -> Self {
         // As `with_factor`, which without a factor keeps x_k (`last`).
-        let (x_pred, g) = match p_pred_factor.copied().or_else(|| cholesky(p_pred)) {
-            Some(l) => (
-                *x_pred,
-                nalgebra::linalg::Cholesky::pack_dirty(l)
-                    .solve(&cross.transpose())
-                    .transpose(),
-            ),
+        let (x_pred, g) = match gain(p_pred, p_pred_factor, cross) {
+            Some(g) => (*x_pred, g),
             None => (*x, SMatrix::zeros()),
         };
         GainStep {
