@@ -160,7 +160,6 @@ struct Nav<'a> {
 }
 
 impl Nav<'_> {
-    /// The heading correction of a state estimate x with covariance p.
     /// The output point of a state estimate x with covariance p.
     fn point(&self, x: &Vs, p: &Ms) -> NavPoint {
         let sd = |i: usize| p[(i, i)].max(0.0).sqrt();
