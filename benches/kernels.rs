@@ -8,7 +8,7 @@
 //!   prediction, each measurement update, and `imu_event` = predict + gyro
 //!   update + lateral-accelerometer update, exactly what the event loop of
 //!   `dynamics::run` does at an IMU sample;
-//! - `nav_kf/*`: the 4-state navigation KF step (predict + 2-D GPS update)
+//! - `nav_kf/*`: a 4-state KF step (predict + 2-D GPS update)
 //!   and `nav::filter_pass` per dynamics state.
 //!
 //! Why: docs/performance.md compares the nanoseconds per call with the flop
@@ -204,7 +204,8 @@ fn ukf_benches(c: &mut Criterion) {
 
 fn nav_benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("nav_kf");
-    // One predict + one 2-D position update of the 4-state KF, as nav.rs forms them.
+    // One predict + one 2-D position update of a 4-state KF (the navigation KF's first
+    // shape; `filter_pass` below times the real 7-state step).
     let mut h = Matrix2x4::zeros();
     h[(0, 0)] = 1.0;
     h[(1, 1)] = 1.0;
