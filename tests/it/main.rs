@@ -30,6 +30,7 @@ mod selfcheck;
 mod sensor_errors;
 mod sim;
 mod simcar;
+mod smoothing;
 mod stream;
 mod trackfit;
 mod tune;
