@@ -80,22 +80,9 @@ impl Symptoms {
     /// The symptoms of innovations `inn` with `rejected` fixes rejected by
     /// the gate; None without fixes.
     fn of_innovations(inn: &[Innovation], rejected: usize) -> Option<Self> {
-        let pos: Vec<&Innovation> = position_innovations(inn).collect();
-        if pos.is_empty() {
-            return None;
-        }
-        let n = pos.len() as f64;
-        let accepted: Vec<f64> = pos
-            .iter()
-            .filter(|i| i.accepted)
-            .map(|i| i.nis / i.dof as f64)
-            .collect();
-        let nis = accepted.iter().sum::<f64>() / accepted.len() as f64;
-        Some(Symptoms {
-            position_nis_per_dof: nis,
-            rejected_share: rejected as f64 / n,
-            fixes: pos.len(),
-        })
+        let mut tally = SymptomTally::default();
+        inn.iter().for_each(|i| tally.add(i));
+        tally.symptoms(rejected)
     }
 
     /// True when the run fails a self-check.
@@ -105,9 +92,49 @@ impl Symptoms {
     }
 }
 
+/// What [`Symptoms`] reads of a run's position fixes, gathered one
+/// innovation at a time: over a run's list ([`Symptoms::of`]) or as the
+/// streamed pass makes them, so that both paths apply one rule.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+pub struct SymptomTally {
+    /// Σ NIS / dof over the accepted position fixes.
+    accepted_nis_per_dof: f64,
+    /// Position fixes the gate accepted.
+    accepted: usize,
+    /// Position fixes scored (accepted or not).
+    scored: usize,
+}
+
+impl SymptomTally {
+    /// Counts innovation `i` when it is a scored position fix.
+    pub fn add(&mut self, i: &Innovation) {
+        if is_scored_position(i) {
+            self.scored += 1;
+            if i.accepted {
+                self.accepted_nis_per_dof += i.nis / i.dof as f64;
+                self.accepted += 1;
+            }
+        }
+    }
+
+    /// The symptoms, `rejected` fixes having been rejected by the gate;
+    /// None without fixes.
+    pub fn symptoms(&self, rejected: usize) -> Option<Symptoms> {
+        (self.scored > 0).then(|| Symptoms {
+            position_nis_per_dof: self.accepted_nis_per_dof / self.accepted as f64,
+            rejected_share: rejected as f64 / self.scored as f64,
+            fixes: self.scored,
+        })
+    }
+}
+
+/// A GPS position innovation that can be scored (finite NIS and ln det S).
+fn is_scored_position(i: &Innovation) -> bool {
+    i.sensor == "gps" && i.nis.is_finite() && i.ln_det_s.is_finite()
+}
+
 fn position_innovations(inn: &[Innovation]) -> impl Iterator<Item = &Innovation> {
-    inn.iter()
-        .filter(|i| i.sensor == "gps" && i.nis.is_finite() && i.ln_det_s.is_finite())
+    inn.iter().filter(|i| is_scored_position(i))
 }
 
 /// Huber-type loss on a Mahalanobis distance q with knee c: q for q ≤ c,

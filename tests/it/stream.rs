@@ -19,8 +19,8 @@ fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
         ..Default::default()
     };
     config.gps.latency_s = latency;
-    // The streamed forward pass has no self-repair (a second pass over the
-    // log): both pipelines are compared as configured.
+    // Compared as configured: a streamed run that needs the self-repair
+    // goes to the in-memory path (tested on its own below).
     config.gps.auto_repair = false;
     FuseSettings {
         config,
@@ -672,4 +672,31 @@ fn the_spill_goes_to_tmpdir_and_a_bad_tmpdir_is_a_clear_error() {
         .assert()
         .code(1)
         .stderr(predicates::str::contains("RCV_EST_SPILL_ABOVE_STEPS=lots"));
+}
+
+/// With the self-repair on (the default), a streamed run whose fixes
+/// disagree with it (the RAV4's u-blox `hacc` overstates its scatter: the
+/// mean position NIS per dof is 0.01, far below 0.3) is handed to the
+/// in-memory path, which re-runs it: the same files and summary as a run
+/// in memory, the repair named. A run whose symptoms pass streams, with
+/// the same bytes as in memory.
+#[test]
+fn a_streamed_run_that_needs_the_self_repair_is_run_in_memory() {
+    let mut s = settings("rav4", None, false);
+    s.config.gps.auto_repair = true;
+    let log = sample("comma2k19-rav4");
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = fuse_log_with(&log, a.path(), &s, Pipeline::InMemory).unwrap();
+    let sb = fuse_log_with(&log, b.path(), &s, Pipeline::Auto).unwrap();
+    assert!(sb.pipeline.is_none(), "{:?}", sb.pipeline);
+    assert!(sb.repair.is_some());
+    assert_eq!(sa.repair, sb.repair);
+    assert_eq!(sa.warnings, sb.warnings);
+    same_outputs(a.path(), b.path());
+
+    let mut s = settings("rcv", Some(0.1), false);
+    s.config.gps.auto_repair = true;
+    let (sa, sb) = both(&sample("slalom"), &s);
+    assert!(sa.repair.is_none() && sb.repair.is_none());
 }

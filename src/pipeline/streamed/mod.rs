@@ -94,6 +94,10 @@ enum InMemory {
     /// A gap in the IMU stream, perhaps a clock jump, whose repair needs the
     /// samples after it.
     ImuGap,
+    /// The run disagrees with its fixes (`repair::Symptoms::failing`) and
+    /// `gps.auto_repair` is on: the self-repair scores its variants on the
+    /// log in memory.
+    SelfRepair,
 }
 
 /// The streaming `fuse` (smoothing off, CSV directory or MCAP file,
@@ -277,6 +281,12 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             if r.stats[StreamId::Imu].gap_warning(stream::IMU).is_some() {
                 return Ok(Outcome::Discard(Err(InMemory::ImuGap)));
             }
+            // The self-repair re-runs the log: the in-memory path does it,
+            // so that a streamed run is the in-memory run whenever it fires.
+            let rejected = r.rejected.len();
+            if cfg.gps.auto_repair && r.symptoms.symptoms(rejected).is_some_and(|x| x.failing()) {
+                return Ok(Outcome::Discard(Err(InMemory::SelfRepair)));
+            }
             Ok(Outcome::Publish(Ok((r, checked))))
         })
     });
@@ -286,7 +296,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
     let (r, checked) = match written?.into_inner() {
         Ok(pass) => pass,
         // Nothing was published.
-        Err(InMemory::TooFewImuSamples | InMemory::ImuGap) => {
+        Err(InMemory::TooFewImuSamples | InMemory::ImuGap | InMemory::SelfRepair) => {
             return fuse_log_in_memory(log_path, out_dir, s)
         }
     };
@@ -373,7 +383,7 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
         summary.cep_raw_gps = raw;
     }
     let track = track_fit_of_file(&est_path, &log.gps, latency, &cfg.gps)?;
-    // The streamed run has no self-repair: it ran as configured.
+    // Its symptoms passed (or the self-repair is off): it ran as configured.
     add_checks(&mut summary, input, &track, None, cfg);
     stamp_provenance(
         &mut summary,

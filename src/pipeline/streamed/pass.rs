@@ -19,9 +19,19 @@ pub(super) struct StreamOut {
     pub(super) rejected_steps: u64,
     pub(super) rejected: Vec<(usize, f64)>,
     pub(super) nis: std::collections::BTreeMap<String, (f64, usize)>,
+    /// What the self-repair's symptoms read of the position fixes.
+    pub(super) symptoms: crate::estimator::repair::SymptomTally,
     pub(super) stats: PerStream<StampStats>,
     pub(super) bad: PerStream<(u64, Option<String>)>,
     pub(super) dups: PerStream<u64>,
+}
+
+/// The innovations' running tallies: the NIS sum and count per sensor (of
+/// the accepted updates written) and the self-repair's symptoms.
+#[derive(Default)]
+struct Tallies {
+    nis: std::collections::BTreeMap<String, (f64, usize)>,
+    symptoms: crate::estimator::repair::SymptomTally,
 }
 
 /// The streamed forward pass: reads the streams, runs [`DynFilter`] and
@@ -127,15 +137,14 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
     let mut dyn_q: std::collections::VecDeque<Innovation> = Default::default();
     let mut fix_t: Vec<f64> = Vec::new();
     let mut rejected: Vec<(usize, f64)> = Vec::new();
-    let mut nis: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+    let mut tallies = Tallies::default();
     let mut line: Vec<u8> = Vec::with_capacity(256);
     let (est_path, inn_path) = paths;
-    let mut emit = |i: &Innovation,
-                    nis: &mut std::collections::BTreeMap<String, (f64, usize)>|
-     -> Result<()> {
+    let mut emit = |i: &Innovation, tallies: &mut Tallies| -> Result<()> {
+        tallies.symptoms.add(i);
         // The row is written first; a written, accepted update joins the NIS mean.
         if write_innovation(inn_w, i).map_err(|e| Error::io(inn_path, e))? && i.accepted {
-            let e = nis.entry(i.sensor.to_string()).or_default();
+            let e = tallies.nis.entry(i.sensor.to_string()).or_default();
             e.0 += i.nis;
             e.1 += 1;
         }
@@ -150,7 +159,7 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
         |b: DynState,
          fixes: &mut std::collections::VecDeque<crate::estimator::preprocess::GpsIn>,
          dyn_q: &mut std::collections::VecDeque<Innovation>,
-         nis: &mut std::collections::BTreeMap<String, (f64, usize)>,
+         tallies: &mut Tallies,
          rejected: &mut Vec<(usize, f64)>,
          fix_t: &[f64]|
          -> Result<()> {
@@ -182,15 +191,15 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
                     break;
                 }
                 while j < navi.len() && navi[j].t < d.t {
-                    emit(&navi[j], nis)?;
+                    emit(&navi[j], tallies)?;
                     j += 1;
                 }
                 if let Some(d) = dyn_q.pop_front() {
-                    emit(&d, nis)?;
+                    emit(&d, tallies)?;
                 }
             }
             for n in &navi[j..] {
-                emit(n, nis)?;
+                emit(n, tallies)?;
             }
             history.extend(f.out.history.drain(..).map(|(_, p)| (b, p)));
             if let Some(p) = p {
@@ -212,7 +221,14 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
         if let Some(b) = pending {
             if te > b.t {
                 pending = None;
-                flush(b, &mut fixes, &mut dyn_q, &mut nis, &mut rejected, &fix_t)?;
+                flush(
+                    b,
+                    &mut fixes,
+                    &mut dyn_q,
+                    &mut tallies,
+                    &mut rejected,
+                    &fix_t,
+                )?;
             }
         }
         match k {
@@ -281,10 +297,17 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
         }
     }
     if let Some(b) = pending.take() {
-        flush(b, &mut fixes, &mut dyn_q, &mut nis, &mut rejected, &fix_t)?;
+        flush(
+            b,
+            &mut fixes,
+            &mut dyn_q,
+            &mut tallies,
+            &mut rejected,
+            &fix_t,
+        )?;
     }
     while let Some(d) = dyn_q.pop_front() {
-        emit(&d, &mut nis)?;
+        emit(&d, &mut tallies)?;
     }
     // The last state closes the history, as in the batch pass.
     if let Some((b, p)) = last_point {
@@ -343,7 +366,8 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
         repairs: run.repairs,
         rejected_steps: run.rejected_steps,
         rejected,
-        nis,
+        nis: tallies.nis,
+        symptoms: tallies.symptoms,
         stats,
         bad: badv,
         dups,
