@@ -833,6 +833,50 @@ mod tests {
         assert!((l - 0.15).abs() < 0.01, "{l}");
     }
 
+    /// A circle of 20 m radius at 100 Hz for 60 s, at 8 m/s from the
+    /// start or (`from_rest`) speeding up from rest over the first 5 s.
+    fn circle_track(from_rest: bool) -> Vec<DynState> {
+        let mut psi = 0.0;
+        (0..6000)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let vx = if from_rest {
+                    8.0 * (t / 5.0).min(1.0)
+                } else {
+                    8.0
+                };
+                let s = DynState {
+                    t,
+                    vx,
+                    psi,
+                    ..DynState::default()
+                };
+                psi += 0.01 * vx / 20.0;
+                s
+            })
+            .collect()
+    }
+
+    /// On a constant circle a time shift is a rotation about the centre:
+    /// −ΔL·v = −ΔL·ω J (p − c), a rotation of every window's track plus an
+    /// offset, both nuisances of the fit. The delayed fixes of a circle
+    /// driven at constant speed from its first fix to its last therefore
+    /// tell nothing of the delay, and the fit must say so (None: 0 s is
+    /// used, with a warning) rather than return a number. The same circle
+    /// entered from rest is dated by its speeding up alone.
+    #[test]
+    fn a_constant_circle_tells_the_latency_only_where_its_speed_changes() {
+        let constant = circle_track(false);
+        let (gps, noise) = delayed_fixes(&constant);
+        let fit = estimate(&constant, &gps, 0.5, &noise, Evidence::Positions);
+        assert!(fit.is_none(), "{fit:?}");
+        let from_rest = circle_track(true);
+        let (gps, noise) = delayed_fixes(&from_rest);
+        let fit = estimate(&from_rest, &gps, 0.5, &noise, Evidence::Positions).unwrap();
+        assert!((fit.latency_s - 0.15).abs() < 0.01, "{fit:?}");
+        assert!(fit.sd_s < 0.5 * LATENCY_PRIOR_SD_S, "{fit:?}");
+    }
+
     /// Straight east with a speed that rises and falls (8 ± 2 m/s, period
     /// 20 s). Fixes delayed by 0.15 s whose positions carry a ±3 m
     /// alternating error (no help in dating them), and whose speed is the

@@ -732,9 +732,19 @@ fn fit_latency(
         warnings.push("the log has too little motion to estimate the GPS latency: 0 s used".into());
     }
     if let Some(f) = found.filter(|f| f.sd_s > LATENCY_SD_WARN_S) {
+        // Positions too weak to date the fixes are too weak to check that
+        // their speed is as late as they are: the user's to say.
+        let by_speed = match speed.filter(|_| !cfg.gps.latency_from_speed) {
+            Some(s) => format!(
+                "; their speed alone dates them to {:.3} s ± {:.3} s: if the receiver \
+                 stamps its speed with its positions, set gps.latency_from_speed = true",
+                s.latency_s, s.sd_s
+            ),
+            None => String::new(),
+        };
         warnings.push(format!(
             "the GPS latency is poorly determined by this log: {:.3} s ± {:.3} s (1σ); \
-             set gps.latency_s (--gps-latency) if it is known",
+             set gps.latency_s (--gps-latency) if it is known{by_speed}",
             f.latency_s, f.sd_s
         ));
     }

@@ -423,6 +423,44 @@ fn the_latency_fit_is_unbiased_and_its_sigma_covers_it_over_seeds() {
     }
 }
 
+/// Issue 14's long constant circles: a time shift of a circle is a
+/// rotation, so only the start and the stop tell the latency, and laps
+/// added between them add nothing. Over seeds 1–3 with no latency, a
+/// 5-minute circle's position fit is no surer than the 1-minute circle's
+/// (σ at least 0.9 × its σ), its error is within 2σ; the fixes' speed
+/// (stamped with the positions by the simulator) dates the fixes to
+/// 0.02 s; and where σ is above the warning's threshold, the warning
+/// gives that speed's delay and names the setting that would use it.
+#[test]
+fn long_constant_circles_are_dated_by_their_start_and_stop_alone() {
+    use rcv_est::estimator::{estimate_latency, LATENCY_SD_WARN_S};
+    let veh = Vehicle::rcv();
+    for seed in 1..=3u64 {
+        let fit_of = |duration_s: Option<f64>| {
+            let mut sim = SimConfig::new(Scenario::Circle);
+            sim.seed = seed;
+            sim.duration_s = duration_s;
+            let log = simulate(&sim, &veh);
+            estimate_latency(&log, &veh, &Config::default()).unwrap()
+        };
+        let (short, _) = fit_of(None);
+        let (long, warnings) = fit_of(Some(300.0));
+        let (s, l) = (short.fixes.unwrap(), long.fixes.unwrap());
+        assert!(l.sd_s >= 0.9 * s.sd_s, "seed {seed}: {l:?} vs {s:?}");
+        assert!(l.latency_s.abs() <= 2.0 * l.sd_s, "seed {seed}: {l:?}");
+        let speed = long.speed.unwrap();
+        assert!(speed.latency_s.abs() <= 0.02, "seed {seed}: {speed:?}");
+        let names = warnings
+            .iter()
+            .any(|w| w.contains("poorly determined") && w.contains("gps.latency_from_speed"));
+        assert_eq!(
+            names,
+            l.sd_s > LATENCY_SD_WARN_S,
+            "seed {seed}: {warnings:?}"
+        );
+    }
+}
+
 /// The filtered states a smoothed dynamics pass keeps (`keep_forward`) are
 /// bit for bit those of a pass without smoothing, and the self-repair's
 /// probe over them (`nav_forward_innovations`) scores the fixes exactly as
