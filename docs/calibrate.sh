@@ -141,6 +141,32 @@ for seed in 1 2 3; do
 done
 
 echo
+echo "## The Magic Formula's µ at 0.4 g, from a base file with µ wrong"
+echo
+echo "The nominal logs above, calibrated with \`tyre = \"magic-formula\"\` from"
+echo "\`vehicles/rcv.toml\` with \`[magic_formula] mu\` set to 0.7 or 1.4 (the"
+echo "simulated car's is the file's 1.0)."
+echo
+echo "| seed | base µ | µ fitted ± σ | error / σ | C, E |"
+echo "|---|---|---|---|---|"
+for seed in 1 2 3; do
+  for bm in 0.7 1.4; do
+    sed "s/^mu = 1.0 /mu = $bm /" "$ROOT/vehicles/rcv.toml" > "$TMP/mu-$bm.toml"
+    grep -q "^mu = $bm " "$TMP/mu-$bm.toml"
+    "$BIN" -q calibrate "$TMP/nom-$seed" --vehicle "$TMP/mu-$bm.toml" --config "$TMP/mf.toml" -o "$TMP/mu.toml" --force --json > "$TMP/mu.json"
+    jq -r --arg seed "$seed" --arg bm "$bm" '
+      [.report.params[] | select(.name == "magic_formula.mu")][0] as $m
+      | [.report.params[] | select(.name == "magic_formula.c" or .name == "magic_formula.e")
+         | if .fitted then "fitted" else (.kept_reason | split(" (")[0]) end] as $ce
+      | if $m.fitted then
+          "| \($seed) | \($bm) | \($m.after * 1000 | round / 1000) ± \($m.sigma * 1000 | round / 1000) | \((($m.after - 1) / $m.sigma) * 10 | round / 10 + 0) | \($ce | unique | join(", ")) |"
+        else
+          "| \($seed) | \($bm) | kept: \($m.kept_reason) | – | \($ce | unique | join(", ")) |"
+        end' "$TMP/mu.json"
+  done
+done
+
+echo
 echo "## The tyre model, calibrated: linear against magic-formula (seed 1)"
 echo
 echo "Each log calibrated and fused with the same tyre model (\`[dynamics] tyre\`)."

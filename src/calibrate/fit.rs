@@ -6,7 +6,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::config::BodyModel;
-use crate::model::double_track::DoubleTrack;
+use crate::model::double_track::{DoubleTrack, WheelInputs};
 use crate::model::tyre::TyreModel;
 use crate::mounting::{lever_acceleration, rotation_deg};
 use crate::vehicle::{Vehicle, G};
@@ -17,6 +17,9 @@ use super::signals::{Series, Steer};
 /// simulated state starts at vy = 0 and forgets that start within a few
 /// lateral time constants (m·vx/ΣCα, well under 0.1 s for a car).
 const SETTLE_S: f64 = 1.0;
+/// Road-wheel angles fl, fr, rl, rr (rad), their sines and cosines.
+type Wheels = ([f64; 4], [f64; 4], [f64; 4]);
+
 /// Most Levenberg–Marquardt iterations.
 pub const MAX_ITERATIONS: usize = 40;
 
@@ -215,6 +218,16 @@ pub fn lateral_velocity(trial: &Trial, series: &[Series], m: &ModelSettings) -> 
 
 /// The simulation behind [`residuals`]; `state` is told (log, sample, vy,
 /// r) at every sample of every driving segment.
+///
+/// The model is `fuse`'s lateral model plus what the log's car has and
+/// that model leaves out: the drive forces on the steered wheels
+/// ([`drive_force_terms`]), the road's bank (dvy/dt gets −g sin(bank): on a
+/// banked turn the tyres hold m g sin(bank) more than m r vx, which the
+/// accelerometer reads) and, with the Magic Formula, the load transfer
+/// (each wheel's peak is µ Fz at its own load; the inner wheels, lighter,
+/// saturate first). Why: the fit's values are the car's, not numbers that
+/// make up for a model short of those terms; without the last two the
+/// Magic Formula's µ came out a third low at 0.4 g.
 fn run(
     trial: &Trial,
     series: &[Series],
@@ -222,9 +235,33 @@ fn run(
     state: &mut dyn FnMut(usize, usize, f64, f64),
 ) -> Vec<f64> {
     let v = &trial.vehicle;
+    // Load transfer where the loads matter: the Magic Formula's peak is
+    // µ Fz per wheel (the linear tyre does not see Fz), across a track.
+    let load_transfer = m.tyre == TyreModel::MagicFormula
+        && m.body == BodyModel::DoubleTrack
+        && v.cog_height_m > 0.0;
     let model = match m.body {
-        BodyModel::DoubleTrack => DoubleTrack::new(v, m.tyre, false),
+        BodyModel::DoubleTrack => DoubleTrack::new(v, m.tyre, load_transfer),
         BodyModel::SingleTrack => DoubleTrack::single_track(v, m.tyre),
+    };
+    // (dvy/dt, dr/dt, a_y) at the road-wheel angles `d` (sines, cosines):
+    // at static loads, or with the loads shifted by the specific forces
+    // `spec` (m/s², held over a step as the simulator holds them); gravity's
+    // −g sin(bank) along body y added to dvy/dt (the accelerometer reads the
+    // tyres' ΣFy/m, the bank included).
+    let lat = |vx: f64, vy: f64, r: f64, d: &Wheels, spec: (f64, f64), bank: f64| {
+        let (dvy, dr, ay) = if load_transfer {
+            let u = WheelInputs {
+                delta: d.0,
+                fx: [0.0; 4],
+            };
+            let f = model.forces(vx, vy, r, &u, spec);
+            let ay = f.fy / v.mass_kg;
+            (ay - r * vx, f.mz / v.yaw_inertia_kg_m2, ay)
+        } else {
+            model.lateral_derivatives_trig(vx, vy, r, &d.1, &d.2)
+        };
+        (dvy - G * bank.sin(), dr, ay)
     };
     let rot = rotation_deg(v.mounting.imu_rotation_deg);
     let rt = rot.transpose();
@@ -241,7 +278,7 @@ fn run(
         let (bg, ba, bx) = (trial.gyro_bias[li], trial.ay_bias[li], trial.ax_bias[li]);
         for &(a, b) in &s.segments {
             let t0 = s.t[a];
-            let trig = |i: usize| {
+            let trig = |i: usize| -> Wheels {
                 let d = v.road_wheel_angles(&match s.steer[i] {
                     Steer::RoadWheels(d) => crate::log::SteerAngle::RoadWheels(d),
                     Steer::SteeringWheel(x) => crate::log::SteerAngle::SteeringWheel(x),
@@ -251,12 +288,16 @@ fn run(
                 for k in 0..4 {
                     (sin[k], cos[k]) = d[k].sin_cos();
                 }
-                (sin, cos)
+                (d, sin, cos)
             };
             let (mut vy, mut r) = (0.0, s.gz[a] - bg);
+            // The specific forces of the last evaluation (load transfer).
+            let mut spec = (0.0, s.acc[a][1] - ba);
             for i in a..b {
-                let (sin, cos) = trig(i);
+                let wheels_d = trig(i);
+                let (sin, cos) = (wheels_d.1, wheels_d.2);
                 let vx = s.vx[i];
+                let bank = s.bank[i];
                 let j = (i + 1).min(b - 1);
                 let k = i.saturating_sub(1).max(a);
                 let dvx = (s.vx[j] - s.vx[k]) / (s.t[j] - s.t[k]).max(1e-3);
@@ -264,8 +305,9 @@ fn run(
                 // over the step like the steering).
                 let (fy_x, mz_x) = drive_force_terms(m_long * (dvx - r * vy), &wheels, &sin, &cos);
                 let (dvy_x, dr_x) = (fy_x / v.mass_kg, mz_x / v.yaw_inertia_kg_m2);
-                let (_, dr, ay) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                let (_, dr, ay) = lat(vx, vy, r, &wheels_d, spec, bank);
                 let (dr, ay) = (dr + dr_x, ay + dvy_x);
+                spec = (dvx - r * vy, ay);
                 state(li, i, vy, r);
                 if s.t[i] - t0 >= SETTLE_S {
                     // The IMU's reading of the CoG's motion at its lever arm.
@@ -303,11 +345,10 @@ fn run(
                         .max(1.0);
                     let hs = h / sub;
                     for _ in 0..sub as usize {
-                        let (dvy1, dr1, _) = model.lateral_derivatives_trig(vx, vy, r, &sin, &cos);
+                        let (dvy1, dr1, _) = lat(vx, vy, r, &wheels_d, spec, bank);
                         let (dvy1, dr1) = (dvy1 + dvy_x, dr1 + dr_x);
                         let (vy2, r2) = (vy + hs * dvy1, r + hs * dr1);
-                        let (dvy2, dr2, _) =
-                            model.lateral_derivatives_trig(vx, vy2, r2, &sin, &cos);
+                        let (dvy2, dr2, _) = lat(vx, vy2, r2, &wheels_d, spec, bank);
                         let (dvy2, dr2) = (dvy2 + dvy_x, dr2 + dr_x);
                         vy += 0.5 * hs * (dvy1 + dvy2);
                         r += 0.5 * hs * (dr1 + dr2);

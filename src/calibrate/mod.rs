@@ -19,7 +19,10 @@
 //!   wheels' speed, plus the drive and brake forces on the steered wheels
 //!   ([`fit::drive_force_terms`]: on a constant-radius turn their yaw
 //!   moment is in proportion to ṙ, and without it the yaw inertia came out
-//!   a quarter low), and compared with the logged yaw rate and lateral
+//!   a quarter low), gravity's −g sin(bank) along body y (the bank of the
+//!   log's road stream, else the config's `road.bank_rad`), and, with the
+//!   Magic Formula, the lateral and longitudinal load transfer
+//!   (`cog_height_m`; the simulator's), and compared with the logged yaw rate and lateral
 //!   specific force as the IMU sees them: at its lever arm
 //!   (a + ω̇ × p + ω × (ω × p)) and in its turned axes. The fitted knobs are
 //!   the front and rear cornering stiffness, the yaw inertia (all three as
@@ -30,7 +33,10 @@
 //!   logs), the IMU's yaw, the IMU's x and y (only when the base file does
 //!   not give the IMU's position: a tape measure beats the fit), the Magic
 //!   Formula friction µ (with `tyre = "magic-formula"`, when the log reaches
-//!   0.3 g), and a gyro, a lateral- and (with the accelerometer's x) a
+//!   0.3 g; why the bank and the load transfer are in the model: without
+//!   them the tyres' extra force on a banked turn and the inner wheels'
+//!   earlier saturation looked like a low peak, and µ came out 0.67 ± 0.09
+//!   on the simulated car's 1.0), and a gyro, a lateral- and (with the accelerometer's x) a
 //!   longitudinal-accelerometer bias per log. The IMU's yaw is seen in
 //!   straight-line driving and braking, where the IMU's y axis picks up
 //!   −sin ψ of the longitudinal acceleration, and in turns, where its x

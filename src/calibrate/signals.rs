@@ -63,6 +63,10 @@ pub struct Series {
     /// Road [bank, slope] at each standstill sample, rad (`road.csv`, else
     /// the configured bank and no slope).
     pub still_road: Vec<[f64; 2]>,
+    /// Road bank at each IMU stamp, rad, + = left side up (`road.csv`, else
+    /// the configured bank): gravity's −g sin(bank) along body y, which the
+    /// tyres hold on top of the turn's r·vx (eq. 2.32).
+    pub bank: Vec<f64>,
     /// True when the steering is a steering-wheel angle.
     pub steering_wheel: bool,
     /// GPS fixes with a course and a speed: [t (s), course (rad, ENU:
@@ -165,16 +169,15 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
     let rt: Vec<f64> = log.road.iter().map(|r| r.t).collect();
     let rb: Vec<f64> = log.road.iter().map(|r| r.bank).collect();
     let rs: Vec<f64> = log.road.iter().map(|r| r.slope).collect();
-    let still_road = still
-        .iter()
-        .map(|&i| {
-            if rt.is_empty() {
-                [bank_rad, 0.0]
-            } else {
-                [interp(&rt, &rb, t[i]), interp(&rt, &rs, t[i])]
-            }
-        })
-        .collect();
+    let road_at = |x: f64| {
+        if rt.is_empty() {
+            [bank_rad, 0.0]
+        } else {
+            [interp(&rt, &rb, x), interp(&rt, &rs, x)]
+        }
+    };
+    let still_road = still.iter().map(|&i| road_at(t[i])).collect();
+    let bank = t.iter().map(|&x| road_at(x)[0]).collect();
     let fixes = log
         .gps
         .iter()
@@ -196,6 +199,7 @@ pub fn series(log: &Log, vehicle: &Vehicle, v_min: f64, bank_rad: f64) -> Series
         segments,
         still,
         still_road,
+        bank,
         steering_wheel,
     }
 }
@@ -514,6 +518,7 @@ mod tests {
             segments: vec![(0, n)],
             still: Vec::new(),
             still_road: Vec::new(),
+            bank: vec![0.0; n],
             steering_wheel: false,
             fixes: Vec::new(),
             t,

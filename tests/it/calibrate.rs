@@ -505,37 +505,62 @@ fn every_parameter_reported_kept_is_the_base_files_value() {
 }
 
 /// The Magic Formula on the nominal car at 0.4 g steady cornering (the
-/// circle of 20 m at 8.86 m/s), two seeds: the logs reach the nonlinear
-/// range, so µ, C and E are all tried. At the slip angles of one steady
-/// operating point the curve's bend is one number, (1/µ²)((1 + E)/(3C²) +
-/// 1/6) in the cubic term of Fy(α), so C and E trade against µ: they are
-/// kept and named as untold, and µ alone is fitted (dropping all three
-/// together, as one drop round would, loses the friction the log does
-/// tell).
+/// circle of 20 m at 8.86 m/s), seeds 1–3, from a base file whose µ is
+/// wrong (0.7, and 1.4): the logs reach the nonlinear range, so µ, C and E
+/// are all tried. At the slip angles of one steady operating point the
+/// curve's bend is one number, (1/µ²)((1 + E)/(3C²) + 1/6) in the cubic
+/// term of Fy(α), so C and E trade against µ: they are kept and named as
+/// untold, and µ alone is fitted. The fitted µ must be the simulated
+/// car's, 1.0 (`vehicles/rcv.toml`'s `[magic_formula] mu`, which the
+/// simulator drives), within two of its own standard errors, or be
+/// reported untold: before the fit's model had the road's bank and the
+/// load transfer the simulator has, it said 0.67–0.69 ± 0.08–0.10.
 #[test]
-fn magic_formula_shape_is_tried_and_kept_where_one_operating_point_cannot_tell_it() {
+fn magic_formula_friction_at_one_operating_point_is_the_simulated_cars_or_untold() {
+    const TRUE_MU: f64 = 1.0;
+    assert_eq!(Vehicle::rcv().magic_formula.mu, TRUE_MU);
     let mut cfg = Config::default();
     cfg.dynamics.tyre = rcv_est::model::tyre::TyreModel::MagicFormula;
-    for seed in [1, 2] {
+    for seed in [1, 2, 3] {
         let mut c = SimConfig::new(Scenario::Circle);
         c.seed = seed;
         c.manoeuvre.cruise_m_s = 8.86;
         let a = 8.86f64.powi(2) / c.manoeuvre.circle_radius_m;
         c.manoeuvre.max_lat_acc_m_s2 = c.manoeuvre.max_lat_acc_m_s2.max(1.05 * a);
         let log = simulate(&c, &Vehicle::rcv());
-        let (_, r) = calibrate(&[log], &Vehicle::rcv(), &cfg, &mut |_| {}).unwrap();
-        assert!(
-            param(&r, "magic_formula.mu").1,
-            "seed {seed}: µ not fitted: {:?}",
-            r.params
-        );
-        for name in ["magic_formula.c", "magic_formula.e"] {
-            let p = r.params.iter().find(|p| p.name == name).unwrap();
-            let why = p.kept_reason.as_deref().unwrap_or("");
-            assert!(
-                !p.fitted && why.contains("cannot tell"),
-                "seed {seed}: {p:?}"
-            );
+        for base_mu in [0.7, 1.4] {
+            let mut base = Vehicle::rcv();
+            base.magic_formula.mu = base_mu;
+            let (_, r) = calibrate(std::slice::from_ref(&log), &base, &cfg, &mut |_| {}).unwrap();
+            let p = r
+                .params
+                .iter()
+                .find(|p| p.name == "magic_formula.mu")
+                .unwrap();
+            if p.fitted {
+                let sigma = p.sigma.unwrap();
+                eprintln!(
+                    "seed {seed}, base µ {base_mu}: µ {:.3} ± {sigma:.3}",
+                    p.after
+                );
+                assert!(
+                    (p.after - TRUE_MU).abs() <= 2.0 * sigma,
+                    "seed {seed}, base µ {base_mu}: µ {} ± {sigma}",
+                    p.after
+                );
+            } else {
+                let why = p.kept_reason.as_deref().unwrap_or("");
+                eprintln!("seed {seed}, base µ {base_mu}: µ kept ({why})");
+                assert!(why.contains("cannot tell"), "seed {seed}: {p:?}");
+            }
+            for name in ["magic_formula.c", "magic_formula.e"] {
+                let p = r.params.iter().find(|p| p.name == name).unwrap();
+                let why = p.kept_reason.as_deref().unwrap_or("");
+                assert!(
+                    !p.fitted && why.contains("cannot tell"),
+                    "seed {seed}: {p:?}"
+                );
+            }
         }
     }
 }
