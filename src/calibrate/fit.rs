@@ -247,9 +247,10 @@ fn run(
     // (dvy/dt, dr/dt, a_y) at the road-wheel angles `d` (sines, cosines):
     // at static loads, or with the loads shifted by the specific forces
     // `spec` (m/s², held over a step as the simulator holds them); gravity's
-    // −g sin(bank) along body y added to dvy/dt (the accelerometer reads the
-    // tyres' ΣFy/m, the bank included).
-    let lat = |vx: f64, vy: f64, r: f64, d: &Wheels, spec: (f64, f64), bank: f64| {
+    // gravity's −g sin(bank) along body y (`g_bank` = g sin(bank), m/s²)
+    // added to dvy/dt (the accelerometer reads the tyres' ΣFy/m, the bank
+    // included).
+    let lat = |vx: f64, vy: f64, r: f64, d: &Wheels, spec: (f64, f64), g_bank: f64| {
         let (dvy, dr, ay) = if load_transfer {
             let u = WheelInputs {
                 delta: d.0,
@@ -261,7 +262,7 @@ fn run(
         } else {
             model.lateral_derivatives_trig(vx, vy, r, &d.1, &d.2)
         };
-        (dvy - G * bank.sin(), dr, ay)
+        (dvy - g_bank, dr, ay)
     };
     let rot = rotation_deg(v.mounting.imu_rotation_deg);
     let rt = rot.transpose();
@@ -297,7 +298,7 @@ fn run(
                 let wheels_d = trig(i);
                 let (sin, cos) = (wheels_d.1, wheels_d.2);
                 let vx = s.vx[i];
-                let bank = s.bank[i];
+                let g_bank = G * s.bank[i].sin();
                 let j = (i + 1).min(b - 1);
                 let k = i.saturating_sub(1).max(a);
                 let dvx = (s.vx[j] - s.vx[k]) / (s.t[j] - s.t[k]).max(1e-3);
@@ -305,7 +306,7 @@ fn run(
                 // over the step like the steering).
                 let (fy_x, mz_x) = drive_force_terms(m_long * (dvx - r * vy), &wheels, &sin, &cos);
                 let (dvy_x, dr_x) = (fy_x / v.mass_kg, mz_x / v.yaw_inertia_kg_m2);
-                let (_, dr, ay) = lat(vx, vy, r, &wheels_d, spec, bank);
+                let (_, dr, ay) = lat(vx, vy, r, &wheels_d, spec, g_bank);
                 let (dr, ay) = (dr + dr_x, ay + dvy_x);
                 spec = (dvx - r * vy, ay);
                 state(li, i, vy, r);
@@ -345,10 +346,10 @@ fn run(
                         .max(1.0);
                     let hs = h / sub;
                     for _ in 0..sub as usize {
-                        let (dvy1, dr1, _) = lat(vx, vy, r, &wheels_d, spec, bank);
+                        let (dvy1, dr1, _) = lat(vx, vy, r, &wheels_d, spec, g_bank);
                         let (dvy1, dr1) = (dvy1 + dvy_x, dr1 + dr_x);
                         let (vy2, r2) = (vy + hs * dvy1, r + hs * dr1);
-                        let (dvy2, dr2, _) = lat(vx, vy2, r2, &wheels_d, spec, bank);
+                        let (dvy2, dr2, _) = lat(vx, vy2, r2, &wheels_d, spec, g_bank);
                         let (dvy2, dr2) = (dvy2 + dvy_x, dr2 + dr_x);
                         vy += 0.5 * hs * (dvy1 + dvy2);
                         r += 0.5 * hs * (dr1 + dr2);
