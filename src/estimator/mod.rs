@@ -250,7 +250,7 @@ pub struct EstimatorOutput {
 /// when that run disagrees with its own fixes, the self-repair of
 /// [`repair`] (unless `gps.auto_repair` is off).
 pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
-    repair::estimate_repaired(log, prepare_for(log, vehicle, cfg), vehicle, cfg)
+    estimate_prepared(log, prepare_for(log, vehicle, cfg), vehicle, cfg)
 }
 
 /// [`estimate`] on streams already pre-processed: `prep` is
@@ -265,7 +265,11 @@ pub fn estimate_prepared(
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
-    repair::estimate_repaired(log, prep, vehicle, cfg)
+    let out = repair::estimate_repaired(log, prep, vehicle, cfg);
+    // The smoothed passes hand a store's memory on to the next one; the
+    // run's last leaves it behind.
+    crate::filter::smoother::release_spare();
+    out
 }
 
 /// The pre-processed streams of `log` for `vehicle`, with `cfg`'s road

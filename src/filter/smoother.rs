@@ -15,6 +15,9 @@
 //! numbers) instead of the five blocks (2N + 3N²), and [`rts_smooth_gain`]
 //! runs P_k^s = A_k + G_k P_{k+1}^s G_kᵀ. For the 7-state dynamics UKF that
 //! is 896 instead of 1 288 bytes a step; the navigation KF uses it too.
+use std::any::Any;
+use std::sync::Mutex;
+
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::Result;
@@ -199,7 +202,7 @@ impl<const N: usize> Steps<N> {
                 expected,
             )?))
         } else {
-            Ok(Steps::Memory(Vec::with_capacity(expected)))
+            Ok(Steps::Memory(take_spare(expected)))
         }
     }
 
@@ -227,6 +230,42 @@ impl<const N: usize> Steps<N> {
     /// Whether no step is stored.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+}
+
+/// The memory of the last in-memory store a backward pass went through,
+/// emptied, for the next [`Steps::new`]. The smoothed passes of one run
+/// (the latency fit's, then the configured run's dynamics UKF and
+/// navigation KF) store steps of one size one after the other: a store
+/// that takes over the last one's memory finds its pages already mapped,
+/// where a new allocation of that size is handed back to the system when
+/// freed and faulted in again page by page. [`release_spare`] frees it.
+static SPARE: Mutex<Option<Box<dyn Any + Send>>> = Mutex::new(None);
+
+/// An empty vector with room for `expected` steps: the spare's memory when
+/// it is of this step type and between one and two times that size (a much
+/// larger one would hold more memory than the pass needs), else a new one.
+fn take_spare<const N: usize>(expected: usize) -> Vec<GainStep<N>> {
+    let spare = SPARE.lock().ok().and_then(|mut s| s.take());
+    match spare.and_then(|b| b.downcast::<Vec<GainStep<N>>>().ok()) {
+        Some(v) if (expected..=expected.saturating_mul(2)).contains(&v.capacity()) => *v,
+        _ => Vec::with_capacity(expected),
+    }
+}
+
+/// Keeps the memory of a store the backward pass is done with as the spare.
+fn keep_spare<const N: usize>(mut v: Vec<GainStep<N>>) {
+    v.clear();
+    if let Ok(mut s) = SPARE.lock() {
+        *s = Some(Box::new(v));
+    }
+}
+
+/// Frees the spare store memory (see [`SPARE`]): for the end of a run, so
+/// that no memory outlives the run that used it.
+pub fn release_spare() {
+    if let Ok(mut s) = SPARE.lock() {
+        *s = None;
     }
 }
 
@@ -281,9 +320,10 @@ pub fn smooth_backward_as<const N: usize>(
     };
     match steps {
         Steps::Memory(v) => {
-            for (k, s) in v.into_iter().enumerate().rev() {
-                back(k, s);
+            for k in (0..v.len()).rev() {
+                back(k, v[k]);
             }
+            keep_spare(v);
         }
         Steps::Spilled(w) => {
             let mut r = w.finish()?;
@@ -386,6 +426,46 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A store made after a backward pass (on the spare's memory when no
+    /// other test took it) starts empty and gives the same numbers.
+    #[test]
+    fn a_store_on_the_spare_memory_starts_empty_and_smooths_the_same() {
+        let n = 500;
+        let steps: Vec<GainStep<1>> = (0..n)
+            .map(|k| {
+                let x = Vector1::new(k as f64);
+                if k + 1 == n {
+                    GainStep::last(&x, &Matrix1::new(0.6))
+                } else {
+                    let (p, pp) = (Matrix1::new(0.5), Matrix1::new(1.5));
+                    GainStep::new(&x, &p, &Vector1::new(k as f64 + 0.5), &pp, &p)
+                }
+            })
+            .collect();
+        let policy = SpillPolicy { above_steps: None };
+        let mut runs = Vec::new();
+        for _ in 0..2 {
+            let mut store = Steps::<1>::new(&policy, n).expect("a store");
+            assert!(store.is_empty());
+            for s in &steps {
+                store.push(*s);
+            }
+            let mut bits = Vec::new();
+            smooth_backward(
+                store,
+                |a, b| a - b,
+                |a, b| a + b,
+                |_, s| {
+                    bits.extend([s.x[0].to_bits(), s.a[(0, 0)].to_bits()]);
+                },
+            )
+            .expect("smoothed");
+            runs.push(bits);
+        }
+        release_spare();
+        assert_eq!(runs[0], runs[1]);
     }
 
     /// The gain step of a linear model x_{k+1} = F x_k + w against the
