@@ -65,7 +65,9 @@ use crate::config::Config;
 use crate::estimator::dynamics::{DynState, Innovation};
 use crate::estimator::preprocess::GpsIn;
 use crate::filter::kf::Kf;
-use crate::filter::smoother::{smooth_backward, GainStep, Steps};
+use crate::filter::smoother::{
+    second_core, smooth_backward, GainSender, GainStep, Steps, GAIN_THREAD_MIN_STEPS,
+};
 
 /// Positions per dynamics state, with what the GPS updates did.
 #[derive(Debug, Clone, Default)]
@@ -321,6 +323,10 @@ pub struct NavFilter<'a> {
     /// next prediction).
     steps: Steps<NS>,
     open: Option<GainStep<NS>>,
+    /// Steps closed so far, and the gain thread they go to instead of
+    /// `steps` when the pass has one ([`forward`]).
+    closed: usize,
+    gains: Option<GainSender<Closed>>,
     row_step: Vec<usize>,
     /// The history's decimation, the rows it keeps when smoothing (the
     /// smoothed points are known only at the end), the rows so far and the
@@ -404,6 +410,8 @@ impl<'a> NavFilter<'a> {
                 Steps::none()
             },
             open: None,
+            closed: 0,
+            gains: None,
             row_step: Vec::new(),
             decim: Decimator::default(),
             keep_rows: Vec::new(),
@@ -423,6 +431,30 @@ impl<'a> NavFilter<'a> {
             let kf = &self.f.kf;
             if let Some(done) = self.open.replace(GainStep::last(&kf.x, &kf.p)) {
                 self.steps.push(done);
+                self.closed += 1;
+            }
+        }
+    }
+
+    /// Completes the open smoother step with the prediction just made from
+    /// `before` = (x_k, P_k) with the transition `fm` (linear KF: the
+    /// cross-covariance is C = P_k Fᵀ), or hands it to the gain thread.
+    fn close_step(&mut self, before: (Vs, Ms), fm: &Ms) {
+        if !self.smooth {
+            return;
+        }
+        let kf = &self.f.kf;
+        match &mut self.gains {
+            Some(g) => {
+                if self.open.take().is_some() {
+                    g.push((before.0, before.1, kf.x, kf.p, *fm));
+                    self.closed += 1;
+                }
+            }
+            None => {
+                if let Some(last) = self.open.as_mut() {
+                    *last = gain_of((before.0, before.1, kf.x, kf.p, *fm));
+                }
             }
         }
     }
@@ -447,7 +479,7 @@ impl<'a> NavFilter<'a> {
             for g in fixes {
                 let before = (self.f.kf.x, self.f.kf.p);
                 let fm = self.f.predict(a, b, g.t - t);
-                close_step(&mut self.open, smooth, before, &fm, &self.f.kf);
+                self.close_step(before, &fm);
                 self.push_step();
                 t = g.t;
                 let f = &mut self.f;
@@ -477,7 +509,7 @@ impl<'a> NavFilter<'a> {
             }
             let before = (self.f.kf.x, self.f.kf.p);
             let fm = self.f.predict(a, b, b.t - t);
-            close_step(&mut self.open, smooth, before, &fm, &self.f.kf);
+            self.close_step(before, &fm);
             self.push_step();
         }
         self.prev = Some(*b);
@@ -486,7 +518,7 @@ impl<'a> NavFilter<'a> {
         let keep = self.decim.keep(b.t);
         if smooth {
             // The open step's index.
-            self.row_step.push(self.steps.len());
+            self.row_step.push(self.closed);
             if keep {
                 self.keep_rows.push(row);
             }
@@ -596,7 +628,8 @@ pub fn filter_pass_keeping(
         return Ok(NavRun::default());
     }
     let keep = !smooth && points;
-    let (f, cols) = forward(states, gps, cfg, scale_sd, smooth, keep)?;
+    let thread = gain_thread(smooth, states.len());
+    let (f, cols) = forward(states, gps, cfg, scale_sd, smooth, keep, thread)?;
     let mut out = f.finish()?;
     if keep {
         cols.into_run(&mut out);
@@ -621,7 +654,8 @@ pub fn smoothed_pass_emitting(
     if states.is_empty() {
         return Ok(NavRun::default());
     }
-    let (f, _) = forward(&states, gps, cfg, scale_sd, true, false)?;
+    let thread = gain_thread(true, states.len());
+    let (f, _) = forward(&states, gps, cfg, scale_sd, true, false, thread)?;
     f.finish_with(|r, p, kept| {
         if let Some(s) = states.get(r) {
             emit(s, p, kept);
@@ -633,8 +667,14 @@ pub fn smoothed_pass_emitting(
     })
 }
 
+/// Whether a pass over `n` states forms its smoother gains on a second thread.
+fn gain_thread(smooth: bool, n: usize) -> bool {
+    smooth && n >= GAIN_THREAD_MIN_STEPS && second_core()
+}
+
 /// The forward loop of [`filter_pass`] over non-empty `states`: the filter
-/// after the last state and, when `keep`, its forward points in order.
+/// after the last state and, when `keep`, its forward points in order;
+/// `thread`: a smoothed pass forms its gains on a second thread.
 fn forward<'a>(
     states: &[DynState],
     gps: &[GpsIn],
@@ -642,6 +682,7 @@ fn forward<'a>(
     scale_sd: f64,
     smooth: bool,
     keep: bool,
+    thread: bool,
 ) -> crate::error::Result<(NavFilter<'a>, Columns)> {
     let mut gps: Vec<GpsIn> = gps.to_vec();
     gps.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -659,16 +700,45 @@ fn forward<'a>(
         cols.reserve(states.len());
     }
     let mut gi = gps.partition_point(|g| g.t < states[0].t);
-    for (k, b) in states.iter().enumerate() {
-        let lo = gi;
-        if k > 0 {
-            while gi < gps.len() && gps[gi].t <= b.t {
-                gi += 1;
+    let mut feed = |f: &mut NavFilter<'a>| {
+        for (k, b) in states.iter().enumerate() {
+            let lo = gi;
+            if k > 0 {
+                while gi < gps.len() && gps[gi].t <= b.t {
+                    gi += 1;
+                }
+            }
+            if let Some(p) = f.step(b, &gps[lo..gi]).filter(|_| keep) {
+                cols.push(&p);
             }
         }
-        if let Some(p) = f.step(b, &gps[lo..gi]).filter(|_| keep) {
-            cols.push(&p);
-        }
+    };
+    // A smoothed pass forms its smoother gains (a Cholesky factorisation,
+    // two triangular solves and products per prediction) on a second
+    // thread, beside the filter: the same arithmetic, so the same numbers.
+    if thread {
+        std::thread::scope(|scope| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Closed>>(2);
+            let mut steps = std::mem::replace(&mut f.steps, Steps::none());
+            let worker = scope.spawn(move || {
+                for chunk in rx {
+                    for c in chunk {
+                        steps.push(gain_of(c));
+                    }
+                }
+                steps
+            });
+            f.gains = Some(GainSender::new(tx));
+            feed(&mut f);
+            if let Some(mut g) = f.gains.take() {
+                g.flush();
+            }
+            f.steps = worker
+                .join()
+                .unwrap_or_else(|e| std::panic::resume_unwind(e));
+        });
+    } else {
+        feed(&mut f);
     }
     Ok((f, cols))
 }
@@ -753,27 +823,13 @@ fn white_var(sd: f64, nav: &crate::config::NavConfig) -> f64 {
     (sd * sd - sb2).max(0.04 * sd * sd)
 }
 
-/// Completes the last smoother step with the prediction just made from it
-/// (linear KF: the cross-covariance is C = P_k Fᵀ).
-fn close_step(
-    open: &mut Option<GainStep<NS>>,
-    smooth: bool,
-    before: (Vs, Ms),
-    fm: &Ms,
-    kf: &Kf<NS>,
-) {
-    if !smooth {
-        return;
-    }
-    if let Some(last) = open.as_mut() {
-        *last = GainStep::new(
-            &before.0,
-            &before.1,
-            &kf.x,
-            &kf.p,
-            &(before.1 * fm.transpose()),
-        );
-    }
+/// A smoothed pass's closed step before its gain is formed: x_k, P_k,
+/// x_{k+1|k}, P_{k+1|k} and the transition F.
+type Closed = (Vs, Ms, Vs, Ms, Ms);
+
+/// The gain step of a closed step (linear KF: C = P_k Fᵀ).
+fn gain_of((x, p, x_pred, p_pred, fm): Closed) -> GainStep<NS> {
+    GainStep::new(&x, &p, &x_pred, &p_pred, &(p * fm.transpose()))
 }
 
 #[cfg(test)]
@@ -906,6 +962,13 @@ mod extended_tests {
                 ..Config::default()
             };
             let want = filter_pass(&states, &gps, &cfg, 0.01, true).expect("a pass");
+            // The gains formed on a second thread or not: the same numbers.
+            for thread in [false, true] {
+                let (f, _) = forward(&states, &gps, &cfg, 0.01, true, false, thread).unwrap();
+                let r = f.finish().expect("a pass");
+                let same = (&r.en, &r.cov, &r.scale, &r.innovations);
+                assert_eq!(same, (&want.en, &want.cov, &want.scale, &want.innovations));
+            }
             let mut got = Vec::new();
             let mut kept = Vec::new();
             let run = smoothed_pass_emitting(states.clone(), &gps, &cfg, 0.01, 7, |s, p, k| {

@@ -233,6 +233,55 @@ impl<const N: usize> Steps<N> {
     }
 }
 
+/// Steps a [`GainSender`] hands over at once (one channel message).
+const GAIN_CHUNK: usize = 256;
+
+/// Passes with fewer steps form their smoother gains on the filter's own
+/// thread: a second thread is not worth its start there.
+pub const GAIN_THREAD_MIN_STEPS: usize = 2048;
+
+/// The sending end of a smoothed pass's gain thread: the forward filter's
+/// steps, before their gains are formed (`P`), go to it in chunks, and it
+/// forms their gains and stores them while the filter runs on. Dropping it
+/// ends the thread's loop.
+pub struct GainSender<P> {
+    buf: Vec<P>,
+    tx: std::sync::mpsc::SyncSender<Vec<P>>,
+}
+
+impl<P> GainSender<P> {
+    /// A sender on the channel `tx`.
+    pub fn new(tx: std::sync::mpsc::SyncSender<Vec<P>>) -> Self {
+        GainSender {
+            buf: Vec::with_capacity(GAIN_CHUNK),
+            tx,
+        }
+    }
+
+    /// Adds a step, sending the chunk when it is full.
+    pub fn push(&mut self, p: P) {
+        self.buf.push(p);
+        if self.buf.len() == GAIN_CHUNK {
+            self.flush();
+        }
+    }
+
+    /// Sends the chunk so far (a send to a thread that has panicked fails;
+    /// the join reports its panic).
+    pub fn flush(&mut self) {
+        if !self.buf.is_empty() {
+            let full = std::mem::replace(&mut self.buf, Vec::with_capacity(GAIN_CHUNK));
+            let _ = self.tx.send(full);
+        }
+    }
+}
+
+/// Whether this machine has a second core for a gain thread.
+pub fn second_core() -> bool {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get())) >= 2
+}
+
 /// The memory of the last in-memory store a backward pass went through,
 /// emptied, for the next [`Steps::new`]. The smoothed passes of one run
 /// (the latency fit's, then the configured run's dynamics UKF and

@@ -3,6 +3,7 @@
 //! prepared log.
 
 use super::*;
+use crate::filter::smoother::{second_core, GainSender, GAIN_THREAD_MIN_STEPS};
 use crate::filter::ukf::PredictRecord;
 
 /// The result of a dynamics pass: one state per IMU sample.
@@ -69,38 +70,6 @@ impl<const N: usize> Pending<N> {
             Pending::Last(x, p) => GainStep::last(&x, &p),
         }
     }
-}
-
-/// Steps a [`GainWorker`] hands over at once (one channel message).
-const GAIN_CHUNK: usize = 256;
-
-/// Logs with fewer IMU samples form their smoother gains on the filter's
-/// own thread: a second thread is not worth its start there.
-const GAIN_THREAD_MIN_IMU: usize = 2048;
-
-/// The sending end of a smoothed pass's gain thread ([`filter_pass`]):
-/// the forward filter's steps go to it in chunks, and it forms their gains
-/// and stores them while the filter runs on.
-struct GainWorker<const N: usize> {
-    buf: Vec<Pending<N>>,
-    tx: std::sync::mpsc::SyncSender<Vec<Pending<N>>>,
-}
-
-impl<const N: usize> GainWorker<N> {
-    /// Sends the chunk so far (a send to a worker that has panicked fails;
-    /// the join reports its panic).
-    fn flush(&mut self) {
-        if !self.buf.is_empty() {
-            let full = std::mem::replace(&mut self.buf, Vec::with_capacity(GAIN_CHUNK));
-            let _ = self.tx.send(full);
-        }
-    }
-}
-
-/// Whether this machine has a second core for a gain thread.
-fn second_core() -> bool {
-    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get())) >= 2
 }
 
 #[derive(Clone, Copy)]
@@ -256,7 +225,7 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     /// Steps made so far (in `steps` or sent to `gains`).
     made: usize,
     /// The gain thread, when the pass has one ([`filter_pass`]).
-    gains: Option<GainWorker<N>>,
+    gains: Option<GainSender<Pending<N>>>,
     row_step: Vec<(u32, f64)>,
     r_gyro: SMatrix<f64, 1, 1>,
     h_gyro: SMatrix<f64, 1, N>,
@@ -545,12 +514,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     fn push_step(&mut self, step: Pending<N>) {
         self.made += 1;
         match &mut self.gains {
-            Some(w) => {
-                w.buf.push(step);
-                if w.buf.len() == GAIN_CHUNK {
-                    w.flush();
-                }
-            }
+            Some(w) => w.push(step),
             None => self.steps.push(step.gain(self.means_only)),
         }
     }
@@ -650,7 +614,7 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     smoothing: Smoothing,
     keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
-    let thread = prep.imu.len() >= GAIN_THREAD_MIN_IMU && second_core();
+    let thread = prep.imu.len() >= GAIN_THREAD_MIN_STEPS && second_core();
     filter_pass_on(
         model,
         (x0, p0),
@@ -732,10 +696,7 @@ pub(super) fn filter_pass_on<M: DynModel<N>, const N: usize>(
                 }
                 steps
             });
-            f.gains = Some(GainWorker {
-                buf: Vec::with_capacity(GAIN_CHUNK),
-                tx,
-            });
+            f.gains = Some(GainSender::new(tx));
             feed(&mut f);
             f.finish_with(imu_t, || {
                 worker
