@@ -212,6 +212,44 @@ impl SpillReader {
         Ok(Some(R::load(&self.block[i..i + self.len])))
     }
 
+    /// The records not yet read from the end, first to last, leaving the
+    /// reader as it was: a file written once and read whole several times
+    /// (the pre-processed streams of a long log, [`crate::estimator::Streams`]).
+    pub fn read_forward<R: SpillRecord>(&mut self) -> Result<Vec<R>> {
+        let mut out = Vec::with_capacity(self.records);
+        self.read_forward_into(&mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::read_forward`], appending to `out` (whose capacity the
+    /// caller chose).
+    pub fn read_forward_into<R: SpillRecord>(&mut self, out: &mut Vec<R>) -> Result<()> {
+        let rec_bytes = self.len * 8;
+        out.reserve(self.records);
+        let mut bytes = vec![0u8; READ_BLOCK_RECORDS.min(self.records) * rec_bytes];
+        let mut vals = vec![0.0; self.len];
+        let mut first = 0;
+        while first < self.records {
+            let n = (self.records - first).min(READ_BLOCK_RECORDS);
+            let block = &mut bytes[..n * rec_bytes];
+            let read = self
+                .file
+                .seek(SeekFrom::Start((first * rec_bytes) as u64))
+                .and_then(|_| self.file.read_exact(block));
+            if let Err(e) = read {
+                return Err(Error::io(self.dir.join("(rcv-est streams spill)"), e));
+            }
+            for rec in block.chunks_exact(rec_bytes) {
+                for (v, c) in vals.iter_mut().zip(rec.chunks_exact(8)) {
+                    *v = f64::from_le_bytes(c.try_into().unwrap_or([0; 8]));
+                }
+                out.push(R::load(&vals));
+            }
+            first += n;
+        }
+        Ok(())
+    }
+
     /// Reads the block of records before the ones read so far.
     fn read_block(&mut self) -> Result<()> {
         let n = self.records.min(READ_BLOCK_RECORDS);
@@ -283,6 +321,17 @@ mod tests {
         }
         assert_eq!(w.records(), n);
         let mut r = w.finish().expect("written");
+        // Read whole, first to last, twice: the reader is left as it was.
+        for _ in 0..2 {
+            let all: Vec<Three> = r.read_forward().expect("read");
+            assert_eq!(all.len(), n);
+            for (i, got) in all.iter().enumerate() {
+                let want = rec(i);
+                for k in 0..3 {
+                    assert_eq!(got.0[k].to_bits(), want.0[k].to_bits(), "record {i}");
+                }
+            }
+        }
         for i in (0..n).rev() {
             assert_eq!(r.remaining(), i + 1);
             let got: Three = r.next_back().expect("read").expect("a record");

@@ -16,6 +16,7 @@ pub mod nav;
 pub mod no_steering;
 pub mod preprocess;
 pub mod repair;
+pub mod streams;
 pub mod vehicle_model;
 
 use std::sync::Arc;
@@ -27,6 +28,7 @@ use crate::trajectory::StateRow;
 use crate::vehicle::Vehicle;
 
 pub use dynamics::Innovation;
+pub use streams::Streams;
 
 /// The warning of a log without fixes (both fuse paths).
 pub const NO_GPS_WARNING: &str = "no GPS: dead reckoning only, position from the start point; \
@@ -281,20 +283,32 @@ pub fn prepare_for(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Arc<preprocess
     ))
 }
 
+/// [`prepare_for`], freeing each of the log's IMU, wheel and steering
+/// streams once pre-processed ([`preprocess::prepare_releasing`]).
+pub fn prepare_releasing(
+    log: &mut Log,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Arc<preprocess::Prepared> {
+    let (bank, vmin) = (cfg.road.bank_rad, cfg.measurement.min_speed_m_s);
+    Arc::new(preprocess::prepare_releasing(log, vehicle, bank, vmin))
+}
+
 /// Runs the whole pipeline on one log with `cfg` as it is.
 pub fn estimate_as_configured(
     log: &Log,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
-    estimate_as_configured_on(log, &prepare_for(log, vehicle, cfg), vehicle, cfg)
+    let streams = Streams::held(prepare_for(log, vehicle, cfg));
+    estimate_as_configured_on(log, &streams, vehicle, cfg)
 }
 
 /// [`estimate_as_configured`] on the log's shared pre-processed streams
-/// `prep` ([`prepare_for`]).
+/// `prep` ([`prepare_for`], held or spilled: [`Streams`]).
 pub fn estimate_as_configured_on(
     log: &Log,
-    prep: &Arc<preprocess::Prepared>,
+    prep: &Streams,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
@@ -310,7 +324,7 @@ pub struct Prefit {
     /// `cfg`, without the tyre model for a log without steering.
     pub cfg: Config,
     /// The pre-processed streams, shared by every pass over the log.
-    pub prep: Arc<preprocess::Prepared>,
+    pub prep: Streams,
     /// The latency fits (empty when `gps.latency_s` is configured).
     pub fits: LatencyFits,
     /// Notes so far (no wheels, no steering, no GPS, the latency fit).
@@ -340,7 +354,8 @@ impl Prefit {
 /// [`Prefit`] of one log with `cfg`; an error for a log without two IMU
 /// samples.
 pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
-    prefit_on(log, &prepare_for(log, vehicle, cfg), vehicle, cfg, false)
+    let streams = Streams::held(prepare_for(log, vehicle, cfg));
+    prefit_on(log, &streams, vehicle, cfg, false)
 }
 
 /// [`prefit`] on the log's shared pre-processed streams `prep`
@@ -349,13 +364,14 @@ pub fn prefit(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<Prefit> {
 /// pass ([`Prefit::blind_forward`]) when `keep_blind`.
 pub fn prefit_on(
     log: &Log,
-    prep: &Arc<preprocess::Prepared>,
+    streams: &Streams,
     vehicle: &Vehicle,
     cfg: &Config,
     keep_blind: bool,
 ) -> Result<Prefit> {
     // Pre-processing keeps one entry per IMU, wheel, steering sample and fix.
-    if prep.imu.len() < 2 {
+    let prep = streams.head();
+    if streams.imu_len() < 2 {
         return Err(Error::BadLog {
             path: log.source.clone().into(),
             message:
@@ -364,16 +380,15 @@ pub fn prefit_on(
         });
     }
     let mut warnings = Vec::new();
-    if prep.wheels.is_empty() {
+    if streams.wheels_len() == 0 {
         warnings.push("no wheel speeds: vx is propagated from the initial guess only".to_string());
     }
-    let cfg = if prep.steer.is_empty() {
+    let cfg = if streams.steer_len() == 0 {
         warnings.push(no_steering::NO_STEERING_WARNING.to_string());
         no_steering::without_tyre_model(cfg)
     } else {
         cfg.clone()
     };
-    let prep = Arc::clone(prep);
     if prep.gps.is_empty() {
         warnings.push(match prep.anchor {
             Some(a) => format!("{NO_GPS_ANCHORED_WARNING} (t = {:.3} s)", a.t),
@@ -382,11 +397,11 @@ pub fn prefit_on(
     }
     let (fits, blind_forward) = match cfg.gps.latency_s {
         Some(_) => (LatencyFits::default(), Vec::new()),
-        None => fit_latency(vehicle, &prep, &cfg, &mut warnings, keep_blind)?,
+        None => fit_latency(vehicle, streams, &cfg, &mut warnings, keep_blind)?,
     };
     Ok(Prefit {
         cfg,
-        prep,
+        prep: streams.clone(),
         fits,
         warnings,
         blind_forward,
@@ -404,7 +419,7 @@ pub fn estimate_prefitted(log: &Log, vehicle: &Vehicle, pre: Prefit) -> Result<E
 /// without its rows (what the self-repair's variants are scored on).
 pub fn estimate_innovations(
     log: &Log,
-    prep: &Arc<preprocess::Prepared>,
+    prep: &Streams,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<Vec<Innovation>> {
@@ -430,18 +445,25 @@ fn estimate_prefitted_with(
         ..
     } = pre;
     let cfg = &cfg;
+    // This pass's own copy when the streams are spilled; dropped by the
+    // dynamics pass once its forward filter has read it.
+    let prep = prep.load()?;
     let gps = latency::shift(&prep.gps, latency);
-    // The dynamics block reads only the course and speed of a fix.
+    // The dynamics block reads only the course and speed of a fix: the
+    // fixes as shifted, unless the course and speed have a latency of
+    // their own (not a copy: on a long log it is held through the pass).
     let gps_velocity = if velocity_latency == latency {
-        gps.clone()
+        std::borrow::Cow::Borrowed(gps.as_slice())
     } else {
-        latency::shift(&prep.gps, velocity_latency)
+        std::borrow::Cow::Owned(latency::shift(&prep.gps, velocity_latency))
     };
     let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
     widen_heading_prior(&mut plan.dynamics, prep.heading0_sd);
-    let mut dynrun = dynamics::run_method(
+    let frame = prep.frame;
+    let no_steering = prep.steer.is_empty();
+    let mut dynrun = dynamics::run_method_on(
         vehicle,
-        &prep,
+        dynamics::PassStreams::Owned(prep),
         &gps_velocity,
         &plan.dynamics,
         if cfg.smooth {
@@ -451,11 +473,7 @@ fn estimate_prefitted_with(
         },
         false,
     )?;
-    // This pass's share of the pre-processed streams ends with the
-    // dynamics passes.
-    let frame = prep.frame;
-    let no_steering = prep.steer.is_empty();
-    drop(prep);
+    drop(gps_velocity);
     let out_scale = if plan.from_positions { 1.0 } else { 0.0 };
     // Without fixes the wheel scale is held at its prior: nothing in the
     // log estimates it.
@@ -666,12 +684,7 @@ pub fn estimate_latency(
     if log.imu.len() < 2 {
         return Ok((LatencyFits::default(), warnings));
     }
-    let prep = preprocess::prepare(
-        log,
-        vehicle,
-        cfg.road.bank_rad,
-        cfg.measurement.min_speed_m_s,
-    );
+    let prep = Streams::held(prepare_for(log, vehicle, cfg));
     let (found, _) = fit_latency(vehicle, &prep, cfg, &mut warnings, false)?;
     Ok((found, warnings))
 }
@@ -682,7 +695,7 @@ pub fn estimate_latency(
 /// states of its course-blind pass (else an empty vector).
 fn fit_latency(
     vehicle: &Vehicle,
-    prep: &preprocess::Prepared,
+    streams: &Streams,
     cfg: &Config,
     warnings: &mut Vec<String>,
     keep_forward: bool,
@@ -692,12 +705,15 @@ fn fit_latency(
     // r·L and make dead reckoning agree with the lagged fixes. The forward
     // filter's start-up transient would bias it too. The fit reads the
     // smoothed means alone, so their σ are not smoothed.
+    // The pass drops its copy of the streams after its forward filter; the
+    // fits read the fixes of the streams' head.
+    let prep = streams.head();
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
-    let mut pass = dynamics::run_method(
+    let mut pass = dynamics::run_method_on(
         vehicle,
-        prep,
+        dynamics::PassStreams::Owned(streams.load()?),
         &prep.gps,
         &blind,
         dynamics::Smoothing::Means,

@@ -121,11 +121,16 @@ fn yaw_at(states: &[DynState], t: f64) -> f64 {
 }
 
 /// The fixes moved from the antenna at `p` (body, m) to the CoG by −R(ψ̂) p,
-/// ψ̂ the dynamics block's yaw at each fix's time. Unchanged when p = 0 or
-/// there are no states.
-pub fn fixes_to_cog(gps: &[GpsIn], states: &[DynState], p: [f64; 3]) -> Vec<GpsIn> {
+/// ψ̂ the dynamics block's yaw at each fix's time. Unchanged, and not
+/// copied (on a long log the fixes are megabytes held through the pass),
+/// when p = 0 or there are no states.
+pub fn fixes_to_cog<'a>(
+    gps: &'a [GpsIn],
+    states: &[DynState],
+    p: [f64; 3],
+) -> std::borrow::Cow<'a, [GpsIn]> {
     if p[..2] == [0.0, 0.0] || states.is_empty() {
-        return gps.to_vec();
+        return std::borrow::Cow::Borrowed(gps);
     }
     gps.iter()
         .map(|g| {

@@ -110,12 +110,38 @@ pub fn interp(ts: &[f64], vs: &[f64], t: f64) -> f64 {
 
 /// Pre-processes a log for one vehicle; `bank_rad` is used when the log has no road stream.
 pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> Prepared {
+    let imu = prepare_imu(log, vehicle, bank_rad);
+    let wheels = prepare_wheels(log, vehicle);
+    let steer = prepare_steer(log, vehicle);
+    prepare_rest(log, min_speed, (imu, wheels, steer))
+}
+
+/// [`prepare`], freeing each of the log's IMU, wheel and steering streams
+/// as soon as its pre-processed stream is made: on a long log the raw
+/// streams and the pre-processed ones are then not all held at once (the
+/// in-memory `fuse`, which reads only the fixes past pre-processing).
+pub fn prepare_releasing(
+    log: &mut Log,
+    vehicle: &Vehicle,
+    bank_rad: f64,
+    min_speed: f64,
+) -> Prepared {
+    let imu = prepare_imu(log, vehicle, bank_rad);
+    log.imu = Vec::new();
+    let wheels = prepare_wheels(log, vehicle);
+    log.wheels = Vec::new();
+    let steer = prepare_steer(log, vehicle);
+    log.steering = Vec::new();
+    prepare_rest(log, min_speed, (imu, wheels, steer))
+}
+
+/// The IMU stream at the CoG, bank-corrected (eq. 3.1).
+fn prepare_imu(log: &Log, vehicle: &Vehicle, bank_rad: f64) -> Vec<ImuIn> {
     let road_t: Vec<f64> = log.road.iter().map(|r| r.t).collect();
     let road_b: Vec<f64> = log.road.iter().map(|r| r.bank).collect();
     // The IMU's reading carried to the CoG and the body axes ([mounting]).
     let at_cog = crate::estimator::mounting::imu_at_cog(&log.imu, &vehicle.mounting);
-    let imu = log
-        .imu
+    log.imu
         .iter()
         .zip(at_cog)
         .map(|(s, (ay, gz))| {
@@ -130,27 +156,41 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
                 gz,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The wheel speeds as circumferential speeds, m/s.
+fn prepare_wheels(log: &Log, vehicle: &Vehicle) -> Vec<WheelsIn> {
     let scale = match log.wheel_unit {
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
     };
-    let wheels = log
-        .wheels
+    log.wheels
         .iter()
         .map(|w| WheelsIn {
             t: w.t,
             v: w.speed.map(|x| x * scale),
         })
-        .collect();
-    let steer = log
-        .steering
+        .collect()
+}
+
+/// The road-wheel angles of the steering stream.
+fn prepare_steer(log: &Log, vehicle: &Vehicle) -> Vec<SteerIn> {
+    log.steering
         .iter()
         .map(|s| SteerIn {
             t: s.t,
             delta: vehicle.road_wheel_angles(&s.angle),
         })
-        .collect();
+        .collect()
+}
+
+/// The fixes, the frame and the initial heading, around the three streams.
+fn prepare_rest(
+    log: &Log,
+    min_speed: f64,
+    (imu, wheels, steer): (Vec<ImuIn>, Vec<WheelsIn>, Vec<SteerIn>),
+) -> Prepared {
     let anchor = reference_anchor(log);
     let (lat0, lon0, h0) = log
         .gps

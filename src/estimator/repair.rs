@@ -31,6 +31,7 @@
 use crate::config::Config;
 use crate::error::Result;
 use crate::estimator::preprocess::Prepared;
+use crate::estimator::Streams;
 use crate::estimator::{
     estimate_as_configured_on, estimate_innovations, estimate_prefitted, nav_forward_innovations,
     prefit_on, EstimatorOutput, Innovation,
@@ -201,13 +202,21 @@ impl Variant {
 /// one core the two take turns), except on a log long enough to spill:
 /// there it runs first and alone, so that the two runs' memory does not
 /// add up. Every run reads the log's one copy of pre-processed streams
-/// `prep` ([`crate::estimator::prepare_for`]).
+/// `prep` ([`crate::estimator::prepare_for`]): on a log long enough to
+/// spill, from a temporary file ([`Streams::spilled`]), each pass loading
+/// its own copy and dropping it after its forward filter, so that the
+/// streams are not held beside the passes' states and rows.
 pub fn estimate_repaired(
     log: &Log,
     prep: std::sync::Arc<Prepared>,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
+    let prep = if cfg.spill.spills(dynamics_steps(&prep)) {
+        Streams::spilled(prep)?
+    } else {
+        Streams::held(prep)
+    };
     let (est, ran, note) = estimate_variant(log, &prep, vehicle, cfg)?;
     let (mut est, ran, bias) = bias_within_scatter(log, &prep, vehicle, ran, est)?;
     // The run's own warnings, then what each repair step did.
@@ -225,7 +234,7 @@ pub fn estimate_repaired(
 /// configured run passed its self-check).
 fn estimate_variant(
     log: &Log,
-    prep: &std::sync::Arc<Prepared>,
+    prep: &Streams,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<(EstimatorOutput, Config, Option<String>)> {
@@ -233,7 +242,7 @@ fn estimate_variant(
         cfg.gps.auto_repair && cfg.gps.use_course && log.gps.iter().any(|g| g.course.is_some());
     // Long enough for the dynamics smoother to spill its steps (its IMU
     // samples and fixes): memory must stay bounded.
-    let spills = cfg.spill.spills(prep.imu.len() + prep.gps.len() + 2);
+    let spills = prep.is_spilled();
     let keep_blind = probe_needed && !spills;
     let mut pre = prefit_on(log, prep, vehicle, cfg, keep_blind)?;
     let blind = std::mem::take(&mut pre.blind_forward);
@@ -269,7 +278,7 @@ fn estimate_variant(
     let fixes = if blind.is_empty() {
         Vec::new()
     } else {
-        pre.prep.gps.clone()
+        pre.prep.head().gps.clone()
     };
     // It owns the fit's states, so they are freed when it ends.
     let probe_score = {
@@ -417,7 +426,7 @@ const BIAS_FACTORS: [f64; 3] = [0.5, 0.25, 0.125];
 /// a warning; when none is, `est` stands (and the estimate check says so).
 fn bias_within_scatter(
     log: &Log,
-    prep: &std::sync::Arc<Prepared>,
+    prep: &Streams,
     vehicle: &Vehicle,
     ran: Config,
     est: EstimatorOutput,
@@ -458,6 +467,13 @@ fn bias_within_scatter(
         return Ok((e, c, Some(note)));
     }
     Ok((est, ran, None))
+}
+
+/// Steps the dynamics smoother of a pass over `prep` stores (its IMU
+/// samples and fixes, and its first and last): past
+/// [`crate::spill::SpillPolicy`]'s bound it spills, and so do the streams.
+fn dynamics_steps(prep: &Prepared) -> usize {
+    prep.imu.len() + prep.gps.len() + 2
 }
 
 /// Fixes a track must be scored against for [`bias_within_scatter`] to

@@ -54,8 +54,9 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let input = input_checks(&log, log_path, s)?;
     let facts = LogFacts::of(&log);
     // Past pre-processing the estimator and the writers read only the
-    // log's fixes: its other streams are freed before the passes.
-    let prep = crate::estimator::prepare_for(&log, &s.vehicle, &s.config);
+    // log's fixes: its other streams are freed before the passes, the IMU,
+    // wheel and steering streams each as soon as it is pre-processed.
+    let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
     log.release_sensor_streams();
     let mut est = crate::estimator::estimate_prepared(&log, prep, &s.vehicle, &s.config)?;
     // The rows at the CoG, for the accuracy at the reference's point.

@@ -662,19 +662,120 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     )
 }
 
+/// The pre-processed streams a dynamics pass reads: borrowed, or its own
+/// share ([`run_method_on`]), which it drops as soon as its forward
+/// filter has read them, so that on a long log the backward pass (or the
+/// caller, with the states) runs without them.
+pub enum PassStreams<'a> {
+    Borrowed(&'a Prepared),
+    Owned(std::sync::Arc<Prepared>),
+}
+
+impl PassStreams<'_> {
+    fn get(&self) -> &Prepared {
+        match self {
+            PassStreams::Borrowed(p) => p,
+            PassStreams::Owned(p) => p,
+        }
+    }
+}
+
 /// [`filter_pass`]; `gain_thread`: a smoothed pass forms its gains on a
 /// second thread.
 pub(super) fn filter_pass_on<M: DynModel<N>, const N: usize>(
     model: &M,
-    (x0, p0): (SVector<f64, N>, SMatrix<f64, N, N>),
+    x0p0: (SVector<f64, N>, SMatrix<f64, N, N>),
     (prep, gps): (&Prepared, &[GpsIn]),
     cfg: &Config,
     smoothing: Smoothing,
     keep_forward: bool,
     gain_thread: bool,
 ) -> crate::error::Result<DynRun> {
+    let on = (PassStreams::Borrowed(prep), gps);
+    filter_pass_releasing(model, x0p0, on, cfg, smoothing, keep_forward, gain_thread)
+}
+
+/// The states a pass keeps as its forward filter runs: in memory, or, on a
+/// pass that drops its streams ([`PassStreams::Owned`]) and is long enough
+/// to spill (`cfg.spill`), in a temporary file read back once the streams
+/// are gone (the forward pass's states and its streams are then never
+/// held together).
+enum Kept {
+    Memory(Vec<DynState>),
+    Spilled(crate::spill::SpillWriter),
+}
+
+impl Kept {
+    fn push(&mut self, s: DynState) {
+        match self {
+            Kept::Memory(v) => v.push(s),
+            Kept::Spilled(w) => w.push(&s),
+        }
+    }
+
+    fn into_states(self) -> crate::error::Result<Vec<DynState>> {
+        match self {
+            Kept::Memory(v) => Ok(v),
+            Kept::Spilled(w) => w.finish()?.read_forward(),
+        }
+    }
+}
+
+impl crate::spill::SpillRecord for DynState {
+    const LEN: usize = 15;
+    fn store(&self, out: &mut [f64]) {
+        out.copy_from_slice(&[
+            self.t,
+            self.vx,
+            self.vy,
+            self.r,
+            self.psi,
+            self.sd_vx,
+            self.sd_vy,
+            self.sd_r,
+            self.sd_psi,
+            self.gyro_bias,
+            self.ay_bias,
+            self.wheel_scale,
+            self.sd_gyro_bias,
+            self.sd_ay_bias,
+            self.sd_wheel_scale,
+        ]);
+    }
+    fn load(v: &[f64]) -> Self {
+        DynState {
+            t: v[0],
+            vx: v[1],
+            vy: v[2],
+            r: v[3],
+            psi: v[4],
+            sd_vx: v[5],
+            sd_vy: v[6],
+            sd_r: v[7],
+            sd_psi: v[8],
+            gyro_bias: v[9],
+            ay_bias: v[10],
+            wheel_scale: v[11],
+            sd_gyro_bias: v[12],
+            sd_ay_bias: v[13],
+            sd_wheel_scale: v[14],
+        }
+    }
+}
+
+/// [`filter_pass_on`] on [`PassStreams`].
+fn filter_pass_releasing<M: DynModel<N>, const N: usize>(
+    model: &M,
+    (x0, p0): (SVector<f64, N>, SMatrix<f64, N, N>),
+    (held, gps): (PassStreams<'_>, &[GpsIn]),
+    cfg: &Config,
+    smoothing: Smoothing,
+    keep_forward: bool,
+    gain_thread: bool,
+) -> crate::error::Result<DynRun> {
+    let releases = matches!(held, PassStreams::Owned(_));
+    let prep = held.get();
     let smooth = smoothing != Smoothing::Off;
-    let mut evs = Merge::new(prep, gps);
     let t0 = first_stamp([
         prep.steer.first().map(|s| s.t),
         prep.wheels.first().map(|s| s.t),
@@ -694,59 +795,72 @@ pub(super) fn filter_pass_on<M: DynModel<N>, const N: usize>(
         (prep.imu.len(), gps.len()),
     )?;
     f.means_only = smoothing == Smoothing::Means;
-    let mut states = Vec::new();
     let keep_forward = smooth && keep_forward;
-    if !smooth || keep_forward {
-        states.reserve(prep.imu.len());
-    }
-    let mut feed = |f: &mut DynFilter<M, N>| {
-        while let Some((te, ev)) = evs.next() {
-            match ev {
-                Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
-                Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
-                Ev::Imu(i) => {
-                    if let Some(s) = f.imu(&prep.imu[i]) {
-                        states.push(s);
-                    } else if keep_forward {
-                        states.push(f.state_at(prep.imu[i].t));
-                    }
-                }
-                Ev::Gps(i) => f.gps(&gps[i]),
-            }
-        }
+    let n = prep.imu.len();
+    let mut states = if !smooth && releases && cfg.spill.spills(n) {
+        Kept::Spilled(crate::spill::SpillWriter::new(
+            <DynState as crate::spill::SpillRecord>::LEN,
+            n,
+        )?)
+    } else if !smooth || keep_forward {
+        Kept::Memory(Vec::with_capacity(n))
+    } else {
+        Kept::Memory(Vec::new())
     };
-    let imu_t = prep.imu.iter().map(|s| s.t);
+    // The IMU stamps the backward pass reads, taken before the streams go.
+    let imu_t: Vec<f64> = if smooth {
+        prep.imu.iter().map(|s| s.t).collect()
+    } else {
+        Vec::new()
+    };
     // A smoothed pass forms its smoother gains (two triangular solves and a
     // product per prediction) on a second thread, beside the filter: the
     // same arithmetic in the same order, so the same numbers.
-    let mut out = if smooth && gain_thread {
-        std::thread::scope(|scope| {
+    let threaded = smooth && gain_thread;
+    let mut out = std::thread::scope(|scope| {
+        let worker = threaded.then(|| {
             let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Pending<N>>>(2);
             let mut steps = std::mem::replace(&mut f.steps, Steps::none());
             let means_only = f.means_only;
-            let worker = scope.spawn(move || {
+            f.gains = Some(GainWorker {
+                buf: Vec::with_capacity(GAIN_CHUNK),
+                tx,
+            });
+            scope.spawn(move || {
                 for chunk in rx {
                     for p in chunk {
                         steps.push(p.gain(means_only));
                     }
                 }
                 steps
-            });
-            f.gains = Some(GainWorker {
-                buf: Vec::with_capacity(GAIN_CHUNK),
-                tx,
-            });
-            feed(&mut f);
-            f.finish_with(imu_t, || {
-                worker
-                    .join()
-                    .unwrap_or_else(|e| std::panic::resume_unwind(e))
             })
-        })?
-    } else {
-        feed(&mut f);
-        f.finish(imu_t)?
-    };
+        });
+        {
+            let prep = held.get();
+            let mut evs = Merge::new(prep, gps);
+            while let Some((te, ev)) = evs.next() {
+                match ev {
+                    Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
+                    Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
+                    Ev::Imu(i) => {
+                        if let Some(s) = f.imu(&prep.imu[i]) {
+                            states.push(s);
+                        } else if keep_forward {
+                            states.push(f.state_at(prep.imu[i].t));
+                        }
+                    }
+                    Ev::Gps(i) => f.gps(&gps[i]),
+                }
+            }
+        }
+        // The streams are read: a pass's own share is dropped here.
+        drop(held);
+        f.finish_with(imu_t, || match worker {
+            Some(h) => h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            None => Steps::none(),
+        })
+    })?;
+    let states = states.into_states()?;
     if !smooth {
         out.states = states;
     } else if keep_forward {
@@ -765,19 +879,46 @@ pub fn run_method(
     smoothing: Smoothing,
     keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
+    run_method_on(
+        v,
+        PassStreams::Borrowed(prep),
+        gps,
+        cfg,
+        smoothing,
+        keep_forward,
+    )
+}
+
+/// [`run_method`] on [`PassStreams`]: a pass given its own share
+/// ([`PassStreams::Owned`]) drops it once its forward filter has read it,
+/// so that when it is the last share ([`crate::estimator::Streams`]
+/// spilled) the backward pass runs without them, and a pass without
+/// smoothing that spills keeps its states in a temporary file until they
+/// are gone.
+pub fn run_method_on(
+    v: &Vehicle,
+    held: PassStreams<'_>,
+    gps: &[GpsIn],
+    cfg: &Config,
+    smoothing: Smoothing,
+    keep_forward: bool,
+) -> crate::error::Result<DynRun> {
+    let prep = held.get();
     let vx0 = prep.wheels.first().map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
     let r0 = prep.imu.first().map(|s| s.gz).unwrap_or(0.0);
     let psi0 = prep.heading0.unwrap_or(0.0);
+    let thread = prep.imu.len() >= GAIN_THREAD_MIN_IMU && second_core();
+    let on = (held, gps);
     match cfg.method {
         Method::RcvEst => {
             let m = FullModel::new(v, cfg);
             let (x0, p0) = FullModel::init(cfg, vx0, r0, psi0);
-            filter_pass(&m, x0, p0, prep, gps, cfg, smoothing, keep_forward)
+            filter_pass_releasing(&m, (x0, p0), on, cfg, smoothing, keep_forward, thread)
         }
         Method::Thesis => {
             let m = ThesisModel::new(v, cfg);
             let (x0, p0) = ThesisModel::init(cfg, r0, psi0);
-            filter_pass(&m, x0, p0, prep, gps, cfg, smoothing, keep_forward)
+            filter_pass_releasing(&m, (x0, p0), on, cfg, smoothing, keep_forward, thread)
         }
     }
 }
