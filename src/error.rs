@@ -87,11 +87,12 @@ pub enum Error {
     /// parameter, search steps out of order, an invalid configuration).
     #[error("{0}")]
     Settings(String),
-    /// The smoothers' temporary file (see `spill`) could not be created or
-    /// written: `full` when the disk is full; `needed_mb` is the size the
-    /// file was expected to reach, MB.
+    /// A long run's temporary file (see `spill`: a smoother's steps, the
+    /// pre-processed streams, a forward pass's states) could not be created
+    /// or written: `full` when the disk is full; `needed_mb` is the size
+    /// the file was expected to reach, MB.
     #[error(
-        "the smoother's temporary file in {dir} (set TMPDIR to use another directory): {}{source}; it needs about {needed_mb} MB there",
+        "a temporary file of the run in {dir} (set TMPDIR to use another directory): {}{source}; it needs about {needed_mb} MB there",
         if *full { "disk full: " } else { "" }
     )]
     Spill {

@@ -626,8 +626,8 @@ fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
 }
 
 /// The spill goes where `TMPDIR` says and leaves nothing there; a `TMPDIR`
-/// that cannot hold it fails the run with the smoother's temporary file
-/// and the directory named, and publishes no `estimates.csv`.
+/// that cannot hold it fails the run with the temporary file and the
+/// directory named, and publishes no `estimates.csv`.
 #[test]
 fn the_spill_goes_to_tmpdir_and_a_bad_tmpdir_is_a_clear_error() {
     let tmp = tempfile::tempdir().unwrap();
@@ -658,7 +658,7 @@ fn the_spill_goes_to_tmpdir_and_a_bad_tmpdir_is_a_clear_error() {
         .assert()
         .code(1);
     let err = String::from_utf8_lossy(&run.get_output().stderr).into_owned();
-    assert!(err.contains("smoother's temporary file"), "{err}");
+    assert!(err.contains("a temporary file of the run in"), "{err}");
     assert!(err.contains(&missing.display().to_string()), "{err}");
     assert!(err.contains("TMPDIR"), "{err}");
     assert!(!out.path().join("b/estimates.csv").exists());
