@@ -123,7 +123,9 @@ pub const LATENCY_PREFIX_S: f64 = 300.0;
 /// a gap in the IMU stream publishes nothing and falls back to the
 /// in-memory path, which can undo an IMU clock jump; so does one on an
 /// MCAP file that the bounded reordering cannot put in time order
-/// ([`crate::io::mcap::read::McapStreams`]).
+/// ([`crate::io::mcap::read::McapStreams`]), and, before its pass, a log
+/// whose course and speed have a delay of their own
+/// ([`crate::estimator::velocity_latency`]).
 pub fn can_stream(log_path: &Path, s: &FuseSettings) -> bool {
     // The streamed path has no [mounting] (IMU, antenna and output at the CoG).
     s.vehicle.mounting.is_zero()

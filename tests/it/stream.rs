@@ -700,3 +700,56 @@ fn a_streamed_run_that_needs_the_self_repair_is_run_in_memory() {
     let (sa, sb) = both(&sample("slalom"), &s);
     assert!(sa.repair.is_none() && sb.repair.is_none());
 }
+
+/// A phone-grade log, whose course and speed lag its positions by a second
+/// (`simulate --gps-course-lag 1`, 10 Hz IMU, 1 Hz fixes, one speed), is
+/// fused in memory by a `--no-smooth` run: the streamed pass applies a
+/// fix's course, speed and position at one time, where the dynamics UKF
+/// must read the course and speed at their own delay. The run gives the
+/// in-memory files byte for byte and a track closer to the reference than
+/// its fixes (the streamed pass gave 5–8 m against raw fixes of 2.7–3.0 m
+/// on these logs before).
+#[test]
+fn a_log_whose_course_lags_its_positions_is_fused_in_memory_without_smoothing() {
+    for scenario in ["slalom", "circle"] {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("log");
+        crate::common::rcv_est()
+            .args([
+                "simulate",
+                "--scenario",
+                scenario,
+                "--seed",
+                "1",
+                "-q",
+                "-o",
+            ])
+            .arg(&log)
+            .args([
+                "--imu-rate",
+                "10",
+                "--gps-rate",
+                "1",
+                "--gps-course-lag",
+                "1",
+            ])
+            .args(["--single-speed", "--hacc-scale", "2.5"])
+            .assert()
+            .success();
+        let mut s = settings("rcv", None, false);
+        s.config.gps.auto_repair = true;
+        s.truth = Some(log.join("truth.csv"));
+        let a = tempfile::tempdir().unwrap();
+        let b = tempfile::tempdir().unwrap();
+        let sa = fuse_log_with(&log, a.path(), &s, Pipeline::InMemory).unwrap();
+        let sb = fuse_log_with(&log, b.path(), &s, Pipeline::Auto).unwrap();
+        for f in ["estimates.csv", "innovations.csv"] {
+            let x = std::fs::read(a.path().join(f)).unwrap();
+            let y = std::fs::read(b.path().join(f)).unwrap();
+            assert!(x == y, "{scenario}: {f} differs between the pipelines");
+        }
+        assert!(sb.pipeline.is_none(), "{scenario}: {:?}", sb.pipeline);
+        let (fused, raw) = (sb.cep.unwrap().rms_m, sb.cep_raw_gps.unwrap().rms_m);
+        assert!(fused < raw, "{scenario}: RMS {fused} m, raw fixes {raw} m");
+    }
+}

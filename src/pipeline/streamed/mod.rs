@@ -193,6 +193,14 @@ pub fn fuse_stream(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> Result<
             (fits.fixes.map_or(0.0, |f| f.latency_s), fits)
         }
     };
+    // A course and speed later than the positions (a phone's, by a second)
+    // are measurements of another time than their fix's: the streamed pass
+    // applies a fix's course, speed and position together, so such a log
+    // is fused in memory, where the dynamics UKF reads them at their own
+    // delay.
+    if crate::estimator::velocity_latency(cfg, &fits, latency) != latency {
+        return fuse_log_in_memory(log_path, out_dir, s);
+    }
     let scan = match first_scan {
         Some(g) => g,
         None => scan_gps(log_path, s)?,
