@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # docs/real_logs.sh: issue 14's logs, fused as a user would (default config),
 # scored against their references. Prints one Markdown row per log:
-# fused RMS, raw fixes' RMS, their ratio, fixes rejected, and whether the
-# self-repair re-ran the log. The output is committed in docs/real-logs.md.
+# fused RMS, raw fixes' RMS, their ratio, fixes rejected, whether the
+# self-repair re-ran the log, and the forward run's (`--no-smooth`) RMS and
+# whether it streamed. The output is committed in docs/real-logs.md.
 #
 # Logs: the bundled RAV4 minute (u-blox 10 Hz), the same without the `speed`,
 # the `course` or both columns of its gps.csv, with the car's 0.5 Hz Qualcomm
@@ -45,21 +46,25 @@ variant() {
 row() {
   local name=$1 log=$2 vehicle=$3
   "$BIN" fuse "$log" --vehicle "$vehicle" --truth "$log/truth.csv" -o "$TMP/out-$name" --force -q
-  python3 - "$name" "$TMP/out-$name/summary.json" <<'PY'
+  "$BIN" fuse "$log" --vehicle "$vehicle" --truth "$log/truth.csv" -o "$TMP/fwd-$name" --force -q \
+    --no-smooth
+  python3 - "$name" "$TMP/out-$name/summary.json" "$TMP/fwd-$name/summary.json" <<'PY'
 import json, sys
-name, path = sys.argv[1], sys.argv[2]
+name, path, fwd = sys.argv[1], sys.argv[2], sys.argv[3]
 s = json.load(open(path))
+f = json.load(open(fwd))
 c, r = s["cep"], s["cep_raw_gps"]
 rep = "yes" if any("re-ran with" in w for w in s["warnings"]) else "no"
 nees = c.get("nees_mean")
 nees = f"{nees / 2:.2f}" if nees is not None else "—"
 print(f"| {name} | {c['rms_m']:.3f} | {r['rms_m']:.3f} | {c['rms_m'] / r['rms_m']:.2f} "
-      f"| {s['rejected_fixes']}/{s['samples']['gps']} | {nees} | {rep} |")
+      f"| {s['rejected_fixes']}/{s['samples']['gps']} | {nees} | {rep} "
+      f"| {f['cep']['rms_m']:.3f} | {'streamed' if f.get('pipeline') else 'in memory'} |")
 PY
 }
 
-echo "| log | RMS, m | raw fixes' RMS, m | ratio | rejected | NEES/dof | self-repair |"
-echo "|---|---|---|---|---|---|---|"
+echo "| log | RMS, m | raw fixes' RMS, m | ratio | rejected | NEES/dof | self-repair | --no-smooth: RMS, m | --no-smooth: pipeline |"
+echo "|---|---|---|---|---|---|---|---|---|"
 variant ublox "$RAV4/gps.csv"
 variant no-speed "$RAV4/gps.csv" speed
 variant no-course "$RAV4/gps.csv" course
