@@ -749,6 +749,7 @@ fn a_log_whose_course_lags_its_positions_is_fused_in_memory_without_smoothing() 
             assert!(x == y, "{scenario}: {f} differs between the pipelines");
         }
         assert!(sb.pipeline.is_none(), "{scenario}: {:?}", sb.pipeline);
+        assert_eq!(sa.warnings, sb.warnings);
         let (fused, raw) = (sb.cep.unwrap().rms_m, sb.cep_raw_gps.unwrap().rms_m);
         assert!(fused < raw, "{scenario}: RMS {fused} m, raw fixes {raw} m");
     }
