@@ -44,7 +44,14 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let mut log = crate::io::read_log(log_path, &s.read)?;
     crop_log(&mut log, s.start_s, s.end_s)?;
     let mut ref_warnings = Vec::new();
-    let reference = run_reference(s, log_path, file_reference, &log.truth, &mut ref_warnings);
+    // With `--truth auto` the reference is the log's own, moved out of the
+    // log once the log is pre-processed (below) rather than copied beside it
+    // while every raw stream is held.
+    let mut reference = if s.truth_auto {
+        None
+    } else {
+        run_reference(s, log_path, file_reference, Vec::new(), &mut ref_warnings)
+    };
     if log.gps.is_empty() && log.truth.is_empty() {
         // Without fixes, dead reckoning starts at the reference's point.
         if let Some(r) = &reference {
@@ -57,6 +64,10 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     // log's fixes: its other streams are freed before the passes, the IMU,
     // wheel and steering streams each as soon as it is pre-processed.
     let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
+    if s.truth_auto {
+        let own = std::mem::take(&mut log.truth);
+        reference = run_reference(s, log_path, None, own, &mut ref_warnings);
+    }
     log.release_sensor_streams();
     let mut est = crate::estimator::estimate_prepared(&log, prep, &s.vehicle, &s.config)?;
     // The rows at the CoG, for the accuracy at the reference's point.

@@ -15,7 +15,7 @@ pub fn score(
     heading0: f64,
     log: &Log,
 ) -> Result<(Accuracy, Option<Accuracy>)> {
-    use crate::metrics::cep::{evaluate, CepOptions, TrackPoint};
+    use crate::metrics::cep::{evaluate_track, CepOptions, RowTrack};
     let opts = CepOptions {
         vx: reference.iter().any(|r| r.vx.is_some()),
         vy: reference.iter().any(|r| r.vy.is_some()),
@@ -24,11 +24,8 @@ pub fn score(
         beta: reference.iter().any(|r| r.vx.is_some() && r.vy.is_some()),
         ..Default::default()
     };
-    let est = evaluate(
-        &TrackPoint::from_estimates(rows, Some(heading0)),
-        reference,
-        &opts,
-    )?;
+    // The rows read as points where they are scored: no copy of them.
+    let est = evaluate_track(&RowTrack::new(rows, Some(heading0)), reference, &opts)?;
     let raw = if log.gps.len() >= 2 {
         crate::metrics::cep::evaluate_raw_gps(&log.gps, reference)
             .ok()
@@ -41,13 +38,13 @@ pub fn score(
 
 /// The reference a run of `log_path` scores against: the `--truth` file
 /// (`file`, already read), or with [`FuseSettings::truth_auto`] the log's
-/// own (`own`: its `truth.csv` or `/truth` topic; a warning when it has
+/// own (`own`, moved in: its `truth.csv` or `/truth` topic; a warning when it has
 /// none), its stamps shifted by [`FuseSettings::truth_time_offset_s`].
 pub fn run_reference(
     s: &FuseSettings,
     log_path: &Path,
     file: Option<crate::io::reference::Reference>,
-    own: &[RefSample],
+    own: Vec<RefSample>,
     warnings: &mut Vec<String>,
 ) -> Option<crate::io::reference::Reference> {
     let mut reference = if s.truth_auto {
@@ -58,7 +55,7 @@ pub fn run_reference(
             ));
             None
         } else {
-            Some(own.to_vec().into())
+            Some(own.into())
         }
     } else {
         file

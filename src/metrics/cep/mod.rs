@@ -59,6 +59,8 @@
 use serde::{Deserialize, Serialize};
 
 pub mod by;
+mod track;
+pub use track::{RowTrack, Track};
 
 use crate::error::{Error, Result};
 use crate::geo::LocalFrame;
@@ -85,8 +87,15 @@ pub const GAP_PERIODS: f64 = 3.0;
 /// [`GAP_PERIODS`] × its median sample period; `None` (no limit) for fewer
 /// than two points.
 pub fn track_max_gap(traj: &[TrackPoint]) -> Option<f64> {
-    let t: Vec<f64> = traj.iter().map(|p| p.t).collect();
-    crate::io::checks::median_period(&t).map(|m| GAP_PERIODS * m)
+    max_gap_of(traj)
+}
+
+/// [`track_max_gap`] of any [`Track`]: the steps between its times taken
+/// straight from them (what [`crate::io::checks::median_period`] takes of
+/// the times), without a copy of the times beside them.
+fn max_gap_of<T: Track + ?Sized>(traj: &T) -> Option<f64> {
+    let mut d: Vec<f64> = (1..traj.len()).map(|i| traj.t(i) - traj.t(i - 1)).collect();
+    crate::stats::median(&mut d).map(|m| GAP_PERIODS * m)
 }
 
 /// One point of a trajectory to score (an estimate row, a GPS fix, a
@@ -135,30 +144,8 @@ impl TrackPoint {
         let h = heading0
             .or_else(|| estimate_frame_heading(rows))
             .unwrap_or(0.0);
-        let (s, c) = h.sin_cos();
-        rows.iter()
-            .map(|r| {
-                let cov_en = (r.sd_x > 0.0 && r.sd_y > 0.0).then(|| {
-                    // P_en = R diag(sx², sy²) Rᵀ with R = Local → ENU.
-                    let (a, b) = (r.sd_x * r.sd_x, r.sd_y * r.sd_y);
-                    [
-                        c * c * a + s * s * b,
-                        s * c * (a - b),
-                        s * s * a + c * c * b,
-                    ]
-                });
-                TrackPoint {
-                    t: r.t,
-                    lat: r.lat,
-                    lon: r.lon,
-                    cov_en,
-                    vx: Some(r.vx),
-                    vy: Some(r.vy),
-                    yaw_rate: Some(r.yaw_rate),
-                    yaw: Some(r.yaw),
-                }
-            })
-            .collect()
+        let sin_cos = h.sin_cos();
+        rows.iter().map(|r| track::row_point(r, sin_cos)).collect()
     }
 
     /// Points from GPS fixes; `hacc` (1-σ, m) is taken as the σ of each
@@ -350,11 +337,28 @@ pub fn reference_frame(reference: &[RefSample]) -> Option<LocalFrame> {
     Some(east.with_heading(heading))
 }
 
-/// The trajectory in the reference's plane: times and East-North positions.
-struct Prepared<'a> {
-    traj: &'a [TrackPoint],
-    e: Vec<f64>,
-    n: Vec<f64>,
+/// The trajectory in the reference's plane: times and East-North positions,
+/// the positions computed once for a search of the time offset (which
+/// interpolates the trajectory at every reference epoch for every offset it
+/// tries) and otherwise where they are read (once per scored epoch, so no
+/// log-length copy is held).
+struct Prepared<'a, T: ?Sized> {
+    traj: &'a T,
+    enu: crate::geo::Enu,
+    en: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl<T: Track + ?Sized> Prepared<'_, T> {
+    /// East, north of point `i` (of `point`, the same point), m.
+    fn en(&self, i: usize, point: &TrackPoint) -> (f64, f64) {
+        match &self.en {
+            Some((e, n)) => (e[i], n[i]),
+            None => {
+                let [e, n, _] = self.enu.to_enu(point.lat, point.lon, self.enu.h0);
+                (e, n)
+            }
+        }
+    }
 }
 
 /// The reference in its own frame.
@@ -416,15 +420,25 @@ fn prepare_ref(reference: &[RefSample]) -> Result<RefPrepared<'_>> {
     })
 }
 
-fn prepare_traj<'a>(traj: &'a [TrackPoint], frame: &LocalFrame) -> Prepared<'a> {
-    let (e, n) = traj
-        .iter()
-        .map(|p| {
-            let [e, n, _] = frame.enu.to_enu(p.lat, p.lon, frame.enu.h0);
-            (e, n)
-        })
-        .unzip();
-    Prepared { traj, e, n }
+fn prepare_traj<'a, T: Track + ?Sized>(
+    traj: &'a T,
+    frame: &LocalFrame,
+    precompute: bool,
+) -> Prepared<'a, T> {
+    let en = precompute.then(|| {
+        (0..traj.len())
+            .map(|i| {
+                let p = traj.point(i);
+                let [e, n, _] = frame.enu.to_enu(p.lat, p.lon, frame.enu.h0);
+                (e, n)
+            })
+            .unzip()
+    });
+    Prepared {
+        traj,
+        enu: frame.enu,
+        en,
+    }
 }
 
 /// The trajectory interpolated at one time.
@@ -466,21 +480,26 @@ fn lerp_deg(a: Option<f64>, b: Option<f64>, w: f64) -> Option<f64> {
 /// Linear interpolation of the trajectory at time `s` (its own clock);
 /// `None` outside its span (beyond [`END_TOLERANCE`] of it) or inside a gap
 /// longer than `max_gap`.
-fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
+fn interpolate<T: Track + ?Sized>(p: &Prepared<T>, s: f64, max_gap: Option<f64>) -> Option<Interp> {
     let tr = p.traj;
-    let (first, last) = (tr.first()?, tr.last()?);
-    let tol = END_TOLERANCE * (last.t - first.t);
-    if s < first.t - tol || s > last.t + tol {
+    if tr.is_empty() {
         return None;
     }
-    let s = s.clamp(first.t, last.t);
-    let j = tr.partition_point(|q| q.t <= s);
+    let (first_t, last_t) = (tr.t(0), tr.t(tr.len() - 1));
+    let tol = END_TOLERANCE * (last_t - first_t);
+    if s < first_t - tol || s > last_t + tol {
+        return None;
+    }
+    let s = s.clamp(first_t, last_t);
+    let j = tr.first_after(s);
     if j == tr.len() {
         // s == last.t
         let k = tr.len() - 1;
+        let last = tr.point(k);
+        let (e, n) = p.en(k, &last);
         return Some(Interp {
-            e: p.e[k],
-            n: p.n[k],
+            e,
+            n,
             cov: last.cov_en,
             vx: last.vx,
             vy: last.vy,
@@ -489,13 +508,13 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
         });
     }
     // tr[j-1].t <= s < tr[j].t, and j >= 1 since s >= first.t.
-    let (a, b) = (&tr[j - 1], &tr[j]);
-    let dt = b.t - a.t;
+    let a = tr.point(j - 1);
+    let (ea, na) = p.en(j - 1, &a);
     if s == a.t {
         // On a sample: no interpolation, whatever the gap after it.
         return Some(Interp {
-            e: p.e[j - 1],
-            n: p.n[j - 1],
+            e: ea,
+            n: na,
             cov: a.cov_en,
             vx: a.vx,
             vy: a.vy,
@@ -503,9 +522,12 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
             yaw: a.yaw,
         });
     }
+    let dt = tr.t(j) - a.t;
     if max_gap.is_some_and(|g| dt > g) {
         return None;
     }
+    let b = tr.point(j);
+    let (eb, nb) = p.en(j, &b);
     let w = (s - a.t) / dt;
     let cov = match (a.cov_en, b.cov_en) {
         (Some(ca), Some(cb)) => Some([
@@ -516,8 +538,8 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
         _ => None,
     };
     Some(Interp {
-        e: p.e[j - 1] + w * (p.e[j] - p.e[j - 1]),
-        n: p.n[j - 1] + w * (p.n[j] - p.n[j - 1]),
+        e: ea + w * (eb - ea),
+        n: na + w * (nb - na),
         cov,
         vx: lerp_opt(a.vx, b.vx, w),
         vy: lerp_opt(a.vy, b.vy, w),
@@ -527,7 +549,12 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
 }
 
 /// Position RMS at one time shift (∞ when no epoch overlaps).
-fn rms_at(p: &Prepared, r: &RefPrepared, delta: f64, max_gap: Option<f64>) -> f64 {
+fn rms_at<T: Track + ?Sized>(
+    p: &Prepared<T>,
+    r: &RefPrepared,
+    delta: f64,
+    max_gap: Option<f64>,
+) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for (i, rs) in r.refs.iter().enumerate() {
         if let Some(q) = interpolate(p, rs.t - delta, max_gap) {
@@ -544,7 +571,12 @@ fn rms_at(p: &Prepared, r: &RefPrepared, delta: f64, max_gap: Option<f64>) -> f6
 }
 
 /// The time shift in ±`range` that minimises the position RMS.
-fn best_offset(p: &Prepared, r: &RefPrepared, range: f64, max_gap: Option<f64>) -> Option<f64> {
+fn best_offset<T: Track + ?Sized>(
+    p: &Prepared<T>,
+    r: &RefPrepared,
+    range: f64,
+    max_gap: Option<f64>,
+) -> Option<f64> {
     let steps = (range / OFFSET_COARSE_STEP_S).ceil().max(1.0) as i64;
     let step = range / steps as f64;
     let f = |d: f64| rms_at(p, r, d, max_gap);
@@ -608,8 +640,8 @@ fn rms(v: &[f64]) -> Option<f64> {
 
 /// The error of a trajectory and a reference that share no epoch: both
 /// time spans, and what to do when the two are on different clocks.
-fn no_overlap_message(traj: &[TrackPoint], reference: &[RefSample], delta: f64) -> String {
-    let (t0, t1) = (traj[0].t, traj[traj.len() - 1].t);
+fn no_overlap_message<T: Track + ?Sized>(traj: &T, reference: &[RefSample], delta: f64) -> String {
+    let (t0, t1) = (traj.t(0), traj.t(traj.len() - 1));
     let (r0, r1) = (reference[0].t, reference[reference.len() - 1].t);
     let shift = if delta != 0.0 {
         format!(" (shifted by {delta} s)")
@@ -641,17 +673,30 @@ pub fn evaluate(
     reference: &[RefSample],
     opts: &CepOptions,
 ) -> Result<Evaluation> {
+    evaluate_track(traj, reference, opts)
+}
+
+/// [`evaluate`] of any [`Track`] (the same numbers for the same points):
+/// estimator rows are scored through [`RowTrack`] without a copy of them.
+pub fn evaluate_track<T: Track + ?Sized>(
+    traj: &T,
+    reference: &[RefSample],
+    opts: &CepOptions,
+) -> Result<Evaluation> {
     if traj.is_empty() {
         return Err(Error::Other("the trajectory has no samples".into()));
     }
-    if !traj.iter().any(|p| p.lat.is_finite() && p.lon.is_finite()) {
+    if !(0..traj.len()).any(|i| {
+        let p = traj.point(i);
+        p.lat.is_finite() && p.lon.is_finite()
+    }) {
         return Err(Error::Other(NO_LAT_LON.into()));
     }
-    check_sorted("trajectory", traj.iter().map(|p| p.t))?;
+    check_sorted("trajectory", (0..traj.len()).map(|i| traj.t(i)))?;
     check_sorted("reference", reference.iter().map(|r| r.t))?;
     let r = prepare_ref(reference)?;
-    let p = prepare_traj(traj, &r.frame);
-    let max_gap = opts.max_gap_s.or_else(|| track_max_gap(traj));
+    let p = prepare_traj(traj, &r.frame, opts.estimate_offset);
+    let max_gap = opts.max_gap_s.or_else(|| max_gap_of(traj));
     let delta = if opts.estimate_offset {
         best_offset(&p, &r, opts.offset_range_s.abs(), max_gap).ok_or_else(|| {
             Error::Other(format!(
@@ -774,8 +819,11 @@ pub fn evaluate_estimates(
     reference: &[RefSample],
     opts: &CepOptions,
 ) -> Result<Evaluation> {
-    let points = TrackPoint::from_estimates(rows, frame.map(|f| f.heading0()));
-    evaluate(&points, reference, opts)
+    evaluate_track(
+        &RowTrack::new(rows, frame.map(|f| f.heading0())),
+        reference,
+        opts,
+    )
 }
 
 #[cfg(test)]

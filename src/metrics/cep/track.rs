@@ -1,0 +1,185 @@
+//! The trajectory [`super::evaluate_track`] scores, read point by point.
+//!
+//! Why: scoring an estimate used to copy its rows into a vector of
+//! [`TrackPoint`]s first, as long as the rows themselves, beside them; on a
+//! long log that copy was the largest block of the whole run. [`RowTrack`]
+//! makes each point from its row when it is read instead, with the same
+//! expressions as [`TrackPoint::from_estimates`], so the scores are the same
+//! bits either way.
+use super::{estimate_frame_heading, TrackPoint};
+use crate::trajectory::StateRow;
+
+/// A trajectory in ascending time, read by index.
+pub trait Track {
+    /// Number of points.
+    fn len(&self) -> usize;
+    /// Whether it has no point.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Time of point `i`, s (`i < len()`).
+    fn t(&self, i: usize) -> f64;
+    /// Point `i` (`i < len()`).
+    fn point(&self, i: usize) -> TrackPoint;
+    /// The first index whose time is above `s` (`len()` when none is):
+    /// `partition_point(|p| p.t <= s)` over the times, which ascend.
+    fn first_after(&self, s: f64) -> usize {
+        let (mut lo, mut hi) = (0, self.len());
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if self.t(mid) <= s {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+}
+
+impl Track for [TrackPoint] {
+    fn len(&self) -> usize {
+        <[TrackPoint]>::len(self)
+    }
+    fn t(&self, i: usize) -> f64 {
+        self[i].t
+    }
+    fn point(&self, i: usize) -> TrackPoint {
+        self[i]
+    }
+    fn first_after(&self, s: f64) -> usize {
+        self.partition_point(|q| q.t <= s)
+    }
+}
+
+/// Estimator rows read as the points [`TrackPoint::from_estimates`] makes
+/// of them, one at a time, without a copy of the rows.
+#[derive(Debug, Clone, Copy)]
+pub struct RowTrack<'a> {
+    rows: &'a [StateRow],
+    /// sin and cos of the heading of the Local frame the rows are in.
+    sin_cos: (f64, f64),
+}
+
+impl<'a> RowTrack<'a> {
+    /// The rows in the Local frame of initial heading `heading0` (rad ENU;
+    /// `None`: fitted from the rows, [`estimate_frame_heading`]).
+    pub fn new(rows: &'a [StateRow], heading0: Option<f64>) -> Self {
+        let h = heading0
+            .or_else(|| estimate_frame_heading(rows))
+            .unwrap_or(0.0);
+        RowTrack {
+            rows,
+            sin_cos: h.sin_cos(),
+        }
+    }
+}
+
+impl Track for RowTrack<'_> {
+    fn len(&self) -> usize {
+        self.rows.len()
+    }
+    fn t(&self, i: usize) -> f64 {
+        self.rows[i].t
+    }
+    fn point(&self, i: usize) -> TrackPoint {
+        row_point(&self.rows[i], self.sin_cos)
+    }
+}
+
+/// The point of one estimator row in a Local frame of heading sin, cos `(s, c)`:
+/// its position covariance rotated into East-North.
+pub(super) fn row_point(r: &StateRow, (s, c): (f64, f64)) -> TrackPoint {
+    let cov_en = (r.sd_x > 0.0 && r.sd_y > 0.0).then(|| {
+        // P_en = R diag(sx², sy²) Rᵀ with R = Local → ENU.
+        let (a, b) = (r.sd_x * r.sd_x, r.sd_y * r.sd_y);
+        [
+            c * c * a + s * s * b,
+            s * c * (a - b),
+            s * s * a + c * c * b,
+        ]
+    });
+    TrackPoint {
+        t: r.t,
+        lat: r.lat,
+        lon: r.lon,
+        cov_en,
+        vx: Some(r.vx),
+        vy: Some(r.vy),
+        yaw_rate: Some(r.yaw_rate),
+        yaw: Some(r.yaw),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{evaluate, evaluate_track, CepOptions};
+    use super::*;
+    use crate::geo::LocalFrame;
+    use crate::log::RefSample;
+
+    /// Rows on a wavy track with a gap, and a reference beside them at other
+    /// stamps: scored as rows read in place and as the copied points, the
+    /// same bits, with the time offset fixed and searched.
+    #[test]
+    fn rows_read_in_place_score_as_their_copied_points() {
+        let f = LocalFrame::new(59.65, 17.93, 0.0, 0.4);
+        let rows: Vec<StateRow> = (0..400)
+            .filter(|i| !(200..230).contains(i))
+            .map(|i| {
+                let t = 0.01 * i as f64 + 0.003;
+                let (x, y) = (3.0 * t, (0.7 * t).sin());
+                let (lat, lon) = f.to_geodetic(x, y);
+                StateRow {
+                    t,
+                    x,
+                    y,
+                    lat,
+                    lon,
+                    vx: 3.0 + 0.1 * t,
+                    vy: 0.05 * t,
+                    yaw: 10.0 * t,
+                    yaw_rate: 0.2,
+                    sd_x: if i % 7 == 0 {
+                        0.0
+                    } else {
+                        0.5 + 0.001 * i as f64
+                    },
+                    sd_y: 0.3,
+                    ..StateRow::default()
+                }
+            })
+            .collect();
+        let refs: Vec<RefSample> = (0..80)
+            .map(|i| {
+                let t = 0.05 * i as f64;
+                let (lat, lon) = f.to_geodetic(3.0 * t + 0.2, (0.7 * t).sin() - 0.1);
+                RefSample {
+                    vx: Some(3.0),
+                    vy: Some(0.0),
+                    yaw: Some(9.0 * t),
+                    yaw_rate: Some(0.21),
+                    ..RefSample::at(t, lat, lon)
+                }
+            })
+            .collect();
+        for heading0 in [Some(0.4), None] {
+            for estimate_offset in [false, true] {
+                let opts = CepOptions {
+                    vx: true,
+                    vy: true,
+                    yaw: true,
+                    yaw_rate: true,
+                    beta: true,
+                    estimate_offset,
+                    ..CepOptions::default()
+                };
+                let copied = evaluate(&TrackPoint::from_estimates(&rows, heading0), &refs, &opts);
+                let in_place = evaluate_track(&RowTrack::new(&rows, heading0), &refs, &opts);
+                let (a, b) = (copied.unwrap(), in_place.unwrap());
+                assert_eq!(format!("{a:?}"), format!("{b:?}"));
+                assert!(a.accuracy.n > 40);
+            }
+        }
+    }
+}
