@@ -9,6 +9,25 @@ use std::time::Instant;
 
 use crate::error::{Error, Result};
 use crate::io::output::check_writable;
+use crate::metrics::cep::{RowFields, ScoredRow};
+
+/// Rows handed back at a time when they are cut to their scored fields.
+const ROWS_BLOCK: usize = 1 << 16;
+
+/// [`crate::sanity::TrackFit::of_rows`] of rows or of their scored fields
+/// (the fit reads their times and positions alone).
+fn track_fit<R: RowFields>(
+    rows: &[R],
+    gps: &[crate::log::GpsFix],
+    latency: f64,
+    noise: &crate::config::GpsConfig,
+) -> crate::sanity::TrackFit {
+    let mut w = crate::sanity::TrackFitWalk::new(gps, latency, noise);
+    for r in rows {
+        w.row(&r.fields());
+    }
+    w.fit
+}
 
 /// The in-memory `fuse`: reads the whole log, estimates, writes the outputs.
 /// `score` adds the accuracy blocks when a reference is given.
@@ -58,13 +77,28 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
             log.truth.clone_from(&r.samples);
         }
     }
-    let input = input_checks(&log, log_path, s)?;
     let facts = LogFacts::of(&log);
+    // On a long log (one whose pre-processed streams spill) the log's own
+    // reference waits in a temporary file from here to its scoring, so that
+    // it is held neither beside the raw streams nor beside the passes.
+    let waiting = s.truth_auto
+        && !s.formats.tum
+        && !log.gps.is_empty()
+        && !log.truth.is_empty()
+        && s.config.spill.spills(log.imu.len());
+    let spilled_truth = if waiting {
+        Some(score::SpilledReference::new(std::mem::take(
+            &mut log.truth,
+        ))?)
+    } else {
+        None
+    };
+    let input = input_checks(&log, log_path, s)?;
     // Past pre-processing the estimator and the writers read only the
     // log's fixes: its other streams are freed before the passes, the IMU,
     // wheel and steering streams each as soon as it is pre-processed.
     let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
-    if s.truth_auto {
+    if s.truth_auto && spilled_truth.is_none() {
         let own = std::mem::take(&mut log.truth);
         reference = run_reference(s, log_path, None, own, &mut ref_warnings);
     }
@@ -140,12 +174,27 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
             s.force,
         )?;
     }
+    // Past the writers the rows are read only to be scored and fitted to
+    // the fixes: at the default output point only their scored fields are
+    // kept (9 of 16 numbers), the rows handed back block by block as they
+    // are taken, before the reference is read back and scored.
+    let scored = if at_reference.is_none() {
+        ScoredRow::of_rows(std::mem::take(&mut est.rows), ROWS_BLOCK)
+    } else {
+        Vec::new()
+    };
+    if let Some(own) = spilled_truth {
+        reference = run_reference(s, log_path, None, own.load()?, &mut ref_warnings);
+    }
     let mut summary = summarize(&log, &facts, &est, 0.0, &s.vehicle, &s.config);
     summary.output_point = points;
     summary.warnings.extend(ref_warnings);
     if let Some(reference) = &reference {
-        let rows = at_reference.as_deref().unwrap_or(&est.rows);
-        let (c, raw) = score(&reference.samples, rows, est.frame.heading0(), &log)?;
+        let h0 = est.frame.heading0();
+        let (c, raw) = match &at_reference {
+            Some(rows) => score(&reference.samples, rows, h0, &log)?,
+            None => score(&reference.samples, &scored, h0, &log)?,
+        };
         summary.warnings.extend(reference.warnings.iter().cloned());
         summary.cep = Some(c);
         summary.cep_raw_gps = raw;
@@ -153,7 +202,10 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     // The checks read the fixes' σ the estimate was made with (the
     // self-repair's, when it re-ran), and the configured ones beside.
     let ran = est.ran_config.as_deref().unwrap_or(&s.config);
-    let fit = |gps| crate::sanity::TrackFit::of_rows(&est.rows, &log.gps, est.gps_latency_s, gps);
+    let fit = |gps| match at_reference {
+        Some(_) => track_fit(&est.rows, &log.gps, est.gps_latency_s, gps),
+        None => track_fit(&scored, &log.gps, est.gps_latency_s, gps),
+    };
     let track = fit(&ran.gps);
     let configured =
         (!crate::sanity::same_sigma(&ran.gps, &s.config.gps)).then(|| fit(&s.config.gps));

@@ -9,13 +9,15 @@ use crate::metrics::cep::Accuracy;
 
 /// Accuracy of the estimate and of the raw GPS fixes against a reference
 /// (SPEC section 5), with the velocity errors where the reference has them.
-pub fn score(
+/// `rows`: the estimator's rows or their scored fields alone
+/// ([`crate::metrics::cep::ScoredRow`]), the same numbers either way.
+pub fn score<R: crate::metrics::cep::RowFields>(
     reference: &[crate::log::RefSample],
-    rows: &[crate::trajectory::StateRow],
+    rows: &[R],
     heading0: f64,
     log: &Log,
 ) -> Result<(Accuracy, Option<Accuracy>)> {
-    use crate::metrics::cep::{evaluate_track, CepOptions, RowTrack};
+    use crate::metrics::cep::{accuracy_of_track, CepOptions, RowTrack};
     let opts = CepOptions {
         vx: reference.iter().any(|r| r.vx.is_some()),
         vy: reference.iter().any(|r| r.vy.is_some()),
@@ -24,8 +26,9 @@ pub fn score(
         beta: reference.iter().any(|r| r.vx.is_some() && r.vy.is_some()),
         ..Default::default()
     };
-    // The rows read as points where they are scored: no copy of them.
-    let est = evaluate_track(&RowTrack::new(rows, Some(heading0)), reference, &opts)?;
+    // The rows read as points where they are scored (no copy of them), and
+    // the accuracy alone kept (no list of per-epoch errors).
+    let est = accuracy_of_track(&RowTrack::with_heading(rows, heading0), reference, &opts)?;
     let raw = if log.gps.len() >= 2 {
         crate::metrics::cep::evaluate_raw_gps(&log.gps, reference)
             .ok()
@@ -33,7 +36,7 @@ pub fn score(
     } else {
         None
     };
-    Ok((est.accuracy, raw))
+    Ok((est, raw))
 }
 
 /// The reference a run of `log_path` scores against: the `--truth` file
@@ -114,5 +117,101 @@ pub(super) fn reference_file(s: &FuseSettings) -> Result<Option<crate::io::refer
     match &s.truth {
         Some(p) if !s.truth_auto => Ok(Some(crate::io::reference::read_reference(p, &s.read)?)),
         _ => Ok(None),
+    }
+}
+
+/// A log's own reference kept in a temporary file ([`crate::spill`]) from
+/// the end of reading to its scoring: on a long log it is not held beside
+/// the raw streams while they are pre-processed, nor beside the passes'
+/// states and rows. The records are the samples' `f64` bit patterns, so
+/// the samples read back are the ones written.
+pub(super) struct SpilledReference(crate::spill::SpillReader);
+
+impl SpilledReference {
+    /// `samples` written to a temporary file and freed; the error: a file
+    /// that could not be made or written (a full disk).
+    pub(super) fn new(samples: Vec<RefSample>) -> Result<Self> {
+        let mut w = crate::spill::SpillWriter::new(
+            <RefSample as crate::spill::SpillRecord>::LEN,
+            samples.len(),
+        )?;
+        for r in &samples {
+            w.push(r);
+        }
+        drop(samples);
+        w.finish().map(SpilledReference)
+    }
+
+    /// The samples, read back in their order; the error: a file that could
+    /// not be read.
+    pub(super) fn load(mut self) -> Result<Vec<RefSample>> {
+        self.0.read_forward()
+    }
+}
+
+/// An optional value as two numbers: whether it is there, and it (0 when not).
+fn store_opt(v: Option<f64>, out: &mut [f64]) {
+    out[0] = if v.is_some() { 1.0 } else { 0.0 };
+    out[1] = v.unwrap_or(0.0);
+}
+
+/// [`store_opt`] read back.
+fn load_opt(src: &[f64]) -> Option<f64> {
+    (src[0] != 0.0).then_some(src[1])
+}
+
+impl crate::spill::SpillRecord for RefSample {
+    const LEN: usize = 13;
+    fn store(&self, out: &mut [f64]) {
+        out[0] = self.t;
+        out[1] = self.lat;
+        out[2] = self.lon;
+        let opts = [self.alt, self.vx, self.vy, self.yaw, self.yaw_rate];
+        for (k, v) in opts.into_iter().enumerate() {
+            store_opt(v, &mut out[3 + 2 * k..5 + 2 * k]);
+        }
+    }
+    fn load(src: &[f64]) -> Self {
+        let o = |k: usize| load_opt(&src[3 + 2 * k..5 + 2 * k]);
+        RefSample {
+            t: src[0],
+            lat: src[1],
+            lon: src[2],
+            alt: o(0),
+            vx: o(1),
+            vy: o(2),
+            yaw: o(3),
+            yaw_rate: o(4),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spilled_reference_reads_back_bit_for_bit() {
+        let samples: Vec<RefSample> = (0..5000)
+            .map(|i| {
+                let x = i as f64;
+                RefSample {
+                    alt: (i % 3 != 0).then_some(-0.0 + 0.1 * x),
+                    vx: (i % 2 == 0).then_some(x.sin()),
+                    vy: Some(-0.0),
+                    yaw: (i % 5 != 0).then_some(1e-300 * x),
+                    yaw_rate: None,
+                    ..RefSample::at(0.05 * x, 59.0 + 1e-7 * x, 17.0 - 1e-7 * x)
+                }
+            })
+            .collect();
+        let back = SpilledReference::new(samples.clone())
+            .unwrap()
+            .load()
+            .unwrap();
+        assert_eq!(back.len(), samples.len());
+        for (a, b) in samples.iter().zip(&back) {
+            assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        }
     }
 }

@@ -59,8 +59,9 @@
 use serde::{Deserialize, Serialize};
 
 pub mod by;
+mod tally;
 mod track;
-pub use track::{RowTrack, Track};
+pub use track::{RowFields, RowTrack, ScoredRow, Track};
 
 use crate::error::{Error, Result};
 use crate::geo::LocalFrame;
@@ -634,10 +635,6 @@ pub fn cep_eq237(sigma_x: f64, sigma_y: f64) -> f64 {
     0.62 * sigma_x.min(sigma_y) + 0.56 * sigma_x.max(sigma_y)
 }
 
-fn rms(v: &[f64]) -> Option<f64> {
-    (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
-}
-
 /// The error of a trajectory and a reference that share no epoch: both
 /// time spans, and what to do when the two are on different clocks.
 fn no_overlap_message<T: Track + ?Sized>(traj: &T, reference: &[RefSample], delta: f64) -> String {
@@ -683,6 +680,27 @@ pub fn evaluate_track<T: Track + ?Sized>(
     reference: &[RefSample],
     opts: &CepOptions,
 ) -> Result<Evaluation> {
+    evaluate_keeping(traj, reference, opts, true)
+}
+
+/// [`evaluate_track`]'s accuracy alone (the same numbers), without the
+/// list of per-epoch errors: for a caller that reports the summary only.
+pub fn accuracy_of_track<T: Track + ?Sized>(
+    traj: &T,
+    reference: &[RefSample],
+    opts: &CepOptions,
+) -> Result<Accuracy> {
+    evaluate_keeping(traj, reference, opts, false).map(|e| e.accuracy)
+}
+
+/// [`evaluate_track`], the per-epoch errors kept when `keep_errors`
+/// (else [`Evaluation::errors`] is empty).
+fn evaluate_keeping<T: Track + ?Sized>(
+    traj: &T,
+    reference: &[RefSample],
+    opts: &CepOptions,
+    keep_errors: bool,
+) -> Result<Evaluation> {
     if traj.is_empty() {
         return Err(Error::Other("the trajectory has no samples".into()));
     }
@@ -694,9 +712,11 @@ pub fn evaluate_track<T: Track + ?Sized>(
     }
     check_sorted("trajectory", (0..traj.len()).map(|i| traj.t(i)))?;
     check_sorted("reference", reference.iter().map(|r| r.t))?;
+    // The gap limit first: its steps are freed before the reference's
+    // arrays are made.
+    let max_gap = opts.max_gap_s.or_else(|| max_gap_of(traj));
     let r = prepare_ref(reference)?;
     let p = prepare_traj(traj, &r.frame, opts.estimate_offset);
-    let max_gap = opts.max_gap_s.or_else(|| max_gap_of(traj));
     let delta = if opts.estimate_offset {
         best_offset(&p, &r, opts.offset_range_s.abs(), max_gap).ok_or_else(|| {
             Error::Other(format!(
@@ -710,8 +730,7 @@ pub fn evaluate_track<T: Track + ?Sized>(
 
     let (s, c) = r.frame.heading0_sin_cos();
     let mut errors = Vec::new();
-    let (mut dvx, mut dvy, mut dyr) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut dyaw, mut dbeta) = (Vec::new(), Vec::new());
+    let mut tally = tally::Tally::new(reference.len());
     for (i, rs) in reference.iter().enumerate() {
         let Some(q) = interpolate(&p, rs.t - delta, max_gap) else {
             continue;
@@ -728,7 +747,7 @@ pub fn evaluate_track<T: Track + ?Sized>(
             (det > 0.0 && det.is_finite())
                 .then(|| (pyy * ex * ex - 2.0 * pxy * ex * ey + pxx * ey * ey) / det)
         });
-        errors.push(EpochError {
+        let e = EpochError {
             t: rs.t,
             ex,
             ey,
@@ -738,60 +757,30 @@ pub fn evaluate_track<T: Track + ?Sized>(
             ref_x: r.x[i],
             ref_y: r.y[i],
             nees,
-        });
-        if let (Some(a), Some(b)) = (q.vx, rs.vx) {
-            dvx.push(a - b);
-        }
-        if let (Some(a), Some(b)) = (q.vy, rs.vy) {
-            dvy.push(a - b);
-        }
-        if let (Some(a), Some(b)) = (q.yaw_rate, rs.yaw_rate) {
-            dyr.push(a - b);
-        }
-        if let (Some(a), Some(b)) = (q.yaw, rs.yaw) {
-            dyaw.push(wrap_deg(a - b));
-        }
-        if let (Some(vx), Some(vy), Some(rvx), Some(rvy)) = (q.vx, q.vy, rs.vx, rs.vy) {
-            if rvx.hypot(rvy) > BETA_MIN_SPEED_M_S {
-                dbeta.push(wrap_deg((vy.atan2(vx) - rvy.atan2(rvx)).to_degrees()));
+        };
+        let diff = |a: Option<f64>, b: Option<f64>| Some(a? - b?);
+        let beta = match (q.vx, q.vy, rs.vx, rs.vy) {
+            (Some(vx), Some(vy), Some(rvx), Some(rvy)) if rvx.hypot(rvy) > BETA_MIN_SPEED_M_S => {
+                Some(wrap_deg((vy.atan2(vx) - rvy.atan2(rvx)).to_degrees()))
             }
+            _ => None,
+        };
+        let d = [
+            diff(q.vx, rs.vx),
+            diff(q.vy, rs.vy),
+            diff(q.yaw_rate, rs.yaw_rate),
+            diff(q.yaw, rs.yaw).map(wrap_deg),
+            beta,
+        ];
+        tally.push(&e, d);
+        if keep_errors {
+            errors.push(e);
         }
     }
-    if errors.is_empty() {
+    if tally.is_empty() {
         return Err(Error::Other(no_overlap_message(traj, reference, delta)));
     }
-    let n = errors.len();
-    let nf = n as f64;
-    let mean = |f: fn(&EpochError) -> f64| errors.iter().map(f).sum::<f64>() / nf;
-    let ms = |f: fn(&EpochError) -> f64| errors.iter().map(|e| f(e).powi(2)).sum::<f64>() / nf;
-    let sigma_x = ms(|e| e.ex).sqrt();
-    let sigma_y = ms(|e| e.ey).sqrt();
-    let drms = (sigma_x * sigma_x + sigma_y * sigma_y).sqrt();
-    let mut h: Vec<f64> = errors.iter().map(|e| e.h).collect();
-    h.sort_by(f64::total_cmp);
-    let nees: Vec<f64> = errors.iter().filter_map(|e| e.nees).collect();
-    let accuracy = Accuracy {
-        n,
-        cep_m: cep_eq237(sigma_x, sigma_y),
-        cep50_m: percentile_sorted(&h, 0.50),
-        cep95_m: percentile_sorted(&h, 0.95),
-        rms_m: drms,
-        drms2_m: 2.0 * drms,
-        max_m: h[n - 1],
-        sigma_x_m: sigma_x,
-        sigma_y_m: sigma_y,
-        mean_x_m: mean(|e| e.ex),
-        mean_y_m: mean(|e| e.ey),
-        along_rms_m: ms(|e| e.along).sqrt(),
-        cross_rms_m: ms(|e| e.cross).sqrt(),
-        nees_mean: (!nees.is_empty()).then(|| nees.iter().sum::<f64>() / nees.len() as f64),
-        time_offset_s: delta,
-        rms_vx: opts.vx.then(|| rms(&dvx)),
-        rms_vy: opts.vy.then(|| rms(&dvy)),
-        rms_yaw_rate: opts.yaw_rate.then(|| rms(&dyr)),
-        rms_yaw_deg: opts.yaw.then(|| rms(&dyaw)),
-        rms_beta_deg: opts.beta.then(|| rms(&dbeta)),
-    };
+    let accuracy = tally.accuracy(opts, delta);
     Ok(Evaluation {
         accuracy,
         errors,

@@ -52,38 +52,122 @@ impl Track for [TrackPoint] {
     }
 }
 
+/// What a row must give to be scored: the fields
+/// [`TrackPoint::from_estimates`] reads of an estimator row.
+pub trait RowFields {
+    /// The estimator row with these fields (the others 0).
+    fn fields(&self) -> StateRow;
+}
+
+impl RowFields for StateRow {
+    fn fields(&self) -> StateRow {
+        *self
+    }
+}
+
+/// The fields of an estimator row that scoring reads (time, position and
+/// its 1-σ, velocities, yaw rate and yaw): 9 of its 16 numbers, for a
+/// caller that holds the rows only to score them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScoredRow {
+    pub t: f64,
+    pub lat: f64,
+    pub lon: f64,
+    pub sd_x: f64,
+    pub sd_y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub yaw_rate: f64,
+    pub yaw: f64,
+}
+
+impl ScoredRow {
+    /// The scored fields of `r`.
+    pub fn of(r: &StateRow) -> Self {
+        ScoredRow {
+            t: r.t,
+            lat: r.lat,
+            lon: r.lon,
+            sd_x: r.sd_x,
+            sd_y: r.sd_y,
+            vx: r.vx,
+            vy: r.vy,
+            yaw_rate: r.yaw_rate,
+            yaw: r.yaw,
+        }
+    }
+
+    /// `rows` as scored rows, in their order; `rows`' memory handed back
+    /// from its end every `block` rows as they are taken, so the two are
+    /// not both held whole.
+    pub fn of_rows(mut rows: Vec<StateRow>, block: usize) -> Vec<ScoredRow> {
+        let mut out = Vec::with_capacity(rows.len());
+        while !rows.is_empty() {
+            let keep = rows.len().saturating_sub(block.max(1));
+            out.extend(rows.drain(keep..).rev().map(|r| ScoredRow::of(&r)));
+            rows.shrink_to_fit();
+        }
+        out.reverse();
+        out
+    }
+}
+
+impl RowFields for ScoredRow {
+    fn fields(&self) -> StateRow {
+        StateRow {
+            t: self.t,
+            lat: self.lat,
+            lon: self.lon,
+            sd_x: self.sd_x,
+            sd_y: self.sd_y,
+            vx: self.vx,
+            vy: self.vy,
+            yaw_rate: self.yaw_rate,
+            yaw: self.yaw,
+            ..StateRow::default()
+        }
+    }
+}
+
 /// Estimator rows read as the points [`TrackPoint::from_estimates`] makes
 /// of them, one at a time, without a copy of the rows.
 #[derive(Debug, Clone, Copy)]
-pub struct RowTrack<'a> {
-    rows: &'a [StateRow],
+pub struct RowTrack<'a, R = StateRow> {
+    rows: &'a [R],
     /// sin and cos of the heading of the Local frame the rows are in.
     sin_cos: (f64, f64),
 }
 
-impl<'a> RowTrack<'a> {
+impl<'a> RowTrack<'a, StateRow> {
     /// The rows in the Local frame of initial heading `heading0` (rad ENU;
     /// `None`: fitted from the rows, [`estimate_frame_heading`]).
     pub fn new(rows: &'a [StateRow], heading0: Option<f64>) -> Self {
         let h = heading0
             .or_else(|| estimate_frame_heading(rows))
             .unwrap_or(0.0);
+        RowTrack::with_heading(rows, h)
+    }
+}
+
+impl<'a, R: RowFields> RowTrack<'a, R> {
+    /// The rows in the Local frame of initial heading `heading0`, rad ENU.
+    pub fn with_heading(rows: &'a [R], heading0: f64) -> Self {
         RowTrack {
             rows,
-            sin_cos: h.sin_cos(),
+            sin_cos: heading0.sin_cos(),
         }
     }
 }
 
-impl Track for RowTrack<'_> {
+impl<R: RowFields> Track for RowTrack<'_, R> {
     fn len(&self) -> usize {
         self.rows.len()
     }
     fn t(&self, i: usize) -> f64 {
-        self.rows[i].t
+        self.rows[i].fields().t
     }
     fn point(&self, i: usize) -> TrackPoint {
-        row_point(&self.rows[i], self.sin_cos)
+        row_point(&self.rows[i].fields(), self.sin_cos)
     }
 }
 
@@ -178,6 +262,11 @@ mod tests {
                 let in_place = evaluate_track(&RowTrack::new(&rows, heading0), &refs, &opts);
                 let (a, b) = (copied.unwrap(), in_place.unwrap());
                 assert_eq!(format!("{a:?}"), format!("{b:?}"));
+                if let Some(h) = heading0 {
+                    let scored = ScoredRow::of_rows(rows.clone(), 7);
+                    let c = evaluate_track(&RowTrack::with_heading(&scored, h), &refs, &opts);
+                    assert_eq!(format!("{a:?}"), format!("{:?}", c.unwrap()));
+                }
                 assert!(a.accuracy.n > 40);
             }
         }
