@@ -789,7 +789,7 @@ struct PerState {
 
 /// Entries [`PerState::into_rows`] converts between two releases of the
 /// inputs' memory.
-const RELEASE_BLOCK: usize = 1 << 16;
+const RELEASE_BLOCK: usize = 1 << 14;
 
 impl PerState {
     /// The output rows ([`estimate_row`]), in time order. Built from the
