@@ -93,6 +93,13 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     } else {
         None
     };
+    if !s.truth_auto && !log.gps.is_empty() {
+        // Nothing reads the log's own reference past its counts (taken
+        // above) when the run does not score against it and has fixes to
+        // start from: it is freed before the raw streams are checked and
+        // pre-processed.
+        log.truth = Vec::new();
+    }
     let input = input_checks(&log, log_path, s)?;
     // Past pre-processing the estimator and the writers read only the
     // log's fixes: its other streams are freed before the passes, the IMU,
