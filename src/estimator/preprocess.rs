@@ -126,8 +126,7 @@ pub fn prepare_releasing(
     bank_rad: f64,
     min_speed: f64,
 ) -> Prepared {
-    let imu = prepare_imu(log, vehicle, bank_rad);
-    log.imu = Vec::new();
+    let imu = prepare_imu_releasing(log, vehicle, bank_rad, IMU_KEEP_BYTES);
     let wheels = prepare_wheels(log, vehicle);
     log.wheels = Vec::new();
     let steer = prepare_steer(log, vehicle);
@@ -137,26 +136,85 @@ pub fn prepare_releasing(
 
 /// The IMU stream at the CoG, bank-corrected (eq. 3.1).
 fn prepare_imu(log: &Log, vehicle: &Vehicle, bank_rad: f64) -> Vec<ImuIn> {
-    let road_t: Vec<f64> = log.road.iter().map(|r| r.t).collect();
-    let road_b: Vec<f64> = log.road.iter().map(|r| r.bank).collect();
+    let bank = Bank::of(log, bank_rad);
     // The IMU's reading carried to the CoG and the body axes ([mounting]).
     let at_cog = crate::estimator::mounting::imu_at_cog(&log.imu, &vehicle.mounting);
     log.imu
         .iter()
         .zip(at_cog)
-        .map(|(s, (ay, gz))| {
-            let bank = if road_t.is_empty() {
-                bank_rad
-            } else {
-                interp(&road_t, &road_b, s.t)
-            };
-            ImuIn {
-                t: s.t,
-                ay: ay - G * bank.sin(),
-                gz,
-            }
-        })
+        .map(|(s, (ay, gz))| bank.imu_in(s.t, ay, gz))
         .collect()
+}
+
+/// IMU samples taken between two hand-backs of the raw stream's memory
+/// in [`prepare_imu_releasing`].
+const IMU_RELEASE_BLOCK: usize = 1 << 14;
+
+/// Bytes of raw IMU samples below which [`prepare_imu_releasing`] stops
+/// handing memory back and frees the rest at once: a block this large is
+/// mapped on its own by glibc's allocator and its release leaves the
+/// allocator's thresholds as they were (a smaller one would raise them
+/// and move later blocks onto the heap).
+const IMU_KEEP_BYTES: usize = 40 << 20;
+
+/// [`prepare_imu`] of the log's IMU stream, which it frees: taken from the
+/// last sample to the first, the raw stream's memory handed back behind
+/// them down to `keep_bytes` ([`IMU_KEEP_BYTES`]), so that the raw and the
+/// pre-processed streams are not both held whole (the same samples, the
+/// same arithmetic).
+fn prepare_imu_releasing(
+    log: &mut Log,
+    vehicle: &Vehicle,
+    bank_rad: f64,
+    keep_bytes: usize,
+) -> Vec<ImuIn> {
+    let bank = Bank::of(log, bank_rad);
+    let at_cog = crate::estimator::mounting::imu_at_cog(&log.imu, &vehicle.mounting);
+    let mut raw = std::mem::take(&mut log.imu);
+    let keep = keep_bytes / std::mem::size_of::<crate::log::ImuSample>();
+    let mut out = Vec::with_capacity(raw.len());
+    while let Some(s) = raw.pop() {
+        let (ay, gz) = at_cog[raw.len()];
+        out.push(bank.imu_in(s.t, ay, gz));
+        if raw.len() % IMU_RELEASE_BLOCK == 0 && raw.len() > keep {
+            raw.shrink_to_fit();
+        }
+    }
+    drop(raw);
+    out.reverse();
+    out
+}
+
+/// The road bank the IMU's lateral reading is corrected for: `road.csv`'s
+/// (interpolated) or the configured constant.
+struct Bank {
+    t: Vec<f64>,
+    bank: Vec<f64>,
+    constant: f64,
+}
+
+impl Bank {
+    fn of(log: &Log, constant: f64) -> Self {
+        Bank {
+            t: log.road.iter().map(|r| r.t).collect(),
+            bank: log.road.iter().map(|r| r.bank).collect(),
+            constant,
+        }
+    }
+
+    /// The filters' IMU step of a reading at the CoG (ay, gz) at time t.
+    fn imu_in(&self, t: f64, ay: f64, gz: f64) -> ImuIn {
+        let bank = if self.t.is_empty() {
+            self.constant
+        } else {
+            interp(&self.t, &self.bank, t)
+        };
+        ImuIn {
+            t,
+            ay: ay - G * bank.sin(),
+            gz,
+        }
+    }
 }
 
 /// The wheel speeds as circumferential speeds, m/s.
@@ -389,6 +447,57 @@ fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The IMU stream taken last to first with its memory handed back is
+    /// the one [`prepare_imu`] makes, bit for bit, over several release
+    /// blocks, with a road stream and an IMU off the CoG or at it.
+    #[test]
+    fn the_releasing_imu_preparation_is_the_plain_one() {
+        use crate::log::{ImuSample, RoadSample};
+        let n = 3 * IMU_RELEASE_BLOCK + 77;
+        let mut log = Log {
+            imu: (0..n)
+                .map(|i| {
+                    let t = 0.01 * i as f64;
+                    ImuSample {
+                        t,
+                        ax: Some(0.1 * t.sin()),
+                        ay: (0.3 * t).cos(),
+                        az: Some(9.8),
+                        gx: None,
+                        gy: Some(0.001),
+                        gz: 0.2 * (0.05 * t).sin(),
+                    }
+                })
+                .collect(),
+            road: (0..60)
+                .map(|i| RoadSample {
+                    t: 10.0 * i as f64,
+                    bank: 0.01 * (i as f64).sin(),
+                    slope: 0.0,
+                })
+                .collect(),
+            ..Log::default()
+        };
+        for shifted in [false, true] {
+            let mut v = crate::vehicle::Vehicle::default();
+            if shifted {
+                v.mounting.imu_position_m = [0.4, -0.2, 0.3];
+                v.mounting.imu_rotation_deg = [0.0, 1.0, 3.0];
+            }
+            let plain = prepare_imu(&log, &v, 0.02);
+            let mut owned = log.clone();
+            let keep = IMU_RELEASE_BLOCK * std::mem::size_of::<ImuSample>();
+            let released = prepare_imu_releasing(&mut owned, &v, 0.02, keep);
+            assert!(owned.imu.is_empty());
+            assert_eq!(format!("{plain:?}"), format!("{released:?}"));
+        }
+        log.road.clear();
+        let v = crate::vehicle::Vehicle::default();
+        let plain = prepare_imu(&log, &v, 0.02);
+        let released = prepare_imu_releasing(&mut log.clone(), &v, 0.02, 0);
+        assert_eq!(format!("{plain:?}"), format!("{released:?}"));
+    }
 
     fn fix(index: usize, e: f64, n: f64, hacc: Option<f64>) -> GpsIn {
         GpsIn {
