@@ -59,6 +59,9 @@
 use serde::{Deserialize, Serialize};
 
 pub mod by;
+mod tally;
+mod track;
+pub use track::{RowFields, RowTrack, ScoredRow, Track};
 
 use crate::error::{Error, Result};
 use crate::geo::LocalFrame;
@@ -85,8 +88,15 @@ pub const GAP_PERIODS: f64 = 3.0;
 /// [`GAP_PERIODS`] × its median sample period; `None` (no limit) for fewer
 /// than two points.
 pub fn track_max_gap(traj: &[TrackPoint]) -> Option<f64> {
-    let t: Vec<f64> = traj.iter().map(|p| p.t).collect();
-    crate::io::checks::median_period(&t).map(|m| GAP_PERIODS * m)
+    max_gap_of(traj)
+}
+
+/// [`track_max_gap`] of any [`Track`]: the steps between its times taken
+/// straight from them (what [`crate::io::checks::median_period`] takes of
+/// the times), without a copy of the times beside them.
+fn max_gap_of<T: Track + ?Sized>(traj: &T) -> Option<f64> {
+    let mut d: Vec<f64> = (1..traj.len()).map(|i| traj.t(i) - traj.t(i - 1)).collect();
+    crate::stats::median(&mut d).map(|m| GAP_PERIODS * m)
 }
 
 /// One point of a trajectory to score (an estimate row, a GPS fix, a
@@ -135,30 +145,8 @@ impl TrackPoint {
         let h = heading0
             .or_else(|| estimate_frame_heading(rows))
             .unwrap_or(0.0);
-        let (s, c) = h.sin_cos();
-        rows.iter()
-            .map(|r| {
-                let cov_en = (r.sd_x > 0.0 && r.sd_y > 0.0).then(|| {
-                    // P_en = R diag(sx², sy²) Rᵀ with R = Local → ENU.
-                    let (a, b) = (r.sd_x * r.sd_x, r.sd_y * r.sd_y);
-                    [
-                        c * c * a + s * s * b,
-                        s * c * (a - b),
-                        s * s * a + c * c * b,
-                    ]
-                });
-                TrackPoint {
-                    t: r.t,
-                    lat: r.lat,
-                    lon: r.lon,
-                    cov_en,
-                    vx: Some(r.vx),
-                    vy: Some(r.vy),
-                    yaw_rate: Some(r.yaw_rate),
-                    yaw: Some(r.yaw),
-                }
-            })
-            .collect()
+        let sin_cos = h.sin_cos();
+        rows.iter().map(|r| track::row_point(r, sin_cos)).collect()
     }
 
     /// Points from GPS fixes; `hacc` (1-σ, m) is taken as the σ of each
@@ -350,11 +338,28 @@ pub fn reference_frame(reference: &[RefSample]) -> Option<LocalFrame> {
     Some(east.with_heading(heading))
 }
 
-/// The trajectory in the reference's plane: times and East-North positions.
-struct Prepared<'a> {
-    traj: &'a [TrackPoint],
-    e: Vec<f64>,
-    n: Vec<f64>,
+/// The trajectory in the reference's plane: times and East-North positions,
+/// the positions computed once for a search of the time offset (which
+/// interpolates the trajectory at every reference epoch for every offset it
+/// tries) and otherwise where they are read (once per scored epoch, so no
+/// log-length copy is held).
+struct Prepared<'a, T: ?Sized> {
+    traj: &'a T,
+    enu: crate::geo::Enu,
+    en: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl<T: Track + ?Sized> Prepared<'_, T> {
+    /// East, north of point `i` (of `point`, the same point), m.
+    fn en(&self, i: usize, point: &TrackPoint) -> (f64, f64) {
+        match &self.en {
+            Some((e, n)) => (e[i], n[i]),
+            None => {
+                let [e, n, _] = self.enu.to_enu(point.lat, point.lon, self.enu.h0);
+                (e, n)
+            }
+        }
+    }
 }
 
 /// The reference in its own frame.
@@ -416,15 +421,25 @@ fn prepare_ref(reference: &[RefSample]) -> Result<RefPrepared<'_>> {
     })
 }
 
-fn prepare_traj<'a>(traj: &'a [TrackPoint], frame: &LocalFrame) -> Prepared<'a> {
-    let (e, n) = traj
-        .iter()
-        .map(|p| {
-            let [e, n, _] = frame.enu.to_enu(p.lat, p.lon, frame.enu.h0);
-            (e, n)
-        })
-        .unzip();
-    Prepared { traj, e, n }
+fn prepare_traj<'a, T: Track + ?Sized>(
+    traj: &'a T,
+    frame: &LocalFrame,
+    precompute: bool,
+) -> Prepared<'a, T> {
+    let en = precompute.then(|| {
+        (0..traj.len())
+            .map(|i| {
+                let p = traj.point(i);
+                let [e, n, _] = frame.enu.to_enu(p.lat, p.lon, frame.enu.h0);
+                (e, n)
+            })
+            .unzip()
+    });
+    Prepared {
+        traj,
+        enu: frame.enu,
+        en,
+    }
 }
 
 /// The trajectory interpolated at one time.
@@ -466,21 +481,26 @@ fn lerp_deg(a: Option<f64>, b: Option<f64>, w: f64) -> Option<f64> {
 /// Linear interpolation of the trajectory at time `s` (its own clock);
 /// `None` outside its span (beyond [`END_TOLERANCE`] of it) or inside a gap
 /// longer than `max_gap`.
-fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
+fn interpolate<T: Track + ?Sized>(p: &Prepared<T>, s: f64, max_gap: Option<f64>) -> Option<Interp> {
     let tr = p.traj;
-    let (first, last) = (tr.first()?, tr.last()?);
-    let tol = END_TOLERANCE * (last.t - first.t);
-    if s < first.t - tol || s > last.t + tol {
+    if tr.is_empty() {
         return None;
     }
-    let s = s.clamp(first.t, last.t);
-    let j = tr.partition_point(|q| q.t <= s);
+    let (first_t, last_t) = (tr.t(0), tr.t(tr.len() - 1));
+    let tol = END_TOLERANCE * (last_t - first_t);
+    if s < first_t - tol || s > last_t + tol {
+        return None;
+    }
+    let s = s.clamp(first_t, last_t);
+    let j = tr.first_after(s);
     if j == tr.len() {
         // s == last.t
         let k = tr.len() - 1;
+        let last = tr.point(k);
+        let (e, n) = p.en(k, &last);
         return Some(Interp {
-            e: p.e[k],
-            n: p.n[k],
+            e,
+            n,
             cov: last.cov_en,
             vx: last.vx,
             vy: last.vy,
@@ -489,13 +509,13 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
         });
     }
     // tr[j-1].t <= s < tr[j].t, and j >= 1 since s >= first.t.
-    let (a, b) = (&tr[j - 1], &tr[j]);
-    let dt = b.t - a.t;
+    let a = tr.point(j - 1);
+    let (ea, na) = p.en(j - 1, &a);
     if s == a.t {
         // On a sample: no interpolation, whatever the gap after it.
         return Some(Interp {
-            e: p.e[j - 1],
-            n: p.n[j - 1],
+            e: ea,
+            n: na,
             cov: a.cov_en,
             vx: a.vx,
             vy: a.vy,
@@ -503,9 +523,12 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
             yaw: a.yaw,
         });
     }
+    let dt = tr.t(j) - a.t;
     if max_gap.is_some_and(|g| dt > g) {
         return None;
     }
+    let b = tr.point(j);
+    let (eb, nb) = p.en(j, &b);
     let w = (s - a.t) / dt;
     let cov = match (a.cov_en, b.cov_en) {
         (Some(ca), Some(cb)) => Some([
@@ -516,8 +539,8 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
         _ => None,
     };
     Some(Interp {
-        e: p.e[j - 1] + w * (p.e[j] - p.e[j - 1]),
-        n: p.n[j - 1] + w * (p.n[j] - p.n[j - 1]),
+        e: ea + w * (eb - ea),
+        n: na + w * (nb - na),
         cov,
         vx: lerp_opt(a.vx, b.vx, w),
         vy: lerp_opt(a.vy, b.vy, w),
@@ -527,7 +550,12 @@ fn interpolate(p: &Prepared, s: f64, max_gap: Option<f64>) -> Option<Interp> {
 }
 
 /// Position RMS at one time shift (∞ when no epoch overlaps).
-fn rms_at(p: &Prepared, r: &RefPrepared, delta: f64, max_gap: Option<f64>) -> f64 {
+fn rms_at<T: Track + ?Sized>(
+    p: &Prepared<T>,
+    r: &RefPrepared,
+    delta: f64,
+    max_gap: Option<f64>,
+) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for (i, rs) in r.refs.iter().enumerate() {
         if let Some(q) = interpolate(p, rs.t - delta, max_gap) {
@@ -544,7 +572,12 @@ fn rms_at(p: &Prepared, r: &RefPrepared, delta: f64, max_gap: Option<f64>) -> f6
 }
 
 /// The time shift in ±`range` that minimises the position RMS.
-fn best_offset(p: &Prepared, r: &RefPrepared, range: f64, max_gap: Option<f64>) -> Option<f64> {
+fn best_offset<T: Track + ?Sized>(
+    p: &Prepared<T>,
+    r: &RefPrepared,
+    range: f64,
+    max_gap: Option<f64>,
+) -> Option<f64> {
     let steps = (range / OFFSET_COARSE_STEP_S).ceil().max(1.0) as i64;
     let step = range / steps as f64;
     let f = |d: f64| rms_at(p, r, d, max_gap);
@@ -602,14 +635,10 @@ pub fn cep_eq237(sigma_x: f64, sigma_y: f64) -> f64 {
     0.62 * sigma_x.min(sigma_y) + 0.56 * sigma_x.max(sigma_y)
 }
 
-fn rms(v: &[f64]) -> Option<f64> {
-    (!v.is_empty()).then(|| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
-}
-
 /// The error of a trajectory and a reference that share no epoch: both
 /// time spans, and what to do when the two are on different clocks.
-fn no_overlap_message(traj: &[TrackPoint], reference: &[RefSample], delta: f64) -> String {
-    let (t0, t1) = (traj[0].t, traj[traj.len() - 1].t);
+fn no_overlap_message<T: Track + ?Sized>(traj: &T, reference: &[RefSample], delta: f64) -> String {
+    let (t0, t1) = (traj.t(0), traj.t(traj.len() - 1));
     let (r0, r1) = (reference[0].t, reference[reference.len() - 1].t);
     let shift = if delta != 0.0 {
         format!(" (shifted by {delta} s)")
@@ -641,17 +670,53 @@ pub fn evaluate(
     reference: &[RefSample],
     opts: &CepOptions,
 ) -> Result<Evaluation> {
+    evaluate_track(traj, reference, opts)
+}
+
+/// [`evaluate`] of any [`Track`] (the same numbers for the same points):
+/// estimator rows are scored through [`RowTrack`] without a copy of them.
+pub fn evaluate_track<T: Track + ?Sized>(
+    traj: &T,
+    reference: &[RefSample],
+    opts: &CepOptions,
+) -> Result<Evaluation> {
+    evaluate_keeping(traj, reference, opts, true)
+}
+
+/// [`evaluate_track`]'s accuracy alone (the same numbers), without the
+/// list of per-epoch errors: for a caller that reports the summary only.
+pub fn accuracy_of_track<T: Track + ?Sized>(
+    traj: &T,
+    reference: &[RefSample],
+    opts: &CepOptions,
+) -> Result<Accuracy> {
+    evaluate_keeping(traj, reference, opts, false).map(|e| e.accuracy)
+}
+
+/// [`evaluate_track`], the per-epoch errors kept when `keep_errors`
+/// (else [`Evaluation::errors`] is empty).
+fn evaluate_keeping<T: Track + ?Sized>(
+    traj: &T,
+    reference: &[RefSample],
+    opts: &CepOptions,
+    keep_errors: bool,
+) -> Result<Evaluation> {
     if traj.is_empty() {
         return Err(Error::Other("the trajectory has no samples".into()));
     }
-    if !traj.iter().any(|p| p.lat.is_finite() && p.lon.is_finite()) {
+    if !(0..traj.len()).any(|i| {
+        let p = traj.point(i);
+        p.lat.is_finite() && p.lon.is_finite()
+    }) {
         return Err(Error::Other(NO_LAT_LON.into()));
     }
-    check_sorted("trajectory", traj.iter().map(|p| p.t))?;
+    check_sorted("trajectory", (0..traj.len()).map(|i| traj.t(i)))?;
     check_sorted("reference", reference.iter().map(|r| r.t))?;
+    // The gap limit first: its steps are freed before the reference's
+    // arrays are made.
+    let max_gap = opts.max_gap_s.or_else(|| max_gap_of(traj));
     let r = prepare_ref(reference)?;
-    let p = prepare_traj(traj, &r.frame);
-    let max_gap = opts.max_gap_s.or_else(|| track_max_gap(traj));
+    let p = prepare_traj(traj, &r.frame, opts.estimate_offset);
     let delta = if opts.estimate_offset {
         best_offset(&p, &r, opts.offset_range_s.abs(), max_gap).ok_or_else(|| {
             Error::Other(format!(
@@ -665,8 +730,7 @@ pub fn evaluate(
 
     let (s, c) = r.frame.heading0_sin_cos();
     let mut errors = Vec::new();
-    let (mut dvx, mut dvy, mut dyr) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut dyaw, mut dbeta) = (Vec::new(), Vec::new());
+    let mut tally = tally::Tally::new(reference.len());
     for (i, rs) in reference.iter().enumerate() {
         let Some(q) = interpolate(&p, rs.t - delta, max_gap) else {
             continue;
@@ -683,7 +747,7 @@ pub fn evaluate(
             (det > 0.0 && det.is_finite())
                 .then(|| (pyy * ex * ex - 2.0 * pxy * ex * ey + pxx * ey * ey) / det)
         });
-        errors.push(EpochError {
+        let e = EpochError {
             t: rs.t,
             ex,
             ey,
@@ -693,60 +757,30 @@ pub fn evaluate(
             ref_x: r.x[i],
             ref_y: r.y[i],
             nees,
-        });
-        if let (Some(a), Some(b)) = (q.vx, rs.vx) {
-            dvx.push(a - b);
-        }
-        if let (Some(a), Some(b)) = (q.vy, rs.vy) {
-            dvy.push(a - b);
-        }
-        if let (Some(a), Some(b)) = (q.yaw_rate, rs.yaw_rate) {
-            dyr.push(a - b);
-        }
-        if let (Some(a), Some(b)) = (q.yaw, rs.yaw) {
-            dyaw.push(wrap_deg(a - b));
-        }
-        if let (Some(vx), Some(vy), Some(rvx), Some(rvy)) = (q.vx, q.vy, rs.vx, rs.vy) {
-            if rvx.hypot(rvy) > BETA_MIN_SPEED_M_S {
-                dbeta.push(wrap_deg((vy.atan2(vx) - rvy.atan2(rvx)).to_degrees()));
+        };
+        let diff = |a: Option<f64>, b: Option<f64>| Some(a? - b?);
+        let beta = match (q.vx, q.vy, rs.vx, rs.vy) {
+            (Some(vx), Some(vy), Some(rvx), Some(rvy)) if rvx.hypot(rvy) > BETA_MIN_SPEED_M_S => {
+                Some(wrap_deg((vy.atan2(vx) - rvy.atan2(rvx)).to_degrees()))
             }
+            _ => None,
+        };
+        let d = [
+            diff(q.vx, rs.vx),
+            diff(q.vy, rs.vy),
+            diff(q.yaw_rate, rs.yaw_rate),
+            diff(q.yaw, rs.yaw).map(wrap_deg),
+            beta,
+        ];
+        tally.push(&e, d);
+        if keep_errors {
+            errors.push(e);
         }
     }
-    if errors.is_empty() {
+    if tally.is_empty() {
         return Err(Error::Other(no_overlap_message(traj, reference, delta)));
     }
-    let n = errors.len();
-    let nf = n as f64;
-    let mean = |f: fn(&EpochError) -> f64| errors.iter().map(f).sum::<f64>() / nf;
-    let ms = |f: fn(&EpochError) -> f64| errors.iter().map(|e| f(e).powi(2)).sum::<f64>() / nf;
-    let sigma_x = ms(|e| e.ex).sqrt();
-    let sigma_y = ms(|e| e.ey).sqrt();
-    let drms = (sigma_x * sigma_x + sigma_y * sigma_y).sqrt();
-    let mut h: Vec<f64> = errors.iter().map(|e| e.h).collect();
-    h.sort_by(f64::total_cmp);
-    let nees: Vec<f64> = errors.iter().filter_map(|e| e.nees).collect();
-    let accuracy = Accuracy {
-        n,
-        cep_m: cep_eq237(sigma_x, sigma_y),
-        cep50_m: percentile_sorted(&h, 0.50),
-        cep95_m: percentile_sorted(&h, 0.95),
-        rms_m: drms,
-        drms2_m: 2.0 * drms,
-        max_m: h[n - 1],
-        sigma_x_m: sigma_x,
-        sigma_y_m: sigma_y,
-        mean_x_m: mean(|e| e.ex),
-        mean_y_m: mean(|e| e.ey),
-        along_rms_m: ms(|e| e.along).sqrt(),
-        cross_rms_m: ms(|e| e.cross).sqrt(),
-        nees_mean: (!nees.is_empty()).then(|| nees.iter().sum::<f64>() / nees.len() as f64),
-        time_offset_s: delta,
-        rms_vx: opts.vx.then(|| rms(&dvx)),
-        rms_vy: opts.vy.then(|| rms(&dvy)),
-        rms_yaw_rate: opts.yaw_rate.then(|| rms(&dyr)),
-        rms_yaw_deg: opts.yaw.then(|| rms(&dyaw)),
-        rms_beta_deg: opts.beta.then(|| rms(&dbeta)),
-    };
+    let accuracy = tally.accuracy(opts, delta);
     Ok(Evaluation {
         accuracy,
         errors,
@@ -774,8 +808,11 @@ pub fn evaluate_estimates(
     reference: &[RefSample],
     opts: &CepOptions,
 ) -> Result<Evaluation> {
-    let points = TrackPoint::from_estimates(rows, frame.map(|f| f.heading0()));
-    evaluate(&points, reference, opts)
+    evaluate_track(
+        &RowTrack::new(rows, frame.map(|f| f.heading0())),
+        reference,
+        opts,
+    )
 }
 
 #[cfg(test)]
