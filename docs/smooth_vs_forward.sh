@@ -14,8 +14,10 @@
 #    the mean RMS, smoothed and forward, and on how many logs each is better.
 #
 # The forward runs are `fuse --no-smooth --format csv,tum`: a second format
-# keeps the run in memory, where the self-repair runs as in the smoothed
-# default (`fuse --no-smooth` with only CSV output streams, without it).
+# keeps the run in memory, where the self-repair runs whole, with its
+# course-blind probe, as in the smoothed default (`fuse --no-smooth` with
+# only CSV output streams, and goes in memory only when its self-check
+# fails or its course and speed have a delay of their own).
 #
 # Usage: docs/smooth_vs_forward.sh [path/to/rcv-est]   (default: target/release/rcv-est)
 set -euo pipefail
