@@ -275,6 +275,227 @@ impl SpillReader {
     }
 }
 
+/// A finished file read many times, a block at a time in any order, by
+/// positional reads: its clones share it (the output rows of a long log,
+/// written once and read by each writer and by the scoring,
+/// [`Spilled`]). The file is freed when the last
+/// clone is dropped.
+#[derive(Debug, Clone)]
+pub struct SpillFile {
+    file: std::sync::Arc<File>,
+    dir: PathBuf,
+    len: usize,
+    records: usize,
+}
+
+impl SpillReader {
+    /// The whole file as a [`SpillFile`] (whatever this reader has read).
+    pub fn into_file(self) -> SpillFile {
+        SpillFile {
+            records: self.records + self.in_block,
+            file: std::sync::Arc::new(self.file),
+            dir: self.dir,
+            len: self.len,
+        }
+    }
+}
+
+impl SpillFile {
+    /// Records in the file.
+    pub fn records(&self) -> usize {
+        self.records
+    }
+
+    /// Records `first .. first + n` (within the file), first to last,
+    /// appended to `out`.
+    pub fn read_block<R: SpillRecord>(
+        &self,
+        first: usize,
+        n: usize,
+        out: &mut Vec<R>,
+    ) -> Result<()> {
+        debug_assert!(first + n <= self.records);
+        let rec_bytes = self.len * 8;
+        let mut bytes = vec![0u8; n * rec_bytes];
+        read_at(&self.file, &mut bytes, (first * rec_bytes) as u64)
+            .map_err(|e| Error::io(self.dir.join("(rcv-est rows spill)"), e))?;
+        let mut vals = vec![0.0; self.len];
+        out.reserve(n);
+        for rec in bytes.chunks_exact(rec_bytes) {
+            for (v, c) in vals.iter_mut().zip(rec.chunks_exact(8)) {
+                *v = f64::from_le_bytes(c.try_into().unwrap_or([0; 8]));
+            }
+            out.push(R::load(&vals));
+        }
+        Ok(())
+    }
+}
+
+/// Records of a pass spilled in the order it made them: in time order (a
+/// forward pass's states), or the last first (a backward pass's smoothed
+/// states and output rows). Read back in time order
+/// ([`Spilled::in_time_order`]) or as written ([`Spilled::as_written`]),
+/// a block of [`READ_BLOCK_RECORDS`] at a time, as often as needed.
+/// Clones share the file.
+#[derive(Debug)]
+pub struct Spilled<R> {
+    file: SpillFile,
+    /// Written from the last in time to the first.
+    last_first: bool,
+    record: std::marker::PhantomData<fn() -> R>,
+}
+
+impl<R> Clone for Spilled<R> {
+    fn clone(&self) -> Self {
+        Spilled {
+            file: self.file.clone(),
+            last_first: self.last_first,
+            record: std::marker::PhantomData,
+        }
+    }
+}
+
+impl<R: SpillRecord> Spilled<R> {
+    /// The records of `file`, written in time order.
+    pub fn in_order(file: SpillFile) -> Self {
+        Spilled {
+            file,
+            last_first: false,
+            record: std::marker::PhantomData,
+        }
+    }
+
+    /// The records of `file`, written from the last in time to the first.
+    pub fn last_first(file: SpillFile) -> Self {
+        Spilled {
+            last_first: true,
+            ..Self::in_order(file)
+        }
+    }
+
+    /// Number of records.
+    pub fn len(&self) -> usize {
+        self.file.records()
+    }
+
+    /// Whether there is no record.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The records first to last in time.
+    pub fn in_time_order(&self) -> ReadBlocks<'_, R> {
+        self.read(self.last_first)
+    }
+
+    /// The records in the order written.
+    pub fn as_written(&self) -> ReadBlocks<'_, R> {
+        self.read(false)
+    }
+
+    fn read(&self, from_end: bool) -> ReadBlocks<'_, R> {
+        ReadBlocks {
+            file: &self.file,
+            block: Vec::new(),
+            left: self.len(),
+            from_end,
+        }
+    }
+
+    /// Records `first .. first + n` in time order (within the file),
+    /// appended to `out` in that order: random access by time index.
+    pub fn block_in_time_order(&self, first: usize, n: usize, out: &mut Vec<R>) -> Result<()> {
+        if !self.last_first {
+            return self.file.read_block(first, n, out);
+        }
+        let start = out.len();
+        self.file.read_block(self.len() - first - n, n, out)?;
+        out[start..].reverse();
+        Ok(())
+    }
+
+    /// Calls `f` on every record in time order; stops at its first error
+    /// (or a read error of the file).
+    pub fn for_each(&self, mut f: impl FnMut(&R) -> Result<()>) -> Result<()> {
+        for r in self.in_time_order() {
+            f(&r?)?;
+        }
+        Ok(())
+    }
+
+    /// The records in time order, held.
+    pub fn load(&self) -> Result<Vec<R>> {
+        let mut out = Vec::with_capacity(self.len());
+        for r in self.in_time_order() {
+            out.push(r?);
+        }
+        Ok(out)
+    }
+}
+
+/// The records of a [`Spilled`] one at a time (a read error ends it).
+pub struct ReadBlocks<'a, R> {
+    file: &'a SpillFile,
+    /// The current block, in the order its records are handed out from
+    /// its end.
+    block: Vec<R>,
+    /// Records of the file not yet read into a block.
+    left: usize,
+    /// From the file's end (time order) or from its start (as written).
+    from_end: bool,
+}
+
+impl<R: SpillRecord> Iterator for ReadBlocks<'_, R> {
+    type Item = Result<R>;
+
+    fn next(&mut self) -> Option<Result<R>> {
+        if self.block.is_empty() {
+            if self.left == 0 {
+                return None;
+            }
+            let n = self.left.min(READ_BLOCK_RECORDS);
+            let total = self.file.records();
+            let first = if self.from_end {
+                self.left - n
+            } else {
+                total - self.left
+            };
+            if let Err(e) = self.file.read_block(first, n, &mut self.block) {
+                self.left = 0;
+                self.block.clear();
+                return Some(Err(e));
+            }
+            if !self.from_end {
+                self.block.reverse();
+            }
+            self.left -= n;
+        }
+        self.block.pop().map(Ok)
+    }
+}
+
+/// Fills `buf` from `file` at byte `offset`, without moving a shared file
+/// position (so that clones of a [`SpillFile`] may read at once).
+#[cfg(unix)]
+fn read_at(file: &File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    std::os::unix::fs::FileExt::read_exact_at(file, buf, offset)
+}
+
+/// [`read_at`] where positional reads take a loop.
+#[cfg(windows)]
+fn read_at(file: &File, mut buf: &mut [u8], mut offset: u64) -> std::io::Result<()> {
+    while !buf.is_empty() {
+        match std::os::windows::fs::FileExt::seek_read(file, buf, offset)? {
+            0 => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+            n => {
+                buf = &mut buf[n..];
+                offset += n as u64;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// [`Error::Spill`] of a failed write of records of `len` f64, about
 /// `records` expected.
 fn spill_error(dir: &Path, source: std::io::Error, records: usize, len: usize) -> Error {
@@ -341,6 +562,69 @@ mod tests {
             }
         }
         assert!(r.next_back::<Three>().expect("read").is_none());
+    }
+
+    /// A [`SpillFile`] gives any block back bit for bit, from any clone,
+    /// as often as it is read.
+    #[test]
+    fn a_spill_file_reads_any_block_from_any_clone() {
+        let n = READ_BLOCK_RECORDS + 9;
+        let mut w = SpillWriter::new(3, n).expect("a temporary file");
+        for i in 0..n {
+            w.push(&Three([i as f64, -(i as f64), f64::from_bits(i as u64)]));
+        }
+        let file = w.finish().expect("written").into_file();
+        assert_eq!(file.records(), n);
+        let other = file.clone();
+        for (f, first, k) in [(&file, n - 5, 5), (&other, 0, n), (&file, 7, 1)] {
+            let mut got: Vec<Three> = Vec::new();
+            f.read_block(first, k, &mut got).expect("read");
+            assert_eq!(got.len(), k);
+            for (j, g) in got.iter().enumerate() {
+                let i = first + j;
+                assert_eq!(g.0[0], i as f64);
+                assert_eq!(g.0[2].to_bits(), i as u64);
+            }
+        }
+    }
+
+    /// Records written in time order or the last first come back in time
+    /// order, as written, and by block of time indices, over several
+    /// blocks.
+    #[test]
+    fn spilled_records_come_back_in_time_order_either_way() {
+        let n = 2 * READ_BLOCK_RECORDS + 5;
+        let time = |r: &Three| r.0[0] as usize;
+        for last_first in [false, true] {
+            let mut w = SpillWriter::new(3, n).expect("a temporary file");
+            for k in 0..n {
+                let i = if last_first { n - 1 - k } else { k };
+                w.push(&Three([i as f64, 0.5, -(i as f64)]));
+            }
+            let file = w.finish().expect("written").into_file();
+            let s: Spilled<Three> = if last_first {
+                Spilled::last_first(file)
+            } else {
+                Spilled::in_order(file)
+            };
+            let order: Vec<usize> = s.in_time_order().map(|r| time(&r.unwrap())).collect();
+            assert_eq!(order, (0..n).collect::<Vec<_>>());
+            let written: Vec<usize> = s.as_written().map(|r| time(&r.unwrap())).collect();
+            let mut want: Vec<usize> = (0..n).collect();
+            if last_first {
+                want.reverse();
+            }
+            assert_eq!(written, want);
+            let mut block = Vec::new();
+            s.block_in_time_order(READ_BLOCK_RECORDS - 2, 9, &mut block)
+                .unwrap();
+            let got: Vec<usize> = block.iter().map(time).collect();
+            assert_eq!(
+                got,
+                (READ_BLOCK_RECORDS - 2..READ_BLOCK_RECORDS + 7).collect::<Vec<_>>()
+            );
+            assert_eq!(s.load().unwrap().len(), n);
+        }
     }
 
     /// A sink that accepts `room` bytes, then fails as a full disk does.

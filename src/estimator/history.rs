@@ -153,6 +153,32 @@ pub fn of_run(
         .collect()
 }
 
+/// [`of_run`] over states read once in time order (a long log's, from
+/// their temporary file): the states at the points' rows picked as they
+/// pass.
+pub fn of_run_in_order(
+    e: &Estimates,
+    states: impl Iterator<Item = crate::error::Result<DynState>>,
+    points: &[(usize, NavPoint)],
+) -> crate::error::Result<Vec<SensorErrorSample>> {
+    let wanted: std::collections::BTreeSet<usize> = points.iter().map(|p| p.0).collect();
+    let mut at = std::collections::BTreeMap::new();
+    let last = wanted.last().copied();
+    for (r, s) in states.enumerate() {
+        if Some(r) > last {
+            break;
+        }
+        let s = s?;
+        if wanted.contains(&r) {
+            at.insert(r, s);
+        }
+    }
+    Ok(points
+        .iter()
+        .filter_map(|(r, n)| Some(SensorErrorSample::of(e, at.get(r)?, n)))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,5 +239,45 @@ mod tests {
             SensorErrorSample::from_values(x.values()).values()[..3],
             x.values()[..3]
         );
+    }
+
+    /// The history over states read once in time order is the history over
+    /// the held states.
+    #[test]
+    fn the_history_over_states_in_order_is_the_history_over_held_states() {
+        let states: Vec<DynState> = (0..300)
+            .map(|i| DynState {
+                t: 0.01 * i as f64,
+                wheel_scale: 1.0 + 1e-4 * i as f64,
+                gyro_bias: 1e-5 * i as f64,
+                ..DynState::default()
+            })
+            .collect();
+        let points: Vec<(usize, NavPoint)> = [3, 40, 41, 299, 500]
+            .iter()
+            .map(|&r| {
+                let p = NavPoint {
+                    en: [0.0; 2],
+                    cov: [0.0; 3],
+                    bias: [0.0; 2],
+                    scale: 1e-3 * r as f64,
+                    heading: super::super::nav::HeadingFix {
+                        dpsi: 0.0,
+                        var: 0.0,
+                        dr: 0.0,
+                    },
+                    sd_bias: [0.0; 2],
+                    sd_scale: 0.0,
+                    sd_dr: 0.0,
+                };
+                (r, p)
+            })
+            .collect();
+        let e = Estimates::of(&crate::config::Config::default(), true, true);
+        let held = of_run(&e, &states, &points);
+        let each = states.iter().copied().map(Ok);
+        let walked = of_run_in_order(&e, each, &points).expect("no error");
+        assert_eq!(held.len(), 4, "a point past the states is left out");
+        assert!(held == walked);
     }
 }

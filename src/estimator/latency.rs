@@ -123,6 +123,20 @@ impl DeadReckoning {
         Self::of_iter(popped, n)
     }
 
+    /// [`DeadReckoning::of`] of states spilled by a backward pass, read
+    /// in time order a block at a time: the same numbers, bit for bit.
+    pub fn of_spilled(states: &crate::spill::Spilled<DynState>) -> crate::error::Result<Self> {
+        let mut failed = None;
+        let each = states
+            .in_time_order()
+            .map_while(|s| s.map_err(|e| failed = Some(e)).ok());
+        let track = Self::of_iter(each, states.len());
+        match failed {
+            Some(e) => Err(e),
+            None => Ok(track),
+        }
+    }
+
     /// Trapezoidal integration of the ENU velocity of `states` (`n` of
     /// them, in time order).
     fn of_iter(states: impl Iterator<Item = DynState>, n: usize) -> Self {

@@ -30,7 +30,8 @@ use crate::vehicle::Vehicle;
 
 pub use dynamics::Innovation;
 pub use rows::estimate_row;
-use rows::{smoothed_rows, NavIn, PerState};
+pub use rows::SpilledRows;
+use rows::{smoothed_rows, NavIn, PerState, Rows};
 pub use streams::Streams;
 
 /// The warning of a log without fixes (both fuse paths).
@@ -219,8 +220,15 @@ pub fn push_dynamics_warnings(warnings: &mut Vec<String>, repairs: u64, rejected
 /// What the estimator produced.
 #[derive(Debug, Clone)]
 pub struct EstimatorOutput {
-    /// One row per IMU sample.
+    /// One row per IMU sample; empty when they are spilled
+    /// ([`EstimatorOutput::spilled_rows`]): read them with
+    /// [`EstimatorOutput::for_each_row`].
     pub rows: Vec<StateRow>,
+    /// The rows of a long log's smoothed run (one whose pre-processed
+    /// streams spill), in a temporary file instead of `rows`; None when they
+    /// are held. [`estimate`] loads them ([`EstimatorOutput::hold_rows`]);
+    /// the in-memory `fuse` reads them block by block.
+    pub spilled_rows: Option<SpilledRows>,
     /// GPS innovations of both blocks.
     pub innovations: Vec<Innovation>,
     pub estimated: SensorErrors,
@@ -255,7 +263,35 @@ pub struct EstimatorOutput {
 /// when that run disagrees with its own fixes, the self-repair of
 /// [`repair`] (unless `gps.auto_repair` is off).
 pub fn estimate(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Result<EstimatorOutput> {
-    estimate_prepared(log, prepare_for(log, vehicle, cfg), vehicle, cfg)
+    let mut out = estimate_prepared(log, prepare_for(log, vehicle, cfg), vehicle, cfg)?;
+    out.hold_rows()?;
+    Ok(out)
+}
+
+impl EstimatorOutput {
+    /// Number of rows, held or spilled.
+    pub fn row_count(&self) -> usize {
+        self.spilled_rows
+            .as_ref()
+            .map_or(self.rows.len(), SpilledRows::len)
+    }
+
+    /// Calls `f` on every row in time order, held or spilled; stops at its
+    /// first error (or a read error of the spilled rows).
+    pub fn for_each_row(&self, mut f: impl FnMut(&StateRow) -> Result<()>) -> Result<()> {
+        match &self.spilled_rows {
+            Some(s) => s.for_each(f),
+            None => self.rows.iter().try_for_each(&mut f),
+        }
+    }
+
+    /// Reads spilled rows into `rows` (nothing when they are held).
+    pub fn hold_rows(&mut self) -> Result<()> {
+        if let Some(s) = self.spilled_rows.take() {
+            self.rows = s.load()?;
+        }
+        Ok(())
+    }
 }
 
 /// [`estimate`] on streams already pre-processed: `prep` is
@@ -452,6 +488,8 @@ fn estimate_prefitted_with(
         ..
     } = pre;
     let cfg = &cfg;
+    // A long log's rows go to a temporary file, as its streams did.
+    let spill_rows = prep.is_spilled();
     // This pass's own copy when the streams are spilled; dropped by the
     // dynamics pass once its forward filter has read it.
     let prep = prep.load()?;
@@ -485,16 +523,42 @@ fn estimate_prefitted_with(
     // Without fixes the wheel scale is held at its prior: nothing in the
     // log estimates it.
     let which = history::Estimates::of(cfg, !log.gps.is_empty(), plan.from_positions);
+    let spilled_states = dynrun.spilled_states.take();
     let states = std::mem::take(&mut dynrun.states);
-    let (mut rows, sensor_errors, nav_innovations, rejected) = if with_rows && cfg.smooth {
+    let (rows, sensor_errors, nav_innovations, rejected) = if with_rows && cfg.smooth {
+        let states = match spilled_states {
+            Some(s) => nav::StatesIn::Spilled(s),
+            None => nav::StatesIn::Held(states),
+        };
         let nav_in = NavIn {
             vehicle,
             gps: &gps,
             cfg,
             scale_sd: plan.nav_scale_sd,
+            spill_rows,
+            blank_side_slip: no_steering,
         };
         smoothed_rows(states, &nav_in, &frame, out_scale, &which)?
+    } else if let Some(s) = spilled_states
+        .as_ref()
+        .filter(|_| !with_rows && !cfg.smooth)
+    {
+        // A long forward pass scored by its innovations (the self-repair's
+        // probe and variants): its states read from their file in time
+        // order, never held.
+        let navrun = nav_forward_in_order(vehicle, s, &gps, cfg, plan.nav_scale_sd)?;
+        let sensor_errors = history::of_run_in_order(&which, s.in_time_order(), &navrun.history)?;
+        (
+            Rows::Held(Vec::new()),
+            sensor_errors,
+            navrun.innovations,
+            navrun.rejected,
+        )
     } else {
+        let states = match spilled_states {
+            Some(s) => s.load()?,
+            None => states,
+        };
         let navrun = nav_pass(
             vehicle,
             &states,
@@ -514,7 +578,7 @@ fn estimate_prefitted_with(
             rejected,
             ..
         } = navrun;
-        let rows = if with_rows {
+        let mut rows = if with_rows {
             let per_state = PerState {
                 states,
                 en,
@@ -526,12 +590,16 @@ fn estimate_prefitted_with(
         } else {
             Vec::new()
         };
-        (rows, sensor_errors, innovations, rejected)
+        if no_steering {
+            no_steering::blank_side_slip(&mut rows);
+        }
+        (Rows::Held(rows), sensor_errors, innovations, rejected)
+    };
+    let (rows, spilled_rows) = match rows {
+        Rows::Held(rows) => (rows, None),
+        Rows::Spilled(s) => (Vec::new(), Some(s)),
     };
     let estimated = SensorErrors::of_run(&fits, sensor_errors.last());
-    if no_steering {
-        no_steering::blank_side_slip(&mut rows);
-    }
     let mut innovations = dynrun.innovations;
     innovations.extend(nav_innovations);
     innovations.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -542,6 +610,7 @@ fn estimate_prefitted_with(
         .collect();
     Ok(EstimatorOutput {
         rows,
+        spilled_rows,
         innovations,
         estimated,
         gps_latency_s: latency,
@@ -575,6 +644,21 @@ fn nav_pass(
     let gps = mounting::fixes_to_cog(gps, states, vehicle.mounting.gps_antenna_position_m);
     let nav_cfg = nav_config(cfg);
     nav::filter_pass_keeping(states, &gps, &nav_cfg, nav_scale_sd, smooth, points)
+}
+
+/// [`nav_pass`] forward, without per-state outputs, over a long pass's
+/// states in their temporary file, read in time order.
+fn nav_forward_in_order(
+    vehicle: &Vehicle,
+    states: &crate::spill::Spilled<dynamics::DynState>,
+    gps: &[preprocess::GpsIn],
+    cfg: &Config,
+    nav_scale_sd: f64,
+) -> Result<nav::NavRun> {
+    let antenna = vehicle.mounting.gps_antenna_position_m;
+    let n = states.len();
+    let gps = mounting::fixes_to_cog_in_order(gps, states.in_time_order(), n, antenna)?;
+    nav::forward_pass_in_order(states, &gps, &nav_config(cfg), nav_scale_sd)
 }
 
 /// The forward navigation KF's innovations over the dynamics states
@@ -674,7 +758,10 @@ fn fit_latency(
     )?;
     // The fits read the smoothed states' dead reckoning alone: the states
     // are freed as it is made.
-    let track = latency::DeadReckoning::of_owned(std::mem::take(&mut pass.states));
+    let track = match pass.spilled_states.take() {
+        Some(states) => latency::DeadReckoning::of_spilled(&states)?,
+        None => latency::DeadReckoning::of_owned(std::mem::take(&mut pass.states)),
+    };
     let fit = |evidence| {
         latency::estimate_on(
             &track,

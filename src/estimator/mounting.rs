@@ -144,6 +144,66 @@ pub fn fixes_to_cog<'a>(
         .collect()
 }
 
+/// [`fixes_to_cog`] over states read once in time order (`n` of them, a
+/// long log's, spilled): each fix's yaw found by a walk instead of a
+/// search, the same states around it and the same arithmetic.
+pub fn fixes_to_cog_in_order<'a>(
+    gps: &'a [GpsIn],
+    states: impl Iterator<Item = crate::error::Result<DynState>>,
+    n: usize,
+    p: [f64; 3],
+) -> crate::error::Result<std::borrow::Cow<'a, [GpsIn]>> {
+    if p[..2] == [0.0, 0.0] || n == 0 {
+        return Ok(std::borrow::Cow::Borrowed(gps));
+    }
+    let mut order: Vec<usize> = (0..gps.len()).collect();
+    order.sort_by(|&a, &b| gps[a].t.total_cmp(&gps[b].t));
+    let mut yaw = vec![0.0; gps.len()];
+    let mut states = states.peekable();
+    // The states up to the current fix: the last one at or before it.
+    let mut before: Option<DynState> = None;
+    for &k in &order {
+        let t = gps[k].t;
+        while let Some(s) = states.next_if(|s| s.as_ref().map_or(true, |s| s.t <= t)) {
+            before = Some(s?);
+        }
+        let after = match states.peek() {
+            Some(Ok(s)) => Some(*s),
+            _ => None,
+        };
+        yaw[k] = match (before, after) {
+            (None, Some(b)) => b.psi,
+            (Some(a), None) => a.psi,
+            (Some(a), Some(b)) => {
+                let w = if b.t > a.t {
+                    (t - a.t) / (b.t - a.t)
+                } else {
+                    0.0
+                };
+                a.psi + w * crate::geo::wrap_pi(b.psi - a.psi)
+            }
+            (None, None) => 0.0,
+        };
+    }
+    if let Some(Err(_)) = states.peek() {
+        if let Some(Err(e)) = states.next() {
+            return Err(e);
+        }
+    }
+    Ok(gps
+        .iter()
+        .zip(yaw)
+        .map(|(g, psi)| {
+            let (de, dn) = enu_offset(psi, p);
+            GpsIn {
+                e: g.e - de,
+                n: g.n - dn,
+                ..*g
+            }
+        })
+        .collect())
+}
+
 /// A row of the CoG carried to the body point `p` (m): position + R(ψ) p in
 /// the Local frame (and its latitude, longitude), body velocity + ω × p,
 /// β of that velocity. The standard deviations are kept (the lever arm is
@@ -256,5 +316,45 @@ mod tests {
         assert!(r.x.abs() < 1e-12 && (r.y - 2.0).abs() < 1e-12);
         assert_eq!((r.vx, r.vy), (10.0, 1.0));
         assert!((r.beta - 0.1f64.atan()).abs() < 1e-12);
+    }
+
+    /// Fixes moved to the CoG over states read once in time order are the
+    /// fixes moved over the held states, bit for bit: fixes out of order,
+    /// before the first state, after the last, on a state's time, and
+    /// between two states of one time.
+    #[test]
+    fn fixes_moved_over_states_in_order_are_the_fixes_moved_over_held_states() {
+        let states: Vec<DynState> = (0..500)
+            .map(|i| DynState {
+                t: 0.01 * (i - i % 50 / 49) as f64,
+                psi: 3.0 * (0.013 * i as f64).sin(),
+                ..DynState::default()
+            })
+            .collect();
+        let gps: Vec<GpsIn> = [2.0, -1.0, 0.25, 0.49, 4.99, 9.0, 0.255, 1.0, 3.333]
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| GpsIn {
+                t,
+                index: k,
+                e: k as f64,
+                n: -(k as f64),
+                course: None,
+                speed: None,
+                hacc: None,
+            })
+            .collect();
+        let p = [1.1, -0.4, 1.5];
+        let held = fixes_to_cog(&gps, &states, p);
+        let each = states.iter().copied().map(Ok);
+        let walked = fixes_to_cog_in_order(&gps, each, states.len(), p).expect("no error");
+        assert_eq!(held.len(), gps.len());
+        for (a, b) in held.iter().zip(walked.iter()) {
+            assert_eq!(
+                (a.e.to_bits(), a.n.to_bits()),
+                (b.e.to_bits(), b.n.to_bits())
+            );
+        }
+        assert!(held.iter().zip(&gps).all(|(a, g)| a.e != g.e), "moved");
     }
 }

@@ -628,7 +628,16 @@ pub fn filter_pass_keeping(
     }
     let keep = !smooth && points;
     let thread = gain_thread(smooth, states.len());
-    let (f, cols) = forward(states, gps, cfg, scale_sd, smooth, keep, thread)?;
+    let each = states.iter().copied();
+    let (f, cols) = forward(
+        each,
+        &states[0],
+        states.len(),
+        gps,
+        cfg,
+        scale_sd,
+        (smooth, keep, thread),
+    )?;
     let mut out = f.finish()?;
     if keep {
         cols.into_run(&mut out);
@@ -636,14 +645,38 @@ pub fn filter_pass_keeping(
     Ok(out)
 }
 
+/// The dynamics states a smoothed navigation pass reads: held, or, on a
+/// long log, in the temporary file the dynamics backward pass wrote them
+/// to (the last first).
+pub enum StatesIn {
+    Held(Vec<DynState>),
+    Spilled(crate::spill::Spilled<DynState>),
+}
+
+impl StatesIn {
+    /// Number of states.
+    pub fn len(&self) -> usize {
+        match self {
+            StatesIn::Held(v) => v.len(),
+            StatesIn::Spilled(s) => s.len(),
+        }
+    }
+
+    /// Whether there is no state.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
 /// A smoothed [`filter_pass`] that hands each smoothed point with its
 /// dynamics state to `emit(state, point, kept)`, from the last state to the
 /// first ([`NavFilter::finish_with`]), instead of keeping the per-state
-/// outputs. It owns the states and frees them behind it every
-/// `release_every` states, so that what `emit` makes of them (the output
-/// rows) takes their place in memory instead of adding to it.
+/// outputs. Held states it owns and frees behind it every `release_every`
+/// states, so that what `emit` makes of them (the output rows) takes their
+/// place in memory instead of adding to it; spilled ones it reads forward
+/// for the filter and as written for the backward pass, a block at a time.
 pub fn smoothed_pass_emitting(
-    mut states: Vec<DynState>,
+    states: StatesIn,
     gps: &[GpsIn],
     cfg: &Config,
     scale_sd: f64,
@@ -653,17 +686,86 @@ pub fn smoothed_pass_emitting(
     if states.is_empty() {
         return Ok(NavRun::default());
     }
-    let thread = gain_thread(true, states.len());
-    let (f, _) = forward(&states, gps, cfg, scale_sd, true, false, thread)?;
-    f.finish_with(|r, p, kept| {
-        if let Some(s) = states.get(r) {
-            emit(s, p, kept);
+    let n = states.len();
+    let thread = gain_thread(true, n);
+    let modes = (true, false, thread);
+    match states {
+        StatesIn::Held(mut states) => {
+            let each = states.iter().copied();
+            let (f, _) = forward(each, &states[0], n, gps, cfg, scale_sd, modes)?;
+            f.finish_with(|r, p, kept| {
+                if let Some(s) = states.get(r) {
+                    emit(s, p, kept);
+                }
+                if r % release_every.max(1) == 0 {
+                    states.truncate(r);
+                    states.shrink_to_fit();
+                }
+            })
         }
-        if r % release_every.max(1) == 0 {
-            states.truncate(r);
-            states.shrink_to_fit();
+        StatesIn::Spilled(spilled) => {
+            let mut failed = None;
+            let first = match spilled.in_time_order().next() {
+                Some(s) => s?,
+                None => return Ok(NavRun::default()),
+            };
+            let each = spilled
+                .in_time_order()
+                .map_while(|s| s.map_err(|e| failed = Some(e)).ok());
+            let (f, _) = forward(each, &first, n, gps, cfg, scale_sd, modes)?;
+            if let Some(e) = failed.take() {
+                return Err(e);
+            }
+            // The backward pass asks for the states last first: read as
+            // written, in step with it.
+            let mut written = spilled.as_written();
+            let (mut at, mut current) = (n, None);
+            let run = f.finish_with(|r, p, kept| {
+                while at > r {
+                    at -= 1;
+                    current = match written.next() {
+                        Some(Ok(s)) => Some(s),
+                        Some(Err(e)) => {
+                            failed.get_or_insert(e);
+                            None
+                        }
+                        None => None,
+                    };
+                }
+                if let Some(s) = &current {
+                    emit(s, p, kept);
+                }
+            })?;
+            match failed {
+                Some(e) => Err(e),
+                None => Ok(run),
+            }
         }
-    })
+    }
+}
+
+/// [`filter_pass_keeping`] forward without per-state outputs over states
+/// spilled in time order (a long log's forward pass), read a block at a
+/// time: the same numbers.
+pub fn forward_pass_in_order(
+    states: &crate::spill::Spilled<DynState>,
+    gps: &[GpsIn],
+    cfg: &Config,
+    scale_sd: f64,
+) -> crate::error::Result<NavRun> {
+    let Some(first) = states.in_time_order().next().transpose()? else {
+        return Ok(NavRun::default());
+    };
+    let mut failed = None;
+    let each = states
+        .in_time_order()
+        .map_while(|s| s.map_err(|e| failed = Some(e)).ok());
+    let modes = (false, false, gain_thread(false, states.len()));
+    let (f, _) = forward(each, &first, states.len(), gps, cfg, scale_sd, modes)?;
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    f.finish()
 }
 
 /// Whether a pass over `n` states forms its smoother gains on a second thread.
@@ -675,13 +777,13 @@ fn gain_thread(smooth: bool, n: usize) -> bool {
 /// after the last state and, when `keep`, its forward points in order;
 /// `thread`: a smoothed pass forms its gains on a second thread.
 fn forward<'a>(
-    states: &[DynState],
+    mut states: impl Iterator<Item = DynState>,
+    first: &DynState,
+    n: usize,
     gps: &[GpsIn],
     cfg: &'a Config,
     scale_sd: f64,
-    smooth: bool,
-    keep: bool,
-    thread: bool,
+    (smooth, keep, thread): (bool, bool, bool),
 ) -> crate::error::Result<(NavFilter<'a>, Columns)> {
     let mut gps: Vec<GpsIn> = gps.to_vec();
     gps.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -689,25 +791,25 @@ fn forward<'a>(
         cfg,
         smooth,
         gps.first().map(|g| (g.e, g.n)),
-        states[0].sd_psi,
+        first.sd_psi,
         scale_sd,
         heading_anchored(cfg, gps.iter().any(|g| g.course.is_some())),
-        states.len(),
+        n,
     )?;
     let mut cols = Columns::default();
     if keep {
-        cols.reserve(states.len());
+        cols.reserve(n);
     }
-    let mut gi = gps.partition_point(|g| g.t < states[0].t);
+    let mut gi = gps.partition_point(|g| g.t < first.t);
     let mut feed = |f: &mut NavFilter<'a>| {
-        for (k, b) in states.iter().enumerate() {
+        for (k, b) in states.by_ref().enumerate() {
             let lo = gi;
             if k > 0 {
                 while gi < gps.len() && gps[gi].t <= b.t {
                     gi += 1;
                 }
             }
-            if let Some(p) = f.step(b, &gps[lo..gi]).filter(|_| keep) {
+            if let Some(p) = f.step(&b, &gps[lo..gi]).filter(|_| keep) {
                 cols.push(&p);
             }
         }
@@ -963,19 +1065,29 @@ mod extended_tests {
             let want = filter_pass(&states, &gps, &cfg, 0.01, true).expect("a pass");
             // The gains formed on a second thread or not: the same numbers.
             for thread in [false, true] {
-                let (f, _) = forward(&states, &gps, &cfg, 0.01, true, false, thread).unwrap();
+                let each = states.iter().copied();
+                let n = states.len();
+                let modes = (true, false, thread);
+                let (f, _) = forward(each, &states[0], n, &gps, &cfg, 0.01, modes).unwrap();
                 let r = f.finish().expect("a pass");
                 let same = (&r.en, &r.cov, &r.scale, &r.innovations);
                 assert_eq!(same, (&want.en, &want.cov, &want.scale, &want.innovations));
             }
             let mut got = Vec::new();
             let mut kept = Vec::new();
-            let run = smoothed_pass_emitting(states.clone(), &gps, &cfg, 0.01, 7, |s, p, k| {
-                got.push((s.t, *p));
-                if k {
-                    kept.push(s.t);
-                }
-            })
+            let run = smoothed_pass_emitting(
+                StatesIn::Held(states.clone()),
+                &gps,
+                &cfg,
+                0.01,
+                7,
+                |s, p, k| {
+                    got.push((s.t, *p));
+                    if k {
+                        kept.push(s.t);
+                    }
+                },
+            )
             .expect("a pass");
             assert_eq!(got.len(), states.len());
             for (i, (t, p)) in got.iter().rev().enumerate() {

@@ -37,7 +37,7 @@ use crate::estimator::{
     prefit_on, EstimatorOutput, Innovation,
 };
 use crate::log::Log;
-use crate::sanity::TrackFit;
+use crate::sanity::TrackFitWalk;
 use crate::vehicle::Vehicle;
 
 /// Mean position NIS per degree of freedom outside [`NIS_LOW`, `NIS_HIGH`]
@@ -458,25 +458,30 @@ fn bias_within_scatter(
     ran: Config,
     est: EstimatorOutput,
 ) -> Result<(EstimatorOutput, Config, Option<String>)> {
-    let fit = |e: &EstimatorOutput| {
-        let f = TrackFit::of_rows(&e.rows, &log.gps, e.gps_latency_s, &ran.gps);
+    let fit = |e: &EstimatorOutput| -> Result<Option<(f64, f64, f64)>> {
+        let mut w = TrackFitWalk::new(&log.gps, e.gps_latency_s, &ran.gps);
+        e.for_each_row(|r| {
+            w.row(r);
+            Ok(())
+        })?;
+        let f = w.fit;
         let allow = f.allowance(&ran.nav);
-        f.rms()
+        Ok(f.rms()
             .filter(|_| f.n >= MIN_FIXES_SCORED)
-            .map(|(rms, scatter)| (rms, scatter, allow))
+            .map(|(rms, scatter)| (rms, scatter, allow)))
     };
     if !(ran.gps.auto_repair && ran.nav.gps_bias) {
         return Ok((est, ran, None));
     }
     let far = |(rms, scatter, allow): &(f64, f64, f64)| *rms > allow * scatter;
-    let Some((rms, scatter, allow)) = fit(&est).filter(far) else {
+    let Some((rms, scatter, allow)) = fit(&est)?.filter(far) else {
         return Ok((est, ran, None));
     };
     for k in BIAS_FACTORS {
         let mut c = ran.clone();
         c.nav.gps_bias_sd_m *= k;
         let mut e = estimate_as_configured_on(log, prep, vehicle, &c)?;
-        let Some((now, _, _)) = fit(&e).filter(|(now, _, _)| *now <= scatter) else {
+        let Some((now, _, _)) = fit(&e)?.filter(|(now, _, _)| *now <= scatter) else {
             continue;
         };
         let note = format!(

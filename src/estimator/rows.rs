@@ -12,6 +12,10 @@ pub(super) struct NavIn<'a> {
     pub(super) gps: &'a [preprocess::GpsIn],
     pub(super) cfg: &'a Config,
     pub(super) scale_sd: f64,
+    /// Whether the rows go to a temporary file ([`SpilledRows`]).
+    pub(super) spill_rows: bool,
+    /// Whether the side slip is written NaN (a log without steering).
+    pub(super) blank_side_slip: bool,
 }
 
 /// The output rows and sensor-error history of a smoothed run, made in the
@@ -23,21 +27,35 @@ pub(super) struct NavIn<'a> {
 /// not both with the outputs.
 #[allow(clippy::type_complexity)]
 pub(super) fn smoothed_rows(
-    states: Vec<dynamics::DynState>,
+    states: nav::StatesIn,
     nav_in: &NavIn,
     frame: &crate::geo::LocalFrame,
     out_scale: f64,
     which: &history::Estimates,
 ) -> Result<(
-    Vec<StateRow>,
+    Rows,
     Vec<history::SensorErrorSample>,
     Vec<Innovation>,
     Vec<usize>,
 )> {
     let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
-    let fixes = mounting::fixes_to_cog(nav_in.gps, &states, antenna);
+    let fixes = match &states {
+        nav::StatesIn::Held(states) => mounting::fixes_to_cog(nav_in.gps, states, antenna),
+        nav::StatesIn::Spilled(states) => {
+            let each = states.in_time_order();
+            mounting::fixes_to_cog_in_order(nav_in.gps, each, states.len(), antenna)?
+        }
+    };
     let nav_cfg = nav_config(nav_in.cfg);
-    let mut rows = Vec::with_capacity(states.len());
+    let n = states.len();
+    let mut sink = if nav_in.spill_rows {
+        RowSink::Spill(crate::spill::SpillWriter::new(
+            <StateRow as crate::spill::SpillRecord>::LEN,
+            n,
+        )?)
+    } else {
+        RowSink::Held(Vec::with_capacity(n))
+    };
     let mut sensor_errors = Vec::new();
     let run = nav::smoothed_pass_emitting(
         states,
@@ -47,15 +65,60 @@ pub(super) fn smoothed_rows(
         RELEASE_BLOCK,
         |s, p, kept| {
             let scale = out_scale * p.scale;
-            rows.push(estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading));
+            let mut row = estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading);
+            if nav_in.blank_side_slip {
+                no_steering::blank_side_slip(std::slice::from_mut(&mut row));
+            }
+            match &mut sink {
+                RowSink::Held(rows) => rows.push(row),
+                RowSink::Spill(w) => w.push(&row),
+            }
             if kept {
                 sensor_errors.push(history::SensorErrorSample::of(which, s, p));
             }
         },
     )?;
-    rows.reverse();
+    let rows = match sink {
+        RowSink::Held(mut rows) => {
+            rows.reverse();
+            Rows::Held(rows)
+        }
+        RowSink::Spill(w) => Rows::Spilled(SpilledRows::last_first(w.finish()?.into_file())),
+    };
     sensor_errors.reverse();
     Ok((rows, sensor_errors, run.innovations, run.rejected))
+}
+
+/// Where [`smoothed_rows`] puts the rows it makes, last first.
+enum RowSink {
+    Held(Vec<StateRow>),
+    Spill(crate::spill::SpillWriter),
+}
+
+/// The output rows of a run, in time order: held, or (a long log's, when
+/// its pre-processed streams spill) in a temporary file.
+#[derive(Debug, Clone)]
+pub enum Rows {
+    Held(Vec<StateRow>),
+    Spilled(SpilledRows),
+}
+
+/// Output rows spilled to a temporary file as the navigation KF's backward
+/// pass makes them (the last first), and read back in time order a block
+/// at a time ([`crate::spill::Spilled::for_each`]), by every writer and
+/// check in turn: a long log's rows are never all held.
+pub type SpilledRows = crate::spill::Spilled<StateRow>;
+
+impl crate::spill::SpillRecord for StateRow {
+    const LEN: usize = 16;
+    fn store(&self, out: &mut [f64]) {
+        out.copy_from_slice(&self.values());
+    }
+    fn load(src: &[f64]) -> Self {
+        let mut v = [0.0; 16];
+        v.copy_from_slice(src);
+        StateRow::from_values(v)
+    }
 }
 
 /// What the rows are made of, one entry per dynamics state: the smoothed
@@ -248,9 +311,53 @@ mod tests {
             gps: &gps,
             cfg: &cfg,
             scale_sd: 0.01,
+            spill_rows: false,
+            blank_side_slip: false,
         };
-        let (rows, hist, inn, rejected) =
-            smoothed_rows(states.clone(), &nav_in, &frame, 1.0, &which).expect("a pass");
+        let (rows, hist, inn, rejected) = smoothed_rows(
+            nav::StatesIn::Held(states.clone()),
+            &nav_in,
+            &frame,
+            1.0,
+            &which,
+        )
+        .expect("a pass");
+        let Rows::Held(rows) = rows else {
+            panic!("rows held when not spilled")
+        };
+        // Spilled: the same rows, read back in time order, bit for bit.
+        let spilling = NavIn {
+            spill_rows: true,
+            ..nav_in
+        };
+        let (spilled, ..) = smoothed_rows(
+            nav::StatesIn::Held(states.clone()),
+            &spilling,
+            &frame,
+            1.0,
+            &which,
+        )
+        .expect("a pass");
+        let Rows::Spilled(spilled) = spilled else {
+            panic!("rows spilled when asked")
+        };
+        assert_eq!(spilled.len(), n);
+        let mut back = Vec::new();
+        for _ in 0..2 {
+            back.clear();
+            spilled
+                .for_each(|r| {
+                    back.push(*r);
+                    Ok(())
+                })
+                .expect("read back");
+            assert!(
+                back.iter()
+                    .zip(&rows)
+                    .all(|(a, b)| a.values().map(f64::to_bits) == b.values().map(f64::to_bits)),
+                "the spilled rows are the held rows, bit for bit"
+            );
+        }
         let run = nav_pass(&vehicle, &states, &gps, &cfg, 0.01, true, true).expect("a pass");
         let want_hist = history::of_run(&which, &states, &run.history);
         let per_state = PerState {

@@ -16,16 +16,26 @@ pub const ESTIMATE_DECIMALS: [usize; 16] = [6, 4, 4, 9, 9, 4, 4, 4, 6, 6, 4, 4, 
 /// per column (the text is the same as `format!("{:.N}")` would give, see
 /// [`push_fixed`], but formed without `core::fmt`; see `docs/performance.md`).
 pub fn write_estimates_csv(path: &Path, rows: &[StateRow], force: bool) -> Result<()> {
+    write_estimates_csv_from(path, force, |emit| rows.iter().try_for_each(emit))
+}
+
+/// [`write_estimates_csv`] of the rows `rows` hands, one at a time in time
+/// order, to the line writer it is given (rows that are not all held: a
+/// long log's, read back from a temporary file).
+pub fn write_estimates_csv_from(
+    path: &Path,
+    force: bool,
+    rows: impl FnOnce(&mut dyn FnMut(&StateRow) -> Result<()>) -> Result<()>,
+) -> Result<()> {
     write_atomic(path, force, |w| {
         let e = |err: std::io::Error| Error::io(path, err);
         writeln!(w, "{}", ESTIMATE_COLUMNS.join(",")).map_err(e)?;
         let mut line = Vec::with_capacity(256);
-        for r in rows {
+        rows(&mut |r| {
             line.clear();
             push_row(&mut line, r);
-            w.write_all(&line).map_err(e)?;
-        }
-        Ok(())
+            w.write_all(&line).map_err(e)
+        })
     })
 }
 

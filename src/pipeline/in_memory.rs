@@ -1,7 +1,7 @@
 //! The in-memory `fuse`: the whole log read, estimated (smoothed by
 //! default) and written.
 use crate::pipeline::{
-    add_checks, crop_log, files, input_checks, reference_file, run_reference, score,
+    add_checks, crop_log, files, input_checks, reference_file, run_reference, score, score_track,
     stamp_provenance, summarize, write_innovations, write_json, FuseSettings, LogFacts, Summary,
 };
 use std::path::Path;
@@ -9,25 +9,12 @@ use std::time::Instant;
 
 use crate::error::{Error, Result};
 use crate::io::output::check_writable;
-use crate::metrics::cep::{RowFields, ScoredRow};
+use crate::metrics::cep::{ScoredRow, SpilledTrack};
+use crate::sanity::TrackFitWalk;
+use crate::trajectory::StateRow;
 
 /// Rows handed back at a time when they are cut to their scored fields.
 const ROWS_BLOCK: usize = 1 << 16;
-
-/// [`crate::sanity::TrackFit::of_rows`] of rows or of their scored fields
-/// (the fit reads their times and positions alone).
-fn track_fit<R: RowFields>(
-    rows: &[R],
-    gps: &[crate::log::GpsFix],
-    latency: f64,
-    noise: &crate::config::GpsConfig,
-) -> crate::sanity::TrackFit {
-    let mut w = crate::sanity::TrackFitWalk::new(gps, latency, noise);
-    for r in rows {
-        w.row(&r.fields());
-    }
-    w.fit
-}
 
 /// The in-memory `fuse`: reads the whole log, estimates, writes the outputs.
 /// `score` adds the accuracy blocks when a reference is given.
@@ -111,29 +98,123 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     }
     log.release_sensor_streams();
     let mut est = crate::estimator::estimate_prepared(&log, prep, &s.vehicle, &s.config)?;
-    // The rows at the CoG, for the accuracy at the reference's point.
+    // The rows are at the CoG; each reader moves them to its point: the
+    // output point for the outputs and the checks, the reference's for the
+    // accuracy.
     let points = crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting);
-    let at = |rows: &[crate::trajectory::StateRow], p: [f64; 3]| -> Vec<_> {
-        rows.iter()
-            .map(|r| crate::estimator::mounting::row_at(r, &est.frame, p))
-            .collect()
+    let (at_output, at_reference) = (points.estimates_position_m, points.accuracy_position_m);
+    let frame = est.frame;
+    let at = move |r: &StateRow, p: [f64; 3]| -> StateRow {
+        if p == [0.0; 3] {
+            *r
+        } else {
+            crate::estimator::mounting::row_at(r, &frame, p)
+        }
     };
-    let at_reference =
-        (points.accuracy_position_m != [0.0; 3]).then(|| at(&est.rows, points.accuracy_position_m));
-    if points.estimates_position_m != [0.0; 3] {
-        est.rows = at(&est.rows, points.estimates_position_m);
-    }
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
-    crate::io::estimates::write_estimates_csv(&out(files::ESTIMATES_CSV), &est.rows, s.force)?;
+    crate::io::estimates::write_estimates_csv_from(&out(files::ESTIMATES_CSV), s.force, |emit| {
+        est.for_each_row(|r| emit(&at(r, at_output)))
+    })?;
     write_innovations(&out(files::INNOVATIONS_CSV), &est, s.force)?;
     crate::io::sensor_errors::write_sensor_errors_csv(
         &out(files::SENSOR_ERRORS_CSV),
         &est.sensor_errors,
         s.force,
     )?;
+    // The other formats take the rows whole: held ones as they are, at the
+    // CoG; else a copy at the output point (a long log's, read back).
+    let f = &s.formats;
+    let output_rows: std::borrow::Cow<[StateRow]> = if !(f.tum || f.geojson || f.kml || f.mcap) {
+        std::borrow::Cow::Borrowed(&[])
+    } else if est.spilled_rows.is_none() && at_output == [0.0; 3] {
+        std::borrow::Cow::Borrowed(&est.rows)
+    } else {
+        let mut rows = Vec::with_capacity(est.row_count());
+        est.for_each_row(|r| {
+            rows.push(at(r, at_output));
+            Ok(())
+        })?;
+        std::borrow::Cow::Owned(rows)
+    };
+    write_other_formats(&output_rows, &est, &log, &reference, log_path, out_dir, s)?;
+    drop(output_rows);
+    // The checks read the track at the output point with the fixes' σ the
+    // estimate was made with (the self-repair's, when it re-ran), and the
+    // configured ones beside: one walk over the rows for both.
+    let ran = est.ran_config.as_deref().unwrap_or(&s.config).clone();
+    let configured_differs = !crate::sanity::same_sigma(&ran.gps, &s.config.gps);
+    let mut fit = TrackFitWalk::new(&log.gps, est.gps_latency_s, &ran.gps);
+    let mut fit_configured =
+        configured_differs.then(|| TrackFitWalk::new(&log.gps, est.gps_latency_s, &s.config.gps));
+    est.for_each_row(|r| {
+        let r = at(r, at_output);
+        fit.row(&r);
+        if let Some(w) = &mut fit_configured {
+            w.row(&r);
+        }
+        Ok(())
+    })?;
+    let (track, configured) = (fit.fit, fit_configured.map(|w| w.fit));
+    // Past the writers and the checks the rows are read only to be scored:
+    // only their scored fields are kept (9 of 16 numbers), held rows handed
+    // back block by block as they are taken, before the reference is read
+    // back and scored.
+    // Spilled rows are scored from their file.
+    let scores = reference.is_some() || spilled_truth.is_some();
+    let scored = if !scores || est.spilled_rows.is_some() {
+        Vec::new()
+    } else if at_reference == [0.0; 3] {
+        ScoredRow::of_rows(std::mem::take(&mut est.rows), ROWS_BLOCK)
+    } else {
+        let rows = std::mem::take(&mut est.rows);
+        rows.iter()
+            .map(|r| ScoredRow::of(&at(r, at_reference)))
+            .collect()
+    };
+    est.rows = Vec::new();
+    if let Some(own) = spilled_truth {
+        reference = run_reference(s, log_path, None, own.load()?, &mut ref_warnings);
+    }
+    let mut summary = summarize(&log, &facts, &est, 0.0, &s.vehicle, &s.config);
+    summary.output_point = points;
+    summary.warnings.extend(ref_warnings);
+    if let Some(reference) = &reference {
+        let h0 = est.frame.heading0();
+        let (c, raw) = match &est.spilled_rows {
+            Some(rows) => {
+                let track = SpilledTrack::new(rows, h0, |r| at(r, at_reference))?;
+                let scores = score_track(&reference.samples, &track, &log);
+                track.finish()?;
+                scores?
+            }
+            None => score(&reference.samples, &scored, h0, &log)?,
+        };
+        summary.warnings.extend(reference.warnings.iter().cloned());
+        summary.cep = Some(c);
+        summary.cep_raw_gps = raw;
+    }
+    add_checks(&mut summary, input, &track, configured.as_ref(), &ran);
+    stamp_provenance(&mut summary, log_path, out_dir, s, facts.span);
+    summary.runtime_s = start.elapsed().as_secs_f64();
+    write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
+    Ok(summary)
+}
+
+/// `estimates.tum` (and the reference's), `.geojson`, `.kml` and `.mcap`,
+/// those `s.formats` asks for, of the rows at the output point.
+fn write_other_formats(
+    rows: &[StateRow],
+    est: &crate::estimator::EstimatorOutput,
+    log: &crate::log::Log,
+    reference: &Option<crate::io::reference::Reference>,
+    log_path: &Path,
+    out_dir: &Path,
+    s: &FuseSettings,
+) -> Result<()> {
+    let out = |name: &str| out_dir.join(name);
     if s.formats.tum {
-        crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), &est.rows, &est.frame, s.force)?;
-        if let Some(reference) = &reference {
+        crate::io::tum::write_tum(&out(files::ESTIMATES_TUM), rows, &est.frame, s.force)?;
+        if let Some(reference) = reference {
             // In the estimate's ENU plane, so that evo compares the two as they are.
             crate::io::tum::write_tum_reference(
                 &out(files::REFERENCE_TUM),
@@ -148,7 +229,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
             est.rejected_fixes.iter().map(|f| f.0).collect();
         let name = log_path.display().to_string();
         let map = crate::io::MapExport {
-            rows: &est.rows,
+            rows,
             gps: &log.gps,
             rejected: &rejected,
             name: &name,
@@ -175,50 +256,11 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     if s.formats.mcap {
         crate::io::mcap::write_estimates_mcap(
             &out(files::ESTIMATES_MCAP),
-            &est.rows,
+            rows,
             &log.gps,
             log.unix_offset_ns,
             s.force,
         )?;
     }
-    // Past the writers the rows are read only to be scored and fitted to
-    // the fixes: at the default output point only their scored fields are
-    // kept (9 of 16 numbers), the rows handed back block by block as they
-    // are taken, before the reference is read back and scored.
-    let scored = if at_reference.is_none() {
-        ScoredRow::of_rows(std::mem::take(&mut est.rows), ROWS_BLOCK)
-    } else {
-        Vec::new()
-    };
-    if let Some(own) = spilled_truth {
-        reference = run_reference(s, log_path, None, own.load()?, &mut ref_warnings);
-    }
-    let mut summary = summarize(&log, &facts, &est, 0.0, &s.vehicle, &s.config);
-    summary.output_point = points;
-    summary.warnings.extend(ref_warnings);
-    if let Some(reference) = &reference {
-        let h0 = est.frame.heading0();
-        let (c, raw) = match &at_reference {
-            Some(rows) => score(&reference.samples, rows, h0, &log)?,
-            None => score(&reference.samples, &scored, h0, &log)?,
-        };
-        summary.warnings.extend(reference.warnings.iter().cloned());
-        summary.cep = Some(c);
-        summary.cep_raw_gps = raw;
-    }
-    // The checks read the fixes' σ the estimate was made with (the
-    // self-repair's, when it re-ran), and the configured ones beside.
-    let ran = est.ran_config.as_deref().unwrap_or(&s.config);
-    let fit = |gps| match at_reference {
-        Some(_) => track_fit(&est.rows, &log.gps, est.gps_latency_s, gps),
-        None => track_fit(&scored, &log.gps, est.gps_latency_s, gps),
-    };
-    let track = fit(&ran.gps);
-    let configured =
-        (!crate::sanity::same_sigma(&ran.gps, &s.config.gps)).then(|| fit(&s.config.gps));
-    add_checks(&mut summary, input, &track, configured.as_ref(), ran);
-    stamp_provenance(&mut summary, log_path, out_dir, s, facts.span);
-    summary.runtime_s = start.elapsed().as_secs_f64();
-    write_json(&out(files::SUMMARY_JSON), &summary, s.force)?;
-    Ok(summary)
+    Ok(())
 }

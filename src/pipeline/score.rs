@@ -17,7 +17,19 @@ pub fn score<R: crate::metrics::cep::RowFields>(
     heading0: f64,
     log: &Log,
 ) -> Result<(Accuracy, Option<Accuracy>)> {
-    use crate::metrics::cep::{accuracy_of_track, CepOptions, RowTrack};
+    // The rows read as points where they are scored (no copy of them).
+    let track = crate::metrics::cep::RowTrack::with_heading(rows, heading0);
+    score_track(reference, &track, log)
+}
+
+/// [`score`] of any [`crate::metrics::cep::Track`] (a long log's rows read
+/// from their temporary file).
+pub fn score_track<T: crate::metrics::cep::Track + ?Sized>(
+    reference: &[crate::log::RefSample],
+    track: &T,
+    log: &Log,
+) -> Result<(Accuracy, Option<Accuracy>)> {
+    use crate::metrics::cep::{accuracy_of_track, CepOptions};
     let opts = CepOptions {
         vx: reference.iter().any(|r| r.vx.is_some()),
         vy: reference.iter().any(|r| r.vy.is_some()),
@@ -26,9 +38,8 @@ pub fn score<R: crate::metrics::cep::RowFields>(
         beta: reference.iter().any(|r| r.vx.is_some() && r.vy.is_some()),
         ..Default::default()
     };
-    // The rows read as points where they are scored (no copy of them), and
-    // the accuracy alone kept (no list of per-epoch errors).
-    let est = accuracy_of_track(&RowTrack::with_heading(rows, heading0), reference, &opts)?;
+    // The accuracy alone kept (no list of per-epoch errors).
+    let est = accuracy_of_track(track, reference, &opts)?;
     let raw = if log.gps.len() >= 2 {
         crate::metrics::cep::evaluate_raw_gps(&log.gps, reference)
             .ok()

@@ -625,6 +625,85 @@ fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
     }
 }
 
+/// The same with the rows at two other points than the CoG (the output at
+/// the GPS antenna, the reference elsewhere) and every output format: the
+/// spilled rows are moved, written and scored as the held ones are, every
+/// file the same bytes.
+#[test]
+fn spilled_rows_at_other_points_give_every_output_byte_for_byte() {
+    use rcv_est::pipeline::Formats;
+    use rcv_est::spill::SpillPolicy;
+    let log = sample("slalom");
+    let mut s = settings("rcv", None, false);
+    s.config = Config::default();
+    s.truth_auto = true;
+    s.vehicle.mounting.gps_antenna_position_m = [0.9, -0.3, 1.3];
+    s.vehicle.mounting.reference_position_m = [-0.6, 0.2, 0.5];
+    s.output_point = rcv_est::mounting::OutputPoint::Gps;
+    s.formats = Formats {
+        csv: true,
+        mcap: true,
+        tum: true,
+        geojson: true,
+        kml: true,
+    };
+    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+    let mut summaries = Vec::new();
+    for (dir, above) in dirs.iter().zip([None, Some(0)]) {
+        s.config.spill = SpillPolicy { above_steps: above };
+        fuse_log_with(&log, dir.path(), &s, Pipeline::Auto).unwrap();
+        let text = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let o = v.as_object_mut().unwrap();
+        for k in ["runtime_s", "out_dir", "date_utc"] {
+            assert!(o.remove(k).is_some(), "{k}");
+        }
+        summaries.push(v);
+    }
+    let [a, b] = &dirs;
+    let mut files = listing(a.path());
+    files.sort();
+    assert!(files.len() >= 9, "every format written: {files:?}");
+    for f in files.iter().filter(|f| *f != "summary.json") {
+        let (x, y) = (a.path().join(f), b.path().join(f));
+        assert!(
+            std::fs::read(&x).unwrap() == std::fs::read(&y).unwrap(),
+            "{f}: the same bytes"
+        );
+    }
+    assert_eq!(summaries[0], summaries[1]);
+    assert!(summaries[0]["cep"].is_object(), "scored");
+}
+
+/// The accuracy is the estimate's at the reference's point whatever point
+/// `estimates.csv` describes: with the reference at the CoG, a run that
+/// writes its rows at the GPS antenna scores as one that writes them at
+/// the CoG (the same numbers), and its rows are not the CoG's.
+#[test]
+fn the_accuracy_does_not_depend_on_the_output_point() {
+    let log = sample("slalom");
+    let mut s = settings("rcv", Some(0.0), false);
+    s.config = Config::default();
+    s.config.gps.latency_s = Some(0.0);
+    s.truth_auto = true;
+    s.vehicle.mounting.gps_antenna_position_m = [0.9, -0.3, 1.3];
+    let mut cep = Vec::new();
+    let mut rows = Vec::new();
+    for point in [
+        rcv_est::mounting::OutputPoint::Cog,
+        rcv_est::mounting::OutputPoint::Gps,
+    ] {
+        s.output_point = point;
+        let dir = tempfile::tempdir().unwrap();
+        let summary = fuse_log_with(&log, dir.path(), &s, Pipeline::Auto).unwrap();
+        cep.push(serde_json::to_value(summary.cep).unwrap());
+        rows.push(std::fs::read(dir.path().join("estimates.csv")).unwrap());
+    }
+    assert!(cep[0].is_object());
+    assert_eq!(cep[0], cep[1], "the same accuracy at either output point");
+    assert!(rows[0] != rows[1], "the rows themselves moved");
+}
+
 /// The spill goes where `TMPDIR` says and leaves nothing there; a `TMPDIR`
 /// that cannot hold it fails the run with the temporary file and the
 /// directory named, and publishes no `estimates.csv`.

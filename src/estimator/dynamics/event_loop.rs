@@ -9,7 +9,14 @@ use crate::filter::ukf::PredictRecord;
 /// The result of a dynamics pass: one state per IMU sample.
 #[derive(Debug, Clone, Default)]
 pub struct DynRun {
+    /// One state per IMU sample: filtered, or smoothed; empty when the
+    /// smoothed states are spilled ([`DynRun::spilled_states`]).
     pub states: Vec<DynState>,
+    /// The states of a long pass that drops its streams
+    /// ([`PassStreams::Owned`], above `cfg.spill`'s threshold), in a
+    /// temporary file (a forward pass's in time order, a smoothed pass's
+    /// the last first); None when they are in `states`.
+    pub spilled_states: Option<crate::spill::Spilled<DynState>>,
     /// The filtered (forward) states of a smoothed pass, one per IMU
     /// sample, when asked for ([`run_method`]'s `keep_forward`); else empty.
     pub forward: Vec<DynState>,
@@ -209,6 +216,9 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     /// With `smooth`: keep what the smoothed means need, not the covariances
     /// ([`Smoothing::Means`]).
     means_only: bool,
+    /// With `smooth`: the smoothed states go to a temporary file
+    /// ([`DynRun::spilled_states`]) instead of [`DynRun::states`].
+    spill_states: bool,
     ukf: Ukf<N>,
     u: Input,
     /// Stamp of the last prediction, s.
@@ -275,6 +285,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             cfg,
             smooth,
             means_only: false,
+            spill_states: false,
             ukf,
             u,
             t: t0,
@@ -549,7 +560,12 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             // the steps last first, so the rows are filled from the end.
             let ts: Vec<f64> = imu_t.into_iter().take(self.row_step.len()).collect();
             let rows = &self.row_step[..ts.len()];
-            out.states = vec![DynState::default(); rows.len()];
+            let mut sink = if self.spill_states {
+                let len = <DynState as crate::spill::SpillRecord>::LEN;
+                StatesSink::Spilled(crate::spill::SpillWriter::new(len, rows.len())?, rows.len())
+            } else {
+                StatesSink::Held(vec![DynState::default(); rows.len()])
+            };
             let mut r = rows.len();
             let means_only = self.means_only;
             let emit = |k: usize, st: &GainStep<N>| {
@@ -559,15 +575,26 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
                         steer: Steer::default(),
                         vx: rows[r].1,
                     };
-                    out.states[r] = model.read(ts[r], &st.x, &st.a, &uu);
+                    let mut s = model.read(ts[r], &st.x, &st.a, &uu);
                     if means_only {
-                        out.states[r].forget_sd();
+                        s.forget_sd();
                     }
+                    sink.put(r, s);
                 }
             };
             let residual = |a: &SVector<f64, N>, b: &SVector<f64, N>| model.residual(a, b);
             let add = |a: &SVector<f64, N>, b: &SVector<f64, N>| model.add(a, b);
             smooth_backward_as(steps, residual, add, !means_only, emit)?;
+            match sink {
+                StatesSink::Held(states) => out.states = states,
+                StatesSink::Spilled(mut w, next) => {
+                    for _ in 0..next {
+                        w.push(&DynState::default());
+                    }
+                    let file = w.finish()?.into_file();
+                    out.spilled_states = Some(crate::spill::Spilled::last_first(file));
+                }
+            }
         }
         out.innovations = std::mem::take(&mut self.innovations);
         out.repairs = self.ukf.repairs;
@@ -659,11 +686,37 @@ pub(super) fn filter_pass_on<M: DynModel<N>, const N: usize>(
     filter_pass_releasing(model, x0p0, on, cfg, smoothing, keep_forward, gain_thread)
 }
 
+/// Where a backward pass puts the smoothed states, which come last first:
+/// a vector filled from its end, or a temporary file written in that order
+/// (with the index of the state written last: a state the backward pass
+/// does not reach is the default, as in the vector).
+enum StatesSink {
+    Held(Vec<DynState>),
+    Spilled(crate::spill::SpillWriter, usize),
+}
+
+impl StatesSink {
+    /// State `r` (below every state put so far).
+    fn put(&mut self, r: usize, s: DynState) {
+        match self {
+            StatesSink::Held(v) => v[r] = s,
+            StatesSink::Spilled(w, next) => {
+                while *next > r + 1 {
+                    w.push(&DynState::default());
+                    *next -= 1;
+                }
+                w.push(&s);
+                *next = r;
+            }
+        }
+    }
+}
+
 /// The states a pass keeps as its forward filter runs: in memory, or, on a
 /// pass that drops its streams ([`PassStreams::Owned`]) and is long enough
-/// to spill (`cfg.spill`), in a temporary file read back once the streams
-/// are gone (the forward pass's states and its streams are then never
-/// held together).
+/// to spill (`cfg.spill`), in a temporary file ([`DynRun::spilled_states`],
+/// read in time order by the navigation KF: the forward pass's states and
+/// its streams are then never held together).
 enum Kept {
     Memory(Vec<DynState>),
     Spilled(crate::spill::SpillWriter),
@@ -674,13 +727,6 @@ impl Kept {
         match self {
             Kept::Memory(v) => v.push(s),
             Kept::Spilled(w) => w.push(&s),
-        }
-    }
-
-    fn into_states(self) -> crate::error::Result<Vec<DynState>> {
-        match self {
-            Kept::Memory(v) => Ok(v),
-            Kept::Spilled(w) => w.finish()?.read_forward(),
         }
     }
 }
@@ -759,6 +805,8 @@ fn filter_pass_releasing<M: DynModel<N>, const N: usize>(
         (prep.imu.len(), gps.len()),
     )?;
     f.means_only = smoothing == Smoothing::Means;
+    // A long pass that drops its streams spills its smoothed states too.
+    f.spill_states = smooth && releases && cfg.spill.spills(prep.imu.len());
     let keep_forward = smooth && keep_forward;
     let n = prep.imu.len();
     let mut states = if !smooth && releases && cfg.spill.spills(n) {
@@ -821,11 +869,15 @@ fn filter_pass_releasing<M: DynModel<N>, const N: usize>(
             None => Steps::none(),
         })
     })?;
-    let states = states.into_states()?;
-    if !smooth {
-        out.states = states;
-    } else if keep_forward {
-        out.forward = states;
+    match states {
+        // A long forward pass's states stay in their file, read in time
+        // order by the navigation KF.
+        Kept::Spilled(w) => {
+            out.spilled_states = Some(crate::spill::Spilled::in_order(w.finish()?.into_file()));
+        }
+        Kept::Memory(states) if !smooth => out.states = states,
+        Kept::Memory(states) if keep_forward => out.forward = states,
+        Kept::Memory(_) => {}
     }
     Ok(out)
 }

@@ -61,7 +61,7 @@ use serde::{Deserialize, Serialize};
 pub mod by;
 mod tally;
 mod track;
-pub use track::{RowFields, RowTrack, ScoredRow, Track};
+pub use track::{RowFields, RowTrack, ScoredRow, SpilledTrack, Track};
 
 use crate::error::{Error, Result};
 use crate::geo::LocalFrame;

@@ -171,6 +171,143 @@ impl<R: RowFields> Track for RowTrack<'_, R> {
     }
 }
 
+/// Rows of a long log's run, spilled to a temporary file
+/// ([`crate::estimator::SpilledRows`]), read as a [`Track`] a block at a
+/// time, each moved by `at` (to the reference's point) as it is read: the
+/// points [`RowTrack`] makes of the same rows, bit for bit, without the
+/// rows (or their scored fields) held. Scoring reads a trajectory forward
+/// (its searches start from the last one's answer), so two blocks in
+/// memory serve it.
+pub struct SpilledTrack<'a, F> {
+    rows: &'a crate::spill::Spilled<StateRow>,
+    at: F,
+    sin_cos: (f64, f64),
+    /// The first and the last row's times, s (read by every search).
+    ends: (f64, f64),
+    /// The two blocks read last: (first row index, rows).
+    blocks: std::cell::RefCell<[(usize, Vec<StateRow>); 2]>,
+    /// The last answer of [`Track::first_after`].
+    hint: std::cell::Cell<usize>,
+    /// The first read error; [`SpilledTrack::finish`] returns it.
+    failed: std::cell::RefCell<Option<crate::error::Error>>,
+}
+
+/// Rows per block of a [`SpilledTrack`].
+const TRACK_BLOCK: usize = crate::spill::READ_BLOCK_RECORDS;
+
+impl<'a, F: Fn(&StateRow) -> StateRow> SpilledTrack<'a, F> {
+    /// The rows in the Local frame of initial heading `heading0` (rad ENU),
+    /// each moved by `at`.
+    pub fn new(
+        rows: &'a crate::spill::Spilled<StateRow>,
+        heading0: f64,
+        at: F,
+    ) -> crate::error::Result<Self> {
+        let n = rows.len();
+        let mut ends = Vec::new();
+        if n > 0 {
+            rows.block_in_time_order(0, 1, &mut ends)?;
+            rows.block_in_time_order(n - 1, 1, &mut ends)?;
+        }
+        Ok(SpilledTrack {
+            rows,
+            at,
+            sin_cos: heading0.sin_cos(),
+            ends: (
+                ends.first().map_or(0.0, |r| r.t),
+                ends.last().map_or(0.0, |r| r.t),
+            ),
+            blocks: std::cell::RefCell::new([(usize::MAX, Vec::new()), (usize::MAX, Vec::new())]),
+            hint: std::cell::Cell::new(0),
+            failed: std::cell::RefCell::new(None),
+        })
+    }
+
+    /// Row `i` (a default row after a read error).
+    fn row(&self, i: usize) -> StateRow {
+        let first = i - i % TRACK_BLOCK;
+        let mut blocks = self.blocks.borrow_mut();
+        if blocks[0].0 != first {
+            if blocks[1].0 == first {
+                blocks.swap(0, 1);
+            } else {
+                blocks.swap(0, 1);
+                let k = TRACK_BLOCK.min(self.rows.len() - first);
+                let b = &mut blocks[0];
+                b.1.clear();
+                b.0 = first;
+                if let Err(e) = self.rows.block_in_time_order(first, k, &mut b.1) {
+                    b.0 = usize::MAX;
+                    self.failed.borrow_mut().get_or_insert(e);
+                    return StateRow::default();
+                }
+            }
+        }
+        blocks[0].1.get(i - first).copied().unwrap_or_default()
+    }
+
+    /// The first read error of the scoring, if any.
+    pub fn finish(self) -> crate::error::Result<()> {
+        match self.failed.into_inner() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+impl<F: Fn(&StateRow) -> StateRow> Track for SpilledTrack<'_, F> {
+    fn len(&self) -> usize {
+        self.rows.len()
+    }
+    fn t(&self, i: usize) -> f64 {
+        if i == 0 {
+            self.ends.0
+        } else if i + 1 == self.rows.len() {
+            self.ends.1
+        } else {
+            self.row(i).t
+        }
+    }
+    fn point(&self, i: usize) -> TrackPoint {
+        row_point(&(self.at)(&self.row(i)), self.sin_cos)
+    }
+    /// The same index as the default's search, found from the last
+    /// answer: back by a binary search when `s` is before it, else
+    /// forward by doubling steps, then a binary search.
+    fn first_after(&self, s: f64) -> usize {
+        let n = self.len();
+        let below = |i: usize| self.t(i) <= s;
+        let h = self.hint.get().min(n);
+        let (mut lo, mut hi) = if h > 0 && !below(h - 1) {
+            (0, h - 1)
+        } else {
+            let (mut lo, mut step) = (h, 1);
+            loop {
+                let probe = lo + step - 1;
+                if probe >= n {
+                    break (lo, n);
+                }
+                if below(probe) {
+                    lo = probe + 1;
+                    step *= 2;
+                } else {
+                    break (lo, probe);
+                }
+            }
+        };
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if below(mid) {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        self.hint.set(lo);
+        lo
+    }
+}
+
 /// The point of one estimator row in a Local frame of heading sin, cos `(s, c)`:
 /// its position covariance rotated into East-North.
 pub(super) fn row_point(r: &StateRow, (s, c): (f64, f64)) -> TrackPoint {
@@ -269,6 +406,78 @@ mod tests {
                 }
                 assert!(a.accuracy.n > 40);
             }
+        }
+    }
+
+    /// Rows spilled to a file the last first, read back as a
+    /// [`SpilledTrack`] (over several blocks, with a gap), score as the
+    /// held rows do, the same bits, with the time offset fixed and
+    /// searched; its searches give the default's index for times in any
+    /// order.
+    #[test]
+    fn spilled_rows_score_as_the_held_rows() {
+        let f = LocalFrame::new(59.65, 17.93, 0.0, 0.4);
+        let rows: Vec<StateRow> = (0..3 * TRACK_BLOCK + 77)
+            .filter(|i| !(5000..5030).contains(i))
+            .map(|i| {
+                let t = 0.01 * i as f64 + 0.003;
+                let (x, y) = (3.0 * t, (0.07 * t).sin() * 20.0);
+                let (lat, lon) = f.to_geodetic(x, y);
+                StateRow {
+                    t,
+                    x,
+                    y,
+                    lat,
+                    lon,
+                    vx: 3.0 + 0.01 * t,
+                    vy: 0.005 * t,
+                    yaw: t,
+                    yaw_rate: 0.02,
+                    sd_x: 0.5 + 1e-5 * i as f64,
+                    sd_y: 0.3,
+                    ..StateRow::default()
+                }
+            })
+            .collect();
+        let end = rows.last().unwrap().t;
+        let refs: Vec<RefSample> = (0..(end / 0.05) as usize + 3)
+            .map(|i| {
+                let t = 0.05 * i as f64;
+                let (lat, lon) = f.to_geodetic(3.0 * t + 0.2, (0.07 * t).sin() * 20.0 - 0.1);
+                RefSample {
+                    vx: Some(3.0),
+                    yaw: Some(0.9 * t),
+                    yaw_rate: Some(0.021),
+                    ..RefSample::at(t, lat, lon)
+                }
+            })
+            .collect();
+        let mut w = crate::spill::SpillWriter::new(16, rows.len()).expect("a temporary file");
+        for r in rows.iter().rev() {
+            w.push(r);
+        }
+        let spilled = crate::spill::Spilled::last_first(w.finish().expect("written").into_file());
+        for estimate_offset in [false, true] {
+            let opts = CepOptions {
+                vx: true,
+                yaw: true,
+                yaw_rate: true,
+                estimate_offset,
+                ..CepOptions::default()
+            };
+            let held = evaluate_track(&RowTrack::with_heading(&rows, 0.4), &refs, &opts).unwrap();
+            let track = SpilledTrack::new(&spilled, 0.4, |r| *r).expect("read");
+            let got = evaluate_track(&track, &refs, &opts).unwrap();
+            track.finish().expect("no read error");
+            assert_eq!(format!("{held:?}"), format!("{got:?}"));
+            assert!(held.accuracy.n > 1000);
+        }
+        let track = SpilledTrack::new(&spilled, 0.4, |r| *r).expect("read");
+        for s in [
+            -1.0, 0.003, 50.0, 49.995, 12.3, 123.0, end, 1e9, 0.0, 80.013, 80.013,
+        ] {
+            let want = rows.partition_point(|r| r.t <= s);
+            assert_eq!(track.first_after(s), want, "t = {s}");
         }
     }
 }
