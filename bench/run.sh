@@ -201,10 +201,10 @@ if [ "$PERF" = 1 ] && command -v perf >/dev/null && perf record -o /dev/null tru
   # The streamed forward path: each stage's entry points (they do not call each other).
   say "| stage | functions | time % |"
   say "|---|---|---:|"
-  say "| parse | \`CsvStream::read\` | $(pct 'rcv_est::io::csv::CsvStream<.*>::read') |"
-  say "| dynamics UKF | \`DynFilter::{imu, gps, wheels, steer}\` | $(pct 'rcv_est::estimator::dynamics::DynFilter<.*>::(imu|gps|wheels|steer)') |"
+  say "| parse | \`CsvStream::{peek, next}\` | $(pct '<rcv_est::io::csv::by_row::CsvStream<T> as rcv_est::pipeline::streamed::sources::Source<T>>::(peek|next)') |"
+  say "| dynamics UKF | \`DynFilter::{imu, gps, wheels, steer}\` | $(pct 'rcv_est::estimator::dynamics::event_loop::DynFilter<.*>::(imu|gps|wheels|steer)') |"
   say "| nav KF | \`NavFilter\` methods | $(pct 'rcv_est::estimator::nav::NavFilter::[a-z_]+') |"
-  say "| rows (WGS-84 lat/lon per row) | \`estimator::estimate_row\` | $(pct 'rcv_est::estimator::estimate_row') |"
+  say "| rows (WGS-84 lat/lon per row) | \`estimator::estimate_row\` | $(pct 'rcv_est::estimator::rows::estimate_row') |"
   say "| write estimates.csv | \`io::estimates::push_row\` | $(pct 'rcv_est::io::estimates::push_row') |"
   say ""
   say "Top self-time functions:"

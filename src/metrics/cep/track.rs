@@ -339,6 +339,20 @@ mod tests {
     use crate::geo::LocalFrame;
     use crate::log::RefSample;
 
+    /// A row at time `t` at (x, y) of the Local frame `f`, with its
+    /// latitude and longitude.
+    fn row_on(f: &LocalFrame, t: f64, x: f64, y: f64) -> StateRow {
+        let (lat, lon) = f.to_geodetic(x, y);
+        StateRow {
+            t,
+            x,
+            y,
+            lat,
+            lon,
+            ..StateRow::default()
+        }
+    }
+
     /// Rows on a wavy track with a gap, and a reference beside them at other
     /// stamps: scored as rows read in place and as the copied points, the
     /// same bits, with the time offset fixed and searched.
@@ -349,14 +363,7 @@ mod tests {
             .filter(|i| !(200..230).contains(i))
             .map(|i| {
                 let t = 0.01 * i as f64 + 0.003;
-                let (x, y) = (3.0 * t, (0.7 * t).sin());
-                let (lat, lon) = f.to_geodetic(x, y);
                 StateRow {
-                    t,
-                    x,
-                    y,
-                    lat,
-                    lon,
                     vx: 3.0 + 0.1 * t,
                     vy: 0.05 * t,
                     yaw: 10.0 * t,
@@ -367,7 +374,7 @@ mod tests {
                         0.5 + 0.001 * i as f64
                     },
                     sd_y: 0.3,
-                    ..StateRow::default()
+                    ..row_on(&f, t, 3.0 * t, (0.7 * t).sin())
                 }
             })
             .collect();
@@ -421,21 +428,14 @@ mod tests {
             .filter(|i| !(5000..5030).contains(i))
             .map(|i| {
                 let t = 0.01 * i as f64 + 0.003;
-                let (x, y) = (3.0 * t, (0.07 * t).sin() * 20.0);
-                let (lat, lon) = f.to_geodetic(x, y);
                 StateRow {
-                    t,
-                    x,
-                    y,
-                    lat,
-                    lon,
                     vx: 3.0 + 0.01 * t,
                     vy: 0.005 * t,
                     yaw: t,
                     yaw_rate: 0.02,
                     sd_x: 0.5 + 1e-5 * i as f64,
                     sd_y: 0.3,
-                    ..StateRow::default()
+                    ..row_on(&f, t, 3.0 * t, (0.07 * t).sin() * 20.0)
                 }
             })
             .collect();
