@@ -402,6 +402,25 @@ impl<R: SpillRecord> Spilled<R> {
         }
     }
 
+    /// `f` over the records in time order, as an iterator that ends at the
+    /// first read error, which is then returned instead of `f`'s result:
+    /// for callers that take an iterator of records, not of results.
+    pub fn read_in_time_order<T>(
+        &self,
+        f: impl FnOnce(&mut dyn Iterator<Item = R>) -> T,
+    ) -> Result<T> {
+        let mut failed = None;
+        let mut each = self
+            .in_time_order()
+            .map_while(|r| r.map_err(|e| failed = Some(e)).ok());
+        let out = f(&mut each);
+        drop(each);
+        match failed {
+            Some(e) => Err(e),
+            None => Ok(out),
+        }
+    }
+
     /// Records `first .. first + n` in time order (within the file),
     /// appended to `out` in that order: random access by time index.
     pub fn block_in_time_order(&self, first: usize, n: usize, out: &mut Vec<R>) -> Result<()> {

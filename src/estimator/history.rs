@@ -158,9 +158,9 @@ pub fn of_run(
 /// pass.
 pub fn of_run_in_order(
     e: &Estimates,
-    states: impl Iterator<Item = crate::error::Result<DynState>>,
+    states: impl Iterator<Item = DynState>,
     points: &[(usize, NavPoint)],
-) -> crate::error::Result<Vec<SensorErrorSample>> {
+) -> Vec<SensorErrorSample> {
     let wanted: std::collections::BTreeSet<usize> = points.iter().map(|p| p.0).collect();
     let mut at = std::collections::BTreeMap::new();
     let last = wanted.last().copied();
@@ -168,15 +168,14 @@ pub fn of_run_in_order(
         if Some(r) > last {
             break;
         }
-        let s = s?;
         if wanted.contains(&r) {
             at.insert(r, s);
         }
     }
-    Ok(points
+    points
         .iter()
         .filter_map(|(r, n)| Some(SensorErrorSample::of(e, at.get(r)?, n)))
-        .collect())
+        .collect()
 }
 
 #[cfg(test)]
@@ -275,8 +274,7 @@ mod tests {
             .collect();
         let e = Estimates::of(&crate::config::Config::default(), true, true);
         let held = of_run(&e, &states, &points);
-        let each = states.iter().copied().map(Ok);
-        let walked = of_run_in_order(&e, each, &points).expect("no error");
+        let walked = of_run_in_order(&e, states.iter().copied(), &points);
         assert_eq!(held.len(), 4, "a point past the states is left out");
         assert!(held == walked);
     }

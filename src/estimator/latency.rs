@@ -126,15 +126,7 @@ impl DeadReckoning {
     /// [`DeadReckoning::of`] of states spilled by a backward pass, read
     /// in time order a block at a time: the same numbers, bit for bit.
     pub fn of_spilled(states: &crate::spill::Spilled<DynState>) -> crate::error::Result<Self> {
-        let mut failed = None;
-        let each = states
-            .in_time_order()
-            .map_while(|s| s.map_err(|e| failed = Some(e)).ok());
-        let track = Self::of_iter(each, states.len());
-        match failed {
-            Some(e) => Err(e),
-            None => Ok(track),
-        }
+        states.read_in_time_order(|each| Self::of_iter(each, states.len()))
     }
 
     /// Trapezoidal integration of the ENU velocity of `states` (`n` of

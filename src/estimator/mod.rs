@@ -547,7 +547,8 @@ fn estimate_prefitted_with(
         // probe and variants): its states read from their file in time
         // order, never held.
         let navrun = nav_forward_in_order(vehicle, s, &gps, cfg, plan.nav_scale_sd)?;
-        let sensor_errors = history::of_run_in_order(&which, s.in_time_order(), &navrun.history)?;
+        let sensor_errors =
+            s.read_in_time_order(|each| history::of_run_in_order(&which, each, &navrun.history))?;
         (
             Rows::Held(Vec::new()),
             sensor_errors,
@@ -657,7 +658,8 @@ fn nav_forward_in_order(
 ) -> Result<nav::NavRun> {
     let antenna = vehicle.mounting.gps_antenna_position_m;
     let n = states.len();
-    let gps = mounting::fixes_to_cog_in_order(gps, states.in_time_order(), n, antenna)?;
+    let gps =
+        states.read_in_time_order(|each| mounting::fixes_to_cog_in_order(gps, each, n, antenna))?;
     nav::forward_pass_in_order(states, &gps, &nav_config(cfg), nav_scale_sd)
 }
 

@@ -149,12 +149,12 @@ pub fn fixes_to_cog<'a>(
 /// search, the same states around it and the same arithmetic.
 pub fn fixes_to_cog_in_order<'a>(
     gps: &'a [GpsIn],
-    states: impl Iterator<Item = crate::error::Result<DynState>>,
+    states: impl Iterator<Item = DynState>,
     n: usize,
     p: [f64; 3],
-) -> crate::error::Result<std::borrow::Cow<'a, [GpsIn]>> {
+) -> std::borrow::Cow<'a, [GpsIn]> {
     if p[..2] == [0.0, 0.0] || n == 0 {
-        return Ok(std::borrow::Cow::Borrowed(gps));
+        return std::borrow::Cow::Borrowed(gps);
     }
     let mut order: Vec<usize> = (0..gps.len()).collect();
     order.sort_by(|&a, &b| gps[a].t.total_cmp(&gps[b].t));
@@ -164,13 +164,10 @@ pub fn fixes_to_cog_in_order<'a>(
     let mut before: Option<DynState> = None;
     for &k in &order {
         let t = gps[k].t;
-        while let Some(s) = states.next_if(|s| s.as_ref().map_or(true, |s| s.t <= t)) {
-            before = Some(s?);
+        while let Some(s) = states.next_if(|s| s.t <= t) {
+            before = Some(s);
         }
-        let after = match states.peek() {
-            Some(Ok(s)) => Some(*s),
-            _ => None,
-        };
+        let after = states.peek().copied();
         yaw[k] = match (before, after) {
             (None, Some(b)) => b.psi,
             (Some(a), None) => a.psi,
@@ -185,13 +182,7 @@ pub fn fixes_to_cog_in_order<'a>(
             (None, None) => 0.0,
         };
     }
-    if let Some(Err(_)) = states.peek() {
-        if let Some(Err(e)) = states.next() {
-            return Err(e);
-        }
-    }
-    Ok(gps
-        .iter()
+    gps.iter()
         .zip(yaw)
         .map(|(g, psi)| {
             let (de, dn) = enu_offset(psi, p);
@@ -201,7 +192,7 @@ pub fn fixes_to_cog_in_order<'a>(
                 ..*g
             }
         })
-        .collect())
+        .collect()
 }
 
 /// A row of the CoG carried to the body point `p` (m): position + R(ψ) p in
@@ -346,8 +337,7 @@ mod tests {
             .collect();
         let p = [1.1, -0.4, 1.5];
         let held = fixes_to_cog(&gps, &states, p);
-        let each = states.iter().copied().map(Ok);
-        let walked = fixes_to_cog_in_order(&gps, each, states.len(), p).expect("no error");
+        let walked = fixes_to_cog_in_order(&gps, states.iter().copied(), states.len(), p);
         assert_eq!(held.len(), gps.len());
         for (a, b) in held.iter().zip(walked.iter()) {
             assert_eq!(

@@ -704,20 +704,12 @@ pub fn smoothed_pass_emitting(
             })
         }
         StatesIn::Spilled(spilled) => {
-            let mut failed = None;
-            let first = match spilled.in_time_order().next() {
-                Some(s) => s?,
-                None => return Ok(NavRun::default()),
+            let Some((f, _)) = forward_spilled(&spilled, gps, cfg, scale_sd, modes)? else {
+                return Ok(NavRun::default());
             };
-            let each = spilled
-                .in_time_order()
-                .map_while(|s| s.map_err(|e| failed = Some(e)).ok());
-            let (f, _) = forward(each, &first, n, gps, cfg, scale_sd, modes)?;
-            if let Some(e) = failed.take() {
-                return Err(e);
-            }
             // The backward pass asks for the states last first: read as
             // written, in step with it.
+            let mut failed = None;
             let mut written = spilled.as_written();
             let (mut at, mut current) = (n, None);
             let run = f.finish_with(|r, p, kept| {
@@ -753,19 +745,29 @@ pub fn forward_pass_in_order(
     cfg: &Config,
     scale_sd: f64,
 ) -> crate::error::Result<NavRun> {
-    let Some(first) = states.in_time_order().next().transpose()? else {
-        return Ok(NavRun::default());
-    };
-    let mut failed = None;
-    let each = states
-        .in_time_order()
-        .map_while(|s| s.map_err(|e| failed = Some(e)).ok());
     let modes = (false, false, gain_thread(false, states.len()));
-    let (f, _) = forward(each, &first, states.len(), gps, cfg, scale_sd, modes)?;
-    if let Some(e) = failed {
-        return Err(e);
+    match forward_spilled(states, gps, cfg, scale_sd, modes)? {
+        Some((f, _)) => f.finish(),
+        None => Ok(NavRun::default()),
     }
-    f.finish()
+}
+
+/// [`forward`] over states in a temporary file, read in time order; None
+/// when there is none.
+fn forward_spilled<'a>(
+    states: &crate::spill::Spilled<DynState>,
+    gps: &[GpsIn],
+    cfg: &'a Config,
+    scale_sd: f64,
+    modes: (bool, bool, bool),
+) -> crate::error::Result<Option<(NavFilter<'a>, Columns)>> {
+    let Some(first) = states.in_time_order().next().transpose()? else {
+        return Ok(None);
+    };
+    let n = states.len();
+    let run =
+        states.read_in_time_order(|each| forward(each, &first, n, gps, cfg, scale_sd, modes))?;
+    run.map(Some)
 }
 
 /// Whether a pass over `n` states forms its smoother gains on a second thread.

@@ -41,10 +41,9 @@ pub(super) fn smoothed_rows(
     let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
     let fixes = match &states {
         nav::StatesIn::Held(states) => mounting::fixes_to_cog(nav_in.gps, states, antenna),
-        nav::StatesIn::Spilled(states) => {
-            let each = states.in_time_order();
-            mounting::fixes_to_cog_in_order(nav_in.gps, each, states.len(), antenna)?
-        }
+        nav::StatesIn::Spilled(states) => states.read_in_time_order(|each| {
+            mounting::fixes_to_cog_in_order(nav_in.gps, each, states.len(), antenna)
+        })?,
     };
     let nav_cfg = nav_config(nav_in.cfg);
     let n = states.len();

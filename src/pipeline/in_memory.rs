@@ -104,13 +104,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     let points = crate::mounting::PointsUsed::new(s.output_point, &s.vehicle.mounting);
     let (at_output, at_reference) = (points.estimates_position_m, points.accuracy_position_m);
     let frame = est.frame;
-    let at = move |r: &StateRow, p: [f64; 3]| -> StateRow {
-        if p == [0.0; 3] {
-            *r
-        } else {
-            crate::estimator::mounting::row_at(r, &frame, p)
-        }
-    };
+    let at = move |r: &StateRow, p| crate::estimator::mounting::row_at(r, &frame, p);
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     crate::io::estimates::write_estimates_csv_from(&out(files::ESTIMATES_CSV), s.force, |emit| {
         est.for_each_row(|r| emit(&at(r, at_output)))
@@ -156,10 +150,10 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     })?;
     let (track, configured) = (fit.fit, fit_configured.map(|w| w.fit));
     // Past the writers and the checks the rows are read only to be scored:
-    // only their scored fields are kept (9 of 16 numbers), held rows handed
-    // back block by block as they are taken, before the reference is read
-    // back and scored.
-    // Spilled rows are scored from their file.
+    // of held rows only their scored fields are kept (9 of 16 numbers), the
+    // rows handed back block by block as they are taken, before the
+    // reference is read back and scored; spilled rows are scored from their
+    // file.
     let scores = reference.is_some() || spilled_truth.is_some();
     let scored = if !scores || est.spilled_rows.is_some() {
         Vec::new()

@@ -67,25 +67,11 @@ impl TrackFit {
         let k = 2.0 * n_eff;
         (crate::stats::chi2_quantile(0.99, k) / k).sqrt()
     }
-
-    /// The fit of rows (in time order) to the fixes, the fixes shifted by
-    /// `latency` s. Rows outside the fixes' time are not extrapolated.
-    pub fn of_rows<'a>(
-        rows: impl IntoIterator<Item = &'a crate::trajectory::StateRow>,
-        gps: &[GpsFix],
-        latency: f64,
-        noise: &crate::config::GpsConfig,
-    ) -> TrackFit {
-        let mut w = TrackFitWalk::new(gps, latency, noise);
-        for r in rows {
-            w.row(r);
-        }
-        w.fit
-    }
 }
 
-/// [`TrackFit`] over a stream of rows (in time order): each fix is scored
-/// against the two rows around its time, linearly interpolated.
+/// [`TrackFit`] over a stream of rows (in time order): each fix, shifted by
+/// `latency` s, is scored against the two rows around its time, linearly
+/// interpolated; fixes outside the rows' time are not extrapolated.
 pub struct TrackFitWalk<'a> {
     gps: &'a [GpsFix],
     latency: f64,
@@ -111,12 +97,12 @@ impl<'a> TrackFitWalk<'a> {
         }
     }
 
-    /// The next row.
     /// The stamp (less the latency) of the next fix not yet scored, s.
     pub fn next_fix_t(&self) -> Option<f64> {
         self.gps.get(self.next).map(|g| g.t - self.latency)
     }
 
+    /// The next row.
     pub fn row(&mut self, r: &crate::trajectory::StateRow) {
         let Some(enu) = &self.enu else { return };
         let Some(p) = self.prev.replace(*r) else {

@@ -576,6 +576,32 @@ fn the_accuracy_after_an_mcap_stream_matches_the_in_memory_one() {
     assert_eq!(raw, sb.cep_raw_gps.map(|c| c.cep_m));
 }
 
+/// `log` fused with `s` twice, everything in memory and everything spilled
+/// (`RCV_EST_SPILL_ABOVE_STEPS=0`'s policy), into two folders; their
+/// `summary.json`s without the provenance keys that differ (run time, out
+/// folder, date).
+fn fused_held_and_spilled(
+    log: &Path,
+    s: &mut FuseSettings,
+) -> ([tempfile::TempDir; 2], Vec<serde_json::Value>) {
+    use rcv_est::spill::SpillPolicy;
+    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+    let mut summaries = Vec::new();
+    for (dir, above) in dirs.iter().zip([None, Some(0)]) {
+        s.config.spill = SpillPolicy { above_steps: above };
+        fuse_log_with(log, dir.path(), s, Pipeline::Auto).unwrap();
+        let text = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let o = v.as_object_mut().unwrap();
+        // The provenance keys (flattened into the summary) that differ.
+        for k in ["runtime_s", "out_dir", "date_utc"] {
+            assert!(o.remove(k).is_some(), "{k}");
+        }
+        summaries.push(v);
+    }
+    (dirs, summaries)
+}
+
 /// The default (smoothed) run with the smoothers' steps kept in memory and
 /// spilled to temporary files (`RCV_EST_SPILL_ABOVE_STEPS=0` forces the
 /// spill on a small log): the same bytes in `estimates.csv` and
@@ -586,7 +612,6 @@ fn the_accuracy_after_an_mcap_stream_matches_the_in_memory_one() {
 /// run).
 #[test]
 fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
-    use rcv_est::spill::SpillPolicy;
     for (log, vehicle) in [
         ("slalom", "rcv"),
         ("circle", "rcv"),
@@ -596,20 +621,7 @@ fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
         let mut s = settings(vehicle, None, false);
         s.config = Config::default();
         s.truth_auto = true;
-        let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
-        let mut summaries = Vec::new();
-        for (dir, above) in dirs.iter().zip([None, Some(0)]) {
-            s.config.spill = SpillPolicy { above_steps: above };
-            fuse_log_with(&log, dir.path(), &s, Pipeline::Auto).unwrap();
-            let text = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
-            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-            let o = v.as_object_mut().unwrap();
-            // The provenance keys (flattened into the summary) that differ.
-            for k in ["runtime_s", "out_dir", "date_utc"] {
-                assert!(o.remove(k).is_some(), "{k}");
-            }
-            summaries.push(v);
-        }
+        let (dirs, summaries) = fused_held_and_spilled(&log, &mut s);
         let [a, b] = &dirs;
         same_outputs(a.path(), b.path());
         assert!(
@@ -632,7 +644,6 @@ fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
 #[test]
 fn spilled_rows_at_other_points_give_every_output_byte_for_byte() {
     use rcv_est::pipeline::Formats;
-    use rcv_est::spill::SpillPolicy;
     let log = sample("slalom");
     let mut s = settings("rcv", None, false);
     s.config = Config::default();
@@ -647,19 +658,7 @@ fn spilled_rows_at_other_points_give_every_output_byte_for_byte() {
         geojson: true,
         kml: true,
     };
-    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
-    let mut summaries = Vec::new();
-    for (dir, above) in dirs.iter().zip([None, Some(0)]) {
-        s.config.spill = SpillPolicy { above_steps: above };
-        fuse_log_with(&log, dir.path(), &s, Pipeline::Auto).unwrap();
-        let text = std::fs::read_to_string(dir.path().join("summary.json")).unwrap();
-        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let o = v.as_object_mut().unwrap();
-        for k in ["runtime_s", "out_dir", "date_utc"] {
-            assert!(o.remove(k).is_some(), "{k}");
-        }
-        summaries.push(v);
-    }
+    let (dirs, summaries) = fused_held_and_spilled(&log, &mut s);
     let [a, b] = &dirs;
     let mut files = listing(a.path());
     files.sort();

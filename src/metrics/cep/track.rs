@@ -353,6 +353,12 @@ mod tests {
         }
     }
 
+    /// A reference sample at time `t` at (x, y) of the Local frame `f`.
+    fn ref_on(f: &LocalFrame, t: f64, x: f64, y: f64) -> RefSample {
+        let (lat, lon) = f.to_geodetic(x, y);
+        RefSample::at(t, lat, lon)
+    }
+
     /// Rows on a wavy track with a gap, and a reference beside them at other
     /// stamps: scored as rows read in place and as the copied points, the
     /// same bits, with the time offset fixed and searched.
@@ -381,13 +387,12 @@ mod tests {
         let refs: Vec<RefSample> = (0..80)
             .map(|i| {
                 let t = 0.05 * i as f64;
-                let (lat, lon) = f.to_geodetic(3.0 * t + 0.2, (0.7 * t).sin() - 0.1);
                 RefSample {
                     vx: Some(3.0),
                     vy: Some(0.0),
                     yaw: Some(9.0 * t),
                     yaw_rate: Some(0.21),
-                    ..RefSample::at(t, lat, lon)
+                    ..ref_on(&f, t, 3.0 * t + 0.2, (0.7 * t).sin() - 0.1)
                 }
             })
             .collect();
@@ -443,12 +448,11 @@ mod tests {
         let refs: Vec<RefSample> = (0..(end / 0.05) as usize + 3)
             .map(|i| {
                 let t = 0.05 * i as f64;
-                let (lat, lon) = f.to_geodetic(3.0 * t + 0.2, (0.07 * t).sin() * 20.0 - 0.1);
                 RefSample {
                     vx: Some(3.0),
                     yaw: Some(0.9 * t),
                     yaw_rate: Some(0.021),
-                    ..RefSample::at(t, lat, lon)
+                    ..ref_on(&f, t, 3.0 * t + 0.2, (0.07 * t).sin() * 20.0 - 0.1)
                 }
             })
             .collect();
