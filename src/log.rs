@@ -87,7 +87,7 @@ impl<T> std::ops::IndexMut<StreamId> for PerStream<T> {
 }
 
 /// One IMU sample (`imu.csv`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ImuSample {
     /// Time, s.
     pub t: f64,
@@ -103,6 +103,110 @@ pub struct ImuSample {
     pub gy: Option<f64>,
     /// Angular rate about body z (yaw rate), rad/s (required).
     pub gz: f64,
+}
+
+/// An IMU sample as the fuse path reads it when the IMU sits at the CoG
+/// in body axes (a zero `[mounting]` IMU position and rotation): the time,
+/// the specific force and the yaw rate, without the roll and pitch rates
+/// that only turning the IMU's axes reads. Held whole while a log is
+/// checked, it is under half an [`ImuSample`]'s size.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImuLean {
+    /// Time, s.
+    pub t: f64,
+    /// Specific force along body x, m/s²; NaN when the log has none.
+    pub ax: f64,
+    /// Specific force along body y, m/s².
+    pub ay: f64,
+    /// Specific force along body z, m/s²; NaN when the log has none.
+    pub az: f64,
+    /// Yaw rate, rad/s.
+    pub gz: f64,
+}
+
+impl From<ImuSample> for ImuLean {
+    fn from(s: ImuSample) -> Self {
+        ImuLean {
+            t: s.t,
+            ax: s.ax.unwrap_or(f64::NAN),
+            ay: s.ay,
+            az: s.az.unwrap_or(f64::NAN),
+            gz: s.gz,
+        }
+    }
+}
+
+/// What the log's checks and pre-processing read of an IMU sample, full
+/// ([`ImuSample`]) or lean ([`ImuLean`]).
+pub trait ImuReading: Copy + Default + std::fmt::Debug + From<ImuSample> {
+    /// Whether it keeps the roll and pitch rates ([`ImuSample`]'s `gx`,
+    /// `gy`), which turning the IMU's axes into the body's reads.
+    const ROLL_PITCH_RATES: bool;
+    /// Time, s.
+    fn t(&self) -> f64;
+    /// Moves the sample in time to `t`, s (a clock jump undone).
+    fn set_t(&mut self, t: f64);
+    /// Specific force along body x, m/s² (None: not in the log, or not a number).
+    fn ax(&self) -> Option<f64>;
+    /// Specific force along body y, m/s².
+    fn ay(&self) -> f64;
+    /// Specific force along body z, m/s² (None: not in the log, or not a number).
+    fn az(&self) -> Option<f64>;
+    /// Yaw rate, rad/s.
+    fn gz(&self) -> f64;
+    /// Roll and pitch rates, rad/s (None: not in the log; always None
+    /// without [`Self::ROLL_PITCH_RATES`]).
+    fn gx_gy(&self) -> [Option<f64>; 2];
+}
+
+impl ImuReading for ImuSample {
+    const ROLL_PITCH_RATES: bool = true;
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn set_t(&mut self, t: f64) {
+        self.t = t;
+    }
+    fn ax(&self) -> Option<f64> {
+        self.ax
+    }
+    fn ay(&self) -> f64 {
+        self.ay
+    }
+    fn az(&self) -> Option<f64> {
+        self.az
+    }
+    fn gz(&self) -> f64 {
+        self.gz
+    }
+    fn gx_gy(&self) -> [Option<f64>; 2] {
+        [self.gx, self.gy]
+    }
+}
+
+impl ImuReading for ImuLean {
+    const ROLL_PITCH_RATES: bool = false;
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn set_t(&mut self, t: f64) {
+        self.t = t;
+    }
+    fn ax(&self) -> Option<f64> {
+        (!self.ax.is_nan()).then_some(self.ax)
+    }
+    fn ay(&self) -> f64 {
+        self.ay
+    }
+    fn az(&self) -> Option<f64> {
+        (!self.az.is_nan()).then_some(self.az)
+    }
+    fn gz(&self) -> f64 {
+        self.gz
+    }
+    fn gx_gy(&self) -> [Option<f64>; 2] {
+        [None, None]
+    }
 }
 
 /// The unit of a wheel-speed stream.
@@ -229,11 +333,13 @@ impl RefSample {
 }
 
 /// A log: the sensor streams of one recording, whatever the file format.
+/// Its IMU samples are [`ImuSample`]s but in the fuse path of a log whose
+/// IMU needs no turning or moving ([`ImuLean`]).
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Log {
+pub struct Log<I = ImuSample> {
     /// Where it came from (a directory or a file), for messages.
     pub source: String,
-    pub imu: Vec<ImuSample>,
+    pub imu: Vec<I>,
     /// Unit of [`Log::wheels`].
     pub wheel_unit: WheelUnit,
     pub wheels: Vec<WheelSample>,
@@ -256,11 +362,11 @@ pub struct Log {
     pub unix_offset_ns: Option<i64>,
 }
 
-impl Log {
+impl<I: ImuReading> Log<I> {
     /// Timestamps of one stream by name (empty for an unknown name).
     pub fn times(&self, stream: &str) -> Vec<f64> {
         match stream {
-            stream::IMU => self.imu.iter().map(|s| s.t).collect(),
+            stream::IMU => self.imu.iter().map(|s| s.t()).collect(),
             stream::WHEELS => self.wheels.iter().map(|s| s.t).collect(),
             stream::STEERING => self.steering.iter().map(|s| s.t).collect(),
             stream::GPS => self.gps.iter().map(|s| s.t).collect(),
@@ -270,11 +376,40 @@ impl Log {
         }
     }
 
+    /// Samples of one stream by name (0 for an unknown name).
+    pub fn len_of(&self, stream: &str) -> usize {
+        match stream {
+            stream::IMU => self.imu.len(),
+            stream::WHEELS => self.wheels.len(),
+            stream::STEERING => self.steering.len(),
+            stream::GPS => self.gps.len(),
+            stream::ROAD => self.road.len(),
+            stream::TRUTH => self.truth.len(),
+            _ => 0,
+        }
+    }
+
+    /// The first and last stamp of one stream by name, s (None when empty).
+    pub fn ends_of(&self, stream: &str) -> Option<(f64, f64)> {
+        fn ends<T>(v: &[T], t: impl Fn(&T) -> f64) -> Option<(f64, f64)> {
+            Some((t(v.first()?), t(v.last()?)))
+        }
+        match stream {
+            stream::IMU => ends(&self.imu, |s| s.t()),
+            stream::WHEELS => ends(&self.wheels, |s| s.t),
+            stream::STEERING => ends(&self.steering, |s| s.t),
+            stream::GPS => ends(&self.gps, |s| s.t),
+            stream::ROAD => ends(&self.road, |s| s.t),
+            stream::TRUTH => ends(&self.truth, |s| s.t),
+            _ => None,
+        }
+    }
+
     /// Number of samples per non-empty stream, in canonical order.
     pub fn sample_counts(&self) -> BTreeMap<String, usize> {
         stream::ALL
             .iter()
-            .map(|s| (s.to_string(), self.times(s).len()))
+            .map(|s| (s.to_string(), self.len_of(s)))
             .filter(|(_, n)| *n > 0)
             .collect()
     }
@@ -290,10 +425,9 @@ impl Log {
             stream::GPS,
             stream::ROAD,
         ] {
-            let t = self.times(s);
-            if let (Some(a), Some(b)) = (t.first(), t.last()) {
-                lo = lo.min(*a);
-                hi = hi.max(*b);
+            if let Some((a, b)) = self.ends_of(s) {
+                lo = lo.min(a);
+                hi = hi.max(b);
             }
         }
         (lo <= hi).then_some((lo, hi))
@@ -310,6 +444,25 @@ impl Log {
         self.steering = Vec::new();
         self.road = Vec::new();
         self.truth = Vec::new();
+    }
+
+    /// The log with its IMU samples of another kind: all else moved, the
+    /// IMU stream freed (for a log whose IMU has been pre-processed).
+    pub fn without_imu<J>(self) -> Log<J> {
+        Log {
+            source: self.source,
+            imu: Vec::new(),
+            wheel_unit: self.wheel_unit,
+            wheels: self.wheels,
+            steering: self.steering,
+            gps: self.gps,
+            road: self.road,
+            truth: self.truth,
+            bad_rows: self.bad_rows,
+            duplicates: self.duplicates,
+            warnings: self.warnings,
+            unix_offset_ns: self.unix_offset_ns,
+        }
     }
 
     /// Median sample rate of a stream, Hz (None with fewer than two samples).

@@ -37,6 +37,13 @@ impl Mounting {
         *self == Mounting::default()
     }
 
+    /// True when the IMU sits at the CoG in the body axes (its position and
+    /// rotation 0): its reading is used as it is, and the fuse path reads
+    /// it lean ([`crate::log::ImuLean`]).
+    pub fn imu_at_cog(&self) -> bool {
+        self.imu_position_m == [0.0; 3] && self.imu_rotation_deg == [0.0; 3]
+    }
+
     /// Checks that every value is finite and within reason (positions within
     /// 20 m of the CoG, angles within ±180°); the message names the key.
     pub fn validate(&self) -> Result<(), String> {

@@ -328,8 +328,8 @@ pub fn prepare_for(log: &Log, vehicle: &Vehicle, cfg: &Config) -> Arc<preprocess
 
 /// [`prepare_for`], freeing each of the log's IMU, wheel and steering
 /// streams once pre-processed ([`preprocess::prepare_releasing`]).
-pub fn prepare_releasing(
-    log: &mut Log,
+pub fn prepare_releasing<I: crate::log::ImuReading>(
+    log: &mut Log<I>,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Arc<preprocess::Prepared> {

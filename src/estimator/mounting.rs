@@ -29,7 +29,7 @@ use nalgebra::Vector3;
 use crate::estimator::dynamics::DynState;
 use crate::estimator::preprocess::GpsIn;
 use crate::geo::LocalFrame;
-use crate::log::ImuSample;
+use crate::log::ImuReading;
 use crate::mounting::{enu_offset, lever_acceleration, point_velocity, Mounting};
 use crate::trajectory::StateRow;
 use crate::vehicle::G;
@@ -42,20 +42,29 @@ pub const YAW_ACC_HALF_WINDOW_S: f64 = 0.1;
 /// (lateral specific force at the CoG in body axes, m/s²; yaw rate about
 /// body z, rad/s) of each IMU sample. A missing ax is taken as 0 and a
 /// missing az as g (level), which matters only for a turned IMU.
-pub fn imu_at_cog(imu: &[ImuSample], m: &Mounting) -> Vec<(f64, f64)> {
-    if m.imu_position_m == [0.0; 3] && m.imu_rotation_deg == [0.0; 3] {
-        return imu.iter().map(|s| (s.ay, s.gz)).collect();
+///
+/// A turned or moved IMU reads the roll and pitch rates: its samples must
+/// keep them ([`ImuReading::ROLL_PITCH_RATES`]; the fuse path reads such a
+/// log whole).
+pub fn imu_at_cog<I: ImuReading>(imu: &[I], m: &Mounting) -> Vec<(f64, f64)> {
+    if m.imu_at_cog() {
+        return imu.iter().map(|s| (s.ay(), s.gz())).collect();
     }
+    assert!(
+        I::ROLL_PITCH_RATES,
+        "an IMU turned or moved by [mounting] is read with its roll and pitch rates"
+    );
     let rot = m.imu_rotation();
     let body: Vec<(Vector3<f64>, f64)> = imu
         .iter()
         .map(|s| {
-            let f = rot * Vector3::new(s.ax.unwrap_or(0.0), s.ay, s.az.unwrap_or(G));
-            let w = rot * Vector3::new(s.gx.unwrap_or(0.0), s.gy.unwrap_or(0.0), s.gz);
+            let [gx, gy] = s.gx_gy();
+            let f = rot * Vector3::new(s.ax().unwrap_or(0.0), s.ay(), s.az().unwrap_or(G));
+            let w = rot * Vector3::new(gx.unwrap_or(0.0), gy.unwrap_or(0.0), s.gz());
             (f, w.z)
         })
         .collect();
-    let t: Vec<f64> = imu.iter().map(|s| s.t).collect();
+    let t: Vec<f64> = imu.iter().map(|s| s.t()).collect();
     let r: Vec<f64> = body.iter().map(|b| b.1).collect();
     let r_dot = regression_slope(&t, &r, YAW_ACC_HALF_WINDOW_S);
     body.iter()
@@ -224,6 +233,7 @@ pub fn row_at(row: &StateRow, frame: &LocalFrame, p: [f64; 3]) -> StateRow {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::log::ImuSample;
 
     #[test]
     fn regression_slope_of_a_line_is_its_slope() {

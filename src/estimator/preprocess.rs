@@ -14,7 +14,7 @@
 //! - the Local frame of eq. 3.3: origin at the first fix, x along the initial
 //!   heading.
 use crate::geo::{course_deg_to_enu_yaw, wrap_pi, Enu, LocalFrame};
-use crate::log::{Log, WheelUnit};
+use crate::log::{ImuReading, Log, WheelUnit};
 use crate::vehicle::{Vehicle, G};
 
 /// One IMU step as the filters take it.
@@ -120,8 +120,8 @@ pub fn prepare(log: &Log, vehicle: &Vehicle, bank_rad: f64, min_speed: f64) -> P
 /// as soon as its pre-processed stream is made: on a long log the raw
 /// streams and the pre-processed ones are then not all held at once (the
 /// in-memory `fuse`, which reads only the fixes past pre-processing).
-pub fn prepare_releasing(
-    log: &mut Log,
+pub fn prepare_releasing<I: ImuReading>(
+    log: &mut Log<I>,
     vehicle: &Vehicle,
     bank_rad: f64,
     min_speed: f64,
@@ -162,20 +162,22 @@ const IMU_KEEP_BYTES: usize = 40 << 20;
 /// them down to `keep_bytes` ([`IMU_KEEP_BYTES`]), so that the raw and the
 /// pre-processed streams are not both held whole (the same samples, the
 /// same arithmetic).
-fn prepare_imu_releasing(
-    log: &mut Log,
+fn prepare_imu_releasing<I: ImuReading>(
+    log: &mut Log<I>,
     vehicle: &Vehicle,
     bank_rad: f64,
     keep_bytes: usize,
 ) -> Vec<ImuIn> {
     let bank = Bank::of(log, bank_rad);
-    let at_cog = crate::estimator::mounting::imu_at_cog(&log.imu, &vehicle.mounting);
+    // At the CoG the reading is used as it is (no copy of it).
+    let m = &vehicle.mounting;
+    let at_cog = (!m.imu_at_cog()).then(|| crate::estimator::mounting::imu_at_cog(&log.imu, m));
     let mut raw = std::mem::take(&mut log.imu);
-    let keep = keep_bytes / std::mem::size_of::<crate::log::ImuSample>();
+    let keep = keep_bytes / std::mem::size_of::<I>();
     let mut out = Vec::with_capacity(raw.len());
     while let Some(s) = raw.pop() {
-        let (ay, gz) = at_cog[raw.len()];
-        out.push(bank.imu_in(s.t, ay, gz));
+        let (ay, gz) = at_cog.as_ref().map_or((s.ay(), s.gz()), |v| v[raw.len()]);
+        out.push(bank.imu_in(s.t(), ay, gz));
         if raw.len() % IMU_RELEASE_BLOCK == 0 && raw.len() > keep {
             raw.shrink_to_fit();
         }
@@ -194,7 +196,7 @@ struct Bank {
 }
 
 impl Bank {
-    fn of(log: &Log, constant: f64) -> Self {
+    fn of<I>(log: &Log<I>, constant: f64) -> Self {
         Bank {
             t: log.road.iter().map(|r| r.t).collect(),
             bank: log.road.iter().map(|r| r.bank).collect(),
@@ -218,7 +220,7 @@ impl Bank {
 }
 
 /// The wheel speeds as circumferential speeds, m/s.
-fn prepare_wheels(log: &Log, vehicle: &Vehicle) -> Vec<WheelsIn> {
+fn prepare_wheels<I>(log: &Log<I>, vehicle: &Vehicle) -> Vec<WheelsIn> {
     let scale = match log.wheel_unit {
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
@@ -233,7 +235,7 @@ fn prepare_wheels(log: &Log, vehicle: &Vehicle) -> Vec<WheelsIn> {
 }
 
 /// The road-wheel angles of the steering stream.
-fn prepare_steer(log: &Log, vehicle: &Vehicle) -> Vec<SteerIn> {
+fn prepare_steer<I>(log: &Log<I>, vehicle: &Vehicle) -> Vec<SteerIn> {
     log.steering
         .iter()
         .map(|s| SteerIn {
@@ -244,8 +246,8 @@ fn prepare_steer(log: &Log, vehicle: &Vehicle) -> Vec<SteerIn> {
 }
 
 /// The fixes, the frame and the initial heading, around the three streams.
-fn prepare_rest(
-    log: &Log,
+fn prepare_rest<I: ImuReading>(
+    log: &Log<I>,
     min_speed: f64,
     (imu, wheels, steer): (Vec<ImuIn>, Vec<WheelsIn>, Vec<SteerIn>),
 ) -> Prepared {
@@ -433,7 +435,7 @@ pub const UNANCHORED: (f64, f64, f64) = (f64::NAN, f64::NAN, 0.0);
 /// nearest its first sensor stamp (position and, if given, yaw). None when
 /// the log has fixes or no reference. Dead reckoning then starts at the
 /// reference's point and heading, so its lat/lon are comparable with it.
-fn reference_anchor(log: &Log) -> Option<crate::log::RefSample> {
+fn reference_anchor<I: ImuReading>(log: &Log<I>) -> Option<crate::log::RefSample> {
     if !log.gps.is_empty() {
         return None;
     }

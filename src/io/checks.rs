@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::log::{stream, Log};
+use crate::log::{stream, ImuReading, Log};
 /// The gap rule is [`crate::stats`]'s; `median_period` is re-exported for
 /// the readers that name it here.
 pub use crate::stats::median_period;
@@ -41,16 +41,20 @@ fn tidy<T>(v: &mut Vec<T>, t: impl Fn(&T) -> f64) -> std::result::Result<(bool, 
 /// their earliest end, else [`Error::BadLog`]; an overlap shorter than half
 /// the log's span is a warning, as is a truth stream that does not overlap
 /// the sensors.
-pub fn finish_log(log: &mut Log, path: &Path) -> Result<()> {
+pub fn finish_log<I: ImuReading>(log: &mut Log<I>, path: &Path) -> Result<()> {
     finish_log_with(log, path, true)
 }
 
 /// [`finish_log`]; with `overlap_is_error` false, streams that do not
 /// overlap in time are a warning instead of an error (`inspect` describes
 /// such a log, `fuse` refuses it).
-pub fn finish_log_with(log: &mut Log, path: &Path, overlap_is_error: bool) -> Result<()> {
+pub fn finish_log_with<I: ImuReading>(
+    log: &mut Log<I>,
+    path: &Path,
+    overlap_is_error: bool,
+) -> Result<()> {
     let results = [
-        (stream::IMU, tidy(&mut log.imu, |s| s.t)),
+        (stream::IMU, tidy(&mut log.imu, |s| s.t())),
         (stream::WHEELS, tidy(&mut log.wheels, |s| s.t)),
         (stream::STEERING, tidy(&mut log.steering, |s| s.t)),
         (stream::GPS, tidy(&mut log.gps, |s| s.t)),
@@ -96,10 +100,7 @@ pub fn finish_log_with(log: &mut Log, path: &Path, overlap_is_error: bool) -> Re
         stream::ROAD,
     ]
     .iter()
-    .filter_map(|s| {
-        let t = log.times(s);
-        Some((*s, *t.first()?, *t.last()?))
-    })
+    .filter_map(|s| log.ends_of(s).map(|(a, b)| (*s, a, b)))
     .collect();
     let truth = log
         .truth
@@ -233,12 +234,12 @@ pub const JUMP_MIN_GZ_SD: f64 = 0.02;
 /// less of the gyro's variance unexplained than lag 0, the IMU times from the gap on are shifted back by it
 /// (a warning says so). A real drop-out keeps lag 0. Returns the jumps
 /// undone: (gap start, lag), s.
-pub fn undo_imu_clock_jumps(log: &mut Log) -> Vec<(f64, f64)> {
+pub fn undo_imu_clock_jumps<I: ImuReading>(log: &mut Log<I>) -> Vec<(f64, f64)> {
     let mut done = Vec::new();
     if log.wheels.len() < 10 {
         return done;
     }
-    let t: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
+    let t: Vec<f64> = log.imu.iter().map(|s| s.t()).collect();
     let Some(period) = median_period(&t) else {
         return done;
     };
@@ -263,15 +264,15 @@ pub fn undo_imu_clock_jumps(log: &mut Log) -> Vec<(f64, f64)> {
     let mut shift = 0.0;
     for (at, len) in gaps(&t) {
         let at = at - shift;
-        let first = log.imu.partition_point(|s| s.t <= at);
+        let first = log.imu.partition_point(|s| s.t() <= at);
         if first >= log.imu.len() {
             break;
         }
         let window: Vec<(f64, f64)> = log.imu[first..]
             .iter()
-            .take_while(|s| s.t <= log.imu[first].t + JUMP_WINDOW_S)
+            .take_while(|s| s.t() <= log.imu[first].t() + JUMP_WINDOW_S)
             .step_by(5)
-            .map(|s| (s.t, s.gz))
+            .map(|s| (s.t(), s.gz()))
             .filter(|(_, g)| g.is_finite())
             .collect();
         if window.len() < 20 || sd(window.iter().map(|w| w.1)) < JUMP_MIN_GZ_SD {
@@ -303,7 +304,7 @@ pub fn undo_imu_clock_jumps(log: &mut Log) -> Vec<(f64, f64)> {
         let clear = 1.0 - c0v * c0v >= JUMP_MIN_GAIN * (1.0 - cb * cb);
         if best > 5.0 * period && cb >= JUMP_MIN_CORR && clear {
             for smp in &mut log.imu[first..] {
-                smp.t -= best;
+                smp.set_t(smp.t() - best);
             }
             log.warnings.push(format!(
                 "imu: clock jump of +{best:.3} s at {at:.3} s: the gyro's yaw rate matches the \

@@ -171,14 +171,21 @@ pub struct ReadOptions {
 /// Reads a log: a directory of CSV files (SPEC section 2) or one `.mcap`
 /// file (SPEC section 3).
 pub fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
+    read_log_as(path, opts)
+}
+
+/// [`read_log`] with the IMU samples kept as `I`s: the fuse path reads a
+/// log whose IMU needs no turning or moving as [`crate::log::ImuLean`]s,
+/// under half the memory of [`crate::log::ImuSample`]s.
+pub fn read_log_as<I: crate::log::ImuReading>(path: &Path, opts: &ReadOptions) -> Result<Log<I>> {
     if path.is_dir() {
-        csv::read_log_dir(path, opts)
+        csv::read_log_dir_as(path, opts)
     } else if path.is_file() {
         if path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
         {
-            mcap::read_log(path, opts)
+            mcap::read_log_as(path, opts)
         } else {
             Err(Error::BadLog {
                 path: path.into(),

@@ -9,8 +9,8 @@ use crate::log::{GpsFix, Log};
 
 /// The input self-checks of a log ([`crate::sanity::check_inputs`]): an
 /// error (the log is refused) when one finds the data unusable.
-pub fn input_checks(
-    log: &Log,
+pub fn input_checks<I: crate::log::ImuReading>(
+    log: &Log<I>,
     log_path: &Path,
     s: &FuseSettings,
 ) -> Result<crate::sanity::InputFindings> {

@@ -5,10 +5,12 @@ use crate::pipeline::{
     stamp_provenance, summarize, write_innovations, write_json, FuseSettings, LogFacts, Summary,
 };
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::error::{Error, Result};
 use crate::io::output::check_writable;
+use crate::log::{ImuLean, ImuReading, ImuSample, Log};
 use crate::metrics::cep::{ScoredRow, SpilledTrack};
 use crate::sanity::TrackFitWalk;
 use crate::trajectory::StateRow;
@@ -47,56 +49,22 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         check_writable(&out(name), s.force)?;
     }
     let file_reference = reference_file(s)?;
-    let mut log = crate::io::read_log(log_path, &s.read)?;
-    crop_log(&mut log, s.start_s, s.end_s)?;
-    let mut ref_warnings = Vec::new();
-    // With `--truth auto` the reference is the log's own, moved out of the
-    // log once the log is pre-processed (below) rather than copied beside it
-    // while every raw stream is held.
-    let mut reference = if s.truth_auto {
-        None
+    // An IMU at the CoG in body axes is read lean: nothing past the checks
+    // reads its roll and pitch rates.
+    let read = if s.vehicle.mounting.imu_at_cog() {
+        read_prepared::<ImuLean>(log_path, s, file_reference)?
     } else {
-        run_reference(s, log_path, file_reference, Vec::new(), &mut ref_warnings)
+        read_prepared::<ImuSample>(log_path, s, file_reference)?
     };
-    if log.gps.is_empty() && log.truth.is_empty() {
-        // Without fixes, dead reckoning starts at the reference's point.
-        if let Some(r) = &reference {
-            log.truth.clone_from(&r.samples);
-        }
-    }
-    let facts = LogFacts::of(&log);
-    // On a long log (one whose pre-processed streams spill) the log's own
-    // reference waits in a temporary file from here to its scoring, so that
-    // it is held neither beside the raw streams nor beside the passes.
-    let waiting = s.truth_auto
-        && !s.formats.tum
-        && !log.gps.is_empty()
-        && !log.truth.is_empty()
-        && s.config.spill.spills(log.imu.len());
-    let spilled_truth = if waiting {
-        Some(score::SpilledReference::new(std::mem::take(
-            &mut log.truth,
-        ))?)
-    } else {
-        None
-    };
-    if !s.truth_auto && !log.gps.is_empty() {
-        // Nothing reads the log's own reference past its counts (taken
-        // above) when the run does not score against it and has fixes to
-        // start from: it is freed before the raw streams are checked and
-        // pre-processed.
-        log.truth = Vec::new();
-    }
-    let input = input_checks(&log, log_path, s)?;
-    // Past pre-processing the estimator and the writers read only the
-    // log's fixes: its other streams are freed before the passes, the IMU,
-    // wheel and steering streams each as soon as it is pre-processed.
-    let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
-    if s.truth_auto && spilled_truth.is_none() {
-        let own = std::mem::take(&mut log.truth);
-        reference = run_reference(s, log_path, None, own, &mut ref_warnings);
-    }
-    log.release_sensor_streams();
+    let ReadLog {
+        log,
+        facts,
+        input,
+        prep,
+        spilled_truth,
+        mut reference,
+        mut ref_warnings,
+    } = read;
     let mut est = crate::estimator::estimate_prepared(&log, prep, &s.vehicle, &s.config)?;
     // The rows are at the CoG; each reader moves them to its point: the
     // output point for the outputs and the checks, the reference's for the
@@ -194,6 +162,95 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
     Ok(summary)
 }
 
+/// A log read, checked and pre-processed for the in-memory `fuse`: what
+/// the passes, the writers and the score read of it.
+struct ReadLog {
+    /// The log's fixes and the notes of its reading; its sensor streams freed.
+    log: Log,
+    /// Its streams' counts, rates and span, taken before they were freed.
+    facts: LogFacts,
+    /// The input checks' findings.
+    input: crate::sanity::InputFindings,
+    /// The pre-processed streams.
+    prep: Arc<crate::estimator::preprocess::Prepared>,
+    /// A long log's own reference, waiting in a temporary file to be scored.
+    spilled_truth: Option<score::SpilledReference>,
+    /// The run's reference (`--truth`, or the log's own when not spilled).
+    reference: Option<crate::io::reference::Reference>,
+    /// The reference's reading warnings.
+    ref_warnings: Vec<String>,
+}
+
+/// Reads `log_path` with its IMU samples as `I`s, crops it (`--start`,
+/// `--end`), checks it and pre-processes it, each sensor stream freed
+/// once pre-processed; places the run's reference (`file_reference`, or
+/// the log's own).
+fn read_prepared<I: ImuReading>(
+    log_path: &Path,
+    s: &FuseSettings,
+    file_reference: Option<crate::io::reference::Reference>,
+) -> Result<ReadLog> {
+    let mut log = crate::io::read_log_as::<I>(log_path, &s.read)?;
+    crop_log(&mut log, s.start_s, s.end_s)?;
+    let mut ref_warnings = Vec::new();
+    // With `--truth auto` the reference is the log's own, moved out of the
+    // log once the log is pre-processed (below) rather than copied beside it
+    // while every raw stream is held.
+    let mut reference = if s.truth_auto {
+        None
+    } else {
+        run_reference(s, log_path, file_reference, Vec::new(), &mut ref_warnings)
+    };
+    if log.gps.is_empty() && log.truth.is_empty() {
+        // Without fixes, dead reckoning starts at the reference's point.
+        if let Some(r) = &reference {
+            log.truth.clone_from(&r.samples);
+        }
+    }
+    let facts = LogFacts::of(&log);
+    // On a long log (one whose pre-processed streams spill) the log's own
+    // reference waits in a temporary file from here to its scoring, so that
+    // it is held neither beside the raw streams nor beside the passes.
+    let waiting = s.truth_auto
+        && !s.formats.tum
+        && !log.gps.is_empty()
+        && !log.truth.is_empty()
+        && s.config.spill.spills(log.imu.len());
+    let spilled_truth = if waiting {
+        Some(score::SpilledReference::new(std::mem::take(
+            &mut log.truth,
+        ))?)
+    } else {
+        None
+    };
+    if !s.truth_auto && !log.gps.is_empty() {
+        // Nothing reads the log's own reference past its counts (taken
+        // above) when the run does not score against it and has fixes to
+        // start from: it is freed before the raw streams are checked and
+        // pre-processed.
+        log.truth = Vec::new();
+    }
+    let input = input_checks(&log, log_path, s)?;
+    // Past pre-processing the estimator and the writers read only the
+    // log's fixes: its other streams are freed before the passes, the IMU,
+    // wheel and steering streams each as soon as it is pre-processed.
+    let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
+    if s.truth_auto && spilled_truth.is_none() {
+        let own = std::mem::take(&mut log.truth);
+        reference = run_reference(s, log_path, None, own, &mut ref_warnings);
+    }
+    log.release_sensor_streams();
+    Ok(ReadLog {
+        log: log.without_imu(),
+        facts,
+        input,
+        prep,
+        spilled_truth,
+        reference,
+        ref_warnings,
+    })
+}
+
 /// `estimates.tum` (and the reference's), `.geojson`, `.kml` and `.mcap`,
 /// those `s.formats` asks for, of the rows at the output point.
 fn write_other_formats(
@@ -257,4 +314,55 @@ fn write_other_formats(
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::ReadOptions;
+
+    /// A log read lean is the log read whole but for the IMU's roll and
+    /// pitch rates: the same other streams and notes, the same IMU samples
+    /// otherwise, the same input checks and the same pre-processed
+    /// streams, on CSV directories and MCAP files (JSON and ROS 2 CDR).
+    #[test]
+    fn a_log_read_lean_checks_and_prepares_as_read_whole() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let vehicle = crate::vehicle::Vehicle::rav4();
+        let cfg = crate::config::Config::default();
+        for log in [
+            "sample-logs/slalom",
+            "sample-logs/comma2k19-rav4",
+            "sample-logs/comma2k19-rav4.mcap",
+            "tests/fixtures/mcap/rav4-10s-ros2.mcap",
+        ] {
+            let path = root.join(log);
+            let opts = ReadOptions::default();
+            let mut whole = crate::io::read_log(&path, &opts).expect(log);
+            let mut lean = crate::io::read_log_as::<ImuLean>(&path, &opts).expect(log);
+            assert!(whole.imu.len() > 100, "{log}");
+            let as_lean: Vec<ImuLean> = whole.imu.iter().map(|&s| ImuLean::from(s)).collect();
+            let bits = |v: &[ImuLean]| -> Vec<[u64; 5]> {
+                v.iter()
+                    .map(|s| [s.t, s.ax, s.ay, s.az, s.gz].map(f64::to_bits))
+                    .collect()
+            };
+            assert_eq!(bits(&lean.imu), bits(&as_lean), "{log}");
+            let check = |l: &crate::sanity::InputFindings| format!("{l:?}");
+            assert_eq!(
+                check(&crate::sanity::check_inputs(&lean, &vehicle, &cfg)),
+                check(&crate::sanity::check_inputs(&whole, &vehicle, &cfg)),
+                "{log}"
+            );
+            assert_eq!(LogFacts::of(&lean), LogFacts::of(&whole), "{log}");
+            let p_lean = crate::estimator::prepare_releasing(&mut lean, &vehicle, &cfg);
+            let p_whole = crate::estimator::prepare_releasing(&mut whole, &vehicle, &cfg);
+            assert_eq!(format!("{p_lean:?}"), format!("{p_whole:?}"), "{log}");
+            assert_eq!(
+                lean.without_imu::<ImuSample>(),
+                whole.without_imu(),
+                "{log}"
+            );
+        }
+    }
 }

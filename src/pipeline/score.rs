@@ -83,7 +83,11 @@ pub fn run_reference(
 /// Keeps the samples of every stream of `log` stamped in [`start`, `end`]
 /// (s, the log's clock; `None`: open). Fails, naming the log's span, when
 /// no IMU sample is left.
-pub fn crop_log(log: &mut Log, start: Option<f64>, end: Option<f64>) -> Result<()> {
+pub fn crop_log<I: crate::log::ImuReading>(
+    log: &mut Log<I>,
+    start: Option<f64>,
+    end: Option<f64>,
+) -> Result<()> {
     if start.is_none() && end.is_none() {
         return Ok(());
     }
@@ -93,7 +97,7 @@ pub fn crop_log(log: &mut Log, start: Option<f64>, end: Option<f64>) -> Result<(
         end.unwrap_or(f64::INFINITY),
     );
     let inside = |t: f64| t >= a && t <= b;
-    log.imu.retain(|x| inside(x.t));
+    log.imu.retain(|x| inside(x.t()));
     log.wheels.retain(|x| inside(x.t));
     log.steering.retain(|x| inside(x.t));
     log.gps.retain(|x| inside(x.t));

@@ -109,7 +109,7 @@ pub struct LogFacts {
 
 impl LogFacts {
     /// The facts of `log` with all its streams.
-    pub fn of(log: &Log) -> Self {
+    pub fn of<I: crate::log::ImuReading>(log: &Log<I>) -> Self {
         LogFacts {
             samples: log.sample_counts(),
             rates_hz: stream::ALL

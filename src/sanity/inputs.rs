@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::config::Config;
 use crate::geo::{wrap_pi, Enu};
-use crate::log::{stream, GpsFix, Log, SteerAngle, WheelUnit};
+use crate::log::{stream, GpsFix, ImuReading, Log, SteerAngle, WheelUnit};
 use crate::vehicle::Vehicle;
 
 /// What the input checks measured (in `summary.json` as `input_checks`).
@@ -92,12 +92,13 @@ pub const GPS_SLOW_PERIOD_S: f64 = 5.0;
 
 /// The rate checks: a refusal when the IMU is below 1 Hz (naming ms or µs
 /// when × 1000 or × 10⁶ gives an IMU rate), warnings for the other streams.
-fn rate_checks(log: &Log, f: &mut InputFindings) {
+fn rate_checks<I: ImuReading>(log: &Log<I>, f: &mut InputFindings) {
     // A plausible IMU rate, Hz: anything from a slow logger to a fast MEMS part.
     let imu_like = |hz: f64| (5.0..=5000.0).contains(&hz);
     if let Some(hz) = log.rate_hz(stream::IMU) {
         if hz < 1.0 {
-            let span = log.imu.last().map_or(0.0, |s| s.t) - log.imu.first().map_or(0.0, |s| s.t);
+            let span =
+                log.imu.last().map_or(0.0, |s| s.t()) - log.imu.first().map_or(0.0, |s| s.t());
             let unit = if imu_like(hz * 1e3) {
                 Some(("milliseconds", "divide it by 1000", hz * 1e3))
             } else if imu_like(hz * 1e6) {
@@ -145,7 +146,7 @@ fn rate_checks(log: &Log, f: &mut InputFindings) {
 
 /// The gravity check (module docs): the mean specific force per axis over
 /// the whole log against +z.
-fn gravity_check(log: &Log, f: &mut InputFindings) {
+fn gravity_check<I: ImuReading>(log: &Log<I>, f: &mut InputFindings) {
     let mean = |v: &mut dyn Iterator<Item = f64>| {
         let (mut sum, mut n) = (0.0, 0usize);
         for x in v.filter(|x| x.is_finite()) {
@@ -154,9 +155,9 @@ fn gravity_check(log: &Log, f: &mut InputFindings) {
         }
         (n > 0).then(|| sum / n as f64)
     };
-    let ax = mean(&mut log.imu.iter().filter_map(|s| s.ax));
-    let ay = mean(&mut log.imu.iter().map(|s| s.ay));
-    let az = mean(&mut log.imu.iter().filter_map(|s| s.az));
+    let ax = mean(&mut log.imu.iter().filter_map(|s| s.ax()));
+    let ay = mean(&mut log.imu.iter().map(|s| s.ay()));
+    let az = mean(&mut log.imu.iter().filter_map(|s| s.az()));
     let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
     let means = format!(
         "mean specific force (ax, ay, az) = ({}, {}, {}) m/s² over the log",
@@ -205,9 +206,9 @@ struct Bins {
     steer_r: Vec<f64>,
 }
 
-fn bins(log: &Log, vehicle: &Vehicle) -> Option<Bins> {
-    let t0 = log.imu.first()?.t;
-    let t1 = log.imu.last()?.t;
+fn bins<I: ImuReading>(log: &Log<I>, vehicle: &Vehicle) -> Option<Bins> {
+    let t0 = log.imu.first()?.t();
+    let t1 = log.imu.last()?.t();
     let n = ((t1 - t0) / BIN_S).ceil() as usize + 1;
     // Bounded: a log of a day at 0.25 s is 350 000 bins.
     if !(1..=5_000_000).contains(&n) {
@@ -232,7 +233,7 @@ fn bins(log: &Log, vehicle: &Vehicle) -> Option<Bins> {
         t0,
         n,
     );
-    let gyro = bin_means(log.imu.iter().map(|s| (s.t, s.gz)), t0, n);
+    let gyro = bin_means(log.imu.iter().map(|s| (s.t(), s.gz())), t0, n);
     // δf − δr per bin, then × v / (L + K v²) with the bin's speed.
     let delta = bin_means(
         log.steering.iter().map(|s| {
@@ -331,8 +332,8 @@ fn gyro_vs_wheels(b: &Bins) -> Option<(f64, f64, usize)> {
 
 /// Gyro z against the GPS course rate: fix pairs ≥ 1 s apart (≤ 3 s),
 /// both moving, the course change over the mean gyro between them.
-fn gyro_vs_course(log: &Log, b: &Bins) -> Option<(f64, f64, usize)> {
-    let t0 = log.imu.first()?.t;
+fn gyro_vs_course<I: ImuReading>(log: &Log<I>, b: &Bins) -> Option<(f64, f64, usize)> {
+    let t0 = log.imu.first()?.t();
     let speed_at = |g: &GpsFix| {
         g.speed.or_else(|| {
             let k = ((g.t - t0) / BIN_S).floor();
@@ -342,7 +343,6 @@ fn gyro_vs_course(log: &Log, b: &Bins) -> Option<(f64, f64, usize)> {
         })
     };
     let it: Vec<&GpsFix> = log.gps.iter().filter(|g| g.course.is_some()).collect();
-    let imu_t: Vec<f64> = log.imu.iter().map(|s| s.t).collect();
     let mut xy = Vec::new();
     let mut i = 0;
     while i < it.len() {
@@ -358,10 +358,10 @@ fn gyro_vs_course(log: &Log, b: &Bins) -> Option<(f64, f64, usize)> {
             if let (Some(ca), Some(cc)) = (a.course, c.course) {
                 // Course is clockwise from north: a left turn decreases it.
                 let rate = -wrap_pi((cc - ca).to_radians()) / dt;
-                let lo = imu_t.partition_point(|&t| t < a.t);
-                let hi = imu_t.partition_point(|&t| t <= c.t);
+                let lo = log.imu.partition_point(|s| s.t() < a.t);
+                let hi = log.imu.partition_point(|s| s.t() <= c.t);
                 if hi > lo {
-                    let g = log.imu[lo..hi].iter().map(|s| s.gz).sum::<f64>() / (hi - lo) as f64;
+                    let g = log.imu[lo..hi].iter().map(|s| s.gz()).sum::<f64>() / (hi - lo) as f64;
                     xy.push((rate, g));
                 }
             }
@@ -398,8 +398,8 @@ impl TrackMetrics {
 
 /// The track metrics of the fixes read through `latlon` (as read, swapped,
 /// radians → degrees), against the wheel distance and yaw.
-fn track_metrics(
-    log: &Log,
+fn track_metrics<I: ImuReading>(
+    log: &Log<I>,
     vehicle: &Vehicle,
     latlon: impl Fn(&GpsFix) -> (f64, f64),
 ) -> Option<TrackMetrics> {
@@ -517,7 +517,7 @@ fn track_metrics(
 }
 
 /// The GPS-track checks: radians, swapped, or a disagreement.
-fn track_checks(log: &Log, vehicle: &Vehicle, f: &mut InputFindings) {
+fn track_checks<I: ImuReading>(log: &Log<I>, vehicle: &Vehicle, f: &mut InputFindings) {
     let Some(m) = track_metrics(log, vehicle, |g| (g.lat, g.lon)) else {
         return;
     };
@@ -596,7 +596,11 @@ fn steering_gain(b: &Bins) -> Option<(f64, f64, usize)> {
 }
 
 /// Checks a log against the vehicle before it is fused (module docs).
-pub fn check_inputs(log: &Log, vehicle: &Vehicle, _cfg: &Config) -> InputFindings {
+pub fn check_inputs<I: ImuReading>(
+    log: &Log<I>,
+    vehicle: &Vehicle,
+    _cfg: &Config,
+) -> InputFindings {
     let mut f = InputFindings::default();
     rate_checks(log, &mut f);
     if !f.errors.is_empty() {

@@ -73,7 +73,7 @@ fn whole(stream: &'static str, text: &[u8], how: Open, skip: bool) -> String {
     let r = (|| -> Result<String> {
         let inp = input(text, how, stream)?;
         Ok(match stream {
-            stream::IMU => show(read_imu(inp, &m, skip)),
+            stream::IMU => show(read_imu::<ImuSample>(inp, &m, skip)),
             stream::WHEELS => match read_wheels(inp, &m, skip, &mut w) {
                 Ok((u, r)) => format!("{u:?} {}", show(Ok(r))),
                 Err(e) => show::<()>(Err(e)),

@@ -27,8 +27,8 @@ use crate::io::mapping::{canonical, Mapping, Quantity};
 use crate::io::output::write_atomic;
 use crate::io::ReadOptions;
 use crate::log::{
-    stream, GpsFix, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample, WheelSample,
-    WheelUnit,
+    stream, GpsFix, ImuReading, ImuSample, Log, RefSample, RoadSample, SteerAngle, SteeringSample,
+    WheelSample, WheelUnit,
 };
 
 mod by_row;
@@ -164,6 +164,12 @@ pub fn read_log_dir(dir: &Path, opts: &ReadOptions) -> Result<Log> {
     read_log_dir_with(dir, opts, false)
 }
 
+/// [`read_log_dir`] with the IMU samples kept as `I`s (the fuse path's
+/// [`crate::log::ImuLean`]): the same rows, checks, warnings and errors.
+pub fn read_log_dir_as<I: ImuReading>(dir: &Path, opts: &ReadOptions) -> Result<Log<I>> {
+    read_log_dir_with(dir, opts, false)
+}
+
 /// [`read_log_dir`] of a log `fuse` may refuse, for `inspect`: a required
 /// file that is absent, or streams that do not overlap in time, are a
 /// warning saying so instead of an error; what is there is read as
@@ -172,7 +178,11 @@ pub fn read_log_dir_partial(dir: &Path, opts: &ReadOptions) -> Result<Log> {
     read_log_dir_with(dir, opts, true)
 }
 
-fn read_log_dir_with(dir: &Path, opts: &ReadOptions, partial: bool) -> Result<Log> {
+fn read_log_dir_with<I: ImuReading>(
+    dir: &Path,
+    opts: &ReadOptions,
+    partial: bool,
+) -> Result<Log<I>> {
     if !dir.is_dir() {
         return Err(Error::MissingFile { path: dir.into() });
     }
@@ -244,12 +254,12 @@ pub(super) fn required_file(dir: &Path, path: &Path, stream: &str) -> Error {
 
 /// The body of [`read_log_dir`]: `open(stream, required)` gives the
 /// stream's input, None for an optional stream that is absent.
-fn read_log_with(
+fn read_log_with<I: ImuReading>(
     dir: &Path,
     opts: &ReadOptions,
     partial: bool,
     open_input: impl Fn(&'static str, bool) -> Result<Option<CsvInput>>,
-) -> Result<Log> {
+) -> Result<Log<I>> {
     let m = &opts.mapping;
     let skip = opts.skip_bad_rows;
     let mut log = Log {

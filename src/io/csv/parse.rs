@@ -94,7 +94,7 @@ impl Row<'_> {
 }
 
 /// Adds the skipped-row count of a stream to the log.
-pub(super) fn note_bad<T>(log: &mut Log, name: &str, file: &str, rows: &Rows<T>) {
+pub(super) fn note_bad<I, T>(log: &mut Log<I>, name: &str, file: &str, rows: &Rows<T>) {
     if rows.bad > 0 {
         log.bad_rows.insert(name.to_string(), rows.bad);
         log.warnings.push(format!(
@@ -105,9 +105,14 @@ pub(super) fn note_bad<T>(log: &mut Log, name: &str, file: &str, rows: &Rows<T>)
     }
 }
 
-pub(super) fn read_imu(input: CsvInput, m: &Mapping, skip: bool) -> Result<Rows<ImuSample>> {
-    let p = imu_parser(&input, m)?;
-    input.rows(skip, p, |s| s.t)
+/// The IMU stream, each sample kept as an `I` ([`crate::log::ImuReading`]).
+pub(super) fn read_imu<I: crate::log::ImuReading>(
+    input: CsvInput,
+    m: &Mapping,
+    skip: bool,
+) -> Result<Rows<I>> {
+    let mut p = imu_parser(&input, m)?;
+    input.rows(skip, move |r| p(r).map(I::from), |s| s.t())
 }
 
 pub(super) fn imu_parser(

@@ -38,6 +38,12 @@ pub fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
     read::read_log(path, opts)
 }
 
+/// [`read_log`] with the IMU samples kept as `I`s (the fuse path's
+/// [`crate::log::ImuLean`]).
+pub fn read_log_as<I: crate::log::ImuReading>(path: &Path, opts: &ReadOptions) -> Result<Log<I>> {
+    read::read_log(path, opts)
+}
+
 /// [`read_log`] over an MCAP file's bytes held in memory (the same code,
 /// without the disk; used by the fuzz target `fuzz/fuzz_targets/mcap.rs`).
 /// `name` stands for the file in errors and warnings.

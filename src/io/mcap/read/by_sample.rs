@@ -40,9 +40,9 @@ impl Sample {
         }
     }
 
-    pub(super) fn push_to(self, log: &mut Log) {
+    pub(super) fn push_to<I: ImuReading>(self, log: &mut Log<I>) {
         match self {
-            Sample::Imu(x) => log.imu.push(x),
+            Sample::Imu(x) => log.imu.push(I::from(x)),
             Sample::Wheels(x) => log.wheels.push(x),
             Sample::Steering(x) => log.steering.push(x),
             Sample::Gps(x) => log.gps.push(x),

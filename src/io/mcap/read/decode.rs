@@ -89,11 +89,11 @@ pub(super) fn bad(field: impl Into<String>, message: impl Into<String>) -> BadMe
 }
 
 /// Everything gathered while streaming through the file.
-pub(super) struct State<'a> {
+pub(super) struct State<'a, I = ImuSample> {
     pub(super) path: &'a Path,
     pub(super) opts: &'a ReadOptions,
     pub(super) json: PerStream<JsonCols>,
-    pub(super) log: Log,
+    pub(super) log: Log<I>,
     pub(super) wheel_unit: Option<WheelUnit>,
     /// Every channel's topic and message encoding (for the "missing topic" message).
     pub(super) all_topics: BTreeMap<String, String>,
@@ -174,7 +174,7 @@ pub(super) fn channel_state(
     })
 }
 
-impl<'a> State<'a> {
+impl<'a, I: ImuReading> State<'a, I> {
     pub(super) fn new(path: &'a Path, opts: &'a ReadOptions) -> Self {
         let json = PerStream::from_fn(|s| JsonCols::new(opts, s));
         State {
@@ -478,7 +478,7 @@ impl<'a> State<'a> {
         })))
     }
 
-    pub(super) fn finish(mut self, truncated: Option<u64>) -> Result<Log> {
+    pub(super) fn finish(mut self, truncated: Option<u64>) -> Result<Log<I>> {
         let path = self.path;
         let mut w = self.decode_warnings();
         self.log.warnings.append(&mut w);
@@ -489,7 +489,7 @@ impl<'a> State<'a> {
             self.clock.select_nth_unstable(k);
             self.log.unix_offset_ns = Some(self.clock[k]);
         }
-        let counts = PerStream::from_fn(|s| self.log.times(s.name()).len() as u64);
+        let counts = PerStream::from_fn(|s| self.log.len_of(s.name()) as u64);
         self.check_required(&counts, truncated)?;
         if let Some(w) = self.no_gps_warning(counts[Stream::Gps]) {
             self.log.warnings.push(w);

@@ -33,6 +33,7 @@
 //! Modules by job: [`scan`] (records), [`decode`] (messages to samples),
 //! [`by_sample`] (a sample at a time, for the streamed `fuse`; the same scanner
 //! and decoder, so both readers give the same samples, warnings and errors).
+use crate::log::ImuReading;
 use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -149,7 +150,7 @@ pub(super) fn read_estimates(path: &Path) -> Result<Vec<StateRow>> {
 pub(crate) const ESTIMATE_TOPIC: &str = "/estimate";
 
 /// Reads an MCAP file into a [`Log`] (see the module documentation).
-pub(super) fn read_log(path: &Path, opts: &ReadOptions) -> Result<Log> {
+pub(super) fn read_log<I: ImuReading>(path: &Path, opts: &ReadOptions) -> Result<Log<I>> {
     read_log_source(path, None, opts)
 }
 
@@ -159,8 +160,12 @@ pub(super) fn read_log_from_bytes(name: &Path, bytes: &[u8], opts: &ReadOptions)
     read_log_source(name, Some(bytes), opts)
 }
 
-fn read_log_source(path: &Path, bytes: Option<&[u8]>, opts: &ReadOptions) -> Result<Log> {
-    let mut state = State::new(path, opts);
+fn read_log_source<I: ImuReading>(
+    path: &Path,
+    bytes: Option<&[u8]>,
+    opts: &ReadOptions,
+) -> Result<Log<I>> {
+    let mut state = State::<I>::new(path, opts);
     let topics: Vec<(String, Stream)> = STREAMS
         .iter()
         .map(|s| (opts.mapping.topic(s.name()), *s))
