@@ -376,6 +376,20 @@ impl<I: ImuReading> Log<I> {
         }
     }
 
+    /// Timestamps of one stream by name, read in place (none for an
+    /// unknown name).
+    pub fn stamps(&self, stream: &str) -> Stamps<'_, I> {
+        match stream {
+            stream::IMU => Stamps::Imu(self.imu.iter()),
+            stream::WHEELS => Stamps::Wheels(self.wheels.iter()),
+            stream::STEERING => Stamps::Steering(self.steering.iter()),
+            stream::GPS => Stamps::Gps(self.gps.iter()),
+            stream::ROAD => Stamps::Road(self.road.iter()),
+            stream::TRUTH => Stamps::Truth(self.truth.iter()),
+            _ => Stamps::None,
+        }
+    }
+
     /// Samples of one stream by name (0 for an unknown name).
     pub fn len_of(&self, stream: &str) -> usize {
         match stream {
@@ -467,9 +481,48 @@ impl<I: ImuReading> Log<I> {
 
     /// Median sample rate of a stream, Hz (None with fewer than two samples).
     pub fn rate_hz(&self, stream: &str) -> Option<f64> {
-        let t = self.times(stream);
-        let med = crate::stats::median_period(&t)?;
+        let med = crate::stats::median_step(self.stamps(stream))?;
         (med > 0.0).then(|| 1.0 / med)
+    }
+}
+
+/// The timestamps of one stream of a [`Log`], read in place ([`Log::stamps`]).
+#[derive(Clone)]
+pub enum Stamps<'a, I> {
+    Imu(std::slice::Iter<'a, I>),
+    Wheels(std::slice::Iter<'a, WheelSample>),
+    Steering(std::slice::Iter<'a, SteeringSample>),
+    Gps(std::slice::Iter<'a, GpsFix>),
+    Road(std::slice::Iter<'a, RoadSample>),
+    Truth(std::slice::Iter<'a, RefSample>),
+    None,
+}
+
+impl<I: ImuReading> Iterator for Stamps<'_, I> {
+    type Item = f64;
+    fn next(&mut self) -> Option<f64> {
+        match self {
+            Stamps::Imu(it) => it.next().map(|s| s.t()),
+            Stamps::Wheels(it) => it.next().map(|s| s.t),
+            Stamps::Steering(it) => it.next().map(|s| s.t),
+            Stamps::Gps(it) => it.next().map(|s| s.t),
+            Stamps::Road(it) => it.next().map(|s| s.t),
+            Stamps::Truth(it) => it.next().map(|s| s.t),
+            Stamps::None => None,
+        }
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = match self {
+            Stamps::Imu(it) => it.len(),
+            Stamps::Wheels(it) => it.len(),
+            Stamps::Steering(it) => it.len(),
+            Stamps::Gps(it) => it.len(),
+            Stamps::Road(it) => it.len(),
+            Stamps::Truth(it) => it.len(),
+            Stamps::None => 0,
+        };
+        (n, Some(n))
     }
 }
 

@@ -37,7 +37,20 @@ pub fn median(v: &mut [f64]) -> Option<f64> {
 /// The median step between consecutive sample times `t` (sorted, s); None
 /// for fewer than two samples.
 pub fn median_period(t: &[f64]) -> Option<f64> {
-    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    median_step(t.iter().copied())
+}
+
+/// [`median_period`] of sample times given one at a time (a stream's
+/// stamps read in place: only the steps are copied).
+pub fn median_step(t: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut d = Vec::with_capacity(t.size_hint().0.saturating_sub(1));
+    let mut previous = None;
+    for x in t {
+        if let Some(p) = previous {
+            d.push(x - p);
+        }
+        previous = Some(x);
+    }
     median(&mut d)
 }
 
@@ -49,14 +62,27 @@ pub fn gap_limit(period: f64) -> f64 {
 /// The gaps of a stream of sorted sample times `t` (s): (start time, length),
 /// both s, in time order.
 pub fn gaps(t: &[f64]) -> Vec<(f64, f64)> {
-    let Some(period) = median_period(t) else {
+    gaps_of(t.iter().copied())
+}
+
+/// [`gaps`] of sample times given one at a time (read twice: for the
+/// median step, then for the gaps).
+pub fn gaps_of(t: impl Iterator<Item = f64> + Clone) -> Vec<(f64, f64)> {
+    let Some(period) = median_step(t.clone()) else {
         return Vec::new();
     };
     let limit = gap_limit(period);
-    t.windows(2)
-        .filter(|w| w[1] - w[0] > limit)
-        .map(|w| (w[0], w[1] - w[0]))
-        .collect()
+    let mut out = Vec::new();
+    let mut previous: Option<f64> = None;
+    for x in t {
+        if let Some(p) = previous {
+            if x - p > limit {
+                out.push((p, x - p));
+            }
+        }
+        previous = Some(x);
+    }
+    out
 }
 
 /// Quantile of the χ² distribution: the x with CDF(x) = `p`, for 0 < p < 1

@@ -12,7 +12,7 @@ use crate::log::{stream, ImuReading, Log};
 /// The gap rule is [`crate::stats`]'s; `median_period` is re-exported for
 /// the readers that name it here.
 pub use crate::stats::median_period;
-use crate::stats::{gaps, GAP_PERIODS};
+use crate::stats::{gaps_of, median_step, GAP_PERIODS};
 
 /// Sorts (stably, if needed) and removes exact repeats of `t`, keeping the
 /// first. Returns (was out of order, repeats dropped), or the first
@@ -85,7 +85,7 @@ pub fn finish_log_with<I: ImuReading>(
         stream::GPS,
         stream::ROAD,
     ] {
-        if let Some(w) = gap_warning(name, &log.times(name)) {
+        if let Some(w) = gap_warning(name, log.stamps(name)) {
             log.warnings.push(w);
         }
     }
@@ -184,8 +184,8 @@ pub fn check_overlap(
 const GAPS_LISTED: usize = 3;
 
 /// The warning for the gaps of one stream, if it has any.
-fn gap_warning(name: &str, t: &[f64]) -> Option<String> {
-    gap_message(name, &gaps(t), median_period(t).unwrap_or(0.0))
+fn gap_warning(name: &str, t: impl Iterator<Item = f64> + Clone) -> Option<String> {
+    gap_message(name, &gaps_of(t.clone()), median_step(t).unwrap_or(0.0))
 }
 
 /// The text of the gap warning: `gaps` as (start, length) in s, `period` the
@@ -239,10 +239,14 @@ pub fn undo_imu_clock_jumps<I: ImuReading>(log: &mut Log<I>) -> Vec<(f64, f64)> 
     if log.wheels.len() < 10 {
         return done;
     }
-    let t: Vec<f64> = log.imu.iter().map(|s| s.t()).collect();
-    let Some(period) = median_period(&t) else {
+    let t = log.imu.iter().map(|s| s.t());
+    let Some(period) = median_step(t.clone()) else {
         return done;
     };
+    let gaps = gaps_of(t);
+    if gaps.is_empty() {
+        return done;
+    }
     let wt: Vec<f64> = log.wheels.iter().map(|w| w.t).collect();
     let wr: Vec<f64> = log
         .wheels
@@ -262,7 +266,7 @@ pub fn undo_imu_clock_jumps<I: ImuReading>(log: &mut Log<I>) -> Vec<(f64, f64)> 
     // Times after an undone jump are shifted: a later gap starts `shift`
     // earlier than in `t`.
     let mut shift = 0.0;
-    for (at, len) in gaps(&t) {
+    for (at, len) in gaps {
         let at = at - shift;
         let first = log.imu.partition_point(|s| s.t() <= at);
         if first >= log.imu.len() {
@@ -349,6 +353,7 @@ fn pearson(p: &[(f64, f64)]) -> f64 {
 mod tests {
     use super::*;
     use crate::log::{GpsFix, ImuSample};
+    use crate::stats::gaps;
 
     fn imu(t: f64) -> ImuSample {
         ImuSample {
