@@ -555,6 +555,21 @@ fn estimate_prefitted_with(
             navrun.innovations,
             navrun.rejected,
         )
+    } else if let Some(s) = spilled_states
+        .as_ref()
+        .filter(|_| with_rows && !cfg.smooth && spill_rows)
+    {
+        // A long forward run: its rows made as its states are read from
+        // their file and written to one, in time order.
+        let nav_in = NavIn {
+            vehicle,
+            gps: &gps,
+            cfg,
+            scale_sd: plan.nav_scale_sd,
+            spill_rows,
+            blank_side_slip: no_steering,
+        };
+        rows::forward_rows_spilled(s, &nav_in, &frame, out_scale, &which)?
     } else {
         let states = match spilled_states {
             Some(s) => s.load()?,

@@ -752,6 +752,27 @@ pub fn forward_pass_in_order(
     }
 }
 
+/// [`forward_pass_in_order`], each state handed to `emit` with its
+/// navigation point as the filter makes it, in time order (a long forward
+/// run's rows, written as they are made).
+pub fn forward_pass_emitting(
+    states: &crate::spill::Spilled<DynState>,
+    gps: &[GpsIn],
+    cfg: &Config,
+    scale_sd: f64,
+    emit: &mut dyn FnMut(&DynState, &NavPoint),
+) -> crate::error::Result<NavRun> {
+    let Some(first) = states.in_time_order().next().transpose()? else {
+        return Ok(NavRun::default());
+    };
+    let n = states.len();
+    let thread = gain_thread(false, n);
+    let run = states.read_in_time_order(|each| {
+        forward_with(each, &first, n, gps, cfg, scale_sd, (false, thread), emit)
+    })?;
+    run?.finish()
+}
+
 /// [`forward`] over states in a temporary file, read in time order; None
 /// when there is none.
 fn forward_spilled<'a>(
@@ -779,7 +800,7 @@ fn gain_thread(smooth: bool, n: usize) -> bool {
 /// after the last state and, when `keep`, its forward points in order;
 /// `thread`: a smoothed pass forms its gains on a second thread.
 fn forward<'a>(
-    mut states: impl Iterator<Item = DynState>,
+    states: impl Iterator<Item = DynState>,
     first: &DynState,
     n: usize,
     gps: &[GpsIn],
@@ -787,6 +808,41 @@ fn forward<'a>(
     scale_sd: f64,
     (smooth, keep, thread): (bool, bool, bool),
 ) -> crate::error::Result<(NavFilter<'a>, Columns)> {
+    let mut cols = Columns::default();
+    if keep {
+        cols.reserve(n);
+    }
+    let mut sink = |_: &DynState, p: &NavPoint| {
+        if keep {
+            cols.push(p);
+        }
+    };
+    let f = forward_with(
+        states,
+        first,
+        n,
+        gps,
+        cfg,
+        scale_sd,
+        (smooth, thread),
+        &mut sink,
+    )?;
+    Ok((f, cols))
+}
+
+/// [`forward`], each state handed to `sink` with its navigation point as
+/// the filter makes it, in time order.
+#[allow(clippy::too_many_arguments)]
+fn forward_with<'a>(
+    mut states: impl Iterator<Item = DynState>,
+    first: &DynState,
+    n: usize,
+    gps: &[GpsIn],
+    cfg: &'a Config,
+    scale_sd: f64,
+    (smooth, thread): (bool, bool),
+    sink: &mut dyn FnMut(&DynState, &NavPoint),
+) -> crate::error::Result<NavFilter<'a>> {
     let mut gps: Vec<GpsIn> = gps.to_vec();
     gps.sort_by(|a, b| a.t.total_cmp(&b.t));
     let mut f = NavFilter::new(
@@ -798,10 +854,6 @@ fn forward<'a>(
         heading_anchored(cfg, gps.iter().any(|g| g.course.is_some())),
         n,
     )?;
-    let mut cols = Columns::default();
-    if keep {
-        cols.reserve(n);
-    }
     let mut gi = gps.partition_point(|g| g.t < first.t);
     let mut feed = |f: &mut NavFilter<'a>| {
         for (k, b) in states.by_ref().enumerate() {
@@ -811,8 +863,8 @@ fn forward<'a>(
                     gi += 1;
                 }
             }
-            if let Some(p) = f.step(&b, &gps[lo..gi]).filter(|_| keep) {
-                cols.push(&p);
+            if let Some(p) = f.step(&b, &gps[lo..gi]) {
+                sink(&b, &p);
             }
         }
     };
@@ -843,7 +895,7 @@ fn forward<'a>(
     } else {
         feed(&mut f);
     }
-    Ok((f, cols))
+    Ok(f)
 }
 
 /// The per-state outputs of a pass, one column per quantity.

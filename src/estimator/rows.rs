@@ -88,6 +88,46 @@ pub(super) fn smoothed_rows(
     Ok((rows, sensor_errors, run.innovations, run.rejected))
 }
 
+/// The output rows and sensor-error history of a forward run over a long
+/// pass's dynamics `states` in their temporary file (read in time order),
+/// with the pass's innovations and rejected fixes: each row made as the
+/// navigation KF makes its point and written to a temporary file in time
+/// order, so that neither the states, the navigation outputs nor the rows
+/// are held (the rows of [`PerState::into_rows`], bit for bit).
+#[allow(clippy::type_complexity)]
+pub(super) fn forward_rows_spilled(
+    states: &crate::spill::Spilled<dynamics::DynState>,
+    nav_in: &NavIn,
+    frame: &crate::geo::LocalFrame,
+    out_scale: f64,
+    which: &history::Estimates,
+) -> Result<(
+    Rows,
+    Vec<history::SensorErrorSample>,
+    Vec<Innovation>,
+    Vec<usize>,
+)> {
+    let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
+    let n = states.len();
+    let fixes = states
+        .read_in_time_order(|each| mounting::fixes_to_cog_in_order(nav_in.gps, each, n, antenna))?;
+    let nav_cfg = nav_config(nav_in.cfg);
+    let mut rows = crate::spill::SpillWriter::new(<StateRow as crate::spill::SpillRecord>::LEN, n)?;
+    let run =
+        nav::forward_pass_emitting(states, &fixes, &nav_cfg, nav_in.scale_sd, &mut |s, p| {
+            let scale = out_scale * p.scale;
+            let mut row = estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading);
+            if nav_in.blank_side_slip {
+                no_steering::blank_side_slip(std::slice::from_mut(&mut row));
+            }
+            rows.push(&row);
+        })?;
+    let sensor_errors =
+        states.read_in_time_order(|each| history::of_run_in_order(which, each, &run.history))?;
+    let rows = Rows::Spilled(SpilledRows::in_order(rows.finish()?.into_file()));
+    Ok((rows, sensor_errors, run.innovations, run.rejected))
+}
+
 /// Where [`smoothed_rows`] puts the rows it makes, last first.
 enum RowSink {
     Held(Vec<StateRow>),

@@ -609,17 +609,22 @@ fn fused_held_and_spilled(
 /// provenance (out folder, date). The bundled logs: simulated, with a
 /// reference, and the real RAV4 drive (latency fit and self-repair probe;
 /// spilled, the probe runs first, alone; in memory, beside the configured
-/// run).
+/// run). The same for a forward run in memory (`--no-smooth` with the
+/// log's own reference): spilled, its rows are made as its states are read
+/// from their file, and written to one.
 #[test]
 fn spilled_smoothing_gives_the_in_memory_outputs_byte_for_byte() {
-    for (log, vehicle) in [
-        ("slalom", "rcv"),
-        ("circle", "rcv"),
-        ("comma2k19-rav4", "rav4"),
+    for (log, vehicle, smooth) in [
+        ("slalom", "rcv", true),
+        ("circle", "rcv", true),
+        ("comma2k19-rav4", "rav4", true),
+        ("slalom", "rcv", false),
+        ("comma2k19-rav4", "rav4", false),
     ] {
         let log = sample(log);
         let mut s = settings(vehicle, None, false);
         s.config = Config::default();
+        s.config.smooth = smooth;
         s.truth_auto = true;
         let (dirs, summaries) = fused_held_and_spilled(&log, &mut s);
         let [a, b] = &dirs;
