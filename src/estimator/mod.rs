@@ -525,18 +525,18 @@ fn estimate_prefitted_with(
     let which = history::Estimates::of(cfg, !log.gps.is_empty(), plan.from_positions);
     let spilled_states = dynrun.spilled_states.take();
     let states = std::mem::take(&mut dynrun.states);
+    let nav_in = NavIn {
+        vehicle,
+        gps: &gps,
+        cfg,
+        scale_sd: plan.nav_scale_sd,
+        spill_rows,
+        blank_side_slip: no_steering,
+    };
     let (rows, sensor_errors, nav_innovations, rejected) = if with_rows && cfg.smooth {
         let states = match spilled_states {
             Some(s) => nav::StatesIn::Spilled(s),
             None => nav::StatesIn::Held(states),
-        };
-        let nav_in = NavIn {
-            vehicle,
-            gps: &gps,
-            cfg,
-            scale_sd: plan.nav_scale_sd,
-            spill_rows,
-            blank_side_slip: no_steering,
         };
         smoothed_rows(states, &nav_in, &frame, out_scale, &which)?
     } else if let Some(s) = spilled_states
@@ -561,14 +561,6 @@ fn estimate_prefitted_with(
     {
         // A long forward run: its rows made as its states are read from
         // their file and written to one, in time order.
-        let nav_in = NavIn {
-            vehicle,
-            gps: &gps,
-            cfg,
-            scale_sd: plan.nav_scale_sd,
-            spill_rows,
-            blank_side_slip: no_steering,
-        };
         rows::forward_rows_spilled(s, &nav_in, &frame, out_scale, &which)?
     } else {
         let states = match spilled_states {

@@ -18,6 +18,34 @@ pub(super) struct NavIn<'a> {
     pub(super) blank_side_slip: bool,
 }
 
+/// What a run's navigation pass gives: its output rows, its sensor-error
+/// history, its innovations and the fixes it rejected.
+pub(super) type RowsRun = (
+    Rows,
+    Vec<history::SensorErrorSample>,
+    Vec<Innovation>,
+    Vec<usize>,
+);
+
+impl NavIn<'_> {
+    /// The output row of the dynamics state `s` and its navigation point
+    /// `p` ([`estimate_row`]; the side slip blanked without steering).
+    fn row(
+        &self,
+        frame: &crate::geo::LocalFrame,
+        out_scale: f64,
+        s: &dynamics::DynState,
+        p: &nav::NavPoint,
+    ) -> StateRow {
+        let scale = out_scale * p.scale;
+        let mut row = estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading);
+        if self.blank_side_slip {
+            no_steering::blank_side_slip(std::slice::from_mut(&mut row));
+        }
+        row
+    }
+}
+
 /// The output rows and sensor-error history of a smoothed run, made in the
 /// navigation KF's backward pass from its smoothed points and the smoothed
 /// dynamics `states` (the rows of [`PerState::into_rows`], bit for bit),
@@ -25,19 +53,13 @@ pub(super) struct NavIn<'a> {
 /// are never all held, and the states are freed behind the rows
 /// ([`RELEASE_BLOCK`]): a long log's peak memory is the states or the rows,
 /// not both with the outputs.
-#[allow(clippy::type_complexity)]
 pub(super) fn smoothed_rows(
     states: nav::StatesIn,
     nav_in: &NavIn,
     frame: &crate::geo::LocalFrame,
     out_scale: f64,
     which: &history::Estimates,
-) -> Result<(
-    Rows,
-    Vec<history::SensorErrorSample>,
-    Vec<Innovation>,
-    Vec<usize>,
-)> {
+) -> Result<RowsRun> {
     let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
     let fixes = match &states {
         nav::StatesIn::Held(states) => mounting::fixes_to_cog(nav_in.gps, states, antenna),
@@ -63,11 +85,7 @@ pub(super) fn smoothed_rows(
         nav_in.scale_sd,
         RELEASE_BLOCK,
         |s, p, kept| {
-            let scale = out_scale * p.scale;
-            let mut row = estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading);
-            if nav_in.blank_side_slip {
-                no_steering::blank_side_slip(std::slice::from_mut(&mut row));
-            }
+            let row = nav_in.row(frame, out_scale, s, p);
             match &mut sink {
                 RowSink::Held(rows) => rows.push(row),
                 RowSink::Spill(w) => w.push(&row),
@@ -94,19 +112,13 @@ pub(super) fn smoothed_rows(
 /// navigation KF makes its point and written to a temporary file in time
 /// order, so that neither the states, the navigation outputs nor the rows
 /// are held (the rows of [`PerState::into_rows`], bit for bit).
-#[allow(clippy::type_complexity)]
 pub(super) fn forward_rows_spilled(
     states: &crate::spill::Spilled<dynamics::DynState>,
     nav_in: &NavIn,
     frame: &crate::geo::LocalFrame,
     out_scale: f64,
     which: &history::Estimates,
-) -> Result<(
-    Rows,
-    Vec<history::SensorErrorSample>,
-    Vec<Innovation>,
-    Vec<usize>,
-)> {
+) -> Result<RowsRun> {
     let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
     let n = states.len();
     let fixes = states
@@ -115,12 +127,7 @@ pub(super) fn forward_rows_spilled(
     let mut rows = crate::spill::SpillWriter::new(<StateRow as crate::spill::SpillRecord>::LEN, n)?;
     let run =
         nav::forward_pass_emitting(states, &fixes, &nav_cfg, nav_in.scale_sd, &mut |s, p| {
-            let scale = out_scale * p.scale;
-            let mut row = estimate_row(frame, s, &p.en, &p.cov, scale, &p.heading);
-            if nav_in.blank_side_slip {
-                no_steering::blank_side_slip(std::slice::from_mut(&mut row));
-            }
-            rows.push(&row);
+            rows.push(&nav_in.row(frame, out_scale, s, p));
         })?;
     let sensor_errors =
         states.read_in_time_order(|each| history::of_run_in_order(which, each, &run.history))?;
