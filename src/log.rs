@@ -365,15 +365,7 @@ pub struct Log<I = ImuSample> {
 impl<I: ImuReading> Log<I> {
     /// Timestamps of one stream by name (empty for an unknown name).
     pub fn times(&self, stream: &str) -> Vec<f64> {
-        match stream {
-            stream::IMU => self.imu.iter().map(|s| s.t()).collect(),
-            stream::WHEELS => self.wheels.iter().map(|s| s.t).collect(),
-            stream::STEERING => self.steering.iter().map(|s| s.t).collect(),
-            stream::GPS => self.gps.iter().map(|s| s.t).collect(),
-            stream::ROAD => self.road.iter().map(|s| s.t).collect(),
-            stream::TRUTH => self.truth.iter().map(|s| s.t).collect(),
-            _ => Vec::new(),
-        }
+        self.stamps(stream).collect()
     }
 
     /// Timestamps of one stream by name, read in place (none for an
@@ -392,31 +384,13 @@ impl<I: ImuReading> Log<I> {
 
     /// Samples of one stream by name (0 for an unknown name).
     pub fn len_of(&self, stream: &str) -> usize {
-        match stream {
-            stream::IMU => self.imu.len(),
-            stream::WHEELS => self.wheels.len(),
-            stream::STEERING => self.steering.len(),
-            stream::GPS => self.gps.len(),
-            stream::ROAD => self.road.len(),
-            stream::TRUTH => self.truth.len(),
-            _ => 0,
-        }
+        self.stamps(stream).len()
     }
 
     /// The first and last stamp of one stream by name, s (None when empty).
     pub fn ends_of(&self, stream: &str) -> Option<(f64, f64)> {
-        fn ends<T>(v: &[T], t: impl Fn(&T) -> f64) -> Option<(f64, f64)> {
-            Some((t(v.first()?), t(v.last()?)))
-        }
-        match stream {
-            stream::IMU => ends(&self.imu, |s| s.t()),
-            stream::WHEELS => ends(&self.wheels, |s| s.t),
-            stream::STEERING => ends(&self.steering, |s| s.t),
-            stream::GPS => ends(&self.gps, |s| s.t),
-            stream::ROAD => ends(&self.road, |s| s.t),
-            stream::TRUTH => ends(&self.truth, |s| s.t),
-            _ => None,
-        }
+        let mut t = self.stamps(stream);
+        Some((t.clone().next()?, t.next_back()?))
     }
 
     /// Number of samples per non-empty stream, in canonical order.
@@ -526,6 +500,22 @@ impl<I: ImuReading> Iterator for Stamps<'_, I> {
     }
 }
 
+impl<I: ImuReading> DoubleEndedIterator for Stamps<'_, I> {
+    fn next_back(&mut self) -> Option<f64> {
+        match self {
+            Stamps::Imu(it) => it.next_back().map(|s| s.t()),
+            Stamps::Wheels(it) => it.next_back().map(|s| s.t),
+            Stamps::Steering(it) => it.next_back().map(|s| s.t),
+            Stamps::Gps(it) => it.next_back().map(|s| s.t),
+            Stamps::Road(it) => it.next_back().map(|s| s.t),
+            Stamps::Truth(it) => it.next_back().map(|s| s.t),
+            Stamps::None => None,
+        }
+    }
+}
+
+impl<I: ImuReading> ExactSizeIterator for Stamps<'_, I> {}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -534,6 +524,43 @@ mod tests {
     fn stream_ids_name_the_streams_in_the_canonical_order() {
         let names: Vec<&str> = StreamId::ALL.iter().map(|k| k.name()).collect();
         assert_eq!(names, ["imu", "wheels", "steering", "gps", "road", "truth"]);
+    }
+
+    /// A stream's stamps read in place: in order and from the end, with
+    /// their count and ends, for a stream of three samples, of one, and
+    /// an empty or unknown one.
+    #[test]
+    fn stamps_give_counts_ends_and_times() {
+        let log: Log<ImuLean> = Log {
+            imu: [0.0, 0.01, 0.03]
+                .map(|t| ImuLean {
+                    t,
+                    ..ImuLean::default()
+                })
+                .to_vec(),
+            gps: vec![GpsFix {
+                t: 0.5,
+                lat: 59.0,
+                lon: 18.0,
+                alt: None,
+                course: None,
+                speed: None,
+                hacc: None,
+            }],
+            ..Log::default()
+        };
+        assert_eq!(log.times(stream::IMU), [0.0, 0.01, 0.03]);
+        let back: Vec<f64> = log.stamps(stream::IMU).rev().collect();
+        assert_eq!(back, [0.03, 0.01, 0.0]);
+        assert_eq!(log.len_of(stream::IMU), 3);
+        assert_eq!(log.ends_of(stream::IMU), Some((0.0, 0.03)));
+        assert_eq!(log.ends_of(stream::GPS), Some((0.5, 0.5)));
+        assert_eq!(
+            (log.len_of(stream::WHEELS), log.ends_of(stream::WHEELS)),
+            (0, None)
+        );
+        assert_eq!((log.len_of("nope"), log.ends_of("nope")), (0, None));
+        assert_eq!(log.span(), Some((0.0, 0.5)));
     }
 
     #[test]

@@ -68,9 +68,14 @@ pub fn gaps(t: &[f64]) -> Vec<(f64, f64)> {
 /// [`gaps`] of sample times given one at a time (read twice: for the
 /// median step, then for the gaps).
 pub fn gaps_of(t: impl Iterator<Item = f64> + Clone) -> Vec<(f64, f64)> {
-    let Some(period) = median_step(t.clone()) else {
-        return Vec::new();
-    };
+    match median_step(t.clone()) {
+        Some(period) => gaps_at(t, period),
+        None => Vec::new(),
+    }
+}
+
+/// [`gaps_of`] of a stream whose median period, `period` (s), is known.
+pub fn gaps_at(t: impl Iterator<Item = f64>, period: f64) -> Vec<(f64, f64)> {
     let limit = gap_limit(period);
     let mut out = Vec::new();
     let mut previous: Option<f64> = None;

@@ -541,27 +541,13 @@ fn estimate_prefitted_with(
         smoothed_rows(states, &nav_in, &frame, out_scale, &which)?
     } else if let Some(s) = spilled_states
         .as_ref()
-        .filter(|_| !with_rows && !cfg.smooth)
+        .filter(|_| !cfg.smooth && (spill_rows || !with_rows))
     {
-        // A long forward pass scored by its innovations (the self-repair's
-        // probe and variants): its states read from their file in time
-        // order, never held.
-        let navrun = nav_forward_in_order(vehicle, s, &gps, cfg, plan.nav_scale_sd)?;
-        let sensor_errors =
-            s.read_in_time_order(|each| history::of_run_in_order(&which, each, &navrun.history))?;
-        (
-            Rows::Held(Vec::new()),
-            sensor_errors,
-            navrun.innovations,
-            navrun.rejected,
-        )
-    } else if let Some(s) = spilled_states
-        .as_ref()
-        .filter(|_| with_rows && !cfg.smooth && spill_rows)
-    {
-        // A long forward run: its rows made as its states are read from
-        // their file and written to one, in time order.
-        rows::forward_rows_spilled(s, &nav_in, &frame, out_scale, &which)?
+        // A long forward pass: its states read from their file in time
+        // order, never held; its rows (none for the self-repair's probe and
+        // variants, scored by their innovations) written to one as they are
+        // made.
+        rows::forward_rows_spilled(s, &nav_in, &frame, out_scale, &which, with_rows)?
     } else {
         let states = match spilled_states {
             Some(s) => s.load()?,
@@ -652,22 +638,6 @@ fn nav_pass(
     let gps = mounting::fixes_to_cog(gps, states, vehicle.mounting.gps_antenna_position_m);
     let nav_cfg = nav_config(cfg);
     nav::filter_pass_keeping(states, &gps, &nav_cfg, nav_scale_sd, smooth, points)
-}
-
-/// [`nav_pass`] forward, without per-state outputs, over a long pass's
-/// states in their temporary file, read in time order.
-fn nav_forward_in_order(
-    vehicle: &Vehicle,
-    states: &crate::spill::Spilled<dynamics::DynState>,
-    gps: &[preprocess::GpsIn],
-    cfg: &Config,
-    nav_scale_sd: f64,
-) -> Result<nav::NavRun> {
-    let antenna = vehicle.mounting.gps_antenna_position_m;
-    let n = states.len();
-    let gps =
-        states.read_in_time_order(|each| mounting::fixes_to_cog_in_order(gps, each, n, antenna))?;
-    nav::forward_pass_in_order(states, &gps, &nav_config(cfg), nav_scale_sd)
 }
 
 /// The forward navigation KF's innovations over the dynamics states

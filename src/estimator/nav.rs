@@ -704,7 +704,9 @@ pub fn smoothed_pass_emitting(
             })
         }
         StatesIn::Spilled(spilled) => {
-            let Some((f, _)) = forward_spilled(&spilled, gps, cfg, scale_sd, modes)? else {
+            let modes = (true, thread);
+            let Some(f) = forward_spilled(&spilled, gps, cfg, scale_sd, modes, &mut |_, _| {})?
+            else {
                 return Ok(NavRun::default());
             };
             // The backward pass asks for the states last first: read as
@@ -736,58 +738,42 @@ pub fn smoothed_pass_emitting(
     }
 }
 
-/// [`filter_pass_keeping`] forward without per-state outputs over states
-/// spilled in time order (a long log's forward pass), read a block at a
-/// time: the same numbers.
+/// [`filter_pass_keeping`] forward over states spilled in time order (a
+/// long log's forward pass), read a block at a time: the same numbers.
+/// Each state is handed to `emit` with its navigation point as the filter
+/// makes it, in time order (a long forward run's rows, written as they are
+/// made); the run keeps no per-state outputs.
 pub fn forward_pass_in_order(
-    states: &crate::spill::Spilled<DynState>,
-    gps: &[GpsIn],
-    cfg: &Config,
-    scale_sd: f64,
-) -> crate::error::Result<NavRun> {
-    let modes = (false, false, gain_thread(false, states.len()));
-    match forward_spilled(states, gps, cfg, scale_sd, modes)? {
-        Some((f, _)) => f.finish(),
-        None => Ok(NavRun::default()),
-    }
-}
-
-/// [`forward_pass_in_order`], each state handed to `emit` with its
-/// navigation point as the filter makes it, in time order (a long forward
-/// run's rows, written as they are made).
-pub fn forward_pass_emitting(
     states: &crate::spill::Spilled<DynState>,
     gps: &[GpsIn],
     cfg: &Config,
     scale_sd: f64,
     emit: &mut dyn FnMut(&DynState, &NavPoint),
 ) -> crate::error::Result<NavRun> {
-    let Some(first) = states.in_time_order().next().transpose()? else {
-        return Ok(NavRun::default());
-    };
-    let n = states.len();
-    let thread = gain_thread(false, n);
-    let run = states.read_in_time_order(|each| {
-        forward_with(each, &first, n, gps, cfg, scale_sd, (false, thread), emit)
-    })?;
-    run?.finish()
+    let modes = (false, gain_thread(false, states.len()));
+    match forward_spilled(states, gps, cfg, scale_sd, modes, emit)? {
+        Some(f) => f.finish(),
+        None => Ok(NavRun::default()),
+    }
 }
 
-/// [`forward`] over states in a temporary file, read in time order; None
-/// when there is none.
+/// [`forward_with`] over states in a temporary file, read in time order;
+/// None when there is none.
 fn forward_spilled<'a>(
     states: &crate::spill::Spilled<DynState>,
     gps: &[GpsIn],
     cfg: &'a Config,
     scale_sd: f64,
-    modes: (bool, bool, bool),
-) -> crate::error::Result<Option<(NavFilter<'a>, Columns)>> {
+    modes: (bool, bool),
+    sink: &mut dyn FnMut(&DynState, &NavPoint),
+) -> crate::error::Result<Option<NavFilter<'a>>> {
     let Some(first) = states.in_time_order().next().transpose()? else {
         return Ok(None);
     };
     let n = states.len();
-    let run =
-        states.read_in_time_order(|each| forward(each, &first, n, gps, cfg, scale_sd, modes))?;
+    let run = states.read_in_time_order(|each| {
+        forward_with(each, &first, n, gps, cfg, scale_sd, modes, sink)
+    })?;
     run.map(Some)
 }
 

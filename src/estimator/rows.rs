@@ -106,32 +106,44 @@ pub(super) fn smoothed_rows(
     Ok((rows, sensor_errors, run.innovations, run.rejected))
 }
 
-/// The output rows and sensor-error history of a forward run over a long
-/// pass's dynamics `states` in their temporary file (read in time order),
-/// with the pass's innovations and rejected fixes: each row made as the
-/// navigation KF makes its point and written to a temporary file in time
-/// order, so that neither the states, the navigation outputs nor the rows
-/// are held (the rows of [`PerState::into_rows`], bit for bit).
+/// The output rows (with `with_rows`; else none) and sensor-error history
+/// of a forward run over a long pass's dynamics `states` in their temporary
+/// file (read in time order), with the pass's innovations and rejected
+/// fixes: each row made as the navigation KF makes its point and written
+/// to a temporary file in time order, so that neither the states, the
+/// navigation outputs nor the rows are held (the rows of
+/// [`PerState::into_rows`], bit for bit).
 pub(super) fn forward_rows_spilled(
     states: &crate::spill::Spilled<dynamics::DynState>,
     nav_in: &NavIn,
     frame: &crate::geo::LocalFrame,
     out_scale: f64,
     which: &history::Estimates,
+    with_rows: bool,
 ) -> Result<RowsRun> {
     let antenna = nav_in.vehicle.mounting.gps_antenna_position_m;
     let n = states.len();
     let fixes = states
         .read_in_time_order(|each| mounting::fixes_to_cog_in_order(nav_in.gps, each, n, antenna))?;
     let nav_cfg = nav_config(nav_in.cfg);
-    let mut rows = crate::spill::SpillWriter::new(<StateRow as crate::spill::SpillRecord>::LEN, n)?;
+    let mut rows = if with_rows {
+        let len = <StateRow as crate::spill::SpillRecord>::LEN;
+        Some(crate::spill::SpillWriter::new(len, n)?)
+    } else {
+        None
+    };
     let run =
-        nav::forward_pass_emitting(states, &fixes, &nav_cfg, nav_in.scale_sd, &mut |s, p| {
-            rows.push(&nav_in.row(frame, out_scale, s, p));
+        nav::forward_pass_in_order(states, &fixes, &nav_cfg, nav_in.scale_sd, &mut |s, p| {
+            if let Some(w) = &mut rows {
+                w.push(&nav_in.row(frame, out_scale, s, p));
+            }
         })?;
     let sensor_errors =
         states.read_in_time_order(|each| history::of_run_in_order(which, each, &run.history))?;
-    let rows = Rows::Spilled(SpilledRows::in_order(rows.finish()?.into_file()));
+    let rows = match rows {
+        Some(w) => Rows::Spilled(SpilledRows::in_order(w.finish()?.into_file())),
+        None => Rows::Held(Vec::new()),
+    };
     Ok((rows, sensor_errors, run.innovations, run.rejected))
 }
 

@@ -12,7 +12,7 @@ use crate::log::{stream, ImuReading, Log};
 /// The gap rule is [`crate::stats`]'s; `median_period` is re-exported for
 /// the readers that name it here.
 pub use crate::stats::median_period;
-use crate::stats::{gaps_of, median_step, GAP_PERIODS};
+use crate::stats::{gaps_at, median_step, GAP_PERIODS};
 
 /// Sorts (stably, if needed) and removes exact repeats of `t`, keeping the
 /// first. Returns (was out of order, repeats dropped), or the first
@@ -185,7 +185,8 @@ const GAPS_LISTED: usize = 3;
 
 /// The warning for the gaps of one stream, if it has any.
 fn gap_warning(name: &str, t: impl Iterator<Item = f64> + Clone) -> Option<String> {
-    gap_message(name, &gaps_of(t.clone()), median_step(t).unwrap_or(0.0))
+    let period = median_step(t.clone())?;
+    gap_message(name, &gaps_at(t, period), period)
 }
 
 /// The text of the gap warning: `gaps` as (start, length) in s, `period` the
@@ -243,7 +244,7 @@ pub fn undo_imu_clock_jumps<I: ImuReading>(log: &mut Log<I>) -> Vec<(f64, f64)> 
     let Some(period) = median_step(t.clone()) else {
         return done;
     };
-    let gaps = gaps_of(t);
+    let gaps = gaps_at(t, period);
     if gaps.is_empty() {
         return done;
     }
