@@ -393,6 +393,11 @@ impl<R: SpillRecord> Spilled<R> {
         self.read(false)
     }
 
+    /// The records last to first in time.
+    pub fn in_reverse_time_order(&self) -> ReadBlocks<'_, R> {
+        self.read(!self.last_first)
+    }
+
     fn read(&self, from_end: bool) -> ReadBlocks<'_, R> {
         ReadBlocks {
             file: &self.file,
@@ -490,6 +495,97 @@ impl<R: SpillRecord> Iterator for ReadBlocks<'_, R> {
             self.left -= n;
         }
         self.block.pop().map(Ok)
+    }
+}
+
+/// Records read one at a time, the next looked at before it is taken:
+/// from memory or from a [`Spilled`] file, first to last or last to first
+/// in time. A read error of the file ends the records and is kept for
+/// [`Cursor::failed`].
+pub struct Cursor<'a, R> {
+    next: Option<R>,
+    rest: Rest<'a, R>,
+    failed: Option<Error>,
+}
+
+enum Rest<'a, R> {
+    Held(std::slice::Iter<'a, R>),
+    HeldBack(std::iter::Rev<std::slice::Iter<'a, R>>),
+    Spilled(ReadBlocks<'a, R>),
+}
+
+impl<'a, R: SpillRecord + Copy> Cursor<'a, R> {
+    /// Records held in memory, first to last.
+    pub fn held(v: &'a [R]) -> Self {
+        Self::on(Rest::Held(v.iter()))
+    }
+
+    /// Records held in memory, last to first.
+    pub fn held_last_first(v: &'a [R]) -> Self {
+        Self::on(Rest::HeldBack(v.iter().rev()))
+    }
+
+    /// A file's records in time order.
+    pub fn in_time_order(s: &'a Spilled<R>) -> Self {
+        Self::on(Rest::Spilled(s.in_time_order()))
+    }
+
+    /// A file's records, the last in time first.
+    pub fn last_first(s: &'a Spilled<R>) -> Self {
+        Self::on(Rest::Spilled(s.in_reverse_time_order()))
+    }
+
+    fn on(rest: Rest<'a, R>) -> Self {
+        let mut c = Cursor {
+            next: None,
+            rest,
+            failed: None,
+        };
+        c.next = c.read();
+        c
+    }
+
+    fn read(&mut self) -> Option<R> {
+        match &mut self.rest {
+            Rest::Held(it) => it.next().copied(),
+            Rest::HeldBack(it) => it.next().copied(),
+            Rest::Spilled(it) => match it.next()? {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    self.failed = Some(e);
+                    None
+                }
+            },
+        }
+    }
+
+    /// The next record, not taken.
+    #[inline]
+    pub fn peek(&self) -> Option<&R> {
+        self.next.as_ref()
+    }
+
+    /// The next record, taken.
+    #[inline]
+    pub fn take(&mut self) -> Option<R> {
+        let r = self.next.take()?;
+        self.next = self.read();
+        Some(r)
+    }
+
+    /// The next record, taken if `keep` says so.
+    #[inline]
+    pub fn take_if(&mut self, keep: impl FnOnce(&R) -> bool) -> Option<R> {
+        if keep(self.next.as_ref()?) {
+            self.take()
+        } else {
+            None
+        }
+    }
+
+    /// The read error that ended the records early, if one did.
+    pub fn failed(&mut self) -> Option<Error> {
+        self.failed.take()
     }
 }
 

@@ -86,15 +86,54 @@ pub fn shift(gps: &[GpsIn], latency: f64) -> Vec<GpsIn> {
         .collect()
 }
 
-/// What the fit reads of a pass's states: the state times, s, the
-/// dead-reckoned ENU track at them (e, n, m; v_e, v_n, m/s; starting at
-/// (0, 0)) and its along-track acceleration, m/s². Built once for every
-/// fit of a pass ([`estimate_on`]).
-#[derive(Debug, Clone, Default)]
-pub struct DeadReckoning {
-    ts: Vec<f64>,
-    dr: Vec<[f64; 4]>,
-    acc: Vec<f64>,
+/// One state of the dead-reckoned track: its time, s; the ENU position
+/// (e, n, m; starting at (0, 0)) and velocity (v_e, v_n, m/s); and the
+/// along-track acceleration d|v|/dt, m/s², by central differences over
+/// about ±0.1 s.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DrPoint {
+    pub t: f64,
+    pub e: f64,
+    pub n: f64,
+    pub ve: f64,
+    pub vn: f64,
+    pub acc: f64,
+}
+
+impl crate::spill::SpillRecord for DrPoint {
+    const LEN: usize = 6;
+    fn store(&self, out: &mut [f64]) {
+        out.copy_from_slice(&[self.t, self.e, self.n, self.ve, self.vn, self.acc]);
+    }
+    fn load(v: &[f64]) -> Self {
+        DrPoint {
+            t: v[0],
+            e: v[1],
+            n: v[2],
+            ve: v[3],
+            vn: v[4],
+            acc: v[5],
+        }
+    }
+}
+
+/// What the fit reads of a pass's states: the dead-reckoned track at the
+/// state times ([`DrPoint`]), held, or on a long log in a temporary file
+/// that each iteration of the fit reads in time order. Built once for
+/// every fit of a pass ([`estimate_on`]).
+#[derive(Debug, Clone)]
+pub struct DeadReckoning(Track);
+
+#[derive(Debug, Clone)]
+enum Track {
+    Held(Vec<DrPoint>),
+    Spilled(crate::spill::Spilled<DrPoint>),
+}
+
+impl Default for DeadReckoning {
+    fn default() -> Self {
+        DeadReckoning(Track::Held(Vec::new()))
+    }
 }
 
 /// States dead-reckoned between two releases of their memory
@@ -104,7 +143,7 @@ const RELEASE_BLOCK: usize = 1 << 16;
 impl DeadReckoning {
     /// The dead reckoning of `states` (time-ordered).
     pub fn of(states: &[DynState]) -> Self {
-        Self::of_iter(states.iter().copied(), states.len())
+        Self::held(states.iter().copied(), states.len())
     }
 
     /// [`DeadReckoning::of`], the states freed as they are integrated
@@ -120,53 +159,201 @@ impl DeadReckoning {
             }
             Some(s)
         });
-        Self::of_iter(popped, n)
+        Self::held(popped, n)
     }
 
-    /// [`DeadReckoning::of`] of states spilled by a backward pass, read
-    /// in time order a block at a time: the same numbers, bit for bit.
+    /// [`DeadReckoning::of`] of states spilled by a backward pass, read in
+    /// time order a block at a time, written to a temporary file as it is
+    /// made: the same numbers, bit for bit, with neither held whole. The
+    /// error: a file that could not be read or written.
     pub fn of_spilled(states: &crate::spill::Spilled<DynState>) -> crate::error::Result<Self> {
-        states.read_in_time_order(|each| Self::of_iter(each, states.len()))
+        let len = <DrPoint as crate::spill::SpillRecord>::LEN;
+        let mut w = crate::spill::SpillWriter::new(len, states.len())?;
+        states.read_in_time_order(|each| integrate(each, |p| w.push(&p)))?;
+        let file = w.finish()?.into_file();
+        Ok(DeadReckoning(Track::Spilled(
+            crate::spill::Spilled::in_order(file),
+        )))
     }
 
-    /// Trapezoidal integration of the ENU velocity of `states` (`n` of
-    /// them, in time order).
-    fn of_iter(states: impl Iterator<Item = DynState>, n: usize) -> Self {
-        let mut ts = Vec::with_capacity(n);
-        let mut dr = Vec::with_capacity(n);
-        let (mut e, mut nn) = (0.0, 0.0);
-        let mut prev: Option<DynState> = None;
-        for s in states {
-            let (sp, cp) = s.psi.sin_cos();
-            let (ve, vn) = (cp * s.vx - sp * s.vy, sp * s.vx + cp * s.vy);
-            if let Some(a) = prev {
-                let (sa, ca) = a.psi.sin_cos();
-                let (ae, an) = (ca * a.vx - sa * a.vy, sa * a.vx + ca * a.vy);
-                let dt = s.t - a.t;
-                e += 0.5 * (ae + ve) * dt;
-                nn += 0.5 * (an + vn) * dt;
-            }
-            ts.push(s.t);
-            dr.push([e, nn, ve, vn]);
-            prev = Some(s);
+    fn held(states: impl Iterator<Item = DynState>, n: usize) -> Self {
+        let mut v = Vec::with_capacity(n);
+        integrate(states, |p| v.push(p));
+        DeadReckoning(Track::Held(v))
+    }
+
+    /// States in the track.
+    pub fn len(&self) -> usize {
+        match &self.0 {
+            Track::Held(v) => v.len(),
+            Track::Spilled(s) => s.len(),
         }
-        let acc = along_track_acceleration(&ts, &dr);
-        DeadReckoning { ts, dr, acc }
+    }
+
+    /// Whether the track is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The track read at nondecreasing times ([`Scan::at`]).
+    fn scan(&self) -> Scan<'_> {
+        let mut cursor = match &self.0 {
+            Track::Held(v) => crate::spill::Cursor::held(v),
+            Track::Spilled(s) => crate::spill::Cursor::in_time_order(s),
+        };
+        let prev = cursor.take();
+        Scan { cursor, prev }
     }
 }
 
-fn interp4(ts: &[f64], v: &[[f64; 4]], t: f64) -> Option<[f64; 4]> {
-    let i = ts.partition_point(|&x| x <= t);
-    if i == 0 || i >= ts.len() {
-        return None;
+/// Trapezoidal integration of the ENU velocity of `states` (in time
+/// order), each point handed to `out` in time order once its along-track
+/// acceleration is known.
+fn integrate(states: impl Iterator<Item = DynState>, out: impl FnMut(DrPoint)) {
+    let mut acc = Acceleration::new(out);
+    let (mut e, mut nn) = (0.0, 0.0);
+    let mut prev: Option<DynState> = None;
+    for s in states {
+        let (sp, cp) = s.psi.sin_cos();
+        let (ve, vn) = (cp * s.vx - sp * s.vy, sp * s.vx + cp * s.vy);
+        if let Some(a) = prev {
+            let (sa, ca) = a.psi.sin_cos();
+            let (ae, an) = (ca * a.vx - sa * a.vy, sa * a.vx + ca * a.vy);
+            let dt = s.t - a.t;
+            e += 0.5 * (ae + ve) * dt;
+            nn += 0.5 * (an + vn) * dt;
+        }
+        acc.push(DrPoint {
+            t: s.t,
+            e,
+            n: nn,
+            ve,
+            vn,
+            acc: 0.0,
+        });
+        prev = Some(s);
     }
-    let (t0, t1) = (ts[i - 1], ts[i]);
-    let a = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
-    let mut o = [0.0; 4];
-    for j in 0..4 {
-        o[j] = v[i - 1][j] + a * (v[i][j] - v[i - 1][j]);
+    acc.finish();
+}
+
+/// Half-width of the along-track acceleration's central difference, s.
+const ACC_HALF_WINDOW_S: f64 = 0.1;
+
+/// The along-track acceleration of points that come in time order: point
+/// k's is (|v|_hi − |v|_lo) / (t_hi − t_lo) over the first point lo no
+/// more than [`ACC_HALF_WINDOW_S`] before it and the last point hi no more
+/// than that after it (0 when they coincide), so a point is handed on once
+/// a point more than that after it has come, or at the end; the points
+/// from lo on wait in a window of about ±0.1 s.
+struct Acceleration<F: FnMut(DrPoint)> {
+    /// Points from `lo` on, with their speed |v|, m/s.
+    window: std::collections::VecDeque<(DrPoint, f64)>,
+    /// Index of `window[0]` among all points.
+    base: usize,
+    /// The next point to hand on, and the lo and hi of the last handed on.
+    k: usize,
+    lo: usize,
+    hi: usize,
+    out: F,
+}
+
+impl<F: FnMut(DrPoint)> Acceleration<F> {
+    fn new(out: F) -> Self {
+        Acceleration {
+            window: std::collections::VecDeque::new(),
+            base: 0,
+            k: 0,
+            lo: 0,
+            hi: 0,
+            out,
+        }
     }
-    Some(o)
+
+    fn t(&self, i: usize) -> f64 {
+        self.window[i - self.base].0.t
+    }
+
+    fn push(&mut self, p: DrPoint) {
+        self.window.push_back((p, p.ve.hypot(p.vn)));
+        let newest = self.base + self.window.len() - 1;
+        while self.k < newest && p.t - self.t(self.k) > ACC_HALF_WINDOW_S {
+            self.hand_on(newest);
+        }
+    }
+
+    /// Hands on point k, with the points before `end` known.
+    fn hand_on(&mut self, end: usize) {
+        let k = self.k;
+        while self.lo < k && self.t(k) - self.t(self.lo) > ACC_HALF_WINDOW_S {
+            self.lo += 1;
+        }
+        self.hi = self.hi.max(k);
+        while self.hi + 1 < end && self.t(self.hi + 1) - self.t(k) <= ACC_HALF_WINDOW_S {
+            self.hi += 1;
+        }
+        let (lo, hi) = (self.lo - self.base, self.hi - self.base);
+        let dt = self.window[hi].0.t - self.window[lo].0.t;
+        let mut p = self.window[k - self.base].0;
+        p.acc = if hi > lo && dt > 0.0 {
+            (self.window[hi].1 - self.window[lo].1) / dt
+        } else {
+            0.0
+        };
+        (self.out)(p);
+        self.k += 1;
+        while self.base < self.lo {
+            self.window.pop_front();
+            self.base += 1;
+        }
+    }
+
+    fn finish(mut self) {
+        let end = self.base + self.window.len();
+        while self.k < end {
+            self.hand_on(end);
+        }
+    }
+}
+
+/// The dead-reckoned track read at nondecreasing times, in one pass.
+struct Scan<'a> {
+    cursor: crate::spill::Cursor<'a, DrPoint>,
+    /// The last point at or before the last time asked for.
+    prev: Option<DrPoint>,
+}
+
+impl Scan<'_> {
+    /// The track at time t (no earlier than the last asked for), linearly
+    /// interpolated between the points around it: [e, n, v_e, v_n] and
+    /// the along-track acceleration of the point after t; None before the
+    /// first point's time and from the last point's on.
+    fn at(&mut self, t: f64) -> Option<([f64; 4], f64)> {
+        while self.cursor.peek().is_some_and(|p| p.t <= t) {
+            self.prev = self.cursor.take();
+        }
+        let (p0, p1) = (self.prev?, *self.cursor.peek()?);
+        if p0.t > t {
+            return None;
+        }
+        let a = if p1.t > p0.t {
+            (t - p0.t) / (p1.t - p0.t)
+        } else {
+            0.0
+        };
+        let lerp = |x0: f64, x1: f64| x0 + a * (x1 - x0);
+        let d = [
+            lerp(p0.e, p1.e),
+            lerp(p0.n, p1.n),
+            lerp(p0.ve, p1.ve),
+            lerp(p0.vn, p1.vn),
+        ];
+        Some((d, p1.acc))
+    }
+
+    /// A read error of the track's file, which ended it early.
+    fn failed(&mut self) -> Option<crate::error::Error> {
+        self.cursor.failed()
+    }
 }
 
 /// The GPS error model the fit weights the fixes with (generalised least
@@ -303,32 +490,6 @@ fn quadratic_form(u: &[f64], t: &[f64], rw: &[f64], noise: &GpsNoise) -> f64 {
 /// Rayleigh floor) and the along-track direction is ill-defined.
 pub const SPEED_MIN_M_S: f64 = 3.0;
 
-/// Along-track acceleration d|v|/dt of the dead-reckoned track at the state
-/// times, m/s², by central differences over about ±0.1 s.
-fn along_track_acceleration(ts: &[f64], dr: &[[f64; 4]]) -> Vec<f64> {
-    let n = ts.len();
-    let speed: Vec<f64> = dr.iter().map(|d| d[2].hypot(d[3])).collect();
-    let mut lo = 0;
-    let mut hi = 0;
-    (0..n)
-        .map(|k| {
-            while lo < k && ts[k] - ts[lo] > 0.1 {
-                lo += 1;
-            }
-            hi = hi.max(k);
-            while hi + 1 < n && ts[hi + 1] - ts[k] <= 0.1 {
-                hi += 1;
-            }
-            let dt = ts[hi] - ts[lo];
-            if hi > lo && dt > 0.0 {
-                (speed[hi] - speed[lo]) / dt
-            } else {
-                0.0
-            }
-        })
-        .collect()
-}
-
 /// One fix's speed over ground in the fit (see [`speed_evidence`]).
 struct SpeedRow {
     /// Index of the fix.
@@ -430,20 +591,24 @@ pub fn estimate(
     noise: &GpsNoise,
     evidence: Evidence,
 ) -> Option<LatencyFit> {
+    // A held track has no file to fail.
     estimate_on(&DeadReckoning::of(states), gps, max_s, noise, evidence)
+        .ok()
+        .flatten()
 }
 
-/// [`estimate`] on the dead reckoning `track` of the states.
+/// [`estimate`] on the dead reckoning `track` of the states (`gps` in
+/// time order, as a log's fixes are). The error: a spilled track whose
+/// file could not be read.
 pub fn estimate_on(
     track: &DeadReckoning,
     gps: &[GpsIn],
     max_s: f64,
     noise: &GpsNoise,
     evidence: Evidence,
-) -> Option<LatencyFit> {
-    let DeadReckoning { ts, dr, acc } = track;
-    if gps.len() < 10 || ts.len() < 10 {
-        return None;
+) -> crate::error::Result<Option<LatencyFit>> {
+    if gps.len() < 10 || track.len() < 10 {
+        return Ok(None);
     }
     let mut l = 0.0;
     let mut info = 0.0;
@@ -453,17 +618,21 @@ pub fn estimate_on(
         // Residuals, positions and velocities at the shifted times, by window.
         let t0 = gps[0].t;
         let mut win: Vec<Vec<FixRow>> = Vec::new();
+        let mut scan = track.scan();
         for (i, g) in gps.iter().enumerate() {
             if !keep[i] {
                 continue;
             }
-            if let Some(d) = interp4(ts, dr, g.t - l) {
+            if let Some((d, _)) = scan.at(g.t - l) {
                 let w = ((g.t - t0) / WINDOW_S) as usize;
                 if win.len() <= w {
                     win.resize(w + 1, Vec::new());
                 }
                 win[w].push((i, [g.e - d[0], g.n - d[1]], [d[0], d[1]], [d[2], d[3]]));
             }
+        }
+        if let Some(e) = scan.failed() {
+            return Err(e);
         }
         let (mut num, mut den) = (0.0, 0.0);
         // Per window: index, [b_e, b_n, θ] at this iteration's ΔL-free fit, and
@@ -562,34 +731,37 @@ pub fn estimate_on(
         let pos_den = den;
         if evidence != Evidence::Positions {
             let t0 = gps[0].t;
+            let mut scan = track.scan();
             let rows: Vec<SpeedRow> = gps
                 .iter()
                 .enumerate()
                 .filter(|(i, _)| keep[*i] && keep_speed[*i])
                 .filter_map(|(i, g)| {
                     let s = g.speed?;
-                    let d = interp4(ts, dr, g.t - l)?;
+                    let (d, acc) = scan.at(g.t - l)?;
                     let v = d[2].hypot(d[3]);
                     if s < SPEED_MIN_M_S || v < SPEED_MIN_M_S {
                         return None;
                     }
-                    let k = ts.partition_point(|&x| x <= g.t - l).min(ts.len() - 1);
                     Some(SpeedRow {
                         i,
                         w: ((g.t - t0) / WINDOW_S) as usize,
                         r: s - v,
                         v,
-                        c: -acc[k],
+                        c: -acc,
                     })
                 })
                 .collect();
+            if let Some(e) = scan.failed() {
+                return Err(e);
+            }
             if let Some((n, d)) = speed_evidence(&rows, &mut keep_speed, iter == 2) {
                 num += n;
                 den += d;
             }
         }
         if den <= 0.0 {
-            return None;
+            return Ok(None);
         }
         let prior_info = LATENCY_PRIOR_SD_S.powi(-2);
         let dl = (num - l * prior_info) / (den + prior_info);
@@ -601,7 +773,7 @@ pub fn estimate_on(
             Evidence::Speed => den >= 1.0,
         };
         if !dl.is_finite() || !tells {
-            return None;
+            return Ok(None);
         }
         l = (l + dl).clamp(-0.2, max_s);
         // The reported σ: the speed's information and the prior as they
@@ -639,10 +811,10 @@ pub fn estimate_on(
             break;
         }
     }
-    Some(LatencyFit {
+    Ok(Some(LatencyFit {
         latency_s: l,
         sd_s: 1.0 / info.sqrt(),
-    })
+    }))
 }
 
 #[cfg(test)]
@@ -652,38 +824,147 @@ mod tests {
     /// The dead-reckoned track at the state times (the tests' fixes are
     /// made from it).
     fn dead_reckon(states: &[DynState]) -> Vec<[f64; 4]> {
-        DeadReckoning::of(states).dr
+        held(&DeadReckoning::of(states))
+            .iter()
+            .map(|p| [p.e, p.n, p.ve, p.vn])
+            .collect()
     }
 
-    #[test]
-    fn dead_reckoning_of_owned_states_is_bit_for_bit_the_borrowed_one() {
-        // More states than two release blocks, on a track that turns and
-        // changes speed, so every block boundary is crossed.
-        let n = 2 * RELEASE_BLOCK + 123;
-        let states: Vec<DynState> = (0..n)
+    fn held(d: &DeadReckoning) -> &[DrPoint] {
+        match &d.0 {
+            Track::Held(v) => v,
+            Track::Spilled(_) => panic!("a held track"),
+        }
+    }
+
+    /// Linear interpolation of the track at t, as the fit reads it: by a
+    /// binary search, where [`Scan`] walks.
+    fn interp4(ts: &[f64], v: &[[f64; 4]], t: f64) -> Option<[f64; 4]> {
+        let i = ts.partition_point(|&x| x <= t);
+        if i == 0 || i >= ts.len() {
+            return None;
+        }
+        let (t0, t1) = (ts[i - 1], ts[i]);
+        let a = if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+        let mut o = [0.0; 4];
+        for j in 0..4 {
+            o[j] = v[i - 1][j] + a * (v[i][j] - v[i - 1][j]);
+        }
+        Some(o)
+    }
+
+    /// The along-track acceleration computed whole, as [`Acceleration`]
+    /// does point by point.
+    fn along_track_acceleration(ts: &[f64], dr: &[[f64; 4]]) -> Vec<f64> {
+        let n = ts.len();
+        let speed: Vec<f64> = dr.iter().map(|d| d[2].hypot(d[3])).collect();
+        let mut lo = 0;
+        let mut hi = 0;
+        (0..n)
+            .map(|k| {
+                while lo < k && ts[k] - ts[lo] > 0.1 {
+                    lo += 1;
+                }
+                hi = hi.max(k);
+                while hi + 1 < n && ts[hi + 1] - ts[k] <= 0.1 {
+                    hi += 1;
+                }
+                let dt = ts[hi] - ts[lo];
+                if hi > lo && dt > 0.0 {
+                    (speed[hi] - speed[lo]) / dt
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// States over more than two release blocks, on a track that turns
+    /// and changes speed, with stamps that jitter and repeat.
+    fn jittered_states(n: usize) -> Vec<DynState> {
+        (0..n)
             .map(|k| {
                 let t = k as f64 * 0.01 + 1e-3 * (k as f64 * 0.37).sin();
+                // A zero step at every 1000th stamp.
+                let t = if k % 1000 == 1 {
+                    (k - 1) as f64 * 0.01 + 1e-3 * ((k - 1) as f64 * 0.37).sin()
+                } else {
+                    t
+                };
                 DynState {
                     t,
-                    vx: 8.0 + (t * 0.05).sin(),
+                    vx: 8.0 + (t * 0.05).sin() + 2.0 * (t * 0.9).sin(),
                     vy: 0.1 * (t * 0.3).cos(),
                     psi: 0.4 * t,
                     ..DynState::default()
                 }
             })
-            .collect();
+            .collect()
+    }
+
+    /// Held, owned or spilled (states and track in temporary files), the
+    /// dead reckoning is the same bit for bit; its acceleration, made
+    /// point by point in a window, is the one computed whole.
+    #[test]
+    fn dead_reckoning_held_owned_and_spilled_is_bit_for_bit_the_same() {
+        let n = 2 * RELEASE_BLOCK + 123;
+        let states = jittered_states(n);
         let borrowed = DeadReckoning::of(&states);
-        let owned = DeadReckoning::of_owned(states);
-        let bits = |d: &DeadReckoning| -> Vec<u64> {
-            let ts = d.ts.iter().copied();
-            let dr = d.dr.iter().flatten().copied();
-            ts.chain(dr)
-                .chain(d.acc.iter().copied())
+        let mut w = crate::spill::SpillWriter::new(15, n).expect("spill");
+        for s in &states {
+            w.push(s);
+        }
+        let spilled_states =
+            crate::spill::Spilled::in_order(w.finish().expect("spill").into_file());
+        let spilled = DeadReckoning::of_spilled(&spilled_states).expect("spilled");
+        let owned = DeadReckoning::of_owned(states.clone());
+        let bits = |v: &[DrPoint]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|p| [p.t, p.e, p.n, p.ve, p.vn, p.acc])
                 .map(f64::to_bits)
                 .collect()
         };
-        assert_eq!(owned.ts.len(), n);
-        assert_eq!(bits(&owned), bits(&borrowed));
+        let Track::Spilled(file) = &spilled.0 else {
+            panic!("a spilled track")
+        };
+        assert_eq!(held(&owned).len(), n);
+        assert_eq!(bits(held(&owned)), bits(held(&borrowed)));
+        assert_eq!(bits(&file.load().expect("read")), bits(held(&borrowed)));
+        let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
+        let dr = dead_reckon(&states);
+        let whole = along_track_acceleration(&ts, &dr);
+        let made: Vec<f64> = held(&borrowed).iter().map(|p| p.acc).collect();
+        assert_eq!(whole.len(), made.len());
+        assert!(whole
+            .iter()
+            .zip(&made)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(made.iter().any(|a| a.abs() > 0.1), "the track accelerates");
+    }
+
+    /// The walk through the track gives the binary search's interpolation
+    /// and acceleration at nondecreasing times, in and out of its span.
+    #[test]
+    fn the_scan_reads_the_track_as_the_binary_search_does() {
+        let states = jittered_states(5_000);
+        let d = DeadReckoning::of(&states);
+        let ts: Vec<f64> = states.iter().map(|s| s.t).collect();
+        let dr = dead_reckon(&states);
+        let acc: Vec<f64> = held(&d).iter().map(|p| p.acc).collect();
+        let mut scan = d.scan();
+        let mut t = -0.5;
+        let mut inside = 0;
+        while t < 51.0 {
+            let want = interp4(&ts, &dr, t).map(|v| {
+                let k = ts.partition_point(|&x| x <= t).min(ts.len() - 1);
+                (v, acc[k])
+            });
+            assert_eq!(scan.at(t), want, "at {t}");
+            inside += usize::from(want.is_some());
+            t += 0.0137;
+        }
+        assert!(inside > 3_000);
+        assert!(scan.at(ts[ts.len() - 1]).is_none());
     }
 
     /// Two fixes 1 s apart, σ_b = σ_w = 1 m, τ = 1 s (φ = e⁻¹): the noise

@@ -490,9 +490,8 @@ fn estimate_prefitted_with(
     let cfg = &cfg;
     // A long log's rows go to a temporary file, as its streams did.
     let spill_rows = prep.is_spilled();
-    // This pass's own copy when the streams are spilled; dropped by the
-    // dynamics pass once its forward filter has read it.
-    let prep = prep.load()?;
+    let streams = prep;
+    let prep = streams.head();
     let gps = latency::shift(&prep.gps, latency);
     // The dynamics block reads only the course and speed of a fix: the
     // fixes as shifted, unless the course and speed have a latency of
@@ -505,10 +504,10 @@ fn estimate_prefitted_with(
     let mut plan = speed_scale_plan(cfg, has_gps_speed(&prep.gps));
     widen_heading_prior(&mut plan.dynamics, prep.heading0_sd);
     let frame = prep.frame;
-    let no_steering = prep.steer.is_empty();
+    let no_steering = streams.steer_len() == 0;
     let mut dynrun = dynamics::run_method_on(
         vehicle,
-        dynamics::PassStreams::Owned(prep),
+        dynamics::PassStreams::Shared(streams.clone()),
         &gps_velocity,
         &plan.dynamics,
         if cfg.smooth {
@@ -721,15 +720,14 @@ fn fit_latency(
     // r·L and make dead reckoning agree with the lagged fixes. The forward
     // filter's start-up transient would bias it too. The fit reads the
     // smoothed means alone, so their σ are not smoothed.
-    // The pass drops its copy of the streams after its forward filter; the
-    // fits read the fixes of the streams' head.
+    // The fits read the fixes of the streams' head.
     let prep = streams.head();
     let mut blind = speed_scale_plan(cfg, has_gps_speed(&prep.gps)).dynamics;
     blind.gps.use_course = false;
     widen_heading_prior(&mut blind, prep.heading0_sd);
     let mut pass = dynamics::run_method_on(
         vehicle,
-        dynamics::PassStreams::Owned(streams.load()?),
+        dynamics::PassStreams::Shared(streams.clone()),
         &prep.gps,
         &blind,
         dynamics::Smoothing::Means,
@@ -757,9 +755,9 @@ fn fit_latency(
         latency::Evidence::Both
     } else {
         latency::Evidence::Positions
-    });
+    })?;
     let speed = if prep.gps.iter().any(|g| g.speed.is_some()) {
-        fit(latency::Evidence::Speed)
+        fit(latency::Evidence::Speed)?
     } else {
         None
     };

@@ -230,9 +230,9 @@ impl Variant {
 /// there it runs first and alone, so that the two runs' memory does not
 /// add up. Every run reads the log's one copy of pre-processed streams
 /// `prep` ([`crate::estimator::prepare_for`]): on a log long enough to
-/// spill, from a temporary file ([`Streams::spilled`]), each pass loading
-/// its own copy and dropping it after its forward filter, so that the
-/// streams are not held beside the passes' states and rows.
+/// spill, from temporary files ([`Streams::spilled`]) that each pass's
+/// forward filter reads a block at a time, so that the streams are never
+/// held whole.
 pub fn estimate_repaired(
     log: &Log,
     prep: std::sync::Arc<Prepared>,

@@ -1,22 +1,23 @@
 //! The pre-processed streams of one log as every pass over it reads them:
 //! held in memory, or, on a log long enough for the smoothers to spill
-//! (`cfg.spill`), spilled to a temporary file and loaded for each pass
-//! (issue 16 item 2).
+//! (`cfg.spill`), in temporary files that each pass reads a block at a
+//! time (issue 16 item 2).
 //!
-//! A pass holds its loaded copy only through its forward dynamics pass
-//! ([`super::dynamics::run_method_on`]): the backward pass, the
-//! navigation KF and the rows run without it. Held in memory, the streams
-//! stay for the whole run (the self-repair's variants and re-runs read
-//! them), beside each pass's states and rows; spilled, what stays is the
-//! fixes and the frame ([`Streams::head`]), and the streams are in memory
-//! only while a forward pass reads them. The records are the streams'
-//! `f64` bit patterns ([`crate::spill`]), so a loaded copy is bit for bit
-//! the one that was spilled and the passes compute the same numbers.
-use std::sync::{Arc, Mutex};
+//! A pass reads them through [`Cursors`], one sample of each stream at a
+//! time in time order ([`Streams::cursors`]): from memory when they are
+//! held, from their files when they are spilled, so that a spilled log's
+//! streams are never in memory whole. Held in memory, the streams stay for
+//! the whole run (the self-repair's variants and re-runs read them),
+//! beside each pass's states and rows; spilled, what stays is the fixes,
+//! the frame ([`Streams::head`]) and each stream's first sample. The
+//! records are the streams' `f64` bit patterns ([`crate::spill`]), so a
+//! spilled stream reads back bit for bit as it was written and the passes
+//! compute the same numbers.
+use std::sync::Arc;
 
 use super::preprocess::{ImuIn, Prepared, SteerIn, WheelsIn};
-use crate::error::Result;
-use crate::spill::{SpillReader, SpillRecord, SpillWriter};
+use crate::error::{Error, Result};
+use crate::spill::{Cursor, SpillRecord, SpillWriter, Spilled};
 
 /// The pre-processed streams of a log, held or spilled. Cloning shares
 /// them.
@@ -28,15 +29,25 @@ struct Inner {
     /// heading, with the IMU, wheel and steering streams empty.
     head: Arc<Prepared>,
     /// Spilled: the IMU, wheel and steering streams' files.
-    files: Option<Mutex<Files>>,
+    files: Option<Files>,
     /// Samples of the IMU, wheel and steering streams.
     counts: [usize; 3],
+    /// The first sample of each stream (what a pass starts from).
+    firsts: Firsts,
+}
+
+/// The first sample of the IMU, wheel and steering streams.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Firsts {
+    pub imu: Option<ImuIn>,
+    pub wheels: Option<WheelsIn>,
+    pub steer: Option<SteerIn>,
 }
 
 struct Files {
-    imu: SpillReader,
-    wheels: SpillReader,
-    steer: SpillReader,
+    imu: Spilled<ImuIn>,
+    wheels: Spilled<WheelsIn>,
+    steer: Spilled<SteerIn>,
 }
 
 impl std::fmt::Debug for Streams {
@@ -52,10 +63,12 @@ impl Streams {
     /// The streams held in memory.
     pub fn held(prep: Arc<Prepared>) -> Self {
         let counts = [prep.imu.len(), prep.wheels.len(), prep.steer.len()];
+        let firsts = Firsts::of(&prep);
         Streams(Arc::new(Inner {
             head: prep,
             files: None,
             counts,
+            firsts,
         }))
     }
 
@@ -64,6 +77,7 @@ impl Streams {
     /// a file that could not be made or written (a full disk).
     pub fn spilled(prep: Arc<Prepared>) -> Result<Self> {
         let counts = [prep.imu.len(), prep.wheels.len(), prep.steer.len()];
+        let firsts = Firsts::of(&prep);
         let files = Files {
             imu: spill(&prep.imu)?,
             wheels: spill(&prep.wheels)?,
@@ -73,8 +87,9 @@ impl Streams {
         drop(prep);
         Ok(Streams(Arc::new(Inner {
             head: Arc::new(head),
-            files: Some(Mutex::new(files)),
+            files: Some(files),
             counts,
+            firsts,
         })))
     }
 
@@ -86,7 +101,7 @@ impl Streams {
     /// The fixes, the frame, the initial heading and the anchor; held, the
     /// whole streams, spilled, with the IMU, wheel and steering streams
     /// empty (their lengths: [`Self::imu_len`], [`Self::wheels_len`],
-    /// [`Self::steer_len`]).
+    /// [`Self::steer_len`]; their samples: [`Self::cursors`]).
     pub fn head(&self) -> &Prepared {
         &self.0.head
     }
@@ -106,36 +121,60 @@ impl Streams {
         self.0.counts[2]
     }
 
-    /// The whole streams: held, shared; spilled, read back from their
-    /// files (a copy of the pass's own, freed when it drops it). The
-    /// error: a file that could not be read.
-    pub fn load(&self) -> Result<Arc<Prepared>> {
-        let Some(files) = &self.0.files else {
-            return Ok(Arc::clone(&self.0.head));
-        };
-        let mut f = files.lock().unwrap_or_else(|e| e.into_inner());
-        let [ni, nw, ns] = self.0.counts;
-        let (imu, wheels) = (mapped(&mut f.imu, ni)?, mapped(&mut f.wheels, nw)?);
-        let steer = mapped(&mut f.steer, ns)?;
-        Ok(Arc::new(with_streams(&self.0.head, imu, wheels, steer)))
+    /// The first sample of each stream.
+    pub fn firsts(&self) -> Firsts {
+        self.0.firsts
+    }
+
+    /// The three streams from their first sample, in time order: from
+    /// memory, or read from their files a block at a time.
+    pub fn cursors(&self) -> Cursors<'_> {
+        match &self.0.files {
+            None => Cursors::held(&self.0.head),
+            Some(f) => Cursors {
+                imu: Cursor::in_time_order(&f.imu),
+                wheels: Cursor::in_time_order(&f.wheels),
+                steer: Cursor::in_time_order(&f.steer),
+            },
+        }
     }
 }
 
-/// Bytes from which glibc's allocator maps an allocation from the system
-/// on its own, whatever its adaptive threshold has risen to (its
-/// `DEFAULT_MMAP_THRESHOLD_MAX` on 64-bit targets).
-const MAPPED_MIN_BYTES: usize = 32 << 20;
+impl Firsts {
+    /// The first samples of `p`'s streams.
+    pub fn of(p: &Prepared) -> Self {
+        Firsts {
+            imu: p.imu.first().copied(),
+            wheels: p.wheels.first().copied(),
+            steer: p.steer.first().copied(),
+        }
+    }
+}
 
-/// The `n` records of `file`, in a vector of at least [`MAPPED_MIN_BYTES`]
-/// of capacity. Smaller, glibc serves it from its heap, and when the pass
-/// drops it, what was allocated after it keeps that memory resident (a
-/// hole the process cannot hand back); mapped on its own, it is handed
-/// back whole. Capacity never written is never resident.
-fn mapped<R: SpillRecord>(file: &mut SpillReader, n: usize) -> Result<Vec<R>> {
-    let size = std::mem::size_of::<R>().max(1);
-    let mut v = Vec::with_capacity(n.max(MAPPED_MIN_BYTES.div_ceil(size)));
-    file.read_forward_into(&mut v)?;
-    Ok(v)
+/// The IMU, wheel and steering streams of one pass, each a [`Cursor`].
+pub struct Cursors<'a> {
+    pub imu: Cursor<'a, ImuIn>,
+    pub wheels: Cursor<'a, WheelsIn>,
+    pub steer: Cursor<'a, SteerIn>,
+}
+
+impl<'a> Cursors<'a> {
+    /// `p`'s streams, read from memory.
+    pub fn held(p: &'a Prepared) -> Self {
+        Cursors {
+            imu: Cursor::held(&p.imu),
+            wheels: Cursor::held(&p.wheels),
+            steer: Cursor::held(&p.steer),
+        }
+    }
+
+    /// The first read error of any of the three files (which ends its
+    /// stream early), once the pass has read them.
+    pub fn failed(&mut self) -> Option<Error> {
+        let imu = self.imu.failed();
+        let wheels = self.wheels.failed();
+        imu.or(wheels).or(self.steer.failed())
+    }
 }
 
 /// `p`'s fixes, frame, heading and anchor with the IMU, wheel and steering
@@ -159,12 +198,12 @@ fn with_streams(
 }
 
 /// One stream written to a temporary file.
-fn spill<R: SpillRecord>(records: &[R]) -> Result<SpillReader> {
+fn spill<R: SpillRecord>(records: &[R]) -> Result<Spilled<R>> {
     let mut w = SpillWriter::new(R::LEN, records.len())?;
     for r in records {
         w.push(r);
     }
-    w.finish()
+    Ok(Spilled::in_order(w.finish()?.into_file()))
 }
 
 impl SpillRecord for ImuIn {
@@ -218,8 +257,8 @@ impl SpillRecord for SteerIn {
 mod tests {
     use super::*;
 
-    /// Spilled and loaded (twice: the files are read whole each time), the
-    /// streams are the held ones bit for bit, NaN payloads and signed zeros
+    /// Spilled and read back (twice: the files are read again each time),
+    /// the streams are the held ones bit for bit, NaN payloads and signed zeros
     /// included; the head keeps the fixes and frame without the streams.
     #[test]
     fn spilled_streams_load_back_bit_for_bit() {
@@ -256,28 +295,39 @@ mod tests {
         assert!(s.is_spilled());
         assert_eq!((s.imu_len(), s.wheels_len(), s.steer_len()), (n, n / 2, 7));
         assert!(s.head().imu.is_empty() && s.head().heading0 == Some(0.5));
-        let bits = |p: &Prepared| -> Vec<u64> {
+        let bits = |imu: &[ImuIn], wheels: &[WheelsIn], steer: &[SteerIn]| -> Vec<u64> {
             let mut v = Vec::new();
-            for r in &p.imu {
+            for r in imu {
                 v.extend([r.t, r.ay, r.gz].map(f64::to_bits));
             }
-            for r in &p.wheels {
+            for r in wheels {
                 v.push(r.t.to_bits());
                 v.extend(r.v.map(f64::to_bits));
             }
-            for r in &p.steer {
+            for r in steer {
                 v.push(r.t.to_bits());
                 v.extend(r.delta.map(f64::to_bits));
             }
             v
         };
+        let read = |s: &Streams| {
+            let mut c = s.cursors();
+            let imu: Vec<ImuIn> = std::iter::from_fn(|| c.imu.take()).collect();
+            let wheels: Vec<WheelsIn> = std::iter::from_fn(|| c.wheels.take()).collect();
+            let steer: Vec<SteerIn> = std::iter::from_fn(|| c.steer.take()).collect();
+            assert!(c.failed().is_none());
+            bits(&imu, &wheels, &steer)
+        };
+        let whole = bits(&want.imu, &want.wheels, &want.steer);
         for _ in 0..2 {
-            let got = s.load().expect("loaded");
-            assert_eq!(bits(&got), bits(&want));
-            assert_eq!(got.frame, want.frame);
+            assert_eq!(read(&s), whole);
         }
+        assert_eq!(s.head().frame, want.frame);
+        let f = s.firsts();
+        assert_eq!(f.imu.map(|r| r.t), Some(0.0));
+        assert_eq!(f.steer.map(|r| r.delta[0]), Some(0.0));
         let held = Streams::held(Arc::clone(&want));
         assert!(!held.is_spilled());
-        assert!(Arc::ptr_eq(&held.load().expect("held"), &want));
+        assert_eq!(read(&held), whole);
     }
 }

@@ -3,6 +3,8 @@
 //! prepared log.
 
 use super::*;
+use crate::estimator::preprocess::{SteerIn, WheelsIn};
+use crate::estimator::streams::{Cursors, Firsts, Streams};
 use crate::filter::smoother::{second_core, GainSender, GAIN_THREAD_MIN_STEPS};
 use crate::filter::ukf::PredictRecord;
 
@@ -12,8 +14,8 @@ pub struct DynRun {
     /// One state per IMU sample: filtered, or smoothed; empty when the
     /// smoothed states are spilled ([`DynRun::spilled_states`]).
     pub states: Vec<DynState>,
-    /// The states of a long pass that drops its streams
-    /// ([`PassStreams::Owned`], above `cfg.spill`'s threshold), in a
+    /// The states of a long pass on the run's streams
+    /// ([`PassStreams::Shared`], above `cfg.spill`'s threshold), in a
     /// temporary file (a forward pass's in time order, a smoothed pass's
     /// the last first); None when they are in `states`.
     pub spilled_states: Option<crate::spill::Spilled<DynState>>,
@@ -79,42 +81,44 @@ impl<const N: usize> Pending<N> {
     }
 }
 
-#[derive(Clone, Copy)]
 pub(super) enum Ev {
-    Steer(usize),
-    Wheels(usize),
-    Imu(usize),
+    Steer(SteerIn),
+    Wheels(WheelsIn),
+    Imu(ImuIn),
     Gps(usize),
 }
 
 /// The streams merged into one time-ordered sequence of events, on the fly
 /// (ties: steering, wheels, IMU, GPS). Each stream is time-sorted (an
 /// invariant of [`crate::log::Log`] that `preprocess` and `latency::shift`
-/// keep), so no event list is built.
+/// keep), so no event list is built; the sensor streams are read through
+/// [`Cursors`] (from memory, or from their files on a long log).
 pub(super) struct Merge<'a> {
-    prep: &'a Prepared,
+    streams: Cursors<'a>,
     gps: &'a [GpsIn],
-    /// Next index into steering, wheels, IMU, GPS.
-    next: [usize; 4],
+    /// Next fix.
+    next_gps: usize,
 }
 
 impl<'a> Merge<'a> {
-    pub(super) fn new(prep: &'a Prepared, gps: &'a [GpsIn]) -> Self {
+    pub(super) fn new(streams: Cursors<'a>, gps: &'a [GpsIn]) -> Self {
         Merge {
-            prep,
+            streams,
             gps,
-            next: [0; 4],
+            next_gps: 0,
         }
     }
 
-    /// Time stamp of the next sample of stream k (∞ when exhausted).
+    /// Time stamp of the next sample of stream k (steering, wheels, IMU,
+    /// GPS; ∞ when exhausted).
+    #[inline]
     pub(super) fn peek_t(&self, k: usize) -> f64 {
-        let i = self.next[k];
+        let c = &self.streams;
         let t = match k {
-            0 => self.prep.steer.get(i).map(|s| s.t),
-            1 => self.prep.wheels.get(i).map(|s| s.t),
-            2 => self.prep.imu.get(i).map(|s| s.t),
-            _ => self.gps.get(i).map(|s| s.t),
+            0 => c.steer.peek().map(|s| s.t),
+            1 => c.wheels.peek().map(|s| s.t),
+            2 => c.imu.peek().map(|s| s.t),
+            _ => self.gps.get(self.next_gps).map(|s| s.t),
         };
         t.unwrap_or(f64::INFINITY)
     }
@@ -122,6 +126,11 @@ impl<'a> Merge<'a> {
     /// Time of the next IMU sample or fix: the next prediction point.
     pub(super) fn next_predict_t(&self) -> f64 {
         self.peek_t(2).min(self.peek_t(3))
+    }
+
+    /// The first read error of a spilled stream, which ended it early.
+    pub(super) fn failed(&mut self) -> Option<crate::error::Error> {
+        self.streams.failed()
     }
 }
 
@@ -138,14 +147,15 @@ impl Iterator for Merge<'_> {
                 best = Some(k);
             }
         }
-        let k = best?;
-        let i = self.next[k];
-        self.next[k] += 1;
-        let ev = match k {
-            0 => Ev::Steer(i),
-            1 => Ev::Wheels(i),
-            2 => Ev::Imu(i),
-            _ => Ev::Gps(i),
+        let c = &mut self.streams;
+        let ev = match best? {
+            0 => Ev::Steer(c.steer.take()?),
+            1 => Ev::Wheels(c.wheels.take()?),
+            2 => Ev::Imu(c.imu.take()?),
+            _ => {
+                self.next_gps += 1;
+                Ev::Gps(self.next_gps - 1)
+            }
         };
         Some((bt, ev))
     }
@@ -236,7 +246,8 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     made: usize,
     /// The gain thread, when the pass has one ([`filter_pass`]).
     gains: Option<GainSender<Pending<N>>>,
-    row_step: Vec<(u32, f64)>,
+    /// Per IMU row: its step, the vx input and its stamp, s.
+    rows: RowPoints,
     r_gyro: SMatrix<f64, 1, 1>,
     h_gyro: SMatrix<f64, 1, N>,
     r_ay: SMatrix<f64, 1, 1>,
@@ -275,10 +286,10 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         }
         let m = &cfg.measurement;
         let mut steps = Steps::none();
-        let mut row_step = Vec::new();
+        let mut rows = RowPoints::Held(Vec::new());
         if smooth {
             steps = Steps::new(&cfg.spill, capacity.0 + capacity.1 + 2)?;
-            row_step.reserve(capacity.0);
+            rows = RowPoints::new(&cfg.spill, capacity.0)?;
         }
         Ok(DynFilter {
             model,
@@ -294,7 +305,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             steps,
             made: 0,
             gains: None,
-            row_step,
+            rows,
             r_gyro: SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2)),
             h_gyro: model.gyro_row(),
             r_ay: SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2)),
@@ -449,7 +460,11 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             None,
         );
         if self.smooth {
-            self.row_step.push((self.made as u32, self.u.vx));
+            self.rows.push(RowPoint {
+                step: self.made,
+                vx: self.u.vx,
+                t: s.t,
+            });
             None
         } else {
             Some(self.state_at(s.t))
@@ -512,13 +527,12 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
     }
 
     /// Ends the pass: applies wheel samples after the last IMU sample and
-    /// fix, runs the RTS pass when smoothing (`imu_t`: the IMU stamps, s, in
-    /// order; unused without smoothing), and returns the counters, the
+    /// fix, runs the RTS pass when smoothing, and returns the counters, the
     /// innovations not drained and, when smoothing, the smoothed states.
     /// The error: a spilled pass whose temporary file could not be written
     /// or read back.
-    pub fn finish(self, imu_t: impl IntoIterator<Item = f64>) -> crate::error::Result<DynRun> {
-        self.finish_with(imu_t, Steps::none)
+    pub fn finish(self) -> crate::error::Result<DynRun> {
+        self.finish_with(Steps::none)
     }
 
     /// Stores a smoothed pass's step, or hands it to the gain thread.
@@ -532,11 +546,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
 
     /// [`Self::finish`]; `join` waits for the gain thread, when the pass
     /// has one, and returns the steps it stored.
-    fn finish_with(
-        mut self,
-        imu_t: impl IntoIterator<Item = f64>,
-        join: impl FnOnce() -> Steps<N>,
-    ) -> crate::error::Result<DynRun> {
+    fn finish_with(mut self, join: impl FnOnce() -> Steps<N>) -> crate::error::Result<DynRun> {
         if !self.pending.is_empty() {
             let te = self
                 .t
@@ -558,24 +568,25 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             };
             // The rows point at nondecreasing steps; the backward pass gives
             // the steps last first, so the rows are filled from the end.
-            let ts: Vec<f64> = imu_t.into_iter().take(self.row_step.len()).collect();
-            let rows = &self.row_step[..ts.len()];
+            let rows = std::mem::replace(&mut self.rows, RowPoints::Held(Vec::new())).finish()?;
+            let n = rows.len();
             let mut sink = if self.spill_states {
                 let len = <DynState as crate::spill::SpillRecord>::LEN;
-                StatesSink::Spilled(crate::spill::SpillWriter::new(len, rows.len())?, rows.len())
+                StatesSink::Spilled(crate::spill::SpillWriter::new(len, n)?, n)
             } else {
-                StatesSink::Held(vec![DynState::default(); rows.len()])
+                StatesSink::Held(vec![DynState::default(); n])
             };
-            let mut r = rows.len();
+            let mut back = rows.last_first();
+            let mut r = n;
             let means_only = self.means_only;
             let emit = |k: usize, st: &GainStep<N>| {
-                while r > 0 && rows[r - 1].0 as usize == k {
+                while let Some(p) = back.take_if(|p| p.step == k) {
                     r -= 1;
                     let uu = Input {
                         steer: Steer::default(),
-                        vx: rows[r].1,
+                        vx: p.vx,
                     };
-                    let mut s = model.read(ts[r], &st.x, &st.a, &uu);
+                    let mut s = model.read(p.t, &st.x, &st.a, &uu);
                     if means_only {
                         s.forget_sd();
                     }
@@ -585,6 +596,9 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             let residual = |a: &SVector<f64, N>, b: &SVector<f64, N>| model.residual(a, b);
             let add = |a: &SVector<f64, N>, b: &SVector<f64, N>| model.add(a, b);
             smooth_backward_as(steps, residual, add, !means_only, emit)?;
+            if let Some(e) = back.failed() {
+                return Err(e);
+            }
             match sink {
                 StatesSink::Held(states) => out.states = states,
                 StatesSink::Spilled(mut w, next) => {
@@ -653,20 +667,46 @@ pub fn filter_pass<M: DynModel<N>, const N: usize>(
     )
 }
 
-/// The pre-processed streams a dynamics pass reads: borrowed, or its own
-/// share ([`run_method_on`]), which it drops as soon as its forward
-/// filter has read them, so that on a long log the backward pass (or the
-/// caller, with the states) runs without them.
+/// The pre-processed streams a dynamics pass reads: borrowed, or a share
+/// of the run's [`Streams`] ([`run_method_on`]), which on a long log are
+/// read from their files as the forward filter goes, and whose pass keeps
+/// its states in a temporary file (the streams, the states and the rows of
+/// a long log are never held whole).
 pub enum PassStreams<'a> {
     Borrowed(&'a Prepared),
-    Owned(std::sync::Arc<Prepared>),
+    Shared(Streams),
 }
 
 impl PassStreams<'_> {
-    fn get(&self) -> &Prepared {
+    /// IMU samples.
+    fn imu_len(&self) -> usize {
         match self {
-            PassStreams::Borrowed(p) => p,
-            PassStreams::Owned(p) => p,
+            PassStreams::Borrowed(p) => p.imu.len(),
+            PassStreams::Shared(s) => s.imu_len(),
+        }
+    }
+
+    /// The first sample of each stream.
+    fn firsts(&self) -> Firsts {
+        match self {
+            PassStreams::Borrowed(p) => Firsts::of(p),
+            PassStreams::Shared(s) => s.firsts(),
+        }
+    }
+
+    /// The initial heading from the fixes, rad ENU.
+    fn heading0(&self) -> Option<f64> {
+        match self {
+            PassStreams::Borrowed(p) => p.heading0,
+            PassStreams::Shared(s) => s.head().heading0,
+        }
+    }
+
+    /// The streams from their first sample.
+    fn cursors(&self) -> Cursors<'_> {
+        match self {
+            PassStreams::Borrowed(p) => Cursors::held(p),
+            PassStreams::Shared(s) => s.cursors(),
         }
     }
 }
@@ -712,11 +752,98 @@ impl StatesSink {
     }
 }
 
+/// One IMU row of a smoothed pass: the step whose smoothed state it reads
+/// (the prediction it followed), its vx input, m/s (all that `read` takes
+/// from the input), and its stamp, s.
+#[derive(Debug, Clone, Copy)]
+struct RowPoint {
+    step: usize,
+    vx: f64,
+    t: f64,
+}
+
+impl crate::spill::SpillRecord for RowPoint {
+    const LEN: usize = 3;
+    fn store(&self, out: &mut [f64]) {
+        // A step index is exact in an f64 up to 2⁵³.
+        out.copy_from_slice(&[self.step as f64, self.vx, self.t]);
+    }
+    fn load(v: &[f64]) -> Self {
+        RowPoint {
+            step: v[0] as usize,
+            vx: v[1],
+            t: v[2],
+        }
+    }
+}
+
+/// A smoothed pass's rows as its forward filter makes them: in memory, or,
+/// above `cfg.spill`'s threshold, in a temporary file (read back last
+/// first by the backward pass).
+enum RowPoints {
+    Held(Vec<RowPoint>),
+    Spilled(crate::spill::SpillWriter),
+}
+
+/// [`RowPoints`] once the forward filter is done.
+enum RowsMade {
+    Held(Vec<RowPoint>),
+    Spilled(crate::spill::Spilled<RowPoint>),
+}
+
+impl RowPoints {
+    /// A store for about `expected` rows (the error: a temporary file that
+    /// cannot be made).
+    fn new(policy: &crate::spill::SpillPolicy, expected: usize) -> crate::error::Result<Self> {
+        if policy.spills(expected) {
+            let len = <RowPoint as crate::spill::SpillRecord>::LEN;
+            Ok(RowPoints::Spilled(crate::spill::SpillWriter::new(
+                len, expected,
+            )?))
+        } else {
+            Ok(RowPoints::Held(Vec::with_capacity(expected)))
+        }
+    }
+
+    fn push(&mut self, p: RowPoint) {
+        match self {
+            RowPoints::Held(v) => v.push(p),
+            RowPoints::Spilled(w) => w.push(&p),
+        }
+    }
+
+    /// The rows made (the error: a spill write that failed).
+    fn finish(self) -> crate::error::Result<RowsMade> {
+        Ok(match self {
+            RowPoints::Held(v) => RowsMade::Held(v),
+            RowPoints::Spilled(w) => {
+                RowsMade::Spilled(crate::spill::Spilled::in_order(w.finish()?.into_file()))
+            }
+        })
+    }
+}
+
+impl RowsMade {
+    fn len(&self) -> usize {
+        match self {
+            RowsMade::Held(v) => v.len(),
+            RowsMade::Spilled(s) => s.len(),
+        }
+    }
+
+    /// The rows, the last first.
+    fn last_first(&self) -> crate::spill::Cursor<'_, RowPoint> {
+        match self {
+            RowsMade::Held(v) => crate::spill::Cursor::held_last_first(v),
+            RowsMade::Spilled(s) => crate::spill::Cursor::last_first(s),
+        }
+    }
+}
+
 /// The states a pass keeps as its forward filter runs: in memory, or, on a
-/// pass that drops its streams ([`PassStreams::Owned`]) and is long enough
-/// to spill (`cfg.spill`), in a temporary file ([`DynRun::spilled_states`],
-/// read in time order by the navigation KF: the forward pass's states and
-/// its streams are then never held together).
+/// pass on the run's streams ([`PassStreams::Shared`]) long enough to
+/// spill (`cfg.spill`), in a temporary file ([`DynRun::spilled_states`],
+/// read in time order by the navigation KF).
 enum Kept {
     Memory(Vec<DynState>),
     Spilled(crate::spill::SpillWriter),
@@ -783,33 +910,30 @@ fn filter_pass_releasing<M: DynModel<N>, const N: usize>(
     keep_forward: bool,
     gain_thread: bool,
 ) -> crate::error::Result<DynRun> {
-    let releases = matches!(held, PassStreams::Owned(_));
-    let prep = held.get();
+    let shared = matches!(held, PassStreams::Shared(_));
+    let first = held.firsts();
     let smooth = smoothing != Smoothing::Off;
     let t0 = first_stamp([
-        prep.steer.first().map(|s| s.t),
-        prep.wheels.first().map(|s| s.t),
-        prep.imu.first().map(|s| s.t),
+        first.steer.map(|s| s.t),
+        first.wheels.map(|s| s.t),
+        first.imu.map(|s| s.t),
         gps.first().map(|s| s.t),
     ]);
+    let n = held.imu_len();
     let mut f = DynFilter::new(
         model,
         (x0, p0),
         cfg,
         smooth,
-        (
-            prep.wheels.first().map(|w| w.v),
-            prep.steer.first().map(|s| s.delta),
-        ),
+        (first.wheels.map(|w| w.v), first.steer.map(|s| s.delta)),
         t0,
-        (prep.imu.len(), gps.len()),
+        (n, gps.len()),
     )?;
     f.means_only = smoothing == Smoothing::Means;
-    // A long pass that drops its streams spills its smoothed states too.
-    f.spill_states = smooth && releases && cfg.spill.spills(prep.imu.len());
+    // A long pass on the run's streams spills its smoothed states too.
+    f.spill_states = smooth && shared && cfg.spill.spills(n);
     let keep_forward = smooth && keep_forward;
-    let n = prep.imu.len();
-    let mut states = if !smooth && releases && cfg.spill.spills(n) {
+    let mut states = if !smooth && shared && cfg.spill.spills(n) {
         Kept::Spilled(crate::spill::SpillWriter::new(
             <DynState as crate::spill::SpillRecord>::LEN,
             n,
@@ -818,12 +942,6 @@ fn filter_pass_releasing<M: DynModel<N>, const N: usize>(
         Kept::Memory(Vec::with_capacity(n))
     } else {
         Kept::Memory(Vec::new())
-    };
-    // The IMU stamps the backward pass reads, taken before the streams go.
-    let imu_t: Vec<f64> = if smooth {
-        prep.imu.iter().map(|s| s.t).collect()
-    } else {
-        Vec::new()
     };
     // A smoothed pass forms its smoother gains (two triangular solves and a
     // product per prediction) on a second thread, beside the filter: the
@@ -844,27 +962,25 @@ fn filter_pass_releasing<M: DynModel<N>, const N: usize>(
                 steps
             })
         });
-        {
-            let prep = held.get();
-            let mut evs = Merge::new(prep, gps);
-            while let Some((te, ev)) = evs.next() {
-                match ev {
-                    Ev::Steer(i) => f.steer(te, &prep.steer[i].delta, evs.next_predict_t()),
-                    Ev::Wheels(i) => f.wheels(te, &prep.wheels[i].v, evs.next_predict_t()),
-                    Ev::Imu(i) => {
-                        if let Some(s) = f.imu(&prep.imu[i]) {
-                            states.push(s);
-                        } else if keep_forward {
-                            states.push(f.state_at(prep.imu[i].t));
-                        }
+        let mut evs = Merge::new(held.cursors(), gps);
+        while let Some((te, ev)) = evs.next() {
+            match ev {
+                Ev::Steer(s) => f.steer(te, &s.delta, evs.next_predict_t()),
+                Ev::Wheels(w) => f.wheels(te, &w.v, evs.next_predict_t()),
+                Ev::Imu(s) => {
+                    if let Some(st) = f.imu(&s) {
+                        states.push(st);
+                    } else if keep_forward {
+                        states.push(f.state_at(s.t));
                     }
-                    Ev::Gps(i) => f.gps(&gps[i]),
                 }
+                Ev::Gps(i) => f.gps(&gps[i]),
             }
         }
-        // The streams are read: a pass's own share is dropped here.
-        drop(held);
-        f.finish_with(imu_t, || match worker {
+        if let Some(e) = evs.failed() {
+            return Err(e);
+        }
+        f.finish_with(|| match worker {
             Some(h) => h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
             None => Steps::none(),
         })
@@ -902,12 +1018,10 @@ pub fn run_method(
     )
 }
 
-/// [`run_method`] on [`PassStreams`]: a pass given its own share
-/// ([`PassStreams::Owned`]) drops it once its forward filter has read it,
-/// so that when it is the last share ([`crate::estimator::Streams`]
-/// spilled) the backward pass runs without them, and a pass without
-/// smoothing that spills keeps its states in a temporary file until they
-/// are gone.
+/// [`run_method`] on [`PassStreams`]: a long pass on the run's streams
+/// ([`PassStreams::Shared`], spilled) reads them from their files as its
+/// forward filter goes, and keeps its states (forward or smoothed) in a
+/// temporary file.
 pub fn run_method_on(
     v: &Vehicle,
     held: PassStreams<'_>,
@@ -916,11 +1030,11 @@ pub fn run_method_on(
     smoothing: Smoothing,
     keep_forward: bool,
 ) -> crate::error::Result<DynRun> {
-    let prep = held.get();
-    let vx0 = prep.wheels.first().map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
-    let r0 = prep.imu.first().map(|s| s.gz).unwrap_or(0.0);
-    let psi0 = prep.heading0.unwrap_or(0.0);
-    let thread = prep.imu.len() >= GAIN_THREAD_MIN_STEPS && second_core();
+    let first = held.firsts();
+    let vx0 = first.wheels.map(|w| wheel_mean(&w.v)).unwrap_or(0.0);
+    let r0 = first.imu.map(|s| s.gz).unwrap_or(0.0);
+    let psi0 = held.heading0().unwrap_or(0.0);
+    let thread = held.imu_len() >= GAIN_THREAD_MIN_STEPS && second_core();
     let on = (held, gps);
     match cfg.method {
         Method::RcvEst => {

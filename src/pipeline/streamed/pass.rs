@@ -326,7 +326,7 @@ pub(super) fn stream_pass<M: crate::estimator::dynamics::DynModel<N>, const N: u
             stats[StreamId::Truth].push(r.t);
         }
     }
-    let run = dynf.finish(std::iter::empty())?;
+    let run = dynf.finish()?;
     let bad = |b: u64, w: Option<String>| (b, w);
     let file = |n: &str| s.read.mapping.file(n);
     let mut badv: PerStream<(u64, Option<String>)> = Default::default();
