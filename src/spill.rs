@@ -498,6 +498,98 @@ impl<R: SpillRecord> Iterator for ReadBlocks<'_, R> {
     }
 }
 
+/// Records of unknown number made in time order: held in memory while
+/// `policy` would not spill that many, moved to a temporary file once it
+/// would ([`SpillPolicy::spills`]), so that a long stream is never held
+/// whole.
+pub enum Store<R> {
+    Held(Vec<R>, SpillPolicy),
+    Spilled(SpillWriter),
+}
+
+impl<R: SpillRecord> Store<R> {
+    /// An empty store.
+    pub fn new(policy: SpillPolicy) -> Self {
+        Store::Held(Vec::new(), policy)
+    }
+
+    /// Appends a record (the error: a temporary file that could not be made).
+    pub fn push(&mut self, r: R) -> Result<()> {
+        match self {
+            Store::Held(v, policy) => {
+                v.push(r);
+                if policy.spills(v.len()) {
+                    let mut w = SpillWriter::new(R::LEN, 2 * v.len())?;
+                    for r in v.iter() {
+                        w.push(r);
+                    }
+                    *self = Store::Spilled(w);
+                }
+            }
+            Store::Spilled(w) => w.push(&r),
+        }
+        Ok(())
+    }
+
+    /// Records stored.
+    pub fn len(&self) -> usize {
+        match self {
+            Store::Held(v, _) => v.len(),
+            Store::Spilled(w) => w.records(),
+        }
+    }
+
+    /// Whether none is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The records made (the error: a spill write that failed).
+    pub fn finish(self) -> Result<Stored<R>> {
+        Ok(match self {
+            Store::Held(v, _) => Stored::Held(v),
+            Store::Spilled(w) => Stored::Spilled(Spilled::in_order(w.finish()?.into_file())),
+        })
+    }
+}
+
+/// A finished [`Store`]: its records held or in their file.
+pub enum Stored<R> {
+    Held(Vec<R>),
+    Spilled(Spilled<R>),
+}
+
+impl<R: SpillRecord + Copy> Stored<R> {
+    /// Number of records.
+    pub fn len(&self) -> usize {
+        match self {
+            Stored::Held(v) => v.len(),
+            Stored::Spilled(s) => s.len(),
+        }
+    }
+
+    /// Whether there is no record.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The records first to last.
+    pub fn cursor(&self) -> Cursor<'_, R> {
+        match self {
+            Stored::Held(v) => Cursor::held(v),
+            Stored::Spilled(s) => Cursor::in_time_order(s),
+        }
+    }
+
+    /// The records last to first.
+    pub fn last_first(&self) -> Cursor<'_, R> {
+        match self {
+            Stored::Held(v) => Cursor::held_last_first(v),
+            Stored::Spilled(s) => Cursor::last_first(s),
+        }
+    }
+}
+
 /// Records read one at a time, the next looked at before it is taken:
 /// from memory or from a [`Spilled`] file, first to last or last to first
 /// in time. A read error of the file ends the records and is kept for

@@ -122,6 +122,78 @@ pub fn chi2_band95(dof: f64) -> (f64, f64) {
     (chi2_quantile(0.025, dof), chi2_quantile(0.975, dof))
 }
 
+/// Time stamps of one stream seen one at a time: count, span, the exact
+/// median step (a count per distinct step, so the same value as sorting
+/// them all) and the steps longer than [`GAP_MIN_S`]
+/// (candidate gaps).
+#[derive(Default)]
+pub struct StampStats {
+    pub n: usize,
+    pub first: Option<f64>,
+    pub last: f64,
+    /// Step (its f64 bits: steps are ≥ 0, so the bits sort as the values) → count.
+    pub steps: std::collections::BTreeMap<u64, u64>,
+    /// (start, length) of the steps longer than GAP_MIN_S, s.
+    pub long: Vec<(f64, f64)>,
+}
+
+impl StampStats {
+    pub fn push(&mut self, t: f64) {
+        if self.first.is_some() {
+            let d = t - self.last;
+            *self.steps.entry(d.to_bits()).or_insert(0) += 1;
+            if d > GAP_MIN_S {
+                self.long.push((self.last, d));
+            }
+        } else {
+            self.first = Some(t);
+        }
+        self.last = t;
+        self.n += 1;
+    }
+
+    /// The k-th smallest step (0-based).
+    pub fn nth(&self, k: u64) -> f64 {
+        let mut seen = 0;
+        for (&bits, &c) in &self.steps {
+            seen += c;
+            if seen > k {
+                return f64::from_bits(bits);
+            }
+        }
+        0.0
+    }
+
+    /// As [`crate::stats::median_period`]: the median step (the mean of the
+    /// middle two for an even count of steps).
+    pub fn median_period(&self) -> Option<f64> {
+        let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
+        Some(if m % 2 == 1 {
+            self.nth(m / 2)
+        } else {
+            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
+        })
+    }
+
+    /// As [`crate::log::Log::rate_hz`].
+    pub fn rate_hz(&self) -> Option<f64> {
+        self.median_period().filter(|m| *m > 0.0).map(|m| 1.0 / m)
+    }
+
+    /// The gap warning of `finish_log` for this stream (same text).
+    pub fn gap_warning(&self, name: &str) -> Option<String> {
+        let period = self.median_period()?;
+        let limit = gap_limit(period);
+        let g: Vec<(f64, f64)> = self
+            .long
+            .iter()
+            .copied()
+            .filter(|(_, d)| *d > limit)
+            .collect();
+        crate::io::checks::gap_message(name, &g, period)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -306,6 +306,17 @@ pub fn estimate_prepared(
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
+    estimate_streams(log, Streams::for_log(prep, &cfg.spill)?, vehicle, cfg)
+}
+
+/// [`estimate_prepared`] of streams made ready beforehand ([`Streams`]:
+/// held, or in temporary files).
+pub fn estimate_streams(
+    log: &Log,
+    prep: Streams,
+    vehicle: &Vehicle,
+    cfg: &Config,
+) -> Result<EstimatorOutput> {
     let out = repair::estimate_repaired(log, prep, vehicle, cfg);
     // The smoothed passes hand a store's memory on to the next one; the
     // run's last leaves it behind.

@@ -126,11 +126,12 @@ pub fn prepare_releasing<I: ImuReading>(
     bank_rad: f64,
     min_speed: f64,
 ) -> Prepared {
-    let imu = prepare_imu_releasing(log, vehicle, bank_rad, IMU_KEEP_BYTES);
-    let wheels = prepare_wheels(log, vehicle);
-    log.wheels = Vec::new();
-    let steer = prepare_steer(log, vehicle);
-    log.steering = Vec::new();
+    let imu = prepare_imu_releasing(log, vehicle, bank_rad, KEEP_BYTES);
+    let scale = wheel_scale(log.wheel_unit, vehicle);
+    let raw = std::mem::take(&mut log.wheels);
+    let wheels = converted_releasing(raw, KEEP_BYTES, |_, w| wheels_in(w, scale));
+    let raw = std::mem::take(&mut log.steering);
+    let steer = converted_releasing(raw, KEEP_BYTES, |_, s| steer_in(s, vehicle));
     prepare_rest(log, min_speed, (imu, wheels, steer))
 }
 
@@ -146,20 +147,20 @@ fn prepare_imu(log: &Log, vehicle: &Vehicle, bank_rad: f64) -> Vec<ImuIn> {
         .collect()
 }
 
-/// IMU samples taken between two hand-backs of the raw stream's memory
-/// in [`prepare_imu_releasing`].
-const IMU_RELEASE_BLOCK: usize = 1 << 14;
+/// Samples taken between two hand-backs of a raw stream's memory
+/// in [`converted_releasing`].
+const RELEASE_BLOCK: usize = 1 << 14;
 
-/// Bytes of raw IMU samples below which [`prepare_imu_releasing`] stops
+/// Bytes of a raw stream below which [`converted_releasing`] stops
 /// handing memory back and frees the rest at once: a block this large is
 /// mapped on its own by glibc's allocator and its release leaves the
 /// allocator's thresholds as they were (a smaller one would raise them
 /// and move later blocks onto the heap).
-const IMU_KEEP_BYTES: usize = 40 << 20;
+const KEEP_BYTES: usize = 40 << 20;
 
 /// [`prepare_imu`] of the log's IMU stream, which it frees: taken from the
 /// last sample to the first, the raw stream's memory handed back behind
-/// them down to `keep_bytes` ([`IMU_KEEP_BYTES`]), so that the raw and the
+/// them down to `keep_bytes` ([`KEEP_BYTES`]), so that the raw and the
 /// pre-processed streams are not both held whole (the same samples, the
 /// same arithmetic).
 fn prepare_imu_releasing<I: ImuReading>(
@@ -172,13 +173,28 @@ fn prepare_imu_releasing<I: ImuReading>(
     // At the CoG the reading is used as it is (no copy of it).
     let m = &vehicle.mounting;
     let at_cog = (!m.imu_at_cog()).then(|| crate::estimator::mounting::imu_at_cog(&log.imu, m));
-    let mut raw = std::mem::take(&mut log.imu);
-    let keep = keep_bytes / std::mem::size_of::<I>();
+    let raw = std::mem::take(&mut log.imu);
+    converted_releasing(raw, keep_bytes, |i, s| {
+        let (ay, gz) = at_cog.as_ref().map_or((s.ay(), s.gz()), |v| v[i]);
+        bank.imu_in(s.t(), ay, gz)
+    })
+}
+
+/// `f(index, sample)` of every sample of `raw`, which it frees: taken from
+/// the last sample to the first, the raw stream's memory handed back
+/// behind them down to `keep_bytes` ([`KEEP_BYTES`]), so that the raw
+/// and the pre-processed streams are not both held whole (the same
+/// samples, the same arithmetic).
+fn converted_releasing<T, U>(
+    mut raw: Vec<T>,
+    keep_bytes: usize,
+    f: impl Fn(usize, &T) -> U,
+) -> Vec<U> {
+    let keep = keep_bytes / std::mem::size_of::<T>().max(1);
     let mut out = Vec::with_capacity(raw.len());
     while let Some(s) = raw.pop() {
-        let (ay, gz) = at_cog.as_ref().map_or((s.ay(), s.gz()), |v| v[raw.len()]);
-        out.push(bank.imu_in(s.t(), ay, gz));
-        if raw.len() % IMU_RELEASE_BLOCK == 0 && raw.len() > keep {
+        out.push(f(raw.len(), &s));
+        if raw.len() % RELEASE_BLOCK == 0 && raw.len() > keep {
             raw.shrink_to_fit();
         }
     }
@@ -189,14 +205,15 @@ fn prepare_imu_releasing<I: ImuReading>(
 
 /// The road bank the IMU's lateral reading is corrected for: `road.csv`'s
 /// (interpolated) or the configured constant.
-struct Bank {
+pub struct Bank {
     t: Vec<f64>,
     bank: Vec<f64>,
     constant: f64,
 }
 
 impl Bank {
-    fn of<I>(log: &Log<I>, constant: f64) -> Self {
+    /// The bank of `log`'s road stream, else `constant`, rad.
+    pub fn of<I>(log: &Log<I>, constant: f64) -> Self {
         Bank {
             t: log.road.iter().map(|r| r.t).collect(),
             bank: log.road.iter().map(|r| r.bank).collect(),
@@ -205,7 +222,7 @@ impl Bank {
     }
 
     /// The filters' IMU step of a reading at the CoG (ay, gz) at time t.
-    fn imu_in(&self, t: f64, ay: f64, gz: f64) -> ImuIn {
+    pub fn imu_in(&self, t: f64, ay: f64, gz: f64) -> ImuIn {
         let bank = if self.t.is_empty() {
             self.constant
         } else {
@@ -219,30 +236,39 @@ impl Bank {
     }
 }
 
-/// The wheel speeds as circumferential speeds, m/s.
-fn prepare_wheels<I>(log: &Log<I>, vehicle: &Vehicle) -> Vec<WheelsIn> {
-    let scale = match log.wheel_unit {
+/// The factor from a log's wheel speeds to circumferential speeds, m/s.
+fn wheel_scale(unit: WheelUnit, vehicle: &Vehicle) -> f64 {
+    match unit {
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
-    };
-    log.wheels
-        .iter()
-        .map(|w| WheelsIn {
-            t: w.t,
-            v: w.speed.map(|x| x * scale),
-        })
-        .collect()
+    }
+}
+
+/// A wheel sample as circumferential speeds, m/s (`scale`: [`wheel_scale`]).
+fn wheels_in(w: &crate::log::WheelSample, scale: f64) -> WheelsIn {
+    WheelsIn {
+        t: w.t,
+        v: w.speed.map(|x| x * scale),
+    }
+}
+
+/// A steering sample as road-wheel angles, rad.
+fn steer_in(s: &crate::log::SteeringSample, vehicle: &Vehicle) -> SteerIn {
+    SteerIn {
+        t: s.t,
+        delta: vehicle.road_wheel_angles(&s.angle),
+    }
+}
+
+/// The wheel speeds as circumferential speeds, m/s.
+fn prepare_wheels<I>(log: &Log<I>, vehicle: &Vehicle) -> Vec<WheelsIn> {
+    let scale = wheel_scale(log.wheel_unit, vehicle);
+    log.wheels.iter().map(|w| wheels_in(w, scale)).collect()
 }
 
 /// The road-wheel angles of the steering stream.
 fn prepare_steer<I>(log: &Log<I>, vehicle: &Vehicle) -> Vec<SteerIn> {
-    log.steering
-        .iter()
-        .map(|s| SteerIn {
-            t: s.t,
-            delta: vehicle.road_wheel_angles(&s.angle),
-        })
-        .collect()
+    log.steering.iter().map(|s| steer_in(s, vehicle)).collect()
 }
 
 /// The fixes, the frame and the initial heading, around the three streams.
@@ -456,7 +482,7 @@ mod tests {
     #[test]
     fn the_releasing_imu_preparation_is_the_plain_one() {
         use crate::log::{ImuSample, RoadSample};
-        let n = 3 * IMU_RELEASE_BLOCK + 77;
+        let n = 3 * RELEASE_BLOCK + 77;
         let mut log = Log {
             imu: (0..n)
                 .map(|i| {
@@ -489,7 +515,7 @@ mod tests {
             }
             let plain = prepare_imu(&log, &v, 0.02);
             let mut owned = log.clone();
-            let keep = IMU_RELEASE_BLOCK * std::mem::size_of::<ImuSample>();
+            let keep = RELEASE_BLOCK * std::mem::size_of::<ImuSample>();
             let released = prepare_imu_releasing(&mut owned, &v, 0.02, keep);
             assert!(owned.imu.is_empty());
             assert_eq!(format!("{plain:?}"), format!("{released:?}"));

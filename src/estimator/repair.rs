@@ -30,7 +30,6 @@
 //! scatter allows is re-run with a smaller σ_b.
 use crate::config::Config;
 use crate::error::Result;
-use crate::estimator::preprocess::Prepared;
 use crate::estimator::Streams;
 use crate::estimator::{
     estimate_as_configured_on, estimate_innovations, estimate_prefitted, nav_forward_innovations,
@@ -235,15 +234,10 @@ impl Variant {
 /// held whole.
 pub fn estimate_repaired(
     log: &Log,
-    prep: std::sync::Arc<Prepared>,
+    prep: Streams,
     vehicle: &Vehicle,
     cfg: &Config,
 ) -> Result<EstimatorOutput> {
-    let prep = if cfg.spill.spills(dynamics_steps(&prep)) {
-        Streams::spilled(prep)?
-    } else {
-        Streams::held(prep)
-    };
     let (est, ran, note) = estimate_variant(log, &prep, vehicle, cfg)?;
     let (mut est, ran, bias) = bias_within_scatter(log, &prep, vehicle, ran, est)?;
     // The run's own warnings, then what each repair step did.
@@ -499,13 +493,6 @@ fn bias_within_scatter(
         return Ok((e, c, Some(note)));
     }
     Ok((est, ran, None))
-}
-
-/// Steps the dynamics smoother of a pass over `prep` stores (its IMU
-/// samples and fixes, and its first and last): past
-/// [`crate::spill::SpillPolicy`]'s bound it spills, and so do the streams.
-fn dynamics_steps(prep: &Prepared) -> usize {
-    prep.imu.len() + prep.gps.len() + 2
 }
 
 /// Fixes a track must be scored against for [`bias_within_scatter`] to

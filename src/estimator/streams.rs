@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use super::preprocess::{ImuIn, Prepared, SteerIn, WheelsIn};
 use crate::error::{Error, Result};
-use crate::spill::{Cursor, SpillRecord, SpillWriter, Spilled};
+use crate::spill::{Cursor, SpillPolicy, SpillRecord, SpillWriter, Spilled, Stored};
 
 /// The pre-processed streams of a log, held or spilled. Cloning shares
 /// them.
@@ -91,6 +91,54 @@ impl Streams {
             counts,
             firsts,
         })))
+    }
+
+    /// The streams of a log as its run reads them: held, or spilled when
+    /// the dynamics smoother of a pass over them would spill its steps
+    /// (`policy`, [`Self::smoother_steps`]); the error as [`Self::spilled`]'s.
+    pub fn for_log(prep: Arc<Prepared>, policy: &SpillPolicy) -> Result<Self> {
+        let steps = Self::smoother_steps(prep.imu.len(), prep.gps.len());
+        if policy.spills(steps) {
+            Self::spilled(prep)
+        } else {
+            Ok(Self::held(prep))
+        }
+    }
+
+    /// [`Self::for_log`] of streams whose IMU stream was pre-processed
+    /// apart (`prep.imu` is empty): held in memory, or already in a
+    /// temporary file, and then the others are spilled too.
+    pub fn of_parts(mut prep: Prepared, imu: Stored<ImuIn>, policy: &SpillPolicy) -> Result<Self> {
+        let file = match imu {
+            Stored::Held(v) => {
+                prep.imu = v;
+                return Self::for_log(Arc::new(prep), policy);
+            }
+            Stored::Spilled(f) => f,
+        };
+        let counts = [file.len(), prep.wheels.len(), prep.steer.len()];
+        let mut firsts = Firsts::of(&prep);
+        firsts.imu = Cursor::in_time_order(&file).take();
+        let files = Files {
+            imu: file,
+            wheels: spill(&prep.wheels)?,
+            steer: spill(&prep.steer)?,
+        };
+        let head = with_streams(&prep, Vec::new(), Vec::new(), Vec::new());
+        drop(prep);
+        Ok(Streams(Arc::new(Inner {
+            head: Arc::new(head),
+            files: Some(files),
+            counts,
+            firsts,
+        })))
+    }
+
+    /// Steps the dynamics smoother of a pass stores for `imu` IMU samples
+    /// and `fixes` fixes (each, and its first and last): past
+    /// [`SpillPolicy`]'s bound it spills, and so do the streams.
+    pub fn smoother_steps(imu: usize, fixes: usize) -> usize {
+        imu + fixes + 2
     }
 
     /// Whether the streams are in temporary files.

@@ -53,13 +53,46 @@ pub fn finish_log_with<I: ImuReading>(
     path: &Path,
     overlap_is_error: bool,
 ) -> Result<()> {
+    finish_log_apart(log, path, overlap_is_error, None, None)
+}
+
+/// What [`finish_log`] takes of a stream read apart from its log (a row at
+/// a time, not held: `pipeline`'s reading of a CSV log's IMU and, on a
+/// long log, its reference). The reader saw it in time order, finite,
+/// without a gap (else it leaves the log to the whole reading), and
+/// dropped its exact repeats.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StreamApart {
+    /// Exact repeats of a stamp dropped.
+    pub duplicates: u64,
+    /// First and last stamp, s.
+    pub span: Option<(f64, f64)>,
+}
+
+/// [`finish_log_with`]; with `imu` (`truth`) the IMU (reference) stream
+/// is not in `log` but read apart, and checked as it says.
+pub fn finish_log_apart<I: ImuReading>(
+    log: &mut Log<I>,
+    path: &Path,
+    overlap_is_error: bool,
+    imu: Option<&StreamApart>,
+    truth: Option<&StreamApart>,
+) -> Result<()> {
+    let imu_tidy = match imu {
+        Some(a) => Ok((false, a.duplicates)),
+        None => tidy(&mut log.imu, |s| s.t()),
+    };
+    let truth_tidy = match truth {
+        Some(a) => Ok((false, a.duplicates)),
+        None => tidy(&mut log.truth, |s| s.t),
+    };
     let results = [
-        (stream::IMU, tidy(&mut log.imu, |s| s.t())),
+        (stream::IMU, imu_tidy),
         (stream::WHEELS, tidy(&mut log.wheels, |s| s.t)),
         (stream::STEERING, tidy(&mut log.steering, |s| s.t)),
         (stream::GPS, tidy(&mut log.gps, |s| s.t)),
         (stream::ROAD, tidy(&mut log.road, |s| s.t)),
-        (stream::TRUTH, tidy(&mut log.truth, |s| s.t)),
+        (stream::TRUTH, truth_tidy),
     ];
     for (name, r) in results {
         match r {
@@ -100,13 +133,19 @@ pub fn finish_log_with<I: ImuReading>(
         stream::ROAD,
     ]
     .iter()
-    .filter_map(|s| log.ends_of(s).map(|(a, b)| (*s, a, b)))
+    .filter_map(|s| match imu {
+        Some(a) if *s == stream::IMU => a.span.map(|(t0, t1)| (*s, t0, t1)),
+        _ => log.ends_of(s).map(|(a, b)| (*s, a, b)),
+    })
     .collect();
-    let truth = log
-        .truth
-        .first()
-        .zip(log.truth.last())
-        .map(|(a, b)| (a.t, b.t));
+    let truth = match truth {
+        Some(a) => a.span,
+        None => log
+            .truth
+            .first()
+            .zip(log.truth.last())
+            .map(|(a, b)| (a.t, b.t)),
+    };
     match check_overlap(path, &spans, truth, &mut log.warnings) {
         Err(Error::BadLog { message, .. }) if !overlap_is_error => {
             log.warnings

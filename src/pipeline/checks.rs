@@ -14,7 +14,18 @@ pub fn input_checks<I: crate::log::ImuReading>(
     log_path: &Path,
     s: &FuseSettings,
 ) -> Result<crate::sanity::InputFindings> {
-    let f = crate::sanity::check_inputs(log, &s.vehicle, &s.config);
+    input_checks_with(log, &crate::sanity::ImuSummary::of(log), log_path, s)
+}
+
+/// [`input_checks`] of a log whose IMU stream was read apart: `imu` is its
+/// summary ([`crate::sanity::check_inputs_with`]).
+pub fn input_checks_with<I: crate::log::ImuReading>(
+    log: &Log<I>,
+    imu: &crate::sanity::ImuSummary,
+    log_path: &Path,
+    s: &FuseSettings,
+) -> Result<crate::sanity::InputFindings> {
+    let f = crate::sanity::check_inputs_with(log, imu, &s.vehicle, &s.config);
     if !f.errors.is_empty() {
         return Err(Error::BadLog {
             path: log_path.into(),

@@ -5,7 +5,6 @@ use crate::pipeline::{
     stamp_provenance, summarize, write_innovations, write_json, FuseSettings, LogFacts, Summary,
 };
 use std::path::Path;
-use std::sync::Arc;
 use std::time::Instant;
 
 use crate::error::{Error, Result};
@@ -65,7 +64,7 @@ pub fn fuse_log_in_memory(log_path: &Path, out_dir: &Path, s: &FuseSettings) -> 
         mut reference,
         mut ref_warnings,
     } = read;
-    let mut est = crate::estimator::estimate_prepared(&log, prep, &s.vehicle, &s.config)?;
+    let mut est = crate::estimator::estimate_streams(&log, prep, &s.vehicle, &s.config)?;
     // The rows are at the CoG; each reader moves them to its point: the
     // output point for the outputs and the checks, the reference's for the
     // accuracy.
@@ -171,8 +170,8 @@ struct ReadLog {
     facts: LogFacts,
     /// The input checks' findings.
     input: crate::sanity::InputFindings,
-    /// The pre-processed streams.
-    prep: Arc<crate::estimator::preprocess::Prepared>,
+    /// The pre-processed streams, held or in temporary files.
+    prep: crate::estimator::Streams,
     /// A long log's own reference, waiting in a temporary file to be scored.
     spilled_truth: Option<score::SpilledReference>,
     /// The run's reference (`--truth`, or the log's own when not spilled).
@@ -190,8 +189,58 @@ fn read_prepared<I: ImuReading>(
     s: &FuseSettings,
     file_reference: Option<crate::io::reference::Reference>,
 ) -> Result<ReadLog> {
-    let mut log = crate::io::read_log_as::<I>(log_path, &s.read)?;
-    crop_log(&mut log, s.start_s, s.end_s)?;
+    read_prepared_as::<I>(log_path, s, file_reference, true)
+}
+
+/// [`read_prepared`]; `apart`: whether a CSV log's IMU at the CoG may be
+/// read apart ([`super::apart`]), else the log is read whole.
+fn read_prepared_as<I: ImuReading>(
+    log_path: &Path,
+    s: &FuseSettings,
+    file_reference: Option<crate::io::reference::Reference>,
+    apart: bool,
+) -> Result<ReadLog> {
+    // A CSV log's IMU at the CoG is read apart, a row at a time (never held
+    // whole); else, or when that reading leaves it to this one, the log is
+    // read whole.
+    let apart = if apart && !I::ROLL_PITCH_RATES && log_path.is_dir() {
+        super::apart::read(log_path, s)?
+    } else {
+        None
+    };
+    let imu_len = apart.as_ref().map(|p| p.len());
+    // A long log's own reference, to be scored, waits in a temporary file
+    // from its reading to its score (read apart with the IMU).
+    let truth_apart = match imu_len {
+        Some(n) if s.truth_auto && !s.formats.tum && s.config.spill.spills(n) => {
+            super::apart::read_truth(log_path, s)?
+        }
+        _ => None,
+    };
+    let mut log = match &apart {
+        Some(imu) => {
+            let streams = crate::io::csv::Apart {
+                imu: imu.read.clone(),
+                truth: truth_apart.as_ref().map(|t| t.read.clone()),
+            };
+            crate::io::csv::read_log_dir_apart::<I>(log_path, &s.read, &streams)?
+        }
+        None => crate::io::read_log_as::<I>(log_path, &s.read)?,
+    };
+    match &apart {
+        Some(_) => super::crop_streams(&mut log, s.start_s, s.end_s),
+        None => crop_log(&mut log, s.start_s, s.end_s)?,
+    }
+    let imu_len = imu_len.unwrap_or(log.imu.len());
+    // Without fixes the reference is read (dead reckoning may start at
+    // it), as in the whole reading.
+    let truth_apart = match truth_apart {
+        Some(t) if log.gps.is_empty() => {
+            log.truth = t.spilled.load()?;
+            None
+        }
+        t => t,
+    };
     let mut ref_warnings = Vec::new();
     // With `--truth auto` the reference is the log's own, moved out of the
     // log once the log is pre-processed (below) rather than copied beside it
@@ -207,7 +256,13 @@ fn read_prepared<I: ImuReading>(
             log.truth.clone_from(&r.samples);
         }
     }
-    let facts = LogFacts::of(&log);
+    let mut facts = LogFacts::of(&log);
+    if let Some(imu) = &apart {
+        imu.add_facts(&mut facts);
+    }
+    if let Some(t) = &truth_apart {
+        t.add_facts(&mut facts);
+    }
     // On a long log (one whose pre-processed streams spill) the log's own
     // reference waits in a temporary file from here to its scoring, so that
     // it is held neither beside the raw streams nor beside the passes.
@@ -215,13 +270,13 @@ fn read_prepared<I: ImuReading>(
         && !s.formats.tum
         && !log.gps.is_empty()
         && !log.truth.is_empty()
-        && s.config.spill.spills(log.imu.len());
-    let spilled_truth = if waiting {
-        Some(score::SpilledReference::new(std::mem::take(
+        && s.config.spill.spills(imu_len);
+    let spilled_truth = match truth_apart {
+        Some(t) => Some(t.spilled),
+        None if waiting => Some(score::SpilledReference::new(std::mem::take(
             &mut log.truth,
-        ))?)
-    } else {
-        None
+        ))?),
+        None => None,
     };
     if !s.truth_auto && !log.gps.is_empty() {
         // Nothing reads the log's own reference past its counts (taken
@@ -230,11 +285,32 @@ fn read_prepared<I: ImuReading>(
         // pre-processed.
         log.truth = Vec::new();
     }
-    let input = input_checks(&log, log_path, s)?;
     // Past pre-processing the estimator and the writers read only the
     // log's fixes: its other streams are freed before the passes, the IMU,
     // wheel and steering streams each as soon as it is pre-processed.
-    let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
+    let (input, prep) = match apart {
+        Some(imu) => {
+            let cfg = &s.config;
+            let (summary, imu) = imu.prepare(&log, cfg.road.bank_rad, cfg.spill)?;
+            let input = super::input_checks_with(&log, &summary, log_path, s)?;
+            let rest = crate::estimator::preprocess::prepare_releasing(
+                &mut log,
+                &s.vehicle,
+                cfg.road.bank_rad,
+                cfg.measurement.min_speed_m_s,
+            );
+            let streams = crate::estimator::Streams::of_parts(rest, imu, &cfg.spill)?;
+            (input, streams)
+        }
+        None => {
+            let input = input_checks(&log, log_path, s)?;
+            let prep = crate::estimator::prepare_releasing(&mut log, &s.vehicle, &s.config);
+            (
+                input,
+                crate::estimator::Streams::for_log(prep, &s.config.spill)?,
+            )
+        }
+    };
     if s.truth_auto && spilled_truth.is_none() {
         let own = std::mem::take(&mut log.truth);
         reference = run_reference(s, log_path, None, own, &mut ref_warnings);
@@ -364,5 +440,128 @@ mod tests {
                 "{log}"
             );
         }
+    }
+
+    fn fuse_settings(spill: crate::spill::SpillPolicy) -> FuseSettings {
+        FuseSettings {
+            config: crate::config::Config {
+                spill,
+                ..Default::default()
+            },
+            vehicle: crate::vehicle::Vehicle::rav4(),
+            read: ReadOptions::default(),
+            truth: None,
+            truth_auto: true,
+            truth_time_offset_s: 0.0,
+            start_s: None,
+            end_s: None,
+            formats: Default::default(),
+            force: true,
+            output_point: Default::default(),
+            command: None,
+        }
+    }
+
+    /// Everything a [`ReadLog`] holds, its streams read back (held or
+    /// spilled) as bit patterns.
+    fn contents(r: ReadLog) -> String {
+        let s = &r.prep;
+        let mut c = s.cursors();
+        let imu: Vec<[u64; 3]> = std::iter::from_fn(|| c.imu.take())
+            .map(|x| [x.t, x.ay, x.gz].map(f64::to_bits))
+            .collect();
+        let wheels: Vec<u64> = std::iter::from_fn(|| c.wheels.take())
+            .flat_map(|w| [w.t, w.v[0], w.v[1], w.v[2], w.v[3]].map(f64::to_bits))
+            .collect();
+        let steer: Vec<u64> = std::iter::from_fn(|| c.steer.take())
+            .flat_map(|w| [w.t, w.delta[0], w.delta[3]].map(f64::to_bits))
+            .collect();
+        assert!(c.failed().is_none());
+        let truth: Option<Vec<String>> = r.spilled_truth.map(|t| {
+            let samples = t.load().expect("reference read back");
+            samples.iter().map(|x| format!("{x:?}")).collect()
+        });
+        format!(
+            "{:?}\n{:?}\n{:?}\n{:?}\n{:?} {:?}\n{imu:?}\n{wheels:?}\n{steer:?}\n{:?} {truth:?}\n{:?}",
+            r.log,
+            r.facts,
+            r.input,
+            s.head(),
+            s.firsts(),
+            (s.imu_len(), s.wheels_len(), s.steer_len()),
+            r.reference.as_ref().map(|x| x.samples.len()),
+            r.ref_warnings,
+        )
+    }
+
+    /// A CSV log's IMU read apart, a row at a time, gives the run what the
+    /// whole reading gives it, bit for bit: the log's other streams,
+    /// notes and warnings, its facts, the input checks, the pre-processed
+    /// streams (held, and spilled) and the reference (on a log that spills
+    /// read apart too, into the file it waits in); with a crop, bad rows
+    /// skipped and a repeated stamp. A log with a gap in its IMU, or an
+    /// error in it, is left to the whole reading.
+    #[test]
+    fn an_imu_read_apart_reads_as_the_whole_log() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let edited = tempfile::tempdir().expect("tempdir");
+        for f in std::fs::read_dir(root.join("sample-logs/slalom")).expect("slalom") {
+            let f = f.expect("entry").path();
+            std::fs::copy(&f, edited.path().join(f.file_name().expect("name"))).expect("copy");
+        }
+        // A repeated stamp and a bad row in imu.csv.
+        let imu_path = edited.path().join("imu.csv");
+        let text = std::fs::read_to_string(&imu_path).expect("imu.csv");
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let repeat = lines[500].clone();
+        lines.insert(501, repeat);
+        lines.insert(800, "12.5,not-a-number,0,9.8,0,0,0".into());
+        std::fs::write(&imu_path, lines.join("\n") + "\n").expect("write");
+        let never = crate::spill::SpillPolicy { above_steps: None };
+        let always = crate::spill::SpillPolicy {
+            above_steps: Some(0),
+        };
+        let mut cases = Vec::new();
+        for log in ["slalom", "straight-uturn", "comma2k19-rav4"] {
+            let path = root.join("sample-logs").join(log);
+            cases.push((path.clone(), fuse_settings(never)));
+            cases.push((path, fuse_settings(always)));
+        }
+        for policy in [never, always] {
+            let mut cropped = fuse_settings(policy);
+            (cropped.start_s, cropped.end_s) = (Some(5.0), Some(20.0));
+            cases.push((root.join("sample-logs/slalom"), cropped));
+        }
+        let mut skipping = fuse_settings(always);
+        skipping.read.skip_bad_rows = true;
+        cases.push((edited.path().to_path_buf(), skipping));
+        for (path, s) in &cases {
+            let pass = crate::pipeline::apart::read(path, s).expect("read");
+            assert!(pass.is_some(), "{} is read apart", path.display());
+            let apart = read_prepared_as::<ImuLean>(path, s, None, true).expect("apart");
+            let whole = read_prepared_as::<ImuLean>(path, s, None, false).expect("whole");
+            assert_eq!(apart.prep.is_spilled(), whole.prep.is_spilled());
+            assert_eq!(contents(apart), contents(whole), "{}", path.display());
+        }
+        // Left to the whole reading: a gap of 2 s in the IMU, and the bad row
+        // without skip_bad_rows (the whole reading's error; a stamp that is
+        // not a number is such a row).
+        let gap: Vec<String> = lines
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !(1000..1200).contains(i))
+            .map(|(_, l)| l.clone())
+            .collect();
+        std::fs::write(&imu_path, gap.join("\n") + "\n").expect("write");
+        let mut s = fuse_settings(never);
+        s.read.skip_bad_rows = true;
+        assert!(crate::pipeline::apart::read(edited.path(), &s)
+            .expect("read")
+            .is_none());
+        s.read.skip_bad_rows = false;
+        std::fs::write(&imu_path, lines.join("\n") + "\n").expect("write");
+        assert!(crate::pipeline::apart::read(edited.path(), &s)
+            .expect("read")
+            .is_none());
     }
 }

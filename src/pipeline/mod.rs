@@ -16,6 +16,7 @@
 //! [`fuse_log_in_memory`] is the in-memory path (smoothing, MCAP/TUM
 //! outputs, and the fallback of a streamed run that cannot give its result:
 //! an IMU gap, an MCAP file too far out of time order).
+mod apart;
 mod checks;
 mod in_memory;
 mod score;

@@ -41,9 +41,7 @@ pub fn score_track<T: crate::metrics::cep::Track + ?Sized>(
     // The accuracy alone kept (no list of per-epoch errors).
     let est = accuracy_of_track(track, reference, &opts)?;
     let raw = if log.gps.len() >= 2 {
-        crate::metrics::cep::evaluate_raw_gps(&log.gps, reference)
-            .ok()
-            .map(|e| e.accuracy)
+        crate::metrics::cep::accuracy_of_raw_gps(&log.gps, reference).ok()
     } else {
         None
     };
@@ -92,17 +90,9 @@ pub fn crop_log<I: crate::log::ImuReading>(
         return Ok(());
     }
     let span = log.span();
-    let (a, b) = (
-        start.unwrap_or(f64::NEG_INFINITY),
-        end.unwrap_or(f64::INFINITY),
-    );
-    let inside = |t: f64| t >= a && t <= b;
+    let inside = crop_window(start, end);
     log.imu.retain(|x| inside(x.t()));
-    log.wheels.retain(|x| inside(x.t));
-    log.steering.retain(|x| inside(x.t));
-    log.gps.retain(|x| inside(x.t));
-    log.road.retain(|x| inside(x.t));
-    log.truth.retain(|x| inside(x.t));
+    crop_streams(log, start, end);
     if log.imu.len() < 2 {
         let (lo, hi) = span.unwrap_or((f64::NAN, f64::NAN));
         return Err(Error::BadLog {
@@ -116,6 +106,28 @@ pub fn crop_log<I: crate::log::ImuReading>(
         });
     }
     Ok(())
+}
+
+/// Whether a stamp, s, is inside [`start`, `end`] (`None`: open).
+pub fn crop_window(start: Option<f64>, end: Option<f64>) -> impl Fn(f64) -> bool {
+    let (a, b) = (
+        start.unwrap_or(f64::NEG_INFINITY),
+        end.unwrap_or(f64::INFINITY),
+    );
+    move |t: f64| t >= a && t <= b
+}
+
+/// [`crop_log`] of every stream but the IMU's.
+pub fn crop_streams<I>(log: &mut Log<I>, start: Option<f64>, end: Option<f64>) {
+    if start.is_none() && end.is_none() {
+        return;
+    }
+    let inside = crop_window(start, end);
+    log.wheels.retain(|x| inside(x.t));
+    log.steering.retain(|x| inside(x.t));
+    log.gps.retain(|x| inside(x.t));
+    log.road.retain(|x| inside(x.t));
+    log.truth.retain(|x| inside(x.t));
 }
 
 /// Adds `offset_s` to every reference stamp (`--truth-time-offset`), s.
@@ -154,6 +166,11 @@ impl SpilledReference {
             w.push(r);
         }
         drop(samples);
+        w.finish().map(SpilledReference)
+    }
+
+    /// The samples written to `w`, finished; the error: a write that failed.
+    pub(super) fn written(w: crate::spill::SpillWriter) -> Result<Self> {
         w.finish().map(SpilledReference)
     }
 

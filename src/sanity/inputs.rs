@@ -92,13 +92,12 @@ pub const GPS_SLOW_PERIOD_S: f64 = 5.0;
 
 /// The rate checks: a refusal when the IMU is below 1 Hz (naming ms or µs
 /// when × 1000 or × 10⁶ gives an IMU rate), warnings for the other streams.
-fn rate_checks<I: ImuReading>(log: &Log<I>, f: &mut InputFindings) {
+fn rate_checks<I: ImuReading>(log: &Log<I>, imu: &ImuSummary, f: &mut InputFindings) {
     // A plausible IMU rate, Hz: anything from a slow logger to a fast MEMS part.
     let imu_like = |hz: f64| (5.0..=5000.0).contains(&hz);
-    if let Some(hz) = log.rate_hz(stream::IMU) {
+    if let Some(hz) = imu.rate_hz {
         if hz < 1.0 {
-            let span =
-                log.imu.last().map_or(0.0, |s| s.t()) - log.imu.first().map_or(0.0, |s| s.t());
+            let span = imu.span.map_or(0.0, |(a, b)| b - a);
             let unit = if imu_like(hz * 1e3) {
                 Some(("milliseconds", "divide it by 1000", hz * 1e3))
             } else if imu_like(hz * 1e6) {
@@ -146,18 +145,8 @@ fn rate_checks<I: ImuReading>(log: &Log<I>, f: &mut InputFindings) {
 
 /// The gravity check (module docs): the mean specific force per axis over
 /// the whole log against +z.
-fn gravity_check<I: ImuReading>(log: &Log<I>, f: &mut InputFindings) {
-    let mean = |v: &mut dyn Iterator<Item = f64>| {
-        let (mut sum, mut n) = (0.0, 0usize);
-        for x in v.filter(|x| x.is_finite()) {
-            sum += x;
-            n += 1;
-        }
-        (n > 0).then(|| sum / n as f64)
-    };
-    let ax = mean(&mut log.imu.iter().filter_map(|s| s.ax()));
-    let ay = mean(&mut log.imu.iter().map(|s| s.ay()));
-    let az = mean(&mut log.imu.iter().filter_map(|s| s.az()));
+fn gravity_check(imu: &ImuSummary, f: &mut InputFindings) {
+    let [ax, ay, az] = imu.means();
     let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
     let means = format!(
         "mean specific force (ax, ay, az) = ({}, {}, {}) m/s² over the log",
@@ -206,14 +195,8 @@ struct Bins {
     steer_r: Vec<f64>,
 }
 
-fn bins<I: ImuReading>(log: &Log<I>, vehicle: &Vehicle) -> Option<Bins> {
-    let t0 = log.imu.first()?.t();
-    let t1 = log.imu.last()?.t();
-    let n = ((t1 - t0) / BIN_S).ceil() as usize + 1;
-    // Bounded: a log of a day at 0.25 s is 350 000 bins.
-    if !(1..=5_000_000).contains(&n) {
-        return None;
-    }
+fn bins<I: ImuReading>(log: &Log<I>, imu: &ImuSummary, vehicle: &Vehicle) -> Option<Bins> {
+    let (t0, n) = bin_grid(imu.span)?;
     let scale = match log.wheel_unit {
         WheelUnit::AngularRadPerS => vehicle.tyre_radius_m,
         WheelUnit::LinearMPerS => 1.0,
@@ -233,7 +216,7 @@ fn bins<I: ImuReading>(log: &Log<I>, vehicle: &Vehicle) -> Option<Bins> {
         t0,
         n,
     );
-    let gyro = bin_means(log.imu.iter().map(|s| (s.t(), s.gz())), t0, n);
+    let gyro = imu.gyro_bins.clone();
     // δf − δr per bin, then × v / (L + K v²) with the bin's speed.
     let delta = bin_means(
         log.steering.iter().map(|s| {
@@ -331,9 +314,14 @@ fn gyro_vs_wheels(b: &Bins) -> Option<(f64, f64, usize)> {
 }
 
 /// Gyro z against the GPS course rate: fix pairs ≥ 1 s apart (≤ 3 s),
-/// both moving, the course change over the mean gyro between them.
-fn gyro_vs_course<I: ImuReading>(log: &Log<I>, b: &Bins) -> Option<(f64, f64, usize)> {
-    let t0 = log.imu.first()?.t();
+/// both moving, the course change over the mean gyro between them
+/// ([`ImuSummary::pair_gz`]).
+fn gyro_vs_course<I: ImuReading>(
+    log: &Log<I>,
+    imu: &ImuSummary,
+    b: &Bins,
+) -> Option<(f64, f64, usize)> {
+    let (t0, _) = imu.span?;
     let speed_at = |g: &GpsFix| {
         g.speed.or_else(|| {
             let k = ((g.t - t0) / BIN_S).floor();
@@ -344,31 +332,180 @@ fn gyro_vs_course<I: ImuReading>(log: &Log<I>, b: &Bins) -> Option<(f64, f64, us
     };
     let it: Vec<&GpsFix> = log.gps.iter().filter(|g| g.course.is_some()).collect();
     let mut xy = Vec::new();
-    let mut i = 0;
-    while i < it.len() {
-        let a = it[i];
-        let Some(j) = (i + 1..it.len()).find(|&j| it[j].t - a.t >= 1.0) else {
-            break;
-        };
-        let c = it[j];
+    for (&(i, j), g) in course_pairs(&log.gps).iter().zip(&imu.pair_gz) {
+        let (a, c) = (it[i], it[j]);
         let dt = c.t - a.t;
         let moving = speed_at(a).is_some_and(|v| v > MOVING_M_S)
             && speed_at(c).is_some_and(|v| v > MOVING_M_S);
         if dt <= 3.0 && moving {
-            if let (Some(ca), Some(cc)) = (a.course, c.course) {
+            if let (Some(ca), Some(cc), Some(g)) = (a.course, c.course, g) {
                 // Course is clockwise from north: a left turn decreases it.
                 let rate = -wrap_pi((cc - ca).to_radians()) / dt;
-                let lo = log.imu.partition_point(|s| s.t() < a.t);
-                let hi = log.imu.partition_point(|s| s.t() <= c.t);
-                if hi > lo {
-                    let g = log.imu[lo..hi].iter().map(|s| s.gz()).sum::<f64>() / (hi - lo) as f64;
-                    xy.push((rate, g));
-                }
+                xy.push((rate, *g));
             }
         }
-        i = j;
     }
     fit(&xy, TURNING_RAD_S)
+}
+
+/// The pairs of fixes with a course whose course rate is compared with
+/// the gyro: (i, j) indices among those fixes, each pair from the last
+/// one's second fix to the first fix at least 1 s after it.
+fn course_pairs(gps: &[GpsFix]) -> Vec<(usize, usize)> {
+    let t: Vec<f64> = gps
+        .iter()
+        .filter(|g| g.course.is_some())
+        .map(|g| g.t)
+        .collect();
+    let mut pairs = Vec::new();
+    let mut i = 0;
+    while i < t.len() {
+        let Some(j) = (i + 1..t.len()).find(|&j| t[j] - t[i] >= 1.0) else {
+            break;
+        };
+        pairs.push((i, j));
+        i = j;
+    }
+    pairs
+}
+
+/// The bins' start, s (the first IMU stamp), and their number; None when
+/// the IMU spans none or an absurd number of them.
+fn bin_grid(span: Option<(f64, f64)>) -> Option<(f64, usize)> {
+    let (t0, t1) = span?;
+    let n = ((t1 - t0) / BIN_S).ceil() as usize + 1;
+    // Bounded: a log of a day at 0.25 s is 350 000 bins.
+    (1..=5_000_000).contains(&n).then_some((t0, n))
+}
+
+/// What the input checks read of the IMU stream, made in one pass over its
+/// samples in time order ([`ImuSummary::of`], or [`ImuSummaryMaker`] fed a
+/// sample at a time by a reader that does not hold the stream): its rate
+/// and span, the mean specific force per axis, the gyro's bin means and
+/// its mean over each pair of [`course_pairs`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuSummary {
+    /// Median rate, Hz.
+    pub rate_hz: Option<f64>,
+    /// First and last stamp, s.
+    pub span: Option<(f64, f64)>,
+    /// Sums and counts of the finite ax, ay, az readings, m/s².
+    sums: [(f64, usize); 3],
+    /// Mean gyro z per bin of [`BIN_S`] from the first stamp, rad/s (NaN:
+    /// an empty bin).
+    gyro_bins: Vec<f64>,
+    /// Mean gyro z over each course pair's span (None: no IMU sample in it).
+    pair_gz: Vec<Option<f64>>,
+}
+
+impl ImuSummary {
+    /// The summary of `log`'s IMU stream, its course pairs from `log`'s fixes.
+    pub fn of<I: ImuReading>(log: &Log<I>) -> Self {
+        let span = log.ends_of(stream::IMU);
+        let mut m = ImuSummaryMaker::new(span, &log.gps);
+        for s in &log.imu {
+            m.push(s.t(), s.ax(), s.ay(), s.az(), s.gz());
+        }
+        m.finish(log.rate_hz(stream::IMU))
+    }
+
+    /// The mean of each axis over its finite readings.
+    fn means(&self) -> [Option<f64>; 3] {
+        self.sums.map(|(sum, n)| (n > 0).then(|| sum / n as f64))
+    }
+}
+
+/// [`ImuSummary`] made a sample at a time, in time order.
+pub struct ImuSummaryMaker {
+    span: Option<(f64, f64)>,
+    sums: [(f64, usize); 3],
+    grid: Option<(f64, usize)>,
+    bin_sum: Vec<f64>,
+    bin_n: Vec<u32>,
+    /// Course pairs' (start, end) stamps, s, and their running sums.
+    pairs: Vec<(f64, f64)>,
+    pair_sum: Vec<(f64, usize)>,
+    /// The pair the last sample was in (or the next one).
+    k: usize,
+}
+
+impl ImuSummaryMaker {
+    /// A summary of an IMU stream spanning `span` (its first and last
+    /// stamps), with the course pairs of `gps`.
+    pub fn new(span: Option<(f64, f64)>, gps: &[GpsFix]) -> Self {
+        let grid = bin_grid(span);
+        let n = grid.map_or(0, |g| g.1);
+        let t: Vec<f64> = gps
+            .iter()
+            .filter(|g| g.course.is_some())
+            .map(|g| g.t)
+            .collect();
+        let pairs: Vec<(f64, f64)> = course_pairs(gps)
+            .iter()
+            .map(|&(i, j)| (t[i], t[j]))
+            .collect();
+        ImuSummaryMaker {
+            span,
+            sums: [(0.0, 0); 3],
+            grid,
+            bin_sum: vec![0.0; n],
+            bin_n: vec![0; n],
+            pair_sum: vec![(-0.0, 0); pairs.len()],
+            pairs,
+            k: 0,
+        }
+    }
+
+    /// One sample: stamp, s; specific force, m/s² (None: not in the log);
+    /// gyro z, rad/s.
+    pub fn push(&mut self, t: f64, ax: Option<f64>, ay: f64, az: Option<f64>, gz: f64) {
+        for (acc, v) in self.sums.iter_mut().zip([ax, Some(ay), az]) {
+            if let Some(v) = v.filter(|v| v.is_finite()) {
+                acc.0 += v;
+                acc.1 += 1;
+            }
+        }
+        if let Some((t0, n)) = self.grid {
+            let k = ((t - t0) / BIN_S).floor();
+            if k >= 0.0 && (k as usize) < n && gz.is_finite() {
+                self.bin_sum[k as usize] += gz;
+                self.bin_n[k as usize] += 1;
+            }
+        }
+        // A sample is in each pair whose span holds it: two at a stamp
+        // shared by consecutive pairs.
+        while self.k < self.pairs.len() && t > self.pairs[self.k].1 {
+            self.k += 1;
+        }
+        for k in self.k..(self.k + 2).min(self.pairs.len()) {
+            let (a, c) = self.pairs[k];
+            if a <= t && t <= c {
+                self.pair_sum[k].0 += gz;
+                self.pair_sum[k].1 += 1;
+            }
+        }
+    }
+
+    /// The summary, with the stream's median rate `rate_hz`.
+    pub fn finish(self, rate_hz: Option<f64>) -> ImuSummary {
+        let gyro_bins = self
+            .bin_sum
+            .iter()
+            .zip(&self.bin_n)
+            .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+            .collect();
+        ImuSummary {
+            rate_hz,
+            span: self.span,
+            sums: self.sums,
+            gyro_bins,
+            pair_gz: self
+                .pair_sum
+                .iter()
+                .map(|&(s, n)| (n > 0).then(|| s / n as f64))
+                .collect(),
+        }
+    }
 }
 
 /// The track metrics of one reading of the fixes.
@@ -596,23 +733,30 @@ fn steering_gain(b: &Bins) -> Option<(f64, f64, usize)> {
 }
 
 /// Checks a log against the vehicle before it is fused (module docs).
-pub fn check_inputs<I: ImuReading>(
+pub fn check_inputs<I: ImuReading>(log: &Log<I>, vehicle: &Vehicle, cfg: &Config) -> InputFindings {
+    check_inputs_with(log, &ImuSummary::of(log), vehicle, cfg)
+}
+
+/// [`check_inputs`] of a log whose IMU stream is read apart from it
+/// (`log.imu` is not read): `imu` is that stream's summary.
+pub fn check_inputs_with<I: ImuReading>(
     log: &Log<I>,
+    imu: &ImuSummary,
     vehicle: &Vehicle,
     _cfg: &Config,
 ) -> InputFindings {
     let mut f = InputFindings::default();
-    rate_checks(log, &mut f);
+    rate_checks(log, imu, &mut f);
     if !f.errors.is_empty() {
         // A time base in the wrong unit makes every rate-based check wrong.
         return f;
     }
-    gravity_check(log, &mut f);
-    let b = bins(log, vehicle);
+    gravity_check(imu, &mut f);
+    let b = bins(log, imu, vehicle);
     let mut gyro_ok = true;
     if let Some(b) = &b {
         let w = gyro_vs_wheels(b).filter(|&(_, _, n)| n >= MIN_TURNING);
-        let c = gyro_vs_course(log, b).filter(|&(_, _, n)| n >= MIN_TURNING);
+        let c = gyro_vs_course(log, imu, b).filter(|&(_, _, n)| n >= MIN_TURNING);
         f.measured.gyro_vs_wheels = w.map(|x| x.0);
         f.measured.gyro_vs_course = c.map(|x| x.0);
         let vw = w.and_then(|(k, rho, _)| gyro_verdict(k, rho, "the rear wheels"));

@@ -246,8 +246,11 @@ pub struct DynFilter<'a, M: DynModel<N>, const N: usize> {
     made: usize,
     /// The gain thread, when the pass has one ([`filter_pass`]).
     gains: Option<GainSender<Pending<N>>>,
-    /// Per IMU row: its step, the vx input and its stamp, s.
-    rows: RowPoints,
+    /// Per IMU row: its step, the vx input and its stamp, s (in a
+    /// temporary file on a long pass).
+    rows: crate::spill::Store<RowPoint>,
+    /// The first failed write of `rows`, returned at the end of the pass.
+    failed: Option<crate::error::Error>,
     r_gyro: SMatrix<f64, 1, 1>,
     h_gyro: SMatrix<f64, 1, N>,
     r_ay: SMatrix<f64, 1, 1>,
@@ -286,10 +289,9 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         }
         let m = &cfg.measurement;
         let mut steps = Steps::none();
-        let mut rows = RowPoints::Held(Vec::new());
+        let rows = crate::spill::Store::new(cfg.spill);
         if smooth {
             steps = Steps::new(&cfg.spill, capacity.0 + capacity.1 + 2)?;
-            rows = RowPoints::new(&cfg.spill, capacity.0)?;
         }
         Ok(DynFilter {
             model,
@@ -306,6 +308,7 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             made: 0,
             gains: None,
             rows,
+            failed: None,
             r_gyro: SMatrix::<f64, 1, 1>::new(m.gyro_rad_s.powi(2)),
             h_gyro: model.gyro_row(),
             r_ay: SMatrix::<f64, 1, 1>::new(m.ay_m_s2.powi(2)),
@@ -460,11 +463,14 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             None,
         );
         if self.smooth {
-            self.rows.push(RowPoint {
+            let row = RowPoint {
                 step: self.made,
                 vx: self.u.vx,
                 t: s.t,
-            });
+            };
+            if let Err(e) = self.rows.push(row) {
+                self.failed.get_or_insert(e);
+            }
             None
         } else {
             Some(self.state_at(s.t))
@@ -568,7 +574,11 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
             };
             // The rows point at nondecreasing steps; the backward pass gives
             // the steps last first, so the rows are filled from the end.
-            let rows = std::mem::replace(&mut self.rows, RowPoints::Held(Vec::new())).finish()?;
+            if let Some(e) = self.failed.take() {
+                return Err(e);
+            }
+            let rows = std::mem::replace(&mut self.rows, crate::spill::Store::new(self.cfg.spill));
+            let rows = rows.finish()?;
             let n = rows.len();
             let mut sink = if self.spill_states {
                 let len = <DynState as crate::spill::SpillRecord>::LEN;
@@ -773,69 +783,6 @@ impl crate::spill::SpillRecord for RowPoint {
             step: v[0] as usize,
             vx: v[1],
             t: v[2],
-        }
-    }
-}
-
-/// A smoothed pass's rows as its forward filter makes them: in memory, or,
-/// above `cfg.spill`'s threshold, in a temporary file (read back last
-/// first by the backward pass).
-enum RowPoints {
-    Held(Vec<RowPoint>),
-    Spilled(crate::spill::SpillWriter),
-}
-
-/// [`RowPoints`] once the forward filter is done.
-enum RowsMade {
-    Held(Vec<RowPoint>),
-    Spilled(crate::spill::Spilled<RowPoint>),
-}
-
-impl RowPoints {
-    /// A store for about `expected` rows (the error: a temporary file that
-    /// cannot be made).
-    fn new(policy: &crate::spill::SpillPolicy, expected: usize) -> crate::error::Result<Self> {
-        if policy.spills(expected) {
-            let len = <RowPoint as crate::spill::SpillRecord>::LEN;
-            Ok(RowPoints::Spilled(crate::spill::SpillWriter::new(
-                len, expected,
-            )?))
-        } else {
-            Ok(RowPoints::Held(Vec::with_capacity(expected)))
-        }
-    }
-
-    fn push(&mut self, p: RowPoint) {
-        match self {
-            RowPoints::Held(v) => v.push(p),
-            RowPoints::Spilled(w) => w.push(&p),
-        }
-    }
-
-    /// The rows made (the error: a spill write that failed).
-    fn finish(self) -> crate::error::Result<RowsMade> {
-        Ok(match self {
-            RowPoints::Held(v) => RowsMade::Held(v),
-            RowPoints::Spilled(w) => {
-                RowsMade::Spilled(crate::spill::Spilled::in_order(w.finish()?.into_file()))
-            }
-        })
-    }
-}
-
-impl RowsMade {
-    fn len(&self) -> usize {
-        match self {
-            RowsMade::Held(v) => v.len(),
-            RowsMade::Spilled(s) => s.len(),
-        }
-    }
-
-    /// The rows, the last first.
-    fn last_first(&self) -> crate::spill::Cursor<'_, RowPoint> {
-        match self {
-            RowsMade::Held(v) => crate::spill::Cursor::held_last_first(v),
-            RowsMade::Spilled(s) => crate::spill::Cursor::last_first(s),
         }
     }
 }

@@ -101,6 +101,11 @@ impl<T: Copy> CsvStream<T> {
         self.rows.bad
     }
 
+    /// The error of the first row skipped (with `skip_bad_rows`), if any.
+    pub fn first_bad(&self) -> Option<&str> {
+        self.rows.first_bad.as_deref()
+    }
+
     /// Exact repeats of the previous stamp dropped so far.
     pub fn duplicates(&self) -> u64 {
         self.rows.duplicates
@@ -213,6 +218,40 @@ pub fn open_log_streams(dir: &Path, opts: &ReadOptions) -> Result<LogStreams> {
         truth,
         header_warnings,
     })
+}
+
+/// Opens only the IMU stream of a CSV log directory (the error: none, or a
+/// header it cannot read), as [`read_log_dir`] would read it.
+pub fn open_imu_stream(dir: &Path, opts: &ReadOptions) -> Result<CsvStream<ImuSample>> {
+    let m = &opts.mapping;
+    let path = dir.join(m.file(stream::IMU));
+    let input = CsvInput::open(&path, stream::IMU)?;
+    let p = imu_parser(&input, m)?;
+    Ok(CsvStream::new(
+        input,
+        Box::new(p),
+        |s: &ImuSample| s.t,
+        opts.skip_bad_rows,
+    ))
+}
+
+/// Opens only the reference stream of a CSV log directory (None when it
+/// has no `truth.csv`; the error: a header it cannot read), as
+/// [`read_log_dir`] would read it.
+pub fn open_truth_stream(dir: &Path, opts: &ReadOptions) -> Result<Option<CsvStream<RefSample>>> {
+    let m = &opts.mapping;
+    let path = dir.join(m.file(stream::TRUTH));
+    if !path.exists() {
+        return Ok(None);
+    }
+    let input = CsvInput::open(&path, stream::TRUTH)?;
+    let p = truth_parser(&input, m)?;
+    Ok(Some(CsvStream::new(
+        input,
+        Box::new(p),
+        |s: &RefSample| s.t,
+        opts.skip_bad_rows,
+    )))
 }
 
 /// Opens only the GPS stream of a CSV log directory (None when absent).

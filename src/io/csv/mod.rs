@@ -40,7 +40,9 @@ mod records;
 mod write;
 
 use by_row::*;
-pub use by_row::{open_gps_stream, open_log_streams, CsvStream, LogStreams};
+pub use by_row::{
+    open_gps_stream, open_imu_stream, open_log_streams, open_truth_stream, CsvStream, LogStreams,
+};
 use decimal::*;
 use parse::*;
 use records::*;
@@ -187,7 +189,60 @@ fn read_log_dir_with<I: ImuReading>(
         return Err(Error::MissingFile { path: dir.into() });
     }
     let m = &opts.mapping;
-    read_log_with(dir, opts, partial, |name, required| {
+    read_log_with(dir, opts, partial, None, |name, required| {
+        let path = dir.join(m.file(name));
+        if required || path.exists() {
+            CsvInput::open(&path, name).map(Some)
+        } else {
+            Ok(None)
+        }
+    })
+}
+
+/// How a stream read apart from its log went: its checks as
+/// [`crate::io::checks::finish_log_apart`] takes them, and the rows
+/// skipped (with `skip_bad_rows`) with the first one's error.
+#[derive(Debug, Clone)]
+pub struct ReadApart {
+    pub checks: crate::io::checks::StreamApart,
+    pub bad: u64,
+    pub first_bad: Option<String>,
+}
+
+impl ReadApart {
+    /// How the reading of `rows` went, its stamps spanning `span`.
+    pub fn of<T: Copy>(rows: &CsvStream<T>, span: Option<(f64, f64)>) -> Self {
+        ReadApart {
+            checks: crate::io::checks::StreamApart {
+                duplicates: rows.duplicates(),
+                span,
+            },
+            bad: rows.bad(),
+            first_bad: rows.first_bad().map(str::to_string),
+        }
+    }
+}
+
+/// The streams of a log read apart from it: its IMU's ([`open_imu_stream`])
+/// and perhaps its reference's ([`open_truth_stream`]).
+#[derive(Debug, Clone)]
+pub struct Apart {
+    pub imu: ReadApart,
+    pub truth: Option<ReadApart>,
+}
+
+/// [`read_log_dir_as`] of a log whose IMU stream (and perhaps its
+/// reference) was read apart, a row at a time: its other streams read,
+/// and the log's warnings, repeats and checks as [`read_log_dir_as`] gives
+/// them, those of the streams apart taken from `apart`; `log.imu` (and
+/// `log.truth`) stays empty.
+pub fn read_log_dir_apart<I: ImuReading>(
+    dir: &Path,
+    opts: &ReadOptions,
+    apart: &Apart,
+) -> Result<Log<I>> {
+    let m = &opts.mapping;
+    read_log_with(dir, opts, false, Some(apart), |name, required| {
         let path = dir.join(m.file(name));
         if required || path.exists() {
             CsvInput::open(&path, name).map(Some)
@@ -216,7 +271,7 @@ fn read_log_from_bytes_with(
     from_reader: FromReader,
 ) -> Result<Log> {
     let m = &opts.mapping;
-    read_log_with(dir, opts, false, |name, required| {
+    read_log_with(dir, opts, false, None, |name, required| {
         let file = m.file(name);
         let path = dir.join(&file);
         match files.iter().find(|(n, _)| *n == file) {
@@ -258,6 +313,7 @@ fn read_log_with<I: ImuReading>(
     dir: &Path,
     opts: &ReadOptions,
     partial: bool,
+    apart: Option<&Apart>,
     open_input: impl Fn(&'static str, bool) -> Result<Option<CsvInput>>,
 ) -> Result<Log<I>> {
     let m = &opts.mapping;
@@ -291,13 +347,20 @@ fn read_log_with<I: ImuReading>(
         Ok(input)
     };
 
-    let imu = open_required(stream::IMU)?;
+    let imu = match apart {
+        Some(_) => None,
+        None => open_required(stream::IMU)?,
+    };
     let wheels = open_required(stream::WHEELS)?;
     log.warnings.append(&mut missing);
     if let Some(input) = imu {
         let rows = read_imu(input, m, skip)?;
         note_bad(&mut log, stream::IMU, &m.file(stream::IMU), &rows);
         log.imu = rows.items;
+    }
+    if let Some(a) = apart.map(|a| &a.imu) {
+        let file = m.file(stream::IMU);
+        note_bad_count(&mut log, stream::IMU, &file, a.bad, a.first_bad.as_deref());
     }
 
     let mut warnings = Vec::new();
@@ -333,12 +396,24 @@ fn read_log_with<I: ImuReading>(
         note_bad(&mut log, stream::ROAD, &m.file(stream::ROAD), &rows);
         log.road = rows.items;
     }
-    if let Some(input) = open_optional(stream::TRUTH)? {
+    let truth_apart = apart.and_then(|a| a.truth.as_ref());
+    if let Some(a) = truth_apart {
+        let file = m.file(stream::TRUTH);
+        note_bad_count(
+            &mut log,
+            stream::TRUTH,
+            &file,
+            a.bad,
+            a.first_bad.as_deref(),
+        );
+    } else if let Some(input) = open_optional(stream::TRUTH)? {
         let rows = read_truth(input, m, skip)?;
         note_bad(&mut log, stream::TRUTH, &m.file(stream::TRUTH), &rows);
         log.truth = rows.items;
     }
-    crate::io::checks::finish_log_with(&mut log, dir, !partial)?;
+    let imu_checks = apart.map(|a| &a.imu.checks);
+    let truth_checks = truth_apart.map(|a| &a.checks);
+    crate::io::checks::finish_log_apart(&mut log, dir, !partial, imu_checks, truth_checks)?;
     Ok(log)
 }
 

@@ -95,12 +95,22 @@ impl Row<'_> {
 
 /// Adds the skipped-row count of a stream to the log.
 pub(super) fn note_bad<I, T>(log: &mut Log<I>, name: &str, file: &str, rows: &Rows<T>) {
-    if rows.bad > 0 {
-        log.bad_rows.insert(name.to_string(), rows.bad);
+    note_bad_count(log, name, file, rows.bad, rows.first_bad.as_deref());
+}
+
+/// [`note_bad`] of `bad` rows skipped, the first with `first_bad`.
+pub(super) fn note_bad_count<I>(
+    log: &mut Log<I>,
+    name: &str,
+    file: &str,
+    bad: u64,
+    first_bad: Option<&str>,
+) {
+    if bad > 0 {
+        log.bad_rows.insert(name.to_string(), bad);
         log.warnings.push(format!(
-            "{file}: skipped {} bad row(s) (first: {})",
-            rows.bad,
-            rows.first_bad.as_deref().unwrap_or("?")
+            "{file}: skipped {bad} bad row(s) (first: {})",
+            first_bad.unwrap_or("?")
         ));
     }
 }

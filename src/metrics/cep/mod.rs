@@ -95,8 +95,13 @@ pub fn track_max_gap(traj: &[TrackPoint]) -> Option<f64> {
 /// straight from them (what [`crate::io::checks::median_period`] takes of
 /// the times), without a copy of the times beside them.
 fn max_gap_of<T: Track + ?Sized>(traj: &T) -> Option<f64> {
-    let mut d: Vec<f64> = (1..traj.len()).map(|i| traj.t(i) - traj.t(i - 1)).collect();
-    crate::stats::median(&mut d).map(|m| GAP_PERIODS * m)
+    // The median step counted per distinct step (a sorted trajectory's
+    // steps are few distinct values), not a list of every step.
+    let mut stamps = crate::stats::StampStats::default();
+    for i in 0..traj.len() {
+        stamps.push(traj.t(i));
+    }
+    stamps.median_period().map(|m| GAP_PERIODS * m)
 }
 
 /// One point of a trajectory to score (an estimate row, a GPS fix, a
@@ -798,6 +803,13 @@ pub fn evaluate_raw_gps(gps: &[GpsFix], reference: &[RefSample]) -> Result<Evalu
         reference,
         &CepOptions::default(),
     )
+}
+
+/// [`evaluate_raw_gps`]'s accuracy alone (the same numbers), without the
+/// list of per-epoch errors: for a caller that reports the summary only.
+pub fn accuracy_of_raw_gps(gps: &[GpsFix], reference: &[RefSample]) -> Result<Accuracy> {
+    let fixes = TrackPoint::from_gps(gps);
+    accuracy_of_track(fixes.as_slice(), reference, &CepOptions::default())
 }
 
 /// [`evaluate`] for estimator rows: `frame` is the Local frame their `x, y`

@@ -15,77 +15,7 @@ use crate::log::{
 
 use super::super::*;
 
-/// Time stamps of one stream seen one at a time: count, span, the exact
-/// median step (a count per distinct step, so the same value as sorting
-/// them all) and the steps longer than [`crate::stats::GAP_MIN_S`]
-/// (candidate gaps).
-#[derive(Default)]
-pub(super) struct StampStats {
-    pub(super) n: usize,
-    pub(super) first: Option<f64>,
-    pub(super) last: f64,
-    /// Step (its f64 bits: steps are ≥ 0, so the bits sort as the values) → count.
-    pub(super) steps: std::collections::BTreeMap<u64, u64>,
-    /// (start, length) of the steps longer than GAP_MIN_S, s.
-    pub(super) long: Vec<(f64, f64)>,
-}
-
-impl StampStats {
-    pub(super) fn push(&mut self, t: f64) {
-        if self.first.is_some() {
-            let d = t - self.last;
-            *self.steps.entry(d.to_bits()).or_insert(0) += 1;
-            if d > crate::stats::GAP_MIN_S {
-                self.long.push((self.last, d));
-            }
-        } else {
-            self.first = Some(t);
-        }
-        self.last = t;
-        self.n += 1;
-    }
-
-    /// The k-th smallest step (0-based).
-    pub(super) fn nth(&self, k: u64) -> f64 {
-        let mut seen = 0;
-        for (&bits, &c) in &self.steps {
-            seen += c;
-            if seen > k {
-                return f64::from_bits(bits);
-            }
-        }
-        0.0
-    }
-
-    /// As [`crate::stats::median_period`]: the median step (the mean of the
-    /// middle two for an even count of steps).
-    pub(super) fn median_period(&self) -> Option<f64> {
-        let m = self.n.checked_sub(1).filter(|&m| m > 0)? as u64;
-        Some(if m % 2 == 1 {
-            self.nth(m / 2)
-        } else {
-            0.5 * (self.nth(m / 2 - 1) + self.nth(m / 2))
-        })
-    }
-
-    /// As [`Log::rate_hz`].
-    pub(super) fn rate_hz(&self) -> Option<f64> {
-        self.median_period().filter(|m| *m > 0.0).map(|m| 1.0 / m)
-    }
-
-    /// The gap warning of `finish_log` for this stream (same text).
-    pub(super) fn gap_warning(&self, name: &str) -> Option<String> {
-        let period = self.median_period()?;
-        let limit = crate::stats::gap_limit(period);
-        let g: Vec<(f64, f64)> = self
-            .long
-            .iter()
-            .copied()
-            .filter(|(_, d)| *d > limit)
-            .collect();
-        crate::io::checks::gap_message(name, &g, period)
-    }
-}
+pub(super) use crate::stats::StampStats;
 
 /// One stream of a log read a sample at a time: a CSV file
 /// ([`crate::io::csv::CsvStream`]) or one topic of an MCAP file
