@@ -76,15 +76,22 @@ impl Streams {
     /// ([`crate::spill`]) and freed (when `prep` is not shared); the error:
     /// a file that could not be made or written (a full disk).
     pub fn spilled(prep: Arc<Prepared>) -> Result<Self> {
-        let counts = [prep.imu.len(), prep.wheels.len(), prep.steer.len()];
-        let firsts = Firsts::of(&prep);
+        let imu = spill(&prep.imu)?;
+        Self::spilled_with(&prep, imu)
+    }
+
+    /// `prep`'s wheel and steering streams spilled beside its IMU stream
+    /// `imu`, already in its file (`prep.imu` is not read).
+    fn spilled_with(prep: &Prepared, imu: Spilled<ImuIn>) -> Result<Self> {
+        let counts = [imu.len(), prep.wheels.len(), prep.steer.len()];
+        let mut firsts = Firsts::of(prep);
+        firsts.imu = Cursor::in_time_order(&imu).take();
         let files = Files {
-            imu: spill(&prep.imu)?,
+            imu,
             wheels: spill(&prep.wheels)?,
             steer: spill(&prep.steer)?,
         };
-        let head = with_streams(&prep, Vec::new(), Vec::new(), Vec::new());
-        drop(prep);
+        let head = with_streams(prep, Vec::new(), Vec::new(), Vec::new());
         Ok(Streams(Arc::new(Inner {
             head: Arc::new(head),
             files: Some(files),
@@ -116,22 +123,7 @@ impl Streams {
             }
             Stored::Spilled(f) => f,
         };
-        let counts = [file.len(), prep.wheels.len(), prep.steer.len()];
-        let mut firsts = Firsts::of(&prep);
-        firsts.imu = Cursor::in_time_order(&file).take();
-        let files = Files {
-            imu: file,
-            wheels: spill(&prep.wheels)?,
-            steer: spill(&prep.steer)?,
-        };
-        let head = with_streams(&prep, Vec::new(), Vec::new(), Vec::new());
-        drop(prep);
-        Ok(Streams(Arc::new(Inner {
-            head: Arc::new(head),
-            files: Some(files),
-            counts,
-            firsts,
-        })))
+        Self::spilled_with(&prep, file)
     }
 
     /// Steps the dynamics smoother of a pass stores for `imu` IMU samples

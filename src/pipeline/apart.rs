@@ -23,8 +23,8 @@ use std::path::Path;
 
 use crate::error::Result;
 use crate::estimator::preprocess::{Bank, ImuIn};
-use crate::io::csv::ReadApart;
-use crate::log::{stream, ImuLean, ImuReading, Log, RefSample};
+use crate::io::csv::{CsvStream, ReadApart};
+use crate::log::{stream, ImuLean, ImuReading, ImuSample, Log, RefSample};
 use crate::pipeline::{crop_window, FuseSettings, LogFacts, SpilledReference};
 use crate::sanity::{ImuSummary, ImuSummaryMaker};
 use crate::spill::{SpillPolicy, SpillRecord, Store, Stored};
@@ -58,35 +58,54 @@ impl SpillRecord for ImuLean {
 /// the log to the whole reading (module docs). The error: a temporary
 /// file that could not be made or written.
 pub(super) fn read(dir: &Path, s: &FuseSettings) -> Result<Option<ImuPass>> {
-    let Ok(mut rows) = crate::io::csv::open_imu_stream(dir, &s.read) else {
+    let Ok(rows) = crate::io::csv::open_imu_stream(dir, &s.read) else {
         return Ok(None);
     };
+    let mut raw = Store::new(s.config.spill);
+    let keep = |x| raw.push(ImuLean::from(x));
+    let Some((read, all, inside)) = read_rows(rows, s, keep, |x: &ImuSample| x.t)? else {
+        return Ok(None);
+    };
+    if all.gap_warning(stream::IMU).is_some() || inside.n < 2 {
+        return Ok(None);
+    }
+    Ok(Some(ImuPass {
+        raw: raw.finish()?,
+        read,
+        inside,
+    }))
+}
+
+/// Reads `rows` to their end, handing each sample inside `--start`/`--end`
+/// to `keep`: how the reading went and the statistics of all the stamps
+/// and of those inside; None on an error of the file or a stamp that is
+/// not a number (the whole reading's to report). The error: `keep`'s.
+fn read_rows<T: Copy>(
+    mut rows: CsvStream<T>,
+    s: &FuseSettings,
+    mut keep: impl FnMut(T) -> Result<()>,
+    t_of: impl Fn(&T) -> f64,
+) -> Result<Option<(ReadApart, StampStats, StampStats)>> {
     let window = crop_window(s.start_s, s.end_s);
     let (mut all, mut inside) = (StampStats::default(), StampStats::default());
-    let mut raw = Store::new(s.config.spill);
     loop {
         let sample = match rows.next() {
             Ok(Some(x)) => x,
             Ok(None) => break,
             Err(_) => return Ok(None),
         };
-        if !sample.t.is_finite() {
+        let t = t_of(&sample);
+        if !t.is_finite() {
             return Ok(None);
         }
-        all.push(sample.t);
-        if window(sample.t) {
-            inside.push(sample.t);
-            raw.push(ImuLean::from(sample))?;
+        all.push(t);
+        if window(t) {
+            inside.push(t);
+            keep(sample)?;
         }
     }
-    if all.gap_warning(stream::IMU).is_some() || inside.n < 2 {
-        return Ok(None);
-    }
-    Ok(Some(ImuPass {
-        raw: raw.finish()?,
-        read: ReadApart::of(&rows, all.first.map(|t0| (t0, all.last))),
-        inside,
-    }))
+    let read = ReadApart::of(&rows, all.first.map(|t0| (t0, all.last)));
+    Ok(Some((read, all, inside)))
 }
 
 /// A log's own reference read apart into the temporary file it waits in
@@ -103,32 +122,22 @@ pub(super) struct TruthPass {
 /// error, a stamp that is not a number, no sample inside the run's span).
 /// The error: a temporary file that could not be made or written.
 pub(super) fn read_truth(dir: &Path, s: &FuseSettings) -> Result<Option<TruthPass>> {
-    let Ok(Some(mut rows)) = crate::io::csv::open_truth_stream(dir, &s.read) else {
+    let Ok(Some(rows)) = crate::io::csv::open_truth_stream(dir, &s.read) else {
         return Ok(None);
     };
-    let window = crop_window(s.start_s, s.end_s);
-    let (mut all, mut inside) = (StampStats::default(), StampStats::default());
     let mut w = crate::spill::SpillWriter::new(RefSample::LEN, 0)?;
-    loop {
-        let sample = match rows.next() {
-            Ok(Some(x)) => x,
-            Ok(None) => break,
-            Err(_) => return Ok(None),
-        };
-        if !sample.t.is_finite() {
-            return Ok(None);
-        }
-        all.push(sample.t);
-        if window(sample.t) {
-            inside.push(sample.t);
-            w.push(&sample);
-        }
-    }
+    let keep = |x: RefSample| {
+        w.push(&x);
+        Ok(())
+    };
+    let Some((read, _, inside)) = read_rows(rows, s, keep, |x| x.t)? else {
+        return Ok(None);
+    };
     if inside.n == 0 {
         return Ok(None);
     }
     Ok(Some(TruthPass {
-        read: ReadApart::of(&rows, all.first.map(|t0| (t0, all.last))),
+        read,
         spilled: SpilledReference::written(w)?,
         inside,
     }))

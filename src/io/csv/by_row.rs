@@ -239,34 +239,41 @@ pub fn open_imu_stream(dir: &Path, opts: &ReadOptions) -> Result<CsvStream<ImuSa
 /// has no `truth.csv`; the error: a header it cannot read), as
 /// [`read_log_dir`] would read it.
 pub fn open_truth_stream(dir: &Path, opts: &ReadOptions) -> Result<Option<CsvStream<RefSample>>> {
-    let m = &opts.mapping;
-    let path = dir.join(m.file(stream::TRUTH));
-    if !path.exists() {
-        return Ok(None);
-    }
-    let input = CsvInput::open(&path, stream::TRUTH)?;
-    let p = truth_parser(&input, m)?;
-    Ok(Some(CsvStream::new(
-        input,
-        Box::new(p),
+    open_optional(
+        dir,
+        opts,
+        stream::TRUTH,
+        |input, m| Ok(Box::new(truth_parser(input, m)?)),
         |s: &RefSample| s.t,
-        opts.skip_bad_rows,
-    )))
+    )
 }
 
 /// Opens only the GPS stream of a CSV log directory (None when absent).
 pub fn open_gps_stream(dir: &Path, opts: &ReadOptions) -> Result<Option<CsvStream<GpsFix>>> {
+    open_optional(
+        dir,
+        opts,
+        stream::GPS,
+        |input, m| Ok(Box::new(gps_parser(input, m)?)),
+        |s: &GpsFix| s.t,
+    )
+}
+
+/// Opens one optional stream of a CSV log directory with its row parser
+/// (None when its file is absent).
+fn open_optional<T: Copy>(
+    dir: &Path,
+    opts: &ReadOptions,
+    name: &'static str,
+    parser: impl FnOnce(&CsvInput, &Mapping) -> Result<Parser<T>>,
+    time_of: fn(&T) -> f64,
+) -> Result<Option<CsvStream<T>>> {
     let m = &opts.mapping;
-    let path = dir.join(m.file(stream::GPS));
+    let path = dir.join(m.file(name));
     if !path.exists() {
         return Ok(None);
     }
-    let input = CsvInput::open(&path, stream::GPS)?;
-    let p = gps_parser(&input, m)?;
-    Ok(Some(CsvStream::new(
-        input,
-        Box::new(p),
-        |s: &GpsFix| s.t,
-        opts.skip_bad_rows,
-    )))
+    let input = CsvInput::open(&path, name)?;
+    let p = parser(&input, m)?;
+    Ok(Some(CsvStream::new(input, p, time_of, opts.skip_bad_rows)))
 }
