@@ -513,6 +513,17 @@ impl<R: SpillRecord> Store<R> {
         Store::Held(Vec::new(), policy)
     }
 
+    /// An empty store for about `expected` records: in a temporary file
+    /// from the start when `policy` spills that many, else with room for
+    /// them reserved (the error: a file that could not be made).
+    pub fn expecting(policy: SpillPolicy, expected: usize) -> Result<Self> {
+        if policy.spills(expected) {
+            Ok(Store::Spilled(SpillWriter::new(R::LEN, expected)?))
+        } else {
+            Ok(Store::Held(Vec::with_capacity(expected), policy))
+        }
+    }
+
     /// Appends a record (the error: a temporary file that could not be made).
     pub fn push(&mut self, r: R) -> Result<()> {
         match self {

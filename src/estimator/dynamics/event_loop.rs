@@ -289,9 +289,10 @@ impl<'a, M: DynModel<N>, const N: usize> DynFilter<'a, M, N> {
         }
         let m = &cfg.measurement;
         let mut steps = Steps::none();
-        let rows = crate::spill::Store::new(cfg.spill);
+        let mut rows = crate::spill::Store::new(cfg.spill);
         if smooth {
             steps = Steps::new(&cfg.spill, capacity.0 + capacity.1 + 2)?;
+            rows = crate::spill::Store::expecting(cfg.spill, capacity.0)?;
         }
         Ok(DynFilter {
             model,
