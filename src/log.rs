@@ -265,6 +265,21 @@ pub struct GpsFix {
     pub hacc: Option<f64>,
 }
 
+impl GpsFix {
+    /// A fix with a position only (as [`RefSample::at`]).
+    pub fn at(t: f64, lat: f64, lon: f64) -> Self {
+        GpsFix {
+            t,
+            lat,
+            lon,
+            alt: None,
+            course: None,
+            speed: None,
+            hacc: None,
+        }
+    }
+}
+
 /// One road-geometry sample (`road.csv`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RoadSample {
@@ -538,15 +553,7 @@ mod tests {
                     ..ImuLean::default()
                 })
                 .to_vec(),
-            gps: vec![GpsFix {
-                t: 0.5,
-                lat: 59.0,
-                lon: 18.0,
-                alt: None,
-                course: None,
-                speed: None,
-                hacc: None,
-            }],
+            gps: vec![GpsFix::at(0.5, 59.0, 18.0)],
             ..Log::default()
         };
         assert_eq!(log.times(stream::IMU), [0.0, 0.01, 0.03]);

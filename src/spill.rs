@@ -212,44 +212,6 @@ impl SpillReader {
         Ok(Some(R::load(&self.block[i..i + self.len])))
     }
 
-    /// The records not yet read from the end, first to last, leaving the
-    /// reader as it was: a file written once and read whole several times
-    /// (the pre-processed streams of a long log, [`crate::estimator::Streams`]).
-    pub fn read_forward<R: SpillRecord>(&mut self) -> Result<Vec<R>> {
-        let mut out = Vec::with_capacity(self.records);
-        self.read_forward_into(&mut out)?;
-        Ok(out)
-    }
-
-    /// [`Self::read_forward`], appending to `out` (whose capacity the
-    /// caller chose).
-    pub fn read_forward_into<R: SpillRecord>(&mut self, out: &mut Vec<R>) -> Result<()> {
-        let rec_bytes = self.len * 8;
-        out.reserve(self.records);
-        let mut bytes = vec![0u8; READ_BLOCK_RECORDS.min(self.records) * rec_bytes];
-        let mut vals = vec![0.0; self.len];
-        let mut first = 0;
-        while first < self.records {
-            let n = (self.records - first).min(READ_BLOCK_RECORDS);
-            let block = &mut bytes[..n * rec_bytes];
-            let read = self
-                .file
-                .seek(SeekFrom::Start((first * rec_bytes) as u64))
-                .and_then(|_| self.file.read_exact(block));
-            if let Err(e) = read {
-                return Err(Error::io(self.dir.join("(rcv-est streams spill)"), e));
-            }
-            for rec in block.chunks_exact(rec_bytes) {
-                for (v, c) in vals.iter_mut().zip(rec.chunks_exact(8)) {
-                    *v = f64::from_le_bytes(c.try_into().unwrap_or([0; 8]));
-                }
-                out.push(R::load(&vals));
-            }
-            first += n;
-        }
-        Ok(())
-    }
-
     /// Reads the block of records before the ones read so far.
     fn read_block(&mut self) -> Result<()> {
         let n = self.records.min(READ_BLOCK_RECORDS);
@@ -730,7 +692,7 @@ mod tests {
     use super::*;
 
     /// A record of three numbers.
-    #[derive(Debug, PartialEq)]
+    #[derive(Debug, Clone, Copy, PartialEq)]
     struct Three([f64; 3]);
     impl SpillRecord for Three {
         const LEN: usize = 3;
@@ -760,17 +722,6 @@ mod tests {
         }
         assert_eq!(w.records(), n);
         let mut r = w.finish().expect("written");
-        // Read whole, first to last, twice: the reader is left as it was.
-        for _ in 0..2 {
-            let all: Vec<Three> = r.read_forward().expect("read");
-            assert_eq!(all.len(), n);
-            for (i, got) in all.iter().enumerate() {
-                let want = rec(i);
-                for k in 0..3 {
-                    assert_eq!(got.0[k].to_bits(), want.0[k].to_bits(), "record {i}");
-                }
-            }
-        }
         for i in (0..n).rev() {
             assert_eq!(r.remaining(), i + 1);
             let got: Three = r.next_back().expect("read").expect("a record");
@@ -780,6 +731,52 @@ mod tests {
             }
         }
         assert!(r.next_back::<Three>().expect("read").is_none());
+    }
+
+    /// A [`Store`] holds its records until the policy would spill that
+    /// many, then moves them to a file and goes on there: either way they
+    /// read back first to last and last to first, bit for bit; one that
+    /// expects more than the bound starts in a file.
+    #[test]
+    fn a_store_moves_to_a_file_past_its_bound_and_reads_back_both_ways() {
+        let rec = |i: usize| {
+            Three([
+                i as f64,
+                -0.0,
+                f64::from_bits(0x7ff8_0000_0000_0001 + i as u64),
+            ])
+        };
+        let bits = |r: &Three| r.0.map(f64::to_bits);
+        let n = READ_BLOCK_RECORDS + 11;
+        for (policy, spilled) in [(None, false), (Some(100), true), (Some(n), false)] {
+            let mut store = Store::new(SpillPolicy {
+                above_steps: policy,
+            });
+            for i in 0..n {
+                store.push(rec(i)).expect("pushed");
+            }
+            assert_eq!(store.len(), n);
+            let stored = store.finish().expect("finished");
+            assert_eq!(matches!(stored, Stored::Spilled(_)), spilled, "{policy:?}");
+            assert_eq!(stored.len(), n);
+            let mut c = stored.cursor();
+            let forward: Vec<Three> = std::iter::from_fn(|| c.take()).collect();
+            assert!(c.failed().is_none());
+            let mut c = stored.last_first();
+            let backward: Vec<Three> = std::iter::from_fn(|| c.take()).collect();
+            assert_eq!(forward.len(), n);
+            for (i, (a, b)) in forward.iter().zip(backward.iter().rev()).enumerate() {
+                assert_eq!(bits(a), bits(&rec(i)), "{policy:?} record {i}");
+                assert_eq!(bits(b), bits(&rec(i)), "{policy:?} record {i}");
+            }
+        }
+        let ahead = Store::<Three>::expecting(
+            SpillPolicy {
+                above_steps: Some(10),
+            },
+            11,
+        );
+        assert!(matches!(ahead.expect("a file"), Store::Spilled(_)));
     }
 
     /// A [`SpillFile`] gives any block back bit for bit, from any clone,

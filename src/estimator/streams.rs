@@ -115,15 +115,15 @@ impl Streams {
     /// [`Self::for_log`] of streams whose IMU stream was pre-processed
     /// apart (`prep.imu` is empty): held in memory, or already in a
     /// temporary file, and then the others are spilled too.
-    pub fn of_parts(mut prep: Prepared, imu: Stored<ImuIn>, policy: &SpillPolicy) -> Result<Self> {
-        let file = match imu {
+    pub fn of_parts(prep: Arc<Prepared>, imu: Stored<ImuIn>, policy: &SpillPolicy) -> Result<Self> {
+        match imu {
             Stored::Held(v) => {
+                let mut prep = Arc::unwrap_or_clone(prep);
                 prep.imu = v;
-                return Self::for_log(Arc::new(prep), policy);
+                Self::for_log(Arc::new(prep), policy)
             }
-            Stored::Spilled(f) => f,
-        };
-        Self::spilled_with(&prep, file)
+            Stored::Spilled(file) => Self::spilled_with(&prep, file),
+        }
     }
 
     /// Steps the dynamics smoother of a pass stores for `imu` IMU samples

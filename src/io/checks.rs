@@ -407,15 +407,7 @@ mod tests {
         }
     }
     fn fix(t: f64) -> GpsFix {
-        GpsFix {
-            t,
-            lat: 59.0,
-            lon: 18.0,
-            alt: None,
-            course: None,
-            speed: None,
-            hacc: None,
-        }
+        GpsFix::at(t, 59.0, 18.0)
     }
 
     #[test]

@@ -209,12 +209,14 @@ fn read_prepared_as<I: ImuReading>(
         None
     };
     let imu_len = apart.as_ref().map(|p| p.len());
-    // A long log's own reference, to be scored, waits in a temporary file
-    // from its reading to its score (read apart with the IMU).
+    // On a long log (one whose pre-processed streams spill) the log's own
+    // reference waits in a temporary file from its reading to its scoring,
+    // so that it is held neither beside the raw streams nor beside the
+    // passes (read apart with the IMU; else moved there once read).
+    let reference_waits =
+        |imu_len: usize| s.truth_auto && !s.formats.tum && s.config.spill.spills(imu_len);
     let truth_apart = match imu_len {
-        Some(n) if s.truth_auto && !s.formats.tum && s.config.spill.spills(n) => {
-            super::apart::read_truth(log_path, s)?
-        }
+        Some(n) if reference_waits(n) => super::apart::read_truth(log_path, s)?,
         _ => None,
     };
     let mut log = match &apart {
@@ -263,14 +265,7 @@ fn read_prepared_as<I: ImuReading>(
     if let Some(t) = &truth_apart {
         t.add_facts(&mut facts);
     }
-    // On a long log (one whose pre-processed streams spill) the log's own
-    // reference waits in a temporary file from here to its scoring, so that
-    // it is held neither beside the raw streams nor beside the passes.
-    let waiting = s.truth_auto
-        && !s.formats.tum
-        && !log.gps.is_empty()
-        && !log.truth.is_empty()
-        && s.config.spill.spills(imu_len);
+    let waiting = reference_waits(imu_len) && !log.gps.is_empty() && !log.truth.is_empty();
     let spilled_truth = match truth_apart {
         Some(t) => Some(t.spilled),
         None if waiting => Some(score::SpilledReference::new(std::mem::take(
@@ -293,12 +288,7 @@ fn read_prepared_as<I: ImuReading>(
             let cfg = &s.config;
             let (summary, imu) = imu.prepare(&log, cfg.road.bank_rad, cfg.spill)?;
             let input = super::input_checks_with(&log, &summary, log_path, s)?;
-            let rest = crate::estimator::preprocess::prepare_releasing(
-                &mut log,
-                &s.vehicle,
-                cfg.road.bank_rad,
-                cfg.measurement.min_speed_m_s,
-            );
+            let rest = crate::estimator::prepare_releasing(&mut log, &s.vehicle, cfg);
             let streams = crate::estimator::Streams::of_parts(rest, imu, &cfg.spill)?;
             (input, streams)
         }
@@ -443,22 +433,14 @@ mod tests {
     }
 
     fn fuse_settings(spill: crate::spill::SpillPolicy) -> FuseSettings {
+        let config = crate::config::Config {
+            spill,
+            ..Default::default()
+        };
         FuseSettings {
-            config: crate::config::Config {
-                spill,
-                ..Default::default()
-            },
-            vehicle: crate::vehicle::Vehicle::rav4(),
-            read: ReadOptions::default(),
-            truth: None,
             truth_auto: true,
-            truth_time_offset_s: 0.0,
-            start_s: None,
-            end_s: None,
-            formats: Default::default(),
             force: true,
-            output_point: Default::default(),
-            command: None,
+            ..FuseSettings::new(config, crate::vehicle::Vehicle::rav4())
         }
     }
 

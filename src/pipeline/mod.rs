@@ -96,6 +96,28 @@ pub struct FuseSettings {
     pub command: Option<String>,
 }
 
+impl FuseSettings {
+    /// A run of `vehicle` with `config` and everything else as `fuse`
+    /// without options has it: logs read as they are, no reference, the
+    /// whole log, `estimates.csv` alone at the CoG, no overwriting.
+    pub fn new(config: Config, vehicle: Vehicle) -> Self {
+        FuseSettings {
+            config,
+            vehicle,
+            read: ReadOptions::default(),
+            truth: None,
+            truth_auto: false,
+            truth_time_offset_s: 0.0,
+            start_s: None,
+            end_s: None,
+            formats: Formats::default(),
+            force: false,
+            output_point: Default::default(),
+            command: None,
+        }
+    }
+}
+
 /// Reads one log, estimates, writes the outputs into `out_dir`; returns the
 /// summary. Streams ([`fuse_stream`]) when [`can_stream`], else reads the
 /// whole log into memory ([`fuse_log_in_memory`]).

@@ -152,7 +152,7 @@ pub(super) fn reference_file(s: &FuseSettings) -> Result<Option<crate::io::refer
 /// the raw streams while they are pre-processed, nor beside the passes'
 /// states and rows. The records are the samples' `f64` bit patterns, so
 /// the samples read back are the ones written.
-pub(super) struct SpilledReference(crate::spill::SpillReader);
+pub(super) struct SpilledReference(crate::spill::Spilled<RefSample>);
 
 impl SpilledReference {
     /// `samples` written to a temporary file and freed; the error: a file
@@ -166,18 +166,19 @@ impl SpilledReference {
             w.push(r);
         }
         drop(samples);
-        w.finish().map(SpilledReference)
+        Self::written(w)
     }
 
     /// The samples written to `w`, finished; the error: a write that failed.
     pub(super) fn written(w: crate::spill::SpillWriter) -> Result<Self> {
-        w.finish().map(SpilledReference)
+        let file = w.finish()?.into_file();
+        Ok(SpilledReference(crate::spill::Spilled::in_order(file)))
     }
 
     /// The samples, read back in their order; the error: a file that could
     /// not be read.
-    pub(super) fn load(mut self) -> Result<Vec<RefSample>> {
-        self.0.read_forward()
+    pub(super) fn load(self) -> Result<Vec<RefSample>> {
+        self.0.load()
     }
 }
 

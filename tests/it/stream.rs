@@ -23,21 +23,12 @@ fn settings(vehicle: &str, latency: Option<f64>, skip: bool) -> FuseSettings {
     // goes to the in-memory path (tested on its own below).
     config.gps.auto_repair = false;
     FuseSettings {
-        config,
-        vehicle: Vehicle::by_name_or_file(vehicle).unwrap(),
         read: ReadOptions {
             skip_bad_rows: skip,
             ..Default::default()
         },
-        truth: None,
-        truth_auto: false,
-        truth_time_offset_s: 0.0,
-        start_s: None,
-        end_s: None,
-        formats: Default::default(),
         force: true,
-        output_point: Default::default(),
-        command: None,
+        ..FuseSettings::new(config, Vehicle::by_name_or_file(vehicle).unwrap())
     }
 }
 
